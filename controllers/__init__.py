@@ -1,0 +1,6 @@
+"""Controllers that see only measurements and return actuator forces (no MuJoCo here)."""
+
+from .base import Controller, Observation
+from .passive import Passive
+
+__all__ = ["Controller", "Observation", "Passive"]

@@ -1,0 +1,88 @@
+"""The contract between the simulator (or a physical rig) and a controller.
+
+A controller sees only measurements (:class:`Observation`) and returns an actuator
+force [N]. It never imports MuJoCo, so the same object can drive the linear model,
+the MuJoCo models and later the hardware rig.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Mapping, Protocol, runtime_checkable
+
+import numpy as np
+
+
+@dataclass(frozen=True, slots=True)
+class Observation:
+    """What a controller measures at one control tick.
+
+    Sensor values are sampled at the tick *before* the new command is applied, so the
+    chassis acceleration still reflects the previous force (a causal accelerometer).
+
+    Attributes
+    ----------
+    t_s : float
+        Time of the tick [s].
+    z_s_m, zd_s_mps, zdd_s_mps2 : float
+        Chassis height [m] (from static equilibrium), vertical velocity [m/s] and
+        acceleration [m/s^2].
+    z_u_m, zd_u_mps : float
+        Hub (unsprung mass) height [m] and velocity [m/s].
+    road_m, road_rate_mps : float
+        Road height [m] and rate [m/s] under the tire: the measured disturbance.
+    preview_m : ndarray, shape (N,)
+        Road heights [m] at the next ``N`` control ticks (``k+1 .. k+N``), where
+        ``N`` is the controller's ``preview_samples``; empty when it asks for none.
+    speed_mps : float
+        Forward speed [m/s].
+    """
+
+    t_s: float
+    z_s_m: float
+    zd_s_mps: float
+    zdd_s_mps2: float
+    z_u_m: float
+    zd_u_mps: float
+    road_m: float
+    road_rate_mps: float
+    preview_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    speed_mps: float = 0.0
+
+    @property
+    def absolute_state(self) -> np.ndarray:
+        """``[z_s, zd_s, z_u, zd_u]``, shape (4,): the report's state vector."""
+        return np.array([self.z_s_m, self.zd_s_mps, self.z_u_m, self.zd_u_mps])
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """An active-suspension controller.
+
+    Attributes
+    ----------
+    name : str
+        Registry name, e.g. ``"passive"``.
+    preview_samples : int
+        How many future road samples (at the control rate) it wants in
+        :attr:`Observation.preview_m`.
+    """
+
+    name: str
+    preview_samples: int
+
+    def reset(self) -> None:
+        """Clear internal state before a run."""
+        ...
+
+    def __call__(self, obs: Observation) -> float:
+        """Commanded actuator force [N] for this tick (before saturation)."""
+        ...
+
+    def internals(self) -> Mapping[str, float]:
+        """Per-tick internal signals to log (e.g. the preview feedforward term)."""
+        ...
+
+    def describe(self) -> dict[str, Any]:
+        """Static design information for the run record (gains, weights, ...)."""
+        ...

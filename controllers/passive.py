@@ -1,0 +1,26 @@
+"""The passive suspension: no actuator force. The report's open-loop baseline."""
+
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+from .base import Observation
+
+
+class Passive:
+    """Zero force every tick."""
+
+    name = "passive"
+    preview_samples = 0
+
+    def reset(self) -> None:
+        pass
+
+    def __call__(self, obs: Observation) -> float:
+        return 0.0
+
+    def internals(self) -> Mapping[str, float]:
+        return {}
+
+    def describe(self) -> dict[str, Any]:
+        return {"name": self.name}

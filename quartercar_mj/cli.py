@@ -1,0 +1,119 @@
+"""Command line: ``quartercar run ...`` (also ``python -m quartercar_mj``).
+
+Bad input prints one line ``quartercar: error: ...`` to stderr and exits with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+from typing import Sequence
+
+from .errors import InputError, UnstableRunError
+
+EXIT_BAD_INPUT = 2
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error message (no usage dump)."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        sys.stderr.write(f"quartercar: error: {message}\n")
+        raise SystemExit(EXIT_BAD_INPUT)
+
+
+def _finite_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return value
+
+
+def _override(text: str) -> tuple[str, float]:
+    name, sep, value = text.partition("=")
+    if not sep:
+        raise argparse.ArgumentTypeError(f"{text!r} is not NAME=VALUE")
+    return name.strip(), _finite_float(value)
+
+
+def add_run_arguments(p: argparse.ArgumentParser) -> None:
+    """Options shared by every command that runs a simulation."""
+    from .registry import controller_names
+    from .roads import ROAD_KINDS
+
+    p.add_argument("--vehicle", default="light", help="vehicle preset: light | heavy (default light)")
+    p.add_argument("--set", dest="overrides", action="append", type=_override, default=[], metavar="NAME=VALUE",
+                   help="override a vehicle parameter, e.g. --set sprung_mass_kg=300 (repeatable)")
+    p.add_argument("--road", default="curb", help=f"road: {' | '.join(ROAD_KINDS)} (default curb)")
+    p.add_argument("--road-csv", default=None, metavar="PATH", help="profile file (distance_m,height_m) for --road csv")
+    p.add_argument("--iso-class", default="D", help="ISO 8608 class of the perryman3 stand-in (default D)")
+    p.add_argument("--controller", default="passive", help=f"controller: {' | '.join(controller_names())}")
+    p.add_argument("--tire", default="ideal", help="tire model (default ideal)")
+    p.add_argument("--duration", type=_finite_float, default=12.0, metavar="S", help="run length [s] (default 12)")
+    p.add_argument("--seed", type=int, default=0, help="seed for every random element (default 0)")
+    p.add_argument("--control-dt", type=_finite_float, default=0.01, metavar="S", help="control period [s] (default 0.01)")
+    p.add_argument("--physics-dt", type=_finite_float, default=0.001, metavar="S", help="MuJoCo step [s] (default 0.001)")
+    p.add_argument("--mjcf", default=None, metavar="PATH", help="alternative MJCF scene for the model")
+
+
+def spec_from_args(args: argparse.Namespace, speed_mps: float):
+    """Build a :class:`RunSpec` from parsed options."""
+    from .params import vehicle
+    from .spec import ControllerSpec, RoadSpec, RunSpec
+
+    veh = vehicle(args.vehicle, **dict(args.overrides))
+    return RunSpec(vehicle=veh, road=RoadSpec(kind=args.road, iso_class=args.iso_class, csv_path=args.road_csv),
+                   speed_mps=speed_mps, controller=ControllerSpec(name=args.controller), tire=args.tire,
+                   duration_s=args.duration, seed=args.seed, control_dt_s=args.control_dt,
+                   physics_dt_s=args.physics_dt, mjcf_path=args.mjcf)
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from .output import write_run
+    from .sim import simulate
+
+    spec = spec_from_args(args, args.speed)
+    out = Path(args.out) if args.out else Path("logs") / f"run-{spec.vehicle.name}-{spec.road.kind}-{spec.controller.name}-{args.speed:g}mps"
+    result = simulate(spec)
+    write_run(result, out)
+    m = result.metrics
+    print(f"{out}: {spec.vehicle.name} {spec.road.kind} {args.speed:g} m/s {spec.controller.name}: "
+          f"rms zdd_s {m['rms_zdd_s_mps2']:.3f} m/s^2, peak susp travel {m['peak_susp_travel_m']:.4f} m, "
+          f"peak tire force {m['peak_tire_force_N']:.1f} N ({result.wall_time_s:.2f} s wall)")
+    for name in sorted(p.name for p in out.iterdir()):
+        print(f"  {out / name}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="quartercar", description="MuJoCo quarter-car active-suspension studies (ARL-TR-5524)")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    run = sub.add_parser("run", help="simulate one run and write run.json, trajectory.csv, model.xml")
+    add_run_arguments(run)
+    run.add_argument("--speed", type=_finite_float, default=10.0, metavar="MPS", help="forward speed [m/s] (default 10)")
+    run.add_argument("--out", default=None, metavar="DIR", help="output directory (default logs/run-...)")
+    run.set_defaults(func=_cmd_run)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``quartercar`` console script; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except (InputError, UnstableRunError) as exc:
+        sys.stderr.write(f"quartercar: error: {exc}\n")
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        sys.stderr.write("quartercar: interrupted\n")
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

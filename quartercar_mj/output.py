@@ -1,0 +1,117 @@
+"""Writing a run's files: ``run.json``, ``trajectory.csv``, ``model.xml``.
+
+Everything is written into a temporary sibling directory that is renamed into place
+only when complete, so an interrupted or failed run never leaves a folder that looks
+finished.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import os
+import platform
+import shutil
+import tempfile
+from importlib import metadata
+from pathlib import Path
+from typing import Iterator
+
+import numpy as np
+
+from .errors import InputError
+from .sim import COLUMNS, RunResult
+
+
+def software_versions() -> dict[str, str]:
+    """Versions of Python and the libraries that determine a run's numbers."""
+    out = {"python": platform.python_version(), "platform": platform.platform()}
+    for dist in ("quartercar-mj", "mujoco", "numpy", "scipy", "control", "rerun-sdk", "mcap"):
+        try:
+            out[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            out[dist] = "not installed"
+    return out
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, (np.floating, float)):
+        value = float(obj)
+        return value if math.isfinite(value) else None
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, (str, int, bool)) or obj is None:
+        return obj
+    return str(obj)
+
+
+def run_record(result: RunResult) -> dict:
+    """The ``run.json`` content: spec, software versions, metrics, controller design."""
+    spec = result.spec
+    return _jsonable({
+        "spec": spec.to_dict(),
+        "spec_key": spec.key(),
+        "substeps": spec.substeps,
+        "n_ticks": spec.n_ticks,
+        "road": spec.road.build(spec.seed).describe(),
+        "versions": software_versions(),
+        "metrics": result.metrics,
+        "controller": result.controller_info,
+        "wall_time_s": result.wall_time_s,
+        "columns": result.trajectory.names,
+    })
+
+
+def write_csv(result: RunResult, path: Path) -> None:
+    """Write the trajectory as CSV; core columns first, controller internals after."""
+    traj = result.trajectory
+    names = list(COLUMNS) + [n for n in traj.names if n not in COLUMNS]
+    data = np.column_stack([traj[n] for n in names])
+    np.savetxt(path, data, delimiter=",", header=",".join(names), comments="", fmt="%.10g")
+
+
+@contextlib.contextmanager
+def atomic_dir(out_dir: str | Path) -> Iterator[Path]:
+    """Yield a temporary directory that replaces ``out_dir`` only if the block succeeds."""
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"output path {str(out)!r} exists and is not a directory")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot create output directory {str(out.parent)!r}: {exc.strerror}") from None
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    try:
+        yield tmp
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    if out.exists():
+        trash = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
+        os.replace(out, trash / out.name)
+        os.replace(tmp, out)
+        shutil.rmtree(trash, ignore_errors=True)
+    else:
+        os.replace(tmp, out)
+
+
+def write_run(result: RunResult, out_dir: str | Path) -> Path:
+    """Write ``run.json``, ``trajectory.csv`` and ``model.xml`` into ``out_dir`` atomically.
+
+    Returns
+    -------
+    Path
+        The finished output directory.
+    """
+    with atomic_dir(out_dir) as tmp:
+        write_csv(result, tmp / "trajectory.csv")
+        (tmp / "model.xml").write_text(result.model_xml)
+        (tmp / "run.json").write_text(json.dumps(run_record(result), indent=2) + "\n")
+    return Path(out_dir)

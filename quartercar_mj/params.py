@@ -1,0 +1,162 @@
+"""Vehicle parameter sets: the report's light and heavy quarter cars (tables 1 and 2).
+
+Mass reading
+------------
+Tables 1 and 2 of ARL-TR-5524 list ``m_s`` as the *total* chassis (sprung) mass
+(1155.6 kg light, 34600 kg heavy). A quarter car carries one corner of it, and only
+that reading reproduces the tables' modal rows: with ``m_s/4`` (288.9 kg and 8650 kg)
+the damped natural frequencies of the 2-DOF model are 1.239 / 12.21 Hz (light, table:
+1.237 / 12.15 Hz) and 1.056 / 10.95 Hz (heavy, table: 1.055 / 10.95 Hz), and the light
+vehicle's footnoted damping ratio 0.17 is ``c_s / (2 sqrt(k_s m_s/4))`` = 0.170. With the
+total mass the body mode would sit at 0.62 Hz. The presets therefore store the quarter
+mass as ``sprung_mass_kg`` and keep the table's figure as ``total_sprung_mass_kg``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from .errors import InputError
+
+VehicleName = Literal["light", "heavy"]
+
+GRAVITY_MPS2 = 9.81
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """Quarter-car parameters, SI units.
+
+    Attributes
+    ----------
+    name : str
+        Preset name or a user label.
+    sprung_mass_kg : float
+        Quarter of the chassis mass carried by this corner [kg].
+    unsprung_mass_kg : float
+        Wheel, hub and tire mass [kg].
+    k_s_Npm, c_s_Nspm : float
+        Suspension spring rate [N/m] and damping [N s/m].
+    k_u_Npm, c_u_Nspm : float
+        Tire vertical stiffness [N/m] and damping [N s/m].
+    actuator_limit_N : float
+        Saturation of the active actuator force [N] (tables 3-4).
+    wheel_radius_m : float
+        Rolling radius for the contact-tire models [m] (not in the report).
+    total_sprung_mass_kg : float
+        The table's total chassis mass, kept for reference [kg].
+    table_modes_Hz : tuple of float
+        The table's modal rows (body, wheel hop) [Hz], for checks.
+    """
+
+    name: str
+    sprung_mass_kg: float
+    unsprung_mass_kg: float
+    k_s_Npm: float
+    c_s_Nspm: float
+    k_u_Npm: float
+    c_u_Nspm: float
+    actuator_limit_N: float
+    wheel_radius_m: float
+    total_sprung_mass_kg: float = float("nan")
+    table_modes_Hz: tuple[float, float] = (float("nan"), float("nan"))
+
+    def __post_init__(self) -> None:
+        positive = ("sprung_mass_kg", "unsprung_mass_kg", "k_s_Npm", "k_u_Npm",
+                    "actuator_limit_N", "wheel_radius_m")
+        nonnegative = ("c_s_Nspm", "c_u_Nspm")
+        for field in positive + nonnegative:
+            value = getattr(self, field)
+            if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
+                raise InputError(f"vehicle parameter {field}={value!r} must be a finite number")
+            if field in positive and value <= 0:
+                raise InputError(f"vehicle parameter {field}={value!r} must be > 0")
+            if field in nonnegative and value < 0:
+                raise InputError(f"vehicle parameter {field}={value!r} must be >= 0")
+
+    @property
+    def static_tire_load_N(self) -> float:
+        """Static tire load ``(m_s + m_u) g`` [N]."""
+        return (self.sprung_mass_kg + self.unsprung_mass_kg) * GRAVITY_MPS2
+
+    def replace(self, **overrides: float) -> "Vehicle":
+        """Return a copy with some parameters overridden (validated).
+
+        Raises
+        ------
+        InputError
+            On an unknown parameter name or an invalid value.
+        """
+        names = {f.name for f in dataclasses.fields(self) if f.type in ("float", float)}
+        unknown = sorted(set(overrides) - names)
+        if unknown:
+            raise InputError(f"unknown vehicle parameter {unknown[0]!r}; known: {', '.join(sorted(names))}")
+        return dataclasses.replace(self, **overrides)
+
+    def modes(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        """Damped natural frequencies [Hz] and damping ratios of the passive 2-DOF car.
+
+        Returns
+        -------
+        ((f_body_Hz, zeta_body), (f_wheel_Hz, zeta_wheel))
+            Sorted by frequency; frequencies are ``|Im(lambda)| / 2 pi`` of the
+            eigenvalues of the passive state matrix.
+        """
+        ms, mu = self.sprung_mass_kg, self.unsprung_mass_kg
+        ks, cs, ku, cu = self.k_s_Npm, self.c_s_Nspm, self.k_u_Npm, self.c_u_Nspm
+        a = np.array([
+            [0.0, 1.0, 0.0, 0.0],
+            [-ks / ms, -cs / ms, ks / ms, cs / ms],
+            [0.0, 0.0, 0.0, 1.0],
+            [ks / mu, cs / mu, -(ks + ku) / mu, -(cs + cu) / mu],
+        ])
+        eig = np.linalg.eigvals(a)
+        eig = sorted(eig[eig.imag > 0], key=lambda e: e.imag)
+        if len(eig) != 2:
+            raise InputError(f"vehicle {self.name!r} has an overdamped mode; modal frequencies are undefined")
+        return tuple((float(e.imag / (2 * np.pi)), float(-e.real / abs(e))) for e in eig)  # type: ignore[return-value]
+
+
+PRESETS: dict[str, Vehicle] = {
+    # Table 1 (El Madany et al.): total chassis 1155.6 kg; this corner carries a quarter.
+    "light": Vehicle(
+        name="light", sprung_mass_kg=1155.6 / 4, unsprung_mass_kg=28.58,
+        k_s_Npm=19960.0, c_s_Nspm=816.46, k_u_Npm=155900.0, c_u_Nspm=0.0,
+        actuator_limit_N=1.5e4, wheel_radius_m=0.30,
+        total_sprung_mass_kg=1155.6, table_modes_Hz=(1.237, 12.15),
+    ),
+    # Table 2 (van der Aa et al.): total chassis 34600 kg.
+    "heavy": Vehicle(
+        name="heavy", sprung_mass_kg=34600.0 / 4, unsprung_mass_kg=1350.0,
+        k_s_Npm=440000.0, c_s_Nspm=43100.0, k_u_Npm=6.5e6, c_u_Nspm=0.0,
+        actuator_limit_N=1.5e6, wheel_radius_m=0.55,
+        total_sprung_mass_kg=34600.0, table_modes_Hz=(1.055, 10.95),
+    ),
+}
+
+
+def vehicle(name: str, **overrides: float) -> Vehicle:
+    """Look up a preset by name and apply parameter overrides.
+
+    Parameters
+    ----------
+    name : {"light", "heavy"}
+        Preset name.
+    **overrides
+        Any :class:`Vehicle` field, e.g. ``sprung_mass_kg=300.0``.
+
+    Raises
+    ------
+    InputError
+        Unknown preset or parameter, or an invalid value.
+    """
+    try:
+        base = PRESETS[name]
+    except KeyError:
+        raise InputError(f"unknown vehicle {name!r}; choose from {', '.join(PRESETS)}") from None
+    return base.replace(**overrides) if overrides else base

@@ -1,0 +1,302 @@
+"""Road profiles as functions of distance (report section 5).
+
+Every road maps travelled distance ``x_m`` (array, [m]) to road height under the tire
+[m]; a run samples it at ``x = v t``. Heights are relative to the road at the start
+(``x = 0``), which is the static-equilibrium reference of the models.
+
+* ``sine``  : half-amplitude 0.20 m, wavelength 1 m, so 1 m/s is a 1 Hz excitation.
+* ``curb``  : flat lead-in to x = 1.0 m, 0.10 m step rise, 50 m level, 0.10 m drop.
+* ``perryman3`` : a **synthetic stand-in** for the unpublished Aberdeen Proving Ground
+  Perryman 3 course data: a seeded ISO 8608 random profile (see :class:`IsoRandomRoad`).
+* ``csv``   : a measured profile from a file of ``distance_m,height_m`` rows.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal, Protocol
+
+import numpy as np
+
+from .errors import InputError
+
+RoadKind = Literal["sine", "curb", "perryman3", "csv"]
+ROAD_KINDS: tuple[str, ...] = ("sine", "curb", "perryman3", "csv")
+
+# ISO 8608 geometric-mean displacement PSD G_d(n0) [m^3] per class at n0 = 0.1 cycles/m.
+ISO8608_CLASS_GD_M3 = {c: 16e-6 * 4 ** i for i, c in enumerate("ABCDEFGH")}
+ISO8608_N0_CPM = 0.1
+ISO8608_BAND_CPM = (0.011, 2.83)
+
+
+class Road(Protocol):
+    """A road profile: heights [m] as a function of distance [m]."""
+
+    name: str
+
+    def height_m(self, x_m: np.ndarray) -> np.ndarray:
+        """Road height [m] at distances ``x_m`` [m] (same shape)."""
+        ...
+
+    @property
+    def length_m(self) -> float:
+        """Distance up to which the profile is defined [m] (``inf`` if unbounded)."""
+        ...
+
+    def describe(self) -> dict:
+        """Parameters for the run record (JSON-serializable)."""
+        ...
+
+
+@dataclass(frozen=True)
+class SineRoad:
+    """``z_r = A sin(2 pi x / lambda)``: the report's single-frequency road."""
+
+    amplitude_m: float = 0.20
+    wavelength_m: float = 1.0
+    name: str = "sine"
+
+    def __post_init__(self) -> None:
+        _require_positive("sine wavelength_m", self.wavelength_m)
+        _require_finite("sine amplitude_m", self.amplitude_m)
+
+    def height_m(self, x_m: np.ndarray) -> np.ndarray:
+        return self.amplitude_m * np.sin(2 * np.pi * np.asarray(x_m, float) / self.wavelength_m)
+
+    @property
+    def length_m(self) -> float:
+        return math.inf
+
+    def describe(self) -> dict:
+        return {"kind": "sine", "amplitude_m": self.amplitude_m, "wavelength_m": self.wavelength_m}
+
+
+@dataclass(frozen=True)
+class CurbRoad:
+    """A step up of ``height_m`` at ``rise_at_m`` and back down ``level_length_m`` later.
+
+    The step is sharp: ``z_r(x) = h`` for ``rise_at_m <= x < rise_at_m + level_length_m``.
+    """
+
+    height_step_m: float = 0.10
+    rise_at_m: float = 1.0
+    level_length_m: float = 50.0
+    name: str = "curb"
+
+    def __post_init__(self) -> None:
+        _require_finite("curb height_step_m", self.height_step_m)
+        _require_positive("curb level_length_m", self.level_length_m)
+        if not math.isfinite(self.rise_at_m) or self.rise_at_m < 0:
+            raise InputError(f"curb rise_at_m={self.rise_at_m!r} must be >= 0")
+
+    @property
+    def drop_at_m(self) -> float:
+        return self.rise_at_m + self.level_length_m
+
+    def height_m(self, x_m: np.ndarray) -> np.ndarray:
+        x = np.asarray(x_m, float)
+        return np.where((x >= self.rise_at_m) & (x < self.drop_at_m), self.height_step_m, 0.0)
+
+    @property
+    def length_m(self) -> float:
+        return math.inf
+
+    def describe(self) -> dict:
+        return {"kind": "curb", "height_step_m": self.height_step_m, "rise_at_m": self.rise_at_m,
+                "drop_at_m": self.drop_at_m}
+
+
+@dataclass(frozen=True)
+class IsoRandomRoad:
+    """Seeded ISO 8608 random profile; the default is the Perryman 3 stand-in.
+
+    **Synthetic stand-in, not Aberdeen Proving Ground data.** The Perryman 3 elevation
+    data are not public; this profile only has the character of a rough off-road course.
+
+    Construction (ISO 8608 Annex / Cebon's sinusoid superposition on an FFT grid):
+    displacement PSD ``G_d(n) = G_d(n0) (n/n0)^-w``, ``n0 = 0.1`` cycles/m, ``w = 2``;
+    class convention: **geometric mean** of the class (class D: ``G_d(n0) = 1024e-6 m^3``;
+    some codes use the upper class limit, twice this). Spectral lines at ``n_k = k/L``
+    inside the ISO band 0.011-2.83 cycles/m with amplitudes ``sqrt(2 G_d(n_k) dn)`` and
+    phases uniform on ``[0, 2 pi)`` from ``numpy.random.default_rng(seed)``; evaluated by
+    inverse real FFT on a ``dx_m`` grid of length ``L`` and interpolated linearly. The
+    profile is shifted so that ``z_r(0) = 0``.
+
+    Attributes
+    ----------
+    iso_class : str
+        ISO 8608 class letter A-H.
+    seed : int
+    length_m : float
+        Profile length [m]; runs longer than this are refused.
+    dx_m : float
+        Grid spacing [m] (shortest ISO wavelength is 0.35 m).
+    """
+
+    iso_class: str = "D"
+    seed: int = 0
+    profile_length_m: float = 2048.0
+    dx_m: float = 0.01
+    waviness: float = 2.0
+    name: str = "perryman3"
+    _grid: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if self.iso_class not in ISO8608_CLASS_GD_M3:
+            raise InputError(f"unknown ISO 8608 class {self.iso_class!r}; choose from A-H")
+        _require_positive("random road profile_length_m", self.profile_length_m)
+        _require_positive("random road dx_m", self.dx_m)
+        if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
+            raise InputError(f"road seed={self.seed!r} must be a non-negative integer")
+        object.__setattr__(self, "_grid", self._synthesize())
+
+    @property
+    def gd_n0_m3(self) -> float:
+        return ISO8608_CLASS_GD_M3[self.iso_class]
+
+    def target_psd_m3(self, n_cpm: np.ndarray) -> np.ndarray:
+        """One-sided displacement PSD ``G_d(n)`` [m^3] at spatial frequencies [cycles/m]."""
+        return self.gd_n0_m3 * (np.asarray(n_cpm, float) / ISO8608_N0_CPM) ** (-self.waviness)
+
+    def _synthesize(self) -> np.ndarray:
+        npts = int(round(self.profile_length_m / self.dx_m))
+        npts += npts % 2
+        length = npts * self.dx_m
+        dn = 1.0 / length
+        n = np.arange(npts // 2 + 1) * dn
+        lo, hi = ISO8608_BAND_CPM
+        band = (n >= lo) & (n <= hi)
+        amp = np.zeros_like(n)
+        amp[band] = np.sqrt(2.0 * self.target_psd_m3(n[band]) * dn)
+        rng = np.random.default_rng(self.seed)
+        phase = rng.uniform(0.0, 2 * np.pi, size=n.size)
+        # irfft of X gives (1/N) sum X_k e^{i 2 pi k j / N}; a cosine of amplitude a needs |X_k| = a N / 2.
+        spectrum = amp * npts / 2.0 * np.exp(1j * phase)
+        z = np.fft.irfft(spectrum, n=npts)
+        z = np.append(z, z[0])  # closes the period so interpolation reaches the end
+        return z - z[0]
+
+    def height_m(self, x_m: np.ndarray) -> np.ndarray:
+        x = np.asarray(x_m, float)
+        grid_x = np.arange(self._grid.size) * self.dx_m
+        return np.interp(x, grid_x, self._grid)
+
+    @property
+    def length_m(self) -> float:
+        return (self._grid.size - 1) * self.dx_m
+
+    def rms_m(self) -> float:
+        """RMS height of the synthesized profile [m] (over the ISO band)."""
+        return float(np.std(self._grid[:-1]))
+
+    def describe(self) -> dict:
+        return {"kind": "perryman3", "label": "synthetic ISO 8608 stand-in, not APG Perryman 3 data",
+                "iso_class": self.iso_class, "class_convention": "geometric mean",
+                "gd_n0_m3": self.gd_n0_m3, "n0_cpm": ISO8608_N0_CPM, "waviness": self.waviness,
+                "band_cpm": list(ISO8608_BAND_CPM), "seed": self.seed, "length_m": self.length_m,
+                "dx_m": self.dx_m, "rms_m": self.rms_m()}
+
+
+@dataclass(frozen=True)
+class TabulatedRoad:
+    """A measured profile: heights interpolated linearly between ``(distance, height)`` rows.
+
+    Heights are shifted so that the profile starts at zero (the equilibrium reference).
+    """
+
+    distance_m: np.ndarray
+    raw_height_m: np.ndarray
+    source: str = ""
+    name: str = "csv"
+
+    def height_m(self, x_m: np.ndarray) -> np.ndarray:
+        return np.interp(np.asarray(x_m, float), self.distance_m, self.raw_height_m - self.raw_height_m[0])
+
+    @property
+    def length_m(self) -> float:
+        return float(self.distance_m[-1])
+
+    def describe(self) -> dict:
+        return {"kind": "csv", "path": self.source, "rows": int(self.distance_m.size),
+                "length_m": self.length_m}
+
+
+def load_csv(path: str | Path) -> TabulatedRoad:
+    """Read a ``distance_m,height_m`` profile (a header row is optional).
+
+    Raises
+    ------
+    InputError
+        Missing file, non-numeric or non-finite values, fewer than two rows, distances
+        not strictly increasing or not starting at 0 or above.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"road CSV {str(p)!r} does not exist")
+    rows: list[tuple[float, float]] = []
+    try:
+        with p.open(newline="") as fh:
+            for lineno, row in enumerate(csv.reader(fh), start=1):
+                if not row or all(not c.strip() for c in row) or row[0].lstrip().startswith("#"):
+                    continue
+                if len(row) != 2:
+                    raise InputError(f"road CSV {str(p)!r} line {lineno}: expected 2 columns distance_m,height_m, got {len(row)}")
+                try:
+                    xs, zs = float(row[0]), float(row[1])
+                except ValueError:
+                    if not rows and lineno == 1:
+                        continue  # header
+                    raise InputError(f"road CSV {str(p)!r} line {lineno}: non-numeric value {row!r}") from None
+                if not (math.isfinite(xs) and math.isfinite(zs)):
+                    raise InputError(f"road CSV {str(p)!r} line {lineno}: non-finite value {row!r}")
+                rows.append((xs, zs))
+    except UnicodeDecodeError:
+        raise InputError(f"road CSV {str(p)!r} is not a text file") from None
+    if len(rows) < 2:
+        raise InputError(f"road CSV {str(p)!r} has {len(rows)} data rows; need at least 2")
+    arr = np.array(rows)
+    if arr[0, 0] < 0 or np.any(np.diff(arr[:, 0]) <= 0):
+        raise InputError(f"road CSV {str(p)!r}: distance_m must start at >= 0 and increase strictly")
+    if arr[0, 0] > 0:
+        raise InputError(f"road CSV {str(p)!r}: profile starts at {arr[0, 0]} m; it must start at 0 m")
+    return TabulatedRoad(distance_m=arr[:, 0], raw_height_m=arr[:, 1], source=str(p))
+
+
+def make_road(kind: str, *, seed: int = 0, csv_path: str | Path | None = None,
+              iso_class: str = "D") -> Road:
+    """Build a road by name.
+
+    Parameters
+    ----------
+    kind : {"sine", "curb", "perryman3", "csv"}
+    seed : int
+        Seed of the random profile (``perryman3``).
+    csv_path : path, optional
+        Profile file for ``csv``.
+    iso_class : str
+        ISO 8608 class of the ``perryman3`` stand-in.
+    """
+    if kind == "sine":
+        return SineRoad()
+    if kind == "curb":
+        return CurbRoad()
+    if kind == "perryman3":
+        return IsoRandomRoad(iso_class=iso_class, seed=seed)
+    if kind == "csv":
+        if csv_path is None:
+            raise InputError("road 'csv' needs a profile file (--road-csv PATH)")
+        return load_csv(csv_path)
+    raise InputError(f"unknown road {kind!r}; choose from {', '.join(ROAD_KINDS)}")
+
+
+def _require_positive(what: str, value: float) -> None:
+    if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+        raise InputError(f"{what}={value!r} must be a finite number > 0")
+
+
+def _require_finite(what: str, value: float) -> None:
+    if not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise InputError(f"{what}={value!r} must be a finite number")

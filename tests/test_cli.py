@@ -1,0 +1,80 @@
+"""Command line: outputs and bad input (one line, exit status 2, nothing left behind)."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from quartercar_mj.cli import main
+from quartercar_mj.sim import COLUMNS
+
+REQUIRED_COLUMNS = ["t_s", "x_m", "road_m", "z_s_m", "zd_s_mps", "zdd_s_mps2", "z_u_m", "zd_u_mps",
+                    "force_cmd_N", "force_N", "tire_force_N"]
+
+
+def test_run_writes_json_and_csv(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["run", "--vehicle", "light", "--road", "curb", "--speed", "10", "--controller", "passive",
+                 "--duration", "2", "--out", str(out)]) == 0
+    rec = json.loads((out / "run.json").read_text())
+    assert rec["spec"]["speed_mps"] == 10.0 and rec["spec"]["vehicle"]["name"] == "light"
+    assert rec["versions"]["mujoco"].startswith("4.")
+    assert rec["substeps"] == 10 and rec["n_ticks"] == 200
+    assert "rms_zdd_s_mps2" in rec["metrics"]
+    header = (out / "trajectory.csv").read_text().splitlines()[0].split(",")
+    assert set(REQUIRED_COLUMNS) <= set(header) and header[:len(COLUMNS)] == list(COLUMNS)
+    data = np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1)
+    assert data.shape == (200, len(header))
+    assert (out / "model.xml").read_text().startswith("<mujoco")
+    assert str(out / "run.json") in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["--vehicle", "medium"], "medium"),
+    (["--road", "gravel"], "gravel"),
+    (["--controller", "magic"], "magic"),
+    (["--speed", "nan"], "nan"),
+    (["--speed", "0"], "speed_mps=0.0"),
+    (["--speed", "-3"], "speed_mps=-3.0"),
+    (["--set", "sprung_mass_kg=0"], "sprung_mass_kg"),
+    (["--set", "k_u_Npm=-5"], "k_u_Npm"),
+    (["--set", "k_s_Npm=nan"], "nan"),
+    (["--road", "csv", "--road-csv", "/no/such.csv"], "/no/such.csv"),
+    (["--mjcf", "/no/such.xml"], "/no/such.xml"),
+    (["--duration", "0.005"], "duration_s=0.005"),
+    (["--physics-dt", "0.003"], "0.003"),
+])
+def test_bad_input_one_line_exit_2(tmp_path, capsys, args, needle):
+    out = tmp_path / "out"
+    with pytest.raises(SystemExit) as exc_info:
+        raise SystemExit(main(["run", *args, "--out", str(out)]))
+    assert exc_info.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("quartercar: error:") and needle in err[0]
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == []  # no partial directory either
+
+
+def test_malformed_csv_and_mjcf(tmp_path, capsys):
+    csv = tmp_path / "r.csv"
+    csv.write_text("0,0\n1,abc\n")
+    xml = tmp_path / "m.xml"
+    xml.write_text("<mujoco><worldbody>")
+    for args in (["--road", "csv", "--road-csv", str(csv)], ["--mjcf", str(xml)]):
+        assert main(["run", *args, "--out", str(tmp_path / "o")]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "malformed" in err[0] or "non-numeric" in err[0]
+        assert not (tmp_path / "o").exists()
+
+
+def test_module_entry_point(tmp_path):
+    root = Path(__file__).resolve().parent.parent
+    env = {**os.environ, "PYTHONPATH": str(root)}
+    proc = subprocess.run([sys.executable, "-m", "quartercar_mj", "run", "--speed", "-1"],
+                          capture_output=True, text=True, cwd=tmp_path, env=env)
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1

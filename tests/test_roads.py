@@ -1,0 +1,73 @@
+"""Road profiles (report section 5) and the ISO 8608 stand-in."""
+
+import numpy as np
+import pytest
+from scipy import signal
+
+from quartercar_mj import roads
+from quartercar_mj.errors import InputError
+
+
+def test_sine_amplitude_and_wavelength():
+    r = roads.SineRoad()
+    x = np.linspace(0, 3, 3001)
+    z = r.height_m(x)
+    assert z.max() == pytest.approx(0.20, rel=1e-6)
+    assert r.height_m(np.array([0.25, 1.25]))[0] == pytest.approx(0.2)
+    assert r.height_m(np.array([1.25]))[0] == pytest.approx(0.2)
+
+
+def test_curb_geometry():
+    r = roads.CurbRoad()
+    z = r.height_m(np.array([0.0, 0.999, 1.0, 30.0, 50.999, 51.0, 60.0]))
+    assert list(z) == [0.0, 0.0, 0.1, 0.1, 0.1, 0.0, 0.0]
+
+
+def test_perryman3_stand_in_psd_within_factor_1p5():
+    r = roads.make_road("perryman3", seed=3)
+    assert "synthetic" in r.describe()["label"]
+    z = r.height_m(np.arange(0, r.length_m, r.dx_m))
+    f, p = signal.welch(z, fs=1 / r.dx_m, nperseg=2 ** 16)
+    lo, hi = roads.ISO8608_BAND_CPM
+    edges = np.geomspace(lo, hi, 9)  # octave-wide bands across the ISO band
+    for a, b in zip(edges[:-1], edges[1:]):
+        band = (f >= a) & (f < b)
+        ratio = p[band].mean() / r.target_psd_m3(f[band]).mean()
+        assert 1 / 1.5 < ratio < 1.5, (a, b, ratio)
+    # RMS against the analytic band integral sigma^2 = G_d(n0) n0^2 (1/n1 - 1/n2).
+    sigma = np.sqrt(r.gd_n0_m3 * 0.1 ** 2 * (1 / lo - 1 / hi))
+    assert r.rms_m() == pytest.approx(sigma, rel=0.2)
+
+
+def test_perryman3_is_seeded():
+    a = roads.make_road("perryman3", seed=1).height_m(np.linspace(0, 100, 50))
+    b = roads.make_road("perryman3", seed=1).height_m(np.linspace(0, 100, 50))
+    c = roads.make_road("perryman3", seed=2).height_m(np.linspace(0, 100, 50))
+    assert np.array_equal(a, b) and not np.array_equal(a, c)
+    assert a[0] == 0.0
+
+
+def test_csv_profile(tmp_path):
+    p = tmp_path / "road.csv"
+    p.write_text("distance_m,height_m\n0,0.05\n1,0.15\n2,0.05\n")
+    r = roads.load_csv(p)
+    assert r.height_m(np.array([0.0, 0.5, 1.0, 1.5])) == pytest.approx([0.0, 0.05, 0.1, 0.05])
+    assert r.length_m == 2.0
+
+
+@pytest.mark.parametrize("text", ["", "distance_m,height_m\n0,0\n", "0,0\n1,abc\n", "0,0\n0,1\n", "0,0,0\n1,1,1\n",
+                                  "0,0\n1,nan\n", "0.5,0\n1,0\n"])
+def test_malformed_csv(tmp_path, text):
+    p = tmp_path / "bad.csv"
+    p.write_text(text)
+    with pytest.raises(InputError):
+        roads.load_csv(p)
+
+
+def test_unknown_and_missing():
+    with pytest.raises(InputError, match="unknown road"):
+        roads.make_road("gravel")
+    with pytest.raises(InputError, match="does not exist"):
+        roads.load_csv("/no/such/file.csv")
+    with pytest.raises(InputError, match="ISO 8608 class"):
+        roads.IsoRandomRoad(iso_class="Z")

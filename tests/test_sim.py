@@ -1,0 +1,133 @@
+"""The idealized MuJoCo model integrates the linear model faithfully.
+
+Reference: the exact zero-order-hold discretization (``linear.discrete``, itself checked
+against Van Loan's matrix exponential in test_linear) at the physics step, with the road
+sampled at every physics step and the force held over each control tick, exactly the
+hybrid system the stepping loop realizes. Tolerance from the issue: 0.5 % of the peak.
+"""
+
+import control as ct
+import numpy as np
+import pytest
+
+from controllers import Observation
+from quartercar_mj import linear, sim
+from quartercar_mj.errors import InputError
+from quartercar_mj.params import vehicle
+from quartercar_mj.spec import RoadSpec, RunSpec
+
+
+def reference(spec, gain=None):
+    """Exact ZOH simulation; ``gain`` (shape (4,)) closes u = -K x at the control ticks."""
+    a, b, c, d = (np.asarray(m) for m in ct.ssdata(linear.discrete(spec.vehicle, spec.physics_dt_s)))
+    zp, zdp, _ = sim.road_samples(spec, spec.road.build(spec.seed), 0)
+    x, u = np.zeros(4), 0.0
+    lim = spec.vehicle.actuator_limit_N
+    xs, us, accs = [], [], []
+    for i in range(len(zdp)):
+        if i % spec.substeps == 0:
+            if gain is not None:
+                u = float(np.clip(-gain @ x, -lim, lim))
+            xs.append(x.copy())
+            us.append(u)
+            accs.append((c @ x + d @ np.array([u, zp[i], zdp[i]]))[4])
+        x = a @ x + b @ np.array([u, zp[i], zdp[i]])
+    return np.array(xs), np.array(us), np.array(accs)
+
+
+def rel_err(got, want):
+    return np.max(np.abs(got - want)) / np.max(np.abs(want))
+
+
+@pytest.mark.parametrize("veh", ["light", "heavy"])
+@pytest.mark.parametrize("road,speed", [("curb", 10.0), ("sine", 2.0), ("sine", 12.0)])
+def test_passive_matches_exact_zoh(veh, road, speed):
+    # Curb: 3 s after the rise at x = 1 m; sine: 3 s.
+    duration = 1.0 / speed + 3.0 if road == "curb" else 3.0
+    spec = RunSpec(vehicle=vehicle(veh), road=RoadSpec(road), speed_mps=speed, duration_s=duration)
+    traj = sim.simulate(spec).trajectory
+    xs, _, accs = reference(spec)
+    assert rel_err(traj["z_s_m"], xs[:, 0]) < 0.005
+    assert rel_err(traj["z_u_m"], xs[:, 2]) < 0.005
+    assert rel_err(traj["zdd_s_mps2"], accs) < 0.005
+    # Measured, not just passed: RK4 at 1 ms lands far inside the tolerance.
+    assert rel_err(traj["z_u_m"], xs[:, 2]) < 1e-4
+
+
+class StateFeedback:
+    name = "state-feedback"
+    preview_samples = 0
+
+    def __init__(self, gain):
+        self.gain = np.asarray(gain)
+
+    def reset(self):
+        pass
+
+    def __call__(self, obs: Observation) -> float:
+        return float(-self.gain @ obs.absolute_state)
+
+    def internals(self):
+        return {}
+
+    def describe(self):
+        return {"name": self.name, "K": self.gain.tolist()}
+
+
+@pytest.mark.parametrize("veh,q", [("light", 1e8), ("heavy", 1e12)])
+def test_closed_loop_fixed_gain_matches_exact_zoh(veh, q):
+    v = vehicle(veh)
+    sysd = linear.discrete(v, 0.01)
+    gain, _, _ = ct.dlqr(sysd.A, sysd.B[:, :1], q * np.diag([1.0, 0, 1, 1]), 1.0)
+    spec = RunSpec(vehicle=v, road=RoadSpec("curb"), speed_mps=10.0, duration_s=3.1)
+    result = sim.simulate(spec, controller=StateFeedback(gain[0]))
+    xs, us, _ = reference(spec, gain[0])
+    traj = result.trajectory
+    assert np.max(np.abs(us)) > 0.05 * v.actuator_limit_N  # the loop is really active
+    assert rel_err(traj["z_s_m"], xs[:, 0]) < 0.005
+    assert rel_err(traj["z_u_m"], xs[:, 2]) < 0.005
+    assert rel_err(traj["force_N"], us) < 0.005
+
+
+def test_force_saturates_at_actuator_limit():
+    v = vehicle("light")
+    spec = RunSpec(vehicle=v, road=RoadSpec("curb"), speed_mps=10.0, duration_s=0.5)
+    huge = StateFeedback(np.array([1e9, 0, 0, 0]))
+    traj = sim.simulate(spec, controller=huge).trajectory
+    assert np.max(np.abs(traj["force_N"])) == pytest.approx(v.actuator_limit_N)
+    assert np.max(np.abs(traj["force_cmd_N"])) > v.actuator_limit_N
+
+
+def test_trajectory_columns_and_timing():
+    spec = RunSpec(vehicle=vehicle("light"), road=RoadSpec("curb"), speed_mps=5.0, duration_s=1.0)
+    traj = sim.simulate(spec).trajectory
+    assert set(sim.COLUMNS) <= set(traj.names)
+    assert len(traj) == 100
+    assert np.allclose(np.diff(traj["t_s"]), 0.01)
+    assert np.allclose(traj["x_m"], 5.0 * traj["t_s"])
+    # Tire load starts at the static load (m_s + m_u) g.
+    assert traj["tire_force_N"][0] == pytest.approx(vehicle("light").static_tire_load_N)
+
+
+def test_unstable_run_stops_with_error():
+    class Destabilizing(StateFeedback):
+        pass
+
+    # Positive feedback on chassis velocity with no saturation pumps energy in.
+    v = vehicle("light", actuator_limit_N=1e12)
+    spec = RunSpec(vehicle=v, road=RoadSpec("curb"), speed_mps=10.0, duration_s=12.0)
+    with pytest.raises(sim.UnstableRunError):
+        sim.simulate(spec, controller=Destabilizing(np.array([0, -1e6, 0, 0])))
+
+
+def test_substep_ratio_must_be_integer():
+    with pytest.raises(InputError, match="ratio 3.33333"):
+        RunSpec(vehicle=vehicle("light"), physics_dt_s=0.003)
+
+
+def test_road_shorter_than_run(tmp_path):
+    p = tmp_path / "short.csv"
+    p.write_text("0,0\n10,0.01\n")
+    spec = RunSpec(vehicle=vehicle("light"), road=RoadSpec("csv", csv_path=str(p)), speed_mps=10.0)
+    with pytest.raises(InputError, match="10 m long"):
+        sim.simulate(spec)

@@ -1,0 +1,1 @@
+"""Logging and figures: reads trajectories, never steers the simulation."""
