@@ -41,6 +41,43 @@ def _override(text: str) -> tuple[str, float]:
     return name.strip(), _finite_float(value)
 
 
+def _float_list(text: str) -> tuple[float, ...]:
+    return tuple(_finite_float(part) for part in text.split(",") if part.strip())
+
+
+def add_controller_arguments(p: argparse.ArgumentParser) -> None:
+    """Controller options (defaults: the report's tables 3-4; see ``ControllerSpec``)."""
+    g = p.add_argument_group("controller options")
+    g.add_argument("--q", type=_finite_float, default=None, help="weight scale q (default: table value for the vehicle)")
+    g.add_argument("--q-diag", type=_float_list, default=None, metavar="W1,W2,...",
+                   help="diagonal pattern of Q = q*diag(...) (default LQR 1,0,1,1; GPC 1,1,1)")
+    g.add_argument("--r", type=_finite_float, default=1.0, help="force weight R (default 1)")
+    g.add_argument("--preview", type=int, default=20, metavar="N", help="preview samples for lqr-preview, gpc-preview (default 20)")
+    g.add_argument("--state-convention", default="absolute", help="LQR state: absolute | relative (default absolute)")
+    g.add_argument("--arx-order", type=int, default=6, metavar="P", help="GPC ARX order (default 6)")
+    g.add_argument("--horizon", type=int, default=20, metavar="S", help="GPC prediction/control horizon [ticks] (default 20)")
+    g.add_argument("--id-samples", type=int, default=400, metavar="N", help="GPC identification samples (default 400)")
+    g.add_argument("--id-excitation", type=_finite_float, default=None, metavar="N",
+                   help="std of the white-noise actuator excitation [N] (default 10%% of the actuator limit)")
+    g.add_argument("--id-disturbance", default=None,
+                   help="identification road: sine | white | multisine | none (default: implicit sine, explicit white)")
+    g.add_argument("--id-frequency", type=_finite_float, default=10.0, metavar="HZ", help="sine identification road [Hz] (default 10)")
+    g.add_argument("--id-amplitude", type=_finite_float, default=0.02, metavar="M", help="identification road amplitude [m] (default 0.02)")
+    g.add_argument("--reidentify-at", type=_float_list, default=(), metavar="T1,T2,...",
+                   help="times [s] at which gpc-implicit re-identifies in closed loop")
+
+
+def controller_spec_from_args(args: argparse.Namespace):
+    """Build a :class:`ControllerSpec` from parsed options."""
+    from .spec import ControllerSpec
+
+    return ControllerSpec(
+        name=args.controller, q=args.q, q_diag=args.q_diag, r=args.r, preview_samples=args.preview,
+        state_convention=args.state_convention, arx_order=args.arx_order, horizon=args.horizon,
+        id_samples=args.id_samples, id_excitation_N=args.id_excitation, id_disturbance=args.id_disturbance,
+        id_frequency_Hz=args.id_frequency, id_amplitude_m=args.id_amplitude, reidentify_at_s=args.reidentify_at)
+
+
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
     """Options shared by every command that runs a simulation."""
     from .registry import controller_names
@@ -53,6 +90,7 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--road-csv", default=None, metavar="PATH", help="profile file (distance_m,height_m) for --road csv")
     p.add_argument("--iso-class", default="D", help="ISO 8608 class of the perryman3 stand-in (default D)")
     p.add_argument("--controller", default="passive", help=f"controller: {' | '.join(controller_names())}")
+    add_controller_arguments(p)
     p.add_argument("--tire", default="ideal", help="tire model (default ideal)")
     p.add_argument("--duration", type=_finite_float, default=12.0, metavar="S", help="run length [s] (default 12)")
     p.add_argument("--seed", type=int, default=0, help="seed for every random element (default 0)")
@@ -64,11 +102,11 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
 def spec_from_args(args: argparse.Namespace, speed_mps: float):
     """Build a :class:`RunSpec` from parsed options."""
     from .params import vehicle
-    from .spec import ControllerSpec, RoadSpec, RunSpec
+    from .spec import RoadSpec, RunSpec
 
     veh = vehicle(args.vehicle, **dict(args.overrides))
     return RunSpec(vehicle=veh, road=RoadSpec(kind=args.road, iso_class=args.iso_class, csv_path=args.road_csv),
-                   speed_mps=speed_mps, controller=ControllerSpec(name=args.controller), tire=args.tire,
+                   speed_mps=speed_mps, controller=controller_spec_from_args(args), tire=args.tire,
                    duration_s=args.duration, seed=args.seed, control_dt_s=args.control_dt,
                    physics_dt_s=args.physics_dt, mjcf_path=args.mjcf)
 

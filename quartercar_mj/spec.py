@@ -43,17 +43,115 @@ class RoadSpec:
         return make_road(self.kind, seed=seed, csv_path=self.csv_path, iso_class=self.iso_class)
 
 
+StateConvention = Literal["absolute", "relative"]
+STATE_CONVENTIONS: tuple[str, ...] = ("absolute", "relative")
+IdDisturbance = Literal["sine", "white", "multisine", "none"]
+ID_DISTURBANCES: tuple[str, ...] = ("sine", "white", "multisine", "none")
+
+
+def _check_number(name: str, value: Any, *, low: float, strict: bool) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+            or (value <= low if strict else value < low):
+        raise InputError(f"{name}={value!r} must be a finite number {'>' if strict else '>='} {low:g}")
+
+
+def _check_int(name: str, value: Any, low: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise InputError(f"{name}={value!r} must be an integer >= {low}")
+
+
 @dataclass(frozen=True)
 class ControllerSpec:
     """Which controller and its options; ``quartercar_mj.registry`` builds it.
 
+    Defaults are the report's tables 3-4; options a controller does not use are ignored
+    (e.g. ``arx_order`` for LQR).
+
     Attributes
     ----------
     name : str
-        Registry name, e.g. ``"passive"``.
+        Registry name, e.g. ``"passive"``, ``"lqr"``, ``"gpc-explicit"``.
+    q : float, optional
+        Output/state weight scale; ``None`` is the table value for the vehicle (LQR:
+        1e8 light, 1e12 heavy; GPC: 1e5 light, 5e9 heavy).
+    q_diag : tuple of float, optional
+        Pattern of the diagonal weight ``Q = q * diag(q_diag)``; ``None`` is the table's
+        (LQR ``(1, 0, 1, 1)`` on the state, GPC ``(1, 1, 1)`` on ``[z_s, z_u, zdd_s]``).
+    r : float
+        Force weight ``R`` [1/N^2] (tables: 1).
+    preview_samples : int
+        Future road samples at the control rate for ``lqr-preview`` and ``gpc-preview``
+        (table: 20).
+    state_convention : {"absolute", "relative"}
+        LQR state: ``absolute`` ``[z_s, zd_s, z_u, zd_u]`` (the report's) or ``relative``
+        ``[z_s - z_u, zd_s, z_u - z_r, zd_u]`` (what a vehicle can measure).
+    arx_order : int
+        ARX / observer-Markov order ``p`` of the GPC identification (table: 6).
+    horizon : int
+        GPC prediction and control horizon [control ticks].
+    id_samples : int
+        Samples of the identification run (table: 400).
+    id_excitation_N : float, optional
+        Standard deviation [N] of the band-limited white-noise actuator excitation;
+        ``None`` is 10 % of the vehicle's actuator limit.
+    id_disturbance : {"sine", "white", "multisine", "none"}, optional
+        Road during identification; ``None`` is the table's (implicit: 10 Hz sine,
+        explicit and preview: white noise). ``multisine`` is the report's 1, 5, 7, 11,
+        17 Hz composite.
+    id_frequency_Hz : float
+        Frequency of the ``sine`` identification road [Hz] (table: 10).
+    id_amplitude_m : float
+        Amplitude [m] of the identification road (sine amplitude; white-noise standard
+        deviation; each multisine component gets ``amplitude / 5``).
+    reidentify_at_s : tuple of float
+        Times [s] of the main run at which the implicit GPC starts a closed-loop
+        re-identification (report figure 17); empty for none.
     """
 
     name: str = "passive"
+    q: float | None = None
+    q_diag: tuple[float, ...] | None = None
+    r: float = 1.0
+    preview_samples: int = 20
+    state_convention: StateConvention = "absolute"
+    arx_order: int = 6
+    horizon: int = 20
+    id_samples: int = 400
+    id_excitation_N: float | None = None
+    id_disturbance: IdDisturbance | None = None
+    id_frequency_Hz: float = 10.0
+    id_amplitude_m: float = 0.02
+    reidentify_at_s: tuple[float, ...] = ()
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise InputError(f"controller name {self.name!r} must be a non-empty string")
+        if self.q is not None:
+            _check_number("q", self.q, low=0.0, strict=True)
+        if self.q_diag is not None:
+            object.__setattr__(self, "q_diag", tuple(self.q_diag))
+            for value in self.q_diag:
+                _check_number("q_diag entry", value, low=0.0, strict=False)
+            if not any(self.q_diag):
+                raise InputError(f"q_diag={self.q_diag!r} must have a positive entry")
+        _check_number("r", self.r, low=0.0, strict=True)
+        _check_int("preview_samples", self.preview_samples, 0)
+        if self.state_convention not in STATE_CONVENTIONS:
+            raise InputError(f"unknown state_convention {self.state_convention!r}; "
+                             f"choose from {', '.join(STATE_CONVENTIONS)}")
+        _check_int("arx_order", self.arx_order, 1)
+        _check_int("horizon", self.horizon, 1)
+        _check_int("id_samples", self.id_samples, 1)
+        if self.id_excitation_N is not None:
+            _check_number("id_excitation_N", self.id_excitation_N, low=0.0, strict=True)
+        if self.id_disturbance is not None and self.id_disturbance not in ID_DISTURBANCES:
+            raise InputError(f"unknown id_disturbance {self.id_disturbance!r}; "
+                             f"choose from {', '.join(ID_DISTURBANCES)}")
+        _check_number("id_frequency_Hz", self.id_frequency_Hz, low=0.0, strict=True)
+        _check_number("id_amplitude_m", self.id_amplitude_m, low=0.0, strict=False)
+        object.__setattr__(self, "reidentify_at_s", tuple(self.reidentify_at_s))
+        for value in self.reidentify_at_s:
+            _check_number("reidentify_at_s entry", value, low=0.0, strict=False)
 
 
 @dataclass(frozen=True)

@@ -78,3 +78,31 @@ def test_module_entry_point(tmp_path):
                           capture_output=True, text=True, cwd=tmp_path, env=env)
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_controller_flags_reach_the_run_record(tmp_path):
+    out = tmp_path / "run"
+    assert main(["run", "--controller", "lqr-preview", "--preview", "5", "--q", "1e7", "--r", "2",
+                 "--state-convention", "relative", "--duration", "1", "--out", str(out)]) == 0
+    rec = json.loads((out / "run.json").read_text())
+    ctrl = rec["controller"]
+    assert ctrl["name"] == "lqr-preview" and ctrl["preview_samples"] == 5
+    assert ctrl["state_convention"] == "relative"
+    assert np.allclose(ctrl["objective"]["Q"], 1e7 * np.diag([1.0, 0, 1, 1])) and ctrl["objective"]["R"] == [[2.0]]
+    assert rec["spec"]["controller"]["preview_samples"] == 5
+    header = (out / "trajectory.csv").read_text().splitlines()[0].split(",")
+    assert "ctrl.feedforward_N" in header
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["--controller", "lqr", "--q", "-1"], "q=-1.0"),
+    (["--controller", "lqr", "--state-convention", "body"], "body"),
+    (["--controller", "lqr", "--q-diag", "1,0,1"], "q_diag"),
+    (["--controller", "lqr-preview", "--preview", "-3"], "preview_samples=-3"),
+])
+def test_bad_controller_flags(tmp_path, capsys, args, needle):
+    out = tmp_path / "out"
+    assert main(["run", *args, "--duration", "0.5", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0]
+    assert not out.exists()

@@ -1,0 +1,45 @@
+"""Validation of quadratic weights shared by the LQR and GPC designs."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from quartercar_mj.errors import InputError
+
+# Relative tolerance on symmetry and on the smallest eigenvalue of a weight matrix.
+SYMMETRY_RTOL = 1e-10
+
+
+def check_weight(name: str, w, size: int, *, definite: bool) -> np.ndarray:
+    """Return ``w`` as a symmetric (size, size) array, or raise on a bad weight.
+
+    Parameters
+    ----------
+    name : str
+        Used in the error message, e.g. ``"Q"``.
+    w : array_like, shape (size, size)
+    size : int
+    definite : bool
+        Require positive definite (``R``) rather than semidefinite (``Q``).
+
+    Raises
+    ------
+    InputError
+        Wrong shape, non-finite, asymmetric, or an eigenvalue below zero
+        (semidefinite) or not above zero (definite), relative to the largest.
+    """
+    a = np.atleast_2d(np.asarray(w, dtype=float))
+    if a.shape != (size, size):
+        raise InputError(f"weight {name} has shape {a.shape}, expected ({size}, {size})")
+    if not np.isfinite(a).all():
+        raise InputError(f"weight {name} has non-finite entries")
+    scale = max(float(np.max(np.abs(a))), np.finfo(float).tiny)
+    asym = float(np.max(np.abs(a - a.T)))
+    if asym > SYMMETRY_RTOL * scale:
+        raise InputError(f"weight {name} is not symmetric (max |{name} - {name}'| = {asym:.3g})")
+    eig_min = float(np.min(np.linalg.eigvalsh(a)))
+    if definite and eig_min <= SYMMETRY_RTOL * scale:
+        raise InputError(f"weight {name} must be positive definite (smallest eigenvalue {eig_min:.3g} <= 0)")
+    if not definite and eig_min < -SYMMETRY_RTOL * scale:
+        raise InputError(f"weight {name} must be positive semidefinite (smallest eigenvalue {eig_min:.3g} < 0)")
+    return a
