@@ -118,7 +118,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     spec = spec_from_args(args, args.speed)
     out = Path(args.out) if args.out else Path("logs") / f"run-{spec.vehicle.name}-{spec.road.kind}-{spec.controller.name}-{args.speed:g}mps"
     result = simulate(spec)
-    write_run(result, out)
+    write_run(result, out, log=not args.no_log)
     m = result.metrics
     print(f"{out}: {spec.vehicle.name} {spec.road.kind} {args.speed:g} m/s {spec.controller.name}: "
           f"rms zdd_s {m['rms_zdd_s_mps2']:.3f} m/s^2, peak susp travel {m['peak_susp_travel_m']:.4f} m, "
@@ -131,10 +131,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="quartercar", description="MuJoCo quarter-car active-suspension studies (ARL-TR-5524)")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    run = sub.add_parser("run", help="simulate one run and write run.json, trajectory.csv, model.xml")
+    run = sub.add_parser("run", help="simulate one run and write run.json, trajectory.csv, model.xml, run.rrd, run.mcap")
     add_run_arguments(run)
     run.add_argument("--speed", type=_finite_float, default=10.0, metavar="MPS", help="forward speed [m/s] (default 10)")
     run.add_argument("--out", default=None, metavar="DIR", help="output directory (default logs/run-...)")
+    run.add_argument("--no-log", action="store_true", help="skip the Rerun/MCAP logs (run.rrd, run.mcap)")
     run.set_defaults(func=_cmd_run)
     return parser
 

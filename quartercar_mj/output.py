@@ -1,4 +1,5 @@
-"""Writing a run's files: ``run.json``, ``trajectory.csv``, ``model.xml``.
+"""Writing a run's files: ``run.json``, ``trajectory.csv``, ``model.xml``, and the logs
+``run.rrd`` (Rerun), ``run.mcap`` and ``layout.foxglove.json`` (Foxglove) from :mod:`viz`.
 
 Everything is written into a temporary sibling directory that is renamed into place
 only when complete, so an interrupted or failed run never leaves a folder that looks
@@ -102,16 +103,28 @@ def atomic_dir(out_dir: str | Path) -> Iterator[Path]:
         os.replace(tmp, out)
 
 
-def write_run(result: RunResult, out_dir: str | Path) -> Path:
-    """Write ``run.json``, ``trajectory.csv`` and ``model.xml`` into ``out_dir`` atomically.
+def write_run(result: RunResult, out_dir: str | Path, log: bool = True) -> Path:
+    """Write a run's files into ``out_dir`` atomically.
+
+    Parameters
+    ----------
+    result : RunResult
+    out_dir : path
+    log : bool
+        Also write ``run.rrd``, ``run.mcap`` and ``layout.foxglove.json`` (see :mod:`viz`).
 
     Returns
     -------
     Path
         The finished output directory.
     """
+    record = run_record(result)
     with atomic_dir(out_dir) as tmp:
         write_csv(result, tmp / "trajectory.csv")
         (tmp / "model.xml").write_text(result.model_xml)
-        (tmp / "run.json").write_text(json.dumps(run_record(result), indent=2) + "\n")
+        (tmp / "run.json").write_text(json.dumps(record, indent=2) + "\n")
+        if log:
+            from viz import write_logs
+
+            write_logs(result, tmp, record)
     return Path(out_dir)

@@ -1,0 +1,144 @@
+"""run.rrd and run.mcap: written with every run, read back equal to the trajectory.
+
+The references are the trajectory itself and the formats' own readers
+(``rerun.chunk.RrdReader``; the ``mcap`` reader with ``validate_crcs=True`` and
+``mcap-protobuf-support`` decoding the runtime-built schema).
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import rerun.chunk as rc
+
+import viz
+import viz.mcap_file
+from quartercar_mj import params
+from quartercar_mj.cli import main
+from quartercar_mj.output import write_run
+from quartercar_mj.sim import simulate
+from quartercar_mj.spec import RoadSpec, RunSpec
+from viz.readback import mcap_messages, mcap_signals, rrd_component, rrd_signals
+from viz.scene import car_geometry, signal_entity
+
+
+class WithInternals:
+    """A passive-like controller with internals, the way issue-3 controllers log them."""
+
+    name = "probe"
+    preview_samples = 2
+
+    def reset(self) -> None:
+        self._k = 0
+
+    def __call__(self, obs) -> float:
+        self._k += 1
+        self._ff = -1000.0 * (obs.preview_m[-1] - obs.road_m)
+        return self._ff
+
+    def internals(self):
+        # The phase is absent on the first ticks: the trajectory keeps NaN there.
+        out = {"feedforward_N": self._ff}
+        if self._k > 5:
+            out["phase"] = float(self._k % 3)
+        return out
+
+    def describe(self):
+        return {"name": self.name}
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    spec = RunSpec(vehicle=params.vehicle("light"), road=RoadSpec("curb"), speed_mps=10.0, duration_s=2.0)
+    result = simulate(spec, controller=WithInternals())
+    out = write_run(result, tmp_path_factory.mktemp("logs") / "run")
+    return out, result
+
+
+def test_every_run_writes_both_logs(run_dir):
+    out, _ = run_dir
+    names = sorted(p.name for p in out.iterdir())
+    assert names == sorted(["run.json", "trajectory.csv", "model.xml", viz.RUN_RRD, viz.RUN_MCAP, viz.FOXGLOVE_LAYOUT])
+    layout = json.loads((out / viz.FOXGLOVE_LAYOUT).read_text())
+    assert "/signals.ctrl_feedforward_N" in json.dumps(layout)
+
+
+def test_rrd_round_trip_equals_trajectory(run_dir):
+    out, result = run_dir
+    traj = result.trajectory
+    got = rrd_signals(out / viz.RUN_RRD)
+    assert set(got) == set(traj.names)
+    assert "ctrl.feedforward_N" in got and "ctrl.phase" in got
+    np.testing.assert_allclose(got["t_s"], traj["t_s"], rtol=0, atol=1e-9)  # ns timeline
+    for name in traj.names:
+        if name != "t_s":
+            np.testing.assert_array_equal(got[name], traj[name], err_msg=name)
+
+
+def test_rrd_scene_follows_trajectory(run_dir):
+    out, result = run_dir
+    traj = result.trajectory
+    geom = car_geometry(result.model_xml, result.spec.vehicle.wheel_radius_m)
+    _, car = rrd_component(out / viz.RUN_RRD, "/world/car", "Transform3D:translation")
+    _, chassis = rrd_component(out / viz.RUN_RRD, "/world/car/chassis", "Transform3D:translation")
+    _, hub = rrd_component(out / viz.RUN_RRD, "/world/car/hub", "Transform3D:translation")
+    # Rerun stores translations as float32.
+    np.testing.assert_allclose([v[0][0] for v in car], traj["x_m"], rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose([v[0][2] for v in chassis], geom.chassis_rest_z_m + traj["z_s_m"], atol=1e-6)
+    np.testing.assert_allclose([v[0][2] for v in hub], geom.hub_rest_z_m + traj["z_u_m"], atol=1e-6)
+    reader = rc.RrdReader(str(out / viz.RUN_RRD))
+    assert reader.blueprints(), "the default blueprint is stored in the file"
+    entities = {ch.entity_path for ch in reader.store().stream()}
+    assert {"/world/road", "/world/car/chassis/body", "/world/car/hub/wheel", "/world/car/actuator",
+            "/run/spec", "/run/metrics", signal_entity("ctrl.feedforward_N")} <= entities
+
+
+def test_mcap_round_trip_equals_trajectory(run_dir):
+    out, result = run_dir
+    traj = result.trajectory
+    got = mcap_signals(out / viz.RUN_MCAP)
+    assert list(got) == traj.names
+    for name in traj.names:
+        np.testing.assert_array_equal(got[name], traj[name], err_msg=name)
+    log_ns = [t for t, _ in mcap_messages(out / viz.RUN_MCAP, "/signals")]
+    np.testing.assert_array_equal(log_ns, np.round(traj["t_s"] * 1e9).astype(np.int64))
+
+
+def test_mcap_scene_and_transforms(run_dir):
+    out, result = run_dir
+    traj = result.trajectory
+    geom = car_geometry(result.model_xml, result.spec.vehicle.wheel_radius_m)
+    tf = mcap_messages(out / viz.RUN_MCAP, "/tf")
+    assert len(tf) == len(traj)
+    by_child = {c: np.array([[f.translation.x, f.translation.z] for _, m in tf for f in m.transforms
+                             if f.child_frame_id == c]) for c in ("car", "chassis", "hub")}
+    np.testing.assert_array_equal(by_child["car"][:, 0], traj["x_m"])
+    np.testing.assert_allclose(by_child["chassis"][:, 1], geom.chassis_rest_z_m + traj["z_s_m"], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(by_child["hub"][:, 1], geom.hub_rest_z_m + traj["z_u_m"], rtol=0, atol=1e-12)
+    scene = mcap_messages(out / viz.RUN_MCAP, "/scene")
+    first = {e.id: e for e in scene[0][1].entities}
+    assert set(first) == {"road", "chassis", "wheel"}
+    assert first["wheel"].cylinders[0].size.x == pytest.approx(2 * geom.wheel_radius_m)
+    struts = [e for _, m in scene[1:] for e in m.entities if e.id == "actuator"]
+    assert len(struts) == len(traj)
+
+
+def test_no_log_skips_the_logs(tmp_path):
+    out = tmp_path / "run"
+    assert main(["run", "--duration", "0.5", "--no-log", "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["model.xml", "run.json", "trajectory.csv"]
+
+
+def test_failed_log_leaves_nothing(tmp_path, monkeypatch):
+    """A writer failing half-way leaves neither the run folder nor temporary files."""
+    def broken(result, path, record=None):
+        path.write_bytes(b"\x89MCAP0\r\n partial")
+        raise OSError("disk full")
+
+    monkeypatch.setattr(viz.mcap_file, "write_run_mcap", broken)
+    result = simulate(RunSpec(vehicle=params.vehicle("light"), duration_s=0.5))
+    with pytest.raises(OSError, match="disk full"):
+        write_run(result, tmp_path / "run")
+    assert list(tmp_path.iterdir()) == []

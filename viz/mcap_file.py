@@ -1,0 +1,189 @@
+"""A run's MCAP file (``run.mcap``) for Foxglove: 3D scene, transforms and every signal.
+
+Channels (log times are simulation time in ns, so sim time 0 is the Unix epoch):
+
+* ``/tf`` (``foxglove.FrameTransforms``): ``world -> car`` (x along the road),
+  ``car -> chassis`` and ``car -> hub`` (heights), one message per control tick.
+* ``/scene`` (``foxglove.SceneUpdate``): road mesh (frame ``world``), chassis box
+  (``chassis``), wheel (``hub``) once at t = 0, frame-locked; the actuator strut
+  (``car``) every tick, since its length changes.
+* ``/signals`` (protobuf ``quartercar_mj.Signals``, schema built at run time from the
+  trajectory's columns): one message per tick with every column; ``ctrl.<name>``
+  becomes the field ``ctrl_<name>``; the channel's ``columns`` metadata lists the
+  original names in field order.
+* MCAP metadata ``run`` (``run.json`` as a string) and ``metrics``.
+
+:func:`foxglove_layout` builds a matching Foxglove layout (3D panel + plots).
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import foxglove
+import foxglove.layouts as fl
+import numpy as np
+from foxglove.channels import FrameTransformsChannel, SceneUpdateChannel
+from foxglove.messages import (Color, CubePrimitive, CylinderPrimitive, FrameTransform, FrameTransforms, Point3,
+                               Pose, Quaternion, SceneEntity, SceneUpdate, Timestamp, TriangleListPrimitive, Vector3)
+from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+
+from .atomic import atomic_file
+from .rrd import ACTUATOR_RADIUS_M, ACTUATOR_RGB, CHASSIS_RGB, ROAD_RGB, WHEEL_RGB
+from .scene import ROAD_MARGIN_M, CarGeometry, geometry_of, run_record_of, road_mesh, road_profile, scene_poses
+
+if TYPE_CHECKING:
+    from quartercar_mj.sim import RunResult
+
+SIGNALS_TOPIC = "/signals"
+TF_TOPIC = "/tf"
+SCENE_TOPIC = "/scene"
+SIGNALS_MESSAGE = "quartercar_mj.Signals"
+
+_IDENTITY = Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)
+# Cylinders are z-aligned in Foxglove; the wheel's axle is y.
+_AXLE_Y = Quaternion(x=float(np.sqrt(0.5)), y=0.0, z=0.0, w=float(np.sqrt(0.5)))
+
+
+def field_name(column: str) -> str:
+    """Protobuf field name of a trajectory column (``ctrl.feedforward_N`` -> ``ctrl_feedforward_N``)."""
+    name = re.sub(r"[^A-Za-z0-9_]", "_", column)
+    return name if re.match(r"[A-Za-z_]", name) else f"_{name}"
+
+
+def signals_descriptor(columns: list[str]) -> descriptor_pb2.FileDescriptorSet:
+    """A FileDescriptorSet with one message of ``double`` fields, one per column, in order."""
+    fields = [field_name(c) for c in columns]
+    if len(set(fields)) != len(fields):
+        raise ValueError(f"trajectory columns {columns} map to clashing protobuf field names")
+    fdp = descriptor_pb2.FileDescriptorProto(name="quartercar_mj_signals.proto", package="quartercar_mj",
+                                             syntax="proto3")
+    msg = fdp.message_type.add(name="Signals")
+    for i, name in enumerate(fields, start=1):
+        msg.field.add(name=name, number=i, type=descriptor_pb2.FieldDescriptorProto.TYPE_DOUBLE,
+                      label=descriptor_pb2.FieldDescriptorProto.LABEL_OPTIONAL)
+    return descriptor_pb2.FileDescriptorSet(file=[fdp])
+
+
+def _message_class(fds: descriptor_pb2.FileDescriptorSet):
+    pool = descriptor_pool.DescriptorPool()
+    for fdp in fds.file:
+        pool.Add(fdp)
+    return message_factory.GetMessageClass(pool.FindMessageTypeByName(SIGNALS_MESSAGE))
+
+
+def _color(rgb: tuple[int, int, int], a: float = 1.0) -> Color:
+    return Color(r=rgb[0] / 255, g=rgb[1] / 255, b=rgb[2] / 255, a=a)
+
+
+def _stamp(ns: int) -> Timestamp:
+    return Timestamp(sec=ns // 1_000_000_000, nsec=ns % 1_000_000_000)
+
+
+def _pose(x: float = 0.0, y: float = 0.0, z: float = 0.0, q: Quaternion = _IDENTITY) -> Pose:
+    return Pose(position=Vector3(x=x, y=y, z=z), orientation=q)
+
+
+def _static_scene(result: "RunResult", geom: CarGeometry) -> SceneUpdate:
+    spec, traj = result.spec, result.trajectory
+    x = np.asarray(traj["x_m"], float)
+    rx, rz = road_profile(spec.road.build(spec.seed), float(x.min()) - ROAD_MARGIN_M, float(x.max()) + ROAD_MARGIN_M)
+    verts, tris = road_mesh(rx, rz)
+    road = TriangleListPrimitive(pose=_pose(), points=[Point3(x=float(a), y=float(b), z=float(c)) for a, b, c in verts],
+                                 color=_color(ROAD_RGB), indices=[int(i) for i in tris.ravel()])
+    hx, hy, hz = geom.chassis_half_size_m
+    chassis = CubePrimitive(pose=_pose(), size=Vector3(x=2 * hx, y=2 * hy, z=2 * hz), color=_color(CHASSIS_RGB))
+    d = 2 * geom.wheel_radius_m
+    wheel = CylinderPrimitive(pose=_pose(q=_AXLE_Y), size=Vector3(x=d, y=d, z=2 * geom.wheel_half_width_m),
+                              bottom_scale=1.0, top_scale=1.0, color=_color(WHEEL_RGB))
+    t0 = _stamp(0)
+    return SceneUpdate(entities=[
+        SceneEntity(timestamp=t0, frame_id="world", id="road", frame_locked=True, triangles=[road]),
+        SceneEntity(timestamp=t0, frame_id="chassis", id="chassis", frame_locked=True, cubes=[chassis]),
+        SceneEntity(timestamp=t0, frame_id="hub", id="wheel", frame_locked=True, cylinders=[wheel]),
+    ])
+
+
+def write_run_mcap(result: "RunResult", path: str | Path, record: dict[str, Any] | None = None) -> Path:
+    """Write a run's MCAP file atomically (zstd-compressed chunks with CRCs).
+
+    Same parameters and return value as :func:`viz.rrd.write_run_rrd`, with ``path`` the
+    destination ``.mcap`` and ``record`` stored as the ``run`` metadata.
+    """
+    record = record if record is not None else run_record_of(result)
+    traj = result.trajectory
+    geom = geometry_of(result)
+    columns = traj.names
+    fds = signals_descriptor(columns)
+    Signals = _message_class(fds)
+    fields = [field_name(c) for c in columns]
+    data = np.column_stack([np.asarray(traj[c], float) for c in columns])
+    log_ns = np.round(np.asarray(traj["t_s"], float) * 1e9).astype(np.int64)
+    poses = scene_poses(traj, geom)
+    out = Path(path)
+    with atomic_file(out) as tmp:
+        # A private context, so concurrent writers (threads of a sweep) never share channels.
+        ctx = foxglove.Context()
+        writer = foxglove.open_mcap(str(tmp), allow_overwrite=True, context=ctx)
+        try:
+            sig = foxglove.Channel(SIGNALS_TOPIC, schema=foxglove.Schema(name=SIGNALS_MESSAGE, encoding="protobuf",
+                                                                         data=fds.SerializeToString()),
+                                   message_encoding="protobuf", context=ctx,
+                                   metadata={"columns": json.dumps(columns)})
+            tf = FrameTransformsChannel(TF_TOPIC, context=ctx)
+            scene = SceneUpdateChannel(SCENE_TOPIC, context=ctx)
+            writer.write_metadata("run", {"run_json": json.dumps(record)})
+            writer.write_metadata("metrics", {k: repr(float(v)) for k, v in result.metrics.items()})
+            scene.log(_static_scene(result, geom), log_time=0)
+            strut = _color(ACTUATOR_RGB)
+            for k, ns in enumerate(log_ns.tolist()):
+                ns = int(ns)
+                stamp = _stamp(ns)
+                sig.log(Signals(**dict(zip(fields, data[k].tolist()))).SerializeToString(), log_time=ns)
+                tf.log(FrameTransforms(transforms=[
+                    FrameTransform(timestamp=stamp, parent_frame_id="world", child_frame_id="car",
+                                   translation=Vector3(x=float(poses.car_x_m[k]), y=0.0, z=0.0), rotation=_IDENTITY),
+                    FrameTransform(timestamp=stamp, parent_frame_id="car", child_frame_id="chassis",
+                                   translation=Vector3(x=0.0, y=0.0, z=float(poses.chassis_z_m[k])), rotation=_IDENTITY),
+                    FrameTransform(timestamp=stamp, parent_frame_id="car", child_frame_id="hub",
+                                   translation=Vector3(x=0.0, y=0.0, z=float(poses.hub_z_m[k])), rotation=_IDENTITY),
+                ]), log_time=ns)
+                lo, hi = float(poses.actuator_bottom_z_m[k]), float(poses.actuator_top_z_m[k])
+                scene.log(SceneUpdate(entities=[SceneEntity(
+                    timestamp=stamp, frame_id="car", id="actuator", frame_locked=True,
+                    cylinders=[CylinderPrimitive(pose=_pose(z=0.5 * (lo + hi)),
+                                                 size=Vector3(x=2 * ACTUATOR_RADIUS_M, y=2 * ACTUATOR_RADIUS_M, z=hi - lo),
+                                                 bottom_scale=1.0, top_scale=1.0, color=strut)])]), log_time=ns)
+        finally:
+            writer.close()
+    return out
+
+
+def foxglove_layout(columns: list[str]) -> str:
+    """Foxglove layout JSON: 3D panel following the car, plots of heights, acceleration, forces.
+
+    Parameters
+    ----------
+    columns : list of str
+        The trajectory's columns (``ctrl.*`` ones get their own plot).
+    """
+    def plot(title: str, names: list[str]) -> fl.PlotPanel:
+        series = [fl.PlotSeries(value=f"{SIGNALS_TOPIC}.{field_name(n)}", label=n) for n in names if n in columns]
+        return fl.PlotPanel(title=title, config=fl.PlotConfig(paths=series, show_legend=True))
+
+    plots = [plot("Heights [m]", ["road_m", "z_s_m", "z_u_m"]),
+             plot("Accelerations [m/s^2]", ["zdd_s_mps2", "zdd_u_mps2"]),
+             plot("Forces [N]", ["force_cmd_N", "force_N", "tire_force_N"])]
+    ctrl = [c for c in columns if c.startswith("ctrl.")]
+    if ctrl:
+        plots.append(plot("Controller internals", ctrl))
+    three = fl.ThreeDeePanel(title="Scene", config=fl.ThreeDeeConfig(follow_tf="car", follow_mode="follow-position"))
+    content = fl.SplitContainer(direction="row", items=[
+        fl.SplitItem(proportion=2, content=three),
+        fl.SplitItem(proportion=3, content=fl.SplitContainer(
+            direction="column", items=[fl.SplitItem(content=p) for p in plots])),
+    ])
+    return fl.Layout(content=content).to_json()

@@ -1,0 +1,183 @@
+"""A run's Rerun recording (``run.rrd``): the moving 3D scene, every signal, spec and metrics.
+
+Entity tree (timeline ``sim_time``, a duration axis in seconds):
+
+* ``/world``: the road mesh (static), ``/world/car`` moving along x with
+  ``chassis``, ``hub/wheel`` and ``actuator`` under it.
+* ``/signals/<group>/<column>``: one entity per trajectory column, named as in the CSV
+  (units in the names), grouped as in :data:`viz.scene.SIGNAL_GROUPS`; controller
+  internals ``ctrl.<name>`` under ``/signals/ctrl/<name>``.
+* ``/run/spec`` and ``/run/metrics``: text documents (Markdown).
+
+All time series go in with one ``send_columns`` call per entity after the run; the file
+carries a default blueprint (scene, heights, accelerations, forces, more in tabs).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from .atomic import atomic_file
+from .scene import (ROAD_MARGIN_M, CarGeometry, geometry_of, run_record_of, road_mesh, road_profile, scene_poses,
+                    signal_columns, signal_entity)
+
+if TYPE_CHECKING:
+    from quartercar_mj.sim import RunResult
+
+APP_ID = "quartercar_mj"
+TIMELINE = "sim_time"
+
+# Plot colours per column (RGB); others cycle through PALETTE.
+COLORS = {
+    "road_m": (120, 120, 120), "z_s_m": (31, 119, 180), "z_u_m": (214, 39, 40),
+    "zd_s_mps": (31, 119, 180), "zd_u_mps": (214, 39, 40),
+    "zdd_s_mps2": (31, 119, 180), "zdd_u_mps2": (214, 39, 40),
+    "susp_defl_m": (44, 160, 44), "tire_defl_m": (148, 103, 189),
+    "force_cmd_N": (255, 127, 14), "force_N": (44, 160, 44), "tire_force_N": (148, 103, 189),
+    "x_m": (23, 190, 207),
+}
+PALETTE = ((255, 127, 14), (44, 160, 44), (148, 103, 189), (140, 86, 75), (227, 119, 194),
+           (188, 189, 34), (23, 190, 207), (31, 119, 180))
+
+ROAD_RGB = (150, 140, 120)
+CHASSIS_RGB = (64, 115, 191)
+WHEEL_RGB = (40, 40, 40)
+ACTUATOR_RGB = (230, 160, 20)
+ACTUATOR_RADIUS_M = 0.03
+
+
+def _metrics_markdown(metrics: dict[str, float]) -> str:
+    rows = "\n".join(f"| `{k}` | {v:.6g} |" for k, v in metrics.items())
+    return f"# Metrics\n\n| metric | value |\n|---|---|\n{rows}\n"
+
+
+def _spec_markdown(record: dict[str, Any]) -> str:
+    return f"# Run record (run.json)\n\n```json\n{json.dumps(record, indent=2)}\n```\n"
+
+
+def blueprint(signal_names: list[str], geom: CarGeometry, x0_m: float = 0.0) -> rrb.Blueprint:
+    """Default layout: scene and documents left, the main plots right.
+
+    Parameters
+    ----------
+    signal_names : list of str
+        Trajectory columns logged as signals (decides which extra tabs exist).
+    geom : CarGeometry
+        Places the initial camera relative to the car.
+    x0_m : float
+        Car position at the start [m].
+    """
+    groups = {signal_entity(n).rsplit("/", 1)[0] for n in signal_names}
+    z_mid = 0.5 * geom.chassis_rest_z_m
+    scene = rrb.Spatial3DView(
+        origin="/world", name="Scene",
+        eye_controls=rrb.EyeControls3D(position=(x0_m - 1.0, -4.5 - 2 * geom.wheel_radius_m, z_mid + 1.2),
+                                       look_target=(x0_m + 1.0, 0.0, z_mid), tracking_entity="/world/car"))
+    docs = rrb.Tabs(rrb.TextDocumentView(origin="/run/metrics", name="Metrics"),
+                    rrb.TextDocumentView(origin="/run/spec", name="Run spec"))
+    main = [rrb.TimeSeriesView(origin="/signals/heights", name="Heights [m]"),
+            rrb.TimeSeriesView(origin="/signals/accelerations", name="Accelerations [m/s²]"),
+            rrb.TimeSeriesView(origin="/signals/forces", name="Forces [N]")]
+    extra = [(g, name) for g, name in (("/signals/ctrl", "Controller internals"),
+                                        ("/signals/deflections", "Deflections [m]"),
+                                        ("/signals/velocities", "Velocities [m/s]"),
+                                        ("/signals/position", "Position [m]"),
+                                        ("/signals/other", "Other")) if g in groups]
+    right = main + ([rrb.Tabs(*(rrb.TimeSeriesView(origin=g, name=name) for g, name in extra))] if extra else [])
+    return rrb.Blueprint(
+        rrb.Horizontal(rrb.Vertical(scene, docs, row_shares=[3, 1]), rrb.Vertical(*right), column_shares=[2, 3]),
+        rrb.TimePanel(timeline=TIMELINE, state="collapsed", play_state="paused"),
+        rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed"),
+        collapse_panels=False)
+
+
+def _log_scene(rec: rr.RecordingStream, result: "RunResult", geom: CarGeometry, time: rr.TimeColumn) -> None:
+    traj, spec = result.trajectory, result.spec
+    rec.log("/world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    x = np.asarray(traj["x_m"], float)
+    road = spec.road.build(spec.seed)
+    rx, rz = road_profile(road, float(x.min()) - ROAD_MARGIN_M, float(x.max()) + ROAD_MARGIN_M)
+    verts, tris = road_mesh(rx, rz)
+    rec.log("/world/road", rr.Mesh3D(vertex_positions=verts, triangle_indices=tris, albedo_factor=ROAD_RGB),
+            static=True)
+    hx, hy, hz = geom.chassis_half_size_m
+    rec.log("/world/car/chassis/body", rr.Boxes3D(half_sizes=[[hx, hy, hz]], colors=[CHASSIS_RGB], fill_mode="solid"),
+            static=True)
+    rec.log("/world/car/hub/wheel",
+            rr.Cylinders3D(lengths=[2 * geom.wheel_half_width_m], radii=[geom.wheel_radius_m], colors=[WHEEL_RGB],
+                           rotation_axis_angles=[rr.RotationAxisAngle(axis=[1, 0, 0], degrees=90)],
+                           fill_mode="solid"),
+            static=True)
+    poses = scene_poses(traj, geom)
+    n = len(x)
+    zeros = np.zeros(n)
+    rec.send_columns("/world/car", indexes=[time],
+                     columns=rr.Transform3D.columns(translation=np.column_stack([poses.car_x_m, zeros, zeros])))
+    rec.send_columns("/world/car/chassis", indexes=[time],
+                     columns=rr.Transform3D.columns(translation=np.column_stack([zeros, zeros, poses.chassis_z_m])))
+    rec.send_columns("/world/car/hub", indexes=[time],
+                     columns=rr.Transform3D.columns(translation=np.column_stack([zeros, zeros, poses.hub_z_m])))
+    rec.log("/world/car/actuator", rr.Cylinders3D.from_fields(radii=[ACTUATOR_RADIUS_M], colors=[ACTUATOR_RGB],
+                                                               fill_mode="solid"), static=True)
+    length = poses.actuator_top_z_m - poses.actuator_bottom_z_m
+    centers = np.column_stack([zeros, zeros, 0.5 * (poses.actuator_top_z_m + poses.actuator_bottom_z_m)])
+    rec.send_columns("/world/car/actuator", indexes=[time],
+                     columns=rr.Cylinders3D.columns(lengths=length, centers=centers))
+
+
+def _log_signals(rec: rr.RecordingStream, result: "RunResult", time: rr.TimeColumn) -> list[str]:
+    traj = result.trajectory
+    names = signal_columns(traj.names)
+    for i, name in enumerate(names):
+        path = signal_entity(name)
+        color = COLORS.get(name, PALETTE[i % len(PALETTE)])
+        rec.log(path, rr.SeriesLines(colors=[color], names=[name]), static=True)
+        rec.send_columns(path, indexes=[time], columns=rr.Scalars.columns(scalars=np.asarray(traj[name], float)))
+    return names
+
+
+def write_run_rrd(result: "RunResult", path: str | Path, record: dict[str, Any] | None = None) -> Path:
+    """Write a run's Rerun recording atomically.
+
+    Parameters
+    ----------
+    result : RunResult
+        A finished run (only read).
+    path : path
+        Destination ``.rrd``; written under a temporary name and renamed when complete.
+    record : dict, optional
+        The run record (``run.json`` content) for the spec document; built with
+        :func:`quartercar_mj.output.run_record` if omitted.
+
+    Returns
+    -------
+    Path
+        ``path``, complete.
+    """
+    record = record if record is not None else run_record_of(result)
+    geom = geometry_of(result)
+    traj = result.trajectory
+    time = rr.TimeColumn(TIMELINE, duration=np.asarray(traj["t_s"], float))
+    names = signal_columns(traj.names)
+    out = Path(path)
+    with atomic_file(out) as tmp:
+        rec = rr.RecordingStream(APP_ID)
+        try:
+            rec.save(str(tmp), default_blueprint=blueprint(names, geom, float(traj["x_m"][0])))
+            rec.log("/run/spec", rr.TextDocument(_spec_markdown(record), media_type=rr.MediaType.MARKDOWN),
+                    static=True)
+            rec.log("/run/metrics", rr.TextDocument(_metrics_markdown(result.metrics), media_type=rr.MediaType.MARKDOWN),
+                    static=True)
+            _log_scene(rec, result, geom, time)
+            _log_signals(rec, result, time)
+            rec.flush()
+        finally:
+            # Writes the RRD footer; without it the file fails verification.
+            rec.disconnect()
+    return out
