@@ -128,6 +128,25 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_executor_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--scheduler", default=None, metavar="ADDR",
+                   help="Dask distributed scheduler address (default: a local process pool)")
+    p.add_argument("--workers", type=int, default=None, metavar="N", help="local worker processes (default: all cores)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from .study import study_from_toml, write_sweep
+
+    study = study_from_toml(args.spec)
+    out = Path(args.out) if args.out else Path("logs") / f"sweep-{study.name}"
+    paths = write_sweep(study, out, scheduler=args.scheduler, workers=args.workers, progress=not args.no_progress)
+    print(f"{out}: study {study.name!r}, {study.n_runs} runs")
+    for path in paths.values():
+        print(f"  {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="quartercar", description="MuJoCo quarter-car active-suspension studies (ARL-TR-5524)")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -137,6 +156,11 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", default=None, metavar="DIR", help="output directory (default logs/run-...)")
     run.add_argument("--no-log", action="store_true", help="skip the Rerun/MCAP logs (run.rrd, run.mcap)")
     run.set_defaults(func=_cmd_run)
+    sweep = sub.add_parser("sweep", help="run a user study (TOML) and write results.csv, figures, store.sqlite")
+    sweep.add_argument("spec", metavar="SPEC.toml", help="study file (see README)")
+    sweep.add_argument("--out", default=None, metavar="DIR", help="output directory (default logs/sweep-NAME)")
+    _add_executor_arguments(sweep)
+    sweep.set_defaults(func=_cmd_sweep)
     return parser
 
 

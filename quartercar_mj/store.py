@@ -1,0 +1,123 @@
+"""The results store of a study: one SQLite file, one row per finished run.
+
+Runs are keyed by :meth:`RunSpec.key` (a hash of the full spec), so a run shared by
+several studies is stored once, and an interrupted study resumes by skipping every run
+already present. Only the coordinating process writes; workers return plain records.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import sqlite3
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+import numpy as np
+
+from .errors import InputError
+
+_SCHEMA = """
+CREATE TABLE IF NOT EXISTS runs (
+    key TEXT PRIMARY KEY,
+    spec_json TEXT NOT NULL,
+    controller_json TEXT NOT NULL,
+    metrics_json TEXT NOT NULL,
+    status TEXT NOT NULL
+);
+CREATE TABLE IF NOT EXISTS trajectories (
+    key TEXT PRIMARY KEY,
+    npz BLOB NOT NULL
+);
+"""
+
+
+def _nan_to_none(obj: Any) -> Any:
+    if isinstance(obj, float) and obj != obj:
+        return None
+    if isinstance(obj, dict):
+        return {k: _nan_to_none(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_nan_to_none(v) for v in obj]
+    return obj
+
+
+def _none_to_nan(metrics: Mapping[str, Any]) -> dict[str, float]:
+    return {k: (float("nan") if v is None else v) for k, v in metrics.items()}
+
+
+def encode_trajectory(columns: Mapping[str, np.ndarray]) -> bytes:
+    """Compressed ``.npz`` bytes of named columns."""
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **{name: np.asarray(col) for name, col in columns.items()})
+    return buf.getvalue()
+
+
+def decode_trajectory(blob: bytes) -> dict[str, np.ndarray]:
+    with np.load(io.BytesIO(blob)) as npz:
+        return {name: npz[name] for name in npz.files}
+
+
+class Store:
+    """SQLite store of finished runs.
+
+    Parameters
+    ----------
+    path : str or Path
+        Database file (created if missing); ``":memory:"`` for a throwaway store.
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = str(path)
+        try:
+            self._db = sqlite3.connect(self.path)
+            self._db.executescript(_SCHEMA)
+        except sqlite3.DatabaseError as exc:
+            raise InputError(f"cannot open results store {self.path!r}: {exc}") from None
+
+    def close(self) -> None:
+        self._db.close()
+
+    def __enter__(self) -> "Store":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def has(self, key: str, with_trajectory: bool = False) -> bool:
+        """Whether run ``key`` is stored (and, if asked, its trajectory too)."""
+        table = "trajectories" if with_trajectory else "runs"
+        return self._db.execute(f"SELECT 1 FROM {table} WHERE key = ?", (key,)).fetchone() is not None
+
+    def put(self, records: Iterable[Mapping[str, Any]]) -> None:
+        """Store run records in one transaction.
+
+        Each record has ``key``, ``spec`` (dict), ``controller`` (dict), ``metrics``
+        (dict of float), ``status`` (str) and optionally ``trajectory`` (columns).
+        """
+        with self._db:
+            for rec in records:
+                self._db.execute(
+                    "INSERT OR REPLACE INTO runs VALUES (?, ?, ?, ?, ?)",
+                    (rec["key"], json.dumps(rec["spec"], sort_keys=True, default=str),
+                     json.dumps(_nan_to_none(rec["controller"]), sort_keys=True, default=str),
+                     json.dumps(_nan_to_none(rec["metrics"]), sort_keys=True), rec["status"]))
+                if rec.get("trajectory") is not None:
+                    self._db.execute("INSERT OR REPLACE INTO trajectories VALUES (?, ?)",
+                                     (rec["key"], encode_trajectory(rec["trajectory"])))
+
+    def get(self, key: str) -> dict[str, Any] | None:
+        """A stored record (without trajectory), or ``None``."""
+        row = self._db.execute("SELECT spec_json, controller_json, metrics_json, status FROM runs WHERE key = ?",
+                               (key,)).fetchone()
+        if row is None:
+            return None
+        return {"key": key, "spec": json.loads(row[0]), "controller": json.loads(row[1]),
+                "metrics": _none_to_nan(json.loads(row[2])), "status": row[3]}
+
+    def trajectory(self, key: str) -> dict[str, np.ndarray] | None:
+        row = self._db.execute("SELECT npz FROM trajectories WHERE key = ?", (key,)).fetchone()
+        return None if row is None else decode_trajectory(row[0])
+
+    def count(self) -> int:
+        return int(self._db.execute("SELECT COUNT(*) FROM runs").fetchone()[0])

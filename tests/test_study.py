@@ -1,0 +1,199 @@
+"""Study machinery: groups, normalizations, the SQLite store, executors, results CSV, TOML sweeps.
+
+The controllers here are test-local (a skyhook damper and a preview feedforward) so the
+machinery is checked independently of the report's algorithms.
+"""
+
+import concurrent.futures as cf
+import math
+
+import numpy as np
+import pytest
+
+from quartercar_mj import cli, registry
+from quartercar_mj.errors import InputError
+from quartercar_mj.params import vehicle
+from quartercar_mj.spec import ControllerSpec, RoadSpec
+from quartercar_mj.store import Store
+from quartercar_mj.study import (Study, Variant, curb_metrics, log_speeds, make_executor, pending_groups,
+                                 run_group, run_studies, study_from_toml, study_rows, write_results_csv)
+
+STATES = ["z_s_m", "zd_s_mps", "z_u_m", "zd_u_mps"]
+
+
+class Skyhook:
+    """u = -c zd_s, scored like the report's LQR (states, Q = 1e8 diag(1,0,1,1), R = 1)."""
+
+    name = "skyhook-test"
+    preview_samples = 0
+
+    def __init__(self, c_Nspm=2000.0):
+        self.c = c_Nspm
+
+    def reset(self):
+        pass
+
+    def __call__(self, obs):
+        return -self.c * obs.zd_s_mps
+
+    def internals(self):
+        return {}
+
+    def describe(self):
+        return {"name": self.name, "objective": {"outputs": STATES, "Q": (1e8 * np.diag([1, 0, 1, 1])).tolist(),
+                                                  "R": [[1.0]]}}
+
+
+class PreviewPush(Skyhook):
+    """Pushes in proportion to the road height N ticks ahead: acts N ticks before a step."""
+
+    name = "preview-test"
+    preview_samples = 10
+
+    def __call__(self, obs):
+        return 1e4 * obs.preview_m[-1]
+
+
+@pytest.fixture
+def test_controllers(monkeypatch):
+    monkeypatch.setitem(registry.FACTORIES, "skyhook-test", lambda spec, veh, dt: Skyhook())
+    monkeypatch.setitem(registry.FACTORIES, "preview-test", lambda spec, veh, dt: PreviewPush())
+
+
+def small_study(name="t", speeds=(2.0, 8.0), roads=(RoadSpec("sine"),), keep=()):
+    return Study(name=name, title="test", vehicles=(vehicle("light"),), roads=roads, speeds_mps=speeds,
+                 variants=(Variant("passive", ControllerSpec("passive")),
+                           Variant("skyhook", ControllerSpec("skyhook-test"))),
+                 reference=ControllerSpec("skyhook-test"), duration_s=2.0, keep=keep)
+
+
+def test_log_speeds_spans_the_range():
+    s = log_speeds(0.25, 40.0, 30)
+    assert len(s) == 30 and s[0] == 0.25 and s[-1] == 40.0
+    # 4-significant-digit rounding moves each log-speed by at most 5e-4.
+    assert np.allclose(np.diff(np.log(s)), np.log(160) / 29, rtol=0, atol=1e-3)
+
+
+def test_passive_scores_zero_response_and_reference_scores_unit_actuator(test_controllers):
+    recs = {r["spec"]["controller"]["name"]: r for r in run_group(small_study().groups()[0])}
+    passive, sky = recs["passive"]["metrics"], recs["skyhook-test"]["metrics"]
+    assert passive["norm_response"] == 0.0
+    assert passive["norm_actuator"] == 0.0 and math.isnan(passive["norm_effectiveness"])
+    assert sky["norm_actuator"] == 1.0 and sky["norm_actuator_power"] == 1.0
+    assert passive["J"] == passive["J_open"] == sky["J_open"]
+    assert sky["norm_response"] == pytest.approx(1 - sky["J"] / sky["J_open"], rel=1e-12)
+    assert sky["norm_effectiveness"] == pytest.approx(sky["norm_response"])
+
+
+def test_curb_metrics_measure_the_command_lead_of_a_preview_controller(test_controllers):
+    """A controller that sees the road 10 ticks ahead acts 10 ticks (0.1 s) before the rise."""
+    study = Study(name="curb", title="t", vehicles=(vehicle("light"),), roads=(RoadSpec("curb"),), speeds_mps=(5.0,),
+                  variants=(Variant("sky", ControllerSpec("skyhook-test")), Variant("pv", ControllerSpec("preview-test"))),
+                  reference=ControllerSpec("skyhook-test"), duration_s=3.0)
+    recs = {r["spec"]["controller"]["name"]: r["metrics"] for r in run_group(study.groups()[0])}
+    assert recs["preview-test"]["curb_command_lead_s"] == pytest.approx(0.10, abs=1e-9)
+    assert recs["skyhook-test"]["curb_command_lead_s"] == 0.0
+    assert 0.0 < recs["skyhook-test"]["curb_settling_s"] < 3.0
+
+
+def test_store_resumes_an_interrupted_study(test_controllers, tmp_path):
+    study = small_study(speeds=(2.0, 4.0, 8.0))
+    with Store(tmp_path / "s.sqlite") as store, cf.ThreadPoolExecutor(1) as pool:
+        assert run_studies([study], store, pool, progress=False) == 3
+        assert store.count() == 6
+        assert run_studies([study], store, pool, progress=False) == 0
+        # Simulate an interruption that lost one run: only its group runs again.
+        store._db.execute("DELETE FROM runs WHERE key = ?", (study.groups()[1].keys()[1],))
+        assert [g.speed_mps for g in pending_groups([study], store)] == [4.0]
+        assert run_studies([study], store, pool, progress=False) == 1
+
+
+def test_kept_trajectories_round_trip(test_controllers, tmp_path):
+    study = small_study(speeds=(2.0,), keep=(("light", "sine", 2.0),))
+    with Store(tmp_path / "s.sqlite") as store, cf.ThreadPoolExecutor(1) as pool:
+        run_studies([study], store, pool, progress=False)
+        traj = store.trajectory(study.groups()[0].keys()[1])
+    assert len(traj["t_s"]) == 200 and np.all(np.isfinite(traj["force_N"]))
+
+
+def test_results_csv_is_byte_identical_across_executors(test_controllers, tmp_path):
+    """Same spec and seed: a process pool and a thread pool give the same bytes."""
+    study = small_study(roads=(RoadSpec("sine"), RoadSpec("perryman3")))
+    outs = []
+    for i, make in enumerate((lambda: cf.ProcessPoolExecutor(2), lambda: cf.ThreadPoolExecutor(1))):
+        with Store(tmp_path / f"{i}.sqlite") as store, make() as pool:
+            run_studies([study], store, pool, progress=False)
+            write_results_csv(study_rows(study, store), tmp_path / f"{i}.csv")
+        outs.append((tmp_path / f"{i}.csv").read_bytes())
+    assert outs[0] == outs[1]
+    header = outs[0].decode().splitlines()[0].split(",")
+    assert {"study", "label", "speed_mps", "vehicle.name", "road.kind", "J", "norm_response",
+            "wk_rms_zdd_s_mps2"} <= set(header)
+    assert len(outs[0].decode().splitlines()) == 1 + 8
+
+
+def test_dask_executor_runs_a_study(test_controllers, tmp_path):
+    from dask.distributed import LocalCluster
+
+    study = small_study(speeds=(3.0,))
+    with LocalCluster(n_workers=1, processes=False, dashboard_address=None) as cluster:
+        with Store(tmp_path / "s.sqlite") as store, make_executor(cluster.scheduler_address) as ex:
+            assert run_studies([study], store, ex, progress=False) == 1
+            assert store.count() == 2
+
+
+SWEEP_TOML = """
+name = "mini"
+vehicles = ["light"]
+vehicle_set = { k_s_Npm = 20000 }
+roads = ["sine", { kind = "perryman3", iso_class = "C" }]
+speeds = { min_mps = 1.0, max_mps = 4.0, n = 2 }
+duration_s = 1.5
+reference = "skyhook-test"
+[[controllers]]
+name = "passive"
+[[controllers]]
+label = "sky"
+name = "skyhook-test"
+"""
+
+
+def test_sweep_command_writes_every_artifact(test_controllers, tmp_path, capsys):
+    spec = tmp_path / "mini.toml"
+    spec.write_text(SWEEP_TOML)
+    out = tmp_path / "out"
+    assert cli.main(["sweep", str(spec), "--out", str(out), "--workers", "1", "--no-progress"]) == 0
+    lines = (out / "results.csv").read_text().splitlines()
+    assert len(lines) == 1 + 2 * 2 * 2
+    assert "20000" in lines[1]
+    assert sorted(p.name for p in (out / "figures").iterdir()) == ["mini-light-perryman3.png", "mini-light-sine.png"]
+    assert "mini" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("text, message", [
+    ("name = 'x'", "lacks 'vehicles'"),
+    ("bogus = 1\n" + SWEEP_TOML, "unknown study key(s) bogus"),
+    (SWEEP_TOML.replace('name = "skyhook-test"', 'name = "skyhook-test"\nzeta = 3'), "unknown controller option(s) zeta"),
+    (SWEEP_TOML.replace('"passive"', '"nope"'), "unknown controller 'nope'"),
+    (SWEEP_TOML.replace("n = 2", "n = 0"), "speed grid"),
+    (SWEEP_TOML.replace('"sine"', '"moon"'), "unknown road 'moon'"),
+    ("name = [", "not valid TOML"),
+])
+def test_bad_study_files_give_one_line_and_status_2(test_controllers, tmp_path, capsys, text, message):
+    spec = tmp_path / "bad.toml"
+    spec.write_text(text)
+    assert cli.main(["sweep", str(spec), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1 and err.startswith("quartercar: error: ")
+
+
+def test_missing_study_file(tmp_path, capsys):
+    assert cli.main(["sweep", str(tmp_path / "none.toml")]) == 2
+    assert "does not exist" in capsys.readouterr().err
+
+
+def test_study_rejects_duplicate_labels():
+    with pytest.raises(InputError, match="repeats variant label"):
+        Study(name="d", title="d", vehicles=(vehicle("light"),), roads=(RoadSpec("sine"),), speeds_mps=(1.0,),
+              variants=(Variant("a", ControllerSpec("passive")), Variant("a", ControllerSpec("passive"))),
+              reference=None)

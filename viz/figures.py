@@ -1,0 +1,154 @@
+"""Static study figures (matplotlib PNG) from results rows and stored trajectories.
+
+Rows are the plain dicts of :func:`quartercar_mj.study.study_rows` (labels, flattened
+spec, metrics); trajectories are dicts of named columns. Nothing here runs a
+simulation.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Iterable, Mapping, Sequence
+
+import numpy as np
+
+# Normalized metrics panel set of the report's algorithm figures, with axis labels.
+NORMALIZED_PANELS: tuple[tuple[str, str], ...] = (
+    ("norm_response", "normalized response\n1 - J/J_open [-]"),
+    ("norm_actuator", "normalized actuator\nF_rms / F_rms,LQR R=1 [-]"),
+    ("norm_effectiveness", "normalized effectiveness\nresponse / actuator [-]"),
+    ("wk_rms_zdd_s_mps2", "ISO 2631-1 Wk RMS\nchassis acc. [m/s²]"),
+)
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, path: Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    _pyplot().close(fig)
+    return path
+
+
+def series(rows: Iterable[Mapping[str, Any]], metric: str, by: str = "label",
+           x: str = "speed_mps") -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Rows grouped by ``by`` as sorted (x, metric) arrays, in first-seen order."""
+    out: dict[str, list[tuple[float, float]]] = {}
+    for row in rows:
+        value = row.get(metric)
+        out.setdefault(str(row[by]), []).append((float(row[x]), float("nan") if value is None else float(value)))
+    return {k: tuple(np.array(c) for c in zip(*sorted(v))) for k, v in out.items()}
+
+
+def normalized_vs_speed(rows: Sequence[Mapping[str, Any]], path: str | Path, title: str,
+                        panels: Sequence[tuple[str, str]] = NORMALIZED_PANELS, by: str = "label",
+                        skip: Sequence[str] = ("passive",)) -> Path:
+    """The report's algorithm-comparison figure: normalized metrics against speed.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        Runs of one vehicle and road.
+    path : str or Path
+        PNG to write.
+    title : str
+    panels : sequence of (metric, axis label)
+    by : str
+        Row field naming a line (default the variant label).
+    skip : sequence of str
+        Lines left out (the passive car is the baseline: response 0, actuator 0).
+    """
+    plt = _pyplot()
+    fig, axes = plt.subplots(len(panels), 1, figsize=(7.5, 2.2 * len(panels) + 0.6), sharex=True)
+    axes = np.atleast_1d(axes)
+    for ax, (metric, label) in zip(axes, panels):
+        for name, (xs, ys) in series(rows, metric, by).items():
+            if name in skip and metric.startswith("norm_"):
+                continue
+            ax.plot(xs, ys, marker=".", ms=4, lw=1.2, label=name)
+        if metric == "norm_response":
+            ax.axhline(0.0, color="k", lw=0.6)
+        ax.set_ylabel(label, fontsize=8)
+        ax.set_xscale("log")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[-1].set_xlabel("vehicle speed [m/s]  (sine road: excitation frequency [Hz])")
+    axes[0].legend(fontsize=7, ncol=3, loc="best")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def time_history(traj: Mapping[str, np.ndarray], path: str | Path, title: str,
+                 window_s: tuple[float, float] | None = None, marks_s: Sequence[float] = (),
+                 passive: Mapping[str, np.ndarray] | None = None) -> Path:
+    """Road and body heights, chassis acceleration and actuator force against time.
+
+    Parameters
+    ----------
+    traj : mapping of column to ndarray
+        A stored trajectory (``t_s``, ``road_m``, ``z_s_m``, ``z_u_m``, ``zdd_s_mps2``,
+        ``force_cmd_N``, ``force_N``).
+    window_s : (float, float), optional
+        Time range shown [s] (a close-up).
+    marks_s : sequence of float
+        Times drawn as vertical lines (e.g. the tire reaching the curb).
+    passive : mapping, optional
+        The open-loop run at the same speed, drawn dashed for comparison.
+    """
+    plt = _pyplot()
+    fig, axes = plt.subplots(3, 1, figsize=(7.5, 7.0), sharex=True)
+    t = traj["t_s"]
+    sel = slice(None) if window_s is None else (t >= window_s[0]) & (t <= window_s[1])
+    ax = axes[0]
+    ax.plot(t[sel], traj["road_m"][sel], color="0.5", lw=1.0, label="road z_r")
+    ax.plot(t[sel], traj["z_s_m"][sel], lw=1.2, label="chassis z_s")
+    ax.plot(t[sel], traj["z_u_m"][sel], lw=1.0, label="hub z_u")
+    if passive is not None:
+        tp = passive["t_s"]
+        ps = slice(None) if window_s is None else (tp >= window_s[0]) & (tp <= window_s[1])
+        ax.plot(tp[ps], passive["z_s_m"][ps], "--", lw=1.0, label="chassis z_s, passive")
+    ax.set_ylabel("height [m]")
+    ax.legend(fontsize=7, ncol=2)
+    axes[1].plot(t[sel], traj["zdd_s_mps2"][sel], lw=1.0, label="active")
+    if passive is not None:
+        axes[1].plot(tp[ps], passive["zdd_s_mps2"][ps], "--", lw=1.0, label="passive")
+        axes[1].legend(fontsize=7)
+    axes[1].set_ylabel("chassis acc. [m/s²]")
+    axes[2].plot(t[sel], traj["force_cmd_N"][sel] / 1e3, lw=1.2, label="command")
+    axes[2].plot(t[sel], traj["force_N"][sel] / 1e3, lw=0.8, ls=":", label="applied (saturated)")
+    axes[2].set_ylabel("actuator force [kN]")
+    axes[2].set_xlabel("time [s]")
+    axes[2].legend(fontsize=7)
+    for a in axes:
+        a.grid(True, alpha=0.3)
+        for m in marks_s:
+            a.axvline(m, color="k", lw=0.6, ls="--")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def metric_vs_parameter(points: Mapping[str, tuple[Sequence[float], Sequence[float]]], path: str | Path,
+                        title: str, xlabel: str, ylabel: str, xlog: bool = False) -> Path:
+    """Lines of a summary metric against a study parameter (e.g. preview horizon)."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7.0, 4.0))
+    for name, (xs, ys) in points.items():
+        ax.plot(xs, ys, marker="o", ms=4, label=name)
+    if xlog:
+        ax.set_xscale("symlog", linthresh=1.0)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)
