@@ -1,0 +1,107 @@
+"""Checking log files with the formats' own tools.
+
+* ``.rrd``: ``rerun rrd verify`` (exit status **and** its "1 file verified" count: it
+  exits 0 on an empty or garbage file) plus a full decode with ``rerun.chunk``.
+* ``.mcap``: ``rerun mcap check`` (schemas, channels, time order, chunk CRCs) plus a full
+  front-to-back read with the ``mcap`` stream reader and ``validate_crcs=True`` (chunk
+  CRCs and the data-section CRC, which also covers the metadata records).
+
+RRD files carry no checksums: a byte flipped inside an LZ4-compressed payload can decode
+to different numbers without any error (measured: 3 of 10 single-byte flips at spread
+positions of a run.rrd passed both checks). MCAP chunks have CRCs, so there it is caught.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import subprocess
+from dataclasses import dataclass
+from pathlib import Path
+
+# Every call to the rerun binary ends within this [s]; a corrupt input can make some
+# rerun subcommands hang (``mcap convert``).
+RERUN_TIMEOUT_S = 60.0
+
+
+@dataclass(frozen=True)
+class Check:
+    """Outcome of a file check.
+
+    Attributes
+    ----------
+    ok : bool
+    detail : str
+        The tool's message (last lines) or the reader's error.
+    """
+
+    ok: bool
+    detail: str
+
+
+def rerun_binary() -> Path:
+    """The native ``rerun`` executable shipped in the rerun-sdk wheel (``rerun_cli/rerun``).
+
+    The ``rerun`` console script is a Python wrapper around it; calling the binary itself
+    means a timeout or kill reaches the process doing the work.
+    """
+    spec = importlib.util.find_spec("rerun_cli")
+    if spec is None or not spec.submodule_search_locations:
+        raise FileNotFoundError("rerun_cli (from rerun-sdk) is not installed")
+    exe = Path(next(iter(spec.submodule_search_locations))) / "rerun"
+    if not exe.is_file():
+        raise FileNotFoundError(f"rerun binary missing at {exe}")
+    return exe
+
+
+def _run(args: list[str]) -> tuple[int, str]:
+    try:
+        proc = subprocess.run([str(rerun_binary()), *args], capture_output=True, text=True,
+                              timeout=RERUN_TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        return 124, f"rerun {' '.join(args[:2])} timed out after {RERUN_TIMEOUT_S:g} s"
+    return proc.returncode, (proc.stdout + proc.stderr).strip()
+
+
+def _tail(text: str, n: int = 3) -> str:
+    return " | ".join(line.strip() for line in text.splitlines()[-n:])
+
+
+def verify_rrd(path: str | Path) -> Check:
+    """Verify a Rerun recording: ``rerun rrd verify`` plus a full decode."""
+    p = Path(path)
+    if not p.is_file():
+        return Check(False, f"{p} does not exist")
+    rc, out = _run(["rrd", "verify", str(p)])
+    if rc != 0 or "1 file verified without error" not in out:
+        return Check(False, f"rerun rrd verify (status {rc}): {_tail(out)}")
+    import rerun.chunk as rc_mod
+
+    try:
+        n = sum(1 for _ in rc_mod.RrdReader(str(p)).store().stream())
+    except Exception as exc:  # the reader raises RuntimeError with the codec's message
+        return Check(False, f"decoding failed: {str(exc).splitlines()[0]}")
+    return Check(n > 0, f"1 file verified, {n} chunks decoded")
+
+
+def check_mcap(path: str | Path) -> Check:
+    """Check an MCAP file: ``rerun mcap check`` plus a full CRC-checked read."""
+    p = Path(path)
+    if not p.is_file():
+        return Check(False, f"{p} does not exist")
+    rc, out = _run(["mcap", "check", str(p)])
+    if rc != 0:
+        return Check(False, f"rerun mcap check (status {rc}): {_tail(out)}")
+    from mcap.records import DataEnd, Message
+    from mcap.stream_reader import StreamReader
+
+    try:
+        with open(p, "rb") as f:
+            # Reading the stream front to back also checks the data-section CRC, which
+            # covers records outside chunks (e.g. metadata) that ``mcap check`` skips.
+            records = list(StreamReader(f, validate_crcs=True).records)
+        n = sum(isinstance(r, Message) for r in records)
+        if not any(isinstance(r, DataEnd) for r in records):
+            return Check(False, "no DataEnd record: the file was cut")
+    except Exception as exc:  # mcap raises format-specific errors (CRC, record length, zstd)
+        return Check(False, f"reading failed: {type(exc).__name__}: {exc}")
+    return Check(n > 0, f"rerun mcap check ok, {n} messages read with CRCs checked")
