@@ -4,8 +4,11 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
+# Debian packages the headless Rerun viewer test needs (Mesa's software Vulkan driver).
+SYSDEPS := mesa-vulkan-drivers libvulkan1
+SUDO    := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
-.PHONY: run test bench clean
+.PHONY: run test bench clean sysdeps
 
 $(STAMP): pyproject.toml
 	@$(PYTHON) -m venv $(VENV) 2>/dev/null || { \
@@ -21,7 +24,20 @@ run: $(STAMP)
 	$(BIN)/quartercar run --vehicle light --road curb --speed 10 --controller passive --out logs/passive-curb-light
 	$(BIN)/quartercar run --vehicle heavy --road curb --speed 10 --controller passive --out logs/passive-curb-heavy
 
-test: $(STAMP)
+# Installs $(SYSDEPS) only when missing; does nothing where they are installed.
+sysdeps:
+	@missing=""; \
+	for p in $(SYSDEPS); do \
+	  dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "install ok installed" || missing="$$missing $$p"; \
+	done; \
+	if [ -n "$$missing" ]; then \
+	  echo "installing Debian packages for the headless viewer test:$$missing"; \
+	  export DEBIAN_FRONTEND=noninteractive; \
+	  $(SUDO) apt-get install -y -qq --no-install-recommends $$missing || \
+	  { $(SUDO) apt-get update -qq && $(SUDO) apt-get install -y -qq --no-install-recommends $$missing; }; \
+	fi
+
+test: $(STAMP) sysdeps
 	$(BIN)/python -m pytest -q -n 2
 
 bench: $(STAMP)

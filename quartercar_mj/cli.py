@@ -147,6 +147,28 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def _port(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a port number") from None
+    if not 1 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"port {value} is not in 1..65535")
+    return value
+
+
+def _cmd_view(args: argparse.Namespace) -> int:
+    from viz.viewer import recordings_in, save_screenshot, view
+
+    if args.screenshot:
+        rrd = [p for p in recordings_in(args.path) if p.suffix == ".rrd"]
+        if not rrd:
+            raise InputError(f"{args.path!r}: --screenshot needs a .rrd recording")
+        print(save_screenshot(rrd[0], args.screenshot, time_s=args.time))
+        return 0
+    return view(args.path, web=args.web, port=args.port, web_port=args.web_viewer_port)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="quartercar", description="MuJoCo quarter-car active-suspension studies (ARL-TR-5524)")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -161,6 +183,16 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--out", default=None, metavar="DIR", help="output directory (default logs/sweep-NAME)")
     _add_executor_arguments(sweep)
     sweep.set_defaults(func=_cmd_sweep)
+    view = sub.add_parser("view", help="open a run's run.rrd or a study's sweep.rrd in the Rerun viewer")
+    view.add_argument("path", metavar="PATH", help="run or study directory, or a .rrd/.mcap file")
+    view.add_argument("--web", action="store_true", help="serve the web viewer on 127.0.0.1 instead of a window")
+    view.add_argument("--port", type=_port, default=None, help="viewer gRPC port (default: a free one)")
+    view.add_argument("--web-viewer-port", type=_port, default=None, help="web viewer HTTP port (default: a free one)")
+    view.add_argument("--screenshot", default=None, metavar="PNG",
+                      help="instead: open it in a headless viewer and save a screenshot")
+    view.add_argument("--time", type=_finite_float, default=None, metavar="S",
+                      help="sim_time [s] of the --screenshot cursor")
+    view.set_defaults(func=_cmd_view)
     return parser
 
 

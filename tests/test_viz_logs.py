@@ -81,11 +81,11 @@ def test_rrd_scene_follows_trajectory(run_dir):
     out, result = run_dir
     traj = result.trajectory
     geom = car_geometry(result.model_xml, result.spec.vehicle.wheel_radius_m)
-    _, car = rrd_component(out / viz.RUN_RRD, "/world/car", "Transform3D:translation")
+    _, road = rrd_component(out / viz.RUN_RRD, "/world/road", "Transform3D:translation")
     _, chassis = rrd_component(out / viz.RUN_RRD, "/world/car/chassis", "Transform3D:translation")
     _, hub = rrd_component(out / viz.RUN_RRD, "/world/car/hub", "Transform3D:translation")
     # Rerun stores translations as float32.
-    np.testing.assert_allclose([v[0][0] for v in car], traj["x_m"], rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose([-v[0][0] for v in road], traj["x_m"], rtol=1e-6, atol=1e-6)
     np.testing.assert_allclose([v[0][2] for v in chassis], geom.chassis_rest_z_m + traj["z_s_m"], atol=1e-6)
     np.testing.assert_allclose([v[0][2] for v in hub], geom.hub_rest_z_m + traj["z_u_m"], atol=1e-6)
     reader = rc.RrdReader(str(out / viz.RUN_RRD))

@@ -2,8 +2,9 @@
 
 Entity tree (timeline ``sim_time``, a duration axis in seconds):
 
-* ``/world``: the road mesh (static), ``/world/car`` moving along x with
-  ``chassis``, ``hub/wheel`` and ``actuator`` under it.
+* ``/world``: ``/world/road`` (the road mesh, shifted by ``-x_m`` so it moves under the
+  car) and ``/world/car`` (at x = 0) with ``chassis/body``, ``hub/wheel`` and
+  ``actuator`` moving up and down.
 * ``/signals/<group>/<column>``: one entity per trajectory column, named as in the CSV
   (units in the names), grouped as in :data:`viz.scene.SIGNAL_GROUPS`; controller
   internals ``ctrl.<name>`` under ``/signals/ctrl/<name>``.
@@ -46,6 +47,7 @@ PALETTE = ((255, 127, 14), (44, 160, 44), (148, 103, 189), (140, 86, 75), (227, 
            (188, 189, 34), (23, 190, 207), (31, 119, 180))
 
 ROAD_RGB = (150, 140, 120)
+ROAD_BASE_RGB = (60, 55, 45)
 CHASSIS_RGB = (64, 115, 191)
 WHEEL_RGB = (40, 40, 40)
 ACTUATOR_RGB = (230, 160, 20)
@@ -61,7 +63,7 @@ def _spec_markdown(record: dict[str, Any]) -> str:
     return f"# Run record (run.json)\n\n```json\n{json.dumps(record, indent=2)}\n```\n"
 
 
-def blueprint(signal_names: list[str], geom: CarGeometry, x0_m: float = 0.0) -> rrb.Blueprint:
+def blueprint(signal_names: list[str], geom: CarGeometry) -> rrb.Blueprint:
     """Default layout: scene and documents left, the main plots right.
 
     Parameters
@@ -69,16 +71,14 @@ def blueprint(signal_names: list[str], geom: CarGeometry, x0_m: float = 0.0) -> 
     signal_names : list of str
         Trajectory columns logged as signals (decides which extra tabs exist).
     geom : CarGeometry
-        Places the initial camera relative to the car.
-    x0_m : float
-        Car position at the start [m].
+        Places the camera relative to the car.
     """
     groups = {signal_entity(n).rsplit("/", 1)[0] for n in signal_names}
-    z_mid = 0.5 * geom.chassis_rest_z_m
+    top = geom.chassis_rest_z_m + geom.chassis_half_size_m[2]
     scene = rrb.Spatial3DView(
         origin="/world", name="Scene",
-        eye_controls=rrb.EyeControls3D(position=(x0_m - 1.0, -4.5 - 2 * geom.wheel_radius_m, z_mid + 1.2),
-                                       look_target=(x0_m + 1.0, 0.0, z_mid), tracking_entity="/world/car"))
+        eye_controls=rrb.EyeControls3D(position=(1.2 * top, -2.6 * top, 1.1 * top),
+                                       look_target=(0.0, 0.0, 0.45 * top)))
     docs = rrb.Tabs(rrb.TextDocumentView(origin="/run/metrics", name="Metrics"),
                     rrb.TextDocumentView(origin="/run/spec", name="Run spec"))
     main = [rrb.TimeSeriesView(origin="/signals/heights", name="Heights [m]"),
@@ -104,7 +104,9 @@ def _log_scene(rec: rr.RecordingStream, result: "RunResult", geom: CarGeometry, 
     road = spec.road.build(spec.seed)
     rx, rz = road_profile(road, float(x.min()) - ROAD_MARGIN_M, float(x.max()) + ROAD_MARGIN_M)
     verts, tris = road_mesh(rx, rz)
-    rec.log("/world/road", rr.Mesh3D(vertex_positions=verts, triangle_indices=tris, albedo_factor=ROAD_RGB),
+    # The base vertices darker: the front face then shades down, which reads as depth.
+    colors = np.tile(np.array([ROAD_RGB, ROAD_RGB, ROAD_BASE_RGB], np.uint8), (len(rx), 1))
+    rec.log("/world/road", rr.Mesh3D(vertex_positions=verts, triangle_indices=tris, vertex_colors=colors),
             static=True)
     hx, hy, hz = geom.chassis_half_size_m
     rec.log("/world/car/chassis/body", rr.Boxes3D(half_sizes=[[hx, hy, hz]], colors=[CHASSIS_RGB], fill_mode="solid"),
@@ -117,8 +119,10 @@ def _log_scene(rec: rr.RecordingStream, result: "RunResult", geom: CarGeometry, 
     poses = scene_poses(traj, geom)
     n = len(x)
     zeros = np.zeros(n)
-    rec.send_columns("/world/car", indexes=[time],
-                     columns=rr.Transform3D.columns(translation=np.column_stack([poses.car_x_m, zeros, zeros])))
+    # The road moves under the car (not the car along the road), so a fixed camera keeps
+    # the car in view at any time; the Rerun 0.41 tracking camera does not follow time jumps.
+    rec.send_columns("/world/road", indexes=[time],
+                     columns=rr.Transform3D.columns(translation=np.column_stack([-poses.car_x_m, zeros, zeros])))
     rec.send_columns("/world/car/chassis", indexes=[time],
                      columns=rr.Transform3D.columns(translation=np.column_stack([zeros, zeros, poses.chassis_z_m])))
     rec.send_columns("/world/car/hub", indexes=[time],
@@ -169,7 +173,7 @@ def write_run_rrd(result: "RunResult", path: str | Path, record: dict[str, Any] 
     with atomic_file(out) as tmp:
         rec = rr.RecordingStream(APP_ID)
         try:
-            rec.save(str(tmp), default_blueprint=blueprint(names, geom, float(traj["x_m"][0])))
+            rec.save(str(tmp), default_blueprint=blueprint(names, geom))
             rec.log("/run/spec", rr.TextDocument(_spec_markdown(record), media_type=rr.MediaType.MARKDOWN),
                     static=True)
             rec.log("/run/metrics", rr.TextDocument(_metrics_markdown(result.metrics), media_type=rr.MediaType.MARKDOWN),

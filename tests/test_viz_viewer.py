@@ -1,0 +1,112 @@
+"""A run's recording in the real Rerun viewer (native, headless, 127.0.0.1), and `quartercar view`.
+
+The screenshot check counts pixels drawn in each plot's series colours
+(``viz.rrd.COLORS``); the control is the same layout with NaN signals (legend, axes
+and grid drawn, no lines). Needs Mesa's Vulkan driver: ``make sysdeps``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+import viz
+from quartercar_mj import params
+from quartercar_mj.cli import main
+from quartercar_mj.output import write_run
+from quartercar_mj.sim import Trajectory, simulate
+from quartercar_mj.spec import RoadSpec, RunSpec
+from viz.rrd import CHASSIS_RGB, COLORS, write_run_rrd
+from viz.viewer import free_port, recordings_in, screenshots
+
+# The series each main plot must show, by colour.
+PLOTS = {"Heights [m]": ("z_s_m", "z_u_m"), "Accelerations [m/s²]": ("zdd_u_mps2",),
+         "Forces [N]": ("tire_force_N",)}
+# A drawn 12 s trace covers hundreds of pixels; a legend dot about 50.
+MIN_TRACE_PX = 200
+
+
+def _pixels_like(png: Path, rgb, tol: int = 30) -> int:
+    img = np.asarray(Image.open(png).convert("RGB")).astype(int)
+    return int((np.abs(img - np.array(rgb)).max(axis=2) < tol).sum())
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    result = simulate(RunSpec(vehicle=params.vehicle("light"), road=RoadSpec("curb"), speed_mps=10.0))
+    return write_run(result, tmp_path_factory.mktemp("view") / "run"), result
+
+
+def test_headless_viewer_draws_the_plots(run, tmp_path):
+    out, result = run
+    shots = screenshots(out / viz.RUN_RRD, tmp_path / "shots", time_s=0.12)
+    assert Image.open(shots["viewer"]).size == (1600, 900)
+    for view, series in PLOTS.items():
+        for name in series:
+            assert _pixels_like(shots[view], COLORS[name]) > MIN_TRACE_PX, (view, name)
+    assert _pixels_like(shots["Scene"], CHASSIS_RGB, tol=40) > 100  # the chassis box is in view
+
+    # Control: same blueprint, NaN signals: the same check finds no traces.
+    nan = {k: (v if k in ("t_s", "x_m") else np.full_like(v, np.nan)) for k, v in result.trajectory.columns.items()}
+    blank = dataclasses.replace(result, trajectory=Trajectory(nan))
+    write_run_rrd(blank, tmp_path / "blank.rrd", record={})
+    empty = screenshots(tmp_path / "blank.rrd", tmp_path / "blank", time_s=0.12)
+    for view, series in PLOTS.items():
+        for name in series:
+            assert _pixels_like(empty[view], COLORS[name]) < MIN_TRACE_PX, (view, name)
+
+
+def test_view_resolves_paths(run, tmp_path):
+    out, _ = run
+    assert recordings_in(out) == [out / viz.RUN_RRD]
+    assert recordings_in(out / viz.RUN_MCAP) == [out / viz.RUN_MCAP]
+    assert recordings_in(out.parent) == [out / viz.RUN_RRD]
+    (tmp_path / "x.csv").write_text("")
+    for bad in (tmp_path / "missing", tmp_path / "x.csv", tmp_path):
+        assert main(["view", str(bad)]) == 2
+
+
+def _listening(port: int) -> set[str]:
+    """Local addresses (hex, /proc/net/tcp form) listening on ``port``."""
+    found = set()
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        with open(table) as f:
+            for line in f.readlines()[1:]:
+                local, state = line.split()[1], line.split()[3]
+                addr, p = local.rsplit(":", 1)
+                if state == "0A" and int(p, 16) == port:
+                    found.add(addr)
+    return found
+
+
+def test_view_web_serves_on_loopback_only(run):
+    out, _ = run
+    port, web_port = free_port(), free_port()
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parent.parent)}
+    proc = subprocess.Popen([sys.executable, "-m", "quartercar_mj", "view", str(out), "--web", "--port", str(port),
+                             "--web-viewer-port", str(web_port)], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        deadline, status = time.monotonic() + 30, None
+        while status is None and time.monotonic() < deadline:
+            try:
+                with urllib.request.urlopen(f"http://127.0.0.1:{web_port}/", timeout=2) as resp:
+                    status = resp.status
+            except OSError:
+                time.sleep(0.3)
+        assert status == 200
+        assert _listening(web_port) == {"0100007F"} and _listening(port) == {"0100007F"}  # 127.0.0.1
+    finally:
+        proc.terminate()
+        proc.wait(20)
+    # The viewer the command started ended with it.
+    assert not _listening(web_port) and not _listening(port)

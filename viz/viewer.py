@@ -1,0 +1,228 @@
+"""Opening logs in the Rerun viewer: interactively (``quartercar view``) or headless for screenshots.
+
+Both call the native ``rerun`` binary from the rerun-sdk wheel directly (not the Python
+wrapper), so terminating the process we started ends the viewer itself. Servers bind to
+127.0.0.1 only: the binary otherwise listens on all interfaces.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import re
+import signal
+import socket
+import subprocess
+import time
+from pathlib import Path
+from typing import Iterator, Sequence
+
+from quartercar_mj.errors import InputError
+
+from .validate import rerun_binary
+
+LOOPBACK = "127.0.0.1"
+# Recordings `view` opens from a directory, in order of preference.
+RECORDING_NAMES = ("run.rrd", "sweep.rrd")
+STARTUP_TIMEOUT_S = 30.0
+STOP_TIMEOUT_S = 10.0
+
+
+def free_port() -> int:
+    """A TCP port on 127.0.0.1 that is free right now."""
+    with socket.socket() as s:
+        s.bind((LOOPBACK, 0))
+        return int(s.getsockname()[1])
+
+
+def recordings_in(path: str | Path) -> list[Path]:
+    """The files ``quartercar view PATH`` opens.
+
+    A file (``.rrd``, ``.mcap``) is opened as is; a directory opens its ``run.rrd`` or
+    ``sweep.rrd`` (both if both exist); otherwise every ``*/run.rrd`` one level down.
+
+    Raises
+    ------
+    InputError
+        Missing path, unsupported file type, or a directory without recordings.
+    """
+    p = Path(path)
+    if p.is_file():
+        if p.suffix.lower() not in (".rrd", ".mcap"):
+            raise InputError(f"{str(p)!r} is not a .rrd or .mcap file")
+        return [p]
+    if not p.is_dir():
+        raise InputError(f"{str(p)!r} does not exist")
+    found = [p / n for n in RECORDING_NAMES if (p / n).is_file()]
+    found = found or sorted(p.glob("*/run.rrd"))
+    if not found:
+        raise InputError(f"{str(p)!r} holds no run.rrd or sweep.rrd")
+    return found
+
+
+def viewer_command(files: Sequence[Path], web: bool = False, port: int | None = None,
+                   web_port: int | None = None) -> list[str]:
+    """Command line of the rerun binary that opens ``files``.
+
+    Parameters
+    ----------
+    files : sequence of Path
+    web : bool
+        Serve the web viewer (HTTP on ``web_port``, gRPC on ``port``) on 127.0.0.1
+        instead of opening a native window.
+    port, web_port : int, optional
+        Ports; free ones are picked when omitted.
+    """
+    cmd = [str(rerun_binary())]
+    if web:
+        cmd += ["--web-viewer", "--bind", LOOPBACK, "--port", str(port or free_port()),
+                "--web-viewer-port", str(web_port or free_port())]
+    else:
+        cmd += ["--bind", LOOPBACK, "--port", str(port or free_port())]
+    return cmd + [str(Path(f).resolve()) for f in files]
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(STOP_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(STOP_TIMEOUT_S)
+
+
+def view(path: str | Path, web: bool = False, port: int | None = None, web_port: int | None = None) -> int:
+    """Open a run's or study's recording in the Rerun viewer and wait until it closes.
+
+    Parameters
+    ----------
+    path : path
+        A run or study directory, or a ``.rrd``/``.mcap`` file (see :func:`recordings_in`).
+    web : bool
+        Serve the web viewer on 127.0.0.1 (open the printed URL in a browser).
+    port, web_port : int, optional
+
+    Returns
+    -------
+    int
+        The viewer's exit status.
+    """
+    files = recordings_in(path)
+    web_port = web_port or free_port()
+    cmd = viewer_command(files, web=web, port=port, web_port=web_port)
+    if web:
+        print(f"web viewer: http://{LOOPBACK}:{web_port}  (Ctrl-C to stop)", flush=True)
+    # BROWSER=true keeps the binary from launching a browser on a headless machine.
+    env = {"BROWSER": "true"} if web else {}
+    proc = subprocess.Popen(cmd, env={**os.environ, **env})
+
+    def _terminate(signum, frame):  # a SIGTERM to us must also end the viewer
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, _terminate)
+    try:
+        return proc.wait()
+    except KeyboardInterrupt:
+        return 130
+    finally:
+        _stop(proc)
+        signal.signal(signal.SIGTERM, previous)
+
+
+@contextlib.contextmanager
+def headless_viewer(window: tuple[int, int] = (1600, 900), log_path: Path | None = None) -> Iterator[object]:
+    """A native headless viewer on 127.0.0.1 with a connected ``ViewerClient``.
+
+    Needs a Vulkan driver (on Debian the software one: ``mesa-vulkan-drivers``,
+    ``libvulkan1``; ``make sysdeps``). The viewer process is terminated on exit.
+
+    Raises
+    ------
+    RuntimeError
+        The viewer exited or did not answer within :data:`STARTUP_TIMEOUT_S`.
+    """
+    from rerun.experimental import ViewerClient
+
+    port = free_port()
+    log = open(log_path, "w") if log_path else subprocess.DEVNULL
+    proc = subprocess.Popen([str(rerun_binary()), "--headless", "--bind", LOOPBACK, "--port", str(port),
+                             "--window-size", f"{window[0]}x{window[1]}", "--hide-welcome-screen"],
+                            stdout=log, stderr=subprocess.STDOUT)
+    try:
+        deadline = time.monotonic() + STARTUP_TIMEOUT_S
+        while True:
+            if proc.poll() is not None:
+                raise RuntimeError(f"headless rerun viewer exited with status {proc.returncode} "
+                                   "(no Vulkan driver? run `make sysdeps`)")
+            try:
+                client = ViewerClient.connect(f"rerun+http://{LOOPBACK}:{port}/proxy")
+                client.get_state()
+                break
+            except Exception:  # not listening yet
+                if time.monotonic() > deadline:
+                    raise RuntimeError(f"headless rerun viewer did not answer within {STARTUP_TIMEOUT_S:g} s") from None
+                time.sleep(0.2)
+        yield client
+    finally:
+        _stop(proc)
+        if log_path:
+            log.close()
+
+
+def screenshots(rrd: str | Path, out_dir: str | Path, time_s: float | None = None,
+                window: tuple[int, int] = (1600, 900), settle_s: float = 1.0) -> dict[str, Path]:
+    """PNG screenshots of a recording in the headless viewer: the whole window and each view.
+
+    Parameters
+    ----------
+    rrd : path
+        Recording to open (its default blueprint decides the layout).
+    out_dir : path
+        Where ``viewer.png`` and ``view-<name>.png`` go.
+    time_s : float, optional
+        Put the ``sim_time`` cursor here (paused) before the shot.
+    window : (int, int)
+        Viewer size [px].
+    settle_s : float
+        Wait after loading, so the plots finish drawing [s].
+
+    Returns
+    -------
+    dict of str to Path
+        ``"viewer"`` and one entry per painted view (views in unselected tabs have none).
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    with headless_viewer(window, log_path=out / "viewer.log") as client:
+        client.open(str(Path(rrd).resolve()))
+        if time_s is not None:
+            client.set_time("sim_time", duration=float(time_s), play_state="paused")
+        time.sleep(settle_s)
+        shots = {"viewer": out / "viewer.png"}
+        shots["viewer"].write_bytes(client.take_screenshot())
+        for v in client.get_state().views:
+            try:
+                png = client.take_screenshot(v.view_id)
+            except ConnectionError:  # a view in a tab that is not selected is not painted
+                continue
+            name = re.sub(r"[^a-z0-9]+", "-", v.name.lower()).strip("-")
+            shots[v.name] = out / f"view-{name}.png"
+            shots[v.name].write_bytes(png)
+    return shots
+
+
+def save_screenshot(rrd: str | Path, png: str | Path, time_s: float | None = None,
+                    window: tuple[int, int] = (1600, 900)) -> Path:
+    """Screenshot of a recording's whole viewer window, saved to ``png`` (atomically).
+
+    See :func:`screenshots`; the per-view images are not kept.
+    """
+    import tempfile
+
+    from .atomic import atomic_file
+
+    with tempfile.TemporaryDirectory() as tmp, atomic_file(png) as out:
+        shots = screenshots(rrd, tmp, time_s=time_s, window=window)
+        out.write_bytes(shots["viewer"].read_bytes())
+    return Path(png)
