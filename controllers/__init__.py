@@ -1,7 +1,8 @@
 """Controllers that see only measurements and return actuator forces (no MuJoCo here)."""
 
-from .base import Controller, Observation
+from .base import Controller, IdentificationRequest, Observation
+from .gpc import GPC
 from .lqr import LQR
 from .passive import Passive
 
-__all__ = ["Controller", "LQR", "Observation", "Passive"]
+__all__ = ["Controller", "GPC", "IdentificationRequest", "LQR", "Observation", "Passive"]

@@ -55,6 +55,40 @@ class Observation:
         return np.array([self.z_s_m, self.zd_s_mps, self.z_u_m, self.zd_u_mps])
 
 
+@dataclass(frozen=True)
+class IdentificationRequest:
+    """An identification experiment a controller asks the simulator to run first.
+
+    The simulator runs it on the same plant, at rest, before the main run: for
+    ``n_samples`` control ticks it prescribes this road disturbance in time and applies
+    whatever the controller commands (its excitation), then calls the controller's
+    ``finish_identification()`` and resets the plant. A controller that asks for one
+    also provides ``begin_identification(seed)`` and ``finish_identification()``.
+
+    Attributes
+    ----------
+    n_samples : int
+        Ticks of the experiment.
+    disturbance : {"sine", "white", "multisine", "none"}
+        Road height during the experiment: a sine of ``frequency_Hz``; white noise at
+        the control rate (linearly interpolated between ticks); the report's 1, 5, 7,
+        11, 17 Hz composite; or a flat road.
+    frequency_Hz : float
+        Frequency of the ``sine`` [Hz].
+    amplitude_m : float
+        Sine amplitude, white-noise standard deviation, or multisine total amplitude [m].
+    """
+
+    n_samples: int
+    disturbance: str
+    frequency_Hz: float
+    amplitude_m: float
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"n_samples": self.n_samples, "disturbance": self.disturbance,
+                "frequency_Hz": self.frequency_Hz, "amplitude_m": self.amplitude_m}
+
+
 @runtime_checkable
 class Controller(Protocol):
     """An active-suspension controller.

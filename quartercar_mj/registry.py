@@ -10,7 +10,7 @@ from typing import Callable
 
 import numpy as np
 
-from controllers import LQR, Controller, Passive
+from controllers import GPC, LQR, Controller, IdentificationRequest, Passive
 
 from . import linear
 from .errors import InputError
@@ -22,6 +22,12 @@ Factory = Callable[[ControllerSpec, Vehicle, float], Controller]
 # Tables 3-4: weight scales by vehicle preset, and the diagonal patterns.
 LQR_Q_SCALE = {"light": 1e8, "heavy": 1e12}
 LQR_Q_DIAG = (1.0, 0.0, 1.0, 1.0)
+GPC_Q_SCALE = {"light": 1e5, "heavy": 5e9}
+GPC_Q_DIAG = (1.0, 1.0, 1.0)
+# Identification road per GPC form when the spec leaves it open (tables 3-4).
+GPC_ID_DISTURBANCE = {"implicit": "sine", "explicit": "white", "preview": "white"}
+# Default actuator excitation: this fraction of the actuator limit, as standard deviation.
+ID_EXCITATION_FRACTION = 0.1
 
 
 def table_weight(table: dict[str, float], spec: ControllerSpec, veh: Vehicle) -> float:
@@ -55,10 +61,26 @@ def _lqr(spec: ControllerSpec, veh: Vehicle, dt: float, preview: bool) -> LQR:
                state_convention=spec.state_convention, name=spec.name)
 
 
+def _gpc(spec: ControllerSpec, veh: Vehicle, dt: float, form: str) -> GPC:
+    q = diagonal_weight(spec, GPC_Q_DIAG, table_weight(GPC_Q_SCALE, spec, veh))
+    req = IdentificationRequest(n_samples=spec.id_samples,
+                                disturbance=spec.id_disturbance or GPC_ID_DISTURBANCE[form],
+                                frequency_Hz=spec.id_frequency_Hz, amplitude_m=spec.id_amplitude_m)
+    excitation = spec.id_excitation_N if spec.id_excitation_N is not None else ID_EXCITATION_FRACTION * veh.actuator_limit_N
+    if spec.reidentify_at_s and form != "implicit":
+        raise InputError(f"reidentify_at_s is an option of gpc-implicit, not {spec.name!r}")
+    return GPC(q, spec.r, form, spec.arx_order, spec.horizon, req, excitation, veh.actuator_limit_N,
+               preview_samples=spec.preview_samples if form == "preview" else 0,
+               reidentify_at_s=spec.reidentify_at_s, name=spec.name)
+
+
 FACTORIES: dict[str, Factory] = {
     "passive": lambda spec, veh, dt: Passive(),
     "lqr": lambda spec, veh, dt: _lqr(spec, veh, dt, preview=False),
     "lqr-preview": lambda spec, veh, dt: _lqr(spec, veh, dt, preview=True),
+    "gpc-implicit": lambda spec, veh, dt: _gpc(spec, veh, dt, "implicit"),
+    "gpc-explicit": lambda spec, veh, dt: _gpc(spec, veh, dt, "explicit"),
+    "gpc-preview": lambda spec, veh, dt: _gpc(spec, veh, dt, "preview"),
 }
 
 

@@ -132,6 +132,12 @@ def simulate(spec: RunSpec, controller: Controller | None = None, plant: Plant |
     plant = plant if plant is not None else build_plant(spec)
     plant.reset()
     ctrl.reset()
+    id_request = getattr(ctrl, "identification_request", None)
+    if id_request is not None:
+        # The controller's identification experiment on this plant, before the main run.
+        from .identification import run_identification
+
+        run_identification(spec, plant, ctrl, id_request)
     road = spec.road.build(spec.seed)
     n_prev = int(getattr(ctrl, "preview_samples", 0))
     if n_prev < 0:

@@ -106,3 +106,28 @@ def test_bad_controller_flags(tmp_path, capsys, args, needle):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and needle in err[0]
     assert not out.exists()
+
+
+def test_gpc_flags(tmp_path):
+    out = tmp_path / "gpc"
+    assert main(["run", "--controller", "gpc-explicit", "--road", "sine", "--speed", "2", "--duration", "1",
+                 "--arx-order", "4", "--horizon", "10", "--id-samples", "300", "--id-disturbance", "multisine",
+                 "--id-excitation", "500", "--out", str(out)]) == 0
+    ctrl = json.loads((out / "run.json").read_text())["controller"]
+    assert ctrl["arx_order"] == 4 and ctrl["horizon"] == 10 and ctrl["excitation_N"] == 500.0
+    assert ctrl["identification_request"] == {"n_samples": 300, "disturbance": "multisine",
+                                              "frequency_Hz": 10.0, "amplitude_m": 0.02}
+    assert ctrl["identifications"][0]["n_samples"] == 300
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["--id-disturbance", "pink"], "pink"),
+    (["--id-samples", "20"], "20 samples"),
+    (["--arx-order", "0"], "arx_order=0"),
+])
+def test_bad_gpc_flags(tmp_path, capsys, args, needle):
+    out = tmp_path / "out"
+    assert main(["run", "--controller", "gpc-implicit", *args, "--duration", "0.5", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0]
+    assert not out.exists()

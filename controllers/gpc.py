@@ -1,0 +1,300 @@
+"""Generalized predictive control from an identified ARX model (report sections 4.3-4.4, 8).
+
+Three forms share one law:
+
+- ``implicit``: the road is not measured; its effect is absorbed by the ARX fit.
+- ``explicit``: the measured road height ``d = z_r`` enters the ARX model; the future
+  road over the horizon is taken as its last measured value.
+- ``preview``: the explicit model fed with the previewed road heights ``z_r(k+1..k+N)``
+  (the report's future work, section 8); beyond the preview the last sample is held.
+
+At tick ``k`` (sensors ``y(k) = [z_s, z_u, zdd_s]`` just read) the ARX model stacked
+over the horizon ``s`` predicts ``y_f = [y(k+1)..y(k+s)] = P z_p + T u_f + T_w d_f``
+from the past data ``z_p``, the future forces ``u_f = [u(k)..u(k+s-1)]`` and the future
+road ``d_f``. Minimizing ``y_f' Q y_f + u_f' R u_f`` gives
+``u_f = -(T'QT + R)^-1 T'Q (P z_p + T_w d_f)`` (DESIGN.md; the report's formula swaps
+``Q`` and ``R``), and the first force is applied (receding horizon).
+
+Identification: the controller injects band-limited white noise (held at the control
+rate, so band-limited to the Nyquist frequency) into the actuator for ``id_samples``
+ticks, in a separate experiment the simulator runs on the plant before the main run
+(:class:`~controllers.base.IdentificationRequest`), then fits the ARX model
+(:mod:`controllers.sysid`). Closed-loop re-identification adds the same excitation to
+the running law, refits at the current operating point and switches laws.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal, Mapping
+
+import numpy as np
+
+from quartercar_mj.errors import InputError
+
+from .base import IdentificationRequest, Observation
+from .sysid import ArxModel, IdQuality, identify
+from .weights import check_weight
+
+GpcForm = Literal["implicit", "explicit", "preview"]
+
+# Trajectory columns of the three GPC sensors (report: 3 sensors; DESIGN.md).
+OUTPUT_COLUMNS = ["z_s_m", "z_u_m", "zdd_s_mps2"]
+
+PHASE_IDENTIFYING, PHASE_CONTROL = 0, 1
+
+
+def predictor(model: ArxModel, s: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The ARX model stacked over ``s`` steps: ``y_f = P z_p + T u_f + T_w d_f``.
+
+    Past data ``z_p = [y(k)..y(k-p+1), u(k-1)..u(k-p+1), d(k)..d(k-p+1)]``; future
+    ``u_f = [u(k)..u(k+s-1)]``, ``d_f = [d(k+1)..d(k+s)]``; ``y_f = [y(k+1)..y(k+s)]``.
+
+    Returns
+    -------
+    P : ndarray, shape (s q, p q + (p-1) m + p r)
+    T : ndarray, shape (s q, s m)
+    T_w : ndarray, shape (s q, s r)
+    """
+    p, q = model.order, model.n_outputs
+    m, r = model.beta.shape[2], model.gamma.shape[2]
+    n_py, n_pu, n_pd = p * q, (p - 1) * m, p * r
+    n_past = n_py + n_pu + n_pd
+    o_u, o_d = n_past, n_past + s * m
+    n_basis = o_d + s * r
+    rows: list[np.ndarray] = []
+
+    def coef_y(t: int) -> np.ndarray:
+        if t >= 1:
+            return rows[t - 1]
+        c = np.zeros((q, n_basis))
+        c[:, -t * q:(-t + 1) * q] = np.eye(q)
+        return c
+
+    def coef_u(t: int) -> np.ndarray:
+        c = np.zeros((m, n_basis))
+        start = o_u + t * m if t >= 0 else n_py + (-t - 1) * m
+        c[:, start:start + m] = np.eye(m)
+        return c
+
+    def coef_d(t: int) -> np.ndarray:
+        c = np.zeros((r, n_basis))
+        start = o_d + (t - 1) * r if t >= 1 else n_py + n_pu + (-t) * r
+        c[:, start:start + r] = np.eye(r)
+        return c
+
+    for j in range(1, s + 1):
+        g = np.zeros((q, n_basis))
+        for i in range(1, p + 1):
+            g += model.alpha[i - 1] @ coef_y(j - i) + model.beta[i - 1] @ coef_u(j - i)
+        if r:
+            for i in range(0, p + 1):
+                g += model.gamma[i] @ coef_d(j - i)
+        rows.append(g)
+    full = np.vstack(rows)
+    return full[:, :n_past], full[:, o_u:o_d], full[:, o_d:]
+
+
+class GPC:
+    """Generalized predictive controller with an identification phase.
+
+    Parameters
+    ----------
+    Q : array_like, shape (3, 3)
+        Weight on ``y = [z_s, z_u, zdd_s]`` (symmetric positive semidefinite).
+    R : float or array_like, shape (1, 1)
+        Force weight [1/N^2] (positive).
+    form : {"implicit", "explicit", "preview"}
+    arx_order : int
+        ``p``.
+    horizon : int
+        Prediction and control horizon ``s`` [ticks].
+    identification : IdentificationRequest
+        The identification experiment this controller asks the simulator for.
+    excitation_N : float
+        Standard deviation [N] of the white-noise actuator excitation.
+    force_limit_N : float
+        Actuator saturation [N]; the force history the law uses is the saturated one.
+    preview_samples : int
+        ``N`` for the ``preview`` form (``<= horizon``); ignored otherwise.
+    reidentify_at_s : tuple of float
+        Main-run times [s] at which to start a closed-loop re-identification.
+    name : str
+    """
+
+    def __init__(self, Q, R, form: GpcForm, arx_order: int, horizon: int,
+                 identification: IdentificationRequest, excitation_N: float, force_limit_N: float,
+                 preview_samples: int = 0, reidentify_at_s: tuple[float, ...] = (), name: str = "gpc") -> None:
+        if form not in ("implicit", "explicit", "preview"):
+            raise InputError(f"unknown GPC form {form!r}; choose from implicit, explicit, preview")
+        for label, value, low in (("arx_order", arx_order, 1), ("horizon", horizon, 1),
+                                  ("preview_samples", preview_samples, 0)):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+                raise InputError(f"{label}={value!r} must be an integer >= {low}")
+        if form == "preview" and preview_samples > horizon:
+            raise InputError(f"preview_samples={preview_samples} exceeds the GPC horizon {horizon}")
+        if not (np.isfinite(excitation_N) and excitation_N > 0):
+            raise InputError(f"id_excitation_N={excitation_N!r} must be a finite number > 0")
+        self.name = name
+        self.form = form
+        self.Q = check_weight("Q", Q, 3, definite=False)
+        self.R = check_weight("R", R, 1, definite=True)
+        self.order, self.horizon = int(arx_order), int(horizon)
+        self.identification_request = identification
+        self.excitation_N = float(excitation_N)
+        self.force_limit_N = float(force_limit_N)
+        self.preview_samples = int(preview_samples) if form == "preview" else 0
+        self.reidentify_at_s = tuple(sorted(float(t) for t in reidentify_at_s))
+        self._explicit = form != "implicit"
+        self._rng = np.random.default_rng(0)
+        self.reset()
+
+    # -- run lifecycle -------------------------------------------------------------
+    def reset(self) -> None:
+        """Forget any identified law: the next run identifies again."""
+        self.model: ArxModel | None = None
+        self.history: list[dict[str, Any]] = []
+        self._k_past = np.zeros(0)
+        self._k_prev = np.zeros(0)
+        self._phase = PHASE_IDENTIFYING
+        self._pending = list(self.reidentify_at_s)
+        self._clear_buffers()
+
+    def _clear_buffers(self) -> None:
+        p = self.order
+        self._y = np.zeros((p, 3))          # y(k), y(k-1), ...
+        self._u = np.zeros(max(p - 1, 0))   # u(k-1), ..., u(k-p+1)
+        self._d = np.zeros(p)               # d(k), ..., d(k-p+1)
+        self._data: list[tuple[float, float, float, float, float]] = []
+        self._collect_start_s: float | None = None
+        self._excitation = 0.0
+
+    def begin_identification(self, seed: int) -> None:
+        """Start the open-loop identification experiment (excitation seeded by ``seed``)."""
+        self._rng = np.random.default_rng([seed, 0xC0])
+        self._phase = PHASE_IDENTIFYING
+        self._clear_buffers()
+        self._collect_start_s = None
+
+    def finish_identification(self) -> None:
+        """Fit the ARX model to the experiment's data and switch to control.
+
+        Raises
+        ------
+        InputError
+            The data are too poor to identify (see :func:`controllers.sysid.identify`).
+        """
+        self._fit(t_start_s=None, t_switch_s=0.0)
+        self._clear_buffers()
+
+    # -- per tick ----------------------------------------------------------------
+    def __call__(self, obs: Observation) -> float:
+        y = np.array([obs.z_s_m, obs.z_u_m, obs.zdd_s_mps2])
+        self._y[1:] = self._y[:-1]
+        self._y[0] = y
+        self._d[1:] = self._d[:-1]
+        self._d[0] = obs.road_m
+        if self.model is None:
+            self._excitation = self.excitation_N * float(self._rng.standard_normal())
+            u = self._excitation
+        else:
+            if self._pending and self._phase == PHASE_CONTROL and obs.t_s >= self._pending[0] - 1e-9:
+                self._pending.pop(0)
+                self._phase = PHASE_IDENTIFYING
+                self._collect_start_s = obs.t_s
+                self._data = []
+            u = self._law(obs)
+            if self._phase == PHASE_IDENTIFYING:
+                self._excitation = self.excitation_N * float(self._rng.standard_normal())
+                u += self._excitation
+        applied = min(max(u, -self.force_limit_N), self.force_limit_N)
+        if self._phase == PHASE_IDENTIFYING:
+            self._data.append((y[0], y[1], y[2], applied, obs.road_m))
+            if self.model is not None and len(self._data) >= self.identification_request.n_samples:
+                self._fit(t_start_s=self._collect_start_s, t_switch_s=obs.t_s)
+        if self._u.size:
+            self._u[1:] = self._u[:-1]
+            self._u[0] = applied
+        return u
+
+    def _law(self, obs: Observation) -> float:
+        u = float(self._k_past @ np.concatenate([self._y.ravel(), self._u, self._d if self._explicit else []]))
+        if self.preview_samples:
+            u += float(self._k_prev @ obs.preview_m)
+        return u
+
+    def internals(self) -> Mapping[str, float]:
+        return {"phase": float(self._phase), "laws": float(len(self.history)), "excitation_N": self._excitation}
+
+    # -- design ------------------------------------------------------------------
+    def _fit(self, t_start_s: float | None, t_switch_s: float) -> None:
+        data = np.asarray(self._data)
+        model, quality = identify(data[:, :3], data[:, 3], data[:, 4] if self._explicit else None, self.order)
+        self._design(model)
+        self.history.append({"t_start_s": t_start_s, "t_switch_s": t_switch_s, **quality.as_dict(),
+                             "closed_loop": t_start_s is not None})
+        self._phase = PHASE_CONTROL
+        self._data = []
+
+    def _design(self, model: ArxModel) -> None:
+        s = self.horizon
+        p_mat, t_mat, tw_mat = predictor(model, s)
+        qs = np.kron(np.eye(s), self.Q)
+        rs = np.kron(np.eye(s), self.R)
+        gain = -np.linalg.solve(t_mat.T @ qs @ t_mat + rs, t_mat.T @ qs)[0]
+        k_past = gain @ p_mat
+        if self._explicit:
+            k_future = gain @ tw_mat       # on d(k+1..k+s)
+            n = self.preview_samples
+            n_y_u = k_past.size - self.order
+            if n:
+                # Preview fixes d(k+1..k+N); later samples hold d(k+N).
+                self._k_prev = k_future[:n].copy()
+                self._k_prev[-1] += k_future[n:].sum()
+            else:
+                # No preview: the future road holds the current measurement d(k).
+                k_past = k_past.copy()
+                k_past[n_y_u] += k_future.sum()
+        self.model = model
+        self._k_past = k_past
+
+    def nominal_spectral_radius(self) -> float:
+        """Largest closed-loop pole magnitude of the identified model under the current law.
+
+        The loop state is the past-data vector ``z_p`` (road held at zero); a value
+        below 1 means the law stabilizes the model it was designed on.
+        """
+        if self.model is None:
+            return float("nan")
+        p, q = self.order, 3
+        n_y, n_u = p * q, p - 1
+        k = self._k_past
+        n = k.size
+        p1, t1, _ = predictor(self.model, 1)
+        m = np.zeros((n, n))
+        m[:q] = p1 + t1[:, :1] @ k[None, :]            # y(k+1)
+        m[q:n_y, :n_y - q] = np.eye(n_y - q)             # y(k)..y(k-p+2)
+        if n_u:
+            m[n_y] = k                                   # u(k)
+            m[n_y + 1:n_y + n_u, n_y:n_y + n_u - 1] = np.eye(n_u - 1)
+        if self._explicit:
+            m[n_y + n_u + 1:, n_y + n_u:n - 1] = np.eye(p - 1)   # d shifts in zeros
+        return float(np.max(np.abs(np.linalg.eigvals(m))))
+
+    def describe(self) -> dict[str, Any]:
+        m = self.model
+        info: dict[str, Any] = {
+            "name": self.name, "form": self.form, "sensors": OUTPUT_COLUMNS,
+            "arx_order": self.order, "horizon": self.horizon, "preview_samples": self.preview_samples,
+            "excitation_N": self.excitation_N,
+            "identification_request": self.identification_request.as_dict(),
+            "identifications": self.history,
+            "objective": {"outputs": OUTPUT_COLUMNS, "Q": self.Q.tolist(), "R": self.R.tolist()},
+        }
+        if m is not None:
+            info.update({
+                "K_past": self._k_past.tolist(), "K_preview": self._k_prev.tolist(),
+                "nominal_spectral_radius": self.nominal_spectral_radius(),
+                "arx": {"alpha": m.alpha.tolist(), "beta": m.beta.tolist(), "gamma": m.gamma.tolist()},
+                "markov_u_to_y": m.markov(10)[:, :, 0].tolist(),
+            })
+        return info

@@ -1,0 +1,219 @@
+"""Least-squares ARX / observer-Markov identification (report section 4.3; Juang 1994).
+
+Model of order ``p`` with ``q`` outputs ``y``, ``m`` inputs ``u`` and, for the explicit
+form, ``r`` measured disturbances ``d``::
+
+    y(k) = sum_{i=1}^p alpha_i y(k-i) + sum_{i=1}^p beta_i u(k-i) + sum_{i=0}^p gamma_i d(k-i)
+
+There is no ``u(k)`` term: the simulator (and a rig) read the sensors before the tick's
+force is applied, so ``y(k)`` cannot depend on ``u(k)``. The coefficients are the
+minimum-norm least-squares solution (the report's pseudo-inverse). With noise-free data
+the regressor is rank deficient whenever ``p q`` exceeds the plant order, and any exact
+fit then gives the same input-output behaviour, so the quality of the data is judged by
+the persistency of excitation of the actuator input and by the one-step prediction error
+on held-out samples, not by the regressor's condition number (which is only logged).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from quartercar_mj.errors import InputError
+
+# Identification data are refused above these values.
+PE_CONDITION_MAX = 1e3      # condition number of the (p+1)-row Hankel matrix of u
+HOLDOUT_ERROR_MAX = 0.5     # one-step prediction RMS error / output RMS, worst output
+HOLDOUT_FRACTION = 0.25     # last part of the record kept out of the fit for that check
+
+
+@dataclass(frozen=True)
+class ArxModel:
+    """An identified ARX model.
+
+    Attributes
+    ----------
+    alpha : ndarray, shape (p, q, q)
+        Output coefficients, lag 1..p.
+    beta : ndarray, shape (p, q, m)
+        Input coefficients, lag 1..p.
+    gamma : ndarray, shape (p + 1, q, r)
+        Disturbance coefficients, lag 0..p (``r = 0`` for the implicit form).
+    """
+
+    alpha: np.ndarray
+    beta: np.ndarray
+    gamma: np.ndarray
+
+    @property
+    def order(self) -> int:
+        return self.alpha.shape[0]
+
+    @property
+    def n_outputs(self) -> int:
+        return self.alpha.shape[1]
+
+    def markov(self, n: int) -> np.ndarray:
+        """System Markov parameters (impulse response) from ``u`` to ``y``.
+
+        Returns
+        -------
+        ndarray, shape (n + 1, q, m)
+            ``h[0] = 0`` (no feedthrough), ``h[j] = beta_j + sum_i alpha_i h[j-i]``.
+        """
+        return _impulse(self.alpha, np.concatenate([np.zeros((1,) + self.beta.shape[1:]), self.beta]), n)
+
+    def disturbance_markov(self, n: int) -> np.ndarray:
+        """Markov parameters from ``d`` to ``y``, shape (n + 1, q, r)."""
+        return _impulse(self.alpha, self.gamma, n)
+
+    def predict(self, y: np.ndarray, u: np.ndarray, d: np.ndarray | None = None) -> np.ndarray:
+        """One-step predictions of ``y[p:]`` from measured data, shape (l - p, q)."""
+        phi, _ = regressor(y, u, d, self.order)
+        return phi @ self.coefficients().T
+
+    def coefficients(self) -> np.ndarray:
+        """``[alpha_1..alpha_p, beta_1..beta_p, gamma_0..gamma_p]`` side by side, shape (q, n_reg)."""
+        p = self.order
+        blocks = [self.alpha[i] for i in range(p)] + [self.beta[i] for i in range(p)]
+        blocks += [self.gamma[i] for i in range(self.gamma.shape[0])] if self.gamma.shape[2] else []
+        return np.hstack(blocks)
+
+
+def _impulse(alpha: np.ndarray, direct: np.ndarray, n: int) -> np.ndarray:
+    p = alpha.shape[0]
+    h = np.zeros((n + 1,) + direct.shape[1:])
+    for j in range(n + 1):
+        acc = direct[j].copy() if j < direct.shape[0] else np.zeros(direct.shape[1:])
+        for i in range(1, min(j, p) + 1):
+            acc += alpha[i - 1] @ h[j - i]
+        h[j] = acc
+    return h
+
+
+def _as_2d(name: str, a, length: int | None = None) -> np.ndarray:
+    arr = np.asarray(a, dtype=float)
+    arr = arr[:, None] if arr.ndim == 1 else arr
+    if arr.ndim != 2 or not np.isfinite(arr).all():
+        raise InputError(f"identification data {name} must be a finite (samples, channels) array")
+    if length is not None and arr.shape[0] != length:
+        raise InputError(f"identification data {name} has {arr.shape[0]} samples, expected {length}")
+    return arr
+
+
+def regressor(y, u, d, p: int) -> tuple[np.ndarray, np.ndarray]:
+    """Regressor rows for ``k = p .. l-1`` and the targets ``y[p:]``.
+
+    Row ``k``: ``[y(k-1)..y(k-p), u(k-1)..u(k-p), d(k)..d(k-p)]``.
+    """
+    y = _as_2d("y", y)
+    u = _as_2d("u", u, len(y))
+    l = len(y)
+    cols = [y[p - i:l - i] for i in range(1, p + 1)] + [u[p - i:l - i] for i in range(1, p + 1)]
+    if d is not None:
+        d = _as_2d("d", d, l)
+        cols += [d[p - i:l - i] for i in range(0, p + 1)]
+    return np.hstack(cols), y[p:]
+
+
+def fit_arx(y, u, d=None, order: int = 6) -> ArxModel:
+    """Minimum-norm least-squares ARX fit (pseudo-inverse of the data matrix).
+
+    Parameters
+    ----------
+    y : array_like, shape (l, q)
+        Measured outputs.
+    u : array_like, shape (l,) or (l, m)
+        Applied inputs.
+    d : array_like, shape (l,) or (l, r), optional
+        Measured disturbances (explicit form).
+    order : int
+        ``p``.
+    """
+    phi, target = regressor(y, u, d, order)
+    coef = (np.linalg.pinv(phi) @ target).T
+    q, m = target.shape[1], _as_2d("u", u).shape[1]
+    r = 0 if d is None else _as_2d("d", d).shape[1]
+    p = order
+    alpha = np.stack([coef[:, i * q:(i + 1) * q] for i in range(p)])
+    off = p * q
+    beta = np.stack([coef[:, off + i * m:off + (i + 1) * m] for i in range(p)])
+    off += p * m
+    gamma = np.stack([coef[:, off + i * r:off + (i + 1) * r] for i in range(p + 1)]) if r else np.zeros((p + 1, q, 0))
+    return ArxModel(alpha=alpha, beta=beta, gamma=gamma)
+
+
+@dataclass(frozen=True)
+class IdQuality:
+    """How good the identification data were.
+
+    Attributes
+    ----------
+    n_samples : int
+    pe_condition : float
+        Condition number of the ``(p+1)``-row Hankel matrix of the actuator input
+        (persistency of excitation of order ``p+1``); judged against :data:`PE_CONDITION_MAX`.
+    regressor_condition : float
+        Condition number of the whole data matrix (logged only; see module docstring).
+    holdout_error : tuple of float
+        Per output, RMS one-step prediction error over RMS output on the held-out last
+        :data:`HOLDOUT_FRACTION` of the record, model fitted on the rest.
+    """
+
+    n_samples: int
+    pe_condition: float
+    regressor_condition: float
+    holdout_error: tuple[float, ...]
+
+    def as_dict(self) -> dict:
+        return {"n_samples": self.n_samples, "pe_condition": self.pe_condition,
+                "regressor_condition": self.regressor_condition, "holdout_error": list(self.holdout_error)}
+
+
+def _condition(a: np.ndarray) -> float:
+    s = np.linalg.svd(a, compute_uv=False)
+    return float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
+
+
+def identify(y, u, d=None, order: int = 6, pe_condition_max: float = PE_CONDITION_MAX,
+             holdout_error_max: float = HOLDOUT_ERROR_MAX) -> tuple[ArxModel, IdQuality]:
+    """Fit an ARX model and check that the data support it.
+
+    The returned model is fitted on all samples; the hold-out check fits on the first
+    ``1 - HOLDOUT_FRACTION`` of them.
+
+    Raises
+    ------
+    InputError
+        Too few samples for the regressor, an input that is not persistently exciting,
+        or a hold-out prediction error above the threshold (values and thresholds named).
+    """
+    y = _as_2d("y", y)
+    u = _as_2d("u", u, len(y))
+    l, p = len(y), order
+    n_reg = p * (y.shape[1] + u.shape[1]) + (0 if d is None else (p + 1) * _as_2d("d", d, l).shape[1])
+    n_fit = int(round(l * (1.0 - HOLDOUT_FRACTION)))
+    if n_fit - p < n_reg or l - n_fit < p + 1:
+        raise InputError(f"identification needs more samples: {l} samples for an order-{p} model with "
+                         f"{n_reg} regressors (need >= {int(np.ceil((n_reg + p) / (1.0 - HOLDOUT_FRACTION)))})")
+    hankel = np.hstack([u[p - i:l - i] for i in range(0, p + 1)])
+    pe = _condition(hankel)
+    if not pe <= pe_condition_max:
+        raise InputError(f"identification input is not persistently exciting: condition number {pe:.3g} of its "
+                         f"order-{p + 1} Hankel matrix exceeds {pe_condition_max:g}")
+    d_all = None if d is None else _as_2d("d", d, l)
+    trial = fit_arx(y[:n_fit], u[:n_fit], None if d_all is None else d_all[:n_fit], p)
+    # Hold-out predictions use the measured history just before the held-out part.
+    lo = n_fit - p
+    pred = trial.predict(y[lo:], u[lo:], None if d_all is None else d_all[lo:])
+    actual = y[n_fit:]
+    err = tuple(float(np.sqrt(np.mean((pred[:, j] - actual[:, j]) ** 2)) / max(np.sqrt(np.mean(actual[:, j] ** 2)), 1e-300))
+                for j in range(y.shape[1]))
+    if not max(err) <= holdout_error_max:
+        worst = int(np.argmax(err))
+        raise InputError(f"identification data too poor: one-step prediction error on held-out samples "
+                         f"{err[worst]:.3g} (output {worst}) exceeds {holdout_error_max:g} of the output RMS")
+    phi, _ = regressor(y, u, d_all, p)
+    model = fit_arx(y, u, d_all, p)
+    return model, IdQuality(n_samples=l, pe_condition=pe, regressor_condition=_condition(phi), holdout_error=err)

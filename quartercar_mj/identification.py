@@ -1,0 +1,72 @@
+"""The identification experiment a GPC controller asks for, run on the MuJoCo plant.
+
+Measured, not computed: the controller's excitation drives the same plant as the main
+run, over a road disturbance prescribed in time, and the controller fits its model to
+what the sensors read (report section 4.3; DESIGN.md "ID run").
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from controllers import IdentificationRequest, Observation
+
+from .errors import InputError
+from .model import Plant
+from .spec import RunSpec
+
+# The report's composite identification disturbance (section 6.3) [Hz].
+MULTISINE_HZ = (1.0, 5.0, 7.0, 11.0, 17.0)
+
+
+def disturbance_road(req: IdentificationRequest, t_s: np.ndarray, control_dt_s: float, seed: int) -> np.ndarray:
+    """Road height [m] of the identification experiment at times ``t_s``.
+
+    White noise is drawn at the control ticks (seeded with ``[seed, 1]``) and linearly
+    interpolated in between, so the road rate stays finite.
+    """
+    a = req.amplitude_m
+    if req.disturbance == "sine":
+        return a * np.sin(2 * np.pi * req.frequency_Hz * t_s)
+    if req.disturbance == "multisine":
+        return (a / len(MULTISINE_HZ)) * np.sum([np.sin(2 * np.pi * f * t_s) for f in MULTISINE_HZ], axis=0)
+    if req.disturbance == "white":
+        n = int(np.ceil(t_s[-1] / control_dt_s)) + 2
+        ticks = a * np.random.default_rng([seed, 1]).standard_normal(n)
+        return np.interp(t_s, control_dt_s * np.arange(n), ticks)
+    if req.disturbance == "none":
+        return np.zeros_like(t_s)
+    raise InputError(f"unknown identification disturbance {req.disturbance!r}")
+
+
+def run_identification(spec: RunSpec, plant: Plant, ctrl, req: IdentificationRequest) -> None:
+    """Run the experiment on ``plant`` and let ``ctrl`` identify; leaves the plant reset.
+
+    Raises
+    ------
+    InputError
+        The controller refuses the data (see :func:`controllers.sysid.identify`).
+    """
+    import mujoco
+
+    n, sub, dt_c, dt_p = req.n_samples, spec.substeps, spec.control_dt_s, spec.physics_dt_s
+    n_prev = int(getattr(ctrl, "preview_samples", 0))
+    z_phys = disturbance_road(req, dt_p * np.arange(n * sub + 1), dt_c, spec.seed)
+    zd_phys = np.diff(z_phys) / dt_p
+    z_tick = disturbance_road(req, dt_c * np.arange(n + n_prev + 1), dt_c, spec.seed)
+    lim = spec.vehicle.actuator_limit_N
+    m, d = plant.model, plant.data
+    plant.reset()
+    ctrl.begin_identification(spec.seed)
+    for k in range(n):
+        mujoco.mj_forward(m, d)
+        y = plant.measure()
+        i0 = k * sub
+        obs = Observation(k * dt_c, y[0], y[1], y[2], y[3], y[4], z_tick[k], zd_phys[i0],
+                          z_tick[k + 1:k + 1 + n_prev], 0.0)
+        plant.set_force(min(max(float(ctrl(obs)), -lim), lim))
+        for i in range(i0, i0 + sub):
+            plant.set_road(z_phys[i], zd_phys[i])
+            mujoco.mj_step(m, d)
+    ctrl.finish_identification()
+    plant.reset()

@@ -1,0 +1,199 @@
+"""GPC with implicit / explicit disturbance and with preview (report sections 4.3-4.4, 6.3, 8).
+
+References: the stacked predictor against direct recursion of the ARX difference
+equation; the identification experiment on MuJoCo against the Markov parameters of the
+exact ZOH model of the same vehicle (``linear.discrete``) with the simulator's sensing
+timing; closed-loop behaviour against the passive run on the same road (report
+section 6's objective J, ``metrics.objective_J``).
+"""
+
+import numpy as np
+import pytest
+
+from controllers import GPC, IdentificationRequest, Observation
+from controllers.gpc import predictor
+from controllers.sysid import ArxModel
+from quartercar_mj import linear, metrics, sim
+from quartercar_mj.errors import InputError
+from quartercar_mj.params import vehicle
+from quartercar_mj.registry import make_controller
+from quartercar_mj.spec import ControllerSpec, RoadSpec, RunSpec
+
+
+def test_predictor_equals_arx_recursion():
+    rng = np.random.default_rng(0)
+    p, q, s = 4, 3, 7
+    model = ArxModel(alpha=0.2 * rng.standard_normal((p, q, q)), beta=rng.standard_normal((p, q, 1)),
+                     gamma=rng.standard_normal((p + 1, q, 1)))
+    n = 30
+    y = rng.standard_normal((n + s + 1, q))
+    u = rng.standard_normal(n + s + 1)
+    d = rng.standard_normal(n + s + 1)
+    k = n
+    for j in range(1, s + 1):  # y beyond k follows the ARX recursion exactly
+        t = k + j
+        y[t] = sum(model.alpha[i - 1] @ y[t - i] + model.beta[i - 1, :, 0] * u[t - i] for i in range(1, p + 1))
+        y[t] += sum(model.gamma[i, :, 0] * d[t - i] for i in range(0, p + 1))
+    p_mat, t_mat, tw_mat = predictor(model, s)
+    z_p = np.concatenate([y[k - np.arange(p)].ravel(), u[k - 1 - np.arange(p - 1)], d[k - np.arange(p)]])
+    y_f = p_mat @ z_p + t_mat @ u[k:k + s] + tw_mat @ d[k + 1:k + s + 1]
+    assert np.allclose(y_f, y[k + 1:k + s + 1].ravel(), rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("veh_name", ["light", "heavy"])
+def test_identification_on_mujoco_recovers_the_plant(veh_name):
+    """Flat road: the ARX fitted to MuJoCo data has the exact ZOH model's Markov parameters.
+
+    Sensors at tick k: z_s(k), z_u(k) and zdd_s(k) = A_c[1] x(k) + B_c[1] u(k-1), so
+    h_1 = [C B; A_c[1] B + B_c[1]] and h_j = [C; A_c[1]] A^(j-1) B for j >= 2.
+    """
+    v = vehicle(veh_name)
+    spec = RunSpec(vehicle=v, road=RoadSpec("sine"), speed_mps=2.0, duration_s=0.05,
+                   controller=ControllerSpec(name="gpc-implicit", id_disturbance="none"))
+    ctrl = make_controller(spec.controller, v, spec.control_dt_s)
+    sim.simulate(spec, controller=ctrl)
+    sysd, sysc = linear.discrete(v, 0.01), linear.continuous(v)
+    a, b = np.asarray(sysd.A), np.asarray(sysd.B)[:, 0]
+    c = np.asarray(sysd.C)[[0, 2, 4]]
+    true = np.array([c @ np.linalg.matrix_power(a, j - 1) @ b for j in range(1, 21)])
+    true[0, 2] += np.asarray(sysc.D)[4, 0]
+    h = ctrl.model.markov(20)[1:, :, 0]
+    for row in range(3):  # per sensor: they differ by orders of magnitude
+        assert np.max(np.abs(h[:, row] - true[:, row])) / np.max(np.abs(true[:, row])) < 1e-5
+    rec = ctrl.describe()["identifications"][0]
+    assert rec["n_samples"] == 400 and rec["pe_condition"] < 2.0
+
+
+def objective_gain(spec):
+    """1 - J/J_open for the spec's controller against passive on the same road."""
+    run = sim.simulate(spec)
+    base = sim.simulate(RunSpec(vehicle=spec.vehicle, road=spec.road, speed_mps=spec.speed_mps,
+                                duration_s=spec.duration_s))
+    obj = run.controller_info["objective"]
+    return 1.0 - metrics.objective_J(run.trajectory, obj, spec.control_dt_s) / \
+        metrics.objective_J(base.trajectory, obj, spec.control_dt_s, passive=True), run
+
+
+@pytest.mark.parametrize("name", ["gpc-implicit", "gpc-explicit"])
+@pytest.mark.parametrize("veh_name", ["light", "heavy"])
+def test_gpc_beats_passive_at_the_identification_frequency(veh_name, name):
+    """Sine road at 2 m/s (2 Hz) after identifying on a 2 Hz sine road."""
+    spec = RunSpec(vehicle=vehicle(veh_name), road=RoadSpec("sine"), speed_mps=2.0, duration_s=6.0,
+                   controller=ControllerSpec(name=name, id_disturbance="sine", id_frequency_Hz=2.0))
+    gain, run = objective_gain(spec)
+    assert gain > 0.1
+    # Stable: the response in the last second is no larger than in the first.
+    z = run.trajectory["z_s_m"]
+    assert np.max(np.abs(z[-100:])) <= 1.05 * np.max(np.abs(z[:100]))
+    assert run.controller_info["objective"]["outputs"] == ["z_s_m", "z_u_m", "zdd_s_mps2"]
+    assert np.all(run.trajectory["ctrl.phase"] == 1.0)
+
+
+@pytest.mark.parametrize("veh_name", ["light", "heavy"])
+def test_explicit_with_table_white_noise_identification(veh_name):
+    spec = RunSpec(vehicle=vehicle(veh_name), road=RoadSpec("sine"), speed_mps=2.0, duration_s=6.0,
+                   controller=ControllerSpec(name="gpc-explicit"))
+    gain, run = objective_gain(spec)
+    assert run.controller_info["identification_request"]["disturbance"] == "white"
+    assert gain > 0.1
+    assert run.controller_info["nominal_spectral_radius"] < 1.0
+
+
+class WithheldRoad:
+    """Passes observations through, with the road measurement zeroed after identification."""
+
+    def __init__(self, inner):
+        self.inner = inner
+        self.name, self.preview_samples = inner.name, inner.preview_samples
+        self.identification_request = inner.identification_request
+
+    def reset(self):
+        self.inner.reset()
+
+    def begin_identification(self, seed):
+        self.inner.begin_identification(seed)
+
+    def finish_identification(self):
+        self.inner.finish_identification()
+
+    def __call__(self, obs):
+        if self.inner.model is not None:
+            obs = Observation(obs.t_s, obs.z_s_m, obs.zd_s_mps, obs.zdd_s_mps2, obs.z_u_m, obs.zd_u_mps,
+                              0.0, 0.0, obs.preview_m, obs.speed_mps)
+        return self.inner(obs)
+
+    def internals(self):
+        return self.inner.internals()
+
+    def describe(self):
+        return self.inner.describe()
+
+
+def test_explicit_law_uses_the_measured_disturbance():
+    v = vehicle("light")
+    spec = RunSpec(vehicle=v, road=RoadSpec("curb"), speed_mps=10.0, duration_s=2.0,
+                   controller=ControllerSpec(name="gpc-explicit"))
+    full = sim.simulate(spec).trajectory["force_N"]
+    withheld = sim.simulate(spec, controller=WithheldRoad(make_controller(spec.controller, v, 0.01))).trajectory["force_N"]
+    assert np.sqrt(np.mean((full - withheld) ** 2)) > 0.2 * np.sqrt(np.mean(full ** 2))
+    # On data with a white-noise road, the implicit form (no d) predicts far worse.
+    implicit = make_controller(ControllerSpec(name="gpc-implicit", id_disturbance="white"), v, 0.01)
+    explicit = make_controller(ControllerSpec(name="gpc-explicit"), v, 0.01)
+    errs = []
+    for ctrl in (implicit, explicit):
+        sim.simulate(RunSpec(vehicle=v, road=RoadSpec("curb"), speed_mps=10.0, duration_s=0.05), controller=ctrl)
+        errs.append(max(ctrl.history[0]["holdout_error"]))
+    assert errs[1] < 1e-6 < 0.01 < errs[0]
+
+
+def test_preview_acts_before_the_curb_and_reduces_to_explicit():
+    v = vehicle("light")
+    runs = {}
+    for name, n in (("gpc-explicit", 20), ("gpc-preview", 20), ("gpc-preview", 0)):
+        spec = RunSpec(vehicle=v, road=RoadSpec("curb"), speed_mps=10.0, duration_s=2.0,
+                       controller=ControllerSpec(name=name, preview_samples=n))
+        runs[(name, n)] = sim.simulate(spec).trajectory
+    t = runs[("gpc-explicit", 20)]["t_s"]
+    before = t < 0.095  # the curb reaches the tire at x = 1 m, t = 0.1 s
+    assert np.all(runs[("gpc-explicit", 20)]["force_N"][before] == 0.0)
+    assert np.max(np.abs(runs[("gpc-preview", 20)]["force_N"][before])) > 10.0
+    assert np.allclose(runs[("gpc-preview", 0)]["force_N"], runs[("gpc-explicit", 20)]["force_N"], rtol=0, atol=1e-6)
+
+
+def test_closed_loop_reidentification_switches_law_and_helps():
+    """Report figure 17: identify on a 10 Hz sine, drive at 5 m/s (5 Hz), re-identify at 2 s."""
+    v = vehicle("light")
+    kw = dict(vehicle=v, road=RoadSpec("sine"), speed_mps=5.0, duration_s=10.0)
+    once = sim.simulate(RunSpec(**kw, controller=ControllerSpec(name="gpc-implicit")))
+    again = sim.simulate(RunSpec(**kw, controller=ControllerSpec(name="gpc-implicit", reidentify_at_s=(2.0,))))
+    hist = again.controller_info["identifications"]
+    assert [h["closed_loop"] for h in hist] == [False, True]
+    assert hist[1]["t_start_s"] == pytest.approx(2.0) and hist[1]["t_switch_s"] == pytest.approx(5.99)
+    tr = again.trajectory
+    collecting = (tr["t_s"] >= 2.0 - 1e-9) & (tr["t_s"] < 5.99 - 1e-9)
+    assert np.all(tr["ctrl.phase"][collecting] == 0.0) and np.all(tr["ctrl.phase"][~collecting] == 1.0)
+    assert np.all(tr["ctrl.excitation_N"][collecting] != 0.0)
+    obj = once.controller_info["objective"]
+    late = tr["t_s"] >= 6.0
+    j_once = metrics.objective_series(once.trajectory, obj)[late].mean()
+    j_again = metrics.objective_series(tr, obj)[late].mean()
+    assert j_again < 0.7 * j_once
+
+
+@pytest.mark.parametrize("kwargs,needle", [
+    ({"name": "gpc-implicit", "id_samples": 30}, "30 samples"),
+    ({"name": "gpc-preview", "preview_samples": 30, "horizon": 20}, "exceeds the GPC horizon 20"),
+    ({"name": "gpc-explicit", "reidentify_at_s": (3.0,)}, "reidentify_at_s"),
+    ({"name": "gpc-implicit", "q_diag": (1.0, 0.0, 1.0, 1.0)}, "3 entries"),
+])
+def test_bad_gpc_options(kwargs, needle):
+    spec = RunSpec(vehicle=vehicle("light"), road=RoadSpec("sine"), speed_mps=2.0, duration_s=0.1,
+                   controller=ControllerSpec(**kwargs))
+    with pytest.raises(InputError, match=needle):
+        sim.simulate(spec)
+
+
+def test_bad_gpc_weights():
+    req = IdentificationRequest(400, "sine", 10.0, 0.02)
+    with pytest.raises(InputError, match="semidefinite"):
+        GPC(np.diag([1.0, -1.0, 1.0]), 1.0, "implicit", 6, 20, req, 100.0, 1e4)

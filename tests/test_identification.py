@@ -1,0 +1,39 @@
+"""The identification experiment's road disturbance (quartercar_mj.identification)."""
+
+import numpy as np
+import pytest
+
+from controllers import IdentificationRequest
+from quartercar_mj.errors import InputError
+from quartercar_mj.identification import MULTISINE_HZ, disturbance_road
+
+T = 0.001 * np.arange(4001)
+
+
+def test_sine_and_multisine_spectra():
+    """Sine: one line at the requested frequency; multisine: the report's 1, 5, 7, 11, 17 Hz."""
+    for kind, freqs in (("sine", (10.0,)), ("multisine", MULTISINE_HZ)):
+        z = disturbance_road(IdentificationRequest(400, kind, 10.0, 0.02), T[:-1], 0.01, 0)
+        spec = np.abs(np.fft.rfft(z)) / len(z) * 2
+        f = np.fft.rfftfreq(len(z), 0.001)
+        lines = f[spec > 1e-6]
+        assert np.allclose(lines, freqs)
+        assert np.isclose(spec[f == freqs[0]][0], 0.02 / len(freqs))
+
+
+def test_white_is_seeded_and_piecewise_linear_between_ticks():
+    req = IdentificationRequest(400, "white", 10.0, 0.02)
+    a, b = disturbance_road(req, T, 0.01, 3), disturbance_road(req, T, 0.01, 3)
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a, disturbance_road(req, T, 0.01, 4))
+    ticks = a[::10]
+    assert np.std(ticks) == pytest.approx(0.02, rel=0.15)
+    # Linear between ticks: constant slope within each tick.
+    slope = np.diff(a).reshape(-1, 10)
+    assert np.allclose(slope, slope[:, :1], atol=1e-15)
+
+
+def test_none_and_unknown():
+    assert not disturbance_road(IdentificationRequest(400, "none", 10.0, 0.02), T, 0.01, 0).any()
+    with pytest.raises(InputError, match="pink"):
+        disturbance_road(IdentificationRequest(400, "pink", 10.0, 0.02), T, 0.01, 0)

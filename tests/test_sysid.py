@@ -1,0 +1,104 @@
+"""ARX / observer-Markov identification (controllers.sysid).
+
+Reference: the Markov parameters ``C A^(j-1) B`` of a known discrete system (the light
+quarter car's exact ZOH model, outputs z_s, z_u, zd_s), Juang, *Applied System
+Identification* (1994), ch. 6: an ARX model of sufficient order reproduces them exactly
+from noise-free data.
+"""
+
+import numpy as np
+import pytest
+
+from controllers.sysid import HOLDOUT_ERROR_MAX, PE_CONDITION_MAX, fit_arx, identify, regressor
+from quartercar_mj import linear
+from quartercar_mj.errors import InputError
+from quartercar_mj.params import vehicle
+
+SYS = linear.discrete(vehicle("light"), 0.01)
+A, B, C = np.asarray(SYS.A), np.asarray(SYS.B)[:, :1], np.asarray(SYS.C)[[0, 2, 1]]
+E = np.asarray(SYS.B)[:, 1:2]
+TRUE = np.array([C @ np.linalg.matrix_power(A, j - 1) @ B for j in range(1, 31)])
+
+
+def simulate(l, rng, with_d=False):
+    u = 1000.0 * rng.standard_normal(l)
+    d = 0.01 * rng.standard_normal(l) if with_d else np.zeros(l)
+    x, ys = np.zeros(4), []
+    for k in range(l):
+        ys.append(C @ x)
+        x = A @ x + B[:, 0] * u[k] + E[:, 0] * d[k]
+    return np.array(ys), u, d
+
+
+def rel(h, ref):
+    return np.max(np.abs(h - ref)) / np.max(np.abs(ref))
+
+
+def test_noise_free_markov_parameters():
+    y, u, _ = simulate(400, np.random.default_rng(0))
+    model = fit_arx(y, u, None, order=6)
+    h = model.markov(30)
+    assert np.all(h[0] == 0)
+    assert rel(h[1:], TRUE) < 1e-6
+
+
+def test_noise_free_explicit_disturbance_markov_parameters():
+    """With a measured disturbance d entering through E: d -> y Markov parameters C A^(j-1) E."""
+    y, u, d = simulate(400, np.random.default_rng(1), with_d=True)
+    model = fit_arx(y, u, d, order=6)
+    true_d = np.array([C @ np.linalg.matrix_power(A, j - 1) @ E for j in range(1, 31)])
+    assert rel(model.markov(30)[1:], TRUE) < 1e-6
+    assert rel(model.disturbance_markov(30)[1:], true_d) < 1e-6
+    assert np.max(np.abs(model.disturbance_markov(30)[0])) < 1e-6 * np.max(np.abs(true_d))
+
+
+def test_error_shrinks_with_data_under_measurement_noise():
+    errors = []
+    for l in (400, 1600, 6400):
+        e = []
+        for seed in range(4):
+            rng = np.random.default_rng(seed)
+            y, u, _ = simulate(l, rng)
+            y = y + 0.01 * y.std(axis=0) * rng.standard_normal(y.shape)
+            e.append(rel(fit_arx(y, u, None, 6).markov(30)[1:], TRUE))
+        errors.append(np.mean(e))
+    assert errors[0] > errors[1] > errors[2]
+    assert errors[0] > 1e-4  # the noise really matters
+
+
+def test_regressor_layout():
+    y = np.arange(10.0)[:, None] * np.array([1.0, 10.0])
+    u = -np.arange(10.0)
+    phi, target = regressor(y, u, u, 2)
+    # Row for k = 2: y(1), y(0), u(1), u(0), d(2), d(1), d(0).
+    assert np.array_equal(phi[0], [1, 10, 0, 0, -1, 0, -2, -1, 0])
+    assert np.array_equal(target[0], y[2])
+
+
+def test_identify_reports_quality():
+    y, u, _ = simulate(400, np.random.default_rng(2))
+    model, quality = identify(y, u, None, 6)
+    assert quality.pe_condition < 2.0  # white noise is exciting of any order
+    assert max(quality.holdout_error) < 1e-8
+    assert quality.regressor_condition > 1e8  # rank deficient, as expected noise-free (p q > n)
+    assert rel(model.markov(30)[1:], TRUE) < 1e-6
+
+
+def test_refuses_input_that_is_not_exciting():
+    y, _, _ = simulate(400, np.random.default_rng(3))
+    u = np.sin(2 * np.pi * 10.0 * 0.01 * np.arange(400))  # one sine: exciting of order 2 only
+    with pytest.raises(InputError, match=f"exceeds {PE_CONDITION_MAX:g}"):
+        identify(y, u, None, 6)
+
+
+def test_refuses_unrelated_data():
+    rng = np.random.default_rng(4)
+    y = rng.standard_normal((400, 3))
+    with pytest.raises(InputError, match=f"exceeds {HOLDOUT_ERROR_MAX:g}"):
+        identify(y, rng.standard_normal(400), None, 6)
+
+
+def test_refuses_too_few_samples():
+    y, u, _ = simulate(30, np.random.default_rng(5))
+    with pytest.raises(InputError, match="30 samples"):
+        identify(y, u, None, 6)
