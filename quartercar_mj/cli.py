@@ -169,6 +169,18 @@ def _cmd_view(args: argparse.Namespace) -> int:
     return view(args.path, web=args.web, port=args.port, web_port=args.web_viewer_port)
 
 
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from .report import reproduce
+
+    out = Path(args.out) if args.out else Path("logs") / ("reproduce-quick" if args.quick else "reproduce")
+    paths = reproduce(out, quick=args.quick, scheduler=args.scheduler, workers=args.workers,
+                      progress=not args.no_progress)
+    print(f"{out}: the report's studies{' (quick grid)' if args.quick else ''}")
+    for path in paths.values():
+        print(f"  {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="quartercar", description="MuJoCo quarter-car active-suspension studies (ARL-TR-5524)")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -193,6 +205,11 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--time", type=_finite_float, default=None, metavar="S",
                       help="sim_time [s] of the --screenshot cursor")
     view.set_defaults(func=_cmd_view)
+    rep = sub.add_parser("reproduce", help="run the report's studies; write figures, results.csv, REPRODUCTION.md")
+    rep.add_argument("--out", default=None, metavar="DIR", help="output directory (default logs/reproduce[-quick])")
+    rep.add_argument("--quick", action="store_true", help="a reduced grid that runs in under a minute")
+    _add_executor_arguments(rep)
+    rep.set_defaults(func=_cmd_reproduce)
     return parser
 
 

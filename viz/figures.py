@@ -7,6 +7,7 @@ simulation.
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
@@ -69,19 +70,22 @@ def normalized_vs_speed(rows: Sequence[Mapping[str, Any]], path: str | Path, tit
     plt = _pyplot()
     fig, axes = plt.subplots(len(panels), 1, figsize=(7.5, 2.2 * len(panels) + 0.6), sharex=True)
     axes = np.atleast_1d(axes)
+    names = list(dict.fromkeys(str(r[by]) for r in rows))
+    colors = {n: f"C{i % 10}" for i, n in enumerate(names)}
     for ax, (metric, label) in zip(axes, panels):
         for name, (xs, ys) in series(rows, metric, by).items():
             if name in skip and metric.startswith("norm_"):
                 continue
-            ax.plot(xs, ys, marker=".", ms=4, lw=1.2, label=name)
+            ax.plot(xs, ys, marker=".", ms=4, lw=1.2, label=name, color=colors[name],
+                    ls="--" if name in skip else "-")
         if metric == "norm_response":
             ax.axhline(0.0, color="k", lw=0.6)
         ax.set_ylabel(label, fontsize=8)
         ax.set_xscale("log")
         ax.grid(True, which="both", alpha=0.3)
     axes[-1].set_xlabel("vehicle speed [m/s]  (sine road: excitation frequency [Hz])")
-    axes[0].legend(fontsize=7, ncol=3, loc="best")
-    fig.suptitle(title, fontsize=10)
+    axes[-1].legend(fontsize=7, ncol=3, loc="best")
+    fig.suptitle(textwrap.fill(title, 90), fontsize=9)
     fig.tight_layout()
     return _save(fig, path)
 
@@ -131,7 +135,7 @@ def time_history(traj: Mapping[str, np.ndarray], path: str | Path, title: str,
         a.grid(True, alpha=0.3)
         for m in marks_s:
             a.axvline(m, color="k", lw=0.6, ls="--")
-    fig.suptitle(title, fontsize=10)
+    fig.suptitle(textwrap.fill(title, 90), fontsize=9)
     fig.tight_layout()
     return _save(fig, path)
 

@@ -1,0 +1,261 @@
+"""``quartercar reproduce``: run the report's studies, then write figures, results and REPRODUCTION.md.
+
+Artifacts in the output directory:
+
+- ``store.sqlite``: every finished run (resumable: an interrupted reproduce continues);
+- ``results.csv``: one row per run of every study (spec and metrics), byte-identical
+  for the same specs and seeds;
+- ``figures/*.png``: the report's figures 5-21 and the extensions;
+- ``REPRODUCTION.md``: claim-by-claim verdicts with numbers, written last.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from .claims import PARTLY, REPRODUCED, UNTESTED, NOT, Claim, curve, evaluate_claims, labels, med, pick
+from .errors import InputError
+from .metrics import J_CUTOFF_HZ, WK_MIN_RATE_HZ
+from .output import atomic_dir, software_versions
+from .params import vehicle
+from .reproduce import (FULL, ID_SINE_HZ, PREVIEW_HORIZONS, QUICK, REIDENTIFY_AT_S, TIME_HISTORY_SPEED_MPS,
+                        WEIGHTS_R, report_studies)
+from .store import Store
+from .study import (COMMAND_ONSET_FRACTION, CURB_SETTLING_BAND, Study, make_executor, run_studies, study_rows,
+                    write_results_csv)
+
+# Figure numbers of the report for the algorithm comparisons (vehicle, road).
+ALGORITHM_FIGURES = {("light", "sine"): "fig05", ("heavy", "sine"): "fig06", ("light", "curb"): "fig07",
+                     ("heavy", "curb"): "fig08", ("light", "perryman3"): "fig12", ("heavy", "perryman3"): "fig13"}
+WEIGHT_FIGURES = {"lqr": "fig18", "lqr-preview": "fig19", "gpc-implicit": "fig20", "gpc-explicit": "fig21"}
+
+
+def _trajectory(store: Store, rows, label: str):
+    sel = [r for r in rows if r["label"] == label]
+    return store.trajectory(sel[0]["key"]) if sel else None
+
+
+def write_figures(rows: Sequence[Mapping[str, Any]], store: Store, fig_dir: Path) -> dict[str, list[str]]:
+    """Write every figure the store supports into ``fig_dir``.
+
+    Returns
+    -------
+    dict
+        Figure id (``"fig05"``) to the file names written for it.
+    """
+    from viz import figures
+
+    out: dict[str, list[str]] = {}
+
+    def save(fid: str, name: str) -> Path:
+        out.setdefault(fid, []).append(name)
+        return fig_dir / name
+
+    for (veh, road), fid in ALGORITHM_FIGURES.items():
+        sel = pick(rows, "6.1-algorithms", vehicle=veh, road=road)
+        if sel:
+            figures.normalized_vs_speed(sel, save(fid, f"{fid}-algorithms-{veh}-{road}.png"),
+                                        f"Comparison of control algorithms: {veh} vehicle, {road} road")
+    th = pick(rows, "6.1-time-histories")
+    passive = _trajectory(store, th, "passive")
+    t_rise = 1.0 / TIME_HISTORY_SPEED_MPS  # the curb rises at 1.0 m
+    for fid, label, window in (("fig09", "gpc-implicit", None), ("fig10", "lqr-preview", None),
+                               ("fig11", "lqr-preview", (t_rise - 0.4, t_rise + 0.6))):
+        traj = _trajectory(store, th, label)
+        if traj is not None:
+            what = "close-up of the step" if window else "time history"
+            figures.time_history(traj, save(fid, f"{fid}-{label}-curb-light{'-closeup' if window else ''}.png"),
+                                 f"{label}, light vehicle, curb at {TIME_HISTORY_SPEED_MPS:g} m/s: {what} "
+                                 f"(dashed: passive; vertical line: tire reaches the curb)",
+                                 window_s=window, marks_s=(t_rise,), passive=passive)
+    prev = pick(rows, "6.2-preview-horizon")
+    summary = {}
+    for road in dict.fromkeys(r["road.kind"] for r in prev):
+        sel = pick(rows, "6.2-preview-horizon", road=road)
+        figures.normalized_vs_speed(sel, save("fig14", f"fig14-preview-horizon-light-{road}.png"),
+                                    f"Effect of the preview horizon on LQR: light vehicle, {road} road")
+        ns = [lab for lab in labels(sel) if lab.startswith("N=")]
+        summary[f"{road} road"] = ([int(n[2:]) for n in ns],
+                                   [float(np.nanmean(curve(sel, n, "norm_response")[1])) for n in ns])
+    if summary:
+        figures.metric_vs_parameter(summary, save("fig14", "fig14-preview-horizon-summary.png"),
+                                    "LQR with preview: normalized response averaged over speeds",
+                                    "preview horizon [control ticks of 0.01 s]", "mean normalized response [-]",
+                                    xlog=True)
+    for fid, study, title in (("fig15", "6.3-identification-gpc-implicit", "GPC implicit: identification disturbance"),
+                              ("fig16", "6.3-identification-gpc-explicit", "GPC explicit: identification disturbance"),
+                              ("fig17", "6.3-reidentification", "Closed-loop re-identification of GPC implicit")):
+        sel = pick(rows, study)
+        if sel:
+            figures.normalized_vs_speed(sel, save(fid, f"{fid}-{study}.png"), f"{title} (light vehicle, sine road)")
+    weights = pick(rows, "6.4-control-weights")
+    for alg, fid in WEIGHT_FIGURES.items():
+        sel = [r for r in weights if r["label"].startswith(f"{alg} R=") or r["label"] == "passive"]
+        if len(sel) > len(pick(rows, "6.4-control-weights", label="passive")):
+            figures.normalized_vs_speed(sel, save(fid, f"{fid}-weights-{alg}.png"),
+                                        f"{alg} at various control weights (light vehicle, Perryman 3 stand-in)")
+    conv = pick(rows, "ext-state-convention")
+    for veh in dict.fromkeys(r["vehicle.name"] for r in conv):
+        figures.normalized_vs_speed(pick(rows, "ext-state-convention", vehicle=veh),
+                                    save("fig-state-convention", f"ext-state-convention-{veh}-curb.png"),
+                                    f"LQR state convention on the curb, {veh} vehicle (beyond the report)")
+    return out
+
+
+def decisions(quick: bool) -> list[str]:
+    """Every reconstruction decision the reproduction uses (the report is silent on them)."""
+    grid = QUICK if quick else FULL
+    return [
+        "Quarter car: a quarter of the tables' total chassis mass as sprung mass (reproduces the tables' modes to "
+        "0.5 %); modes read as damped natural frequencies; gravity off; zero initial conditions.",
+        "Simulation: MuJoCo RK4 at 1 ms, control and measurement at 10 ms with zero-order hold on the force; "
+        "12 s runs at constant speed; sensors read before the new force is applied.",
+        "Roads: sine half-amplitude 0.20 m, wavelength 1 m (1 m/s = 1 Hz); curb 0.10 m rise at 1.0 m, 50 m level, "
+        "drop at 51 m (runs below 4.25 m/s never reach the drop); **Perryman 3 is a synthetic stand-in** (seeded "
+        "ISO 8608 class D profile, seed 0): the APG course data are not public, so its numbers cannot match the "
+        "report's figures 12-13 in detail.",
+        f"Objective J: per tick sqrt(y'Qy + u'Ru) with each algorithm's own outputs and weights (its "
+        f"describe()['objective']: LQR the state with Q = q diag(1,0,1,1), GPC [z_s, z_u, zdd_s] with Q = q I), "
+        f"u the applied (saturated) force, first-order low-pass at {J_CUTOFF_HZ:g} Hz from rest, averaged over the "
+        f"run.",
+        "Normalized response 1 - J/J_open, J_open the passive run at the same vehicle, road, speed and seed scored "
+        "with the same outputs and weights and u = 0. The passive row is scored with the reference LQR's weights "
+        "(response 0 by construction).",
+        "Normalized actuator: actuator force RMS over that of LQR with the table weights and R = 1 at the same "
+        "vehicle, road and speed; the power variant uses mean |F (zd_s - zd_u)|. Normalized effectiveness = "
+        "response / actuator (undefined for the passive car).",
+        "A control law is *valid* at a speed where its normalized response is > 0.",
+        f"Speed grids: section 6.1 {len(grid.algorithms)} log-spaced speeds {grid.algorithms[0]:g}-"
+        f"{grid.algorithms[-1]:g} m/s; the other studies {len(grid.others)} speeds over the same range.",
+        f"Time histories (figures 9-11): light vehicle on the curb at {TIME_HISTORY_SPEED_MPS:g} m/s. Settling: the "
+        f"chassis height stays within {CURB_SETTLING_BAND:.0%} of the curb height of its final value (mean of the "
+        f"last 10 % before the drop). Command onset: |command| first above {COMMAND_ONSET_FRACTION:.0%} of its peak.",
+        f"Section 6.2: light vehicle on the sine and the Perryman 3 stand-in, horizons {PREVIEW_HORIZONS} ticks "
+        "(the report does not name the road).",
+        f"Section 6.3: light vehicle, sine road; identification roads: sine at {ID_SINE_HZ} Hz, white noise, "
+        f"and the 1-5-7-11-17 Hz multi-sine; the other identification settings are the tables' (400 samples, ARX "
+        f"order 6). Figure 17: closed-loop re-identification starting at t = {REIDENTIFY_AT_S} s of every run.",
+        f"Section 6.4: force weight R in {WEIGHTS_R} with the table's state weights, light vehicle on the Perryman 3 "
+        "stand-in (the report does not name the road or the values).",
+        "Extensions (beyond the report): GPC with preview in the 6.1 grid; the LQR `relative` state convention "
+        "[z_s - z_u, zd_s, z_u - z_r, zd_u] beside the report's `absolute` one on the curb.",
+        f"ISO 2631-1 Wk: analogue filter sections of the standard, bilinear transform at >= {WK_MIN_RATE_HZ:g} Hz "
+        "after polyphase upsampling of the 100 Hz signal (within 0.3 % of the ISO table up to 31.5 Hz).",
+        "Controller details (LQR from python-control dlqr on the ZOH model; preview gains from the Riccati "
+        "solution; GPC from an observer-Markov ARX fit by pseudo-inverse): see README, Reconstruction decisions.",
+    ]
+
+
+def _md_escape(text: str) -> str:
+    return text.replace("|", "\\|")
+
+
+def reproduction_md(claims: Sequence[Claim], fig_files: Mapping[str, list[str]], rows, studies: Sequence[Study],
+                    quick: bool, wall_s: float) -> str:
+    """The text of REPRODUCTION.md."""
+    count = {v: sum(c.verdict == v for c in claims) for v in (REPRODUCED, PARTLY, NOT, UNTESTED)}
+    versions = software_versions()
+    lines = [
+        "# Reproduction of ARL-TR-5524, sections 6 and 7",
+        "",
+        f"Generated by `quartercar reproduce{' --quick' if quick else ''}` from `store.sqlite` "
+        f"({len(rows)} result rows of {len(studies)} studies; this invocation {wall_s:.0f} s wall). "
+        f"mujoco {versions.get('mujoco')}, control {versions.get('control')}, numpy {versions.get('numpy')}, "
+        f"python {versions.get('python')}.",
+        "",
+    ]
+    if quick:
+        lines += ["**Quick grid** (3 speeds, fewer variants): the verdicts below are computed on a reduced grid "
+                  "and are a smoke test of the pipeline; run `quartercar reproduce` for the study's verdicts.", ""]
+    lines += [
+        f"Verdicts: {count[REPRODUCED]} reproduced, {count[PARTLY]} partly, {count[NOT]} not reproduced, "
+        f"{count[UNTESTED]} not evaluated. Each verdict follows from the stated criterion and the numbers; no "
+        "parameter was tuned towards the report.",
+        "",
+        "| claim | section | the report says | figure | verdict |",
+        "|---|---|---|---|---|",
+    ]
+    for c in claims:
+        figs = ", ".join(f"[{f}](figures/{fig_files[f][0]})" if f in fig_files else f for f in c.figures)
+        lines.append(f"| {c.id} | {c.section} | {_md_escape(c.text)} | {figs} | **{c.verdict}** |")
+    lines += ["", "## Claims in detail", ""]
+    for c in claims:
+        lines += [f"### {c.id} ({c.section}): {c.verdict}", "", f"> {c.text}", "",
+                  f"- Criterion: {c.criterion}.", f"- Numbers: {c.evidence}.",
+                  "- Figures: " + (", ".join(f"`figures/{n}`" for f in c.figures for n in fig_files.get(f, []))
+                                   or "none written (runs missing)"), ""]
+    lines += ["## Beyond the report", ""]
+    gp = [r for r in pick(rows, "6.1-algorithms") if r["beyond_report"]]
+    for veh in dict.fromkeys(r["vehicle.name"] for r in gp):
+        for road in dict.fromkeys(r["road.kind"] for r in gp):
+            sel = pick(rows, "6.1-algorithms", vehicle=veh, road=road)
+            parts = [f"{lab} {med(curve(sel, lab, 'norm_response')[1]):.3g}" for lab in labels(sel) if lab != "passive"]
+            lines.append(f"- {veh}, {road}: median normalized response " + ", ".join(parts) + ".")
+    conv = pick(rows, "ext-state-convention")
+    for veh in dict.fromkeys(r["vehicle.name"] for r in conv):
+        sel = pick(rows, "ext-state-convention", vehicle=veh)
+        parts = [f"{lab}: response {med(curve(sel, lab, 'norm_response')[1]):.3g}, Wk RMS "
+                 f"{med(curve(sel, lab, 'wk_rms_zdd_s_mps2')[1]):.3g} m/s²" for lab in labels(sel) if lab != "passive"]
+        lines.append(f"- State convention, {veh} vehicle, curb (medians over speeds): " + "; ".join(parts) + ". "
+                     "Each convention's J uses its own state, so compare the Wk RMS across conventions.")
+    lines += ["", "## Reconstruction decisions used", ""] + [f"- {d}" for d in decisions(quick)]
+    lines += ["", "## Studies", ""]
+    for s in studies:
+        lines.append(f"- `{s.name}`: {s.title}; {len(s.vehicles)} vehicle(s) x {len(s.roads)} road(s) x "
+                     f"{len(s.speeds_mps)} speeds x {len(s.variants)} variants = {s.n_runs} runs.")
+    lines += ["", "## Figures", ""]
+    for fid, names in fig_files.items():
+        lines += [f"- {fid}: " + ", ".join(f"`figures/{n}`" for n in names)]
+    return "\n".join(lines) + "\n"
+
+
+def vehicle_modes(names: Sequence[str]) -> dict[str, tuple[float, float]]:
+    """Damped natural frequencies (body, wheel hop) [Hz] of each vehicle's model."""
+    out = {}
+    for n in names:
+        (f_body, _), (f_wheel, _) = vehicle(n).modes()
+        out[n] = (f_body, f_wheel)
+    return out
+
+
+def reproduce(out_dir: str | Path, quick: bool = False, scheduler: str | None = None, workers: int | None = None,
+              progress: bool = True) -> dict[str, Path]:
+    """Run every report study (resuming from ``out_dir/store.sqlite``) and write the artifacts.
+
+    Returns
+    -------
+    dict
+        Artifact name to path.
+    """
+    t0 = time.perf_counter()
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot create output directory {str(out)!r}: {exc.strerror}") from None
+    studies = report_studies(quick)
+    md_path = out / "REPRODUCTION.md"
+    if md_path.exists():
+        md_path.unlink()  # a stale report must not look like this run's
+    with Store(out / "store.sqlite") as store:
+        with make_executor(scheduler, workers) as executor:
+            run_studies(studies, store, executor, progress)
+        rows = [row for s in studies for row in study_rows(s, store)]
+        write_results_csv(rows, out / "results.csv")
+        with atomic_dir(out / "figures") as tmp:
+            fig_files = write_figures(rows, store, tmp)
+    claims = evaluate_claims(rows, vehicle_modes(["light", "heavy"]))
+    text = reproduction_md(claims, fig_files, rows, studies, quick, time.perf_counter() - t0)
+    tmp_md = out / ".REPRODUCTION.md.partial"
+    tmp_md.write_text(text)
+    os.replace(tmp_md, md_path)
+    return {"store": out / "store.sqlite", "results": out / "results.csv", "figures": out / "figures",
+            "reproduction": md_path}
+
+
+__all__ = ["reproduce", "write_figures", "reproduction_md", "decisions"]

@@ -1,0 +1,73 @@
+"""``quartercar reproduce --quick`` end to end: every artifact, normalizations, resume, determinism."""
+
+import csv
+import re
+
+import pytest
+
+from quartercar_mj import cli
+from quartercar_mj.claims import REPRODUCED, evaluate_claims
+from quartercar_mj.report import ALGORITHM_FIGURES
+from quartercar_mj.reproduce import report_studies
+
+
+@pytest.fixture(scope="module")
+def quick_out(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reproduce") / "quick"
+    assert cli.main(["reproduce", "--quick", "--out", str(out), "--no-progress"]) == 0
+    return out
+
+
+def read_rows(path):
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_quick_reproduce_writes_every_artifact(quick_out):
+    studies = report_studies(quick=True)
+    rows = read_rows(quick_out / "results.csv")
+    assert len(rows) == sum(s.n_runs for s in studies)
+    assert {r["study"] for r in rows} == {s.name for s in studies}
+    figs = {p.name for p in (quick_out / "figures").iterdir()}
+    for (veh, road), fid in ALGORITHM_FIGURES.items():
+        assert f"{fid}-algorithms-{veh}-{road}.png" in figs
+    assert {"fig10-lqr-preview-curb-light.png", "fig11-lqr-preview-curb-light-closeup.png",
+            "fig14-preview-horizon-summary.png", "fig18-weights-lqr.png"} <= figs
+    assert all((quick_out / "figures" / f).stat().st_size > 10_000 for f in figs)
+    md = (quick_out / "REPRODUCTION.md").read_text()
+    for i in range(1, 19):
+        assert re.search(rf"^\| C{i} \| .* \| \*\*(reproduced|partly|not reproduced|not evaluated)\*\* \|$", md, re.M)
+    assert "## Reconstruction decisions used" in md and "synthetic stand-in" in md
+    # Every figure the report links exists.
+    for name in re.findall(r"\(figures/([^)]+)\)", md):
+        assert name in figs
+
+
+def test_normalizations_on_the_report_grid(quick_out):
+    """Passive gives response 0; LQR with R = 1 (the reference) gives actuator 1."""
+    rows = read_rows(quick_out / "results.csv")
+    passive = [r for r in rows if r["label"] == "passive"]
+    lqr = [r for r in rows if r["study"] == "6.1-algorithms" and r["label"] == "lqr"]
+    assert passive and all(float(r["norm_response"]) == 0.0 for r in passive)
+    assert lqr and all(float(r["norm_actuator"]) == 1.0 for r in lqr)
+    assert all(float(r["J_open"]) > 0 for r in lqr)
+
+
+def test_reproduce_resumes_and_is_deterministic(quick_out, tmp_path):
+    """A second run finds every case in the store and rewrites an identical results table."""
+    before = (quick_out / "results.csv").read_bytes()
+    assert cli.main(["reproduce", "--quick", "--out", str(quick_out), "--no-progress"]) == 0
+    assert (quick_out / "results.csv").read_bytes() == before
+
+
+def test_claims_follow_the_numbers():
+    """The preview-lead claim (C6) turns on the stored lead time, nothing else."""
+    def rows(lead):
+        return [{"study": "6.1-time-histories", "label": "lqr-preview", "vehicle.name": "light", "road.kind": "curb",
+                 "speed_mps": 10.0, "curb_command_lead_s": lead, "curb_settling_s": 1.0, "norm_response": -0.1},
+                {"study": "6.1-time-histories", "label": "passive", "vehicle.name": "light", "road.kind": "curb",
+                 "speed_mps": 10.0, "curb_command_lead_s": 0.0, "curb_settling_s": 3.0, "norm_response": 0.0}]
+    modes = {"light": (1.24, 12.2), "heavy": (1.06, 10.95)}
+    c6 = {c.id: c for c in evaluate_claims(rows(0.2), modes)}["C6"]
+    assert c6.verdict == REPRODUCED and "0.2 s before" in c6.evidence
+    assert {c.id: c for c in evaluate_claims(rows(0.0), modes)}["C6"].verdict == "not reproduced"
