@@ -23,6 +23,7 @@ $(STAMP): pyproject.toml
 run: $(STAMP)
 	$(BIN)/quartercar run --vehicle light --road curb --speed 10 --controller passive --out logs/passive-curb-light
 	$(BIN)/quartercar run --vehicle heavy --road curb --speed 10 --controller passive --out logs/passive-curb-heavy
+	$(BIN)/quartercar reproduce --out logs/reproduce
 
 # Installs $(SYSDEPS) only when missing; does nothing where they are installed.
 sysdeps:
