@@ -43,6 +43,7 @@ test: $(STAMP) sysdeps
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_loop.py
+	$(BIN)/python benchmarks/bench_controllers.py
 
 clean:
 	rm -rf $(VENV) logs/*/ .pytest_cache

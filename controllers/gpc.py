@@ -33,7 +33,7 @@ from quartercar_mj.errors import InputError
 
 from .base import IdentificationRequest, Observation
 from .sysid import ArxModel, IdQuality, identify
-from .weights import check_weight
+from .weights import check_weight, serial_blas
 
 GpcForm = Literal["implicit", "explicit", "preview"]
 
@@ -228,8 +228,9 @@ class GPC:
     # -- design ------------------------------------------------------------------
     def _fit(self, t_start_s: float | None, t_switch_s: float) -> None:
         data = np.asarray(self._data)
-        model, quality = identify(data[:, :3], data[:, 3], data[:, 4] if self._explicit else None, self.order)
-        self._design(model)
+        with serial_blas():
+            model, quality = identify(data[:, :3], data[:, 3], data[:, 4] if self._explicit else None, self.order)
+            self._design(model)
         self.history.append({"t_start_s": t_start_s, "t_switch_s": t_switch_s, **quality.as_dict(),
                              "closed_loop": t_start_s is not None})
         self._phase = PHASE_CONTROL

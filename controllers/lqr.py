@@ -25,7 +25,7 @@ import numpy as np
 from quartercar_mj.errors import InputError
 
 from .base import Observation
-from .weights import check_weight
+from .weights import check_weight, serial_blas
 
 StateConvention = Literal["absolute", "relative"]
 
@@ -109,7 +109,8 @@ class LQR:
         self.R = check_weight("R", R, 1, definite=True)
         self.dt_s = float(design.dt)
         a, b, e = design_matrices(design, state_convention)
-        k, p, eig = ct.dlqr(a, b, self.Q, self.R)
+        with serial_blas():
+            k, p, eig = ct.dlqr(a, b, self.Q, self.R)
         self.K = np.asarray(k)[0]
         self.P = np.asarray(p)
         self.closed_loop_poles = np.asarray(eig)

@@ -1,8 +1,9 @@
-"""Validation of quadratic weights shared by the LQR and GPC designs."""
+"""Helpers shared by the LQR and GPC designs: weight validation, serial BLAS."""
 
 from __future__ import annotations
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from quartercar_mj.errors import InputError
 
@@ -43,3 +44,12 @@ def check_weight(name: str, w, size: int, *, definite: bool) -> np.ndarray:
     if not definite and eig_min < -SYMMETRY_RTOL * scale:
         raise InputError(f"weight {name} must be positive semidefinite (smallest eigenvalue {eig_min:.3g} < 0)")
     return a
+
+
+def serial_blas():
+    """Context manager running BLAS/LAPACK single-threaded.
+
+    The designs factor small dense matrices; multithreaded OpenBLAS on a loaded 2-core
+    machine took 136 ms for one 394 x 31 SVD that takes 0.26 ms on one thread.
+    """
+    return threadpool_limits(limits=1)
