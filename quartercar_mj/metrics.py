@@ -258,7 +258,7 @@ def run_metrics(traj, spec) -> dict[str, float]:
     force = traj["force_N"]
     static = spec.vehicle.static_tire_load_N
     lim = spec.vehicle.actuator_limit_N
-    lifted = tire <= 0.0
+    lifted = traj["liftoff"] > 0.5 if "liftoff" in traj else tire <= 0.0
     return {
         "peak_z_s_m": float(np.max(np.abs(traj["z_s_m"]))),
         "peak_z_u_m": float(np.max(np.abs(traj["z_u_m"]))),

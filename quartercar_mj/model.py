@@ -101,6 +101,9 @@ class Plant:
     spec: mujoco.MjSpec
     vehicle: Vehicle
     tire: str = "ideal"
+    # The loop calls set_road before every physics step (the road is an input, not geometry).
+    per_step_update = True
+    n_record = len(MEASURED)
 
     def __post_init__(self) -> None:
         m = self.model
@@ -157,6 +160,23 @@ class Plant:
         v = self.vehicle
         return v.static_tire_load_N + v.k_u_Npm * (np.asarray(z_r_m) - z_u_m) + v.c_u_Nspm * (np.asarray(zd_r_mps) - zd_u_mps)
 
+    def tire_columns(self, rec: np.ndarray, road_m: np.ndarray, road_rate_mps: np.ndarray) -> dict[str, np.ndarray]:
+        """Trajectory columns of the tire from the recorded measurements ``rec`` (n, 7).
+
+        ``liftoff`` is 1 where the bilateral spring pulls (load <= 0): where a real tire
+        would have left the road.
+        """
+        force = self.tire_force_N(road_m, road_rate_mps, rec[:, 3], rec[:, 4])
+        return {"tire_force_N": force, "liftoff": (force <= 0.0).astype(float)}
+
+
+def compile_spec(spec: mujoco.MjSpec, path: str | Path) -> mujoco.MjModel:
+    """Compile an edited spec; MuJoCo's compiler errors become an :class:`InputError`."""
+    try:
+        return spec.compile()
+    except Exception as exc:
+        raise InputError(f"MJCF file {str(path)!r} does not compile: {str(exc).strip().splitlines()[0]}") from None
+
 
 def _has_sensor(m: mujoco.MjModel, name: str) -> bool:
     return mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, name) >= 0
@@ -183,10 +203,7 @@ def build_ideal(veh: Vehicle, physics_dt_s: float = 1e-3, mjcf_path: str | Path 
     spec = load_spec(path)
     _check_required(spec, str(path))
     apply_vehicle(spec, veh, physics_dt_s)
-    try:
-        model = spec.compile()
-    except Exception as exc:
-        raise InputError(f"MJCF file {str(path)!r} does not compile: {str(exc).strip().splitlines()[0]}") from None
+    model = compile_spec(spec, path)
     if model.opt.gravity.any():
         raise InputError(f"MJCF file {str(path)!r}: the idealized model must have gravity off (report section 6)")
     plant = Plant(model=model, data=mujoco.MjData(model), spec=spec, vehicle=veh)

@@ -266,7 +266,7 @@ def load_csv(path: str | Path) -> TabulatedRoad:
 
 
 def make_road(kind: str, *, seed: int = 0, csv_path: str | Path | None = None,
-              iso_class: str = "D") -> Road:
+              iso_class: str = "D", sine_wavelength_m: float = 1.0, sine_amplitude_m: float = 0.20) -> Road:
     """Build a road by name.
 
     Parameters
@@ -278,9 +278,11 @@ def make_road(kind: str, *, seed: int = 0, csv_path: str | Path | None = None,
         Profile file for ``csv``.
     iso_class : str
         ISO 8608 class of the ``perryman3`` stand-in.
+    sine_wavelength_m, sine_amplitude_m : float
+        Wavelength [m] and half-amplitude [m] of ``sine``.
     """
     if kind == "sine":
-        return SineRoad()
+        return SineRoad(amplitude_m=sine_amplitude_m, wavelength_m=sine_wavelength_m)
     if kind == "curb":
         return CurbRoad()
     if kind == "perryman3":

@@ -12,6 +12,9 @@ Timing (per control tick ``k`` at ``t_k = k * control_dt``):
 4. Row ``k`` of the trajectory holds the state at ``t_k``, the force applied over
    ``[t_k, t_k+1)`` and the chassis acceleration under that force (sensors evaluated by
    the first physics step of the tick).
+
+On the contact-tire plants (:mod:`quartercar_mj.contact`) the road is geometry: step 3
+is skipped, and the tire load and lift-off come from the contact itself.
 """
 
 from __future__ import annotations
@@ -27,13 +30,15 @@ import numpy as np
 from controllers import Controller, Observation
 
 from .errors import InputError, UnstableRunError
+from .contact import CONTACT_TIRES, ContactPlant, build_contact
 from .model import Plant, build_ideal
 from .registry import make_controller
 from .spec import RunSpec
 
 # Trajectory columns written by every run (CSV header order).
 COLUMNS = ("t_s", "x_m", "road_m", "z_s_m", "zd_s_mps", "zdd_s_mps2", "z_u_m", "zd_u_mps",
-           "zdd_u_mps2", "susp_defl_m", "tire_defl_m", "force_cmd_N", "force_N", "tire_force_N")
+           "zdd_u_mps2", "susp_defl_m", "tire_defl_m", "force_cmd_N", "force_N", "tire_force_N",
+           "liftoff")
 
 # A state this far from equilibrium means the run diverged [m].
 DIVERGENCE_LIMIT_M = 100.0
@@ -78,10 +83,13 @@ class RunResult:
     metrics: dict[str, float] = field(default_factory=dict)
 
 
-def build_plant(spec: RunSpec) -> Plant:
-    """The MuJoCo plant a spec asks for."""
+def build_plant(spec: RunSpec) -> Plant | ContactPlant:
+    """The MuJoCo plant a spec asks for (contact plants carry the spec's road geometry)."""
     if spec.tire == "ideal":
         return build_ideal(spec.vehicle, spec.physics_dt_s, spec.mjcf_path)
+    if spec.tire in CONTACT_TIRES:
+        return build_contact(spec.vehicle, spec.road.build(spec.seed), spec.speed_mps, spec.duration_s,
+                             spec.tire, spec.physics_dt_s, spec.mjcf_path)
     raise InputError(f"unknown tire {spec.tire!r}")
 
 
@@ -108,7 +116,8 @@ def road_samples(spec: RunSpec, road, n_preview: int) -> tuple[np.ndarray, np.nd
     return z_phys, np.diff(z_phys) / spec.physics_dt_s, road.height_m(x_tick)
 
 
-def simulate(spec: RunSpec, controller: Controller | None = None, plant: Plant | None = None) -> RunResult:
+def simulate(spec: RunSpec, controller: Controller | None = None,
+             plant: Plant | ContactPlant | None = None) -> RunResult:
     """Run one spec and return its trajectory.
 
     Parameters
@@ -150,13 +159,13 @@ def simulate(spec: RunSpec, controller: Controller | None = None, plant: Plant |
     n, sub, dt_c = spec.n_ticks, spec.substeps, spec.control_dt_s
     lim = veh.actuator_limit_N
     m, d = plant.model, plant.data
-    rec = np.empty((n, 7))
+    rec = np.empty((n, plant.n_record))
     cmd = np.empty(n)
     internals: dict[str, np.ndarray] = {}
     speed = spec.speed_mps
     step = mujoco.mj_step
     forward = mujoco.mj_forward
-    set_road = plant.set_road
+    set_road = plant.set_road if plant.per_step_update else None
     measure = plant.measure
     bad_qacc = int(mujoco.mjtWarning.mjWARN_BADQACC)
 
@@ -172,13 +181,19 @@ def simulate(spec: RunSpec, controller: Controller | None = None, plant: Plant |
             raise UnstableRunError(f"controller {getattr(ctrl, 'name', ctrl)!r} returned a non-finite force at t={k * dt_c:.3f} s")
         cmd[k] = u_cmd
         plant.set_force(min(max(u_cmd, -lim), lim))
-        i0 = k * sub
-        set_road(z_phys[i0], zd_phys[i0])
-        step(m, d)
-        rec[k] = measure()
-        for i in range(i0 + 1, i0 + sub):
-            set_road(z_phys[i], zd_phys[i])
+        if set_road is None:
             step(m, d)
+            rec[k] = measure()
+            if sub > 1:
+                step(m, d, sub - 1)
+        else:
+            i0 = k * sub
+            set_road(z_phys[i0], zd_phys[i0])
+            step(m, d)
+            rec[k] = measure()
+            for i in range(i0 + 1, i0 + sub):
+                set_road(z_phys[i], zd_phys[i])
+                step(m, d)
         for key, value in ctrl.internals().items():
             col = internals.get(key)
             if col is None:
@@ -199,7 +214,7 @@ def simulate(spec: RunSpec, controller: Controller | None = None, plant: Plant |
         "tire_defl_m": rec[:, 3] - road_m,
         "force_cmd_N": cmd,
         "force_N": rec[:, 6],
-        "tire_force_N": plant.tire_force_N(road_m, zd_phys[::sub][:n], rec[:, 3], rec[:, 4]),
+        **plant.tire_columns(rec, road_m, zd_phys[::sub][:n]),
     }
     if not np.isfinite(rec).all():
         raise UnstableRunError("run produced non-finite sensor values")

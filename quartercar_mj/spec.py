@@ -13,8 +13,8 @@ from .errors import InputError
 from .params import Vehicle
 from .roads import ROAD_KINDS, Road, make_road
 
-TireKind = Literal["ideal"]
-TIRE_KINDS: tuple[str, ...] = ("ideal",)
+TireKind = Literal["ideal", "contact", "contact-envelope"]
+TIRE_KINDS: tuple[str, ...] = ("ideal", "contact", "contact-envelope")
 
 
 @dataclass(frozen=True)
@@ -28,11 +28,15 @@ class RoadSpec:
         ISO 8608 class of the ``perryman3`` stand-in.
     csv_path : str, optional
         Profile file for ``csv``.
+    sine_wavelength_m, sine_amplitude_m : float
+        Wavelength [m] and half-amplitude [m] of ``sine`` (report: 1 m, 0.20 m).
     """
 
     kind: str = "curb"
     iso_class: str = "D"
     csv_path: str | None = None
+    sine_wavelength_m: float = 1.0
+    sine_amplitude_m: float = 0.20
 
     def __post_init__(self) -> None:
         if self.kind not in ROAD_KINDS:
@@ -40,7 +44,8 @@ class RoadSpec:
 
     def build(self, seed: int) -> Road:
         """The road object, seeded with the run's seed."""
-        return make_road(self.kind, seed=seed, csv_path=self.csv_path, iso_class=self.iso_class)
+        return make_road(self.kind, seed=seed, csv_path=self.csv_path, iso_class=self.iso_class,
+                         sine_wavelength_m=self.sine_wavelength_m, sine_amplitude_m=self.sine_amplitude_m)
 
 
 StateConvention = Literal["absolute", "relative"]
@@ -165,8 +170,10 @@ class RunSpec:
     speed_mps : float
         Constant forward speed [m/s].
     controller : ControllerSpec
-    tire : {"ideal"}
-        Tire model (``ideal``: the report's point follower).
+    tire : {"ideal", "contact", "contact-envelope"}
+        Tire model (``ideal``: the report's point follower; ``contact``: a rigid wheel
+        rolling over road geometry on a tire spring; ``contact-envelope``: a radial-spring
+        tire that envelopes road features; see :mod:`quartercar_mj.contact`).
     duration_s : float
         Run length [s] (report: 12 s).
     seed : int
