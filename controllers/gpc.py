@@ -155,7 +155,9 @@ class GPC:
         self.history: list[dict[str, Any]] = []
         self._k_past = np.zeros(0)
         self._k_prev = np.zeros(0)
-        self._phase = PHASE_IDENTIFYING
+        self._phase = self._tick_phase = PHASE_IDENTIFYING
+        self._tick_laws = 0
+        self._switch_pending = False
         self._pending = list(self.reidentify_at_s)
         self._clear_buffers()
 
@@ -193,6 +195,10 @@ class GPC:
         self._y[0] = y
         self._d[1:] = self._d[:-1]
         self._d[0] = obs.road_m
+        if self._switch_pending:
+            # The re-identified law acts from this tick on.
+            self.history[-1]["t_switch_s"] = obs.t_s
+            self._switch_pending = False
         if self.model is None:
             self._excitation = self.excitation_N * float(self._rng.standard_normal())
             u = self._excitation
@@ -203,14 +209,17 @@ class GPC:
                 self._collect_start_s = obs.t_s
                 self._data = []
             u = self._law(obs)
+            self._excitation = 0.0
             if self._phase == PHASE_IDENTIFYING:
                 self._excitation = self.excitation_N * float(self._rng.standard_normal())
                 u += self._excitation
         applied = min(max(u, -self.force_limit_N), self.force_limit_N)
+        self._tick_phase, self._tick_laws = self._phase, len(self.history)
         if self._phase == PHASE_IDENTIFYING:
             self._data.append((y[0], y[1], y[2], applied, obs.road_m))
             if self.model is not None and len(self._data) >= self.identification_request.n_samples:
-                self._fit(t_start_s=self._collect_start_s, t_switch_s=obs.t_s)
+                self._fit(t_start_s=self._collect_start_s, t_switch_s=float("nan"))
+                self._switch_pending = True
         if self._u.size:
             self._u[1:] = self._u[:-1]
             self._u[0] = applied
@@ -223,7 +232,7 @@ class GPC:
         return u
 
     def internals(self) -> Mapping[str, float]:
-        return {"phase": float(self._phase), "laws": float(len(self.history)), "excitation_N": self._excitation}
+        return {"phase": float(self._tick_phase), "laws": float(self._tick_laws), "excitation_N": self._excitation}
 
     # -- design ------------------------------------------------------------------
     def _fit(self, t_start_s: float | None, t_switch_s: float) -> None:
@@ -264,6 +273,10 @@ class GPC:
         The loop state is the past-data vector ``z_p`` (road held at zero); a value
         below 1 means the law stabilizes the model it was designed on.
         """
+        if self._switch_pending:
+            # The re-identified law acts from this tick on.
+            self.history[-1]["t_switch_s"] = obs.t_s
+            self._switch_pending = False
         if self.model is None:
             return float("nan")
         p, q = self.order, 3

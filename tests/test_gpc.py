@@ -168,11 +168,13 @@ def test_closed_loop_reidentification_switches_law_and_helps():
     again = sim.simulate(RunSpec(**kw, controller=ControllerSpec(name="gpc-implicit", reidentify_at_s=(2.0,))))
     hist = again.controller_info["identifications"]
     assert [h["closed_loop"] for h in hist] == [False, True]
-    assert hist[1]["t_start_s"] == pytest.approx(2.0) and hist[1]["t_switch_s"] == pytest.approx(5.99)
+    assert hist[1]["t_start_s"] == pytest.approx(2.0) and hist[1]["t_switch_s"] == pytest.approx(6.0)
     tr = again.trajectory
-    collecting = (tr["t_s"] >= 2.0 - 1e-9) & (tr["t_s"] < 5.99 - 1e-9)
+    collecting = (tr["t_s"] >= 2.0 - 1e-9) & (tr["t_s"] < 6.0 - 1e-9)  # 400 ticks
     assert np.all(tr["ctrl.phase"][collecting] == 0.0) and np.all(tr["ctrl.phase"][~collecting] == 1.0)
-    assert np.all(tr["ctrl.excitation_N"][collecting] != 0.0)
+    assert np.all(tr["ctrl.excitation_N"][collecting] != 0.0) and np.all(tr["ctrl.excitation_N"][~collecting] == 0.0)
+    assert np.all(tr["ctrl.laws"][~collecting & (tr["t_s"] > 3.0)] == 2.0)
+    assert np.all(tr["ctrl.laws"][tr["t_s"] < 6.0 - 1e-9] == 1.0)
     obj = once.controller_info["objective"]
     late = tr["t_s"] >= 6.0
     j_once = metrics.objective_series(once.trajectory, obj)[late].mean()
