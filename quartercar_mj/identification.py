@@ -45,10 +45,15 @@ def run_identification(spec: RunSpec, plant: Plant, ctrl, req: IdentificationReq
     Raises
     ------
     InputError
-        The controller refuses the data (see :func:`controllers.sysid.identify`).
+        The controller refuses the data (see :func:`controllers.sysid.identify`), or the
+        plant's road is geometry (contact tires) rather than prescribed.
     """
     import mujoco
 
+    tire = getattr(plant, "tire", "ideal")
+    if tire != "ideal":
+        raise InputError(f"the identification experiment prescribes the road in time, which needs tire='ideal'; "
+                         f"tire {tire!r} rolls over road geometry")
     n, sub, dt_c, dt_p = req.n_samples, spec.substeps, spec.control_dt_s, spec.physics_dt_s
     n_prev = int(getattr(ctrl, "preview_samples", 0))
     z_phys = disturbance_road(req, dt_p * np.arange(n * sub + 1), dt_c, spec.seed)

@@ -37,3 +37,14 @@ def test_none_and_unknown():
     assert not disturbance_road(IdentificationRequest(400, "none", 10.0, 0.02), T, 0.01, 0).any()
     with pytest.raises(InputError, match="pink"):
         disturbance_road(IdentificationRequest(400, "pink", 10.0, 0.02), T, 0.01, 0)
+
+
+def test_contact_tire_cannot_take_a_prescribed_road():
+    from quartercar_mj import sim
+    from quartercar_mj.params import vehicle
+    from quartercar_mj.spec import ControllerSpec, RoadSpec, RunSpec
+
+    spec = RunSpec(vehicle=vehicle("light"), road=RoadSpec("curb"), speed_mps=10.0, duration_s=0.1,
+                   tire="contact", controller=ControllerSpec(name="gpc-implicit"))
+    with pytest.raises(InputError, match="tire 'contact'"):
+        sim.simulate(spec)
