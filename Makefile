@@ -44,6 +44,7 @@ test: $(STAMP) sysdeps
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_loop.py
 	$(BIN)/python benchmarks/bench_controllers.py
+	$(BIN)/python benchmarks/bench_logging.py
 
 clean:
 	rm -rf $(VENV) logs/*/ .pytest_cache

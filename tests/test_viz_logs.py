@@ -118,11 +118,16 @@ def test_mcap_scene_and_transforms(run_dir):
     np.testing.assert_allclose(by_child["chassis"][:, 1], geom.chassis_rest_z_m + traj["z_s_m"], rtol=0, atol=1e-12)
     np.testing.assert_allclose(by_child["hub"][:, 1], geom.hub_rest_z_m + traj["z_u_m"], rtol=0, atol=1e-12)
     scene = mcap_messages(out / viz.RUN_MCAP, "/scene")
+    assert len(scene) == 1 and scene[0][0] == 0
     first = {e.id: e for e in scene[0][1].entities}
-    assert set(first) == {"road", "chassis", "wheel"}
+    assert set(first) == {"road", "chassis", "wheel", "actuator_tube", "actuator_rod"}
+    assert all(e.frame_locked for e in first.values())
     assert first["wheel"].cylinders[0].size.x == pytest.approx(2 * geom.wheel_radius_m)
-    struts = [e for _, m in scene[1:] for e in m.entities if e.id == "actuator"]
-    assert len(struts) == len(traj)
+    # The telescoping actuator stays joined over the run's whole suspension travel.
+    tube, rod = first["actuator_tube"].cylinders[0], first["actuator_rod"].cylinders[0]
+    tube_top = by_child["hub"][:, 1] + tube.pose.position.z + 0.5 * tube.size.z
+    rod_bottom = by_child["chassis"][:, 1] + rod.pose.position.z - 0.5 * rod.size.z
+    assert np.all(rod_bottom < tube_top)
 
 
 def test_no_log_skips_the_logs(tmp_path):

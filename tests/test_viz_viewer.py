@@ -110,3 +110,19 @@ def test_view_web_serves_on_loopback_only(run):
         proc.wait(20)
     # The viewer the command started ended with it.
     assert not _listening(web_port) and not _listening(port)
+
+
+def test_sweep_plots_draw_against_speed(tmp_path):
+    """sweep.rrd opens on its speed timeline with every metric plot drawn."""
+    from viz.rrd import PALETTE
+    from viz.sweep import write_sweep_rrd
+
+    speeds = np.geomspace(1.0, 30.0, 8)
+    rows = [{"label": lab, "speed_mps": float(v), "vehicle.name": "light", "road.kind": "sine",
+             "rms_zdd_s_mps2": gain * v, "peak_tire_force_N": 1e3 * gain * np.sqrt(v)}
+            for lab, gain in (("passive", 1.0), ("lqr", 0.5)) for v in speeds]
+    shots = screenshots(write_sweep_rrd(rows, tmp_path / "sweep.rrd"), tmp_path / "shots")
+    assert {"rms_zdd_s_mps2", "peak_tire_force_N"} <= set(shots)
+    for metric in ("rms_zdd_s_mps2", "peak_tire_force_N"):
+        for color in PALETTE[:2]:
+            assert _pixels_like(shots[metric], color) > MIN_TRACE_PX, (metric, color)

@@ -4,9 +4,10 @@ Channels (log times are simulation time in ns, so sim time 0 is the Unix epoch):
 
 * ``/tf`` (``foxglove.FrameTransforms``): ``world -> car`` (x along the road),
   ``car -> chassis`` and ``car -> hub`` (heights), one message per control tick.
-* ``/scene`` (``foxglove.SceneUpdate``): road mesh (frame ``world``), chassis box
-  (``chassis``), wheel (``hub``) once at t = 0, frame-locked; the actuator strut
-  (``car``) every tick, since its length changes.
+* ``/scene`` (``foxglove.SceneUpdate``), once at t = 0, all frame-locked: road mesh
+  (frame ``world``), chassis box (``chassis``), wheel (``hub``) and the actuator as a
+  telescoping pair, a tube on the hub and a rod hanging from the chassis, so its length
+  follows the transforms without per-tick scene messages.
 * ``/signals`` (protobuf ``quartercar_mj.Signals``, schema built at run time from the
   trajectory's columns): one message per tick with every column; ``ctrl.<name>``
   becomes the field ``ctrl_<name>``; the channel's ``columns`` metadata lists the
@@ -25,6 +26,7 @@ from typing import TYPE_CHECKING, Any
 
 import foxglove
 import foxglove.layouts as fl
+from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 import numpy as np
 from foxglove.channels import FrameTransformsChannel, SceneUpdateChannel
 from foxglove.messages import (Color, CubePrimitive, CylinderPrimitive, FrameTransform, FrameTransforms, Point3,
@@ -33,7 +35,7 @@ from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 
 from .atomic import atomic_file
 from .rrd import ACTUATOR_RADIUS_M, ACTUATOR_RGB, CHASSIS_RGB, ROAD_RGB, WHEEL_RGB
-from .scene import ROAD_MARGIN_M, CarGeometry, geometry_of, run_record_of, road_mesh, road_profile, scene_poses
+from .scene import CarGeometry, geometry_of, road_mesh, road_profile_of, run_record_of, scene_poses
 
 if TYPE_CHECKING:
     from quartercar_mj.sim import RunResult
@@ -88,22 +90,31 @@ def _pose(x: float = 0.0, y: float = 0.0, z: float = 0.0, q: Quaternion = _IDENT
 
 
 def _static_scene(result: "RunResult", geom: CarGeometry) -> SceneUpdate:
-    spec, traj = result.spec, result.trajectory
-    x = np.asarray(traj["x_m"], float)
-    rx, rz = road_profile(spec.road.build(spec.seed), float(x.min()) - ROAD_MARGIN_M, float(x.max()) + ROAD_MARGIN_M)
+    rx, rz = road_profile_of(result)
     verts, tris = road_mesh(rx, rz)
-    road = TriangleListPrimitive(pose=_pose(), points=[Point3(x=float(a), y=float(b), z=float(c)) for a, b, c in verts],
-                                 color=_color(ROAD_RGB), indices=[int(i) for i in tris.ravel()])
+    road = TriangleListPrimitive(pose=_pose(), points=[Point3(x=a, y=b, z=c) for a, b, c in verts.tolist()],
+                                 color=_color(ROAD_RGB), indices=tris.ravel().tolist())
     hx, hy, hz = geom.chassis_half_size_m
     chassis = CubePrimitive(pose=_pose(), size=Vector3(x=2 * hx, y=2 * hy, z=2 * hz), color=_color(CHASSIS_RGB))
     d = 2 * geom.wheel_radius_m
     wheel = CylinderPrimitive(pose=_pose(q=_AXLE_Y), size=Vector3(x=d, y=d, z=2 * geom.wheel_half_width_m),
                               bottom_scale=1.0, top_scale=1.0, color=_color(WHEEL_RGB))
+    # Telescoping actuator: both parts are longer than half the rest gap, so they overlap
+    # over the suspension's travel.
+    gap = geom.chassis_rest_z_m - hz - geom.hub_rest_z_m
+    tube_len, rod_len = 0.6 * gap, 0.8 * gap
+    tube = CylinderPrimitive(pose=_pose(z=0.5 * tube_len), bottom_scale=1.0, top_scale=1.0,
+                             size=Vector3(x=2 * ACTUATOR_RADIUS_M, y=2 * ACTUATOR_RADIUS_M, z=tube_len),
+                             color=_color(ACTUATOR_RGB))
+    rod = CylinderPrimitive(pose=_pose(z=-hz - 0.5 * rod_len), bottom_scale=1.0, top_scale=1.0,
+                            size=Vector3(x=ACTUATOR_RADIUS_M, y=ACTUATOR_RADIUS_M, z=rod_len), color=_color(ACTUATOR_RGB))
     t0 = _stamp(0)
     return SceneUpdate(entities=[
         SceneEntity(timestamp=t0, frame_id="world", id="road", frame_locked=True, triangles=[road]),
         SceneEntity(timestamp=t0, frame_id="chassis", id="chassis", frame_locked=True, cubes=[chassis]),
         SceneEntity(timestamp=t0, frame_id="hub", id="wheel", frame_locked=True, cylinders=[wheel]),
+        SceneEntity(timestamp=t0, frame_id="hub", id="actuator_tube", frame_locked=True, cylinders=[tube]),
+        SceneEntity(timestamp=t0, frame_id="chassis", id="actuator_rod", frame_locked=True, cylinders=[rod]),
     ])
 
 
@@ -127,7 +138,8 @@ def write_run_mcap(result: "RunResult", path: str | Path, record: dict[str, Any]
     with atomic_file(out) as tmp:
         # A private context, so concurrent writers (threads of a sweep) never share channels.
         ctx = foxglove.Context()
-        writer = foxglove.open_mcap(str(tmp), allow_overwrite=True, context=ctx)
+        writer = foxglove.open_mcap(str(tmp), allow_overwrite=True, context=ctx,
+                                    writer_options=MCAPWriteOptions(compression=MCAPCompression.Lz4))
         try:
             sig = foxglove.Channel(SIGNALS_TOPIC, schema=foxglove.Schema(name=SIGNALS_MESSAGE, encoding="protobuf",
                                                                          data=fds.SerializeToString()),
@@ -138,25 +150,18 @@ def write_run_mcap(result: "RunResult", path: str | Path, record: dict[str, Any]
             writer.write_metadata("run", {"run_json": json.dumps(record)})
             writer.write_metadata("metrics", {k: repr(float(v)) for k, v in result.metrics.items()})
             scene.log(_static_scene(result, geom), log_time=0)
-            strut = _color(ACTUATOR_RGB)
-            for k, ns in enumerate(log_ns.tolist()):
-                ns = int(ns)
+            car_x, chassis_z, hub_z = (poses.car_x_m.tolist(), poses.chassis_z_m.tolist(), poses.hub_z_m.tolist())
+            for k, (ns, row) in enumerate(zip(log_ns.tolist(), data.tolist())):
                 stamp = _stamp(ns)
-                sig.log(Signals(**dict(zip(fields, data[k].tolist()))).SerializeToString(), log_time=ns)
+                sig.log(Signals(**dict(zip(fields, row))).SerializeToString(), log_time=ns)
                 tf.log(FrameTransforms(transforms=[
                     FrameTransform(timestamp=stamp, parent_frame_id="world", child_frame_id="car",
-                                   translation=Vector3(x=float(poses.car_x_m[k]), y=0.0, z=0.0), rotation=_IDENTITY),
+                                   translation=Vector3(x=car_x[k], y=0.0, z=0.0), rotation=_IDENTITY),
                     FrameTransform(timestamp=stamp, parent_frame_id="car", child_frame_id="chassis",
-                                   translation=Vector3(x=0.0, y=0.0, z=float(poses.chassis_z_m[k])), rotation=_IDENTITY),
+                                   translation=Vector3(x=0.0, y=0.0, z=chassis_z[k]), rotation=_IDENTITY),
                     FrameTransform(timestamp=stamp, parent_frame_id="car", child_frame_id="hub",
-                                   translation=Vector3(x=0.0, y=0.0, z=float(poses.hub_z_m[k])), rotation=_IDENTITY),
+                                   translation=Vector3(x=0.0, y=0.0, z=hub_z[k]), rotation=_IDENTITY),
                 ]), log_time=ns)
-                lo, hi = float(poses.actuator_bottom_z_m[k]), float(poses.actuator_top_z_m[k])
-                scene.log(SceneUpdate(entities=[SceneEntity(
-                    timestamp=stamp, frame_id="car", id="actuator", frame_locked=True,
-                    cylinders=[CylinderPrimitive(pose=_pose(z=0.5 * (lo + hi)),
-                                                 size=Vector3(x=2 * ACTUATOR_RADIUS_M, y=2 * ACTUATOR_RADIUS_M, z=hi - lo),
-                                                 bottom_scale=1.0, top_scale=1.0, color=strut)])]), log_time=ns)
         finally:
             writer.close()
     return out

@@ -25,7 +25,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from .atomic import atomic_file
-from .scene import (ROAD_MARGIN_M, CarGeometry, geometry_of, run_record_of, road_mesh, road_profile, scene_poses,
+from .scene import (CarGeometry, geometry_of, run_record_of, road_mesh, road_profile_of, scene_poses,
                     signal_columns, signal_entity)
 
 if TYPE_CHECKING:
@@ -98,11 +98,10 @@ def blueprint(signal_names: list[str], geom: CarGeometry) -> rrb.Blueprint:
 
 
 def _log_scene(rec: rr.RecordingStream, result: "RunResult", geom: CarGeometry, time: rr.TimeColumn) -> None:
-    traj, spec = result.trajectory, result.spec
+    traj = result.trajectory
     rec.log("/world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     x = np.asarray(traj["x_m"], float)
-    road = spec.road.build(spec.seed)
-    rx, rz = road_profile(road, float(x.min()) - ROAD_MARGIN_M, float(x.max()) + ROAD_MARGIN_M)
+    rx, rz = road_profile_of(result)
     verts, tris = road_mesh(rx, rz)
     # The base vertices darker: the front face then shades down, which reads as depth.
     colors = np.tile(np.array([ROAD_RGB, ROAD_RGB, ROAD_BASE_RGB], np.uint8), (len(rx), 1))

@@ -10,6 +10,7 @@ and the wheel touches it with the hub ``wheel_radius_m`` above it.
 
 from __future__ import annotations
 
+import functools
 import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
@@ -21,6 +22,8 @@ ROAD_HALF_WIDTH_M = 0.6
 ROAD_BASE_DEPTH_M = 0.25
 # Road sampling step for the drawn profile [m]: fine enough that a curb looks sharp.
 ROAD_STEP_M = 0.02
+# Thinning tolerance of the drawn road profile [m].
+ROAD_TOLERANCE_M = 3e-3
 # Road drawn before the start and past the end of the run [m].
 ROAD_MARGIN_M = 3.0
 
@@ -104,8 +107,28 @@ def run_record_of(result) -> dict:
     return run_record(result)
 
 
+def _simplify(x: np.ndarray, z: np.ndarray, tol_m: float) -> np.ndarray:
+    """Mask of polyline vertices to keep: repeatedly drop every other interior vertex that
+    lies within ``tol_m`` of the chord between its kept neighbours (vectorized passes)."""
+    keep = np.ones(len(x), bool)
+    while True:
+        idx = np.flatnonzero(keep)
+        k = (len(idx) - 1) // 2
+        if k < 1:
+            return keep
+        lo, mid, hi = idx[0:2 * k:2], idx[1:2 * k:2], idx[2:2 * k + 1:2]
+        w = (x[mid] - x[lo]) / (x[hi] - x[lo])
+        drop = mid[np.abs(z[mid] - (z[lo] + w * (z[hi] - z[lo]))) <= tol_m]
+        if not drop.size:
+            return keep
+        keep[drop] = False
+
+
 def road_profile(road, x_start_m: float, x_end_m: float) -> tuple[np.ndarray, np.ndarray]:
-    """Road heights sampled for drawing, with flat stretches reduced to their end points.
+    """Road heights sampled every :data:`ROAD_STEP_M` for drawing, then thinned.
+
+    Vertices within :data:`ROAD_TOLERANCE_M` of the line through their neighbours are
+    dropped (a curb keeps only its corners; a rough road most of its points).
 
     Parameters
     ----------
@@ -123,10 +146,23 @@ def road_profile(road, x_start_m: float, x_end_m: float) -> tuple[np.ndarray, np
     n = max(2, int(math.ceil((x_end_m - x_start_m) / ROAD_STEP_M)) + 1)
     x = np.linspace(x_start_m, x_end_m, n)
     z = np.asarray(road.height_m(x), float)
-    # Keep a vertex wherever the slope changes (for a curb: only the corners).
-    bend = np.abs(np.diff(z, 2)) > 1e-12
-    keep = np.concatenate(([True], bend, [True]))
+    keep = _simplify(x, z, ROAD_TOLERANCE_M)
     return x[keep], z[keep]
+
+
+@functools.lru_cache(maxsize=8)
+def _road_of(road_spec, seed: int, x_start_m: float, x_end_m: float) -> tuple[np.ndarray, np.ndarray]:
+    return road_profile(road_spec.build(seed), x_start_m, x_end_m)
+
+
+def road_profile_of(result) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`road_profile` of a run's road over its distance plus :data:`ROAD_MARGIN_M`.
+
+    Cached, so the two log writers build a (random) road only once per run.
+    """
+    x = np.asarray(result.trajectory["x_m"], float)
+    spec = result.spec
+    return _road_of(spec.road, spec.seed, float(x.min()) - ROAD_MARGIN_M, float(x.max()) + ROAD_MARGIN_M)
 
 
 def road_mesh(x_m: np.ndarray, z_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
