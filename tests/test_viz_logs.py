@@ -62,7 +62,8 @@ def test_every_run_writes_both_logs(run_dir):
     names = sorted(p.name for p in out.iterdir())
     assert names == sorted(["run.json", "trajectory.csv", "model.xml", viz.RUN_RRD, viz.RUN_MCAP, viz.FOXGLOVE_LAYOUT])
     layout = json.loads((out / viz.FOXGLOVE_LAYOUT).read_text())
-    assert "/signals.ctrl_feedforward_N" in json.dumps(layout)
+    text = json.dumps(layout)
+    assert "/signals.ctrl_feedforward_N" in text and "Controller force [N]" in text and "/signals.ctrl_phase" in text
 
 
 def test_rrd_round_trip_equals_trajectory(run_dir):

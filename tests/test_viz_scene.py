@@ -8,7 +8,7 @@ import pytest
 from quartercar_mj import params
 from quartercar_mj.sim import simulate
 from quartercar_mj.spec import RoadSpec, RunSpec
-from viz.scene import car_geometry, road_mesh, road_profile, signal_entity
+from viz.scene import car_geometry, controller_columns, road_mesh, road_profile, signal_entity
 
 
 def test_geometry_read_from_model():
@@ -49,3 +49,11 @@ def test_road_mesh_covers_the_profile():
 ])
 def test_signal_entities(column, entity):
     assert signal_entity(column) == entity
+
+
+def test_controller_columns_split_forces_from_other_internals():
+    names = ["t_s", "force_cmd_N", "force_N", "tire_force_N", "ctrl.feedforward_N", "ctrl.phase", "ctrl.laws"]
+    forces, others = controller_columns(names)
+    assert forces == ["force_cmd_N", "force_N", "ctrl.feedforward_N"]
+    assert others == ["ctrl.phase", "ctrl.laws"]
+    assert controller_columns(["t_s", "force_cmd_N", "force_N"]) == ([], [])

@@ -35,7 +35,7 @@ from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 
 from .atomic import atomic_file
 from .rrd import ACTUATOR_RADIUS_M, ACTUATOR_RGB, CHASSIS_RGB, ROAD_RGB, WHEEL_RGB
-from .scene import CarGeometry, geometry_of, road_mesh, road_profile_of, run_record_of, scene_poses
+from .scene import CarGeometry, controller_columns, geometry_of, road_mesh, road_profile_of, run_record_of, scene_poses
 
 if TYPE_CHECKING:
     from quartercar_mj.sim import RunResult
@@ -173,7 +173,8 @@ def foxglove_layout(columns: list[str]) -> str:
     Parameters
     ----------
     columns : list of str
-        The trajectory's columns (``ctrl.*`` ones get their own plot).
+        The trajectory's columns (``ctrl.*`` ones get controller plots, see
+        :func:`viz.scene.controller_columns`).
     """
     def plot(title: str, names: list[str]) -> fl.PlotPanel:
         series = [fl.PlotSeries(value=f"{SIGNALS_TOPIC}.{field_name(n)}", label=n) for n in names if n in columns]
@@ -182,9 +183,11 @@ def foxglove_layout(columns: list[str]) -> str:
     plots = [plot("Heights [m]", ["road_m", "z_s_m", "z_u_m"]),
              plot("Accelerations [m/s^2]", ["zdd_s_mps2", "zdd_u_mps2"]),
              plot("Forces [N]", ["force_cmd_N", "force_N", "tire_force_N"])]
-    ctrl = [c for c in columns if c.startswith("ctrl.")]
-    if ctrl:
-        plots.append(plot("Controller internals", ctrl))
+    ctrl_forces, ctrl_others = controller_columns(columns)
+    if ctrl_forces:
+        plots.append(plot("Controller force [N]", ctrl_forces))
+    if ctrl_others:
+        plots.append(plot("Controller internals", ctrl_others))
     three = fl.ThreeDeePanel(title="Scene", config=fl.ThreeDeeConfig(follow_tf="car", follow_mode="follow-position"))
     content = fl.SplitContainer(direction="row", items=[
         fl.SplitItem(proportion=2, content=three),

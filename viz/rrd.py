@@ -25,7 +25,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from .atomic import atomic_file
-from .scene import (CarGeometry, geometry_of, run_record_of, road_mesh, road_profile_of, scene_poses,
+from .scene import (CarGeometry, controller_columns, geometry_of, run_record_of, road_mesh, road_profile_of, scene_poses,
                     signal_columns, signal_entity)
 
 if TYPE_CHECKING:
@@ -69,7 +69,8 @@ def blueprint(signal_names: list[str], geom: CarGeometry) -> rrb.Blueprint:
     Parameters
     ----------
     signal_names : list of str
-        Trajectory columns logged as signals (decides which extra tabs exist).
+        Trajectory columns logged as signals (decides which tabs exist: controller
+        force and internals first when the controller logs ``ctrl.*`` columns).
     geom : CarGeometry
         Places the camera relative to the car.
     """
@@ -84,12 +85,17 @@ def blueprint(signal_names: list[str], geom: CarGeometry) -> rrb.Blueprint:
     main = [rrb.TimeSeriesView(origin="/signals/heights", name="Heights [m]"),
             rrb.TimeSeriesView(origin="/signals/accelerations", name="Accelerations [m/s²]"),
             rrb.TimeSeriesView(origin="/signals/forces", name="Forces [N]")]
-    extra = [(g, name) for g, name in (("/signals/ctrl", "Controller internals"),
-                                        ("/signals/deflections", "Deflections [m]"),
-                                        ("/signals/velocities", "Velocities [m/s]"),
-                                        ("/signals/position", "Position [m]"),
-                                        ("/signals/other", "Other")) if g in groups]
-    right = main + ([rrb.Tabs(*(rrb.TimeSeriesView(origin=g, name=name) for g, name in extra))] if extra else [])
+    ctrl_forces, ctrl_others = controller_columns(signal_names)
+    tabs = []
+    for name, cols in (("Controller force [N]", ctrl_forces), ("Controller internals", ctrl_others)):
+        if cols:
+            tabs.append(rrb.TimeSeriesView(origin="/signals", contents=[signal_entity(c) for c in cols], name=name))
+    tabs += [rrb.TimeSeriesView(origin=g, name=name) for g, name in (("/signals/deflections", "Deflections [m]"),
+                                                                       ("/signals/velocities", "Velocities [m/s]"),
+                                                                       ("/signals/contact", "Tire contact"),
+                                                                       ("/signals/position", "Position [m]"),
+                                                                       ("/signals/other", "Other")) if g in groups]
+    right = main + ([rrb.Tabs(*tabs)] if tabs else [])
     return rrb.Blueprint(
         rrb.Horizontal(rrb.Vertical(scene, docs, row_shares=[3, 1]), rrb.Vertical(*right), column_shares=[2, 3]),
         rrb.TimePanel(timeline=TIMELINE, state="collapsed", play_state="paused"),

@@ -35,6 +35,8 @@ SIGNAL_GROUPS = {
     "zdd_s_mps2": "accelerations", "zdd_u_mps2": "accelerations",
     "susp_defl_m": "deflections", "tire_defl_m": "deflections",
     "force_cmd_N": "forces", "force_N": "forces", "tire_force_N": "forces",
+    "speed_mps": "position",
+    "liftoff": "contact", "n_contacts": "contact",
 }
 # Columns that index the data rather than being signals.
 TIME_COLUMN = "t_s"
@@ -199,6 +201,24 @@ def signal_entity(name: str) -> str:
     if name.startswith(CTRL_PREFIX):
         return f"/signals/ctrl/{name[len(CTRL_PREFIX):]}"
     return f"/signals/{SIGNAL_GROUPS.get(name, 'other')}/{name}"
+
+
+def controller_columns(names: list[str]) -> tuple[list[str], list[str]]:
+    """The controller's plots: forces [N] and other internals.
+
+    Returns
+    -------
+    forces : list of str
+        Commanded and applied force plus every ``ctrl.*_N`` column (e.g. the preview
+        feedforward); empty when the controller logs no internals.
+    others : list of str
+        The remaining ``ctrl.*`` columns (e.g. GPC's identification phase).
+    """
+    ctrl = [n for n in names if n.startswith(CTRL_PREFIX)]
+    if not ctrl:
+        return [], []
+    forces = [n for n in ("force_cmd_N", "force_N") if n in names] + [n for n in ctrl if n.endswith("_N")]
+    return forces, [n for n in ctrl if not n.endswith("_N")]
 
 
 def signal_columns(names: list[str]) -> list[str]:
