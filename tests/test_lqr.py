@@ -11,6 +11,8 @@ import control as ct
 import numpy as np
 import pytest
 import scipy.linalg
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from controllers import LQR, Observation
 from controllers.lqr import design_matrices
@@ -198,3 +200,21 @@ def test_preview_longer_than_road(tmp_path):
                    duration_s=1.0, controller=ControllerSpec(name="lqr-preview", preview_samples=20))
     with pytest.raises(InputError, match="preview of 20 samples"):
         sim.simulate(spec)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.floats(-1e3, 1e3), min_size=4, max_size=4), st.integers(0, 2**31 - 1))
+def test_weight_check_follows_the_spectrum(eigs, seed):
+    """Q = V diag(eigs) V' with a random orthogonal V is accepted iff no eigenvalue is negative."""
+    from controllers.weights import check_weight
+
+    v, _ = np.linalg.qr(np.random.default_rng(seed).standard_normal((4, 4)))
+    q = v @ np.diag(eigs) @ v.T
+    q = 0.5 * (q + q.T)
+    scale = max(np.max(np.abs(q)), 1e-300)
+    if min(eigs) < -1e-6 * scale:
+        with pytest.raises(InputError, match="semidefinite"):
+            check_weight("Q", q, 4, definite=False)
+    elif min(eigs) > 1e-6 * scale:
+        assert np.array_equal(check_weight("Q", q, 4, definite=False), q)
+        assert np.array_equal(check_weight("R", q, 4, definite=True), q)
