@@ -146,7 +146,9 @@ def headless_viewer(window: tuple[int, int] = (1600, 900), log_path: Path | None
 
     port = free_port()
     log = open(log_path, "w") if log_path else subprocess.DEVNULL
-    proc = subprocess.Popen([str(rerun_binary()), "--headless", "--bind", LOOPBACK, "--port", str(port),
+    # --renderer vulkan: wgpu then never probes GL/EGL, so the Vulkan packages suffice.
+    proc = subprocess.Popen([str(rerun_binary()), "--headless", "--renderer", "vulkan", "--bind", LOOPBACK,
+                             "--port", str(port),
                              "--window-size", f"{window[0]}x{window[1]}", "--hide-welcome-screen"],
                             stdout=log, stderr=subprocess.STDOUT)
     try:
