@@ -9,9 +9,13 @@ Timing (per control tick ``k`` at ``t_k = k * control_dt``):
    for ``substeps`` physics steps.
 3. Every physics step ``i`` the road height under the tire ``z_r(v t_i)`` is prescribed
    and held over the step (RK4 holds it over its four stages).
-4. Row ``k`` of the trajectory holds the state at ``t_k``, the force applied over
-   ``[t_k, t_k+1)`` and the chassis acceleration under that force (sensors evaluated by
-   the first physics step of the tick).
+4. Row ``k`` of the trajectory holds what the sensors read at ``t_k`` (the controller's
+   observation, so the chassis acceleration is still under ``u_{k-1}``, as a rig's data
+   logger samples it) and the force applied over ``[t_k, t_k+1)`` (the actuator-force
+   sensor after the first physics step of the tick). Scoring the report's objective on
+   these causal samples scores what each controller sees and optimizes; sampling the
+   acceleration just after the force step instead adds the intersample jump
+   ``(u_k - u_{k-1}) / m_s`` to every sample.
 
 On the contact-tire plants (:mod:`quartercar_mj.contact`) the road is geometry: step 3
 is skipped, and the tire load and lift-off come from the contact itself.
@@ -39,6 +43,9 @@ from .spec import RunSpec
 COLUMNS = ("t_s", "x_m", "road_m", "z_s_m", "zd_s_mps", "zdd_s_mps2", "z_u_m", "zd_u_mps",
            "zdd_u_mps2", "susp_defl_m", "tire_defl_m", "force_cmd_N", "force_N", "tire_force_N",
            "liftoff")
+
+# Index of the actuator force in Plant.measure() (model.MEASURED order).
+FORCE = 6
 
 # A state this far from equilibrium means the run diverged [m].
 DIVERGENCE_LIMIT_M = 100.0
@@ -181,16 +188,17 @@ def simulate(spec: RunSpec, controller: Controller | None = None,
             raise UnstableRunError(f"controller {getattr(ctrl, 'name', ctrl)!r} returned a non-finite force at t={k * dt_c:.3f} s")
         cmd[k] = u_cmd
         plant.set_force(min(max(u_cmd, -lim), lim))
+        rec[k] = y
         if set_road is None:
             step(m, d)
-            rec[k] = measure()
+            rec[k, FORCE] = measure()[FORCE]
             if sub > 1:
                 step(m, d, sub - 1)
         else:
             i0 = k * sub
             set_road(z_phys[i0], zd_phys[i0])
             step(m, d)
-            rec[k] = measure()
+            rec[k, FORCE] = measure()[FORCE]
             for i in range(i0 + 1, i0 + sub):
                 set_road(z_phys[i], zd_phys[i])
                 step(m, d)

@@ -154,7 +154,13 @@ class ControllerSpec:
                              f"choose from {', '.join(ID_DISTURBANCES)}")
         _check_number("id_frequency_Hz", self.id_frequency_Hz, low=0.0, strict=True)
         _check_number("id_amplitude_m", self.id_amplitude_m, low=0.0, strict=False)
-        object.__setattr__(self, "reidentify_at_s", tuple(self.reidentify_at_s))
+        times = self.reidentify_at_s
+        if isinstance(times, (int, float)) and not isinstance(times, bool):
+            times = (times,)  # one re-identification time given as a bare number
+        try:
+            object.__setattr__(self, "reidentify_at_s", tuple(times))
+        except TypeError:
+            raise InputError(f"reidentify_at_s={times!r} must be a sequence of times [s]") from None
         for value in self.reidentify_at_s:
             _check_number("reidentify_at_s entry", value, low=0.0, strict=False)
 

@@ -28,9 +28,10 @@ def reference(spec, gain=None):
         if i % spec.substeps == 0:
             if gain is not None:
                 u = float(np.clip(-gain @ x, -lim, lim))
+            # The acceleration is sampled before the new force acts (causal sensor).
+            accs.append((c @ x + d @ np.array([us[-1] if us else 0.0, zp[i], zdp[i]]))[4])
             xs.append(x.copy())
             us.append(u)
-            accs.append((c @ x + d @ np.array([u, zp[i], zdp[i]]))[4])
         x = a @ x + b @ np.array([u, zp[i], zdp[i]])
     return np.array(xs), np.array(us), np.array(accs)
 
