@@ -126,3 +126,15 @@ def test_sweep_plots_draw_against_speed(tmp_path):
     for metric in ("rms_zdd_s_mps2", "peak_tire_force_N"):
         for color in PALETTE[:2]:
             assert _pixels_like(shots[metric], color) > MIN_TRACE_PX, (metric, color)
+
+
+def test_viewer_commands_bind_loopback(tmp_path):
+    from viz.viewer import viewer_command
+
+    f = tmp_path / "run.rrd"
+    native = viewer_command([f], port=9001)
+    assert native[1:] == ["--bind", "127.0.0.1", "--port", "9001", str(f.resolve())]
+    web = viewer_command([f], web=True, port=9001, web_port=9002)
+    assert web[1:] == ["--web-viewer", "--bind", "127.0.0.1", "--port", "9001", "--web-viewer-port", "9002",
+                       str(f.resolve())]
+    assert Path(native[0]).name == "rerun" and Path(native[0]).parent.name == "rerun_cli"  # the binary, not the wrapper
