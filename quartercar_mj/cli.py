@@ -6,6 +6,7 @@ Bad input prints one line ``quartercar: error: ...`` to stderr and exits with st
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import sys
 from pathlib import Path
@@ -78,10 +79,11 @@ def controller_spec_from_args(args: argparse.Namespace):
         id_frequency_Hz=args.id_frequency, id_amplitude_m=args.id_amplitude, reidentify_at_s=args.reidentify_at)
 
 
-def add_run_arguments(p: argparse.ArgumentParser) -> None:
-    """Options shared by every command that runs a simulation."""
+def add_run_arguments(p: argparse.ArgumentParser, tire: bool = True) -> None:
+    """Options shared by every command that runs a simulation (``tire``: offer ``--tire``)."""
     from .registry import controller_names
     from .roads import ROAD_KINDS
+    from .spec import TIRE_KINDS
 
     p.add_argument("--vehicle", default="light", help="vehicle preset: light | heavy (default light)")
     p.add_argument("--set", dest="overrides", action="append", type=_override, default=[], metavar="NAME=VALUE",
@@ -91,7 +93,10 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--iso-class", default="D", help="ISO 8608 class of the perryman3 stand-in (default D)")
     p.add_argument("--controller", default="passive", help=f"controller: {' | '.join(controller_names())}")
     add_controller_arguments(p)
-    p.add_argument("--tire", default="ideal", help="tire model (default ideal)")
+    p.add_argument("--sine-wavelength", type=_finite_float, default=1.0, metavar="M",
+                   help="wavelength of the sine road [m] (default 1, the report's)")
+    if tire:
+        p.add_argument("--tire", default="ideal", help=f"tire model: {' | '.join(TIRE_KINDS)} (default ideal)")
     p.add_argument("--duration", type=_finite_float, default=12.0, metavar="S", help="run length [s] (default 12)")
     p.add_argument("--seed", type=int, default=0, help="seed for every random element (default 0)")
     p.add_argument("--control-dt", type=_finite_float, default=0.01, metavar="S", help="control period [s] (default 0.01)")
@@ -105,8 +110,10 @@ def spec_from_args(args: argparse.Namespace, speed_mps: float):
     from .spec import RoadSpec, RunSpec
 
     veh = vehicle(args.vehicle, **dict(args.overrides))
-    return RunSpec(vehicle=veh, road=RoadSpec(kind=args.road, iso_class=args.iso_class, csv_path=args.road_csv),
-                   speed_mps=speed_mps, controller=controller_spec_from_args(args), tire=args.tire,
+    road = RoadSpec(kind=args.road, iso_class=args.iso_class, csv_path=args.road_csv,
+                    sine_wavelength_m=args.sine_wavelength)
+    return RunSpec(vehicle=veh, road=road, speed_mps=speed_mps, controller=controller_spec_from_args(args),
+                   tire=getattr(args, "tire", "ideal"),
                    duration_s=args.duration, seed=args.seed, control_dt_s=args.control_dt,
                    physics_dt_s=args.physics_dt, mjcf_path=args.mjcf)
 
@@ -125,6 +132,31 @@ def _cmd_run(args: argparse.Namespace) -> int:
           f"peak tire force {m['peak_tire_force_N']:.1f} N ({result.wall_time_s:.2f} s wall)")
     for name in sorted(p.name for p in out.iterdir()):
         print(f"  {out / name}")
+    return 0
+
+
+def _cmd_compare_tire(args: argparse.Namespace) -> int:
+    from .compare_tire import TireComparison, write_comparison
+    from .registry import controller_names
+
+    names = [n.strip() for n in args.controller.split(",") if n.strip()]
+    for name in names:
+        if name not in controller_names():
+            raise InputError(f"unknown controller {name!r}; choose from {', '.join(controller_names())}")
+    tires = tuple(t.strip() for t in args.tires.split(",") if t.strip())
+    if not args.speeds:
+        raise InputError("--speeds needs at least one speed, e.g. --speeds 2,5,10,20")
+    args.controller = names[0] if names else ""
+    base = spec_from_args(args, args.speeds[0])
+    cmp = TireComparison(vehicle=base.vehicle, road=base.road, speeds_mps=tuple(args.speeds),
+                         controllers=tuple(dataclasses.replace(base.controller, name=n) for n in names), tires=tires,
+                         duration_s=base.duration_s, seed=base.seed, control_dt_s=base.control_dt_s,
+                         physics_dt_s=base.physics_dt_s)
+    out = Path(args.out) if args.out else Path("logs") / f"compare-tire-{cmp.vehicle.name}-{cmp.road.kind}"
+    write_comparison(cmp, out, log=not args.no_log, progress=not args.no_progress)
+    print((out / "SUMMARY.md").read_text())
+    print(f"{out}: comparison.csv, SUMMARY.md, {len(list(out.glob('*.png')))} figures, "
+          f"{len(cmp.controllers) * len(cmp.speeds_mps) * len(cmp.tires)} runs under runs/")
     return 0
 
 
@@ -182,6 +214,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from .spec import TIRE_KINDS
+
     parser = _Parser(prog="quartercar", description="MuJoCo quarter-car active-suspension studies (ARL-TR-5524)")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     run = sub.add_parser("run", help="simulate one run and write run.json, trajectory.csv, model.xml, run.rrd, run.mcap")
@@ -205,6 +239,16 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--time", type=_finite_float, default=None, metavar="S",
                       help="sim_time [s] of the --screenshot cursor")
     view.set_defaults(func=_cmd_view)
+    cmp = sub.add_parser("compare-tire", help="idealized vs contact tires: figures, table, SUMMARY.md, every run")
+    add_run_arguments(cmp, tire=False)
+    cmp.add_argument("--speeds", type=_float_list, default=(2.0, 5.0, 10.0, 20.0), metavar="V1,V2,...",
+                     help="speeds [m/s] (default 2,5,10,20); --controller takes a comma list too")
+    cmp.add_argument("--tires", default=",".join(TIRE_KINDS), metavar="T1,T2,...",
+                     help=f"tire models, must include ideal (default {','.join(TIRE_KINDS)})")
+    cmp.add_argument("--out", default=None, metavar="DIR", help="output directory (default logs/compare-tire-VEHICLE-ROAD)")
+    cmp.add_argument("--no-log", action="store_true", help="skip the Rerun/MCAP logs of the runs")
+    cmp.add_argument("--no-progress", action="store_true", help="no progress bar")
+    cmp.set_defaults(func=_cmd_compare_tire)
     rep = sub.add_parser("reproduce", help="run the report's studies; write figures, results.csv, REPRODUCTION.md")
     rep.add_argument("--out", default=None, metavar="DIR", help="output directory (default logs/reproduce[-quick])")
     rep.add_argument("--quick", action="store_true", help="a reduced grid that runs in under a minute")

@@ -267,6 +267,7 @@ class ContactPlant:
     """
 
     per_step_update = False
+    road_input = False
     EXTRA_MEASURED = ("tire_force_N", "n_contacts", "speed_mps")
 
     def __init__(self, model: mujoco.MjModel, spec: mujoco.MjSpec, vehicle: Vehicle, tire: str,

@@ -101,8 +101,10 @@ class Plant:
     spec: mujoco.MjSpec
     vehicle: Vehicle
     tire: str = "ideal"
-    # The loop calls set_road before every physics step (the road is an input, not geometry).
+    # The loop calls set_road before every physics step, and the road is an input (not
+    # geometry), so any road prescribed in time can be replayed (identification runs).
     per_step_update = True
+    road_input = True
     n_record = len(MEASURED)
 
     def __post_init__(self) -> None:

@@ -151,9 +151,12 @@ def simulate(spec: RunSpec, controller: Controller | None = None,
     id_request = getattr(ctrl, "identification_request", None)
     if id_request is not None:
         # The controller's identification experiment on this plant, before the main run.
+        # A contact plant cannot replay a road prescribed in time (its road is geometry):
+        # the controller then identifies on the idealized plant, as on a test rig.
         from .identification import run_identification
 
-        run_identification(spec, plant, ctrl, id_request)
+        id_plant = plant if plant.road_input else build_ideal(veh, spec.physics_dt_s)
+        run_identification(spec, id_plant, ctrl, id_request)
     road = spec.road.build(spec.seed)
     n_prev = int(getattr(ctrl, "preview_samples", 0))
     if n_prev < 0:
