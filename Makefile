@@ -45,6 +45,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_loop.py
 	$(BIN)/python benchmarks/bench_controllers.py
 	$(BIN)/python benchmarks/bench_logging.py
+	$(BIN)/python benchmarks/bench_contact.py
 
 clean:
 	rm -rf $(VENV) logs/*/ .pytest_cache

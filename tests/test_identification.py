@@ -41,10 +41,17 @@ def test_none_and_unknown():
 
 def test_contact_tire_cannot_take_a_prescribed_road():
     from quartercar_mj import sim
+    from quartercar_mj.identification import run_identification
     from quartercar_mj.params import vehicle
+    from quartercar_mj.registry import make_controller
     from quartercar_mj.spec import ControllerSpec, RoadSpec, RunSpec
 
     spec = RunSpec(vehicle=vehicle("light"), road=RoadSpec("curb"), speed_mps=10.0, duration_s=0.1,
                    tire="contact", controller=ControllerSpec(name="gpc-implicit"))
+    ctrl = make_controller(spec.controller, spec.vehicle, spec.control_dt_s)
     with pytest.raises(InputError, match="tire 'contact'"):
-        sim.simulate(spec)
+        run_identification(spec, sim.build_plant(spec), ctrl, ctrl.identification_request)
+    # simulate() lets the controller identify on the idealized plant (a rig with a road
+    # shaker) and then runs it on the contact car.
+    traj = sim.simulate(spec).trajectory
+    assert np.isfinite(traj["force_N"]).all() and np.any(traj["force_N"] != 0)
