@@ -26,7 +26,7 @@ from quartercar_mj.output import write_run
 from quartercar_mj.sim import Trajectory, simulate
 from quartercar_mj.spec import RoadSpec, RunSpec
 from viz.rrd import CHASSIS_RGB, COLORS, write_run_rrd
-from viz.viewer import free_port, recordings_in, screenshots
+from viz.viewer import free_ports, recordings_in, screenshots
 
 # The series each main plot must show, by colour.
 PLOTS = {"Heights [m]": ("z_s_m", "z_u_m"), "Accelerations [m/s²]": ("zdd_u_mps2",),
@@ -90,7 +90,7 @@ def _listening(port: int) -> set[str]:
 
 def test_view_web_serves_on_loopback_only(run):
     out, _ = run
-    port, web_port = free_port(), free_port()
+    port, web_port = free_ports(2)
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parent.parent)}
     proc = subprocess.Popen([sys.executable, "-m", "quartercar_mj", "view", str(out), "--web", "--port", str(port),
                              "--web-viewer-port", str(web_port)], env=env,

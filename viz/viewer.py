@@ -28,11 +28,18 @@ STARTUP_TIMEOUT_S = 30.0
 STOP_TIMEOUT_S = 10.0
 
 
+def free_ports(n: int) -> list[int]:
+    """``n`` distinct TCP ports on 127.0.0.1 that are free right now."""
+    with contextlib.ExitStack() as stack:
+        socks = [stack.enter_context(socket.socket()) for _ in range(n)]
+        for s in socks:  # all bound at once, so the ports differ
+            s.bind((LOOPBACK, 0))
+        return [int(s.getsockname()[1]) for s in socks]
+
+
 def free_port() -> int:
     """A TCP port on 127.0.0.1 that is free right now."""
-    with socket.socket() as s:
-        s.bind((LOOPBACK, 0))
-        return int(s.getsockname()[1])
+    return free_ports(1)[0]
 
 
 def recordings_in(path: str | Path) -> list[Path]:
@@ -73,12 +80,14 @@ def viewer_command(files: Sequence[Path], web: bool = False, port: int | None = 
     port, web_port : int, optional
         Ports; free ones are picked when omitted.
     """
+    spare = free_ports(2)
+    port = port or next(p for p in spare if p != web_port)
     cmd = [str(rerun_binary())]
     if web:
-        cmd += ["--web-viewer", "--bind", LOOPBACK, "--port", str(port or free_port()),
-                "--web-viewer-port", str(web_port or free_port())]
+        cmd += ["--web-viewer", "--bind", LOOPBACK, "--port", str(port),
+                "--web-viewer-port", str(web_port or next(p for p in spare if p != port))]
     else:
-        cmd += ["--bind", LOOPBACK, "--port", str(port or free_port())]
+        cmd += ["--bind", LOOPBACK, "--port", str(port)]
     return cmd + [str(Path(f).resolve()) for f in files]
 
 
@@ -109,7 +118,7 @@ def view(path: str | Path, web: bool = False, port: int | None = None, web_port:
         The viewer's exit status.
     """
     files = recordings_in(path)
-    web_port = web_port or free_port()
+    web_port = web_port or next(p for p in free_ports(2) if p != port)
     cmd = viewer_command(files, web=web, port=port, web_port=web_port)
     if web:
         print(f"web viewer: http://{LOOPBACK}:{web_port}  (Ctrl-C to stop)", flush=True)
