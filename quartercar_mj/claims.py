@@ -16,7 +16,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from .reproduce import ALGORITHMS, ID_SINE_HZ, PREVIEW_HORIZONS, REIDENTIFY_AT_S, TIME_HISTORY_SPEED_MPS, WEIGHTS_R
-from .study import CURB_SETTLING_BAND, COMMAND_ONSET_FRACTION, figure_name
+from .study import COMMAND_ONSET_FRACTION, CURB_PREDROP_MARGIN_S, CURB_SETTLING_BAND
 
 Rows = Sequence[Mapping[str, Any]]
 
@@ -124,7 +124,8 @@ def evaluate_claims(rows: Rows, vehicles_modes: Mapping[str, tuple[float, float]
             _, lp = curve(sel, "lqr-preview", "norm_response")
             valid = (gi > 0) & (ge > 0)
             better = np.minimum(gi, ge) > np.maximum(lq, lp)
-            frac = float(np.mean(better[valid])) if valid.any() else float("nan")
+            # No speed where both are valid: the claim's premise fails on this vehicle.
+            frac = float(np.mean(better[valid])) if valid.any() else 0.0
             fracs.append(frac)
             ev.append(f"{veh}: both GPC valid at {int(valid.sum())}/{len(s)} speeds; both above both LQR forms at "
                       f"{int(better[valid].sum())} of them ({_fmt(frac)})")
@@ -204,7 +205,8 @@ def evaluate_claims(rows: Rows, vehicles_modes: Mapping[str, tuple[float, float]
     add("C5", "6.1", "Curb: LQR with preview appears worse than open loop but has a much lower settling time.",
         ("fig07", "fig08", "fig10"), f"(a) median normalized response < 0 on both vehicles and (b) chassis settling "
         f"time (band {CURB_SETTLING_BAND:.0%} of the curb height) below half the passive car's at "
-        f"{TIME_HISTORY_SPEED_MPS:g} m/s; both = reproduced, one = partly", c5, T, ("lqr-preview",))
+        f"{TIME_HISTORY_SPEED_MPS:g} m/s, in a window ending {CURB_PREDROP_MARGIN_S:g} s before the drop; both = "
+        "reproduced, one = partly", c5, T, ("lqr-preview",))
 
     def c6():
         lead = {r["label"]: r["curb_command_lead_s"] for r in pick(rows, T)}.get("lqr-preview", math.nan)
@@ -256,7 +258,8 @@ def evaluate_claims(rows: Rows, vehicles_modes: Mapping[str, tuple[float, float]
             vals = np.array(list(e.values()))
             ratio = float(vals.max() / vals.min()) if np.all(vals > 0) else math.inf
             ok += int(ratio <= 1.5)
-            ev.append(f"{veh}: " + ", ".join(f"{a} {_fmt(v)}" for a, v in e.items()) + f" (max/min {_fmt(ratio)})")
+            ev.append(f"{veh}: " + ", ".join(f"{a} {_fmt(v)}" for a, v in e.items())
+                      + (f" (max/min {_fmt(ratio)})" if math.isfinite(ratio) else " (not all positive)"))
         return _count_verdict(ok, len(vehicles)), "median normalized effectiveness: " + "; ".join(ev)
 
     add("C9", "6.1", "Perryman 3: the normalized effectiveness appears similar for LQR, LQR with preview and GPC "
@@ -307,6 +310,8 @@ def evaluate_claims(rows: Rows, vehicles_modes: Mapping[str, tuple[float, float]
         sel = pick(rows, I)
         centres, ev = [], []
         for lab in labels(sel):
+            if lab == "passive":
+                continue
             s, resp = curve(sel, lab, "norm_response")
             valid = s[resp > 0]
             centre = float(np.exp(np.mean(np.log(valid)))) if valid.size else math.nan
@@ -366,8 +371,12 @@ def evaluate_claims(rows: Rows, vehicles_modes: Mapping[str, tuple[float, float]
             resp = np.array([curve(sel, lab, "norm_response")[1] for lab in labs])
             eff = np.array([curve(sel, lab, "norm_effectiveness")[1] for lab in labs])
             valid = np.all(resp > 0, axis=0)
-            meds = [med(e[valid]) for e in eff] if valid.any() else [math.nan]
-            ratio = (max(meds) / min(meds)) if valid.any() and min(meds) > 0 else math.inf
+            if not valid.any():
+                # The report excepts laws that cannot control the system.
+                ev.append(f"{alg}: no speed where every weight is valid (outside the claim)")
+                continue
+            meds = [med(e[valid]) for e in eff]
+            ratio = (max(meds) / min(meds)) if min(meds) > 0 else math.inf
             total += 1
             ok += int(ratio <= 1.5)
             ev.append(f"{alg}: valid for all weights at {int(valid.sum())} speeds, median effectiveness "
@@ -378,7 +387,8 @@ def evaluate_claims(rows: Rows, vehicles_modes: Mapping[str, tuple[float, float]
         "algorithm's performance: the weights lower the sensor objective at the rate they raise the actuator "
         "objective (where the laws control the system).", ("fig18", "fig19", "fig20", "fig21"),
         f"light vehicle, Perryman 3 stand-in, R in {WEIGHTS_R}: over speeds where every weight is valid, max/min of "
-        "the median normalized effectiveness across weights <= 1.5, per algorithm (all = reproduced)",
+        "the median normalized effectiveness across weights <= 1.5, for every algorithm valid at some speed "
+        "under all weights (all = reproduced, some = partly)",
         c15, W, ("lqr R=1",))
 
     def c16():

@@ -26,7 +26,7 @@ from .params import vehicle
 from .reproduce import (FULL, ID_SINE_HZ, PREVIEW_HORIZONS, QUICK, REIDENTIFY_AT_S, TIME_HISTORY_SPEED_MPS,
                         WEIGHTS_R, report_studies)
 from .store import Store
-from .study import (COMMAND_ONSET_FRACTION, CURB_SETTLING_BAND, Study, make_executor, run_studies, study_rows,
+from .study import (COMMAND_ONSET_FRACTION, CURB_PREDROP_MARGIN_S, CURB_SETTLING_BAND, Study, make_executor, run_studies, study_rows,
                     write_results_csv)
 
 # Figure numbers of the report for the algorithm comparisons (vehicle, road).
@@ -134,7 +134,8 @@ def decisions(quick: bool) -> list[str]:
         f"{grid.algorithms[-1]:g} m/s; the other studies {len(grid.others)} speeds over the same range.",
         f"Time histories (figures 9-11): light vehicle on the curb at {TIME_HISTORY_SPEED_MPS:g} m/s. Settling: the "
         f"chassis height stays within {CURB_SETTLING_BAND:.0%} of the curb height of its final value (mean of the "
-        f"last 10 % before the drop). Command onset: |command| first above {COMMAND_ONSET_FRACTION:.0%} of its peak.",
+        f"last 10 % of a window ending {CURB_PREDROP_MARGIN_S:g} s before the drop, which a preview controller "
+        f"already acts on). Command onset: |command| first above {COMMAND_ONSET_FRACTION:.0%} of its peak.",
         f"Section 6.2: light vehicle on the sine and the Perryman 3 stand-in, horizons {PREVIEW_HORIZONS} ticks "
         "(the report does not name the road).",
         f"Section 6.3: light vehicle, sine road; identification roads: sine at {ID_SINE_HZ} Hz, white noise, "
@@ -224,8 +225,13 @@ def vehicle_modes(names: Sequence[str]) -> dict[str, tuple[float, float]]:
 
 
 def reproduce(out_dir: str | Path, quick: bool = False, scheduler: str | None = None, workers: int | None = None,
-              progress: bool = True) -> dict[str, Path]:
+              progress: bool = True, timings: dict[str, float] | None = None) -> dict[str, Path]:
     """Run every report study (resuming from ``out_dir/store.sqlite``) and write the artifacts.
+
+    Parameters
+    ----------
+    timings : dict, optional
+        Filled with the wall time [s] of the phases ``simulate`` and ``artifacts``.
 
     Returns
     -------
@@ -245,6 +251,7 @@ def reproduce(out_dir: str | Path, quick: bool = False, scheduler: str | None = 
     with Store(out / "store.sqlite") as store:
         with make_executor(scheduler, workers) as executor:
             run_studies(studies, store, executor, progress)
+        t_sim = time.perf_counter()
         rows = [row for s in studies for row in study_rows(s, store)]
         write_results_csv(rows, out / "results.csv")
         with atomic_dir(out / "figures") as tmp:
@@ -254,6 +261,8 @@ def reproduce(out_dir: str | Path, quick: bool = False, scheduler: str | None = 
     tmp_md = out / ".REPRODUCTION.md.partial"
     tmp_md.write_text(text)
     os.replace(tmp_md, md_path)
+    if timings is not None:
+        timings.update(simulate=t_sim - t0, artifacts=time.perf_counter() - t_sim)
     return {"store": out / "store.sqlite", "results": out / "results.csv", "figures": out / "figures",
             "reproduction": md_path}
 

@@ -17,6 +17,10 @@ import numpy as np
 
 from .errors import InputError
 
+# Version of the stored records' metric definitions: a store written by another
+# version is refused rather than mixed with fresh runs.
+RECORD_VERSION = "2"
+
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS runs (
     key TEXT PRIMARY KEY,
@@ -24,6 +28,10 @@ CREATE TABLE IF NOT EXISTS runs (
     controller_json TEXT NOT NULL,
     metrics_json TEXT NOT NULL,
     status TEXT NOT NULL
+);
+CREATE TABLE IF NOT EXISTS meta (
+    name TEXT PRIMARY KEY,
+    value TEXT NOT NULL
 );
 CREATE TABLE IF NOT EXISTS trajectories (
     key TEXT PRIMARY KEY,
@@ -72,8 +80,15 @@ class Store:
         try:
             self._db = sqlite3.connect(self.path)
             self._db.executescript(_SCHEMA)
+            with self._db:
+                self._db.execute("INSERT OR IGNORE INTO meta VALUES ('record_version', ?)", (RECORD_VERSION,))
+            found = self._db.execute("SELECT value FROM meta WHERE name = 'record_version'").fetchone()[0]
         except sqlite3.DatabaseError as exc:
             raise InputError(f"cannot open results store {self.path!r}: {exc}") from None
+        if found != RECORD_VERSION:
+            self._db.close()
+            raise InputError(f"results store {self.path!r} holds records of version {found}, this build writes "
+                             f"{RECORD_VERSION}; delete it or choose another output directory")
 
     def close(self) -> None:
         self._db.close()
@@ -86,8 +101,8 @@ class Store:
 
     def has(self, key: str, with_trajectory: bool = False) -> bool:
         """Whether run ``key`` is stored (and, if asked, its trajectory too)."""
-        table = "trajectories" if with_trajectory else "runs"
-        return self._db.execute(f"SELECT 1 FROM {table} WHERE key = ?", (key,)).fetchone() is not None
+        tables = ("runs", "trajectories") if with_trajectory else ("runs",)
+        return all(self._db.execute(f"SELECT 1 FROM {t} WHERE key = ?", (key,)).fetchone() is not None for t in tables)
 
     def put(self, records: Iterable[Mapping[str, Any]]) -> None:
         """Store run records in one transaction.

@@ -40,6 +40,9 @@ REFERENCE = ControllerSpec(name="lqr")
 # fraction of the curb height, and the threshold (fraction of the run's peak command)
 # above which the actuator counts as acting.
 CURB_SETTLING_BAND = 0.02
+# The settling window ends this long before the drop [s]: a preview controller already
+# acts on the drop before it reaches the tire.
+CURB_PREDROP_MARGIN_S = 1.0
 COMMAND_ONSET_FRACTION = 0.01
 
 
@@ -167,8 +170,8 @@ def curb_metrics(result) -> dict[str, float]:
     """Time-history metrics on the curb (figures 10-11).
 
     ``curb_settling_s``: time after the tire reaches the rise until the chassis height
-    stays within :data:`CURB_SETTLING_BAND` of the curb height of its final value
-    (before the drop). ``curb_command_lead_s``: how long before the rise the actuator
+    stays within :data:`CURB_SETTLING_BAND` of the curb height of its final value, in a
+    window ending :data:`CURB_PREDROP_MARGIN_S` before the drop (or at the run's end). ``curb_command_lead_s``: how long before the rise the actuator
     command first exceeds :data:`COMMAND_ONSET_FRACTION` of its peak (0 if it does not
     act before the rise).
     """
@@ -180,7 +183,9 @@ def curb_metrics(result) -> dict[str, float]:
     t_rise = road.rise_at_m / spec.speed_mps
     t_drop = road.drop_at_m / spec.speed_mps
     t = traj["t_s"]
-    settle = settling_time_s(t, traj["z_s_m"], t_rise, CURB_SETTLING_BAND * abs(road.height_step_m), min(t_drop, t[-1]))
+    # The window ends before the drop comes into a preview controller's view.
+    t_end = min(t_drop - CURB_PREDROP_MARGIN_S, t[-1])
+    settle = settling_time_s(t, traj["z_s_m"], t_rise, CURB_SETTLING_BAND * abs(road.height_step_m), t_end)
     cmd = np.abs(traj["force_cmd_N"])
     peak = float(np.max(cmd))
     acting = np.flatnonzero(cmd > COMMAND_ONSET_FRACTION * peak) if peak > 0 else np.array([], int)

@@ -197,3 +197,19 @@ def test_study_rejects_duplicate_labels():
         Study(name="d", title="d", vehicles=(vehicle("light"),), roads=(RoadSpec("sine"),), speeds_mps=(1.0,),
               variants=(Variant("a", ControllerSpec("passive")), Variant("a", ControllerSpec("passive"))),
               reference=None)
+
+
+def test_store_refuses_records_of_another_version(tmp_path):
+    path = tmp_path / "s.sqlite"
+    with Store(path) as store:
+        with store._db:
+            store._db.execute("UPDATE meta SET value = 'old' WHERE name = 'record_version'")
+    with pytest.raises(InputError, match="version old"):
+        Store(path)
+
+
+def test_store_rejects_a_file_that_is_not_sqlite(tmp_path):
+    bad = tmp_path / "bad.sqlite"
+    bad.write_text("not a database " * 100)
+    with pytest.raises(InputError, match="cannot open results store"):
+        Store(bad)

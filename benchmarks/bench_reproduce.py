@@ -1,0 +1,87 @@
+"""Wall time of the full ``quartercar reproduce`` on this machine, and what bounds it.
+
+Prints, measured in this one process:
+
+- the wall time of the whole study (fresh store), split into the simulation phase
+  (all cases on a local process pool over every core) and the artifacts phase
+  (results table, figures, REPRODUCTION.md);
+- the number of simulations (variants plus the passive and reference runs each
+  (vehicle, road, speed) group needs, deduplicated) and simulations per second;
+- the serial cost of one 12 s run per controller (best of ``--repeat``), the serial
+  CPU time the study would take from those, and the parallel efficiency
+  ``serial estimate / (simulation wall x workers)``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+from collections import Counter
+
+from quartercar_mj import sim
+from quartercar_mj.params import vehicle
+from quartercar_mj.report import reproduce
+from quartercar_mj.reproduce import report_studies
+from quartercar_mj.spec import RoadSpec, RunSpec
+from quartercar_mj.study import PASSIVE, pending_groups
+from quartercar_mj.store import Store
+
+
+def simulations(studies) -> Counter:
+    """Controller name -> simulations the studies need on a fresh store."""
+    with Store(":memory:") as empty:
+        groups = pending_groups(studies, empty)
+    seen, count = set(), Counter()
+    for g in groups:
+        for ctrl in {PASSIVE, *([g.reference] if g.reference else []), *(v.controller for v in g.variants)}:
+            key = g.spec(ctrl).key()
+            if key not in seen:
+                seen.add(key)
+                count[ctrl.name] += 1
+    return count
+
+
+def serial_cost(name: str, repeat: int) -> float:
+    from quartercar_mj.spec import ControllerSpec
+
+    spec = RunSpec(vehicle=vehicle("light"), road=RoadSpec("sine"), speed_mps=10.0,
+                   controller=ControllerSpec(name))
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        sim.simulate(spec)
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--quick", action="store_true", help="benchmark the quick grid instead")
+    ap.add_argument("--workers", type=int, default=os.cpu_count())
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args()
+    studies = report_studies(args.quick)
+    need = simulations(studies)
+    cost = {name: serial_cost(name, args.repeat) for name in need}
+    serial = sum(need[n] * cost[n] for n in need)
+    timings: dict[str, float] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        reproduce(tmp, quick=args.quick, workers=args.workers, progress=False, timings=timings)
+        wall = time.perf_counter() - t0
+    n = sum(need.values())
+    print(f"reproduce{' --quick' if args.quick else ''} on {args.workers} worker(s), {os.cpu_count()} core(s)")
+    print(f"  wall time            {wall:8.1f} s   (simulation {timings['simulate']:.1f} s, "
+          f"artifacts {timings['artifacts']:.1f} s)")
+    print(f"  simulations          {n:8d}     ({', '.join(f'{k} {v}' for k, v in sorted(need.items()))})")
+    print(f"  simulations / s      {n / timings['simulate']:8.2f}")
+    print("  serial 12 s run [s]  " + ", ".join(f"{k} {v:.3f}" for k, v in sorted(cost.items())))
+    print(f"  serial CPU estimate  {serial:8.1f} s;  parallel efficiency "
+          f"{serial / (timings['simulate'] * args.workers):.2f}")
+    print(f"  share of wall in simulation {timings['simulate'] / wall:.2f}")
+
+
+if __name__ == "__main__":
+    main()
