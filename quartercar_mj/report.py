@@ -26,8 +26,8 @@ from .params import vehicle
 from .reproduce import (FULL, ID_SINE_HZ, PREVIEW_HORIZONS, QUICK, REIDENTIFY_AT_S, TIME_HISTORY_SPEED_MPS,
                         WEIGHTS_R, report_studies)
 from .store import Store
-from .study import (COMMAND_ONSET_FRACTION, CURB_PREDROP_MARGIN_S, CURB_SETTLING_BAND, Study, make_executor, run_studies, study_rows,
-                    write_results_csv)
+from .study import (COMMAND_ONSET_FRACTION, CURB_PREDROP_MARGIN_S, CURB_SETTLING_BAND, SWEEP_RRD_METRICS, Study,
+                    make_executor, run_studies, study_rows, write_results_csv)
 
 # Figure numbers of the report for the algorithm comparisons (vehicle, road).
 ALGORITHM_FIGURES = {("light", "sine"): "fig05", ("heavy", "sine"): "fig06", ("light", "curb"): "fig07",
@@ -256,6 +256,10 @@ def reproduce(out_dir: str | Path, quick: bool = False, scheduler: str | None = 
         write_results_csv(rows, out / "results.csv")
         with atomic_dir(out / "figures") as tmp:
             fig_files = write_figures(rows, store, tmp)
+    from viz.sweep import write_sweep_rrd
+
+    write_sweep_rrd([{**r, "series": f"{r['study']}: {r['label']}"} for r in rows], out / "sweep.rrd",
+                    metrics=SWEEP_RRD_METRICS, by="series", title="reproduce")
     claims = evaluate_claims(rows, vehicle_modes(["light", "heavy"]))
     text = reproduction_md(claims, fig_files, rows, studies, quick, time.perf_counter() - t0)
     tmp_md = out / ".REPRODUCTION.md.partial"
@@ -264,7 +268,7 @@ def reproduce(out_dir: str | Path, quick: bool = False, scheduler: str | None = 
     if timings is not None:
         timings.update(simulate=t_sim - t0, artifacts=time.perf_counter() - t_sim)
     return {"store": out / "store.sqlite", "results": out / "results.csv", "figures": out / "figures",
-            "reproduction": md_path}
+            "recording": out / "sweep.rrd", "reproduction": md_path}
 
 
 __all__ = ["reproduce", "write_figures", "reproduction_md", "decisions"]

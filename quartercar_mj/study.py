@@ -40,6 +40,9 @@ REFERENCE = ControllerSpec(name="lqr")
 # fraction of the curb height, and the threshold (fraction of the run's peak command)
 # above which the actuator counts as acting.
 CURB_SETTLING_BAND = 0.02
+# Metrics of a study's ``sweep.rrd`` (against speed, one series per variant).
+SWEEP_RRD_METRICS = ("norm_response", "norm_actuator", "norm_effectiveness", "J", "wk_rms_zdd_s_mps2",
+                     "vdv_mps175", "rms_susp_travel_m", "dynamic_tire_load_ratio", "rms_force_N")
 # The settling window ends this long before the drop [s]: a preview controller already
 # acts on the drop before it reaches the tire.
 CURB_PREDROP_MARGIN_S = 1.0
@@ -558,4 +561,8 @@ def write_sweep(study: Study, out_dir: str | Path, scheduler: str | None = None,
                 figures.normalized_vs_speed(sel, tmp / figure_name(study.name, veh.name, road.kind),
                                             f"{study.title}: {veh.name} vehicle, {road.kind} road")
     write_results_csv(rows, out / "results.csv")
-    return {"store": out / "store.sqlite", "results": out / "results.csv", "figures": out / "figures"}
+    from viz.sweep import write_sweep_rrd
+
+    write_sweep_rrd(rows, out / "sweep.rrd", metrics=SWEEP_RRD_METRICS, title=study.name)
+    return {"store": out / "store.sqlite", "results": out / "results.csv", "figures": out / "figures",
+            "recording": out / "sweep.rrd"}

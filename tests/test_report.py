@@ -34,6 +34,7 @@ def test_quick_reproduce_writes_every_artifact(quick_out):
     assert {"fig10-lqr-preview-curb-light.png", "fig11-lqr-preview-curb-light-closeup.png",
             "fig14-preview-horizon-summary.png", "fig18-weights-lqr.png"} <= figs
     assert all((quick_out / "figures" / f).stat().st_size > 10_000 for f in figs)
+    assert (quick_out / "sweep.rrd").stat().st_size > 0 and (quick_out / "store.sqlite").exists()
     md = (quick_out / "REPRODUCTION.md").read_text()
     for i in range(1, 19):
         assert re.search(rf"^\| C{i} \| .* \| \*\*(reproduced|partly|not reproduced|not evaluated)\*\* \|$", md, re.M)

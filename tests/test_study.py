@@ -167,6 +167,7 @@ def test_sweep_command_writes_every_artifact(test_controllers, tmp_path, capsys)
     assert len(lines) == 1 + 2 * 2 * 2
     assert "20000" in lines[1]
     assert sorted(p.name for p in (out / "figures").iterdir()) == ["mini-light-perryman3.png", "mini-light-sine.png"]
+    assert (out / "sweep.rrd").stat().st_size > 0
     assert "mini" in capsys.readouterr().out
 
 
