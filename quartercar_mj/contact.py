@@ -33,7 +33,7 @@ Two tires, built from ``mjcf/quartercar_contact.xml`` by element name through Mj
 
 Road geometry (:func:`add_road_geometry`): the curb as sharp boxes (one per level
 stretch, faces flush at the step), every other profile as a heightfield sampled every
-:data:`HFIELD_DX_M` (1 cm: the chord error of the 1 m sine is 0.1 mm; the shortest ISO
+:data:`HFIELD_DX_M` (2 cm: the chord error of the 1 m sine is 0.4 mm; the shortest ISO
 8608 wavelength is 0.35 m), from behind the start to past the end of the run.
 
 Speed: the carriage coasts on a 1e7 kg armature at the set speed (see the MJCF).
@@ -70,7 +70,7 @@ TREAD_SECTOR_DEG = 80.0
 # Geom group of the road geometry: the rays of the enveloping tire see only this group.
 ROAD_GROUP = 3
 # Heightfield sample spacing [m].
-HFIELD_DX_M = 0.01
+HFIELD_DX_M = 0.02
 # Road geometry starts this far behind the hub's start and ends this far past its end [m].
 ROAD_MARGIN_M = 1.0
 # Damped relaxation to the static equilibrium: simulated time [s] and damping ratio.
@@ -398,9 +398,12 @@ class EnvelopePlant(ContactPlant):
     def __init__(self, model: mujoco.MjModel, spec: mujoco.MjSpec, vehicle: Vehicle, tire: str,
                  speed_mps: float, road_info: dict, tread: EnvelopeTread) -> None:
         phi = tread.angles_rad
-        self._dirs = np.column_stack([np.sin(phi), np.zeros_like(phi), -np.cos(phi)])
-        self._vec = self._dirs.ravel().copy()
         self._n = phi.size
+        self._vec = np.column_stack([np.sin(phi), np.zeros_like(phi), -np.cos(phi)]).ravel()
+        # Per-spring direction components as Python floats: the update runs every physics
+        # step over a few dozen springs, where a plain loop beats numpy's call overhead.
+        self._sin = np.sin(phi).tolist()
+        self._cos = np.cos(phi).tolist()
         self._dist = np.empty(self._n)
         self._normal = np.empty(3 * self._n)
         self._geomid = np.empty(self._n, dtype=np.int32)
@@ -409,11 +412,11 @@ class EnvelopePlant(ContactPlant):
         self._k_r, self._c_r = tread.k_r_Npm, vehicle.c_u_Nspm / tread.n_engaged
         self._radius = vehicle.wheel_radius_m
         self._hub0 = float(model.body("hub").pos[2])
+        self._hub_jnt = int(model.joint("hub_z").id)
         self._pnt = np.zeros(3)
-        self._defl_prev = np.zeros(self._n)
-        self._state = np.zeros(2)  # vertical tire force [N], compressed springs
+        self._defl_prev = [0.0] * self._n
+        self._state = (0.0, 0.0)  # vertical tire force [N], compressed springs
         super().__init__(model, spec, vehicle, tire, speed_mps, road_info, tread)
-        self._hub_body = int(model.body("hub").id)
 
     def _equilibrium(self) -> np.ndarray:
         # The hub is placed at the static deflection of the flat-road design, where the
@@ -422,44 +425,53 @@ class EnvelopePlant(ContactPlant):
 
     def reset(self) -> None:
         super().reset()
-        self._defl_prev[:] = 0.0
+        self._defl_prev = [0.0] * self._n
         self._first = True
         self.set_road(0.0, 0.0)
         mujoco.mj_forward(self.model, self.data)  # sensors under the tire force
 
     def set_road(self, z_r_m: float, zd_r_mps: float) -> None:
-        """Update the radial springs from the road geometry under the hub's current position."""
-        m, d = self.model, self.data
-        pnt = self._pnt
-        pnt[0] = d.qpos[self._x_qpos]
-        pnt[2] = self._hub0 + d.qpos[self._hub_qpos]
-        dist, normal = self._dist, self._normal
-        mujoco.mj_multiRay(m, d, pnt, self._vec, self._group, 1, -1, self._geomid, dist, normal,
-                           self._n, 2 * self._radius)
-        defl = self._radius - dist
-        on = (dist >= 0) & (defl > 0)
-        defl = np.where(on, defl, 0.0)
-        dz = self._dirs[:, 2]
-        nrm = normal.reshape(-1, 3)
-        force = -self._k_r * np.dot(defl, dz)
-        if self._c_r:
-            rate = (defl - self._defl_prev) / m.opt.timestep if not self._first else np.zeros(self._n)
-            force -= self._c_r * np.dot(rate, dz)
-        self._defl_prev[:] = defl
-        self._first = False
-        # d(force)/d(hub height) from the ray geometry: d rho / dz = -n_z / (n . dir).
-        ndotd = np.einsum("ij,ij->i", nrm, self._dirs)
-        slope = np.where(on & (np.abs(ndotd) > 1e-9), nrm[:, 2] * dz / np.where(ndotd == 0, 1.0, ndotd), 0.0)
-        force = max(force, 0.0)
-        m.jnt_stiffness[self._hub_jnt] = self._k_r * float(np.sum(slope)) if force > 0 else 0.0
-        m.qpos_spring[self._hub_qpos] = d.qpos[self._hub_qpos]
-        d.qfrc_applied[self._hub_dof] = force
-        self._state[0] = force
-        self._state[1] = float(np.count_nonzero(on))
+        """Update the radial springs from the road geometry under the hub's current position.
 
-    @property
-    def _hub_jnt(self) -> int:
-        return int(self.model.joint("hub_z").id)
+        Spring ``i`` (direction ``(sin phi, -cos phi)``) whose ray meets the road at
+        ``rho < R`` pushes the hub up with ``k_r (R - rho) cos phi`` (plus ``c_r`` times its
+        compression rate); the stiffness about the current height is
+        ``k_r * n_z cos(phi) / -(n . dir)`` per spring, ``n`` the road normal at the hit.
+        """
+        m, d = self.model, self.data
+        qpos = d.qpos
+        pnt = self._pnt
+        pnt[0] = qpos[self._x_qpos]
+        pnt[2] = self._hub0 + qpos[self._hub_qpos]
+        r = self._radius
+        mujoco.mj_multiRay(m, d, pnt, self._vec, self._group, 1, -1, self._geomid, self._dist, self._normal,
+                           self._n, 2 * r)
+        dist = self._dist.tolist()
+        normal = self._normal.tolist()
+        sin, cos, prev = self._sin, self._cos, self._defl_prev
+        spring = damper = slope = 0.0
+        engaged = 0
+        rate = 0.0 if self._first else 1.0 / m.opt.timestep
+        for i, rho in enumerate(dist):
+            defl = r - rho
+            if rho < 0.0 or defl <= 0.0:
+                prev[i] = 0.0
+                continue
+            c = cos[i]
+            spring += defl * c
+            damper += (defl - prev[i]) * rate * c
+            prev[i] = defl
+            nx, nz = normal[3 * i], normal[3 * i + 2]
+            ndotd = nx * sin[i] - nz * c
+            if ndotd < -1e-9:
+                slope += nz * c / -ndotd
+            engaged += 1
+        self._first = False
+        force = max(self._k_r * spring + self._c_r * damper, 0.0)
+        m.jnt_stiffness[self._hub_jnt] = self._k_r * slope if force > 0.0 else 0.0
+        m.qpos_spring[self._hub_qpos] = qpos[self._hub_qpos]
+        d.qfrc_applied[self._hub_dof] = force
+        self._state = (force, float(engaged))
 
     def measure(self) -> np.ndarray:
         out = self.data.sensordata[self._sensor_idx] * self._sign - self._offset
