@@ -415,7 +415,7 @@ class EnvelopePlant(ContactPlant):
         self._hub_jnt = int(model.joint("hub_z").id)
         self._pnt = np.zeros(3)
         self._defl_prev = [0.0] * self._n
-        self._state = (0.0, 0.0)  # vertical tire force [N], compressed springs
+        self._first = True
         super().__init__(model, spec, vehicle, tire, speed_mps, road_info, tread)
 
     def _equilibrium(self) -> np.ndarray:
@@ -430,13 +430,14 @@ class EnvelopePlant(ContactPlant):
         self.set_road(0.0, 0.0)
         mujoco.mj_forward(self.model, self.data)  # sensors under the tire force
 
-    def set_road(self, z_r_m: float, zd_r_mps: float) -> None:
-        """Update the radial springs from the road geometry under the hub's current position.
+    def _springs(self, commit: bool) -> tuple[float, float, int]:
+        """Vertical force [N], stiffness about the current height [N/m], compressed springs.
 
         Spring ``i`` (direction ``(sin phi, -cos phi)``) whose ray meets the road at
-        ``rho < R`` pushes the hub up with ``k_r (R - rho) cos phi`` (plus ``c_r`` times its
-        compression rate); the stiffness about the current height is
-        ``k_r * n_z cos(phi) / -(n . dir)`` per spring, ``n`` the road normal at the hit.
+        ``rho < R`` pushes the hub up with ``k_r (R - rho) cos phi`` plus ``c_r`` times its
+        compression rate since the last committed update; its stiffness about the current
+        height is ``k_r n_z cos(phi) / -(n . dir)``, ``n`` the road normal at the hit.
+        ``commit`` stores the compressions for the next rate.
         """
         m, d = self.model, self.data
         qpos = d.qpos
@@ -455,27 +456,41 @@ class EnvelopePlant(ContactPlant):
         for i, rho in enumerate(dist):
             defl = r - rho
             if rho < 0.0 or defl <= 0.0:
-                prev[i] = 0.0
+                if commit:
+                    prev[i] = 0.0
                 continue
             c = cos[i]
             spring += defl * c
             damper += (defl - prev[i]) * rate * c
-            prev[i] = defl
+            if commit:
+                prev[i] = defl
             nx, nz = normal[3 * i], normal[3 * i + 2]
             ndotd = nx * sin[i] - nz * c
             if ndotd < -1e-9:
                 slope += nz * c / -ndotd
             engaged += 1
-        self._first = False
+        if commit:
+            self._first = False
         force = max(self._k_r * spring + self._c_r * damper, 0.0)
-        m.jnt_stiffness[self._hub_jnt] = self._k_r * slope if force > 0.0 else 0.0
-        m.qpos_spring[self._hub_qpos] = qpos[self._hub_qpos]
+        return force, (self._k_r * slope if force > 0.0 else 0.0), engaged
+
+    def set_road(self, z_r_m: float, zd_r_mps: float) -> None:
+        """Update the radial springs from the road geometry under the hub's current position.
+
+        The force enters as an applied force on ``hub_z``; its derivative as that joint's
+        stiffness about the current height, so RK4 follows it within the step.
+        """
+        force, stiffness, _ = self._springs(commit=True)
+        m, d = self.model, self.data
+        m.jnt_stiffness[self._hub_jnt] = stiffness
+        m.qpos_spring[self._hub_qpos] = d.qpos[self._hub_qpos]
         d.qfrc_applied[self._hub_dof] = force
-        self._state = (force, float(engaged))
 
     def measure(self) -> np.ndarray:
+        """Readings in ``MEASURED + EXTRA_MEASURED`` order; the tire load at the current state."""
         out = self.data.sensordata[self._sensor_idx] * self._sign - self._offset
-        out[7], out[8] = self._state
+        force, _, engaged = self._springs(commit=False)
+        out[7], out[8] = force, engaged
         return out
 
 
