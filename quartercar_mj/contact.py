@@ -67,6 +67,8 @@ RING_MASS_FRACTION = 0.01
 # curb first touches a 0.30 m wheel 55 deg ahead of the bottom; 80 deg leaves room for
 # a 0.55 m wheel and for deep compression).
 TREAD_SECTOR_DEG = 80.0
+# Range of arc lengths between neighbouring spring tips searched by design_tread [m].
+TREAD_ARC_M = (0.013, 0.021)
 # Geom group of the road geometry: the rays of the enveloping tire see only this group.
 ROAD_GROUP = 3
 # Heightfield sample spacing [m].
@@ -121,13 +123,13 @@ def design_tread(veh: Vehicle, load_N: float) -> EnvelopeTread:
 
     For ``n`` engaged segments (an odd number, symmetric about the bottom),
     ``k_r = k_u / n`` and the deflection solving ``F = load`` is
-    ``delta = load / k_u + R (1 - mean cos(phi_i))``. Among spacings of 2.5-4 deg, the
-    one whose static point lies most centrally between the n-th and the next
-    engagement is taken.
+    ``delta = load / k_u + R (1 - mean cos(phi_i))``. Among spacings whose tips lie
+    :data:`TREAD_ARC_M` apart along the tread (1.3-2.1 cm), the one whose static point
+    lies most centrally between the n-th and the next engagement is taken.
     """
     r = veh.wheel_radius_m
     best: tuple[float, EnvelopeTread] | None = None
-    for spacing in np.linspace(2.5, 4.0, 31):
+    for spacing in np.degrees(np.linspace(*TREAD_ARC_M, 31) / r):
         half = int(math.floor(TREAD_SECTOR_DEG / spacing))
         angles = np.radians(spacing * np.arange(-half, half + 1))
         order = np.sort(np.abs(angles))

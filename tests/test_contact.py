@@ -227,3 +227,29 @@ def test_bad_input():
         contact.build_contact(vehicle("light"), CurbRoad(), 1.0, 1.0, "ideal")
     with pytest.raises(InputError, match="static load"):
         contact.design_tread(vehicle("light", k_u_Npm=1000.0), vehicle("light").static_tire_load_N)
+
+
+@pytest.mark.parametrize("veh", ["light", "heavy"])
+def test_radial_spring_tire_touches_curb_early_and_rises_gradually(veh):
+    """At 0.2 m/s the first spring reaches the curb when the corner comes within R of the hub.
+
+    Geometry: with the hub at ``R - delta_s``, spring ``phi`` reaches the step's face at
+    length ``R`` when ``R - delta_s - R cos(phi) <= h``; the outermost such spring touches
+    at ``x = edge - R sin(phi)``, ahead of the rigid wheel's first touch at
+    ``edge - sqrt(2 R h - h^2)``. The enveloped rise is slower than the rigid one.
+    """
+    v = vehicle(veh)
+    r, h, edge, speed = v.wheel_radius_m, 0.10, 1.0, 0.2
+    runs = {t: sim.simulate(RunSpec(vehicle=v, road=RoadSpec("curb"), speed_mps=speed, duration_s=(edge + 0.1) / speed,
+                                    tire=t)).trajectory for t in TIRES}
+    tread = contact.design_tread(v, v.static_tire_load_N)
+    reach = tread.angles_rad[np.cos(tread.angles_rad) >= (r - tread.static_deflection_m - h) / r].max()
+    onset = edge - r * np.sin(reach)
+    env = runs["contact-envelope"]
+    first = env["x_m"][np.argmax(env["n_contacts"] > tread.n_engaged)]
+    assert first == pytest.approx(onset, abs=speed * 0.01 + 1e-9)
+    assert first < edge - np.sqrt(2 * r * h - h * h) - 0.005
+    rigid = runs["contact"]
+    mid = np.argmin(np.abs(rigid["x_m"] - (edge - 0.5 * np.sqrt(2 * r * h - h * h))))
+    assert env["z_u_m"][mid] < rigid["z_u_m"][mid]
+    assert np.max(np.diff(env["z_u_m"])) < np.max(np.diff(rigid["z_u_m"]))
