@@ -87,6 +87,12 @@ def metrics_figure(rows: Sequence[Mapping[str, Any]], panels: Sequence[tuple[str
         ax.set_ylabel(label, fontsize=8)
         ax.set_xscale("log")
         ax.grid(True, which="both", alpha=0.3)
+    from matplotlib.ticker import NullFormatter
+
+    speeds = sorted({float(r["speed_mps"]) for r in rows})
+    for ax in axes.ravel():
+        ax.set_xticks(speeds, [f"{v:g}" for v in speeds])
+        ax.xaxis.set_minor_formatter(NullFormatter())
     for ax in axes[-1]:
         ax.set_xlabel("vehicle speed [m/s]")
     axes[0, 0].legend(fontsize=7)
