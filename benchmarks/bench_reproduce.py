@@ -81,6 +81,8 @@ def main() -> None:
     print(f"  serial CPU estimate  {serial:8.1f} s;  parallel efficiency "
           f"{serial / (timings['simulate'] * args.workers):.2f}")
     print(f"  share of wall in simulation {timings['simulate'] / wall:.2f}")
+    print(f"  load average (1, 5, 15 min) at the end: {', '.join(f'{x:.1f}' for x in os.getloadavg())} "
+          "(the machine is shared; > cores means the study did not have them to itself)")
 
 
 if __name__ == "__main__":

@@ -204,6 +204,7 @@ def reproduction_md(claims: Sequence[Claim], fig_files: Mapping[str, list[str]],
                  f"{med(curve(sel, lab, 'wk_rms_zdd_s_mps2')[1]):.3g} m/s²" for lab in labels(sel) if lab != "passive"]
         lines.append(f"- State convention, {veh} vehicle, curb (medians over speeds): " + "; ".join(parts) + ". "
                      "Each convention's J uses its own state, so compare the Wk RMS across conventions.")
+    lines += diagnostics_md(rows)
     lines += ["", "## Reconstruction decisions used", ""] + [f"- {d}" for d in decisions(quick)]
     lines += ["", "## Studies", ""]
     for s in studies:
@@ -213,6 +214,39 @@ def reproduction_md(claims: Sequence[Claim], fig_files: Mapping[str, list[str]],
     for fid, names in fig_files.items():
         lines += [f"- {fid}: " + ", ".join(f"`figures/{n}`" for n in names)]
     return "\n".join(lines) + "\n"
+
+
+def diagnostics_md(rows) -> list[str]:
+    """A table of what drives the verdicts: actuator share of J, saturation, ISO comfort.
+
+    ``F_rms/J`` near or above 1 means the force term ``u'Ru`` dominates the objective
+    (R = 1 per N^2 against Q ~ 1e8 per m^2), so an algorithm's J mostly measures its own
+    actuator effort; saturation time is when the command exceeded the actuator limit.
+    """
+    sel61 = pick(rows, "6.1-algorithms")
+    if not sel61:
+        return []
+    out = ["", "## Diagnostics (section 6.1 grid, medians over speeds)", "",
+           "`F_rms/J` near or above 1: the force term of the objective dominates J (the tables weight the force "
+           "with R = 1 per N² against q ~ 1e8 per m², so J largely measures the algorithm's own effort). "
+           "`sat`: seconds of the 12 s run with the command beyond the actuator limit. `Wk`: ISO 2631-1 "
+           "weighted RMS chassis acceleration [m/s²], comparable across algorithms.", "",
+           "| vehicle | road | " + " | ".join(lab for lab in labels(sel61) if lab != "passive") + " | passive Wk |",
+           "|---|---|" + "---|" * (len(labels(sel61))) ]
+    for veh in dict.fromkeys(r["vehicle.name"] for r in sel61):
+        for road in dict.fromkeys(r["road.kind"] for r in sel61):
+            sel = pick(rows, "6.1-algorithms", vehicle=veh, road=road)
+            cells = []
+            for lab in labels(sel):
+                if lab == "passive":
+                    continue
+                share = med(np.array([r["rms_force_N"] / r["J"] for r in sel if r["label"] == lab and r["J"] > 0]))
+                sat = med(curve(sel, lab, "saturation_time_s")[1])
+                wk = med(curve(sel, lab, "wk_rms_zdd_s_mps2")[1])
+                cells.append(f"F_rms/J {share:.2f}, sat {sat:.1f} s, Wk {wk:.2f}")
+            cells.append(f"{med(curve(sel, 'passive', 'wk_rms_zdd_s_mps2')[1]):.2f}")
+            out.append(f"| {veh} | {road} | " + " | ".join(cells) + " |")
+    return out
 
 
 def vehicle_modes(names: Sequence[str]) -> dict[str, tuple[float, float]]:
