@@ -286,7 +286,7 @@ def make_executor(scheduler: str | None = None, workers: int | None = None) -> I
 
         try:
             client = Client(scheduler, timeout=10)
-        except OSError as exc:
+        except (OSError, ValueError, TypeError) as exc:  # unreachable, timed out, malformed address
             raise InputError(f"cannot reach Dask scheduler {scheduler!r}: {exc}") from None
         try:
             yield client.get_executor()

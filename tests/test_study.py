@@ -214,3 +214,15 @@ def test_store_rejects_a_file_that_is_not_sqlite(tmp_path):
     bad.write_text("not a database " * 100)
     with pytest.raises(InputError, match="cannot open results store"):
         Store(bad)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--scheduler", "not an address"], "cannot reach Dask scheduler 'not an address'"),
+    (["--workers", "0"], "workers=0 must be >= 1"),
+])
+def test_bad_executor_options(test_controllers, tmp_path, capsys, argv, message):
+    spec = tmp_path / "mini.toml"
+    spec.write_text(SWEEP_TOML)
+    assert cli.main(["sweep", str(spec), "--out", str(tmp_path / "o"), "--no-progress", *argv]) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1
