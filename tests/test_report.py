@@ -72,3 +72,18 @@ def test_claims_follow_the_numbers():
     c6 = {c.id: c for c in evaluate_claims(rows(0.2), modes)}["C6"]
     assert c6.verdict == REPRODUCED and "0.2 s before" in c6.evidence
     assert {c.id: c for c in evaluate_claims(rows(0.0), modes)}["C6"].verdict == "not reproduced"
+
+
+def preview_rows(response_of_n):
+    """Synthetic 6.2 rows: the same normalized response at two speeds for each horizon."""
+    return [{"study": "6.2-preview-horizon", "label": f"N={n}", "vehicle.name": "light", "road.kind": "sine",
+             "speed_mps": s, "norm_response": response_of_n(n)} for n in (0, 5, 10, 20, 50, 100) for s in (1.0, 5.0)]
+
+
+def test_preview_claim_needs_early_saturation():
+    """C11: a response that saturates by N = 10 reproduces the claim; one still growing to N = 100 does not."""
+    modes = {"light": (1.24, 12.2), "heavy": (1.06, 10.95)}
+    saturating = {c.id: c for c in evaluate_claims(preview_rows(lambda n: 0.5 * min(n, 10) / 10), modes)}["C11"]
+    growing = {c.id: c for c in evaluate_claims(preview_rows(lambda n: 0.5 * n / 100), modes)}["C11"]
+    assert saturating.verdict == REPRODUCED
+    assert growing.verdict == "not reproduced"
