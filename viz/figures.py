@@ -49,6 +49,20 @@ def series(rows: Iterable[Mapping[str, Any]], metric: str, by: str = "label",
     return {k: tuple(np.array(c) for c in zip(*sorted(v))) for k, v in out.items()}
 
 
+# Below this the normalized response/effectiveness axes turn logarithmic: a law far worse
+# than open loop (e.g. -45) would otherwise flatten the region where the algorithms differ.
+NORMALIZED_LINEAR_BELOW = -2.0
+
+
+def _symlog_if_wide(ax, threshold: float) -> None:
+    """Switch the y axis to symlog (linear within +-1) when data fall below ``threshold``."""
+    lo, _ = ax.get_ylim()
+    if lo < threshold:
+        ax.set_yscale("symlog", linthresh=1.0)
+        ax.text(0.01, 0.97, "symlog axis: linear within ±1", transform=ax.transAxes,
+                fontsize=6, color="0.35", va="top")
+
+
 def normalized_vs_speed(rows: Sequence[Mapping[str, Any]], path: str | Path, title: str,
                         panels: Sequence[tuple[str, str]] = NORMALIZED_PANELS, by: str = "label",
                         skip: Sequence[str] = ("passive",)) -> Path:
@@ -80,6 +94,8 @@ def normalized_vs_speed(rows: Sequence[Mapping[str, Any]], path: str | Path, tit
                     ls="--" if name in skip else "-")
         if metric == "norm_response":
             ax.axhline(0.0, color="k", lw=0.6)
+        if metric in ("norm_response", "norm_effectiveness"):
+            _symlog_if_wide(ax, NORMALIZED_LINEAR_BELOW)
         ax.set_ylabel(label, fontsize=8)
         ax.set_xscale("log")
         ax.grid(True, which="both", alpha=0.3)
