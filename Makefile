@@ -4,18 +4,22 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
-# Debian packages the headless Rerun viewer test needs (Mesa's software Vulkan driver).
-SYSDEPS := mesa-vulkan-drivers libvulkan1
+# Debian packages the headless Rerun viewer test needs: Mesa's software Vulkan driver, and
+# libudev, which the rerun binary links.
+SYSDEPS := mesa-vulkan-drivers libvulkan1 libudev1
 SUDO    := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
+APT     := $(SUDO) env DEBIAN_FRONTEND=noninteractive apt-get -y -qq --no-install-recommends
 
 .PHONY: run test bench clean sysdeps
 
 $(STAMP): pyproject.toml
-	@$(PYTHON) -m venv $(VENV) 2>/dev/null || { \
-	  echo "python3 -m venv failed; installing Debian's python3-venv"; \
-	  $$( [ "$$(id -u)" = 0 ] || echo sudo ) apt-get update -qq && \
-	  $$( [ "$$(id -u)" = 0 ] || echo sudo ) apt-get install -y -qq python3-venv && \
-	  $(PYTHON) -m venv $(VENV); }
+	@# Debian's python3 lacks ensurepip until python3-venv is installed; a failed attempt
+	@# leaves a .venv without pip, so it is removed before the retry.
+	@$(PYTHON) -m venv $(VENV) >/dev/null 2>&1 || { \
+	  rm -rf $(VENV); \
+	  command -v apt-get >/dev/null || { echo "'$(PYTHON) -m venv' failed and there is no apt-get: install your system's venv package (ensurepip)"; exit 1; }; \
+	  echo "'$(PYTHON) -m venv' failed (no ensurepip); installing Debian's python3-venv"; \
+	  $(APT) update && $(APT) install python3-venv && $(PYTHON) -m venv $(VENV); }
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q -e '.[test]'
 	@touch $(STAMP)
@@ -25,18 +29,19 @@ run: $(STAMP)
 	$(BIN)/quartercar run --vehicle heavy --road curb --speed 10 --controller passive --out logs/passive-curb-heavy
 	$(BIN)/quartercar reproduce --out logs/reproduce
 
-# Installs $(SYSDEPS) only when missing; does nothing where they are installed.
+# Installs $(SYSDEPS) only when missing; does nothing where they are installed. The package
+# lists of a fresh Debian image are empty, so they are fetched before the first install.
 sysdeps:
-	@missing=""; \
+	@command -v dpkg-query >/dev/null && command -v apt-get >/dev/null || { \
+	  echo "sysdeps: no dpkg-query/apt-get (not Debian); the headless viewer test needs a Vulkan driver: $(SYSDEPS)"; exit 0; }; \
+	missing=""; \
 	for p in $(SYSDEPS); do \
 	  dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "install ok installed" || missing="$$missing $$p"; \
 	done; \
-	if [ -n "$$missing" ]; then \
-	  echo "installing Debian packages for the headless viewer test:$$missing"; \
-	  export DEBIAN_FRONTEND=noninteractive; \
-	  $(SUDO) apt-get install -y -qq --no-install-recommends $$missing || \
-	  { $(SUDO) apt-get update -qq && $(SUDO) apt-get install -y -qq --no-install-recommends $$missing; }; \
-	fi
+	[ -z "$$missing" ] && exit 0; \
+	echo "installing Debian packages for the headless viewer test:$$missing"; \
+	if ! ls /var/lib/apt/lists/*_Packages* >/dev/null 2>&1; then $(APT) update; fi; \
+	$(APT) install $$missing 2>/dev/null || { $(APT) update && $(APT) install $$missing; }
 
 test: $(STAMP) sysdeps
 	$(BIN)/python -m pytest -q -n 2

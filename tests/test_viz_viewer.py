@@ -75,6 +75,15 @@ def test_view_resolves_paths(run, tmp_path):
         assert main(["view", str(bad)]) == 2
 
 
+def test_view_without_display_is_an_input_error(run, monkeypatch, capsys):
+    """No X11/Wayland display: one error line pointing to --web, not the viewer's own crash."""
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert main(["view", str(run[0])]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--web" in err[0]
+
+
 def _listening(port: int) -> set[str]:
     """Local addresses (hex, /proc/net/tcp form) listening on ``port``."""
     found = set()

@@ -13,6 +13,7 @@ import re
 import signal
 import socket
 import subprocess
+import sys
 import time
 from pathlib import Path
 from typing import Iterator, Sequence
@@ -91,6 +92,16 @@ def viewer_command(files: Sequence[Path], web: bool = False, port: int | None = 
     return cmd + [str(Path(f).resolve()) for f in files]
 
 
+def _panic_line(log_path: Path | None) -> str:
+    """The viewer's panic or error message from its log, if it left one."""
+    if log_path is None or not Path(log_path).is_file():
+        return ""
+    for line in Path(log_path).read_text(errors="replace").splitlines():
+        if "panicked at" in line or line.startswith("Error:"):
+            return ": " + line.strip()
+    return ""
+
+
 def _stop(proc: subprocess.Popen) -> None:
     if proc.poll() is None:
         proc.terminate()
@@ -118,6 +129,9 @@ def view(path: str | Path, web: bool = False, port: int | None = None, web_port:
         The viewer's exit status.
     """
     files = recordings_in(path)
+    if not web and sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise InputError("no display to open the viewer on (DISPLAY and WAYLAND_DISPLAY are unset); "
+                         "use --web, or --screenshot PNG")
     web_port = web_port or next(p for p in free_ports(2) if p != port)
     cmd = viewer_command(files, web=web, port=port, web_port=web_port)
     if web:
@@ -165,7 +179,7 @@ def headless_viewer(window: tuple[int, int] = (1600, 900), log_path: Path | None
         while True:
             if proc.poll() is not None:
                 raise RuntimeError(f"headless rerun viewer exited with status {proc.returncode} "
-                                   "(no Vulkan driver? run `make sysdeps`)")
+                                   f"(no Vulkan driver? run `make sysdeps`){_panic_line(log_path)}")
             try:
                 client = ViewerClient.connect(f"rerun+http://{LOOPBACK}:{port}/proxy")
                 client.get_state()
