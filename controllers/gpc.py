@@ -273,10 +273,6 @@ class GPC:
         The loop state is the past-data vector ``z_p`` (road held at zero); a value
         below 1 means the law stabilizes the model it was designed on.
         """
-        if self._switch_pending:
-            # The re-identified law acts from this tick on.
-            self.history[-1]["t_switch_s"] = obs.t_s
-            self._switch_pending = False
         if self.model is None:
             return float("nan")
         p, q = self.order, 3

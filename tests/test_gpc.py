@@ -199,3 +199,12 @@ def test_bad_gpc_weights():
     req = IdentificationRequest(400, "sine", 10.0, 0.02)
     with pytest.raises(InputError, match="semidefinite"):
         GPC(np.diag([1.0, -1.0, 1.0]), 1.0, "implicit", 6, 20, req, 100.0, 1e4)
+
+
+def test_reidentification_finishing_on_the_last_tick_is_recorded_unswitched():
+    """A closed-loop fit that completes on the run's last tick: the new law never acted."""
+    spec = RunSpec(vehicle=vehicle("light"), road=RoadSpec("sine"), speed_mps=5.0, duration_s=1.0,
+                   controller=ControllerSpec(name="gpc-implicit", id_samples=50, reidentify_at_s=(0.5,)))
+    hist = sim.simulate(spec).controller_info["identifications"]
+    assert [h["closed_loop"] for h in hist] == [False, True]
+    assert hist[1]["t_start_s"] == pytest.approx(0.5) and np.isnan(hist[1]["t_switch_s"])
