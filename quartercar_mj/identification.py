@@ -47,8 +47,12 @@ def run_identification(spec: RunSpec, plant: Plant, ctrl, req: IdentificationReq
     InputError
         The controller refuses the data (see :func:`controllers.sysid.identify`), or the
         plant's road is geometry (contact tires) rather than prescribed.
+    UnstableRunError
+        The plant diverged during the experiment.
     """
     import mujoco
+
+    from .sim import check_stable
 
     tire = getattr(plant, "tire", "ideal")
     if tire != "ideal":
@@ -73,5 +77,6 @@ def run_identification(spec: RunSpec, plant: Plant, ctrl, req: IdentificationReq
         for i in range(i0, i0 + sub):
             plant.set_road(z_phys[i], zd_phys[i])
             mujoco.mj_step(m, d)
+        check_stable(d, k * dt_c)
     ctrl.finish_identification()
     plant.reset()

@@ -50,6 +50,26 @@ FORCE = 6
 # A state this far from equilibrium means the run diverged [m].
 DIVERGENCE_LIMIT_M = 100.0
 
+# MuJoCo's instability warnings: on a non-finite or huge qpos/qvel/qacc, mj_step resets
+# the data to the initial state and counts the warning, so a diverged run would
+# otherwise continue from rest and look complete.
+UNSTABLE_WARNINGS = tuple(int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
+                                           mujoco.mjtWarning.mjWARN_BADQACC))
+
+
+def check_stable(data: mujoco.MjData, t_s: float) -> None:
+    """Raise :class:`UnstableRunError` if MuJoCo reset ``data`` after an instability.
+
+    Parameters
+    ----------
+    data : mujoco.MjData
+    t_s : float
+        Time of the tick [s], for the message.
+    """
+    for w in UNSTABLE_WARNINGS:
+        if data.warning[w].number:
+            raise UnstableRunError(f"MuJoCo reported an unstable state ({mujoco.mjtWarning(w).name}) at t={t_s:.3f} s")
+
 
 @dataclass
 class Trajectory:
@@ -177,7 +197,6 @@ def simulate(spec: RunSpec, controller: Controller | None = None,
     forward = mujoco.mj_forward
     set_road = plant.set_road if plant.per_step_update else None
     measure = plant.measure
-    bad_qacc = int(mujoco.mjtWarning.mjWARN_BADQACC)
 
     for k in range(n):
         forward(m, d)
@@ -210,8 +229,7 @@ def simulate(spec: RunSpec, controller: Controller | None = None,
             if col is None:
                 col = internals[key] = np.full(n, np.nan)
             col[k] = value
-        if d.warning[bad_qacc].number:
-            raise UnstableRunError(f"MuJoCo reported a bad acceleration at t={k * dt_c:.3f} s")
+        check_stable(d, k * dt_c)
 
     t = dt_c * np.arange(n)
     road_m = z_tick[:n]

@@ -4,8 +4,11 @@ import numpy as np
 import pytest
 
 from controllers import IdentificationRequest
-from quartercar_mj.errors import InputError
+from quartercar_mj import sim
+from quartercar_mj.errors import InputError, UnstableRunError
 from quartercar_mj.identification import MULTISINE_HZ, disturbance_road
+from quartercar_mj.params import vehicle
+from quartercar_mj.spec import ControllerSpec, RoadSpec, RunSpec
 
 T = 0.001 * np.arange(4001)
 
@@ -55,3 +58,12 @@ def test_contact_tire_cannot_take_a_prescribed_road():
     # shaker) and then runs it on the contact car.
     traj = sim.simulate(spec).trajectory
     assert np.isfinite(traj["force_N"]).all() and np.any(traj["force_N"] != 0)
+
+
+def test_plant_diverging_during_identification_is_an_unstable_run(tmp_path, monkeypatch):
+    """MuJoCo resets a diverged state to rest; the experiment must not fit the reset data."""
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warnings to MUJOCO_LOG.TXT in the cwd
+    spec = RunSpec(vehicle=vehicle("light", sprung_mass_kg=1e-9), road=RoadSpec("sine"), speed_mps=2.0,
+                   duration_s=0.05, controller=ControllerSpec(name="gpc-implicit"))
+    with pytest.raises(UnstableRunError, match="unstable state"):
+        sim.simulate(spec)
