@@ -438,6 +438,20 @@ def _road_spec(entry: Any) -> RoadSpec:
     raise InputError(f"road entry {entry!r} must be a name or a table")
 
 
+def _toml_list(key: str, value: Any) -> list:
+    """``value`` if it is a TOML array, else an :class:`InputError` naming ``key``."""
+    if not isinstance(value, list):
+        raise InputError(f"study key {key} = {value!r} must be an array, e.g. {key} = [...]")
+    return value
+
+
+def _keep_entry(entry: Any) -> tuple[str, str, float]:
+    if not (isinstance(entry, list) and len(entry) == 3 and isinstance(entry[0], str) and isinstance(entry[1], str)
+            and isinstance(entry[2], (int, float)) and not isinstance(entry[2], bool)):
+        raise InputError(f"keep entry {entry!r} must be [vehicle, road kind, speed_mps]")
+    return entry[0], entry[1], float(entry[2])
+
+
 def study_from_toml(path: str | Path) -> Study:
     """Load a user study.
 
@@ -479,29 +493,36 @@ def study_from_toml(path: str | Path) -> Study:
     for required in ("name", "vehicles", "roads", "controllers"):
         if required not in data:
             raise InputError(f"study file {str(p)!r} lacks {required!r}")
+    if not isinstance(data["name"], str) or not data["name"]:
+        raise InputError(f"study name {data['name']!r} must be a non-empty string")
     overrides = data.get("vehicle_set", {})
     if not isinstance(overrides, dict):
         raise InputError("vehicle_set must be a table of parameter = value")
-    vehicles = tuple(vehicle(str(v), **overrides) for v in data["vehicles"])
+    vehicles = tuple(vehicle(str(v), **overrides) for v in _toml_list("vehicles", data["vehicles"]))
     if "speeds_mps" in data and "speeds" in data:
         raise InputError("give either speeds_mps or speeds, not both")
     if "speeds" in data:
         grid = data["speeds"]
+        extra = sorted(set(grid) - {"min_mps", "max_mps", "n"}) if isinstance(grid, dict) else []
+        if extra:
+            raise InputError(f"unknown speeds key(s) {', '.join(extra)}; valid: min_mps, max_mps, n")
         try:
             lo, hi, n = float(grid["min_mps"]), float(grid["max_mps"]), int(grid["n"])
         except (KeyError, TypeError, ValueError):
             raise InputError("speeds must be a table { min_mps = ..., max_mps = ..., n = ... }") from None
         speeds = log_speeds(lo, hi, n)
     elif "speeds_mps" in data:
-        speeds = tuple(data["speeds_mps"])
+        speeds = tuple(_toml_list("speeds_mps", data["speeds_mps"]))
     else:
         raise InputError(f"study file {str(p)!r} lacks speeds_mps or speeds")
     variants = []
-    for entry in data["controllers"]:
+    for entry in _toml_list("controllers", data["controllers"]):
         if not isinstance(entry, dict):
             raise InputError(f"controller entry {entry!r} must be a table")
         entry = dict(entry)
-        label = str(entry.pop("label", entry.get("name", "")))
+        label = entry.pop("label", entry.get("name", ""))
+        if not isinstance(label, str):
+            raise InputError(f"controller label {label!r} must be a string")
         beyond = bool(entry.pop("beyond_report", False))
         variants.append(Variant(label, controller_spec(entry), beyond))
     ref_entry = data.get("reference", REFERENCE.name)
@@ -513,12 +534,12 @@ def study_from_toml(path: str | Path) -> Study:
         reference = controller_spec(ref_entry)
     else:
         raise InputError(f"reference {ref_entry!r} must be a controller name, a table or false")
-    keep = tuple((str(k[0]), str(k[1]), float(k[2])) for k in data.get("keep", ()))
+    keep = tuple(_keep_entry(k) for k in _toml_list("keep", data.get("keep", [])))
     for name in ("duration_s", "seed"):
         if name in data and (isinstance(data[name], bool) or not isinstance(data[name], (int, float))):
             raise InputError(f"{name}={data[name]!r} must be a number")
     return Study(name=str(data["name"]), title=str(data.get("title", data["name"])), vehicles=vehicles,
-                 roads=tuple(_road_spec(r) for r in data["roads"]), speeds_mps=speeds, variants=tuple(variants),
+                 roads=tuple(_road_spec(r) for r in _toml_list("roads", data["roads"])), speeds_mps=speeds, variants=tuple(variants),
                  reference=reference, duration_s=float(data.get("duration_s", 12.0)), seed=data.get("seed", 0),
                  keep=keep)
 

@@ -179,6 +179,12 @@ def test_sweep_command_writes_every_artifact(test_controllers, tmp_path, capsys)
     (SWEEP_TOML.replace("n = 2", "n = 0"), "speed grid"),
     (SWEEP_TOML.replace('"sine"', '"moon"'), "unknown road 'moon'"),
     ("name = [", "not valid TOML"),
+    (SWEEP_TOML.replace('vehicles = ["light"]', 'vehicles = "light"'), "vehicles = 'light' must be an array"),
+    (SWEEP_TOML.replace("n = 2", "n = 2, step = 1"), "unknown speeds key(s) step"),
+    ("keep = 'yes'\n" + SWEEP_TOML, "keep = 'yes' must be an array"),
+    ("keep = [['light', 'sine']]\n" + SWEEP_TOML, "must be [vehicle, road kind, speed_mps]"),
+    (SWEEP_TOML.replace('label = "sky"', "label = 3"), "controller label 3 must be a string"),
+    (SWEEP_TOML.replace('name = "mini"', "name = 3"), "study name 3 must be a non-empty string"),
 ])
 def test_bad_study_files_give_one_line_and_status_2(test_controllers, tmp_path, capsys, text, message):
     spec = tmp_path / "bad.toml"
