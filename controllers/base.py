@@ -12,6 +12,11 @@ from typing import Any, Mapping, Protocol, runtime_checkable
 
 import numpy as np
 
+from quartercar_mj.errors import InputError
+
+# Road disturbances an identification experiment can prescribe.
+ID_DISTURBANCES: tuple[str, ...] = ("sine", "white", "multisine", "none")
+
 
 @dataclass(frozen=True, slots=True)
 class Observation:
@@ -83,6 +88,18 @@ class IdentificationRequest:
     disturbance: str
     frequency_Hz: float
     amplitude_m: float
+
+    def __post_init__(self) -> None:
+        if isinstance(self.n_samples, bool) or not isinstance(self.n_samples, (int, np.integer)) or self.n_samples < 1:
+            raise InputError(f"identification n_samples={self.n_samples!r} must be an integer >= 1")
+        if self.disturbance not in ID_DISTURBANCES:
+            raise InputError(f"unknown identification disturbance {self.disturbance!r}; "
+                             f"choose from {', '.join(ID_DISTURBANCES)}")
+        for label, value, low in (("frequency_Hz", self.frequency_Hz, 0.0), ("amplitude_m", self.amplitude_m, 0.0)):
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value) \
+                    or value < low or (label == "frequency_Hz" and value == low):
+                raise InputError(f"identification {label}={value!r} must be a finite number "
+                                 f"{'>' if label == 'frequency_Hz' else '>='} 0")
 
     def as_dict(self) -> dict[str, Any]:
         return {"n_samples": self.n_samples, "disturbance": self.disturbance,

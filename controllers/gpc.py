@@ -132,8 +132,12 @@ class GPC:
                 raise InputError(f"{label}={value!r} must be an integer >= {low}")
         if form == "preview" and preview_samples > horizon:
             raise InputError(f"preview_samples={preview_samples} exceeds the GPC horizon {horizon}")
-        if not (np.isfinite(excitation_N) and excitation_N > 0):
-            raise InputError(f"id_excitation_N={excitation_N!r} must be a finite number > 0")
+        for label, value in (("id_excitation_N", excitation_N), ("force_limit_N", force_limit_N)):
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
+                    or not np.isfinite(value) or value <= 0:
+                raise InputError(f"{label}={value!r} must be a finite number > 0")
+        if np.ndim(reidentify_at_s) != 1 or isinstance(reidentify_at_s, (str, bytes)):
+            raise InputError(f"reidentify_at_s={reidentify_at_s!r} must be a sequence of times [s]")
         self.name = name
         self.form = form
         self.Q = check_weight("Q", Q, 3, definite=False)

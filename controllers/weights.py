@@ -26,10 +26,13 @@ def check_weight(name: str, w, size: int, *, definite: bool) -> np.ndarray:
     Raises
     ------
     InputError
-        Wrong shape, non-finite, asymmetric, or an eigenvalue below zero
+        Not numeric, wrong shape, non-finite, asymmetric, or an eigenvalue below zero
         (semidefinite) or not above zero (definite), relative to the largest.
     """
-    a = np.atleast_2d(np.asarray(w, dtype=float))
+    try:
+        a = np.atleast_2d(np.asarray(w, dtype=float))
+    except (TypeError, ValueError):
+        raise InputError(f"weight {name}={w!r} is not a numeric array") from None
     if a.shape != (size, size):
         raise InputError(f"weight {name} has shape {a.shape}, expected ({size}, {size})")
     if not np.isfinite(a).all():

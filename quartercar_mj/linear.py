@@ -14,6 +14,7 @@ from __future__ import annotations
 import control as ct
 import numpy as np
 
+from .errors import InputError
 from .params import Vehicle
 
 STATES = ("z_s", "zd_s", "z_u", "zd_u")
@@ -76,5 +77,12 @@ def discrete(veh: Vehicle, dt_s: float) -> ct.StateSpace:
     -------
     control.StateSpace
         Discrete-time model with ``dt == dt_s``.
+
+    Raises
+    ------
+    InputError
+        ``dt_s`` is not a finite number > 0.
     """
+    if isinstance(dt_s, bool) or not isinstance(dt_s, (int, float)) or not np.isfinite(dt_s) or dt_s <= 0:
+        raise InputError(f"dt_s={dt_s!r} must be a finite number > 0")
     return ct.c2d(continuous(veh), dt_s, method="zoh")

@@ -145,7 +145,7 @@ class IsoRandomRoad:
     _grid: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        if self.iso_class not in ISO8608_CLASS_GD_M3:
+        if not isinstance(self.iso_class, str) or self.iso_class not in ISO8608_CLASS_GD_M3:
             raise InputError(f"unknown ISO 8608 class {self.iso_class!r}; choose from A-H")
         _require_positive("random road profile_length_m", self.profile_length_m)
         _require_positive("random road dx_m", self.dx_m)

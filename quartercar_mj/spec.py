@@ -7,7 +7,10 @@ import hashlib
 import json
 import math
 from dataclasses import dataclass, field
+from os import PathLike
 from typing import Any, Literal
+
+from controllers.base import ID_DISTURBANCES
 
 from .errors import InputError
 from .params import Vehicle
@@ -41,6 +44,8 @@ class RoadSpec:
     def __post_init__(self) -> None:
         if self.kind not in ROAD_KINDS:
             raise InputError(f"unknown road {self.kind!r}; choose from {', '.join(ROAD_KINDS)}")
+        if self.csv_path is not None and not isinstance(self.csv_path, (str, PathLike)):
+            raise InputError(f"csv_path={self.csv_path!r} must be a path")
 
     def build(self, seed: int) -> Road:
         """The road object, seeded with the run's seed."""
@@ -51,7 +56,6 @@ class RoadSpec:
 StateConvention = Literal["absolute", "relative"]
 STATE_CONVENTIONS: tuple[str, ...] = ("absolute", "relative")
 IdDisturbance = Literal["sine", "white", "multisine", "none"]
-ID_DISTURBANCES: tuple[str, ...] = ("sine", "white", "multisine", "none")
 
 
 def _check_number(name: str, value: Any, *, low: float, strict: bool) -> None:
@@ -134,6 +138,8 @@ class ControllerSpec:
         if self.q is not None:
             _check_number("q", self.q, low=0.0, strict=True)
         if self.q_diag is not None:
+            if isinstance(self.q_diag, (str, bytes)) or not hasattr(self.q_diag, "__iter__"):
+                raise InputError(f"q_diag={self.q_diag!r} must be a sequence of weights, e.g. (1, 0, 1, 1)")
             object.__setattr__(self, "q_diag", tuple(self.q_diag))
             for value in self.q_diag:
                 _check_number("q_diag entry", value, low=0.0, strict=False)
@@ -204,6 +210,11 @@ class RunSpec:
     mjcf_path: str | None = None
 
     def __post_init__(self) -> None:
+        for name, kind in (("vehicle", Vehicle), ("road", RoadSpec), ("controller", ControllerSpec)):
+            if not isinstance(getattr(self, name), kind):
+                raise InputError(f"{name}={getattr(self, name)!r} must be a {kind.__name__}")
+        if self.mjcf_path is not None and not isinstance(self.mjcf_path, (str, PathLike)):
+            raise InputError(f"mjcf_path={self.mjcf_path!r} must be a path")
         for name in ("speed_mps", "duration_s", "control_dt_s", "physics_dt_s"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
