@@ -89,6 +89,26 @@ def test_gpc_beats_passive_at_the_identification_frequency(veh_name, name):
     assert np.all(run.trajectory["ctrl.phase"] == 1.0)
 
 
+@pytest.mark.parametrize("name", ["gpc-implicit", "gpc-explicit"])
+@pytest.mark.parametrize("veh_name", ["light", "heavy"])
+def test_gpc_beats_passive_at_the_table_defaults(veh_name, name):
+    """Issue 3's criterion at tables 3-4 as given: identification on the 10 Hz sine
+    (implicit) or white noise (explicit), then the 1 m sine road at 10 m/s (10 Hz) for
+    the report's 12 s. The criterion is J < J_open; measured 1 - J/J_open is 0.13 / 0.11
+    (light) and 0.76 / 0.72 (heavy), so 0.05 leaves room for solver noise only.
+    """
+    spec = RunSpec(vehicle=vehicle(veh_name), road=RoadSpec("sine"), speed_mps=10.0,
+                   controller=ControllerSpec(name=name))
+    assert spec.duration_s == 12.0 and spec.controller.id_frequency_Hz == 10.0
+    gain, run = objective_gain(spec)
+    assert run.controller_info["identification_request"]["disturbance"] == \
+        {"gpc-implicit": "sine", "gpc-explicit": "white"}[name]
+    assert gain > 0.05
+    # Stable in closed loop: the response in the last 2 s is no larger than in seconds 1-3.
+    z = run.trajectory["z_s_m"]
+    assert np.max(np.abs(z[-200:])) <= 1.05 * np.max(np.abs(z[100:300]))
+
+
 @pytest.mark.parametrize("veh_name", ["light", "heavy"])
 def test_explicit_with_table_white_noise_identification(veh_name):
     spec = RunSpec(vehicle=vehicle(veh_name), road=RoadSpec("sine"), speed_mps=2.0, duration_s=6.0,
