@@ -107,15 +107,9 @@ class Vehicle:
             Sorted by frequency; frequencies are ``|Im(lambda)| / 2 pi`` of the
             eigenvalues of the passive state matrix.
         """
-        ms, mu = self.sprung_mass_kg, self.unsprung_mass_kg
-        ks, cs, ku, cu = self.k_s_Npm, self.c_s_Nspm, self.k_u_Npm, self.c_u_Nspm
-        a = np.array([
-            [0.0, 1.0, 0.0, 0.0],
-            [-ks / ms, -cs / ms, ks / ms, cs / ms],
-            [0.0, 0.0, 0.0, 1.0],
-            [ks / mu, cs / mu, -(ks + ku) / mu, -(cs + cu) / mu],
-        ])
-        eig = np.linalg.eigvals(a)
+        from .linear import matrices  # linear imports this module
+
+        eig = np.linalg.eigvals(matrices(self)[0])
         eig = sorted(eig[eig.imag > 0], key=lambda e: e.imag)
         if len(eig) != 2:
             raise InputError(f"vehicle {self.name!r} has an overdamped mode; modal frequencies are undefined")
