@@ -94,6 +94,12 @@ class TireComparison:
         for tire in self.tires:
             if tire not in TIRE_KINDS:
                 raise InputError(f"unknown tire {tire!r}; choose from {', '.join(TIRE_KINDS)}")
+        if len(set(self.tires)) != len(self.tires):
+            raise InputError(f"tire list {','.join(self.tires)} names a tire twice")
+        # Runs are filed under f"{speed:g}mps": speeds that print alike would overwrite each other.
+        labels = [f"{float(s):g}" for s in self.speeds_mps]
+        if len(set(labels)) != len(labels):
+            raise InputError(f"speed list {','.join(labels)} names a speed twice")
         if "ideal" not in self.tires:
             raise InputError("compare-tire compares against the idealized tire: include 'ideal' in the tires")
         for s in self.speeds_mps:

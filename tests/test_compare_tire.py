@@ -58,6 +58,10 @@ def test_bad_comparisons():
         TireComparison(vehicle=v, tires=("ideal", "slick"))
     with pytest.raises(InputError, match="speed_mps"):
         TireComparison(vehicle=v, speeds_mps=(5.0, -1.0))
+    with pytest.raises(InputError, match="names a speed twice"):
+        TireComparison(vehicle=v, speeds_mps=(5.0, 2.0, 5.0))
+    with pytest.raises(InputError, match="names a tire twice"):
+        TireComparison(vehicle=v, tires=("ideal", "contact", "contact"))
 
 
 def test_cli_compare_tire(tmp_path, capsys):
