@@ -40,7 +40,7 @@ from .params import Vehicle
 from .registry import make_controller
 from .roads import CurbRoad
 from .spec import TIRE_KINDS, ControllerSpec, RoadSpec, RunSpec
-from .study import REFERENCE, curb_metrics
+from .study import CURB_PREDROP_MARGIN_S, REFERENCE, curb_metrics
 
 # Table columns: (metric key, markdown header).
 TABLE: tuple[tuple[str, str], ...] = (
@@ -52,7 +52,7 @@ TABLE: tuple[tuple[str, str], ...] = (
     ("wk_rms_zdd_s_mps2", "Wk RMS acc. [m/s²]"),
 )
 # Further columns of the CSV.
-EXTRA = ("liftoff_count", "peak_susp_travel_m", "dynamic_tire_load_ratio", "rms_force_N", "peak_z_s_m", "peak_z_u_m")
+EXTRA = ("curb_settled", "liftoff_count", "peak_susp_travel_m", "dynamic_tire_load_ratio", "rms_force_N", "peak_z_s_m", "peak_z_u_m")
 # Time-history window around the curb rise [s before, s after].
 CURB_WINDOW_S = (0.15, 1.5)
 
@@ -117,7 +117,24 @@ def score(result, reference_objective: dict | None) -> dict[str, float]:
     m.update(curb_metrics(result))
     objective = result.controller_info.get("objective") or reference_objective
     m["J"] = objective_J(result.trajectory, objective, result.spec.control_dt_s) if objective else math.nan
+    m["curb_settled"] = _settled(result, m.get("curb_settling_s", math.nan))
     return {k: float(m.get(k, math.nan)) for k, _ in TABLE + tuple((e, e) for e in EXTRA)}
+
+
+def _settled(result, settling_s: float) -> float:
+    """1 if the chassis settled inside the curb's settling window, 0 if not, nan off the curb.
+
+    :func:`~quartercar_mj.metrics.settling_time_s` returns the window's length (to within
+    a tick) when the signal never settles; at high speed the window before the drop is
+    shorter than the transient (1.5 s at 20 m/s), so that number is a bound, not a time.
+    """
+    road = result.spec.road.build(result.spec.seed)
+    if not isinstance(road, CurbRoad) or not math.isfinite(settling_s):
+        return math.nan
+    t = result.trajectory["t_s"]
+    speed = result.spec.speed_mps
+    window = min(road.drop_at_m / speed - CURB_PREDROP_MARGIN_S, float(t[-1])) - road.rise_at_m / speed
+    return float(settling_s < window - 0.5 * result.spec.control_dt_s)
 
 
 def run_comparison(cmp: TireComparison, out_dir: Path | None = None, log: bool = True,
@@ -169,6 +186,16 @@ def _fmt(value: float) -> str:
     return f"{value:.4g}" if abs(value) < 1e5 else f"{value:.3e}"
 
 
+def _bound(row: dict[str, Any], key: str) -> bool:
+    """Whether ``row[key]`` is a settling time that only bounds the transient from below."""
+    return key == "curb_settling_s" and row.get("curb_settled") == 0.0
+
+
+def _cell(row: dict[str, Any], key: str) -> str:
+    """A table cell; a settling time that only bounds the transient reads ``> T``."""
+    return f"> {_fmt(row[key])}" if _bound(row, key) else _fmt(row[key])
+
+
 def summary_markdown(cmp: TireComparison, rows: Sequence[dict[str, Any]], plants_info: dict[str, dict]) -> str:
     """``SUMMARY.md``: tables per controller, ratios to the idealized tire, rankings."""
     v = cmp.vehicle
@@ -190,7 +217,7 @@ def summary_markdown(cmp: TireComparison, rows: Sequence[dict[str, Any]], plants
         for s in cmp.speeds_mps:
             for t in cmp.tires:
                 r = by[(ctrl.name, float(s), t)]
-                lines.append(f"| {s:g} | {t} | " + " | ".join(_fmt(r[k]) for k, _ in TABLE) + " |")
+                lines.append(f"| {s:g} | {t} | " + " | ".join(_cell(r, k) for k, _ in TABLE) + " |")
         lines += ["", "Ratio to the idealized tire at the same speed:", "",
                   "| speed [m/s] | tire | " + " | ".join(h.split(" [")[0] for k, h in TABLE if k != "liftoff_time_s") + " |",
                   "|" + "---|" * (len(TABLE) + 1)]
@@ -200,9 +227,13 @@ def summary_markdown(cmp: TireComparison, rows: Sequence[dict[str, Any]], plants
                 if t == "ideal":
                     continue
                 r = by[(ctrl.name, float(s), t)]
-                cells = [_fmt(r[k] / ideal[k]) if ideal[k] else "–" for k, _ in TABLE if k != "liftoff_time_s"]
+                cells = [_fmt(r[k] / ideal[k]) if ideal[k] and not (_bound(r, k) or _bound(ideal, k)) else "–"
+                         for k, _ in TABLE if k != "liftoff_time_s"]
                 lines.append(f"| {s:g} | {t} | " + " | ".join(cells) + " |")
         lines.append("")
+    if any(r["curb_settled"] == 0.0 for r in rows):
+        lines += ["Settling time `> T`: the chassis had not settled when the window closed, "
+                  f"{CURB_PREDROP_MARGIN_S:g} s before the drop (or at the run's end).", ""]
     if len(cmp.controllers) > 1:
         lines += ["## Ranking by Wk RMS chassis acceleration (best first)", "",
                   "| speed [m/s] | " + " | ".join(cmp.tires) + " |", "|" + "---|" * (len(cmp.tires) + 1)]

@@ -14,6 +14,7 @@ import pytest
 from quartercar_mj import cli
 from quartercar_mj.compare_tire import TABLE, TireComparison, run_comparison, write_comparison
 from quartercar_mj.errors import InputError
+from quartercar_mj.roads import CurbRoad
 from quartercar_mj.params import vehicle
 from quartercar_mj.spec import TIRE_KINDS, ControllerSpec, RoadSpec
 
@@ -48,6 +49,23 @@ def test_write_comparison_files(tmp_path):
     assert run["spec"]["tire"] == "contact-envelope"
     summary = (out / "SUMMARY.md").read_text()
     assert "Ranking by Wk RMS" in summary and "## lqr" in summary
+
+
+def test_unsettled_curb_is_a_bound(tmp_path):
+    """At 20 m/s the window before the drop (1.5 s) is shorter than the chassis transient:
+    the settling time is reported as a bound ``> 1.5``, not as a time, and not ratioed."""
+    cmp = TireComparison(vehicle=vehicle("light"), road=RoadSpec("curb"), speeds_mps=(2.0, 20.0), duration_s=6.0,
+                         tires=("ideal", "contact"))
+    out = write_comparison(cmp, tmp_path / "cmp", log=False, progress=False)
+    rows = {(float(r["speed_mps"]), r["tire"]): r for r in csv.DictReader((out / "comparison.csv").open())}
+    window = CurbRoad().drop_at_m / 20.0 - 1.0 - CurbRoad().rise_at_m / 20.0
+    for tire in ("ideal", "contact"):
+        assert float(rows[(2.0, tire)]["curb_settled"]) == 1.0
+        assert float(rows[(2.0, tire)]["curb_settling_s"]) < 6.0 - 0.5
+        assert float(rows[(20.0, tire)]["curb_settled"]) == 0.0
+        assert float(rows[(20.0, tire)]["curb_settling_s"]) == pytest.approx(window, abs=0.011)
+    summary = (out / "SUMMARY.md").read_text()
+    assert "| 20 | ideal | " in summary and "| > 1.5 |" in summary and "| 2 | contact | " in summary
 
 
 def test_bad_comparisons():
