@@ -65,6 +65,16 @@ def test_headless_viewer_draws_the_plots(run, tmp_path):
             assert _pixels_like(empty[view], COLORS[name]) < MIN_TRACE_PX, (view, name)
 
 
+def test_stuck_headless_session_is_killed(run, tmp_path, monkeypatch):
+    """A session that outlasts SESSION_TIMEOUT_S (here: settling longer than it) is killed and
+    fails with a clear error instead of waiting on the viewer forever."""
+    import viz.viewer
+
+    monkeypatch.setattr(viz.viewer, "SESSION_TIMEOUT_S", 0.5)
+    with pytest.raises(RuntimeError, match="exceeded 0.5 s; killed"):
+        screenshots(run[0] / viz.RUN_RRD, tmp_path / "shots", settle_s=3.0)
+
+
 def test_view_resolves_paths(run, tmp_path):
     out, _ = run
     assert recordings_in(out) == [out / viz.RUN_RRD]

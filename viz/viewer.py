@@ -14,6 +14,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Iterator, Sequence
@@ -27,6 +28,9 @@ LOOPBACK = "127.0.0.1"
 RECORDING_NAMES = ("run.rrd", "sweep.rrd")
 STARTUP_TIMEOUT_S = 30.0
 STOP_TIMEOUT_S = 10.0
+# A headless session (start, load, screenshots) longer than this is killed: the viewer's
+# gRPC calls have no deadline of their own, so a stuck renderer would otherwise hang us.
+SESSION_TIMEOUT_S = 180.0
 
 
 def free_ports(n: int) -> list[int]:
@@ -163,7 +167,8 @@ def headless_viewer(window: tuple[int, int] = (1600, 900), log_path: Path | None
     Raises
     ------
     RuntimeError
-        The viewer exited or did not answer within :data:`STARTUP_TIMEOUT_S`.
+        The viewer exited, did not answer within :data:`STARTUP_TIMEOUT_S`, or the
+        session outlasted :data:`SESSION_TIMEOUT_S` (the viewer is then killed).
     """
     from rerun.experimental import ViewerClient
 
@@ -174,6 +179,15 @@ def headless_viewer(window: tuple[int, int] = (1600, 900), log_path: Path | None
                              "--port", str(port),
                              "--window-size", f"{window[0]}x{window[1]}", "--hide-welcome-screen"],
                             stdout=log, stderr=subprocess.STDOUT)
+    killed = threading.Event()
+
+    def _watchdog() -> None:
+        killed.set()
+        proc.kill()
+
+    timer = threading.Timer(SESSION_TIMEOUT_S, _watchdog)
+    timer.daemon = True
+    timer.start()
     try:
         deadline = time.monotonic() + STARTUP_TIMEOUT_S
         while True:
@@ -189,7 +203,12 @@ def headless_viewer(window: tuple[int, int] = (1600, 900), log_path: Path | None
                     raise RuntimeError(f"headless rerun viewer did not answer within {STARTUP_TIMEOUT_S:g} s") from None
                 time.sleep(0.2)
         yield client
+    except Exception as exc:
+        if killed.is_set():
+            raise RuntimeError(f"headless rerun viewer session exceeded {SESSION_TIMEOUT_S:g} s; killed") from exc
+        raise
     finally:
+        timer.cancel()
         _stop(proc)
         if log_path:
             log.close()
