@@ -48,10 +48,12 @@ class ArxModel:
 
     @property
     def order(self) -> int:
+        """ARX order ``p``."""
         return self.alpha.shape[0]
 
     @property
     def n_outputs(self) -> int:
+        """Number of outputs ``q``."""
         return self.alpha.shape[1]
 
     def markov(self, n: int) -> np.ndarray:

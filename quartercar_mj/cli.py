@@ -214,6 +214,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``quartercar`` argument parser with its subcommands (bad arguments exit with status 2)."""
     from .spec import TIRE_KINDS
 
     parser = _Parser(prog="quartercar", description="MuJoCo quarter-car active-suspension studies (ARL-TR-5524)")

@@ -85,6 +85,7 @@ FACTORIES: dict[str, Factory] = {
 
 
 def controller_names() -> tuple[str, ...]:
+    """Registered controller names, in registry order."""
     return tuple(FACTORIES)
 
 

@@ -95,6 +95,7 @@ class Trajectory:
 
     @property
     def names(self) -> list[str]:
+        """Column names, in recording order."""
         return list(self.columns)
 
 

@@ -62,6 +62,7 @@ def encode_trajectory(columns: Mapping[str, np.ndarray]) -> bytes:
 
 
 def decode_trajectory(blob: bytes) -> dict[str, np.ndarray]:
+    """Columns (name to ndarray of shape (n_ticks,)) from an ``encode_trajectory`` blob."""
     with np.load(io.BytesIO(blob)) as npz:
         return {name: npz[name] for name in npz.files}
 
@@ -91,6 +92,7 @@ class Store:
                              f"{RECORD_VERSION}; delete it or choose another output directory")
 
     def close(self) -> None:
+        """Close the database connection."""
         self._db.close()
 
     def __enter__(self) -> "Store":
@@ -131,8 +133,10 @@ class Store:
                 "metrics": _none_to_nan(json.loads(row[2])), "status": row[3]}
 
     def trajectory(self, key: str) -> dict[str, np.ndarray] | None:
+        """The stored trajectory columns of run ``key``, or ``None`` if it was not kept."""
         row = self._db.execute("SELECT npz FROM trajectories WHERE key = ?", (key,)).fetchone()
         return None if row is None else decode_trajectory(row[0])
 
     def count(self) -> int:
+        """Number of runs in the store."""
         return int(self._db.execute("SELECT COUNT(*) FROM runs").fetchone()[0])

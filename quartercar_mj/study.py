@@ -82,6 +82,7 @@ class Group:
     keep_trajectory: bool
 
     def spec(self, controller: ControllerSpec) -> RunSpec:
+        """The run spec of ``controller`` at this group's grid point."""
         return RunSpec(vehicle=self.vehicle, road=self.road, speed_mps=self.speed_mps, controller=controller,
                        duration_s=self.duration_s, seed=self.seed)
 
@@ -90,6 +91,7 @@ class Group:
         return [self.spec(v.controller).key() for v in self.variants]
 
     def done(self, store: Store) -> bool:
+        """Whether every variant's run (and trajectory, if kept) is already in ``store``."""
         return all(store.has(k, with_trajectory=self.keep_trajectory) for k in self.keys())
 
 
@@ -159,6 +161,7 @@ class Study:
 
     @property
     def n_runs(self) -> int:
+        """Variant runs in the grid: vehicles x roads x speeds x variants."""
         return len(self.vehicles) * len(self.roads) * len(self.speeds_mps) * len(self.variants)
 
 
