@@ -17,6 +17,7 @@ disturbances in a shift register (``N = 0`` is plain LQR).
 
 from __future__ import annotations
 
+import warnings
 from typing import Any, Literal, Mapping
 
 import control as ct
@@ -95,7 +96,8 @@ class LQR:
     Raises
     ------
     InputError
-        Bad weights, negative preview length, or a design model of the wrong shape.
+        Bad weights, negative preview length, a design model of the wrong shape, or
+        weights for which the Riccati equation has no finite solution.
     """
 
     def __init__(self, design: ct.StateSpace, Q, R, preview_samples: int = 0,
@@ -109,8 +111,13 @@ class LQR:
         self.R = check_weight("R", R, 1, definite=True)
         self.dt_s = float(design.dt)
         a, b, e = design_matrices(design, state_convention)
-        with serial_blas():
-            k, p, eig = ct.dlqr(a, b, self.Q, self.R)
+        try:
+            # Extreme weights make SciPy warn on its way to the error reported here.
+            with serial_blas(), warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                k, p, eig = ct.dlqr(a, b, self.Q, self.R)
+        except (np.linalg.LinAlgError, ValueError) as exc:
+            raise InputError(f"LQR design failed for Q scale {np.max(self.Q):.3g}, R {self.R[0, 0]:.3g}: {exc}") from None
         self.K = np.asarray(k)[0]
         self.P = np.asarray(p)
         self.closed_loop_poles = np.asarray(eig)

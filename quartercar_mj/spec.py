@@ -64,9 +64,18 @@ def _check_number(name: str, value: Any, *, low: float, strict: bool) -> None:
         raise InputError(f"{name}={value!r} must be a finite number {'>' if strict else '>='} {low:g}")
 
 
-def _check_int(name: str, value: Any, low: int) -> None:
+# Upper bounds on sizes, so that a typo gives an error rather than hours of stepping or
+# an out-of-memory failure: the GPC design factors (3 s) x (3 s) matrices and its fit
+# a (id_samples) x (4 p) regressor; a run keeps every physics step's road height.
+MAX_CONTROLLER_SIZE = {"preview_samples": 10_000, "arx_order": 100, "horizon": 1_000, "id_samples": 1_000_000}
+MAX_PHYSICS_STEPS = 100_000_000  # 28 h simulated at 1 kHz, about 15 min of stepping
+
+
+def _check_int(name: str, value: Any, low: int, high: int | None = None) -> None:
     if isinstance(value, bool) or not isinstance(value, int) or value < low:
         raise InputError(f"{name}={value!r} must be an integer >= {low}")
+    if high is not None and value > high:
+        raise InputError(f"{name}={value!r} exceeds the limit {high}")
 
 
 @dataclass(frozen=True)
@@ -146,13 +155,13 @@ class ControllerSpec:
             if not any(self.q_diag):
                 raise InputError(f"q_diag={self.q_diag!r} must have a positive entry")
         _check_number("r", self.r, low=0.0, strict=True)
-        _check_int("preview_samples", self.preview_samples, 0)
+        _check_int("preview_samples", self.preview_samples, 0, MAX_CONTROLLER_SIZE["preview_samples"])
         if self.state_convention not in STATE_CONVENTIONS:
             raise InputError(f"unknown state_convention {self.state_convention!r}; "
                              f"choose from {', '.join(STATE_CONVENTIONS)}")
-        _check_int("arx_order", self.arx_order, 1)
-        _check_int("horizon", self.horizon, 1)
-        _check_int("id_samples", self.id_samples, 1)
+        _check_int("arx_order", self.arx_order, 1, MAX_CONTROLLER_SIZE["arx_order"])
+        _check_int("horizon", self.horizon, 1, MAX_CONTROLLER_SIZE["horizon"])
+        _check_int("id_samples", self.id_samples, 1, MAX_CONTROLLER_SIZE["id_samples"])
         if self.id_excitation_N is not None:
             _check_number("id_excitation_N", self.id_excitation_N, low=0.0, strict=True)
         if self.id_disturbance is not None and self.id_disturbance not in ID_DISTURBANCES:
@@ -226,10 +235,14 @@ class RunSpec:
         if self.duration_s < self.control_dt_s:
             raise InputError(f"duration_s={self.duration_s} is shorter than one control tick ({self.control_dt_s} s)")
         ratio = self.control_dt_s / self.physics_dt_s
-        if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+        if not math.isfinite(ratio) or abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
             raise InputError(
                 f"physics_dt_s={self.physics_dt_s} does not divide control_dt_s={self.control_dt_s} "
                 f"into an integer number of substeps (ratio {ratio:.6g})")
+        steps = self.duration_s / self.physics_dt_s
+        if steps > MAX_PHYSICS_STEPS:
+            raise InputError(f"duration_s={self.duration_s:g} at physics_dt_s={self.physics_dt_s:g} is {steps:.3g} "
+                             f"physics steps, above the limit {MAX_PHYSICS_STEPS:.0e}")
 
     @property
     def substeps(self) -> int:

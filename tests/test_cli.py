@@ -47,6 +47,13 @@ def test_run_writes_json_and_csv(tmp_path, capsys):
     (["--mjcf", "/no/such.xml"], "/no/such.xml"),
     (["--duration", "0.005"], "duration_s=0.005"),
     (["--physics-dt", "0.003"], "0.003"),
+    # Sizes that would step for hours or exhaust memory.
+    (["--duration", "1e300"], "above the limit"),
+    (["--controller", "gpc-implicit", "--id-samples", "1000000000"], "id_samples=1000000000 exceeds the limit"),
+    (["--controller", "lqr-preview", "--preview", "100000000"], "preview_samples=100000000 exceeds the limit"),
+    (["--controller", "gpc-implicit", "--horizon", "100000"], "horizon=100000 exceeds the limit"),
+    # Weights for which the Riccati equation has no finite solution.
+    (["--controller", "lqr", "--q", "1e300"], "LQR design failed"),
 ])
 def test_bad_input_one_line_exit_2(tmp_path, capsys, args, needle):
     out = tmp_path / "out"
