@@ -574,6 +574,10 @@ def write_sweep(study: Study, out_dir: str | Path, scheduler: str | None = None,
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InputError(f"cannot create output directory {str(out)!r}: {exc.strerror}") from None
+    for stale in ("results.csv", "sweep.rrd"):
+        # A previous study's table must not pass for this one's if this one fails;
+        # results.csv is written last and marks the directory complete.
+        (out / stale).unlink(missing_ok=True)
     with Store(out / "store.sqlite") as store:
         with make_executor(scheduler, workers) as executor:
             run_studies([study], store, executor, progress)
@@ -584,9 +588,9 @@ def write_sweep(study: Study, out_dir: str | Path, scheduler: str | None = None,
                 sel = [r for r in rows if r["vehicle.name"] == veh.name and r["road.kind"] == road.kind]
                 figures.normalized_vs_speed(sel, tmp / figure_name(study.name, veh.name, road.kind),
                                             f"{study.title}: {veh.name} vehicle, {road.kind} road")
-    write_results_csv(rows, out / "results.csv")
     from viz.sweep import write_sweep_rrd
 
     write_sweep_rrd(rows, out / "sweep.rrd", metrics=SWEEP_RRD_METRICS, title=study.name)
+    write_results_csv(rows, out / "results.csv")
     return {"store": out / "store.sqlite", "results": out / "results.csv", "figures": out / "figures",
             "recording": out / "sweep.rrd"}

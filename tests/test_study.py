@@ -171,6 +171,17 @@ def test_sweep_command_writes_every_artifact(test_controllers, tmp_path, capsys)
     assert "mini" in capsys.readouterr().out
 
 
+def test_failed_sweep_leaves_no_stale_results_table(test_controllers, tmp_path):
+    """A results.csv of an earlier study must not pass for the output of one that failed."""
+    spec = tmp_path / "mini.toml"
+    spec.write_text(SWEEP_TOML)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "results.csv").write_text("study,label\nold,old\n")
+    assert cli.main(["sweep", str(spec), "--out", str(out), "--workers", "0", "--no-progress"]) == 2
+    assert not (out / "results.csv").exists()
+
+
 @pytest.mark.parametrize("text, message", [
     ("name = 'x'", "lacks 'vehicles'"),
     ("bogus = 1\n" + SWEEP_TOML, "unknown study key(s) bogus"),
