@@ -23,7 +23,9 @@ is skipped, and the tire load and lift-off come from the contact itself.
 
 from __future__ import annotations
 
+import contextlib
 import math
+import sys
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -144,6 +146,31 @@ def road_samples(spec: RunSpec, road, n_preview: int) -> tuple[np.ndarray, np.nd
     return z_phys, np.diff(z_phys) / spec.physics_dt_s, road.height_m(x_tick)
 
 
+@contextlib.contextmanager
+def mujoco_warnings_silenced():
+    """Keep MuJoCo's instability warnings off stderr and out of ``MUJOCO_LOG.TXT``.
+
+    They still count in ``data.warning``, and :func:`check_stable` turns them into one
+    :class:`UnstableRunError`; MuJoCo's default handler would also print each one and
+    write a log file into the working directory. Other warnings go to stderr.
+    """
+    previous = mujoco.get_mju_user_warning()
+
+    def handler(message: str) -> None:
+        if "unstable" in message:
+            return
+        if previous is not None:
+            previous(message)
+        else:
+            sys.stderr.write(f"MuJoCo warning: {message}\n")
+
+    mujoco.set_mju_user_warning(handler)
+    try:
+        yield
+    finally:
+        mujoco.set_mju_user_warning(previous)
+
+
 def simulate(spec: RunSpec, controller: Controller | None = None,
              plant: Plant | ContactPlant | None = None) -> RunResult:
     """Run one spec and return its trajectory.
@@ -163,6 +190,11 @@ def simulate(spec: RunSpec, controller: Controller | None = None,
     InputError
         Invalid spec parts (road too short for the run, bad MJCF, ...).
     """
+    with mujoco_warnings_silenced():
+        return _simulate(spec, controller, plant)
+
+
+def _simulate(spec: RunSpec, controller: Controller | None, plant: Plant | ContactPlant | None) -> RunResult:
     wall0 = time.perf_counter()
     veh = spec.vehicle
     ctrl = controller if controller is not None else make_controller(spec.controller, veh, spec.control_dt_s)

@@ -60,10 +60,16 @@ def test_contact_tire_cannot_take_a_prescribed_road():
     assert np.isfinite(traj["force_N"]).all() and np.any(traj["force_N"] != 0)
 
 
-def test_plant_diverging_during_identification_is_an_unstable_run(tmp_path, monkeypatch):
-    """MuJoCo resets a diverged state to rest; the experiment must not fit the reset data."""
-    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warnings to MUJOCO_LOG.TXT in the cwd
+def test_plant_diverging_during_identification_is_an_unstable_run(tmp_path, monkeypatch, capfd):
+    """MuJoCo resets a diverged state to rest; the experiment must not fit the reset data.
+
+    MuJoCo's own warning print and its MUJOCO_LOG.TXT in the working directory are kept
+    out: the error is the one report.
+    """
+    monkeypatch.chdir(tmp_path)
     spec = RunSpec(vehicle=vehicle("light", sprung_mass_kg=1e-9), road=RoadSpec("sine"), speed_mps=2.0,
                    duration_s=0.05, controller=ControllerSpec(name="gpc-implicit"))
     with pytest.raises(UnstableRunError, match="unstable state"):
         sim.simulate(spec)
+    assert list(tmp_path.iterdir()) == []
+    assert "unstable" not in capfd.readouterr().err
