@@ -80,6 +80,11 @@ def test_view_resolves_paths(run, tmp_path):
     assert recordings_in(out) == [out / viz.RUN_RRD]
     assert recordings_in(out / viz.RUN_MCAP) == [out / viz.RUN_MCAP]
     assert recordings_in(out.parent) == [out / viz.RUN_RRD]
+    # An interrupted write's hidden ".<name>.partial-*" folder is never opened.
+    partial = out.parent / ".other.partial-x1"
+    partial.mkdir()
+    (partial / viz.RUN_RRD).write_bytes(b"")
+    assert recordings_in(out.parent) == [out / viz.RUN_RRD]
     (tmp_path / "x.csv").write_text("")
     for bad in (tmp_path / "missing", tmp_path / "x.csv", tmp_path):
         assert main(["view", str(bad)]) == 2

@@ -51,7 +51,8 @@ def recordings_in(path: str | Path) -> list[Path]:
     """The files ``quartercar view PATH`` opens.
 
     A file (``.rrd``, ``.mcap``) is opened as is; a directory opens its ``run.rrd`` or
-    ``sweep.rrd`` (both if both exist); otherwise every ``*/run.rrd`` one level down.
+    ``sweep.rrd`` (both if both exist); otherwise every ``*/run.rrd`` one level down,
+    except in hidden folders (unfinished, interrupted writes).
 
     Raises
     ------
@@ -66,7 +67,8 @@ def recordings_in(path: str | Path) -> list[Path]:
     if not p.is_dir():
         raise InputError(f"{str(p)!r} does not exist")
     found = [p / n for n in RECORDING_NAMES if (p / n).is_file()]
-    found = found or sorted(p.glob("*/run.rrd"))
+    # Dot folders are unfinished writes (output.atomic_dir's ".<name>.partial-*"): never open them.
+    found = found or sorted(f for f in p.glob("*/run.rrd") if not f.parent.name.startswith("."))
     if not found:
         raise InputError(f"{str(p)!r} holds no run.rrd or sweep.rrd")
     return found
