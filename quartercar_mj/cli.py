@@ -163,7 +163,7 @@ def _cmd_compare_tire(args: argparse.Namespace) -> int:
 def _add_executor_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scheduler", default=None, metavar="ADDR",
                    help="Dask distributed scheduler address (default: a local process pool)")
-    p.add_argument("--workers", type=int, default=None, metavar="N", help="local worker processes (default: all cores)")
+    p.add_argument("--workers", type=_positive_int, default=None, metavar="N", help="local worker processes (default: all cores)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -177,6 +177,16 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     for path in paths.values():
         print(f"  {path}")
     return 0
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} must be >= 1")
+    return value
 
 
 def _port(text: str) -> int:

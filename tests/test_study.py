@@ -178,7 +178,7 @@ def test_failed_sweep_leaves_no_stale_results_table(test_controllers, tmp_path):
     out = tmp_path / "out"
     out.mkdir()
     (out / "results.csv").write_text("study,label\nold,old\n")
-    assert cli.main(["sweep", str(spec), "--out", str(out), "--workers", "0", "--no-progress"]) == 2
+    assert cli.main(["sweep", str(spec), "--out", str(out), "--scheduler", "not an address", "--no-progress"]) == 2
     assert not (out / "results.csv").exists()
 
 
@@ -235,7 +235,6 @@ def test_store_rejects_a_file_that_is_not_sqlite(tmp_path):
 
 @pytest.mark.parametrize("argv, message", [
     (["--scheduler", "not an address"], "cannot reach Dask scheduler 'not an address'"),
-    (["--workers", "0"], "workers=0 must be >= 1"),
 ])
 def test_bad_executor_options(test_controllers, tmp_path, capsys, argv, message):
     spec = tmp_path / "mini.toml"
@@ -243,3 +242,16 @@ def test_bad_executor_options(test_controllers, tmp_path, capsys, argv, message)
     assert cli.main(["sweep", str(spec), "--out", str(tmp_path / "o"), "--no-progress", *argv]) == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
+
+
+@pytest.mark.parametrize("command", ["sweep", "reproduce"])
+def test_bad_worker_count_is_refused_before_any_output(tmp_path, capsys, command):
+    spec = tmp_path / "mini.toml"
+    spec.write_text(SWEEP_TOML)
+    out = tmp_path / "o"
+    argv = [command, *([str(spec)] if command == "sweep" else ["--quick"]), "--out", str(out), "--workers", "0"]
+    with pytest.raises(SystemExit) as exc:
+        cli.main(argv)
+    assert exc.value.code == 2 and not out.exists()
+    err = capsys.readouterr().err
+    assert "argument --workers: 0 must be >= 1" in err and err.count("\n") == 1
