@@ -52,7 +52,7 @@ def run_identification(spec: RunSpec, plant: Plant, ctrl, req: IdentificationReq
     """
     import mujoco
 
-    from .sim import check_stable
+    from .sim import check_stable, tick_rates
 
     tire = getattr(plant, "tire", "ideal")
     if tire != "ideal":
@@ -63,6 +63,7 @@ def run_identification(spec: RunSpec, plant: Plant, ctrl, req: IdentificationReq
     z_phys = disturbance_road(req, dt_p * np.arange(n * sub + 1), dt_c, spec.seed)
     zd_phys = np.diff(z_phys) / dt_p
     z_tick = disturbance_road(req, dt_c * np.arange(n + n_prev + 1), dt_c, spec.seed)
+    zd_tick = tick_rates(z_tick, dt_c)  # observed as in the main run
     lim = spec.vehicle.actuator_limit_N
     m, d = plant.model, plant.data
     plant.reset()
@@ -71,7 +72,7 @@ def run_identification(spec: RunSpec, plant: Plant, ctrl, req: IdentificationReq
         mujoco.mj_forward(m, d)
         y = plant.measure()
         i0 = k * sub
-        obs = Observation(k * dt_c, y[0], y[1], y[2], y[3], y[4], z_tick[k], zd_phys[i0],
+        obs = Observation(k * dt_c, y[0], y[1], y[2], y[3], y[4], z_tick[k], zd_tick[k],
                           z_tick[k + 1:k + 1 + n_prev], 0.0)
         plant.set_force(min(max(float(ctrl(obs)), -lim), lim))
         for i in range(i0, i0 + sub):

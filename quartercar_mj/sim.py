@@ -171,6 +171,15 @@ def mujoco_warnings_silenced():
         mujoco.set_mju_user_warning(previous)
 
 
+def tick_rates(z_tick: np.ndarray, control_dt_s: float) -> np.ndarray:
+    """Road rate [m/s] a controller observes at each tick: the backward difference of the
+    tick heights ``z_tick`` (shape (n,)), 0 at the first tick; shape (n,)."""
+    zd = np.empty_like(z_tick)
+    zd[0] = 0.0
+    zd[1:] = np.diff(z_tick) / control_dt_s
+    return zd
+
+
 def simulate(spec: RunSpec, controller: Controller | None = None,
              plant: Plant | ContactPlant | None = None) -> RunResult:
     """Run one spec and return its trajectory.
@@ -215,9 +224,7 @@ def _simulate(spec: RunSpec, controller: Controller | None, plant: Plant | Conta
     if n_prev < 0:
         raise InputError(f"preview_samples={n_prev} must be >= 0")
     z_phys, zd_phys, z_tick = road_samples(spec, road, n_prev)
-    zd_tick = np.empty_like(z_tick)
-    zd_tick[0] = 0.0
-    zd_tick[1:] = np.diff(z_tick) / spec.control_dt_s
+    zd_tick = tick_rates(z_tick, spec.control_dt_s)
 
     n, sub, dt_c = spec.n_ticks, spec.substeps, spec.control_dt_s
     lim = veh.actuator_limit_N

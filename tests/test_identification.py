@@ -73,3 +73,43 @@ def test_plant_diverging_during_identification_is_an_unstable_run(tmp_path, monk
         sim.simulate(spec)
     assert list(tmp_path.iterdir()) == []
     assert "unstable" not in capfd.readouterr().err
+
+
+class RoadRecorder:
+    """A controller that asks for an identification run and records what it observes."""
+
+    name, preview_samples = "recorder", 0
+    identification_request = IdentificationRequest(50, "sine", 5.0, 0.02)
+
+    def __init__(self):
+        self.seen = {"id": [], "main": []}
+        self.phase = "main"
+
+    def reset(self):
+        pass
+
+    def begin_identification(self, seed):
+        self.phase = "id"
+
+    def finish_identification(self):
+        self.phase = "main"
+
+    def __call__(self, obs):
+        self.seen[self.phase].append((obs.road_m, obs.road_rate_mps))
+        return 0.0
+
+    def internals(self):
+        return {}
+
+    def describe(self):
+        return {"name": self.name}
+
+
+def test_identification_observes_the_road_rate_as_the_main_run_does():
+    """Both experiments report the backward difference of the tick heights (0 at the first tick)."""
+    ctrl = RoadRecorder()
+    sim.simulate(RunSpec(vehicle=vehicle("light"), road=RoadSpec("sine"), speed_mps=2.0, duration_s=0.5), controller=ctrl)
+    for phase in ("id", "main"):
+        z, zd = np.array(ctrl.seen[phase]).T
+        assert len(z) == 50 and zd[0] == 0.0
+        assert np.allclose(zd[1:], np.diff(z) / 0.01, rtol=1e-12, atol=1e-12)
