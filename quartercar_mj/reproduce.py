@@ -44,15 +44,8 @@ def _v(label: str, name: str, beyond: bool = False, **options) -> Variant:
     return Variant(label, ControllerSpec(name=name, **options), beyond)
 
 
-def _study(name: str, title: str, vehicles, roads, speeds, variants, **kw) -> Study | None:
-    """A study of the variants whose controller this build registers (None if only passive is left)."""
-    from .registry import controller_names
-
-    known = controller_names()
-    kept = tuple(v for v in variants if v.controller.name in known)
-    if all(v.controller.name == PASSIVE.name for v in kept):
-        return None
-    return Study(name, title, tuple(vehicles), tuple(roads), tuple(speeds), kept, **kw)
+def _study(name: str, title: str, vehicles, roads, speeds, variants, **kw) -> Study:
+    return Study(name, title, tuple(vehicles), tuple(roads), tuple(speeds), tuple(variants), **kw)
 
 
 def report_studies(quick: bool = False) -> list[Study]:
@@ -101,4 +94,4 @@ def report_studies(quick: bool = False) -> list[Study]:
               (passive, *(_v(f"{a} {c}", a, beyond=(c == "relative"), state_convention=c)
                           for a in ("lqr", "lqr-preview") for c in ("absolute", "relative")))),
     ]
-    return [s for s in studies if s is not None]
+    return studies
