@@ -197,7 +197,8 @@ def simulate(spec: RunSpec, controller: Controller | None = None,
     UnstableRunError
         The state became non-finite or left :data:`DIVERGENCE_LIMIT_M`.
     InputError
-        Invalid spec parts (road too short for the run, bad MJCF, ...).
+        Invalid spec parts (road too short for the run, bad MJCF, ...), or a controller
+        that does not implement :class:`~controllers.Controller` or returns no number.
     """
     with mujoco_warnings_silenced():
         return _simulate(spec, controller, plant)
@@ -206,6 +207,10 @@ def simulate(spec: RunSpec, controller: Controller | None = None,
 def _simulate(spec: RunSpec, controller: Controller | None, plant: Plant | ContactPlant | None) -> RunResult:
     wall0 = time.perf_counter()
     veh = spec.vehicle
+    if controller is not None and not isinstance(controller, Controller):
+        missing = [a for a in ("name", "preview_samples", "reset", "internals", "describe") if not hasattr(controller, a)]
+        raise InputError(f"controller {controller!r} does not implement controllers.Controller "
+                         f"(missing {', '.join(missing) or '__call__'})")
     ctrl = controller if controller is not None else make_controller(spec.controller, veh, spec.control_dt_s)
     plant = plant if plant is not None else build_plant(spec)
     plant.reset()
@@ -245,7 +250,12 @@ def _simulate(spec: RunSpec, controller: Controller | None, plant: Plant | Conta
             raise UnstableRunError(f"run diverged at t={k * dt_c:.3f} s (z_s={y[0]:.3g} m, z_u={y[3]:.3g} m)")
         obs = Observation(k * dt_c, y[0], y[1], y[2], y[3], y[4], z_tick[k], zd_tick[k],
                           z_tick[k + 1:k + 1 + n_prev], speed)
-        u_cmd = float(ctrl(obs))
+        u_raw = ctrl(obs)
+        try:
+            u_cmd = float(u_raw)
+        except (TypeError, ValueError):
+            raise InputError(f"controller {getattr(ctrl, 'name', ctrl)!r} returned {u_raw!r} at t={k * dt_c:.3f} s, "
+                             "not a force [N]") from None
         if not math.isfinite(u_cmd):
             raise UnstableRunError(f"controller {getattr(ctrl, 'name', ctrl)!r} returned a non-finite force at t={k * dt_c:.3f} s")
         cmd[k] = u_cmd

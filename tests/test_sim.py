@@ -132,3 +132,17 @@ def test_road_shorter_than_run(tmp_path):
     spec = RunSpec(vehicle=vehicle("light"), road=RoadSpec("csv", csv_path=str(p)), speed_mps=10.0)
     with pytest.raises(InputError, match="10 m long"):
         sim.simulate(spec)
+
+
+def test_user_controller_that_breaks_the_contract():
+    """An object without the Controller methods, or a law returning no number, is an InputError."""
+    spec = RunSpec(vehicle=vehicle("light"), road=RoadSpec("curb"), speed_mps=5.0, duration_s=0.1)
+    with pytest.raises(InputError, match="missing .*describe"):
+        sim.simulate(spec, controller=lambda obs: 0.0)
+
+    class ReturnsNone(StateFeedback):
+        def __call__(self, obs):
+            return None
+
+    with pytest.raises(InputError, match="returned None at t=0.000 s"):
+        sim.simulate(spec, controller=ReturnsNone(np.zeros(4)))
