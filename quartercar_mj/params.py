@@ -78,6 +78,9 @@ class Vehicle:
                 raise InputError(f"vehicle parameter {field}={value!r} must be > 0")
             if field in nonnegative and value < 0:
                 raise InputError(f"vehicle parameter {field}={value!r} must be >= 0")
+        if not math.isfinite(self.static_tire_load_N):
+            raise InputError(f"vehicle masses {self.sprung_mass_kg:g} + {self.unsprung_mass_kg:g} kg give a "
+                             "non-finite static tire load")
 
     @property
     def static_tire_load_N(self) -> float:

@@ -138,3 +138,40 @@ def test_bad_gpc_flags(tmp_path, capsys, args, needle):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and needle in err[0]
     assert not out.exists()
+
+
+NUMERIC_FLAGS = ["--speed", "--duration", "--control-dt", "--physics-dt", "--q", "--r", "--preview", "--seed",
+                 "--sine-wavelength", "--set sprung_mass_kg", "--set k_s_Npm", "--set c_s_Nspm"]
+ODD_VALUES = ["0", "-1", "1e-300", "1e300", "nan", "inf", "-inf", "", "abc", "1,2", "0x10", "2.5", "1e-9", "7"]
+
+
+@pytest.mark.parametrize("flag", NUMERIC_FLAGS)
+def test_any_numeric_value_runs_or_fails_with_one_line(tmp_path, capsys, flag):
+    """Property over odd values of every numeric flag: status 0 with a complete output
+    folder, or status 2 with one stderr line and no folder; never a traceback."""
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    @settings(max_examples=len(ODD_VALUES) + 6, deadline=None, database=None, derandomize=True)
+    @given(value=st.one_of(st.sampled_from(ODD_VALUES), st.floats().map(repr)))
+    def check(value):
+        out = tmp_path / "out"
+        name, _, param = flag.partition(" ")
+        arg = [name, f"{param}={value}"] if param else [f"{name}={value}"]
+        controller = ["--controller", "lqr-preview"] if name in ("--q", "--r", "--preview") else []
+        duration = [] if name == "--duration" else ["--duration", "0.3"]
+        try:
+            status = main(["run", *arg, *controller, *duration, "--road", "sine", "--no-log", "--out", str(out)])
+        except SystemExit as exc:  # argparse
+            status = exc.code
+        err = capsys.readouterr().err.strip().splitlines()
+        if status == 0:
+            assert (out / "run.json").exists() and (out / "trajectory.csv").exists()
+        else:
+            assert status == 2 and len(err) == 1 and err[0].startswith("quartercar: error:"), err
+            assert not out.exists()
+        if out.exists():
+            import shutil
+            shutil.rmtree(out)
+
+    check()

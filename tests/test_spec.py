@@ -31,7 +31,7 @@ def builds_or_refuses(make) -> None:
 
 
 @pytest.mark.parametrize("field", [f.name for f in dataclasses.fields(ControllerSpec)])
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=40, deadline=None, derandomize=True)
 @given(value=ANYTHING)
 def test_controller_spec_fields(field, value):
     builds_or_refuses(lambda: ControllerSpec(name="lqr", **{field: value}) if field != "name"
@@ -39,7 +39,7 @@ def test_controller_spec_fields(field, value):
 
 
 @pytest.mark.parametrize("field", [f.name for f in dataclasses.fields(RoadSpec)])
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=40, deadline=None, derandomize=True)
 @given(value=ANYTHING)
 def test_road_spec_fields(field, value):
     base = {"kind": "csv" if field == "csv_path" else "perryman3" if field == "iso_class" else "sine"}
@@ -47,7 +47,7 @@ def test_road_spec_fields(field, value):
 
 
 @pytest.mark.parametrize("field", [f.name for f in dataclasses.fields(RunSpec)])
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=40, deadline=None, derandomize=True)
 @given(value=ANYTHING)
 def test_run_spec_fields(field, value):
     builds_or_refuses(lambda: RunSpec(**{"vehicle": vehicle("light"), field: value}))
