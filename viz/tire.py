@@ -84,6 +84,12 @@ def metrics_figure(rows: Sequence[Mapping[str, Any]], panels: Sequence[tuple[str
             xs, ys = zip(*pts)
             color, ls = TIRE_STYLE.get(tire, (None, "-"))
             ax.plot(xs, ys, marker="o", ms=4, color=color, ls=ls, label=tire)
+            if key == "curb_settling_s":  # not settled when the window closed: a lower bound
+                bound = [(r["speed_mps"], r[key]) for r in rows if r["tire"] == tire and r.get("curb_settled") == 0.0]
+                if bound:
+                    ax.plot(*zip(*bound), ls="", marker="^", ms=9, mfc="none", color=color)
+        if key == "curb_settling_s":
+            label += "\n(△: not settled, lower bound)"
         ax.set_ylabel(label, fontsize=8)
         ax.set_xscale("log")
         ax.grid(True, which="both", alpha=0.3)
