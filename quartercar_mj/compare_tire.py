@@ -261,7 +261,7 @@ def write_comparison(cmp: TireComparison, out_dir: str | Path, log: bool = True,
 
     title = f"{cmp.vehicle.name} vehicle, {cmp.road.kind} road"
     road = cmp.road.build(cmp.seed)
-    with atomic_dir(out_dir) as tmp:
+    with atomic_dir(out_dir, marker="comparison.csv") as tmp:
         rows, trajs = run_comparison(cmp, tmp, log=log, progress=progress)
         write_table(rows, tmp / "comparison.csv")
         (tmp / "SUMMARY.md").write_text(summary_markdown(cmp, rows, plants_info) + "\n")

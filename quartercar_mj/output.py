@@ -84,11 +84,29 @@ os.umask(_UMASK)
 
 
 @contextlib.contextmanager
-def atomic_dir(out_dir: str | Path) -> Iterator[Path]:
-    """Yield a temporary directory that replaces ``out_dir`` only if the block succeeds."""
-    out = Path(out_dir)
+def atomic_dir(out_dir: str | Path, marker: str | None = None) -> Iterator[Path]:
+    """Yield a temporary directory that replaces ``out_dir`` only if the block succeeds.
+
+    Parameters
+    ----------
+    out_dir : path
+    marker : str, optional
+        A file every output of this kind contains (e.g. ``run.json``). An existing
+        non-empty ``out_dir`` without it is refused rather than replaced: replacing
+        deletes it, and it may be a user's folder given as ``--out`` by mistake.
+
+    Raises
+    ------
+    InputError
+        ``out_dir`` is a file, or a non-empty directory without ``marker``, or its
+        parent cannot be created.
+    """
+    out = Path(out_dir).resolve()
     if out.exists() and not out.is_dir():
-        raise InputError(f"output path {str(out)!r} exists and is not a directory")
+        raise InputError(f"output path {str(out_dir)!r} exists and is not a directory")
+    if marker is not None and out.is_dir() and any(out.iterdir()) and not (out / marker).exists():
+        raise InputError(f"output directory {str(out_dir)!r} is not empty and holds no {marker}: not replacing it; "
+                         "choose a new or empty directory")
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -125,7 +143,7 @@ def write_run(result: RunResult, out_dir: str | Path, log: bool = True) -> Path:
         The finished output directory.
     """
     record = run_record(result)
-    with atomic_dir(out_dir) as tmp:
+    with atomic_dir(out_dir, marker="run.json") as tmp:
         write_csv(result, tmp / "trajectory.csv")
         (tmp / "model.xml").write_text(result.model_xml)
         (tmp / "run.json").write_text(json.dumps(record, indent=2) + "\n")

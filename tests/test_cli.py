@@ -175,3 +175,18 @@ def test_any_numeric_value_runs_or_fails_with_one_line(tmp_path, capsys, flag):
             shutil.rmtree(out)
 
     check()
+
+
+def test_run_does_not_replace_a_folder_that_is_not_a_run(tmp_path, monkeypatch, capsys):
+    """`--out` naming a user's folder (or `.`) is refused, not deleted; a previous run's folder is replaced."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "notes.txt").write_text("mine")
+    for out in (".", str(tmp_path)):
+        assert main(["run", "--duration", "0.05", "--no-log", "--out", out]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "holds no run.json: not replacing it" in err[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]
+    run_dir = tmp_path / "r"
+    for _ in range(2):
+        assert main(["run", "--duration", "0.05", "--no-log", "--out", str(run_dir)]) == 0
+    assert (run_dir / "run.json").exists() and sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt", "r"]
