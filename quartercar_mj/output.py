@@ -83,6 +83,22 @@ _UMASK = os.umask(0)
 os.umask(_UMASK)
 
 
+def check_output_dir(out_dir: str | Path, marker: str | None) -> None:
+    """Refuse an output path that is a file, or a non-empty directory without ``marker``.
+
+    Raises
+    ------
+    InputError
+        Naming the path; a folder of the user's is never written over or deleted.
+    """
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"output path {str(out_dir)!r} exists and is not a directory")
+    if marker is not None and out.is_dir() and any(out.iterdir()) and not (out / marker).exists():
+        raise InputError(f"output directory {str(out_dir)!r} is not empty and holds no {marker}: not replacing it; "
+                         "choose a new or empty directory")
+
+
 @contextlib.contextmanager
 def atomic_dir(out_dir: str | Path, marker: str | None = None) -> Iterator[Path]:
     """Yield a temporary directory that replaces ``out_dir`` only if the block succeeds.
@@ -102,11 +118,7 @@ def atomic_dir(out_dir: str | Path, marker: str | None = None) -> Iterator[Path]
         parent cannot be created.
     """
     out = Path(out_dir).resolve()
-    if out.exists() and not out.is_dir():
-        raise InputError(f"output path {str(out_dir)!r} exists and is not a directory")
-    if marker is not None and out.is_dir() and any(out.iterdir()) and not (out / marker).exists():
-        raise InputError(f"output directory {str(out_dir)!r} is not empty and holds no {marker}: not replacing it; "
-                         "choose a new or empty directory")
+    check_output_dir(out_dir, marker)
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

@@ -21,7 +21,7 @@ import numpy as np
 from .claims import PARTLY, REPRODUCED, UNTESTED, NOT, Claim, curve, evaluate_claims, labels, med, pick
 from .errors import InputError
 from .metrics import J_CUTOFF_HZ, WK_MIN_RATE_HZ
-from .output import atomic_dir, software_versions
+from .output import atomic_dir, check_output_dir, software_versions
 from .params import vehicle
 from .reproduce import (FULL, ID_SINE_HZ, PREVIEW_HORIZONS, QUICK, REIDENTIFY_AT_S, TIME_HISTORY_SPEED_MPS,
                         WEIGHTS_R, report_studies)
@@ -274,6 +274,7 @@ def reproduce(out_dir: str | Path, quick: bool = False, scheduler: str | None = 
     """
     t0 = time.perf_counter()
     out = Path(out_dir)
+    check_output_dir(out, "store.sqlite")
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

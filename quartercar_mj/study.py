@@ -567,9 +567,10 @@ def write_sweep(study: Study, out_dir: str | Path, scheduler: str | None = None,
     """
     from viz import figures
 
-    from .output import atomic_dir
+    from .output import atomic_dir, check_output_dir
 
     out = Path(out_dir)
+    check_output_dir(out, "store.sqlite")
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

@@ -177,6 +177,7 @@ def test_failed_sweep_leaves_no_stale_results_table(test_controllers, tmp_path):
     spec.write_text(SWEEP_TOML)
     out = tmp_path / "out"
     out.mkdir()
+    (out / "store.sqlite").touch()  # an earlier study's folder
     (out / "results.csv").write_text("study,label\nold,old\n")
     assert cli.main(["sweep", str(spec), "--out", str(out), "--scheduler", "not an address", "--no-progress"]) == 2
     assert not (out / "results.csv").exists()
@@ -255,3 +256,17 @@ def test_bad_worker_count_is_refused_before_any_output(tmp_path, capsys, command
     assert exc.value.code == 2 and not out.exists()
     err = capsys.readouterr().err
     assert "argument --workers: 0 must be >= 1" in err and err.count("\n") == 1
+
+
+@pytest.mark.parametrize("command", ["sweep", "reproduce"])
+def test_studies_do_not_write_into_a_folder_that_is_not_a_study(test_controllers, tmp_path, capsys, command):
+    """A non-empty folder without store.sqlite is refused (its figures/ would be replaced)."""
+    spec = tmp_path / "mini.toml"
+    spec.write_text(SWEEP_TOML)
+    out = tmp_path / "home"
+    (out / "figures").mkdir(parents=True)
+    (out / "figures" / "holiday.png").write_text("mine")
+    argv = [command, *([str(spec)] if command == "sweep" else ["--quick"]), "--out", str(out), "--no-progress"]
+    assert cli.main(argv) == 2
+    assert "holds no store.sqlite: not replacing it" in capsys.readouterr().err
+    assert [p.name for p in out.rglob("*")] == ["figures", "holiday.png"]
