@@ -99,6 +99,24 @@ def check_output_dir(out_dir: str | Path, marker: str | None) -> None:
                          "choose a new or empty directory")
 
 
+def open_study_dir(out_dir: str | Path, marker: str = "store.sqlite") -> Path:
+    """Create (or reopen for resuming) a study's output directory.
+
+    Raises
+    ------
+    InputError
+        A file or a foreign non-empty directory (see :func:`check_output_dir`), or a
+        directory that cannot be created.
+    """
+    out = Path(out_dir)
+    check_output_dir(out, marker)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot create output directory {str(out)!r}: {exc.strerror}") from None
+    return out
+
+
 @contextlib.contextmanager
 def atomic_dir(out_dir: str | Path, marker: str | None = None) -> Iterator[Path]:
     """Yield a temporary directory that replaces ``out_dir`` only if the block succeeds.

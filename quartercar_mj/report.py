@@ -19,9 +19,8 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from .claims import PARTLY, REPRODUCED, UNTESTED, NOT, Claim, curve, evaluate_claims, labels, med, pick
-from .errors import InputError
 from .metrics import J_CUTOFF_HZ, WK_MIN_RATE_HZ
-from .output import atomic_dir, check_output_dir, software_versions
+from .output import atomic_dir, open_study_dir, software_versions
 from .params import vehicle
 from .reproduce import (FULL, ID_SINE_HZ, PREVIEW_HORIZONS, QUICK, REIDENTIFY_AT_S, TIME_HISTORY_SPEED_MPS,
                         WEIGHTS_R, report_studies)
@@ -273,12 +272,7 @@ def reproduce(out_dir: str | Path, quick: bool = False, scheduler: str | None = 
         Artifact name to path.
     """
     t0 = time.perf_counter()
-    out = Path(out_dir)
-    check_output_dir(out, "store.sqlite")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError(f"cannot create output directory {str(out)!r}: {exc.strerror}") from None
+    out = open_study_dir(out_dir)
     studies = report_studies(quick)
     md_path = out / "REPRODUCTION.md"
     if md_path.exists():

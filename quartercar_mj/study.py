@@ -567,14 +567,9 @@ def write_sweep(study: Study, out_dir: str | Path, scheduler: str | None = None,
     """
     from viz import figures
 
-    from .output import atomic_dir, check_output_dir
+    from .output import atomic_dir, open_study_dir
 
-    out = Path(out_dir)
-    check_output_dir(out, "store.sqlite")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError(f"cannot create output directory {str(out)!r}: {exc.strerror}") from None
+    out = open_study_dir(out_dir)
     for stale in ("results.csv", "sweep.rrd"):
         # A previous study's table must not pass for this one's if this one fails;
         # results.csv is written last and marks the directory complete.
