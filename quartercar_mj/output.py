@@ -9,6 +9,7 @@ finished.
 from __future__ import annotations
 
 import contextlib
+import functools
 import json
 import math
 import os
@@ -26,7 +27,14 @@ from .sim import COLUMNS, RunResult
 
 
 def software_versions() -> dict[str, str]:
-    """Versions of Python and the libraries that determine a run's numbers."""
+    """Versions of Python and the libraries that determine a run's numbers (a fresh copy)."""
+    return dict(_software_versions())
+
+
+@functools.lru_cache(maxsize=1)
+def _software_versions() -> dict[str, str]:
+    # Reading installed-package metadata costs ~1.7 ms per package and versions cannot
+    # change inside a process: a study writing thousands of records reads them once.
     out = {"python": platform.python_version(), "platform": platform.platform()}
     for dist in ("quartercar-mj", "mujoco", "numpy", "scipy", "control", "rerun-sdk", "mcap"):
         try:
