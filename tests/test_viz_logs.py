@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pygltflib
 import pytest
 import rerun.chunk as rc
 
@@ -21,7 +22,8 @@ from quartercar_mj.output import write_run
 from quartercar_mj.sim import simulate
 from quartercar_mj.spec import RoadSpec, RunSpec
 from viz.readback import mcap_messages, mcap_signals, rrd_component, rrd_signals
-from viz.scene import car_geometry, signal_entity
+from viz.mcap_file import _message_class, field_name, signals_descriptor, signals_payloads
+from viz.scene import car_geometry, road_mesh, road_profile_of, signal_entity
 
 
 class WithInternals:
@@ -123,12 +125,46 @@ def test_mcap_scene_and_transforms(run_dir):
     first = {e.id: e for e in scene[0][1].entities}
     assert set(first) == {"road", "chassis", "wheel", "actuator_tube", "actuator_rod"}
     assert all(e.frame_locked for e in first.values())
+    # The road model, decoded by an independent glTF reader and turned back to z-up, is
+    # the road mesh the Rerun recording draws (float32 positions).
+    model = first["road"].models[0]
+    assert model.media_type == "model/gltf-binary" and model.override_color
+    gltf = pygltflib.GLTF2.load_from_bytes(model.data)
+    blob = gltf.binary_blob()
+    pos_acc, idx_acc = gltf.accessors[0], gltf.accessors[1]
+    pos = np.frombuffer(blob, np.float32, 3 * pos_acc.count, gltf.bufferViews[pos_acc.bufferView].byteOffset)
+    idx = np.frombuffer(blob, np.uint32, idx_acc.count, gltf.bufferViews[idx_acc.bufferView].byteOffset)
+    pos = pos.reshape(-1, 3)
+    verts, tris = road_mesh(*road_profile_of(result))
+    np.testing.assert_allclose(np.column_stack([pos[:, 0], -pos[:, 2], pos[:, 1]]), verts, rtol=1e-6, atol=1e-6)
+    np.testing.assert_array_equal(idx.reshape(-1, 3), tris)
+    np.testing.assert_allclose(pos_acc.min, pos.min(axis=0))
+    np.testing.assert_allclose(pos_acc.max, pos.max(axis=0))
     assert first["wheel"].cylinders[0].size.x == pytest.approx(2 * geom.wheel_radius_m)
     # The telescoping actuator stays joined over the run's whole suspension travel.
     tube, rod = first["actuator_tube"].cylinders[0], first["actuator_rod"].cylinders[0]
     tube_top = by_child["hub"][:, 1] + tube.pose.position.z + 0.5 * tube.size.z
     rod_bottom = by_child["chassis"][:, 1] + rod.pose.position.z - 0.5 * rod.size.z
     assert np.all(rod_bottom < tube_top)
+
+
+def test_signals_payloads_decode_to_the_rows():
+    """Fixed-layout messages decode, with the protobuf library, to exactly the rows:
+    zeros (proto3 defaults, written explicitly), -0.0, NaN, infinities, extremes."""
+    columns = [f"c{i}" for i in range(20)]  # field numbers past 15 need two-byte tags
+    rng = np.random.default_rng(7)
+    data = rng.normal(size=(50, len(columns)))
+    data[0] = 0.0
+    data[1, :4] = [-0.0, np.nan, np.inf, -np.inf]
+    data[2, :2] = [np.finfo(float).max, np.finfo(float).tiny]
+    message_class = _message_class(signals_descriptor(columns))
+    fields = [field_name(c) for c in columns]
+    payloads = signals_payloads(message_class, fields, data)
+    assert len(payloads) == len(data)
+    decoded = np.array([[getattr(message_class.FromString(p), f) for f in fields] for p in payloads])
+    np.testing.assert_array_equal(decoded, data)
+    assert np.signbit(decoded[1, 0])
+    assert payloads[3] == message_class(**dict(zip(fields, data[3].tolist()))).SerializeToString()
 
 
 def test_no_log_skips_the_logs(tmp_path):

@@ -5,11 +5,12 @@ Channels (log times are simulation time in ns, so sim time 0 is the Unix epoch):
 * ``/tf`` (``foxglove.FrameTransforms``): ``world -> car`` (x along the road),
   ``car -> chassis`` and ``car -> hub`` (heights), one message per control tick.
 * ``/scene`` (``foxglove.SceneUpdate``), once at t = 0, all frame-locked: road mesh
-  (frame ``world``), chassis box (``chassis``), wheel (``hub``) and the actuator as a
+  (frame ``world``, an embedded binary glTF model, see :func:`road_glb`), chassis box (``chassis``), wheel (``hub``) and the actuator as a
   telescoping pair, a tube on the hub and a rod hanging from the chassis, so its length
   follows the transforms without per-tick scene messages.
 * ``/signals`` (protobuf ``quartercar_mj.Signals``, schema built at run time from the
-  trajectory's columns): one message per tick with every column; ``ctrl.<name>``
+  trajectory's columns): one message per tick with every column (every field present,
+  zeros included, see :func:`signals_payloads`); ``ctrl.<name>``
   becomes the field ``ctrl_<name>``; the channel's ``columns`` metadata lists the
   original names in field order.
 * MCAP metadata ``run`` (``run.json`` as a string) and ``metrics``.
@@ -28,9 +29,10 @@ import foxglove
 import foxglove.layouts as fl
 from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 import numpy as np
+import pygltflib
 from foxglove.channels import FrameTransformsChannel, SceneUpdateChannel
-from foxglove.messages import (Color, CubePrimitive, CylinderPrimitive, FrameTransform, FrameTransforms, Point3,
-                               Pose, Quaternion, SceneEntity, SceneUpdate, Timestamp, TriangleListPrimitive, Vector3)
+from foxglove.messages import (Color, CubePrimitive, CylinderPrimitive, FrameTransform, FrameTransforms, ModelPrimitive,
+                               Pose, Quaternion, SceneEntity, SceneUpdate, Timestamp, Vector3)
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 
 from .atomic import atomic_file
@@ -77,6 +79,80 @@ def _message_class(fds: descriptor_pb2.FileDescriptorSet):
     return message_factory.GetMessageClass(pool.FindMessageTypeByName(SIGNALS_MESSAGE))
 
 
+def signals_payloads(message_class, fields: list[str], data: np.ndarray) -> list[bytes]:
+    """Serialized ``Signals`` messages of every row of ``data``, without a message object per row.
+
+    All fields are ``double``, so with every field present a message has a fixed layout:
+    per field its tag, then the value's 8 little-endian bytes. The tags come from the
+    protobuf library itself (a message with only that field set, minus the value), and the
+    rows are laid out in one numpy buffer. Protobuf readers accept explicitly encoded
+    zeros, so the messages decode to exactly the rows (NaN and -0.0 included).
+
+    Parameters
+    ----------
+    message_class : protobuf message class
+        The ``Signals`` class of :func:`signals_descriptor` (``double`` fields only).
+    fields : list of str
+        Its field names, in field-number order.
+    data : ndarray, shape (n_rows, len(fields))
+
+    Returns
+    -------
+    list of bytes, length n_rows
+    """
+    layout = []
+    tags = []
+    for i, name in enumerate(fields):
+        tag = message_class(**{name: 1.0}).SerializeToString()[:-8]
+        tags.append(np.frombuffer(tag, np.uint8))
+        layout += [(f"tag{i}", np.uint8, (len(tag),)), (f"value{i}", "<f8")]
+    rows = np.empty(len(data), np.dtype(layout))
+    for i, tag in enumerate(tags):
+        rows[f"tag{i}"] = tag
+        rows[f"value{i}"] = data[:, i]
+    buf, size = rows.tobytes(), rows.dtype.itemsize
+    return [buf[k:k + size] for k in range(0, len(buf), size)]
+
+
+def road_glb(vertices: np.ndarray, triangles: np.ndarray) -> bytes:
+    """The road mesh as a binary glTF (GLB) model for a Foxglove ``ModelPrimitive``.
+
+    One embedded model instead of a ``TriangleListPrimitive`` of one ``Point3`` object per
+    vertex (thousands on a sine or rough road; building them dominated the file's write
+    time). glTF is y-up, so positions are stored as ``(x, z, -y)``, a rotation that keeps
+    the triangles' winding; Foxglove's 3D panel turns glTF scenes back to z-up.
+
+    Parameters
+    ----------
+    vertices : ndarray, shape (n, 3)
+        World positions, z up [m] (:func:`viz.scene.road_mesh`).
+    triangles : ndarray, shape (m, 3)
+        Vertex indices, counter-clockwise seen from outside.
+
+    Returns
+    -------
+    bytes
+        The GLB file (float32 positions, uint32 indices, no materials: Foxglove colours it).
+    """
+    pos = np.ascontiguousarray(np.column_stack([vertices[:, 0], vertices[:, 2], -vertices[:, 1]]), np.float32)
+    idx = np.ascontiguousarray(triangles, np.uint32).ravel()
+    blob = pos.tobytes() + idx.tobytes()
+    gltf = pygltflib.GLTF2(
+        scene=0, scenes=[pygltflib.Scene(nodes=[0])], nodes=[pygltflib.Node(mesh=0, name="road")],
+        meshes=[pygltflib.Mesh(primitives=[pygltflib.Primitive(attributes=pygltflib.Attributes(POSITION=0),
+                                                               indices=1)])],
+        accessors=[pygltflib.Accessor(bufferView=0, componentType=pygltflib.FLOAT, count=len(pos), type=pygltflib.VEC3,
+                                      min=pos.min(axis=0).tolist(), max=pos.max(axis=0).tolist()),
+                   pygltflib.Accessor(bufferView=1, componentType=pygltflib.UNSIGNED_INT, count=len(idx),
+                                      type=pygltflib.SCALAR)],
+        bufferViews=[pygltflib.BufferView(buffer=0, byteOffset=0, byteLength=pos.nbytes, target=pygltflib.ARRAY_BUFFER),
+                     pygltflib.BufferView(buffer=0, byteOffset=pos.nbytes, byteLength=idx.nbytes,
+                                          target=pygltflib.ELEMENT_ARRAY_BUFFER)],
+        buffers=[pygltflib.Buffer(byteLength=len(blob))])
+    gltf.set_binary_blob(blob)
+    return b"".join(gltf.save_to_bytes())
+
+
 def _color(rgb: tuple[int, int, int], a: float = 1.0) -> Color:
     return Color(r=rgb[0] / 255, g=rgb[1] / 255, b=rgb[2] / 255, a=a)
 
@@ -92,8 +168,8 @@ def _pose(x: float = 0.0, y: float = 0.0, z: float = 0.0, q: Quaternion = _IDENT
 def _static_scene(result: "RunResult", geom: CarGeometry) -> SceneUpdate:
     rx, rz = road_profile_of(result)
     verts, tris = road_mesh(rx, rz)
-    road = TriangleListPrimitive(pose=_pose(), points=[Point3(x=a, y=b, z=c) for a, b, c in verts.tolist()],
-                                 color=_color(ROAD_RGB), indices=tris.ravel().tolist())
+    road = ModelPrimitive(pose=_pose(), scale=Vector3(x=1.0, y=1.0, z=1.0), color=_color(ROAD_RGB),
+                          override_color=True, media_type="model/gltf-binary", data=road_glb(verts, tris))
     hx, hy, hz = geom.chassis_half_size_m
     chassis = CubePrimitive(pose=_pose(), size=Vector3(x=2 * hx, y=2 * hy, z=2 * hz), color=_color(CHASSIS_RGB))
     d = 2 * geom.wheel_radius_m
@@ -110,7 +186,7 @@ def _static_scene(result: "RunResult", geom: CarGeometry) -> SceneUpdate:
                             size=Vector3(x=ACTUATOR_RADIUS_M, y=ACTUATOR_RADIUS_M, z=rod_len), color=_color(ACTUATOR_RGB))
     t0 = _stamp(0)
     return SceneUpdate(entities=[
-        SceneEntity(timestamp=t0, frame_id="world", id="road", frame_locked=True, triangles=[road]),
+        SceneEntity(timestamp=t0, frame_id="world", id="road", frame_locked=True, models=[road]),
         SceneEntity(timestamp=t0, frame_id="chassis", id="chassis", frame_locked=True, cubes=[chassis]),
         SceneEntity(timestamp=t0, frame_id="hub", id="wheel", frame_locked=True, cylinders=[wheel]),
         SceneEntity(timestamp=t0, frame_id="hub", id="actuator_tube", frame_locked=True, cylinders=[tube]),
@@ -131,7 +207,7 @@ def write_run_mcap(result: "RunResult", path: str | Path, record: dict[str, Any]
     fds = signals_descriptor(columns)
     Signals = _message_class(fds)
     fields = [field_name(c) for c in columns]
-    data = np.column_stack([np.asarray(traj[c], float) for c in columns])
+    payloads = signals_payloads(Signals, fields, np.column_stack([np.asarray(traj[c], float) for c in columns]))
     log_ns = np.round(np.asarray(traj["t_s"], float) * 1e9).astype(np.int64)
     poses = scene_poses(traj, geom)
     out = Path(path)
@@ -151,9 +227,9 @@ def write_run_mcap(result: "RunResult", path: str | Path, record: dict[str, Any]
             writer.write_metadata("metrics", {k: repr(float(v)) for k, v in result.metrics.items()})
             scene.log(_static_scene(result, geom), log_time=0)
             car_x, chassis_z, hub_z = (poses.car_x_m.tolist(), poses.chassis_z_m.tolist(), poses.hub_z_m.tolist())
-            for k, (ns, row) in enumerate(zip(log_ns.tolist(), data.tolist())):
+            for k, (ns, payload) in enumerate(zip(log_ns.tolist(), payloads)):
                 stamp = _stamp(ns)
-                sig.log(Signals(**dict(zip(fields, row))).SerializeToString(), log_time=ns)
+                sig.log(payload, log_time=ns)
                 tf.log(FrameTransforms(transforms=[
                     FrameTransform(timestamp=stamp, parent_frame_id="world", child_frame_id="car",
                                    translation=Vector3(x=car_x[k], y=0.0, z=0.0), rotation=_IDENTITY),
