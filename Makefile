@@ -28,6 +28,7 @@ run: $(STAMP)
 	$(BIN)/quartercar run --vehicle light --road curb --speed 10 --controller passive --out logs/passive-curb-light
 	$(BIN)/quartercar run --vehicle heavy --road curb --speed 10 --controller passive --out logs/passive-curb-heavy
 	$(BIN)/quartercar reproduce --out logs/reproduce
+	$(BIN)/quartercar check logs/passive-curb-light logs/passive-curb-heavy logs/reproduce
 
 # Installs $(SYSDEPS) only when missing; does nothing where they are installed. The package
 # lists of a fresh Debian image are empty, so they are fetched before the first install.

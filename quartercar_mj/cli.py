@@ -223,6 +223,25 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_check(args: argparse.Namespace) -> int:
+    from viz.validate import check_path
+
+    failed = 0
+    for path in args.paths:
+        try:
+            reports = check_path(path)
+        except (FileNotFoundError, ValueError) as exc:
+            raise InputError(str(exc)) from None
+        if not reports:
+            raise InputError(f"{path!r} holds no SHA256SUMS, .rrd or .mcap file to check")
+        for rep in reports:
+            failed += not rep.ok
+            detail = "; ".join(f"{kind}: {c.detail}" for kind, c in rep.checks)
+            print(f"{'ok  ' if rep.ok else 'FAIL'}  {rep.path}  ({detail})")
+    print(f"{'all files passed' if not failed else f'{failed} file(s) FAILED'} ({len(args.paths)} path(s) checked)")
+    return 1 if failed else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``quartercar`` argument parser with its subcommands (bad arguments exit with status 2)."""
     from .spec import TIRE_KINDS
@@ -265,6 +284,10 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--quick", action="store_true", help="a reduced grid that runs in under a minute")
     _add_executor_arguments(rep)
     rep.set_defaults(func=_cmd_reproduce)
+    chk = sub.add_parser("check", help="verify output folders (SHA256SUMS) and their .rrd/.mcap files with the "
+                                       "formats' own tools; exit 1 if any fails")
+    chk.add_argument("paths", nargs="+", metavar="PATH", help="run or study directory, or a .rrd/.mcap file")
+    chk.set_defaults(func=_cmd_check)
     return parser
 
 

@@ -249,6 +249,7 @@ def summary_markdown(cmp: TireComparison, rows: Sequence[dict[str, Any]], plants
 
 def write_comparison(cmp: TireComparison, out_dir: str | Path, log: bool = True, progress: bool = True) -> Path:
     """Run the comparison and write every output (see the module docstring) atomically."""
+    from .integrity import write_sums
     from .output import atomic_dir
     from .sim import build_plant
 
@@ -278,4 +279,5 @@ def write_comparison(cmp: TireComparison, out_dir: str | Path, log: bool = True,
                                tmp / f"history-{ctrl.name}-{s:g}mps.png",
                                f"{title}, {s:g} m/s, controller {ctrl.name}: idealized vs contact tires",
                                window, cmp.vehicle.static_tire_load_N)
+        write_sums(tmp)
     return Path(out_dir)

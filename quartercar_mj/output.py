@@ -1,5 +1,6 @@
-"""Writing a run's files: ``run.json``, ``trajectory.csv``, ``model.xml``, and the logs
-``run.rrd`` (Rerun), ``run.mcap`` and ``layout.foxglove.json`` (Foxglove) from :mod:`viz`.
+"""Writing a run's files: ``run.json``, ``trajectory.csv``, ``model.xml``, the logs
+``run.rrd`` (Rerun), ``run.mcap`` and ``layout.foxglove.json`` (Foxglove) from :mod:`viz`,
+and last ``SHA256SUMS`` over all of them (:mod:`quartercar_mj.integrity`).
 
 Everything is written into a temporary sibling directory that is renamed into place
 only when complete, so an interrupted or failed run never leaves a folder that looks
@@ -23,6 +24,7 @@ from typing import Iterator
 import numpy as np
 
 from .errors import InputError
+from .integrity import write_sums
 from .sim import COLUMNS, RunResult
 
 
@@ -174,6 +176,7 @@ def write_run(result: RunResult, out_dir: str | Path, log: bool = True) -> Path:
     out_dir : path
     log : bool
         Also write ``run.rrd``, ``run.mcap`` and ``layout.foxglove.json`` (see :mod:`viz`).
+        ``SHA256SUMS`` (every file's digest) is written either way.
 
     Returns
     -------
@@ -189,4 +192,5 @@ def write_run(result: RunResult, out_dir: str | Path, log: bool = True) -> Path:
             from viz import write_logs
 
             write_logs(result, tmp, record)
+        write_sums(tmp)
     return Path(out_dir)

@@ -6,7 +6,10 @@ Artifacts in the output directory:
 - ``results.csv``: one row per run of every study (spec and metrics), byte-identical
   for the same specs and seeds;
 - ``figures/*.png``: the report's figures 5-21 and the extensions;
-- ``REPRODUCTION.md``: claim-by-claim verdicts with numbers, written last.
+- ``sweep.rrd``: the studies' metrics against speed for the Rerun viewer;
+- ``REPRODUCTION.md``: claim-by-claim verdicts with numbers, written after all the above;
+- ``SHA256SUMS``: digests of every artifact but ``store.sqlite``, written last
+  (``quartercar check DIR``).
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ import numpy as np
 
 from .claims import PARTLY, REPRODUCED, UNTESTED, NOT, Claim, curve, evaluate_claims, labels, med, pick
 from .metrics import J_CUTOFF_HZ, WK_MIN_RATE_HZ
+from .integrity import SUMS_NAME, write_sums
 from .output import atomic_dir, open_study_dir, software_versions
 from .params import vehicle
 from .reproduce import (FULL, ID_SINE_HZ, PREVIEW_HORIZONS, QUICK, REIDENTIFY_AT_S, TIME_HISTORY_SPEED_MPS,
@@ -275,8 +279,8 @@ def reproduce(out_dir: str | Path, quick: bool = False, scheduler: str | None = 
     out = open_study_dir(out_dir)
     studies = report_studies(quick)
     md_path = out / "REPRODUCTION.md"
-    if md_path.exists():
-        md_path.unlink()  # a stale report must not look like this run's
+    for stale in (md_path, out / SUMS_NAME):
+        stale.unlink(missing_ok=True)  # a stale report must not look like this run's
     with Store(out / "store.sqlite") as store:
         with make_executor(scheduler, workers) as executor:
             run_studies(studies, store, executor, progress)
@@ -294,6 +298,7 @@ def reproduce(out_dir: str | Path, quick: bool = False, scheduler: str | None = 
     tmp_md = out / ".REPRODUCTION.md.partial"
     tmp_md.write_text(text)
     os.replace(tmp_md, md_path)
+    write_sums(out, exclude=("store.sqlite",))
     if timings is not None:
         timings.update(simulate=t_sim - t0, artifacts=time.perf_counter() - t_sim)
     return {"store": out / "store.sqlite", "results": out / "results.csv", "figures": out / "figures",

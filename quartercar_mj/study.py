@@ -567,10 +567,11 @@ def write_sweep(study: Study, out_dir: str | Path, scheduler: str | None = None,
     """
     from viz import figures
 
+    from .integrity import SUMS_NAME, write_sums
     from .output import atomic_dir, open_study_dir
 
     out = open_study_dir(out_dir)
-    for stale in ("results.csv", "sweep.rrd"):
+    for stale in ("results.csv", "sweep.rrd", SUMS_NAME):
         # A previous study's table must not pass for this one's if this one fails;
         # results.csv is written last and marks the directory complete.
         (out / stale).unlink(missing_ok=True)
@@ -588,5 +589,6 @@ def write_sweep(study: Study, out_dir: str | Path, scheduler: str | None = None,
 
     write_sweep_rrd(rows, out / "sweep.rrd", metrics=SWEEP_RRD_METRICS, title=study.name)
     write_results_csv(rows, out / "results.csv")
+    write_sums(out, exclude=("store.sqlite",))
     return {"store": out / "store.sqlite", "results": out / "results.csv", "figures": out / "figures",
             "recording": out / "sweep.rrd"}

@@ -14,6 +14,7 @@ import pytest
 from quartercar_mj import cli
 from quartercar_mj.compare_tire import TABLE, TireComparison, run_comparison, write_comparison
 from quartercar_mj.errors import InputError
+from quartercar_mj.integrity import verify_sums
 from quartercar_mj.roads import CurbRoad
 from quartercar_mj.params import vehicle
 from quartercar_mj.spec import TIRE_KINDS, ControllerSpec, RoadSpec
@@ -46,6 +47,10 @@ def test_write_comparison_files(tmp_path):
     assert len(rows) == 2 * len(TIRE_KINDS)
     assert all(np.isfinite(float(r[k])) for r in rows for k, _ in TABLE)
     run = json.loads((out / "runs" / "lqr" / "5mps-contact-envelope" / "run.json").read_text())
+    # The top manifest lists the comparison's own files; each run has its own.
+    top = {c.name for c in verify_sums(out) if c.ok}
+    assert "comparison.csv" in top and "SUMMARY.md" in top and not any(n.startswith("runs/") for n in top)
+    assert all(c.ok for c in verify_sums(out / "runs" / "lqr" / "5mps-contact-envelope"))
     assert run["spec"]["tire"] == "contact-envelope"
     summary = (out / "SUMMARY.md").read_text()
     assert "Ranking by Wk RMS" in summary and "## lqr" in summary

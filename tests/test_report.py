@@ -7,6 +7,7 @@ import pytest
 
 from quartercar_mj import cli
 from quartercar_mj.claims import REPRODUCED, evaluate_claims
+from quartercar_mj.integrity import verify_sums
 from quartercar_mj.report import ALGORITHM_FIGURES
 from quartercar_mj.reproduce import report_studies
 
@@ -42,6 +43,9 @@ def test_quick_reproduce_writes_every_artifact(quick_out):
     # Every figure the report links exists.
     for name in re.findall(r"\(figures/([^)]+)\)", md):
         assert name in figs
+    # SHA256SUMS, written last, covers every artifact but the resumable store.
+    listed = {c.name for c in verify_sums(quick_out) if c.ok}
+    assert listed == {"results.csv", "sweep.rrd", "REPRODUCTION.md"} | {f"figures/{f}" for f in figs}
 
 
 def test_normalizations_on_the_report_grid(quick_out):

@@ -12,6 +12,7 @@ import pytest
 
 from quartercar_mj import cli, registry
 from quartercar_mj.errors import InputError
+from quartercar_mj.integrity import verify_sums
 from quartercar_mj.params import vehicle
 from quartercar_mj.spec import ControllerSpec, RoadSpec
 from quartercar_mj.store import Store
@@ -169,6 +170,8 @@ def test_sweep_command_writes_every_artifact(test_controllers, tmp_path, capsys)
     assert sorted(p.name for p in (out / "figures").iterdir()) == ["mini-light-perryman3.png", "mini-light-sine.png"]
     assert (out / "sweep.rrd").stat().st_size > 0
     assert "mini" in capsys.readouterr().out
+    assert {c.name for c in verify_sums(out) if c.ok} == {"results.csv", "sweep.rrd", "figures/mini-light-perryman3.png",
+                                                          "figures/mini-light-sine.png"}
 
 
 def test_failed_sweep_leaves_no_stale_results_table(test_controllers, tmp_path):

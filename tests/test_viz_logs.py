@@ -62,7 +62,8 @@ def run_dir(tmp_path_factory):
 def test_every_run_writes_both_logs(run_dir):
     out, _ = run_dir
     names = sorted(p.name for p in out.iterdir())
-    assert names == sorted(["run.json", "trajectory.csv", "model.xml", viz.RUN_RRD, viz.RUN_MCAP, viz.FOXGLOVE_LAYOUT])
+    assert names == sorted(["run.json", "trajectory.csv", "model.xml", viz.RUN_RRD, viz.RUN_MCAP, viz.FOXGLOVE_LAYOUT,
+                            "SHA256SUMS"])
     layout = json.loads((out / viz.FOXGLOVE_LAYOUT).read_text())
     text = json.dumps(layout)
     assert "/signals.ctrl_feedforward_N" in text and "Controller force [N]" in text and "/signals.ctrl_phase" in text
@@ -170,7 +171,7 @@ def test_signals_payloads_decode_to_the_rows():
 def test_no_log_skips_the_logs(tmp_path):
     out = tmp_path / "run"
     assert main(["run", "--duration", "0.5", "--no-log", "--out", str(out)]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["model.xml", "run.json", "trajectory.csv"]
+    assert sorted(p.name for p in out.iterdir()) == ["SHA256SUMS", "model.xml", "run.json", "trajectory.csv"]
 
 
 def test_failed_log_leaves_nothing(tmp_path, monkeypatch):

@@ -7,8 +7,11 @@
   CRCs and the data-section CRC, which also covers the metadata records).
 
 RRD files carry no checksums: a byte flipped inside an LZ4-compressed payload can decode
-to different numbers without any error (measured: 3 of 10 single-byte flips at spread
-positions of a run.rrd passed both checks). MCAP chunks have CRCs, so there it is caught.
+to different numbers without any error (measured: 10 of 19 single-byte flips at evenly
+spread positions of a 12 s run's run.rrd passed both checks, 1 of 19 for a 1 s run). MCAP
+chunks have CRCs, so there it is caught. Every output folder therefore carries a
+``SHA256SUMS`` manifest (:mod:`quartercar_mj.integrity`), and :func:`check_path` verifies
+it along with the format checks.
 """
 
 from __future__ import annotations
@@ -105,3 +108,72 @@ def check_mcap(path: str | Path) -> Check:
     except Exception as exc:  # mcap raises format-specific errors (CRC, record length, zstd)
         return Check(False, f"reading failed: {type(exc).__name__}: {exc}")
     return Check(n > 0, f"rerun mcap check ok, {n} messages read with CRCs checked")
+
+
+@dataclass(frozen=True)
+class FileReport:
+    """The checks of one file below a checked path.
+
+    Attributes
+    ----------
+    path : Path
+    checks : tuple of (str, Check)
+        ``("sha256", ...)`` when a ``SHA256SUMS`` lists the file, ``("format", ...)`` for
+        ``.rrd`` and ``.mcap`` files.
+    """
+
+    path: Path
+    checks: tuple[tuple[str, Check], ...]
+
+    @property
+    def ok(self) -> bool:
+        return all(c.ok for _, c in self.checks)
+
+
+FORMAT_CHECKS = {".rrd": verify_rrd, ".mcap": check_mcap}
+
+
+def check_path(path: str | Path) -> list[FileReport]:
+    """Check a log file, or every manifest and log file below a folder.
+
+    A folder's ``SHA256SUMS`` files (a run's, a study's, every run inside a tire
+    comparison) are verified entry by entry; every ``.rrd`` and ``.mcap`` file goes
+    through :func:`verify_rrd` / :func:`check_mcap`. Hidden files (temporary names of
+    interrupted writes) are skipped.
+
+    Parameters
+    ----------
+    path : path
+        A ``.rrd`` or ``.mcap`` file, or a folder.
+
+    Returns
+    -------
+    list of FileReport
+        Sorted by path; empty if the folder holds nothing to check.
+
+    Raises
+    ------
+    FileNotFoundError
+        ``path`` does not exist.
+    ValueError
+        ``path`` is a file of another kind.
+    """
+    from quartercar_mj.integrity import SUMS_NAME, verify_sums
+
+    root = Path(path)
+    if not root.exists():
+        raise FileNotFoundError(f"{str(root)!r} does not exist")
+    if root.is_file():
+        if root.suffix not in FORMAT_CHECKS:
+            raise ValueError(f"{str(root)!r} is not a .rrd or .mcap file or a folder")
+        return [FileReport(root, (("format", FORMAT_CHECKS[root.suffix](root)),))]
+    checks: dict[Path, list[tuple[str, Check]]] = {}
+    visible = [p for p in sorted(root.rglob("*"))
+               if not any(part.startswith(".") for part in p.relative_to(root).parts)]
+    for manifest in (p for p in visible if p.name == SUMS_NAME and p.is_file()):
+        for entry in verify_sums(manifest.parent):
+            checks.setdefault(manifest.parent / entry.name, []).append(("sha256", Check(entry.ok, entry.detail)))
+    for p in visible:
+        if p.is_file() and p.suffix in FORMAT_CHECKS:
+            checks.setdefault(p, []).append(("format", FORMAT_CHECKS[p.suffix](p)))
+    return [FileReport(p, tuple(c)) for p, c in sorted(checks.items())]
