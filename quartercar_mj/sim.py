@@ -115,6 +115,10 @@ class RunResult:
 
 def build_plant(spec: RunSpec) -> Plant | ContactPlant:
     """The MuJoCo plant a spec asks for (contact plants carry the spec's road geometry)."""
+    if spec.plant == "rig":
+        from .rig import build_rig
+
+        return build_rig(spec.vehicle, spec.rig, spec.physics_dt_s, spec.mjcf_path)
     if spec.tire == "ideal":
         return build_ideal(spec.vehicle, spec.physics_dt_s, spec.mjcf_path)
     if spec.tire in CONTACT_TIRES:

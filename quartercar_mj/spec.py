@@ -18,6 +18,10 @@ from .roads import ROAD_KINDS, Road, make_road
 
 TireKind = Literal["ideal", "contact", "contact-envelope"]
 TIRE_KINDS: tuple[str, ...] = ("ideal", "contact", "contact-envelope")
+# What the controller drives: the quarter car (tire per ``tire``) or the 2-DOF test rig
+# (a tire spring on a road shaker, :mod:`quartercar_mj.rig`).
+PlantKind = Literal["car", "rig"]
+PLANT_KINDS: tuple[str, ...] = ("car", "rig")
 
 
 @dataclass(frozen=True)
@@ -205,6 +209,12 @@ class RunSpec:
         MuJoCo step [s]; must divide ``control_dt_s`` into an integer number of substeps.
     mjcf_path : str, optional
         Alternative MJCF scene for the model.
+    plant : {"car", "rig"}
+        ``rig``: the 2-DOF test rig (:mod:`quartercar_mj.rig`) carrying ``vehicle`` as
+        given (map a vehicle onto it with :func:`quartercar_mj.rig.represent`); needs
+        ``tire="ideal"``.
+    rig : RigSpec, optional
+        The rig's specification for ``plant="rig"`` (default ``RigSpec()``).
     """
 
     vehicle: Vehicle
@@ -217,8 +227,23 @@ class RunSpec:
     control_dt_s: float = 0.01
     physics_dt_s: float = 0.001
     mjcf_path: str | None = None
+    plant: str = "car"
+    rig: Any = None
 
     def __post_init__(self) -> None:
+        if self.plant not in PLANT_KINDS:
+            raise InputError(f"unknown plant {self.plant!r}; choose from {', '.join(PLANT_KINDS)}")
+        if self.plant == "rig":
+            from .rig import RigSpec  # the rig module needs MuJoCo; plain car specs do not
+
+            if self.rig is None:
+                object.__setattr__(self, "rig", RigSpec())
+            elif not isinstance(self.rig, RigSpec):
+                raise InputError(f"rig={self.rig!r} must be a RigSpec")
+            if self.tire != "ideal":
+                raise InputError(f"the test rig carries a tire spring on a shaker: tire={self.tire!r} needs plant='car'")
+        elif self.rig is not None:
+            raise InputError("rig is an option of plant='rig'")
         for name, kind in (("vehicle", Vehicle), ("road", RoadSpec), ("controller", ControllerSpec)):
             if not isinstance(getattr(self, name), kind):
                 raise InputError(f"{name}={getattr(self, name)!r} must be a {kind.__name__}")
@@ -255,8 +280,15 @@ class RunSpec:
         return int(math.floor(self.duration_s / self.control_dt_s + 1e-9))
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-serializable form (nested dataclasses as dicts)."""
-        return dataclasses.asdict(self)
+        """JSON-serializable form (nested dataclasses as dicts).
+
+        A quarter-car spec leaves out ``plant`` and ``rig``, so its :meth:`key` is the
+        one it had before the rig existed (stores made then still resume).
+        """
+        out = dataclasses.asdict(self)
+        if self.plant == "car":
+            del out["plant"], out["rig"]
+        return out
 
     def key(self) -> str:
         """Stable hash of the full spec (hex SHA-256), e.g. for a results store."""
