@@ -192,13 +192,19 @@ def evaluate_claims(rows: Rows, vehicles_modes: Mapping[str, tuple[float, float]
     def c5():
         ev, parts = [], 0
         m = {veh: med(curve(pick(rows, A, vehicle=veh, road="curb"), "lqr-preview", "norm_response")[1]) for veh in vehicles}
-        worse = all(v < 0 for v in m.values())
+        worse = bool(m) and all(v < 0 for v in m.values())
         ev.append("median normalized response " + ", ".join(f"{k} {_fmt(v)}" for k, v in m.items()))
         th = pick(rows, T)
         sp = {r["label"]: r["curb_settling_s"] for r in th}
-        faster = sp.get("lqr-preview", math.nan) < 0.5 * sp.get("passive", math.nan)
-        ev.append(f"settling at {TIME_HISTORY_SPEED_MPS:g} m/s: lqr-preview {_fmt(sp.get('lqr-preview', math.nan))} s "
-                  f"vs passive {_fmt(sp.get('passive', math.nan))} s")
+        # A law that never settled in the window has only a lower bound (the window).
+        unsettled = {r["label"] for r in th if r.get("curb_settled") == 0.0}
+        faster = "lqr-preview" not in unsettled and sp.get("lqr-preview", math.nan) < 0.5 * sp.get("passive", math.nan)
+
+        def shown(label):
+            return f"{'> ' if label in unsettled else ''}{_fmt(sp.get(label, math.nan))} s"
+
+        ev.append(f"settling at {TIME_HISTORY_SPEED_MPS:g} m/s: lqr-preview {shown('lqr-preview')} "
+                  f"vs passive {shown('passive')}" + (" (> T: not settled when the window closed)" if unsettled else ""))
         parts = int(worse) + int(faster)
         return (REPRODUCED if parts == 2 else PARTLY if parts == 1 else NOT), "; ".join(ev)
 

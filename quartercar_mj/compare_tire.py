@@ -117,24 +117,7 @@ def score(result, reference_objective: dict | None) -> dict[str, float]:
     m.update(curb_metrics(result))
     objective = result.controller_info.get("objective") or reference_objective
     m["J"] = objective_J(result.trajectory, objective, result.spec.control_dt_s) if objective else math.nan
-    m["curb_settled"] = _settled(result, m.get("curb_settling_s", math.nan))
     return {k: float(m.get(k, math.nan)) for k, _ in TABLE + tuple((e, e) for e in EXTRA)}
-
-
-def _settled(result, settling_s: float) -> float:
-    """1 if the chassis settled inside the curb's settling window, 0 if not, nan off the curb.
-
-    :func:`~quartercar_mj.metrics.settling_time_s` returns the window's length (to within
-    a tick) when the signal never settles; at high speed the window before the drop is
-    shorter than the transient (1.5 s at 20 m/s), so that number is a bound, not a time.
-    """
-    road = result.spec.road.build(result.spec.seed)
-    if not isinstance(road, CurbRoad) or not math.isfinite(settling_s):
-        return math.nan
-    t = result.trajectory["t_s"]
-    speed = result.spec.speed_mps
-    window = min(road.drop_at_m / speed - CURB_PREDROP_MARGIN_S, float(t[-1])) - road.rise_at_m / speed
-    return float(settling_s < window - 0.5 * result.spec.control_dt_s)
 
 
 def run_comparison(cmp: TireComparison, out_dir: Path | None = None, log: bool = True,

@@ -177,9 +177,12 @@ def curb_metrics(result) -> dict[str, float]:
 
     ``curb_settling_s``: time after the tire reaches the rise until the chassis height
     stays within :data:`CURB_SETTLING_BAND` of the curb height of its final value, in a
-    window ending :data:`CURB_PREDROP_MARGIN_S` before the drop (or at the run's end). ``curb_command_lead_s``: how long before the rise the actuator
-    command first exceeds :data:`COMMAND_ONSET_FRACTION` of its peak (0 if it does not
-    act before the rise).
+    window ending :data:`CURB_PREDROP_MARGIN_S` before the drop (or at the run's end).
+    ``curb_settled``: 1 if it settled inside that window, 0 if not; then
+    ``curb_settling_s`` is the window's length (to within a tick), a lower bound rather
+    than a time: at high speed the window is shorter than the transient (1.5 s at 20 m/s).
+    ``curb_command_lead_s``: how long before the rise the actuator command first exceeds
+    :data:`COMMAND_ONSET_FRACTION` of its peak (0 if it does not act before the rise).
     """
     spec = result.spec
     road = spec.road.build(spec.seed)
@@ -192,11 +195,12 @@ def curb_metrics(result) -> dict[str, float]:
     # The window ends before the drop comes into a preview controller's view.
     t_end = min(t_drop - CURB_PREDROP_MARGIN_S, t[-1])
     settle = settling_time_s(t, traj["z_s_m"], t_rise, CURB_SETTLING_BAND * abs(road.height_step_m), t_end)
+    settled = float(settle < (t_end - t_rise) - 0.5 * spec.control_dt_s) if math.isfinite(settle) else math.nan
     cmd = np.abs(traj["force_cmd_N"])
     peak = float(np.max(cmd))
     acting = np.flatnonzero(cmd > COMMAND_ONSET_FRACTION * peak) if peak > 0 else np.array([], int)
     lead = max(0.0, t_rise - float(t[acting[0]])) if acting.size and t_rise <= t[-1] else 0.0
-    return {"curb_settling_s": settle, "curb_command_lead_s": lead}
+    return {"curb_settling_s": settle, "curb_settled": settled, "curb_command_lead_s": lead}
 
 
 def _simulate(spec: RunSpec, plant):

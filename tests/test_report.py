@@ -78,6 +78,29 @@ def test_claims_follow_the_numbers():
     assert {c.id: c for c in evaluate_claims(rows(0.0), modes)}["C6"].verdict == "not reproduced"
 
 
+def test_settling_claim_uses_only_settled_times():
+    """C5 (b): a settling time that is only the window's length (curb_settled = 0) cannot
+    count as faster; a passive car that never settled is a lower bound, shown as ``> T``."""
+    def rows(preview_settled, passive_settled):
+        # (a) fails: on the speed sweep preview does better than open loop on both vehicles.
+        sweep = [{"study": "6.1-algorithms", "label": "lqr-preview", "vehicle.name": veh, "road.kind": "curb",
+                  "speed_mps": 10.0, "norm_response": 0.2} for veh in ("light", "heavy")]
+        return sweep + [{"study": "6.1-time-histories", "label": "lqr-preview", "vehicle.name": "light", "road.kind": "curb",
+                 "speed_mps": 10.0, "curb_command_lead_s": 0.0, "curb_settling_s": 1.0,
+                 "curb_settled": preview_settled, "norm_response": 0.1},
+                {"study": "6.1-time-histories", "label": "passive", "vehicle.name": "light", "road.kind": "curb",
+                 "speed_mps": 10.0, "curb_command_lead_s": 0.0, "curb_settling_s": 3.0,
+                 "curb_settled": passive_settled, "norm_response": 0.0}]
+    modes = {"light": (1.24, 12.2), "heavy": (1.06, 10.95)}
+
+    def c5(*flags):
+        return {c.id: c for c in evaluate_claims(rows(*flags), modes)}["C5"]
+    assert c5(1.0, 1.0).verdict == "partly"  # (b) holds, (a) does not (response > 0)
+    assert c5(0.0, 1.0).verdict == "not reproduced" and "lqr-preview > 1 s" in c5(0.0, 1.0).evidence
+    lower_bound = c5(1.0, 0.0)
+    assert lower_bound.verdict == "partly" and "passive > 3 s" in lower_bound.evidence
+
+
 def preview_rows(response_of_n):
     """Synthetic 6.2 rows: the same normalized response at two speeds for each horizon."""
     return [{"study": "6.2-preview-horizon", "label": f"N={n}", "vehicle.name": "light", "road.kind": "sine",
