@@ -104,6 +104,17 @@ def add_run_arguments(p: argparse.ArgumentParser, tire: bool = True) -> None:
     p.add_argument("--mjcf", default=None, metavar="PATH", help="alternative MJCF scene for the model")
 
 
+def add_rig_arguments(p: argparse.ArgumentParser) -> None:
+    """Options of the 2-DOF test rig (``quartercar_mj.rig``)."""
+    from .rig import MASS_MODES
+
+    p.add_argument("--rig-spec", default=None, metavar="RIG.toml",
+                   help="rig specification file (RigSpec fields; default: the built-in rig)")
+    p.add_argument("--rig-masses", default="scaled", metavar="MODE",
+                   help=f"how the rig carries the vehicle: {' | '.join(MASS_MODES)} (default scaled: masses, rates "
+                        "and forces times one factor so both carriages fit 250 kg)")
+
+
 def spec_from_args(args: argparse.Namespace, speed_mps: float):
     """Build a :class:`RunSpec` from parsed options."""
     from .params import vehicle
@@ -112,10 +123,17 @@ def spec_from_args(args: argparse.Namespace, speed_mps: float):
     veh = vehicle(args.vehicle, **dict(args.overrides))
     road = RoadSpec(kind=args.road, iso_class=args.iso_class, csv_path=args.road_csv,
                     sine_wavelength_m=args.sine_wavelength)
+    plant, rig = getattr(args, "plant", "car"), None
+    if plant == "rig":
+        from .rig import RigSpec, represent
+        from .rig_validation import load_rig_toml
+
+        rig = load_rig_toml(args.rig_spec)[0] if args.rig_spec else RigSpec()
+        veh = represent(veh, rig, args.rig_masses)
     return RunSpec(vehicle=veh, road=road, speed_mps=speed_mps, controller=controller_spec_from_args(args),
                    tire=getattr(args, "tire", "ideal"),
                    duration_s=args.duration, seed=args.seed, control_dt_s=args.control_dt,
-                   physics_dt_s=args.physics_dt, mjcf_path=args.mjcf)
+                   physics_dt_s=args.physics_dt, mjcf_path=args.mjcf, plant=plant, rig=rig)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -123,7 +141,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from .sim import simulate
 
     spec = spec_from_args(args, args.speed)
-    out = Path(args.out) if args.out else Path("logs") / f"run-{spec.vehicle.name}-{spec.road.kind}-{spec.controller.name}-{args.speed:g}mps"
+    prefix = "rig" if spec.plant == "rig" else "run"
+    out = Path(args.out) if args.out else Path("logs") / f"{prefix}-{spec.vehicle.name}-{spec.road.kind}-{spec.controller.name}-{args.speed:g}mps"
     result = simulate(spec)
     write_run(result, out, log=not args.no_log)
     m = result.metrics
@@ -133,6 +152,41 @@ def _cmd_run(args: argparse.Namespace) -> int:
     for name in sorted(p.name for p in out.iterdir()):
         print(f"  {out / name}")
     return 0
+
+
+def _cmd_validate_rig(args: argparse.Namespace) -> int:
+    from .params import vehicle
+    from .rig import RigSpec
+    from .rig_validation import load_rig_toml, plan_from, validate_rig, write_validation
+    from .spec import RoadSpec
+
+    veh = vehicle(args.vehicle, **dict(args.overrides))
+    rig, fields = load_rig_toml(args.spec) if args.spec else (RigSpec(), {})
+    names = [n.strip() for n in args.controllers.split(",") if n.strip()] if args.controllers else None
+    roads = [RoadSpec(r.strip()) for r in args.roads.split(",") if r.strip()] if args.roads else None
+    plan = plan_from(fields, controllers=tuple(names) if names is not None else None,
+                     roads=tuple(roads) if roads is not None else None,
+                     speeds_mps=tuple(args.speeds) if args.speeds is not None else None,
+                     masses=args.masses, duration_s=args.duration)
+    out = Path(args.out) if args.out else Path("logs") / f"validate-rig-{veh.name}"
+    from .output import check_output_dir
+    from .rig_validation import VALIDATION_MD
+
+    check_output_dir(out, VALIDATION_MD)  # before the runs, not after
+    result = validate_rig(veh, rig, plan, progress=not args.no_progress, keep_results=args.logs)
+    paths = write_validation(result, out, logs=args.logs)
+    n_fail = len(result.failed())
+    print(f"{out}: rig validation of the {veh.name} vehicle ({plan.masses} masses): "
+          f"{'PASS' if result.passed else 'FAIL'}, {len(result.checks) - n_fail} of {len(result.checks)} checks pass")
+    show = max(args.show, 0)
+    for check in result.failed()[:show]:
+        print(f"  FAIL {check.case}: {check.name}: {check.measured:.4g} vs {check.limit:.4g} {check.unit} "
+              f"(margin {check.margin:+.4g})")
+    if n_fail > show:
+        print(f"  ... {n_fail - show} more failures in {paths['report']}")
+    for path in paths.values():
+        print(f"  {path}")
+    return 0 if result.passed else 1
 
 
 def _cmd_compare_tire(args: argparse.Namespace) -> int:
@@ -250,6 +304,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     run = sub.add_parser("run", help="simulate one run and write run.json, trajectory.csv, model.xml, run.rrd, run.mcap")
     add_run_arguments(run)
+    run.add_argument("--plant", default="car", help="car | rig: the quarter car, or the 2-DOF test rig (default car)")
+    add_rig_arguments(run)
     run.add_argument("--speed", type=_finite_float, default=10.0, metavar="MPS", help="forward speed [m/s] (default 10)")
     run.add_argument("--out", default=None, metavar="DIR", help="output directory (default logs/run-...)")
     run.add_argument("--no-log", action="store_true", help="skip the Rerun/MCAP logs (run.rrd, run.mcap)")
@@ -279,6 +335,24 @@ def build_parser() -> argparse.ArgumentParser:
     cmp.add_argument("--no-log", action="store_true", help="skip the Rerun/MCAP logs of the runs")
     cmp.add_argument("--no-progress", action="store_true", help="no progress bar")
     cmp.set_defaults(func=_cmd_compare_tire)
+    val = sub.add_parser("validate-rig", help="run the report's controllers and roads on the 2-DOF test rig; "
+                                              "write VALIDATION.md, checks.csv (exit 1 if a check fails)")
+    val.add_argument("--vehicle", default="light", help="vehicle preset: light | heavy (default light)")
+    val.add_argument("--set", dest="overrides", action="append", type=_override, default=[], metavar="NAME=VALUE",
+                     help="override a vehicle parameter (repeatable)")
+    val.add_argument("--spec", default=None, metavar="RIG.toml",
+                     help="rig specification and [validation] plan (default: the built-in rig and plan)")
+    val.add_argument("--masses", default=None, metavar="MODE", help="scaled | vehicle (default: the plan's, scaled)")
+    val.add_argument("--controllers", default=None, metavar="C1,C2,...",
+                     help="controllers (default passive,lqr,lqr-preview,gpc-implicit,gpc-explicit)")
+    val.add_argument("--roads", default=None, metavar="R1,R2,...", help="roads (default curb,sine,perryman3)")
+    val.add_argument("--speeds", type=_float_list, default=None, metavar="V1,V2,...", help="speeds [m/s] (default 10)")
+    val.add_argument("--duration", type=_finite_float, default=None, metavar="S", help="run length [s] (default 12)")
+    val.add_argument("--out", default=None, metavar="DIR", help="output directory (default logs/validate-rig-VEHICLE)")
+    val.add_argument("--logs", action="store_true", help="also write every run (trajectory, run.rrd, run.mcap) under runs/")
+    val.add_argument("--show", type=int, default=10, metavar="N", help="failed checks to print (default 10)")
+    val.add_argument("--no-progress", action="store_true", help="no progress bar")
+    val.set_defaults(func=_cmd_validate_rig)
     rep = sub.add_parser("reproduce", help="run the report's studies; write figures, results.csv, REPRODUCTION.md")
     rep.add_argument("--out", default=None, metavar="DIR", help="output directory (default logs/reproduce[-quick])")
     rep.add_argument("--quick", action="store_true", help="a reduced grid that runs in under a minute")

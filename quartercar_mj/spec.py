@@ -62,6 +62,28 @@ STATE_CONVENTIONS: tuple[str, ...] = ("absolute", "relative")
 IdDisturbance = Literal["sine", "white", "multisine", "none"]
 
 
+def read_toml(path: str | PathLike, what: str) -> dict[str, Any]:
+    """Parse a TOML file of the user's (``what`` names it in messages, e.g. ``"study file"``).
+
+    Raises
+    ------
+    InputError
+        Missing, unreadable or malformed file.
+    """
+    import tomllib
+    from pathlib import Path
+
+    p = Path(path)
+    try:
+        return tomllib.loads(p.read_text())
+    except FileNotFoundError:
+        raise InputError(f"{what} {str(p)!r} does not exist") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read {what} {str(p)!r}: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{what} {str(p)!r} is not valid TOML: {exc}") from None
+
+
 def _check_number(name: str, value: Any, *, low: float, strict: bool) -> None:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
             or (value <= low if strict else value < low):

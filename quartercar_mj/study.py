@@ -481,19 +481,11 @@ def study_from_toml(path: str | Path) -> Study:
     InputError
         Missing or malformed file, unknown keys, bad values.
     """
-    import tomllib
-
     from .params import vehicle
+    from .spec import read_toml
 
     p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text())
-    except FileNotFoundError:
-        raise InputError(f"study file {str(p)!r} does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read study file {str(p)!r}: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"study file {str(p)!r} is not valid TOML: {exc}") from None
+    data = read_toml(p, "study file")
     unknown = sorted(set(data) - _TOML_KEYS)
     if unknown:
         raise InputError(f"unknown study key(s) {', '.join(unknown)} in {str(p)!r}; valid: {', '.join(sorted(_TOML_KEYS))}")

@@ -7,7 +7,9 @@ Channels (log times are simulation time in ns, so sim time 0 is the Unix epoch):
 * ``/scene`` (``foxglove.SceneUpdate``), once at t = 0, all frame-locked: road mesh
   (frame ``world``, an embedded binary glTF model, see :func:`road_glb`), chassis box (``chassis``), wheel (``hub``) and the actuator as a
   telescoping pair, a tube on the hub and a rod hanging from the chassis, so its length
-  follows the transforms without per-tick scene messages.
+  follows the transforms without per-tick scene messages. A test-rig run draws the
+  rig (frame, platform in frame ``shaker``, carriages, :mod:`viz.rig_scene`) instead of
+  the road, with a second ``/tf`` message per tick for ``car -> shaker``.
 * ``/signals`` (protobuf ``quartercar_mj.Signals``, schema built at run time from the
   trajectory's columns): one message per tick with every column (every field present,
   zeros included, see :func:`signals_payloads`); ``ctrl.<name>``
@@ -20,6 +22,7 @@ Channels (log times are simulation time in ns, so sim time 0 is the Unix epoch):
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import re
 from pathlib import Path
@@ -36,6 +39,7 @@ from foxglove.messages import (Color, CubePrimitive, CylinderPrimitive, FrameTra
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 
 from .atomic import atomic_file
+from .rig_scene import RigGeometry, rig_geometry_of, rig_scene_entities, rig_transforms
 from .rrd import ACTUATOR_RADIUS_M, ACTUATOR_RGB, CHASSIS_RGB, ROAD_RGB, WHEEL_RGB
 from .scene import CarGeometry, controller_columns, geometry_of, road_mesh, road_profile_of, run_record_of, scene_poses
 
@@ -165,11 +169,7 @@ def _pose(x: float = 0.0, y: float = 0.0, z: float = 0.0, q: Quaternion = _IDENT
     return Pose(position=Vector3(x=x, y=y, z=z), orientation=q)
 
 
-def _static_scene(result: "RunResult", geom: CarGeometry) -> SceneUpdate:
-    rx, rz = road_profile_of(result)
-    verts, tris = road_mesh(rx, rz)
-    road = ModelPrimitive(pose=_pose(), scale=Vector3(x=1.0, y=1.0, z=1.0), color=_color(ROAD_RGB),
-                          override_color=True, media_type="model/gltf-binary", data=road_glb(verts, tris))
+def _static_scene(result: "RunResult", geom: CarGeometry, rig: RigGeometry | None = None) -> SceneUpdate:
     hx, hy, hz = geom.chassis_half_size_m
     chassis = CubePrimitive(pose=_pose(), size=Vector3(x=2 * hx, y=2 * hy, z=2 * hz), color=_color(CHASSIS_RGB))
     d = 2 * geom.wheel_radius_m
@@ -185,8 +185,15 @@ def _static_scene(result: "RunResult", geom: CarGeometry) -> SceneUpdate:
     rod = CylinderPrimitive(pose=_pose(z=-hz - 0.5 * rod_len), bottom_scale=1.0, top_scale=1.0,
                             size=Vector3(x=ACTUATOR_RADIUS_M, y=ACTUATOR_RADIUS_M, z=rod_len), color=_color(ACTUATOR_RGB))
     t0 = _stamp(0)
-    return SceneUpdate(entities=[
-        SceneEntity(timestamp=t0, frame_id="world", id="road", frame_locked=True, models=[road]),
+    if rig is None:
+        rx, rz = road_profile_of(result)
+        verts, tris = road_mesh(rx, rz)
+        road = ModelPrimitive(pose=_pose(), scale=Vector3(x=1.0, y=1.0, z=1.0), color=_color(ROAD_RGB),
+                              override_color=True, media_type="model/gltf-binary", data=road_glb(verts, tris))
+        ground = [SceneEntity(timestamp=t0, frame_id="world", id="road", frame_locked=True, models=[road])]
+    else:  # a test-rig run: the rig's frame, platform and carriages instead of the road
+        ground = rig_scene_entities(rig, t0)
+    return SceneUpdate(entities=ground + [
         SceneEntity(timestamp=t0, frame_id="chassis", id="chassis", frame_locked=True, cubes=[chassis]),
         SceneEntity(timestamp=t0, frame_id="hub", id="wheel", frame_locked=True, cylinders=[wheel]),
         SceneEntity(timestamp=t0, frame_id="hub", id="actuator_tube", frame_locked=True, cylinders=[tube]),
@@ -225,7 +232,12 @@ def write_run_mcap(result: "RunResult", path: str | Path, record: dict[str, Any]
             scene = SceneUpdateChannel(SCENE_TOPIC, context=ctx)
             writer.write_metadata("run", {"run_json": json.dumps(record)})
             writer.write_metadata("metrics", {k: repr(float(v)) for k, v in result.metrics.items()})
-            scene.log(_static_scene(result, geom), log_time=0)
+            rig = rig_geometry_of(result)
+            rig_tf = None
+            if rig is not None:  # a test-rig run: the car stays at x = 0, the platform moves
+                rig_tf = rig_transforms(traj, rig, log_ns)
+                poses = dataclasses.replace(poses, car_x_m=np.zeros_like(poses.car_x_m))
+            scene.log(_static_scene(result, geom, rig), log_time=0)
             car_x, chassis_z, hub_z = (poses.car_x_m.tolist(), poses.chassis_z_m.tolist(), poses.hub_z_m.tolist())
             for k, (ns, payload) in enumerate(zip(log_ns.tolist(), payloads)):
                 stamp = _stamp(ns)
@@ -238,6 +250,8 @@ def write_run_mcap(result: "RunResult", path: str | Path, record: dict[str, Any]
                     FrameTransform(timestamp=stamp, parent_frame_id="car", child_frame_id="hub",
                                    translation=Vector3(x=0.0, y=0.0, z=hub_z[k]), rotation=_IDENTITY),
                 ]), log_time=ns)
+                if rig_tf is not None:
+                    tf.log(rig_tf[k], log_time=ns)
         finally:
             writer.close()
     return out

@@ -4,7 +4,9 @@ Entity tree (timeline ``sim_time``, a duration axis in seconds):
 
 * ``/world``: ``/world/road`` (the road mesh, shifted by ``-x_m`` so it moves under the
   car) and ``/world/car`` (at x = 0) with ``chassis/body``, ``hub/wheel`` and
-  ``actuator`` moving up and down.
+  ``actuator`` moving up and down. A test-rig run has ``/world/rig`` (``frame``,
+  ``shaker/platform``) and the carriages' ``hub/carriage``, ``chassis/stack`` instead of
+  the road (:mod:`viz.rig_scene`).
 * ``/signals/<group>/<column>``: one entity per trajectory column, named as in the CSV
   (units in the names), grouped as in :data:`viz.scene.SIGNAL_GROUPS`; controller
   internals ``ctrl.<name>`` under ``/signals/ctrl/<name>``.
@@ -25,8 +27,9 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from .atomic import atomic_file
-from .scene import (CarGeometry, controller_columns, geometry_of, run_record_of, road_mesh, road_profile_of, scene_poses,
-                    signal_columns, signal_entity)
+from .rig_scene import log_rig_rrd, rig_geometry_of
+from .scene import (CarGeometry, ScenePoses, controller_columns, geometry_of, run_record_of, road_mesh, road_profile_of,
+                    scene_poses, signal_columns, signal_entity)
 
 if TYPE_CHECKING:
     from quartercar_mj.sim import RunResult
@@ -103,16 +106,29 @@ def blueprint(signal_names: list[str], geom: CarGeometry) -> rrb.Blueprint:
         collapse_panels=False)
 
 
-def _log_scene(rec: rr.RecordingStream, result: "RunResult", geom: CarGeometry, time: rr.TimeColumn) -> None:
-    traj = result.trajectory
-    rec.log("/world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-    x = np.asarray(traj["x_m"], float)
+def _log_road(rec: rr.RecordingStream, result: "RunResult", poses: ScenePoses, time: rr.TimeColumn) -> None:
     rx, rz = road_profile_of(result)
     verts, tris = road_mesh(rx, rz)
     # The base vertices darker: the front face then shades down, which reads as depth.
     colors = np.tile(np.array([ROAD_RGB, ROAD_RGB, ROAD_BASE_RGB], np.uint8), (len(rx), 1))
     rec.log("/world/road", rr.Mesh3D(vertex_positions=verts, triangle_indices=tris, vertex_colors=colors),
             static=True)
+    zeros = np.zeros(len(poses.car_x_m))
+    # The road moves under the car (not the car along the road), so a fixed camera keeps
+    # the car in view at any time; the Rerun 0.41 tracking camera does not follow time jumps.
+    rec.send_columns("/world/road", indexes=[time],
+                     columns=rr.Transform3D.columns(translation=np.column_stack([-poses.car_x_m, zeros, zeros])))
+
+
+def _log_scene(rec: rr.RecordingStream, result: "RunResult", geom: CarGeometry, time: rr.TimeColumn) -> None:
+    traj = result.trajectory
+    rec.log("/world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    poses = scene_poses(traj, geom)
+    rig = rig_geometry_of(result)
+    if rig is None:
+        _log_road(rec, result, poses, time)
+    else:  # a test-rig run: frame, shaker and carriages stand in for the road
+        log_rig_rrd(rec, traj, rig, time)
     hx, hy, hz = geom.chassis_half_size_m
     rec.log("/world/car/chassis/body", rr.Boxes3D(half_sizes=[[hx, hy, hz]], colors=[CHASSIS_RGB], fill_mode="solid"),
             static=True)
@@ -121,13 +137,7 @@ def _log_scene(rec: rr.RecordingStream, result: "RunResult", geom: CarGeometry, 
                            rotation_axis_angles=[rr.RotationAxisAngle(axis=[1, 0, 0], degrees=90)],
                            fill_mode="solid"),
             static=True)
-    poses = scene_poses(traj, geom)
-    n = len(x)
-    zeros = np.zeros(n)
-    # The road moves under the car (not the car along the road), so a fixed camera keeps
-    # the car in view at any time; the Rerun 0.41 tracking camera does not follow time jumps.
-    rec.send_columns("/world/road", indexes=[time],
-                     columns=rr.Transform3D.columns(translation=np.column_stack([-poses.car_x_m, zeros, zeros])))
+    zeros = np.zeros(len(poses.car_x_m))
     rec.send_columns("/world/car/chassis", indexes=[time],
                      columns=rr.Transform3D.columns(translation=np.column_stack([zeros, zeros, poses.chassis_z_m])))
     rec.send_columns("/world/car/hub", indexes=[time],

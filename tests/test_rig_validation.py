@@ -1,0 +1,183 @@
+"""Rig validation (quartercar_mj.rig_validation): checks and margins recomputed from the
+trajectories and the specification, the report files, the CLI and the rig's logs.
+
+References: each margin is recomputed here from the run's own trajectory columns (numpy
+peaks, RMS) and the RigSpec's limits; the modal check from ``Vehicle.modes`` and
+``rig_modes``; the logs' 3D scene against the trajectory and the compiled MJCF.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+import rerun.chunk as rc
+
+import viz
+from quartercar_mj import params
+from quartercar_mj.cli import main
+from quartercar_mj.output import write_run
+from quartercar_mj.rig import RigSpec, represent, rig_modes
+from quartercar_mj.rig_validation import (RIG_CASE, Check, ValidationPlan, load_rig_toml, rig_checks, run_checks,
+                                          validate_rig, write_validation)
+from quartercar_mj.sim import simulate
+from quartercar_mj.spec import ControllerSpec, RoadSpec, RunSpec
+from viz.readback import mcap_messages, rrd_component
+from viz.rig_scene import rig_geometry
+
+LIGHT = params.vehicle("light")
+PLAN = ValidationPlan(controllers=("passive", "lqr-preview"), roads=(RoadSpec("perryman3"), RoadSpec("curb")),
+                      duration_s=4.0)
+
+
+@pytest.fixture(scope="module")
+def validation():
+    return validate_rig(LIGHT, RigSpec(), PLAN, keep_results=True)
+
+
+def test_run_margins_recomputed_from_the_trajectory(validation):
+    """Every run check's measured value and margin follow from the trajectory and limits."""
+    rig = validation.rig
+    for result in validation.results:
+        traj = result.trajectory
+        case = f"{result.spec.controller.name} / {result.spec.road.kind} / {result.spec.speed_mps:g} m/s"
+        got = {c.name: c for c in validation.checks if c.case == case}
+        road = traj["road_m"]
+        expected = {
+            "suspension stroke": (np.max(np.abs(traj["susp_defl_m"])), rig.suspension_stroke_m),
+            "sprung carriage travel": (np.max(np.abs(traj["z_s_m"])), rig.sprung_travel_m),
+            "shaker acceleration": (np.max(traj["peak_shaker_zdd_mps2"]), rig.shaker_acceleration_limit_mps2),
+            "actuator force commanded": (np.max(np.abs(traj["force_cmd_N"])), rig.actuator_peak_force_N),
+            "shaker tracking error (RMS / road RMS)": (
+                np.sqrt(np.mean((traj["shaker_z_m"] - road) ** 2)) / np.std(road), rig.tracking_error_max),
+        }
+        for name, (measured, limit) in expected.items():
+            c = got[name]
+            assert c.measured == pytest.approx(measured, rel=1e-12) and c.limit == limit
+            assert c.margin == pytest.approx(limit - measured, rel=1e-9, abs=1e-12)
+            assert c.passed == (measured < limit)
+        tire = got["tire load stays positive"]
+        assert tire.margin == pytest.approx(np.min(traj["tire_force_N"]))
+
+
+def test_peaks_cover_the_control_samples(validation):
+    """The per-physics-step peaks bound the control-rate samples of the same signal."""
+    for result in validation.results:
+        traj = result.trajectory
+        assert np.all(traj["peak_shaker_zd_mps"] >= np.abs(traj["shaker_zd_mps"]) - 1e-12)
+        assert np.all(traj["peak_shaker_zdd_mps2"] >= np.abs(traj["shaker_zdd_mps2"]) - 1e-12)
+        assert np.all(traj["peak_shaker_force_N"] >= np.abs(traj["shaker_force_N"]) - 1e-9)
+
+
+def test_rig_checks_report_the_vehicle_mass_honestly():
+    """Light vehicle: 288.9 kg sprung on a 250 kg carriage fails by 38.9 kg unscaled; the
+    scaled representation carries exactly 250 kg and keeps the modes (Vehicle.modes)."""
+    checks = {c.name: c for c in rig_checks(LIGHT, RigSpec(), ValidationPlan())}
+    own = checks["vehicle sprung mass (quarter) on one carriage"]
+    assert not own.passed and own.margin == pytest.approx(250.0 - 1155.6 / 4)
+    carried = checks["sprung carriage mass as carried"]
+    assert carried.passed and carried.margin == pytest.approx(0.0, abs=1e-9)
+    (vb, _), (vh, _) = LIGHT.modes()
+    rh = rig_modes(represent(LIGHT, RigSpec()), RigSpec())[1][0]
+    hop = checks["wheel-hop frequency deviation from the vehicle"]
+    assert hop.measured == pytest.approx(abs(rh - vh) / vh)
+    unscaled = {c.name: c for c in rig_checks(LIGHT, RigSpec(), ValidationPlan(masses="vehicle"))}
+    assert not unscaled["sprung carriage mass as carried"].passed
+
+
+def test_heavy_vehicle_unscaled_is_refused_with_a_reason():
+    """8650 kg + 1350 kg weigh 98 kN, above the 25 kN shaker: no run, each a failed check."""
+    v = validate_rig(params.vehicle("heavy"), RigSpec(), ValidationPlan(masses="vehicle", controllers=("passive",),
+                                                                        roads=(RoadSpec("curb"),)))
+    runs = [c for c in v.checks if c.case != RIG_CASE]
+    assert len(runs) == 1 and not runs[0].passed and "shaker force limit" in runs[0].note
+    assert not v.passed
+
+
+def test_check_sense_and_inclusive_limits():
+    assert not Check("c", "force", 5000.0, 5000.0, "N").passed  # saturated
+    assert Check("c", "mass", 250.0, 250.0, "kg", inclusive=True).passed
+    below = Check("c", "tire", -3.0, 0.0, "N", "min")
+    assert below.margin == -3.0 and not below.passed and math.isnan(below.margin_fraction)
+
+
+def test_validation_files(validation, tmp_path):
+    out = write_validation(validation, tmp_path / "val")
+    rows = list(csv.DictReader(out["checks"].open()))
+    assert len(rows) == len(validation.checks)
+    assert {r["passed"] for r in rows} <= {"True", "False"}
+    text = out["report"].read_text()
+    assert "vehicle sprung mass (quarter) on one carriage | 288.9 | <= 250" in text
+    assert "lqr-preview / perryman3 / 10 m/s" in text
+    record = json.loads(out["record"].read_text())
+    assert record["n_failed"] == len(validation.failed())
+    assert (tmp_path / "val" / "rig.xml").read_text().startswith("<mujoco")
+
+
+def test_rig_toml(tmp_path):
+    path = tmp_path / "rig.toml"
+    path.write_text('actuator_peak_force_N = 8000.0\n[validation]\ncontrollers = ["passive"]\n'
+                    'roads = ["curb", { kind = "perryman3", iso_class = "C" }]\nspeeds_mps = [5.0]\n')
+    rig, plan = load_rig_toml(path)
+    assert rig.actuator_peak_force_N == 8000.0 and rig.guide_friction_N == RigSpec().guide_friction_N
+    assert plan["roads"][1] == RoadSpec("perryman3", iso_class="C") and plan["speeds_mps"] == (5.0,)
+    path.write_text("stroke = 1.0\n")
+    with pytest.raises(Exception, match="unknown rig parameter 'stroke'"):
+        load_rig_toml(path)
+
+
+def test_cli_validate_rig(tmp_path, capsys):
+    out = tmp_path / "v"
+    status = main(["validate-rig", "--controllers", "passive", "--roads", "perryman3", "--duration", "2",
+                   "--out", str(out), "--no-progress"])
+    printed = capsys.readouterr().out
+    assert status == 1 and "FAIL" in printed  # the light vehicle's own mass exceeds 250 kg
+    assert (out / "VALIDATION.md").exists() and (out / "SHA256SUMS").exists()
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["--masses", "half"], "half"), (["--controllers", "magic"], "magic"), (["--roads", "gravel"], "gravel"),
+    (["--spec", "/nonexistent/rig.toml"], "rig.toml"), (["--vehicle", "medium"], "medium"),
+])
+def test_cli_validate_rig_bad_input(tmp_path, capsys, args, needle):
+    out = tmp_path / "v"
+    assert main(["validate-rig", *args, "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0]
+    assert not out.exists()
+
+
+def test_cli_run_on_the_rig(tmp_path):
+    out = tmp_path / "r"
+    assert main(["run", "--plant", "rig", "--controller", "lqr", "--duration", "1", "--out", str(out), "--no-log"]) == 0
+    rec = json.loads((out / "run.json").read_text())
+    assert rec["spec"]["plant"] == "rig" and rec["spec"]["vehicle"]["sprung_mass_kg"] == pytest.approx(250.0)
+    assert main(["run", "--plant", "rig", "--rig-masses", "bogus", "--out", str(tmp_path / "x")]) == 2
+
+
+def test_rig_logs_draw_frame_shaker_and_carriages(tmp_path):
+    """run.rrd and run.mcap of a rig run: the frame from the MJCF, the platform moving with
+    shaker_z_m, the car at x = 0 (no road)."""
+    spec = RunSpec(vehicle=represent(LIGHT, RigSpec()), road=RoadSpec("curb"), duration_s=1.5,
+                   controller=ControllerSpec("passive"), plant="rig")
+    result = simulate(spec)
+    out = write_run(result, tmp_path / "run")
+    traj = result.trajectory
+    rig = rig_geometry(result.model_xml)
+    assert {b.name for b in rig.frame} == {"frame_base", "frame_column_left", "frame_column_right", "frame_crosshead"}
+    _, shaker = rrd_component(out / viz.RUN_RRD, "/world/rig/shaker", "Transform3D:translation")
+    np.testing.assert_allclose([v[0][2] for v in shaker], rig.platform_rest_z_m + traj["shaker_z_m"], atol=1e-6)
+    entities = {ch.entity_path for ch in rc.RrdReader(str(out / viz.RUN_RRD)).store().stream()}
+    assert {"/world/rig/frame", "/world/rig/shaker/platform", "/world/car/hub/carriage",
+            "/world/car/chassis/stack", "/world/car/hub/wheel"} <= entities and "/world/road" not in entities
+    tf = mcap_messages(out / viz.RUN_MCAP, "/tf")
+    frames = [f for _, m in tf for f in m.transforms]
+    car_x = np.array([f.translation.x for f in frames if f.child_frame_id == "car"])
+    platform = np.array([f.translation.z for f in frames if f.child_frame_id == "shaker"])
+    assert np.all(car_x == 0.0)
+    np.testing.assert_allclose(platform, rig.platform_rest_z_m + traj["shaker_z_m"], atol=1e-12)
+    scene = {e.id for e in mcap_messages(out / viz.RUN_MCAP, "/scene")[0][1].entities}
+    assert {"frame", "platform", "hub_carriage", "chassis_stack", "chassis", "wheel"} <= scene and "road" not in scene
