@@ -52,6 +52,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_controllers.py
 	$(BIN)/python benchmarks/bench_logging.py
 	$(BIN)/python benchmarks/bench_contact.py
+	$(BIN)/python benchmarks/bench_rig.py
 	$(BIN)/python benchmarks/bench_reproduce.py
 
 clean:

@@ -75,6 +75,7 @@ def run_record(result: RunResult) -> dict:
         "versions": software_versions(),
         "metrics": result.metrics,
         "controller": result.controller_info,
+        **({"plant": result.plant_info} if result.plant_info else {}),
         "wall_time_s": result.wall_time_s,
         "columns": result.trajectory.names,
     })

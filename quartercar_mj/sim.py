@@ -111,6 +111,9 @@ class RunResult:
     model_xml: str
     wall_time_s: float
     metrics: dict[str, float] = field(default_factory=dict)
+    # How the plant was built, for the run record (the rig's servo gains, a contact
+    # tire's construction); empty for the idealized car.
+    plant_info: dict[str, Any] = field(default_factory=dict)
 
 
 def build_plant(spec: RunSpec) -> Plant | ContactPlant:
@@ -308,4 +311,5 @@ def _simulate(spec: RunSpec, controller: Controller | None, plant: Plant | Conta
     traj = Trajectory(cols)
     return RunResult(spec=spec, trajectory=traj, controller_info=ctrl.describe(),
                      model_xml=plant.spec.to_xml(), wall_time_s=time.perf_counter() - wall0,
-                     metrics=run_metrics(traj, spec))
+                     metrics=run_metrics(traj, spec),
+                     plant_info=plant.describe() if hasattr(plant, "describe") else {})

@@ -96,20 +96,26 @@ def test_rig_matches_its_linear_model_with_the_servo():
     sysd = ct.c2d(rig_state_space(RIG_LIGHT, FREE), dt, method="zoh")
     ref = ct.forced_response(sysd, U=np.vstack([force, z, zd])).states.T
     scale = np.max(np.abs(ref), axis=0)
-    assert np.max(np.abs(rec - ref) / scale) < 1e-4
+    assert np.max(np.abs(rec - ref) / scale) < 2e-5  # RK4 at w dt = 0.15 (the servo's mode)
 
 
 def test_stiff_rig_on_a_road_matches_the_ideal_model():
     """A 500 Hz shaker at a 0.1 ms step: on a 2 Hz road the passive rig's carriages move as
-    the ideal model's masses (its tracking error is (2/500 * 2.05)^2 ~ 7e-5 of the road)."""
+    the ideal model's masses. The two differ by the servo's tracking error, (w / w_n)^2 =
+    7e-5 of the road, and by the ideal model holding the road over each physics step (a
+    half-step lag, w dt / 2 = 6e-4 of the road's motion), which the servo's velocity
+    feedforward does not; the bound is twice their sum."""
     rig = STIFF.replace(shaker_bandwidth_Hz=500.0)
     road = RoadSpec("sine", sine_wavelength_m=1.0, sine_amplitude_m=0.01)
     base = dict(vehicle=RIG_LIGHT, road=road, speed_mps=2.0, duration_s=3.0, physics_dt_s=1e-4)
     on_rig = simulate(RunSpec(**base, plant="rig", rig=rig)).trajectory
     ideal = simulate(RunSpec(**base)).trajectory
+    w = 2 * np.pi * 2.0
+    wn = 2 * np.pi * rig.shaker_bandwidth_Hz / bandwidth_factor(rig.shaker_damping_ratio)
+    bound = 2 * ((w / wn) ** 2 + w * 1e-4 / 2)
     for col in ("z_s_m", "z_u_m", "zd_s_mps", "zd_u_mps"):
         scale = np.max(np.abs(ideal[col]))
-        assert np.max(np.abs(on_rig[col] - ideal[col])) < 1e-3 * scale, col
+        assert np.max(np.abs(on_rig[col] - ideal[col])) < bound * scale, col
 
 
 def test_static_deflections_are_m_g_over_k():
@@ -130,11 +136,12 @@ def test_static_deflections_are_m_g_over_k():
     mujoco.mj_forward(m, d)
     susp = float(m.tendon_lengthspring[m.tendon("suspension").id, 0] - d.sensor("susp_defl").data[0])
     tire = float(m.tendon_lengthspring[m.tendon("tire").id, 0] - d.sensor("tire_defl").data[0])
-    assert susp == pytest.approx(v.sprung_mass_kg * GRAVITY_MPS2 / v.k_s_Npm, rel=1e-4)
-    assert tire == pytest.approx((v.sprung_mass_kg + v.unsprung_mass_kg) * GRAVITY_MPS2 / v.k_u_Npm, rel=1e-4)
+    # 25 s of decay (body mode: zeta w = 1.1 /s) leave about 1e-12 of the release.
+    assert susp == pytest.approx(v.sprung_mass_kg * GRAVITY_MPS2 / v.k_s_Npm, rel=1e-9)
+    assert tire == pytest.approx((v.sprung_mass_kg + v.unsprung_mass_kg) * GRAVITY_MPS2 / v.k_u_Npm, rel=1e-9)
     # The platform is back where the servo holds it, carrying the whole rig's weight.
     assert abs(d.sensor("z_p").data[0]) < 1e-6
-    assert d.sensor("shaker_force").data[0] == pytest.approx(plant.static_shaker_force_N, rel=1e-4)
+    assert d.sensor("shaker_force").data[0] == pytest.approx(plant.static_shaker_force_N, rel=1e-9)
 
 
 def test_guide_friction_breaks_away_at_frictionloss():

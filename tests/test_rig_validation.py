@@ -155,6 +155,7 @@ def test_cli_run_on_the_rig(tmp_path):
     assert main(["run", "--plant", "rig", "--controller", "lqr", "--duration", "1", "--out", str(out), "--no-log"]) == 0
     rec = json.loads((out / "run.json").read_text())
     assert rec["spec"]["plant"] == "rig" and rec["spec"]["vehicle"]["sprung_mass_kg"] == pytest.approx(250.0)
+    assert rec["plant"]["shaker_kp_Npm"] > 0 and rec["plant"]["rig"] == rec["spec"]["rig"]
     assert main(["run", "--plant", "rig", "--rig-masses", "bogus", "--out", str(tmp_path / "x")]) == 2
 
 
