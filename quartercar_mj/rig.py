@@ -6,7 +6,8 @@ holds the rig's specification (:class:`RigSpec`), builds its MuJoCo model from
 ``mjcf/rig.xml`` by element name through MjSpec (:func:`build_rig`), a linear model of
 the same rig (:func:`rig_state_space`) for modal and bandwidth checks, and the shaker
 servo design (:func:`shaker_gains`). ``RunSpec(plant="rig")`` runs any controller and
-road on it through the usual stepping loop.
+road on it through the usual stepping loop; :mod:`quartercar_mj.rig_validation` runs the
+report's controllers and roads on it and checks every limit of the specification.
 
 The rig model
 -------------
@@ -68,6 +69,9 @@ MASS_MODES: tuple[str, ...] = ("scaled", "vehicle")
 # Heights of the drawn rig [m]: platform top at rest, gap between the wheel's top and the
 # sprung carriage, columns reaching this far above the sprung carriage's stack.
 PLATFORM_TOP_M = 0.20
+# Largest servo natural frequency times physics step accepted: RK4 is stable up to 2.8
+# for an undamped oscillator, and accurate (1e-5 per period) well below 1.
+MAX_SERVO_WN_DT = 0.5
 CARRIAGE_GAP_M = 0.45
 COLUMN_HEADROOM_M = 0.5
 
@@ -481,6 +485,12 @@ def build_rig(veh: Vehicle, rig: RigSpec | None = None, physics_dt_s: float = 1e
                        ("sensor", "shaker_force"), ("sensor", "tire_defl"), ("sensor", "tire_defl_rate")):
         if getattr(spec, kind)(name) is None:
             raise InputError(f"MJCF file {str(path)!r} lacks the {kind} named {name!r} (test rig)")
+    kp, _ = shaker_gains(rig)
+    wn_dt = math.sqrt(kp / rig.shaker_moving_mass_kg) * physics_dt_s
+    if wn_dt > MAX_SERVO_WN_DT:
+        raise InputError(f"shaker_bandwidth_Hz={rig.shaker_bandwidth_Hz:g} needs a physics step below "
+                         f"{MAX_SERVO_WN_DT * physics_dt_s / wn_dt:.3g} s (physics_dt_s={physics_dt_s:g} gives "
+                         f"w_n dt = {wn_dt:.3g} > {MAX_SERVO_WN_DT:g})")
     if static_shaker_load_N(veh, rig) >= rig.shaker_force_limit_N:
         raise InputError(f"the rig's weight {static_shaker_load_N(veh, rig):.4g} N exceeds the shaker force limit "
                          f"{rig.shaker_force_limit_N:g} N: the shaker cannot hold it")

@@ -289,6 +289,8 @@ def test_rig_spec_input_errors():
         RunSpec(vehicle=RIG_LIGHT, plant="bench")
     with pytest.raises(InputError, match="shaker force limit"):
         build_rig(params.vehicle("heavy"), RigSpec())
+    with pytest.raises(InputError, match="shaker_bandwidth_Hz=500 needs a physics step below"):
+        build_rig(RIG_LIGHT, RigSpec(shaker_bandwidth_Hz=500.0), physics_dt_s=1e-3)
 
 
 def test_car_spec_key_unchanged_by_the_rig_fields():

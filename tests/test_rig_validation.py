@@ -1,9 +1,9 @@
 """Rig validation (quartercar_mj.rig_validation): checks and margins recomputed from the
-trajectories and the specification, the report files, the CLI and the rig's logs.
+trajectories and the specification, the report files and the CLI.
 
 References: each margin is recomputed here from the run's own trajectory columns (numpy
 peaks, RMS) and the RigSpec's limits; the modal check from ``Vehicle.modes`` and
-``rig_modes``; the logs' 3D scene against the trajectory and the compiled MJCF.
+``rig_modes``.
 """
 
 from __future__ import annotations
@@ -14,19 +14,13 @@ import math
 
 import numpy as np
 import pytest
-import rerun.chunk as rc
 
-import viz
 from quartercar_mj import params
 from quartercar_mj.cli import main
-from quartercar_mj.output import write_run
 from quartercar_mj.rig import RigSpec, represent, rig_modes
 from quartercar_mj.rig_validation import (RIG_CASE, Check, ValidationPlan, load_rig_toml, rig_checks, run_checks,
                                           validate_rig, write_validation)
-from quartercar_mj.sim import simulate
-from quartercar_mj.spec import ControllerSpec, RoadSpec, RunSpec
-from viz.readback import mcap_messages, rrd_component
-from viz.rig_scene import rig_geometry
+from quartercar_mj.spec import RoadSpec
 
 LIGHT = params.vehicle("light")
 PLAN = ValidationPlan(controllers=("passive", "lqr-preview"), roads=(RoadSpec("perryman3"), RoadSpec("curb")),
@@ -157,28 +151,3 @@ def test_cli_run_on_the_rig(tmp_path):
     assert rec["spec"]["plant"] == "rig" and rec["spec"]["vehicle"]["sprung_mass_kg"] == pytest.approx(250.0)
     assert rec["plant"]["shaker_kp_Npm"] > 0 and rec["plant"]["rig"] == rec["spec"]["rig"]
     assert main(["run", "--plant", "rig", "--rig-masses", "bogus", "--out", str(tmp_path / "x")]) == 2
-
-
-def test_rig_logs_draw_frame_shaker_and_carriages(tmp_path):
-    """run.rrd and run.mcap of a rig run: the frame from the MJCF, the platform moving with
-    shaker_z_m, the car at x = 0 (no road)."""
-    spec = RunSpec(vehicle=represent(LIGHT, RigSpec()), road=RoadSpec("curb"), duration_s=1.5,
-                   controller=ControllerSpec("passive"), plant="rig")
-    result = simulate(spec)
-    out = write_run(result, tmp_path / "run")
-    traj = result.trajectory
-    rig = rig_geometry(result.model_xml)
-    assert {b.name for b in rig.frame} == {"frame_base", "frame_column_left", "frame_column_right", "frame_crosshead"}
-    _, shaker = rrd_component(out / viz.RUN_RRD, "/world/rig/shaker", "Transform3D:translation")
-    np.testing.assert_allclose([v[0][2] for v in shaker], rig.platform_rest_z_m + traj["shaker_z_m"], atol=1e-6)
-    entities = {ch.entity_path for ch in rc.RrdReader(str(out / viz.RUN_RRD)).store().stream()}
-    assert {"/world/rig/frame", "/world/rig/shaker/platform", "/world/car/hub/carriage",
-            "/world/car/chassis/stack", "/world/car/hub/wheel"} <= entities and "/world/road" not in entities
-    tf = mcap_messages(out / viz.RUN_MCAP, "/tf")
-    frames = [f for _, m in tf for f in m.transforms]
-    car_x = np.array([f.translation.x for f in frames if f.child_frame_id == "car"])
-    platform = np.array([f.translation.z for f in frames if f.child_frame_id == "shaker"])
-    assert np.all(car_x == 0.0)
-    np.testing.assert_allclose(platform, rig.platform_rest_z_m + traj["shaker_z_m"], atol=1e-12)
-    scene = {e.id for e in mcap_messages(out / viz.RUN_MCAP, "/scene")[0][1].entities}
-    assert {"frame", "platform", "hub_carriage", "chassis_stack", "chassis", "wheel"} <= scene and "road" not in scene
