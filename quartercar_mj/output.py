@@ -69,6 +69,7 @@ def run_record(result: RunResult) -> dict:
     return _jsonable({
         "spec": spec.to_dict(),
         "spec_key": spec.key(),
+        "input_sha256": spec.input_digests(),
         "substeps": spec.substeps,
         "n_ticks": spec.n_ticks,
         "road": spec.road.build(spec.seed).describe(),

@@ -137,7 +137,7 @@ PRESETS: dict[str, Vehicle] = {
 }
 
 
-def vehicle(name: str, **overrides: float) -> Vehicle:
+def vehicle(name: str, /, **overrides: float) -> Vehicle:
     """Look up a preset by name and apply parameter overrides.
 
     Parameters

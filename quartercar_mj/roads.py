@@ -239,6 +239,7 @@ def load_csv(path: str | Path) -> TabulatedRoad:
     rows: list[tuple[float, float]] = []
     try:
         with p.open(newline="") as fh:
+            header_allowed = True
             for lineno, row in enumerate(csv.reader(fh), start=1):
                 if not row or all(not c.strip() for c in row) or row[0].lstrip().startswith("#"):
                     continue
@@ -247,14 +248,18 @@ def load_csv(path: str | Path) -> TabulatedRoad:
                 try:
                     xs, zs = float(row[0]), float(row[1])
                 except ValueError:
-                    if not rows and lineno == 1:
-                        continue  # header
+                    if header_allowed:  # the first row that is not blank or a comment
+                        header_allowed = False
+                        continue
                     raise InputError(f"road CSV {str(p)!r} line {lineno}: non-numeric value {row!r}") from None
+                header_allowed = False
                 if not (math.isfinite(xs) and math.isfinite(zs)):
                     raise InputError(f"road CSV {str(p)!r} line {lineno}: non-finite value {row!r}")
                 rows.append((xs, zs))
     except UnicodeDecodeError:
         raise InputError(f"road CSV {str(p)!r} is not a text file") from None
+    except OSError as exc:
+        raise InputError(f"road CSV {str(p)!r} cannot be read: {exc.strerror or exc}") from None
     if len(rows) < 2:
         raise InputError(f"road CSV {str(p)!r} has {len(rows)} data rows; need at least 2")
     arr = np.array(rows)

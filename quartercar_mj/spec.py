@@ -8,6 +8,7 @@ import json
 import math
 from dataclasses import dataclass, field
 from os import PathLike
+from pathlib import Path
 from typing import Any, Literal
 
 from controllers.base import ID_DISTURBANCES
@@ -71,7 +72,6 @@ def read_toml(path: str | PathLike, what: str) -> dict[str, Any]:
         Missing, unreadable or malformed file.
     """
     import tomllib
-    from pathlib import Path
 
     p = Path(path)
     try:
@@ -312,7 +312,29 @@ class RunSpec:
             del out["plant"], out["rig"]
         return out
 
+    def input_digests(self) -> dict[str, str]:
+        """SHA-256 of the input files the spec names (road CSV, MJCF), by field.
+
+        A path alone does not pin a run's numbers: the file behind it can change.
+        A file that cannot be read gets ``"unreadable"`` (building the run then fails
+        with its own error).
+        """
+        out = {}
+        for field_name, path in (("road.csv_path", self.road.csv_path if self.road.kind == "csv" else None),
+                                 ("mjcf_path", self.mjcf_path)):
+            if path is not None:
+                try:
+                    out[field_name] = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+                except OSError:
+                    out[field_name] = "unreadable"
+        return out
+
     def key(self) -> str:
-        """Stable hash of the full spec (hex SHA-256), e.g. for a results store."""
-        blob = json.dumps(self.to_dict(), sort_keys=True, default=str).encode()
+        """Stable hash of the full spec and of its input files' contents (hex SHA-256),
+        e.g. for a results store: editing a road CSV makes a new key, so a resumed study
+        reruns the cases on it."""
+        spec = self.to_dict()
+        digests = self.input_digests()
+        # Specs without input files keep the key they had before digests were added.
+        blob = json.dumps({"spec": spec, "inputs": digests} if digests else spec, sort_keys=True, default=str).encode()
         return hashlib.sha256(blob).hexdigest()

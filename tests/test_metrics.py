@@ -25,7 +25,8 @@ def test_rms_of_sine_is_amplitude_over_root_two():
 @pytest.mark.parametrize("f_hz", list(ISO_WK))
 def test_wk_analogue_matches_iso_table(f_hz):
     _, h = signal.freqs(*metrics.wk_analog(), worN=[2 * np.pi * f_hz])
-    assert abs(h[0]) == pytest.approx(ISO_WK[f_hz], rel=0.02)
+    # rel 5e-3: the table has 3 digits (0.132 is +-0.4 %); measured within 0.3 %.
+    assert abs(h[0]) == pytest.approx(ISO_WK[f_hz], rel=5e-3)
 
 
 @pytest.mark.parametrize("f_hz", [f for f in ISO_WK if f < 50.0])
@@ -35,7 +36,7 @@ def test_wk_weighted_rms_of_a_sine_sampled_at_the_control_rate(f_hz):
     t = np.arange(0, 40, dt)
     a_w, dt_w = metrics.wk_weighted(np.sin(2 * np.pi * f_hz * t), dt)
     steady = a_w[len(a_w) // 2:]  # past the high-pass transient
-    assert metrics.rms(steady) * math.sqrt(2) == pytest.approx(ISO_WK[f_hz], rel=0.02)
+    assert metrics.rms(steady) * math.sqrt(2) == pytest.approx(ISO_WK[f_hz], rel=5e-3)
     assert dt_w * 1000.0 <= 1.0 + 1e-12
 
 

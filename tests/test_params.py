@@ -39,3 +39,9 @@ def test_override_and_validation():
         vehicle("light", mass=3.0)
     with pytest.raises(InputError, match="unknown vehicle"):
         vehicle("medium")
+
+
+def test_override_named_name_is_an_unknown_parameter():
+    """``name`` is the preset argument, not an overridable parameter (one-line error, no TypeError)."""
+    with pytest.raises(InputError, match="unknown vehicle parameter 'name'"):
+        vehicle("light", name=5.0)

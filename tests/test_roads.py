@@ -36,7 +36,8 @@ def test_perryman3_stand_in_psd_within_factor_1p5():
         assert 1 / 1.5 < ratio < 1.5, (a, b, ratio)
     # RMS against the analytic band integral sigma^2 = G_d(n0) n0^2 (1/n1 - 1/n2).
     sigma = np.sqrt(r.gd_n0_m3 * 0.1 ** 2 * (1 / lo - 1 / hi))
-    assert r.rms_m() == pytest.approx(sigma, rel=0.2)
+    # The amplitudes are deterministic (random phases only): measured 1.0005 of sigma.
+    assert r.rms_m() == pytest.approx(sigma, rel=2e-3)
 
 
 def test_perryman3_is_seeded():
@@ -71,3 +72,25 @@ def test_unknown_and_missing():
         roads.load_csv("/no/such/file.csv")
     with pytest.raises(InputError, match="ISO 8608 class"):
         roads.IsoRandomRoad(iso_class="Z")
+
+
+def test_csv_header_after_comments(tmp_path):
+    p = tmp_path / "road.csv"
+    p.write_text("# measured on the proving ground\n\ndistance_m,height_m\n0,0\n1,0.1\n")
+    assert roads.load_csv(p).length_m == 1.0
+    p.write_text("distance_m,height_m\n0,0\nx,y\n1,0.1\n")
+    with pytest.raises(InputError, match="line 3: non-numeric"):
+        roads.load_csv(p)
+
+
+def test_unreadable_csv_is_bad_input(tmp_path, monkeypatch):
+    """A file that exists but cannot be read (permission denied, I/O error) is bad input."""
+    p = tmp_path / "road.csv"
+    p.write_text("0,0\n1,0\n")
+
+    def denied(self, *args, **kwargs):
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(type(p), "open", denied)
+    with pytest.raises(InputError, match="cannot be read: Permission denied"):
+        roads.load_csv(p)

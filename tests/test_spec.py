@@ -6,6 +6,8 @@ loader turn InputError into one line and exit status 2).
 """
 
 import dataclasses
+import hashlib
+import json
 
 import numpy as np
 import pytest
@@ -72,3 +74,22 @@ def test_wrong_types_name_the_value(make, needle):
     with pytest.raises(InputError) as exc:
         make()
     assert needle in str(exc.value)
+
+
+def test_key_follows_the_road_csv_contents(tmp_path):
+    """Editing a road CSV in place makes a new key (a resumed study must rerun its cases)."""
+    p = tmp_path / "road.csv"
+    p.write_text("0,0\n10,0.05\n20,0\n")
+    spec = RunSpec(vehicle=vehicle("light"), road=RoadSpec("csv", csv_path=str(p)), speed_mps=1.0, duration_s=1.0)
+    before = spec.key()
+    assert spec.key() == before
+    p.write_text("0,0\n10,0.30\n20,0\n")
+    assert spec.key() != before
+    assert spec.input_digests() == {"road.csv_path": hashlib.sha256(p.read_bytes()).hexdigest()}
+
+
+def test_key_of_a_spec_without_input_files_is_the_spec_hash():
+    """Specs naming no files keep the key stores made before digests were added."""
+    spec = RunSpec(vehicle=vehicle("light"))
+    assert spec.input_digests() == {}
+    assert spec.key() == hashlib.sha256(json.dumps(spec.to_dict(), sort_keys=True, default=str).encode()).hexdigest()
