@@ -48,15 +48,17 @@ def test_manifest_is_sha256sum_format(run_dir):
     assert proc.returncode == 0, proc.stdout + proc.stderr
 
 
-def test_flip_the_rrd_tools_miss_is_caught(run_dir, tmp_path):
+def test_flip_the_rrd_tools_miss_is_caught(tmp_path):
     """RRD has no checksums: find a payload byte whose flip ``rerun rrd verify`` and a full
-    decode accept, and show the manifest catches it."""
+    decode accept, and show the manifest catches it. A 12 s run's recording: there about
+    half of evenly spread single-byte flips pass rerun's checks (10 of 19 measured)."""
+    result = simulate(RunSpec(vehicle=params.vehicle("light"), road=RoadSpec("curb"), duration_s=12.0))
+    run_dir = write_run(result, tmp_path / "run")
     data = (run_dir / viz.RUN_RRD).read_bytes()
-    for frac in [i / 20 for i in range(1, 20)]:
-        at = int(len(data) * frac)
+    for i in range(1, 40):
         bad = bytearray(data)
-        bad[at] ^= 0xFF
-        copy = _copy(run_dir, tmp_path / f"{frac}")
+        bad[int(len(data) * i / 40)] ^= 0xFF
+        copy = shutil.copytree(run_dir, tmp_path / f"flip{i}")
         (copy / viz.RUN_RRD).write_bytes(bytes(bad))
         if verify_rrd(copy / viz.RUN_RRD).ok:
             break
