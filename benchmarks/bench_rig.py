@@ -3,7 +3,7 @@
 Prints, for the light vehicle (as the rig carries it, scaled to 250 kg) on the curb at
 10 m/s, the best-of-``--repeat`` wall time of a 12 s passive run on the idealized model
 and on the rig (prebuilt plants), the rig's build time, their ratio, and the wall time
-of the default ``validate_rig`` (5 controllers x 3 roads at 10 m/s).
+of the default ``validate_rig`` (5 controllers x 3 roads at 10 m/s, each also on the car).
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ def main() -> None:
     for kind in ("car", "rig"):
         print(f"  {kind:4s} run {best[kind] * 1e3:7.1f} ms  build {build[kind] * 1e3:6.1f} ms  "
               f"ratio to the car {best[kind] / best['car']:.2f}")
-    print(f"  validate_rig (15 runs, with the GPC identification runs): {wall:.2f} s")
+    print(f"  validate_rig (15 rig runs and their 15 car references, with the GPC identification runs): {wall:.2f} s")
 
 
 if __name__ == "__main__":

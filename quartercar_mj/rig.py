@@ -121,6 +121,10 @@ class RigSpec:
     tracking_error_max : float
         Allowed RMS shaker tracking error, as a fraction of the road's RMS height
         (about its mean).
+    response_tolerance : float
+        Allowed relative deviation of the rig's RMS chassis acceleration and RMS
+        suspension travel from the same run on the idealized car (the vehicle the rig
+        represents, without the rig's limits, friction and shaker).
     """
 
     max_carriage_mass_kg: float = 250.0
@@ -143,6 +147,7 @@ class RigSpec:
     bandwidth_ratio_min: float = 2.0
     mode_tolerance: float = 0.05
     tracking_error_max: float = 0.05
+    response_tolerance: float = 0.10
 
     def __post_init__(self) -> None:
         nonnegative = ("sprung_tare_kg", "unsprung_tare_kg", "guide_friction_N")

@@ -12,7 +12,10 @@ Checks come in two kinds:
   carriages and of the suspension against the end stops, the actuator's commanded force
   and rate, the shaker's stroke, rate, acceleration and force, its tracking error, and
   the tire load. Rates, accelerations and forces are peaks over every physics step (the
-  plant's ``peak_*`` columns), displacements the control-rate samples.
+  plant's ``peak_*`` columns), displacements the control-rate samples. Two more compare
+  the run with the same run on the idealized car (the vehicle the rig represents,
+  without its limits, friction and shaker): RMS chassis acceleration and suspension
+  travel within :attr:`~quartercar_mj.rig.RigSpec.response_tolerance`.
 
 A check passes when its margin is positive: ``limit - measured`` for an upper limit,
 ``measured - limit`` for a lower one. A force at exactly its limit (saturation) or a
@@ -241,6 +244,20 @@ def run_checks(case: str, traj, rig: RigSpec) -> list[Check]:
     ]
 
 
+def response_checks(case: str, traj, reference, rig: RigSpec) -> list[Check]:
+    """How closely the rig reproduces the vehicle: RMS chassis acceleration and suspension
+    travel of a rig run against the same run on the idealized car (``reference``)."""
+    out = []
+    for label, column in (("chassis RMS acceleration vs the car model", "zdd_s_mps2"),
+                          ("suspension RMS travel vs the car model", "susp_defl_m")):
+        rig_rms = float(np.sqrt(np.mean(np.square(traj[column]))))
+        car_rms = float(np.sqrt(np.mean(np.square(reference[column]))))
+        deviation = abs(rig_rms - car_rms) / car_rms if car_rms > 0 else math.inf
+        out.append(Check(case, label, deviation, rig.response_tolerance, "1",
+                         note=f"rig {rig_rms:.4g}, car {car_rms:.4g}"))
+    return out
+
+
 def case_label(spec: RunSpec) -> str:
     """``"controller / road / speed"`` of a run."""
     return f"{spec.controller.name} / {spec.road.kind} / {spec.speed_mps:g} m/s"
@@ -327,6 +344,12 @@ def validate_rig(veh: Vehicle, rig: RigSpec | None = None, plan: ValidationPlan 
             checks.append(Check(case, "run completes", math.nan, 0.0, "", "min", note=str(exc)))
             continue
         checks += run_checks(case, result.trajectory, rig)
+        try:
+            reference = simulate(dataclasses.replace(spec, plant="car", rig=None)).trajectory
+        except UnstableRunError as exc:
+            checks.append(Check(case, "car model run completes", math.nan, 0.0, "", "min", note=str(exc)))
+        else:
+            checks += response_checks(case, result.trajectory, reference, rig)
         if keep_results:
             results.append(result)
     return RigValidation(vehicle=veh, rig=rig, plan=plan, checks=checks, model_xml=model_xml,
@@ -508,5 +531,6 @@ def plan_from(fields: dict[str, Any], **overrides: Sequence | str | float | None
 
 
 __all__ = ["Check", "REPORT_CONTROLLERS", "REPORT_ROADS", "RigValidation", "ValidationPlan", "case_label",
-           "load_rig_toml", "plan_from", "rig_checks", "run_checks", "validate_rig", "validation_markdown",
+           "load_rig_toml", "plan_from", "response_checks", "rig_checks", "run_checks", "validate_rig",
+           "validation_markdown",
            "write_validation"]

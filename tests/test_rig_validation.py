@@ -9,6 +9,7 @@ peaks, RMS) and the RigSpec's limits; the modal check from ``Vehicle.modes`` and
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import math
 
@@ -20,6 +21,7 @@ from quartercar_mj.cli import main
 from quartercar_mj.rig import RigSpec, represent, rig_modes
 from quartercar_mj.rig_validation import (RIG_CASE, Check, ValidationPlan, load_rig_toml, rig_checks, run_checks,
                                           validate_rig, write_validation)
+from quartercar_mj.sim import simulate
 from quartercar_mj.spec import RoadSpec
 
 LIGHT = params.vehicle("light")
@@ -55,6 +57,21 @@ def test_run_margins_recomputed_from_the_trajectory(validation):
             assert c.passed == (measured < limit)
         tire = got["tire load stays positive"]
         assert tire.margin == pytest.approx(np.min(traj["tire_force_N"]))
+
+
+def test_response_checks_against_the_car_run(validation):
+    """The fidelity checks: the rig run's RMS chassis acceleration and suspension travel
+    against the same spec simulated on the idealized car (recomputed here)."""
+    result = next(r for r in validation.results if r.spec.controller.name == "passive"
+                  and r.spec.road.kind == "perryman3")
+    car = simulate(dataclasses.replace(result.spec, plant="car", rig=None)).trajectory
+    case = "passive / perryman3 / 10 m/s"
+    got = {c.name: c for c in validation.checks if c.case == case}
+    for name, col in (("chassis RMS acceleration vs the car model", "zdd_s_mps2"),
+                      ("suspension RMS travel vs the car model", "susp_defl_m")):
+        rig_rms, car_rms = (np.sqrt(np.mean(t[col] ** 2)) for t in (result.trajectory, car))
+        assert got[name].measured == pytest.approx(abs(rig_rms - car_rms) / car_rms, rel=1e-9)
+        assert got[name].limit == validation.rig.response_tolerance
 
 
 def test_peaks_cover_the_control_samples(validation):
