@@ -137,12 +137,13 @@ def spec_from_args(args: argparse.Namespace, speed_mps: float):
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from .output import write_run
+    from .output import check_output_dir, write_run
     from .sim import simulate
 
     spec = spec_from_args(args, args.speed)
     prefix = "rig" if spec.plant == "rig" else "run"
     out = Path(args.out) if args.out else Path("logs") / f"{prefix}-{spec.vehicle.name}-{spec.road.kind}-{spec.controller.name}-{args.speed:g}mps"
+    check_output_dir(out, "run.json")  # before the run, not after
     result = simulate(spec)
     write_run(result, out, log=not args.no_log)
     m = result.metrics
@@ -191,6 +192,7 @@ def _cmd_validate_rig(args: argparse.Namespace) -> int:
 
 def _cmd_compare_tire(args: argparse.Namespace) -> int:
     from .compare_tire import TireComparison, write_comparison
+    from .output import check_output_dir
     from .registry import controller_names
 
     names = [n.strip() for n in args.controller.split(",") if n.strip()]
@@ -207,6 +209,7 @@ def _cmd_compare_tire(args: argparse.Namespace) -> int:
                          duration_s=base.duration_s, seed=base.seed, control_dt_s=base.control_dt_s,
                          physics_dt_s=base.physics_dt_s)
     out = Path(args.out) if args.out else Path("logs") / f"compare-tire-{cmp.vehicle.name}-{cmp.road.kind}"
+    check_output_dir(out, "comparison.csv")  # before the runs, not after
     write_comparison(cmp, out, log=not args.no_log, progress=not args.no_progress)
     print((out / "SUMMARY.md").read_text())
     print(f"{out}: comparison.csv, SUMMARY.md, {len(list(out.glob('*.png')))} figures, "
@@ -253,6 +256,15 @@ def _port(text: str) -> int:
     return value
 
 
+def _check_file_target(path: Path, what: str) -> None:
+    """Refuse an output file path that cannot be written, before the work that makes it."""
+    from .output import check_writable
+
+    if path.is_dir():
+        raise InputError(f"{what} {str(path)!r} is a directory; give a file name")
+    check_writable(path, what)
+
+
 def _cmd_view(args: argparse.Namespace) -> int:
     from viz.viewer import recordings_in, save_screenshot, view
 
@@ -260,6 +272,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
         rrd = [p for p in recordings_in(args.path) if p.suffix == ".rrd"]
         if not rrd:
             raise InputError(f"{args.path!r}: --screenshot needs a .rrd recording")
+        _check_file_target(Path(args.screenshot), "--screenshot")
         print(save_screenshot(rrd[0], args.screenshot, time_s=args.time))
         return 0
     return view(args.path, web=args.web, port=args.port, web_port=args.web_viewer_port)

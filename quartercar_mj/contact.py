@@ -73,6 +73,9 @@ TREAD_ARC_M = (0.013, 0.021)
 ROAD_GROUP = 3
 # Heightfield sample spacing [m].
 HFIELD_DX_M = 0.02
+# Heightfield samples a contact run may build (100 km at HFIELD_DX_M): far past any
+# sensible run, well inside memory.
+MAX_HFIELD_SAMPLES = 5_000_000
 # Road geometry starts this far behind the hub's start and ends this far past its end [m].
 ROAD_MARGIN_M = 1.0
 # Damped relaxation to the static equilibrium: simulated time [s] and damping ratio.
@@ -181,7 +184,11 @@ def add_road_geometry(spec: mujoco.MjSpec, road: Road, x0_m: float, x1_m: float,
                                     size=[0.5 * (b - a), width, 0.5 * (h - bottom)],
                                     pos=[0.5 * (a + b), 0.0, 0.5 * (h + bottom)])
         return {"geometry": "boxes", "edges_m": edges, "heights_m": heights}
-    n = int(math.ceil((x1_m - x0_m) / dx_m)) + 1
+    samples = (x1_m - x0_m) / dx_m
+    if not samples <= MAX_HFIELD_SAMPLES:
+        raise InputError(f"the contact run covers {x1_m - x0_m:.3g} m of road: {samples:.3g} heightfield samples of "
+                         f"{dx_m:g} m, above the limit {MAX_HFIELD_SAMPLES:.0e} (shorten the run or lower the speed)")
+    n = int(math.ceil(samples)) + 1
     x = x0_m + dx_m * np.arange(n)
     z = np.asarray(road.height_m(x), float)
     zmin, zmax = float(z.min()), float(z.max())

@@ -15,6 +15,9 @@ from pathlib import Path
 from typing import Iterable
 
 SUMS_NAME = "SHA256SUMS"
+# Files that mark a folder as one of this project's outputs (run, tire comparison,
+# study, rig validation): such a folder must carry a manifest.
+OUTPUT_MARKERS = ("run.json", "comparison.csv", "store.sqlite", "VALIDATION.md")
 _BLOCK_BYTES = 1 << 20
 
 
@@ -88,7 +91,8 @@ def verify_sums(folder: str | Path) -> list[SumCheck]:
     Returns
     -------
     list of SumCheck
-        One per manifest line, in its order; a malformed line is a failed entry.
+        One per manifest line, in its order; a malformed line is a failed entry, and an
+        empty or non-text manifest one failed entry named ``SHA256SUMS``.
 
     Raises
     ------
@@ -96,8 +100,14 @@ def verify_sums(folder: str | Path) -> list[SumCheck]:
         The folder has no manifest.
     """
     root = Path(folder)
+    try:
+        text = (root / SUMS_NAME).read_bytes().decode("utf-8")
+    except UnicodeDecodeError:
+        return [SumCheck(SUMS_NAME, False, "the manifest is not a text file (damaged)")]
+    if not text.strip():
+        return [SumCheck(SUMS_NAME, False, "the manifest lists no files (damaged or emptied)")]
     out = []
-    for line in (root / SUMS_NAME).read_text().splitlines():
+    for line in text.splitlines():
         digest, sep, name = line.partition("  ")
         if not sep or len(digest) != 64 or not name:
             out.append(SumCheck(line[:60], False, "malformed SHA256SUMS line"))

@@ -109,6 +109,29 @@ def check_output_dir(out_dir: str | Path, marker: str | None) -> None:
     if marker is not None and out.is_dir() and any(out.iterdir()) and not (out / marker).exists():
         raise InputError(f"output directory {str(out_dir)!r} is not empty and holds no {marker}: not replacing it; "
                          "choose a new or empty directory")
+    check_writable(out, "output directory")
+
+
+def check_writable(path: str | Path, what: str) -> None:
+    """Refuse an output path that cannot be created or written, before any work is done.
+
+    Probes the nearest existing ancestor of ``path``'s parent with a temporary folder
+    (removed at once): permission bits alone do not tell (root, read-only mounts, /sys).
+
+    Raises
+    ------
+    InputError
+        Naming ``what`` (e.g. ``"output directory"``), the path and the reason.
+    """
+    probe_in = Path(path).resolve().parent
+    while not probe_in.exists():
+        probe_in = probe_in.parent
+    if not probe_in.is_dir():
+        raise InputError(f"{what} {str(path)!r}: {str(probe_in)!r} is not a directory")
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".write-probe-", dir=probe_in))
+    except OSError as exc:
+        raise InputError(f"{what} {str(path)!r}: cannot write into {str(probe_in)!r}: {exc.strerror or exc}") from None
 
 
 def open_study_dir(out_dir: str | Path, marker: str = "store.sqlite") -> Path:
@@ -153,7 +176,10 @@ def atomic_dir(out_dir: str | Path, marker: str | None = None) -> Iterator[Path]
         out.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InputError(f"cannot create output directory {str(out.parent)!r}: {exc.strerror}") from None
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    try:
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    except OSError as exc:
+        raise InputError(f"cannot write into {str(out.parent)!r}: {exc.strerror or exc}") from None
     try:
         yield tmp
     except BaseException:

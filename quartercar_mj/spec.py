@@ -51,6 +51,9 @@ class RoadSpec:
             raise InputError(f"unknown road {self.kind!r}; choose from {', '.join(ROAD_KINDS)}")
         if self.csv_path is not None and not isinstance(self.csv_path, (str, PathLike)):
             raise InputError(f"csv_path={self.csv_path!r} must be a path")
+        if self.csv_path is not None and self.kind != "csv":
+            # It would be ignored, yet change the spec's key.
+            raise InputError(f"csv_path={str(self.csv_path)!r} is only for road kind 'csv', not {self.kind!r}")
 
     def build(self, seed: int) -> Road:
         """The road object, seeded with the run's seed."""
@@ -290,6 +293,15 @@ class RunSpec:
         if steps > MAX_PHYSICS_STEPS:
             raise InputError(f"duration_s={self.duration_s:g} at physics_dt_s={self.physics_dt_s:g} is {steps:.3g} "
                              f"physics steps, above the limit {MAX_PHYSICS_STEPS:.0e}")
+        ctrl = self.controller
+        late = [t for t in ctrl.reidentify_at_s if t >= self.duration_s]
+        if late:
+            raise InputError(f"reidentify_at_s entry {late[0]:g} s is not inside the run (duration_s={self.duration_s:g})")
+        nyquist_Hz = 0.5 / self.control_dt_s
+        if ctrl.id_disturbance in (None, "sine") and ctrl.id_frequency_Hz >= nyquist_Hz:
+            # Sampled at the control rate it would alias to another frequency.
+            raise InputError(f"id_frequency_Hz={ctrl.id_frequency_Hz:g} is not below the control rate's Nyquist "
+                             f"frequency {nyquist_Hz:g} Hz")
 
     @property
     def substeps(self) -> int:

@@ -54,6 +54,14 @@ def test_run_writes_json_and_csv(tmp_path, capsys):
     (["--controller", "gpc-implicit", "--horizon", "100000"], "horizon=100000 exceeds the limit"),
     # Weights for which the Riccati equation has no finite solution.
     (["--controller", "lqr", "--q", "1e300"], "LQR design failed"),
+    # Options that would be silently ignored or alias.
+    (["--controller", "gpc-implicit", "--reidentify-at", "1e9"], "not inside the run"),
+    (["--road", "sine", "--road-csv", "/tmp/x.csv"], "only for road kind 'csv'"),
+    (["--controller", "gpc-implicit", "--id-frequency", "80"], "Nyquist frequency 50 Hz"),
+    (["--set", "name=5"], "unknown vehicle parameter 'name'"),
+    # A contact road too long to build as a heightfield.
+    (["--tire", "contact", "--road", "sine", "--speed", "1e300", "--duration", "0.1"], "heightfield samples"),
+    (["--screenshot-not-a-flag"], "unrecognized arguments"),
 ])
 def test_bad_input_one_line_exit_2(tmp_path, capsys, args, needle):
     out = tmp_path / "out"

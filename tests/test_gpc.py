@@ -209,7 +209,7 @@ def test_closed_loop_reidentification_switches_law_and_helps():
     ({"name": "gpc-implicit", "q_diag": (1.0, 0.0, 1.0, 1.0)}, "3 entries"),
 ])
 def test_bad_gpc_options(kwargs, needle):
-    spec = RunSpec(vehicle=vehicle("light"), road=RoadSpec("sine"), speed_mps=2.0, duration_s=0.1,
+    spec = RunSpec(vehicle=vehicle("light"), road=RoadSpec("sine"), speed_mps=2.0, duration_s=5.0,
                    controller=ControllerSpec(**kwargs))
     with pytest.raises(InputError, match=needle):
         sim.simulate(spec)

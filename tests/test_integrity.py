@@ -117,3 +117,21 @@ def test_check_cli_bad_input(tmp_path, capsys, make):
     assert main(["check", str(path)]) == 2
     err = capsys.readouterr().err
     assert err.startswith("quartercar: error: ") and err.count("\n") == 1
+
+
+@pytest.mark.parametrize("damage", ["deleted", "emptied", "binary"])
+def test_a_damaged_manifest_fails_the_check(run_dir, tmp_path, capsys, damage):
+    """Tampering that also removes, empties or garbles the manifest is a failure, not a pass."""
+    copy = _copy(run_dir, tmp_path)
+    with open(copy / "trajectory.csv", "a") as f:
+        f.write("1,2,3\n")
+    if damage == "deleted":
+        (copy / SUMS_NAME).unlink()
+    elif damage == "emptied":
+        (copy / SUMS_NAME).write_text("")
+    else:
+        (copy / SUMS_NAME).write_bytes(b"\xff\xfe\x00garbage")
+    bad = [r for r in check_path(copy) if not r.ok]
+    assert [r.path.name for r in bad] == [SUMS_NAME]
+    assert main(["check", str(copy)]) == 1
+    assert "FAIL" in capsys.readouterr().out

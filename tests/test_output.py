@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 
+from quartercar_mj.cli import main
 from quartercar_mj.output import atomic_dir
 
 
@@ -22,3 +23,24 @@ def test_atomic_dir_replaces_only_on_success(tmp_path):
     ref = tmp_path / "ref"
     ref.mkdir()
     assert target.stat().st_mode == ref.stat().st_mode  # the usual mode, not mkdtemp's 0700
+
+
+def test_unwritable_output_is_refused_before_the_run(tmp_path, monkeypatch, capsys):
+    """A folder that cannot be written (permission denied, read-only mount) is bad input,
+    found before simulating rather than as a traceback after it."""
+    import quartercar_mj.output as output
+    import quartercar_mj.sim as sim
+
+    def denied(*args, **kwargs):
+        raise PermissionError(13, "Permission denied")
+
+    def must_not_run(*args, **kwargs):
+        raise AssertionError("simulated although the output cannot be written")
+
+    monkeypatch.setattr(output.tempfile, "mkdtemp", denied)
+    monkeypatch.setattr(sim, "simulate", must_not_run)
+    assert main(["run", "--duration", "0.2", "--no-log", "--out", str(tmp_path / "a" / "b")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("quartercar: error: output directory") and err.count("\n") == 1
+    assert "cannot write into" in err
+    assert "Permission denied" in err and not (tmp_path / "a").exists()

@@ -137,9 +137,10 @@ def check_path(path: str | Path) -> list[FileReport]:
     """Check a log file, or every manifest and log file below a folder.
 
     A folder's ``SHA256SUMS`` files (a run's, a study's, every run inside a tire
-    comparison) are verified entry by entry; every ``.rrd`` and ``.mcap`` file goes
-    through :func:`verify_rrd` / :func:`check_mcap`. Hidden files (temporary names of
-    interrupted writes) are skipped.
+    comparison) are verified entry by entry, and an output folder (one holding a file of
+    :data:`~quartercar_mj.integrity.OUTPUT_MARKERS`) without one fails; every ``.rrd``
+    and ``.mcap`` file goes through :func:`verify_rrd` / :func:`check_mcap`. Hidden
+    files (temporary names of interrupted writes) are skipped.
 
     Parameters
     ----------
@@ -158,7 +159,7 @@ def check_path(path: str | Path) -> list[FileReport]:
     ValueError
         ``path`` is a file of another kind.
     """
-    from quartercar_mj.integrity import SUMS_NAME, verify_sums
+    from quartercar_mj.integrity import OUTPUT_MARKERS, SUMS_NAME, verify_sums
 
     root = Path(path)
     if not root.exists():
@@ -173,6 +174,12 @@ def check_path(path: str | Path) -> list[FileReport]:
     for manifest in (p for p in visible if p.name == SUMS_NAME and p.is_file()):
         for entry in verify_sums(manifest.parent):
             checks.setdefault(manifest.parent / entry.name, []).append(("sha256", Check(entry.ok, entry.detail)))
+    # An output folder without its manifest cannot be verified (deleted, or cut before
+    # the manifest was written): that is a failure, not a pass.
+    folders = {p.parent for p in visible if p.name in OUTPUT_MARKERS and p.is_file()}
+    for folder in sorted(f for f in folders if not (f / SUMS_NAME).is_file()):
+        checks.setdefault(folder / SUMS_NAME, []).append(
+            ("sha256", Check(False, "missing: this output folder cannot be verified")))
     for p in visible:
         if p.is_file() and p.suffix in FORMAT_CHECKS:
             checks.setdefault(p, []).append(("format", FORMAT_CHECKS[p.suffix](p)))
