@@ -379,8 +379,8 @@ class RigPlant:
         self._sensor_idx = np.array(idx, dtype=int)
         self._offset = np.zeros(len(idx))
         self._offset[[2, 5, 9]] = float(np.linalg.norm(m.opt.gravity))  # accelerometers read +g at rest
-        self._i_zd_p, self._i_acc_p = sens["zd_p"], sens["shaker_acc"] + 2
-        self._i_f_p, self._i_zd_s, self._i_zd_u = sens["shaker_force"], sens["zd_s"], sens["zd_u"]
+        self._peak_idx = np.array([sens["zd_p"], sens["shaker_acc"] + 2, sens["shaker_force"], sens["zd_s"],
+                                   sens["zd_u"]], dtype=int)
         self._g = float(self._offset[2])
         self._peaks = [0.0, 0.0, 0.0, 0.0]
         self.reset()
@@ -408,15 +408,31 @@ class RigPlant:
 
         Also folds the readings of the step just taken into the running peaks.
         """
-        d = self.data
-        s = d.sensordata
+        # Runs every physics step: one fancy index and plain float comparisons (half the
+        # cost of per-element numpy indexing with abs/max).
+        zd_p, acc_p, f_p, zd_s, zd_u = self.data.sensordata[self._peak_idx].tolist()
+        acc_p -= self._g
+        rate = zd_s - zd_u
         p = self._peaks
-        p[0] = max(p[0], abs(s[self._i_zd_p]))
-        p[1] = max(p[1], abs(s[self._i_acc_p] - self._g))
-        p[2] = max(p[2], abs(s[self._i_f_p]))
-        p[3] = max(p[3], abs(s[self._i_zd_s] - s[self._i_zd_u]))
-        d.ctrl[self._pos] = z_r_m + self._hold_m
-        d.ctrl[self._vel] = zd_r_mps
+        if zd_p < 0.0:
+            zd_p = -zd_p
+        if acc_p < 0.0:
+            acc_p = -acc_p
+        if f_p < 0.0:
+            f_p = -f_p
+        if rate < 0.0:
+            rate = -rate
+        if zd_p > p[0]:
+            p[0] = zd_p
+        if acc_p > p[1]:
+            p[1] = acc_p
+        if f_p > p[2]:
+            p[2] = f_p
+        if rate > p[3]:
+            p[3] = rate
+        ctrl = self.data.ctrl
+        ctrl[self._pos] = z_r_m + self._hold_m
+        ctrl[self._vel] = zd_r_mps
 
     def set_force(self, force_N: float) -> None:
         self.data.ctrl[self._act] = force_N

@@ -314,7 +314,13 @@ def validate_rig(veh: Vehicle, rig: RigSpec | None = None, plan: ValidationPlan 
     -------
     RigValidation
         If the rig cannot hold the vehicle at all (its weight above the shaker's force
-        limit), the runs are not made and each is recorded as a failed check.
+        limit), the runs are not made and each is recorded as a failed check; so is a
+        run that diverges.
+
+    Raises
+    ------
+    InputError
+        A plan the runs reject (e.g. a road shorter than a run).
     """
     import time
 
@@ -340,7 +346,7 @@ def validate_rig(veh: Vehicle, rig: RigSpec | None = None, plan: ValidationPlan 
             continue
         try:
             result = simulate(spec, plant=plant)
-        except (UnstableRunError, InputError) as exc:
+        except UnstableRunError as exc:  # a finding about the rig; bad input (InputError) is raised
             checks.append(Check(case, "run completes", math.nan, 0.0, "", "min", note=str(exc)))
             continue
         checks += run_checks(case, result.trajectory, rig)
