@@ -45,8 +45,12 @@ def pick(rows: Rows, study: str, **eq: Any) -> list[Mapping[str, Any]]:
 
 
 def curve(rows: Rows, label: str, metric: str) -> tuple[np.ndarray, np.ndarray]:
-    """(speeds, metric) of one label, sorted by speed."""
-    pts = sorted((float(r["speed_mps"]), float(r[metric])) for r in rows if r["label"] == label and metric in r)
+    """(speeds, metric) of one label, sorted by speed.
+
+    A row without the metric (a run that diverged) gives NaN rather than being dropped,
+    so curves of different labels over the same grid stay aligned speed by speed.
+    """
+    pts = sorted((float(r["speed_mps"]), float(r.get(metric, math.nan))) for r in rows if r["label"] == label)
     if not pts:
         return np.zeros(0), np.zeros(0)
     s, v = zip(*pts)

@@ -18,6 +18,7 @@ import csv
 import dataclasses
 import math
 import os
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterator, Sequence
@@ -132,6 +133,10 @@ class Study:
     keep: tuple[tuple[str, str, float], ...] = ()
 
     def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", self.name):
+            # The name becomes a folder (logs/sweep-NAME) and file names.
+            raise InputError(f"study name {self.name!r} must be letters, digits, '.', '_' or '-' "
+                             "(not starting with '.' or '-')")
         for attr in ("vehicles", "roads", "speeds_mps", "variants"):
             if not getattr(self, attr):
                 raise InputError(f"study {self.name!r} has no {attr}")
@@ -139,6 +144,13 @@ class Study:
         dup = sorted({label for label in labels if labels.count(label) > 1})
         if dup:
             raise InputError(f"study {self.name!r} repeats variant label(s) {', '.join(dup)}")
+        for attr in ("roads", "vehicles"):
+            items = getattr(self, attr)
+            if len(set(items)) != len(items):
+                raise InputError(f"study {self.name!r} lists the same {attr[:-1]} twice")
+        names = [v.name for v in self.vehicles]
+        if len(set(names)) != len(names):
+            raise InputError(f"study {self.name!r}: vehicles must have distinct names, got {', '.join(names)}")
         for s in self.speeds_mps:
             if isinstance(s, bool) or not isinstance(s, (int, float)) or not math.isfinite(s) or s <= 0:
                 raise InputError(f"study {self.name!r}: speed {s!r} must be a finite number > 0")
@@ -151,6 +163,23 @@ class Study:
         # Timing and seed are checked once here rather than in every worker.
         RunSpec(vehicle=self.vehicles[0], road=self.roads[0], speed_mps=self.speeds_mps[0],
                 duration_s=self.duration_s, seed=self.seed)
+
+    def road_labels(self) -> dict[RoadSpec, str]:
+        """A name per road, unique in the study: its kind, plus what tells roads of the
+        same kind apart (ISO class, sine wavelength and amplitude, CSV file name)."""
+        def detail(road: RoadSpec) -> str:
+            if road.kind == "perryman3":
+                return road.iso_class
+            if road.kind == "sine":
+                return f"{road.sine_wavelength_m:g}m-{road.sine_amplitude_m:g}m"
+            if road.kind == "csv" and road.csv_path is not None:
+                return Path(road.csv_path).stem
+            return ""
+
+        kinds = [r.kind for r in self.roads]
+        labels = [r.kind if kinds.count(r.kind) == 1 else f"{r.kind}-{detail(r)}" for r in self.roads]
+        labels = [lab if labels.count(lab) == 1 else f"{lab}-{i + 1}" for i, lab in enumerate(labels)]
+        return dict(zip(self.roads, labels))
 
     def groups(self) -> list[Group]:
         """One group per (vehicle, road, speed), in definition order."""
@@ -165,10 +194,23 @@ class Study:
         return len(self.vehicles) * len(self.roads) * len(self.speeds_mps) * len(self.variants)
 
 
+MAX_GRID_SPEEDS = 10_000
+
+
 def log_speeds(lo_mps: float, hi_mps: float, n: int) -> tuple[float, ...]:
-    """``n`` log-spaced speeds from ``lo_mps`` to ``hi_mps`` [m/s], rounded to 4 significant digits."""
-    if not (0 < lo_mps <= hi_mps) or n < 1:
-        raise InputError(f"speed grid {lo_mps}..{hi_mps} with {n} points is invalid")
+    """``n`` log-spaced speeds from ``lo_mps`` to ``hi_mps`` [m/s], rounded to 4 significant digits.
+
+    Raises
+    ------
+    InputError
+        Bounds not finite with ``0 < lo_mps <= hi_mps``, or ``n`` not an integer in
+        ``1..MAX_GRID_SPEEDS``.
+    """
+    numbers = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (lo_mps, hi_mps))
+    if not numbers or not (0 < lo_mps <= hi_mps < math.inf):
+        raise InputError(f"speed grid {lo_mps!r}..{hi_mps!r} is invalid: need finite 0 < min_mps <= max_mps")
+    if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_GRID_SPEEDS:
+        raise InputError(f"speed grid n={n!r} must be an integer from 1 to {MAX_GRID_SPEEDS}")
     return tuple(float(f"{s:.4g}") for s in np.geomspace(lo_mps, hi_mps, n))
 
 
@@ -369,12 +411,13 @@ def study_rows(study: Study, store: Store) -> list[dict[str, Any]]:
         A run of the study is missing from the store.
     """
     rows = []
+    road_labels = study.road_labels()
     for group in study.groups():
         for variant, key in zip(group.variants, group.keys()):
             rec = store.get(key)
             if rec is None:
                 raise InputError(f"run {key[:12]} of study {study.name!r} is not in the store {store.path!r}")
-            row: dict[str, Any] = {"study": study.name, "label": variant.label,
+            row: dict[str, Any] = {"study": study.name, "label": variant.label, "road": road_labels[group.road],
                                    "beyond_report": int(variant.beyond_report), "status": rec["status"], "key": key}
             _flatten("", rec["spec"], row)
             row.update(rec["metrics"])
@@ -577,10 +620,10 @@ def write_sweep(study: Study, out_dir: str | Path, scheduler: str | None = None,
         rows = study_rows(study, store)
     with atomic_dir(out / "figures") as tmp:
         for veh in study.vehicles:
-            for road in study.roads:
-                sel = [r for r in rows if r["vehicle.name"] == veh.name and r["road.kind"] == road.kind]
-                figures.normalized_vs_speed(sel, tmp / figure_name(study.name, veh.name, road.kind),
-                                            f"{study.title}: {veh.name} vehicle, {road.kind} road")
+            for road, road_label in study.road_labels().items():
+                sel = [r for r in rows if r["vehicle.name"] == veh.name and r["road"] == road_label]
+                figures.normalized_vs_speed(sel, tmp / figure_name(study.name, veh.name, road_label),
+                                            f"{study.title}: {veh.name} vehicle, {road_label} road")
     from viz.sweep import write_sweep_rrd
 
     write_sweep_rrd(rows, out / "sweep.rrd", metrics=SWEEP_RRD_METRICS, title=study.name)

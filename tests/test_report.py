@@ -3,6 +3,7 @@
 import csv
 import re
 
+import numpy as np
 import pytest
 
 from quartercar_mj import cli
@@ -114,3 +115,14 @@ def test_preview_claim_needs_early_saturation():
     growing = {c.id: c for c in evaluate_claims(preview_rows(lambda n: 0.5 * n / 100), modes)}["C11"]
     assert saturating.verdict == REPRODUCED
     assert growing.verdict == "not reproduced"
+
+
+def test_curves_stay_aligned_when_a_run_diverged():
+    """A diverged run's row has no metrics: it reads as NaN at its speed, not as a shorter curve."""
+    from quartercar_mj.claims import curve
+
+    rows = [{"label": "a", "speed_mps": s, "norm_response": 0.1 * s} for s in (1.0, 2.0, 3.0)]
+    rows[1] = {"label": "a", "speed_mps": 2.0, "status": "unstable"}
+    speeds, values = curve(rows, "a", "norm_response")
+    np.testing.assert_array_equal(speeds, [1.0, 2.0, 3.0])
+    assert values[0] == pytest.approx(0.1) and np.isnan(values[1]) and values[2] == pytest.approx(0.3)

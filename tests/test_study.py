@@ -273,3 +273,35 @@ def test_studies_do_not_write_into_a_folder_that_is_not_a_study(test_controllers
     assert cli.main(argv) == 2
     assert "holds no store.sqlite: not replacing it" in capsys.readouterr().err
     assert [p.name for p in out.rglob("*")] == ["figures", "holiday.png"]
+
+
+def test_roads_of_one_kind_get_their_own_labels():
+    """Two ISO classes (or two sines) in one study are two roads: separate rows, figures, plots."""
+    def study(*roads):
+        return Study(name="r", title="r", vehicles=(vehicle("light"),), roads=roads, speeds_mps=(1.0,),
+                     variants=(Variant("p", ControllerSpec("passive")),), reference=None)
+    labels = study(RoadSpec("perryman3", iso_class="B"), RoadSpec("perryman3", iso_class="E"), RoadSpec("curb"))
+    assert list(labels.road_labels().values()) == ["perryman3-B", "perryman3-E", "curb"]
+    sines = study(RoadSpec("sine"), RoadSpec("sine", sine_wavelength_m=2.0))
+    assert list(sines.road_labels().values()) == ["sine-1m-0.2m", "sine-2m-0.2m"]
+    with pytest.raises(InputError, match="same road twice"):
+        study(RoadSpec("curb"), RoadSpec("curb"))
+
+
+@pytest.mark.parametrize("name", ["../x", ".hidden", "a/b", "", "-x"])
+def test_study_names_are_safe_folder_names(name):
+    with pytest.raises(InputError, match="study name"):
+        Study(name=name, title="t", vehicles=(vehicle("light"),), roads=(RoadSpec("curb"),), speeds_mps=(1.0,),
+              variants=(Variant("p", ControllerSpec("passive")),), reference=None)
+
+
+@pytest.mark.parametrize("lo, hi, n, message", [
+    (1.0, 2.0, 10 ** 12, "must be an integer from 1 to"),
+    (1.0, float("inf"), 3, "need finite"),
+    (0.0, 2.0, 3, "need finite"),
+    (1.0, 2.0, 2.5, "must be an integer"),
+    (1.0, 2.0, True, "must be an integer"),
+])
+def test_speed_grid_limits(lo, hi, n, message):
+    with pytest.raises(InputError, match=message):
+        log_speeds(lo, hi, n)

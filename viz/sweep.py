@@ -5,7 +5,7 @@ own recording with the integer timeline ``speed_cmps`` (speed in cm/s; 10 m/s sh
 ``#1000``) and a blueprint that selects it.
 
 Entities: ``/sweep/<group>/<metric>/<label>``, where ``<group>`` is
-``<vehicle>/<road>`` when rows carry ``vehicle.name`` and ``road.kind`` (the
+``<vehicle>/<road>`` when rows carry ``vehicle.name`` and ``road`` (the
 :func:`quartercar_mj.study.study_rows` form) and ``all`` otherwise.
 """
 
@@ -28,7 +28,7 @@ TIMELINE = "speed_cmps"
 # Row keys that are labels or spec fields, never metrics.
 NOT_METRICS = frozenset({"study", "label", "controller", "beyond_report", "status", "key", "speed_mps", "duration_s",
                          "seed", "control_dt_s", "physics_dt_s", "tire", "mjcf_path"})
-GROUP_KEYS = ("vehicle.name", "road.kind")
+GROUP_KEYS = ("vehicle.name", "road")
 
 
 def speed_index(speed_mps: float) -> int:
@@ -69,7 +69,7 @@ def write_sweep_rrd(rows: Iterable[Mapping[str, Any]], path: str | Path, metrics
     rows : iterable of mapping
         One per run: ``speed_mps`` [m/s], the series label under ``by`` (e.g. the
         controller or study variant label), metric values (numbers; ``None``/NaN are
-        gaps), and optionally ``vehicle.name`` and ``road.kind`` to split the plots.
+        gaps), and optionally ``vehicle.name`` and ``road`` (the study's road label) to split the plots.
         :func:`quartercar_mj.study.study_rows` returns exactly these.
     path : path
         Destination ``.rrd``.
