@@ -125,12 +125,15 @@ def spec_from_args(args: argparse.Namespace, speed_mps: float):
                     sine_wavelength_m=args.sine_wavelength)
     plant, rig = getattr(args, "plant", "car"), None
     if plant == "rig":
-        from .rig import RigSpec, represent
+        from .rig import RigSpec, represent, represent_controller
         from .rig_validation import load_rig_toml
 
         rig = load_rig_toml(args.rig_spec)[0] if args.rig_spec else RigSpec()
+        ctrl = represent_controller(controller_spec_from_args(args), veh, rig, args.rig_masses)
         veh = represent(veh, rig, args.rig_masses)
-    return RunSpec(vehicle=veh, road=road, speed_mps=speed_mps, controller=controller_spec_from_args(args),
+    else:
+        ctrl = controller_spec_from_args(args)
+    return RunSpec(vehicle=veh, road=road, speed_mps=speed_mps, controller=ctrl,
                    tire=getattr(args, "tire", "ideal"),
                    duration_s=args.duration, seed=args.seed, control_dt_s=args.control_dt,
                    physics_dt_s=args.physics_dt, mjcf_path=args.mjcf, plant=plant, rig=rig)
@@ -156,9 +159,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_validate_rig(args: argparse.Namespace) -> int:
+    from .output import check_output_dir
     from .params import vehicle
     from .rig import RigSpec
-    from .rig_validation import load_rig_toml, plan_from, validate_rig, write_validation
+    from .rig_validation import VALIDATION_MD, load_rig_toml, plan_from, validate_rig, write_validation
     from .spec import RoadSpec
 
     veh = vehicle(args.vehicle, **dict(args.overrides))
@@ -170,9 +174,6 @@ def _cmd_validate_rig(args: argparse.Namespace) -> int:
                      speeds_mps=tuple(args.speeds) if args.speeds is not None else None,
                      masses=args.masses, duration_s=args.duration)
     out = Path(args.out) if args.out else Path("logs") / f"validate-rig-{veh.name}"
-    from .output import check_output_dir
-    from .rig_validation import VALIDATION_MD
-
     check_output_dir(out, VALIDATION_MD)  # before the runs, not after
     result = validate_rig(veh, rig, plan, progress=not args.no_progress, keep_results=args.logs)
     paths = write_validation(result, out, logs=args.logs)
@@ -181,7 +182,8 @@ def _cmd_validate_rig(args: argparse.Namespace) -> int:
           f"{'PASS' if result.passed else 'FAIL'}, {len(result.checks) - n_fail} of {len(result.checks)} checks pass")
     show = max(args.show, 0)
     for check in result.failed()[:show]:
-        print(f"  FAIL {check.case}: {check.name}: {check.measured:.4g} vs {check.limit:.4g} {check.unit} "
+        unit = f" {check.unit}" if check.unit not in ("", "1") else ""
+        print(f"  FAIL {check.case}: {check.name}: {check.measured:.4g} vs {check.limit:.4g}{unit} "
               f"(margin {check.margin:+.4g})")
     if n_fail > show:
         print(f"  ... {n_fail - show} more failures in {paths['report']}")

@@ -42,7 +42,8 @@ one factor ``s = min(1, limit / m)`` over both carriages, which keeps every natu
 frequency, damping ratio and displacement response of the vehicle and scales forces by
 ``s`` (the light vehicle becomes the report's 1000 kg vehicle, ``s = 0.865``);
 ``"vehicle"`` keeps the vehicle's masses, and the validation's mass check then fails with
-its margin.
+its margin. :func:`represent_controller` scales the controllers' force weight to match
+(``R / s^2``), so each law commands ``s`` times the vehicle's force.
 """
 
 from __future__ import annotations
@@ -60,6 +61,7 @@ import numpy as np
 from .errors import InputError
 from .model import MEASURED, MJCF_DIR, _check_required, compile_spec, load_spec
 from .params import GRAVITY_MPS2, Vehicle
+from .spec import ControllerSpec
 
 RIG_SCENE = MJCF_DIR / "scene_rig.xml"
 
@@ -200,6 +202,20 @@ def represent(veh: Vehicle, rig: RigSpec, masses: str = "scaled") -> Vehicle:
     return veh.replace(sprung_mass_kg=s * veh.sprung_mass_kg, unsprung_mass_kg=s * veh.unsprung_mass_kg,
                        k_s_Npm=s * veh.k_s_Npm, c_s_Nspm=s * veh.c_s_Nspm, k_u_Npm=s * veh.k_u_Npm,
                        c_u_Nspm=s * veh.c_u_Nspm, actuator_limit_N=s * veh.actuator_limit_N)
+
+
+def represent_controller(ctrl: ControllerSpec, veh: Vehicle, rig: RigSpec, masses: str = "scaled") -> ControllerSpec:
+    """The controller spec that applies the same law on the rig as on the vehicle.
+
+    Under the ``scaled`` representation the rig's forces are ``s`` times the vehicle's for
+    the same motion, so a weight ``R`` on the force squared becomes ``R / s^2``: LQR and
+    GPC then command ``s`` times the vehicle's force (state and output weights are
+    unchanged). ``vehicle`` and ``s = 1`` return ``ctrl`` itself.
+    """
+    if masses not in MASS_MODES:
+        raise InputError(f"unknown rig mass representation {masses!r}; choose from {', '.join(MASS_MODES)}")
+    s = mass_scale(veh, rig) if masses == "scaled" else 1.0
+    return ctrl if s == 1.0 else dataclasses.replace(ctrl, r=ctrl.r / (s * s))
 
 
 def bandwidth_factor(zeta: float) -> float:
@@ -521,5 +537,5 @@ def build_rig(veh: Vehicle, rig: RigSpec | None = None, physics_dt_s: float = 1e
 
 
 __all__ = ["MASS_MODES", "RIG_MEASURED", "RIG_SCENE", "RigPlant", "RigSpec", "apply_rig", "bandwidth_factor",
-           "build_rig", "mass_scale", "represent", "rig_modes", "rig_state_space", "shaker_bandwidth_Hz",
+           "build_rig", "mass_scale", "represent", "represent_controller", "rig_modes", "rig_state_space", "shaker_bandwidth_Hz",
            "shaker_gains", "shaker_tracking_tf", "static_shaker_load_N"]

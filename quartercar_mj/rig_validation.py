@@ -36,8 +36,8 @@ import numpy as np
 
 from .errors import InputError, UnstableRunError
 from .params import Vehicle
-from .rig import (MASS_MODES, RigSpec, build_rig, mass_scale, represent, rig_modes, shaker_bandwidth_Hz,
-                  static_shaker_load_N)
+from .rig import (MASS_MODES, RigSpec, build_rig, mass_scale, represent, represent_controller, rig_modes,
+                  shaker_bandwidth_Hz, static_shaker_load_N)
 from .roads import ROAD_KINDS
 from .spec import ControllerSpec, RoadSpec, RunSpec, read_toml
 
@@ -99,9 +99,12 @@ class ValidationPlan:
                 raise InputError(f"speed {v!r} must be a finite number > 0 [m/s]")
 
     def specs(self, veh: Vehicle, rig: RigSpec) -> list[RunSpec]:
-        """The run specs: the vehicle as the rig carries it, every controller x road x speed."""
+        """The run specs: the vehicle as the rig carries it (and the controllers' force
+        weight to match, :func:`~quartercar_mj.rig.represent_controller`), every controller
+        x road x speed."""
         carried = represent(veh, rig, self.masses)
-        return [RunSpec(vehicle=carried, road=road, speed_mps=float(v), controller=ControllerSpec(name=c),
+        return [RunSpec(vehicle=carried, road=road, speed_mps=float(v),
+                        controller=represent_controller(ControllerSpec(name=c), veh, rig, self.masses),
                         duration_s=self.duration_s, seed=self.seed, control_dt_s=self.control_dt_s,
                         physics_dt_s=self.physics_dt_s, plant="rig", rig=rig)
                 for road in self.roads for v in self.speeds_mps for c in self.controllers]

@@ -21,7 +21,7 @@ from quartercar_mj import linear, params
 from quartercar_mj.errors import InputError
 from quartercar_mj.params import GRAVITY_MPS2
 from quartercar_mj.registry import controller_names
-from quartercar_mj.rig import (RigSpec, bandwidth_factor, build_rig, mass_scale, represent, rig_modes,
+from quartercar_mj.rig import (RigSpec, bandwidth_factor, build_rig, mass_scale, represent, represent_controller, rig_modes,
                                rig_state_space, shaker_bandwidth_Hz, shaker_gains)
 from quartercar_mj.sim import simulate
 from quartercar_mj.spec import ControllerSpec, RoadSpec, RunSpec
@@ -55,6 +55,25 @@ def test_representation_keeps_the_vehicle_dynamics():
     assert max(heavy.sprung_mass_kg, heavy.unsprung_mass_kg) == pytest.approx(250.0)
     with pytest.raises(InputError, match="representation 'half'"):
         represent(LIGHT, RigSpec(), "half")
+
+
+def test_scaled_vehicle_moves_like_the_vehicle():
+    """Similitude of the scaled representation, on the idealized car: the same road gives the
+    same heights and accelerations, and forces times s (passive tire load; the LQR command
+    with the force weight represent_controller gives, R / s^2)."""
+    s = mass_scale(LIGHT, RigSpec())
+    base = dict(road=RoadSpec("perryman3"), speed_mps=10.0, duration_s=3.0)
+    full = simulate(RunSpec(vehicle=LIGHT, **base)).trajectory
+    scaled = simulate(RunSpec(vehicle=RIG_LIGHT, **base)).trajectory
+    for col in ("z_s_m", "z_u_m", "zdd_s_mps2"):
+        np.testing.assert_allclose(scaled[col], full[col], rtol=1e-9, atol=1e-12 * np.max(np.abs(full[col])))
+    np.testing.assert_allclose(scaled["tire_force_N"], s * full["tire_force_N"], rtol=1e-9)
+    lqr = dict(base, controller=ControllerSpec("lqr", q=1e8))
+    u_full = simulate(RunSpec(vehicle=LIGHT, **lqr)).trajectory["force_cmd_N"]
+    lqr_scaled = dict(lqr, controller=represent_controller(lqr["controller"], LIGHT, RigSpec()))
+    assert lqr_scaled["controller"].r == pytest.approx(1.0 / s ** 2)
+    u_scaled = simulate(RunSpec(vehicle=RIG_LIGHT, **lqr_scaled)).trajectory["force_cmd_N"]
+    np.testing.assert_allclose(u_scaled, s * u_full, rtol=1e-6, atol=1e-9 * np.max(np.abs(u_full)))
 
 
 def test_stiff_rig_matches_exact_zoh_discretization():

@@ -161,10 +161,21 @@ def test_cli_validate_rig_bad_input(tmp_path, capsys, args, needle):
     assert not out.exists()
 
 
+def test_cli_validate_rig_refuses_a_foreign_folder_before_running(tmp_path, capsys):
+    """A non-empty --out without VALIDATION.md is refused at once (no run, nothing written)."""
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "notes.txt").write_text("keep me")
+    assert main(["validate-rig", "--out", str(out), "--no-progress"]) == 2
+    assert "VALIDATION.md" in capsys.readouterr().err
+    assert sorted(p.name for p in out.iterdir()) == ["notes.txt"]
+
+
 def test_cli_run_on_the_rig(tmp_path):
     out = tmp_path / "r"
     assert main(["run", "--plant", "rig", "--controller", "lqr", "--duration", "1", "--out", str(out), "--no-log"]) == 0
     rec = json.loads((out / "run.json").read_text())
     assert rec["spec"]["plant"] == "rig" and rec["spec"]["vehicle"]["sprung_mass_kg"] == pytest.approx(250.0)
     assert rec["plant"]["shaker_kp_Npm"] > 0 and rec["plant"]["rig"] == rec["spec"]["rig"]
+    assert rec["spec"]["controller"]["r"] == pytest.approx((1155.6 / 4 / 250.0) ** 2)  # R / s^2
     assert main(["run", "--plant", "rig", "--rig-masses", "bogus", "--out", str(tmp_path / "x")]) == 2
