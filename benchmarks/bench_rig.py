@@ -46,7 +46,7 @@ def main() -> None:
     for kind in ("car", "rig"):
         print(f"  {kind:4s} run {best[kind] * 1e3:7.1f} ms  build {build[kind] * 1e3:6.1f} ms  "
               f"ratio to the car {best[kind] / best['car']:.2f}  bare mj_step at rest {bare[kind] * 1e6:.2f} us")
-    print(f"  validate_rig (15 rig runs and their 15 car references, with the GPC identification runs): {wall:.2f} s")
+    print(f"  validate_rig (15 rig runs, their 15 car references, the sine-dwell modal test): {wall:.2f} s")
 
 
 if __name__ == "__main__":

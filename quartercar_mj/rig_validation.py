@@ -3,11 +3,14 @@ and every limit of the :class:`~quartercar_mj.rig.RigSpec` is checked with its m
 
 Checks come in two kinds:
 
-* **rig** checks, from the specification and the linear rig model: carriage masses
-  (the vehicle's own and as the rig represents it) and their stacks, body and wheel-hop
-  frequencies of the rig against the vehicle's, the shaker's loaded bandwidth against the
-  wheel-hop frequency, the shaker's static load, the control rate against the rig's
-  sample rate and the wheel-hop frequency (Nyquist).
+* **rig** checks, from the specification, the linear rig model and a sine-dwell modal
+  test of the MuJoCo rig: carriage masses (the vehicle's own and as the rig represents
+  it) and their stacks, body and wheel-hop frequencies of the rig against the vehicle's
+  (damped natural frequencies of the linear models; resonance peaks of the road
+  transmissibility, measured by a 5 mm shaker dwell with friction on, against the vehicle
+  model's), the shaker's loaded bandwidth against the wheel-hop frequency, the shaker's
+  static load, the control rate against the rig's sample rate and the wheel-hop
+  frequency (Nyquist).
 * **run** checks, from each run's trajectory (controller x road x speed): travel of both
   carriages and of the suspension against the end stops, the actuator's commanded force
   and rate, the shaker's stroke, rate, acceleration and force, its tracking error, and
@@ -162,8 +165,112 @@ class Check:
                 "note": self.note}
 
 
+# Sine-dwell modal test on the rig model: road amplitude [m], golden-section steps per
+# resonance, the search band around the model's mode, settling time in decay constants
+# 1 / (zeta w), and whole periods fitted after settling.
+DWELL_AMPLITUDE_M = 0.005
+DWELL_SEARCH_STEPS = 14
+DWELL_BAND = (0.6, 1.6)
+DWELL_SETTLE_DECAYS = 6.0
+DWELL_PERIODS = 4
+# Resonances the dwell test looks for: name, body index, and the vehicle output.
+RESONANCES = (("body", "z_s", 0), ("wheel-hop", "z_u", 1))
+
+
+def dwell_gain(plant, f_Hz: float, amplitude_m: float, settle_s: float, output: str) -> float:
+    """Steady-state amplitude ratio ``|output| / |z_r|`` of a shaker sine dwell on the rig.
+
+    Parameters
+    ----------
+    plant : RigPlant
+        Reset before the dwell.
+    f_Hz, amplitude_m : float
+        Road (shaker reference) frequency [Hz] and amplitude [m].
+    settle_s : float
+        Time left for the transient [s]; then :data:`DWELL_PERIODS` periods are fitted
+        with a least-squares sine at ``f_Hz``.
+    output : {"z_s", "z_u"}
+        Sensor of the carriage.
+    """
+    import mujoco
+
+    m, d = plant.model, plant.data
+    dt = plant.physics_dt_s
+    adr = int(m.sensor(output).adr[0])
+    w = 2 * math.pi * f_Hz
+    n_settle = int(math.ceil(settle_s / dt))
+    n_fit = int(math.ceil(DWELL_PERIODS / f_Hz / dt))
+    plant.reset()
+    y = np.empty(n_fit)
+    for i in range(n_settle + n_fit):
+        t = i * dt
+        # The mean road rate over the step, as the stepping loop prescribes it.
+        plant.set_road(amplitude_m * math.sin(w * t), amplitude_m * (math.sin(w * (t + dt)) - math.sin(w * t)) / dt)
+        mujoco.mj_step(m, d)
+        if i >= n_settle:
+            y[i - n_settle] = d.sensordata[adr]  # sensors of the step's start state: time t
+    t = dt * np.arange(n_settle, n_settle + n_fit)
+    basis = np.column_stack([np.sin(w * t), np.cos(w * t), np.ones_like(t)])
+    coef = np.linalg.lstsq(basis, y, rcond=None)[0]
+    return float(np.hypot(coef[0], coef[1])) / amplitude_m
+
+
+def _golden_max(f, lo: float, hi: float, steps: int) -> float:
+    g = (math.sqrt(5.0) - 1.0) / 2.0
+    a, b = hi - g * (hi - lo), lo + g * (hi - lo)
+    fa, fb = f(a), f(b)
+    for _ in range(steps):
+        if fa > fb:
+            hi, b, fb = b, a, fa
+            a = hi - g * (hi - lo)
+            fa = f(a)
+        else:
+            lo, a, fa = a, b, fb
+            b = lo + g * (hi - lo)
+            fb = f(b)
+    return 0.5 * (lo + hi)
+
+
+def measured_resonances(veh: Vehicle, rig: RigSpec, amplitude_m: float = DWELL_AMPLITUDE_M,
+                        physics_dt_s: float = 1e-3) -> dict[str, float]:
+    """Body and wheel-hop resonances of the rig model found by a sine dwell [Hz].
+
+    The peak of ``|z_s / z_r|`` near the body mode and of ``|z_u / z_r|`` near the wheel hop,
+    by golden-section search over the shaker frequency, each point a dwell of the MuJoCo
+    rig (guide friction, servo, stops included) at ``amplitude_m``.
+    """
+    plant = build_rig(veh, rig, physics_dt_s)
+    modes = rig_modes(veh, rig)
+    out = {}
+    for name, output, i in RESONANCES:
+        f0, zeta = modes[i]
+        settle = DWELL_SETTLE_DECAYS / (zeta * 2 * math.pi * f0)
+        out[name] = _golden_max(lambda f: dwell_gain(plant, f, amplitude_m, settle, output),
+                                DWELL_BAND[0] * f0, DWELL_BAND[1] * f0, DWELL_SEARCH_STEPS)
+    return out
+
+
+def vehicle_resonances(veh: Vehicle) -> dict[str, float]:
+    """Peaks of the vehicle model's ``|z_s / z_r|`` and ``|z_u / z_r|`` near its modes [Hz]
+    (python-control frequency response of :func:`quartercar_mj.linear.continuous` on a
+    fine grid)."""
+    import control as ct
+
+    from .linear import continuous
+
+    sys = continuous(veh)
+    road = ct.ss2tf(sys[:, 1]) + ct.ss2tf(sys[:, 2]) * ct.tf("s")  # z_r with zd_r = s z_r
+    out = {}
+    for (name, output, i), (f0, _) in zip(RESONANCES, veh.modes()):
+        f = np.linspace(DWELL_BAND[0] * f0, DWELL_BAND[1] * f0, 20001)
+        row = ("z_s", "zd_s", "z_u", "zd_u", "zdd_s", "susp_defl", "tire_defl").index(output)
+        gain = np.abs(road[row, 0](2j * np.pi * f))
+        out[name] = float(f[np.argmax(gain)])
+    return out
+
+
 def rig_checks(veh: Vehicle, rig: RigSpec, plan: ValidationPlan) -> list[Check]:
-    """Checks from the specification and the linear rig model (no runs).
+    """Checks from the specification, the linear rig model and the sine-dwell modal test.
 
     Parameters
     ----------
@@ -192,8 +299,21 @@ def rig_checks(veh: Vehicle, rig: RigSpec, plan: ValidationPlan) -> list[Check]:
     (vb, _), (vh, _) = veh.modes()
     (rb, _), (rh, _) = rig_modes(carried, rig)[:2]
     for label, f_rig, f_veh in (("body", rb, vb), ("wheel-hop", rh, vh)):
-        out.append(Check(RIG_CASE, f"{label} frequency deviation from the vehicle", abs(f_rig - f_veh) / f_veh,
+        out.append(Check(RIG_CASE, f"{label} mode deviation, linear rig model", abs(f_rig - f_veh) / f_veh,
                          rig.mode_tolerance, "1", note=f"rig {f_rig:.4g} Hz, vehicle {f_veh:.4g} Hz"))
+    reference = vehicle_resonances(veh)
+    try:
+        measured = measured_resonances(carried, rig, physics_dt_s=plan.physics_dt_s)
+    except InputError as exc:  # the rig cannot carry the vehicle at all
+        measured = {}
+        out += [Check(RIG_CASE, f"{name} resonance deviation, sine dwell on the rig", math.nan, rig.mode_tolerance,
+                      "1", note=f"not measured: {exc}") for name, _, _ in RESONANCES]
+    for name, f_rig in measured.items():
+        f_veh = reference[name]
+        out.append(Check(RIG_CASE, f"{name} resonance deviation, sine dwell on the rig", abs(f_rig - f_veh) / f_veh,
+                         rig.mode_tolerance, "1",
+                         note=f"rig {f_rig:.4g} Hz (MuJoCo, {1e3 * DWELL_AMPLITUDE_M:g} mm shaker dwell, friction "
+                              f"{rig.guide_friction_N:g} N), vehicle {f_veh:.4g} Hz (peak of its road transmissibility)"))
     bw = shaker_bandwidth_Hz(carried, rig)
     out.append(Check(RIG_CASE, "shaker bandwidth (loaded, -3 dB)", bw, rig.bandwidth_ratio_min * rh, "Hz", "min",
                      note=f"{rig.bandwidth_ratio_min:g} x the rig's wheel hop {rh:.4g} Hz; design "

@@ -18,9 +18,9 @@ import pytest
 
 from quartercar_mj import params
 from quartercar_mj.cli import main
-from quartercar_mj.rig import RigSpec, represent, rig_modes
-from quartercar_mj.rig_validation import (RIG_CASE, Check, ValidationPlan, load_rig_toml, rig_checks, run_checks,
-                                          validate_rig, write_validation)
+from quartercar_mj.rig import RigSpec, represent, rig_modes, rig_state_space
+from quartercar_mj.rig_validation import (RIG_CASE, Check, ValidationPlan, load_rig_toml, measured_resonances,
+                                          rig_checks, validate_rig, vehicle_resonances, write_validation)
 from quartercar_mj.sim import simulate
 from quartercar_mj.spec import RoadSpec
 
@@ -93,10 +93,30 @@ def test_rig_checks_report_the_vehicle_mass_honestly():
     assert carried.passed and carried.margin == pytest.approx(0.0, abs=1e-9)
     (vb, _), (vh, _) = LIGHT.modes()
     rh = rig_modes(represent(LIGHT, RigSpec()), RigSpec())[1][0]
-    hop = checks["wheel-hop frequency deviation from the vehicle"]
+    hop = checks["wheel-hop mode deviation, linear rig model"]
     assert hop.measured == pytest.approx(abs(rh - vh) / vh)
     unscaled = {c.name: c for c in rig_checks(LIGHT, RigSpec(), ValidationPlan(masses="vehicle"))}
     assert not unscaled["sprung carriage mass as carried"].passed
+
+
+def test_sine_dwell_finds_the_linear_rig_model_resonances():
+    """Friction 0: the dwell's resonances on the MuJoCo rig are the peaks of the linear rig
+    model's |z_s / z_r| and |z_u / z_r| (python-control, 20001-point grid), to the golden
+    search's resolution (0.618^14 of the band, 0.1 %)."""
+    import control as ct
+
+    carried = represent(LIGHT, RigSpec())
+    rig = RigSpec(guide_friction_N=0.0)
+    measured = measured_resonances(carried, rig)
+    sys = rig_state_space(carried, rig)
+    road = ct.ss2tf(sys[:, 1]) + ct.ss2tf(sys[:, 2]) * ct.tf("s")
+    for (name, f0), row in zip(zip(("body", "wheel-hop"), (m[0] for m in rig_modes(carried, rig))), (4, 2)):
+        f = np.linspace(0.6 * f0, 1.6 * f0, 20001)
+        peak = f[np.argmax(np.abs(road[row, 0](2j * np.pi * f)))]
+        assert measured[name] == pytest.approx(peak, rel=2e-3), name
+    # The vehicle model's own peaks come from the same kind of response (linear.continuous).
+    ref = vehicle_resonances(LIGHT)
+    assert ref["body"] < LIGHT.modes()[0][0] and ref["wheel-hop"] < LIGHT.modes()[1][0]
 
 
 def test_heavy_vehicle_unscaled_is_refused_with_a_reason():
