@@ -302,7 +302,7 @@ def reproduce(out_dir: str | Path, quick: bool = False, scheduler: str | None = 
     if timings is not None:
         timings.update(simulate=t_sim - t0, artifacts=time.perf_counter() - t_sim)
     return {"store": out / "store.sqlite", "results": out / "results.csv", "figures": out / "figures",
-            "recording": out / "sweep.rrd", "reproduction": md_path}
+            "recording": out / "sweep.rrd", "reproduction": md_path, "checksums": out / SUMS_NAME}
 
 
 __all__ = ["reproduce", "write_figures", "reproduction_md", "decisions"]

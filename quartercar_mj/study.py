@@ -628,6 +628,5 @@ def write_sweep(study: Study, out_dir: str | Path, scheduler: str | None = None,
 
     write_sweep_rrd(rows, out / "sweep.rrd", metrics=SWEEP_RRD_METRICS, title=study.name)
     write_results_csv(rows, out / "results.csv")
-    write_sums(out, exclude=("store.sqlite",))
     return {"store": out / "store.sqlite", "results": out / "results.csv", "figures": out / "figures",
-            "recording": out / "sweep.rrd"}
+            "recording": out / "sweep.rrd", "checksums": write_sums(out, exclude=("store.sqlite",))}
