@@ -240,6 +240,15 @@ def static_shaker_load_N(veh: Vehicle, rig: RigSpec) -> float:
     return (rig.shaker_moving_mass_kg + veh.sprung_mass_kg + veh.unsprung_mass_kg) * GRAVITY_MPS2
 
 
+def overload(veh: Vehicle, rig: RigSpec) -> str:
+    """Why the shaker cannot hold the rig carrying ``veh`` at rest; empty if it can."""
+    load = static_shaker_load_N(veh, rig)
+    if load < rig.shaker_force_limit_N:
+        return ""
+    return (f"the rig's weight {load:.4g} N exceeds the shaker force limit {rig.shaker_force_limit_N:g} N: "
+            "the shaker cannot hold it")
+
+
 RIG_STATES = ("z_p", "zd_p", "z_u", "zd_u", "z_s", "zd_s")
 RIG_INPUTS = ("F", "z_ref", "zd_ref")
 
@@ -528,14 +537,14 @@ def build_rig(veh: Vehicle, rig: RigSpec | None = None, physics_dt_s: float = 1e
         raise InputError(f"shaker_bandwidth_Hz={rig.shaker_bandwidth_Hz:g} needs a physics step below "
                          f"{MAX_SERVO_WN_DT * physics_dt_s / wn_dt:.3g} s (physics_dt_s={physics_dt_s:g} gives "
                          f"w_n dt = {wn_dt:.3g} > {MAX_SERVO_WN_DT:g})")
-    if static_shaker_load_N(veh, rig) >= rig.shaker_force_limit_N:
-        raise InputError(f"the rig's weight {static_shaker_load_N(veh, rig):.4g} N exceeds the shaker force limit "
-                         f"{rig.shaker_force_limit_N:g} N: the shaker cannot hold it")
+    too_heavy = overload(veh, rig)
+    if too_heavy:
+        raise InputError(too_heavy)
     apply_rig(spec, veh, rig, physics_dt_s)
     model = compile_spec(spec, path)
     return RigPlant(model, spec, veh, rig)
 
 
 __all__ = ["MASS_MODES", "RIG_MEASURED", "RIG_SCENE", "RigPlant", "RigSpec", "apply_rig", "bandwidth_factor",
-           "build_rig", "mass_scale", "represent", "represent_controller", "rig_modes", "rig_state_space", "shaker_bandwidth_Hz",
+           "build_rig", "mass_scale", "overload", "represent", "represent_controller", "rig_modes", "rig_state_space", "shaker_bandwidth_Hz",
            "shaker_gains", "shaker_tracking_tf", "static_shaker_load_N"]

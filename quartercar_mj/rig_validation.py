@@ -39,7 +39,7 @@ import numpy as np
 
 from .errors import InputError, UnstableRunError
 from .params import Vehicle
-from .rig import (MASS_MODES, RigSpec, build_rig, mass_scale, represent, represent_controller, rig_modes,
+from .rig import (MASS_MODES, RigSpec, build_rig, mass_scale, overload, represent, represent_controller, rig_modes,
                   shaker_bandwidth_Hz, static_shaker_load_N)
 from .roads import ROAD_KINDS
 from .spec import ControllerSpec, RoadSpec, RunSpec, read_toml
@@ -302,12 +302,13 @@ def rig_checks(veh: Vehicle, rig: RigSpec, plan: ValidationPlan) -> list[Check]:
         out.append(Check(RIG_CASE, f"{label} mode deviation, linear rig model", abs(f_rig - f_veh) / f_veh,
                          rig.mode_tolerance, "1", note=f"rig {f_rig:.4g} Hz, vehicle {f_veh:.4g} Hz"))
     reference = vehicle_resonances(veh)
-    try:
-        measured = measured_resonances(carried, rig, physics_dt_s=plan.physics_dt_s)
-    except InputError as exc:  # the rig cannot carry the vehicle at all
+    why = overload(carried, rig)
+    if why:  # the rig cannot carry the vehicle at all
         measured = {}
         out += [Check(RIG_CASE, f"{name} resonance deviation, sine dwell on the rig", math.nan, rig.mode_tolerance,
-                      "1", note=f"not measured: {exc}") for name, _, _ in RESONANCES]
+                      "1", note=f"not measured: {why}") for name, _, _ in RESONANCES]
+    else:
+        measured = measured_resonances(carried, rig, physics_dt_s=plan.physics_dt_s)
     for name, f_rig in measured.items():
         f_veh = reference[name]
         out.append(Check(RIG_CASE, f"{name} resonance deviation, sine dwell on the rig", abs(f_rig - f_veh) / f_veh,
@@ -399,8 +400,11 @@ class RigValidation:
     checks : list of Check
         Rig checks first, then each run's.
     model_xml : str
-        The rig model carrying the vehicle (MJCF after the MjSpec edits).
+        The rig model carrying the vehicle (MJCF after the MjSpec edits); empty if the
+        rig cannot hold it.
     wall_time_s : float
+    results : list of RunResult
+        The runs, when ``validate_rig(..., keep_results=True)``.
     """
 
     vehicle: Vehicle
@@ -457,11 +461,9 @@ def validate_rig(veh: Vehicle, rig: RigSpec | None = None, plan: ValidationPlan 
     checks = rig_checks(veh, rig, plan)
     specs = plan.specs(veh, rig)
     results = []
-    try:
-        plant = build_rig(specs[0].vehicle, rig, plan.physics_dt_s)
-        model_xml, why = plant.spec.to_xml(), ""
-    except InputError as exc:
-        plant, model_xml, why = None, "", str(exc)
+    why = overload(specs[0].vehicle, rig)  # a finding; any other build error is bad input
+    plant = None if why else build_rig(specs[0].vehicle, rig, plan.physics_dt_s)
+    model_xml = plant.spec.to_xml() if plant is not None else ""
     for spec in tqdm(specs, desc="rig validation", unit="run", disable=not progress):
         case = case_label(spec)
         if plant is None:

@@ -181,6 +181,16 @@ def test_cli_validate_rig_bad_input(tmp_path, capsys, args, needle):
     assert not out.exists()
 
 
+def test_cli_validate_rig_bad_rig_spec_is_an_error_not_a_finding(tmp_path, capsys):
+    """A shaker servo beyond RK4's reach at the plan's step is bad input (exit 2), not a
+    failed check; only a rig too weak to hold the vehicle is a finding."""
+    spec = tmp_path / "rig.toml"
+    spec.write_text("shaker_bandwidth_Hz = 900.0\n")
+    out = tmp_path / "v"
+    assert main(["validate-rig", "--spec", str(spec), "--out", str(out), "--no-progress"]) == 2
+    assert "shaker_bandwidth_Hz=900" in capsys.readouterr().err and not out.exists()
+
+
 def test_cli_validate_rig_refuses_a_foreign_folder_before_running(tmp_path, capsys):
     """A non-empty --out without VALIDATION.md is refused at once (no run, nothing written)."""
     out = tmp_path / "mine"
