@@ -44,3 +44,14 @@ def test_rig_logs_draw_frame_shaker_and_carriages(tmp_path):
     np.testing.assert_allclose(platform, rig.platform_rest_z_m + traj["shaker_z_m"], atol=1e-12)
     scene = {e.id for e in mcap_messages(out / viz.RUN_MCAP, "/scene")[0][1].entities}
     assert {"frame", "platform", "hub_carriage", "chassis_stack", "chassis", "wheel"} <= scene and "road" not in scene
+
+
+def test_rig_signals_have_their_own_group():
+    """Shaker signals and the validation's peaks go under /signals/rig, not /signals/other."""
+    from viz.mcap_file import foxglove_layout
+    from viz.scene import signal_entity
+
+    for column in ("shaker_z_m", "shaker_force_N", "peak_shaker_zdd_mps2", "peak_actuator_rate_mps"):
+        assert signal_entity(column) == f"/signals/rig/{column}"
+    assert "/signals.shaker_z_m" in foxglove_layout(["t_s", "road_m", "shaker_z_m"])
+    assert "shaker_z_m" not in foxglove_layout(["t_s", "road_m"])

@@ -273,6 +273,8 @@ def foxglove_layout(columns: list[str]) -> str:
     plots = [plot("Heights [m]", ["road_m", "z_s_m", "z_u_m"]),
              plot("Accelerations [m/s^2]", ["zdd_s_mps2", "zdd_u_mps2"]),
              plot("Forces [N]", ["force_cmd_N", "force_N", "tire_force_N"])]
+    if "shaker_z_m" in columns:  # the test rig: does the shaker follow the road?
+        plots.append(plot("Rig shaker [m]", ["road_m", "shaker_z_m"]))
     ctrl_forces, ctrl_others = controller_columns(columns)
     if ctrl_forces:
         plots.append(plot("Controller force [N]", ctrl_forces))

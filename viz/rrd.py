@@ -96,6 +96,7 @@ def blueprint(signal_names: list[str], geom: CarGeometry) -> rrb.Blueprint:
     tabs += [rrb.TimeSeriesView(origin=g, name=name) for g, name in (("/signals/deflections", "Deflections [m]"),
                                                                        ("/signals/velocities", "Velocities [m/s]"),
                                                                        ("/signals/contact", "Tire contact"),
+                                                                       ("/signals/rig", "Rig"),
                                                                        ("/signals/position", "Position [m]"),
                                                                        ("/signals/other", "Other")) if g in groups]
     right = main + ([rrb.Tabs(*tabs)] if tabs else [])

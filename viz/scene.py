@@ -37,6 +37,10 @@ SIGNAL_GROUPS = {
     "force_cmd_N": "forces", "force_N": "forces", "tire_force_N": "forces",
     "speed_mps": "position",
     "liftoff": "contact", "n_contacts": "contact",
+    # The test rig: its road shaker and the per-physics-step peaks its validation checks.
+    "shaker_z_m": "rig", "shaker_zd_mps": "rig", "shaker_zdd_mps2": "rig", "shaker_force_N": "rig",
+    "peak_shaker_zd_mps": "rig", "peak_shaker_zdd_mps2": "rig", "peak_shaker_force_N": "rig",
+    "peak_actuator_rate_mps": "rig",
 }
 # Columns that index the data rather than being signals.
 TIME_COLUMN = "t_s"
