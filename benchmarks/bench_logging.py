@@ -1,7 +1,7 @@
 """Logging overhead: time to write run.rrd + run.mcap of a 12 s run against simulating it.
 
 One process; best of ``--repeat`` for every timing (the machine is shared). For each
-road, prints the simulation's wall time (plant prebuilt, as a sweep runs it), the time
+road (and the test rig on Perryman 3), prints the simulation's wall time (plant prebuilt, as a sweep runs it), the time
 to write ``run.rrd`` and ``run.mcap`` (+ the small Foxglove layout), and their ratio to
 the simulation time (target <= 25 %). The one-off import of rerun/foxglove and the
 first write (cold caches) are printed separately.
@@ -42,8 +42,10 @@ def main() -> None:
     print(f"import of the log writers (once per process): {import_s * 1e3:.0f} ms")
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
-        for road in ("curb", "sine", "perryman3"):
-            spec = RunSpec(vehicle=vehicle(args.vehicle), road=RoadSpec(road), speed_mps=10.0, duration_s=12.0)
+        cases = [(road, "car") for road in ("curb", "sine", "perryman3")] + [("perryman3", "rig")]
+        for road, plant_kind in cases:
+            spec = RunSpec(vehicle=vehicle(args.vehicle), road=RoadSpec(road), speed_mps=10.0, duration_s=12.0,
+                           plant=plant_kind)
             plant = sim.build_plant(spec)
             result = sim.simulate(spec, plant=plant)
             record = run_record(result)
@@ -55,7 +57,7 @@ def main() -> None:
             rrd_s = best(lambda: write_run_rrd(result, out / "run.rrd", record), args.repeat)
             mcap_s = best(lambda: write_run_mcap(result, out / "run.mcap", record), args.repeat)
             size = {p: (out / p).stat().st_size / 1e6 for p in ("run.rrd", "run.mcap")}
-            print(f"{args.vehicle} {road} 10 m/s, 12 s ({len(result.trajectory)} ticks): simulate {sim_s * 1e3:.1f} ms; "
+            print(f"{args.vehicle} {road}{' (test rig)' if plant_kind == 'rig' else ''} 10 m/s, 12 s ({len(result.trajectory)} ticks): simulate {sim_s * 1e3:.1f} ms; "
                   f"run.rrd {rrd_s * 1e3:.1f} ms ({size['run.rrd']:.2f} MB), run.mcap {mcap_s * 1e3:.1f} ms "
                   f"({size['run.mcap']:.2f} MB); both {(rrd_s + mcap_s) * 1e3:.1f} ms = "
                   f"{100 * (rrd_s + mcap_s) / sim_s:.0f} % of the simulation (target <= 25 %); "
