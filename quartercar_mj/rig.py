@@ -71,8 +71,8 @@ MASS_MODES: tuple[str, ...] = ("scaled", "vehicle")
 # Heights of the drawn rig [m]: platform top at rest, gap between the wheel's top and the
 # sprung carriage, columns reaching this far above the sprung carriage's stack.
 PLATFORM_TOP_M = 0.20
-# Largest servo natural frequency times physics step accepted: RK4 is stable up to 2.8
-# for an undamped oscillator, and accurate (1e-5 per period) well below 1.
+# Largest |eigenvalue| of the loaded rig times physics step accepted: RK4 is stable up to
+# 2.8 for an undamped oscillator, and accurate (1e-5 per period) well below 1.
 MAX_SERVO_WN_DT = 0.5
 CARRIAGE_GAP_M = 0.45
 COLUMN_HEADROOM_M = 0.5
@@ -199,7 +199,10 @@ def represent(veh: Vehicle, rig: RigSpec, masses: str = "scaled") -> Vehicle:
     s = mass_scale(veh, rig) if masses == "scaled" else 1.0
     if s == 1.0:
         return veh
-    return veh.replace(sprung_mass_kg=s * veh.sprung_mass_kg, unsprung_mass_kg=s * veh.unsprung_mass_kg,
+    # s = limit / m can round to a product a few ulp above the limit: clamp it.
+    limit = rig.max_carriage_mass_kg
+    return veh.replace(sprung_mass_kg=min(s * veh.sprung_mass_kg, limit),
+                       unsprung_mass_kg=min(s * veh.unsprung_mass_kg, limit),
                        k_s_Npm=s * veh.k_s_Npm, c_s_Nspm=s * veh.c_s_Nspm, k_u_Npm=s * veh.k_u_Npm,
                        c_u_Nspm=s * veh.c_u_Nspm, actuator_limit_N=s * veh.actuator_limit_N)
 
@@ -210,12 +213,18 @@ def represent_controller(ctrl: ControllerSpec, veh: Vehicle, rig: RigSpec, masse
     Under the ``scaled`` representation the rig's forces are ``s`` times the vehicle's for
     the same motion, so a weight ``R`` on the force squared becomes ``R / s^2``: LQR and
     GPC then command ``s`` times the vehicle's force (state and output weights are
-    unchanged). ``vehicle`` and ``s = 1`` return ``ctrl`` itself.
+    unchanged); an explicit ``id_excitation_N`` is scaled by ``s``. ``vehicle`` and
+    ``s = 1`` return ``ctrl`` itself.
     """
     if masses not in MASS_MODES:
         raise InputError(f"unknown rig mass representation {masses!r}; choose from {', '.join(MASS_MODES)}")
     s = mass_scale(veh, rig) if masses == "scaled" else 1.0
-    return ctrl if s == 1.0 else dataclasses.replace(ctrl, r=ctrl.r / (s * s))
+    if s == 1.0:
+        return ctrl
+    # An explicit identification excitation is a force too (the default is a fraction of
+    # the actuator limit, which represent() already scales).
+    excitation = None if ctrl.id_excitation_N is None else s * ctrl.id_excitation_N
+    return dataclasses.replace(ctrl, r=ctrl.r / (s * s), id_excitation_N=excitation)
 
 
 def bandwidth_factor(zeta: float) -> float:
@@ -288,13 +297,28 @@ def shaker_bandwidth_Hz(veh: Vehicle, rig: RigSpec) -> float:
 
 
 def rig_modes(veh: Vehicle, rig: RigSpec) -> tuple[tuple[float, float], ...]:
-    """Damped natural frequencies [Hz] and damping ratios of the rig, sorted by frequency.
+    """Damped natural frequencies [Hz] and damping ratios of the body, wheel-hop and
+    platform modes of the rig, in that order.
 
-    With the shaker servo closed (references held): body, wheel hop, platform modes.
+    With the shaker servo closed (references held). Each oscillatory eigenvalue pair is
+    assigned to the mass its mode shape moves most (mass-weighted amplitude of the
+    sprung carriage, unsprung carriage, platform; a one-to-one assignment), not by sort
+    order: with a soft shaker the platform mode can sit below the wheel hop. A mass
+    without an oscillatory mode (overdamped) gets ``(nan, nan)``.
     """
-    eig = np.linalg.eigvals(rig_state_space(veh, rig).A)
-    eig = sorted(eig[eig.imag > 0], key=lambda e: e.imag)
-    return tuple((float(e.imag / (2 * np.pi)), float(-e.real / abs(e))) for e in eig)
+    from scipy.optimize import linear_sum_assignment
+
+    eig, vec = np.linalg.eig(rig_state_space(veh, rig).A)
+    osc = np.flatnonzero(eig.imag > 0)
+    rows = [RIG_STATES.index(n) for n in ("z_s", "z_u", "z_p")]
+    masses = np.array([veh.sprung_mass_kg, veh.unsprung_mass_kg, rig.shaker_moving_mass_kg])
+    share = np.abs(vec[rows][:, osc]) * np.sqrt(masses)[:, None]
+    share = share / share.sum(axis=0, keepdims=True)
+    out = [(math.nan, math.nan)] * 3
+    for dof, mode in zip(*linear_sum_assignment(-share)):
+        e = eig[osc[mode]]
+        out[dof] = (float(e.imag / (2 * np.pi)), float(-e.real / abs(e)))
+    return tuple(out)
 
 
 def apply_rig(spec: mujoco.MjSpec, veh: Vehicle, rig: RigSpec, physics_dt_s: float) -> None:
@@ -531,12 +555,16 @@ def build_rig(veh: Vehicle, rig: RigSpec | None = None, physics_dt_s: float = 1e
                        ("sensor", "shaker_force"), ("sensor", "tire_defl"), ("sensor", "tire_defl_rate")):
         if getattr(spec, kind)(name) is None:
             raise InputError(f"MJCF file {str(path)!r} lacks the {kind} named {name!r} (test rig)")
-    kp, _ = shaker_gains(rig)
-    wn_dt = math.sqrt(kp / rig.shaker_moving_mass_kg) * physics_dt_s
+    if not (isinstance(physics_dt_s, (int, float)) and math.isfinite(physics_dt_s) and physics_dt_s > 0):
+        raise InputError(f"physics_dt_s={physics_dt_s!r} must be a finite number > 0")
+    # The fastest mode of the loaded rig, not the servo alone: the tire spring stiffens
+    # the platform (sqrt((kp + k_u) / m_p)), which matters for a light platform.
+    wn_dt = float(np.max(np.abs(np.linalg.eigvals(rig_state_space(veh, rig).A)))) * physics_dt_s
     if wn_dt > MAX_SERVO_WN_DT:
-        raise InputError(f"shaker_bandwidth_Hz={rig.shaker_bandwidth_Hz:g} needs a physics step below "
+        raise InputError(f"the rig's fastest mode (shaker_bandwidth_Hz={rig.shaker_bandwidth_Hz:g}, "
+                         f"shaker_moving_mass_kg={rig.shaker_moving_mass_kg:g}) needs a physics step below "
                          f"{MAX_SERVO_WN_DT * physics_dt_s / wn_dt:.3g} s (physics_dt_s={physics_dt_s:g} gives "
-                         f"w_n dt = {wn_dt:.3g} > {MAX_SERVO_WN_DT:g})")
+                         f"|lambda| dt = {wn_dt:.3g} > {MAX_SERVO_WN_DT:g})")
     too_heavy = overload(veh, rig)
     if too_heavy:
         raise InputError(too_heavy)

@@ -39,7 +39,7 @@ import numpy as np
 
 from .errors import InputError, UnstableRunError
 from .params import Vehicle
-from .rig import (MASS_MODES, RigSpec, build_rig, mass_scale, overload, represent, represent_controller, rig_modes,
+from .rig import (MASS_MODES, MassMode, RigSpec, build_rig, mass_scale, overload, represent, represent_controller, rig_modes,
                   shaker_bandwidth_Hz, static_shaker_load_N)
 from .roads import ROAD_KINDS
 from .spec import ControllerSpec, RoadSpec, RunSpec, read_toml
@@ -77,7 +77,7 @@ class ValidationPlan:
     controllers: tuple[str, ...] = REPORT_CONTROLLERS
     roads: tuple[RoadSpec, ...] = tuple(RoadSpec(kind) for kind in REPORT_ROADS)
     speeds_mps: tuple[float, ...] = REPORT_SPEEDS_MPS
-    masses: str = "scaled"
+    masses: MassMode = "scaled"
     duration_s: float = 12.0
     control_dt_s: float = 0.01
     physics_dt_s: float = 0.001
@@ -100,6 +100,11 @@ class ValidationPlan:
         for v in self.speeds_mps:
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
                 raise InputError(f"speed {v!r} must be a finite number > 0 [m/s]")
+        # Timing and seed checked as a run checks them, before any rig check uses them.
+        from .params import PRESETS
+
+        RunSpec(vehicle=PRESETS["light"], duration_s=self.duration_s, control_dt_s=self.control_dt_s,
+                physics_dt_s=self.physics_dt_s, seed=self.seed)
 
     def specs(self, veh: Vehicle, rig: RigSpec) -> list[RunSpec]:
         """The run specs: the vehicle as the rig carries it (and the controllers' force
@@ -172,6 +177,9 @@ DWELL_AMPLITUDE_M = 0.005
 DWELL_SEARCH_STEPS = 14
 DWELL_BAND = (0.6, 1.6)
 DWELL_SETTLE_DECAYS = 6.0
+# Longest transient a dwell point waits for [s]: a nearly undamped mode would otherwise
+# ask for minutes per point (the fit then sees a small residual transient).
+DWELL_MAX_SETTLE_S = 30.0
 DWELL_PERIODS = 4
 # Resonances the dwell test looks for: name, body index, and the vehicle output.
 RESONANCES = (("body", "z_s", 0), ("wheel-hop", "z_u", 1))
@@ -194,6 +202,8 @@ def dwell_gain(plant, f_Hz: float, amplitude_m: float, settle_s: float, output: 
     """
     import mujoco
 
+    from .sim import check_stable
+
     m, d = plant.model, plant.data
     dt = plant.physics_dt_s
     adr = int(m.sensor(output).adr[0])
@@ -207,8 +217,11 @@ def dwell_gain(plant, f_Hz: float, amplitude_m: float, settle_s: float, output: 
         # The mean road rate over the step, as the stepping loop prescribes it.
         plant.set_road(amplitude_m * math.sin(w * t), amplitude_m * (math.sin(w * (t + dt)) - math.sin(w * t)) / dt)
         mujoco.mj_step(m, d)
+        if i % 100 == 0:
+            check_stable(d, t)  # MuJoCo resets a diverged state and would go on dwelling
         if i >= n_settle:
             y[i - n_settle] = d.sensordata[adr]  # sensors of the step's start state: time t
+    check_stable(d, (n_settle + n_fit) * dt)
     t = dt * np.arange(n_settle, n_settle + n_fit)
     basis = np.column_stack([np.sin(w * t), np.cos(w * t), np.ones_like(t)])
     coef = np.linalg.lstsq(basis, y, rcond=None)[0]
@@ -244,7 +257,9 @@ def measured_resonances(veh: Vehicle, rig: RigSpec, amplitude_m: float = DWELL_A
     out = {}
     for name, output, i in RESONANCES:
         f0, zeta = modes[i]
-        settle = DWELL_SETTLE_DECAYS / (zeta * 2 * math.pi * f0)
+        if not math.isfinite(f0):
+            raise InputError(f"the rig has no oscillatory {name} mode (overdamped): no resonance to dwell on")
+        settle = min(DWELL_SETTLE_DECAYS / (zeta * 2 * math.pi * f0), DWELL_MAX_SETTLE_S)
         out[name] = _golden_max(lambda f: dwell_gain(plant, f, amplitude_m, settle, output),
                                 DWELL_BAND[0] * f0, DWELL_BAND[1] * f0, DWELL_SEARCH_STEPS)
     return out

@@ -9,13 +9,16 @@ import math
 from dataclasses import dataclass, field
 from os import PathLike
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 from controllers.base import ID_DISTURBANCES
 
 from .errors import InputError
 from .params import Vehicle
 from .roads import ROAD_KINDS, Road, make_road
+
+if TYPE_CHECKING:  # rig.py imports this module
+    from .rig import RigSpec
 
 TireKind = Literal["ideal", "contact", "contact-envelope"]
 TIRE_KINDS: tuple[str, ...] = ("ideal", "contact", "contact-envelope")
@@ -252,8 +255,8 @@ class RunSpec:
     control_dt_s: float = 0.01
     physics_dt_s: float = 0.001
     mjcf_path: str | None = None
-    plant: str = "car"
-    rig: Any = None
+    plant: PlantKind = "car"
+    rig: RigSpec | None = None
 
     def __post_init__(self) -> None:
         if self.plant not in PLANT_KINDS:

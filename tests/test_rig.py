@@ -21,7 +21,7 @@ from quartercar_mj import linear, params
 from quartercar_mj.errors import InputError
 from quartercar_mj.params import GRAVITY_MPS2
 from quartercar_mj.registry import controller_names
-from quartercar_mj.rig import (RigSpec, bandwidth_factor, build_rig, mass_scale, represent, represent_controller, rig_modes,
+from quartercar_mj.rig import (RIG_STATES, RigSpec, bandwidth_factor, build_rig, mass_scale, represent, represent_controller, rig_modes,
                                rig_state_space, shaker_bandwidth_Hz, shaker_gains)
 from quartercar_mj.sim import simulate
 from quartercar_mj.spec import ControllerSpec, RoadSpec, RunSpec
@@ -308,8 +308,49 @@ def test_rig_spec_input_errors():
         RunSpec(vehicle=RIG_LIGHT, plant="bench")
     with pytest.raises(InputError, match="shaker force limit"):
         build_rig(params.vehicle("heavy"), RigSpec())
-    with pytest.raises(InputError, match="shaker_bandwidth_Hz=500 needs a physics step below"):
+    with pytest.raises(InputError, match=r"fastest mode \(shaker_bandwidth_Hz=500, .* needs a physics step below"):
         build_rig(RIG_LIGHT, RigSpec(shaker_bandwidth_Hz=500.0), physics_dt_s=1e-3)
+    # A light platform: the servo alone is slow enough (w_n dt = 0.15), but the tire
+    # spring makes the loaded platform mode sqrt((kp + k_u) / m_p) too fast for RK4.
+    with pytest.raises(InputError, match="fastest mode"):
+        build_rig(RIG_LIGHT, RigSpec(shaker_moving_mass_kg=0.01), physics_dt_s=1e-3)
+    with pytest.raises(InputError, match="physics_dt_s=0"):
+        build_rig(RIG_LIGHT, RigSpec(), physics_dt_s=0.0)
+
+
+def test_modes_are_named_by_their_mode_shape():
+    """A soft shaker puts the platform mode below the wheel hop; the wheel hop is still the
+    mode the unsprung carriage dominates (reference: the eigenvectors of the linear rig)."""
+    soft = RigSpec(shaker_bandwidth_Hz=5.0)
+    carried = represent(LIGHT, soft)
+    (body, _), (hop, _), (platform, _) = rig_modes(carried, soft)
+    assert platform < hop
+    eig, vec = np.linalg.eig(rig_state_space(carried, soft).A)
+    for f_Hz, state, mass in ((hop, "z_u", carried.unsprung_mass_kg), (body, "z_s", carried.sprung_mass_kg)):
+        k = int(np.argmin(np.abs(eig - eig[np.argmin(np.abs(eig.imag / (2 * np.pi) - f_Hz))])))
+        amp = {n: abs(vec[RIG_STATES.index(n), k]) for n in ("z_s", "z_u", "z_p")}
+        weighted = {n: amp[n] * np.sqrt(m) for n, m in (("z_s", carried.sprung_mass_kg),
+                                                         ("z_u", carried.unsprung_mass_kg),
+                                                         ("z_p", soft.shaker_moving_mass_kg))}
+        assert max(weighted, key=weighted.get) == state
+    # The default rig keeps the order body < wheel hop < platform.
+    freqs = [f for f, _ in rig_modes(RIG_LIGHT, RigSpec())]
+    assert freqs == sorted(freqs)
+
+
+@pytest.mark.parametrize("mass_kg", [263.3, 251.7, 1999.9, 288.9])
+def test_scaled_masses_never_exceed_the_carriage(mass_kg):
+    """s = 250 / m can round s * m a few ulp above 250: the carried mass is clamped."""
+    carried = represent(params.vehicle("light", sprung_mass_kg=mass_kg), RigSpec())
+    assert carried.sprung_mass_kg <= RigSpec().max_carriage_mass_kg
+    assert carried.sprung_mass_kg == pytest.approx(RigSpec().max_carriage_mass_kg, rel=1e-15)
+
+
+def test_explicit_id_excitation_is_scaled_with_the_forces():
+    s = mass_scale(LIGHT, RigSpec())
+    ctrl = represent_controller(ControllerSpec("gpc-implicit", id_excitation_N=100.0), LIGHT, RigSpec())
+    assert ctrl.id_excitation_N == pytest.approx(100.0 * s)
+    assert represent_controller(ControllerSpec("gpc-implicit"), LIGHT, RigSpec()).id_excitation_N is None
 
 
 def test_car_spec_key_unchanged_by_the_rig_fields():

@@ -17,9 +17,10 @@ import numpy as np
 import pytest
 
 from quartercar_mj import params
+from quartercar_mj.errors import InputError
 from quartercar_mj.cli import main
 from quartercar_mj.rig import RigSpec, represent, rig_modes, rig_state_space
-from quartercar_mj.rig_validation import (RIG_CASE, Check, ValidationPlan, load_rig_toml, measured_resonances,
+from quartercar_mj.rig_validation import (RIG_CASE, Check, ValidationPlan, load_rig_toml, measured_resonances, plan_from,
                                           rig_checks, validate_rig, vehicle_resonances, write_validation)
 from quartercar_mj.sim import simulate
 from quartercar_mj.spec import RoadSpec
@@ -209,3 +210,15 @@ def test_cli_run_on_the_rig(tmp_path):
     assert rec["plant"]["shaker_kp_Npm"] > 0 and rec["plant"]["rig"] == rec["spec"]["rig"]
     assert rec["spec"]["controller"]["r"] == pytest.approx((1155.6 / 4 / 250.0) ** 2)  # R / s^2
     assert main(["run", "--plant", "rig", "--rig-masses", "bogus", "--out", str(tmp_path / "x")]) == 2
+
+
+@pytest.mark.parametrize("fields, message", [
+    ({"control_dt_s": 0.0}, "control_dt_s=0.0 must be a finite number > 0"),
+    ({"physics_dt_s": -0.001}, "physics_dt_s=-0.001"),
+    ({"control_dt_s": "x"}, "control_dt_s='x'"),
+    ({"seed": -1}, "seed=-1"),
+    ({"physics_dt_s": 0.003}, "does not divide"),
+])
+def test_plan_timing_is_checked_before_any_rig_check(fields, message):
+    with pytest.raises(InputError, match=message):
+        plan_from(fields)
