@@ -457,6 +457,19 @@ class RigPlant:
 
         Also folds the readings of the step just taken into the running peaks.
         """
+        self.fold_peaks()
+        ctrl = self.data.ctrl
+        ctrl[self._pos] = z_r_m + self._hold_m
+        ctrl[self._vel] = zd_r_mps
+
+    def fold_peaks(self) -> None:
+        """Fold the current sensor readings into the running peaks.
+
+        After ``mj_step`` the sensors hold the state the step started from, so the
+        stepping loop calls this once more after a tick's last physics step: otherwise
+        that step's start state would never be seen (the next tick's ``mj_forward``
+        overwrites the sensors).
+        """
         # Runs every physics step: one fancy index and plain float comparisons (half the
         # cost of per-element numpy indexing with abs/max).
         zd_p, acc_p, f_p, zd_s, zd_u = self.data.sensordata[self._peak_idx].tolist()
@@ -479,9 +492,6 @@ class RigPlant:
             p[2] = f_p
         if rate > p[3]:
             p[3] = rate
-        ctrl = self.data.ctrl
-        ctrl[self._pos] = z_r_m + self._hold_m
-        ctrl[self._vel] = zd_r_mps
 
     def set_force(self, force_N: float) -> None:
         self.data.ctrl[self._act] = force_N

@@ -248,6 +248,7 @@ def _simulate(spec: RunSpec, controller: Controller | None, plant: Plant | Conta
     step = mujoco.mj_step
     forward = mujoco.mj_forward
     set_road = plant.set_road if plant.per_step_update else None
+    fold_peaks = getattr(plant, "fold_peaks", None) if set_road is not None else None
     measure = plant.measure
 
     for k in range(n):
@@ -281,6 +282,8 @@ def _simulate(spec: RunSpec, controller: Controller | None, plant: Plant | Conta
             for i in range(i0 + 1, i0 + sub):
                 set_road(z_phys[i], zd_phys[i])
                 step(m, d)
+            if fold_peaks is not None:
+                fold_peaks()  # the last step's start state (see RigPlant.fold_peaks)
         for key, value in ctrl.internals().items():
             col = internals.get(key)
             if col is None:

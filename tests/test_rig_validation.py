@@ -23,7 +23,7 @@ from quartercar_mj.rig import RigSpec, represent, rig_modes, rig_state_space
 from quartercar_mj.rig_validation import (RIG_CASE, Check, ValidationPlan, load_rig_toml, measured_resonances, plan_from,
                                           rig_checks, validate_rig, vehicle_resonances, write_validation)
 from quartercar_mj.sim import simulate
-from quartercar_mj.spec import RoadSpec
+from quartercar_mj.spec import RoadSpec, RunSpec
 
 LIGHT = params.vehicle("light")
 PLAN = ValidationPlan(controllers=("passive", "lqr-preview"), roads=(RoadSpec("perryman3"), RoadSpec("curb")),
@@ -82,6 +82,19 @@ def test_peaks_cover_the_control_samples(validation):
         assert np.all(traj["peak_shaker_zd_mps"] >= np.abs(traj["shaker_zd_mps"]) - 1e-12)
         assert np.all(traj["peak_shaker_zdd_mps2"] >= np.abs(traj["shaker_zdd_mps2"]) - 1e-12)
         assert np.all(traj["peak_shaker_force_N"] >= np.abs(traj["shaker_force_N"]) - 1e-9)
+
+
+def test_peaks_are_the_maxima_over_every_physics_step():
+    """Reference: the same passive run recorded at every physics step (control period =
+    physics step; the passive law applies no force, so the motion is the same). The peak
+    reported at tick k is the largest |zd_p| over the physics-step states t_(k-1) .. t_k."""
+    veh = represent(LIGHT, RigSpec())
+    kw = dict(vehicle=veh, road=RoadSpec("perryman3"), speed_mps=10.0, duration_s=3.0, plant="rig")
+    coarse = simulate(RunSpec(**kw)).trajectory
+    fine = np.abs(simulate(RunSpec(**kw, control_dt_s=0.001)).trajectory["shaker_zd_mps"])
+    sub = 10
+    ref = np.array([fine[max(0, sub * (k - 1)):sub * k + 1].max() for k in range(len(coarse))])
+    np.testing.assert_array_equal(coarse["peak_shaker_zd_mps"], ref)
 
 
 def test_rig_checks_report_the_vehicle_mass_honestly():
