@@ -127,6 +127,10 @@ class RigSpec:
         Allowed relative deviation of the rig's RMS chassis acceleration and RMS
         suspension travel from the same run on the idealized car (the vehicle the rig
         represents, without the rig's limits, friction and shaker).
+    flatness_tolerance : float
+        Allowed deviation of the loaded shaker's tracking gain ``|z_p / z_r|`` from 1 up
+        to ``bandwidth_ratio_min`` times the wheel hop: a -3 dB bandwidth alone lets a
+        resonant servo through that amplifies the road near the wheel hop.
     """
 
     max_carriage_mass_kg: float = 250.0
@@ -150,6 +154,7 @@ class RigSpec:
     mode_tolerance: float = 0.05
     tracking_error_max: float = 0.05
     response_tolerance: float = 0.10
+    flatness_tolerance: float = 0.10
 
     def __post_init__(self) -> None:
         nonnegative = ("sprung_tare_kg", "unsprung_tare_kg", "guide_friction_N")
@@ -294,6 +299,21 @@ def shaker_tracking_tf(veh: Vehicle, rig: RigSpec) -> ct.TransferFunction:
 def shaker_bandwidth_Hz(veh: Vehicle, rig: RigSpec) -> float:
     """-3 dB tracking bandwidth of the loaded shaker [Hz] (python-control ``bandwidth``)."""
     return float(ct.bandwidth(shaker_tracking_tf(veh, rig))) / (2.0 * math.pi)
+
+
+def shaker_gain_deviation(veh: Vehicle, rig: RigSpec, f_max_Hz: float, n: int = 400) -> tuple[float, float]:
+    """Largest ``| |z_p / z_r| - 1 |`` of the loaded shaker from 0 to ``f_max_Hz``.
+
+    Returns
+    -------
+    (deviation, f_Hz)
+        The deviation (fraction) and the frequency where it occurs [Hz] (python-control
+        frequency response of :func:`shaker_tracking_tf` on a linear grid of ``n`` points).
+    """
+    f = np.linspace(f_max_Hz / n, f_max_Hz, n)
+    mag = np.abs(shaker_tracking_tf(veh, rig)(2j * np.pi * f))
+    i = int(np.argmax(np.abs(mag - 1.0)))
+    return float(abs(mag[i] - 1.0)), float(f[i])
 
 
 def rig_modes(veh: Vehicle, rig: RigSpec) -> tuple[tuple[float, float], ...]:
@@ -584,5 +604,5 @@ def build_rig(veh: Vehicle, rig: RigSpec | None = None, physics_dt_s: float = 1e
 
 
 __all__ = ["MASS_MODES", "RIG_MEASURED", "RIG_SCENE", "RigPlant", "RigSpec", "apply_rig", "bandwidth_factor",
-           "build_rig", "mass_scale", "overload", "represent", "represent_controller", "rig_modes", "rig_state_space", "shaker_bandwidth_Hz",
+           "build_rig", "mass_scale", "overload", "represent", "represent_controller", "rig_modes", "rig_state_space", "shaker_bandwidth_Hz", "shaker_gain_deviation",
            "shaker_gains", "shaker_tracking_tf", "static_shaker_load_N"]

@@ -40,7 +40,7 @@ import numpy as np
 from .errors import InputError, UnstableRunError
 from .params import Vehicle
 from .rig import (MASS_MODES, MassMode, RigSpec, build_rig, mass_scale, overload, represent, represent_controller, rig_modes,
-                  shaker_bandwidth_Hz, static_shaker_load_N)
+                  shaker_bandwidth_Hz, shaker_gain_deviation, static_shaker_load_N)
 from .roads import ROAD_KINDS
 from .spec import ControllerSpec, RoadSpec, RunSpec, read_toml
 
@@ -334,6 +334,10 @@ def rig_checks(veh: Vehicle, rig: RigSpec, plan: ValidationPlan) -> list[Check]:
     out.append(Check(RIG_CASE, "shaker bandwidth (loaded, -3 dB)", bw, rig.bandwidth_ratio_min * rh, "Hz", "min",
                      note=f"{rig.bandwidth_ratio_min:g} x the rig's wheel hop {rh:.4g} Hz; design "
                           f"{rig.shaker_bandwidth_Hz:g} Hz unloaded"))
+    dev, f_dev = shaker_gain_deviation(carried, rig, rig.bandwidth_ratio_min * rh)
+    out.append(Check(RIG_CASE, "shaker gain flatness (loaded) up to the bandwidth target", dev, rig.flatness_tolerance,
+                     "1", note=f"largest | |z_p/z_r| - 1 | up to {rig.bandwidth_ratio_min * rh:.4g} Hz, at "
+                               f"{f_dev:.3g} Hz"))
     out.append(Check(RIG_CASE, "shaker static load", static_shaker_load_N(carried, rig), rig.shaker_force_limit_N, "N",
                      note="platform and both carriages"))
     rate = 1.0 / plan.control_dt_s

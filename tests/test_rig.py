@@ -22,7 +22,7 @@ from quartercar_mj.errors import InputError
 from quartercar_mj.params import GRAVITY_MPS2
 from quartercar_mj.registry import controller_names
 from quartercar_mj.rig import (RIG_STATES, RigSpec, bandwidth_factor, build_rig, mass_scale, represent, represent_controller, rig_modes,
-                               rig_state_space, shaker_bandwidth_Hz, shaker_gains)
+                               rig_state_space, shaker_bandwidth_Hz, shaker_gain_deviation, shaker_gains)
 from quartercar_mj.sim import simulate
 from quartercar_mj.spec import ControllerSpec, RoadSpec, RunSpec
 
@@ -358,3 +358,19 @@ def test_car_spec_key_unchanged_by_the_rig_fields():
     spec = RunSpec(vehicle=LIGHT)
     assert "plant" not in spec.to_dict() and "rig" not in spec.to_dict()
     assert RunSpec(vehicle=RIG_LIGHT, plant="rig").to_dict()["rig"]["max_carriage_mass_kg"] == 250.0
+
+
+def test_shaker_gain_flatness_matches_the_servo_transfer_function():
+    """With a feather-light load the loaded shaker is the bare servo with velocity feedforward,
+    G = (2 zeta w s + w^2) / (s^2 + 2 zeta w s + w^2) (reference: that formula on a fine grid)."""
+    rig = RigSpec()
+    feather = params.vehicle("light", sprung_mass_kg=1e-3, unsprung_mass_kg=1e-3, k_s_Npm=1e-3, k_u_Npm=1e-3,
+                             c_s_Nspm=0.0, c_u_Nspm=0.0)
+    dev, f_at = shaker_gain_deviation(feather, rig, 30.0, n=3000)
+    zeta = rig.shaker_damping_ratio
+    wn = 2 * np.pi * rig.shaker_bandwidth_Hz / bandwidth_factor(zeta)
+    f = np.linspace(0.01, 30.0, 30000)
+    s = 2j * np.pi * f
+    gain = np.abs((2 * zeta * wn * s + wn ** 2) / (s ** 2 + 2 * zeta * wn * s + wn ** 2))
+    assert dev == pytest.approx(np.max(np.abs(gain - 1.0)), rel=1e-4)
+    assert f_at == pytest.approx(f[np.argmax(np.abs(gain - 1.0))], abs=0.02)
