@@ -21,7 +21,7 @@ import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterator, Sequence
+from typing import TYPE_CHECKING, Any, Iterator, Sequence
 
 import numpy as np
 
@@ -29,8 +29,11 @@ from .errors import InputError, UnstableRunError
 from .metrics import normalized, objective_J, settling_time_s
 from .params import Vehicle
 from .roads import CurbRoad
-from .spec import ControllerSpec, RoadSpec, RunSpec
+from .spec import ControllerSpec, PlantKind, RoadSpec, RunSpec
 from .store import Store
+
+if TYPE_CHECKING:  # rig imports MuJoCo; studies load it only when they use the rig
+    from .rig import MassMode, RigSpec
 
 PASSIVE = ControllerSpec(name="passive")
 # The report's actuator normalizer: "the baseline algorithm, LQR, R=1" with the
@@ -81,9 +84,23 @@ class Group:
     duration_s: float
     seed: int
     keep_trajectory: bool
+    plant: PlantKind = "car"
+    rig: RigSpec | None = None
+    rig_masses: MassMode = "scaled"
 
     def spec(self, controller: ControllerSpec) -> RunSpec:
-        """The run spec of ``controller`` at this group's grid point."""
+        """The run spec of ``controller`` at this group's grid point.
+
+        On the test rig the vehicle and the controller are the ones the rig carries
+        (:func:`quartercar_mj.rig.represent`, :func:`~quartercar_mj.rig.represent_controller`).
+        """
+        if self.plant == "rig":
+            from .rig import represent, represent_controller
+
+            return RunSpec(vehicle=represent(self.vehicle, self.rig, self.rig_masses), road=self.road,
+                           speed_mps=self.speed_mps,
+                           controller=represent_controller(controller, self.vehicle, self.rig, self.rig_masses),
+                           duration_s=self.duration_s, seed=self.seed, plant="rig", rig=self.rig)
         return RunSpec(vehicle=self.vehicle, road=self.road, speed_mps=self.speed_mps, controller=controller,
                        duration_s=self.duration_s, seed=self.seed)
 
@@ -119,6 +136,12 @@ class Study:
     seed : int
     keep : tuple of (vehicle name, road kind, speed_mps)
         Grid points whose full trajectories are stored (for time-history figures).
+    plant : {"car", "rig"}
+        ``rig``: every run on the 2-DOF test rig (:mod:`quartercar_mj.rig`).
+    rig : RigSpec, optional
+        The rig (default ``RigSpec()``); only with ``plant="rig"``.
+    rig_masses : {"scaled", "vehicle"}
+        How the rig carries each vehicle (:func:`quartercar_mj.rig.represent`).
     """
 
     name: str
@@ -131,8 +154,25 @@ class Study:
     duration_s: float = 12.0
     seed: int = 0
     keep: tuple[tuple[str, str, float], ...] = ()
+    plant: PlantKind = "car"
+    rig: RigSpec | None = None
+    rig_masses: MassMode = "scaled"
 
     def __post_init__(self) -> None:
+        if self.plant == "rig":
+            from .rig import MASS_MODES, RigSpec
+
+            if self.rig is None:
+                object.__setattr__(self, "rig", RigSpec())
+            elif not isinstance(self.rig, RigSpec):
+                raise InputError(f"study {self.name!r}: rig={self.rig!r} must be a RigSpec")
+            if self.rig_masses not in MASS_MODES:
+                raise InputError(f"study {self.name!r}: unknown rig mass representation {self.rig_masses!r}; "
+                                 f"choose from {', '.join(MASS_MODES)}")
+        elif self.plant != "car":
+            raise InputError(f"study {self.name!r}: unknown plant {self.plant!r}; choose from car, rig")
+        elif self.rig is not None or self.rig_masses != "scaled":
+            raise InputError(f"study {self.name!r}: rig and rig_masses are options of plant = \"rig\"")
         if not isinstance(self.name, str) or not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", self.name):
             # The name becomes a folder (logs/sweep-NAME) and file names.
             raise InputError(f"study name {self.name!r} must be letters, digits, '.', '_' or '-' "
@@ -161,8 +201,7 @@ class Study:
             if ctrl.name not in known:
                 raise InputError(f"study {self.name!r}: unknown controller {ctrl.name!r}; choose from {', '.join(known)}")
         # Timing and seed are checked once here rather than in every worker.
-        RunSpec(vehicle=self.vehicles[0], road=self.roads[0], speed_mps=self.speeds_mps[0],
-                duration_s=self.duration_s, seed=self.seed)
+        self.groups()[0].spec(self.variants[0].controller)
 
     def road_labels(self) -> dict[RoadSpec, str]:
         """A name per road, unique in the study: its kind, plus what tells roads of the
@@ -185,7 +224,7 @@ class Study:
         """One group per (vehicle, road, speed), in definition order."""
         keep = {(v, r, float(s)) for v, r, s in self.keep}
         return [Group(self.name, veh, road, float(speed), self.variants, self.reference, self.duration_s, self.seed,
-                      (veh.name, road.kind, float(speed)) in keep)
+                      (veh.name, road.kind, float(speed)) in keep, self.plant, self.rig, self.rig_masses)
                 for veh in self.vehicles for road in self.roads for speed in self.speeds_mps]
 
     @property
@@ -473,7 +512,7 @@ __all__ = ["Variant", "Group", "Study", "log_speeds", "run_group", "make_executo
 # --- user studies from TOML ----------------------------------------------------------
 
 _TOML_KEYS = {"name", "title", "vehicles", "vehicle_set", "roads", "speeds_mps", "speeds", "controllers",
-              "reference", "duration_s", "seed", "keep"}
+              "reference", "duration_s", "seed", "keep", "plant", "rig", "rig_masses"}
 
 
 def _road_spec(entry: Any) -> RoadSpec:
@@ -513,6 +552,9 @@ def study_from_toml(path: str | Path) -> Study:
         roads = ["sine", { kind = "perryman3", iso_class = "C" }]
         speeds = { min_mps = 0.5, max_mps = 30, n = 12 }   # log-spaced; or speeds_mps = [...]
         reference = "lqr"                         # actuator normalizer; false for none
+        plant = "rig"                             # optional: every run on the test rig
+        rig = { guide_friction_N = 35.0 }         # optional: RigSpec fields
+        rig_masses = "scaled"                     # optional: scaled | vehicle
         [[controllers]]
         name = "passive"
         [[controllers]]
@@ -580,10 +622,17 @@ def study_from_toml(path: str | Path) -> Study:
     for name in ("duration_s", "seed"):
         if name in data and (isinstance(data[name], bool) or not isinstance(data[name], (int, float))):
             raise InputError(f"{name}={data[name]!r} must be a number")
+    rig = None
+    if "rig" in data:
+        from .rig import RigSpec
+
+        if not isinstance(data["rig"], dict):
+            raise InputError("rig must be a table of RigSpec fields, e.g. rig = { guide_friction_N = 35.0 }")
+        rig = RigSpec().replace(**data["rig"])
     return Study(name=str(data["name"]), title=str(data.get("title", data["name"])), vehicles=vehicles,
                  roads=tuple(_road_spec(r) for r in _toml_list("roads", data["roads"])), speeds_mps=speeds, variants=tuple(variants),
                  reference=reference, duration_s=float(data.get("duration_s", 12.0)), seed=data.get("seed", 0),
-                 keep=keep)
+                 keep=keep, plant=data.get("plant", "car"), rig=rig, rig_masses=data.get("rig_masses", "scaled"))
 
 
 def figure_name(*parts: Any) -> str:

@@ -14,7 +14,7 @@ from quartercar_mj import cli, registry
 from quartercar_mj.errors import InputError
 from quartercar_mj.integrity import verify_sums
 from quartercar_mj.params import vehicle
-from quartercar_mj.spec import ControllerSpec, RoadSpec
+from quartercar_mj.spec import ControllerSpec, RoadSpec, RunSpec
 from quartercar_mj.store import Store
 from quartercar_mj.study import (Study, Variant, curb_metrics, log_speeds, make_executor, pending_groups,
                                  run_group, run_studies, study_from_toml, study_rows, write_results_csv)
@@ -159,6 +159,24 @@ name = "skyhook-test"
 """
 
 
+RIG_TOML = """
+name = "on-the-rig"
+vehicles = ["light"]
+roads = [{ kind = "perryman3", iso_class = "C" }]
+speeds_mps = [2.0, 5.0]
+duration_s = 1.0
+reference = "skyhook-test"
+plant = "rig"
+rig = { guide_friction_N = 35.0 }
+[[controllers]]
+name = "passive"
+[[controllers]]
+label = "sky"
+name = "skyhook-test"
+"""
+
+
+
 def test_sweep_command_writes_every_artifact(test_controllers, tmp_path, capsys):
     spec = tmp_path / "mini.toml"
     spec.write_text(SWEEP_TOML)
@@ -200,6 +218,11 @@ def test_failed_sweep_leaves_no_stale_results_table(test_controllers, tmp_path):
     ("keep = [['light', 'sine']]\n" + SWEEP_TOML, "must be [vehicle, road kind, speed_mps]"),
     (SWEEP_TOML.replace('label = "sky"', "label = 3"), "controller label 3 must be a string"),
     (SWEEP_TOML.replace('name = "mini"', "name = 3"), "study name 3 must be a non-empty string"),
+    (RIG_TOML.replace('plant = "rig"', 'plant = "bench"'), "unknown plant 'bench'"),
+    (RIG_TOML.replace('plant = "rig"\n', ""), "options of plant"),
+    (RIG_TOML.replace("guide_friction_N = 35.0", "stroke = 1"), "unknown rig parameter 'stroke'"),
+    (RIG_TOML.replace('plant = "rig"', 'plant = "rig"\nrig_masses = "half"'), "unknown rig mass representation"),
+    (RIG_TOML.replace("rig = { guide_friction_N = 35.0 }", "rig = 3"), "rig must be a table"),
 ])
 def test_bad_study_files_give_one_line_and_status_2(test_controllers, tmp_path, capsys, text, message):
     spec = tmp_path / "bad.toml"
@@ -305,3 +328,29 @@ def test_study_names_are_safe_folder_names(name):
 def test_speed_grid_limits(lo, hi, n, message):
     with pytest.raises(InputError, match=message):
         log_speeds(lo, hi, n)
+
+
+def test_a_sweep_on_the_test_rig(test_controllers, tmp_path):
+    """plant = "rig": every run is the rig carrying the represented vehicle; each row's
+    metrics are those of the same RunSpec simulated directly (reference: sim.simulate)."""
+    from quartercar_mj.rig import RigSpec, represent, represent_controller
+    from quartercar_mj.sim import simulate
+
+    spec = tmp_path / "rig.toml"
+    spec.write_text(RIG_TOML)
+    out = tmp_path / "out"
+    assert cli.main(["sweep", str(spec), "--out", str(out), "--workers", "1", "--no-progress"]) == 0
+    study = study_from_toml(spec)
+    with Store(out / "store.sqlite") as store:
+        rows = study_rows(study, store)
+    assert len(rows) == 4 and {r["plant"] for r in rows} == {"rig"}
+    rig = RigSpec(guide_friction_N=35.0)
+    assert {r["rig.guide_friction_N"] for r in rows} == {35.0}
+    assert {r["vehicle.sprung_mass_kg"] for r in rows} == {250.0}
+    passive_5 = next(r for r in rows if r["label"] == "passive" and r["speed_mps"] == 5.0)
+    direct = simulate(RunSpec(vehicle=represent(vehicle("light"), rig), road=RoadSpec("perryman3", iso_class="C"),
+                              speed_mps=5.0, duration_s=1.0, controller=represent_controller(
+                                  ControllerSpec("passive"), vehicle("light"), rig), plant="rig", rig=rig))
+    assert passive_5["rms_zdd_s_mps2"] == direct.metrics["rms_zdd_s_mps2"]
+    assert passive_5["key"] == direct.spec.key()
+
