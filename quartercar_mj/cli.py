@@ -111,7 +111,7 @@ def add_rig_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--rig-spec", default=None, metavar="RIG.toml",
                    help="rig specification file (RigSpec fields; default: the built-in rig; its [validation] table "
                         "is only used by validate-rig)")
-    p.add_argument("--rig-masses", default="scaled", metavar="MODE",
+    p.add_argument("--rig-masses", default=None, metavar="MODE",
                    help=f"how the rig carries the vehicle: {' | '.join(MASS_MODES)} (default scaled: masses, rates "
                         "and forces times one factor so both carriages fit 250 kg)")
 
@@ -131,12 +131,13 @@ def spec_from_args(args: argparse.Namespace, speed_mps: float):
 
         rig, plan_fields = load_rig_toml(args.rig_spec) if args.rig_spec else (RigSpec(), {})
         plan_from(plan_fields)  # a [validation] table is validate-rig's; still, bad values are errors here
-        ctrl = represent_controller(controller_spec_from_args(args), veh, rig, args.rig_masses)
-        veh = represent(veh, rig, args.rig_masses)
+        masses = args.rig_masses or "scaled"
+        ctrl = represent_controller(controller_spec_from_args(args), veh, rig, masses)
+        veh = represent(veh, rig, masses)
     else:
-        for flag, value, default in (("--rig-spec", getattr(args, "rig_spec", None), None),
-                                     ("--rig-masses", getattr(args, "rig_masses", "scaled"), "scaled")):
-            if value != default:
+        for flag, value in (("--rig-spec", getattr(args, "rig_spec", None)),
+                            ("--rig-masses", getattr(args, "rig_masses", None))):
+            if value is not None:
                 raise InputError(f"{flag} is an option of --plant rig")
         ctrl = controller_spec_from_args(args)
     return RunSpec(vehicle=veh, road=road, speed_mps=speed_mps, controller=ctrl,

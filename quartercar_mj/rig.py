@@ -554,6 +554,32 @@ class RigPlant:
                 "shaker_bandwidth_loaded_Hz": shaker_bandwidth_Hz(self.vehicle, self.rig)}
 
 
+def check_buildable(veh: Vehicle, rig: RigSpec, physics_dt_s: float) -> None:
+    """Refuse a rig that cannot carry ``veh`` or cannot be stepped at ``physics_dt_s``.
+
+    Cheap (linear model only), so studies check every vehicle before running any case.
+
+    Raises
+    ------
+    InputError
+        A non-positive step, a loaded-rig mode too fast for RK4 at this step, or a rig
+        weight above the shaker's force limit.
+    """
+    if not (isinstance(physics_dt_s, (int, float)) and math.isfinite(physics_dt_s) and physics_dt_s > 0):
+        raise InputError(f"physics_dt_s={physics_dt_s!r} must be a finite number > 0")
+    # The fastest mode of the loaded rig, not the servo alone: the tire spring stiffens
+    # the platform (sqrt((kp + k_u) / m_p)), which matters for a light platform.
+    wn_dt = float(np.max(np.abs(np.linalg.eigvals(rig_state_space(veh, rig).A)))) * physics_dt_s
+    if wn_dt > MAX_SERVO_WN_DT:
+        raise InputError(f"the rig's fastest mode (shaker_bandwidth_Hz={rig.shaker_bandwidth_Hz:g}, "
+                         f"shaker_moving_mass_kg={rig.shaker_moving_mass_kg:g}) needs a physics step below "
+                         f"{MAX_SERVO_WN_DT * physics_dt_s / wn_dt:.3g} s (physics_dt_s={physics_dt_s:g} gives "
+                         f"|lambda| dt = {wn_dt:.3g} > {MAX_SERVO_WN_DT:g})")
+    too_heavy = overload(veh, rig)
+    if too_heavy:
+        raise InputError(too_heavy)
+
+
 def build_rig(veh: Vehicle, rig: RigSpec | None = None, physics_dt_s: float = 1e-3,
               mjcf_path: str | Path | None = None) -> RigPlant:
     """Build the test rig carrying a vehicle.
@@ -585,24 +611,12 @@ def build_rig(veh: Vehicle, rig: RigSpec | None = None, physics_dt_s: float = 1e
                        ("sensor", "shaker_force"), ("sensor", "tire_defl"), ("sensor", "tire_defl_rate")):
         if getattr(spec, kind)(name) is None:
             raise InputError(f"MJCF file {str(path)!r} lacks the {kind} named {name!r} (test rig)")
-    if not (isinstance(physics_dt_s, (int, float)) and math.isfinite(physics_dt_s) and physics_dt_s > 0):
-        raise InputError(f"physics_dt_s={physics_dt_s!r} must be a finite number > 0")
-    # The fastest mode of the loaded rig, not the servo alone: the tire spring stiffens
-    # the platform (sqrt((kp + k_u) / m_p)), which matters for a light platform.
-    wn_dt = float(np.max(np.abs(np.linalg.eigvals(rig_state_space(veh, rig).A)))) * physics_dt_s
-    if wn_dt > MAX_SERVO_WN_DT:
-        raise InputError(f"the rig's fastest mode (shaker_bandwidth_Hz={rig.shaker_bandwidth_Hz:g}, "
-                         f"shaker_moving_mass_kg={rig.shaker_moving_mass_kg:g}) needs a physics step below "
-                         f"{MAX_SERVO_WN_DT * physics_dt_s / wn_dt:.3g} s (physics_dt_s={physics_dt_s:g} gives "
-                         f"|lambda| dt = {wn_dt:.3g} > {MAX_SERVO_WN_DT:g})")
-    too_heavy = overload(veh, rig)
-    if too_heavy:
-        raise InputError(too_heavy)
+    check_buildable(veh, rig, physics_dt_s)
     apply_rig(spec, veh, rig, physics_dt_s)
     model = compile_spec(spec, path)
     return RigPlant(model, spec, veh, rig)
 
 
 __all__ = ["MASS_MODES", "RIG_MEASURED", "RIG_SCENE", "RigPlant", "RigSpec", "apply_rig", "bandwidth_factor",
-           "build_rig", "mass_scale", "overload", "represent", "represent_controller", "rig_modes", "rig_state_space", "shaker_bandwidth_Hz", "shaker_gain_deviation",
+           "build_rig", "check_buildable", "mass_scale", "overload", "represent", "represent_controller", "rig_modes", "rig_state_space", "shaker_bandwidth_Hz", "shaker_gain_deviation",
            "shaker_gains", "shaker_tracking_tf", "static_shaker_load_N"]

@@ -201,7 +201,12 @@ class Study:
             if ctrl.name not in known:
                 raise InputError(f"study {self.name!r}: unknown controller {ctrl.name!r}; choose from {', '.join(known)}")
         # Timing and seed are checked once here rather than in every worker.
-        self.groups()[0].spec(self.variants[0].controller)
+        spec = self.groups()[0].spec(self.variants[0].controller)
+        if self.plant == "rig":
+            from .rig import check_buildable, represent
+
+            for veh in self.vehicles:  # a rig that cannot carry one of them fails before any case runs
+                check_buildable(represent(veh, self.rig, self.rig_masses), self.rig, spec.physics_dt_s)
 
     def road_labels(self) -> dict[RoadSpec, str]:
         """A name per road, unique in the study: its kind, plus what tells roads of the

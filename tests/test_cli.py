@@ -64,6 +64,7 @@ def test_run_writes_json_and_csv(tmp_path, capsys):
     (["--screenshot-not-a-flag"], "unrecognized arguments"),
     # Rig options on the quarter car would be ignored.
     (["--rig-masses", "vehicle"], "--rig-masses is an option of --plant rig"),
+    (["--rig-masses", "scaled"], "--rig-masses is an option of --plant rig"),
     (["--rig-spec", "/tmp/any.toml"], "--rig-spec is an option of --plant rig"),
 ])
 def test_bad_input_one_line_exit_2(tmp_path, capsys, args, needle):

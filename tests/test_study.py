@@ -223,6 +223,9 @@ def test_failed_sweep_leaves_no_stale_results_table(test_controllers, tmp_path):
     (RIG_TOML.replace("guide_friction_N = 35.0", "stroke = 1"), "unknown rig parameter 'stroke'"),
     (RIG_TOML.replace('plant = "rig"', 'plant = "rig"\nrig_masses = "half"'), "unknown rig mass representation"),
     (RIG_TOML.replace("rig = { guide_friction_N = 35.0 }", "rig = 3"), "rig must be a table"),
+    # The heavy vehicle unscaled is too heavy for the shaker: refused before any case runs.
+    (RIG_TOML.replace('vehicles = ["light"]', 'vehicles = ["light", "heavy"]').replace(
+        'plant = "rig"', 'plant = "rig"\nrig_masses = "vehicle"'), "exceeds the shaker force limit"),
 ])
 def test_bad_study_files_give_one_line_and_status_2(test_controllers, tmp_path, capsys, text, message):
     spec = tmp_path / "bad.toml"
