@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any, Literal
 from controllers.base import ID_DISTURBANCES
 
 from .errors import InputError
+from .integrity import sha256_of
 from .params import Vehicle
 from .roads import ROAD_KINDS, Road, make_road
 
@@ -339,7 +340,7 @@ class RunSpec:
                                  ("mjcf_path", self.mjcf_path)):
             if path is not None:
                 try:
-                    out[field_name] = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+                    out[field_name] = sha256_of(path)
                 except OSError:
                     out[field_name] = "unreadable"
         return out

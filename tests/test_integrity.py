@@ -42,8 +42,8 @@ def test_manifest_lists_every_file_with_its_digest(run_dir):
     assert all(c.ok for c in verify_sums(run_dir))
 
 
-@pytest.mark.skipif(shutil.which("sha256sum") is None, reason="GNU sha256sum not on this machine")
 def test_manifest_is_sha256sum_format(run_dir):
+    """GNU coreutils is part of every Debian base system (the CI machine)."""
     proc = subprocess.run(["sha256sum", "--check", "--strict", SUMS_NAME], cwd=run_dir, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stdout + proc.stderr
 
