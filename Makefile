@@ -10,7 +10,7 @@ SYSDEPS := mesa-vulkan-drivers libvulkan1 libudev1
 SUDO    := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 APT     := $(SUDO) env DEBIAN_FRONTEND=noninteractive apt-get -y -qq --no-install-recommends
 
-.PHONY: run test bench clean sysdeps
+.PHONY: run test lint bench clean sysdeps
 
 $(STAMP): pyproject.toml
 	@# Debian's python3 lacks ensurepip until python3-venv is installed; a failed attempt
@@ -44,7 +44,12 @@ sysdeps:
 	if ! ls /var/lib/apt/lists/*_Packages* >/dev/null 2>&1; then $(APT) update; fi; \
 	$(APT) install $$missing 2>/dev/null || { $(APT) update && $(APT) install $$missing; }
 
-test: $(STAMP) sysdeps
+# ruff's linter and formatter (configuration in pyproject.toml), before the tests.
+lint: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+
+test: $(STAMP) sysdeps lint
 	$(BIN)/python -m pytest -q -n 2
 
 bench: $(STAMP)

@@ -27,8 +27,9 @@ def main() -> None:
     best: dict[str, float] = {}
     build: dict[str, float] = {}
     for tire in TIRES:
-        spec = RunSpec(vehicle=vehicle(args.vehicle), road=RoadSpec(args.road), speed_mps=args.speed,
-                       duration_s=12.0, tire=tire)
+        spec = RunSpec(
+            vehicle=vehicle(args.vehicle), road=RoadSpec(args.road), speed_mps=args.speed, duration_s=12.0, tire=tire
+        )
         t0 = time.perf_counter()
         plant = sim.build_plant(spec)
         build[tire] = time.perf_counter() - t0
@@ -41,8 +42,10 @@ def main() -> None:
         best[tire] = min(runs)
     print(f"{args.vehicle}, {args.road}, {args.speed:g} m/s, passive, 12 s runs, RK4 at 1 ms, best of {args.repeat}")
     for tire in TIRES:
-        print(f"  {tire:17s} run {best[tire] * 1e3:7.1f} ms  build {build[tire] * 1e3:6.1f} ms  "
-              f"ratio to ideal {best[tire] / best['ideal']:.2f}")
+        print(
+            f"  {tire:17s} run {best[tire] * 1e3:7.1f} ms  build {build[tire] * 1e3:6.1f} ms  "
+            f"ratio to ideal {best[tire] / best['ideal']:.2f}"
+        )
 
 
 if __name__ == "__main__":

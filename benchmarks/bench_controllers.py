@@ -50,8 +50,9 @@ class Timed:
 
 def measure(name: str, veh_name: str, repeat: int) -> dict[str, float]:
     v = vehicle(veh_name)
-    spec = RunSpec(vehicle=v, road=RoadSpec("curb"), speed_mps=10.0, duration_s=12.0,
-                   controller=ControllerSpec(name=name))
+    spec = RunSpec(
+        vehicle=v, road=RoadSpec("curb"), speed_mps=10.0, duration_s=12.0, controller=ControllerSpec(name=name)
+    )
     plant = sim.build_plant(spec)
     best: dict[str, float] | None = None
     for _ in range(repeat):
@@ -59,9 +60,12 @@ def measure(name: str, veh_name: str, repeat: int) -> dict[str, float]:
         ctrl = Timed(make_controller(spec.controller, v, spec.control_dt_s))
         build_s = time.perf_counter() - t0
         sim.simulate(spec, controller=ctrl, plant=plant)
-        us = np.asarray(ctrl.ns[-spec.n_ticks:]) / 1e3
-        row = {"median_us": float(np.median(us)), "p99_us": float(np.percentile(us, 99)),
-               "design_ms": 1e3 * (build_s + ctrl.fit_s)}
+        us = np.asarray(ctrl.ns[-spec.n_ticks :]) / 1e3
+        row = {
+            "median_us": float(np.median(us)),
+            "p99_us": float(np.percentile(us, 99)),
+            "design_ms": 1e3 * (build_s + ctrl.fit_s),
+        }
         best = row if best is None else {key: min(best[key], value) for key, value in row.items()}
     assert best is not None
     return best
@@ -73,8 +77,11 @@ def main() -> None:
     ap.add_argument("--vehicle", default="light")
     args = ap.parse_args()
     print(f"vehicle {args.vehicle}, curb at 10 m/s, 1200 ticks per run, best of {args.repeat}")
-    head = f"{'controller':<14}{'median us':>10}{'p99 us':>10}" + "".join(
-        f"{'p99/' + label:>18}" for label in PERIODS_S) + f"{'design ms':>11}"
+    head = (
+        f"{'controller':<14}{'median us':>10}{'p99 us':>10}"
+        + "".join(f"{'p99/' + label:>18}" for label in PERIODS_S)
+        + f"{'design ms':>11}"
+    )
     print(head)
     for name in CONTROLLERS:
         r = measure(name, args.vehicle, args.repeat)

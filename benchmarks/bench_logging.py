@@ -38,14 +38,16 @@ def main() -> None:
     import viz  # noqa: F401  (imports rerun, foxglove, protobuf)
     from viz.mcap_file import write_run_mcap
     from viz.rrd import write_run_rrd
+
     import_s = time.perf_counter() - t0
     print(f"import of the log writers (once per process): {import_s * 1e3:.0f} ms")
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
         cases = [(road, "car") for road in ("curb", "sine", "perryman3")] + [("perryman3", "rig")]
         for road, plant_kind in cases:
-            spec = RunSpec(vehicle=vehicle(args.vehicle), road=RoadSpec(road), speed_mps=10.0, duration_s=12.0,
-                           plant=plant_kind)
+            spec = RunSpec(
+                vehicle=vehicle(args.vehicle), road=RoadSpec(road), speed_mps=10.0, duration_s=12.0, plant=plant_kind
+            )
             plant = sim.build_plant(spec)
             result = sim.simulate(spec, plant=plant)
             record = run_record(result)
@@ -57,11 +59,14 @@ def main() -> None:
             rrd_s = best(lambda: write_run_rrd(result, out / "run.rrd", record), args.repeat)
             mcap_s = best(lambda: write_run_mcap(result, out / "run.mcap", record), args.repeat)
             size = {p: (out / p).stat().st_size / 1e6 for p in ("run.rrd", "run.mcap")}
-            print(f"{args.vehicle} {road}{' (test rig)' if plant_kind == 'rig' else ''} 10 m/s, 12 s ({len(result.trajectory)} ticks): simulate {sim_s * 1e3:.1f} ms; "
-                  f"run.rrd {rrd_s * 1e3:.1f} ms ({size['run.rrd']:.2f} MB), run.mcap {mcap_s * 1e3:.1f} ms "
-                  f"({size['run.mcap']:.2f} MB); both {(rrd_s + mcap_s) * 1e3:.1f} ms = "
-                  f"{100 * (rrd_s + mcap_s) / sim_s:.0f} % of the simulation (target <= 25 %); "
-                  f"first write {cold * 1e3:.0f} ms")
+            print(
+                f"{args.vehicle} {road}{' (test rig)' if plant_kind == 'rig' else ''} 10 m/s, 12 s "
+                f"({len(result.trajectory)} ticks): simulate {sim_s * 1e3:.1f} ms; "
+                f"run.rrd {rrd_s * 1e3:.1f} ms ({size['run.rrd']:.2f} MB), run.mcap {mcap_s * 1e3:.1f} ms "
+                f"({size['run.mcap']:.2f} MB); both {(rrd_s + mcap_s) * 1e3:.1f} ms = "
+                f"{100 * (rrd_s + mcap_s) / sim_s:.0f} % of the simulation (target <= 25 %); "
+                f"first write {cold * 1e3:.0f} ms"
+            )
 
 
 if __name__ == "__main__":

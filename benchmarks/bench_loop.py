@@ -47,12 +47,16 @@ def main() -> None:
     sim.simulate(spec)  # including the model build
     cold = time.perf_counter() - t0
     lt, bt = min(loop_t), min(bare_t)
-    print(f"model: {args.vehicle} idealized, integrator RK4, physics dt {spec.physics_dt_s * 1e3:g} ms, "
-          f"{spec.substeps} substeps per {spec.control_dt_s * 1e3:g} ms tick, {nstep} physics steps per run")
+    print(
+        f"model: {args.vehicle} idealized, integrator RK4, physics dt {spec.physics_dt_s * 1e3:g} ms, "
+        f"{spec.substeps} substeps per {spec.control_dt_s * 1e3:g} ms tick, {nstep} physics steps per run"
+    )
     print(f"one 12 s passive run: {lt * 1e3:.1f} ms (with model build: {cold * 1e3:.1f} ms)")
     print(f"simulated seconds per wall second: {spec.duration_s / lt:.0f}")
-    print(f"per physics step: loop {lt / nstep * 1e6:.2f} us, bare mj_step {bt / nstep * 1e6:.2f} us, "
-          f"ratio {lt / bt:.2f} (target <= 1.5)")
+    print(
+        f"per physics step: loop {lt / nstep * 1e6:.2f} us, bare mj_step {bt / nstep * 1e6:.2f} us, "
+        f"ratio {lt / bt:.2f} (target <= 1.5)"
+    )
 
 
 if __name__ == "__main__":

@@ -25,8 +25,8 @@ from quartercar_mj.params import vehicle
 from quartercar_mj.report import reproduce
 from quartercar_mj.reproduce import report_studies
 from quartercar_mj.spec import RoadSpec, RunSpec
-from quartercar_mj.study import PASSIVE, pending_groups
 from quartercar_mj.store import Store
+from quartercar_mj.study import PASSIVE, pending_groups
 
 
 def simulations(studies) -> Counter:
@@ -46,8 +46,7 @@ def simulations(studies) -> Counter:
 def serial_cost(name: str, repeat: int) -> float:
     from quartercar_mj.spec import ControllerSpec
 
-    spec = RunSpec(vehicle=vehicle("light"), road=RoadSpec("sine"), speed_mps=10.0,
-                   controller=ControllerSpec(name))
+    spec = RunSpec(vehicle=vehicle("light"), road=RoadSpec("sine"), speed_mps=10.0, controller=ControllerSpec(name))
     best = float("inf")
     for _ in range(repeat):
         t0 = time.perf_counter()
@@ -73,16 +72,22 @@ def main() -> None:
         wall = time.perf_counter() - t0
     n = sum(need.values())
     print(f"reproduce{' --quick' if args.quick else ''} on {args.workers} worker(s), {os.cpu_count()} core(s)")
-    print(f"  wall time            {wall:8.1f} s   (simulation {timings['simulate']:.1f} s, "
-          f"artifacts {timings['artifacts']:.1f} s)")
+    print(
+        f"  wall time            {wall:8.1f} s   (simulation {timings['simulate']:.1f} s, "
+        f"artifacts {timings['artifacts']:.1f} s)"
+    )
     print(f"  simulations          {n:8d}     ({', '.join(f'{k} {v}' for k, v in sorted(need.items()))})")
     print(f"  simulations / s      {n / timings['simulate']:8.2f}")
     print("  serial 12 s run [s]  " + ", ".join(f"{k} {v:.3f}" for k, v in sorted(cost.items())))
-    print(f"  serial CPU estimate  {serial:8.1f} s;  parallel efficiency "
-          f"{serial / (timings['simulate'] * args.workers):.2f}")
+    print(
+        f"  serial CPU estimate  {serial:8.1f} s;  parallel efficiency "
+        f"{serial / (timings['simulate'] * args.workers):.2f}"
+    )
     print(f"  share of wall in simulation {timings['simulate'] / wall:.2f}")
-    print(f"  load average (1, 5, 15 min) at the end: {', '.join(f'{x:.1f}' for x in os.getloadavg())} "
-          "(the machine is shared; > cores means the study did not have them to itself)")
+    print(
+        f"  load average (1, 5, 15 min) at the end: {', '.join(f'{x:.1f}' for x in os.getloadavg())} "
+        "(the machine is shared; > cores means the study did not have them to itself)"
+    )
 
 
 if __name__ == "__main__":

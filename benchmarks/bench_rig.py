@@ -44,8 +44,10 @@ def main() -> None:
     wall = time.perf_counter() - t0
     print(f"light (scaled to the rig), {args.road}, 10 m/s, passive, 12 s runs, RK4 at 1 ms, best of {args.repeat}")
     for kind in ("car", "rig"):
-        print(f"  {kind:4s} run {best[kind] * 1e3:7.1f} ms  build {build[kind] * 1e3:6.1f} ms  "
-              f"ratio to the car {best[kind] / best['car']:.2f}  bare mj_step at rest {bare[kind] * 1e6:.2f} us")
+        print(
+            f"  {kind:4s} run {best[kind] * 1e3:7.1f} ms  build {build[kind] * 1e3:6.1f} ms  "
+            f"ratio to the car {best[kind] / best['car']:.2f}  bare mj_step at rest {bare[kind] * 1e6:.2f} us"
+        )
     print(f"  validate_rig (15 rig runs, their 15 car references, the sine-dwell modal test): {wall:.2f} s")
 
 

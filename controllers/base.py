@@ -7,8 +7,9 @@ the MuJoCo models and later the hardware rig.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -93,17 +94,29 @@ class IdentificationRequest:
         if isinstance(self.n_samples, bool) or not isinstance(self.n_samples, (int, np.integer)) or self.n_samples < 1:
             raise InputError(f"identification n_samples={self.n_samples!r} must be an integer >= 1")
         if self.disturbance not in ID_DISTURBANCES:
-            raise InputError(f"unknown identification disturbance {self.disturbance!r}; "
-                             f"choose from {', '.join(ID_DISTURBANCES)}")
+            raise InputError(
+                f"unknown identification disturbance {self.disturbance!r}; choose from {', '.join(ID_DISTURBANCES)}"
+            )
         for label, value, low in (("frequency_Hz", self.frequency_Hz, 0.0), ("amplitude_m", self.amplitude_m, 0.0)):
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value) \
-                    or value < low or (label == "frequency_Hz" and value == low):
-                raise InputError(f"identification {label}={value!r} must be a finite number "
-                                 f"{'>' if label == 'frequency_Hz' else '>='} 0")
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, (int, float))
+                or not np.isfinite(value)
+                or value < low
+                or (label == "frequency_Hz" and value == low)
+            ):
+                raise InputError(
+                    f"identification {label}={value!r} must be a finite number "
+                    f"{'>' if label == 'frequency_Hz' else '>='} 0"
+                )
 
     def as_dict(self) -> dict[str, Any]:
-        return {"n_samples": self.n_samples, "disturbance": self.disturbance,
-                "frequency_Hz": self.frequency_Hz, "amplitude_m": self.amplitude_m}
+        return {
+            "n_samples": self.n_samples,
+            "disturbance": self.disturbance,
+            "frequency_Hz": self.frequency_Hz,
+            "amplitude_m": self.amplitude_m,
+        }
 
 
 @runtime_checkable

@@ -25,14 +25,15 @@ the running law, refits at the current operating point and switches laws.
 
 from __future__ import annotations
 
-from typing import Any, Literal, Mapping
+from collections.abc import Mapping
+from typing import Any, Literal
 
 import numpy as np
 
 from quartercar_mj.errors import InputError
 
 from .base import IdentificationRequest, Observation
-from .sysid import ArxModel, IdQuality, identify
+from .sysid import ArxModel, identify
 from .weights import check_weight, serial_blas
 
 GpcForm = Literal["implicit", "explicit", "preview"]
@@ -67,19 +68,19 @@ def predictor(model: ArxModel, s: int) -> tuple[np.ndarray, np.ndarray, np.ndarr
         if t >= 1:
             return rows[t - 1]
         c = np.zeros((q, n_basis))
-        c[:, -t * q:(-t + 1) * q] = np.eye(q)
+        c[:, -t * q : (-t + 1) * q] = np.eye(q)
         return c
 
     def coef_u(t: int) -> np.ndarray:
         c = np.zeros((m, n_basis))
         start = o_u + t * m if t >= 0 else n_py + (-t - 1) * m
-        c[:, start:start + m] = np.eye(m)
+        c[:, start : start + m] = np.eye(m)
         return c
 
     def coef_d(t: int) -> np.ndarray:
         c = np.zeros((r, n_basis))
         start = o_d + (t - 1) * r if t >= 1 else n_py + n_pu + (-t) * r
-        c[:, start:start + r] = np.eye(r)
+        c[:, start : start + r] = np.eye(r)
         return c
 
     for j in range(1, s + 1):
@@ -121,20 +122,38 @@ class GPC:
     name : str
     """
 
-    def __init__(self, Q, R, form: GpcForm, arx_order: int, horizon: int,
-                 identification: IdentificationRequest, excitation_N: float, force_limit_N: float,
-                 preview_samples: int = 0, reidentify_at_s: tuple[float, ...] = (), name: str = "gpc") -> None:
+    def __init__(
+        self,
+        Q,
+        R,
+        form: GpcForm,
+        arx_order: int,
+        horizon: int,
+        identification: IdentificationRequest,
+        excitation_N: float,
+        force_limit_N: float,
+        preview_samples: int = 0,
+        reidentify_at_s: tuple[float, ...] = (),
+        name: str = "gpc",
+    ) -> None:
         if form not in ("implicit", "explicit", "preview"):
             raise InputError(f"unknown GPC form {form!r}; choose from implicit, explicit, preview")
-        for label, value, low in (("arx_order", arx_order, 1), ("horizon", horizon, 1),
-                                  ("preview_samples", preview_samples, 0)):
+        for label, value, low in (
+            ("arx_order", arx_order, 1),
+            ("horizon", horizon, 1),
+            ("preview_samples", preview_samples, 0),
+        ):
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
                 raise InputError(f"{label}={value!r} must be an integer >= {low}")
         if form == "preview" and preview_samples > horizon:
             raise InputError(f"preview_samples={preview_samples} exceeds the GPC horizon {horizon}")
         for label, value in (("id_excitation_N", excitation_N), ("force_limit_N", force_limit_N)):
-            if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
-                    or not np.isfinite(value) or value <= 0:
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, (int, float, np.floating, np.integer))
+                or not np.isfinite(value)
+                or value <= 0
+            ):
                 raise InputError(f"{label}={value!r} must be a finite number > 0")
         if np.ndim(reidentify_at_s) != 1 or isinstance(reidentify_at_s, (str, bytes)):
             raise InputError(f"reidentify_at_s={reidentify_at_s!r} must be a sequence of times [s]")
@@ -167,9 +186,9 @@ class GPC:
 
     def _clear_buffers(self) -> None:
         p = self.order
-        self._y = np.zeros((p, 3))          # y(k), y(k-1), ...
-        self._u = np.zeros(max(p - 1, 0))   # u(k-1), ..., u(k-p+1)
-        self._d = np.zeros(p)               # d(k), ..., d(k-p+1)
+        self._y = np.zeros((p, 3))  # y(k), y(k-1), ...
+        self._u = np.zeros(max(p - 1, 0))  # u(k-1), ..., u(k-p+1)
+        self._d = np.zeros(p)  # d(k), ..., d(k-p+1)
         self._data: list[tuple[float, float, float, float, float]] = []
         self._collect_start_s: float | None = None
         self._excitation = 0.0
@@ -244,8 +263,14 @@ class GPC:
         with serial_blas():
             model, quality = identify(data[:, :3], data[:, 3], data[:, 4] if self._explicit else None, self.order)
             self._design(model)
-        self.history.append({"t_start_s": t_start_s, "t_switch_s": t_switch_s, **quality.as_dict(),
-                             "closed_loop": t_start_s is not None})
+        self.history.append(
+            {
+                "t_start_s": t_start_s,
+                "t_switch_s": t_switch_s,
+                **quality.as_dict(),
+                "closed_loop": t_start_s is not None,
+            }
+        )
         self._phase = PHASE_CONTROL
         self._data = []
 
@@ -257,7 +282,7 @@ class GPC:
         gain = -np.linalg.solve(t_mat.T @ qs @ t_mat + rs, t_mat.T @ qs)[0]
         k_past = gain @ p_mat
         if self._explicit:
-            k_future = gain @ tw_mat       # on d(k+1..k+s)
+            k_future = gain @ tw_mat  # on d(k+1..k+s)
             n = self.preview_samples
             n_y_u = k_past.size - self.order
             if n:
@@ -285,30 +310,37 @@ class GPC:
         n = k.size
         p1, t1, _ = predictor(self.model, 1)
         m = np.zeros((n, n))
-        m[:q] = p1 + t1[:, :1] @ k[None, :]            # y(k+1)
-        m[q:n_y, :n_y - q] = np.eye(n_y - q)             # y(k)..y(k-p+2)
+        m[:q] = p1 + t1[:, :1] @ k[None, :]  # y(k+1)
+        m[q:n_y, : n_y - q] = np.eye(n_y - q)  # y(k)..y(k-p+2)
         if n_u:
-            m[n_y] = k                                   # u(k)
-            m[n_y + 1:n_y + n_u, n_y:n_y + n_u - 1] = np.eye(n_u - 1)
+            m[n_y] = k  # u(k)
+            m[n_y + 1 : n_y + n_u, n_y : n_y + n_u - 1] = np.eye(n_u - 1)
         if self._explicit:
-            m[n_y + n_u + 1:, n_y + n_u:n - 1] = np.eye(p - 1)   # d shifts in zeros
+            m[n_y + n_u + 1 :, n_y + n_u : n - 1] = np.eye(p - 1)  # d shifts in zeros
         return float(np.max(np.abs(np.linalg.eigvals(m))))
 
     def describe(self) -> dict[str, Any]:
         m = self.model
         info: dict[str, Any] = {
-            "name": self.name, "form": self.form, "sensors": OUTPUT_COLUMNS,
-            "arx_order": self.order, "horizon": self.horizon, "preview_samples": self.preview_samples,
+            "name": self.name,
+            "form": self.form,
+            "sensors": OUTPUT_COLUMNS,
+            "arx_order": self.order,
+            "horizon": self.horizon,
+            "preview_samples": self.preview_samples,
             "excitation_N": self.excitation_N,
             "identification_request": self.identification_request.as_dict(),
             "identifications": self.history,
             "objective": {"outputs": OUTPUT_COLUMNS, "Q": self.Q.tolist(), "R": self.R.tolist()},
         }
         if m is not None:
-            info.update({
-                "K_past": self._k_past.tolist(), "K_preview": self._k_prev.tolist(),
-                "nominal_spectral_radius": self.nominal_spectral_radius(),
-                "arx": {"alpha": m.alpha.tolist(), "beta": m.beta.tolist(), "gamma": m.gamma.tolist()},
-                "markov_u_to_y": m.markov(10)[:, :, 0].tolist(),
-            })
+            info.update(
+                {
+                    "K_past": self._k_past.tolist(),
+                    "K_preview": self._k_prev.tolist(),
+                    "nominal_spectral_radius": self.nominal_spectral_radius(),
+                    "arx": {"alpha": m.alpha.tolist(), "beta": m.beta.tolist(), "gamma": m.gamma.tolist()},
+                    "markov_u_to_y": m.markov(10)[:, :, 0].tolist(),
+                }
+            )
         return info

@@ -18,7 +18,8 @@ disturbances in a shift register (``N = 0`` is plain LQR).
 from __future__ import annotations
 
 import warnings
-from typing import Any, Literal, Mapping
+from collections.abc import Mapping
+from typing import Any, Literal
 
 import control as ct
 import numpy as np
@@ -60,7 +61,9 @@ def design_matrices(design: ct.StateSpace, convention: StateConvention) -> tuple
     if not design.isdtime(strict=True):
         raise InputError("the LQR design model must be discrete-time (linear.discrete)")
     if design.nstates != 4 or design.ninputs != 3:
-        raise InputError(f"the LQR design model must have 4 states and 3 inputs, got {design.nstates} and {design.ninputs}")
+        raise InputError(
+            f"the LQR design model must have 4 states and 3 inputs, got {design.nstates} and {design.ninputs}"
+        )
     a, b_all = np.asarray(design.A), np.asarray(design.B)
     b, e = b_all[:, :1], b_all[:, 1:3]
     if convention == "absolute":
@@ -100,9 +103,20 @@ class LQR:
         weights for which the Riccati equation has no finite solution.
     """
 
-    def __init__(self, design: ct.StateSpace, Q, R, preview_samples: int = 0,
-                 state_convention: StateConvention = "absolute", name: str = "lqr") -> None:
-        if isinstance(preview_samples, bool) or not isinstance(preview_samples, (int, np.integer)) or preview_samples < 0:
+    def __init__(
+        self,
+        design: ct.StateSpace,
+        Q,
+        R,
+        preview_samples: int = 0,
+        state_convention: StateConvention = "absolute",
+        name: str = "lqr",
+    ) -> None:
+        if (
+            isinstance(preview_samples, bool)
+            or not isinstance(preview_samples, (int, np.integer))
+            or preview_samples < 0
+        ):
             raise InputError(f"preview_samples={preview_samples!r} must be an integer >= 0")
         self.name = name
         self.preview_samples = int(preview_samples)
@@ -117,7 +131,9 @@ class LQR:
                 warnings.simplefilter("ignore", RuntimeWarning)
                 k, p, eig = ct.dlqr(a, b, self.Q, self.R)
         except (np.linalg.LinAlgError, ValueError) as exc:
-            raise InputError(f"LQR design failed for Q scale {np.max(self.Q):.3g}, R {self.R[0, 0]:.3g}: {exc}") from None
+            raise InputError(
+                f"LQR design failed for Q scale {np.max(self.Q):.3g}, R {self.R[0, 0]:.3g}: {exc}"
+            ) from None
         self.K = np.asarray(k)[0]
         self.P = np.asarray(p)
         self.closed_loop_poles = np.asarray(eig)
@@ -154,13 +170,13 @@ class LQR:
             "closed_loop_poles_abs": np.abs(self.closed_loop_poles).tolist(),
             "preview_samples": self.preview_samples,
             "preview_height_gains": self._ff.tolist(),
-            "objective": {"outputs": STATE_COLUMNS[self.state_convention],
-                          "Q": self.Q.tolist(), "R": self.R.tolist()},
+            "objective": {"outputs": STATE_COLUMNS[self.state_convention], "Q": self.Q.tolist(), "R": self.R.tolist()},
         }
 
 
-def preview_gains(a: np.ndarray, b: np.ndarray, e: np.ndarray, k: np.ndarray, p: np.ndarray,
-                  r: np.ndarray, n: int) -> np.ndarray:
+def preview_gains(
+    a: np.ndarray, b: np.ndarray, e: np.ndarray, k: np.ndarray, p: np.ndarray, r: np.ndarray, n: int
+) -> np.ndarray:
     """Preview feedforward gains ``K_w(j) = (R + B'PB)^-1 B' (A_c')^j P E``, j = 0..n-1.
 
     Returns

@@ -23,9 +23,9 @@ import numpy as np
 from quartercar_mj.errors import InputError
 
 # Identification data are refused above these values.
-PE_CONDITION_MAX = 1e3      # condition number of the (p+1)-row Hankel matrix of u
-HOLDOUT_ERROR_MAX = 0.5     # one-step prediction RMS error / output RMS, worst output
-HOLDOUT_FRACTION = 0.25     # last part of the record kept out of the fit for that check
+PE_CONDITION_MAX = 1e3  # condition number of the (p+1)-row Hankel matrix of u
+HOLDOUT_ERROR_MAX = 0.5  # one-step prediction RMS error / output RMS, worst output
+HOLDOUT_FRACTION = 0.25  # last part of the record kept out of the fit for that check
 
 
 @dataclass(frozen=True)
@@ -112,10 +112,10 @@ def regressor(y, u, d, p: int) -> tuple[np.ndarray, np.ndarray]:
     y = _as_2d("y", y)
     u = _as_2d("u", u, len(y))
     l = len(y)
-    cols = [y[p - i:l - i] for i in range(1, p + 1)] + [u[p - i:l - i] for i in range(1, p + 1)]
+    cols = [y[p - i : l - i] for i in range(1, p + 1)] + [u[p - i : l - i] for i in range(1, p + 1)]
     if d is not None:
         d = _as_2d("d", d, l)
-        cols += [d[p - i:l - i] for i in range(0, p + 1)]
+        cols += [d[p - i : l - i] for i in range(0, p + 1)]
     return np.hstack(cols), y[p:]
 
 
@@ -138,11 +138,11 @@ def fit_arx(y, u, d=None, order: int = 6) -> ArxModel:
     q, m = target.shape[1], _as_2d("u", u).shape[1]
     r = 0 if d is None else _as_2d("d", d).shape[1]
     p = order
-    alpha = np.stack([coef[:, i * q:(i + 1) * q] for i in range(p)])
+    alpha = np.stack([coef[:, i * q : (i + 1) * q] for i in range(p)])
     off = p * q
-    beta = np.stack([coef[:, off + i * m:off + (i + 1) * m] for i in range(p)])
+    beta = np.stack([coef[:, off + i * m : off + (i + 1) * m] for i in range(p)])
     off += p * m
-    gamma = np.stack([coef[:, off + i * r:off + (i + 1) * r] for i in range(p + 1)]) if r else np.zeros((p + 1, q, 0))
+    gamma = np.stack([coef[:, off + i * r : off + (i + 1) * r] for i in range(p + 1)]) if r else np.zeros((p + 1, q, 0))
     return ArxModel(alpha=alpha, beta=beta, gamma=gamma)
 
 
@@ -169,8 +169,12 @@ class IdQuality:
     holdout_error: tuple[float, ...]
 
     def as_dict(self) -> dict:
-        return {"n_samples": self.n_samples, "pe_condition": self.pe_condition,
-                "regressor_condition": self.regressor_condition, "holdout_error": list(self.holdout_error)}
+        return {
+            "n_samples": self.n_samples,
+            "pe_condition": self.pe_condition,
+            "regressor_condition": self.regressor_condition,
+            "holdout_error": list(self.holdout_error),
+        }
 
 
 def _condition(a: np.ndarray) -> float:
@@ -178,8 +182,14 @@ def _condition(a: np.ndarray) -> float:
     return float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
 
 
-def identify(y, u, d=None, order: int = 6, pe_condition_max: float = PE_CONDITION_MAX,
-             holdout_error_max: float = HOLDOUT_ERROR_MAX) -> tuple[ArxModel, IdQuality]:
+def identify(
+    y,
+    u,
+    d=None,
+    order: int = 6,
+    pe_condition_max: float = PE_CONDITION_MAX,
+    holdout_error_max: float = HOLDOUT_ERROR_MAX,
+) -> tuple[ArxModel, IdQuality]:
     """Fit an ARX model and check that the data support it.
 
     The returned model is fitted on all samples; the hold-out check fits on the first
@@ -197,25 +207,33 @@ def identify(y, u, d=None, order: int = 6, pe_condition_max: float = PE_CONDITIO
     n_reg = p * (y.shape[1] + u.shape[1]) + (0 if d is None else (p + 1) * _as_2d("d", d, l).shape[1])
     n_fit = int(round(l * (1.0 - HOLDOUT_FRACTION)))
     if n_fit - p < n_reg or l - n_fit < p + 1:
-        raise InputError(f"identification needs more samples: {l} samples for an order-{p} model with "
-                         f"{n_reg} regressors (need >= {int(np.ceil((n_reg + p) / (1.0 - HOLDOUT_FRACTION)))})")
-    hankel = np.hstack([u[p - i:l - i] for i in range(0, p + 1)])
+        raise InputError(
+            f"identification needs more samples: {l} samples for an order-{p} model with "
+            f"{n_reg} regressors (need >= {int(np.ceil((n_reg + p) / (1.0 - HOLDOUT_FRACTION)))})"
+        )
+    hankel = np.hstack([u[p - i : l - i] for i in range(0, p + 1)])
     pe = _condition(hankel)
     if not pe <= pe_condition_max:
-        raise InputError(f"identification input is not persistently exciting: condition number {pe:.3g} of its "
-                         f"order-{p + 1} Hankel matrix exceeds {pe_condition_max:g}")
+        raise InputError(
+            f"identification input is not persistently exciting: condition number {pe:.3g} of its "
+            f"order-{p + 1} Hankel matrix exceeds {pe_condition_max:g}"
+        )
     d_all = None if d is None else _as_2d("d", d, l)
     trial = fit_arx(y[:n_fit], u[:n_fit], None if d_all is None else d_all[:n_fit], p)
     # Hold-out predictions use the measured history just before the held-out part.
     lo = n_fit - p
     pred = trial.predict(y[lo:], u[lo:], None if d_all is None else d_all[lo:])
     actual = y[n_fit:]
-    err = tuple(float(np.sqrt(np.mean((pred[:, j] - actual[:, j]) ** 2)) / max(np.sqrt(np.mean(actual[:, j] ** 2)), 1e-300))
-                for j in range(y.shape[1]))
+    err = tuple(
+        float(np.sqrt(np.mean((pred[:, j] - actual[:, j]) ** 2)) / max(np.sqrt(np.mean(actual[:, j] ** 2)), 1e-300))
+        for j in range(y.shape[1])
+    )
     if not max(err) <= holdout_error_max:
         worst = int(np.argmax(err))
-        raise InputError(f"identification data too poor: one-step prediction error on held-out samples "
-                         f"{err[worst]:.3g} (output {worst}) exceeds {holdout_error_max:g} of the output RMS")
+        raise InputError(
+            f"identification data too poor: one-step prediction error on held-out samples "
+            f"{err[worst]:.3g} (output {worst}) exceeds {holdout_error_max:g} of the output RMS"
+        )
     phi, _ = regressor(y, u, d_all, p)
     model = fit_arx(y, u, d_all, p)
     return model, IdQuality(n_samples=l, pe_condition=pe, regressor_condition=_condition(phi), holdout_error=err)

@@ -28,11 +28,10 @@ from __future__ import annotations
 import csv
 import dataclasses
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Sequence
-
-import numpy as np
+from typing import Any
 
 from .errors import InputError
 from .metrics import objective_J
@@ -52,7 +51,15 @@ TABLE: tuple[tuple[str, str], ...] = (
     ("wk_rms_zdd_s_mps2", "Wk RMS acc. [m/s²]"),
 )
 # Further columns of the CSV.
-EXTRA = ("curb_settled", "liftoff_count", "peak_susp_travel_m", "dynamic_tire_load_ratio", "rms_force_N", "peak_z_s_m", "peak_z_u_m")
+EXTRA = (
+    "curb_settled",
+    "liftoff_count",
+    "peak_susp_travel_m",
+    "dynamic_tire_load_ratio",
+    "rms_force_N",
+    "peak_z_s_m",
+    "peak_z_u_m",
+)
 # Time-history window around the curb rise [s before, s after].
 CURB_WINDOW_S = (0.15, 1.5)
 
@@ -106,9 +113,17 @@ class TireComparison:
             RunSpec(vehicle=self.vehicle, speed_mps=s)  # validates the speed
 
     def spec(self, controller: ControllerSpec, speed_mps: float, tire: str) -> RunSpec:
-        return RunSpec(vehicle=self.vehicle, road=self.road, speed_mps=float(speed_mps), controller=controller,
-                       tire=tire, duration_s=self.duration_s, seed=self.seed, control_dt_s=self.control_dt_s,
-                       physics_dt_s=self.physics_dt_s)
+        return RunSpec(
+            vehicle=self.vehicle,
+            road=self.road,
+            speed_mps=float(speed_mps),
+            controller=controller,
+            tire=tire,
+            duration_s=self.duration_s,
+            seed=self.seed,
+            control_dt_s=self.control_dt_s,
+            physics_dt_s=self.physics_dt_s,
+        )
 
 
 def score(result, reference_objective: dict | None) -> dict[str, float]:
@@ -120,8 +135,9 @@ def score(result, reference_objective: dict | None) -> dict[str, float]:
     return {k: float(m.get(k, math.nan)) for k, _ in TABLE + tuple((e, e) for e in EXTRA)}
 
 
-def run_comparison(cmp: TireComparison, out_dir: Path | None = None, log: bool = True,
-                   progress: bool = True) -> tuple[list[dict[str, Any]], dict[tuple[str, float, str], dict]]:
+def run_comparison(
+    cmp: TireComparison, out_dir: Path | None = None, log: bool = True, progress: bool = True
+) -> tuple[list[dict[str, Any]], dict[tuple[str, float, str], dict]]:
     """Run every case; write each run's files under ``out_dir/runs`` when given.
 
     Returns
@@ -182,15 +198,22 @@ def _cell(row: dict[str, Any], key: str) -> str:
 def summary_markdown(cmp: TireComparison, rows: Sequence[dict[str, Any]], plants_info: dict[str, dict]) -> str:
     """``SUMMARY.md``: tables per controller, ratios to the idealized tire, rankings."""
     v = cmp.vehicle
-    lines = [f"# Tire comparison: {v.name} vehicle, {cmp.road.kind} road", "",
-             f"Speeds {', '.join(f'{s:g}' for s in cmp.speeds_mps)} m/s; {cmp.duration_s:g} s runs; controllers "
-             f"{', '.join(c.name for c in cmp.controllers)}; wheel radius {v.wheel_radius_m:g} m.", "",
-             "Tires: `ideal` is the report's point follower (road height applied at one point); `contact` a rigid "
-             "wheel of real radius on a vertical tire spring k_u rolling over road geometry (geometric filtering "
-             "only); `contact-envelope` a radial-spring tire (Davis) whose springs wrap around road features "
-             "(enveloping), tangent vertical stiffness k_u at the static load.", ""]
+    lines = [
+        f"# Tire comparison: {v.name} vehicle, {cmp.road.kind} road",
+        "",
+        f"Speeds {', '.join(f'{s:g}' for s in cmp.speeds_mps)} m/s; {cmp.duration_s:g} s runs; controllers "
+        f"{', '.join(c.name for c in cmp.controllers)}; wheel radius {v.wheel_radius_m:g} m.",
+        "",
+        "Tires: `ideal` is the report's point follower (road height applied at one point); `contact` a rigid "
+        "wheel of real radius on a vertical tire spring k_u rolling over road geometry (geometric filtering "
+        "only); `contact-envelope` a radial-spring tire (Davis) whose springs wrap around road features "
+        "(enveloping), tangent vertical stiffness k_u at the static load.",
+        "",
+    ]
     for tire, info in plants_info.items():
-        lines.append(f"- `{tire}`: " + ", ".join(f"{k} {_fmt(v) if isinstance(v, float) else v}" for k, v in info.items()))
+        lines.append(
+            f"- `{tire}`: " + ", ".join(f"{k} {_fmt(v) if isinstance(v, float) else v}" for k, v in info.items())
+        )
     lines.append("")
     header = "| speed [m/s] | tire | " + " | ".join(h for _, h in TABLE) + " |"
     rule = "|" + "---|" * (len(TABLE) + 2)
@@ -201,25 +224,39 @@ def summary_markdown(cmp: TireComparison, rows: Sequence[dict[str, Any]], plants
             for t in cmp.tires:
                 r = by[(ctrl.name, float(s), t)]
                 lines.append(f"| {s:g} | {t} | " + " | ".join(_cell(r, k) for k, _ in TABLE) + " |")
-        lines += ["", "Ratio to the idealized tire at the same speed:", "",
-                  "| speed [m/s] | tire | " + " | ".join(h.split(" [")[0] for k, h in TABLE if k != "liftoff_time_s") + " |",
-                  "|" + "---|" * (len(TABLE) + 1)]
+        lines += [
+            "",
+            "Ratio to the idealized tire at the same speed:",
+            "",
+            "| speed [m/s] | tire | " + " | ".join(h.split(" [")[0] for k, h in TABLE if k != "liftoff_time_s") + " |",
+            "|" + "---|" * (len(TABLE) + 1),
+        ]
         for s in cmp.speeds_mps:
             ideal = by[(ctrl.name, float(s), "ideal")]
             for t in cmp.tires:
                 if t == "ideal":
                     continue
                 r = by[(ctrl.name, float(s), t)]
-                cells = [_fmt(r[k] / ideal[k]) if ideal[k] and not (_bound(r, k) or _bound(ideal, k)) else "–"
-                         for k, _ in TABLE if k != "liftoff_time_s"]
+                cells = [
+                    _fmt(r[k] / ideal[k]) if ideal[k] and not (_bound(r, k) or _bound(ideal, k)) else "–"
+                    for k, _ in TABLE
+                    if k != "liftoff_time_s"
+                ]
                 lines.append(f"| {s:g} | {t} | " + " | ".join(cells) + " |")
         lines.append("")
     if any(r["curb_settled"] == 0.0 for r in rows):
-        lines += ["Settling time `> T`: the chassis had not settled when the window closed, "
-                  f"{CURB_PREDROP_MARGIN_S:g} s before the drop (or at the run's end).", ""]
+        lines += [
+            "Settling time `> T`: the chassis had not settled when the window closed, "
+            f"{CURB_PREDROP_MARGIN_S:g} s before the drop (or at the run's end).",
+            "",
+        ]
     if len(cmp.controllers) > 1:
-        lines += ["## Ranking by Wk RMS chassis acceleration (best first)", "",
-                  "| speed [m/s] | " + " | ".join(cmp.tires) + " |", "|" + "---|" * (len(cmp.tires) + 1)]
+        lines += [
+            "## Ranking by Wk RMS chassis acceleration (best first)",
+            "",
+            "| speed [m/s] | " + " | ".join(cmp.tires) + " |",
+            "|" + "---|" * (len(cmp.tires) + 1),
+        ]
         for s in cmp.speeds_mps:
             cells = []
             for t in cmp.tires:
@@ -251,16 +288,24 @@ def write_comparison(cmp: TireComparison, out_dir: str | Path, log: bool = True,
         (tmp / "SUMMARY.md").write_text(summary_markdown(cmp, rows, plants_info) + "\n")
         for ctrl in cmp.controllers:
             mine = [r for r in rows if r["controller"] == ctrl.name]
-            metrics_figure(mine, TABLE, cmp.tires, tmp / f"metrics-{ctrl.name}.png",
-                           f"{title}, controller {ctrl.name}: metrics by tire model")
+            metrics_figure(
+                mine,
+                TABLE,
+                cmp.tires,
+                tmp / f"metrics-{ctrl.name}.png",
+                f"{title}, controller {ctrl.name}: metrics by tire model",
+            )
             for s in cmp.speeds_mps:
                 window = None
                 if isinstance(road, CurbRoad):  # close-up on the rise
                     t_rise = road.rise_at_m / s
                     window = (max(0.0, t_rise - CURB_WINDOW_S[0]), min(cmp.duration_s, t_rise + CURB_WINDOW_S[1]))
-                history_figure({t: trajs[(ctrl.name, float(s), t)] for t in cmp.tires},
-                               tmp / f"history-{ctrl.name}-{s:g}mps.png",
-                               f"{title}, {s:g} m/s, controller {ctrl.name}: idealized vs contact tires",
-                               window, cmp.vehicle.static_tire_load_N)
+                history_figure(
+                    {t: trajs[(ctrl.name, float(s), t)] for t in cmp.tires},
+                    tmp / f"history-{ctrl.name}-{s:g}mps.png",
+                    f"{title}, {s:g} m/s, controller {ctrl.name}: idealized vs contact tires",
+                    window,
+                    cmp.vehicle.static_tire_load_N,
+                )
         write_sums(tmp)
     return Path(out_dir)

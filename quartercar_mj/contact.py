@@ -148,8 +148,10 @@ def design_tread(veh: Vehicle, load_N: float) -> EnvelopeTread:
                     best = (margin, tread)
                 break
     if best is None:
-        raise InputError(f"vehicle {veh.name!r}: the static load {load_N:.4g} N deflects the enveloping tire "
-                         f"beyond its {TREAD_SECTOR_DEG:g} deg tread sector")
+        raise InputError(
+            f"vehicle {veh.name!r}: the static load {load_N:.4g} N deflects the enveloping tire "
+            f"beyond its {TREAD_SECTOR_DEG:g} deg tread sector"
+        )
     return best[1]
 
 
@@ -158,8 +160,7 @@ def road_extent_m(speed_mps: float, duration_s: float, radius_m: float) -> tuple
     return -(radius_m + ROAD_MARGIN_M), speed_mps * duration_s + radius_m + ROAD_MARGIN_M
 
 
-def add_road_geometry(spec: mujoco.MjSpec, road: Road, x0_m: float, x1_m: float,
-                      dx_m: float = HFIELD_DX_M) -> dict:
+def add_road_geometry(spec: mujoco.MjSpec, road: Road, x0_m: float, x1_m: float, dx_m: float = HFIELD_DX_M) -> dict:
     """Add the road under ``[x0_m, x1_m]`` as static geoms of class ``road``.
 
     A :class:`~quartercar_mj.roads.CurbRoad` becomes one box per level stretch (sharp
@@ -171,8 +172,9 @@ def add_road_geometry(spec: mujoco.MjSpec, road: Road, x0_m: float, x1_m: float,
         Description for the run record (kind, extent, resolution).
     """
     if x1_m > road.length_m:
-        raise InputError(f"road {road.name!r} is {road.length_m:g} m long but the contact run needs "
-                         f"road geometry up to {x1_m:g} m")
+        raise InputError(
+            f"road {road.name!r} is {road.length_m:g} m long but the contact run needs road geometry up to {x1_m:g} m"
+        )
     default = spec.find_default("road")
     width = 0.5
     if isinstance(road, CurbRoad):
@@ -180,24 +182,40 @@ def add_road_geometry(spec: mujoco.MjSpec, road: Road, x0_m: float, x1_m: float,
         heights = [float(road.height_m(np.array([0.5 * (a + b)]))[0]) for a, b in zip(edges[:-1], edges[1:])]
         bottom = min(heights) - 0.5
         for i, (a, b, h) in enumerate(zip(edges[:-1], edges[1:], heights)):
-            spec.worldbody.add_geom(default, name=f"road_{i}", type=mujoco.mjtGeom.mjGEOM_BOX,
-                                    size=[0.5 * (b - a), width, 0.5 * (h - bottom)],
-                                    pos=[0.5 * (a + b), 0.0, 0.5 * (h + bottom)])
+            spec.worldbody.add_geom(
+                default,
+                name=f"road_{i}",
+                type=mujoco.mjtGeom.mjGEOM_BOX,
+                size=[0.5 * (b - a), width, 0.5 * (h - bottom)],
+                pos=[0.5 * (a + b), 0.0, 0.5 * (h + bottom)],
+            )
         return {"geometry": "boxes", "edges_m": edges, "heights_m": heights}
     samples = (x1_m - x0_m) / dx_m
     if not samples <= MAX_HFIELD_SAMPLES:
-        raise InputError(f"the contact run covers {x1_m - x0_m:.3g} m of road: {samples:.3g} heightfield samples of "
-                         f"{dx_m:g} m, above the limit {MAX_HFIELD_SAMPLES:.0e} (shorten the run or lower the speed)")
+        raise InputError(
+            f"the contact run covers {x1_m - x0_m:.3g} m of road: {samples:.3g} heightfield samples of "
+            f"{dx_m:g} m, above the limit {MAX_HFIELD_SAMPLES:.0e} (shorten the run or lower the speed)"
+        )
     n = int(math.ceil(samples)) + 1
     x = x0_m + dx_m * np.arange(n)
     z = np.asarray(road.height_m(x), float)
     zmin, zmax = float(z.min()), float(z.max())
     span = max(zmax - zmin, 1e-6)
     # The compiler normalizes elevation to [0, 1] and scales it by size[2]; base 0.5 m.
-    spec.add_hfield(name="road", size=[0.5 * (x[-1] - x0_m), width, span, 0.5], nrow=2, ncol=n,
-                    userdata=np.tile((z - zmin) / span, 2).tolist())
-    spec.worldbody.add_geom(default, name="road_0", type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname="road",
-                            pos=[0.5 * (x0_m + x[-1]), 0.0, zmin])
+    spec.add_hfield(
+        name="road",
+        size=[0.5 * (x[-1] - x0_m), width, span, 0.5],
+        nrow=2,
+        ncol=n,
+        userdata=np.tile((z - zmin) / span, 2).tolist(),
+    )
+    spec.worldbody.add_geom(
+        default,
+        name="road_0",
+        type=mujoco.mjtGeom.mjGEOM_HFIELD,
+        hfieldname="road",
+        pos=[0.5 * (x0_m + x[-1]), 0.0, zmin],
+    )
     return {"geometry": "heightfield", "dx_m": dx_m, "x0_m": x0_m, "x1_m": float(x[-1]), "samples": n}
 
 
@@ -244,8 +262,12 @@ def apply_contact_vehicle(spec: mujoco.MjSpec, veh: Vehicle, tire: str, physics_
         hub.pos = [0.0, 0.0, r - tread.static_deflection_m]
         for i, phi in enumerate(tread.angles_rad):
             # Marks where each radial spring meets the undeformed tread (for viewers).
-            hub.add_site(name=f"tread_{i:02d}", pos=[r * math.sin(phi), 0.0, -r * math.cos(phi)],
-                         size=[0.006, 0.0, 0.0], rgba=[0.9, 0.5, 0.1, 1.0])
+            hub.add_site(
+                name=f"tread_{i:02d}",
+                pos=[r * math.sin(phi), 0.0, -r * math.cos(phi)],
+                size=[0.006, 0.0, 0.0],
+                rgba=[0.9, 0.5, 0.1, 1.0],
+            )
     else:
         raise InputError(f"unknown contact tire {tire!r}; choose from {', '.join(CONTACT_TIRES)}")
     spec.body("chassis").pos = [0.0, 0.0, spec.body("hub").pos[2] + r + 0.45]
@@ -279,8 +301,16 @@ class ContactPlant:
     road_input = False
     EXTRA_MEASURED = ("tire_force_N", "n_contacts", "speed_mps")
 
-    def __init__(self, model: mujoco.MjModel, spec: mujoco.MjSpec, vehicle: Vehicle, tire: str,
-                 speed_mps: float, road_info: dict, tread: EnvelopeTread | None = None) -> None:
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        spec: mujoco.MjSpec,
+        vehicle: Vehicle,
+        tire: str,
+        speed_mps: float,
+        road_info: dict,
+        tread: EnvelopeTread | None = None,
+    ) -> None:
         self.model, self.spec, self.vehicle, self.tire = model, spec, vehicle, tire
         self.data = mujoco.MjData(model)
         self.speed_mps = float(speed_mps)
@@ -294,9 +324,18 @@ class ContactPlant:
         self._hub_dof = int(m.joint("hub_z").dofadr[0])
         acc, hub_acc = m.sensor("chassis_acc").adr[0], m.sensor("hub_acc").adr[0]
         contact = m.sensor("tire_contact").adr[0]
-        idx = [m.sensor("z_s").adr[0], m.sensor("zd_s").adr[0], acc + 2, m.sensor("z_u").adr[0],
-               m.sensor("zd_u").adr[0], hub_acc + 2, m.sensor("force").adr[0],
-               contact + 3, contact, m.sensor("speed").adr[0]]
+        idx = [
+            m.sensor("z_s").adr[0],
+            m.sensor("zd_s").adr[0],
+            acc + 2,
+            m.sensor("z_u").adr[0],
+            m.sensor("zd_u").adr[0],
+            hub_acc + 2,
+            m.sensor("force").adr[0],
+            contact + 3,
+            contact,
+            m.sensor("speed").adr[0],
+        ]
         self._sensor_idx = np.array(idx, dtype=int)
         # Net contact force on the hub subtree reads (found, f_x, f_y, f_z) with the normal
         # pointing from the wheel into the road, so the load on the road is -f_z.
@@ -351,8 +390,10 @@ class ContactPlant:
         residual = float(np.max(np.abs(d.qvel)))
         m.opt.integrator, m.dof_damping[:] = saved
         if not np.isfinite(d.qpos).all() or residual > 1e-3:
-            raise InputError(f"contact model ({self.tire}, vehicle {self.vehicle.name!r}) did not settle to a static "
-                             f"equilibrium (residual velocity {residual:.3g} m/s)")
+            raise InputError(
+                f"contact model ({self.tire}, vehicle {self.vehicle.name!r}) did not settle to a static "
+                f"equilibrium (residual velocity {residual:.3g} m/s)"
+            )
         qpos = d.qpos.copy()
         qpos[self._x_qpos] = 0.0
         return qpos
@@ -377,20 +418,33 @@ class ContactPlant:
 
     def tire_columns(self, rec: np.ndarray, road_m: np.ndarray, road_rate_mps: np.ndarray) -> dict[str, np.ndarray]:
         """Trajectory columns from the contact: tire load [N], lift-off flag, contacts, speed."""
-        return {"tire_force_N": rec[:, 7], "liftoff": (rec[:, 8] == 0).astype(float),
-                "n_contacts": rec[:, 8], "speed_mps": rec[:, 9]}
+        return {
+            "tire_force_N": rec[:, 7],
+            "liftoff": (rec[:, 8] == 0).astype(float),
+            "n_contacts": rec[:, 8],
+            "speed_mps": rec[:, 9],
+        }
 
     def describe(self) -> dict:
         """Tire construction for the run record."""
-        out = {"tire": self.tire, "integrator": "RK4", "physics_dt_s": self.physics_dt_s,
-               "wheel_radius_m": self.vehicle.wheel_radius_m, "road": self.road_info,
-               "static_deflection_m": self.static_deflection_m}
+        out = {
+            "tire": self.tire,
+            "integrator": "RK4",
+            "physics_dt_s": self.physics_dt_s,
+            "wheel_radius_m": self.vehicle.wheel_radius_m,
+            "road": self.road_info,
+            "static_deflection_m": self.static_deflection_m,
+        }
         if self.tread is None:
             out["ring_mass_kg"] = RING_MASS_FRACTION * self.vehicle.unsprung_mass_kg
         else:
-            out.update(springs=int(self.tread.angles_rad.size), spacing_deg=self.tread.spacing_deg,
-                       sector_deg=TREAD_SECTOR_DEG, k_r_Npm=self.tread.k_r_Npm,
-                       n_engaged_static=self.tread.n_engaged)
+            out.update(
+                springs=int(self.tread.angles_rad.size),
+                spacing_deg=self.tread.spacing_deg,
+                sector_deg=TREAD_SECTOR_DEG,
+                k_r_Npm=self.tread.k_r_Npm,
+                n_engaged_static=self.tread.n_engaged,
+            )
         return out
 
 
@@ -404,8 +458,16 @@ class EnvelopePlant(ContactPlant):
 
     per_step_update = True
 
-    def __init__(self, model: mujoco.MjModel, spec: mujoco.MjSpec, vehicle: Vehicle, tire: str,
-                 speed_mps: float, road_info: dict, tread: EnvelopeTread) -> None:
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        spec: mujoco.MjSpec,
+        vehicle: Vehicle,
+        tire: str,
+        speed_mps: float,
+        road_info: dict,
+        tread: EnvelopeTread,
+    ) -> None:
         phi = tread.angles_rad
         self._n = phi.size
         self._vec = np.column_stack([np.sin(phi), np.zeros_like(phi), -np.cos(phi)]).ravel()
@@ -454,8 +516,9 @@ class EnvelopePlant(ContactPlant):
         pnt[0] = qpos[self._x_qpos]
         pnt[2] = self._hub0 + qpos[self._hub_qpos]
         r = self._radius
-        mujoco.mj_multiRay(m, d, pnt, self._vec, self._group, 1, -1, self._geomid, self._dist, self._normal,
-                           self._n, 2 * r)
+        mujoco.mj_multiRay(
+            m, d, pnt, self._vec, self._group, 1, -1, self._geomid, self._dist, self._normal, self._n, 2 * r
+        )
         dist = self._dist.tolist()
         normal = self._normal.tolist()
         sin, cos, prev = self._sin, self._cos, self._defl_prev
@@ -503,8 +566,15 @@ class EnvelopePlant(ContactPlant):
         return out
 
 
-def build_contact(veh: Vehicle, road: Road, speed_mps: float, duration_s: float, tire: str = "contact",
-                  physics_dt_s: float = 1e-3, mjcf_path: str | Path | None = None) -> ContactPlant:
+def build_contact(
+    veh: Vehicle,
+    road: Road,
+    speed_mps: float,
+    duration_s: float,
+    tire: str = "contact",
+    physics_dt_s: float = 1e-3,
+    mjcf_path: str | Path | None = None,
+) -> ContactPlant:
     """Build a contact-tire quarter car on the road geometry a run needs.
 
     Parameters
@@ -529,8 +599,15 @@ def build_contact(veh: Vehicle, road: Road, speed_mps: float, duration_s: float,
     path = Path(mjcf_path) if mjcf_path is not None else CONTACT_SCENE
     spec = load_spec(path)
     _check_required(spec, str(path))
-    for kind, name in (("joint", "carriage_x"), ("body", "tire_ring"), ("joint", "tire_z"), ("geom", "wheel"),
-                       ("sensor", "tire_contact"), ("sensor", "speed"), ("sensor", "hub_acc")):
+    for kind, name in (
+        ("joint", "carriage_x"),
+        ("body", "tire_ring"),
+        ("joint", "tire_z"),
+        ("geom", "wheel"),
+        ("sensor", "tire_contact"),
+        ("sensor", "speed"),
+        ("sensor", "hub_acc"),
+    ):
         if getattr(spec, kind)(name) is None:
             raise InputError(f"MJCF file {str(path)!r} lacks the {kind} named {name!r} (contact tire)")
     tread = apply_contact_vehicle(spec, veh, tire, physics_dt_s)
@@ -542,5 +619,14 @@ def build_contact(veh: Vehicle, road: Road, speed_mps: float, duration_s: float,
     return EnvelopePlant(model, spec, veh, tire, speed_mps, info, tread)
 
 
-__all__ = ["CONTACT_TIRES", "ContactPlant", "EnvelopePlant", "EnvelopeTread", "add_road_geometry",
-           "build_contact", "design_tread", "flat_load_N", "road_extent_m"]
+__all__ = [
+    "CONTACT_TIRES",
+    "ContactPlant",
+    "EnvelopePlant",
+    "EnvelopeTread",
+    "add_road_geometry",
+    "build_contact",
+    "design_tread",
+    "flat_load_N",
+    "road_extent_m",
+]

@@ -56,8 +56,10 @@ def run_identification(spec: RunSpec, plant: Plant, ctrl, req: IdentificationReq
 
     tire = getattr(plant, "tire", "ideal")
     if tire != "ideal":
-        raise InputError(f"the identification experiment prescribes the road in time, which needs tire='ideal'; "
-                         f"tire {tire!r} rolls over road geometry")
+        raise InputError(
+            f"the identification experiment prescribes the road in time, which needs tire='ideal'; "
+            f"tire {tire!r} rolls over road geometry"
+        )
     n, sub, dt_c, dt_p = req.n_samples, spec.substeps, spec.control_dt_s, spec.physics_dt_s
     n_prev = int(getattr(ctrl, "preview_samples", 0))
     z_phys = disturbance_road(req, dt_p * np.arange(n * sub + 1), dt_c, spec.seed)
@@ -72,8 +74,9 @@ def run_identification(spec: RunSpec, plant: Plant, ctrl, req: IdentificationReq
         mujoco.mj_forward(m, d)
         y = plant.measure()
         i0 = k * sub
-        obs = Observation(k * dt_c, y[0], y[1], y[2], y[3], y[4], z_tick[k], zd_tick[k],
-                          z_tick[k + 1:k + 1 + n_prev], 0.0)
+        obs = Observation(
+            k * dt_c, y[0], y[1], y[2], y[3], y[4], z_tick[k], zd_tick[k], z_tick[k + 1 : k + 1 + n_prev], 0.0
+        )
         plant.set_force(min(max(float(ctrl(obs)), -lim), lim))
         for i in range(i0, i0 + sub):
             plant.set_road(z_phys[i], zd_phys[i])

@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import hashlib
 import os
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable
 
 SUMS_NAME = "SHA256SUMS"
 # Files that mark a folder as one of this project's outputs (run, tire comparison,
@@ -55,10 +55,14 @@ def write_sums(folder: str | Path, names: Iterable[str] | None = None, exclude: 
         skip = set(exclude)
         files = [p.relative_to(root) for p in root.rglob("*") if p.is_file()]
         own = {rel.parent for rel in files if rel.name == SUMS_NAME and rel.parent != Path(".")}
-        names = sorted(rel.as_posix() for rel in files
-                       if rel.name != SUMS_NAME and rel.as_posix() not in skip
-                       and not any(part.startswith(".") for part in rel.parts)
-                       and not any(d == rel.parent or d in rel.parents for d in own))
+        names = sorted(
+            rel.as_posix()
+            for rel in files
+            if rel.name != SUMS_NAME
+            and rel.as_posix() not in skip
+            and not any(part.startswith(".") for part in rel.parts)
+            and not any(d == rel.parent or d in rel.parents for d in own)
+        )
     lines = "".join(f"{sha256_of(root / name)}  {name}\n" for name in names)
     out = root / SUMS_NAME
     tmp = root / f".{SUMS_NAME}.partial"
@@ -117,6 +121,11 @@ def verify_sums(folder: str | Path) -> list[SumCheck]:
             out.append(SumCheck(name, False, "missing"))
             continue
         got = sha256_of(path)
-        out.append(SumCheck(name, got == digest, "matches" if got == digest
-                            else f"differs (listed {digest[:12]}..., file {got[:12]}...)"))
+        out.append(
+            SumCheck(
+                name,
+                got == digest,
+                "matches" if got == digest else f"differs (listed {digest[:12]}..., file {got[:12]}...)",
+            )
+        )
     return out

@@ -35,18 +35,22 @@ def matrices(veh: Vehicle) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarr
     """
     ms, mu = veh.sprung_mass_kg, veh.unsprung_mass_kg
     ks, cs, ku, cu = veh.k_s_Npm, veh.c_s_Nspm, veh.k_u_Npm, veh.c_u_Nspm
-    a = np.array([
-        [0.0, 1.0, 0.0, 0.0],
-        [-ks / ms, -cs / ms, ks / ms, cs / ms],
-        [0.0, 0.0, 0.0, 1.0],
-        [ks / mu, cs / mu, -(ks + ku) / mu, -(cs + cu) / mu],
-    ])
-    b = np.array([
-        [0.0, 0.0, 0.0],
-        [1.0 / ms, 0.0, 0.0],
-        [0.0, 0.0, 0.0],
-        [-1.0 / mu, ku / mu, cu / mu],
-    ])
+    a = np.array(
+        [
+            [0.0, 1.0, 0.0, 0.0],
+            [-ks / ms, -cs / ms, ks / ms, cs / ms],
+            [0.0, 0.0, 0.0, 1.0],
+            [ks / mu, cs / mu, -(ks + ku) / mu, -(cs + cu) / mu],
+        ]
+    )
+    b = np.array(
+        [
+            [0.0, 0.0, 0.0],
+            [1.0 / ms, 0.0, 0.0],
+            [0.0, 0.0, 0.0],
+            [-1.0 / mu, ku / mu, cu / mu],
+        ]
+    )
     c = np.vstack([np.eye(4), a[1], [1.0, 0.0, -1.0, 0.0], [0.0, 0.0, 1.0, 0.0]])
     d = np.zeros((7, 3))
     d[4] = b[1]
@@ -60,8 +64,9 @@ def continuous(veh: Vehicle) -> ct.StateSpace:
     Signal names follow :data:`STATES`, :data:`INPUTS` and :data:`OUTPUTS`.
     """
     a, b, c, d = matrices(veh)
-    return ct.ss(a, b, c, d, states=list(STATES), inputs=list(INPUTS), outputs=list(OUTPUTS),
-                 name=f"quartercar_{veh.name}")
+    return ct.ss(
+        a, b, c, d, states=list(STATES), inputs=list(INPUTS), outputs=list(OUTPUTS), name=f"quartercar_{veh.name}"
+    )
 
 
 def discrete(veh: Vehicle, dt_s: float) -> ct.StateSpace:

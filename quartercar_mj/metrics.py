@@ -12,8 +12,9 @@ Two families:
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from functools import lru_cache
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 from scipy import signal
@@ -38,6 +39,7 @@ def rms(x: np.ndarray) -> float:
 
 # --- ISO 2631-1 frequency weighting Wk (vertical, seated) ----------------------------
 
+
 def wk_analog() -> tuple[np.ndarray, np.ndarray]:
     """Numerator and denominator (in ``s`` [rad/s]) of the ISO 2631-1 Wk weighting.
 
@@ -53,11 +55,13 @@ def wk_analog() -> tuple[np.ndarray, np.ndarray]:
     w1, w2, w3, w4, w5, w6 = (2 * math.pi * f for f in (0.4, 100.0, 12.5, 12.5, 2.37, 3.35))
     q_butter, q4, q5, q6 = 1 / math.sqrt(2), 0.63, 0.91, 0.91
     sections = [
-        ([1.0, 0.0, 0.0], [1.0, w1 / q_butter, w1 ** 2]),                        # high-pass
-        ([w2 ** 2], [1.0, w2 / q_butter, w2 ** 2]),                                # low-pass
-        ([1 / w3, 1.0], [1 / w4 ** 2, 1 / (q4 * w4), 1.0]),                        # a-v transition
-        ([(w5 / w6) ** 2 / w5 ** 2, (w5 / w6) ** 2 / (q5 * w5), (w5 / w6) ** 2],
-         [1 / w6 ** 2, 1 / (q6 * w6), 1.0]),                                       # upward step
+        ([1.0, 0.0, 0.0], [1.0, w1 / q_butter, w1**2]),  # high-pass
+        ([w2**2], [1.0, w2 / q_butter, w2**2]),  # low-pass
+        ([1 / w3, 1.0], [1 / w4**2, 1 / (q4 * w4), 1.0]),  # a-v transition
+        (
+            [(w5 / w6) ** 2 / w5**2, (w5 / w6) ** 2 / (q5 * w5), (w5 / w6) ** 2],
+            [1 / w6**2, 1 / (q6 * w6), 1.0],
+        ),  # upward step
     ]
     b, a = np.array([1.0]), np.array([1.0])
     for num, den in sections:
@@ -102,10 +106,11 @@ def wk_weighted(acc_mps2: np.ndarray, dt_s: float) -> tuple[np.ndarray, float]:
 def iso2631(acc_mps2: np.ndarray, dt_s: float) -> dict[str, float]:
     """ISO 2631-1 Wk-weighted RMS acceleration [m/s^2] and vibration dose value [m/s^1.75]."""
     a_w, dt_w = wk_weighted(acc_mps2, dt_s)
-    return {"wk_rms_zdd_s_mps2": rms(a_w), "vdv_mps175": float(np.sum(a_w ** 4) * dt_w) ** 0.25}
+    return {"wk_rms_zdd_s_mps2": rms(a_w), "vdv_mps175": float(np.sum(a_w**4) * dt_w) ** 0.25}
 
 
 # --- event and time-domain helpers -------------------------------------------------
+
 
 def count_events(mask: np.ndarray) -> int:
     """Number of separate stretches where ``mask`` is true (rising edges, incl. a start)."""
@@ -115,8 +120,9 @@ def count_events(mask: np.ndarray) -> int:
     return int(m[0]) + int(np.count_nonzero(m[1:] & ~m[:-1]))
 
 
-def settling_time_s(t_s: np.ndarray, x: np.ndarray, t_event_s: float, band: float,
-                    t_end_s: float | None = None) -> float:
+def settling_time_s(
+    t_s: np.ndarray, x: np.ndarray, t_event_s: float, band: float, t_end_s: float | None = None
+) -> float:
     """Time after ``t_event_s`` until ``x`` stays within ``band`` of its final value.
 
     The final value is the mean over the last 10 % of the window ``[t_event_s, t_end_s]``.
@@ -145,7 +151,7 @@ def settling_time_s(t_s: np.ndarray, x: np.ndarray, t_event_s: float, band: floa
     if np.count_nonzero(sel) < 2:
         return float("nan")
     tw, xw = t[sel], x[sel]
-    final = float(np.mean(xw[int(0.9 * len(xw)):]))
+    final = float(np.mean(xw[int(0.9 * len(xw)) :]))
     outside = np.flatnonzero(np.abs(xw - final) > band)
     if outside.size == 0:
         return 0.0
@@ -159,6 +165,7 @@ def mean_abs_power_W(force_N: np.ndarray, rel_velocity_mps: np.ndarray) -> float
 
 
 # --- the report's objective and normalizations --------------------------------------
+
 
 def objective_series(traj, objective: Mapping[str, Any], *, passive: bool = False) -> np.ndarray:
     """Per-tick ``sqrt(y'Qy + u'Ru)`` with an algorithm's outputs and weights.
@@ -188,8 +195,9 @@ def objective_series(traj, objective: Mapping[str, Any], *, passive: bool = Fals
     return np.sqrt(np.maximum(cost, 0.0))
 
 
-def objective_J(traj, objective: Mapping[str, Any], dt_s: float, *, passive: bool = False,
-                cutoff_hz: float = J_CUTOFF_HZ) -> float:
+def objective_J(
+    traj, objective: Mapping[str, Any], dt_s: float, *, passive: bool = False, cutoff_hz: float = J_CUTOFF_HZ
+) -> float:
     """The report's ``J``: per-tick objective, first-order low-passed, averaged over the run.
 
     Parameters
@@ -206,8 +214,9 @@ def objective_J(traj, objective: Mapping[str, Any], dt_s: float, *, passive: boo
     return float(np.mean(signal.lfilter(b, a, objective_series(traj, objective, passive=passive))))
 
 
-def normalized(J: float, J_open: float, force_rms_N: float, ref_force_rms_N: float,
-               power_W: float, ref_power_W: float) -> dict[str, float]:
+def normalized(
+    J: float, J_open: float, force_rms_N: float, ref_force_rms_N: float, power_W: float, ref_power_W: float
+) -> dict[str, float]:
     """The report's normalized response, actuator and effectiveness (section 6).
 
     Parameters
@@ -227,6 +236,7 @@ def normalized(J: float, J_open: float, force_rms_N: float, ref_force_rms_N: flo
         ``norm_actuator_power = power / ref``; ``norm_effectiveness = response /
         actuator`` (``nan`` where a denominator is zero, e.g. for the passive car).
     """
+
     def ratio(a: float, b: float) -> float:
         return a / b if b > 0 and math.isfinite(b) else float("nan")
 

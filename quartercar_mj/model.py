@@ -52,8 +52,7 @@ def load_spec(path: str | Path) -> mujoco.MjSpec:
 
 
 def _check_required(spec: mujoco.MjSpec, path: str) -> None:
-    finders = {"joint": spec.joint, "tendon": spec.tendon, "actuator": spec.actuator,
-               "sensor": spec.sensor}
+    finders = {"joint": spec.joint, "tendon": spec.tendon, "actuator": spec.actuator, "sensor": spec.sensor}
     for kind, names in REQUIRED.items():
         for name in names:
             if finders[kind](name) is None:
@@ -115,9 +114,15 @@ class Plant:
         self._act = int(m.actuator("actuator").id)
         acc = m.sensor("chassis_acc").adr[0]
         hub_acc = m.sensor("hub_acc").adr[0] if _has_sensor(m, "hub_acc") else None
-        idx = [m.sensor("z_s").adr[0], m.sensor("zd_s").adr[0], acc + 2,
-               m.sensor("z_u").adr[0], m.sensor("zd_u").adr[0],
-               (hub_acc + 2) if hub_acc is not None else acc + 2, m.sensor("force").adr[0]]
+        idx = [
+            m.sensor("z_s").adr[0],
+            m.sensor("zd_s").adr[0],
+            acc + 2,
+            m.sensor("z_u").adr[0],
+            m.sensor("zd_u").adr[0],
+            (hub_acc + 2) if hub_acc is not None else acc + 2,
+            m.sensor("force").adr[0],
+        ]
         self._sensor_idx = np.array(idx, dtype=int)
         self._has_hub_acc = hub_acc is not None
         self._cu = self.vehicle.c_u_Nspm
@@ -152,15 +157,24 @@ class Plant:
             out[5] = np.nan
         return out
 
-    def tire_force_N(self, z_r_m: float | np.ndarray, zd_r_mps: float | np.ndarray,
-                     z_u_m: float | np.ndarray, zd_u_mps: float | np.ndarray) -> np.ndarray:
+    def tire_force_N(
+        self,
+        z_r_m: float | np.ndarray,
+        zd_r_mps: float | np.ndarray,
+        z_u_m: float | np.ndarray,
+        zd_u_mps: float | np.ndarray,
+    ) -> np.ndarray:
         """Total tire load [N], compression positive: static load plus the spring/damper force.
 
         The idealized tire is bilateral (it can pull); a negative value marks where a real
         tire would have lost contact.
         """
         v = self.vehicle
-        return v.static_tire_load_N + v.k_u_Npm * (np.asarray(z_r_m) - z_u_m) + v.c_u_Nspm * (np.asarray(zd_r_mps) - zd_u_mps)
+        return (
+            v.static_tire_load_N
+            + v.k_u_Npm * (np.asarray(z_r_m) - z_u_m)
+            + v.c_u_Nspm * (np.asarray(zd_r_mps) - zd_u_mps)
+        )
 
     def tire_columns(self, rec: np.ndarray, road_m: np.ndarray, road_rate_mps: np.ndarray) -> dict[str, np.ndarray]:
         """Trajectory columns of the tire from the recorded measurements ``rec`` (n, 7).

@@ -17,9 +17,9 @@ import os
 import platform
 import shutil
 import tempfile
+from collections.abc import Iterator
 from importlib import metadata
 from pathlib import Path
-from typing import Iterator
 
 import numpy as np
 
@@ -66,20 +66,22 @@ def _jsonable(obj):
 def run_record(result: RunResult) -> dict:
     """The ``run.json`` content: spec, software versions, metrics, controller design."""
     spec = result.spec
-    return _jsonable({
-        "spec": spec.to_dict(),
-        "spec_key": spec.key(),
-        "input_sha256": spec.input_digests(),
-        "substeps": spec.substeps,
-        "n_ticks": spec.n_ticks,
-        "road": spec.road.build(spec.seed).describe(),
-        "versions": software_versions(),
-        "metrics": result.metrics,
-        "controller": result.controller_info,
-        **({"plant": result.plant_info} if result.plant_info else {}),
-        "wall_time_s": result.wall_time_s,
-        "columns": result.trajectory.names,
-    })
+    return _jsonable(
+        {
+            "spec": spec.to_dict(),
+            "spec_key": spec.key(),
+            "input_sha256": spec.input_digests(),
+            "substeps": spec.substeps,
+            "n_ticks": spec.n_ticks,
+            "road": spec.road.build(spec.seed).describe(),
+            "versions": software_versions(),
+            "metrics": result.metrics,
+            "controller": result.controller_info,
+            **({"plant": result.plant_info} if result.plant_info else {}),
+            "wall_time_s": result.wall_time_s,
+            "columns": result.trajectory.names,
+        }
+    )
 
 
 def write_csv(result: RunResult, path: Path) -> None:
@@ -107,8 +109,10 @@ def check_output_dir(out_dir: str | Path, marker: str | None) -> None:
     if out.exists() and not out.is_dir():
         raise InputError(f"output path {str(out_dir)!r} exists and is not a directory")
     if marker is not None and out.is_dir() and any(out.iterdir()) and not (out / marker).exists():
-        raise InputError(f"output directory {str(out_dir)!r} is not empty and holds no {marker}: not replacing it; "
-                         "choose a new or empty directory")
+        raise InputError(
+            f"output directory {str(out_dir)!r} is not empty and holds no {marker}: not replacing it; "
+            "choose a new or empty directory"
+        )
     check_writable(out, "output directory")
 
 

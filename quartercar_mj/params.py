@@ -67,8 +67,7 @@ class Vehicle:
     table_modes_Hz: tuple[float, float] = (float("nan"), float("nan"))
 
     def __post_init__(self) -> None:
-        positive = ("sprung_mass_kg", "unsprung_mass_kg", "k_s_Npm", "k_u_Npm",
-                    "actuator_limit_N", "wheel_radius_m")
+        positive = ("sprung_mass_kg", "unsprung_mass_kg", "k_s_Npm", "k_u_Npm", "actuator_limit_N", "wheel_radius_m")
         nonnegative = ("c_s_Nspm", "c_u_Nspm")
         for field in positive + nonnegative:
             value = getattr(self, field)
@@ -79,15 +78,17 @@ class Vehicle:
             if field in nonnegative and value < 0:
                 raise InputError(f"vehicle parameter {field}={value!r} must be >= 0")
         if not math.isfinite(self.static_tire_load_N):
-            raise InputError(f"vehicle masses {self.sprung_mass_kg:g} + {self.unsprung_mass_kg:g} kg give a "
-                             "non-finite static tire load")
+            raise InputError(
+                f"vehicle masses {self.sprung_mass_kg:g} + {self.unsprung_mass_kg:g} kg give a "
+                "non-finite static tire load"
+            )
 
     @property
     def static_tire_load_N(self) -> float:
         """Static tire load ``(m_s + m_u) g`` [N]."""
         return (self.sprung_mass_kg + self.unsprung_mass_kg) * GRAVITY_MPS2
 
-    def replace(self, **overrides: float) -> "Vehicle":
+    def replace(self, **overrides: float) -> Vehicle:
         """Return a copy with some parameters overridden (validated).
 
         Raises
@@ -122,17 +123,31 @@ class Vehicle:
 PRESETS: dict[str, Vehicle] = {
     # Table 1 (El Madany et al.): total chassis 1155.6 kg; this corner carries a quarter.
     "light": Vehicle(
-        name="light", sprung_mass_kg=1155.6 / 4, unsprung_mass_kg=28.58,
-        k_s_Npm=19960.0, c_s_Nspm=816.46, k_u_Npm=155900.0, c_u_Nspm=0.0,
-        actuator_limit_N=1.5e4, wheel_radius_m=0.30,
-        total_sprung_mass_kg=1155.6, table_modes_Hz=(1.237, 12.15),
+        name="light",
+        sprung_mass_kg=1155.6 / 4,
+        unsprung_mass_kg=28.58,
+        k_s_Npm=19960.0,
+        c_s_Nspm=816.46,
+        k_u_Npm=155900.0,
+        c_u_Nspm=0.0,
+        actuator_limit_N=1.5e4,
+        wheel_radius_m=0.30,
+        total_sprung_mass_kg=1155.6,
+        table_modes_Hz=(1.237, 12.15),
     ),
     # Table 2 (van der Aa et al.): total chassis 34600 kg.
     "heavy": Vehicle(
-        name="heavy", sprung_mass_kg=34600.0 / 4, unsprung_mass_kg=1350.0,
-        k_s_Npm=440000.0, c_s_Nspm=43100.0, k_u_Npm=6.5e6, c_u_Nspm=0.0,
-        actuator_limit_N=1.5e6, wheel_radius_m=0.55,
-        total_sprung_mass_kg=34600.0, table_modes_Hz=(1.055, 10.95),
+        name="heavy",
+        sprung_mass_kg=34600.0 / 4,
+        unsprung_mass_kg=1350.0,
+        k_s_Npm=440000.0,
+        c_s_Nspm=43100.0,
+        k_u_Npm=6.5e6,
+        c_u_Nspm=0.0,
+        actuator_limit_N=1.5e6,
+        wheel_radius_m=0.55,
+        total_sprung_mass_kg=34600.0,
+        table_modes_Hz=(1.055, 10.95),
     ),
 }
 

@@ -6,7 +6,7 @@ model-based controller its discrete design model (:func:`quartercar_mj.linear.di
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -43,8 +43,9 @@ def table_weight(table: dict[str, float], spec: ControllerSpec, veh: Vehicle) ->
     try:
         return table[veh.name]
     except KeyError:
-        raise InputError(f"no table weight for vehicle {veh.name!r} (tables 3-4 cover "
-                         f"{', '.join(table)}); give q explicitly") from None
+        raise InputError(
+            f"no table weight for vehicle {veh.name!r} (tables 3-4 cover {', '.join(table)}); give q explicitly"
+        ) from None
 
 
 def diagonal_weight(spec: ControllerSpec, default: tuple[float, ...], scale: float) -> np.ndarray:
@@ -57,21 +58,42 @@ def diagonal_weight(spec: ControllerSpec, default: tuple[float, ...], scale: flo
 
 def _lqr(spec: ControllerSpec, veh: Vehicle, dt: float, preview: bool) -> LQR:
     q = diagonal_weight(spec, LQR_Q_DIAG, table_weight(LQR_Q_SCALE, spec, veh))
-    return LQR(linear.discrete(veh, dt), q, spec.r, preview_samples=spec.preview_samples if preview else 0,
-               state_convention=spec.state_convention, name=spec.name)
+    return LQR(
+        linear.discrete(veh, dt),
+        q,
+        spec.r,
+        preview_samples=spec.preview_samples if preview else 0,
+        state_convention=spec.state_convention,
+        name=spec.name,
+    )
 
 
 def _gpc(spec: ControllerSpec, veh: Vehicle, dt: float, form: str) -> GPC:
     q = diagonal_weight(spec, GPC_Q_DIAG, table_weight(GPC_Q_SCALE, spec, veh))
-    req = IdentificationRequest(n_samples=spec.id_samples,
-                                disturbance=spec.id_disturbance or GPC_ID_DISTURBANCE[form],
-                                frequency_Hz=spec.id_frequency_Hz, amplitude_m=spec.id_amplitude_m)
-    excitation = spec.id_excitation_N if spec.id_excitation_N is not None else ID_EXCITATION_FRACTION * veh.actuator_limit_N
+    req = IdentificationRequest(
+        n_samples=spec.id_samples,
+        disturbance=spec.id_disturbance or GPC_ID_DISTURBANCE[form],
+        frequency_Hz=spec.id_frequency_Hz,
+        amplitude_m=spec.id_amplitude_m,
+    )
+    excitation = (
+        spec.id_excitation_N if spec.id_excitation_N is not None else ID_EXCITATION_FRACTION * veh.actuator_limit_N
+    )
     if spec.reidentify_at_s and form != "implicit":
         raise InputError(f"reidentify_at_s is an option of gpc-implicit, not {spec.name!r}")
-    return GPC(q, spec.r, form, spec.arx_order, spec.horizon, req, excitation, veh.actuator_limit_N,
-               preview_samples=spec.preview_samples if form == "preview" else 0,
-               reidentify_at_s=spec.reidentify_at_s, name=spec.name)
+    return GPC(
+        q,
+        spec.r,
+        form,
+        spec.arx_order,
+        spec.horizon,
+        req,
+        excitation,
+        veh.actuator_limit_N,
+        preview_samples=spec.preview_samples if form == "preview" else 0,
+        reidentify_at_s=spec.reidentify_at_s,
+        name=spec.name,
+    )
 
 
 FACTORIES: dict[str, Factory] = {

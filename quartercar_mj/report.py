@@ -16,25 +16,49 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
-from .claims import PARTLY, REPRODUCED, UNTESTED, NOT, Claim, curve, evaluate_claims, labels, med, pick
-from .metrics import J_CUTOFF_HZ, WK_MIN_RATE_HZ
+from .claims import NOT, PARTLY, REPRODUCED, UNTESTED, Claim, curve, evaluate_claims, labels, med, pick
 from .integrity import SUMS_NAME, write_sums
+from .metrics import J_CUTOFF_HZ, WK_MIN_RATE_HZ
 from .output import atomic_dir, open_study_dir, software_versions
 from .params import vehicle
-from .reproduce import (FULL, ID_SINE_HZ, PREVIEW_HORIZONS, QUICK, REIDENTIFY_AT_S, TIME_HISTORY_SPEED_MPS,
-                        WEIGHTS_R, report_studies)
+from .reproduce import (
+    FULL,
+    ID_SINE_HZ,
+    PREVIEW_HORIZONS,
+    QUICK,
+    REIDENTIFY_AT_S,
+    TIME_HISTORY_SPEED_MPS,
+    WEIGHTS_R,
+    report_studies,
+)
 from .store import Store
-from .study import (COMMAND_ONSET_FRACTION, CURB_PREDROP_MARGIN_S, CURB_SETTLING_BAND, SWEEP_RRD_METRICS, Study,
-                    make_executor, run_studies, study_rows, write_results_csv)
+from .study import (
+    COMMAND_ONSET_FRACTION,
+    CURB_PREDROP_MARGIN_S,
+    CURB_SETTLING_BAND,
+    SWEEP_RRD_METRICS,
+    Study,
+    make_executor,
+    run_studies,
+    study_rows,
+    write_results_csv,
+)
 
 # Figure numbers of the report for the algorithm comparisons (vehicle, road).
-ALGORITHM_FIGURES = {("light", "sine"): "fig05", ("heavy", "sine"): "fig06", ("light", "curb"): "fig07",
-                     ("heavy", "curb"): "fig08", ("light", "perryman3"): "fig12", ("heavy", "perryman3"): "fig13"}
+ALGORITHM_FIGURES = {
+    ("light", "sine"): "fig05",
+    ("heavy", "sine"): "fig06",
+    ("light", "curb"): "fig07",
+    ("heavy", "curb"): "fig08",
+    ("light", "perryman3"): "fig12",
+    ("heavy", "perryman3"): "fig13",
+}
 WEIGHT_FIGURES = {"lqr": "fig18", "lqr-preview": "fig19", "gpc-implicit": "fig20", "gpc-explicit": "fig21"}
 
 
@@ -62,37 +86,59 @@ def write_figures(rows: Sequence[Mapping[str, Any]], store: Store, fig_dir: Path
     for (veh, road), fid in ALGORITHM_FIGURES.items():
         sel = pick(rows, "6.1-algorithms", vehicle=veh, road=road)
         if sel:
-            figures.normalized_vs_speed(sel, save(fid, f"{fid}-algorithms-{veh}-{road}.png"),
-                                        f"Comparison of control algorithms: {veh} vehicle, {road} road")
+            figures.normalized_vs_speed(
+                sel,
+                save(fid, f"{fid}-algorithms-{veh}-{road}.png"),
+                f"Comparison of control algorithms: {veh} vehicle, {road} road",
+            )
     th = pick(rows, "6.1-time-histories")
     passive = _trajectory(store, th, "passive")
     t_rise = 1.0 / TIME_HISTORY_SPEED_MPS  # the curb rises at 1.0 m
-    for fid, label, window in (("fig09", "gpc-implicit", None), ("fig10", "lqr-preview", None),
-                               ("fig11", "lqr-preview", (t_rise - 0.4, t_rise + 0.6))):
+    for fid, label, window in (
+        ("fig09", "gpc-implicit", None),
+        ("fig10", "lqr-preview", None),
+        ("fig11", "lqr-preview", (t_rise - 0.4, t_rise + 0.6)),
+    ):
         traj = _trajectory(store, th, label)
         if traj is not None:
             what = "close-up of the step" if window else "time history"
-            figures.time_history(traj, save(fid, f"{fid}-{label}-curb-light{'-closeup' if window else ''}.png"),
-                                 f"{label}, light vehicle, curb at {TIME_HISTORY_SPEED_MPS:g} m/s: {what} "
-                                 f"(dashed: passive; vertical line: tire reaches the curb)",
-                                 window_s=window, marks_s=(t_rise,), passive=passive)
+            figures.time_history(
+                traj,
+                save(fid, f"{fid}-{label}-curb-light{'-closeup' if window else ''}.png"),
+                f"{label}, light vehicle, curb at {TIME_HISTORY_SPEED_MPS:g} m/s: {what} "
+                f"(dashed: passive; vertical line: tire reaches the curb)",
+                window_s=window,
+                marks_s=(t_rise,),
+                passive=passive,
+            )
     prev = pick(rows, "6.2-preview-horizon")
     summary = {}
     for road in dict.fromkeys(r["road.kind"] for r in prev):
         sel = pick(rows, "6.2-preview-horizon", road=road)
-        figures.normalized_vs_speed(sel, save("fig14", f"fig14-preview-horizon-light-{road}.png"),
-                                    f"Effect of the preview horizon on LQR: light vehicle, {road} road")
+        figures.normalized_vs_speed(
+            sel,
+            save("fig14", f"fig14-preview-horizon-light-{road}.png"),
+            f"Effect of the preview horizon on LQR: light vehicle, {road} road",
+        )
         ns = [lab for lab in labels(sel) if lab.startswith("N=")]
-        summary[f"{road} road"] = ([int(n[2:]) for n in ns],
-                                   [float(np.nanmean(curve(sel, n, "norm_response")[1])) for n in ns])
+        summary[f"{road} road"] = (
+            [int(n[2:]) for n in ns],
+            [float(np.nanmean(curve(sel, n, "norm_response")[1])) for n in ns],
+        )
     if summary:
-        figures.metric_vs_parameter(summary, save("fig14", "fig14-preview-horizon-summary.png"),
-                                    "LQR with preview: normalized response averaged over speeds",
-                                    "preview horizon [control ticks of 0.01 s]", "mean normalized response [-]",
-                                    xlog=True)
-    for fid, study, title in (("fig15", "6.3-identification-gpc-implicit", "GPC implicit: identification disturbance"),
-                              ("fig16", "6.3-identification-gpc-explicit", "GPC explicit: identification disturbance"),
-                              ("fig17", "6.3-reidentification", "Closed-loop re-identification of GPC implicit")):
+        figures.metric_vs_parameter(
+            summary,
+            save("fig14", "fig14-preview-horizon-summary.png"),
+            "LQR with preview: normalized response averaged over speeds",
+            "preview horizon [control ticks of 0.01 s]",
+            "mean normalized response [-]",
+            xlog=True,
+        )
+    for fid, study, title in (
+        ("fig15", "6.3-identification-gpc-implicit", "GPC implicit: identification disturbance"),
+        ("fig16", "6.3-identification-gpc-explicit", "GPC explicit: identification disturbance"),
+        ("fig17", "6.3-reidentification", "Closed-loop re-identification of GPC implicit"),
+    ):
         sel = pick(rows, study)
         if sel:
             figures.normalized_vs_speed(sel, save(fid, f"{fid}-{study}.png"), f"{title} (light vehicle, sine road)")
@@ -100,13 +146,18 @@ def write_figures(rows: Sequence[Mapping[str, Any]], store: Store, fig_dir: Path
     for alg, fid in WEIGHT_FIGURES.items():
         sel = [r for r in weights if r["label"].startswith(f"{alg} R=") or r["label"] == "passive"]
         if len(sel) > len(pick(rows, "6.4-control-weights", label="passive")):
-            figures.normalized_vs_speed(sel, save(fid, f"{fid}-weights-{alg}.png"),
-                                        f"{alg} at various control weights (light vehicle, Perryman 3 stand-in)")
+            figures.normalized_vs_speed(
+                sel,
+                save(fid, f"{fid}-weights-{alg}.png"),
+                f"{alg} at various control weights (light vehicle, Perryman 3 stand-in)",
+            )
     conv = pick(rows, "ext-state-convention")
     for veh in dict.fromkeys(r["vehicle.name"] for r in conv):
-        figures.normalized_vs_speed(pick(rows, "ext-state-convention", vehicle=veh),
-                                    save("fig-state-convention", f"ext-state-convention-{veh}-curb.png"),
-                                    f"LQR state convention on the curb, {veh} vehicle (beyond the report)")
+        figures.normalized_vs_speed(
+            pick(rows, "ext-state-convention", vehicle=veh),
+            save("fig-state-convention", f"ext-state-convention-{veh}-curb.png"),
+            f"LQR state convention on the curb, {veh} vehicle (beyond the report)",
+        )
     return out
 
 
@@ -159,8 +210,14 @@ def _md_escape(text: str) -> str:
     return text.replace("|", "\\|")
 
 
-def reproduction_md(claims: Sequence[Claim], fig_files: Mapping[str, list[str]], rows, studies: Sequence[Study],
-                    quick: bool, wall_s: float) -> str:
+def reproduction_md(
+    claims: Sequence[Claim],
+    fig_files: Mapping[str, list[str]],
+    rows,
+    studies: Sequence[Study],
+    quick: bool,
+    wall_s: float,
+) -> str:
     """The text of REPRODUCTION.md."""
     count = {v: sum(c.verdict == v for c in claims) for v in (REPRODUCED, PARTLY, NOT, UNTESTED)}
     versions = software_versions()
@@ -174,8 +231,11 @@ def reproduction_md(claims: Sequence[Claim], fig_files: Mapping[str, list[str]],
         "",
     ]
     if quick:
-        lines += ["**Quick grid** (3 speeds, fewer variants): the verdicts below are computed on a reduced grid "
-                  "and are a smoke test of the pipeline; run `quartercar reproduce` for the study's verdicts.", ""]
+        lines += [
+            "**Quick grid** (3 speeds, fewer variants): the verdicts below are computed on a reduced grid "
+            "and are a smoke test of the pipeline; run `quartercar reproduce` for the study's verdicts.",
+            "",
+        ]
     lines += [
         f"Verdicts: {count[REPRODUCED]} reproduced, {count[PARTLY]} partly, {count[NOT]} not reproduced, "
         f"{count[UNTESTED]} not evaluated. Each verdict follows from the stated criterion and the numbers; no "
@@ -189,10 +249,20 @@ def reproduction_md(claims: Sequence[Claim], fig_files: Mapping[str, list[str]],
         lines.append(f"| {c.id} | {c.section} | {_md_escape(c.text)} | {figs} | **{c.verdict}** |")
     lines += ["", "## Claims in detail", ""]
     for c in claims:
-        lines += [f"### {c.id} ({c.section}): {c.verdict}", "", f"> {c.text}", "",
-                  f"- Criterion: {c.criterion}.", f"- Numbers: {c.evidence}.",
-                  "- Figures: " + (", ".join(f"`figures/{n}`" for f in c.figures for n in fig_files.get(f, []))
-                                   or "none written (runs missing)"), ""]
+        lines += [
+            f"### {c.id} ({c.section}): {c.verdict}",
+            "",
+            f"> {c.text}",
+            "",
+            f"- Criterion: {c.criterion}.",
+            f"- Numbers: {c.evidence}.",
+            "- Figures: "
+            + (
+                ", ".join(f"`figures/{n}`" for f in c.figures for n in fig_files.get(f, []))
+                or "none written (runs missing)"
+            ),
+            "",
+        ]
     lines += ["## Beyond the report", ""]
     gp = [r for r in pick(rows, "6.1-algorithms") if r["beyond_report"]]
     for veh in dict.fromkeys(r["vehicle.name"] for r in gp):
@@ -203,16 +273,24 @@ def reproduction_md(claims: Sequence[Claim], fig_files: Mapping[str, list[str]],
     conv = pick(rows, "ext-state-convention")
     for veh in dict.fromkeys(r["vehicle.name"] for r in conv):
         sel = pick(rows, "ext-state-convention", vehicle=veh)
-        parts = [f"{lab}: response {med(curve(sel, lab, 'norm_response')[1]):.3g}, Wk RMS "
-                 f"{med(curve(sel, lab, 'wk_rms_zdd_s_mps2')[1]):.3g} m/s²" for lab in labels(sel) if lab != "passive"]
-        lines.append(f"- State convention, {veh} vehicle, curb (medians over speeds): " + "; ".join(parts) + ". "
-                     "Each convention's J uses its own state, so compare the Wk RMS across conventions.")
+        parts = [
+            f"{lab}: response {med(curve(sel, lab, 'norm_response')[1]):.3g}, Wk RMS "
+            f"{med(curve(sel, lab, 'wk_rms_zdd_s_mps2')[1]):.3g} m/s²"
+            for lab in labels(sel)
+            if lab != "passive"
+        ]
+        lines.append(
+            f"- State convention, {veh} vehicle, curb (medians over speeds): " + "; ".join(parts) + ". "
+            "Each convention's J uses its own state, so compare the Wk RMS across conventions."
+        )
     lines += diagnostics_md(rows)
     lines += ["", "## Reconstruction decisions used", ""] + [f"- {d}" for d in decisions(quick)]
     lines += ["", "## Studies", ""]
     for s in studies:
-        lines.append(f"- `{s.name}`: {s.title}; {len(s.vehicles)} vehicle(s) x {len(s.roads)} road(s) x "
-                     f"{len(s.speeds_mps)} speeds x {len(s.variants)} variants = {s.n_runs} runs.")
+        lines.append(
+            f"- `{s.name}`: {s.title}; {len(s.vehicles)} vehicle(s) x {len(s.roads)} road(s) x "
+            f"{len(s.speeds_mps)} speeds x {len(s.variants)} variants = {s.n_runs} runs."
+        )
     lines += ["", "## Figures", ""]
     for fid, names in fig_files.items():
         lines += [f"- {fid}: " + ", ".join(f"`figures/{n}`" for n in names)]
@@ -229,13 +307,18 @@ def diagnostics_md(rows) -> list[str]:
     sel61 = pick(rows, "6.1-algorithms")
     if not sel61:
         return []
-    out = ["", "## Diagnostics (section 6.1 grid, medians over speeds)", "",
-           "`F_rms/J` near or above 1: the force term of the objective dominates J (the tables weight the force "
-           "with R = 1 per N² against q ~ 1e8 per m², so J largely measures the algorithm's own effort). "
-           "`sat`: seconds of the 12 s run with the command beyond the actuator limit. `Wk`: ISO 2631-1 "
-           "weighted RMS chassis acceleration [m/s²], comparable across algorithms.", "",
-           "| vehicle | road | " + " | ".join(lab for lab in labels(sel61) if lab != "passive") + " | passive Wk |",
-           "|---|---|" + "---|" * (len(labels(sel61))) ]
+    out = [
+        "",
+        "## Diagnostics (section 6.1 grid, medians over speeds)",
+        "",
+        "`F_rms/J` near or above 1: the force term of the objective dominates J (the tables weight the force "
+        "with R = 1 per N² against q ~ 1e8 per m², so J largely measures the algorithm's own effort). "
+        "`sat`: seconds of the 12 s run with the command beyond the actuator limit. `Wk`: ISO 2631-1 "
+        "weighted RMS chassis acceleration [m/s²], comparable across algorithms.",
+        "",
+        "| vehicle | road | " + " | ".join(lab for lab in labels(sel61) if lab != "passive") + " | passive Wk |",
+        "|---|---|" + "---|" * (len(labels(sel61))),
+    ]
     for veh in dict.fromkeys(r["vehicle.name"] for r in sel61):
         for road in dict.fromkeys(r["road.kind"] for r in sel61):
             sel = pick(rows, "6.1-algorithms", vehicle=veh, road=road)
@@ -261,8 +344,14 @@ def vehicle_modes(names: Sequence[str]) -> dict[str, tuple[float, float]]:
     return out
 
 
-def reproduce(out_dir: str | Path, quick: bool = False, scheduler: str | None = None, workers: int | None = None,
-              progress: bool = True, timings: dict[str, float] | None = None) -> dict[str, Path]:
+def reproduce(
+    out_dir: str | Path,
+    quick: bool = False,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    progress: bool = True,
+    timings: dict[str, float] | None = None,
+) -> dict[str, Path]:
     """Run every report study (resuming from ``out_dir/store.sqlite``) and write the artifacts.
 
     Parameters
@@ -291,8 +380,13 @@ def reproduce(out_dir: str | Path, quick: bool = False, scheduler: str | None = 
             fig_files = write_figures(rows, store, tmp)
     from viz.sweep import write_sweep_rrd
 
-    write_sweep_rrd([{**r, "series": f"{r['study']}: {r['label']}"} for r in rows], out / "sweep.rrd",
-                    metrics=SWEEP_RRD_METRICS, by="series", title="reproduce")
+    write_sweep_rrd(
+        [{**r, "series": f"{r['study']}: {r['label']}"} for r in rows],
+        out / "sweep.rrd",
+        metrics=SWEEP_RRD_METRICS,
+        by="series",
+        title="reproduce",
+    )
     claims = evaluate_claims(rows, vehicle_modes(["light", "heavy"]))
     text = reproduction_md(claims, fig_files, rows, studies, quick, time.perf_counter() - t0)
     tmp_md = out / ".REPRODUCTION.md.partial"
@@ -301,8 +395,14 @@ def reproduce(out_dir: str | Path, quick: bool = False, scheduler: str | None = 
     write_sums(out, exclude=("store.sqlite",))
     if timings is not None:
         timings.update(simulate=t_sim - t0, artifacts=time.perf_counter() - t_sim)
-    return {"store": out / "store.sqlite", "results": out / "results.csv", "figures": out / "figures",
-            "recording": out / "sweep.rrd", "reproduction": md_path, "checksums": out / SUMS_NAME}
+    return {
+        "store": out / "store.sqlite",
+        "results": out / "results.csv",
+        "figures": out / "figures",
+        "recording": out / "sweep.rrd",
+        "reproduction": md_path,
+        "checksums": out / SUMS_NAME,
+    }
 
 
 __all__ = ["reproduce", "write_figures", "reproduction_md", "decisions"]

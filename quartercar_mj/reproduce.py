@@ -64,34 +64,86 @@ def report_studies(quick: bool = False) -> list[Study]:
     id_sines = (5.0, 10.0) if quick else ID_SINE_HZ
     weights = (1.0, 10.0) if quick else WEIGHTS_R
     studies = [
-        _study("6.1-algorithms", "6.1 algorithms", (light, heavy), ROADS, grid.algorithms,
-              (passive, *algorithms, _v("gpc-preview (beyond report)", "gpc-preview", beyond=True))),
-        _study("6.1-time-histories", "6.1 time histories (figures 9-11)", (light,), (RoadSpec("curb"),),
-              (TIME_HISTORY_SPEED_MPS,), (passive, _v("gpc-implicit", "gpc-implicit"), _v("lqr-preview", "lqr-preview")),
-              keep=(("light", "curb", TIME_HISTORY_SPEED_MPS),)),
-        _study("6.2-preview-horizon", "6.2 preview horizon (LQR with preview)", (light,),
-              (RoadSpec("sine"), RoadSpec("perryman3")), grid.others,
-              (passive, *(_v(f"N={n}", "lqr-preview", preview_samples=n) for n in horizons))),
+        _study(
+            "6.1-algorithms",
+            "6.1 algorithms",
+            (light, heavy),
+            ROADS,
+            grid.algorithms,
+            (passive, *algorithms, _v("gpc-preview (beyond report)", "gpc-preview", beyond=True)),
+        ),
+        _study(
+            "6.1-time-histories",
+            "6.1 time histories (figures 9-11)",
+            (light,),
+            (RoadSpec("curb"),),
+            (TIME_HISTORY_SPEED_MPS,),
+            (passive, _v("gpc-implicit", "gpc-implicit"), _v("lqr-preview", "lqr-preview")),
+            keep=(("light", "curb", TIME_HISTORY_SPEED_MPS),),
+        ),
+        _study(
+            "6.2-preview-horizon",
+            "6.2 preview horizon (LQR with preview)",
+            (light,),
+            (RoadSpec("sine"), RoadSpec("perryman3")),
+            grid.others,
+            (passive, *(_v(f"N={n}", "lqr-preview", preview_samples=n) for n in horizons)),
+        ),
     ]
     for form in ("gpc-implicit", "gpc-explicit"):
-        studies.append(_study(
-            f"6.3-identification-{form}", f"6.3 identification disturbance ({form})", (light,), (RoadSpec("sine"),),
-            grid.others,
-            (passive,
-             *(_v(f"ID sine {f:g} Hz", form, id_disturbance="sine", id_frequency_Hz=f) for f in id_sines),
-             _v("ID white noise", form, id_disturbance="white"),
-             _v("ID multi-sine 1-5-7-11-17 Hz", form, id_disturbance="multisine"))))
+        studies.append(
+            _study(
+                f"6.3-identification-{form}",
+                f"6.3 identification disturbance ({form})",
+                (light,),
+                (RoadSpec("sine"),),
+                grid.others,
+                (
+                    passive,
+                    *(_v(f"ID sine {f:g} Hz", form, id_disturbance="sine", id_frequency_Hz=f) for f in id_sines),
+                    _v("ID white noise", form, id_disturbance="white"),
+                    _v("ID multi-sine 1-5-7-11-17 Hz", form, id_disturbance="multisine"),
+                ),
+            )
+        )
     studies += [
-        _study("6.3-reidentification", "6.3 closed-loop re-identification (figure 17)", (light,), (RoadSpec("sine"),),
-              grid.others,
-              (passive, _v("gpc-implicit", "gpc-implicit"),
-               _v("gpc-implicit re-identified", "gpc-implicit", reidentify_at_s=REIDENTIFY_AT_S),
-               _v("gpc-explicit", "gpc-explicit"), _v("lqr", "lqr"), _v("lqr-preview", "lqr-preview"))),
-        _study("6.4-control-weights", "6.4 control weights", (light,), (RoadSpec("perryman3"),), grid.others,
-              (passive, *(_v(f"{a} R={r:g}", a, r=r) for a in ALGORITHMS for r in weights))),
-        _study("ext-state-convention", "LQR state convention on the curb (beyond the report)",
-              (light,) if quick else (light, heavy), (RoadSpec("curb"),), grid.others,
-              (passive, *(_v(f"{a} {c}", a, beyond=(c == "relative"), state_convention=c)
-                          for a in ("lqr", "lqr-preview") for c in ("absolute", "relative")))),
+        _study(
+            "6.3-reidentification",
+            "6.3 closed-loop re-identification (figure 17)",
+            (light,),
+            (RoadSpec("sine"),),
+            grid.others,
+            (
+                passive,
+                _v("gpc-implicit", "gpc-implicit"),
+                _v("gpc-implicit re-identified", "gpc-implicit", reidentify_at_s=REIDENTIFY_AT_S),
+                _v("gpc-explicit", "gpc-explicit"),
+                _v("lqr", "lqr"),
+                _v("lqr-preview", "lqr-preview"),
+            ),
+        ),
+        _study(
+            "6.4-control-weights",
+            "6.4 control weights",
+            (light,),
+            (RoadSpec("perryman3"),),
+            grid.others,
+            (passive, *(_v(f"{a} R={r:g}", a, r=r) for a in ALGORITHMS for r in weights)),
+        ),
+        _study(
+            "ext-state-convention",
+            "LQR state convention on the curb (beyond the report)",
+            (light,) if quick else (light, heavy),
+            (RoadSpec("curb"),),
+            grid.others,
+            (
+                passive,
+                *(
+                    _v(f"{a} {c}", a, beyond=(c == "relative"), state_convention=c)
+                    for a in ("lqr", "lqr-preview")
+                    for c in ("absolute", "relative")
+                ),
+            ),
+        ),
     ]
     return studies

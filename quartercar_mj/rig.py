@@ -168,7 +168,7 @@ class RigSpec:
             elif value <= 0:
                 raise InputError(f"rig parameter {f.name}={value!r} must be > 0")
 
-    def replace(self, **overrides: Any) -> "RigSpec":
+    def replace(self, **overrides: Any) -> RigSpec:
         """A copy with some fields overridden (validated; unknown names are an InputError)."""
         names = {f.name for f in dataclasses.fields(self)}
         unknown = sorted(set(overrides) - names)
@@ -206,10 +206,15 @@ def represent(veh: Vehicle, rig: RigSpec, masses: str = "scaled") -> Vehicle:
         return veh
     # s = limit / m can round to a product a few ulp above the limit: clamp it.
     limit = rig.max_carriage_mass_kg
-    return veh.replace(sprung_mass_kg=min(s * veh.sprung_mass_kg, limit),
-                       unsprung_mass_kg=min(s * veh.unsprung_mass_kg, limit),
-                       k_s_Npm=s * veh.k_s_Npm, c_s_Nspm=s * veh.c_s_Nspm, k_u_Npm=s * veh.k_u_Npm,
-                       c_u_Nspm=s * veh.c_u_Nspm, actuator_limit_N=s * veh.actuator_limit_N)
+    return veh.replace(
+        sprung_mass_kg=min(s * veh.sprung_mass_kg, limit),
+        unsprung_mass_kg=min(s * veh.unsprung_mass_kg, limit),
+        k_s_Npm=s * veh.k_s_Npm,
+        c_s_Nspm=s * veh.c_s_Nspm,
+        k_u_Npm=s * veh.k_u_Npm,
+        c_u_Nspm=s * veh.c_u_Nspm,
+        actuator_limit_N=s * veh.actuator_limit_N,
+    )
 
 
 def represent_controller(ctrl: ControllerSpec, veh: Vehicle, rig: RigSpec, masses: str = "scaled") -> ControllerSpec:
@@ -259,8 +264,10 @@ def overload(veh: Vehicle, rig: RigSpec) -> str:
     load = static_shaker_load_N(veh, rig)
     if load < rig.shaker_force_limit_N:
         return ""
-    return (f"the rig's weight {load:.4g} N exceeds the shaker force limit {rig.shaker_force_limit_N:g} N: "
-            "the shaker cannot hold it")
+    return (
+        f"the rig's weight {load:.4g} N exceeds the shaker force limit {rig.shaker_force_limit_N:g} N: "
+        "the shaker cannot hold it"
+    )
 
 
 RIG_STATES = ("z_p", "zd_p", "z_u", "zd_u", "z_s", "zd_s")
@@ -285,8 +292,16 @@ def rig_state_space(veh: Vehicle, rig: RigSpec) -> ct.StateSpace:
     b = np.zeros((6, 3))
     b[1, 1], b[1, 2] = kp / mp, kv / mp
     b[3, 0], b[5, 0] = -1.0 / mu, 1.0 / ms
-    return ct.ss(a, b, np.eye(6), np.zeros((6, 3)), states=list(RIG_STATES), inputs=list(RIG_INPUTS),
-                 outputs=list(RIG_STATES), name=f"rig_{veh.name}")
+    return ct.ss(
+        a,
+        b,
+        np.eye(6),
+        np.zeros((6, 3)),
+        states=list(RIG_STATES),
+        inputs=list(RIG_INPUTS),
+        outputs=list(RIG_STATES),
+        name=f"rig_{veh.name}",
+    )
 
 
 def shaker_tracking_tf(veh: Vehicle, rig: RigSpec) -> ct.TransferFunction:
@@ -397,8 +412,18 @@ def apply_rig(spec: mujoco.MjSpec, veh: Vehicle, rig: RigSpec, physics_dt_s: flo
 
 
 # Extra readings of RigPlant.measure after model.MEASURED.
-RIG_MEASURED = ("shaker_z_m", "shaker_zd_mps", "shaker_zdd_mps2", "shaker_force_N", "tire_defl_m", "tire_defl_rate_mps",
-                "peak_shaker_zd_mps", "peak_shaker_zdd_mps2", "peak_shaker_force_N", "peak_actuator_rate_mps")
+RIG_MEASURED = (
+    "shaker_z_m",
+    "shaker_zd_mps",
+    "shaker_zdd_mps2",
+    "shaker_force_N",
+    "tire_defl_m",
+    "tire_defl_rate_mps",
+    "peak_shaker_zd_mps",
+    "peak_shaker_zdd_mps2",
+    "peak_shaker_force_N",
+    "peak_actuator_rate_mps",
+)
 
 
 class RigPlant:
@@ -439,17 +464,45 @@ class RigPlant:
         kp, _ = shaker_gains(rig)
         # The servo's integrator holds the static load: a constant position offset.
         self._hold_m = static_shaker_load_N(vehicle, rig) / kp
-        sens = {name: int(m.sensor(name).adr[0]) for name in
-                ("z_s", "zd_s", "chassis_acc", "z_u", "zd_u", "hub_acc", "force", "z_p", "zd_p", "shaker_acc",
-                 "shaker_force", "tire_defl", "tire_defl_rate")}
-        idx = [sens["z_s"], sens["zd_s"], sens["chassis_acc"] + 2, sens["z_u"], sens["zd_u"], sens["hub_acc"] + 2,
-               sens["force"], sens["z_p"], sens["zd_p"], sens["shaker_acc"] + 2, sens["shaker_force"],
-               sens["tire_defl"], sens["tire_defl_rate"]]
+        sens = {
+            name: int(m.sensor(name).adr[0])
+            for name in (
+                "z_s",
+                "zd_s",
+                "chassis_acc",
+                "z_u",
+                "zd_u",
+                "hub_acc",
+                "force",
+                "z_p",
+                "zd_p",
+                "shaker_acc",
+                "shaker_force",
+                "tire_defl",
+                "tire_defl_rate",
+            )
+        }
+        idx = [
+            sens["z_s"],
+            sens["zd_s"],
+            sens["chassis_acc"] + 2,
+            sens["z_u"],
+            sens["zd_u"],
+            sens["hub_acc"] + 2,
+            sens["force"],
+            sens["z_p"],
+            sens["zd_p"],
+            sens["shaker_acc"] + 2,
+            sens["shaker_force"],
+            sens["tire_defl"],
+            sens["tire_defl_rate"],
+        ]
         self._sensor_idx = np.array(idx, dtype=int)
         self._offset = np.zeros(len(idx))
         self._offset[[2, 5, 9]] = float(np.linalg.norm(m.opt.gravity))  # accelerometers read +g at rest
-        self._peak_idx = np.array([sens["zd_p"], sens["shaker_acc"] + 2, sens["shaker_force"], sens["zd_s"],
-                                   sens["zd_u"]], dtype=int)
+        self._peak_idx = np.array(
+            [sens["zd_p"], sens["shaker_acc"] + 2, sens["shaker_force"], sens["zd_s"], sens["zd_u"]], dtype=int
+        )
         self._g = float(self._offset[2])
         self._peaks = [0.0, 0.0, 0.0, 0.0]
         self.reset()
@@ -520,9 +573,9 @@ class RigPlant:
         """Readings in ``MEASURED + RIG_MEASURED`` order, shape (17,); clears the peaks."""
         out = np.empty(self.n_record)
         base = self.data.sensordata[self._sensor_idx] - self._offset
-        out[:len(base)] = base
+        out[: len(base)] = base
         cur = (abs(base[8]), abs(base[9]), abs(base[10]), abs(base[1] - base[4]))
-        out[len(base):] = [max(a, b) for a, b in zip(self._peaks, cur)]
+        out[len(base) :] = [max(a, b) for a, b in zip(self._peaks, cur)]
         self._peaks = [0.0, 0.0, 0.0, 0.0]
         return out
 
@@ -549,9 +602,14 @@ class RigPlant:
     def describe(self) -> dict:
         """Rig construction for the run record."""
         kp, kv = shaker_gains(self.rig)
-        return {"plant": "rig", "rig": dataclasses.asdict(self.rig), "shaker_kp_Npm": kp, "shaker_kv_Nspm": kv,
-                "static_shaker_force_N": self.static_shaker_force_N,
-                "shaker_bandwidth_loaded_Hz": shaker_bandwidth_Hz(self.vehicle, self.rig)}
+        return {
+            "plant": "rig",
+            "rig": dataclasses.asdict(self.rig),
+            "shaker_kp_Npm": kp,
+            "shaker_kv_Nspm": kv,
+            "static_shaker_force_N": self.static_shaker_force_N,
+            "shaker_bandwidth_loaded_Hz": shaker_bandwidth_Hz(self.vehicle, self.rig),
+        }
 
 
 def check_buildable(veh: Vehicle, rig: RigSpec, physics_dt_s: float) -> None:
@@ -571,17 +629,20 @@ def check_buildable(veh: Vehicle, rig: RigSpec, physics_dt_s: float) -> None:
     # the platform (sqrt((kp + k_u) / m_p)), which matters for a light platform.
     wn_dt = float(np.max(np.abs(np.linalg.eigvals(rig_state_space(veh, rig).A)))) * physics_dt_s
     if wn_dt > MAX_SERVO_WN_DT:
-        raise InputError(f"the rig's fastest mode (shaker_bandwidth_Hz={rig.shaker_bandwidth_Hz:g}, "
-                         f"shaker_moving_mass_kg={rig.shaker_moving_mass_kg:g}) needs a physics step below "
-                         f"{MAX_SERVO_WN_DT * physics_dt_s / wn_dt:.3g} s (physics_dt_s={physics_dt_s:g} gives "
-                         f"|lambda| dt = {wn_dt:.3g} > {MAX_SERVO_WN_DT:g})")
+        raise InputError(
+            f"the rig's fastest mode (shaker_bandwidth_Hz={rig.shaker_bandwidth_Hz:g}, "
+            f"shaker_moving_mass_kg={rig.shaker_moving_mass_kg:g}) needs a physics step below "
+            f"{MAX_SERVO_WN_DT * physics_dt_s / wn_dt:.3g} s (physics_dt_s={physics_dt_s:g} gives "
+            f"|lambda| dt = {wn_dt:.3g} > {MAX_SERVO_WN_DT:g})"
+        )
     too_heavy = overload(veh, rig)
     if too_heavy:
         raise InputError(too_heavy)
 
 
-def build_rig(veh: Vehicle, rig: RigSpec | None = None, physics_dt_s: float = 1e-3,
-              mjcf_path: str | Path | None = None) -> RigPlant:
+def build_rig(
+    veh: Vehicle, rig: RigSpec | None = None, physics_dt_s: float = 1e-3, mjcf_path: str | Path | None = None
+) -> RigPlant:
     """Build the test rig carrying a vehicle.
 
     Parameters
@@ -604,11 +665,25 @@ def build_rig(veh: Vehicle, rig: RigSpec | None = None, physics_dt_s: float = 1e
     path = Path(mjcf_path) if mjcf_path is not None else RIG_SCENE
     spec = load_spec(path)
     _check_required(spec, str(path))
-    for kind, name in (("joint", "shaker_z"), ("body", "shaker"), ("tendon", "tire"), ("actuator", "shaker_pos"),
-                       ("actuator", "shaker_vel"), ("geom", "wheel"), ("geom", "chassis_stack"),
-                       ("geom", "frame_column_left"), ("geom", "frame_column_right"), ("geom", "frame_crosshead"),
-                       ("sensor", "hub_acc"), ("sensor", "z_p"), ("sensor", "zd_p"), ("sensor", "shaker_acc"),
-                       ("sensor", "shaker_force"), ("sensor", "tire_defl"), ("sensor", "tire_defl_rate")):
+    for kind, name in (
+        ("joint", "shaker_z"),
+        ("body", "shaker"),
+        ("tendon", "tire"),
+        ("actuator", "shaker_pos"),
+        ("actuator", "shaker_vel"),
+        ("geom", "wheel"),
+        ("geom", "chassis_stack"),
+        ("geom", "frame_column_left"),
+        ("geom", "frame_column_right"),
+        ("geom", "frame_crosshead"),
+        ("sensor", "hub_acc"),
+        ("sensor", "z_p"),
+        ("sensor", "zd_p"),
+        ("sensor", "shaker_acc"),
+        ("sensor", "shaker_force"),
+        ("sensor", "tire_defl"),
+        ("sensor", "tire_defl_rate"),
+    ):
         if getattr(spec, kind)(name) is None:
             raise InputError(f"MJCF file {str(path)!r} lacks the {kind} named {name!r} (test rig)")
     check_buildable(veh, rig, physics_dt_s)
@@ -617,6 +692,25 @@ def build_rig(veh: Vehicle, rig: RigSpec | None = None, physics_dt_s: float = 1e
     return RigPlant(model, spec, veh, rig)
 
 
-__all__ = ["MASS_MODES", "RIG_MEASURED", "RIG_SCENE", "RigPlant", "RigSpec", "apply_rig", "bandwidth_factor",
-           "build_rig", "check_buildable", "mass_scale", "overload", "represent", "represent_controller", "rig_modes", "rig_state_space", "shaker_bandwidth_Hz", "shaker_gain_deviation",
-           "shaker_gains", "shaker_tracking_tf", "static_shaker_load_N"]
+__all__ = [
+    "MASS_MODES",
+    "RIG_MEASURED",
+    "RIG_SCENE",
+    "RigPlant",
+    "RigSpec",
+    "apply_rig",
+    "bandwidth_factor",
+    "build_rig",
+    "check_buildable",
+    "mass_scale",
+    "overload",
+    "represent",
+    "represent_controller",
+    "rig_modes",
+    "rig_state_space",
+    "shaker_bandwidth_Hz",
+    "shaker_gain_deviation",
+    "shaker_gains",
+    "shaker_tracking_tf",
+    "static_shaker_load_N",
+]

@@ -31,16 +31,29 @@ import csv
 import dataclasses
 import json
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal, Sequence
+from typing import Any, Literal
 
 import numpy as np
 
 from .errors import InputError, UnstableRunError
 from .params import Vehicle
-from .rig import (MASS_MODES, MassMode, RigSpec, build_rig, mass_scale, overload, represent, represent_controller, rig_modes,
-                  shaker_bandwidth_Hz, shaker_gain_deviation, static_shaker_load_N)
+from .rig import (
+    MASS_MODES,
+    MassMode,
+    RigSpec,
+    build_rig,
+    mass_scale,
+    overload,
+    represent,
+    represent_controller,
+    rig_modes,
+    shaker_bandwidth_Hz,
+    shaker_gain_deviation,
+    static_shaker_load_N,
+)
 from .roads import ROAD_KINDS
 from .spec import ControllerSpec, RoadSpec, RunSpec, read_toml
 
@@ -103,19 +116,36 @@ class ValidationPlan:
         # Timing and seed checked as a run checks them, before any rig check uses them.
         from .params import PRESETS
 
-        RunSpec(vehicle=PRESETS["light"], duration_s=self.duration_s, control_dt_s=self.control_dt_s,
-                physics_dt_s=self.physics_dt_s, seed=self.seed)
+        RunSpec(
+            vehicle=PRESETS["light"],
+            duration_s=self.duration_s,
+            control_dt_s=self.control_dt_s,
+            physics_dt_s=self.physics_dt_s,
+            seed=self.seed,
+        )
 
     def specs(self, veh: Vehicle, rig: RigSpec) -> list[RunSpec]:
         """The run specs: the vehicle as the rig carries it (and the controllers' force
         weight to match, :func:`~quartercar_mj.rig.represent_controller`), every controller
         x road x speed."""
         carried = represent(veh, rig, self.masses)
-        return [RunSpec(vehicle=carried, road=road, speed_mps=float(v),
-                        controller=represent_controller(ControllerSpec(name=c), veh, rig, self.masses),
-                        duration_s=self.duration_s, seed=self.seed, control_dt_s=self.control_dt_s,
-                        physics_dt_s=self.physics_dt_s, plant="rig", rig=rig)
-                for road in self.roads for v in self.speeds_mps for c in self.controllers]
+        return [
+            RunSpec(
+                vehicle=carried,
+                road=road,
+                speed_mps=float(v),
+                controller=represent_controller(ControllerSpec(name=c), veh, rig, self.masses),
+                duration_s=self.duration_s,
+                seed=self.seed,
+                control_dt_s=self.control_dt_s,
+                physics_dt_s=self.physics_dt_s,
+                plant="rig",
+                rig=rig,
+            )
+            for road in self.roads
+            for v in self.speeds_mps
+            for c in self.controllers
+        ]
 
 
 @dataclass(frozen=True)
@@ -164,10 +194,19 @@ class Check:
 
     def row(self) -> dict[str, Any]:
         """The ``checks.csv`` row."""
-        return {"case": self.case, "check": self.name, "measured": self.measured, "limit": self.limit,
-                "unit": self.unit, "sense": self.sense, "margin": self.margin,
-                "margin_fraction": self.margin_fraction, "inclusive": self.inclusive, "passed": self.passed,
-                "note": self.note}
+        return {
+            "case": self.case,
+            "check": self.name,
+            "measured": self.measured,
+            "limit": self.limit,
+            "unit": self.unit,
+            "sense": self.sense,
+            "margin": self.margin,
+            "margin_fraction": self.margin_fraction,
+            "inclusive": self.inclusive,
+            "passed": self.passed,
+            "note": self.note,
+        }
 
 
 # Sine-dwell modal test on the rig model: road amplitude [m], golden-section steps per
@@ -244,8 +283,9 @@ def _golden_max(f, lo: float, hi: float, steps: int) -> float:
     return 0.5 * (lo + hi)
 
 
-def measured_resonances(veh: Vehicle, rig: RigSpec, amplitude_m: float = DWELL_AMPLITUDE_M,
-                        physics_dt_s: float = 1e-3) -> dict[str, float]:
+def measured_resonances(
+    veh: Vehicle, rig: RigSpec, amplitude_m: float = DWELL_AMPLITUDE_M, physics_dt_s: float = 1e-3
+) -> dict[str, float]:
     """Body and wheel-hop resonances of the rig model found by a sine dwell [Hz].
 
     The peak of ``|z_s / z_r|`` near the body mode and of ``|z_u / z_r|`` near the wheel hop,
@@ -260,8 +300,12 @@ def measured_resonances(veh: Vehicle, rig: RigSpec, amplitude_m: float = DWELL_A
         if not math.isfinite(f0):
             raise InputError(f"the rig has no oscillatory {name} mode (overdamped): no resonance to dwell on")
         settle = min(DWELL_SETTLE_DECAYS / (zeta * 2 * math.pi * f0), DWELL_MAX_SETTLE_S)
-        out[name] = _golden_max(lambda f: dwell_gain(plant, f, amplitude_m, settle, output),
-                                DWELL_BAND[0] * f0, DWELL_BAND[1] * f0, DWELL_SEARCH_STEPS)
+        out[name] = _golden_max(
+            lambda f: dwell_gain(plant, f, amplitude_m, settle, output),
+            DWELL_BAND[0] * f0,
+            DWELL_BAND[1] * f0,
+            DWELL_SEARCH_STEPS,
+        )
     return out
 
 
@@ -276,7 +320,7 @@ def vehicle_resonances(veh: Vehicle) -> dict[str, float]:
     sys = continuous(veh)
     road = ct.ss2tf(sys[:, 1]) + ct.ss2tf(sys[:, 2]) * ct.tf("s")  # z_r with zd_r = s z_r
     out = {}
-    for (name, output, i), (f0, _) in zip(RESONANCES, veh.modes()):
+    for (name, output, _i), (f0, _) in zip(RESONANCES, veh.modes()):
         f = np.linspace(DWELL_BAND[0] * f0, DWELL_BAND[1] * f0, 20001)
         row = ("z_s", "zd_s", "z_u", "zd_u", "zdd_s", "susp_defl", "tire_defl").index(output)
         gain = np.abs(road[row, 0](2j * np.pi * f))
@@ -298,51 +342,126 @@ def rig_checks(veh: Vehicle, rig: RigSpec, plan: ValidationPlan) -> list[Check]:
     carried = represent(veh, rig, plan.masses)
     lim = rig.max_carriage_mass_kg
     scale = mass_scale(veh, rig)
-    how = (f"the rig carries it scaled by {scale:.4g}" if plan.masses == "scaled" and scale < 1
-           else "the rig carries it as is")
+    how = (
+        f"the rig carries it scaled by {scale:.4g}"
+        if plan.masses == "scaled" and scale < 1
+        else "the rig carries it as is"
+    )
     out = [
-        Check(RIG_CASE, "vehicle sprung mass (quarter) on one carriage", veh.sprung_mass_kg, lim, "kg",
-              note=f"report: carriages up to {lim:g} kg; {how}", inclusive=True),
+        Check(
+            RIG_CASE,
+            "vehicle sprung mass (quarter) on one carriage",
+            veh.sprung_mass_kg,
+            lim,
+            "kg",
+            note=f"report: carriages up to {lim:g} kg; {how}",
+            inclusive=True,
+        ),
         Check(RIG_CASE, "vehicle unsprung mass on one carriage", veh.unsprung_mass_kg, lim, "kg", inclusive=True),
         Check(RIG_CASE, "sprung carriage mass as carried", carried.sprung_mass_kg, lim, "kg", inclusive=True),
         Check(RIG_CASE, "unsprung carriage mass as carried", carried.unsprung_mass_kg, lim, "kg", inclusive=True),
-        Check(RIG_CASE, "sprung mass stack (carried - tare)", carried.sprung_mass_kg - rig.sprung_tare_kg, 0.0, "kg",
-              "min", note=f"tare {rig.sprung_tare_kg:g} kg", inclusive=True),
-        Check(RIG_CASE, "unsprung mass stack (carried - tare)", carried.unsprung_mass_kg - rig.unsprung_tare_kg, 0.0,
-              "kg", "min", note=f"tare {rig.unsprung_tare_kg:g} kg", inclusive=True),
+        Check(
+            RIG_CASE,
+            "sprung mass stack (carried - tare)",
+            carried.sprung_mass_kg - rig.sprung_tare_kg,
+            0.0,
+            "kg",
+            "min",
+            note=f"tare {rig.sprung_tare_kg:g} kg",
+            inclusive=True,
+        ),
+        Check(
+            RIG_CASE,
+            "unsprung mass stack (carried - tare)",
+            carried.unsprung_mass_kg - rig.unsprung_tare_kg,
+            0.0,
+            "kg",
+            "min",
+            note=f"tare {rig.unsprung_tare_kg:g} kg",
+            inclusive=True,
+        ),
     ]
     (vb, _), (vh, _) = veh.modes()
     (rb, _), (rh, _) = rig_modes(carried, rig)[:2]
     for label, f_rig, f_veh in (("body", rb, vb), ("wheel-hop", rh, vh)):
-        out.append(Check(RIG_CASE, f"{label} mode deviation, linear rig model", abs(f_rig - f_veh) / f_veh,
-                         rig.mode_tolerance, "1", note=f"rig {f_rig:.4g} Hz, vehicle {f_veh:.4g} Hz"))
+        out.append(
+            Check(
+                RIG_CASE,
+                f"{label} mode deviation, linear rig model",
+                abs(f_rig - f_veh) / f_veh,
+                rig.mode_tolerance,
+                "1",
+                note=f"rig {f_rig:.4g} Hz, vehicle {f_veh:.4g} Hz",
+            )
+        )
     reference = vehicle_resonances(veh)
     why = overload(carried, rig)
     if why:  # the rig cannot carry the vehicle at all
         measured = {}
-        out += [Check(RIG_CASE, f"{name} resonance deviation, sine dwell on the rig", math.nan, rig.mode_tolerance,
-                      "1", note=f"not measured: {why}") for name, _, _ in RESONANCES]
+        out += [
+            Check(
+                RIG_CASE,
+                f"{name} resonance deviation, sine dwell on the rig",
+                math.nan,
+                rig.mode_tolerance,
+                "1",
+                note=f"not measured: {why}",
+            )
+            for name, _, _ in RESONANCES
+        ]
     else:
         measured = measured_resonances(carried, rig, physics_dt_s=plan.physics_dt_s)
     for name, f_rig in measured.items():
         f_veh = reference[name]
-        out.append(Check(RIG_CASE, f"{name} resonance deviation, sine dwell on the rig", abs(f_rig - f_veh) / f_veh,
-                         rig.mode_tolerance, "1",
-                         note=f"rig {f_rig:.4g} Hz (MuJoCo, {1e3 * DWELL_AMPLITUDE_M:g} mm shaker dwell, friction "
-                              f"{rig.guide_friction_N:g} N), vehicle {f_veh:.4g} Hz (peak of its road transmissibility)"))
+        out.append(
+            Check(
+                RIG_CASE,
+                f"{name} resonance deviation, sine dwell on the rig",
+                abs(f_rig - f_veh) / f_veh,
+                rig.mode_tolerance,
+                "1",
+                note=f"rig {f_rig:.4g} Hz (MuJoCo, {1e3 * DWELL_AMPLITUDE_M:g} mm shaker dwell, friction "
+                f"{rig.guide_friction_N:g} N), vehicle {f_veh:.4g} Hz (peak of its road transmissibility)",
+            )
+        )
     bw = shaker_bandwidth_Hz(carried, rig)
-    out.append(Check(RIG_CASE, "shaker bandwidth (loaded, -3 dB)", bw, rig.bandwidth_ratio_min * rh, "Hz", "min",
-                     note=f"{rig.bandwidth_ratio_min:g} x the rig's wheel hop {rh:.4g} Hz; design "
-                          f"{rig.shaker_bandwidth_Hz:g} Hz unloaded"))
+    out.append(
+        Check(
+            RIG_CASE,
+            "shaker bandwidth (loaded, -3 dB)",
+            bw,
+            rig.bandwidth_ratio_min * rh,
+            "Hz",
+            "min",
+            note=f"{rig.bandwidth_ratio_min:g} x the rig's wheel hop {rh:.4g} Hz; design "
+            f"{rig.shaker_bandwidth_Hz:g} Hz unloaded",
+        )
+    )
     dev, f_dev = shaker_gain_deviation(carried, rig, rig.bandwidth_ratio_min * rh)
-    out.append(Check(RIG_CASE, "shaker gain flatness (loaded) up to the bandwidth target", dev, rig.flatness_tolerance,
-                     "1", note=f"largest | |z_p/z_r| - 1 | up to {rig.bandwidth_ratio_min * rh:.4g} Hz, at "
-                               f"{f_dev:.3g} Hz"))
-    out.append(Check(RIG_CASE, "shaker static load", static_shaker_load_N(carried, rig), rig.shaker_force_limit_N, "N",
-                     note="platform and both carriages"))
+    out.append(
+        Check(
+            RIG_CASE,
+            "shaker gain flatness (loaded) up to the bandwidth target",
+            dev,
+            rig.flatness_tolerance,
+            "1",
+            note=f"largest | |z_p/z_r| - 1 | up to {rig.bandwidth_ratio_min * rh:.4g} Hz, at {f_dev:.3g} Hz",
+        )
+    )
+    out.append(
+        Check(
+            RIG_CASE,
+            "shaker static load",
+            static_shaker_load_N(carried, rig),
+            rig.shaker_force_limit_N,
+            "N",
+            note="platform and both carriages",
+        )
+    )
     rate = 1.0 / plan.control_dt_s
-    out.append(Check(RIG_CASE, "control rate within the rig's sample rate", rate, rig.sample_rate_Hz, "Hz",
-                     inclusive=True))
+    out.append(
+        Check(RIG_CASE, "control rate within the rig's sample rate", rate, rig.sample_rate_Hz, "Hz", inclusive=True)
+    )
     out.append(Check(RIG_CASE, "control rate above twice the wheel hop (Nyquist)", rate, 2.0 * rh, "Hz", "min"))
     return out
 
@@ -365,25 +484,54 @@ def run_checks(case: str, traj, rig: RigSpec) -> list[Check]:
     road = np.asarray(traj["road_m"], float)
     err = np.asarray(traj["shaker_z_m"], float) - road
     road_rms = float(np.sqrt(np.mean((road - road.mean()) ** 2)))
-    tracking = float(np.sqrt(np.mean(err ** 2))) / road_rms if road_rms > 0 else 0.0
+    tracking = float(np.sqrt(np.mean(err**2))) / road_rms if road_rms > 0 else 0.0
     return [
         Check(case, "sprung carriage travel", _peak(traj, "z_s_m"), rig.sprung_travel_m, "m"),
         Check(case, "unsprung carriage travel", _peak(traj, "z_u_m"), rig.unsprung_travel_m, "m"),
         Check(case, "suspension stroke", _peak(traj, "susp_defl_m"), rig.suspension_stroke_m, "m"),
-        Check(case, "actuator force commanded", _peak(traj, "force_cmd_N"), rig.actuator_peak_force_N, "N",
-              note="above the limit the actuator saturates"),
-        Check(case, "actuator velocity", _peak(traj, "peak_actuator_rate_mps"), rig.actuator_velocity_limit_mps,
-              "m/s"),
-        Check(case, "shaker stroke", _peak(traj, "shaker_z_m"), rig.shaker_stroke_m, "m",
-              note=f"road demand {float(np.max(np.abs(road))):.4g} m"),
+        Check(
+            case,
+            "actuator force commanded",
+            _peak(traj, "force_cmd_N"),
+            rig.actuator_peak_force_N,
+            "N",
+            note="above the limit the actuator saturates",
+        ),
+        Check(case, "actuator velocity", _peak(traj, "peak_actuator_rate_mps"), rig.actuator_velocity_limit_mps, "m/s"),
+        Check(
+            case,
+            "shaker stroke",
+            _peak(traj, "shaker_z_m"),
+            rig.shaker_stroke_m,
+            "m",
+            note=f"road demand {float(np.max(np.abs(road))):.4g} m",
+        ),
         Check(case, "shaker velocity", _peak(traj, "peak_shaker_zd_mps"), rig.shaker_velocity_limit_mps, "m/s"),
-        Check(case, "shaker acceleration", _peak(traj, "peak_shaker_zdd_mps2"), rig.shaker_acceleration_limit_mps2,
-              "m/s^2"),
-        Check(case, "shaker force", _peak(traj, "peak_shaker_force_N"), rig.shaker_force_limit_N, "N",
-              note="static load included; at the limit the servo saturates"),
+        Check(
+            case,
+            "shaker acceleration",
+            _peak(traj, "peak_shaker_zdd_mps2"),
+            rig.shaker_acceleration_limit_mps2,
+            "m/s^2",
+        ),
+        Check(
+            case,
+            "shaker force",
+            _peak(traj, "peak_shaker_force_N"),
+            rig.shaker_force_limit_N,
+            "N",
+            note="static load included; at the limit the servo saturates",
+        ),
         Check(case, "shaker tracking error (RMS / road RMS)", tracking, rig.tracking_error_max, "1"),
-        Check(case, "tire load stays positive", float(np.min(traj["tire_force_N"])), 0.0, "N", "min",
-              note="the tire spring is bilateral; below 0 a real tire leaves the platform"),
+        Check(
+            case,
+            "tire load stays positive",
+            float(np.min(traj["tire_force_N"])),
+            0.0,
+            "N",
+            "min",
+            note="the tire spring is bilateral; below 0 a real tire leaves the platform",
+        ),
     ]
 
 
@@ -391,13 +539,16 @@ def response_checks(case: str, traj, reference, rig: RigSpec) -> list[Check]:
     """How closely the rig reproduces the vehicle: RMS chassis acceleration and suspension
     travel of a rig run against the same run on the idealized car (``reference``)."""
     out = []
-    for label, column in (("chassis RMS acceleration vs the car model", "zdd_s_mps2"),
-                          ("suspension RMS travel vs the car model", "susp_defl_m")):
+    for label, column in (
+        ("chassis RMS acceleration vs the car model", "zdd_s_mps2"),
+        ("suspension RMS travel vs the car model", "susp_defl_m"),
+    ):
         rig_rms = float(np.sqrt(np.mean(np.square(traj[column]))))
         car_rms = float(np.sqrt(np.mean(np.square(reference[column]))))
         deviation = abs(rig_rms - car_rms) / car_rms if car_rms > 0 else math.inf
-        out.append(Check(case, label, deviation, rig.response_tolerance, "1",
-                         note=f"rig {rig_rms:.4g}, car {car_rms:.4g}"))
+        out.append(
+            Check(case, label, deviation, rig.response_tolerance, "1", note=f"rig {rig_rms:.4g}, car {car_rms:.4g}")
+        )
     return out
 
 
@@ -442,8 +593,13 @@ class RigValidation:
         return [c for c in self.checks if not c.passed]
 
 
-def validate_rig(veh: Vehicle, rig: RigSpec | None = None, plan: ValidationPlan | None = None,
-                 progress: bool = False, keep_results: bool = False) -> RigValidation:
+def validate_rig(
+    veh: Vehicle,
+    rig: RigSpec | None = None,
+    plan: ValidationPlan | None = None,
+    progress: bool = False,
+    keep_results: bool = False,
+) -> RigValidation:
     """Run the plan on the rig and check every limit.
 
     Parameters
@@ -502,8 +658,15 @@ def validate_rig(veh: Vehicle, rig: RigSpec | None = None, plan: ValidationPlan 
             checks += response_checks(case, result.trajectory, reference, rig)
         if keep_results:
             results.append(result)
-    return RigValidation(vehicle=veh, rig=rig, plan=plan, checks=checks, model_xml=model_xml,
-                         wall_time_s=time.perf_counter() - t0, results=results)
+    return RigValidation(
+        vehicle=veh,
+        rig=rig,
+        plan=plan,
+        checks=checks,
+        model_xml=model_xml,
+        wall_time_s=time.perf_counter() - t0,
+        results=results,
+    )
 
 
 def _fmt(value: float) -> str:
@@ -549,16 +712,26 @@ def validation_markdown(v: RigValidation) -> str:
         "| check | measured | limit | unit | margin | verdict | note |",
         "|---|---|---|---|---|---|---|",
     ]
-    lines += [f"| {c.name} | {_fmt(c.measured)} | {_bound(c)} {_fmt(c.limit)} | {c.unit} | "
-              f"{_fmt(c.margin)} | {_cell(c)} | {c.note} |" for c in rig_rows]
+    lines += [
+        f"| {c.name} | {_fmt(c.measured)} | {_bound(c)} {_fmt(c.limit)} | {c.unit} | "
+        f"{_fmt(c.margin)} | {_cell(c)} | {c.note} |"
+        for c in rig_rows
+    ]
     names = list(dict.fromkeys(c.name for c in runs))
     cases = list(dict.fromkeys(c.case for c in runs))
     grid = {(c.case, c.name): c for c in runs}
-    lines += ["", "## Run checks (verdict and margin in % of the limit)", "",
-              "| run | " + " | ".join(names) + " |", "|---" * (len(names) + 1) + "|"]
+    lines += [
+        "",
+        "## Run checks (verdict and margin in % of the limit)",
+        "",
+        "| run | " + " | ".join(names) + " |",
+        "|---" * (len(names) + 1) + "|",
+    ]
     for case in cases:
-        lines.append(f"| {case} | " + " | ".join(_cell(grid[(case, n)]) if (case, n) in grid else "" for n in names)
-                     + " |")
+        lines.append(
+            f"| {case} | " + " | ".join(_cell(grid[(case, n)]) if (case, n) in grid else "" for n in names) + " |"
+        )
+
     def rank(c: Check) -> float:
         return c.margin_fraction if math.isfinite(c.margin_fraction) else c.margin
 
@@ -567,10 +740,17 @@ def validation_markdown(v: RigValidation) -> str:
         if math.isfinite(c.margin) and (c.name not in worst or rank(c) < rank(worst[c.name])):
             worst[c.name] = c
     if worst:
-        lines += ["", "## Worst case per run check", "", "| check | run | measured | limit | unit | margin |",
-                  "|---|---|---|---|---|---|"]
-        lines += [f"| {n} | {c.case} | {_fmt(c.measured)} | {_bound(c)} {_fmt(c.limit)} | {c.unit} | {_cell(c)} |"
-                  for n, c in worst.items()]
+        lines += [
+            "",
+            "## Worst case per run check",
+            "",
+            "| check | run | measured | limit | unit | margin |",
+            "|---|---|---|---|---|---|",
+        ]
+        lines += [
+            f"| {n} | {c.case} | {_fmt(c.measured)} | {_bound(c)} {_fmt(c.limit)} | {c.unit} | {_cell(c)} |"
+            for n, c in worst.items()
+        ]
     notes = [c for c in runs if c.note and not math.isfinite(c.measured)]
     if notes:
         lines += ["", "## Runs not made", ""] + [f"- {c.case}: {c.note}" for c in notes]
@@ -599,9 +779,15 @@ def write_validation(v: RigValidation, out_dir: str | Path, logs: bool = False) 
             writer.writerows(rows)
         if v.model_xml:
             (tmp / "rig.xml").write_text(v.model_xml)
-        record = {"vehicle": dataclasses.asdict(v.vehicle), "rig": dataclasses.asdict(v.rig),
-                  "plan": dataclasses.asdict(v.plan), "passed": v.passed, "n_checks": len(v.checks),
-                  "n_failed": len(v.failed()), "wall_time_s": v.wall_time_s}
+        record = {
+            "vehicle": dataclasses.asdict(v.vehicle),
+            "rig": dataclasses.asdict(v.rig),
+            "plan": dataclasses.asdict(v.plan),
+            "passed": v.passed,
+            "n_checks": len(v.checks),
+            "n_failed": len(v.failed()),
+            "wall_time_s": v.wall_time_s,
+        }
         (tmp / "validation.json").write_text(json.dumps(_jsonable(record), indent=2) + "\n")
         if logs:
             for result in v.results:
@@ -658,8 +844,9 @@ def load_rig_toml(path: str | Path) -> tuple[RigSpec, dict[str, Any]]:
     rig = RigSpec().replace(**data)
     unknown = sorted(set(plan) - _PLAN_KEYS)
     if unknown:
-        raise InputError(f"unknown validation key(s) {', '.join(unknown)} in {str(p)!r}; "
-                         f"valid: {', '.join(sorted(_PLAN_KEYS))}")
+        raise InputError(
+            f"unknown validation key(s) {', '.join(unknown)} in {str(p)!r}; valid: {', '.join(sorted(_PLAN_KEYS))}"
+        )
     out: dict[str, Any] = {}
     for key, value in plan.items():
         if key in ("controllers", "roads", "speeds_mps"):
@@ -680,7 +867,19 @@ def plan_from(fields: dict[str, Any], **overrides: Sequence | str | float | None
         raise InputError(f"invalid validation plan: {exc}") from None
 
 
-__all__ = ["Check", "REPORT_CONTROLLERS", "REPORT_ROADS", "RigValidation", "ValidationPlan", "case_label",
-           "load_rig_toml", "plan_from", "response_checks", "rig_checks", "run_checks", "validate_rig",
-           "validation_markdown",
-           "write_validation"]
+__all__ = [
+    "Check",
+    "REPORT_CONTROLLERS",
+    "REPORT_ROADS",
+    "RigValidation",
+    "ValidationPlan",
+    "case_label",
+    "load_rig_toml",
+    "plan_from",
+    "response_checks",
+    "rig_checks",
+    "run_checks",
+    "validate_rig",
+    "validation_markdown",
+    "write_validation",
+]

@@ -27,7 +27,7 @@ RoadKind = Literal["sine", "curb", "perryman3", "csv"]
 ROAD_KINDS: tuple[str, ...] = ("sine", "curb", "perryman3", "csv")
 
 # ISO 8608 geometric-mean displacement PSD G_d(n0) [m^3] per class at n0 = 0.1 cycles/m.
-ISO8608_CLASS_GD_M3 = {c: 16e-6 * 4 ** i for i, c in enumerate("ABCDEFGH")}
+ISO8608_CLASS_GD_M3 = {c: 16e-6 * 4**i for i, c in enumerate("ABCDEFGH")}
 ISO8608_N0_CPM = 0.1
 ISO8608_BAND_CPM = (0.011, 2.83)
 
@@ -105,8 +105,12 @@ class CurbRoad:
         return math.inf
 
     def describe(self) -> dict:
-        return {"kind": "curb", "height_step_m": self.height_step_m, "rise_at_m": self.rise_at_m,
-                "drop_at_m": self.drop_at_m}
+        return {
+            "kind": "curb",
+            "height_step_m": self.height_step_m,
+            "rise_at_m": self.rise_at_m,
+            "drop_at_m": self.drop_at_m,
+        }
 
 
 @dataclass(frozen=True)
@@ -193,11 +197,20 @@ class IsoRandomRoad:
         return float(np.std(self._grid[:-1]))
 
     def describe(self) -> dict:
-        return {"kind": "perryman3", "label": "synthetic ISO 8608 stand-in, not APG Perryman 3 data",
-                "iso_class": self.iso_class, "class_convention": "geometric mean",
-                "gd_n0_m3": self.gd_n0_m3, "n0_cpm": ISO8608_N0_CPM, "waviness": self.waviness,
-                "band_cpm": list(ISO8608_BAND_CPM), "seed": self.seed, "length_m": self.length_m,
-                "dx_m": self.dx_m, "rms_m": self.rms_m()}
+        return {
+            "kind": "perryman3",
+            "label": "synthetic ISO 8608 stand-in, not APG Perryman 3 data",
+            "iso_class": self.iso_class,
+            "class_convention": "geometric mean",
+            "gd_n0_m3": self.gd_n0_m3,
+            "n0_cpm": ISO8608_N0_CPM,
+            "waviness": self.waviness,
+            "band_cpm": list(ISO8608_BAND_CPM),
+            "seed": self.seed,
+            "length_m": self.length_m,
+            "dx_m": self.dx_m,
+            "rms_m": self.rms_m(),
+        }
 
 
 @dataclass(frozen=True)
@@ -220,8 +233,7 @@ class TabulatedRoad:
         return float(self.distance_m[-1])
 
     def describe(self) -> dict:
-        return {"kind": "csv", "path": self.source, "rows": int(self.distance_m.size),
-                "length_m": self.length_m}
+        return {"kind": "csv", "path": self.source, "rows": int(self.distance_m.size), "length_m": self.length_m}
 
 
 def load_csv(path: str | Path) -> TabulatedRoad:
@@ -244,7 +256,9 @@ def load_csv(path: str | Path) -> TabulatedRoad:
                 if not row or all(not c.strip() for c in row) or row[0].lstrip().startswith("#"):
                     continue
                 if len(row) != 2:
-                    raise InputError(f"road CSV {str(p)!r} line {lineno}: expected 2 columns distance_m,height_m, got {len(row)}")
+                    raise InputError(
+                        f"road CSV {str(p)!r} line {lineno}: expected 2 columns distance_m,height_m, got {len(row)}"
+                    )
                 try:
                     xs, zs = float(row[0]), float(row[1])
                 except ValueError:
@@ -270,8 +284,15 @@ def load_csv(path: str | Path) -> TabulatedRoad:
     return TabulatedRoad(distance_m=arr[:, 0], raw_height_m=arr[:, 1], source=str(p))
 
 
-def make_road(kind: str, *, seed: int = 0, csv_path: str | Path | None = None,
-              iso_class: str = "D", sine_wavelength_m: float = 1.0, sine_amplitude_m: float = 0.20) -> Road:
+def make_road(
+    kind: str,
+    *,
+    seed: int = 0,
+    csv_path: str | Path | None = None,
+    iso_class: str = "D",
+    sine_wavelength_m: float = 1.0,
+    sine_amplitude_m: float = 0.20,
+) -> Road:
     """Build a road by name.
 
     Parameters

@@ -35,16 +35,30 @@ import numpy as np
 
 from controllers import Controller, Observation
 
-from .errors import InputError, UnstableRunError
 from .contact import CONTACT_TIRES, ContactPlant, build_contact
+from .errors import InputError, UnstableRunError
 from .model import Plant, build_ideal
 from .registry import make_controller
 from .spec import RunSpec
 
 # Trajectory columns written by every run (CSV header order).
-COLUMNS = ("t_s", "x_m", "road_m", "z_s_m", "zd_s_mps", "zdd_s_mps2", "z_u_m", "zd_u_mps",
-           "zdd_u_mps2", "susp_defl_m", "tire_defl_m", "force_cmd_N", "force_N", "tire_force_N",
-           "liftoff")
+COLUMNS = (
+    "t_s",
+    "x_m",
+    "road_m",
+    "z_s_m",
+    "zd_s_mps",
+    "zdd_s_mps2",
+    "z_u_m",
+    "zd_u_mps",
+    "zdd_u_mps2",
+    "susp_defl_m",
+    "tire_defl_m",
+    "force_cmd_N",
+    "force_N",
+    "tire_force_N",
+    "liftoff",
+)
 
 # Index of the actuator force in Plant.measure() (model.MEASURED order).
 FORCE = 6
@@ -55,8 +69,10 @@ DIVERGENCE_LIMIT_M = 100.0
 # MuJoCo's instability warnings: on a non-finite or huge qpos/qvel/qacc, mj_step resets
 # the data to the initial state and counts the warning, so a diverged run would
 # otherwise continue from rest and look complete.
-UNSTABLE_WARNINGS = tuple(int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
-                                           mujoco.mjtWarning.mjWARN_BADQACC))
+UNSTABLE_WARNINGS = tuple(
+    int(w)
+    for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
+)
 
 
 def check_stable(data: mujoco.MjData, t_s: float) -> None:
@@ -125,8 +141,15 @@ def build_plant(spec: RunSpec) -> Plant | ContactPlant:
     if spec.tire == "ideal":
         return build_ideal(spec.vehicle, spec.physics_dt_s, spec.mjcf_path)
     if spec.tire in CONTACT_TIRES:
-        return build_contact(spec.vehicle, spec.road.build(spec.seed), spec.speed_mps, spec.duration_s,
-                             spec.tire, spec.physics_dt_s, spec.mjcf_path)
+        return build_contact(
+            spec.vehicle,
+            spec.road.build(spec.seed),
+            spec.speed_mps,
+            spec.duration_s,
+            spec.tire,
+            spec.physics_dt_s,
+            spec.mjcf_path,
+        )
     raise InputError(f"unknown tire {spec.tire!r}")
 
 
@@ -147,8 +170,10 @@ def road_samples(spec: RunSpec, road, n_preview: int) -> tuple[np.ndarray, np.nd
     x_tick = spec.speed_mps * spec.control_dt_s * np.arange(spec.n_ticks + n_preview + 1)
     needed = max(x_phys[-1], x_tick[-1])
     if needed > road.length_m:
-        raise InputError(f"road {road.name!r} is {road.length_m:g} m long but the run (with a preview of "
-                         f"{n_preview} samples) needs {needed:g} m")
+        raise InputError(
+            f"road {road.name!r} is {road.length_m:g} m long but the run (with a preview of "
+            f"{n_preview} samples) needs {needed:g} m"
+        )
     z_phys = road.height_m(x_phys)
     return z_phys, np.diff(z_phys) / spec.physics_dt_s, road.height_m(x_tick)
 
@@ -187,8 +212,9 @@ def tick_rates(z_tick: np.ndarray, control_dt_s: float) -> np.ndarray:
     return zd
 
 
-def simulate(spec: RunSpec, controller: Controller | None = None,
-             plant: Plant | ContactPlant | None = None) -> RunResult:
+def simulate(
+    spec: RunSpec, controller: Controller | None = None, plant: Plant | ContactPlant | None = None
+) -> RunResult:
     """Run one spec and return its trajectory.
 
     Parameters
@@ -215,9 +241,13 @@ def _simulate(spec: RunSpec, controller: Controller | None, plant: Plant | Conta
     wall0 = time.perf_counter()
     veh = spec.vehicle
     if controller is not None and not isinstance(controller, Controller):
-        missing = [a for a in ("name", "preview_samples", "reset", "internals", "describe") if not hasattr(controller, a)]
-        raise InputError(f"controller {controller!r} does not implement controllers.Controller "
-                         f"(missing {', '.join(missing) or '__call__'})")
+        missing = [
+            a for a in ("name", "preview_samples", "reset", "internals", "describe") if not hasattr(controller, a)
+        ]
+        raise InputError(
+            f"controller {controller!r} does not implement controllers.Controller "
+            f"(missing {', '.join(missing) or '__call__'})"
+        )
     ctrl = controller if controller is not None else make_controller(spec.controller, veh, spec.control_dt_s)
     plant = plant if plant is not None else build_plant(spec)
     plant.reset()
@@ -256,16 +286,20 @@ def _simulate(spec: RunSpec, controller: Controller | None, plant: Plant | Conta
         y = measure()
         if not (np.isfinite(y).all() and abs(y[0]) < DIVERGENCE_LIMIT_M and abs(y[3]) < DIVERGENCE_LIMIT_M):
             raise UnstableRunError(f"run diverged at t={k * dt_c:.3f} s (z_s={y[0]:.3g} m, z_u={y[3]:.3g} m)")
-        obs = Observation(k * dt_c, y[0], y[1], y[2], y[3], y[4], z_tick[k], zd_tick[k],
-                          z_tick[k + 1:k + 1 + n_prev], speed)
+        obs = Observation(
+            k * dt_c, y[0], y[1], y[2], y[3], y[4], z_tick[k], zd_tick[k], z_tick[k + 1 : k + 1 + n_prev], speed
+        )
         u_raw = ctrl(obs)
         try:
             u_cmd = float(u_raw)
         except (TypeError, ValueError):
-            raise InputError(f"controller {getattr(ctrl, 'name', ctrl)!r} returned {u_raw!r} at t={k * dt_c:.3f} s, "
-                             "not a force [N]") from None
+            raise InputError(
+                f"controller {getattr(ctrl, 'name', ctrl)!r} returned {u_raw!r} at t={k * dt_c:.3f} s, not a force [N]"
+            ) from None
         if not math.isfinite(u_cmd):
-            raise UnstableRunError(f"controller {getattr(ctrl, 'name', ctrl)!r} returned a non-finite force at t={k * dt_c:.3f} s")
+            raise UnstableRunError(
+                f"controller {getattr(ctrl, 'name', ctrl)!r} returned a non-finite force at t={k * dt_c:.3f} s"
+            )
         cmd[k] = u_cmd
         plant.set_force(min(max(u_cmd, -lim), lim))
         rec[k] = y
@@ -297,8 +331,12 @@ def _simulate(spec: RunSpec, controller: Controller | None, plant: Plant | Conta
         "t_s": t,
         "x_m": speed * t,
         "road_m": road_m,
-        "z_s_m": rec[:, 0], "zd_s_mps": rec[:, 1], "zdd_s_mps2": rec[:, 2],
-        "z_u_m": rec[:, 3], "zd_u_mps": rec[:, 4], "zdd_u_mps2": rec[:, 5],
+        "z_s_m": rec[:, 0],
+        "zd_s_mps": rec[:, 1],
+        "zdd_s_mps2": rec[:, 2],
+        "z_u_m": rec[:, 3],
+        "zd_u_mps": rec[:, 4],
+        "zdd_u_mps2": rec[:, 5],
         "susp_defl_m": rec[:, 0] - rec[:, 3],
         "tire_defl_m": rec[:, 3] - road_m,
         "force_cmd_N": cmd,
@@ -312,7 +350,12 @@ def _simulate(spec: RunSpec, controller: Controller | None, plant: Plant | Conta
     from .metrics import run_metrics
 
     traj = Trajectory(cols)
-    return RunResult(spec=spec, trajectory=traj, controller_info=ctrl.describe(),
-                     model_xml=plant.spec.to_xml(), wall_time_s=time.perf_counter() - wall0,
-                     metrics=run_metrics(traj, spec),
-                     plant_info=plant.describe() if hasattr(plant, "describe") else {})
+    return RunResult(
+        spec=spec,
+        trajectory=traj,
+        controller_info=ctrl.describe(),
+        model_xml=plant.spec.to_xml(),
+        wall_time_s=time.perf_counter() - wall0,
+        metrics=run_metrics(traj, spec),
+        plant_info=plant.describe() if hasattr(plant, "describe") else {},
+    )

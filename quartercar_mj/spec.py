@@ -61,8 +61,14 @@ class RoadSpec:
 
     def build(self, seed: int) -> Road:
         """The road object, seeded with the run's seed."""
-        return make_road(self.kind, seed=seed, csv_path=self.csv_path, iso_class=self.iso_class,
-                         sine_wavelength_m=self.sine_wavelength_m, sine_amplitude_m=self.sine_amplitude_m)
+        return make_road(
+            self.kind,
+            seed=seed,
+            csv_path=self.csv_path,
+            iso_class=self.iso_class,
+            sine_wavelength_m=self.sine_wavelength_m,
+            sine_amplitude_m=self.sine_amplitude_m,
+        )
 
 
 StateConvention = Literal["absolute", "relative"]
@@ -92,8 +98,12 @@ def read_toml(path: str | PathLike, what: str) -> dict[str, Any]:
 
 
 def _check_number(name: str, value: Any, *, low: float, strict: bool) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
-            or (value <= low if strict else value < low):
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, float))
+        or not math.isfinite(value)
+        or (value <= low if strict else value < low)
+    ):
         raise InputError(f"{name}={value!r} must be a finite number {'>' if strict else '>='} {low:g}")
 
 
@@ -190,16 +200,18 @@ class ControllerSpec:
         _check_number("r", self.r, low=0.0, strict=True)
         _check_int("preview_samples", self.preview_samples, 0, MAX_CONTROLLER_SIZE["preview_samples"])
         if self.state_convention not in STATE_CONVENTIONS:
-            raise InputError(f"unknown state_convention {self.state_convention!r}; "
-                             f"choose from {', '.join(STATE_CONVENTIONS)}")
+            raise InputError(
+                f"unknown state_convention {self.state_convention!r}; choose from {', '.join(STATE_CONVENTIONS)}"
+            )
         _check_int("arx_order", self.arx_order, 1, MAX_CONTROLLER_SIZE["arx_order"])
         _check_int("horizon", self.horizon, 1, MAX_CONTROLLER_SIZE["horizon"])
         _check_int("id_samples", self.id_samples, 1, MAX_CONTROLLER_SIZE["id_samples"])
         if self.id_excitation_N is not None:
             _check_number("id_excitation_N", self.id_excitation_N, low=0.0, strict=True)
         if self.id_disturbance is not None and self.id_disturbance not in ID_DISTURBANCES:
-            raise InputError(f"unknown id_disturbance {self.id_disturbance!r}; "
-                             f"choose from {', '.join(ID_DISTURBANCES)}")
+            raise InputError(
+                f"unknown id_disturbance {self.id_disturbance!r}; choose from {', '.join(ID_DISTURBANCES)}"
+            )
         _check_number("id_frequency_Hz", self.id_frequency_Hz, low=0.0, strict=True)
         _check_number("id_amplitude_m", self.id_amplitude_m, low=0.0, strict=False)
         times = self.reidentify_at_s
@@ -270,7 +282,9 @@ class RunSpec:
             elif not isinstance(self.rig, RigSpec):
                 raise InputError(f"rig={self.rig!r} must be a RigSpec")
             if self.tire != "ideal":
-                raise InputError(f"the test rig carries a tire spring on a shaker: tire={self.tire!r} needs plant='car'")
+                raise InputError(
+                    f"the test rig carries a tire spring on a shaker: tire={self.tire!r} needs plant='car'"
+                )
         elif self.rig is not None:
             raise InputError("rig is an option of plant='rig'")
         for name, kind in (("vehicle", Vehicle), ("road", RoadSpec), ("controller", ControllerSpec)):
@@ -292,20 +306,27 @@ class RunSpec:
         if not math.isfinite(ratio) or abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
             raise InputError(
                 f"physics_dt_s={self.physics_dt_s} does not divide control_dt_s={self.control_dt_s} "
-                f"into an integer number of substeps (ratio {ratio:.6g})")
+                f"into an integer number of substeps (ratio {ratio:.6g})"
+            )
         steps = self.duration_s / self.physics_dt_s
         if steps > MAX_PHYSICS_STEPS:
-            raise InputError(f"duration_s={self.duration_s:g} at physics_dt_s={self.physics_dt_s:g} is {steps:.3g} "
-                             f"physics steps, above the limit {MAX_PHYSICS_STEPS:.0e}")
+            raise InputError(
+                f"duration_s={self.duration_s:g} at physics_dt_s={self.physics_dt_s:g} is {steps:.3g} "
+                f"physics steps, above the limit {MAX_PHYSICS_STEPS:.0e}"
+            )
         ctrl = self.controller
         late = [t for t in ctrl.reidentify_at_s if t >= self.duration_s]
         if late:
-            raise InputError(f"reidentify_at_s entry {late[0]:g} s is not inside the run (duration_s={self.duration_s:g})")
+            raise InputError(
+                f"reidentify_at_s entry {late[0]:g} s is not inside the run (duration_s={self.duration_s:g})"
+            )
         nyquist_Hz = 0.5 / self.control_dt_s
         if ctrl.id_disturbance in (None, "sine") and ctrl.id_frequency_Hz >= nyquist_Hz:
             # Sampled at the control rate it would alias to another frequency.
-            raise InputError(f"id_frequency_Hz={ctrl.id_frequency_Hz:g} is not below the control rate's Nyquist "
-                             f"frequency {nyquist_Hz:g} Hz")
+            raise InputError(
+                f"id_frequency_Hz={ctrl.id_frequency_Hz:g} is not below the control rate's Nyquist "
+                f"frequency {nyquist_Hz:g} Hz"
+            )
 
     @property
     def substeps(self) -> int:
@@ -336,8 +357,10 @@ class RunSpec:
         with its own error).
         """
         out = {}
-        for field_name, path in (("road.csv_path", self.road.csv_path if self.road.kind == "csv" else None),
-                                 ("mjcf_path", self.mjcf_path)):
+        for field_name, path in (
+            ("road.csv_path", self.road.csv_path if self.road.kind == "csv" else None),
+            ("mjcf_path", self.mjcf_path),
+        ):
             if path is not None:
                 try:
                     out[field_name] = sha256_of(path)

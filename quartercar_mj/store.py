@@ -10,8 +10,9 @@ from __future__ import annotations
 import io
 import json
 import sqlite3
+from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -88,14 +89,16 @@ class Store:
             raise InputError(f"cannot open results store {self.path!r}: {exc}") from None
         if found != RECORD_VERSION:
             self._db.close()
-            raise InputError(f"results store {self.path!r} holds records of version {found}, this build writes "
-                             f"{RECORD_VERSION}; delete it or choose another output directory")
+            raise InputError(
+                f"results store {self.path!r} holds records of version {found}, this build writes "
+                f"{RECORD_VERSION}; delete it or choose another output directory"
+            )
 
     def close(self) -> None:
         """Close the database connection."""
         self._db.close()
 
-    def __enter__(self) -> "Store":
+    def __enter__(self) -> Store:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -116,21 +119,34 @@ class Store:
             for rec in records:
                 self._db.execute(
                     "INSERT OR REPLACE INTO runs VALUES (?, ?, ?, ?, ?)",
-                    (rec["key"], json.dumps(rec["spec"], sort_keys=True, default=str),
-                     json.dumps(_nan_to_none(rec["controller"]), sort_keys=True, default=str),
-                     json.dumps(_nan_to_none(rec["metrics"]), sort_keys=True), rec["status"]))
+                    (
+                        rec["key"],
+                        json.dumps(rec["spec"], sort_keys=True, default=str),
+                        json.dumps(_nan_to_none(rec["controller"]), sort_keys=True, default=str),
+                        json.dumps(_nan_to_none(rec["metrics"]), sort_keys=True),
+                        rec["status"],
+                    ),
+                )
                 if rec.get("trajectory") is not None:
-                    self._db.execute("INSERT OR REPLACE INTO trajectories VALUES (?, ?)",
-                                     (rec["key"], encode_trajectory(rec["trajectory"])))
+                    self._db.execute(
+                        "INSERT OR REPLACE INTO trajectories VALUES (?, ?)",
+                        (rec["key"], encode_trajectory(rec["trajectory"])),
+                    )
 
     def get(self, key: str) -> dict[str, Any] | None:
         """A stored record (without trajectory), or ``None``."""
-        row = self._db.execute("SELECT spec_json, controller_json, metrics_json, status FROM runs WHERE key = ?",
-                               (key,)).fetchone()
+        row = self._db.execute(
+            "SELECT spec_json, controller_json, metrics_json, status FROM runs WHERE key = ?", (key,)
+        ).fetchone()
         if row is None:
             return None
-        return {"key": key, "spec": json.loads(row[0]), "controller": json.loads(row[1]),
-                "metrics": _none_to_nan(json.loads(row[2])), "status": row[3]}
+        return {
+            "key": key,
+            "spec": json.loads(row[0]),
+            "controller": json.loads(row[1]),
+            "metrics": _none_to_nan(json.loads(row[2])),
+            "status": row[3],
+        }
 
     def trajectory(self, key: str) -> dict[str, np.ndarray] | None:
         """The stored trajectory columns of run ``key``, or ``None`` if it was not kept."""

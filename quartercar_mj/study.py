@@ -19,9 +19,10 @@ import dataclasses
 import math
 import os
 import re
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Iterator, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -45,8 +46,17 @@ REFERENCE = ControllerSpec(name="lqr")
 # above which the actuator counts as acting.
 CURB_SETTLING_BAND = 0.02
 # Metrics of a study's ``sweep.rrd`` (against speed, one series per variant).
-SWEEP_RRD_METRICS = ("norm_response", "norm_actuator", "norm_effectiveness", "J", "wk_rms_zdd_s_mps2",
-                     "vdv_mps175", "rms_susp_travel_m", "dynamic_tire_load_ratio", "rms_force_N")
+SWEEP_RRD_METRICS = (
+    "norm_response",
+    "norm_actuator",
+    "norm_effectiveness",
+    "J",
+    "wk_rms_zdd_s_mps2",
+    "vdv_mps175",
+    "rms_susp_travel_m",
+    "dynamic_tire_load_ratio",
+    "rms_force_N",
+)
 # The settling window ends this long before the drop [s]: a preview controller already
 # acts on the drop before it reaches the tire.
 CURB_PREDROP_MARGIN_S = 1.0
@@ -97,12 +107,24 @@ class Group:
         if self.plant == "rig":
             from .rig import represent, represent_controller
 
-            return RunSpec(vehicle=represent(self.vehicle, self.rig, self.rig_masses), road=self.road,
-                           speed_mps=self.speed_mps,
-                           controller=represent_controller(controller, self.vehicle, self.rig, self.rig_masses),
-                           duration_s=self.duration_s, seed=self.seed, plant="rig", rig=self.rig)
-        return RunSpec(vehicle=self.vehicle, road=self.road, speed_mps=self.speed_mps, controller=controller,
-                       duration_s=self.duration_s, seed=self.seed)
+            return RunSpec(
+                vehicle=represent(self.vehicle, self.rig, self.rig_masses),
+                road=self.road,
+                speed_mps=self.speed_mps,
+                controller=represent_controller(controller, self.vehicle, self.rig, self.rig_masses),
+                duration_s=self.duration_s,
+                seed=self.seed,
+                plant="rig",
+                rig=self.rig,
+            )
+        return RunSpec(
+            vehicle=self.vehicle,
+            road=self.road,
+            speed_mps=self.speed_mps,
+            controller=controller,
+            duration_s=self.duration_s,
+            seed=self.seed,
+        )
 
     def keys(self) -> list[str]:
         """Store keys of the variants' runs, in variant order."""
@@ -167,16 +189,19 @@ class Study:
             elif not isinstance(self.rig, RigSpec):
                 raise InputError(f"study {self.name!r}: rig={self.rig!r} must be a RigSpec")
             if self.rig_masses not in MASS_MODES:
-                raise InputError(f"study {self.name!r}: unknown rig mass representation {self.rig_masses!r}; "
-                                 f"choose from {', '.join(MASS_MODES)}")
+                raise InputError(
+                    f"study {self.name!r}: unknown rig mass representation {self.rig_masses!r}; "
+                    f"choose from {', '.join(MASS_MODES)}"
+                )
         elif self.plant != "car":
             raise InputError(f"study {self.name!r}: unknown plant {self.plant!r}; choose from car, rig")
         elif self.rig is not None or self.rig_masses != "scaled":
-            raise InputError(f"study {self.name!r}: rig and rig_masses are options of plant = \"rig\"")
+            raise InputError(f'study {self.name!r}: rig and rig_masses are options of plant = "rig"')
         if not isinstance(self.name, str) or not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", self.name):
             # The name becomes a folder (logs/sweep-NAME) and file names.
-            raise InputError(f"study name {self.name!r} must be letters, digits, '.', '_' or '-' "
-                             "(not starting with '.' or '-')")
+            raise InputError(
+                f"study name {self.name!r} must be letters, digits, '.', '_' or '-' (not starting with '.' or '-')"
+            )
         for attr in ("vehicles", "roads", "speeds_mps", "variants"):
             if not getattr(self, attr):
                 raise InputError(f"study {self.name!r} has no {attr}")
@@ -199,7 +224,9 @@ class Study:
         known = controller_names()
         for ctrl in [v.controller for v in self.variants] + ([self.reference] if self.reference else []):
             if ctrl.name not in known:
-                raise InputError(f"study {self.name!r}: unknown controller {ctrl.name!r}; choose from {', '.join(known)}")
+                raise InputError(
+                    f"study {self.name!r}: unknown controller {ctrl.name!r}; choose from {', '.join(known)}"
+                )
         # Timing and seed are checked once here rather than in every worker.
         spec = self.groups()[0].spec(self.variants[0].controller)
         if self.plant == "rig":
@@ -211,6 +238,7 @@ class Study:
     def road_labels(self) -> dict[RoadSpec, str]:
         """A name per road, unique in the study: its kind, plus what tells roads of the
         same kind apart (ISO class, sine wavelength and amplitude, CSV file name)."""
+
         def detail(road: RoadSpec) -> str:
             if road.kind == "perryman3":
                 return road.iso_class
@@ -228,9 +256,25 @@ class Study:
     def groups(self) -> list[Group]:
         """One group per (vehicle, road, speed), in definition order."""
         keep = {(v, r, float(s)) for v, r, s in self.keep}
-        return [Group(self.name, veh, road, float(speed), self.variants, self.reference, self.duration_s, self.seed,
-                      (veh.name, road.kind, float(speed)) in keep, self.plant, self.rig, self.rig_masses)
-                for veh in self.vehicles for road in self.roads for speed in self.speeds_mps]
+        return [
+            Group(
+                self.name,
+                veh,
+                road,
+                float(speed),
+                self.variants,
+                self.reference,
+                self.duration_s,
+                self.seed,
+                (veh.name, road.kind, float(speed)) in keep,
+                self.plant,
+                self.rig,
+                self.rig_masses,
+            )
+            for veh in self.vehicles
+            for road in self.roads
+            for speed in self.speeds_mps
+        ]
 
     @property
     def n_runs(self) -> int:
@@ -419,8 +463,9 @@ def run_studies(studies: Sequence[Study], store: Store, executor: cf.Executor, p
     if not groups:
         return 0
     futures = {executor.submit(run_group, g): g for g in groups}
-    bar = tqdm(total=sum(len(g.variants) for g in groups), unit="run", disable=not progress,
-               desc="runs", dynamic_ncols=True)
+    bar = tqdm(
+        total=sum(len(g.variants) for g in groups), unit="run", disable=not progress, desc="runs", dynamic_ncols=True
+    )
     try:
         for fut in cf.as_completed(futures):
             store.put(fut.result())
@@ -435,6 +480,7 @@ def run_studies(studies: Sequence[Study], store: Store, executor: cf.Executor, p
 
 
 # --- the results table ---------------------------------------------------------------
+
 
 def _flatten(prefix: str, obj: Any, out: dict[str, Any]) -> None:
     if isinstance(obj, dict):
@@ -461,8 +507,14 @@ def study_rows(study: Study, store: Store) -> list[dict[str, Any]]:
             rec = store.get(key)
             if rec is None:
                 raise InputError(f"run {key[:12]} of study {study.name!r} is not in the store {store.path!r}")
-            row: dict[str, Any] = {"study": study.name, "label": variant.label, "road": road_labels[group.road],
-                                   "beyond_report": int(variant.beyond_report), "status": rec["status"], "key": key}
+            row: dict[str, Any] = {
+                "study": study.name,
+                "label": variant.label,
+                "road": road_labels[group.road],
+                "beyond_report": int(variant.beyond_report),
+                "status": rec["status"],
+                "key": key,
+            }
             _flatten("", rec["spec"], row)
             row.update(rec["metrics"])
             rows.append(row)
@@ -510,14 +562,41 @@ def controller_spec(options: dict[str, Any]) -> ControllerSpec:
         raise InputError(f"bad controller options {options!r}: {exc}") from None
 
 
-__all__ = ["Variant", "Group", "Study", "log_speeds", "run_group", "make_executor", "pending_groups",
-           "run_studies", "study_rows", "write_results_csv", "controller_spec", "curb_metrics"]
+__all__ = [
+    "Variant",
+    "Group",
+    "Study",
+    "log_speeds",
+    "run_group",
+    "make_executor",
+    "pending_groups",
+    "run_studies",
+    "study_rows",
+    "write_results_csv",
+    "controller_spec",
+    "curb_metrics",
+]
 
 
 # --- user studies from TOML ----------------------------------------------------------
 
-_TOML_KEYS = {"name", "title", "vehicles", "vehicle_set", "roads", "speeds_mps", "speeds", "controllers",
-              "reference", "duration_s", "seed", "keep", "plant", "rig", "rig_masses"}
+_TOML_KEYS = {
+    "name",
+    "title",
+    "vehicles",
+    "vehicle_set",
+    "roads",
+    "speeds_mps",
+    "speeds",
+    "controllers",
+    "reference",
+    "duration_s",
+    "seed",
+    "keep",
+    "plant",
+    "rig",
+    "rig_masses",
+}
 
 
 def _road_spec(entry: Any) -> RoadSpec:
@@ -540,8 +619,14 @@ def _toml_list(key: str, value: Any) -> list:
 
 
 def _keep_entry(entry: Any) -> tuple[str, str, float]:
-    if not (isinstance(entry, list) and len(entry) == 3 and isinstance(entry[0], str) and isinstance(entry[1], str)
-            and isinstance(entry[2], (int, float)) and not isinstance(entry[2], bool)):
+    if not (
+        isinstance(entry, list)
+        and len(entry) == 3
+        and isinstance(entry[0], str)
+        and isinstance(entry[1], str)
+        and isinstance(entry[2], (int, float))
+        and not isinstance(entry[2], bool)
+    ):
         raise InputError(f"keep entry {entry!r} must be [vehicle, road kind, speed_mps]")
     return entry[0], entry[1], float(entry[2])
 
@@ -578,7 +663,9 @@ def study_from_toml(path: str | Path) -> Study:
     data = read_toml(p, "study file")
     unknown = sorted(set(data) - _TOML_KEYS)
     if unknown:
-        raise InputError(f"unknown study key(s) {', '.join(unknown)} in {str(p)!r}; valid: {', '.join(sorted(_TOML_KEYS))}")
+        raise InputError(
+            f"unknown study key(s) {', '.join(unknown)} in {str(p)!r}; valid: {', '.join(sorted(_TOML_KEYS))}"
+        )
     for required in ("name", "vehicles", "roads", "controllers"):
         if required not in data:
             raise InputError(f"study file {str(p)!r} lacks {required!r}")
@@ -634,10 +721,21 @@ def study_from_toml(path: str | Path) -> Study:
         if not isinstance(data["rig"], dict):
             raise InputError("rig must be a table of RigSpec fields, e.g. rig = { guide_friction_N = 35.0 }")
         rig = RigSpec().replace(**data["rig"])
-    return Study(name=str(data["name"]), title=str(data.get("title", data["name"])), vehicles=vehicles,
-                 roads=tuple(_road_spec(r) for r in _toml_list("roads", data["roads"])), speeds_mps=speeds, variants=tuple(variants),
-                 reference=reference, duration_s=float(data.get("duration_s", 12.0)), seed=data.get("seed", 0),
-                 keep=keep, plant=data.get("plant", "car"), rig=rig, rig_masses=data.get("rig_masses", "scaled"))
+    return Study(
+        name=str(data["name"]),
+        title=str(data.get("title", data["name"])),
+        vehicles=vehicles,
+        roads=tuple(_road_spec(r) for r in _toml_list("roads", data["roads"])),
+        speeds_mps=speeds,
+        variants=tuple(variants),
+        reference=reference,
+        duration_s=float(data.get("duration_s", 12.0)),
+        seed=data.get("seed", 0),
+        keep=keep,
+        plant=data.get("plant", "car"),
+        rig=rig,
+        rig_masses=data.get("rig_masses", "scaled"),
+    )
 
 
 def figure_name(*parts: Any) -> str:
@@ -646,8 +744,9 @@ def figure_name(*parts: Any) -> str:
     return "".join(c if c.isalnum() or c in "-_." else "_" for c in text) + ".png"
 
 
-def write_sweep(study: Study, out_dir: str | Path, scheduler: str | None = None, workers: int | None = None,
-                progress: bool = True) -> dict[str, Path]:
+def write_sweep(
+    study: Study, out_dir: str | Path, scheduler: str | None = None, workers: int | None = None, progress: bool = True
+) -> dict[str, Path]:
     """Run a study into ``out_dir`` (resuming from its store) and write its artifacts.
 
     Writes ``store.sqlite`` (resumable), ``results.csv`` and one figure per vehicle and
@@ -674,13 +773,21 @@ def write_sweep(study: Study, out_dir: str | Path, scheduler: str | None = None,
         rows = study_rows(study, store)
     with atomic_dir(out / "figures") as tmp:
         for veh in study.vehicles:
-            for road, road_label in study.road_labels().items():
+            for _road, road_label in study.road_labels().items():
                 sel = [r for r in rows if r["vehicle.name"] == veh.name and r["road"] == road_label]
-                figures.normalized_vs_speed(sel, tmp / figure_name(study.name, veh.name, road_label),
-                                            f"{study.title}: {veh.name} vehicle, {road_label} road")
+                figures.normalized_vs_speed(
+                    sel,
+                    tmp / figure_name(study.name, veh.name, road_label),
+                    f"{study.title}: {veh.name} vehicle, {road_label} road",
+                )
     from viz.sweep import write_sweep_rrd
 
     write_sweep_rrd(rows, out / "sweep.rrd", metrics=SWEEP_RRD_METRICS, title=study.name)
     write_results_csv(rows, out / "results.csv")
-    return {"store": out / "store.sqlite", "results": out / "results.csv", "figures": out / "figures",
-            "recording": out / "sweep.rrd", "checksums": write_sums(out, exclude=("store.sqlite",))}
+    return {
+        "store": out / "store.sqlite",
+        "results": out / "results.csv",
+        "figures": out / "figures",
+        "recording": out / "sweep.rrd",
+        "checksums": write_sums(out, exclude=("store.sqlite",)),
+    }

@@ -12,61 +12,93 @@ import pytest
 from quartercar_mj.cli import main
 from quartercar_mj.sim import COLUMNS
 
-REQUIRED_COLUMNS = ["t_s", "x_m", "road_m", "z_s_m", "zd_s_mps", "zdd_s_mps2", "z_u_m", "zd_u_mps",
-                    "force_cmd_N", "force_N", "tire_force_N"]
+REQUIRED_COLUMNS = [
+    "t_s",
+    "x_m",
+    "road_m",
+    "z_s_m",
+    "zd_s_mps",
+    "zdd_s_mps2",
+    "z_u_m",
+    "zd_u_mps",
+    "force_cmd_N",
+    "force_N",
+    "tire_force_N",
+]
 
 
 def test_run_writes_json_and_csv(tmp_path, capsys):
     out = tmp_path / "run"
-    assert main(["run", "--vehicle", "light", "--road", "curb", "--speed", "10", "--controller", "passive",
-                 "--duration", "2", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--vehicle",
+                "light",
+                "--road",
+                "curb",
+                "--speed",
+                "10",
+                "--controller",
+                "passive",
+                "--duration",
+                "2",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     rec = json.loads((out / "run.json").read_text())
     assert rec["spec"]["speed_mps"] == 10.0 and rec["spec"]["vehicle"]["name"] == "light"
     assert rec["versions"]["mujoco"].startswith("4.")
     assert rec["substeps"] == 10 and rec["n_ticks"] == 200
     assert "rms_zdd_s_mps2" in rec["metrics"]
     header = (out / "trajectory.csv").read_text().splitlines()[0].split(",")
-    assert set(REQUIRED_COLUMNS) <= set(header) and header[:len(COLUMNS)] == list(COLUMNS)
+    assert set(REQUIRED_COLUMNS) <= set(header) and header[: len(COLUMNS)] == list(COLUMNS)
     data = np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1)
     assert data.shape == (200, len(header))
     assert (out / "model.xml").read_text().startswith("<mujoco")
     assert str(out / "run.json") in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("args,needle", [
-    (["--vehicle", "medium"], "medium"),
-    (["--road", "gravel"], "gravel"),
-    (["--controller", "magic"], "magic"),
-    (["--speed", "nan"], "nan"),
-    (["--speed", "0"], "speed_mps=0.0"),
-    (["--speed", "-3"], "speed_mps=-3.0"),
-    (["--set", "sprung_mass_kg=0"], "sprung_mass_kg"),
-    (["--set", "k_u_Npm=-5"], "k_u_Npm"),
-    (["--set", "k_s_Npm=nan"], "nan"),
-    (["--road", "csv", "--road-csv", "/no/such.csv"], "/no/such.csv"),
-    (["--mjcf", "/no/such.xml"], "/no/such.xml"),
-    (["--duration", "0.005"], "duration_s=0.005"),
-    (["--physics-dt", "0.003"], "0.003"),
-    # Sizes that would step for hours or exhaust memory.
-    (["--duration", "1e300"], "above the limit"),
-    (["--controller", "gpc-implicit", "--id-samples", "1000000000"], "id_samples=1000000000 exceeds the limit"),
-    (["--controller", "lqr-preview", "--preview", "100000000"], "preview_samples=100000000 exceeds the limit"),
-    (["--controller", "gpc-implicit", "--horizon", "100000"], "horizon=100000 exceeds the limit"),
-    # Weights for which the Riccati equation has no finite solution.
-    (["--controller", "lqr", "--q", "1e300"], "LQR design failed"),
-    # Options that would be silently ignored or alias.
-    (["--controller", "gpc-implicit", "--reidentify-at", "1e9"], "not inside the run"),
-    (["--road", "sine", "--road-csv", "/tmp/x.csv"], "only for road kind 'csv'"),
-    (["--controller", "gpc-implicit", "--id-frequency", "80"], "Nyquist frequency 50 Hz"),
-    (["--set", "name=5"], "unknown vehicle parameter 'name'"),
-    # A contact road too long to build as a heightfield.
-    (["--tire", "contact", "--road", "sine", "--speed", "1e300", "--duration", "0.1"], "heightfield samples"),
-    (["--screenshot-not-a-flag"], "unrecognized arguments"),
-    # Rig options on the quarter car would be ignored.
-    (["--rig-masses", "vehicle"], "--rig-masses is an option of --plant rig"),
-    (["--rig-masses", "scaled"], "--rig-masses is an option of --plant rig"),
-    (["--rig-spec", "/tmp/any.toml"], "--rig-spec is an option of --plant rig"),
-])
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["--vehicle", "medium"], "medium"),
+        (["--road", "gravel"], "gravel"),
+        (["--controller", "magic"], "magic"),
+        (["--speed", "nan"], "nan"),
+        (["--speed", "0"], "speed_mps=0.0"),
+        (["--speed", "-3"], "speed_mps=-3.0"),
+        (["--set", "sprung_mass_kg=0"], "sprung_mass_kg"),
+        (["--set", "k_u_Npm=-5"], "k_u_Npm"),
+        (["--set", "k_s_Npm=nan"], "nan"),
+        (["--road", "csv", "--road-csv", "/no/such.csv"], "/no/such.csv"),
+        (["--mjcf", "/no/such.xml"], "/no/such.xml"),
+        (["--duration", "0.005"], "duration_s=0.005"),
+        (["--physics-dt", "0.003"], "0.003"),
+        # Sizes that would step for hours or exhaust memory.
+        (["--duration", "1e300"], "above the limit"),
+        (["--controller", "gpc-implicit", "--id-samples", "1000000000"], "id_samples=1000000000 exceeds the limit"),
+        (["--controller", "lqr-preview", "--preview", "100000000"], "preview_samples=100000000 exceeds the limit"),
+        (["--controller", "gpc-implicit", "--horizon", "100000"], "horizon=100000 exceeds the limit"),
+        # Weights for which the Riccati equation has no finite solution.
+        (["--controller", "lqr", "--q", "1e300"], "LQR design failed"),
+        # Options that would be silently ignored or alias.
+        (["--controller", "gpc-implicit", "--reidentify-at", "1e9"], "not inside the run"),
+        (["--road", "sine", "--road-csv", "/tmp/x.csv"], "only for road kind 'csv'"),
+        (["--controller", "gpc-implicit", "--id-frequency", "80"], "Nyquist frequency 50 Hz"),
+        (["--set", "name=5"], "unknown vehicle parameter 'name'"),
+        # A contact road too long to build as a heightfield.
+        (["--tire", "contact", "--road", "sine", "--speed", "1e300", "--duration", "0.1"], "heightfield samples"),
+        (["--screenshot-not-a-flag"], "unrecognized arguments"),
+        # Rig options on the quarter car would be ignored.
+        (["--rig-masses", "vehicle"], "--rig-masses is an option of --plant rig"),
+        (["--rig-masses", "scaled"], "--rig-masses is an option of --plant rig"),
+        (["--rig-spec", "/tmp/any.toml"], "--rig-spec is an option of --plant rig"),
+    ],
+)
 def test_bad_input_one_line_exit_2(tmp_path, capsys, args, needle):
     out = tmp_path / "out"
     with pytest.raises(SystemExit) as exc_info:
@@ -93,16 +125,41 @@ def test_malformed_csv_and_mjcf(tmp_path, capsys):
 def test_module_entry_point(tmp_path):
     root = Path(__file__).resolve().parent.parent
     env = {**os.environ, "PYTHONPATH": str(root)}
-    proc = subprocess.run([sys.executable, "-m", "quartercar_mj", "run", "--speed", "-1"],
-                          capture_output=True, text=True, cwd=tmp_path, env=env)
+    proc = subprocess.run(
+        [sys.executable, "-m", "quartercar_mj", "run", "--speed", "-1"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        env=env,
+    )
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
 
 
 def test_controller_flags_reach_the_run_record(tmp_path):
     out = tmp_path / "run"
-    assert main(["run", "--controller", "lqr-preview", "--preview", "5", "--q", "1e7", "--r", "2",
-                 "--state-convention", "relative", "--duration", "1", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--controller",
+                "lqr-preview",
+                "--preview",
+                "5",
+                "--q",
+                "1e7",
+                "--r",
+                "2",
+                "--state-convention",
+                "relative",
+                "--duration",
+                "1",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     rec = json.loads((out / "run.json").read_text())
     ctrl = rec["controller"]
     assert ctrl["name"] == "lqr-preview" and ctrl["preview_samples"] == 5
@@ -113,12 +170,15 @@ def test_controller_flags_reach_the_run_record(tmp_path):
     assert "ctrl.feedforward_N" in header
 
 
-@pytest.mark.parametrize("args,needle", [
-    (["--controller", "lqr", "--q", "-1"], "q=-1.0"),
-    (["--controller", "lqr", "--state-convention", "body"], "body"),
-    (["--controller", "lqr", "--q-diag", "1,0,1"], "q_diag"),
-    (["--controller", "lqr-preview", "--preview", "-3"], "preview_samples=-3"),
-])
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["--controller", "lqr", "--q", "-1"], "q=-1.0"),
+        (["--controller", "lqr", "--state-convention", "body"], "body"),
+        (["--controller", "lqr", "--q-diag", "1,0,1"], "q_diag"),
+        (["--controller", "lqr-preview", "--preview", "-3"], "preview_samples=-3"),
+    ],
+)
 def test_bad_controller_flags(tmp_path, capsys, args, needle):
     out = tmp_path / "out"
     assert main(["run", *args, "--duration", "0.5", "--out", str(out)]) == 2
@@ -129,21 +189,53 @@ def test_bad_controller_flags(tmp_path, capsys, args, needle):
 
 def test_gpc_flags(tmp_path):
     out = tmp_path / "gpc"
-    assert main(["run", "--controller", "gpc-explicit", "--road", "sine", "--speed", "2", "--duration", "1",
-                 "--arx-order", "4", "--horizon", "10", "--id-samples", "300", "--id-disturbance", "multisine",
-                 "--id-excitation", "500", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--controller",
+                "gpc-explicit",
+                "--road",
+                "sine",
+                "--speed",
+                "2",
+                "--duration",
+                "1",
+                "--arx-order",
+                "4",
+                "--horizon",
+                "10",
+                "--id-samples",
+                "300",
+                "--id-disturbance",
+                "multisine",
+                "--id-excitation",
+                "500",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     ctrl = json.loads((out / "run.json").read_text())["controller"]
     assert ctrl["arx_order"] == 4 and ctrl["horizon"] == 10 and ctrl["excitation_N"] == 500.0
-    assert ctrl["identification_request"] == {"n_samples": 300, "disturbance": "multisine",
-                                              "frequency_Hz": 10.0, "amplitude_m": 0.02}
+    assert ctrl["identification_request"] == {
+        "n_samples": 300,
+        "disturbance": "multisine",
+        "frequency_Hz": 10.0,
+        "amplitude_m": 0.02,
+    }
     assert ctrl["identifications"][0]["n_samples"] == 300
 
 
-@pytest.mark.parametrize("args,needle", [
-    (["--id-disturbance", "pink"], "pink"),
-    (["--id-samples", "20"], "20 samples"),
-    (["--arx-order", "0"], "arx_order=0"),
-])
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["--id-disturbance", "pink"], "pink"),
+        (["--id-samples", "20"], "20 samples"),
+        (["--arx-order", "0"], "arx_order=0"),
+    ],
+)
 def test_bad_gpc_flags(tmp_path, capsys, args, needle):
     out = tmp_path / "out"
     assert main(["run", "--controller", "gpc-implicit", *args, "--duration", "0.5", "--out", str(out)]) == 2
@@ -152,8 +244,20 @@ def test_bad_gpc_flags(tmp_path, capsys, args, needle):
     assert not out.exists()
 
 
-NUMERIC_FLAGS = ["--speed", "--duration", "--control-dt", "--physics-dt", "--q", "--r", "--preview", "--seed",
-                 "--sine-wavelength", "--set sprung_mass_kg", "--set k_s_Npm", "--set c_s_Nspm"]
+NUMERIC_FLAGS = [
+    "--speed",
+    "--duration",
+    "--control-dt",
+    "--physics-dt",
+    "--q",
+    "--r",
+    "--preview",
+    "--seed",
+    "--sine-wavelength",
+    "--set sprung_mass_kg",
+    "--set k_s_Npm",
+    "--set c_s_Nspm",
+]
 ODD_VALUES = ["0", "-1", "1e-300", "1e300", "nan", "inf", "-inf", "", "abc", "1,2", "0x10", "2.5", "1e-9", "7"]
 
 
@@ -184,6 +288,7 @@ def test_any_numeric_value_runs_or_fails_with_one_line(tmp_path, capsys, flag):
             assert not out.exists()
         if out.exists():
             import shutil
+
             shutil.rmtree(out)
 
     check()

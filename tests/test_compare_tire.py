@@ -15,8 +15,8 @@ from quartercar_mj import cli
 from quartercar_mj.compare_tire import TABLE, TireComparison, run_comparison, write_comparison
 from quartercar_mj.errors import InputError
 from quartercar_mj.integrity import verify_sums
-from quartercar_mj.roads import CurbRoad
 from quartercar_mj.params import vehicle
+from quartercar_mj.roads import CurbRoad
 from quartercar_mj.spec import TIRE_KINDS, ControllerSpec, RoadSpec
 
 
@@ -32,17 +32,29 @@ def test_contact_tires_low_pass_the_curb():
             assert by[(speed, tire)]["peak_zdd_s_mps2"] < 0.9 * ideal["peak_zdd_s_mps2"]
         # The bilateral point follower pulls on the road after the step; at 2 m/s the wheels stay on it.
         assert by[(2.0, "contact")]["liftoff_time_s"] == 0.0
-    for key, traj in trajs.items():
+    for _key, traj in trajs.items():
         assert {"liftoff", "tire_force_N"} <= set(traj)
 
 
 def test_write_comparison_files(tmp_path):
-    cmp = TireComparison(vehicle=vehicle("light"), road=RoadSpec("curb"), speeds_mps=(5.0,), duration_s=1.0,
-                         controllers=(ControllerSpec("passive"), ControllerSpec("lqr")))
+    cmp = TireComparison(
+        vehicle=vehicle("light"),
+        road=RoadSpec("curb"),
+        speeds_mps=(5.0,),
+        duration_s=1.0,
+        controllers=(ControllerSpec("passive"), ControllerSpec("lqr")),
+    )
     out = write_comparison(cmp, tmp_path / "cmp", log=False, progress=False)
     names = {p.name for p in out.iterdir()}
-    assert {"comparison.csv", "SUMMARY.md", "metrics-passive.png", "metrics-lqr.png",
-            "history-passive-5mps.png", "history-lqr-5mps.png", "runs"} <= names
+    assert {
+        "comparison.csv",
+        "SUMMARY.md",
+        "metrics-passive.png",
+        "metrics-lqr.png",
+        "history-passive-5mps.png",
+        "history-lqr-5mps.png",
+        "runs",
+    } <= names
     rows = list(csv.DictReader((out / "comparison.csv").open()))
     assert len(rows) == 2 * len(TIRE_KINDS)
     assert all(np.isfinite(float(r[k])) for r in rows for k, _ in TABLE)
@@ -59,8 +71,13 @@ def test_write_comparison_files(tmp_path):
 def test_unsettled_curb_is_a_bound(tmp_path):
     """At 20 m/s the window before the drop (1.5 s) is shorter than the chassis transient:
     the settling time is reported as a bound ``> 1.5``, not as a time, and not ratioed."""
-    cmp = TireComparison(vehicle=vehicle("light"), road=RoadSpec("curb"), speeds_mps=(2.0, 20.0), duration_s=6.0,
-                         tires=("ideal", "contact"))
+    cmp = TireComparison(
+        vehicle=vehicle("light"),
+        road=RoadSpec("curb"),
+        speeds_mps=(2.0, 20.0),
+        duration_s=6.0,
+        tires=("ideal", "contact"),
+    )
     out = write_comparison(cmp, tmp_path / "cmp", log=False, progress=False)
     rows = {(float(r["speed_mps"]), r["tire"]): r for r in csv.DictReader((out / "comparison.csv").open())}
     window = CurbRoad().drop_at_m / 20.0 - 1.0 - CurbRoad().rise_at_m / 20.0
@@ -89,12 +106,30 @@ def test_bad_comparisons():
 
 def test_cli_compare_tire(tmp_path, capsys):
     out = tmp_path / "c"
-    status = cli.main(["compare-tire", "--vehicle", "light", "--road", "curb", "--speeds", "5", "--duration", "0.5",
-                       "--controller", "passive", "--out", str(out), "--no-progress"])
+    status = cli.main(
+        [
+            "compare-tire",
+            "--vehicle",
+            "light",
+            "--road",
+            "curb",
+            "--speeds",
+            "5",
+            "--duration",
+            "0.5",
+            "--controller",
+            "passive",
+            "--out",
+            str(out),
+            "--no-progress",
+        ]
+    )
     assert status == 0
     assert (out / "runs" / "passive" / "5mps-contact" / "run.rrd").is_file()
     assert "peak tire force" in capsys.readouterr().out
-    status = cli.main(["compare-tire", "--speeds", "5", "--controller", "passive,nonesuch", "--out", str(tmp_path / "x")])
+    status = cli.main(
+        ["compare-tire", "--speeds", "5", "--controller", "passive,nonesuch", "--out", str(tmp_path / "x")]
+    )
     err = capsys.readouterr().err
     assert status == 2 and err.count("\n") == 1 and "nonesuch" in err
     assert not (tmp_path / "x").exists()

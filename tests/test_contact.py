@@ -25,8 +25,8 @@ TIRES = contact.CONTACT_TIRES
 def rigid_envelope_m(x_m, radius_m, step_m, edge_m):
     """Centre height of a rigid circle resting on a road with a step up at ``edge_m``."""
     gap = edge_m - np.asarray(x_m, float)
-    reach = np.sqrt(2 * radius_m * step_m - step_m ** 2)
-    rise = step_m + np.sqrt(np.maximum(radius_m ** 2 - gap ** 2, 0.0))
+    reach = np.sqrt(2 * radius_m * step_m - step_m**2)
+    rise = step_m + np.sqrt(np.maximum(radius_m**2 - gap**2, 0.0))
     return np.where(gap <= 0, radius_m + step_m, np.where(gap < reach, rise, radius_m))
 
 
@@ -74,10 +74,14 @@ def test_envelope_tread_design(veh):
     load = v.static_tire_load_N
     tread = contact.design_tread(v, load)
     r = v.wheel_radius_m
-    assert contact.flat_load_N(tread.angles_rad, tread.k_r_Npm, r, tread.static_deflection_m) == pytest.approx(load, rel=1e-9)
+    assert contact.flat_load_N(tread.angles_rad, tread.k_r_Npm, r, tread.static_deflection_m) == pytest.approx(
+        load, rel=1e-9
+    )
     h = 1e-5
-    tangent = (contact.flat_load_N(tread.angles_rad, tread.k_r_Npm, r, tread.static_deflection_m + h)
-               - contact.flat_load_N(tread.angles_rad, tread.k_r_Npm, r, tread.static_deflection_m - h)) / (2 * h)
+    tangent = (
+        contact.flat_load_N(tread.angles_rad, tread.k_r_Npm, r, tread.static_deflection_m + h)
+        - contact.flat_load_N(tread.angles_rad, tread.k_r_Npm, r, tread.static_deflection_m - h)
+    ) / (2 * h)
     assert tangent == pytest.approx(v.k_u_Npm, rel=1e-6)
     # A radial-spring tire stiffens with load: it sags more than load / k_u.
     assert tread.static_deflection_m > load / v.k_u_Npm
@@ -147,8 +151,10 @@ def test_rigid_wheel_follows_circle_envelope_over_step(veh):
 def test_slow_sine_matches_ideal(veh, tire):
     """Sine of 20 m wavelength at 5 m/s: contact and idealized responses within 2 % of peak."""
     road = RoadSpec("sine", sine_wavelength_m=20.0)
-    runs = {t: sim.simulate(RunSpec(vehicle=vehicle(veh), road=road, speed_mps=5.0, duration_s=4.0, tire=t)).trajectory
-            for t in ("ideal", tire)}
+    runs = {
+        t: sim.simulate(RunSpec(vehicle=vehicle(veh), road=road, speed_mps=5.0, duration_s=4.0, tire=t)).trajectory
+        for t in ("ideal", tire)
+    }
     cols = ("z_s_m", "z_u_m", "zdd_s_mps2") if tire == "contact" else ("z_s_m", "z_u_m")
     for col in cols:
         want, got = runs["ideal"][col], runs[tire][col]
@@ -211,8 +217,13 @@ def test_same_controller_interface(tire):
 
 
 def test_random_road_is_a_heightfield():
-    spec = RunSpec(vehicle=vehicle("light"), road=RoadSpec("perryman3", iso_class="C"), speed_mps=5.0,
-                   duration_s=0.5, tire="contact")
+    spec = RunSpec(
+        vehicle=vehicle("light"),
+        road=RoadSpec("perryman3", iso_class="C"),
+        speed_mps=5.0,
+        duration_s=0.5,
+        tire="contact",
+    )
     plant = sim.build_plant(spec)
     assert plant.road_info["geometry"] == "heightfield"
     assert plant.road_info["dx_m"] == contact.HFIELD_DX_M
@@ -240,8 +251,12 @@ def test_radial_spring_tire_touches_curb_early_and_rises_gradually(veh):
     """
     v = vehicle(veh)
     r, h, edge, speed = v.wheel_radius_m, 0.10, 1.0, 0.2
-    runs = {t: sim.simulate(RunSpec(vehicle=v, road=RoadSpec("curb"), speed_mps=speed, duration_s=(edge + 0.1) / speed,
-                                    tire=t)).trajectory for t in TIRES}
+    runs = {
+        t: sim.simulate(
+            RunSpec(vehicle=v, road=RoadSpec("curb"), speed_mps=speed, duration_s=(edge + 0.1) / speed, tire=t)
+        ).trajectory
+        for t in TIRES
+    }
     tread = contact.design_tread(v, v.static_tire_load_N)
     reach = tread.angles_rad[np.cos(tread.angles_rad) >= (r - tread.static_deflection_m - h) / r].max()
     onset = edge - r * np.sin(reach)

@@ -23,8 +23,11 @@ from quartercar_mj.spec import ControllerSpec, RoadSpec, RunSpec
 def test_predictor_equals_arx_recursion():
     rng = np.random.default_rng(0)
     p, q, s = 4, 3, 7
-    model = ArxModel(alpha=0.2 * rng.standard_normal((p, q, q)), beta=rng.standard_normal((p, q, 1)),
-                     gamma=rng.standard_normal((p + 1, q, 1)))
+    model = ArxModel(
+        alpha=0.2 * rng.standard_normal((p, q, q)),
+        beta=rng.standard_normal((p, q, 1)),
+        gamma=rng.standard_normal((p + 1, q, 1)),
+    )
     n = 30
     y = rng.standard_normal((n + s + 1, q))
     u = rng.standard_normal(n + s + 1)
@@ -36,8 +39,8 @@ def test_predictor_equals_arx_recursion():
         y[t] += sum(model.gamma[i, :, 0] * d[t - i] for i in range(0, p + 1))
     p_mat, t_mat, tw_mat = predictor(model, s)
     z_p = np.concatenate([y[k - np.arange(p)].ravel(), u[k - 1 - np.arange(p - 1)], d[k - np.arange(p)]])
-    y_f = p_mat @ z_p + t_mat @ u[k:k + s] + tw_mat @ d[k + 1:k + s + 1]
-    assert np.allclose(y_f, y[k + 1:k + s + 1].ravel(), rtol=1e-12, atol=1e-12)
+    y_f = p_mat @ z_p + t_mat @ u[k : k + s] + tw_mat @ d[k + 1 : k + s + 1]
+    assert np.allclose(y_f, y[k + 1 : k + s + 1].ravel(), rtol=1e-12, atol=1e-12)
 
 
 @pytest.mark.parametrize("veh_name", ["light", "heavy"])
@@ -48,8 +51,13 @@ def test_identification_on_mujoco_recovers_the_plant(veh_name):
     h_1 = [C B; A_c[1] B + B_c[1]] and h_j = [C; A_c[1]] A^(j-1) B for j >= 2.
     """
     v = vehicle(veh_name)
-    spec = RunSpec(vehicle=v, road=RoadSpec("sine"), speed_mps=2.0, duration_s=0.05,
-                   controller=ControllerSpec(name="gpc-implicit", id_disturbance="none"))
+    spec = RunSpec(
+        vehicle=v,
+        road=RoadSpec("sine"),
+        speed_mps=2.0,
+        duration_s=0.05,
+        controller=ControllerSpec(name="gpc-implicit", id_disturbance="none"),
+    )
     ctrl = make_controller(spec.controller, v, spec.control_dt_s)
     sim.simulate(spec, controller=ctrl)
     sysd, sysc = linear.discrete(v, 0.01), linear.continuous(v)
@@ -67,19 +75,26 @@ def test_identification_on_mujoco_recovers_the_plant(veh_name):
 def objective_gain(spec):
     """1 - J/J_open for the spec's controller against passive on the same road."""
     run = sim.simulate(spec)
-    base = sim.simulate(RunSpec(vehicle=spec.vehicle, road=spec.road, speed_mps=spec.speed_mps,
-                                duration_s=spec.duration_s))
+    base = sim.simulate(
+        RunSpec(vehicle=spec.vehicle, road=spec.road, speed_mps=spec.speed_mps, duration_s=spec.duration_s)
+    )
     obj = run.controller_info["objective"]
-    return 1.0 - metrics.objective_J(run.trajectory, obj, spec.control_dt_s) / \
-        metrics.objective_J(base.trajectory, obj, spec.control_dt_s, passive=True), run
+    return 1.0 - metrics.objective_J(run.trajectory, obj, spec.control_dt_s) / metrics.objective_J(
+        base.trajectory, obj, spec.control_dt_s, passive=True
+    ), run
 
 
 @pytest.mark.parametrize("name", ["gpc-implicit", "gpc-explicit"])
 @pytest.mark.parametrize("veh_name", ["light", "heavy"])
 def test_gpc_beats_passive_at_the_identification_frequency(veh_name, name):
     """Sine road at 2 m/s (2 Hz) after identifying on a 2 Hz sine road."""
-    spec = RunSpec(vehicle=vehicle(veh_name), road=RoadSpec("sine"), speed_mps=2.0, duration_s=6.0,
-                   controller=ControllerSpec(name=name, id_disturbance="sine", id_frequency_Hz=2.0))
+    spec = RunSpec(
+        vehicle=vehicle(veh_name),
+        road=RoadSpec("sine"),
+        speed_mps=2.0,
+        duration_s=6.0,
+        controller=ControllerSpec(name=name, id_disturbance="sine", id_frequency_Hz=2.0),
+    )
     gain, run = objective_gain(spec)
     assert gain > 0.1
     # Stable: the response in the last second is no larger than in the first.
@@ -97,12 +112,15 @@ def test_gpc_beats_passive_at_the_table_defaults(veh_name, name):
     the report's 12 s. The criterion is J < J_open; measured 1 - J/J_open is 0.13 / 0.11
     (light) and 0.76 / 0.72 (heavy), so 0.05 leaves room for solver noise only.
     """
-    spec = RunSpec(vehicle=vehicle(veh_name), road=RoadSpec("sine"), speed_mps=10.0,
-                   controller=ControllerSpec(name=name))
+    spec = RunSpec(
+        vehicle=vehicle(veh_name), road=RoadSpec("sine"), speed_mps=10.0, controller=ControllerSpec(name=name)
+    )
     assert spec.duration_s == 12.0 and spec.controller.id_frequency_Hz == 10.0
     gain, run = objective_gain(spec)
-    assert run.controller_info["identification_request"]["disturbance"] == \
-        {"gpc-implicit": "sine", "gpc-explicit": "white"}[name]
+    assert (
+        run.controller_info["identification_request"]["disturbance"]
+        == {"gpc-implicit": "sine", "gpc-explicit": "white"}[name]
+    )
     assert gain > 0.05
     # Stable in closed loop: the response in the last 2 s is no larger than in seconds 1-3.
     z = run.trajectory["z_s_m"]
@@ -111,8 +129,13 @@ def test_gpc_beats_passive_at_the_table_defaults(veh_name, name):
 
 @pytest.mark.parametrize("veh_name", ["light", "heavy"])
 def test_explicit_with_table_white_noise_identification(veh_name):
-    spec = RunSpec(vehicle=vehicle(veh_name), road=RoadSpec("sine"), speed_mps=2.0, duration_s=6.0,
-                   controller=ControllerSpec(name="gpc-explicit"))
+    spec = RunSpec(
+        vehicle=vehicle(veh_name),
+        road=RoadSpec("sine"),
+        speed_mps=2.0,
+        duration_s=6.0,
+        controller=ControllerSpec(name="gpc-explicit"),
+    )
     gain, run = objective_gain(spec)
     assert run.controller_info["identification_request"]["disturbance"] == "white"
     assert gain > 0.1
@@ -138,8 +161,18 @@ class WithheldRoad:
 
     def __call__(self, obs):
         if self.inner.model is not None:
-            obs = Observation(obs.t_s, obs.z_s_m, obs.zd_s_mps, obs.zdd_s_mps2, obs.z_u_m, obs.zd_u_mps,
-                              0.0, 0.0, obs.preview_m, obs.speed_mps)
+            obs = Observation(
+                obs.t_s,
+                obs.z_s_m,
+                obs.zd_s_mps,
+                obs.zdd_s_mps2,
+                obs.z_u_m,
+                obs.zd_u_mps,
+                0.0,
+                0.0,
+                obs.preview_m,
+                obs.speed_mps,
+            )
         return self.inner(obs)
 
     def internals(self):
@@ -151,11 +184,14 @@ class WithheldRoad:
 
 def test_explicit_law_uses_the_measured_disturbance():
     v = vehicle("light")
-    spec = RunSpec(vehicle=v, road=RoadSpec("curb"), speed_mps=10.0, duration_s=2.0,
-                   controller=ControllerSpec(name="gpc-explicit"))
+    spec = RunSpec(
+        vehicle=v, road=RoadSpec("curb"), speed_mps=10.0, duration_s=2.0, controller=ControllerSpec(name="gpc-explicit")
+    )
     full = sim.simulate(spec).trajectory["force_N"]
-    withheld = sim.simulate(spec, controller=WithheldRoad(make_controller(spec.controller, v, 0.01))).trajectory["force_N"]
-    assert np.sqrt(np.mean((full - withheld) ** 2)) > 0.2 * np.sqrt(np.mean(full ** 2))
+    withheld = sim.simulate(spec, controller=WithheldRoad(make_controller(spec.controller, v, 0.01))).trajectory[
+        "force_N"
+    ]
+    assert np.sqrt(np.mean((full - withheld) ** 2)) > 0.2 * np.sqrt(np.mean(full**2))
     # On data with a white-noise road, the implicit form (no d) predicts far worse.
     implicit = make_controller(ControllerSpec(name="gpc-implicit", id_disturbance="white"), v, 0.01)
     explicit = make_controller(ControllerSpec(name="gpc-explicit"), v, 0.01)
@@ -170,8 +206,13 @@ def test_preview_acts_before_the_curb_and_reduces_to_explicit():
     v = vehicle("light")
     runs = {}
     for name, n in (("gpc-explicit", 20), ("gpc-preview", 20), ("gpc-preview", 0)):
-        spec = RunSpec(vehicle=v, road=RoadSpec("curb"), speed_mps=10.0, duration_s=2.0,
-                       controller=ControllerSpec(name=name, preview_samples=n))
+        spec = RunSpec(
+            vehicle=v,
+            road=RoadSpec("curb"),
+            speed_mps=10.0,
+            duration_s=2.0,
+            controller=ControllerSpec(name=name, preview_samples=n),
+        )
         runs[(name, n)] = sim.simulate(spec).trajectory
     t = runs[("gpc-explicit", 20)]["t_s"]
     before = t < 0.095  # the curb reaches the tire at x = 1 m, t = 0.1 s
@@ -202,15 +243,23 @@ def test_closed_loop_reidentification_switches_law_and_helps():
     assert j_again < 0.7 * j_once
 
 
-@pytest.mark.parametrize("kwargs,needle", [
-    ({"name": "gpc-implicit", "id_samples": 30}, "30 samples"),
-    ({"name": "gpc-preview", "preview_samples": 30, "horizon": 20}, "exceeds the GPC horizon 20"),
-    ({"name": "gpc-explicit", "reidentify_at_s": (3.0,)}, "reidentify_at_s"),
-    ({"name": "gpc-implicit", "q_diag": (1.0, 0.0, 1.0, 1.0)}, "3 entries"),
-])
+@pytest.mark.parametrize(
+    "kwargs,needle",
+    [
+        ({"name": "gpc-implicit", "id_samples": 30}, "30 samples"),
+        ({"name": "gpc-preview", "preview_samples": 30, "horizon": 20}, "exceeds the GPC horizon 20"),
+        ({"name": "gpc-explicit", "reidentify_at_s": (3.0,)}, "reidentify_at_s"),
+        ({"name": "gpc-implicit", "q_diag": (1.0, 0.0, 1.0, 1.0)}, "3 entries"),
+    ],
+)
 def test_bad_gpc_options(kwargs, needle):
-    spec = RunSpec(vehicle=vehicle("light"), road=RoadSpec("sine"), speed_mps=2.0, duration_s=5.0,
-                   controller=ControllerSpec(**kwargs))
+    spec = RunSpec(
+        vehicle=vehicle("light"),
+        road=RoadSpec("sine"),
+        speed_mps=2.0,
+        duration_s=5.0,
+        controller=ControllerSpec(**kwargs),
+    )
     with pytest.raises(InputError, match=needle):
         sim.simulate(spec)
 
@@ -223,8 +272,13 @@ def test_bad_gpc_weights():
 
 def test_reidentification_finishing_on_the_last_tick_is_recorded_unswitched():
     """A closed-loop fit that completes on the run's last tick: the new law never acted."""
-    spec = RunSpec(vehicle=vehicle("light"), road=RoadSpec("sine"), speed_mps=5.0, duration_s=1.0,
-                   controller=ControllerSpec(name="gpc-implicit", id_samples=50, reidentify_at_s=(0.5,)))
+    spec = RunSpec(
+        vehicle=vehicle("light"),
+        road=RoadSpec("sine"),
+        speed_mps=5.0,
+        duration_s=1.0,
+        controller=ControllerSpec(name="gpc-implicit", id_samples=50, reidentify_at_s=(0.5,)),
+    )
     hist = sim.simulate(spec).controller_info["identifications"]
     assert [h["closed_loop"] for h in hist] == [False, True]
     assert hist[1]["t_start_s"] == pytest.approx(0.5) and np.isnan(hist[1]["t_switch_s"])

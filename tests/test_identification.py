@@ -49,8 +49,14 @@ def test_contact_tire_cannot_take_a_prescribed_road():
     from quartercar_mj.registry import make_controller
     from quartercar_mj.spec import ControllerSpec, RoadSpec, RunSpec
 
-    spec = RunSpec(vehicle=vehicle("light"), road=RoadSpec("curb"), speed_mps=10.0, duration_s=0.1,
-                   tire="contact", controller=ControllerSpec(name="gpc-implicit"))
+    spec = RunSpec(
+        vehicle=vehicle("light"),
+        road=RoadSpec("curb"),
+        speed_mps=10.0,
+        duration_s=0.1,
+        tire="contact",
+        controller=ControllerSpec(name="gpc-implicit"),
+    )
     ctrl = make_controller(spec.controller, spec.vehicle, spec.control_dt_s)
     with pytest.raises(InputError, match="tire 'contact'"):
         run_identification(spec, sim.build_plant(spec), ctrl, ctrl.identification_request)
@@ -67,8 +73,13 @@ def test_plant_diverging_during_identification_is_an_unstable_run(tmp_path, monk
     out: the error is the one report.
     """
     monkeypatch.chdir(tmp_path)
-    spec = RunSpec(vehicle=vehicle("light", sprung_mass_kg=1e-9), road=RoadSpec("sine"), speed_mps=2.0,
-                   duration_s=0.05, controller=ControllerSpec(name="gpc-implicit"))
+    spec = RunSpec(
+        vehicle=vehicle("light", sprung_mass_kg=1e-9),
+        road=RoadSpec("sine"),
+        speed_mps=2.0,
+        duration_s=0.05,
+        controller=ControllerSpec(name="gpc-implicit"),
+    )
     with pytest.raises(UnstableRunError, match="unstable state"):
         sim.simulate(spec)
     assert list(tmp_path.iterdir()) == []
@@ -108,7 +119,9 @@ class RoadRecorder:
 def test_identification_observes_the_road_rate_as_the_main_run_does():
     """Both experiments report the backward difference of the tick heights (0 at the first tick)."""
     ctrl = RoadRecorder()
-    sim.simulate(RunSpec(vehicle=vehicle("light"), road=RoadSpec("sine"), speed_mps=2.0, duration_s=0.5), controller=ctrl)
+    sim.simulate(
+        RunSpec(vehicle=vehicle("light"), road=RoadSpec("sine"), speed_mps=2.0, duration_s=0.5), controller=ctrl
+    )
     for phase in ("id", "main"):
         z, zd = np.array(ctrl.seen[phase]).T
         assert len(z) == 50 and zd[0] == 0.0

@@ -93,7 +93,10 @@ def test_default_listing_skips_hidden_own_manifests_and_excluded(tmp_path):
     assert [c.name for c in verify_sums(tmp_path)] == ["a.txt", "figures/f.png"]
     assert sha256_of(tmp_path / "a.txt") == hashlib.sha256(b"a").hexdigest()
     assert {r.path.relative_to(tmp_path).as_posix() for r in check_path(tmp_path)} == {
-        "a.txt", "figures/f.png", "runs/r1/run.json"}
+        "a.txt",
+        "figures/f.png",
+        "runs/r1/run.json",
+    }
 
 
 def test_check_cli(run_dir, tmp_path, capsys):

@@ -28,8 +28,13 @@ DT = 0.01
 
 def table_lqr(veh_name, convention="absolute", preview=0):
     v = vehicle(veh_name)
-    return LQR(linear.discrete(v, DT), TABLE_Q[veh_name] * np.diag([1.0, 0, 1, 1]), 1.0,
-               preview_samples=preview, state_convention=convention)
+    return LQR(
+        linear.discrete(v, DT),
+        TABLE_Q[veh_name] * np.diag([1.0, 0, 1, 1]),
+        1.0,
+        preview_samples=preview,
+        state_convention=convention,
+    )
 
 
 @pytest.mark.parametrize("convention", ["absolute", "relative"])
@@ -87,8 +92,8 @@ def test_preview_gains_equal_augmented_dlqr(veh_name, convention):
     big = 4 + n * nw
     a_aug = np.zeros((big, big))
     a_aug[:4, :4] = a
-    a_aug[:4, 4:4 + nw] = e
-    a_aug[4:big - nw, 4 + nw:] = np.eye((n - 1) * nw)
+    a_aug[:4, 4 : 4 + nw] = e
+    a_aug[4 : big - nw, 4 + nw :] = np.eye((n - 1) * nw)
     b_aug = np.vstack([b, np.zeros((n * nw, 1))])
     q_aug = scipy.linalg.block_diag(ctrl.Q, np.zeros((n * nw, n * nw)))
     k_aug, _, _ = ct.dlqr(a_aug, b_aug, q_aug, ctrl.R)
@@ -110,7 +115,7 @@ def test_preview_lowers_quadratic_cost_on_known_step(veh_name):
         ctrl = table_lqr(veh_name, preview=preview)
         x, cost = np.zeros(4), 0.0
         for k in range(n_ticks):
-            u = ctrl(Observation(k * DT, x[0], x[1], 0.0, x[2], x[3], z[k], 0.0, preview_m=z[k + 1:k + 1 + preview]))
+            u = ctrl(Observation(k * DT, x[0], x[1], 0.0, x[2], x[3], z[k], 0.0, preview_m=z[k + 1 : k + 1 + preview]))
             cost += x @ ctrl.Q @ x + u * u
             x = a @ x + b[:, 0] * u + e @ np.array([z[k], (z[k + 1] - z[k]) / DT])
         costs[preview] = cost
@@ -129,8 +134,18 @@ def linear_closed_loop(spec, ctrl):
     for k in range(spec.n_ticks):
         i0 = k * spec.substeps
         acc = (c @ x + d @ np.array([u, zp[i0], zdp[i0]]))[4]
-        obs = Observation(k * spec.control_dt_s, x[0], x[1], acc, x[2], x[3], z_tick[k], 0.0,
-                          z_tick[k + 1:k + 1 + n_prev], spec.speed_mps)
+        obs = Observation(
+            k * spec.control_dt_s,
+            x[0],
+            x[1],
+            acc,
+            x[2],
+            x[3],
+            z_tick[k],
+            0.0,
+            z_tick[k + 1 : k + 1 + n_prev],
+            spec.speed_mps,
+        )
         u = float(np.clip(ctrl(obs), -lim, lim))
         xs.append(x.copy())
         us.append(u)
@@ -139,12 +154,18 @@ def linear_closed_loop(spec, ctrl):
     return np.array(xs), np.array(us)
 
 
-@pytest.mark.parametrize("name,convention", [("lqr", "absolute"), ("lqr-preview", "absolute"),
-                                             ("lqr-preview", "relative")])
+@pytest.mark.parametrize(
+    "name,convention", [("lqr", "absolute"), ("lqr-preview", "absolute"), ("lqr-preview", "relative")]
+)
 @pytest.mark.parametrize("veh_name", ["light", "heavy"])
 def test_mujoco_closed_loop_matches_linear(veh_name, name, convention):
-    spec = RunSpec(vehicle=vehicle(veh_name), road=RoadSpec("curb"), speed_mps=10.0, duration_s=2.0,
-                   controller=ControllerSpec(name=name, state_convention=convention))
+    spec = RunSpec(
+        vehicle=vehicle(veh_name),
+        road=RoadSpec("curb"),
+        speed_mps=10.0,
+        duration_s=2.0,
+        controller=ControllerSpec(name=name, state_convention=convention),
+    )
     ctrl = make_controller(spec.controller, spec.vehicle, spec.control_dt_s)
     traj = sim.simulate(spec, controller=ctrl).trajectory
     xs, us = linear_closed_loop(spec, ctrl)
@@ -165,21 +186,30 @@ def test_describe_carries_objective():
     assert len(info["preview_height_gains"]) == 6
 
 
-@pytest.mark.parametrize("q,r,needle", [
-    (np.diag([1.0, -1, 1, 1]), 1.0, "semidefinite"),
-    (np.array([[1.0, 2, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]), 1.0, "symmetric"),
-    (np.eye(4), 0.0, "positive definite"),
-    (np.eye(3), 1.0, "shape"),
-])
+@pytest.mark.parametrize(
+    "q,r,needle",
+    [
+        (np.diag([1.0, -1, 1, 1]), 1.0, "semidefinite"),
+        (np.array([[1.0, 2, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]), 1.0, "symmetric"),
+        (np.eye(4), 0.0, "positive definite"),
+        (np.eye(3), 1.0, "shape"),
+    ],
+)
 def test_bad_weights(q, r, needle):
     with pytest.raises(InputError, match=needle):
         LQR(linear.discrete(vehicle("light"), DT), q, r)
 
 
-@pytest.mark.parametrize("kwargs,needle", [
-    ({"q": -1.0}, "q=-1.0"), ({"r": 0.0}, "r=0.0"), ({"preview_samples": -2}, "preview_samples=-2"),
-    ({"state_convention": "body"}, "body"), ({"q_diag": (1.0, -1.0, 1.0, 1.0)}, "q_diag"),
-])
+@pytest.mark.parametrize(
+    "kwargs,needle",
+    [
+        ({"q": -1.0}, "q=-1.0"),
+        ({"r": 0.0}, "r=0.0"),
+        ({"preview_samples": -2}, "preview_samples=-2"),
+        ({"state_convention": "body"}, "body"),
+        ({"q_diag": (1.0, -1.0, 1.0, 1.0)}, "q_diag"),
+    ],
+)
 def test_bad_spec_options(kwargs, needle):
     with pytest.raises(InputError, match=needle):
         ControllerSpec(name="lqr", **kwargs)
@@ -196,8 +226,13 @@ def test_unknown_vehicle_needs_explicit_weight():
 def test_preview_longer_than_road(tmp_path):
     p = tmp_path / "short.csv"
     p.write_text("0,0\n10.5,0.01\n")
-    spec = RunSpec(vehicle=vehicle("light"), road=RoadSpec("csv", csv_path=str(p)), speed_mps=10.0,
-                   duration_s=1.0, controller=ControllerSpec(name="lqr-preview", preview_samples=20))
+    spec = RunSpec(
+        vehicle=vehicle("light"),
+        road=RoadSpec("csv", csv_path=str(p)),
+        speed_mps=10.0,
+        duration_s=1.0,
+        controller=ControllerSpec(name="lqr-preview", preview_samples=20),
+    )
     with pytest.raises(InputError, match="preview of 20 samples"):
         sim.simulate(spec)
 

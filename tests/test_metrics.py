@@ -13,8 +13,7 @@ from scipy import signal
 from quartercar_mj import metrics
 
 # ISO 2631-1 Wk magnitudes at one-third-octave centre frequencies [Hz].
-ISO_WK = {0.5: 0.418, 1.0: 0.482, 2.0: 0.531, 4.0: 0.967, 5.0: 1.039, 6.3: 1.054,
-          10.0: 0.988, 31.5: 0.405, 80.0: 0.132}
+ISO_WK = {0.5: 0.418, 1.0: 0.482, 2.0: 0.531, 4.0: 0.967, 5.0: 1.039, 6.3: 1.054, 10.0: 0.988, 31.5: 0.405, 80.0: 0.132}
 
 
 def test_rms_of_sine_is_amplitude_over_root_two():
@@ -35,7 +34,7 @@ def test_wk_weighted_rms_of_a_sine_sampled_at_the_control_rate(f_hz):
     dt = 0.01
     t = np.arange(0, 40, dt)
     a_w, dt_w = metrics.wk_weighted(np.sin(2 * np.pi * f_hz * t), dt)
-    steady = a_w[len(a_w) // 2:]  # past the high-pass transient
+    steady = a_w[len(a_w) // 2 :]  # past the high-pass transient
     assert metrics.rms(steady) * math.sqrt(2) == pytest.approx(ISO_WK[f_hz], rel=5e-3)
     assert dt_w * 1000.0 <= 1.0 + 1e-12
 
@@ -78,17 +77,24 @@ def test_objective_of_constant_signals_is_their_norm_less_the_filter_lag():
 
 def test_objective_rejects_mismatched_weights():
     with pytest.raises(ValueError, match="shape"):
-        metrics.objective_series({"a": np.zeros(3), "force_N": np.zeros(3)},
-                                 {"outputs": ["a"], "Q": np.eye(2), "R": [[1.0]]})
+        metrics.objective_series(
+            {"a": np.zeros(3), "force_N": np.zeros(3)}, {"outputs": ["a"], "Q": np.eye(2), "R": [[1.0]]}
+        )
 
 
 def test_normalizations():
-    out = metrics.normalized(J=2.0, J_open=4.0, force_rms_N=300.0, ref_force_rms_N=100.0,
-                             power_W=10.0, ref_power_W=20.0)
-    assert out == {"norm_response": 0.5, "norm_actuator": 3.0, "norm_actuator_power": 0.5,
-                   "norm_effectiveness": pytest.approx(0.5 / 3.0)}
-    passive = metrics.normalized(J=4.0, J_open=4.0, force_rms_N=0.0, ref_force_rms_N=100.0,
-                                 power_W=0.0, ref_power_W=20.0)
+    out = metrics.normalized(
+        J=2.0, J_open=4.0, force_rms_N=300.0, ref_force_rms_N=100.0, power_W=10.0, ref_power_W=20.0
+    )
+    assert out == {
+        "norm_response": 0.5,
+        "norm_actuator": 3.0,
+        "norm_actuator_power": 0.5,
+        "norm_effectiveness": pytest.approx(0.5 / 3.0),
+    }
+    passive = metrics.normalized(
+        J=4.0, J_open=4.0, force_rms_N=0.0, ref_force_rms_N=100.0, power_W=0.0, ref_power_W=20.0
+    )
     assert passive["norm_response"] == 0.0 and passive["norm_actuator"] == 0.0
     assert math.isnan(passive["norm_effectiveness"])
 

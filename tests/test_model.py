@@ -1,6 +1,5 @@
 """MJCF templates edited by name through MjSpec."""
 
-import numpy as np
 import pytest
 
 from quartercar_mj import model
@@ -54,8 +53,10 @@ def test_missing_and_malformed_mjcf(tmp_path):
     with pytest.raises(InputError, match="malformed"):
         model.build_ideal(vehicle("light"), mjcf_path=bad)
     incomplete = tmp_path / "inc.xml"
-    incomplete.write_text("<mujoco><worldbody><body name='chassis'><joint name='chassis_z' type='slide'/>"
-                          "<geom size='0.1'/></body></worldbody></mujoco>")
+    incomplete.write_text(
+        "<mujoco><worldbody><body name='chassis'><joint name='chassis_z' type='slide'/>"
+        "<geom size='0.1'/></body></worldbody></mujoco>"
+    )
     with pytest.raises(InputError, match="lacks the joint named 'hub_z'"):
         model.build_ideal(vehicle("light"), mjcf_path=incomplete)
 

@@ -33,8 +33,12 @@ def test_quick_reproduce_writes_every_artifact(quick_out):
     figs = {p.name for p in (quick_out / "figures").iterdir()}
     for (veh, road), fid in ALGORITHM_FIGURES.items():
         assert f"{fid}-algorithms-{veh}-{road}.png" in figs
-    assert {"fig10-lqr-preview-curb-light.png", "fig11-lqr-preview-curb-light-closeup.png",
-            "fig14-preview-horizon-summary.png", "fig18-weights-lqr.png"} <= figs
+    assert {
+        "fig10-lqr-preview-curb-light.png",
+        "fig11-lqr-preview-curb-light-closeup.png",
+        "fig14-preview-horizon-summary.png",
+        "fig18-weights-lqr.png",
+    } <= figs
     assert all((quick_out / "figures" / f).stat().st_size > 10_000 for f in figs)
     assert (quick_out / "sweep.rrd").stat().st_size > 0 and (quick_out / "store.sqlite").exists()
     md = (quick_out / "REPRODUCTION.md").read_text()
@@ -68,11 +72,31 @@ def test_reproduce_resumes_and_is_deterministic(quick_out, tmp_path):
 
 def test_claims_follow_the_numbers():
     """The preview-lead claim (C6) turns on the stored lead time, nothing else."""
+
     def rows(lead):
-        return [{"study": "6.1-time-histories", "label": "lqr-preview", "vehicle.name": "light", "road.kind": "curb",
-                 "speed_mps": 10.0, "curb_command_lead_s": lead, "curb_settling_s": 1.0, "norm_response": -0.1},
-                {"study": "6.1-time-histories", "label": "passive", "vehicle.name": "light", "road.kind": "curb",
-                 "speed_mps": 10.0, "curb_command_lead_s": 0.0, "curb_settling_s": 3.0, "norm_response": 0.0}]
+        return [
+            {
+                "study": "6.1-time-histories",
+                "label": "lqr-preview",
+                "vehicle.name": "light",
+                "road.kind": "curb",
+                "speed_mps": 10.0,
+                "curb_command_lead_s": lead,
+                "curb_settling_s": 1.0,
+                "norm_response": -0.1,
+            },
+            {
+                "study": "6.1-time-histories",
+                "label": "passive",
+                "vehicle.name": "light",
+                "road.kind": "curb",
+                "speed_mps": 10.0,
+                "curb_command_lead_s": 0.0,
+                "curb_settling_s": 3.0,
+                "norm_response": 0.0,
+            },
+        ]
+
     modes = {"light": (1.24, 12.2), "heavy": (1.06, 10.95)}
     c6 = {c.id: c for c in evaluate_claims(rows(0.2), modes)}["C6"]
     assert c6.verdict == REPRODUCED and "0.2 s before" in c6.evidence
@@ -82,20 +106,50 @@ def test_claims_follow_the_numbers():
 def test_settling_claim_uses_only_settled_times():
     """C5 (b): a settling time that is only the window's length (curb_settled = 0) cannot
     count as faster; a passive car that never settled is a lower bound, shown as ``> T``."""
+
     def rows(preview_settled, passive_settled):
         # (a) fails: on the speed sweep preview does better than open loop on both vehicles.
-        sweep = [{"study": "6.1-algorithms", "label": "lqr-preview", "vehicle.name": veh, "road.kind": "curb",
-                  "speed_mps": 10.0, "norm_response": 0.2} for veh in ("light", "heavy")]
-        return sweep + [{"study": "6.1-time-histories", "label": "lqr-preview", "vehicle.name": "light", "road.kind": "curb",
-                 "speed_mps": 10.0, "curb_command_lead_s": 0.0, "curb_settling_s": 1.0,
-                 "curb_settled": preview_settled, "norm_response": 0.1},
-                {"study": "6.1-time-histories", "label": "passive", "vehicle.name": "light", "road.kind": "curb",
-                 "speed_mps": 10.0, "curb_command_lead_s": 0.0, "curb_settling_s": 3.0,
-                 "curb_settled": passive_settled, "norm_response": 0.0}]
+        sweep = [
+            {
+                "study": "6.1-algorithms",
+                "label": "lqr-preview",
+                "vehicle.name": veh,
+                "road.kind": "curb",
+                "speed_mps": 10.0,
+                "norm_response": 0.2,
+            }
+            for veh in ("light", "heavy")
+        ]
+        return sweep + [
+            {
+                "study": "6.1-time-histories",
+                "label": "lqr-preview",
+                "vehicle.name": "light",
+                "road.kind": "curb",
+                "speed_mps": 10.0,
+                "curb_command_lead_s": 0.0,
+                "curb_settling_s": 1.0,
+                "curb_settled": preview_settled,
+                "norm_response": 0.1,
+            },
+            {
+                "study": "6.1-time-histories",
+                "label": "passive",
+                "vehicle.name": "light",
+                "road.kind": "curb",
+                "speed_mps": 10.0,
+                "curb_command_lead_s": 0.0,
+                "curb_settling_s": 3.0,
+                "curb_settled": passive_settled,
+                "norm_response": 0.0,
+            },
+        ]
+
     modes = {"light": (1.24, 12.2), "heavy": (1.06, 10.95)}
 
     def c5(*flags):
         return {c.id: c for c in evaluate_claims(rows(*flags), modes)}["C5"]
+
     assert c5(1.0, 1.0).verdict == "partly"  # (b) holds, (a) does not (response > 0)
     assert c5(0.0, 1.0).verdict == "not reproduced" and "lqr-preview > 1 s" in c5(0.0, 1.0).evidence
     lower_bound = c5(1.0, 0.0)
@@ -104,8 +158,18 @@ def test_settling_claim_uses_only_settled_times():
 
 def preview_rows(response_of_n):
     """Synthetic 6.2 rows: the same normalized response at two speeds for each horizon."""
-    return [{"study": "6.2-preview-horizon", "label": f"N={n}", "vehicle.name": "light", "road.kind": "sine",
-             "speed_mps": s, "norm_response": response_of_n(n)} for n in (0, 5, 10, 20, 50, 100) for s in (1.0, 5.0)]
+    return [
+        {
+            "study": "6.2-preview-horizon",
+            "label": f"N={n}",
+            "vehicle.name": "light",
+            "road.kind": "sine",
+            "speed_mps": s,
+            "norm_response": response_of_n(n),
+        }
+        for n in (0, 5, 10, 20, 50, 100)
+        for s in (1.0, 5.0)
+    ]
 
 
 def test_preview_claim_needs_early_saturation():

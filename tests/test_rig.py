@@ -21,16 +21,35 @@ from quartercar_mj import linear, params
 from quartercar_mj.errors import InputError
 from quartercar_mj.params import GRAVITY_MPS2
 from quartercar_mj.registry import controller_names
-from quartercar_mj.rig import (RIG_STATES, RigSpec, bandwidth_factor, build_rig, mass_scale, represent, represent_controller, rig_modes,
-                               rig_state_space, shaker_bandwidth_Hz, shaker_gain_deviation, shaker_gains)
+from quartercar_mj.rig import (
+    RIG_STATES,
+    RigSpec,
+    bandwidth_factor,
+    build_rig,
+    mass_scale,
+    represent,
+    represent_controller,
+    rig_modes,
+    rig_state_space,
+    shaker_bandwidth_Hz,
+    shaker_gain_deviation,
+    shaker_gains,
+)
 from quartercar_mj.sim import simulate
 from quartercar_mj.spec import ControllerSpec, RoadSpec, RunSpec
 
 LIGHT = params.vehicle("light")
 RIG_LIGHT = represent(LIGHT, RigSpec())
 # Friction off, every end stop and force limit out of reach.
-FREE = RigSpec(guide_friction_N=0.0, sprung_travel_m=10.0, unsprung_travel_m=10.0, suspension_stroke_m=10.0,
-               shaker_stroke_m=10.0, actuator_peak_force_N=1e9, shaker_force_limit_N=1e12)
+FREE = RigSpec(
+    guide_friction_N=0.0,
+    sprung_travel_m=10.0,
+    unsprung_travel_m=10.0,
+    suspension_stroke_m=10.0,
+    shaker_stroke_m=10.0,
+    actuator_peak_force_N=1e9,
+    shaker_force_limit_N=1e12,
+)
 # ... and a platform so heavy that the tire's reaction does not move it (the servo's
 # bandwidth, a ratio of gain to mass, is unchanged): the platform's compliance then adds
 # about 1e-8 of the response, against RK4's 1e-6 at the 1 ms step.
@@ -71,7 +90,7 @@ def test_scaled_vehicle_moves_like_the_vehicle():
     lqr = dict(base, controller=ControllerSpec("lqr", q=1e8))
     u_full = simulate(RunSpec(vehicle=LIGHT, **lqr)).trajectory["force_cmd_N"]
     lqr_scaled = dict(lqr, controller=represent_controller(lqr["controller"], LIGHT, RigSpec()))
-    assert lqr_scaled["controller"].r == pytest.approx(1.0 / s ** 2)
+    assert lqr_scaled["controller"].r == pytest.approx(1.0 / s**2)
     u_scaled = simulate(RunSpec(vehicle=RIG_LIGHT, **lqr_scaled)).trajectory["force_cmd_N"]
     np.testing.assert_allclose(u_scaled, s * u_full, rtol=1e-6, atol=1e-9 * np.max(np.abs(u_full)))
 
@@ -102,7 +121,14 @@ def test_rig_matches_its_linear_model_with_the_servo():
     dt = plant.physics_dt_s
     t = dt * np.arange(3000)
     z = 0.01 * np.sin(2 * np.pi * 3.0 * t) + 0.005 * np.sin(2 * np.pi * 17.0 * t)
-    zd = np.diff(np.append(z, 0.01 * np.sin(2 * np.pi * 3.0 * (t[-1] + dt)) + 0.005 * np.sin(2 * np.pi * 17.0 * (t[-1] + dt)))) / dt
+    zd = (
+        np.diff(
+            np.append(
+                z, 0.01 * np.sin(2 * np.pi * 3.0 * (t[-1] + dt)) + 0.005 * np.sin(2 * np.pi * 17.0 * (t[-1] + dt))
+            )
+        )
+        / dt
+    )
     force = np.where(t < 1.5, 800.0, -500.0)
     rec = np.empty((len(t), 6))
     for i in range(len(t)):
@@ -222,8 +248,9 @@ def test_shaker_end_stops_on_the_report_sine():
     are stiff bumpers (MuJoCo's soft limit, time constant 4 ms: k/m = 1/(0.95 * 4 ms)^2,
     about 4 MN/m on the 60 kg platform), so the servo's 25 kN presses it at most ~5 mm in."""
     rig = RigSpec()
-    traj = simulate(RunSpec(vehicle=RIG_LIGHT, road=RoadSpec("sine"), speed_mps=2.0, duration_s=3.0,
-                            plant="rig", rig=rig)).trajectory
+    traj = simulate(
+        RunSpec(vehicle=RIG_LIGHT, road=RoadSpec("sine"), speed_mps=2.0, duration_s=3.0, plant="rig", rig=rig)
+    ).trajectory
     assert np.max(np.abs(traj["road_m"])) > 0.19
     peak = np.max(np.abs(traj["shaker_z_m"]))
     k_stop = rig.shaker_moving_mass_kg / (0.95 * 0.004) ** 2
@@ -287,8 +314,16 @@ def test_rig_modes_near_the_vehicle():
 @pytest.mark.parametrize("name", controller_names())
 def test_every_controller_drives_the_rig(name):
     """Each registered controller runs on the rig unchanged (same sensor names)."""
-    result = simulate(RunSpec(vehicle=RIG_LIGHT, road=RoadSpec("curb"), speed_mps=10.0, duration_s=2.0,
-                              controller=ControllerSpec(name=name), plant="rig"))
+    result = simulate(
+        RunSpec(
+            vehicle=RIG_LIGHT,
+            road=RoadSpec("curb"),
+            speed_mps=10.0,
+            duration_s=2.0,
+            controller=ControllerSpec(name=name),
+            plant="rig",
+        )
+    )
     traj = result.trajectory
     assert len(traj) == 200
     for col in ("shaker_z_m", "peak_shaker_zdd_mps2", "tire_force_N"):
@@ -326,12 +361,17 @@ def test_modes_are_named_by_their_mode_shape():
     (body, _), (hop, _), (platform, _) = rig_modes(carried, soft)
     assert platform < hop
     eig, vec = np.linalg.eig(rig_state_space(carried, soft).A)
-    for f_Hz, state, mass in ((hop, "z_u", carried.unsprung_mass_kg), (body, "z_s", carried.sprung_mass_kg)):
+    for f_Hz, state, _mass in ((hop, "z_u", carried.unsprung_mass_kg), (body, "z_s", carried.sprung_mass_kg)):
         k = int(np.argmin(np.abs(eig - eig[np.argmin(np.abs(eig.imag / (2 * np.pi) - f_Hz))])))
         amp = {n: abs(vec[RIG_STATES.index(n), k]) for n in ("z_s", "z_u", "z_p")}
-        weighted = {n: amp[n] * np.sqrt(m) for n, m in (("z_s", carried.sprung_mass_kg),
-                                                         ("z_u", carried.unsprung_mass_kg),
-                                                         ("z_p", soft.shaker_moving_mass_kg))}
+        weighted = {
+            n: amp[n] * np.sqrt(m)
+            for n, m in (
+                ("z_s", carried.sprung_mass_kg),
+                ("z_u", carried.unsprung_mass_kg),
+                ("z_p", soft.shaker_moving_mass_kg),
+            )
+        }
         assert max(weighted, key=weighted.get) == state
     # The default rig keeps the order body < wheel hop < platform.
     freqs = [f for f, _ in rig_modes(RIG_LIGHT, RigSpec())]
@@ -364,13 +404,14 @@ def test_shaker_gain_flatness_matches_the_servo_transfer_function():
     """With a feather-light load the loaded shaker is the bare servo with velocity feedforward,
     G = (2 zeta w s + w^2) / (s^2 + 2 zeta w s + w^2) (reference: that formula on a fine grid)."""
     rig = RigSpec()
-    feather = params.vehicle("light", sprung_mass_kg=1e-3, unsprung_mass_kg=1e-3, k_s_Npm=1e-3, k_u_Npm=1e-3,
-                             c_s_Nspm=0.0, c_u_Nspm=0.0)
+    feather = params.vehicle(
+        "light", sprung_mass_kg=1e-3, unsprung_mass_kg=1e-3, k_s_Npm=1e-3, k_u_Npm=1e-3, c_s_Nspm=0.0, c_u_Nspm=0.0
+    )
     dev, f_at = shaker_gain_deviation(feather, rig, 30.0, n=3000)
     zeta = rig.shaker_damping_ratio
     wn = 2 * np.pi * rig.shaker_bandwidth_Hz / bandwidth_factor(zeta)
     f = np.linspace(0.01, 30.0, 30000)
     s = 2j * np.pi * f
-    gain = np.abs((2 * zeta * wn * s + wn ** 2) / (s ** 2 + 2 * zeta * wn * s + wn ** 2))
+    gain = np.abs((2 * zeta * wn * s + wn**2) / (s**2 + 2 * zeta * wn * s + wn**2))
     assert dev == pytest.approx(np.max(np.abs(gain - 1.0)), rel=1e-4)
     assert f_at == pytest.approx(f[np.argmax(np.abs(gain - 1.0))], abs=0.02)

@@ -17,17 +17,28 @@ import numpy as np
 import pytest
 
 from quartercar_mj import params
-from quartercar_mj.errors import InputError
 from quartercar_mj.cli import main
+from quartercar_mj.errors import InputError
 from quartercar_mj.rig import RigSpec, represent, rig_modes, rig_state_space
-from quartercar_mj.rig_validation import (RIG_CASE, Check, ValidationPlan, load_rig_toml, measured_resonances, plan_from,
-                                          rig_checks, validate_rig, vehicle_resonances, write_validation)
+from quartercar_mj.rig_validation import (
+    RIG_CASE,
+    Check,
+    ValidationPlan,
+    load_rig_toml,
+    measured_resonances,
+    plan_from,
+    rig_checks,
+    validate_rig,
+    vehicle_resonances,
+    write_validation,
+)
 from quartercar_mj.sim import simulate
 from quartercar_mj.spec import RoadSpec, RunSpec
 
 LIGHT = params.vehicle("light")
-PLAN = ValidationPlan(controllers=("passive", "lqr-preview"), roads=(RoadSpec("perryman3"), RoadSpec("curb")),
-                      duration_s=4.0)
+PLAN = ValidationPlan(
+    controllers=("passive", "lqr-preview"), roads=(RoadSpec("perryman3"), RoadSpec("curb")), duration_s=4.0
+)
 
 
 @pytest.fixture(scope="module")
@@ -49,7 +60,9 @@ def test_run_margins_recomputed_from_the_trajectory(validation):
             "shaker acceleration": (np.max(traj["peak_shaker_zdd_mps2"]), rig.shaker_acceleration_limit_mps2),
             "actuator force commanded": (np.max(np.abs(traj["force_cmd_N"])), rig.actuator_peak_force_N),
             "shaker tracking error (RMS / road RMS)": (
-                np.sqrt(np.mean((traj["shaker_z_m"] - road) ** 2)) / np.std(road), rig.tracking_error_max),
+                np.sqrt(np.mean((traj["shaker_z_m"] - road) ** 2)) / np.std(road),
+                rig.tracking_error_max,
+            ),
         }
         for name, (measured, limit) in expected.items():
             c = got[name]
@@ -63,13 +76,16 @@ def test_run_margins_recomputed_from_the_trajectory(validation):
 def test_response_checks_against_the_car_run(validation):
     """The fidelity checks: the rig run's RMS chassis acceleration and suspension travel
     against the same spec simulated on the idealized car (recomputed here)."""
-    result = next(r for r in validation.results if r.spec.controller.name == "passive"
-                  and r.spec.road.kind == "perryman3")
+    result = next(
+        r for r in validation.results if r.spec.controller.name == "passive" and r.spec.road.kind == "perryman3"
+    )
     car = simulate(dataclasses.replace(result.spec, plant="car", rig=None)).trajectory
     case = "passive / perryman3 / 10 m/s"
     got = {c.name: c for c in validation.checks if c.case == case}
-    for name, col in (("chassis RMS acceleration vs the car model", "zdd_s_mps2"),
-                      ("suspension RMS travel vs the car model", "susp_defl_m")):
+    for name, col in (
+        ("chassis RMS acceleration vs the car model", "zdd_s_mps2"),
+        ("suspension RMS travel vs the car model", "susp_defl_m"),
+    ):
         rig_rms, car_rms = (np.sqrt(np.mean(t[col] ** 2)) for t in (result.trajectory, car))
         assert got[name].measured == pytest.approx(abs(rig_rms - car_rms) / car_rms, rel=1e-9)
         assert got[name].limit == validation.rig.response_tolerance
@@ -93,7 +109,7 @@ def test_peaks_are_the_maxima_over_every_physics_step():
     coarse = simulate(RunSpec(**kw)).trajectory
     fine = np.abs(simulate(RunSpec(**kw, control_dt_s=0.001)).trajectory["shaker_zd_mps"])
     sub = 10
-    ref = np.array([fine[max(0, sub * (k - 1)):sub * k + 1].max() for k in range(len(coarse))])
+    ref = np.array([fine[max(0, sub * (k - 1)) : sub * k + 1].max() for k in range(len(coarse))])
     np.testing.assert_array_equal(coarse["peak_shaker_zd_mps"], ref)
 
 
@@ -135,8 +151,11 @@ def test_sine_dwell_finds_the_linear_rig_model_resonances():
 
 def test_heavy_vehicle_unscaled_is_refused_with_a_reason():
     """8650 kg + 1350 kg weigh 98 kN, above the 25 kN shaker: no run, each a failed check."""
-    v = validate_rig(params.vehicle("heavy"), RigSpec(), ValidationPlan(masses="vehicle", controllers=("passive",),
-                                                                        roads=(RoadSpec("curb"),)))
+    v = validate_rig(
+        params.vehicle("heavy"),
+        RigSpec(),
+        ValidationPlan(masses="vehicle", controllers=("passive",), roads=(RoadSpec("curb"),)),
+    )
     runs = [c for c in v.checks if c.case != RIG_CASE]
     assert len(runs) == 1 and not runs[0].passed and "shaker force limit" in runs[0].note
     assert not v.passed
@@ -164,8 +183,10 @@ def test_validation_files(validation, tmp_path):
 
 def test_rig_toml(tmp_path):
     path = tmp_path / "rig.toml"
-    path.write_text('actuator_peak_force_N = 8000.0\n[validation]\ncontrollers = ["passive"]\n'
-                    'roads = ["curb", { kind = "perryman3", iso_class = "C" }]\nspeeds_mps = [5.0]\n')
+    path.write_text(
+        'actuator_peak_force_N = 8000.0\n[validation]\ncontrollers = ["passive"]\n'
+        'roads = ["curb", { kind = "perryman3", iso_class = "C" }]\nspeeds_mps = [5.0]\n'
+    )
     rig, plan = load_rig_toml(path)
     assert rig.actuator_peak_force_N == 8000.0 and rig.guide_friction_N == RigSpec().guide_friction_N
     assert plan["roads"][1] == RoadSpec("perryman3", iso_class="C") and plan["speeds_mps"] == (5.0,)
@@ -176,17 +197,35 @@ def test_rig_toml(tmp_path):
 
 def test_cli_validate_rig(tmp_path, capsys):
     out = tmp_path / "v"
-    status = main(["validate-rig", "--controllers", "passive", "--roads", "perryman3", "--duration", "2",
-                   "--out", str(out), "--no-progress"])
+    status = main(
+        [
+            "validate-rig",
+            "--controllers",
+            "passive",
+            "--roads",
+            "perryman3",
+            "--duration",
+            "2",
+            "--out",
+            str(out),
+            "--no-progress",
+        ]
+    )
     printed = capsys.readouterr().out
     assert status == 1 and "FAIL" in printed  # the light vehicle's own mass exceeds 250 kg
     assert (out / "VALIDATION.md").exists() and (out / "SHA256SUMS").exists()
 
 
-@pytest.mark.parametrize("args,needle", [
-    (["--masses", "half"], "half"), (["--controllers", "magic"], "magic"), (["--roads", "gravel"], "gravel"),
-    (["--spec", "/nonexistent/rig.toml"], "rig.toml"), (["--vehicle", "medium"], "medium"),
-])
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["--masses", "half"], "half"),
+        (["--controllers", "magic"], "magic"),
+        (["--roads", "gravel"], "gravel"),
+        (["--spec", "/nonexistent/rig.toml"], "rig.toml"),
+        (["--vehicle", "medium"], "medium"),
+    ],
+)
 def test_cli_validate_rig_bad_input(tmp_path, capsys, args, needle):
     out = tmp_path / "v"
     assert main(["validate-rig", *args, "--out", str(out), "--no-progress"]) == 2
@@ -225,13 +264,16 @@ def test_cli_run_on_the_rig(tmp_path):
     assert main(["run", "--plant", "rig", "--rig-masses", "bogus", "--out", str(tmp_path / "x")]) == 2
 
 
-@pytest.mark.parametrize("fields, message", [
-    ({"control_dt_s": 0.0}, "control_dt_s=0.0 must be a finite number > 0"),
-    ({"physics_dt_s": -0.001}, "physics_dt_s=-0.001"),
-    ({"control_dt_s": "x"}, "control_dt_s='x'"),
-    ({"seed": -1}, "seed=-1"),
-    ({"physics_dt_s": 0.003}, "does not divide"),
-])
+@pytest.mark.parametrize(
+    "fields, message",
+    [
+        ({"control_dt_s": 0.0}, "control_dt_s=0.0 must be a finite number > 0"),
+        ({"physics_dt_s": -0.001}, "physics_dt_s=-0.001"),
+        ({"control_dt_s": "x"}, "control_dt_s='x'"),
+        ({"seed": -1}, "seed=-1"),
+        ({"physics_dt_s": 0.003}, "does not divide"),
+    ],
+)
 def test_plan_timing_is_checked_before_any_rig_check(fields, message):
     with pytest.raises(InputError, match=message):
         plan_from(fields)

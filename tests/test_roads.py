@@ -27,7 +27,7 @@ def test_perryman3_stand_in_psd_within_factor_1p5():
     r = roads.make_road("perryman3", seed=3)
     assert "synthetic" in r.describe()["label"]
     z = r.height_m(np.arange(0, r.length_m, r.dx_m))
-    f, p = signal.welch(z, fs=1 / r.dx_m, nperseg=2 ** 16)
+    f, p = signal.welch(z, fs=1 / r.dx_m, nperseg=2**16)
     lo, hi = roads.ISO8608_BAND_CPM
     edges = np.geomspace(lo, hi, 9)  # octave-wide bands across the ISO band
     for a, b in zip(edges[:-1], edges[1:]):
@@ -35,7 +35,7 @@ def test_perryman3_stand_in_psd_within_factor_1p5():
         ratio = p[band].mean() / r.target_psd_m3(f[band]).mean()
         assert 1 / 1.5 < ratio < 1.5, (a, b, ratio)
     # RMS against the analytic band integral sigma^2 = G_d(n0) n0^2 (1/n1 - 1/n2).
-    sigma = np.sqrt(r.gd_n0_m3 * 0.1 ** 2 * (1 / lo - 1 / hi))
+    sigma = np.sqrt(r.gd_n0_m3 * 0.1**2 * (1 / lo - 1 / hi))
     # The amplitudes are deterministic (random phases only): measured 1.0005 of sigma.
     assert r.rms_m() == pytest.approx(sigma, rel=2e-3)
 
@@ -56,8 +56,10 @@ def test_csv_profile(tmp_path):
     assert r.length_m == 2.0
 
 
-@pytest.mark.parametrize("text", ["", "distance_m,height_m\n0,0\n", "0,0\n1,abc\n", "0,0\n0,1\n", "0,0,0\n1,1,1\n",
-                                  "0,0\n1,nan\n", "0.5,0\n1,0\n"])
+@pytest.mark.parametrize(
+    "text",
+    ["", "distance_m,height_m\n0,0\n", "0,0\n1,abc\n", "0,0\n0,1\n", "0,0,0\n1,1,1\n", "0,0\n1,nan\n", "0.5,0\n1,0\n"],
+)
 def test_malformed_csv(tmp_path, text):
     p = tmp_path / "bad.csv"
     p.write_text(text)

@@ -20,9 +20,15 @@ from quartercar_mj.errors import InputError
 from quartercar_mj.params import vehicle
 from quartercar_mj.spec import ControllerSpec, RoadSpec, RunSpec
 
-ANYTHING = st.one_of(st.none(), st.booleans(), st.integers(-10, 10), st.floats(allow_nan=True, allow_infinity=True),
-                     st.text(max_size=5), st.lists(st.floats(-5, 5), max_size=4), st.dictionaries(st.text(max_size=2),
-                                                                                                  st.integers(), max_size=2))
+ANYTHING = st.one_of(
+    st.none(),
+    st.booleans(),
+    st.integers(-10, 10),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.text(max_size=5),
+    st.lists(st.floats(-5, 5), max_size=4),
+    st.dictionaries(st.text(max_size=2), st.integers(), max_size=2),
+)
 
 
 def builds_or_refuses(make) -> None:
@@ -36,8 +42,9 @@ def builds_or_refuses(make) -> None:
 @settings(max_examples=40, deadline=None, derandomize=True)
 @given(value=ANYTHING)
 def test_controller_spec_fields(field, value):
-    builds_or_refuses(lambda: ControllerSpec(name="lqr", **{field: value}) if field != "name"
-                      else ControllerSpec(name=value))
+    builds_or_refuses(
+        lambda: ControllerSpec(name="lqr", **{field: value}) if field != "name" else ControllerSpec(name=value)
+    )
 
 
 @pytest.mark.parametrize("field", [f.name for f in dataclasses.fields(RoadSpec)])
@@ -55,21 +62,40 @@ def test_run_spec_fields(field, value):
     builds_or_refuses(lambda: RunSpec(**{"vehicle": vehicle("light"), field: value}))
 
 
-@pytest.mark.parametrize("make, needle", [
-    (lambda: ControllerSpec(name="lqr", q_diag=1.0), "q_diag=1.0 must be a sequence"),
-    (lambda: RoadSpec("csv", csv_path=3), "csv_path=3 must be a path"),
-    (lambda: RunSpec(vehicle="light"), "vehicle='light' must be a Vehicle"),
-    (lambda: RunSpec(vehicle=vehicle("light"), road="curb"), "road='curb' must be a RoadSpec"),
-    (lambda: RunSpec(vehicle=vehicle("light"), controller="lqr"), "controller='lqr' must be a ControllerSpec"),
-    (lambda: linear.discrete(vehicle("light"), 0.0), "dt_s=0.0"),
-    (lambda: IdentificationRequest(400, "sin", 10.0, 0.02), "unknown identification disturbance 'sin'"),
-    (lambda: GPC(np.eye(3), 1.0, "implicit", 6, 20, IdentificationRequest(400, "sine", 10.0, 0.02), 10.0, 1e4,
-                 reidentify_at_s=2.0), "reidentify_at_s=2.0 must be a sequence"),
-    (lambda: GPC(np.eye(3), 1.0, "implicit", 6, 20, IdentificationRequest(400, "sine", 10.0, 0.02), "a", 1e4),
-     "id_excitation_N='a'"),
-    (lambda: GPC("big", 1.0, "implicit", 6, 20, IdentificationRequest(400, "sine", 10.0, 0.02), 10.0, 1e4),
-     "weight Q='big' is not a numeric array"),
-])
+@pytest.mark.parametrize(
+    "make, needle",
+    [
+        (lambda: ControllerSpec(name="lqr", q_diag=1.0), "q_diag=1.0 must be a sequence"),
+        (lambda: RoadSpec("csv", csv_path=3), "csv_path=3 must be a path"),
+        (lambda: RunSpec(vehicle="light"), "vehicle='light' must be a Vehicle"),
+        (lambda: RunSpec(vehicle=vehicle("light"), road="curb"), "road='curb' must be a RoadSpec"),
+        (lambda: RunSpec(vehicle=vehicle("light"), controller="lqr"), "controller='lqr' must be a ControllerSpec"),
+        (lambda: linear.discrete(vehicle("light"), 0.0), "dt_s=0.0"),
+        (lambda: IdentificationRequest(400, "sin", 10.0, 0.02), "unknown identification disturbance 'sin'"),
+        (
+            lambda: GPC(
+                np.eye(3),
+                1.0,
+                "implicit",
+                6,
+                20,
+                IdentificationRequest(400, "sine", 10.0, 0.02),
+                10.0,
+                1e4,
+                reidentify_at_s=2.0,
+            ),
+            "reidentify_at_s=2.0 must be a sequence",
+        ),
+        (
+            lambda: GPC(np.eye(3), 1.0, "implicit", 6, 20, IdentificationRequest(400, "sine", 10.0, 0.02), "a", 1e4),
+            "id_excitation_N='a'",
+        ),
+        (
+            lambda: GPC("big", 1.0, "implicit", 6, 20, IdentificationRequest(400, "sine", 10.0, 0.02), 10.0, 1e4),
+            "weight Q='big' is not a numeric array",
+        ),
+    ],
+)
 def test_wrong_types_name_the_value(make, needle):
     with pytest.raises(InputError) as exc:
         make()

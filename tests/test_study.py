@@ -16,8 +16,18 @@ from quartercar_mj.integrity import verify_sums
 from quartercar_mj.params import vehicle
 from quartercar_mj.spec import ControllerSpec, RoadSpec, RunSpec
 from quartercar_mj.store import Store
-from quartercar_mj.study import (Study, Variant, curb_metrics, log_speeds, make_executor, pending_groups,
-                                 run_group, run_studies, study_from_toml, study_rows, write_results_csv)
+from quartercar_mj.study import (
+    Study,
+    Variant,
+    log_speeds,
+    make_executor,
+    pending_groups,
+    run_group,
+    run_studies,
+    study_from_toml,
+    study_rows,
+    write_results_csv,
+)
 
 STATES = ["z_s_m", "zd_s_mps", "z_u_m", "zd_u_mps"]
 
@@ -41,8 +51,10 @@ class Skyhook:
         return {}
 
     def describe(self):
-        return {"name": self.name, "objective": {"outputs": STATES, "Q": (1e8 * np.diag([1, 0, 1, 1])).tolist(),
-                                                  "R": [[1.0]]}}
+        return {
+            "name": self.name,
+            "objective": {"outputs": STATES, "Q": (1e8 * np.diag([1, 0, 1, 1])).tolist(), "R": [[1.0]]},
+        }
 
 
 class PreviewPush(Skyhook):
@@ -62,10 +74,17 @@ def test_controllers(monkeypatch):
 
 
 def small_study(name="t", speeds=(2.0, 8.0), roads=(RoadSpec("sine"),), keep=()):
-    return Study(name=name, title="test", vehicles=(vehicle("light"),), roads=roads, speeds_mps=speeds,
-                 variants=(Variant("passive", ControllerSpec("passive")),
-                           Variant("skyhook", ControllerSpec("skyhook-test"))),
-                 reference=ControllerSpec("skyhook-test"), duration_s=2.0, keep=keep)
+    return Study(
+        name=name,
+        title="test",
+        vehicles=(vehicle("light"),),
+        roads=roads,
+        speeds_mps=speeds,
+        variants=(Variant("passive", ControllerSpec("passive")), Variant("skyhook", ControllerSpec("skyhook-test"))),
+        reference=ControllerSpec("skyhook-test"),
+        duration_s=2.0,
+        keep=keep,
+    )
 
 
 def test_log_speeds_spans_the_range():
@@ -88,9 +107,16 @@ def test_passive_scores_zero_response_and_reference_scores_unit_actuator(test_co
 
 def test_curb_metrics_measure_the_command_lead_of_a_preview_controller(test_controllers):
     """A controller that sees the road 10 ticks ahead acts 10 ticks (0.1 s) before the rise."""
-    study = Study(name="curb", title="t", vehicles=(vehicle("light"),), roads=(RoadSpec("curb"),), speeds_mps=(5.0,),
-                  variants=(Variant("sky", ControllerSpec("skyhook-test")), Variant("pv", ControllerSpec("preview-test"))),
-                  reference=ControllerSpec("skyhook-test"), duration_s=3.0)
+    study = Study(
+        name="curb",
+        title="t",
+        vehicles=(vehicle("light"),),
+        roads=(RoadSpec("curb"),),
+        speeds_mps=(5.0,),
+        variants=(Variant("sky", ControllerSpec("skyhook-test")), Variant("pv", ControllerSpec("preview-test"))),
+        reference=ControllerSpec("skyhook-test"),
+        duration_s=3.0,
+    )
     recs = {r["spec"]["controller"]["name"]: r["metrics"] for r in run_group(study.groups()[0])}
     assert recs["preview-test"]["curb_command_lead_s"] == pytest.approx(0.10, abs=1e-9)
     assert recs["skyhook-test"]["curb_command_lead_s"] == 0.0
@@ -128,8 +154,16 @@ def test_results_csv_is_byte_identical_across_executors(test_controllers, tmp_pa
         outs.append((tmp_path / f"{i}.csv").read_bytes())
     assert outs[0] == outs[1]
     header = outs[0].decode().splitlines()[0].split(",")
-    assert {"study", "label", "speed_mps", "vehicle.name", "road.kind", "J", "norm_response",
-            "wk_rms_zdd_s_mps2"} <= set(header)
+    assert {
+        "study",
+        "label",
+        "speed_mps",
+        "vehicle.name",
+        "road.kind",
+        "J",
+        "norm_response",
+        "wk_rms_zdd_s_mps2",
+    } <= set(header)
     assert len(outs[0].decode().splitlines()) == 1 + 8
 
 
@@ -176,7 +210,6 @@ name = "skyhook-test"
 """
 
 
-
 def test_sweep_command_writes_every_artifact(test_controllers, tmp_path, capsys):
     spec = tmp_path / "mini.toml"
     spec.write_text(SWEEP_TOML)
@@ -188,8 +221,12 @@ def test_sweep_command_writes_every_artifact(test_controllers, tmp_path, capsys)
     assert sorted(p.name for p in (out / "figures").iterdir()) == ["mini-light-perryman3.png", "mini-light-sine.png"]
     assert (out / "sweep.rrd").stat().st_size > 0
     assert "mini" in capsys.readouterr().out
-    assert {c.name for c in verify_sums(out) if c.ok} == {"results.csv", "sweep.rrd", "figures/mini-light-perryman3.png",
-                                                          "figures/mini-light-sine.png"}
+    assert {c.name for c in verify_sums(out) if c.ok} == {
+        "results.csv",
+        "sweep.rrd",
+        "figures/mini-light-perryman3.png",
+        "figures/mini-light-sine.png",
+    }
 
 
 def test_failed_sweep_leaves_no_stale_results_table(test_controllers, tmp_path):
@@ -204,29 +241,39 @@ def test_failed_sweep_leaves_no_stale_results_table(test_controllers, tmp_path):
     assert not (out / "results.csv").exists()
 
 
-@pytest.mark.parametrize("text, message", [
-    ("name = 'x'", "lacks 'vehicles'"),
-    ("bogus = 1\n" + SWEEP_TOML, "unknown study key(s) bogus"),
-    (SWEEP_TOML.replace('name = "skyhook-test"', 'name = "skyhook-test"\nzeta = 3'), "unknown controller option(s) zeta"),
-    (SWEEP_TOML.replace('"passive"', '"nope"'), "unknown controller 'nope'"),
-    (SWEEP_TOML.replace("n = 2", "n = 0"), "speed grid"),
-    (SWEEP_TOML.replace('"sine"', '"moon"'), "unknown road 'moon'"),
-    ("name = [", "not valid TOML"),
-    (SWEEP_TOML.replace('vehicles = ["light"]', 'vehicles = "light"'), "vehicles = 'light' must be an array"),
-    (SWEEP_TOML.replace("n = 2", "n = 2, step = 1"), "unknown speeds key(s) step"),
-    ("keep = 'yes'\n" + SWEEP_TOML, "keep = 'yes' must be an array"),
-    ("keep = [['light', 'sine']]\n" + SWEEP_TOML, "must be [vehicle, road kind, speed_mps]"),
-    (SWEEP_TOML.replace('label = "sky"', "label = 3"), "controller label 3 must be a string"),
-    (SWEEP_TOML.replace('name = "mini"', "name = 3"), "study name 3 must be a non-empty string"),
-    (RIG_TOML.replace('plant = "rig"', 'plant = "bench"'), "unknown plant 'bench'"),
-    (RIG_TOML.replace('plant = "rig"\n', ""), "options of plant"),
-    (RIG_TOML.replace("guide_friction_N = 35.0", "stroke = 1"), "unknown rig parameter 'stroke'"),
-    (RIG_TOML.replace('plant = "rig"', 'plant = "rig"\nrig_masses = "half"'), "unknown rig mass representation"),
-    (RIG_TOML.replace("rig = { guide_friction_N = 35.0 }", "rig = 3"), "rig must be a table"),
-    # The heavy vehicle unscaled is too heavy for the shaker: refused before any case runs.
-    (RIG_TOML.replace('vehicles = ["light"]', 'vehicles = ["light", "heavy"]').replace(
-        'plant = "rig"', 'plant = "rig"\nrig_masses = "vehicle"'), "exceeds the shaker force limit"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("name = 'x'", "lacks 'vehicles'"),
+        ("bogus = 1\n" + SWEEP_TOML, "unknown study key(s) bogus"),
+        (
+            SWEEP_TOML.replace('name = "skyhook-test"', 'name = "skyhook-test"\nzeta = 3'),
+            "unknown controller option(s) zeta",
+        ),
+        (SWEEP_TOML.replace('"passive"', '"nope"'), "unknown controller 'nope'"),
+        (SWEEP_TOML.replace("n = 2", "n = 0"), "speed grid"),
+        (SWEEP_TOML.replace('"sine"', '"moon"'), "unknown road 'moon'"),
+        ("name = [", "not valid TOML"),
+        (SWEEP_TOML.replace('vehicles = ["light"]', 'vehicles = "light"'), "vehicles = 'light' must be an array"),
+        (SWEEP_TOML.replace("n = 2", "n = 2, step = 1"), "unknown speeds key(s) step"),
+        ("keep = 'yes'\n" + SWEEP_TOML, "keep = 'yes' must be an array"),
+        ("keep = [['light', 'sine']]\n" + SWEEP_TOML, "must be [vehicle, road kind, speed_mps]"),
+        (SWEEP_TOML.replace('label = "sky"', "label = 3"), "controller label 3 must be a string"),
+        (SWEEP_TOML.replace('name = "mini"', "name = 3"), "study name 3 must be a non-empty string"),
+        (RIG_TOML.replace('plant = "rig"', 'plant = "bench"'), "unknown plant 'bench'"),
+        (RIG_TOML.replace('plant = "rig"\n', ""), "options of plant"),
+        (RIG_TOML.replace("guide_friction_N = 35.0", "stroke = 1"), "unknown rig parameter 'stroke'"),
+        (RIG_TOML.replace('plant = "rig"', 'plant = "rig"\nrig_masses = "half"'), "unknown rig mass representation"),
+        (RIG_TOML.replace("rig = { guide_friction_N = 35.0 }", "rig = 3"), "rig must be a table"),
+        # The heavy vehicle unscaled is too heavy for the shaker: refused before any case runs.
+        (
+            RIG_TOML.replace('vehicles = ["light"]', 'vehicles = ["light", "heavy"]').replace(
+                'plant = "rig"', 'plant = "rig"\nrig_masses = "vehicle"'
+            ),
+            "exceeds the shaker force limit",
+        ),
+    ],
+)
 def test_bad_study_files_give_one_line_and_status_2(test_controllers, tmp_path, capsys, text, message):
     spec = tmp_path / "bad.toml"
     spec.write_text(text)
@@ -242,9 +289,15 @@ def test_missing_study_file(tmp_path, capsys):
 
 def test_study_rejects_duplicate_labels():
     with pytest.raises(InputError, match="repeats variant label"):
-        Study(name="d", title="d", vehicles=(vehicle("light"),), roads=(RoadSpec("sine"),), speeds_mps=(1.0,),
-              variants=(Variant("a", ControllerSpec("passive")), Variant("a", ControllerSpec("passive"))),
-              reference=None)
+        Study(
+            name="d",
+            title="d",
+            vehicles=(vehicle("light"),),
+            roads=(RoadSpec("sine"),),
+            speeds_mps=(1.0,),
+            variants=(Variant("a", ControllerSpec("passive")), Variant("a", ControllerSpec("passive"))),
+            reference=None,
+        )
 
 
 def test_store_refuses_records_of_another_version(tmp_path):
@@ -263,9 +316,12 @@ def test_store_rejects_a_file_that_is_not_sqlite(tmp_path):
         Store(bad)
 
 
-@pytest.mark.parametrize("argv, message", [
-    (["--scheduler", "not an address"], "cannot reach Dask scheduler 'not an address'"),
-])
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--scheduler", "not an address"], "cannot reach Dask scheduler 'not an address'"),
+    ],
+)
 def test_bad_executor_options(test_controllers, tmp_path, capsys, argv, message):
     spec = tmp_path / "mini.toml"
     spec.write_text(SWEEP_TOML)
@@ -303,9 +359,18 @@ def test_studies_do_not_write_into_a_folder_that_is_not_a_study(test_controllers
 
 def test_roads_of_one_kind_get_their_own_labels():
     """Two ISO classes (or two sines) in one study are two roads: separate rows, figures, plots."""
+
     def study(*roads):
-        return Study(name="r", title="r", vehicles=(vehicle("light"),), roads=roads, speeds_mps=(1.0,),
-                     variants=(Variant("p", ControllerSpec("passive")),), reference=None)
+        return Study(
+            name="r",
+            title="r",
+            vehicles=(vehicle("light"),),
+            roads=roads,
+            speeds_mps=(1.0,),
+            variants=(Variant("p", ControllerSpec("passive")),),
+            reference=None,
+        )
+
     labels = study(RoadSpec("perryman3", iso_class="B"), RoadSpec("perryman3", iso_class="E"), RoadSpec("curb"))
     assert list(labels.road_labels().values()) == ["perryman3-B", "perryman3-E", "curb"]
     sines = study(RoadSpec("sine"), RoadSpec("sine", sine_wavelength_m=2.0))
@@ -317,17 +382,27 @@ def test_roads_of_one_kind_get_their_own_labels():
 @pytest.mark.parametrize("name", ["../x", ".hidden", "a/b", "", "-x"])
 def test_study_names_are_safe_folder_names(name):
     with pytest.raises(InputError, match="study name"):
-        Study(name=name, title="t", vehicles=(vehicle("light"),), roads=(RoadSpec("curb"),), speeds_mps=(1.0,),
-              variants=(Variant("p", ControllerSpec("passive")),), reference=None)
+        Study(
+            name=name,
+            title="t",
+            vehicles=(vehicle("light"),),
+            roads=(RoadSpec("curb"),),
+            speeds_mps=(1.0,),
+            variants=(Variant("p", ControllerSpec("passive")),),
+            reference=None,
+        )
 
 
-@pytest.mark.parametrize("lo, hi, n, message", [
-    (1.0, 2.0, 10 ** 12, "must be an integer from 1 to"),
-    (1.0, float("inf"), 3, "need finite"),
-    (0.0, 2.0, 3, "need finite"),
-    (1.0, 2.0, 2.5, "must be an integer"),
-    (1.0, 2.0, True, "must be an integer"),
-])
+@pytest.mark.parametrize(
+    "lo, hi, n, message",
+    [
+        (1.0, 2.0, 10**12, "must be an integer from 1 to"),
+        (1.0, float("inf"), 3, "need finite"),
+        (0.0, 2.0, 3, "need finite"),
+        (1.0, 2.0, 2.5, "must be an integer"),
+        (1.0, 2.0, True, "must be an integer"),
+    ],
+)
 def test_speed_grid_limits(lo, hi, n, message):
     with pytest.raises(InputError, match=message):
         log_speeds(lo, hi, n)
@@ -351,9 +426,16 @@ def test_a_sweep_on_the_test_rig(test_controllers, tmp_path):
     assert {r["rig.guide_friction_N"] for r in rows} == {35.0}
     assert {r["vehicle.sprung_mass_kg"] for r in rows} == {250.0}
     passive_5 = next(r for r in rows if r["label"] == "passive" and r["speed_mps"] == 5.0)
-    direct = simulate(RunSpec(vehicle=represent(vehicle("light"), rig), road=RoadSpec("perryman3", iso_class="C"),
-                              speed_mps=5.0, duration_s=1.0, controller=represent_controller(
-                                  ControllerSpec("passive"), vehicle("light"), rig), plant="rig", rig=rig))
+    direct = simulate(
+        RunSpec(
+            vehicle=represent(vehicle("light"), rig),
+            road=RoadSpec("perryman3", iso_class="C"),
+            speed_mps=5.0,
+            duration_s=1.0,
+            controller=represent_controller(ControllerSpec("passive"), vehicle("light"), rig),
+            plant="rig",
+            rig=rig,
+        )
+    )
     assert passive_5["rms_zdd_s_mps2"] == direct.metrics["rms_zdd_s_mps2"]
     assert passive_5["key"] == direct.spec.key()
-

@@ -21,8 +21,8 @@ from quartercar_mj.cli import main
 from quartercar_mj.output import write_run
 from quartercar_mj.sim import simulate
 from quartercar_mj.spec import RoadSpec, RunSpec
-from viz.readback import mcap_messages, mcap_signals, rrd_component, rrd_signals
 from viz.mcap_file import _message_class, field_name, signals_descriptor, signals_payloads
+from viz.readback import mcap_messages, mcap_signals, rrd_component, rrd_signals
 from viz.scene import car_geometry, road_mesh, road_profile_of, signal_entity
 
 
@@ -62,8 +62,9 @@ def run_dir(tmp_path_factory):
 def test_every_run_writes_both_logs(run_dir):
     out, _ = run_dir
     names = sorted(p.name for p in out.iterdir())
-    assert names == sorted(["run.json", "trajectory.csv", "model.xml", viz.RUN_RRD, viz.RUN_MCAP, viz.FOXGLOVE_LAYOUT,
-                            "SHA256SUMS"])
+    assert names == sorted(
+        ["run.json", "trajectory.csv", "model.xml", viz.RUN_RRD, viz.RUN_MCAP, viz.FOXGLOVE_LAYOUT, "SHA256SUMS"]
+    )
     layout = json.loads((out / viz.FOXGLOVE_LAYOUT).read_text())
     text = json.dumps(layout)
     assert "/signals.ctrl_feedforward_N" in text and "Controller force [N]" in text and "/signals.ctrl_phase" in text
@@ -95,8 +96,15 @@ def test_rrd_scene_follows_trajectory(run_dir):
     reader = rc.RrdReader(str(out / viz.RUN_RRD))
     assert reader.blueprints(), "the default blueprint is stored in the file"
     entities = {ch.entity_path for ch in reader.store().stream()}
-    assert {"/world/road", "/world/car/chassis/body", "/world/car/hub/wheel", "/world/car/actuator",
-            "/run/spec", "/run/metrics", signal_entity("ctrl.feedforward_N")} <= entities
+    assert {
+        "/world/road",
+        "/world/car/chassis/body",
+        "/world/car/hub/wheel",
+        "/world/car/actuator",
+        "/run/spec",
+        "/run/metrics",
+        signal_entity("ctrl.feedforward_N"),
+    } <= entities
 
 
 def test_mcap_round_trip_equals_trajectory(run_dir):
@@ -116,8 +124,10 @@ def test_mcap_scene_and_transforms(run_dir):
     geom = car_geometry(result.model_xml, result.spec.vehicle.wheel_radius_m)
     tf = mcap_messages(out / viz.RUN_MCAP, "/tf")
     assert len(tf) == len(traj)
-    by_child = {c: np.array([[f.translation.x, f.translation.z] for _, m in tf for f in m.transforms
-                             if f.child_frame_id == c]) for c in ("car", "chassis", "hub")}
+    by_child = {
+        c: np.array([[f.translation.x, f.translation.z] for _, m in tf for f in m.transforms if f.child_frame_id == c])
+        for c in ("car", "chassis", "hub")
+    }
     np.testing.assert_array_equal(by_child["car"][:, 0], traj["x_m"])
     np.testing.assert_allclose(by_child["chassis"][:, 1], geom.chassis_rest_z_m + traj["z_s_m"], rtol=0, atol=1e-12)
     np.testing.assert_allclose(by_child["hub"][:, 1], geom.hub_rest_z_m + traj["z_u_m"], rtol=0, atol=1e-12)
@@ -176,6 +186,7 @@ def test_no_log_skips_the_logs(tmp_path):
 
 def test_failed_log_leaves_nothing(tmp_path, monkeypatch):
     """A writer failing half-way leaves neither the run folder nor temporary files."""
+
     def broken(result, path, record=None):
         path.write_bytes(b"\x89MCAP0\r\n partial")
         raise OSError("disk full")

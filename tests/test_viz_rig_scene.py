@@ -24,8 +24,13 @@ LIGHT = params.vehicle("light")
 def test_rig_logs_draw_frame_shaker_and_carriages(tmp_path):
     """run.rrd and run.mcap of a rig run: the frame from the MJCF, the platform moving with
     shaker_z_m, the car at x = 0 (no road)."""
-    spec = RunSpec(vehicle=represent(LIGHT, RigSpec()), road=RoadSpec("curb"), duration_s=1.5,
-                   controller=ControllerSpec("passive"), plant="rig")
+    spec = RunSpec(
+        vehicle=represent(LIGHT, RigSpec()),
+        road=RoadSpec("curb"),
+        duration_s=1.5,
+        controller=ControllerSpec("passive"),
+        plant="rig",
+    )
     result = simulate(spec)
     out = write_run(result, tmp_path / "run")
     traj = result.trajectory
@@ -34,8 +39,13 @@ def test_rig_logs_draw_frame_shaker_and_carriages(tmp_path):
     _, shaker = rrd_component(out / viz.RUN_RRD, "/world/rig/shaker", "Transform3D:translation")
     np.testing.assert_allclose([v[0][2] for v in shaker], rig.platform_rest_z_m + traj["shaker_z_m"], atol=1e-6)
     entities = {ch.entity_path for ch in rc.RrdReader(str(out / viz.RUN_RRD)).store().stream()}
-    assert {"/world/rig/frame", "/world/rig/shaker/platform", "/world/car/hub/carriage",
-            "/world/car/chassis/stack", "/world/car/hub/wheel"} <= entities and "/world/road" not in entities
+    assert {
+        "/world/rig/frame",
+        "/world/rig/shaker/platform",
+        "/world/car/hub/carriage",
+        "/world/car/chassis/stack",
+        "/world/car/hub/wheel",
+    } <= entities and "/world/road" not in entities
     tf = mcap_messages(out / viz.RUN_MCAP, "/tf")
     frames = [f for _, m in tf for f in m.transforms]
     car_x = np.array([f.translation.x for f in frames if f.child_frame_id == "car"])

@@ -43,10 +43,15 @@ def test_road_mesh_covers_the_profile():
     np.testing.assert_array_equal(top[:, 2], z)
 
 
-@pytest.mark.parametrize("column,entity", [
-    ("z_s_m", "/signals/heights/z_s_m"), ("force_cmd_N", "/signals/forces/force_cmd_N"),
-    ("ctrl.feedforward_N", "/signals/ctrl/feedforward_N"), ("contact_patch_m", "/signals/other/contact_patch_m"),
-])
+@pytest.mark.parametrize(
+    "column,entity",
+    [
+        ("z_s_m", "/signals/heights/z_s_m"),
+        ("force_cmd_N", "/signals/forces/force_cmd_N"),
+        ("ctrl.feedforward_N", "/signals/ctrl/feedforward_N"),
+        ("contact_patch_m", "/signals/other/contact_patch_m"),
+    ],
+)
 def test_signal_entities(column, entity):
     assert signal_entity(column) == entity
 

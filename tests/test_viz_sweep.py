@@ -23,10 +23,16 @@ from viz.validate import verify_rrd
 
 @pytest.fixture(scope="module")
 def rows(tmp_path_factory):
-    study = Study(name="viz", title="viz test", vehicles=(vehicle("light"),), roads=(RoadSpec("sine"),),
-                  speeds_mps=(2.0, 5.5, 11.25), variants=(Variant("passive", ControllerSpec("passive")),
-                                                          Variant("lqr", ControllerSpec("lqr"))),
-                  reference=ControllerSpec("lqr"), duration_s=1.0)
+    study = Study(
+        name="viz",
+        title="viz test",
+        vehicles=(vehicle("light"),),
+        roads=(RoadSpec("sine"),),
+        speeds_mps=(2.0, 5.5, 11.25),
+        variants=(Variant("passive", ControllerSpec("passive")), Variant("lqr", ControllerSpec("lqr"))),
+        reference=ControllerSpec("lqr"),
+        duration_s=1.0,
+    )
     with Store(tmp_path_factory.mktemp("s") / "store.sqlite") as store:
         with cf.ThreadPoolExecutor(1) as ex:
             run_studies([study], store, ex, progress=False)

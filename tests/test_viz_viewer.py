@@ -29,8 +29,7 @@ from viz.rrd import CHASSIS_RGB, COLORS, write_run_rrd
 from viz.viewer import free_ports, recordings_in, screenshots
 
 # The series each main plot must show, by colour.
-PLOTS = {"Heights [m]": ("z_s_m", "z_u_m"), "Accelerations [m/s²]": ("zdd_u_mps2",),
-         "Forces [N]": ("tire_force_N",)}
+PLOTS = {"Heights [m]": ("z_s_m", "z_u_m"), "Accelerations [m/s²]": ("zdd_u_mps2",), "Forces [N]": ("tire_force_N",)}
 # A drawn 12 s trace covers hundreds of pixels; a legend dot about 50.
 MIN_TRACE_PX = 200
 
@@ -116,9 +115,24 @@ def test_view_web_serves_on_loopback_only(run):
     out, _ = run
     port, web_port = free_ports(2)
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parent.parent)}
-    proc = subprocess.Popen([sys.executable, "-m", "quartercar_mj", "view", str(out), "--web", "--port", str(port),
-                             "--web-viewer-port", str(web_port)], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "quartercar_mj",
+            "view",
+            str(out),
+            "--web",
+            "--port",
+            str(port),
+            "--web-viewer-port",
+            str(web_port),
+        ],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     try:
         deadline, status = time.monotonic() + 30, None
         while status is None and time.monotonic() < deadline:
@@ -142,9 +156,18 @@ def test_sweep_plots_draw_against_speed(tmp_path):
     from viz.sweep import write_sweep_rrd
 
     speeds = np.geomspace(1.0, 30.0, 8)
-    rows = [{"label": lab, "speed_mps": float(v), "vehicle.name": "light", "road.kind": "sine",
-             "rms_zdd_s_mps2": gain * v, "peak_tire_force_N": 1e3 * gain * np.sqrt(v)}
-            for lab, gain in (("passive", 1.0), ("lqr", 0.5)) for v in speeds]
+    rows = [
+        {
+            "label": lab,
+            "speed_mps": float(v),
+            "vehicle.name": "light",
+            "road.kind": "sine",
+            "rms_zdd_s_mps2": gain * v,
+            "peak_tire_force_N": 1e3 * gain * np.sqrt(v),
+        }
+        for lab, gain in (("passive", 1.0), ("lqr", 0.5))
+        for v in speeds
+    ]
     shots = screenshots(write_sweep_rrd(rows, tmp_path / "sweep.rrd"), tmp_path / "shots")
     assert {"rms_zdd_s_mps2", "peak_tire_force_N"} <= set(shots)
     for metric in ("rms_zdd_s_mps2", "peak_tire_force_N"):
@@ -159,6 +182,14 @@ def test_viewer_commands_bind_loopback(tmp_path):
     native = viewer_command([f], port=9001)
     assert native[1:] == ["--bind", "127.0.0.1", "--port", "9001", str(f.resolve())]
     web = viewer_command([f], web=True, port=9001, web_port=9002)
-    assert web[1:] == ["--web-viewer", "--bind", "127.0.0.1", "--port", "9001", "--web-viewer-port", "9002",
-                       str(f.resolve())]
+    assert web[1:] == [
+        "--web-viewer",
+        "--bind",
+        "127.0.0.1",
+        "--port",
+        "9001",
+        "--web-viewer-port",
+        "9002",
+        str(f.resolve()),
+    ]
     assert Path(native[0]).name == "rerun" and Path(native[0]).parent.name == "rerun_cli"  # the binary, not the wrapper

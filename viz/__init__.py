@@ -20,7 +20,7 @@ RUN_MCAP = "run.mcap"
 FOXGLOVE_LAYOUT = "layout.foxglove.json"
 
 
-def write_logs(result: "RunResult", out_dir: str | Path, record: dict[str, Any] | None = None) -> list[Path]:
+def write_logs(result: RunResult, out_dir: str | Path, record: dict[str, Any] | None = None) -> list[Path]:
     """Write ``run.rrd``, ``run.mcap`` and ``layout.foxglove.json`` into ``out_dir``.
 
     Each file is written under a temporary name and renamed when complete.

@@ -8,8 +8,9 @@ simulation.
 from __future__ import annotations
 
 import textwrap
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -39,8 +40,9 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
-def series(rows: Iterable[Mapping[str, Any]], metric: str, by: str = "label",
-           x: str = "speed_mps") -> dict[str, tuple[np.ndarray, np.ndarray]]:
+def series(
+    rows: Iterable[Mapping[str, Any]], metric: str, by: str = "label", x: str = "speed_mps"
+) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Rows grouped by ``by`` as sorted (x, metric) arrays, in first-seen order."""
     out: dict[str, list[tuple[float, float]]] = {}
     for row in rows:
@@ -59,13 +61,17 @@ def _symlog_if_wide(ax, threshold: float) -> None:
     lo, _ = ax.get_ylim()
     if lo < threshold:
         ax.set_yscale("symlog", linthresh=1.0)
-        ax.text(0.01, 0.97, "symlog axis: linear within ±1", transform=ax.transAxes,
-                fontsize=6, color="0.35", va="top")
+        ax.text(0.01, 0.97, "symlog axis: linear within ±1", transform=ax.transAxes, fontsize=6, color="0.35", va="top")
 
 
-def normalized_vs_speed(rows: Sequence[Mapping[str, Any]], path: str | Path, title: str,
-                        panels: Sequence[tuple[str, str]] = NORMALIZED_PANELS, by: str = "label",
-                        skip: Sequence[str] = ("passive",)) -> Path:
+def normalized_vs_speed(
+    rows: Sequence[Mapping[str, Any]],
+    path: str | Path,
+    title: str,
+    panels: Sequence[tuple[str, str]] = NORMALIZED_PANELS,
+    by: str = "label",
+    skip: Sequence[str] = ("passive",),
+) -> Path:
     """The report's algorithm-comparison figure: normalized metrics against speed.
 
     Parameters
@@ -90,8 +96,7 @@ def normalized_vs_speed(rows: Sequence[Mapping[str, Any]], path: str | Path, tit
         for name, (xs, ys) in series(rows, metric, by).items():
             if name in skip and metric.startswith("norm_"):
                 continue
-            ax.plot(xs, ys, marker=".", ms=4, lw=1.2, label=name, color=colors[name],
-                    ls="--" if name in skip else "-")
+            ax.plot(xs, ys, marker=".", ms=4, lw=1.2, label=name, color=colors[name], ls="--" if name in skip else "-")
         if metric == "norm_response":
             ax.axhline(0.0, color="k", lw=0.6)
         if metric in ("norm_response", "norm_effectiveness"):
@@ -106,9 +111,14 @@ def normalized_vs_speed(rows: Sequence[Mapping[str, Any]], path: str | Path, tit
     return _save(fig, path)
 
 
-def time_history(traj: Mapping[str, np.ndarray], path: str | Path, title: str,
-                 window_s: tuple[float, float] | None = None, marks_s: Sequence[float] = (),
-                 passive: Mapping[str, np.ndarray] | None = None) -> Path:
+def time_history(
+    traj: Mapping[str, np.ndarray],
+    path: str | Path,
+    title: str,
+    window_s: tuple[float, float] | None = None,
+    marks_s: Sequence[float] = (),
+    passive: Mapping[str, np.ndarray] | None = None,
+) -> Path:
     """Road and body heights, chassis acceleration and actuator force against time.
 
     Parameters
@@ -156,8 +166,14 @@ def time_history(traj: Mapping[str, np.ndarray], path: str | Path, title: str,
     return _save(fig, path)
 
 
-def metric_vs_parameter(points: Mapping[str, tuple[Sequence[float], Sequence[float]]], path: str | Path,
-                        title: str, xlabel: str, ylabel: str, xlog: bool = False) -> Path:
+def metric_vs_parameter(
+    points: Mapping[str, tuple[Sequence[float], Sequence[float]]],
+    path: str | Path,
+    title: str,
+    xlabel: str,
+    ylabel: str,
+    xlog: bool = False,
+) -> Path:
     """Lines of a summary metric against a study parameter (e.g. preview horizon)."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7.0, 4.0))

@@ -5,11 +5,12 @@ Channels (log times are simulation time in ns, so sim time 0 is the Unix epoch):
 * ``/tf`` (``foxglove.FrameTransforms``): ``world -> car`` (x along the road),
   ``car -> chassis`` and ``car -> hub`` (heights), one message per control tick.
 * ``/scene`` (``foxglove.SceneUpdate``), once at t = 0, all frame-locked: road mesh
-  (frame ``world``, an embedded binary glTF model, see :func:`road_glb`), chassis box (``chassis``), wheel (``hub``) and the actuator as a
-  telescoping pair, a tube on the hub and a rod hanging from the chassis, so its length
-  follows the transforms without per-tick scene messages. A test-rig run draws the
-  rig (frame, platform in frame ``shaker``, carriages, :mod:`viz.rig_scene`) instead of
-  the road, with a second ``/tf`` message per tick for ``car -> shaker``.
+  (frame ``world``, an embedded binary glTF model, see :func:`road_glb`), chassis box
+  (``chassis``), wheel (``hub``) and the actuator as a telescoping pair, a tube on the hub
+  and a rod hanging from the chassis, so its length follows the transforms
+  without per-tick scene messages. A test-rig run draws the rig (frame, platform in
+  frame ``shaker``, carriages, :mod:`viz.rig_scene`) instead of the road,
+  with a second ``/tf`` message per tick for ``car -> shaker``.
 * ``/signals`` (protobuf ``quartercar_mj.Signals``, schema built at run time from the
   trajectory's columns): one message per tick with every column (every field present,
   zeros included, see :func:`signals_payloads`); ``ctrl.<name>``
@@ -30,12 +31,24 @@ from typing import TYPE_CHECKING, Any
 
 import foxglove
 import foxglove.layouts as fl
-from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 import numpy as np
 import pygltflib
 from foxglove.channels import FrameTransformsChannel, SceneUpdateChannel
-from foxglove.messages import (Color, CubePrimitive, CylinderPrimitive, FrameTransform, FrameTransforms, ModelPrimitive,
-                               Pose, Quaternion, SceneEntity, SceneUpdate, Timestamp, Vector3)
+from foxglove.mcap import MCAPCompression, MCAPWriteOptions
+from foxglove.messages import (
+    Color,
+    CubePrimitive,
+    CylinderPrimitive,
+    FrameTransform,
+    FrameTransforms,
+    ModelPrimitive,
+    Pose,
+    Quaternion,
+    SceneEntity,
+    SceneUpdate,
+    Timestamp,
+    Vector3,
+)
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 
 from .atomic import atomic_file
@@ -67,12 +80,17 @@ def signals_descriptor(columns: list[str]) -> descriptor_pb2.FileDescriptorSet:
     fields = [field_name(c) for c in columns]
     if len(set(fields)) != len(fields):
         raise ValueError(f"trajectory columns {columns} map to clashing protobuf field names")
-    fdp = descriptor_pb2.FileDescriptorProto(name="quartercar_mj_signals.proto", package="quartercar_mj",
-                                             syntax="proto3")
+    fdp = descriptor_pb2.FileDescriptorProto(
+        name="quartercar_mj_signals.proto", package="quartercar_mj", syntax="proto3"
+    )
     msg = fdp.message_type.add(name="Signals")
     for i, name in enumerate(fields, start=1):
-        msg.field.add(name=name, number=i, type=descriptor_pb2.FieldDescriptorProto.TYPE_DOUBLE,
-                      label=descriptor_pb2.FieldDescriptorProto.LABEL_OPTIONAL)
+        msg.field.add(
+            name=name,
+            number=i,
+            type=descriptor_pb2.FieldDescriptorProto.TYPE_DOUBLE,
+            label=descriptor_pb2.FieldDescriptorProto.LABEL_OPTIONAL,
+        )
     return descriptor_pb2.FileDescriptorSet(file=[fdp])
 
 
@@ -115,7 +133,7 @@ def signals_payloads(message_class, fields: list[str], data: np.ndarray) -> list
         rows[f"tag{i}"] = tag
         rows[f"value{i}"] = data[:, i]
     buf, size = rows.tobytes(), rows.dtype.itemsize
-    return [buf[k:k + size] for k in range(0, len(buf), size)]
+    return [buf[k : k + size] for k in range(0, len(buf), size)]
 
 
 def road_glb(vertices: np.ndarray, triangles: np.ndarray) -> bytes:
@@ -142,17 +160,33 @@ def road_glb(vertices: np.ndarray, triangles: np.ndarray) -> bytes:
     idx = np.ascontiguousarray(triangles, np.uint32).ravel()
     blob = pos.tobytes() + idx.tobytes()
     gltf = pygltflib.GLTF2(
-        scene=0, scenes=[pygltflib.Scene(nodes=[0])], nodes=[pygltflib.Node(mesh=0, name="road")],
-        meshes=[pygltflib.Mesh(primitives=[pygltflib.Primitive(attributes=pygltflib.Attributes(POSITION=0),
-                                                               indices=1)])],
-        accessors=[pygltflib.Accessor(bufferView=0, componentType=pygltflib.FLOAT, count=len(pos), type=pygltflib.VEC3,
-                                      min=pos.min(axis=0).tolist(), max=pos.max(axis=0).tolist()),
-                   pygltflib.Accessor(bufferView=1, componentType=pygltflib.UNSIGNED_INT, count=len(idx),
-                                      type=pygltflib.SCALAR)],
-        bufferViews=[pygltflib.BufferView(buffer=0, byteOffset=0, byteLength=pos.nbytes, target=pygltflib.ARRAY_BUFFER),
-                     pygltflib.BufferView(buffer=0, byteOffset=pos.nbytes, byteLength=idx.nbytes,
-                                          target=pygltflib.ELEMENT_ARRAY_BUFFER)],
-        buffers=[pygltflib.Buffer(byteLength=len(blob))])
+        scene=0,
+        scenes=[pygltflib.Scene(nodes=[0])],
+        nodes=[pygltflib.Node(mesh=0, name="road")],
+        meshes=[
+            pygltflib.Mesh(primitives=[pygltflib.Primitive(attributes=pygltflib.Attributes(POSITION=0), indices=1)])
+        ],
+        accessors=[
+            pygltflib.Accessor(
+                bufferView=0,
+                componentType=pygltflib.FLOAT,
+                count=len(pos),
+                type=pygltflib.VEC3,
+                min=pos.min(axis=0).tolist(),
+                max=pos.max(axis=0).tolist(),
+            ),
+            pygltflib.Accessor(
+                bufferView=1, componentType=pygltflib.UNSIGNED_INT, count=len(idx), type=pygltflib.SCALAR
+            ),
+        ],
+        bufferViews=[
+            pygltflib.BufferView(buffer=0, byteOffset=0, byteLength=pos.nbytes, target=pygltflib.ARRAY_BUFFER),
+            pygltflib.BufferView(
+                buffer=0, byteOffset=pos.nbytes, byteLength=idx.nbytes, target=pygltflib.ELEMENT_ARRAY_BUFFER
+            ),
+        ],
+        buffers=[pygltflib.Buffer(byteLength=len(blob))],
+    )
     gltf.set_binary_blob(blob)
     return b"".join(gltf.save_to_bytes())
 
@@ -169,39 +203,62 @@ def _pose(x: float = 0.0, y: float = 0.0, z: float = 0.0, q: Quaternion = _IDENT
     return Pose(position=Vector3(x=x, y=y, z=z), orientation=q)
 
 
-def _static_scene(result: "RunResult", geom: CarGeometry, rig: RigGeometry | None = None) -> SceneUpdate:
+def _static_scene(result: RunResult, geom: CarGeometry, rig: RigGeometry | None = None) -> SceneUpdate:
     hx, hy, hz = geom.chassis_half_size_m
     chassis = CubePrimitive(pose=_pose(), size=Vector3(x=2 * hx, y=2 * hy, z=2 * hz), color=_color(CHASSIS_RGB))
     d = 2 * geom.wheel_radius_m
-    wheel = CylinderPrimitive(pose=_pose(q=_AXLE_Y), size=Vector3(x=d, y=d, z=2 * geom.wheel_half_width_m),
-                              bottom_scale=1.0, top_scale=1.0, color=_color(WHEEL_RGB))
+    wheel = CylinderPrimitive(
+        pose=_pose(q=_AXLE_Y),
+        size=Vector3(x=d, y=d, z=2 * geom.wheel_half_width_m),
+        bottom_scale=1.0,
+        top_scale=1.0,
+        color=_color(WHEEL_RGB),
+    )
     # Telescoping actuator: both parts are longer than half the rest gap, so they overlap
     # over the suspension's travel.
     gap = geom.chassis_rest_z_m - hz - geom.hub_rest_z_m
     tube_len, rod_len = 0.6 * gap, 0.8 * gap
-    tube = CylinderPrimitive(pose=_pose(z=0.5 * tube_len), bottom_scale=1.0, top_scale=1.0,
-                             size=Vector3(x=2 * ACTUATOR_RADIUS_M, y=2 * ACTUATOR_RADIUS_M, z=tube_len),
-                             color=_color(ACTUATOR_RGB))
-    rod = CylinderPrimitive(pose=_pose(z=-hz - 0.5 * rod_len), bottom_scale=1.0, top_scale=1.0,
-                            size=Vector3(x=ACTUATOR_RADIUS_M, y=ACTUATOR_RADIUS_M, z=rod_len), color=_color(ACTUATOR_RGB))
+    tube = CylinderPrimitive(
+        pose=_pose(z=0.5 * tube_len),
+        bottom_scale=1.0,
+        top_scale=1.0,
+        size=Vector3(x=2 * ACTUATOR_RADIUS_M, y=2 * ACTUATOR_RADIUS_M, z=tube_len),
+        color=_color(ACTUATOR_RGB),
+    )
+    rod = CylinderPrimitive(
+        pose=_pose(z=-hz - 0.5 * rod_len),
+        bottom_scale=1.0,
+        top_scale=1.0,
+        size=Vector3(x=ACTUATOR_RADIUS_M, y=ACTUATOR_RADIUS_M, z=rod_len),
+        color=_color(ACTUATOR_RGB),
+    )
     t0 = _stamp(0)
     if rig is None:
         rx, rz = road_profile_of(result)
         verts, tris = road_mesh(rx, rz)
-        road = ModelPrimitive(pose=_pose(), scale=Vector3(x=1.0, y=1.0, z=1.0), color=_color(ROAD_RGB),
-                              override_color=True, media_type="model/gltf-binary", data=road_glb(verts, tris))
+        road = ModelPrimitive(
+            pose=_pose(),
+            scale=Vector3(x=1.0, y=1.0, z=1.0),
+            color=_color(ROAD_RGB),
+            override_color=True,
+            media_type="model/gltf-binary",
+            data=road_glb(verts, tris),
+        )
         ground = [SceneEntity(timestamp=t0, frame_id="world", id="road", frame_locked=True, models=[road])]
     else:  # a test-rig run: the rig's frame, platform and carriages instead of the road
         ground = rig_scene_entities(rig, t0)
-    return SceneUpdate(entities=ground + [
-        SceneEntity(timestamp=t0, frame_id="chassis", id="chassis", frame_locked=True, cubes=[chassis]),
-        SceneEntity(timestamp=t0, frame_id="hub", id="wheel", frame_locked=True, cylinders=[wheel]),
-        SceneEntity(timestamp=t0, frame_id="hub", id="actuator_tube", frame_locked=True, cylinders=[tube]),
-        SceneEntity(timestamp=t0, frame_id="chassis", id="actuator_rod", frame_locked=True, cylinders=[rod]),
-    ])
+    return SceneUpdate(
+        entities=ground
+        + [
+            SceneEntity(timestamp=t0, frame_id="chassis", id="chassis", frame_locked=True, cubes=[chassis]),
+            SceneEntity(timestamp=t0, frame_id="hub", id="wheel", frame_locked=True, cylinders=[wheel]),
+            SceneEntity(timestamp=t0, frame_id="hub", id="actuator_tube", frame_locked=True, cylinders=[tube]),
+            SceneEntity(timestamp=t0, frame_id="chassis", id="actuator_rod", frame_locked=True, cylinders=[rod]),
+        ]
+    )
 
 
-def write_run_mcap(result: "RunResult", path: str | Path, record: dict[str, Any] | None = None) -> Path:
+def write_run_mcap(result: RunResult, path: str | Path, record: dict[str, Any] | None = None) -> Path:
     """Write a run's MCAP file atomically (zstd-compressed chunks with CRCs).
 
     Same parameters and return value as :func:`viz.rrd.write_run_rrd`, with ``path`` the
@@ -221,13 +278,20 @@ def write_run_mcap(result: "RunResult", path: str | Path, record: dict[str, Any]
     with atomic_file(out) as tmp:
         # A private context, so concurrent writers (threads of a sweep) never share channels.
         ctx = foxglove.Context()
-        writer = foxglove.open_mcap(str(tmp), allow_overwrite=True, context=ctx,
-                                    writer_options=MCAPWriteOptions(compression=MCAPCompression.Lz4))
+        writer = foxglove.open_mcap(
+            str(tmp),
+            allow_overwrite=True,
+            context=ctx,
+            writer_options=MCAPWriteOptions(compression=MCAPCompression.Lz4),
+        )
         try:
-            sig = foxglove.Channel(SIGNALS_TOPIC, schema=foxglove.Schema(name=SIGNALS_MESSAGE, encoding="protobuf",
-                                                                         data=fds.SerializeToString()),
-                                   message_encoding="protobuf", context=ctx,
-                                   metadata={"columns": json.dumps(columns)})
+            sig = foxglove.Channel(
+                SIGNALS_TOPIC,
+                schema=foxglove.Schema(name=SIGNALS_MESSAGE, encoding="protobuf", data=fds.SerializeToString()),
+                message_encoding="protobuf",
+                context=ctx,
+                metadata={"columns": json.dumps(columns)},
+            )
             tf = FrameTransformsChannel(TF_TOPIC, context=ctx)
             scene = SceneUpdateChannel(SCENE_TOPIC, context=ctx)
             writer.write_metadata("run", {"run_json": json.dumps(record)})
@@ -242,14 +306,34 @@ def write_run_mcap(result: "RunResult", path: str | Path, record: dict[str, Any]
             for k, (ns, payload) in enumerate(zip(log_ns.tolist(), payloads)):
                 stamp = _stamp(ns)
                 sig.log(payload, log_time=ns)
-                tf.log(FrameTransforms(transforms=[
-                    FrameTransform(timestamp=stamp, parent_frame_id="world", child_frame_id="car",
-                                   translation=Vector3(x=car_x[k], y=0.0, z=0.0), rotation=_IDENTITY),
-                    FrameTransform(timestamp=stamp, parent_frame_id="car", child_frame_id="chassis",
-                                   translation=Vector3(x=0.0, y=0.0, z=chassis_z[k]), rotation=_IDENTITY),
-                    FrameTransform(timestamp=stamp, parent_frame_id="car", child_frame_id="hub",
-                                   translation=Vector3(x=0.0, y=0.0, z=hub_z[k]), rotation=_IDENTITY),
-                ]), log_time=ns)
+                tf.log(
+                    FrameTransforms(
+                        transforms=[
+                            FrameTransform(
+                                timestamp=stamp,
+                                parent_frame_id="world",
+                                child_frame_id="car",
+                                translation=Vector3(x=car_x[k], y=0.0, z=0.0),
+                                rotation=_IDENTITY,
+                            ),
+                            FrameTransform(
+                                timestamp=stamp,
+                                parent_frame_id="car",
+                                child_frame_id="chassis",
+                                translation=Vector3(x=0.0, y=0.0, z=chassis_z[k]),
+                                rotation=_IDENTITY,
+                            ),
+                            FrameTransform(
+                                timestamp=stamp,
+                                parent_frame_id="car",
+                                child_frame_id="hub",
+                                translation=Vector3(x=0.0, y=0.0, z=hub_z[k]),
+                                rotation=_IDENTITY,
+                            ),
+                        ]
+                    ),
+                    log_time=ns,
+                )
                 if rig_tf is not None:
                     tf.log(rig_tf[k], log_time=ns)
         finally:
@@ -266,13 +350,16 @@ def foxglove_layout(columns: list[str]) -> str:
         The trajectory's columns (``ctrl.*`` ones get controller plots, see
         :func:`viz.scene.controller_columns`).
     """
+
     def plot(title: str, names: list[str]) -> fl.PlotPanel:
         series = [fl.PlotSeries(value=f"{SIGNALS_TOPIC}.{field_name(n)}", label=n) for n in names if n in columns]
         return fl.PlotPanel(title=title, config=fl.PlotConfig(paths=series, show_legend=True))
 
-    plots = [plot("Heights [m]", ["road_m", "z_s_m", "z_u_m"]),
-             plot("Accelerations [m/s^2]", ["zdd_s_mps2", "zdd_u_mps2"]),
-             plot("Forces [N]", ["force_cmd_N", "force_N", "tire_force_N"])]
+    plots = [
+        plot("Heights [m]", ["road_m", "z_s_m", "z_u_m"]),
+        plot("Accelerations [m/s^2]", ["zdd_s_mps2", "zdd_u_mps2"]),
+        plot("Forces [N]", ["force_cmd_N", "force_N", "tire_force_N"]),
+    ]
     if "shaker_z_m" in columns:  # the test rig: does the shaker follow the road?
         plots.append(plot("Rig shaker [m]", ["road_m", "shaker_z_m"]))
     ctrl_forces, ctrl_others = controller_columns(columns)
@@ -281,9 +368,14 @@ def foxglove_layout(columns: list[str]) -> str:
     if ctrl_others:
         plots.append(plot("Controller internals", ctrl_others))
     three = fl.ThreeDeePanel(title="Scene", config=fl.ThreeDeeConfig(follow_tf="car", follow_mode="follow-position"))
-    content = fl.SplitContainer(direction="row", items=[
-        fl.SplitItem(proportion=2, content=three),
-        fl.SplitItem(proportion=3, content=fl.SplitContainer(
-            direction="column", items=[fl.SplitItem(content=p) for p in plots])),
-    ])
+    content = fl.SplitContainer(
+        direction="row",
+        items=[
+            fl.SplitItem(proportion=2, content=three),
+            fl.SplitItem(
+                proportion=3,
+                content=fl.SplitContainer(direction="column", items=[fl.SplitItem(content=p) for p in plots]),
+            ),
+        ],
+    )
     return fl.Layout(content=content).to_json()

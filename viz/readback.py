@@ -74,8 +74,9 @@ def rrd_signals(path: str | Path) -> dict[str, np.ndarray]:
         ``t_s`` (from ``sim_time``, [s]) plus one array of shape (n,) per column.
     """
     out: dict[str, np.ndarray] = {}
-    entities = sorted({ch.entity_path for ch in rc.RrdReader(str(path)).store().stream()
-                       if ch.entity_path.startswith("/signals/")})
+    entities = sorted(
+        {ch.entity_path for ch in rc.RrdReader(str(path)).store().stream() if ch.entity_path.startswith("/signals/")}
+    )
     for entity in entities:
         try:
             t, vals = rrd_component(path, entity, "Scalars:scalars")

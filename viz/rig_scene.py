@@ -63,8 +63,12 @@ def _vec(text: str | None, default: tuple[float, ...]) -> tuple[float, ...]:
 def _box(geom: ET.Element) -> Box:
     rgba = geom.get("rgba")
     rgb = tuple(int(round(255 * float(c))) for c in rgba.split()[:3]) if rgba else FRAME_RGB
-    return Box(name=geom.get("name", ""), center_m=_vec(geom.get("pos"), (0.0, 0.0, 0.0)),  # type: ignore[arg-type]
-               half_m=_vec(geom.get("size"), (0.1, 0.1, 0.1)), rgb=rgb)  # type: ignore[arg-type]
+    return Box(
+        name=geom.get("name", ""),
+        center_m=_vec(geom.get("pos"), (0.0, 0.0, 0.0)),  # type: ignore[arg-type]
+        half_m=_vec(geom.get("size"), (0.1, 0.1, 0.1)),
+        rgb=rgb,
+    )  # type: ignore[arg-type]
 
 
 def rig_geometry(model_xml: str) -> RigGeometry | None:
@@ -81,9 +85,13 @@ def rig_geometry(model_xml: str) -> RigGeometry | None:
     platform = shaker.find(f"geom[@name='{PLATFORM_GEOM}']")
     if platform is None:
         raise ValueError(f"the rig model has no geom named {PLATFORM_GEOM!r}")
-    return RigGeometry(frame=frame, platform=_box(platform),
-                       platform_rest_z_m=_vec(shaker.get("pos"), (0.0, 0.0, 0.0))[2],
-                       hub_parts=named("hub", HUB_GEOMS), chassis_parts=named("chassis", CHASSIS_GEOMS))
+    return RigGeometry(
+        frame=frame,
+        platform=_box(platform),
+        platform_rest_z_m=_vec(shaker.get("pos"), (0.0, 0.0, 0.0))[2],
+        hub_parts=named("hub", HUB_GEOMS),
+        chassis_parts=named("chassis", CHASSIS_GEOMS),
+    )
 
 
 def rig_geometry_of(result) -> RigGeometry | None:
@@ -111,16 +119,23 @@ def log_rig_rrd(rec, traj, rig: RigGeometry, time) -> None:
     """
     import rerun as rr
 
-    def boxes(parts: tuple[Box, ...]) -> "rr.Boxes3D":
-        return rr.Boxes3D(centers=[b.center_m for b in parts], half_sizes=[b.half_m for b in parts],
-                          colors=[b.rgb for b in parts], fill_mode="solid")
+    def boxes(parts: tuple[Box, ...]) -> rr.Boxes3D:
+        return rr.Boxes3D(
+            centers=[b.center_m for b in parts],
+            half_sizes=[b.half_m for b in parts],
+            colors=[b.rgb for b in parts],
+            fill_mode="solid",
+        )
 
     rec.log("/world/rig/frame", boxes(rig.frame), static=True)
     rec.log("/world/rig/shaker/platform", boxes((rig.platform,)), static=True)
     z = platform_z_m(traj, rig)
     zeros = np.zeros_like(z)
-    rec.send_columns("/world/rig/shaker", indexes=[time],
-                     columns=rr.Transform3D.columns(translation=np.column_stack([zeros, zeros, z])))
+    rec.send_columns(
+        "/world/rig/shaker",
+        indexes=[time],
+        columns=rr.Transform3D.columns(translation=np.column_stack([zeros, zeros, z])),
+    )
     if rig.hub_parts:
         rec.log("/world/car/hub/carriage", boxes(rig.hub_parts), static=True)
     if rig.chassis_parts:
@@ -133,16 +148,29 @@ def rig_scene_entities(rig: RigGeometry, timestamp) -> list:
     from foxglove.messages import Color, CubePrimitive, Pose, Quaternion, SceneEntity, Vector3
 
     def cubes(parts: tuple[Box, ...]) -> list:
-        return [CubePrimitive(pose=Pose(position=Vector3(x=b.center_m[0], y=b.center_m[1], z=b.center_m[2]),
-                                        orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)),
-                              size=Vector3(x=2 * b.half_m[0], y=2 * b.half_m[1], z=2 * b.half_m[2]),
-                              color=Color(r=b.rgb[0] / 255, g=b.rgb[1] / 255, b=b.rgb[2] / 255, a=1.0))
-                for b in parts]
+        return [
+            CubePrimitive(
+                pose=Pose(
+                    position=Vector3(x=b.center_m[0], y=b.center_m[1], z=b.center_m[2]),
+                    orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0),
+                ),
+                size=Vector3(x=2 * b.half_m[0], y=2 * b.half_m[1], z=2 * b.half_m[2]),
+                color=Color(r=b.rgb[0] / 255, g=b.rgb[1] / 255, b=b.rgb[2] / 255, a=1.0),
+            )
+            for b in parts
+        ]
 
-    parts = (("world", "frame", rig.frame), ("shaker", "platform", (rig.platform,)),
-             ("hub", "hub_carriage", rig.hub_parts), ("chassis", "chassis_stack", rig.chassis_parts))
-    return [SceneEntity(timestamp=timestamp, frame_id=frame, id=name, frame_locked=True, cubes=cubes(boxes))
-            for frame, name, boxes in parts if boxes]
+    parts = (
+        ("world", "frame", rig.frame),
+        ("shaker", "platform", (rig.platform,)),
+        ("hub", "hub_carriage", rig.hub_parts),
+        ("chassis", "chassis_stack", rig.chassis_parts),
+    )
+    return [
+        SceneEntity(timestamp=timestamp, frame_id=frame, id=name, frame_locked=True, cubes=cubes(boxes))
+        for frame, name, boxes in parts
+        if boxes
+    ]
 
 
 def rig_transforms(traj, rig: RigGeometry, log_ns: np.ndarray) -> list:
@@ -150,7 +178,17 @@ def rig_transforms(traj, rig: RigGeometry, log_ns: np.ndarray) -> list:
     from foxglove.messages import FrameTransform, FrameTransforms, Quaternion, Timestamp, Vector3
 
     identity = Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)
-    return [FrameTransforms(transforms=[FrameTransform(
-                timestamp=Timestamp(sec=ns // 1_000_000_000, nsec=ns % 1_000_000_000), parent_frame_id="car",
-                child_frame_id="shaker", translation=Vector3(x=0.0, y=0.0, z=z), rotation=identity)])
-            for ns, z in zip(log_ns.tolist(), platform_z_m(traj, rig).tolist())]
+    return [
+        FrameTransforms(
+            transforms=[
+                FrameTransform(
+                    timestamp=Timestamp(sec=ns // 1_000_000_000, nsec=ns % 1_000_000_000),
+                    parent_frame_id="car",
+                    child_frame_id="shaker",
+                    translation=Vector3(x=0.0, y=0.0, z=z),
+                    rotation=identity,
+                )
+            ]
+        )
+        for ns, z in zip(log_ns.tolist(), platform_z_m(traj, rig).tolist())
+    ]

@@ -28,8 +28,18 @@ import rerun.blueprint as rrb
 
 from .atomic import atomic_file
 from .rig_scene import log_rig_rrd, rig_geometry_of
-from .scene import (CarGeometry, ScenePoses, controller_columns, geometry_of, run_record_of, road_mesh, road_profile_of,
-                    scene_poses, signal_columns, signal_entity)
+from .scene import (
+    CarGeometry,
+    ScenePoses,
+    controller_columns,
+    geometry_of,
+    road_mesh,
+    road_profile_of,
+    run_record_of,
+    scene_poses,
+    signal_columns,
+    signal_entity,
+)
 
 if TYPE_CHECKING:
     from quartercar_mj.sim import RunResult
@@ -39,15 +49,30 @@ TIMELINE = "sim_time"
 
 # Plot colours per column (RGB); others cycle through PALETTE.
 COLORS = {
-    "road_m": (120, 120, 120), "z_s_m": (31, 119, 180), "z_u_m": (214, 39, 40),
-    "zd_s_mps": (31, 119, 180), "zd_u_mps": (214, 39, 40),
-    "zdd_s_mps2": (31, 119, 180), "zdd_u_mps2": (214, 39, 40),
-    "susp_defl_m": (44, 160, 44), "tire_defl_m": (148, 103, 189),
-    "force_cmd_N": (255, 127, 14), "force_N": (44, 160, 44), "tire_force_N": (148, 103, 189),
+    "road_m": (120, 120, 120),
+    "z_s_m": (31, 119, 180),
+    "z_u_m": (214, 39, 40),
+    "zd_s_mps": (31, 119, 180),
+    "zd_u_mps": (214, 39, 40),
+    "zdd_s_mps2": (31, 119, 180),
+    "zdd_u_mps2": (214, 39, 40),
+    "susp_defl_m": (44, 160, 44),
+    "tire_defl_m": (148, 103, 189),
+    "force_cmd_N": (255, 127, 14),
+    "force_N": (44, 160, 44),
+    "tire_force_N": (148, 103, 189),
     "x_m": (23, 190, 207),
 }
-PALETTE = ((255, 127, 14), (44, 160, 44), (148, 103, 189), (140, 86, 75), (227, 119, 194),
-           (188, 189, 34), (23, 190, 207), (31, 119, 180))
+PALETTE = (
+    (255, 127, 14),
+    (44, 160, 44),
+    (148, 103, 189),
+    (140, 86, 75),
+    (227, 119, 194),
+    (188, 189, 34),
+    (23, 190, 207),
+    (31, 119, 180),
+)
 
 ROAD_RGB = (150, 140, 120)
 ROAD_BASE_RGB = (60, 55, 45)
@@ -80,48 +105,63 @@ def blueprint(signal_names: list[str], geom: CarGeometry) -> rrb.Blueprint:
     groups = {signal_entity(n).rsplit("/", 1)[0] for n in signal_names}
     top = geom.chassis_rest_z_m + geom.chassis_half_size_m[2]
     scene = rrb.Spatial3DView(
-        origin="/world", name="Scene",
-        eye_controls=rrb.EyeControls3D(position=(1.2 * top, -2.6 * top, 1.1 * top),
-                                       look_target=(0.0, 0.0, 0.45 * top)))
-    docs = rrb.Tabs(rrb.TextDocumentView(origin="/run/metrics", name="Metrics"),
-                    rrb.TextDocumentView(origin="/run/spec", name="Run spec"))
-    main = [rrb.TimeSeriesView(origin="/signals/heights", name="Heights [m]"),
-            rrb.TimeSeriesView(origin="/signals/accelerations", name="Accelerations [m/s²]"),
-            rrb.TimeSeriesView(origin="/signals/forces", name="Forces [N]")]
+        origin="/world",
+        name="Scene",
+        eye_controls=rrb.EyeControls3D(position=(1.2 * top, -2.6 * top, 1.1 * top), look_target=(0.0, 0.0, 0.45 * top)),
+    )
+    docs = rrb.Tabs(
+        rrb.TextDocumentView(origin="/run/metrics", name="Metrics"),
+        rrb.TextDocumentView(origin="/run/spec", name="Run spec"),
+    )
+    main = [
+        rrb.TimeSeriesView(origin="/signals/heights", name="Heights [m]"),
+        rrb.TimeSeriesView(origin="/signals/accelerations", name="Accelerations [m/s²]"),
+        rrb.TimeSeriesView(origin="/signals/forces", name="Forces [N]"),
+    ]
     ctrl_forces, ctrl_others = controller_columns(signal_names)
     tabs = []
     for name, cols in (("Controller force [N]", ctrl_forces), ("Controller internals", ctrl_others)):
         if cols:
             tabs.append(rrb.TimeSeriesView(origin="/signals", contents=[signal_entity(c) for c in cols], name=name))
-    tabs += [rrb.TimeSeriesView(origin=g, name=name) for g, name in (("/signals/deflections", "Deflections [m]"),
-                                                                       ("/signals/velocities", "Velocities [m/s]"),
-                                                                       ("/signals/contact", "Tire contact"),
-                                                                       ("/signals/rig", "Rig"),
-                                                                       ("/signals/position", "Position [m]"),
-                                                                       ("/signals/other", "Other")) if g in groups]
+    tabs += [
+        rrb.TimeSeriesView(origin=g, name=name)
+        for g, name in (
+            ("/signals/deflections", "Deflections [m]"),
+            ("/signals/velocities", "Velocities [m/s]"),
+            ("/signals/contact", "Tire contact"),
+            ("/signals/rig", "Rig"),
+            ("/signals/position", "Position [m]"),
+            ("/signals/other", "Other"),
+        )
+        if g in groups
+    ]
     right = main + ([rrb.Tabs(*tabs)] if tabs else [])
     return rrb.Blueprint(
         rrb.Horizontal(rrb.Vertical(scene, docs, row_shares=[3, 1]), rrb.Vertical(*right), column_shares=[2, 3]),
         rrb.TimePanel(timeline=TIMELINE, state="collapsed", play_state="paused"),
-        rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed"),
-        collapse_panels=False)
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        collapse_panels=False,
+    )
 
 
-def _log_road(rec: rr.RecordingStream, result: "RunResult", poses: ScenePoses, time: rr.TimeColumn) -> None:
+def _log_road(rec: rr.RecordingStream, result: RunResult, poses: ScenePoses, time: rr.TimeColumn) -> None:
     rx, rz = road_profile_of(result)
     verts, tris = road_mesh(rx, rz)
     # The base vertices darker: the front face then shades down, which reads as depth.
     colors = np.tile(np.array([ROAD_RGB, ROAD_RGB, ROAD_BASE_RGB], np.uint8), (len(rx), 1))
-    rec.log("/world/road", rr.Mesh3D(vertex_positions=verts, triangle_indices=tris, vertex_colors=colors),
-            static=True)
+    rec.log("/world/road", rr.Mesh3D(vertex_positions=verts, triangle_indices=tris, vertex_colors=colors), static=True)
     zeros = np.zeros(len(poses.car_x_m))
     # The road moves under the car (not the car along the road), so a fixed camera keeps
     # the car in view at any time; the Rerun 0.41 tracking camera does not follow time jumps.
-    rec.send_columns("/world/road", indexes=[time],
-                     columns=rr.Transform3D.columns(translation=np.column_stack([-poses.car_x_m, zeros, zeros])))
+    rec.send_columns(
+        "/world/road",
+        indexes=[time],
+        columns=rr.Transform3D.columns(translation=np.column_stack([-poses.car_x_m, zeros, zeros])),
+    )
 
 
-def _log_scene(rec: rr.RecordingStream, result: "RunResult", geom: CarGeometry, time: rr.TimeColumn) -> None:
+def _log_scene(rec: rr.RecordingStream, result: RunResult, geom: CarGeometry, time: rr.TimeColumn) -> None:
     traj = result.trajectory
     rec.log("/world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     poses = scene_poses(traj, geom)
@@ -131,27 +171,46 @@ def _log_scene(rec: rr.RecordingStream, result: "RunResult", geom: CarGeometry, 
     else:  # a test-rig run: frame, shaker and carriages stand in for the road
         log_rig_rrd(rec, traj, rig, time)
     hx, hy, hz = geom.chassis_half_size_m
-    rec.log("/world/car/chassis/body", rr.Boxes3D(half_sizes=[[hx, hy, hz]], colors=[CHASSIS_RGB], fill_mode="solid"),
-            static=True)
-    rec.log("/world/car/hub/wheel",
-            rr.Cylinders3D(lengths=[2 * geom.wheel_half_width_m], radii=[geom.wheel_radius_m], colors=[WHEEL_RGB],
-                           rotation_axis_angles=[rr.RotationAxisAngle(axis=[1, 0, 0], degrees=90)],
-                           fill_mode="solid"),
-            static=True)
+    rec.log(
+        "/world/car/chassis/body",
+        rr.Boxes3D(half_sizes=[[hx, hy, hz]], colors=[CHASSIS_RGB], fill_mode="solid"),
+        static=True,
+    )
+    rec.log(
+        "/world/car/hub/wheel",
+        rr.Cylinders3D(
+            lengths=[2 * geom.wheel_half_width_m],
+            radii=[geom.wheel_radius_m],
+            colors=[WHEEL_RGB],
+            rotation_axis_angles=[rr.RotationAxisAngle(axis=[1, 0, 0], degrees=90)],
+            fill_mode="solid",
+        ),
+        static=True,
+    )
     zeros = np.zeros(len(poses.car_x_m))
-    rec.send_columns("/world/car/chassis", indexes=[time],
-                     columns=rr.Transform3D.columns(translation=np.column_stack([zeros, zeros, poses.chassis_z_m])))
-    rec.send_columns("/world/car/hub", indexes=[time],
-                     columns=rr.Transform3D.columns(translation=np.column_stack([zeros, zeros, poses.hub_z_m])))
-    rec.log("/world/car/actuator", rr.Cylinders3D.from_fields(radii=[ACTUATOR_RADIUS_M], colors=[ACTUATOR_RGB],
-                                                               fill_mode="solid"), static=True)
+    rec.send_columns(
+        "/world/car/chassis",
+        indexes=[time],
+        columns=rr.Transform3D.columns(translation=np.column_stack([zeros, zeros, poses.chassis_z_m])),
+    )
+    rec.send_columns(
+        "/world/car/hub",
+        indexes=[time],
+        columns=rr.Transform3D.columns(translation=np.column_stack([zeros, zeros, poses.hub_z_m])),
+    )
+    rec.log(
+        "/world/car/actuator",
+        rr.Cylinders3D.from_fields(radii=[ACTUATOR_RADIUS_M], colors=[ACTUATOR_RGB], fill_mode="solid"),
+        static=True,
+    )
     length = poses.actuator_top_z_m - poses.actuator_bottom_z_m
     centers = np.column_stack([zeros, zeros, 0.5 * (poses.actuator_top_z_m + poses.actuator_bottom_z_m)])
-    rec.send_columns("/world/car/actuator", indexes=[time],
-                     columns=rr.Cylinders3D.columns(lengths=length, centers=centers))
+    rec.send_columns(
+        "/world/car/actuator", indexes=[time], columns=rr.Cylinders3D.columns(lengths=length, centers=centers)
+    )
 
 
-def _log_signals(rec: rr.RecordingStream, result: "RunResult", time: rr.TimeColumn) -> list[str]:
+def _log_signals(rec: rr.RecordingStream, result: RunResult, time: rr.TimeColumn) -> list[str]:
     traj = result.trajectory
     names = signal_columns(traj.names)
     for i, name in enumerate(names):
@@ -162,7 +221,7 @@ def _log_signals(rec: rr.RecordingStream, result: "RunResult", time: rr.TimeColu
     return names
 
 
-def write_run_rrd(result: "RunResult", path: str | Path, record: dict[str, Any] | None = None) -> Path:
+def write_run_rrd(result: RunResult, path: str | Path, record: dict[str, Any] | None = None) -> Path:
     """Write a run's Rerun recording atomically.
 
     Parameters
@@ -190,10 +249,12 @@ def write_run_rrd(result: "RunResult", path: str | Path, record: dict[str, Any] 
         rec = rr.RecordingStream(APP_ID)
         try:
             rec.save(str(tmp), default_blueprint=blueprint(names, geom))
-            rec.log("/run/spec", rr.TextDocument(_spec_markdown(record), media_type=rr.MediaType.MARKDOWN),
-                    static=True)
-            rec.log("/run/metrics", rr.TextDocument(_metrics_markdown(result.metrics), media_type=rr.MediaType.MARKDOWN),
-                    static=True)
+            rec.log("/run/spec", rr.TextDocument(_spec_markdown(record), media_type=rr.MediaType.MARKDOWN), static=True)
+            rec.log(
+                "/run/metrics",
+                rr.TextDocument(_metrics_markdown(result.metrics), media_type=rr.MediaType.MARKDOWN),
+                static=True,
+            )
             _log_scene(rec, result, geom, time)
             _log_signals(rec, result, time)
             rec.flush()

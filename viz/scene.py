@@ -30,16 +30,29 @@ ROAD_MARGIN_M = 3.0
 # Entity group of each core trajectory column (the plots of the default layout).
 SIGNAL_GROUPS = {
     "x_m": "position",
-    "road_m": "heights", "z_s_m": "heights", "z_u_m": "heights",
-    "zd_s_mps": "velocities", "zd_u_mps": "velocities",
-    "zdd_s_mps2": "accelerations", "zdd_u_mps2": "accelerations",
-    "susp_defl_m": "deflections", "tire_defl_m": "deflections",
-    "force_cmd_N": "forces", "force_N": "forces", "tire_force_N": "forces",
+    "road_m": "heights",
+    "z_s_m": "heights",
+    "z_u_m": "heights",
+    "zd_s_mps": "velocities",
+    "zd_u_mps": "velocities",
+    "zdd_s_mps2": "accelerations",
+    "zdd_u_mps2": "accelerations",
+    "susp_defl_m": "deflections",
+    "tire_defl_m": "deflections",
+    "force_cmd_N": "forces",
+    "force_N": "forces",
+    "tire_force_N": "forces",
     "speed_mps": "position",
-    "liftoff": "contact", "n_contacts": "contact",
+    "liftoff": "contact",
+    "n_contacts": "contact",
     # The test rig: its road shaker and the per-physics-step peaks its validation checks.
-    "shaker_z_m": "rig", "shaker_zd_mps": "rig", "shaker_zdd_mps2": "rig", "shaker_force_N": "rig",
-    "peak_shaker_zd_mps": "rig", "peak_shaker_zdd_mps2": "rig", "peak_shaker_force_N": "rig",
+    "shaker_z_m": "rig",
+    "shaker_zd_mps": "rig",
+    "shaker_zdd_mps2": "rig",
+    "shaker_force_N": "rig",
+    "peak_shaker_zd_mps": "rig",
+    "peak_shaker_zdd_mps2": "rig",
+    "peak_shaker_force_N": "rig",
     "peak_actuator_rate_mps": "rig",
 }
 # Columns that index the data rather than being signals.
@@ -94,11 +107,14 @@ def car_geometry(model_xml: str, wheel_radius_m: float) -> CarGeometry:
     box = root.find(".//body[@name='chassis']/geom[@type='box']")
     half = _floats(box.get("size") if box is not None else None, 3, (0.35, 0.25, 0.08))
     hub_z = _floats(hub.get("pos") if hub is not None else None, 3, (0.0, 0.0, radius))[2]
-    chassis_z = _floats(chassis.get("pos") if chassis is not None else None, 3,
-                        (0.0, 0.0, 2 * radius + 0.35))[2]
-    return CarGeometry(wheel_radius_m=radius, wheel_half_width_m=half_width,
-                       chassis_half_size_m=(half[0], half[1], half[2]),
-                       chassis_rest_z_m=chassis_z, hub_rest_z_m=hub_z)
+    chassis_z = _floats(chassis.get("pos") if chassis is not None else None, 3, (0.0, 0.0, 2 * radius + 0.35))[2]
+    return CarGeometry(
+        wheel_radius_m=radius,
+        wheel_half_width_m=half_width,
+        chassis_half_size_m=(half[0], half[1], half[2]),
+        chassis_rest_z_m=chassis_z,
+        hub_rest_z_m=hub_z,
+    )
 
 
 def geometry_of(result) -> CarGeometry:
@@ -122,7 +138,7 @@ def _simplify(x: np.ndarray, z: np.ndarray, tol_m: float) -> np.ndarray:
         k = (len(idx) - 1) // 2
         if k < 1:
             return keep
-        lo, mid, hi = idx[0:2 * k:2], idx[1:2 * k:2], idx[2:2 * k + 1:2]
+        lo, mid, hi = idx[0 : 2 * k : 2], idx[1 : 2 * k : 2], idx[2 : 2 * k + 1 : 2]
         w = (x[mid] - x[lo]) / (x[hi] - x[lo])
         drop = mid[np.abs(z[mid] - (z[lo] + w * (z[hi] - z[lo]))) <= tol_m]
         if not drop.size:
@@ -189,10 +205,14 @@ def road_mesh(x_m: np.ndarray, z_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     verts[:, 0, 2], verts[:, 1, 2], verts[:, 2, 2] = z_m, z_m, base
     i = 3 * np.arange(n - 1)[:, None]
     left, right, low = i, i + 1, i + 2
-    tris = np.concatenate([
-        np.hstack([left, right, left + 3]), np.hstack([right, right + 3, left + 3]),
-        np.hstack([right, low, right + 3]), np.hstack([low, low + 3, right + 3]),
-    ])
+    tris = np.concatenate(
+        [
+            np.hstack([left, right, left + 3]),
+            np.hstack([right, right + 3, left + 3]),
+            np.hstack([right, low, right + 3]),
+            np.hstack([low, low + 3, right + 3]),
+        ]
+    )
     return verts.reshape(-1, 3), tris.astype(np.uint32)
 
 
@@ -203,7 +223,7 @@ def signal_entity(name: str) -> str:
     not know (e.g. from another tire model) under ``/signals/other/<name>``.
     """
     if name.startswith(CTRL_PREFIX):
-        return f"/signals/ctrl/{name[len(CTRL_PREFIX):]}"
+        return f"/signals/ctrl/{name[len(CTRL_PREFIX) :]}"
     return f"/signals/{SIGNAL_GROUPS.get(name, 'other')}/{name}"
 
 
@@ -250,5 +270,10 @@ def scene_poses(traj, geom: CarGeometry) -> ScenePoses:
     """Poses of chassis, hub and actuator from a trajectory's ``x_m, z_s_m, z_u_m``."""
     chassis = geom.chassis_rest_z_m + np.asarray(traj["z_s_m"], float)
     hub = geom.hub_rest_z_m + np.asarray(traj["z_u_m"], float)
-    return ScenePoses(car_x_m=np.asarray(traj["x_m"], float), chassis_z_m=chassis, hub_z_m=hub,
-                      actuator_bottom_z_m=hub, actuator_top_z_m=chassis - geom.chassis_half_size_m[2])
+    return ScenePoses(
+        car_x_m=np.asarray(traj["x_m"], float),
+        chassis_z_m=chassis,
+        hub_z_m=hub,
+        actuator_bottom_z_m=hub,
+        actuator_top_z_m=chassis - geom.chassis_half_size_m[2],
+    )

@@ -13,8 +13,9 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import rerun as rr
@@ -26,8 +27,23 @@ from .rrd import PALETTE
 APP_ID = "quartercar_mj_sweep"
 TIMELINE = "speed_cmps"
 # Row keys that are labels or spec fields, never metrics.
-NOT_METRICS = frozenset({"study", "label", "controller", "beyond_report", "status", "key", "speed_mps", "duration_s",
-                         "seed", "control_dt_s", "physics_dt_s", "tire", "mjcf_path"})
+NOT_METRICS = frozenset(
+    {
+        "study",
+        "label",
+        "controller",
+        "beyond_report",
+        "status",
+        "key",
+        "speed_mps",
+        "duration_s",
+        "seed",
+        "control_dt_s",
+        "physics_dt_s",
+        "tire",
+        "mjcf_path",
+    }
+)
 GROUP_KEYS = ("vehicle.name", "road")
 
 
@@ -60,8 +76,13 @@ def _group(row: Mapping[str, Any]) -> str:
     return "all"
 
 
-def write_sweep_rrd(rows: Iterable[Mapping[str, Any]], path: str | Path, metrics: Sequence[str] | None = None,
-                    by: str = "label", title: str = "sweep") -> Path:
+def write_sweep_rrd(
+    rows: Iterable[Mapping[str, Any]],
+    path: str | Path,
+    metrics: Sequence[str] | None = None,
+    by: str = "label",
+    title: str = "sweep",
+) -> Path:
     """Write a sweep's metrics against speed as a Rerun recording, atomically.
 
     Parameters
@@ -118,11 +139,17 @@ def write_sweep_rrd(rows: Iterable[Mapping[str, Any]], path: str | Path, metrics
                     for metric in metrics:
                         vals = np.array([float(v) if _is_number(v := r.get(metric)) else math.nan for r in mine])
                         entity = f"/sweep/{group}/{_segment(metric)}/{_segment(label)}"
-                        rec.log(entity, rr.SeriesLines(colors=[colors[label]], names=[label]),
-                                rr.SeriesPoints(colors=[colors[label]], markers=["circle"], marker_sizes=[3.0]),
-                                static=True)
-                        rec.send_columns(entity, indexes=[rr.TimeColumn(TIMELINE, sequence=speeds)],
-                                         columns=rr.Scalars.columns(scalars=vals))
+                        rec.log(
+                            entity,
+                            rr.SeriesLines(colors=[colors[label]], names=[label]),
+                            rr.SeriesPoints(colors=[colors[label]], markers=["circle"], marker_sizes=[3.0]),
+                            static=True,
+                        )
+                        rec.send_columns(
+                            entity,
+                            indexes=[rr.TimeColumn(TIMELINE, sequence=speeds)],
+                            columns=rr.Scalars.columns(scalars=vals),
+                        )
             rec.flush()
         finally:
             rec.disconnect()
@@ -136,12 +163,22 @@ def sweep_blueprint(groups: Sequence[str], metrics: Sequence[str], speed_range: 
     otherwise the plots open scrolled to the time cursor.
     """
     pad = max(1, (speed_range[1] - speed_range[0]) // 20)
-    x_axis = rrb.TimeAxis(view_range=rr.TimeRange(start=rr.TimeRangeBoundary.absolute(seq=speed_range[0] - pad),
-                                                  end=rr.TimeRangeBoundary.absolute(seq=speed_range[1] + pad)))
-    tabs = [rrb.Grid(*(rrb.TimeSeriesView(origin=f"/sweep/{g}/{_segment(m)}", name=m, axis_x=x_axis)
-                       for m in metrics), name=g)
-            for g in groups]
-    return rrb.Blueprint(rrb.Tabs(*tabs),
-                         rrb.TimePanel(timeline=TIMELINE, state="collapsed", play_state="paused"),
-                         rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed"),
-                         collapse_panels=False)
+    x_axis = rrb.TimeAxis(
+        view_range=rr.TimeRange(
+            start=rr.TimeRangeBoundary.absolute(seq=speed_range[0] - pad),
+            end=rr.TimeRangeBoundary.absolute(seq=speed_range[1] + pad),
+        )
+    )
+    tabs = [
+        rrb.Grid(
+            *(rrb.TimeSeriesView(origin=f"/sweep/{g}/{_segment(m)}", name=m, axis_x=x_axis) for m in metrics), name=g
+        )
+        for g in groups
+    ]
+    return rrb.Blueprint(
+        rrb.Tabs(*tabs),
+        rrb.TimePanel(timeline=TIMELINE, state="collapsed", play_state="paused"),
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        collapse_panels=False,
+    )

@@ -7,8 +7,9 @@ simulation.
 from __future__ import annotations
 
 import textwrap
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -24,8 +25,13 @@ HISTORY_PANELS: tuple[tuple[str, float, str], ...] = (
 )
 
 
-def history_figure(trajs: Mapping[str, Mapping[str, np.ndarray]], path: str | Path, title: str,
-                   window_s: tuple[float, float] | None = None, static_load_N: float | None = None) -> Path:
+def history_figure(
+    trajs: Mapping[str, Mapping[str, np.ndarray]],
+    path: str | Path,
+    title: str,
+    window_s: tuple[float, float] | None = None,
+    static_load_N: float | None = None,
+) -> Path:
     """Chassis height and acceleration, hub height, tire and actuator force, one line per tire.
 
     Parameters
@@ -68,8 +74,13 @@ def history_figure(trajs: Mapping[str, Mapping[str, np.ndarray]], path: str | Pa
     return _save(fig, path)
 
 
-def metrics_figure(rows: Sequence[Mapping[str, Any]], panels: Sequence[tuple[str, str]], tires: Sequence[str],
-                   path: str | Path, title: str) -> Path:
+def metrics_figure(
+    rows: Sequence[Mapping[str, Any]],
+    panels: Sequence[tuple[str, str]],
+    tires: Sequence[str],
+    path: str | Path,
+    title: str,
+) -> Path:
     """Metrics against speed, one line per tire (rows with ``tire`` and ``speed_mps``)."""
     plt = _pyplot()
     ncol = 2

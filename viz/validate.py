@@ -58,8 +58,7 @@ def rerun_binary() -> Path:
 
 def _run(args: list[str]) -> tuple[int, str]:
     try:
-        proc = subprocess.run([str(rerun_binary()), *args], capture_output=True, text=True,
-                              timeout=RERUN_TIMEOUT_S)
+        proc = subprocess.run([str(rerun_binary()), *args], capture_output=True, text=True, timeout=RERUN_TIMEOUT_S)
     except subprocess.TimeoutExpired:
         return 124, f"rerun {' '.join(args[:2])} timed out after {RERUN_TIMEOUT_S:g} s"
     return proc.returncode, (proc.stdout + proc.stderr).strip()
@@ -169,8 +168,9 @@ def check_path(path: str | Path) -> list[FileReport]:
             raise ValueError(f"{str(root)!r} is not a .rrd or .mcap file or a folder")
         return [FileReport(root, (("format", FORMAT_CHECKS[root.suffix](root)),))]
     checks: dict[Path, list[tuple[str, Check]]] = {}
-    visible = [p for p in sorted(root.rglob("*"))
-               if not any(part.startswith(".") for part in p.relative_to(root).parts)]
+    visible = [
+        p for p in sorted(root.rglob("*")) if not any(part.startswith(".") for part in p.relative_to(root).parts)
+    ]
     for manifest in (p for p in visible if p.name == SUMS_NAME and p.is_file()):
         for entry in verify_sums(manifest.parent):
             checks.setdefault(manifest.parent / entry.name, []).append(("sha256", Check(entry.ok, entry.detail)))
@@ -179,7 +179,8 @@ def check_path(path: str | Path) -> list[FileReport]:
     folders = {p.parent for p in visible if p.name in OUTPUT_MARKERS and p.is_file()}
     for folder in sorted(f for f in folders if not (f / SUMS_NAME).is_file()):
         checks.setdefault(folder / SUMS_NAME, []).append(
-            ("sha256", Check(False, "missing: this output folder cannot be verified")))
+            ("sha256", Check(False, "missing: this output folder cannot be verified"))
+        )
     for p in visible:
         if p.is_file() and p.suffix in FORMAT_CHECKS:
             checks.setdefault(p, []).append(("format", FORMAT_CHECKS[p.suffix](p)))

@@ -16,8 +16,8 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Iterator, Sequence
 from pathlib import Path
-from typing import Iterator, Sequence
 
 from quartercar_mj.errors import InputError
 
@@ -74,8 +74,9 @@ def recordings_in(path: str | Path) -> list[Path]:
     return found
 
 
-def viewer_command(files: Sequence[Path], web: bool = False, port: int | None = None,
-                   web_port: int | None = None) -> list[str]:
+def viewer_command(
+    files: Sequence[Path], web: bool = False, port: int | None = None, web_port: int | None = None
+) -> list[str]:
     """Command line of the rerun binary that opens ``files``.
 
     Parameters
@@ -91,8 +92,15 @@ def viewer_command(files: Sequence[Path], web: bool = False, port: int | None = 
     port = port or next(p for p in spare if p != web_port)
     cmd = [str(rerun_binary())]
     if web:
-        cmd += ["--web-viewer", "--bind", LOOPBACK, "--port", str(port),
-                "--web-viewer-port", str(web_port or next(p for p in spare if p != port))]
+        cmd += [
+            "--web-viewer",
+            "--bind",
+            LOOPBACK,
+            "--port",
+            str(port),
+            "--web-viewer-port",
+            str(web_port or next(p for p in spare if p != port)),
+        ]
     else:
         cmd += ["--bind", LOOPBACK, "--port", str(port)]
     return cmd + [str(Path(f).resolve()) for f in files]
@@ -135,9 +143,14 @@ def view(path: str | Path, web: bool = False, port: int | None = None, web_port:
         The viewer's exit status.
     """
     files = recordings_in(path)
-    if not web and sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-        raise InputError("no display to open the viewer on (DISPLAY and WAYLAND_DISPLAY are unset); "
-                         "use --web, or --screenshot PNG")
+    if (
+        not web
+        and sys.platform.startswith("linux")
+        and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    ):
+        raise InputError(
+            "no display to open the viewer on (DISPLAY and WAYLAND_DISPLAY are unset); use --web, or --screenshot PNG"
+        )
     web_port = web_port or next(p for p in free_ports(2) if p != port)
     cmd = viewer_command(files, web=web, port=port, web_port=web_port)
     if web:
@@ -177,10 +190,23 @@ def headless_viewer(window: tuple[int, int] = (1600, 900), log_path: Path | None
     port = free_port()
     log = open(log_path, "w") if log_path else subprocess.DEVNULL
     # --renderer vulkan: wgpu then never probes GL/EGL, so the Vulkan packages suffice.
-    proc = subprocess.Popen([str(rerun_binary()), "--headless", "--renderer", "vulkan", "--bind", LOOPBACK,
-                             "--port", str(port),
-                             "--window-size", f"{window[0]}x{window[1]}", "--hide-welcome-screen"],
-                            stdout=log, stderr=subprocess.STDOUT)
+    proc = subprocess.Popen(
+        [
+            str(rerun_binary()),
+            "--headless",
+            "--renderer",
+            "vulkan",
+            "--bind",
+            LOOPBACK,
+            "--port",
+            str(port),
+            "--window-size",
+            f"{window[0]}x{window[1]}",
+            "--hide-welcome-screen",
+        ],
+        stdout=log,
+        stderr=subprocess.STDOUT,
+    )
     killed = threading.Event()
 
     def _watchdog() -> None:
@@ -194,8 +220,10 @@ def headless_viewer(window: tuple[int, int] = (1600, 900), log_path: Path | None
         deadline = time.monotonic() + STARTUP_TIMEOUT_S
         while True:
             if proc.poll() is not None:
-                raise RuntimeError(f"headless rerun viewer exited with status {proc.returncode} "
-                                   f"(no Vulkan driver? run `make sysdeps`){_panic_line(log_path)}")
+                raise RuntimeError(
+                    f"headless rerun viewer exited with status {proc.returncode} "
+                    f"(no Vulkan driver? run `make sysdeps`){_panic_line(log_path)}"
+                )
             try:
                 client = ViewerClient.connect(f"rerun+http://{LOOPBACK}:{port}/proxy")
                 client.get_state()
@@ -216,8 +244,13 @@ def headless_viewer(window: tuple[int, int] = (1600, 900), log_path: Path | None
             log.close()
 
 
-def screenshots(rrd: str | Path, out_dir: str | Path, time_s: float | None = None,
-                window: tuple[int, int] = (1600, 900), settle_s: float = 1.0) -> dict[str, Path]:
+def screenshots(
+    rrd: str | Path,
+    out_dir: str | Path,
+    time_s: float | None = None,
+    window: tuple[int, int] = (1600, 900),
+    settle_s: float = 1.0,
+) -> dict[str, Path]:
     """PNG screenshots of a recording in the headless viewer: the whole window and each view.
 
     Parameters
@@ -258,8 +291,9 @@ def screenshots(rrd: str | Path, out_dir: str | Path, time_s: float | None = Non
     return shots
 
 
-def save_screenshot(rrd: str | Path, png: str | Path, time_s: float | None = None,
-                    window: tuple[int, int] = (1600, 900)) -> Path:
+def save_screenshot(
+    rrd: str | Path, png: str | Path, time_s: float | None = None, window: tuple[int, int] = (1600, 900)
+) -> Path:
     """Screenshot of a recording's whole viewer window, saved to ``png`` (atomically).
 
     See :func:`screenshots`; the per-view images are not kept.
