@@ -15,8 +15,8 @@ import time
 from pathlib import Path
 
 from quartercar_mj import sim
-from quartercar_mj.output import run_record
 from quartercar_mj.params import vehicle
+from quartercar_mj.record import run_record
 from quartercar_mj.spec import RoadSpec, RunSpec
 
 
@@ -35,9 +35,9 @@ def main() -> None:
     ap.add_argument("--vehicle", default="light")
     args = ap.parse_args()
     t0 = time.perf_counter()
-    import viz  # noqa: F401  (imports rerun, foxglove, protobuf)
-    from viz.mcap_file import write_run_mcap
-    from viz.rrd import write_run_rrd
+    from quartercar_mj import viz  # noqa: F401  (imports rerun, foxglove, protobuf)
+    from quartercar_mj.viz.mcap_file import write_run_mcap
+    from quartercar_mj.viz.rrd import write_run_rrd
 
     import_s = time.perf_counter() - t0
     print(f"import of the log writers (once per process): {import_s * 1e3:.0f} ms")

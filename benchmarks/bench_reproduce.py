@@ -21,12 +21,12 @@ import time
 from collections import Counter
 
 from quartercar_mj import sim
+from quartercar_mj.app.reproduce import reproduce
 from quartercar_mj.params import vehicle
-from quartercar_mj.report import reproduce
-from quartercar_mj.reproduce import report_studies
+from quartercar_mj.reproduction.studies import report_studies
 from quartercar_mj.spec import RoadSpec, RunSpec
 from quartercar_mj.store import Store
-from quartercar_mj.study import PASSIVE, pending_groups
+from quartercar_mj.studies.grid import PASSIVE, pending_groups
 
 
 def simulations(studies) -> Counter:

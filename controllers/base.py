@@ -13,7 +13,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from quartercar_mj.errors import InputError
+from .errors import DesignError
 
 # Road disturbances an identification experiment can prescribe.
 ID_DISTURBANCES: tuple[str, ...] = ("sine", "white", "multisine", "none")
@@ -92,9 +92,9 @@ class IdentificationRequest:
 
     def __post_init__(self) -> None:
         if isinstance(self.n_samples, bool) or not isinstance(self.n_samples, (int, np.integer)) or self.n_samples < 1:
-            raise InputError(f"identification n_samples={self.n_samples!r} must be an integer >= 1")
+            raise DesignError(f"identification n_samples={self.n_samples!r} must be an integer >= 1")
         if self.disturbance not in ID_DISTURBANCES:
-            raise InputError(
+            raise DesignError(
                 f"unknown identification disturbance {self.disturbance!r}; choose from {', '.join(ID_DISTURBANCES)}"
             )
         for label, value, low in (("frequency_Hz", self.frequency_Hz, 0.0), ("amplitude_m", self.amplitude_m, 0.0)):
@@ -105,7 +105,7 @@ class IdentificationRequest:
                 or value < low
                 or (label == "frequency_Hz" and value == low)
             ):
-                raise InputError(
+                raise DesignError(
                     f"identification {label}={value!r} must be a finite number "
                     f"{'>' if label == 'frequency_Hz' else '>='} 0"
                 )

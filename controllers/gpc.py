@@ -12,7 +12,7 @@ At tick ``k`` (sensors ``y(k) = [z_s, z_u, zdd_s]`` just read) the ARX model sta
 over the horizon ``s`` predicts ``y_f = [y(k+1)..y(k+s)] = P z_p + T u_f + T_w d_f``
 from the past data ``z_p``, the future forces ``u_f = [u(k)..u(k+s-1)]`` and the future
 road ``d_f``. Minimizing ``y_f' Q y_f + u_f' R u_f`` gives
-``u_f = -(T'QT + R)^-1 T'Q (P z_p + T_w d_f)`` (DESIGN.md; the report's formula swaps
+``u_f = -(T'QT + R)^-1 T'Q (P z_p + T_w d_f)`` (docs/decisions.md#gpc-law; the report's formula swaps
 ``Q`` and ``R``), and the first force is applied (receding horizon).
 
 Identification: the controller injects band-limited white noise (held at the control
@@ -30,15 +30,14 @@ from typing import Any, Literal
 
 import numpy as np
 
-from quartercar_mj.errors import InputError
-
 from .base import IdentificationRequest, Observation
+from .errors import DesignError
 from .sysid import ArxModel, identify
 from .weights import check_weight, serial_blas
 
 GpcForm = Literal["implicit", "explicit", "preview"]
 
-# Trajectory columns of the three GPC sensors (report: 3 sensors; DESIGN.md).
+# Trajectory columns of the three GPC sensors (report: 3 sensors; docs/decisions.md#gpc-sensors).
 OUTPUT_COLUMNS = ["z_s_m", "z_u_m", "zdd_s_mps2"]
 
 PHASE_IDENTIFYING, PHASE_CONTROL = 0, 1
@@ -137,16 +136,16 @@ class GPC:
         name: str = "gpc",
     ) -> None:
         if form not in ("implicit", "explicit", "preview"):
-            raise InputError(f"unknown GPC form {form!r}; choose from implicit, explicit, preview")
+            raise DesignError(f"unknown GPC form {form!r}; choose from implicit, explicit, preview")
         for label, value, low in (
             ("arx_order", arx_order, 1),
             ("horizon", horizon, 1),
             ("preview_samples", preview_samples, 0),
         ):
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-                raise InputError(f"{label}={value!r} must be an integer >= {low}")
+                raise DesignError(f"{label}={value!r} must be an integer >= {low}")
         if form == "preview" and preview_samples > horizon:
-            raise InputError(f"preview_samples={preview_samples} exceeds the GPC horizon {horizon}")
+            raise DesignError(f"preview_samples={preview_samples} exceeds the GPC horizon {horizon}")
         for label, value in (("id_excitation_N", excitation_N), ("force_limit_N", force_limit_N)):
             if (
                 isinstance(value, bool)
@@ -154,9 +153,9 @@ class GPC:
                 or not np.isfinite(value)
                 or value <= 0
             ):
-                raise InputError(f"{label}={value!r} must be a finite number > 0")
+                raise DesignError(f"{label}={value!r} must be a finite number > 0")
         if np.ndim(reidentify_at_s) != 1 or isinstance(reidentify_at_s, (str, bytes)):
-            raise InputError(f"reidentify_at_s={reidentify_at_s!r} must be a sequence of times [s]")
+            raise DesignError(f"reidentify_at_s={reidentify_at_s!r} must be a sequence of times [s]")
         self.name = name
         self.form = form
         self.Q = check_weight("Q", Q, 3, definite=False)
@@ -205,7 +204,7 @@ class GPC:
 
         Raises
         ------
-        InputError
+        DesignError
             The data are too poor to identify (see :func:`controllers.sysid.identify`).
         """
         self._fit(t_start_s=None, t_switch_s=0.0)

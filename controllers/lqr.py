@@ -24,9 +24,8 @@ from typing import Any, Literal
 import control as ct
 import numpy as np
 
-from quartercar_mj.errors import InputError
-
 from .base import Observation
+from .errors import DesignError
 from .weights import check_weight, serial_blas
 
 StateConvention = Literal["absolute", "relative"]
@@ -59,9 +58,9 @@ def design_matrices(design: ct.StateSpace, convention: StateConvention) -> tuple
         Road input ``w = [z_r, zd_r]`` (forward-difference rate, see module docstring).
     """
     if not design.isdtime(strict=True):
-        raise InputError("the LQR design model must be discrete-time (linear.discrete)")
+        raise DesignError("the LQR design model must be discrete-time (linear.discrete)")
     if design.nstates != 4 or design.ninputs != 3:
-        raise InputError(
+        raise DesignError(
             f"the LQR design model must have 4 states and 3 inputs, got {design.nstates} and {design.ninputs}"
         )
     a, b_all = np.asarray(design.A), np.asarray(design.B)
@@ -69,7 +68,7 @@ def design_matrices(design: ct.StateSpace, convention: StateConvention) -> tuple
     if convention == "absolute":
         return a, b, e
     if convention != "relative":
-        raise InputError(f"unknown state_convention {convention!r}; choose from absolute, relative")
+        raise DesignError(f"unknown state_convention {convention!r}; choose from absolute, relative")
     # x_rel = T x - e3 z_r; with z_r(k+1) = z_r(k) + dt zd_r(k) the relative state obeys
     # x_rel(k+1) = A_r x_rel + B_r u + E_r w, E_r = T E + [(A_r - I) e3, -dt e3].
     t = _TO_RELATIVE
@@ -98,7 +97,7 @@ class LQR:
 
     Raises
     ------
-    InputError
+    DesignError
         Bad weights, negative preview length, a design model of the wrong shape, or
         weights for which the Riccati equation has no finite solution.
     """
@@ -117,7 +116,7 @@ class LQR:
             or not isinstance(preview_samples, (int, np.integer))
             or preview_samples < 0
         ):
-            raise InputError(f"preview_samples={preview_samples!r} must be an integer >= 0")
+            raise DesignError(f"preview_samples={preview_samples!r} must be an integer >= 0")
         self.name = name
         self.preview_samples = int(preview_samples)
         self.state_convention = state_convention
@@ -131,7 +130,7 @@ class LQR:
                 warnings.simplefilter("ignore", RuntimeWarning)
                 k, p, eig = ct.dlqr(a, b, self.Q, self.R)
         except (np.linalg.LinAlgError, ValueError) as exc:
-            raise InputError(
+            raise DesignError(
                 f"LQR design failed for Q scale {np.max(self.Q):.3g}, R {self.R[0, 0]:.3g}: {exc}"
             ) from None
         self.K = np.asarray(k)[0]

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from quartercar_mj.errors import InputError
+from .errors import DesignError
 
 # Identification data are refused above these values.
 PE_CONDITION_MAX = 1e3  # condition number of the (p+1)-row Hankel matrix of u
@@ -98,9 +98,9 @@ def _as_2d(name: str, a, length: int | None = None) -> np.ndarray:
     arr = np.asarray(a, dtype=float)
     arr = arr[:, None] if arr.ndim == 1 else arr
     if arr.ndim != 2 or not np.isfinite(arr).all():
-        raise InputError(f"identification data {name} must be a finite (samples, channels) array")
+        raise DesignError(f"identification data {name} must be a finite (samples, channels) array")
     if length is not None and arr.shape[0] != length:
-        raise InputError(f"identification data {name} has {arr.shape[0]} samples, expected {length}")
+        raise DesignError(f"identification data {name} has {arr.shape[0]} samples, expected {length}")
     return arr
 
 
@@ -197,7 +197,7 @@ def identify(
 
     Raises
     ------
-    InputError
+    DesignError
         Too few samples for the regressor, an input that is not persistently exciting,
         or a hold-out prediction error above the threshold (values and thresholds named).
     """
@@ -207,14 +207,14 @@ def identify(
     n_reg = p * (y.shape[1] + u.shape[1]) + (0 if d is None else (p + 1) * _as_2d("d", d, l).shape[1])
     n_fit = int(round(l * (1.0 - HOLDOUT_FRACTION)))
     if n_fit - p < n_reg or l - n_fit < p + 1:
-        raise InputError(
+        raise DesignError(
             f"identification needs more samples: {l} samples for an order-{p} model with "
             f"{n_reg} regressors (need >= {int(np.ceil((n_reg + p) / (1.0 - HOLDOUT_FRACTION)))})"
         )
     hankel = np.hstack([u[p - i : l - i] for i in range(0, p + 1)])
     pe = _condition(hankel)
     if not pe <= pe_condition_max:
-        raise InputError(
+        raise DesignError(
             f"identification input is not persistently exciting: condition number {pe:.3g} of its "
             f"order-{p + 1} Hankel matrix exceeds {pe_condition_max:g}"
         )
@@ -230,7 +230,7 @@ def identify(
     )
     if not max(err) <= holdout_error_max:
         worst = int(np.argmax(err))
-        raise InputError(
+        raise DesignError(
             f"identification data too poor: one-step prediction error on held-out samples "
             f"{err[worst]:.3g} (output {worst}) exceeds {holdout_error_max:g} of the output RMS"
         )

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from quartercar_mj.errors import InputError
+from .errors import DesignError
 
 # Relative tolerance on symmetry and on the smallest eigenvalue of a weight matrix.
 SYMMETRY_RTOL = 1e-10
@@ -25,27 +25,27 @@ def check_weight(name: str, w, size: int, *, definite: bool) -> np.ndarray:
 
     Raises
     ------
-    InputError
+    DesignError
         Not numeric, wrong shape, non-finite, asymmetric, or an eigenvalue below zero
         (semidefinite) or not above zero (definite), relative to the largest.
     """
     try:
         a = np.atleast_2d(np.asarray(w, dtype=float))
     except (TypeError, ValueError):
-        raise InputError(f"weight {name}={w!r} is not a numeric array") from None
+        raise DesignError(f"weight {name}={w!r} is not a numeric array") from None
     if a.shape != (size, size):
-        raise InputError(f"weight {name} has shape {a.shape}, expected ({size}, {size})")
+        raise DesignError(f"weight {name} has shape {a.shape}, expected ({size}, {size})")
     if not np.isfinite(a).all():
-        raise InputError(f"weight {name} has non-finite entries")
+        raise DesignError(f"weight {name} has non-finite entries")
     scale = max(float(np.max(np.abs(a))), np.finfo(float).tiny)
     asym = float(np.max(np.abs(a - a.T)))
     if asym > SYMMETRY_RTOL * scale:
-        raise InputError(f"weight {name} is not symmetric (max |{name} - {name}'| = {asym:.3g})")
+        raise DesignError(f"weight {name} is not symmetric (max |{name} - {name}'| = {asym:.3g})")
     eig_min = float(np.min(np.linalg.eigvalsh(a)))
     if definite and eig_min <= SYMMETRY_RTOL * scale:
-        raise InputError(f"weight {name} must be positive definite (smallest eigenvalue {eig_min:.3g} <= 0)")
+        raise DesignError(f"weight {name} must be positive definite (smallest eigenvalue {eig_min:.3g} <= 0)")
     if not definite and eig_min < -SYMMETRY_RTOL * scale:
-        raise InputError(f"weight {name} must be positive semidefinite (smallest eigenvalue {eig_min:.3g} < 0)")
+        raise DesignError(f"weight {name} must be positive semidefinite (smallest eigenvalue {eig_min:.3g} < 0)")
     return a
 
 

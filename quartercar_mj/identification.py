@@ -2,17 +2,17 @@
 
 Measured, not computed: the controller's excitation drives the same plant as the main
 run, over a road disturbance prescribed in time, and the controller fits its model to
-what the sensors read (report section 4.3; DESIGN.md "ID run").
+what the sensors read (report section 4.3; docs/decisions.md#id-run).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from controllers import IdentificationRequest, Observation
-
+from .controllers import DesignError, IdentificationRequest
 from .errors import InputError
-from .model import Plant
+from .loop import RoadInput, drive
+from .plants.base import Plant
 from .spec import RunSpec
 
 # The report's composite identification disturbance (section 6.3) [Hz].
@@ -50,37 +50,36 @@ def run_identification(spec: RunSpec, plant: Plant, ctrl, req: IdentificationReq
     UnstableRunError
         The plant diverged during the experiment.
     """
-    import mujoco
-
-    from .sim import check_stable, tick_rates
-
-    tire = getattr(plant, "tire", "ideal")
-    if tire != "ideal":
+    if not plant.road_input or plant.tire != "ideal":
         raise InputError(
             f"the identification experiment prescribes the road in time, which needs tire='ideal'; "
-            f"tire {tire!r} rolls over road geometry"
+            f"tire {plant.tire!r} rolls over road geometry"
         )
     n, sub, dt_c, dt_p = req.n_samples, spec.substeps, spec.control_dt_s, spec.physics_dt_s
     n_prev = int(getattr(ctrl, "preview_samples", 0))
-    z_phys = disturbance_road(req, dt_p * np.arange(n * sub + 1), dt_c, spec.seed)
-    zd_phys = np.diff(z_phys) / dt_p
-    z_tick = disturbance_road(req, dt_c * np.arange(n + n_prev + 1), dt_c, spec.seed)
-    zd_tick = tick_rates(z_tick, dt_c)  # observed as in the main run
-    lim = spec.vehicle.actuator_limit_N
-    m, d = plant.model, plant.data
+    road = RoadInput.sampled(
+        disturbance_road(req, dt_p * np.arange(n * sub + 1), dt_c, spec.seed),
+        disturbance_road(req, dt_c * np.arange(n + n_prev + 1), dt_c, spec.seed),  # observed as in the main run
+        dt_p,
+        dt_c,
+    )
     plant.reset()
     ctrl.begin_identification(spec.seed)
-    for k in range(n):
-        mujoco.mj_forward(m, d)
-        y = plant.measure()
-        i0 = k * sub
-        obs = Observation(
-            k * dt_c, y[0], y[1], y[2], y[3], y[4], z_tick[k], zd_tick[k], z_tick[k + 1 : k + 1 + n_prev], 0.0
-        )
-        plant.set_force(min(max(float(ctrl(obs)), -lim), lim))
-        for i in range(i0, i0 + sub):
-            plant.set_road(z_phys[i], zd_phys[i])
-            mujoco.mj_step(m, d)
-        check_stable(d, k * dt_c)
-    ctrl.finish_identification()
+    # The experiment stands still: the disturbance is prescribed in time (speed 0).
+    drive(
+        plant,
+        ctrl,
+        road,
+        n_ticks=n,
+        substeps=sub,
+        control_dt_s=dt_c,
+        speed_mps=0.0,
+        force_limit_N=spec.vehicle.actuator_limit_N,
+        n_preview=n_prev,
+        record_internals=False,
+    )
+    try:
+        ctrl.finish_identification()
+    except DesignError as exc:  # the data cannot support the controller's model
+        raise InputError(str(exc)) from None
     plant.reset()

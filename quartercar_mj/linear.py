@@ -11,11 +11,15 @@ Controllers design from these models; nothing here imports MuJoCo.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import control as ct
 import numpy as np
 
 from .errors import InputError
-from .params import Vehicle
+
+if TYPE_CHECKING:
+    from .params import Vehicle
 
 STATES = ("z_s", "zd_s", "z_u", "zd_u")
 INPUTS = ("F", "z_r", "zd_r")

@@ -22,6 +22,7 @@ from typing import Literal
 import numpy as np
 
 from .errors import InputError
+from .linear import matrices
 
 VehicleName = Literal["light", "heavy"]
 
@@ -111,8 +112,6 @@ class Vehicle:
             Sorted by frequency; frequencies are ``|Im(lambda)| / 2 pi`` of the
             eigenvalues of the passive state matrix.
         """
-        from .linear import matrices  # linear imports this module
-
         eig = np.linalg.eigvals(matrices(self)[0])
         eig = sorted(eig[eig.imag > 0], key=lambda e: e.imag)
         if len(eig) != 2:

@@ -1,18 +1,33 @@
 """Controller registry: names to constructors, given the vehicle and control period.
 
-The factories hold the report's per-vehicle defaults (tables 3-4) and hand each
+The built-in factories hold the report's per-vehicle defaults (tables 3-4) and hand each
 model-based controller its discrete design model (:func:`quartercar_mj.linear.discrete`).
+
+A user's own controller runs by name wherever a controller name is taken (``run``,
+``sweep``, ``compare-tire``, ``validate-rig``, the Python API), in three ways:
+
+* ``"package.module:callable"``: imported on first use;
+* an entry point in the group :data:`ENTRY_POINT_GROUP` of an installed package
+  (``[project.entry-points."quartercar_mj.controllers"] skyhook = "mylaws:skyhook"``);
+* :func:`register` from Python.
+
+The callable is called as ``callable(vehicle=Vehicle, control_dt_s=float, **params)``
+with the spec's :attr:`~quartercar_mj.spec.ControllerSpec.params` (``--param NAME=VALUE``
+on the command line, a ``params`` table in a study TOML) and returns an object of the
+:class:`~quartercar_mj.controllers.Controller` protocol. See docs/controllers.md.
 """
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable
+from importlib import metadata
+from typing import Any
 
 import numpy as np
 
-from controllers import GPC, LQR, Controller, IdentificationRequest, Passive
-
 from . import linear
+from .controllers import GPC, LQR, Controller, DesignError, IdentificationRequest, Passive
 from .errors import InputError
 from .params import Vehicle
 from .spec import ControllerSpec
@@ -106,9 +121,77 @@ FACTORIES: dict[str, Factory] = {
 }
 
 
+# Entry-point group of user controllers in installed packages.
+ENTRY_POINT_GROUP = "quartercar_mj.controllers"
+# User controllers registered from Python: name -> callable(vehicle=, control_dt_s=, **params).
+USER: dict[str, Callable[..., Controller]] = {}
+
+
+def register(name: str, factory: Callable[..., Controller]) -> None:
+    """Register a user controller under ``name`` (called as ``factory(vehicle=, control_dt_s=, **params)``).
+
+    Raises
+    ------
+    InputError
+        ``name`` is a built-in controller's or not a non-empty string.
+    """
+    if not isinstance(name, str) or not name or name in FACTORIES:
+        raise InputError(f"controller name {name!r} must be a new non-empty name (built-in: {', '.join(FACTORIES)})")
+    if not callable(factory):
+        raise InputError(f"controller factory {factory!r} for {name!r} is not callable")
+    USER[name] = factory
+
+
+def _entry_points() -> dict[str, metadata.EntryPoint]:
+    return {ep.name: ep for ep in metadata.entry_points(group=ENTRY_POINT_GROUP)}
+
+
+def user_factory(name: str) -> Callable[..., Controller]:
+    """The callable behind a user controller name (registered, entry point, or ``module:callable``).
+
+    Raises
+    ------
+    InputError
+        No such controller, or its module cannot be imported.
+    """
+    if name in USER:
+        return USER[name]
+    if ":" in name:
+        module, _, attr = name.partition(":")
+        try:
+            obj: Any = importlib.import_module(module)
+            for part in attr.split("."):
+                obj = getattr(obj, part)
+        except ImportError as exc:
+            raise InputError(f"controller {name!r}: cannot import module {module!r} ({exc})") from None
+        except AttributeError:
+            raise InputError(f"controller {name!r}: module {module!r} has no {attr!r}") from None
+        except Exception as exc:  # the user's module failed while importing
+            raise InputError(f"controller {name!r}: importing {module!r} failed: {type(exc).__name__}: {exc}") from None
+        if not callable(obj):
+            raise InputError(f"controller {name!r} is not callable")
+        return obj
+    ep = _entry_points().get(name)
+    if ep is None:
+        raise InputError(
+            f"unknown controller {name!r}; choose from {', '.join(controller_names())} or give "
+            "module:callable (see docs/controllers.md)"
+        )
+    try:
+        return ep.load()
+    except Exception as exc:
+        raise InputError(f"controller {name!r} (entry point {ep.value}) cannot be loaded: {exc}") from None
+
+
+def check_controller_name(name: str) -> None:
+    """Refuse a controller name that resolves to no controller (before any run)."""
+    if name not in FACTORIES:
+        user_factory(name)
+
+
 def controller_names() -> tuple[str, ...]:
-    """Registered controller names, in registry order."""
-    return tuple(FACTORIES)
+    """Built-in controller names, then registered and installed (entry-point) ones."""
+    return tuple(dict.fromkeys([*FACTORIES, *USER, *sorted(_entry_points())]))
 
 
 def make_controller(spec: ControllerSpec, veh: Vehicle, control_dt_s: float) -> Controller:
@@ -117,10 +200,27 @@ def make_controller(spec: ControllerSpec, veh: Vehicle, control_dt_s: float) -> 
     Raises
     ------
     InputError
-        Unknown controller name, or options the controller rejects.
+        Unknown controller name, or options the controller rejects (a controller's own
+        :class:`~quartercar_mj.controllers.DesignError` is reported as an InputError).
     """
+    factory = FACTORIES.get(spec.name)
     try:
-        factory = FACTORIES[spec.name]
-    except KeyError:
-        raise InputError(f"unknown controller {spec.name!r}; choose from {', '.join(FACTORIES)}") from None
-    return factory(spec, veh, control_dt_s)
+        if factory is not None:
+            if spec.params:
+                raise InputError(
+                    f"controller {spec.name!r} takes no params (got {', '.join(k for k, _ in spec.params)})"
+                )
+            return factory(spec, veh, control_dt_s)
+        user = user_factory(spec.name)
+        try:
+            ctrl = user(vehicle=veh, control_dt_s=control_dt_s, **dict(spec.params))
+        except TypeError as exc:
+            raise InputError(f"controller {spec.name!r} rejects its parameters: {exc}") from None
+        if not isinstance(ctrl, Controller):
+            raise InputError(
+                f"controller {spec.name!r} returned {type(ctrl).__name__}, which does not implement "
+                "quartercar_mj.controllers.Controller (name, preview_samples, reset, __call__, internals, describe)"
+            )
+        return ctrl
+    except DesignError as exc:
+        raise InputError(str(exc)) from None

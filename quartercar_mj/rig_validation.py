@@ -27,9 +27,7 @@ travel at exactly an end stop fails.
 
 from __future__ import annotations
 
-import csv
 import dataclasses
-import json
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -38,22 +36,14 @@ from typing import Any, Literal
 
 import numpy as np
 
+from .controllers import Passive
 from .errors import InputError, UnstableRunError
+from .loop import RoadInput, drive
 from .params import Vehicle
-from .rig import (
-    MASS_MODES,
-    MassMode,
-    RigSpec,
-    build_rig,
-    mass_scale,
-    overload,
-    represent,
-    represent_controller,
-    rig_modes,
-    shaker_bandwidth_Hz,
-    shaker_gain_deviation,
-    static_shaker_load_N,
-)
+from .plants.ideal import MEASURED
+from .plants.rig import build_rig, overload, rig_modes, shaker_bandwidth_Hz, shaker_gain_deviation, static_shaker_load_N
+from .registry import check_controller_name
+from .rig_spec import MASS_MODES, MassMode, RigSpec, mass_scale, represent, represent_controller
 from .roads import ROAD_KINDS
 from .spec import ControllerSpec, RoadSpec, RunSpec, read_toml
 
@@ -97,11 +87,8 @@ class ValidationPlan:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        from .registry import controller_names
-
         for name in self.controllers:
-            if name not in controller_names():
-                raise InputError(f"unknown controller {name!r}; choose from {', '.join(controller_names())}")
+            check_controller_name(name)
         if self.masses not in MASS_MODES:
             raise InputError(f"unknown rig mass representation {self.masses!r}; choose from {', '.join(MASS_MODES)}")
         for name in ("controllers", "roads", "speeds_mps"):
@@ -239,28 +226,28 @@ def dwell_gain(plant, f_Hz: float, amplitude_m: float, settle_s: float, output: 
     output : {"z_s", "z_u"}
         Sensor of the carriage.
     """
-    import mujoco
-
-    from .sim import check_stable
-
-    m, d = plant.model, plant.data
     dt = plant.physics_dt_s
-    adr = int(m.sensor(output).adr[0])
+    row = MEASURED.index({"z_s": "z_s_m", "z_u": "z_u_m"}[output])
     w = 2 * math.pi * f_Hz
     n_settle = int(math.ceil(settle_s / dt))
     n_fit = int(math.ceil(DWELL_PERIODS / f_Hz / dt))
+    n = n_settle + n_fit
+    z = amplitude_m * np.sin(w * (dt * np.arange(n + 1)))
+    # Through the stepping loop at one physics step per tick, passive: every step's
+    # start state is a sample (the road rate is the mean over the step, as in any run).
     plant.reset()
-    y = np.empty(n_fit)
-    for i in range(n_settle + n_fit):
-        t = i * dt
-        # The mean road rate over the step, as the stepping loop prescribes it.
-        plant.set_road(amplitude_m * math.sin(w * t), amplitude_m * (math.sin(w * (t + dt)) - math.sin(w * t)) / dt)
-        mujoco.mj_step(m, d)
-        if i % 100 == 0:
-            check_stable(d, t)  # MuJoCo resets a diverged state and would go on dwelling
-        if i >= n_settle:
-            y[i - n_settle] = d.sensordata[adr]  # sensors of the step's start state: time t
-    check_stable(d, (n_settle + n_fit) * dt)
+    rec = drive(
+        plant,
+        Passive(),
+        RoadInput.sampled(z, z, dt, dt),
+        n_ticks=n,
+        substeps=1,
+        control_dt_s=dt,
+        speed_mps=0.0,
+        force_limit_N=0.0,
+        record_internals=False,
+    ).measured
+    y = rec[n_settle:, row]
     t = dt * np.arange(n_settle, n_settle + n_fit)
     basis = np.column_stack([np.sin(w * t), np.cos(w * t), np.ones_like(t)])
     coef = np.linalg.lstsq(basis, y, rcond=None)[0]
@@ -757,48 +744,6 @@ def validation_markdown(v: RigValidation) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_validation(v: RigValidation, out_dir: str | Path, logs: bool = False) -> dict[str, Path]:
-    """Write ``VALIDATION.md``, ``checks.csv``, ``rig.xml``, ``validation.json`` atomically.
-
-    Parameters
-    ----------
-    v : RigValidation
-    out_dir : path
-    logs : bool
-        Also write every run's folder (trajectory, ``run.json``, ``run.rrd``,
-        ``run.mcap``) under ``runs/``; needs ``validate_rig(..., keep_results=True)``.
-    """
-    from .integrity import write_sums
-    from .output import _jsonable, atomic_dir, write_run
-
-    with atomic_dir(out_dir, marker=VALIDATION_MD) as tmp:
-        with open(tmp / CHECKS_CSV, "w", newline="") as f:
-            rows = [c.row() for c in v.checks]
-            writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-            writer.writeheader()
-            writer.writerows(rows)
-        if v.model_xml:
-            (tmp / "rig.xml").write_text(v.model_xml)
-        record = {
-            "vehicle": dataclasses.asdict(v.vehicle),
-            "rig": dataclasses.asdict(v.rig),
-            "plan": dataclasses.asdict(v.plan),
-            "passed": v.passed,
-            "n_checks": len(v.checks),
-            "n_failed": len(v.failed()),
-            "wall_time_s": v.wall_time_s,
-        }
-        (tmp / "validation.json").write_text(json.dumps(_jsonable(record), indent=2) + "\n")
-        if logs:
-            for result in v.results:
-                s = result.spec
-                write_run(result, tmp / "runs" / f"{s.controller.name}-{s.road.kind}-{s.speed_mps:g}mps")
-        (tmp / VALIDATION_MD).write_text(validation_markdown(v))
-        write_sums(tmp)
-    out = Path(out_dir)
-    return {"report": out / VALIDATION_MD, "checks": out / CHECKS_CSV, "record": out / "validation.json"}
-
-
 _PLAN_KEYS = {f.name for f in dataclasses.fields(ValidationPlan)}
 
 
@@ -881,5 +826,4 @@ __all__ = [
     "run_checks",
     "validate_rig",
     "validation_markdown",
-    "write_validation",
 ]

@@ -6,20 +6,21 @@ import dataclasses
 import hashlib
 import json
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from os import PathLike
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
-from controllers.base import ID_DISTURBANCES
-
+from .controllers.base import ID_DISTURBANCES
 from .errors import InputError
 from .integrity import sha256_of
 from .params import Vehicle
+from .rig_spec import RigSpec
 from .roads import ROAD_KINDS, Road, make_road
 
 if TYPE_CHECKING:  # rig.py imports this module
-    from .rig import RigSpec
+    from .rig_spec import RigSpec
 
 TireKind = Literal["ideal", "contact", "contact-envelope"]
 TIRE_KINDS: tuple[str, ...] = ("ideal", "contact", "contact-envelope")
@@ -121,6 +122,33 @@ def _check_int(name: str, value: Any, low: int, high: int | None = None) -> None
         raise InputError(f"{name}={value!r} exceeds the limit {high}")
 
 
+def _check_params(params: Any) -> tuple[tuple[str, float | str], ...]:
+    """Normalize a user controller's parameters to sorted ``(name, value)`` pairs."""
+    if isinstance(params, Mapping):
+        items = list(params.items())
+    else:
+        try:
+            items = [tuple(p) for p in params]
+        except TypeError:
+            raise InputError(f"controller params={params!r} must be a table of NAME = VALUE") from None
+    out = {}
+    for item in items:
+        if len(item) != 2:
+            raise InputError(f"controller parameter {item!r} must be a (name, value) pair")
+        name, value = item
+        if not isinstance(name, str) or not name.isidentifier():
+            raise InputError(f"controller parameter name {name!r} must be a Python identifier")
+        if name in out:
+            raise InputError(f"controller parameter {name!r} is given twice")
+        if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+            raise InputError(f"controller parameter {name}={value!r} must be a number or a string")
+        if isinstance(value, (int, float)):
+            _check_number(f"controller parameter {name}", value, low=-math.inf, strict=False)
+            value = float(value)
+        out[name] = value
+    return tuple(sorted(out.items()))
+
+
 @dataclass(frozen=True)
 class ControllerSpec:
     """Which controller and its options; ``quartercar_mj.registry`` builds it.
@@ -167,6 +195,10 @@ class ControllerSpec:
     reidentify_at_s : tuple of float
         Times [s] of the main run at which the implicit GPC starts a closed-loop
         re-identification (report figure 17); empty for none.
+    params : tuple of (str, float or str)
+        Keyword parameters of a user's controller (``module:callable`` or an entry point,
+        see :mod:`quartercar_mj.registry`), sorted by name; the built-in controllers take
+        none. A mapping is accepted.
     """
 
     name: str = "passive"
@@ -183,10 +215,12 @@ class ControllerSpec:
     id_frequency_Hz: float = 10.0
     id_amplitude_m: float = 0.02
     reidentify_at_s: tuple[float, ...] = ()
+    params: tuple[tuple[str, float | str], ...] = ()
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
             raise InputError(f"controller name {self.name!r} must be a non-empty string")
+        object.__setattr__(self, "params", _check_params(self.params))
         if self.q is not None:
             _check_number("q", self.q, low=0.0, strict=True)
         if self.q_diag is not None:
@@ -239,7 +273,7 @@ class RunSpec:
     tire : {"ideal", "contact", "contact-envelope"}
         Tire model (``ideal``: the report's point follower; ``contact``: a rigid wheel
         rolling over road geometry on a tire spring; ``contact-envelope``: a radial-spring
-        tire that envelopes road features; see :mod:`quartercar_mj.contact`).
+        tire that envelopes road features; see :mod:`quartercar_mj.plants.contact`).
     duration_s : float
         Run length [s] (report: 12 s).
     seed : int
@@ -275,8 +309,6 @@ class RunSpec:
         if self.plant not in PLANT_KINDS:
             raise InputError(f"unknown plant {self.plant!r}; choose from {', '.join(PLANT_KINDS)}")
         if self.plant == "rig":
-            from .rig import RigSpec  # the rig module needs MuJoCo; plain car specs do not
-
             if self.rig is None:
                 object.__setattr__(self, "rig", RigSpec())
             elif not isinstance(self.rig, RigSpec):
@@ -345,6 +377,9 @@ class RunSpec:
         one it had before the rig existed (stores made then still resume).
         """
         out = dataclasses.asdict(self)
+        if not self.controller.params:
+            # Specs of the built-in controllers keep the key they had before user controllers.
+            del out["controller"]["params"]
         if self.plant == "car":
             del out["plant"], out["rig"]
         return out

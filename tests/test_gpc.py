@@ -10,14 +10,17 @@ section 6's objective J, ``metrics.objective_J``).
 import numpy as np
 import pytest
 
-from controllers import GPC, IdentificationRequest, Observation
-from controllers.gpc import predictor
-from controllers.sysid import ArxModel
 from quartercar_mj import linear, metrics, sim
+from quartercar_mj.controllers import GPC, DesignError, IdentificationRequest, Observation
+from quartercar_mj.controllers.gpc import predictor
+from quartercar_mj.controllers.sysid import ArxModel
 from quartercar_mj.errors import InputError
 from quartercar_mj.params import vehicle
 from quartercar_mj.registry import make_controller
 from quartercar_mj.spec import ControllerSpec, RoadSpec, RunSpec
+
+# Refused as bad input by the simulator (InputError) or by the control law itself (DesignError).
+BAD_INPUT = (InputError, DesignError)
 
 
 def test_predictor_equals_arx_recursion():
@@ -260,13 +263,13 @@ def test_bad_gpc_options(kwargs, needle):
         duration_s=5.0,
         controller=ControllerSpec(**kwargs),
     )
-    with pytest.raises(InputError, match=needle):
+    with pytest.raises(BAD_INPUT, match=needle):
         sim.simulate(spec)
 
 
 def test_bad_gpc_weights():
     req = IdentificationRequest(400, "sine", 10.0, 0.02)
-    with pytest.raises(InputError, match="semidefinite"):
+    with pytest.raises(BAD_INPUT, match="semidefinite"):
         GPC(np.diag([1.0, -1.0, 1.0]), 1.0, "implicit", 6, 20, req, 100.0, 1e4)
 
 

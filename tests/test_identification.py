@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from controllers import IdentificationRequest
 from quartercar_mj import sim
+from quartercar_mj.controllers import DesignError, IdentificationRequest
 from quartercar_mj.errors import InputError, UnstableRunError
 from quartercar_mj.identification import MULTISINE_HZ, disturbance_road
 from quartercar_mj.params import vehicle
@@ -38,7 +38,7 @@ def test_white_is_seeded_and_piecewise_linear_between_ticks():
 
 def test_none_and_unknown():
     assert not disturbance_road(IdentificationRequest(400, "none", 10.0, 0.02), T, 0.01, 0).any()
-    with pytest.raises(InputError, match="pink"):
+    with pytest.raises(DesignError, match="pink"):  # refused by the request itself
         disturbance_road(IdentificationRequest(400, "pink", 10.0, 0.02), T, 0.01, 0)
 
 

@@ -12,14 +12,13 @@ import subprocess
 
 import pytest
 
-import viz
-from quartercar_mj import params
-from quartercar_mj.cli import main
+from quartercar_mj import params, viz
+from quartercar_mj.app.cli import main
+from quartercar_mj.app.output import write_run
 from quartercar_mj.integrity import SUMS_NAME, sha256_of, verify_sums, write_sums
-from quartercar_mj.output import write_run
 from quartercar_mj.sim import simulate
 from quartercar_mj.spec import RoadSpec, RunSpec
-from viz.validate import check_path, verify_rrd
+from quartercar_mj.viz.validate import check_path, verify_rrd
 
 
 @pytest.fixture(scope="module")

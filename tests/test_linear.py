@@ -1,4 +1,4 @@
-"""The linear quarter car: equations of report section 3 / DESIGN.md."""
+"""The linear quarter car: the equations of report section 3 (docs/decisions.md#the-quarter-car)."""
 
 import control as ct
 import numpy as np

@@ -14,13 +14,16 @@ import scipy.linalg
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from controllers import LQR, Observation
-from controllers.lqr import design_matrices
 from quartercar_mj import linear, sim
+from quartercar_mj.controllers import LQR, DesignError, Observation
+from quartercar_mj.controllers.lqr import design_matrices
 from quartercar_mj.errors import InputError
 from quartercar_mj.params import vehicle
 from quartercar_mj.registry import make_controller
 from quartercar_mj.spec import ControllerSpec, RoadSpec, RunSpec
+
+# Refused as bad input by the simulator (InputError) or by the control law itself (DesignError).
+BAD_INPUT = (InputError, DesignError)
 
 TABLE_Q = {"light": 1e8, "heavy": 1e12}
 DT = 0.01
@@ -196,7 +199,7 @@ def test_describe_carries_objective():
     ],
 )
 def test_bad_weights(q, r, needle):
-    with pytest.raises(InputError, match=needle):
+    with pytest.raises(BAD_INPUT, match=needle):
         LQR(linear.discrete(vehicle("light"), DT), q, r)
 
 
@@ -211,14 +214,14 @@ def test_bad_weights(q, r, needle):
     ],
 )
 def test_bad_spec_options(kwargs, needle):
-    with pytest.raises(InputError, match=needle):
+    with pytest.raises(BAD_INPUT, match=needle):
         ControllerSpec(name="lqr", **kwargs)
 
 
 def test_unknown_vehicle_needs_explicit_weight():
     v = vehicle("light").replace()
     custom = type(v)(**{**v.__dict__, "name": "custom"})
-    with pytest.raises(InputError, match="custom"):
+    with pytest.raises(BAD_INPUT, match="custom"):
         make_controller(ControllerSpec(name="lqr"), custom, DT)
     assert make_controller(ControllerSpec(name="lqr", q=1e8), custom, DT).K.shape == (4,)
 
@@ -233,7 +236,7 @@ def test_preview_longer_than_road(tmp_path):
         duration_s=1.0,
         controller=ControllerSpec(name="lqr-preview", preview_samples=20),
     )
-    with pytest.raises(InputError, match="preview of 20 samples"):
+    with pytest.raises(BAD_INPUT, match="preview of 20 samples"):
         sim.simulate(spec)
 
 
@@ -241,14 +244,14 @@ def test_preview_longer_than_road(tmp_path):
 @given(st.lists(st.floats(-1e3, 1e3), min_size=4, max_size=4), st.integers(0, 2**31 - 1))
 def test_weight_check_follows_the_spectrum(eigs, seed):
     """Q = V diag(eigs) V' with a random orthogonal V is accepted iff no eigenvalue is negative."""
-    from controllers.weights import check_weight
+    from quartercar_mj.controllers.weights import check_weight
 
     v, _ = np.linalg.qr(np.random.default_rng(seed).standard_normal((4, 4)))
     q = v @ np.diag(eigs) @ v.T
     q = 0.5 * (q + q.T)
     scale = max(np.max(np.abs(q)), 1e-300)
     if min(eigs) < -1e-6 * scale:
-        with pytest.raises(InputError, match="semidefinite"):
+        with pytest.raises(BAD_INPUT, match="semidefinite"):
             check_weight("Q", q, 4, definite=False)
     elif min(eigs) > 1e-6 * scale:
         assert np.array_equal(check_weight("Q", q, 4, definite=False), q)

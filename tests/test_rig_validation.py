@@ -17,9 +17,11 @@ import numpy as np
 import pytest
 
 from quartercar_mj import params
-from quartercar_mj.cli import main
+from quartercar_mj.app.cli import main
+from quartercar_mj.app.validate_rig import write_validation
 from quartercar_mj.errors import InputError
-from quartercar_mj.rig import RigSpec, represent, rig_modes, rig_state_space
+from quartercar_mj.plants.rig import rig_modes, rig_state_space
+from quartercar_mj.rig_spec import RigSpec, represent
 from quartercar_mj.rig_validation import (
     RIG_CASE,
     Check,
@@ -30,7 +32,6 @@ from quartercar_mj.rig_validation import (
     rig_checks,
     validate_rig,
     vehicle_resonances,
-    write_validation,
 )
 from quartercar_mj.sim import simulate
 from quartercar_mj.spec import RoadSpec, RunSpec

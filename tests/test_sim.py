@@ -10,8 +10,8 @@ import control as ct
 import numpy as np
 import pytest
 
-from controllers import Observation
 from quartercar_mj import linear, sim
+from quartercar_mj.controllers import Observation
 from quartercar_mj.errors import InputError
 from quartercar_mj.params import vehicle
 from quartercar_mj.spec import RoadSpec, RunSpec

@@ -14,11 +14,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from controllers import GPC, IdentificationRequest
 from quartercar_mj import linear
+from quartercar_mj.controllers import GPC, DesignError, IdentificationRequest
 from quartercar_mj.errors import InputError
 from quartercar_mj.params import vehicle
 from quartercar_mj.spec import ControllerSpec, RoadSpec, RunSpec
+
+# Refused as bad input by the simulator (InputError) or by the control law itself (DesignError).
+BAD_INPUT = (InputError, DesignError)
 
 ANYTHING = st.one_of(
     st.none(),
@@ -34,7 +37,7 @@ ANYTHING = st.one_of(
 def builds_or_refuses(make) -> None:
     try:
         make()
-    except InputError:
+    except BAD_INPUT:
         pass
 
 
@@ -97,7 +100,7 @@ def test_run_spec_fields(field, value):
     ],
 )
 def test_wrong_types_name_the_value(make, needle):
-    with pytest.raises(InputError) as exc:
+    with pytest.raises(BAD_INPUT) as exc:
         make()
     assert needle in str(exc.value)
 

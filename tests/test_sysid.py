@@ -9,9 +9,9 @@ from noise-free data.
 import numpy as np
 import pytest
 
-from controllers.sysid import HOLDOUT_ERROR_MAX, PE_CONDITION_MAX, fit_arx, identify, regressor
 from quartercar_mj import linear
-from quartercar_mj.errors import InputError
+from quartercar_mj.controllers import DesignError
+from quartercar_mj.controllers.sysid import HOLDOUT_ERROR_MAX, PE_CONDITION_MAX, fit_arx, identify, regressor
 from quartercar_mj.params import vehicle
 
 SYS = linear.discrete(vehicle("light"), 0.01)
@@ -87,18 +87,18 @@ def test_identify_reports_quality():
 def test_refuses_input_that_is_not_exciting():
     y, _, _ = simulate(400, np.random.default_rng(3))
     u = np.sin(2 * np.pi * 10.0 * 0.01 * np.arange(400))  # one sine: exciting of order 2 only
-    with pytest.raises(InputError, match=f"exceeds {PE_CONDITION_MAX:g}"):
+    with pytest.raises(DesignError, match=f"exceeds {PE_CONDITION_MAX:g}"):
         identify(y, u, None, 6)
 
 
 def test_refuses_unrelated_data():
     rng = np.random.default_rng(4)
     y = rng.standard_normal((400, 3))
-    with pytest.raises(InputError, match=f"exceeds {HOLDOUT_ERROR_MAX:g}"):
+    with pytest.raises(DesignError, match=f"exceeds {HOLDOUT_ERROR_MAX:g}"):
         identify(y, rng.standard_normal(400), None, 6)
 
 
 def test_refuses_too_few_samples():
     y, u, _ = simulate(30, np.random.default_rng(5))
-    with pytest.raises(InputError, match="30 samples"):
+    with pytest.raises(DesignError, match="30 samples"):
         identify(y, u, None, 6)

@@ -14,16 +14,14 @@ import pygltflib
 import pytest
 import rerun.chunk as rc
 
-import viz
-import viz.mcap_file
-from quartercar_mj import params
-from quartercar_mj.cli import main
-from quartercar_mj.output import write_run
+from quartercar_mj import params, viz
+from quartercar_mj.app.cli import main
+from quartercar_mj.app.output import write_run
 from quartercar_mj.sim import simulate
 from quartercar_mj.spec import RoadSpec, RunSpec
-from viz.mcap_file import _message_class, field_name, signals_descriptor, signals_payloads
-from viz.readback import mcap_messages, mcap_signals, rrd_component, rrd_signals
-from viz.scene import car_geometry, road_mesh, road_profile_of, signal_entity
+from quartercar_mj.viz.mcap_file import _message_class, field_name, signals_descriptor, signals_payloads
+from quartercar_mj.viz.readback import mcap_messages, mcap_signals, rrd_component, rrd_signals
+from quartercar_mj.viz.scene import car_geometry, road_mesh, road_profile_of, signal_entity
 
 
 class WithInternals:

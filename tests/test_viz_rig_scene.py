@@ -9,14 +9,13 @@ from __future__ import annotations
 import numpy as np
 import rerun.chunk as rc
 
-import viz
-from quartercar_mj import params
-from quartercar_mj.output import write_run
-from quartercar_mj.rig import RigSpec, represent
+from quartercar_mj import params, viz
+from quartercar_mj.app.output import write_run
+from quartercar_mj.rig_spec import RigSpec, represent
 from quartercar_mj.sim import simulate
 from quartercar_mj.spec import ControllerSpec, RoadSpec, RunSpec
-from viz.readback import mcap_messages, rrd_component
-from viz.rig_scene import rig_geometry
+from quartercar_mj.viz.readback import mcap_messages, rrd_component
+from quartercar_mj.viz.rig_scene import rig_geometry
 
 LIGHT = params.vehicle("light")
 
@@ -58,8 +57,8 @@ def test_rig_logs_draw_frame_shaker_and_carriages(tmp_path):
 
 def test_rig_signals_have_their_own_group():
     """Shaker signals and the validation's peaks go under /signals/rig, not /signals/other."""
-    from viz.mcap_file import foxglove_layout
-    from viz.scene import signal_entity
+    from quartercar_mj.viz.mcap_file import foxglove_layout
+    from quartercar_mj.viz.scene import signal_entity
 
     for column in ("shaker_z_m", "shaker_force_N", "peak_shaker_zdd_mps2", "peak_actuator_rate_mps"):
         assert signal_entity(column) == f"/signals/rig/{column}"

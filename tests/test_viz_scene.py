@@ -8,7 +8,7 @@ import pytest
 from quartercar_mj import params
 from quartercar_mj.sim import simulate
 from quartercar_mj.spec import RoadSpec, RunSpec
-from viz.scene import car_geometry, controller_columns, road_mesh, road_profile, signal_entity
+from quartercar_mj.viz.scene import car_geometry, controller_columns, road_mesh, road_profile, signal_entity
 
 
 def test_geometry_read_from_model():

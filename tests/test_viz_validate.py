@@ -10,12 +10,11 @@ import shutil
 
 import pytest
 
-import viz
-from quartercar_mj import params
-from quartercar_mj.output import write_run
+from quartercar_mj import params, viz
+from quartercar_mj.app.output import write_run
 from quartercar_mj.sim import simulate
 from quartercar_mj.spec import RoadSpec, RunSpec
-from viz.validate import check_mcap, verify_rrd
+from quartercar_mj.viz.validate import check_mcap, verify_rrd
 
 
 @pytest.fixture(scope="module")

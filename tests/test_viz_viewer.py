@@ -19,14 +19,13 @@ import numpy as np
 import pytest
 from PIL import Image
 
-import viz
-from quartercar_mj import params
-from quartercar_mj.cli import main
-from quartercar_mj.output import write_run
+from quartercar_mj import params, viz
+from quartercar_mj.app.cli import main
+from quartercar_mj.app.output import write_run
 from quartercar_mj.sim import Trajectory, simulate
 from quartercar_mj.spec import RoadSpec, RunSpec
-from viz.rrd import CHASSIS_RGB, COLORS, write_run_rrd
-from viz.viewer import free_ports, recordings_in, screenshots
+from quartercar_mj.viz.rrd import CHASSIS_RGB, COLORS, write_run_rrd
+from quartercar_mj.viz.viewer import free_ports, recordings_in, screenshots
 
 # The series each main plot must show, by colour.
 PLOTS = {"Heights [m]": ("z_s_m", "z_u_m"), "Accelerations [m/s²]": ("zdd_u_mps2",), "Forces [N]": ("tire_force_N",)}
@@ -67,7 +66,6 @@ def test_headless_viewer_draws_the_plots(run, tmp_path):
 def test_stuck_headless_session_is_killed(run, tmp_path, monkeypatch):
     """A session that outlasts SESSION_TIMEOUT_S (here: settling longer than it) is killed and
     fails with a clear error instead of waiting on the viewer forever."""
-    import viz.viewer
 
     monkeypatch.setattr(viz.viewer, "SESSION_TIMEOUT_S", 0.5)
     with pytest.raises(RuntimeError, match="exceeded 0.5 s; killed"):
@@ -152,8 +150,8 @@ def test_view_web_serves_on_loopback_only(run):
 
 def test_sweep_plots_draw_against_speed(tmp_path):
     """sweep.rrd opens on its speed timeline with every metric plot drawn."""
-    from viz.rrd import PALETTE
-    from viz.sweep import write_sweep_rrd
+    from quartercar_mj.viz.rrd import PALETTE
+    from quartercar_mj.viz.sweep import write_sweep_rrd
 
     speeds = np.geomspace(1.0, 30.0, 8)
     rows = [
@@ -176,7 +174,7 @@ def test_sweep_plots_draw_against_speed(tmp_path):
 
 
 def test_viewer_commands_bind_loopback(tmp_path):
-    from viz.viewer import viewer_command
+    from quartercar_mj.viz.viewer import viewer_command
 
     f = tmp_path / "run.rrd"
     native = viewer_command([f], port=9001)

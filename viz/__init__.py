@@ -39,7 +39,8 @@ def write_logs(result: RunResult, out_dir: str | Path, record: dict[str, Any] | 
     list of Path
         The written files.
     """
-    from .atomic import atomic_file
+    from quartercar_mj.atomic import atomic_file
+
     from .mcap_file import foxglove_layout, write_run_mcap
     from .rrd import write_run_rrd
 

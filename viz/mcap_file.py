@@ -51,7 +51,8 @@ from foxglove.messages import (
 )
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 
-from .atomic import atomic_file
+from quartercar_mj.atomic import atomic_file
+
 from .rig_scene import RigGeometry, rig_geometry_of, rig_scene_entities, rig_transforms
 from .rrd import ACTUATOR_RADIUS_M, ACTUATOR_RGB, CHASSIS_RGB, ROAD_RGB, WHEEL_RGB
 from .scene import CarGeometry, controller_columns, geometry_of, road_mesh, road_profile_of, run_record_of, scene_poses

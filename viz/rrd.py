@@ -26,7 +26,8 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from .atomic import atomic_file
+from quartercar_mj.atomic import atomic_file
+
 from .rig_scene import log_rig_rrd, rig_geometry_of
 from .scene import (
     CarGeometry,
@@ -232,7 +233,7 @@ def write_run_rrd(result: RunResult, path: str | Path, record: dict[str, Any] | 
         Destination ``.rrd``; written under a temporary name and renamed when complete.
     record : dict, optional
         The run record (``run.json`` content) for the spec document; built with
-        :func:`quartercar_mj.output.run_record` if omitted.
+        :func:`quartercar_mj.app.output.run_record` if omitted.
 
     Returns
     -------

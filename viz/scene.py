@@ -124,7 +124,7 @@ def geometry_of(result) -> CarGeometry:
 
 def run_record_of(result) -> dict:
     """The run record (``run.json`` content) of a ``RunResult``."""
-    from quartercar_mj.output import run_record
+    from quartercar_mj.record import run_record
 
     return run_record(result)
 

@@ -300,7 +300,7 @@ def save_screenshot(
     """
     import tempfile
 
-    from .atomic import atomic_file
+    from quartercar_mj.atomic import atomic_file
 
     with tempfile.TemporaryDirectory() as tmp, atomic_file(png) as out:
         shots = screenshots(rrd, tmp, time_s=time_s, window=window)

@@ -1,0 +1,1 @@
+"""The MJCF models, installed as package data ``quartercar_mj.mjcf`` (see docs/models.md)."""

@@ -1,0 +1,47 @@
+"""Writing a run's folder: ``run.json``, ``trajectory.csv``, ``model.xml``, the logs
+``run.rrd`` (Rerun), ``run.mcap`` and ``layout.foxglove.json`` (Foxglove) from
+:mod:`quartercar_mj.viz`, and last ``SHA256SUMS`` over all of them
+(:mod:`quartercar_mj.integrity`).
+
+Everything is written into a temporary sibling directory that is renamed into place
+only when complete (:func:`quartercar_mj.atomic.atomic_dir`), so an interrupted or failed
+run never leaves a folder that looks finished.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from ..atomic import atomic_dir
+from ..integrity import write_sums
+from ..record import run_record, write_csv
+from ..sim import RunResult
+from ..viz import write_logs
+
+
+def write_run(result: RunResult, out_dir: str | Path, log: bool = True) -> Path:
+    """Write a run's files into ``out_dir`` atomically.
+
+    Parameters
+    ----------
+    result : RunResult
+    out_dir : path
+    log : bool
+        Also write ``run.rrd``, ``run.mcap`` and ``layout.foxglove.json`` (see :mod:`viz`).
+        ``SHA256SUMS`` (every file's digest) is written either way.
+
+    Returns
+    -------
+    Path
+        The finished output directory.
+    """
+    record = run_record(result)
+    with atomic_dir(out_dir, marker="run.json") as tmp:
+        write_csv(result, tmp / "trajectory.csv")
+        (tmp / "model.xml").write_text(result.model_xml)
+        (tmp / "run.json").write_text(json.dumps(record, indent=2) + "\n")
+        if log:
+            write_logs(result, tmp, record)
+        write_sums(tmp)
+    return Path(out_dir)

@@ -1,0 +1,187 @@
+"""``quartercar reproduce``: run the report's studies, then write figures, results and REPRODUCTION.md.
+
+Artifacts in the output directory:
+
+- ``store.sqlite``: every finished run (resumable: an interrupted reproduce continues);
+- ``results.csv``: one row per run of every study (spec and metrics), byte-identical
+  for the same specs and seeds;
+- ``figures/*.png``: the report's figures 5-21 and the extensions;
+- ``sweep.rrd``: the studies' metrics against speed for the Rerun viewer;
+- ``REPRODUCTION.md``: claim-by-claim verdicts with numbers, written after all the above;
+- ``SHA256SUMS``: digests of every artifact but ``store.sqlite``, written last
+  (``quartercar check DIR``).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..atomic import atomic_dir, atomic_file, open_study_dir
+from ..integrity import SUMS_NAME, write_sums
+from ..reproduction.claims import curve, evaluate_claims, labels, pick
+from ..reproduction.report import ALGORITHM_FIGURES, WEIGHT_FIGURES, reproduction_md, vehicle_modes
+from ..reproduction.studies import TIME_HISTORY_SPEED_MPS, report_studies
+from ..store import Store
+from ..studies.grid import SWEEP_RRD_METRICS, make_executor, run_studies, study_rows, write_results_csv
+from ..viz import figures
+from ..viz.sweep import write_sweep_rrd
+
+
+def _trajectory(store: Store, rows, label: str):
+    sel = [r for r in rows if r["label"] == label]
+    return store.trajectory(sel[0]["key"]) if sel else None
+
+
+def write_figures(rows: Sequence[Mapping[str, Any]], store: Store, fig_dir: Path) -> dict[str, list[str]]:
+    """Write every figure the store supports into ``fig_dir``.
+
+    Returns
+    -------
+    dict
+        Figure id (``"fig05"``) to the file names written for it.
+    """
+    out: dict[str, list[str]] = {}
+
+    def save(fid: str, name: str) -> Path:
+        out.setdefault(fid, []).append(name)
+        return fig_dir / name
+
+    for (veh, road), fid in ALGORITHM_FIGURES.items():
+        sel = pick(rows, "6.1-algorithms", vehicle=veh, road=road)
+        if sel:
+            figures.normalized_vs_speed(
+                sel,
+                save(fid, f"{fid}-algorithms-{veh}-{road}.png"),
+                f"Comparison of control algorithms: {veh} vehicle, {road} road",
+            )
+    th = pick(rows, "6.1-time-histories")
+    passive = _trajectory(store, th, "passive")
+    t_rise = 1.0 / TIME_HISTORY_SPEED_MPS  # the curb rises at 1.0 m
+    for fid, label, window in (
+        ("fig09", "gpc-implicit", None),
+        ("fig10", "lqr-preview", None),
+        ("fig11", "lqr-preview", (t_rise - 0.4, t_rise + 0.6)),
+    ):
+        traj = _trajectory(store, th, label)
+        if traj is not None:
+            what = "close-up of the step" if window else "time history"
+            figures.time_history(
+                traj,
+                save(fid, f"{fid}-{label}-curb-light{'-closeup' if window else ''}.png"),
+                f"{label}, light vehicle, curb at {TIME_HISTORY_SPEED_MPS:g} m/s: {what} "
+                f"(dashed: passive; vertical line: tire reaches the curb)",
+                window_s=window,
+                marks_s=(t_rise,),
+                passive=passive,
+            )
+    prev = pick(rows, "6.2-preview-horizon")
+    summary = {}
+    for road in dict.fromkeys(r["road.kind"] for r in prev):
+        sel = pick(rows, "6.2-preview-horizon", road=road)
+        figures.normalized_vs_speed(
+            sel,
+            save("fig14", f"fig14-preview-horizon-light-{road}.png"),
+            f"Effect of the preview horizon on LQR: light vehicle, {road} road",
+        )
+        ns = [lab for lab in labels(sel) if lab.startswith("N=")]
+        summary[f"{road} road"] = (
+            [int(n[2:]) for n in ns],
+            [float(np.nanmean(curve(sel, n, "norm_response")[1])) for n in ns],
+        )
+    if summary:
+        figures.metric_vs_parameter(
+            summary,
+            save("fig14", "fig14-preview-horizon-summary.png"),
+            "LQR with preview: normalized response averaged over speeds",
+            "preview horizon [control ticks of 0.01 s]",
+            "mean normalized response [-]",
+            xlog=True,
+        )
+    for fid, study, title in (
+        ("fig15", "6.3-identification-gpc-implicit", "GPC implicit: identification disturbance"),
+        ("fig16", "6.3-identification-gpc-explicit", "GPC explicit: identification disturbance"),
+        ("fig17", "6.3-reidentification", "Closed-loop re-identification of GPC implicit"),
+    ):
+        sel = pick(rows, study)
+        if sel:
+            figures.normalized_vs_speed(sel, save(fid, f"{fid}-{study}.png"), f"{title} (light vehicle, sine road)")
+    weights = pick(rows, "6.4-control-weights")
+    for alg, fid in WEIGHT_FIGURES.items():
+        sel = [r for r in weights if r["label"].startswith(f"{alg} R=") or r["label"] == "passive"]
+        if len(sel) > len(pick(rows, "6.4-control-weights", label="passive")):
+            figures.normalized_vs_speed(
+                sel,
+                save(fid, f"{fid}-weights-{alg}.png"),
+                f"{alg} at various control weights (light vehicle, Perryman 3 stand-in)",
+            )
+    conv = pick(rows, "ext-state-convention")
+    for veh in dict.fromkeys(r["vehicle.name"] for r in conv):
+        figures.normalized_vs_speed(
+            pick(rows, "ext-state-convention", vehicle=veh),
+            save("fig-state-convention", f"ext-state-convention-{veh}-curb.png"),
+            f"LQR state convention on the curb, {veh} vehicle (beyond the report)",
+        )
+    return out
+
+
+def reproduce(
+    out_dir: str | Path,
+    quick: bool = False,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    progress: bool = True,
+    timings: dict[str, float] | None = None,
+) -> dict[str, Path]:
+    """Run every report study (resuming from ``out_dir/store.sqlite``) and write the artifacts.
+
+    Parameters
+    ----------
+    timings : dict, optional
+        Filled with the wall time [s] of the phases ``simulate`` and ``artifacts``.
+
+    Returns
+    -------
+    dict
+        Artifact name to path.
+    """
+    t0 = time.perf_counter()
+    out = open_study_dir(out_dir)
+    studies = report_studies(quick)
+    md_path = out / "REPRODUCTION.md"
+    for stale in (md_path, out / SUMS_NAME):
+        stale.unlink(missing_ok=True)  # a stale report must not look like this run's
+    with Store(out / "store.sqlite") as store:
+        with make_executor(scheduler, workers) as executor:
+            run_studies(studies, store, executor, progress)
+        t_sim = time.perf_counter()
+        rows = [row for s in studies for row in study_rows(s, store)]
+        write_results_csv(rows, out / "results.csv")
+        with atomic_dir(out / "figures") as tmp:
+            fig_files = write_figures(rows, store, tmp)
+    write_sweep_rrd(
+        [{**r, "series": f"{r['study']}: {r['label']}"} for r in rows],
+        out / "sweep.rrd",
+        metrics=SWEEP_RRD_METRICS,
+        by="series",
+        title="reproduce",
+    )
+    claims = evaluate_claims(rows, vehicle_modes(["light", "heavy"]))
+    text = reproduction_md(claims, fig_files, rows, studies, quick, time.perf_counter() - t0)
+    with atomic_file(md_path) as tmp_md:
+        tmp_md.write_text(text)
+    write_sums(out, exclude=("store.sqlite",))
+    if timings is not None:
+        timings.update(simulate=t_sim - t0, artifacts=time.perf_counter() - t_sim)
+    return {
+        "store": out / "store.sqlite",
+        "results": out / "results.csv",
+        "figures": out / "figures",
+        "recording": out / "sweep.rrd",
+        "reproduction": md_path,
+        "checksums": out / SUMS_NAME,
+    }

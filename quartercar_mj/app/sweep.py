@@ -1,0 +1,62 @@
+"""``quartercar sweep``: run a user study, then write its results table, figures and recording."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..atomic import atomic_dir, open_study_dir
+from ..integrity import SUMS_NAME, write_sums
+from ..store import Store
+from ..studies.grid import (
+    SWEEP_RRD_METRICS,
+    Study,
+    figure_name,
+    make_executor,
+    run_studies,
+    study_rows,
+    write_results_csv,
+)
+from ..viz import figures
+from ..viz.sweep import write_sweep_rrd
+
+
+def write_sweep(
+    study: Study, out_dir: str | Path, scheduler: str | None = None, workers: int | None = None, progress: bool = True
+) -> dict[str, Path]:
+    """Run a study into ``out_dir`` (resuming from its store) and write its artifacts.
+
+    Writes ``store.sqlite`` (resumable), ``results.csv`` and one figure per vehicle and
+    road under ``figures/`` (normalized metrics against speed).
+
+    Returns
+    -------
+    dict
+        Artifact name to path.
+    """
+    out = open_study_dir(out_dir)
+    for stale in ("results.csv", "sweep.rrd", SUMS_NAME):
+        # A previous study's table must not pass for this one's if this one fails;
+        # results.csv is written last and marks the directory complete.
+        (out / stale).unlink(missing_ok=True)
+    with Store(out / "store.sqlite") as store:
+        with make_executor(scheduler, workers) as executor:
+            run_studies([study], store, executor, progress)
+        rows = study_rows(study, store)
+    with atomic_dir(out / "figures") as tmp:
+        for veh in study.vehicles:
+            for _road, road_label in study.road_labels().items():
+                sel = [r for r in rows if r["vehicle.name"] == veh.name and r["road"] == road_label]
+                figures.normalized_vs_speed(
+                    sel,
+                    tmp / figure_name(study.name, veh.name, road_label),
+                    f"{study.title}: {veh.name} vehicle, {road_label} road",
+                )
+    write_sweep_rrd(rows, out / "sweep.rrd", metrics=SWEEP_RRD_METRICS, title=study.name)
+    write_results_csv(rows, out / "results.csv")
+    return {
+        "store": out / "store.sqlite",
+        "results": out / "results.csv",
+        "figures": out / "figures",
+        "recording": out / "sweep.rrd",
+        "checksums": write_sums(out, exclude=("store.sqlite",)),
+    }

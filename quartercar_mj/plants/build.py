@@ -1,0 +1,35 @@
+"""The plant a run spec asks for."""
+
+from __future__ import annotations
+
+from ..errors import InputError
+from ..spec import RunSpec
+from .base import Plant
+from .contact import CONTACT_TIRES, build_contact
+from .ideal import build_ideal
+from .rig import build_rig
+
+
+def build_plant(spec: RunSpec) -> Plant:
+    """Build the MuJoCo plant of ``spec`` (contact plants carry the spec's road geometry).
+
+    Raises
+    ------
+    InputError
+        Bad MJCF, an unknown tire, or a rig that cannot carry the vehicle.
+    """
+    if spec.plant == "rig":
+        return build_rig(spec.vehicle, spec.rig, spec.physics_dt_s, spec.mjcf_path)
+    if spec.tire == "ideal":
+        return build_ideal(spec.vehicle, spec.physics_dt_s, spec.mjcf_path)
+    if spec.tire in CONTACT_TIRES:
+        return build_contact(
+            spec.vehicle,
+            spec.road.build(spec.seed),
+            spec.speed_mps,
+            spec.duration_s,
+            spec.tire,
+            spec.physics_dt_s,
+            spec.mjcf_path,
+        )
+    raise InputError(f"unknown tire {spec.tire!r}")

@@ -1,0 +1,224 @@
+"""The text of REPRODUCTION.md: verdicts, decisions, diagnostics (``quartercar reproduce`` writes it)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from ..metrics import J_CUTOFF_HZ, WK_MIN_RATE_HZ
+from ..params import vehicle
+from ..record import software_versions
+from ..studies.grid import (
+    COMMAND_ONSET_FRACTION,
+    CURB_PREDROP_MARGIN_S,
+    CURB_SETTLING_BAND,
+    Study,
+)
+from .claims import NOT, PARTLY, REPRODUCED, UNTESTED, Claim, curve, labels, med, pick
+from .studies import (
+    FULL,
+    ID_SINE_HZ,
+    PREVIEW_HORIZONS,
+    QUICK,
+    REIDENTIFY_AT_S,
+    TIME_HISTORY_SPEED_MPS,
+    WEIGHTS_R,
+)
+
+# Figure numbers of the report for the algorithm comparisons (vehicle, road).
+ALGORITHM_FIGURES = {
+    ("light", "sine"): "fig05",
+    ("heavy", "sine"): "fig06",
+    ("light", "curb"): "fig07",
+    ("heavy", "curb"): "fig08",
+    ("light", "perryman3"): "fig12",
+    ("heavy", "perryman3"): "fig13",
+}
+WEIGHT_FIGURES = {"lqr": "fig18", "lqr-preview": "fig19", "gpc-implicit": "fig20", "gpc-explicit": "fig21"}
+
+
+def decisions(quick: bool) -> list[str]:
+    """Every reconstruction decision the reproduction uses (the report is silent on them)."""
+    grid = QUICK if quick else FULL
+    return [
+        "Quarter car: a quarter of the tables' total chassis mass as sprung mass (reproduces the tables' modes to "
+        "0.5 %); modes read as damped natural frequencies; gravity off; zero initial conditions.",
+        "Simulation: MuJoCo RK4 at 1 ms, control and measurement at 10 ms with zero-order hold on the force; "
+        "12 s runs at constant speed; sensors read before the new force is applied.",
+        "Roads: sine half-amplitude 0.20 m, wavelength 1 m (1 m/s = 1 Hz); curb 0.10 m rise at 1.0 m, 50 m level, "
+        "drop at 51 m (runs below 4.25 m/s never reach the drop); **Perryman 3 is a synthetic stand-in** (seeded "
+        "ISO 8608 class D profile, seed 0): the APG course data are not public, so its numbers cannot match the "
+        "report's figures 12-13 in detail.",
+        f"Objective J: per tick sqrt(y'Qy + u'Ru) with each algorithm's own outputs and weights (its "
+        f"describe()['objective']: LQR the state with Q = q diag(1,0,1,1), GPC [z_s, z_u, zdd_s] with Q = q I), "
+        f"u the applied (saturated) force, first-order low-pass at {J_CUTOFF_HZ:g} Hz from rest, averaged over the "
+        f"run.",
+        "Normalized response 1 - J/J_open, J_open the passive run at the same vehicle, road, speed and seed scored "
+        "with the same outputs and weights and u = 0. The passive row is scored with the reference LQR's weights "
+        "(response 0 by construction).",
+        "Normalized actuator: actuator force RMS over that of LQR with the table weights and R = 1 at the same "
+        "vehicle, road and speed; the power variant uses mean |F (zd_s - zd_u)|. Normalized effectiveness = "
+        "response / actuator (undefined for the passive car).",
+        "A control law is *valid* at a speed where its normalized response is > 0.",
+        f"Speed grids: section 6.1 {len(grid.algorithms)} log-spaced speeds {grid.algorithms[0]:g}-"
+        f"{grid.algorithms[-1]:g} m/s; the other studies {len(grid.others)} speeds over the same range.",
+        f"Time histories (figures 9-11): light vehicle on the curb at {TIME_HISTORY_SPEED_MPS:g} m/s. Settling: the "
+        f"chassis height stays within {CURB_SETTLING_BAND:.0%} of the curb height of its final value (mean of the "
+        f"last 10 % of a window ending {CURB_PREDROP_MARGIN_S:g} s before the drop, which a preview controller "
+        f"already acts on). Command onset: |command| first above {COMMAND_ONSET_FRACTION:.0%} of its peak.",
+        f"Section 6.2: light vehicle on the sine and the Perryman 3 stand-in, horizons {PREVIEW_HORIZONS} ticks "
+        "(the report does not name the road).",
+        f"Section 6.3: light vehicle, sine road; identification roads: sine at {ID_SINE_HZ} Hz, white noise, "
+        f"and the 1-5-7-11-17 Hz multi-sine; the other identification settings are the tables' (400 samples, ARX "
+        f"order 6). Figure 17: closed-loop re-identification starting at t = {REIDENTIFY_AT_S} s of every run.",
+        f"Section 6.4: force weight R in {WEIGHTS_R} with the table's state weights, light vehicle on the Perryman 3 "
+        "stand-in (the report does not name the road or the values).",
+        "Extensions (beyond the report): GPC with preview in the 6.1 grid; the LQR `relative` state convention "
+        "[z_s - z_u, zd_s, z_u - z_r, zd_u] beside the report's `absolute` one on the curb.",
+        f"ISO 2631-1 Wk: analogue filter sections of the standard, bilinear transform at >= {WK_MIN_RATE_HZ:g} Hz "
+        "after polyphase upsampling of the 100 Hz signal (within 0.3 % of the ISO table up to 31.5 Hz).",
+        "Controller details (LQR from python-control dlqr on the ZOH model; preview gains from the Riccati "
+        "solution; GPC from an observer-Markov ARX fit by pseudo-inverse): see README, Reconstruction decisions.",
+    ]
+
+
+def _md_escape(text: str) -> str:
+    return text.replace("|", "\\|")
+
+
+def reproduction_md(
+    claims: Sequence[Claim],
+    fig_files: Mapping[str, list[str]],
+    rows,
+    studies: Sequence[Study],
+    quick: bool,
+    wall_s: float,
+) -> str:
+    """The text of REPRODUCTION.md."""
+    count = {v: sum(c.verdict == v for c in claims) for v in (REPRODUCED, PARTLY, NOT, UNTESTED)}
+    versions = software_versions()
+    lines = [
+        "# Reproduction of ARL-TR-5524, sections 6 and 7",
+        "",
+        f"Generated by `quartercar reproduce{' --quick' if quick else ''}` from `store.sqlite` "
+        f"({len(rows)} result rows of {len(studies)} studies; this invocation {wall_s:.0f} s wall). "
+        f"mujoco {versions.get('mujoco')}, control {versions.get('control')}, numpy {versions.get('numpy')}, "
+        f"python {versions.get('python')}.",
+        "",
+    ]
+    if quick:
+        lines += [
+            "**Quick grid** (3 speeds, fewer variants): the verdicts below are computed on a reduced grid "
+            "and are a smoke test of the pipeline; run `quartercar reproduce` for the study's verdicts.",
+            "",
+        ]
+    lines += [
+        f"Verdicts: {count[REPRODUCED]} reproduced, {count[PARTLY]} partly, {count[NOT]} not reproduced, "
+        f"{count[UNTESTED]} not evaluated. Each verdict follows from the stated criterion and the numbers; no "
+        "parameter was tuned towards the report.",
+        "",
+        "| claim | section | the report says | figure | verdict |",
+        "|---|---|---|---|---|",
+    ]
+    for c in claims:
+        figs = ", ".join(f"[{f}](figures/{fig_files[f][0]})" if f in fig_files else f for f in c.figures)
+        lines.append(f"| {c.id} | {c.section} | {_md_escape(c.text)} | {figs} | **{c.verdict}** |")
+    lines += ["", "## Claims in detail", ""]
+    for c in claims:
+        lines += [
+            f"### {c.id} ({c.section}): {c.verdict}",
+            "",
+            f"> {c.text}",
+            "",
+            f"- Criterion: {c.criterion}.",
+            f"- Numbers: {c.evidence}.",
+            "- Figures: "
+            + (
+                ", ".join(f"`figures/{n}`" for f in c.figures for n in fig_files.get(f, []))
+                or "none written (runs missing)"
+            ),
+            "",
+        ]
+    lines += ["## Beyond the report", ""]
+    gp = [r for r in pick(rows, "6.1-algorithms") if r["beyond_report"]]
+    for veh in dict.fromkeys(r["vehicle.name"] for r in gp):
+        for road in dict.fromkeys(r["road.kind"] for r in gp):
+            sel = pick(rows, "6.1-algorithms", vehicle=veh, road=road)
+            parts = [f"{lab} {med(curve(sel, lab, 'norm_response')[1]):.3g}" for lab in labels(sel) if lab != "passive"]
+            lines.append(f"- {veh}, {road}: median normalized response " + ", ".join(parts) + ".")
+    conv = pick(rows, "ext-state-convention")
+    for veh in dict.fromkeys(r["vehicle.name"] for r in conv):
+        sel = pick(rows, "ext-state-convention", vehicle=veh)
+        parts = [
+            f"{lab}: response {med(curve(sel, lab, 'norm_response')[1]):.3g}, Wk RMS "
+            f"{med(curve(sel, lab, 'wk_rms_zdd_s_mps2')[1]):.3g} m/s²"
+            for lab in labels(sel)
+            if lab != "passive"
+        ]
+        lines.append(
+            f"- State convention, {veh} vehicle, curb (medians over speeds): " + "; ".join(parts) + ". "
+            "Each convention's J uses its own state, so compare the Wk RMS across conventions."
+        )
+    lines += diagnostics_md(rows)
+    lines += ["", "## Reconstruction decisions used", ""] + [f"- {d}" for d in decisions(quick)]
+    lines += ["", "## Studies", ""]
+    for s in studies:
+        lines.append(
+            f"- `{s.name}`: {s.title}; {len(s.vehicles)} vehicle(s) x {len(s.roads)} road(s) x "
+            f"{len(s.speeds_mps)} speeds x {len(s.variants)} variants = {s.n_runs} runs."
+        )
+    lines += ["", "## Figures", ""]
+    for fid, names in fig_files.items():
+        lines += [f"- {fid}: " + ", ".join(f"`figures/{n}`" for n in names)]
+    return "\n".join(lines) + "\n"
+
+
+def diagnostics_md(rows) -> list[str]:
+    """A table of what drives the verdicts: actuator share of J, saturation, ISO comfort.
+
+    ``F_rms/J`` near or above 1 means the force term ``u'Ru`` dominates the objective
+    (R = 1 per N^2 against Q ~ 1e8 per m^2), so an algorithm's J mostly measures its own
+    actuator effort; saturation time is when the command exceeded the actuator limit.
+    """
+    sel61 = pick(rows, "6.1-algorithms")
+    if not sel61:
+        return []
+    out = [
+        "",
+        "## Diagnostics (section 6.1 grid, medians over speeds)",
+        "",
+        "`F_rms/J` near or above 1: the force term of the objective dominates J (the tables weight the force "
+        "with R = 1 per N² against q ~ 1e8 per m², so J largely measures the algorithm's own effort). "
+        "`sat`: seconds of the 12 s run with the command beyond the actuator limit. `Wk`: ISO 2631-1 "
+        "weighted RMS chassis acceleration [m/s²], comparable across algorithms.",
+        "",
+        "| vehicle | road | " + " | ".join(lab for lab in labels(sel61) if lab != "passive") + " | passive Wk |",
+        "|---|---|" + "---|" * (len(labels(sel61))),
+    ]
+    for veh in dict.fromkeys(r["vehicle.name"] for r in sel61):
+        for road in dict.fromkeys(r["road.kind"] for r in sel61):
+            sel = pick(rows, "6.1-algorithms", vehicle=veh, road=road)
+            cells = []
+            for lab in labels(sel):
+                if lab == "passive":
+                    continue
+                share = med(np.array([r["rms_force_N"] / r["J"] for r in sel if r["label"] == lab and r["J"] > 0]))
+                sat = med(curve(sel, lab, "saturation_time_s")[1])
+                wk = med(curve(sel, lab, "wk_rms_zdd_s_mps2")[1])
+                cells.append(f"F_rms/J {share:.2f}, sat {sat:.1f} s, Wk {wk:.2f}")
+            cells.append(f"{med(curve(sel, 'passive', 'wk_rms_zdd_s_mps2')[1]):.2f}")
+            out.append(f"| {veh} | {road} | " + " | ".join(cells) + " |")
+    return out
+
+
+def vehicle_modes(names: Sequence[str]) -> dict[str, tuple[float, float]]:
+    """Damped natural frequencies (body, wheel hop) [Hz] of each vehicle's model."""
+    out = {}
+    for n in names:
+        (f_body, _), (f_wheel, _) = vehicle(n).modes()
+        out[n] = (f_body, f_wheel)
+    return out
+
+
+__all__ = ["reproduction_md", "decisions", "diagnostics_md", "vehicle_modes"]

@@ -1,0 +1,149 @@
+"""The report's studies (sections 6.1-6.4 and two extensions) as named declarative specs.
+
+:func:`report_studies` lists them; ``quartercar reproduce`` runs them through
+:mod:`quartercar_mj.studies.grid` and :mod:`quartercar_mj.reproduction.claims` turns the store into
+figures, ``results.csv`` and ``REPRODUCTION.md``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..params import vehicle
+from ..spec import ControllerSpec, RoadSpec
+from ..studies.grid import PASSIVE, Study, Variant, log_speeds
+
+ALGORITHMS = ("lqr", "lqr-preview", "gpc-implicit", "gpc-explicit")
+ROADS = (RoadSpec("sine"), RoadSpec("curb"), RoadSpec("perryman3"))
+# Speed of the time histories (figures 9-11) [m/s]; the report does not give it.
+TIME_HISTORY_SPEED_MPS = 10.0
+# Preview horizons of section 6.2 [control ticks] ("from 0 (basic LQR) to 100 points").
+PREVIEW_HORIZONS = (0, 1, 2, 5, 10, 20, 50, 100)
+# Section 6.3: sine identification roads [Hz] besides the table's 10 Hz, white noise and
+# the 1-5-7-11-17 Hz multi-sine.
+ID_SINE_HZ = (2.0, 5.0, 10.0, 20.0)
+# Figure 17: closed-loop re-identification starts this far into each run [s].
+REIDENTIFY_AT_S = (1.0,)
+# Section 6.4: force weights R around the tables' R = 1 (state weights at table values).
+WEIGHTS_R = (0.1, 1.0, 10.0, 100.0)
+
+
+@dataclass(frozen=True)
+class Grid:
+    """Speed grids of the full and the quick study."""
+
+    algorithms: tuple[float, ...]
+    others: tuple[float, ...]
+
+
+FULL = Grid(algorithms=log_speeds(0.25, 40.0, 30), others=log_speeds(0.25, 40.0, 16))
+QUICK = Grid(algorithms=(1.0, 5.0, 20.0), others=(1.0, 5.0, 20.0))
+
+
+def _v(label: str, name: str, beyond: bool = False, **options) -> Variant:
+    return Variant(label, ControllerSpec(name=name, **options), beyond)
+
+
+def _study(name: str, title: str, vehicles, roads, speeds, variants, **kw) -> Study:
+    return Study(name, title, tuple(vehicles), tuple(roads), tuple(speeds), tuple(variants), **kw)
+
+
+def report_studies(quick: bool = False) -> list[Study]:
+    """The studies of the report's sections 6.1-6.4, plus the extensions.
+
+    Parameters
+    ----------
+    quick : bool
+        A reduced grid (3 speeds, fewer variants) that runs in well under a minute.
+    """
+    grid = QUICK if quick else FULL
+    light, heavy = vehicle("light"), vehicle("heavy")
+    passive = Variant("passive", PASSIVE)
+    algorithms = tuple(_v(a, a) for a in ALGORITHMS)
+    horizons = (0, 5, 20, 100) if quick else PREVIEW_HORIZONS
+    id_sines = (5.0, 10.0) if quick else ID_SINE_HZ
+    weights = (1.0, 10.0) if quick else WEIGHTS_R
+    studies = [
+        _study(
+            "6.1-algorithms",
+            "6.1 algorithms",
+            (light, heavy),
+            ROADS,
+            grid.algorithms,
+            (passive, *algorithms, _v("gpc-preview (beyond report)", "gpc-preview", beyond=True)),
+        ),
+        _study(
+            "6.1-time-histories",
+            "6.1 time histories (figures 9-11)",
+            (light,),
+            (RoadSpec("curb"),),
+            (TIME_HISTORY_SPEED_MPS,),
+            (passive, _v("gpc-implicit", "gpc-implicit"), _v("lqr-preview", "lqr-preview")),
+            keep=(("light", "curb", TIME_HISTORY_SPEED_MPS),),
+        ),
+        _study(
+            "6.2-preview-horizon",
+            "6.2 preview horizon (LQR with preview)",
+            (light,),
+            (RoadSpec("sine"), RoadSpec("perryman3")),
+            grid.others,
+            (passive, *(_v(f"N={n}", "lqr-preview", preview_samples=n) for n in horizons)),
+        ),
+    ]
+    for form in ("gpc-implicit", "gpc-explicit"):
+        studies.append(
+            _study(
+                f"6.3-identification-{form}",
+                f"6.3 identification disturbance ({form})",
+                (light,),
+                (RoadSpec("sine"),),
+                grid.others,
+                (
+                    passive,
+                    *(_v(f"ID sine {f:g} Hz", form, id_disturbance="sine", id_frequency_Hz=f) for f in id_sines),
+                    _v("ID white noise", form, id_disturbance="white"),
+                    _v("ID multi-sine 1-5-7-11-17 Hz", form, id_disturbance="multisine"),
+                ),
+            )
+        )
+    studies += [
+        _study(
+            "6.3-reidentification",
+            "6.3 closed-loop re-identification (figure 17)",
+            (light,),
+            (RoadSpec("sine"),),
+            grid.others,
+            (
+                passive,
+                _v("gpc-implicit", "gpc-implicit"),
+                _v("gpc-implicit re-identified", "gpc-implicit", reidentify_at_s=REIDENTIFY_AT_S),
+                _v("gpc-explicit", "gpc-explicit"),
+                _v("lqr", "lqr"),
+                _v("lqr-preview", "lqr-preview"),
+            ),
+        ),
+        _study(
+            "6.4-control-weights",
+            "6.4 control weights",
+            (light,),
+            (RoadSpec("perryman3"),),
+            grid.others,
+            (passive, *(_v(f"{a} R={r:g}", a, r=r) for a in ALGORITHMS for r in weights)),
+        ),
+        _study(
+            "ext-state-convention",
+            "LQR state convention on the curb (beyond the report)",
+            (light,) if quick else (light, heavy),
+            (RoadSpec("curb"),),
+            grid.others,
+            (
+                passive,
+                *(
+                    _v(f"{a} {c}", a, beyond=(c == "relative"), state_convention=c)
+                    for a in ("lqr", "lqr-preview")
+                    for c in ("absolute", "relative")
+                ),
+            ),
+        ),
+    ]
+    return studies

@@ -1,0 +1,182 @@
+"""The test rig's specification and how it carries a vehicle (pure data, no MuJoCo).
+
+:class:`RigSpec` holds the 2-DOF rig's limits and design values (report section 8: carriages
+of up to 250 kg); :func:`represent` maps a vehicle onto the carriages and
+:func:`represent_controller` scales a controller's force weight to match. The MuJoCo model
+of the rig is :mod:`quartercar_mj.plants.rig`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Literal
+
+from .errors import InputError
+from .params import Vehicle
+
+if TYPE_CHECKING:
+    from .spec import ControllerSpec
+
+MassMode = Literal["scaled", "vehicle"]
+MASS_MODES: tuple[str, ...] = ("scaled", "vehicle")
+
+
+@dataclass(frozen=True)
+class RigSpec:
+    """Specification of the 2-DOF test rig (the hardware's limits and design values).
+
+    Travel limits are end stops at ``+-`` the value from the static equilibrium.
+    Defaults: the report's 250 kg carriages; the other values are this project's design
+    choices for a rig of that class (the report states none of them).
+
+    Attributes
+    ----------
+    max_carriage_mass_kg : float
+        Mass limit of each carriage with its stack (report: 250 kg) [kg].
+    sprung_tare_kg, unsprung_tare_kg : float
+        Empty carriage masses; the stacks make up the rest [kg].
+    sprung_travel_m, unsprung_travel_m : float
+        Carriage end stops [m].
+    suspension_stroke_m : float
+        End stops of the suspension (and actuator) stroke ``z_s - z_u`` [m].
+    actuator_peak_force_N : float
+        Active actuator's peak force; the model saturates there [N].
+    actuator_velocity_limit_mps : float
+        Active actuator's velocity limit (checked) [m/s].
+    shaker_stroke_m : float
+        Shaker end stops [m].
+    shaker_velocity_limit_mps, shaker_acceleration_limit_mps2 : float
+        Shaker limits (checked) [m/s], [m/s^2].
+    shaker_force_limit_N : float
+        Shaker servo force limit, static load included; the model clamps there [N].
+    shaker_bandwidth_Hz : float
+        Design -3 dB tracking bandwidth of the unloaded platform [Hz].
+    shaker_damping_ratio : float
+        Damping ratio of the shaker servo loop.
+    shaker_moving_mass_kg : float
+        Platform and ram mass [kg].
+    guide_friction_N : float
+        Coulomb friction of each carriage's guides (``frictionloss``) [N].
+    sample_rate_Hz : float
+        Highest control / data-acquisition rate of the rig's real-time target [Hz].
+    bandwidth_ratio_min : float
+        The shaker's bandwidth must exceed the wheel-hop frequency by this factor.
+    mode_tolerance : float
+        Allowed relative deviation of the rig's modal frequencies from the vehicle's.
+    tracking_error_max : float
+        Allowed RMS shaker tracking error, as a fraction of the road's RMS height
+        (about its mean).
+    response_tolerance : float
+        Allowed relative deviation of the rig's RMS chassis acceleration and RMS
+        suspension travel from the same run on the idealized car (the vehicle the rig
+        represents, without the rig's limits, friction and shaker).
+    flatness_tolerance : float
+        Allowed deviation of the loaded shaker's tracking gain ``|z_p / z_r|`` from 1 up
+        to ``bandwidth_ratio_min`` times the wheel hop: a -3 dB bandwidth alone lets a
+        resonant servo through that amplifies the road near the wheel hop.
+    """
+
+    max_carriage_mass_kg: float = 250.0
+    sprung_tare_kg: float = 30.0
+    unsprung_tare_kg: float = 12.0
+    sprung_travel_m: float = 0.20
+    unsprung_travel_m: float = 0.15
+    suspension_stroke_m: float = 0.10
+    actuator_peak_force_N: float = 5000.0
+    actuator_velocity_limit_mps: float = 1.5
+    shaker_stroke_m: float = 0.125
+    shaker_velocity_limit_mps: float = 2.0
+    shaker_acceleration_limit_mps2: float = 100.0
+    shaker_force_limit_N: float = 25000.0
+    shaker_bandwidth_Hz: float = 50.0
+    shaker_damping_ratio: float = 0.7
+    shaker_moving_mass_kg: float = 60.0
+    guide_friction_N: float = 20.0
+    sample_rate_Hz: float = 1000.0
+    bandwidth_ratio_min: float = 2.0
+    mode_tolerance: float = 0.05
+    tracking_error_max: float = 0.05
+    response_tolerance: float = 0.10
+    flatness_tolerance: float = 0.10
+
+    def __post_init__(self) -> None:
+        nonnegative = ("sprung_tare_kg", "unsprung_tare_kg", "guide_friction_N")
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise InputError(f"rig parameter {f.name}={value!r} must be a finite number")
+            if f.name in nonnegative:
+                if value < 0:
+                    raise InputError(f"rig parameter {f.name}={value!r} must be >= 0")
+            elif value <= 0:
+                raise InputError(f"rig parameter {f.name}={value!r} must be > 0")
+
+    def replace(self, **overrides: Any) -> RigSpec:
+        """A copy with some fields overridden (validated; unknown names are an InputError)."""
+        names = {f.name for f in dataclasses.fields(self)}
+        unknown = sorted(set(overrides) - names)
+        if unknown:
+            raise InputError(f"unknown rig parameter {unknown[0]!r}; known: {', '.join(sorted(names))}")
+        return dataclasses.replace(self, **overrides)
+
+
+def mass_scale(veh: Vehicle, rig: RigSpec) -> float:
+    """Largest factor ``s <= 1`` that fits both of the vehicle's masses on the carriages."""
+    return min(1.0, rig.max_carriage_mass_kg / veh.sprung_mass_kg, rig.max_carriage_mass_kg / veh.unsprung_mass_kg)
+
+
+def represent(veh: Vehicle, rig: RigSpec, masses: str = "scaled") -> Vehicle:
+    """The vehicle the rig carries.
+
+    Parameters
+    ----------
+    veh : Vehicle
+    rig : RigSpec
+    masses : {"scaled", "vehicle"}
+        ``scaled``: masses, spring rates, dampings and the actuator limit times
+        :func:`mass_scale` (frequencies, damping ratios and displacements unchanged,
+        forces times ``s``); ``vehicle``: unchanged (may exceed the carriage limit).
+
+    Returns
+    -------
+    Vehicle
+        Same name (the controllers' table weights still apply).
+    """
+    if masses not in MASS_MODES:
+        raise InputError(f"unknown rig mass representation {masses!r}; choose from {', '.join(MASS_MODES)}")
+    s = mass_scale(veh, rig) if masses == "scaled" else 1.0
+    if s == 1.0:
+        return veh
+    # s = limit / m can round to a product a few ulp above the limit: clamp it.
+    limit = rig.max_carriage_mass_kg
+    return veh.replace(
+        sprung_mass_kg=min(s * veh.sprung_mass_kg, limit),
+        unsprung_mass_kg=min(s * veh.unsprung_mass_kg, limit),
+        k_s_Npm=s * veh.k_s_Npm,
+        c_s_Nspm=s * veh.c_s_Nspm,
+        k_u_Npm=s * veh.k_u_Npm,
+        c_u_Nspm=s * veh.c_u_Nspm,
+        actuator_limit_N=s * veh.actuator_limit_N,
+    )
+
+
+def represent_controller(ctrl: ControllerSpec, veh: Vehicle, rig: RigSpec, masses: str = "scaled") -> ControllerSpec:
+    """The controller spec that applies the same law on the rig as on the vehicle.
+
+    Under the ``scaled`` representation the rig's forces are ``s`` times the vehicle's for
+    the same motion, so a weight ``R`` on the force squared becomes ``R / s^2``: LQR and
+    GPC then command ``s`` times the vehicle's force (state and output weights are
+    unchanged); an explicit ``id_excitation_N`` is scaled by ``s``. ``vehicle`` and
+    ``s = 1`` return ``ctrl`` itself.
+    """
+    if masses not in MASS_MODES:
+        raise InputError(f"unknown rig mass representation {masses!r}; choose from {', '.join(MASS_MODES)}")
+    s = mass_scale(veh, rig) if masses == "scaled" else 1.0
+    if s == 1.0:
+        return ctrl
+    # An explicit identification excitation is a force too (the default is a fraction of
+    # the actuator limit, which represent() already scales).
+    excitation = None if ctrl.id_excitation_N is None else s * ctrl.id_excitation_N
+    return dataclasses.replace(ctrl, r=ctrl.r / (s * s), id_excitation_N=excitation)

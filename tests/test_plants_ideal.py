@@ -1,0 +1,67 @@
+"""MJCF templates edited by name through MjSpec."""
+
+import pytest
+
+from quartercar_mj.errors import InputError
+from quartercar_mj.params import vehicle
+from quartercar_mj.plants import ideal
+
+
+@pytest.mark.parametrize("name", ["light", "heavy"])
+def test_parameters_applied_by_name(name):
+    v = vehicle(name)
+    p = ideal.build_ideal(v)
+    m = p.model
+    assert m.body("chassis").mass[0] == pytest.approx(v.sprung_mass_kg)
+    assert m.body("hub").mass[0] == pytest.approx(v.unsprung_mass_kg)
+    assert m.tendon_stiffness[m.tendon("suspension").id] == pytest.approx(v.k_s_Npm)
+    assert m.tendon_damping[m.tendon("suspension").id] == pytest.approx(v.c_s_Nspm)
+    assert m.jnt_stiffness[m.joint("hub_z").id] == pytest.approx(v.k_u_Npm)
+    assert list(m.actuator("actuator").ctrlrange) == [-v.actuator_limit_N, v.actuator_limit_N]
+    assert not m.opt.gravity.any()
+    assert m.opt.timestep == 1e-3
+
+
+def test_tire_spring_pulls_toward_road_reference():
+    v = vehicle("light")
+    p = ideal.build_ideal(v)
+    p.set_road(0.01, 0.0)
+    import mujoco
+
+    mujoco.mj_forward(p.model, p.data)
+    # Generalized spring force on the hub: k_u (z_r - z_u) = 1559 N at rest.
+    assert p.data.qfrc_spring[p.model.joint("hub_z").dofadr[0]] == pytest.approx(v.k_u_Npm * 0.01)
+
+
+def test_actuator_acts_between_masses():
+    import mujoco
+
+    p = ideal.build_ideal(vehicle("light"))
+    p.set_force(1000.0)
+    mujoco.mj_forward(p.model, p.data)
+    z_s, _, zdd_s, _, _, zdd_u, force = p.measure()
+    assert force == pytest.approx(1000.0)
+    assert zdd_s == pytest.approx(1000.0 / p.vehicle.sprung_mass_kg)
+    assert zdd_u == pytest.approx(-1000.0 / p.vehicle.unsprung_mass_kg)
+
+
+def test_missing_and_malformed_mjcf(tmp_path):
+    with pytest.raises(InputError, match="does not exist"):
+        ideal.build_ideal(vehicle("light"), mjcf_path=tmp_path / "none.xml")
+    bad = tmp_path / "bad.xml"
+    bad.write_text("<mujoco><worldbody><body></mujoco>")
+    with pytest.raises(InputError, match="malformed"):
+        ideal.build_ideal(vehicle("light"), mjcf_path=bad)
+    incomplete = tmp_path / "inc.xml"
+    incomplete.write_text(
+        "<mujoco><worldbody><body name='chassis'><joint name='chassis_z' type='slide'/>"
+        "<geom size='0.1'/></body></worldbody></mujoco>"
+    )
+    with pytest.raises(InputError, match="lacks the joint named 'hub_z'"):
+        ideal.build_ideal(vehicle("light"), mjcf_path=incomplete)
+
+
+def test_spec_round_trips_to_xml():
+    p = ideal.build_ideal(vehicle("heavy"))
+    xml = p.spec.to_xml()
+    assert 'name="hub_z"' in xml and "6500000" in xml
