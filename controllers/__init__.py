@@ -1,9 +1,39 @@
-"""Controllers that see only measurements and return actuator forces (no MuJoCo here)."""
+"""Controllers that see only measurements and return actuator forces (no MuJoCo here).
 
-from .base import Controller, IdentificationRequest, Observation
-from .errors import DesignError
-from .gpc import GPC
-from .lqr import LQR
-from .passive import Passive
+The names below load on first use (PEP 562), so importing the package, or just its
+:class:`DesignError`, does not pull in python-control and SciPy.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .base import Controller, IdentificationRequest, Observation
+    from .errors import DesignError
+    from .gpc import GPC
+    from .lqr import LQR
+    from .passive import Passive
+
+_WHERE = {
+    "Controller": "base",
+    "IdentificationRequest": "base",
+    "Observation": "base",
+    "DesignError": "errors",
+    "GPC": "gpc",
+    "LQR": "lqr",
+    "Passive": "passive",
+}
 
 __all__ = ["Controller", "DesignError", "GPC", "IdentificationRequest", "LQR", "Observation", "Passive"]
+
+
+def __getattr__(name: str) -> Any:
+    try:
+        module = _WHERE[name]
+    except KeyError:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value

@@ -11,16 +11,14 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, Any
 
+from .choices import MASS_MODES
 from .errors import InputError
 from .params import Vehicle
 
 if TYPE_CHECKING:
     from .spec import ControllerSpec
-
-MassMode = Literal["scaled", "vehicle"]
-MASS_MODES: tuple[str, ...] = ("scaled", "vehicle")
 
 
 @dataclass(frozen=True)

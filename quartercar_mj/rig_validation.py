@@ -36,6 +36,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from .choices import MASS_MODES, MassMode
 from .controllers import Passive
 from .errors import InputError, UnstableRunError
 from .loop import RoadInput, drive
@@ -43,7 +44,7 @@ from .params import Vehicle
 from .plants.ideal import MEASURED
 from .plants.rig import build_rig, overload, rig_modes, shaker_bandwidth_Hz, shaker_gain_deviation, static_shaker_load_N
 from .registry import check_controller_name
-from .rig_spec import MASS_MODES, MassMode, RigSpec, mass_scale, represent, represent_controller
+from .rig_spec import RigSpec, mass_scale, represent, represent_controller
 from .roads import ROAD_KINDS
 from .spec import ControllerSpec, RoadSpec, RunSpec, read_toml
 

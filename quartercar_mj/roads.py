@@ -21,10 +21,10 @@ from typing import Literal, Protocol
 
 import numpy as np
 
+from .choices import ROAD_KINDS
 from .errors import InputError
 
 RoadKind = Literal["sine", "curb", "perryman3", "csv"]
-ROAD_KINDS: tuple[str, ...] = ("sine", "curb", "perryman3", "csv")
 
 # ISO 8608 geometric-mean displacement PSD G_d(n0) [m^3] per class at n0 = 0.1 cycles/m.
 ISO8608_CLASS_GD_M3 = {c: 16e-6 * 4**i for i, c in enumerate("ABCDEFGH")}

@@ -12,6 +12,7 @@ from os import PathLike
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
+from .choices import PLANT_KINDS, TIRE_KINDS, PlantKind
 from .controllers.base import ID_DISTURBANCES
 from .errors import InputError
 from .integrity import sha256_of
@@ -21,13 +22,6 @@ from .roads import ROAD_KINDS, Road, make_road
 
 if TYPE_CHECKING:  # rig.py imports this module
     from .rig_spec import RigSpec
-
-TireKind = Literal["ideal", "contact", "contact-envelope"]
-TIRE_KINDS: tuple[str, ...] = ("ideal", "contact", "contact-envelope")
-# What the controller drives: the quarter car (tire per ``tire``) or the 2-DOF test rig
-# (a tire spring on a road shaker, :mod:`quartercar_mj.rig`).
-PlantKind = Literal["car", "rig"]
-PLANT_KINDS: tuple[str, ...] = ("car", "rig")
 
 
 @dataclass(frozen=True)

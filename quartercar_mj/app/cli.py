@@ -12,6 +12,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from ..choices import BUILTIN_CONTROLLERS, MASS_MODES, ROAD_KINDS, TIRE_KINDS
 from ..controllers.errors import DesignError
 from ..errors import InputError, UnstableRunError
 
@@ -41,6 +42,17 @@ def _override(text: str) -> tuple[str, float]:
     if not sep:
         raise argparse.ArgumentTypeError(f"{text!r} is not NAME=VALUE")
     return name.strip(), _finite_float(value)
+
+
+def _param(text: str) -> tuple[str, float | str]:
+    """``NAME=VALUE`` of a user controller: a finite number if it reads as one, else the text."""
+    name, sep, value = text.partition("=")
+    if not sep or not name.strip():
+        raise argparse.ArgumentTypeError(f"{text!r} is not NAME=VALUE")
+    try:
+        return name.strip(), _finite_float(value)
+    except argparse.ArgumentTypeError:
+        return name.strip(), value
 
 
 def _float_list(text: str) -> tuple[float, ...]:
@@ -103,6 +115,15 @@ def add_controller_arguments(p: argparse.ArgumentParser) -> None:
         metavar="T1,T2,...",
         help="times [s] at which gpc-implicit re-identifies in closed loop",
     )
+    g.add_argument(
+        "--param",
+        dest="params",
+        action="append",
+        type=_param,
+        default=[],
+        metavar="NAME=VALUE",
+        help="parameter of a user controller (module:callable), passed as a keyword (repeatable)",
+    )
 
 
 def controller_spec_from_args(args: argparse.Namespace):
@@ -124,15 +145,12 @@ def controller_spec_from_args(args: argparse.Namespace):
         id_frequency_Hz=args.id_frequency,
         id_amplitude_m=args.id_amplitude,
         reidentify_at_s=args.reidentify_at,
+        params=tuple(args.params),
     )
 
 
 def add_run_arguments(p: argparse.ArgumentParser, tire: bool = True) -> None:
     """Options shared by every command that runs a simulation (``tire``: offer ``--tire``)."""
-    from ..registry import controller_names
-    from ..roads import ROAD_KINDS
-    from ..spec import TIRE_KINDS
-
     p.add_argument("--vehicle", default="light", help="vehicle preset: light | heavy (default light)")
     p.add_argument(
         "--set",
@@ -146,7 +164,12 @@ def add_run_arguments(p: argparse.ArgumentParser, tire: bool = True) -> None:
     p.add_argument("--road", default="curb", help=f"road: {' | '.join(ROAD_KINDS)} (default curb)")
     p.add_argument("--road-csv", default=None, metavar="PATH", help="profile file (distance_m,height_m) for --road csv")
     p.add_argument("--iso-class", default="D", help="ISO 8608 class of the perryman3 stand-in (default D)")
-    p.add_argument("--controller", default="passive", help=f"controller: {' | '.join(controller_names())}")
+    p.add_argument(
+        "--controller",
+        default="passive",
+        help=f"controller: {' | '.join(BUILTIN_CONTROLLERS)}, an installed one, or module:callable "
+        "(see docs/controllers.md)",
+    )
     add_controller_arguments(p)
     p.add_argument(
         "--sine-wavelength",
@@ -170,8 +193,6 @@ def add_run_arguments(p: argparse.ArgumentParser, tire: bool = True) -> None:
 
 def add_rig_arguments(p: argparse.ArgumentParser) -> None:
     """Options of the 2-DOF test rig (``quartercar_mj.rig``)."""
-    from ..rig_spec import MASS_MODES
-
     p.add_argument(
         "--rig-spec",
         default=None,
@@ -438,8 +459,6 @@ def _cmd_check(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``quartercar`` argument parser with its subcommands (bad arguments exit with status 2)."""
-    from ..spec import TIRE_KINDS
-
     parser = _Parser(prog="quartercar", description="MuJoCo quarter-car active-suspension studies (ARL-TR-5524)")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     run = sub.add_parser(

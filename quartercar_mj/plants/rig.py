@@ -56,9 +56,10 @@ import control as ct
 import mujoco
 import numpy as np
 
+from ..choices import MASS_MODES
 from ..errors import InputError
 from ..params import GRAVITY_MPS2, Vehicle
-from ..rig_spec import MASS_MODES, RigSpec, mass_scale, represent, represent_controller
+from ..rig_spec import RigSpec, mass_scale, represent, represent_controller
 from .base import Plant
 from .ideal import MEASURED
 from .mjcf import MJCF_DIR, check_required, compile_spec, load_spec

@@ -26,13 +26,14 @@ from typing import Any
 
 import numpy as np
 
+from ..choices import MASS_MODES, MassMode
 from ..errors import InputError, UnstableRunError
 from ..metrics import normalized, objective_J, settling_time_s
 from ..params import Vehicle, vehicle
 from ..plants.build import build_plant
 from ..plants.rig import check_buildable
 from ..registry import check_controller_name
-from ..rig_spec import MASS_MODES, MassMode, RigSpec, represent, represent_controller
+from ..rig_spec import RigSpec, represent, represent_controller
 from ..roads import CurbRoad
 from ..sim import simulate
 from ..spec import ControllerSpec, PlantKind, RoadSpec, RunSpec, read_toml
