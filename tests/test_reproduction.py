@@ -199,3 +199,14 @@ def test_curves_stay_aligned_when_a_run_diverged():
     speeds, values = curve(rows, "a", "norm_response")
     np.testing.assert_array_equal(speeds, [1.0, 2.0, 3.0])
     assert values[0] == pytest.approx(0.1) and np.isnan(values[1]) and values[2] == pytest.approx(0.3)
+
+
+def test_claims_are_registered_once_in_order():
+    """Each claim is one registered criterion; ``evaluate_claims`` returns them in the registry's order."""
+    from quartercar_mj.reproduction.claims import REGISTRY, claim
+
+    assert [c.id for c in REGISTRY] == [f"C{i}" for i in range(1, 19)]
+    modes = {"light": (1.24, 12.2), "heavy": (1.06, 10.95)}
+    assert [c.id for c in evaluate_claims([], modes)] == [c.id for c in REGISTRY]
+    with pytest.raises(ValueError, match="C1 registered twice"):
+        claim("C1", section="", text="", figures=(), criterion="", study="", needs=())(lambda ctx: ("", ""))

@@ -88,7 +88,93 @@ def _count_verdict(ok: int, total: int) -> str:
     return REPRODUCED if ok == total else PARTLY if ok > 0 else NOT
 
 
-# --- the claims --------------------------------------------------------------------------
+# --- the claim registry ------------------------------------------------------------------
+
+# Studies the claims read.
+ALG = "6.1-algorithms"
+TIME_HISTORIES = "6.1-time-histories"
+PREVIEW = "6.2-preview-horizon"
+ID_IMPLICIT = "6.3-identification-gpc-implicit"
+ID_EXPLICIT = "6.3-identification-gpc-explicit"
+REID = "6.3-reidentification"
+WEIGHTS = "6.4-control-weights"
+STATE_CONV = "ext-state-convention"
+
+
+@dataclass(frozen=True)
+class Context:
+    """What a claim's criterion reads: the results rows and the vehicles' modes.
+
+    Attributes
+    ----------
+    rows : sequence of dict
+        Results rows of :func:`~quartercar_mj.reproduction.studies.report_studies`.
+    modes : mapping
+        Vehicle name to (body, wheel-hop) natural frequency [Hz] of the model.
+    vehicles : tuple of str
+        Vehicles of the section 6.1 study, in order of appearance.
+    """
+
+    rows: Rows
+    modes: Mapping[str, tuple[float, float]]
+    vehicles: tuple[str, ...]
+
+
+Criterion = Callable[[Context], tuple[str, str]]
+
+
+@dataclass(frozen=True)
+class ClaimDef:
+    """A registered claim: what the report says, the test, and the function that applies it.
+
+    ``needs`` are the labels of ``study`` the criterion reads; without them the claim is
+    not evaluated.
+    """
+
+    id: str
+    section: str
+    text: str
+    figures: tuple[str, ...]
+    criterion: str
+    study: str
+    needs: tuple[str, ...]
+    evaluate: Criterion
+
+
+REGISTRY: list[ClaimDef] = []
+
+
+def claim(
+    cid: str,
+    *,
+    section: str,
+    text: str,
+    figures: Sequence[str],
+    criterion: str,
+    study: str,
+    needs: Sequence[str],
+) -> Callable[[Criterion], Criterion]:
+    """Register the decorated criterion as claim ``cid`` (claims are evaluated in registration order).
+
+    Parameters
+    ----------
+    cid : str
+        Claim id (``"C1"``); unique.
+    section, text, figures, criterion : str, str, sequence of str, str
+        The report's section, what it says, the figures that test it and the criterion in words.
+    study : str
+        The study whose rows the criterion reads.
+    needs : sequence of str
+        Labels of ``study`` that must be present for the claim to be evaluated.
+    """
+
+    def register(fn: Criterion) -> Criterion:
+        if any(c.id == cid for c in REGISTRY):
+            raise ValueError(f"claim {cid} registered twice")
+        REGISTRY.append(ClaimDef(cid, section, text, tuple(figures), criterion, study, tuple(needs), fn))
+        return fn
+
+    return register
 
 
 def _missing(rows: Rows, study: str, needed: Sequence[str]) -> str | None:
@@ -103,523 +189,494 @@ def evaluate_claims(rows: Rows, vehicles_modes: Mapping[str, tuple[float, float]
     Parameters
     ----------
     rows : sequence of dict
-        Results rows of :func:`~quartercar_mj.reproduce.report_studies`.
+        Results rows of :func:`~quartercar_mj.reproduction.studies.report_studies`.
     vehicles_modes : mapping
         Vehicle name to (body, wheel-hop) natural frequency [Hz] of the model.
+
+    Returns
+    -------
+    list of Claim
+        One per registered claim, in registration order.
     """
-    claims: list[Claim] = []
-
-    def add(cid, section, text, figs, criterion, fn: Callable[[], tuple[str, str]], study: str, needed: Sequence[str]):
-        why = _missing(rows, study, needed)
-        if why is not None:
-            verdict, evidence = UNTESTED, why
-        else:
-            verdict, evidence = fn()
-        claims.append(Claim(cid, section, text, tuple(figs), criterion, verdict, evidence))
-
-    A = "6.1-algorithms"
-    vehicles = list(dict.fromkeys(r["vehicle.name"] for r in pick(rows, A)))
-
-    def c1():
-        fracs, ev = [], []
-        for veh in vehicles:
-            sel = pick(rows, A, vehicle=veh, road="sine")
-            s, gi = curve(sel, "gpc-implicit", "norm_response")
-            _, ge = curve(sel, "gpc-explicit", "norm_response")
-            _, lq = curve(sel, "lqr", "norm_response")
-            _, lp = curve(sel, "lqr-preview", "norm_response")
-            valid = (gi > 0) & (ge > 0)
-            better = np.minimum(gi, ge) > np.maximum(lq, lp)
-            # No speed where both are valid: the claim's premise fails on this vehicle.
-            frac = float(np.mean(better[valid])) if valid.any() else 0.0
-            fracs.append(frac)
-            ev.append(
-                f"{veh}: both GPC valid at {int(valid.sum())}/{len(s)} speeds; both above both LQR forms at "
-                f"{int(better[valid].sum())} of them ({_fmt(frac)})"
-            )
-        return _fraction_verdict(fracs), "; ".join(ev)
-
-    add(
-        "C1",
-        "6.1",
-        "Sine road: where the control laws are valid, both GPC algorithms show higher performance.",
-        ("fig05", "fig06"),
-        "at speeds where both GPC forms have normalized response > 0, both exceed LQR and LQR "
-        "with preview; reproduced if at >= 70 % of those speeds for both vehicles, partly if >= 40 % on average "
-        "or one vehicle",
-        c1,
-        A,
-        ALGORITHMS,
-    )
-
-    def c2():
-        ok, total, ev = 0, 0, []
-        for veh in vehicles:
-            sel = pick(rows, A, vehicle=veh, road="sine")
-            body = vehicles_modes[veh][0]
-            for alg in ("lqr", "lqr-preview"):
-                s, resp = curve(sel, alg, "norm_response")
-                near = np.abs(np.log(s / body)) <= math.log(1.5)  # within a factor 1.5 of the body mode (1 m/s = 1 Hz)
-                worst = float(np.min(resp[near])) if near.any() else float("nan")
-                total += 1
-                ok += int(worst < 0)
-                ev.append(f"{veh} {alg}: lowest response {_fmt(worst)} at {body:.2f} Hz x/÷ 1.5")
-        return _count_verdict(ok, total), "; ".join(ev)
-
-    add(
-        "C2",
-        "6.1",
-        "Sine road: the LQR-based algorithms perform worse than open loop near vehicle resonance.",
-        ("fig05", "fig06"),
-        "normalized response < 0 at some speed within a factor 1.5 of the body mode (sine: "
-        "1 m/s = 1 Hz) for LQR and LQR with preview on both vehicles (all 4 = reproduced, some = partly)",
-        c2,
-        A,
-        ("lqr", "lqr-preview"),
-    )
-
-    def c3():
-        ok, total, ev = 0, 0, []
-        for veh in vehicles:
-            sel = pick(rows, A, vehicle=veh, road="sine")
-            for base, informed in (("lqr", "lqr-preview"), ("gpc-implicit", "gpc-explicit")):
-                nb = int(np.sum(curve(sel, base, "norm_response")[1] > 0))
-                ni = int(np.sum(curve(sel, informed, "norm_response")[1] > 0))
-                total += 1
-                ok += int(ni > nb)
-                ev.append(f"{veh}: {informed} valid at {ni} speeds vs {base} {nb}")
-        return _count_verdict(ok, total), "; ".join(ev)
-
-    add(
-        "C3",
-        "6.1",
-        "Sine road: knowledge of the disturbance extends the region over which the control laws are "
-        "valid (GPC explicit, LQR with preview).",
-        ("fig05", "fig06"),
-        "number of speeds with normalized response > 0: LQR-preview > LQR and GPC-explicit > GPC-implicit, per "
-        "vehicle (all 4 pairs = reproduced)",
-        c3,
-        A,
-        ALGORITHMS,
-    )
-
-    def c4():
-        strong, weak, ev = 0, 0, []
-        for veh in vehicles:
-            m = med(curve(pick(rows, A, vehicle=veh, road="curb"), "gpc-implicit", "norm_response")[1])
-            strong += int(m < -0.5)
-            weak += int(m < 0)
-            ev.append(f"{veh}: median normalized response {_fmt(m)}")
-        n = len(vehicles)
-        verdict = REPRODUCED if strong == n else PARTLY if weak > 0 else NOT
-        return verdict, "; ".join(ev)
-
-    add(
-        "C4",
-        "6.1",
-        "Curb: GPC with implicit disturbance performs much worse than open loop (tire-height offset).",
-        ("fig07", "fig08", "fig09"),
-        "median normalized response over speeds < -0.5 (J at least 1.5 x open loop) on "
-        "both vehicles; worse than open loop (< 0) but not by that much = partly",
-        c4,
-        A,
-        ("gpc-implicit",),
-    )
-
-    T = "6.1-time-histories"
-
-    def c5():
-        ev, parts = [], 0
-        m = {
-            veh: med(curve(pick(rows, A, vehicle=veh, road="curb"), "lqr-preview", "norm_response")[1])
-            for veh in vehicles
-        }
-        worse = bool(m) and all(v < 0 for v in m.values())
-        ev.append("median normalized response " + ", ".join(f"{k} {_fmt(v)}" for k, v in m.items()))
-        th = pick(rows, T)
-        sp = {r["label"]: r["curb_settling_s"] for r in th}
-        # A law that never settled in the window has only a lower bound (the window).
-        unsettled = {r["label"] for r in th if r.get("curb_settled") == 0.0}
-        faster = "lqr-preview" not in unsettled and sp.get("lqr-preview", math.nan) < 0.5 * sp.get("passive", math.nan)
-
-        def shown(label):
-            return f"{'> ' if label in unsettled else ''}{_fmt(sp.get(label, math.nan))} s"
-
-        ev.append(
-            f"settling at {TIME_HISTORY_SPEED_MPS:g} m/s: lqr-preview {shown('lqr-preview')} "
-            f"vs passive {shown('passive')}" + (" (> T: not settled when the window closed)" if unsettled else "")
-        )
-        parts = int(worse) + int(faster)
-        return (REPRODUCED if parts == 2 else PARTLY if parts == 1 else NOT), "; ".join(ev)
-
-    add(
-        "C5",
-        "6.1",
-        "Curb: LQR with preview appears worse than open loop but has a much lower settling time.",
-        ("fig07", "fig08", "fig10"),
-        f"(a) median normalized response < 0 on both vehicles and (b) chassis settling "
-        f"time (band {CURB_SETTLING_BAND:.0%} of the curb height) below half the passive car's at "
-        f"{TIME_HISTORY_SPEED_MPS:g} m/s, in a window ending {CURB_PREDROP_MARGIN_S:g} s before the drop; both = "
-        "reproduced, one = partly",
-        c5,
-        T,
-        ("lqr-preview",),
-    )
-
-    def c6():
-        lead = {r["label"]: r["curb_command_lead_s"] for r in pick(rows, T)}.get("lqr-preview", math.nan)
-        verdict = REPRODUCED if lead >= 0.05 else PARTLY if lead > 0 else NOT
-        return verdict, (
-            f"command exceeds {COMMAND_ONSET_FRACTION:.0%} of its peak {_fmt(lead)} s before the tire "
-            f"reaches the curb (preview window 20 ticks = 0.20 s)"
-        )
-
-    add(
-        "C6",
-        "6.1",
-        "Curb: with preview the actuator command begins well ahead of the step.",
-        ("fig11",),
-        "lead of the command onset before the step >= 0.05 s (5 ticks) = reproduced, > 0 = partly",
-        c6,
-        T,
-        ("lqr-preview",),
-    )
-
-    def c7():
-        spreads, ev = [], []
-        for veh in vehicles:
-            sel = pick(rows, A, vehicle=veh, road="curb")
-            for alg in ALGORITHMS:
-                _, resp = curve(sel, alg, "norm_response")
-                resp = resp[np.isfinite(resp)]
-                spread = float(np.percentile(resp, 90) - np.percentile(resp, 10)) if resp.size else math.nan
-                spreads.append(spread)
-                ev.append(f"{veh} {alg} {_fmt(spread)}")
-        ok = sum(s <= 0.25 for s in spreads)
-        return _count_verdict(ok, len(spreads)), "P10-P90 range of normalized response over speeds: " + ", ".join(ev)
-
-    add(
-        "C7",
-        "6.1",
-        "Curb: vehicle speed is not a major factor in algorithm performance (the point-follower tire "
-        "ignores the curb geometry).",
-        ("fig07", "fig08"),
-        "P10-P90 range of the normalized response across speeds "
-        "<= 0.25 for every algorithm and vehicle (all = reproduced, some = partly)",
-        c7,
-        A,
-        ALGORITHMS,
-    )
-
-    def c8():
-        ok, ev = 0, []
-        for veh in vehicles:
-            sel = pick(rows, A, vehicle=veh, road="perryman3")
-            m = {alg: med(curve(sel, alg, "norm_response")[1]) for alg in ALGORITHMS}
-            good = all(m[a] > 0 for a in ("lqr", "lqr-preview", "gpc-explicit"))
-            poor = m["gpc-implicit"] <= 0 or m["gpc-implicit"] == min(m.values())
-            ok += int(good and poor)
-            ev.append(f"{veh}: " + ", ".join(f"{a} {_fmt(v)}" for a, v in m.items()))
-        return _count_verdict(ok, len(vehicles)), "median normalized response: " + "; ".join(ev)
-
-    add(
-        "C8",
-        "6.1",
-        "Perryman 3: GPC with implicit disturbance responds poorly; LQR, LQR with preview and GPC "
-        "explicit perform well.",
-        ("fig12", "fig13"),
-        "median normalized response > 0 for LQR, LQR-preview, "
-        "GPC-explicit and GPC-implicit <= 0 or the lowest, per vehicle (both = reproduced)",
-        c8,
-        A,
-        ALGORITHMS,
-    )
-
-    def c9():
-        ok, ev = 0, []
-        for veh in vehicles:
-            sel = pick(rows, A, vehicle=veh, road="perryman3")
-            e = {a: med(curve(sel, a, "norm_effectiveness")[1]) for a in ("lqr", "lqr-preview", "gpc-explicit")}
-            vals = np.array(list(e.values()))
-            ratio = float(vals.max() / vals.min()) if np.all(vals > 0) else math.inf
-            ok += int(ratio <= 1.5)
-            ev.append(
-                f"{veh}: "
-                + ", ".join(f"{a} {_fmt(v)}" for a, v in e.items())
-                + (f" (max/min {_fmt(ratio)})" if math.isfinite(ratio) else " (not all positive)")
-            )
-        return _count_verdict(ok, len(vehicles)), "median normalized effectiveness: " + "; ".join(ev)
-
-    add(
-        "C9",
-        "6.1",
-        "Perryman 3: the normalized effectiveness appears similar for LQR, LQR with preview and GPC explicit.",
-        ("fig12", "fig13"),
-        "max/min of their median effectiveness <= 1.5, per vehicle",
-        c9,
-        A,
-        ("lqr", "lqr-preview", "gpc-explicit"),
-    )
-
-    def c10():
-        ok, ev = 0, []
-        for veh in vehicles:
-            sel = pick(rows, A, vehicle=veh, road="perryman3")
-            sd = {a: float(np.nanstd(curve(sel, a, "norm_response")[1])) for a in ALGORITHMS}
-            ok += int(min(sd, key=sd.get) == "gpc-explicit")
-            ev.append(f"{veh}: " + ", ".join(f"{a} {_fmt(v)}" for a, v in sd.items()))
-        return _count_verdict(ok, len(vehicles)), "std of normalized response over speeds: " + "; ".join(ev)
-
-    add(
-        "C10",
-        "6.1",
-        "Perryman 3: the objective of GPC explicit is relatively flat over the whole speed range.",
-        ("fig12", "fig13"),
-        "GPC-explicit has the smallest spread (std over speeds) of normalized response of the "
-        "four algorithms, per vehicle",
-        c10,
-        A,
-        ALGORITHMS,
-    )
-
-    P = "6.2-preview-horizon"
-
-    def c11():
-        ok, ev = 0, []
-        roads = list(dict.fromkeys(r["road.kind"] for r in pick(rows, P)))
-        for road in roads:
-            sel = pick(rows, P, road=road)
-            mean = {
-                int(lab[2:]): float(np.nanmean(curve(sel, lab, "norm_response")[1]))
-                for lab in labels(sel)
-                if lab.startswith("N=")
-            }
-            ns = sorted(mean)
-            g = {n: mean[n] - mean[ns[0]] for n in ns}
-            gmax, few = g[ns[-1]], max((n for n in ns if n <= 10), default=ns[0])
-            big = gmax > 0.05
-            early = g[few] >= 0.8 * gmax if big else False
-            mid = max((n for n in ns if n <= 20), default=ns[0])
-            flat = (gmax - g[mid]) <= 0.1 * abs(gmax) + 0.02
-            ok += int(big and early and flat)
-            ev.append(f"{road}: mean response " + ", ".join(f"N={n} {_fmt(mean[n])}" for n in ns))
-        return _count_verdict(ok, len(roads)), "; ".join(ev)
-
-    add(
-        "C11",
-        "6.2",
-        "Very few preview points give large reductions of the objective; many more do not improve performance.",
-        ("fig14",),
-        "with R(N) the mean normalized response over speeds: R(Nmax) - R(0) > 0.05, "
-        "R(10) - R(0) >= 80 % of it, and R(Nmax) - R(20) <= 10 % of it + 0.02, per road",
-        c11,
-        P,
-        ("N=0",),
-    )
-
-    I = "6.3-identification-gpc-implicit"
-    E = "6.3-identification-gpc-explicit"
-
-    def c12():
-        sel = pick(rows, I)
-        centres, ev = [], []
-        for lab in labels(sel):
-            if lab == "passive":
-                continue
-            s, resp = curve(sel, lab, "norm_response")
-            valid = s[resp > 0]
-            centre = float(np.exp(np.mean(np.log(valid)))) if valid.size else math.nan
-            width = float(valid.max() - valid.min()) if valid.size else 0.0
-            if lab.startswith("ID sine"):
-                centres.append(centre)
-            ev.append(f"{lab}: valid {valid.size}/{len(s)} speeds, centre {_fmt(centre)} Hz, span {_fmt(width)} Hz")
-        finite = [c for c in centres if math.isfinite(c)]
-        shifts = len(finite) >= 2 and all(b >= a for a, b in zip(finite, finite[1:])) and finite[-1] > finite[0]
-        multi = [lab for lab in labels(sel) if not lab.startswith("ID sine") and lab != "passive"]
-        not_all = all(np.any(curve(sel, lab, "norm_response")[1] <= 0) for lab in multi)
-        parts = int(shifts) + int(not_all)
-        return (REPRODUCED if parts == 2 else PARTLY if parts == 1 else NOT), "; ".join(ev)
-
-    add(
-        "C12",
-        "6.3",
-        "GPC implicit: a sine identification gives control laws valid over a band (~20 Hz) that "
-        "shifts with the identification frequency; multi-frequency identifications are not valid over the whole "
-        "range.",
-        ("fig15",),
-        "(a) the geometric centre of the valid speeds (sine road: Hz) rises with the ID "
-        "frequency and (b) white-noise and multi-sine IDs are invalid (response <= 0) at some speed; both = "
-        "reproduced, one = partly",
-        c12,
-        I,
-        ("ID white noise",),
-    )
-
-    def c13():
-        sel = pick(rows, E)
-        mean = {lab: float(np.nanmean(curve(sel, lab, "norm_response")[1])) for lab in labels(sel) if lab != "passive"}
-        sines = [v for k, v in mean.items() if k.startswith("ID sine")]
-        broad = [v for k, v in mean.items() if not k.startswith("ID sine")]
-        verdict = REPRODUCED if min(broad) > max(sines) else PARTLY if min(broad) > float(np.mean(sines)) else NOT
-        return verdict, "mean normalized response: " + ", ".join(f"{k} {_fmt(v)}" for k, v in mean.items())
-
-    add(
-        "C13",
-        "6.3",
-        "GPC explicit improves with white-noise or composite identification disturbances.",
-        ("fig16",),
-        "mean normalized response over speeds of both broadband IDs above every sine ID = reproduced; "
-        "above the sine IDs' average = partly",
-        c13,
-        E,
-        ("ID white noise", "ID sine 10 Hz"),
-    )
-
-    R = "6.3-reidentification"
-
-    def c14():
-        sel = pick(rows, R)
-        s, re = curve(sel, "gpc-implicit re-identified", "norm_response")
-        _, ex = curve(sel, "gpc-explicit", "norm_response")
-        frac = float(np.mean(re > ex))
-        return _fraction_verdict([frac]), (
-            f"re-identified GPC implicit above GPC explicit at {int(np.sum(re > ex))}/"
-            f"{len(s)} speeds; median responses {_fmt(med(re))} vs {_fmt(med(ex))}"
-        )
-
-    add(
-        "C14",
-        "6.3",
-        "Closed-loop re-identification at the operating speed makes GPC implicit outperform GPC "
-        "explicit on a periodic disturbance.",
-        ("fig17",),
-        f"re-identification starts at t = {REIDENTIFY_AT_S} s "
-        "of each run (light vehicle, sine road, J over the whole run); normalized response above GPC explicit at "
-        ">= 70 % of speeds = reproduced, >= 40 % = partly",
-        c14,
-        R,
-        ("gpc-implicit re-identified", "gpc-explicit"),
-    )
-
-    W = "6.4-control-weights"
-
-    def c15():
-        sel = pick(rows, W)
-        ok, total, ev = 0, 0, []
-        for alg in ALGORITHMS:
-            labs = [lab for lab in labels(sel) if lab.startswith(f"{alg} R=")]
-            if not labs:
-                continue
-            resp = np.array([curve(sel, lab, "norm_response")[1] for lab in labs])
-            eff = np.array([curve(sel, lab, "norm_effectiveness")[1] for lab in labs])
-            valid = np.all(resp > 0, axis=0)
-            if not valid.any():
-                # The report excepts laws that cannot control the system.
-                ev.append(f"{alg}: no speed where every weight is valid (outside the claim)")
-                continue
-            meds = [med(e[valid]) for e in eff]
-            ratio = (max(meds) / min(meds)) if min(meds) > 0 else math.inf
-            total += 1
-            ok += int(ratio <= 1.5)
-            ev.append(
-                f"{alg}: valid for all weights at {int(valid.sum())} speeds, median effectiveness "
-                + ", ".join(f"{lab.split()[-1]} {_fmt(m)}" for lab, m in zip(labs, meds))
-                + f" (max/min {_fmt(ratio)})"
-            )
-        return _count_verdict(ok, total), "; ".join(ev)
-
-    add(
-        "C15",
-        "6.4 / 7",
-        "Normalized by the actuator force, the control weights do not greatly affect an "
-        "algorithm's performance: the weights lower the sensor objective at the rate they raise the actuator "
-        "objective (where the laws control the system).",
-        ("fig18", "fig19", "fig20", "fig21"),
-        f"light vehicle, Perryman 3 stand-in, R in {WEIGHTS_R}: over speeds where every weight is valid, max/min of "
-        "the median normalized effectiveness across weights <= 1.5, for every algorithm valid at some speed "
-        "under all weights (all = reproduced, some = partly)",
-        c15,
-        W,
-        ("lqr R=1",),
-    )
-
-    def c16():
-        ok, total, ev = 0, 0, []
-        for veh in vehicles:
-            for road in ("sine", "curb", "perryman3"):
-                sel = pick(rows, A, vehicle=veh, road=road)
-                for base, informed in (("lqr", "lqr-preview"), ("gpc-implicit", "gpc-explicit")):
-                    mb, mi = med(curve(sel, base, "norm_response")[1]), med(curve(sel, informed, "norm_response")[1])
-                    total += 1
-                    ok += int(mi > mb)
-                    ev.append(f"{veh} {road} {informed} {_fmt(mi)} vs {base} {_fmt(mb)}")
-        frac = ok / total if total else math.nan
-        return _fraction_verdict([frac], full=0.99, part=0.6), f"{ok}/{total} pairs: " + "; ".join(ev)
-
-    add(
-        "C16",
-        "7",
-        "Knowledge of the disturbance clearly improves performance: LQR with preview and GPC explicit "
-        "outperform the versions without disturbance knowledge.",
-        ("fig05", "fig06", "fig07", "fig08", "fig12", "fig13"),
-        "median normalized response of the informed form above the uninformed one in every (vehicle, road, pair) "
-        "= reproduced, >= 60 % of them = partly",
-        c16,
-        A,
-        ALGORITHMS,
-    )
-
-    def c17():
-        sel = pick(rows, R)
-        s, re = curve(sel, "gpc-implicit re-identified", "norm_response")
-        others = np.array(
-            [
-                curve(sel, lab, "norm_response")[1]
-                for lab in labels(sel)
-                if lab not in ("passive", "gpc-implicit re-identified")
-            ]
-        )
-        best = re >= others.max(axis=0)
-        return _fraction_verdict([float(np.mean(best))]), (
-            f"re-identified GPC implicit best of {len(others) + 1} algorithms at {int(best.sum())}/{len(s)} speeds"
-        )
-
-    add(
-        "C17",
-        "7",
-        "Re-identified periodically, GPC implicit achieves the best performance of all the algorithms.",
-        ("fig17",),
-        "normalized response of re-identified GPC implicit >= every other algorithm at >= 70 % of "
-        "speeds = reproduced, >= 40 % = partly",
-        c17,
-        R,
-        ("gpc-implicit re-identified", "lqr", "lqr-preview", "gpc-explicit"),
-    )
-
-    X = "ext-state-convention"
-
-    def c18():
-        fracs, ev = [], []
-        for veh in list(dict.fromkeys(r["vehicle.name"] for r in pick(rows, X))):
-            sel = pick(rows, X, vehicle=veh)
-            for alg in ("lqr", "lqr-preview"):
-                _, ab = curve(sel, f"{alg} absolute", "wk_rms_zdd_s_mps2")
-                _, rl = curve(sel, f"{alg} relative", "wk_rms_zdd_s_mps2")
-                fracs.append(float(np.mean(rl < ab)))
-                ev.append(f"{veh} {alg}: median Wk RMS relative {_fmt(med(rl))} vs absolute {_fmt(med(ab))} m/s²")
-        return _fraction_verdict([float(np.mean(fracs))]), "; ".join(ev)
-
-    add(
-        "C18",
-        "6.1",
-        "Tire height above the starting reference skews the objective for a step input (some states "
-        "are poor choices for control).",
-        ("fig-state-convention",),
-        "LQR designed on the relative state "
-        "[z_s - z_u, zd_s, z_u - z_r, zd_u] gives lower ISO Wk RMS chassis acceleration on the curb than the "
-        "absolute state at >= 70 % of (vehicle, algorithm, speed) points = reproduced, >= 40 % = partly",
-        c18,
-        X,
-        ("lqr absolute", "lqr relative"),
-    )
+    ctx = Context(rows, vehicles_modes, tuple(dict.fromkeys(r["vehicle.name"] for r in pick(rows, ALG))))
+    claims = []
+    for c in REGISTRY:
+        why = _missing(rows, c.study, c.needs)
+        verdict, evidence = (UNTESTED, why) if why is not None else c.evaluate(ctx)
+        claims.append(Claim(c.id, c.section, c.text, c.figures, c.criterion, verdict, evidence))
     return claims
+
+
+# --- the claims --------------------------------------------------------------------------
+
+
+@claim(
+    "C1",
+    section="6.1",
+    text="Sine road: where the control laws are valid, both GPC algorithms show higher performance.",
+    figures=("fig05", "fig06"),
+    criterion="at speeds where both GPC forms have normalized response > 0, both exceed LQR and LQR "
+    "with preview; reproduced if at >= 70 % of those speeds for both vehicles, partly if >= 40 % on average "
+    "or one vehicle",
+    study=ALG,
+    needs=ALGORITHMS,
+)
+def c1(ctx: Context) -> tuple[str, str]:
+    fracs, ev = [], []
+    for veh in ctx.vehicles:
+        sel = pick(ctx.rows, ALG, vehicle=veh, road="sine")
+        s, gi = curve(sel, "gpc-implicit", "norm_response")
+        _, ge = curve(sel, "gpc-explicit", "norm_response")
+        _, lq = curve(sel, "lqr", "norm_response")
+        _, lp = curve(sel, "lqr-preview", "norm_response")
+        valid = (gi > 0) & (ge > 0)
+        better = np.minimum(gi, ge) > np.maximum(lq, lp)
+        # No speed where both are valid: the claim's premise fails on this vehicle.
+        frac = float(np.mean(better[valid])) if valid.any() else 0.0
+        fracs.append(frac)
+        ev.append(
+            f"{veh}: both GPC valid at {int(valid.sum())}/{len(s)} speeds; both above both LQR forms at "
+            f"{int(better[valid].sum())} of them ({_fmt(frac)})"
+        )
+    return _fraction_verdict(fracs), "; ".join(ev)
+
+
+@claim(
+    "C2",
+    section="6.1",
+    text="Sine road: the LQR-based algorithms perform worse than open loop near vehicle resonance.",
+    figures=("fig05", "fig06"),
+    criterion="normalized response < 0 at some speed within a factor 1.5 of the body mode (sine: "
+    "1 m/s = 1 Hz) for LQR and LQR with preview on both vehicles (all 4 = reproduced, some = partly)",
+    study=ALG,
+    needs=("lqr", "lqr-preview"),
+)
+def c2(ctx: Context) -> tuple[str, str]:
+    ok, total, ev = 0, 0, []
+    for veh in ctx.vehicles:
+        sel = pick(ctx.rows, ALG, vehicle=veh, road="sine")
+        body = ctx.modes[veh][0]
+        for alg in ("lqr", "lqr-preview"):
+            s, resp = curve(sel, alg, "norm_response")
+            near = np.abs(np.log(s / body)) <= math.log(1.5)  # within a factor 1.5 of the body mode (1 m/s = 1 Hz)
+            worst = float(np.min(resp[near])) if near.any() else float("nan")
+            total += 1
+            ok += int(worst < 0)
+            ev.append(f"{veh} {alg}: lowest response {_fmt(worst)} at {body:.2f} Hz x/÷ 1.5")
+    return _count_verdict(ok, total), "; ".join(ev)
+
+
+@claim(
+    "C3",
+    section="6.1",
+    text="Sine road: knowledge of the disturbance extends the region over which the control laws are "
+    "valid (GPC explicit, LQR with preview).",
+    figures=("fig05", "fig06"),
+    criterion="number of speeds with normalized response > 0: LQR-preview > LQR and GPC-explicit > GPC-implicit, per "
+    "vehicle (all 4 pairs = reproduced)",
+    study=ALG,
+    needs=ALGORITHMS,
+)
+def c3(ctx: Context) -> tuple[str, str]:
+    ok, total, ev = 0, 0, []
+    for veh in ctx.vehicles:
+        sel = pick(ctx.rows, ALG, vehicle=veh, road="sine")
+        for base, informed in (("lqr", "lqr-preview"), ("gpc-implicit", "gpc-explicit")):
+            nb = int(np.sum(curve(sel, base, "norm_response")[1] > 0))
+            ni = int(np.sum(curve(sel, informed, "norm_response")[1] > 0))
+            total += 1
+            ok += int(ni > nb)
+            ev.append(f"{veh}: {informed} valid at {ni} speeds vs {base} {nb}")
+    return _count_verdict(ok, total), "; ".join(ev)
+
+
+@claim(
+    "C4",
+    section="6.1",
+    text="Curb: GPC with implicit disturbance performs much worse than open loop (tire-height offset).",
+    figures=("fig07", "fig08", "fig09"),
+    criterion="median normalized response over speeds < -0.5 (J at least 1.5 x open loop) on "
+    "both vehicles; worse than open loop (< 0) but not by that much = partly",
+    study=ALG,
+    needs=("gpc-implicit",),
+)
+def c4(ctx: Context) -> tuple[str, str]:
+    strong, weak, ev = 0, 0, []
+    for veh in ctx.vehicles:
+        m = med(curve(pick(ctx.rows, ALG, vehicle=veh, road="curb"), "gpc-implicit", "norm_response")[1])
+        strong += int(m < -0.5)
+        weak += int(m < 0)
+        ev.append(f"{veh}: median normalized response {_fmt(m)}")
+    n = len(ctx.vehicles)
+    verdict = REPRODUCED if strong == n else PARTLY if weak > 0 else NOT
+    return verdict, "; ".join(ev)
+
+
+@claim(
+    "C5",
+    section="6.1",
+    text="Curb: LQR with preview appears worse than open loop but has a much lower settling time.",
+    figures=("fig07", "fig08", "fig10"),
+    criterion=f"(a) median normalized response < 0 on both vehicles and (b) chassis settling "
+    f"time (band {CURB_SETTLING_BAND:.0%} of the curb height) below half the passive car's at "
+    f"{TIME_HISTORY_SPEED_MPS:g} m/s, in a window ending {CURB_PREDROP_MARGIN_S:g} s before the drop; both = "
+    "reproduced, one = partly",
+    study=TIME_HISTORIES,
+    needs=("lqr-preview",),
+)
+def c5(ctx: Context) -> tuple[str, str]:
+    ev, parts = [], 0
+    m = {
+        veh: med(curve(pick(ctx.rows, ALG, vehicle=veh, road="curb"), "lqr-preview", "norm_response")[1])
+        for veh in ctx.vehicles
+    }
+    worse = bool(m) and all(v < 0 for v in m.values())
+    ev.append("median normalized response " + ", ".join(f"{k} {_fmt(v)}" for k, v in m.items()))
+    th = pick(ctx.rows, TIME_HISTORIES)
+    sp = {r["label"]: r["curb_settling_s"] for r in th}
+    # A law that never settled in the window has only a lower bound (the window).
+    unsettled = {r["label"] for r in th if r.get("curb_settled") == 0.0}
+    faster = "lqr-preview" not in unsettled and sp.get("lqr-preview", math.nan) < 0.5 * sp.get("passive", math.nan)
+
+    def shown(label):
+        return f"{'> ' if label in unsettled else ''}{_fmt(sp.get(label, math.nan))} s"
+
+    ev.append(
+        f"settling at {TIME_HISTORY_SPEED_MPS:g} m/s: lqr-preview {shown('lqr-preview')} "
+        f"vs passive {shown('passive')}" + (" (> T: not settled when the window closed)" if unsettled else "")
+    )
+    parts = int(worse) + int(faster)
+    return (REPRODUCED if parts == 2 else PARTLY if parts == 1 else NOT), "; ".join(ev)
+
+
+@claim(
+    "C6",
+    section="6.1",
+    text="Curb: with preview the actuator command begins well ahead of the step.",
+    figures=("fig11",),
+    criterion="lead of the command onset before the step >= 0.05 s (5 ticks) = reproduced, > 0 = partly",
+    study=TIME_HISTORIES,
+    needs=("lqr-preview",),
+)
+def c6(ctx: Context) -> tuple[str, str]:
+    lead = {r["label"]: r["curb_command_lead_s"] for r in pick(ctx.rows, TIME_HISTORIES)}.get("lqr-preview", math.nan)
+    verdict = REPRODUCED if lead >= 0.05 else PARTLY if lead > 0 else NOT
+    return verdict, (
+        f"command exceeds {COMMAND_ONSET_FRACTION:.0%} of its peak {_fmt(lead)} s before the tire "
+        f"reaches the curb (preview window 20 ticks = 0.20 s)"
+    )
+
+
+@claim(
+    "C7",
+    section="6.1",
+    text="Curb: vehicle speed is not a major factor in algorithm performance (the point-follower tire "
+    "ignores the curb geometry).",
+    figures=("fig07", "fig08"),
+    criterion="P10-P90 range of the normalized response across speeds "
+    "<= 0.25 for every algorithm and vehicle (all = reproduced, some = partly)",
+    study=ALG,
+    needs=ALGORITHMS,
+)
+def c7(ctx: Context) -> tuple[str, str]:
+    spreads, ev = [], []
+    for veh in ctx.vehicles:
+        sel = pick(ctx.rows, ALG, vehicle=veh, road="curb")
+        for alg in ALGORITHMS:
+            _, resp = curve(sel, alg, "norm_response")
+            resp = resp[np.isfinite(resp)]
+            spread = float(np.percentile(resp, 90) - np.percentile(resp, 10)) if resp.size else math.nan
+            spreads.append(spread)
+            ev.append(f"{veh} {alg} {_fmt(spread)}")
+    ok = sum(s <= 0.25 for s in spreads)
+    return _count_verdict(ok, len(spreads)), "P10-P90 range of normalized response over speeds: " + ", ".join(ev)
+
+
+@claim(
+    "C8",
+    section="6.1",
+    text="Perryman 3: GPC with implicit disturbance responds poorly; LQR, LQR with preview and GPC "
+    "explicit perform well.",
+    figures=("fig12", "fig13"),
+    criterion="median normalized response > 0 for LQR, LQR-preview, "
+    "GPC-explicit and GPC-implicit <= 0 or the lowest, per vehicle (both = reproduced)",
+    study=ALG,
+    needs=ALGORITHMS,
+)
+def c8(ctx: Context) -> tuple[str, str]:
+    ok, ev = 0, []
+    for veh in ctx.vehicles:
+        sel = pick(ctx.rows, ALG, vehicle=veh, road="perryman3")
+        m = {alg: med(curve(sel, alg, "norm_response")[1]) for alg in ALGORITHMS}
+        good = all(m[a] > 0 for a in ("lqr", "lqr-preview", "gpc-explicit"))
+        poor = m["gpc-implicit"] <= 0 or m["gpc-implicit"] == min(m.values())
+        ok += int(good and poor)
+        ev.append(f"{veh}: " + ", ".join(f"{a} {_fmt(v)}" for a, v in m.items()))
+    return _count_verdict(ok, len(ctx.vehicles)), "median normalized response: " + "; ".join(ev)
+
+
+@claim(
+    "C9",
+    section="6.1",
+    text="Perryman 3: the normalized effectiveness appears similar for LQR, LQR with preview and GPC explicit.",
+    figures=("fig12", "fig13"),
+    criterion="max/min of their median effectiveness <= 1.5, per vehicle",
+    study=ALG,
+    needs=("lqr", "lqr-preview", "gpc-explicit"),
+)
+def c9(ctx: Context) -> tuple[str, str]:
+    ok, ev = 0, []
+    for veh in ctx.vehicles:
+        sel = pick(ctx.rows, ALG, vehicle=veh, road="perryman3")
+        e = {a: med(curve(sel, a, "norm_effectiveness")[1]) for a in ("lqr", "lqr-preview", "gpc-explicit")}
+        vals = np.array(list(e.values()))
+        ratio = float(vals.max() / vals.min()) if np.all(vals > 0) else math.inf
+        ok += int(ratio <= 1.5)
+        ev.append(
+            f"{veh}: "
+            + ", ".join(f"{a} {_fmt(v)}" for a, v in e.items())
+            + (f" (max/min {_fmt(ratio)})" if math.isfinite(ratio) else " (not all positive)")
+        )
+    return _count_verdict(ok, len(ctx.vehicles)), "median normalized effectiveness: " + "; ".join(ev)
+
+
+@claim(
+    "C10",
+    section="6.1",
+    text="Perryman 3: the objective of GPC explicit is relatively flat over the whole speed range.",
+    figures=("fig12", "fig13"),
+    criterion="GPC-explicit has the smallest spread (std over speeds) of normalized response of the "
+    "four algorithms, per vehicle",
+    study=ALG,
+    needs=ALGORITHMS,
+)
+def c10(ctx: Context) -> tuple[str, str]:
+    ok, ev = 0, []
+    for veh in ctx.vehicles:
+        sel = pick(ctx.rows, ALG, vehicle=veh, road="perryman3")
+        sd = {a: float(np.nanstd(curve(sel, a, "norm_response")[1])) for a in ALGORITHMS}
+        ok += int(min(sd, key=sd.get) == "gpc-explicit")
+        ev.append(f"{veh}: " + ", ".join(f"{a} {_fmt(v)}" for a, v in sd.items()))
+    return _count_verdict(ok, len(ctx.vehicles)), "std of normalized response over speeds: " + "; ".join(ev)
+
+
+@claim(
+    "C11",
+    section="6.2",
+    text="Very few preview points give large reductions of the objective; many more do not improve performance.",
+    figures=("fig14",),
+    criterion="with R(N) the mean normalized response over speeds: R(Nmax) - R(0) > 0.05, "
+    "R(10) - R(0) >= 80 % of it, and R(Nmax) - R(20) <= 10 % of it + 0.02, per road",
+    study=PREVIEW,
+    needs=("N=0",),
+)
+def c11(ctx: Context) -> tuple[str, str]:
+    ok, ev = 0, []
+    roads = list(dict.fromkeys(r["road.kind"] for r in pick(ctx.rows, PREVIEW)))
+    for road in roads:
+        sel = pick(ctx.rows, PREVIEW, road=road)
+        mean = {
+            int(lab[2:]): float(np.nanmean(curve(sel, lab, "norm_response")[1]))
+            for lab in labels(sel)
+            if lab.startswith("N=")
+        }
+        ns = sorted(mean)
+        g = {n: mean[n] - mean[ns[0]] for n in ns}
+        gmax, few = g[ns[-1]], max((n for n in ns if n <= 10), default=ns[0])
+        big = gmax > 0.05
+        early = g[few] >= 0.8 * gmax if big else False
+        mid = max((n for n in ns if n <= 20), default=ns[0])
+        flat = (gmax - g[mid]) <= 0.1 * abs(gmax) + 0.02
+        ok += int(big and early and flat)
+        ev.append(f"{road}: mean response " + ", ".join(f"N={n} {_fmt(mean[n])}" for n in ns))
+    return _count_verdict(ok, len(roads)), "; ".join(ev)
+
+
+@claim(
+    "C12",
+    section="6.3",
+    text="GPC implicit: a sine identification gives control laws valid over a band (~20 Hz) that "
+    "shifts with the identification frequency; multi-frequency identifications are not valid over the whole "
+    "range.",
+    figures=("fig15",),
+    criterion="(a) the geometric centre of the valid speeds (sine road: Hz) rises with the ID "
+    "frequency and (b) white-noise and multi-sine IDs are invalid (response <= 0) at some speed; both = "
+    "reproduced, one = partly",
+    study=ID_IMPLICIT,
+    needs=("ID white noise",),
+)
+def c12(ctx: Context) -> tuple[str, str]:
+    sel = pick(ctx.rows, ID_IMPLICIT)
+    centres, ev = [], []
+    for lab in labels(sel):
+        if lab == "passive":
+            continue
+        s, resp = curve(sel, lab, "norm_response")
+        valid = s[resp > 0]
+        centre = float(np.exp(np.mean(np.log(valid)))) if valid.size else math.nan
+        width = float(valid.max() - valid.min()) if valid.size else 0.0
+        if lab.startswith("ID sine"):
+            centres.append(centre)
+        ev.append(f"{lab}: valid {valid.size}/{len(s)} speeds, centre {_fmt(centre)} Hz, span {_fmt(width)} Hz")
+    finite = [c for c in centres if math.isfinite(c)]
+    shifts = len(finite) >= 2 and all(b >= a for a, b in zip(finite, finite[1:])) and finite[-1] > finite[0]
+    multi = [lab for lab in labels(sel) if not lab.startswith("ID sine") and lab != "passive"]
+    not_all = all(np.any(curve(sel, lab, "norm_response")[1] <= 0) for lab in multi)
+    parts = int(shifts) + int(not_all)
+    return (REPRODUCED if parts == 2 else PARTLY if parts == 1 else NOT), "; ".join(ev)
+
+
+@claim(
+    "C13",
+    section="6.3",
+    text="GPC explicit improves with white-noise or composite identification disturbances.",
+    figures=("fig16",),
+    criterion="mean normalized response over speeds of both broadband IDs above every sine ID = reproduced; "
+    "above the sine IDs' average = partly",
+    study=ID_EXPLICIT,
+    needs=("ID white noise", "ID sine 10 Hz"),
+)
+def c13(ctx: Context) -> tuple[str, str]:
+    sel = pick(ctx.rows, ID_EXPLICIT)
+    mean = {lab: float(np.nanmean(curve(sel, lab, "norm_response")[1])) for lab in labels(sel) if lab != "passive"}
+    sines = [v for k, v in mean.items() if k.startswith("ID sine")]
+    broad = [v for k, v in mean.items() if not k.startswith("ID sine")]
+    verdict = REPRODUCED if min(broad) > max(sines) else PARTLY if min(broad) > float(np.mean(sines)) else NOT
+    return verdict, "mean normalized response: " + ", ".join(f"{k} {_fmt(v)}" for k, v in mean.items())
+
+
+@claim(
+    "C14",
+    section="6.3",
+    text="Closed-loop re-identification at the operating speed makes GPC implicit outperform GPC "
+    "explicit on a periodic disturbance.",
+    figures=("fig17",),
+    criterion=f"re-identification starts at t = {REIDENTIFY_AT_S} s "
+    "of each run (light vehicle, sine road, J over the whole run); normalized response above GPC explicit at "
+    ">= 70 % of speeds = reproduced, >= 40 % = partly",
+    study=REID,
+    needs=("gpc-implicit re-identified", "gpc-explicit"),
+)
+def c14(ctx: Context) -> tuple[str, str]:
+    sel = pick(ctx.rows, REID)
+    s, re = curve(sel, "gpc-implicit re-identified", "norm_response")
+    _, ex = curve(sel, "gpc-explicit", "norm_response")
+    frac = float(np.mean(re > ex))
+    return _fraction_verdict([frac]), (
+        f"re-identified GPC implicit above GPC explicit at {int(np.sum(re > ex))}/"
+        f"{len(s)} speeds; median responses {_fmt(med(re))} vs {_fmt(med(ex))}"
+    )
+
+
+@claim(
+    "C15",
+    section="6.4 / 7",
+    text="Normalized by the actuator force, the control weights do not greatly affect an "
+    "algorithm's performance: the weights lower the sensor objective at the rate they raise the actuator "
+    "objective (where the laws control the system).",
+    figures=("fig18", "fig19", "fig20", "fig21"),
+    criterion=f"light vehicle, Perryman 3 stand-in, R in {WEIGHTS_R}: over speeds where every weight is valid, "
+    "max/min of the median normalized effectiveness across weights <= 1.5, for every algorithm valid at some speed "
+    "under all weights (all = reproduced, some = partly)",
+    study=WEIGHTS,
+    needs=("lqr R=1",),
+)
+def c15(ctx: Context) -> tuple[str, str]:
+    sel = pick(ctx.rows, WEIGHTS)
+    ok, total, ev = 0, 0, []
+    for alg in ALGORITHMS:
+        labs = [lab for lab in labels(sel) if lab.startswith(f"{alg} R=")]
+        if not labs:
+            continue
+        resp = np.array([curve(sel, lab, "norm_response")[1] for lab in labs])
+        eff = np.array([curve(sel, lab, "norm_effectiveness")[1] for lab in labs])
+        valid = np.all(resp > 0, axis=0)
+        if not valid.any():
+            # The report excepts laws that cannot control the system.
+            ev.append(f"{alg}: no speed where every weight is valid (outside the claim)")
+            continue
+        meds = [med(e[valid]) for e in eff]
+        ratio = (max(meds) / min(meds)) if min(meds) > 0 else math.inf
+        total += 1
+        ok += int(ratio <= 1.5)
+        ev.append(
+            f"{alg}: valid for all weights at {int(valid.sum())} speeds, median effectiveness "
+            + ", ".join(f"{lab.split()[-1]} {_fmt(m)}" for lab, m in zip(labs, meds))
+            + f" (max/min {_fmt(ratio)})"
+        )
+    return _count_verdict(ok, total), "; ".join(ev)
+
+
+@claim(
+    "C16",
+    section="7",
+    text="Knowledge of the disturbance clearly improves performance: LQR with preview and GPC explicit "
+    "outperform the versions without disturbance knowledge.",
+    figures=("fig05", "fig06", "fig07", "fig08", "fig12", "fig13"),
+    criterion="median normalized response of the informed form above the uninformed one in every (vehicle, road, pair) "
+    "= reproduced, >= 60 % of them = partly",
+    study=ALG,
+    needs=ALGORITHMS,
+)
+def c16(ctx: Context) -> tuple[str, str]:
+    ok, total, ev = 0, 0, []
+    for veh in ctx.vehicles:
+        for road in ("sine", "curb", "perryman3"):
+            sel = pick(ctx.rows, ALG, vehicle=veh, road=road)
+            for base, informed in (("lqr", "lqr-preview"), ("gpc-implicit", "gpc-explicit")):
+                mb, mi = med(curve(sel, base, "norm_response")[1]), med(curve(sel, informed, "norm_response")[1])
+                total += 1
+                ok += int(mi > mb)
+                ev.append(f"{veh} {road} {informed} {_fmt(mi)} vs {base} {_fmt(mb)}")
+    frac = ok / total if total else math.nan
+    return _fraction_verdict([frac], full=0.99, part=0.6), f"{ok}/{total} pairs: " + "; ".join(ev)
+
+
+@claim(
+    "C17",
+    section="7",
+    text="Re-identified periodically, GPC implicit achieves the best performance of all the algorithms.",
+    figures=("fig17",),
+    criterion="normalized response of re-identified GPC implicit >= every other algorithm at >= 70 % of "
+    "speeds = reproduced, >= 40 % = partly",
+    study=REID,
+    needs=("gpc-implicit re-identified", "lqr", "lqr-preview", "gpc-explicit"),
+)
+def c17(ctx: Context) -> tuple[str, str]:
+    sel = pick(ctx.rows, REID)
+    s, re = curve(sel, "gpc-implicit re-identified", "norm_response")
+    others = np.array(
+        [
+            curve(sel, lab, "norm_response")[1]
+            for lab in labels(sel)
+            if lab not in ("passive", "gpc-implicit re-identified")
+        ]
+    )
+    best = re >= others.max(axis=0)
+    return _fraction_verdict([float(np.mean(best))]), (
+        f"re-identified GPC implicit best of {len(others) + 1} algorithms at {int(best.sum())}/{len(s)} speeds"
+    )
+
+
+@claim(
+    "C18",
+    section="6.1",
+    text="Tire height above the starting reference skews the objective for a step input (some states "
+    "are poor choices for control).",
+    figures=("fig-state-convention",),
+    criterion="LQR designed on the relative state "
+    "[z_s - z_u, zd_s, z_u - z_r, zd_u] gives lower ISO Wk RMS chassis acceleration on the curb than the "
+    "absolute state at >= 70 % of (vehicle, algorithm, speed) points = reproduced, >= 40 % = partly",
+    study=STATE_CONV,
+    needs=("lqr absolute", "lqr relative"),
+)
+def c18(ctx: Context) -> tuple[str, str]:
+    fracs, ev = [], []
+    for veh in list(dict.fromkeys(r["vehicle.name"] for r in pick(ctx.rows, STATE_CONV))):
+        sel = pick(ctx.rows, STATE_CONV, vehicle=veh)
+        for alg in ("lqr", "lqr-preview"):
+            _, ab = curve(sel, f"{alg} absolute", "wk_rms_zdd_s_mps2")
+            _, rl = curve(sel, f"{alg} relative", "wk_rms_zdd_s_mps2")
+            fracs.append(float(np.mean(rl < ab)))
+            ev.append(f"{veh} {alg}: median Wk RMS relative {_fmt(med(rl))} vs absolute {_fmt(med(ab))} m/s²")
+    return _fraction_verdict([float(np.mean(fracs))]), "; ".join(ev)
