@@ -39,6 +39,7 @@ import numpy as np
 from .choices import MASS_MODES, MassMode
 from .controllers import Passive
 from .errors import InputError, UnstableRunError
+from .fmt import number
 from .loop import RoadInput, drive
 from .params import Vehicle
 from .plants.ideal import MEASURED
@@ -658,7 +659,7 @@ def validate_rig(
 
 
 def _fmt(value: float) -> str:
-    return "n/a" if not math.isfinite(value) else f"{value:.4g}"
+    return number(value, digits=4, missing="n/a")
 
 
 def _cell(c: Check) -> str:

@@ -36,6 +36,7 @@ from typing import Any
 from tqdm import tqdm
 
 from .errors import InputError
+from .fmt import number
 from .metrics import objective_J
 from .params import Vehicle
 from .plants.build import build_plant
@@ -178,9 +179,7 @@ def write_table(rows: Sequence[dict[str, Any]], path: Path) -> None:
 
 
 def _fmt(value: float) -> str:
-    if not math.isfinite(value):
-        return "–"
-    return f"{value:.4g}" if abs(value) < 1e5 else f"{value:.3e}"
+    return number(value, digits=4, missing="–", sci_from=1e5)
 
 
 def _bound(row: dict[str, Any], key: str) -> bool:
