@@ -140,7 +140,7 @@ def score(result, reference_objective: dict | None) -> dict[str, float]:
 
 
 def run_comparison(
-    cmp: TireComparison, on_result: Callable[[Any], None] | None = None, progress: bool = True
+    cmp: TireComparison, on_result: Callable[[Any], None] | None = None, *, progress: bool = True
 ) -> tuple[list[dict[str, Any]], dict[tuple[str, float, str], dict]]:
     """Run every case; hand each :class:`~quartercar_mj.sim.RunResult` to ``on_result`` (e.g. to write it).
 

@@ -20,7 +20,7 @@ from ..viz.tire import history_figure, metrics_figure
 from .output import write_run
 
 
-def write_comparison(cmp: TireComparison, out_dir: str | Path, log: bool = True, progress: bool = True) -> Path:
+def write_comparison(cmp: TireComparison, out_dir: str | Path, *, log: bool = True, progress: bool = True) -> Path:
     """Run the comparison and write every output (see the module docstring) atomically."""
     plants_info = {}
     for tire in cmp.tires:

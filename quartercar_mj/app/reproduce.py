@@ -131,6 +131,7 @@ def write_figures(rows: Sequence[Mapping[str, Any]], store: Store, fig_dir: Path
 
 def reproduce(
     out_dir: str | Path,
+    *,
     quick: bool = False,
     scheduler: str | None = None,
     workers: int | None = None,

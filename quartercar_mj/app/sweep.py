@@ -21,7 +21,12 @@ from ..viz.sweep import write_sweep_rrd
 
 
 def write_sweep(
-    study: Study, out_dir: str | Path, scheduler: str | None = None, workers: int | None = None, progress: bool = True
+    study: Study,
+    out_dir: str | Path,
+    *,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    progress: bool = True,
 ) -> dict[str, Path]:
     """Run a study into ``out_dir`` (resuming from its store) and write its artifacts.
 
