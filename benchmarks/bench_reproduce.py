@@ -26,7 +26,8 @@ from quartercar_mj.params import vehicle
 from quartercar_mj.reproduction.studies import report_studies
 from quartercar_mj.spec import RoadSpec, RunSpec
 from quartercar_mj.store import Store
-from quartercar_mj.studies.grid import PASSIVE, pending_groups
+from quartercar_mj.studies.execute import pending_groups
+from quartercar_mj.studies.grid import PASSIVE
 
 
 def simulations(studies) -> Counter:

@@ -36,9 +36,9 @@ _API = {
     # studies and results
     "Study": "studies.grid",
     "Variant": "studies.grid",
-    "make_executor": "studies.grid",
-    "run_studies": "studies.grid",
-    "study_rows": "studies.grid",
+    "make_executor": "studies.execute",
+    "run_studies": "studies.execute",
+    "study_rows": "studies.table",
     "Store": "store",
     # the tire comparison and the rig validation
     "TireComparison": "tire_comparison",

@@ -43,7 +43,8 @@ from .plants.build import build_plant
 from .registry import make_controller
 from .sim import simulate
 from .spec import TIRE_KINDS, ControllerSpec, RoadSpec, RunSpec
-from .studies.grid import CURB_PREDROP_MARGIN_S, REFERENCE, curb_metrics
+from .studies.execute import curb_metrics
+from .studies.grid import CURB_PREDROP_MARGIN_S, REFERENCE
 
 # Table columns: (metric key, markdown header).
 TABLE: tuple[tuple[str, str], ...] = (

@@ -17,18 +17,10 @@ from quartercar_mj.integrity import verify_sums
 from quartercar_mj.params import vehicle
 from quartercar_mj.spec import ControllerSpec, RoadSpec, RunSpec
 from quartercar_mj.store import Store
-from quartercar_mj.studies.grid import (
-    Study,
-    Variant,
-    log_speeds,
-    make_executor,
-    pending_groups,
-    run_group,
-    run_studies,
-    study_from_toml,
-    study_rows,
-    write_results_csv,
-)
+from quartercar_mj.studies.execute import make_executor, pending_groups, run_group, run_studies
+from quartercar_mj.studies.grid import Study, Variant, log_speeds
+from quartercar_mj.studies.table import study_rows, write_results_csv
+from quartercar_mj.studies.toml import study_from_toml
 
 STATES = ["z_s_m", "zd_s_mps", "z_u_m", "zd_u_mps"]
 

@@ -1,6 +1,6 @@
 """sweep.rrd: a study's metrics against speed, read back equal to the study's rows.
 
-The reference is :func:`quartercar_mj.studies.grid.study_rows` of a small real study (passive
+The reference is :func:`quartercar_mj.studies.table.study_rows` of a small real study (passive
 and LQR on the light vehicle) and the file's own reader (``rerun.chunk``).
 """
 
@@ -15,7 +15,9 @@ import rerun.chunk as rc
 from quartercar_mj.params import vehicle
 from quartercar_mj.spec import ControllerSpec, RoadSpec
 from quartercar_mj.store import Store
-from quartercar_mj.studies.grid import Study, Variant, run_studies, study_rows
+from quartercar_mj.studies.execute import run_studies
+from quartercar_mj.studies.grid import Study, Variant
+from quartercar_mj.studies.table import study_rows
 from quartercar_mj.viz.readback import rrd_component
 from quartercar_mj.viz.sweep import TIMELINE, metric_names, speed_index, write_sweep_rrd
 from quartercar_mj.viz.validate import verify_rrd

@@ -1,6 +1,6 @@
 """Static study figures (matplotlib PNG) from results rows and stored trajectories.
 
-Rows are the plain dicts of :func:`quartercar_mj.studies.grid.study_rows` (labels, flattened
+Rows are the plain dicts of :func:`quartercar_mj.studies.table.study_rows` (labels, flattened
 spec, metrics); trajectories are dicts of named columns. Nothing here runs a
 simulation.
 """

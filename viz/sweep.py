@@ -6,7 +6,7 @@ own recording with the integer timeline ``speed_cmps`` (speed in cm/s; 10 m/s sh
 
 Entities: ``/sweep/<group>/<metric>/<label>``, where ``<group>`` is
 ``<vehicle>/<road>`` when rows carry ``vehicle.name`` and ``road`` (the
-:func:`quartercar_mj.studies.grid.study_rows` form) and ``all`` otherwise.
+:func:`quartercar_mj.studies.table.study_rows` form) and ``all`` otherwise.
 """
 
 from __future__ import annotations
@@ -92,7 +92,7 @@ def write_sweep_rrd(
         One per run: ``speed_mps`` [m/s], the series label under ``by`` (e.g. the
         controller or study variant label), metric values (numbers; ``None``/NaN are
         gaps), and optionally ``vehicle.name`` and ``road`` (the study's road label) to split the plots.
-        :func:`quartercar_mj.studies.grid.study_rows` returns exactly these.
+        :func:`quartercar_mj.studies.table.study_rows` returns exactly these.
     path : path
         Destination ``.rrd``.
     metrics : sequence of str, optional

@@ -371,7 +371,7 @@ def _add_executor_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from ..studies.grid import study_from_toml
+    from ..studies.toml import study_from_toml
     from .sweep import write_sweep
 
     study = study_from_toml(args.spec)

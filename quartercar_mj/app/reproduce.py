@@ -27,7 +27,9 @@ from ..reproduction.claims import curve, evaluate_claims, labels, pick
 from ..reproduction.report import ALGORITHM_FIGURES, WEIGHT_FIGURES, reproduction_md, vehicle_modes
 from ..reproduction.studies import TIME_HISTORY_SPEED_MPS, report_studies
 from ..store import Store
-from ..studies.grid import SWEEP_RRD_METRICS, make_executor, run_studies, study_rows, write_results_csv
+from ..studies.execute import make_executor, run_studies
+from ..studies.grid import SWEEP_RRD_METRICS
+from ..studies.table import study_rows, write_results_csv
 from ..viz import figures
 from ..viz.sweep import write_sweep_rrd
 

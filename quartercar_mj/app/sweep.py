@@ -3,21 +3,22 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 from ..atomic import atomic_dir, open_study_dir
 from ..integrity import SUMS_NAME, write_sums
 from ..store import Store
-from ..studies.grid import (
-    SWEEP_RRD_METRICS,
-    Study,
-    figure_name,
-    make_executor,
-    run_studies,
-    study_rows,
-    write_results_csv,
-)
+from ..studies.execute import make_executor, run_studies
+from ..studies.grid import SWEEP_RRD_METRICS, Study
+from ..studies.table import study_rows, write_results_csv
 from ..viz import figures
 from ..viz.sweep import write_sweep_rrd
+
+
+def figure_name(*parts: Any) -> str:
+    """A file-system-safe figure name from its parts."""
+    text = "-".join(str(p) for p in parts)
+    return "".join(c if c.isalnum() or c in "-_." else "_" for c in text) + ".png"
 
 
 def write_sweep(

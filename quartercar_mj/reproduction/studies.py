@@ -1,7 +1,7 @@
 """The report's studies (sections 6.1-6.4 and two extensions) as named declarative specs.
 
 :func:`report_studies` lists them; ``quartercar reproduce`` runs them through
-:mod:`quartercar_mj.studies.grid` and :mod:`quartercar_mj.reproduction.claims` turns the store into
+:mod:`quartercar_mj.studies.execute` and :mod:`quartercar_mj.reproduction.claims` turns the store into
 figures, ``results.csv`` and ``REPRODUCTION.md``.
 """
 

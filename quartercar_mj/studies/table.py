@@ -1,0 +1,83 @@
+"""The results table of a study: one row per run, and its CSV file."""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from ..errors import InputError
+from ..store import Store
+from .grid import Study
+
+
+def _flatten(prefix: str, obj: Any, out: dict[str, Any]) -> None:
+    if isinstance(obj, dict):
+        for k, v in obj.items():
+            _flatten(f"{prefix}.{k}" if prefix else str(k), v, out)
+    elif isinstance(obj, (list, tuple)):
+        out[prefix] = " ".join(str(v) for v in obj)
+    else:
+        out[prefix] = obj
+
+
+def study_rows(study: Study, store: Store) -> list[dict[str, Any]]:
+    """One row per run of ``study`` (definition order): labels, flattened spec, metrics.
+
+    Raises
+    ------
+    InputError
+        A run of the study is missing from the store.
+    """
+    rows = []
+    road_labels = study.road_labels()
+    for group in study.groups():
+        for variant, key in zip(group.variants, group.keys()):
+            rec = store.get(key)
+            if rec is None:
+                raise InputError(f"run {key[:12]} of study {study.name!r} is not in the store {store.path!r}")
+            row: dict[str, Any] = {
+                "study": study.name,
+                "label": variant.label,
+                "road": road_labels[group.road],
+                "beyond_report": int(variant.beyond_report),
+                "status": rec["status"],
+                "key": key,
+            }
+            _flatten("", rec["spec"], row)
+            row.update(rec["metrics"])
+            rows.append(row)
+    return rows
+
+
+def _cell(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return repr(value) if math.isfinite(value) else "nan"
+    return str(value)
+
+
+def write_results_csv(rows: Sequence[dict[str, Any]], path: str | Path) -> None:
+    """Write rows (union of their columns, in first-seen order) as CSV, atomically.
+
+    Floats are written with ``repr`` (shortest exact form), so the same runs give a
+    byte-identical file.
+    """
+    columns: dict[str, None] = {}
+    for row in rows:
+        columns.update(dict.fromkeys(row))
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.partial")
+    with open(tmp, "w", newline="") as fh:
+        writer = csv.writer(fh, lineterminator="\n")
+        writer.writerow(columns)
+        for row in rows:
+            writer.writerow([_cell(row.get(c)) for c in columns])
+    os.replace(tmp, path)
+
+
+__all__ = ["study_rows", "write_results_csv"]

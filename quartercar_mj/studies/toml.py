@@ -1,0 +1,184 @@
+"""User studies from a TOML file (``quartercar sweep STUDY.toml``)."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any
+
+from ..errors import InputError
+from ..params import vehicle
+from ..rig_spec import RigSpec
+from ..spec import ControllerSpec, RoadSpec, read_toml
+from .grid import REFERENCE, Study, Variant, log_speeds
+
+
+def controller_spec(options: dict[str, Any]) -> ControllerSpec:
+    """A :class:`ControllerSpec` from a mapping (e.g. a TOML table); unknown options are an InputError."""
+    names = {f.name for f in dataclasses.fields(ControllerSpec)}
+    unknown = sorted(set(options) - names)
+    if unknown:
+        raise InputError(f"unknown controller option(s) {', '.join(unknown)}; valid: {', '.join(sorted(names))}")
+    if "name" not in options:
+        raise InputError("a controller entry needs a name")
+    try:
+        return ControllerSpec(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in options.items()})
+    except TypeError as exc:
+        raise InputError(f"bad controller options {options!r}: {exc}") from None
+
+
+_TOML_KEYS = {
+    "name",
+    "title",
+    "vehicles",
+    "vehicle_set",
+    "roads",
+    "speeds_mps",
+    "speeds",
+    "controllers",
+    "reference",
+    "duration_s",
+    "seed",
+    "keep",
+    "plant",
+    "rig",
+    "rig_masses",
+}
+
+
+def _road_spec(entry: Any) -> RoadSpec:
+    if isinstance(entry, str):
+        return RoadSpec(kind=entry)
+    if isinstance(entry, dict):
+        names = {f.name for f in dataclasses.fields(RoadSpec)}
+        unknown = sorted(set(entry) - names)
+        if unknown:
+            raise InputError(f"unknown road option(s) {', '.join(unknown)}; valid: {', '.join(sorted(names))}")
+        return RoadSpec(**entry)
+    raise InputError(f"road entry {entry!r} must be a name or a table")
+
+
+def _toml_list(key: str, value: Any) -> list:
+    """``value`` if it is a TOML array, else an :class:`InputError` naming ``key``."""
+    if not isinstance(value, list):
+        raise InputError(f"study key {key} = {value!r} must be an array, e.g. {key} = [...]")
+    return value
+
+
+def _keep_entry(entry: Any) -> tuple[str, str, float]:
+    if not (
+        isinstance(entry, list)
+        and len(entry) == 3
+        and isinstance(entry[0], str)
+        and isinstance(entry[1], str)
+        and isinstance(entry[2], (int, float))
+        and not isinstance(entry[2], bool)
+    ):
+        raise InputError(f"keep entry {entry!r} must be [vehicle, road kind, speed_mps]")
+    return entry[0], entry[1], float(entry[2])
+
+
+def study_from_toml(path: str | Path) -> Study:
+    """Load a user study.
+
+    Example::
+
+        name = "soft-springs"
+        vehicles = ["light"]
+        vehicle_set = { k_s_Npm = 15000 }        # overrides applied to every vehicle
+        roads = ["sine", { kind = "perryman3", iso_class = "C" }]
+        speeds = { min_mps = 0.5, max_mps = 30, n = 12 }   # log-spaced; or speeds_mps = [...]
+        reference = "lqr"                         # actuator normalizer; false for none
+        plant = "rig"                             # optional: every run on the test rig
+        rig = { guide_friction_N = 35.0 }         # optional: RigSpec fields
+        rig_masses = "scaled"                     # optional: scaled | vehicle
+        [[controllers]]
+        name = "passive"
+        [[controllers]]
+        label = "lqr q=1e7"                       # defaults to the name
+        name = "lqr"                              # further keys: ControllerSpec fields
+
+    Raises
+    ------
+    InputError
+        Missing or malformed file, unknown keys, bad values.
+    """
+
+    p = Path(path)
+    data = read_toml(p, "study file")
+    unknown = sorted(set(data) - _TOML_KEYS)
+    if unknown:
+        raise InputError(
+            f"unknown study key(s) {', '.join(unknown)} in {str(p)!r}; valid: {', '.join(sorted(_TOML_KEYS))}"
+        )
+    for required in ("name", "vehicles", "roads", "controllers"):
+        if required not in data:
+            raise InputError(f"study file {str(p)!r} lacks {required!r}")
+    if not isinstance(data["name"], str) or not data["name"]:
+        raise InputError(f"study name {data['name']!r} must be a non-empty string")
+    overrides = data.get("vehicle_set", {})
+    if not isinstance(overrides, dict):
+        raise InputError("vehicle_set must be a table of parameter = value")
+    vehicles = tuple(vehicle(str(v), **overrides) for v in _toml_list("vehicles", data["vehicles"]))
+    if "speeds_mps" in data and "speeds" in data:
+        raise InputError("give either speeds_mps or speeds, not both")
+    if "speeds" in data:
+        grid = data["speeds"]
+        extra = sorted(set(grid) - {"min_mps", "max_mps", "n"}) if isinstance(grid, dict) else []
+        if extra:
+            raise InputError(f"unknown speeds key(s) {', '.join(extra)}; valid: min_mps, max_mps, n")
+        try:
+            lo, hi, n = float(grid["min_mps"]), float(grid["max_mps"]), int(grid["n"])
+        except (KeyError, TypeError, ValueError):
+            raise InputError("speeds must be a table { min_mps = ..., max_mps = ..., n = ... }") from None
+        speeds = log_speeds(lo, hi, n)
+    elif "speeds_mps" in data:
+        speeds = tuple(_toml_list("speeds_mps", data["speeds_mps"]))
+    else:
+        raise InputError(f"study file {str(p)!r} lacks speeds_mps or speeds")
+    variants = []
+    for entry in _toml_list("controllers", data["controllers"]):
+        if not isinstance(entry, dict):
+            raise InputError(f"controller entry {entry!r} must be a table")
+        entry = dict(entry)
+        label = entry.pop("label", entry.get("name", ""))
+        if not isinstance(label, str):
+            raise InputError(f"controller label {label!r} must be a string")
+        beyond = bool(entry.pop("beyond_report", False))
+        variants.append(Variant(label, controller_spec(entry), beyond))
+    ref_entry = data.get("reference", REFERENCE.name)
+    if ref_entry is False:
+        reference = None
+    elif isinstance(ref_entry, str):
+        reference = controller_spec({"name": ref_entry})
+    elif isinstance(ref_entry, dict):
+        reference = controller_spec(ref_entry)
+    else:
+        raise InputError(f"reference {ref_entry!r} must be a controller name, a table or false")
+    keep = tuple(_keep_entry(k) for k in _toml_list("keep", data.get("keep", [])))
+    for name in ("duration_s", "seed"):
+        if name in data and (isinstance(data[name], bool) or not isinstance(data[name], (int, float))):
+            raise InputError(f"{name}={data[name]!r} must be a number")
+    rig = None
+    if "rig" in data:
+        if not isinstance(data["rig"], dict):
+            raise InputError("rig must be a table of RigSpec fields, e.g. rig = { guide_friction_N = 35.0 }")
+        rig = RigSpec().replace(**data["rig"])
+    return Study(
+        name=str(data["name"]),
+        title=str(data.get("title", data["name"])),
+        vehicles=vehicles,
+        roads=tuple(_road_spec(r) for r in _toml_list("roads", data["roads"])),
+        speeds_mps=speeds,
+        variants=tuple(variants),
+        reference=reference,
+        duration_s=float(data.get("duration_s", 12.0)),
+        seed=data.get("seed", 0),
+        keep=keep,
+        plant=data.get("plant", "car"),
+        rig=rig,
+        rig_masses=data.get("rig_masses", "scaled"),
+    )
+
+
+__all__ = ["controller_spec", "study_from_toml"]
