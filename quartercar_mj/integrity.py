@@ -9,10 +9,11 @@ flipped byte in a compressed payload can decode to different numbers without an 
 from __future__ import annotations
 
 import hashlib
-import os
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
+
+from .atomic import atomic_file
 
 SUMS_NAME = "SHA256SUMS"
 # Files that mark a folder as one of this project's outputs (run, tire comparison,
@@ -65,9 +66,8 @@ def write_sums(folder: str | Path, names: Iterable[str] | None = None, exclude: 
         )
     lines = "".join(f"{sha256_of(root / name)}  {name}\n" for name in names)
     out = root / SUMS_NAME
-    tmp = root / f".{SUMS_NAME}.partial"
-    tmp.write_text(lines)
-    os.replace(tmp, out)
+    with atomic_file(out) as tmp:
+        tmp.write_text(lines)
     return out
 
 
