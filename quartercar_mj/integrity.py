@@ -9,6 +9,8 @@ flipped byte in a compressed payload can decode to different numbers without an 
 from __future__ import annotations
 
 import hashlib
+import os
+import stat
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,7 +20,7 @@ from .atomic import atomic_file
 SUMS_NAME = "SHA256SUMS"
 # Files that mark a folder as one of this project's outputs (run, tire comparison,
 # study, rig validation): such a folder must carry a manifest.
-OUTPUT_MARKERS = ("run.json", "comparison.csv", "store.sqlite", "VALIDATION.md")
+OUTPUT_MARKERS = ("quartercar-output.json", "run.json", "comparison.csv", "store.sqlite", "VALIDATION.md")
 _BLOCK_BYTES = 1 << 20
 
 
@@ -89,14 +91,103 @@ class SumCheck:
     detail: str
 
 
+# A folder's files a manifest does not list: itself, and a study's resumable store (and
+# SQLite's journals beside it), which changes when the study is resumed.
+UNLISTED = (SUMS_NAME, "store.sqlite", "store.sqlite-journal", "store.sqlite-wal", "store.sqlite-shm")
+MAX_MANIFEST_BYTES = 16 << 20
+
+
+def _unescape(name: str) -> str | None:
+    """A GNU-escaped name (the line started with a backslash): ``\\``, ``\n``, ``\r``."""
+    out, i = [], 0
+    while i < len(name):
+        if name[i] == "\\":
+            nxt = name[i + 1 : i + 2]
+            if nxt not in ("\\", "n", "r"):
+                return None
+            out.append({"\\": "\\", "n": "\n", "r": "\r"}[nxt])
+            i += 2
+        else:
+            out.append(name[i])
+            i += 1
+    return "".join(out)
+
+
+def parse_sums_line(line: str) -> tuple[str, str] | None:
+    """``(digest, name)`` of a GNU ``sha256sum`` line (text ``"  "`` or binary ``" *"`` mode,
+    a leading backslash for an escaped name), or None if it is not one."""
+    escaped = line.startswith("\\")
+    body = line[1:] if escaped else line
+    digest, sep, name = body[:64], body[64:66], body[66:]
+    if len(digest) != 64 or sep not in ("  ", " *") or not name:
+        return None
+    if any(c not in "0123456789abcdefABCDEF" for c in digest):
+        return None
+    if escaped:
+        name = _unescape(name)
+        if name is None:
+            return None
+    return digest.lower(), name
+
+
+def safe_relative(name: str) -> bool:
+    """Whether a manifest name is a normalised relative path inside its folder."""
+    parts = name.split("/")
+    return "\0" not in name and not name.startswith("/") and all(part not in ("", ".", "..") for part in parts)
+
+
+def _read_manifest(path: Path) -> str | SumCheck:
+    try:
+        st = os.lstat(path)
+        if not stat.S_ISREG(st.st_mode):
+            return SumCheck(SUMS_NAME, False, "the manifest is not a regular file")
+        if st.st_size > MAX_MANIFEST_BYTES:
+            return SumCheck(SUMS_NAME, False, f"the manifest is larger than {MAX_MANIFEST_BYTES >> 20} MiB")
+        with open(path, "rb") as f:
+            data = f.read(MAX_MANIFEST_BYTES + 1)
+    except OSError as exc:
+        return SumCheck(SUMS_NAME, False, f"cannot read the manifest: {exc.strerror or exc}")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        return SumCheck(SUMS_NAME, False, "the manifest is not a text file (damaged)")
+
+
+def _check_entry(root: Path, name: str, digest: str) -> SumCheck:
+    path = root / name
+    try:
+        st = os.lstat(path)
+    except FileNotFoundError:
+        return SumCheck(name, False, "missing")
+    except OSError as exc:
+        return SumCheck(name, False, f"cannot read: {exc.strerror or exc}")
+    if stat.S_ISLNK(st.st_mode):
+        return SumCheck(name, False, "a symbolic link, not a file of the folder")
+    if not stat.S_ISREG(st.st_mode):
+        return SumCheck(name, False, "not a regular file")
+    if os.path.realpath(path) != os.path.join(os.path.realpath(root), name):
+        return SumCheck(name, False, "reached through a symbolic link, not a file of the folder")
+    try:
+        got = sha256_of(path)
+    except OSError as exc:
+        return SumCheck(name, False, f"cannot read: {exc.strerror or exc}")
+    if got != digest:
+        return SumCheck(name, False, f"differs (listed {digest[:12]}..., file {got[:12]}...)")
+    return SumCheck(name, True, "matches")
+
+
 def verify_sums(folder: str | Path) -> list[SumCheck]:
     """Check every entry of ``folder/SHA256SUMS``.
+
+    Names must be normalised relative paths inside ``folder`` (no ``/`` at the start,
+    no ``.`` or ``..`` parts) naming regular files, not symbolic links; GNU binary-mode
+    lines (``digest *name``) and escaped names are accepted.
 
     Returns
     -------
     list of SumCheck
-        One per manifest line, in its order; a malformed line is a failed entry, and an
-        empty or non-text manifest one failed entry named ``SHA256SUMS``.
+        One per manifest line, in its order; a malformed or unsafe line is a failed entry,
+        and an empty, unreadable or non-text manifest one failed entry named ``SHA256SUMS``.
 
     Raises
     ------
@@ -104,28 +195,25 @@ def verify_sums(folder: str | Path) -> list[SumCheck]:
         The folder has no manifest.
     """
     root = Path(folder)
-    try:
-        text = (root / SUMS_NAME).read_bytes().decode("utf-8")
-    except UnicodeDecodeError:
-        return [SumCheck(SUMS_NAME, False, "the manifest is not a text file (damaged)")]
+    if not os.path.lexists(root / SUMS_NAME):
+        raise FileNotFoundError(f"{str(root / SUMS_NAME)!r} does not exist")
+    text = _read_manifest(root / SUMS_NAME)
+    if isinstance(text, SumCheck):
+        return [text]
     if not text.strip():
         return [SumCheck(SUMS_NAME, False, "the manifest lists no files (damaged or emptied)")]
-    out = []
+    out, seen = [], set()
     for line in text.splitlines():
-        digest, sep, name = line.partition("  ")
-        if not sep or len(digest) != 64 or not name:
+        parsed = parse_sums_line(line)
+        if parsed is None:
             out.append(SumCheck(line[:60], False, "malformed SHA256SUMS line"))
             continue
-        path = root / name
-        if not path.is_file():
-            out.append(SumCheck(name, False, "missing"))
-            continue
-        got = sha256_of(path)
-        out.append(
-            SumCheck(
-                name,
-                got == digest,
-                "matches" if got == digest else f"differs (listed {digest[:12]}..., file {got[:12]}...)",
-            )
-        )
+        digest, name = parsed
+        if not safe_relative(name):
+            out.append(SumCheck(name[:200], False, "not a relative path inside the folder"))
+        elif name in seen:
+            out.append(SumCheck(name, False, "listed twice"))
+        else:
+            seen.add(name)
+            out.append(_check_entry(root, name, digest))
     return out

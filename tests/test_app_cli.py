@@ -301,7 +301,10 @@ def test_run_does_not_replace_a_folder_that_is_not_a_run(tmp_path, monkeypatch, 
     for out in (".", str(tmp_path)):
         assert main(["run", "--duration", "0.05", "--no-log", "--out", out]) == 2
         err = capsys.readouterr().err.strip().splitlines()
-        assert len(err) == 1 and "holds no run.json: not replacing it" in err[0]
+        assert (
+            len(err) == 1
+            and "holds no quartercar-output.json of an earlier `quartercar run`: not replacing it" in err[0]
+        )
     assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]
     run_dir = tmp_path / "r"
     for _ in range(2):

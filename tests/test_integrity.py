@@ -91,11 +91,9 @@ def test_default_listing_skips_hidden_own_manifests_and_excluded(tmp_path):
     write_sums(tmp_path, exclude=("store.sqlite",))
     assert [c.name for c in verify_sums(tmp_path)] == ["a.txt", "figures/f.png"]
     assert sha256_of(tmp_path / "a.txt") == hashlib.sha256(b"a").hexdigest()
-    assert {r.path.relative_to(tmp_path).as_posix() for r in check_path(tmp_path)} == {
-        "a.txt",
-        "figures/f.png",
-        "runs/r1/run.json",
-    }
+    reports = {r.path.relative_to(tmp_path).as_posix(): r.ok for r in check_path(tmp_path)}
+    # a temporary file left inside a finished folder is not covered by its manifest: it fails
+    assert reports == {"a.txt": True, "figures/f.png": True, "runs/r1/run.json": True, ".a.txt.partial-x": False}
 
 
 def test_check_cli(run_dir, tmp_path, capsys):
@@ -133,7 +131,8 @@ def test_a_damaged_manifest_fails_the_check(run_dir, tmp_path, capsys, damage):
         (copy / SUMS_NAME).write_text("")
     else:
         (copy / SUMS_NAME).write_bytes(b"\xff\xfe\x00garbage")
-    bad = [r for r in check_path(copy) if not r.ok]
-    assert [r.path.name for r in bad] == [SUMS_NAME]
+    bad = {r.path.name for r in check_path(copy) if not r.ok}
+    # without a usable manifest no file is verified: the tampered one fails as unlisted
+    assert bad == {SUMS_NAME} if damage == "deleted" else {SUMS_NAME, "trajectory.csv"} <= bad
     assert main(["check", str(copy)]) == 1
     assert "FAIL" in capsys.readouterr().out

@@ -51,7 +51,9 @@ def test_quick_reproduce_writes_every_artifact(quick_out):
         assert name in figs
     # SHA256SUMS, written last, covers every artifact but the resumable store.
     listed = {c.name for c in verify_sums(quick_out) if c.ok}
-    assert listed == {"results.csv", "sweep.rrd", "REPRODUCTION.md"} | {f"figures/{f}" for f in figs}
+    assert listed == {"quartercar-output.json", "results.csv", "sweep.rrd", "REPRODUCTION.md"} | {
+        f"figures/{f}" for f in figs
+    }
 
 
 def test_normalizations_on_the_report_grid(quick_out):

@@ -246,12 +246,12 @@ def test_cli_validate_rig_bad_rig_spec_is_an_error_not_a_finding(tmp_path, capsy
 
 
 def test_cli_validate_rig_refuses_a_foreign_folder_before_running(tmp_path, capsys):
-    """A non-empty --out without VALIDATION.md is refused at once (no run, nothing written)."""
+    """A non-empty --out that is not an earlier validate-rig output is refused at once (no run, nothing written)."""
     out = tmp_path / "mine"
     out.mkdir()
     (out / "notes.txt").write_text("keep me")
     assert main(["validate-rig", "--out", str(out), "--no-progress"]) == 2
-    assert "VALIDATION.md" in capsys.readouterr().err
+    assert "holds no quartercar-output.json of an earlier `quartercar validate-rig`" in capsys.readouterr().err
     assert sorted(p.name for p in out.iterdir()) == ["notes.txt"]
 
 

@@ -12,6 +12,7 @@ import pytest
 
 from quartercar_mj import registry
 from quartercar_mj.app import cli
+from quartercar_mj.atomic import write_marker
 from quartercar_mj.errors import InputError
 from quartercar_mj.integrity import verify_sums
 from quartercar_mj.params import vehicle
@@ -215,6 +216,7 @@ def test_sweep_command_writes_every_artifact(test_controllers, tmp_path, capsys)
     assert (out / "sweep.rrd").stat().st_size > 0
     assert "mini" in capsys.readouterr().out
     assert {c.name for c in verify_sums(out) if c.ok} == {
+        "quartercar-output.json",
         "results.csv",
         "sweep.rrd",
         "figures/mini-light-perryman3.png",
@@ -228,7 +230,7 @@ def test_failed_sweep_leaves_no_stale_results_table(test_controllers, tmp_path):
     spec.write_text(SWEEP_TOML)
     out = tmp_path / "out"
     out.mkdir()
-    (out / "store.sqlite").touch()  # an earlier study's folder
+    write_marker(out, "sweep")  # an earlier study's folder
     (out / "results.csv").write_text("study,label\nold,old\n")
     assert cli.main(["sweep", str(spec), "--out", str(out), "--scheduler", "not an address", "--no-progress"]) == 2
     assert not (out / "results.csv").exists()
@@ -346,7 +348,7 @@ def test_studies_do_not_write_into_a_folder_that_is_not_a_study(test_controllers
     (out / "figures" / "holiday.png").write_text("mine")
     argv = [command, *([str(spec)] if command == "sweep" else ["--quick"]), "--out", str(out), "--no-progress"]
     assert cli.main(argv) == 2
-    assert "holds no store.sqlite: not replacing it" in capsys.readouterr().err
+    assert f"holds no quartercar-output.json of an earlier `quartercar {command}`" in capsys.readouterr().err
     assert [p.name for p in out.rglob("*")] == ["figures", "holiday.png"]
 
 

@@ -17,6 +17,8 @@ it along with the format checks.
 from __future__ import annotations
 
 import importlib.util
+import os
+import stat
 import subprocess
 from dataclasses import dataclass
 from pathlib import Path
@@ -132,14 +134,39 @@ class FileReport:
 FORMAT_CHECKS = {".rrd": verify_rrd, ".mcap": check_mcap}
 
 
+def _walk(root: Path) -> tuple[list[Path], list[tuple[Path, str]]]:
+    """Every entry below ``root`` that is not a directory (symbolic links included, never
+    followed), and the folders that could not be read, with the reason."""
+    entries: list[Path] = []
+    errors: list[tuple[Path, str]] = []
+
+    def failed(exc: OSError) -> None:
+        errors.append((Path(exc.filename), exc.strerror or str(exc)))
+
+    for top, dirs, files in os.walk(root, onerror=failed):
+        links = [d for d in dirs if os.path.islink(os.path.join(top, d))]
+        dirs[:] = sorted(d for d in dirs if d not in links)
+        entries.extend(Path(top) / name for name in sorted(files + links))
+    return entries, errors
+
+
+def _hidden(p: Path, root: Path) -> bool:
+    return any(part.startswith(".") for part in p.relative_to(root).parts)
+
+
 def check_path(path: str | Path) -> list[FileReport]:
     """Check a log file, or every manifest and log file below a folder.
 
     A folder's ``SHA256SUMS`` files (a run's, a study's, every run inside a tire
-    comparison) are verified entry by entry, and an output folder (one holding a file of
-    :data:`~quartercar_mj.integrity.OUTPUT_MARKERS`) without one fails; every ``.rrd``
-    and ``.mcap`` file goes through :func:`verify_rrd` / :func:`check_mcap`. Hidden
-    files (temporary names of interrupted writes) are skipped.
+    comparison) are verified entry by entry (:func:`~quartercar_mj.integrity.verify_sums`),
+    and every file below a manifest's folder must be listed in it, except those of
+    :data:`~quartercar_mj.integrity.UNLISTED` beside it and those below a subfolder
+    with its own manifest. An output folder (one holding a file of
+    :data:`~quartercar_mj.integrity.OUTPUT_MARKERS`) without a manifest fails, and so
+    does a folder that cannot be read. Every ``.rrd`` and ``.mcap`` file goes through
+    :func:`verify_rrd` / :func:`check_mcap`. Hidden files (temporary names of
+    interrupted writes) are not searched for manifests and logs, but one inside a
+    manifest's folder fails as unlisted.
 
     Parameters
     ----------
@@ -156,32 +183,51 @@ def check_path(path: str | Path) -> list[FileReport]:
     FileNotFoundError
         ``path`` does not exist.
     ValueError
-        ``path`` is a file of another kind.
+        ``path`` is a file of another kind, or cannot be looked up.
     """
-    from quartercar_mj.integrity import OUTPUT_MARKERS, SUMS_NAME, verify_sums
+    from quartercar_mj.integrity import OUTPUT_MARKERS, SUMS_NAME, UNLISTED, verify_sums
 
     root = Path(path)
-    if not root.exists():
-        raise FileNotFoundError(f"{str(root)!r} does not exist")
-    if root.is_file():
+    try:
+        st = os.stat(root)
+    except FileNotFoundError:
+        raise FileNotFoundError(f"{str(root)!r} does not exist") from None
+    except (OSError, ValueError) as exc:  # a symlink loop, a name too long, an embedded NUL
+        raise ValueError(f"{str(root)!r}: {getattr(exc, 'strerror', None) or exc}") from None
+    if stat.S_ISREG(st.st_mode):
         if root.suffix not in FORMAT_CHECKS:
             raise ValueError(f"{str(root)!r} is not a .rrd or .mcap file or a folder")
         return [FileReport(root, (("format", FORMAT_CHECKS[root.suffix](root)),))]
+    if not stat.S_ISDIR(st.st_mode):
+        raise ValueError(f"{str(root)!r} is not a .rrd or .mcap file or a folder")
     checks: dict[Path, list[tuple[str, Check]]] = {}
-    visible = [
-        p for p in sorted(root.rglob("*")) if not any(part.startswith(".") for part in p.relative_to(root).parts)
-    ]
-    for manifest in (p for p in visible if p.name == SUMS_NAME and p.is_file()):
-        for entry in verify_sums(manifest.parent):
-            checks.setdefault(manifest.parent / entry.name, []).append(("sha256", Check(entry.ok, entry.detail)))
+
+    def fail(p: Path, kind: str, detail: str) -> None:
+        checks.setdefault(p, []).append((kind, Check(False, detail)))
+
+    entries, errors = _walk(root)
+    for folder, reason in errors:
+        fail(folder, "read", f"cannot read this folder: {reason}")
+    visible = [p for p in entries if not _hidden(p, root)]
+    manifests = sorted(p.parent for p in visible if p.name == SUMS_NAME)
+    for folder in manifests:
+        listed = set()
+        for entry in verify_sums(folder):
+            listed.add(folder / entry.name)
+            checks.setdefault(folder / entry.name, []).append(("sha256", Check(entry.ok, entry.detail)))
+        nested = [m for m in manifests if m != folder and folder in m.parents]
+        for p in entries:
+            if folder not in p.parents or p in listed or any(m in p.parents for m in nested):
+                continue
+            if p.parent == folder and p.name in UNLISTED:
+                continue
+            fail(p, "sha256", f"not listed in {SUMS_NAME}: this file cannot be verified")
     # An output folder without its manifest cannot be verified (deleted, or cut before
     # the manifest was written): that is a failure, not a pass.
-    folders = {p.parent for p in visible if p.name in OUTPUT_MARKERS and p.is_file()}
-    for folder in sorted(f for f in folders if not (f / SUMS_NAME).is_file()):
-        checks.setdefault(folder / SUMS_NAME, []).append(
-            ("sha256", Check(False, "missing: this output folder cannot be verified"))
-        )
+    folders = {p.parent for p in visible if p.name in OUTPUT_MARKERS}
+    for folder in sorted(f for f in folders if f not in manifests):
+        fail(folder / SUMS_NAME, "sha256", "missing: this output folder cannot be verified")
     for p in visible:
-        if p.is_file() and p.suffix in FORMAT_CHECKS:
+        if p.suffix in FORMAT_CHECKS and p.is_file() and not p.is_symlink():
             checks.setdefault(p, []).append(("format", FORMAT_CHECKS[p.suffix](p)))
     return [FileReport(p, tuple(c)) for p, c in sorted(checks.items())]

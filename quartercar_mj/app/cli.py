@@ -264,7 +264,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         if args.out
         else Path("logs") / f"{prefix}-{spec.vehicle.name}-{spec.road.kind}-{spec.controller.name}-{args.speed:g}mps"
     )
-    check_output_dir(out, "run.json")  # before the run, not after
+    check_output_dir(out, "run")  # before the run, not after
     result = simulate(spec)
     write_run(result, out, log=not args.no_log)
     m = result.metrics
@@ -282,7 +282,7 @@ def _cmd_validate_rig(args: argparse.Namespace) -> int:
     from ..atomic import check_output_dir
     from ..params import vehicle
     from ..rig_spec import RigSpec
-    from ..rig_validation import VALIDATION_MD, load_rig_toml, plan_from, validate_rig
+    from ..rig_validation import load_rig_toml, plan_from, validate_rig
     from ..spec import RoadSpec
     from .validate_rig import write_validation
 
@@ -299,7 +299,7 @@ def _cmd_validate_rig(args: argparse.Namespace) -> int:
         duration_s=args.duration,
     )
     out = Path(args.out) if args.out else Path("logs") / f"validate-rig-{veh.name}"
-    check_output_dir(out, VALIDATION_MD)  # before the runs, not after
+    check_output_dir(out, "validate-rig")  # before the runs, not after
     result = validate_rig(veh, rig, plan, progress=not args.no_progress, keep_results=args.logs)
     paths = write_validation(result, out, logs=args.logs)
     n_fail = len(result.failed())
@@ -347,7 +347,7 @@ def _cmd_compare_tire(args: argparse.Namespace) -> int:
         physics_dt_s=base.physics_dt_s,
     )
     out = Path(args.out) if args.out else Path("logs") / f"compare-tire-{cmp.vehicle.name}-{cmp.road.kind}"
-    check_output_dir(out, "comparison.csv")  # before the runs, not after
+    check_output_dir(out, "compare-tire")  # before the runs, not after
     write_comparison(cmp, out, log=not args.no_log, progress=not args.no_progress)
     print((out / "SUMMARY.md").read_text())
     print(

@@ -29,7 +29,7 @@ def write_comparison(cmp: TireComparison, out_dir: str | Path, *, log: bool = Tr
             plants_info[tire] = {k: v for k, v in info.items() if k not in ("road", "tire")}
     title = f"{cmp.vehicle.name} vehicle, {cmp.road.kind} road"
     road = cmp.road.build(cmp.seed)
-    with atomic_dir(out_dir, marker="comparison.csv") as tmp:
+    with atomic_dir(out_dir, "compare-tire") as tmp:
 
         def on_result(result) -> None:
             s = result.spec

@@ -37,7 +37,7 @@ def write_run(result: RunResult, out_dir: str | Path, log: bool = True) -> Path:
         The finished output directory.
     """
     record = run_record(result)
-    with atomic_dir(out_dir, marker="run.json") as tmp:
+    with atomic_dir(out_dir, "run") as tmp:
         write_csv(result, tmp / "trajectory.csv")
         (tmp / "model.xml").write_text(result.model_xml)
         (tmp / "run.json").write_text(json.dumps(record, indent=2) + "\n")

@@ -32,6 +32,7 @@ from ..studies.grid import SWEEP_RRD_METRICS
 from ..studies.table import study_rows, write_results_csv
 from ..viz import figures
 from ..viz.sweep import write_sweep_rrd
+from .study_dir import check_study_inputs, remove_stale
 
 
 def _trajectory(store: Store, rows, label: str):
@@ -153,12 +154,13 @@ def reproduce(
         Artifact name to path.
     """
     t0 = time.perf_counter()
-    out = open_study_dir(out_dir)
     studies = report_studies(quick)
+    check_study_inputs(studies)
+    out = open_study_dir(out_dir, "reproduce")
     md_path = out / "REPRODUCTION.md"
-    for stale in (md_path, out / SUMS_NAME):
-        stale.unlink(missing_ok=True)  # a stale report must not look like this run's
     with Store(out / "store.sqlite") as store:
+        # Only now that the store is validated: a stale report must not look like this run's.
+        remove_stale(out, (md_path.name, SUMS_NAME))
         with make_executor(scheduler, workers) as executor:
             run_studies(studies, store, executor, progress)
         t_sim = time.perf_counter()

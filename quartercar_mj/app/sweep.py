@@ -13,6 +13,7 @@ from ..studies.grid import SWEEP_RRD_METRICS, Study
 from ..studies.table import study_rows, write_results_csv
 from ..viz import figures
 from ..viz.sweep import write_sweep_rrd
+from .study_dir import check_study_inputs, remove_stale
 
 
 def figure_name(*parts: Any) -> str:
@@ -39,12 +40,12 @@ def write_sweep(
     dict
         Artifact name to path.
     """
-    out = open_study_dir(out_dir)
-    for stale in ("results.csv", "sweep.rrd", SUMS_NAME):
-        # A previous study's table must not pass for this one's if this one fails;
-        # results.csv is written last and marks the directory complete.
-        (out / stale).unlink(missing_ok=True)
+    check_study_inputs([study])
+    out = open_study_dir(out_dir, "sweep")
     with Store(out / "store.sqlite") as store:
+        # Only now that the inputs and the store are validated: a previous study's table
+        # must not pass for this one's if this one fails.
+        remove_stale(out, ("results.csv", "sweep.rrd", SUMS_NAME))
         with make_executor(scheduler, workers) as executor:
             run_studies([study], store, executor, progress)
         rows = study_rows(study, store)

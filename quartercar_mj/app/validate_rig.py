@@ -25,7 +25,7 @@ def write_validation(v: RigValidation, out_dir: str | Path, logs: bool = False) 
         Also write every run's folder (trajectory, ``run.json``, ``run.rrd``,
         ``run.mcap``) under ``runs/``; needs ``validate_rig(..., keep_results=True)``.
     """
-    with atomic_dir(out_dir, marker=VALIDATION_MD) as tmp:
+    with atomic_dir(out_dir, "validate-rig") as tmp:
         with open(tmp / CHECKS_CSV, "w", newline="") as f:
             rows = [c.row() for c in v.checks]
             writer = csv.DictWriter(f, fieldnames=list(rows[0]))

@@ -1,0 +1,31 @@
+"""A study's output folder (``sweep``, ``reproduce``): what is checked before anything in it changes."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+
+from ..studies.grid import Study
+
+
+def check_study_inputs(studies: Sequence[Study]) -> None:
+    """Read every input file the studies name (road CSVs) once, before the output folder is touched.
+
+    Raises
+    ------
+    InputError
+        A missing, unreadable, oversized or malformed input file.
+    """
+    for study in studies:
+        for road in study.roads:
+            if road.kind == "csv":
+                road.build(study.seed)
+
+
+def remove_stale(out: Path, names: Iterable[str]) -> None:
+    """Delete a study folder's artifacts of an earlier run (they are rewritten at the end).
+
+    Called only after every input and the results store have been validated.
+    """
+    for name in names:
+        (out / name).unlink(missing_ok=True)
