@@ -61,7 +61,16 @@ def test_every_run_writes_both_logs(run_dir):
     out, _ = run_dir
     names = sorted(p.name for p in out.iterdir())
     assert names == sorted(
-        ["run.json", "trajectory.csv", "model.xml", viz.RUN_RRD, viz.RUN_MCAP, viz.FOXGLOVE_LAYOUT, "SHA256SUMS"]
+        [
+            "quartercar-output.json",
+            "run.json",
+            "trajectory.csv",
+            "model.xml",
+            viz.RUN_RRD,
+            viz.RUN_MCAP,
+            viz.FOXGLOVE_LAYOUT,
+            "SHA256SUMS",
+        ]
     )
     layout = json.loads((out / viz.FOXGLOVE_LAYOUT).read_text())
     text = json.dumps(layout)
@@ -179,7 +188,13 @@ def test_signals_payloads_decode_to_the_rows():
 def test_no_log_skips_the_logs(tmp_path):
     out = tmp_path / "run"
     assert main(["run", "--duration", "0.5", "--no-log", "--out", str(out)]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["SHA256SUMS", "model.xml", "run.json", "trajectory.csv"]
+    assert sorted(p.name for p in out.iterdir()) == [
+        "SHA256SUMS",
+        "model.xml",
+        "quartercar-output.json",
+        "run.json",
+        "trajectory.csv",
+    ]
 
 
 def test_failed_log_leaves_nothing(tmp_path, monkeypatch):
