@@ -44,7 +44,11 @@ def test_quick_reproduce_writes_every_artifact(quick_out):
     assert (quick_out / "sweep.rrd").stat().st_size > 0 and (quick_out / "store.sqlite").exists()
     md = (quick_out / "REPRODUCTION.md").read_text()
     for i in range(1, 19):
-        assert re.search(rf"^\| C{i} \| .* \| \*\*(reproduced|partly|not reproduced|not evaluated)\*\* \|$", md, re.M)
+        assert re.search(
+            rf"^\| C{i} \| .* \| \*\*(reproduced|partly|not reproduced|not evaluated)\*\* \| [^|]+ \| [^|]+ \|$",
+            md,
+            re.M,
+        )
     assert "## Reconstruction decisions used" in md and "synthetic stand-in" in md
     # Every figure the report links exists.
     for name in re.findall(r"\(figures/([^)]+)\)", md):
@@ -212,3 +216,120 @@ def test_claims_are_registered_once_in_order():
     assert [c.id for c in evaluate_claims([], modes)] == [c.id for c in REGISTRY]
     with pytest.raises(ValueError, match="C1 registered twice"):
         claim("C1", section="", text="", figures=(), criterion="", study="", needs=())(lambda ctx: ("", ""))
+
+
+MODES = {"light": (1.24, 12.2), "heavy": (1.06, 10.95)}
+
+
+def by_id(rows, check_grid=False):
+    return {c.id: c for c in evaluate_claims(rows, MODES, check_grid=check_grid)}
+
+
+def row(study, label, speed, **metrics):
+    return {"study": study, "label": label, "vehicle.name": "light", "road.kind": "sine", "speed_mps": speed, **metrics}
+
+
+def id_rows(valid_speeds_of):
+    """6.3 implicit rows: each sine ID valid (response 0.2) at its speeds, else -0.2; broadband IDs invalid at some."""
+    speeds = (1.0, 2.0, 4.0, 8.0, 16.0)
+    out = []
+    for hz, valid in valid_speeds_of.items():
+        out += [
+            row("6.3-identification-gpc-implicit", f"ID sine {hz:g} Hz", s, norm_response=0.2 if s in valid else -0.2)
+            for s in speeds
+        ]
+    for lab in ("ID white noise", "ID multi-sine 1-5-7-11-17 Hz"):
+        out += [row("6.3-identification-gpc-implicit", lab, s, norm_response=0.1 if s < 8 else -0.1) for s in speeds]
+    return out
+
+
+def test_c12_identical_valid_sets_are_no_shift():
+    """Three IDs valid at the same speeds and a fourth higher used to pass as a shift (rising centres)."""
+    same = id_rows({2.0: {2.0, 4.0}, 5.0: {2.0, 4.0}, 10.0: {2.0, 4.0}, 20.0: {4.0, 8.0}})
+    c12 = by_id(same)["C12"]
+    assert c12.verdict == "partly" and "do not shift" in c12.evidence  # (b) holds, (a) does not
+    rising = id_rows({2.0: {1.0, 2.0}, 5.0: {2.0, 4.0}, 10.0: {4.0, 8.0}, 20.0: {8.0, 16.0}})
+    assert by_id(rising)["C12"].verdict == REPRODUCED
+    falling = id_rows({2.0: {8.0, 16.0}, 5.0: {4.0, 8.0}, 10.0: {2.0, 4.0}, 20.0: {1.0, 2.0}})
+    assert by_id(falling)["C12"].verdict == "partly"
+
+
+def weight_rows(sensor_of, actuator_of, effectiveness=1.0):
+    """6.4 rows: per (algorithm, R) a sensor response and a normalized actuator at three speeds."""
+    return [
+        row(
+            "6.4-control-weights",
+            f"{alg} R={r:g}",
+            s,
+            norm_sensor_response=sensor_of(alg, r),
+            norm_actuator=actuator_of(alg, r),
+            norm_effectiveness=effectiveness * r,  # the old, own-R metric: far apart across weights
+        )
+        for alg in ("lqr", "lqr-preview", "gpc-implicit", "gpc-explicit")
+        for r in (1.0, 10.0)
+        for s in (1.0, 5.0, 20.0)
+    ]
+
+
+def test_c15_scores_every_weight_with_fixed_weights():
+    """Sensor response in proportion to the actuator at every weight reproduces the claim, whatever
+    each variant's own-R effectiveness says."""
+    rows = weight_rows(lambda a, r: 0.4 / r, lambda a, r: 2.0 / r)
+    c15 = by_id(rows)["C15"]
+    assert c15.verdict == REPRODUCED and "sensor" in c15.evidence and "actuator" in c15.evidence
+
+
+def test_c15_an_excluded_algorithm_does_not_raise_the_verdict():
+    """GPC implicit never lowers the sensor objective under every weight: it counts against the claim."""
+    rows = weight_rows(lambda a, r: -0.1 if a == "gpc-implicit" else 0.4 / r, lambda a, r: 2.0 / r)
+    c15 = by_id(rows)["C15"]
+    assert c15.verdict == "partly" and "gpc-implicit: no speed" in c15.evidence
+    worse = weight_rows(lambda a, r: -0.1 if a == "gpc-implicit" else (0.4 if r == 1 else 0.01), lambda a, r: 2.0 / r)
+    assert by_id(worse)["C15"].verdict == "not reproduced"
+
+
+def sine_rows(vehicle_responses):
+    """6.1 sine rows: per vehicle, algorithm -> responses at speeds 1, 5, 20 m/s."""
+    return [
+        {**row("6.1-algorithms", alg, s, norm_response=v), "vehicle.name": veh}
+        for veh, by_alg in vehicle_responses.items()
+        for alg, values in by_alg.items()
+        for s, v in zip((1.0, 5.0, 20.0), values)
+    ]
+
+
+def test_c1_vehicle_without_valid_speed_is_not_evaluable():
+    good = {
+        "gpc-implicit": (0.5, 0.5, 0.5),
+        "gpc-explicit": (0.6, 0.6, 0.6),
+        "lqr": (0.1,) * 3,
+        "lqr-preview": (0.2,) * 3,
+    }
+    none_valid = {**good, "gpc-implicit": (-0.5, -0.5, -0.5)}
+    c1 = by_id(sine_rows({"light": good, "heavy": none_valid}))["C1"]
+    assert c1.verdict == "partly" and "heavy: no speed where both GPC forms are valid (not evaluable)" in c1.evidence
+    assert by_id(sine_rows({"light": good, "heavy": good}))["C1"].verdict == REPRODUCED
+    assert by_id(sine_rows({"light": none_valid, "heavy": none_valid}))["C1"].verdict == "not evaluated"
+
+
+def test_a_verdict_near_its_threshold_is_thin():
+    """C6 turns on the lead time against 0.05 s: 0.052 s reproduces it, thinly; 0.2 s does not make it thin."""
+    th = [row("6.1-time-histories", "lqr-preview", 10.0, curb_command_lead_s=0.052, curb_settling_s=1.0)]
+    c6 = by_id(th)["C6"]
+    assert c6.verdict == REPRODUCED and c6.thin and c6.margin == pytest.approx(0.04)
+    th[0]["curb_command_lead_s"] = 0.2
+    assert not by_id(th)["C6"].thin
+
+
+def test_grid_halves_flag_a_claim_that_flips():
+    """C14 at four speeds: the re-identified law wins at the two even speeds only, so the verdict (0.5: partly)
+    is 'reproduced' on the even and 'not reproduced' on the odd half: grid-sensitive."""
+    speeds = (1.0, 2.0, 4.0, 8.0)
+    rows = [row("6.3-reidentification", "gpc-explicit", s, norm_response=0.0) for s in speeds]
+    rows += [
+        row("6.3-reidentification", "gpc-implicit re-identified", s, norm_response=0.1 if i % 2 == 0 else -0.1)
+        for i, s in enumerate(speeds)
+    ]
+    c14 = by_id(rows, check_grid=True)["C14"]
+    assert c14.verdict == "partly" and [v for v, _ in c14.halves] == [REPRODUCED, "not reproduced"]
+    assert c14.grid_sensitive

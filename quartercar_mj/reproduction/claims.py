@@ -4,14 +4,22 @@ Every verdict is computed from the stored numbers with the criterion printed bes
 it. A control law is called *valid* at a speed where its normalized response is
 positive (it lowers the report's objective below the open-loop car's), which is how
 the report uses the word.
+
+Each claim is one function registered with :func:`claim`; it returns an
+:class:`Outcome`: the verdict, the numbers, and its *margin*, the distance of the
+closest elementary comparison from its threshold (relative to the threshold, or in
+units of ``J_open`` where the threshold is a normalized response of 0). A verdict with
+a margin below :data:`THIN` is shown as thin. :func:`evaluate_claims` also evaluates
+every claim on the even and on the odd speeds of each study: a claim whose verdict
+changes is reported as grid-sensitive, with the numbers of both.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Any, Literal
 
 import numpy as np
 
@@ -21,11 +29,26 @@ from .studies import ALGORITHMS, REIDENTIFY_AT_S, TIME_HISTORY_SPEED_MPS, WEIGHT
 Rows = Sequence[Mapping[str, Any]]
 
 REPRODUCED, PARTLY, NOT, UNTESTED = "reproduced", "partly", "not reproduced", "not evaluated"
+VERDICTS = (REPRODUCED, PARTLY, NOT, UNTESTED)
+# A verdict whose closest comparison lies within this (relative) distance of its threshold is thin.
+THIN = 0.10
+
+Half = Literal["even", "odd"]
 
 
 @dataclass(frozen=True)
 class Claim:
-    """One claim of the report with its test and verdict."""
+    """One claim of the report with its test and verdict.
+
+    Attributes
+    ----------
+    margin : float
+        Distance of the closest elementary comparison from its threshold (NaN when not
+        evaluated); ``margin_of`` names that comparison.
+    halves : tuple of (verdict, evidence)
+        The claim evaluated on the even and on the odd speeds of every study (empty
+        when not checked).
+    """
 
     id: str
     section: str
@@ -34,9 +57,52 @@ class Claim:
     criterion: str
     verdict: str
     evidence: str
+    margin: float = math.nan
+    margin_of: str = ""
+    halves: tuple[tuple[str, str], ...] = ()
+
+    @property
+    def thin(self) -> bool:
+        """The verdict lies within :data:`THIN` of a threshold."""
+        return self.verdict != UNTESTED and math.isfinite(self.margin) and self.margin < THIN
+
+    @property
+    def grid_sensitive(self) -> bool:
+        """The verdict changes when the speed grid is cut to its even or odd speeds.
+
+        A half on which the claim cannot be evaluated (no speed where its criterion looks)
+        is no change.
+        """
+        return self.verdict != UNTESTED and any(v not in (self.verdict, UNTESTED) for v, _ in self.halves)
 
 
-# --- row selection ---------------------------------------------------------------------
+@dataclass
+class Margins:
+    """Collects a criterion's elementary comparisons and keeps the closest to its threshold."""
+
+    closest: float = math.inf
+    what: str = ""
+
+    def add(self, name: str, value: float, threshold: float) -> None:
+        """Record ``value`` compared with ``threshold``.
+
+        The distance is ``|value - threshold| / |threshold|``, or ``|value|`` for a threshold
+        of 0 (a normalized response, in units of ``J_open``). NaN values are skipped.
+        """
+        if not math.isfinite(value):
+            return
+        d = abs(value - threshold) / abs(threshold) if threshold != 0 else abs(value)
+        if d < self.closest:
+            self.closest, self.what = d, f"{name} {_fmt(value)} vs {_fmt(threshold)}"
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What a criterion returns: the verdict, the numbers and the margins of its comparisons."""
+
+    verdict: str
+    evidence: str
+    margins: Margins = field(default_factory=Margins)
 
 
 def pick(rows: Rows, study: str, **eq: Any) -> list[Mapping[str, Any]]:
@@ -72,11 +138,15 @@ def _fmt(x: float) -> str:
     return "nan" if not math.isfinite(x) else f"{x:.3g}"
 
 
-def _fraction_verdict(fracs: Sequence[float], full: float = 0.7, part: float = 0.4) -> str:
+def _fraction_verdict(fracs: Sequence[float], m: Margins, full: float = 0.7, part: float = 0.4) -> str:
+    """Reproduced if every fraction reaches ``full``, partly if their mean reaches ``part`` or one reaches ``full``."""
     if not fracs or any(not math.isfinite(f) for f in fracs):
         return UNTESTED
+    for f in fracs:
+        m.add("fraction", f, full)
     if all(f >= full for f in fracs):
         return REPRODUCED
+    m.add("mean fraction", float(np.mean(fracs)), part)
     if np.mean(fracs) >= part or any(f >= full for f in fracs):
         return PARTLY
     return NOT
@@ -120,7 +190,7 @@ class Context:
     vehicles: tuple[str, ...]
 
 
-Criterion = Callable[[Context], tuple[str, str]]
+Criterion = Callable[[Context], Outcome]
 
 
 @dataclass(frozen=True)
@@ -183,7 +253,33 @@ def _missing(rows: Rows, study: str, needed: Sequence[str]) -> str | None:
     return f"runs missing for {', '.join(lack)} (controller not in this build?)" if lack else None
 
 
-def evaluate_claims(rows: Rows, vehicles_modes: Mapping[str, tuple[float, float]]) -> list[Claim]:
+def half_grid(rows: Rows, half: Half) -> list[Mapping[str, Any]]:
+    """The rows at the even (0th, 2nd, ...) or odd speeds of each study's sorted speed grid.
+
+    A study run at a single speed (the time histories) is kept whole.
+    """
+    grids: dict[str, list[float]] = {}
+    for r in rows:
+        grids.setdefault(r["study"], []).append(float(r["speed_mps"]))
+    keep = {}
+    for study, speeds in grids.items():
+        grid = sorted(set(speeds))
+        keep[study] = set(grid) if len(grid) < 2 else set(grid[half == "odd" :: 2])
+    return [r for r in rows if float(r["speed_mps"]) in keep[r["study"]]]
+
+
+def _evaluate(c: ClaimDef, ctx: Context) -> Outcome:
+    why = _missing(ctx.rows, c.study, c.needs)
+    return Outcome(UNTESTED, why) if why is not None else c.evaluate(ctx)
+
+
+def _context(rows: Rows, modes: Mapping[str, tuple[float, float]]) -> Context:
+    return Context(rows, modes, tuple(dict.fromkeys(r["vehicle.name"] for r in pick(rows, ALG))))
+
+
+def evaluate_claims(
+    rows: Rows, vehicles_modes: Mapping[str, tuple[float, float]], check_grid: bool = True
+) -> list[Claim]:
     """All claims of report sections 6 and 7, each with a verdict from ``rows``.
 
     Parameters
@@ -192,18 +288,34 @@ def evaluate_claims(rows: Rows, vehicles_modes: Mapping[str, tuple[float, float]
         Results rows of :func:`~quartercar_mj.reproduction.studies.report_studies`.
     vehicles_modes : mapping
         Vehicle name to (body, wheel-hop) natural frequency [Hz] of the model.
+    check_grid : bool
+        Also evaluate every claim on the even and on the odd speeds (:func:`half_grid`).
 
     Returns
     -------
     list of Claim
         One per registered claim, in registration order.
     """
-    ctx = Context(rows, vehicles_modes, tuple(dict.fromkeys(r["vehicle.name"] for r in pick(rows, ALG))))
+    ctx = _context(rows, vehicles_modes)
+    halves = [_context(half_grid(rows, h), vehicles_modes) for h in ("even", "odd")] if check_grid else []
     claims = []
     for c in REGISTRY:
-        why = _missing(rows, c.study, c.needs)
-        verdict, evidence = (UNTESTED, why) if why is not None else c.evaluate(ctx)
-        claims.append(Claim(c.id, c.section, c.text, c.figures, c.criterion, verdict, evidence))
+        out = _evaluate(c, ctx)
+        m = out.margins
+        claims.append(
+            Claim(
+                c.id,
+                c.section,
+                c.text,
+                c.figures,
+                c.criterion,
+                out.verdict,
+                out.evidence,
+                m.closest if out.verdict != UNTESTED and math.isfinite(m.closest) else math.nan,
+                m.what,
+                tuple((o.verdict, o.evidence) for o in (_evaluate(c, h) for h in halves)),
+            )
+        )
     return claims
 
 
@@ -217,12 +329,13 @@ def evaluate_claims(rows: Rows, vehicles_modes: Mapping[str, tuple[float, float]
     figures=("fig05", "fig06"),
     criterion="at speeds where both GPC forms have normalized response > 0, both exceed LQR and LQR "
     "with preview; reproduced if at >= 70 % of those speeds for both vehicles, partly if >= 40 % on average "
-    "or one vehicle",
+    "or one vehicle; a vehicle with no such speed is not evaluable (the claim says nothing there) and leaves "
+    "at most partly",
     study=ALG,
     needs=ALGORITHMS,
 )
-def c1(ctx: Context) -> tuple[str, str]:
-    fracs, ev = [], []
+def c1(ctx: Context) -> Outcome:
+    fracs, ev, m, unevaluable = [], [], Margins(), []
     for veh in ctx.vehicles:
         sel = pick(ctx.rows, ALG, vehicle=veh, road="sine")
         s, gi = curve(sel, "gpc-implicit", "norm_response")
@@ -231,14 +344,22 @@ def c1(ctx: Context) -> tuple[str, str]:
         _, lp = curve(sel, "lqr-preview", "norm_response")
         valid = (gi > 0) & (ge > 0)
         better = np.minimum(gi, ge) > np.maximum(lq, lp)
-        # No speed where both are valid: the claim's premise fails on this vehicle.
-        frac = float(np.mean(better[valid])) if valid.any() else 0.0
+        if not valid.any():
+            unevaluable.append(veh)
+            ev.append(f"{veh}: no speed where both GPC forms are valid (not evaluable)")
+            continue
+        frac = float(np.mean(better[valid]))
         fracs.append(frac)
         ev.append(
             f"{veh}: both GPC valid at {int(valid.sum())}/{len(s)} speeds; both above both LQR forms at "
             f"{int(better[valid].sum())} of them ({_fmt(frac)})"
         )
-    return _fraction_verdict(fracs), "; ".join(ev)
+    if not fracs:
+        return Outcome(UNTESTED, "; ".join(ev), m)
+    verdict = _fraction_verdict(fracs, m)
+    if unevaluable and verdict == REPRODUCED:
+        verdict = PARTLY
+    return Outcome(verdict, "; ".join(ev), m)
 
 
 @claim(
@@ -251,19 +372,26 @@ def c1(ctx: Context) -> tuple[str, str]:
     study=ALG,
     needs=("lqr", "lqr-preview"),
 )
-def c2(ctx: Context) -> tuple[str, str]:
-    ok, total, ev = 0, 0, []
+def c2(ctx: Context) -> Outcome:
+    ok, total, ev, m = 0, 0, [], Margins()
     for veh in ctx.vehicles:
         sel = pick(ctx.rows, ALG, vehicle=veh, road="sine")
         body = ctx.modes[veh][0]
         for alg in ("lqr", "lqr-preview"):
             s, resp = curve(sel, alg, "norm_response")
             near = np.abs(np.log(s / body)) <= math.log(1.5)  # within a factor 1.5 of the body mode (1 m/s = 1 Hz)
-            worst = float(np.min(resp[near])) if near.any() else float("nan")
+            if not near.any():
+                ev.append(f"{veh} {alg}: no speed within {body:.2f} Hz x/÷ 1.5 (not evaluable)")
+                continue
+            worst = float(np.min(resp[near]))
             total += 1
             ok += int(worst < 0)
+            m.add(f"{veh} {alg} lowest response", worst, 0.0)
             ev.append(f"{veh} {alg}: lowest response {_fmt(worst)} at {body:.2f} Hz x/÷ 1.5")
-    return _count_verdict(ok, total), "; ".join(ev)
+    verdict = _count_verdict(ok, total)
+    if verdict == REPRODUCED and total < 2 * len(ctx.vehicles):
+        verdict = PARTLY  # the claim is about both forms on both vehicles
+    return Outcome(verdict, "; ".join(ev), m)
 
 
 @claim(
@@ -277,17 +405,19 @@ def c2(ctx: Context) -> tuple[str, str]:
     study=ALG,
     needs=ALGORITHMS,
 )
-def c3(ctx: Context) -> tuple[str, str]:
-    ok, total, ev = 0, 0, []
+def c3(ctx: Context) -> Outcome:
+    ok, total, ev, m = 0, 0, [], Margins()
     for veh in ctx.vehicles:
         sel = pick(ctx.rows, ALG, vehicle=veh, road="sine")
         for base, informed in (("lqr", "lqr-preview"), ("gpc-implicit", "gpc-explicit")):
-            nb = int(np.sum(curve(sel, base, "norm_response")[1] > 0))
-            ni = int(np.sum(curve(sel, informed, "norm_response")[1] > 0))
+            rb, ri = curve(sel, base, "norm_response")[1], curve(sel, informed, "norm_response")[1]
+            nb, ni = int(np.sum(rb > 0)), int(np.sum(ri > 0))
             total += 1
             ok += int(ni > nb)
+            # In fractions of the grid: one speed more or less is the smallest change.
+            m.add(f"{veh} {informed} - {base} valid speeds (fraction of grid)", (ni - nb) / max(len(rb), 1), 0.0)
             ev.append(f"{veh}: {informed} valid at {ni} speeds vs {base} {nb}")
-    return _count_verdict(ok, total), "; ".join(ev)
+    return Outcome(_count_verdict(ok, total), "; ".join(ev), m)
 
 
 @claim(
@@ -300,16 +430,19 @@ def c3(ctx: Context) -> tuple[str, str]:
     study=ALG,
     needs=("gpc-implicit",),
 )
-def c4(ctx: Context) -> tuple[str, str]:
-    strong, weak, ev = 0, 0, []
+def c4(ctx: Context) -> Outcome:
+    strong, weak, ev, m = 0, 0, [], Margins()
     for veh in ctx.vehicles:
-        m = med(curve(pick(ctx.rows, ALG, vehicle=veh, road="curb"), "gpc-implicit", "norm_response")[1])
-        strong += int(m < -0.5)
-        weak += int(m < 0)
-        ev.append(f"{veh}: median normalized response {_fmt(m)}")
+        md = med(curve(pick(ctx.rows, ALG, vehicle=veh, road="curb"), "gpc-implicit", "norm_response")[1])
+        strong += int(md < -0.5)
+        weak += int(md < 0)
+        m.add(f"{veh} median response", md, -0.5)
+        if md >= -0.5:
+            m.add(f"{veh} median response", md, 0.0)
+        ev.append(f"{veh}: median normalized response {_fmt(md)}")
     n = len(ctx.vehicles)
     verdict = REPRODUCED if strong == n else PARTLY if weak > 0 else NOT
-    return verdict, "; ".join(ev)
+    return Outcome(verdict, "; ".join(ev), m)
 
 
 @claim(
@@ -324,19 +457,24 @@ def c4(ctx: Context) -> tuple[str, str]:
     study=TIME_HISTORIES,
     needs=("lqr-preview",),
 )
-def c5(ctx: Context) -> tuple[str, str]:
-    ev, parts = [], 0
-    m = {
+def c5(ctx: Context) -> Outcome:
+    ev, m = [], Margins()
+    meds = {
         veh: med(curve(pick(ctx.rows, ALG, vehicle=veh, road="curb"), "lqr-preview", "norm_response")[1])
         for veh in ctx.vehicles
     }
-    worse = bool(m) and all(v < 0 for v in m.values())
-    ev.append("median normalized response " + ", ".join(f"{k} {_fmt(v)}" for k, v in m.items()))
+    worse = bool(meds) and all(v < 0 for v in meds.values())
+    for veh, v in meds.items():
+        m.add(f"{veh} median response", v, 0.0)
+    ev.append("median normalized response " + ", ".join(f"{k} {_fmt(v)}" for k, v in meds.items()))
     th = pick(ctx.rows, TIME_HISTORIES)
     sp = {r["label"]: r["curb_settling_s"] for r in th}
     # A law that never settled in the window has only a lower bound (the window).
     unsettled = {r["label"] for r in th if r.get("curb_settled") == 0.0}
-    faster = "lqr-preview" not in unsettled and sp.get("lqr-preview", math.nan) < 0.5 * sp.get("passive", math.nan)
+    ratio = sp.get("lqr-preview", math.nan) / sp.get("passive", math.nan)
+    faster = "lqr-preview" not in unsettled and ratio < 0.5
+    if not unsettled:
+        m.add("settling ratio lqr-preview / passive", ratio, 0.5)
 
     def shown(label):
         return f"{'> ' if label in unsettled else ''}{_fmt(sp.get(label, math.nan))} s"
@@ -346,7 +484,7 @@ def c5(ctx: Context) -> tuple[str, str]:
         f"vs passive {shown('passive')}" + (" (> T: not settled when the window closed)" if unsettled else "")
     )
     parts = int(worse) + int(faster)
-    return (REPRODUCED if parts == 2 else PARTLY if parts == 1 else NOT), "; ".join(ev)
+    return Outcome(REPRODUCED if parts == 2 else PARTLY if parts == 1 else NOT, "; ".join(ev), m)
 
 
 @claim(
@@ -358,12 +496,16 @@ def c5(ctx: Context) -> tuple[str, str]:
     study=TIME_HISTORIES,
     needs=("lqr-preview",),
 )
-def c6(ctx: Context) -> tuple[str, str]:
+def c6(ctx: Context) -> Outcome:
+    m = Margins()
     lead = {r["label"]: r["curb_command_lead_s"] for r in pick(ctx.rows, TIME_HISTORIES)}.get("lqr-preview", math.nan)
     verdict = REPRODUCED if lead >= 0.05 else PARTLY if lead > 0 else NOT
-    return verdict, (
+    m.add("command lead [s]", lead, 0.05)
+    return Outcome(
+        verdict,
         f"command exceeds {COMMAND_ONSET_FRACTION:.0%} of its peak {_fmt(lead)} s before the tire "
-        f"reaches the curb (preview window 20 ticks = 0.20 s)"
+        f"reaches the curb (preview window 20 ticks = 0.20 s)",
+        m,
     )
 
 
@@ -378,8 +520,8 @@ def c6(ctx: Context) -> tuple[str, str]:
     study=ALG,
     needs=ALGORITHMS,
 )
-def c7(ctx: Context) -> tuple[str, str]:
-    spreads, ev = [], []
+def c7(ctx: Context) -> Outcome:
+    spreads, ev, m = [], [], Margins()
     for veh in ctx.vehicles:
         sel = pick(ctx.rows, ALG, vehicle=veh, road="curb")
         for alg in ALGORITHMS:
@@ -387,9 +529,12 @@ def c7(ctx: Context) -> tuple[str, str]:
             resp = resp[np.isfinite(resp)]
             spread = float(np.percentile(resp, 90) - np.percentile(resp, 10)) if resp.size else math.nan
             spreads.append(spread)
+            m.add(f"{veh} {alg} P10-P90", spread, 0.25)
             ev.append(f"{veh} {alg} {_fmt(spread)}")
     ok = sum(s <= 0.25 for s in spreads)
-    return _count_verdict(ok, len(spreads)), "P10-P90 range of normalized response over speeds: " + ", ".join(ev)
+    return Outcome(
+        _count_verdict(ok, len(spreads)), "P10-P90 range of normalized response over speeds: " + ", ".join(ev), m
+    )
 
 
 @claim(
@@ -403,16 +548,20 @@ def c7(ctx: Context) -> tuple[str, str]:
     study=ALG,
     needs=ALGORITHMS,
 )
-def c8(ctx: Context) -> tuple[str, str]:
-    ok, ev = 0, []
+def c8(ctx: Context) -> Outcome:
+    ok, ev, m = 0, [], Margins()
     for veh in ctx.vehicles:
         sel = pick(ctx.rows, ALG, vehicle=veh, road="perryman3")
-        m = {alg: med(curve(sel, alg, "norm_response")[1]) for alg in ALGORITHMS}
-        good = all(m[a] > 0 for a in ("lqr", "lqr-preview", "gpc-explicit"))
-        poor = m["gpc-implicit"] <= 0 or m["gpc-implicit"] == min(m.values())
+        md = {alg: med(curve(sel, alg, "norm_response")[1]) for alg in ALGORITHMS}
+        good = all(md[a] > 0 for a in ("lqr", "lqr-preview", "gpc-explicit"))
+        others = min(v for a, v in md.items() if a != "gpc-implicit")
+        poor = md["gpc-implicit"] <= 0 or md["gpc-implicit"] <= others
+        for a in ("lqr", "lqr-preview", "gpc-explicit"):
+            m.add(f"{veh} {a} median response", md[a], 0.0)
+        m.add(f"{veh} gpc-implicit median response", md["gpc-implicit"], 0.0 if md["gpc-implicit"] <= 0 else others)
         ok += int(good and poor)
-        ev.append(f"{veh}: " + ", ".join(f"{a} {_fmt(v)}" for a, v in m.items()))
-    return _count_verdict(ok, len(ctx.vehicles)), "median normalized response: " + "; ".join(ev)
+        ev.append(f"{veh}: " + ", ".join(f"{a} {_fmt(v)}" for a, v in md.items()))
+    return Outcome(_count_verdict(ok, len(ctx.vehicles)), "median normalized response: " + "; ".join(ev), m)
 
 
 @claim(
@@ -424,20 +573,21 @@ def c8(ctx: Context) -> tuple[str, str]:
     study=ALG,
     needs=("lqr", "lqr-preview", "gpc-explicit"),
 )
-def c9(ctx: Context) -> tuple[str, str]:
-    ok, ev = 0, []
+def c9(ctx: Context) -> Outcome:
+    ok, ev, m = 0, [], Margins()
     for veh in ctx.vehicles:
         sel = pick(ctx.rows, ALG, vehicle=veh, road="perryman3")
         e = {a: med(curve(sel, a, "norm_effectiveness")[1]) for a in ("lqr", "lqr-preview", "gpc-explicit")}
         vals = np.array(list(e.values()))
         ratio = float(vals.max() / vals.min()) if np.all(vals > 0) else math.inf
         ok += int(ratio <= 1.5)
+        m.add(f"{veh} max/min effectiveness", ratio, 1.5)
         ev.append(
             f"{veh}: "
             + ", ".join(f"{a} {_fmt(v)}" for a, v in e.items())
             + (f" (max/min {_fmt(ratio)})" if math.isfinite(ratio) else " (not all positive)")
         )
-    return _count_verdict(ok, len(ctx.vehicles)), "median normalized effectiveness: " + "; ".join(ev)
+    return Outcome(_count_verdict(ok, len(ctx.vehicles)), "median normalized effectiveness: " + "; ".join(ev), m)
 
 
 @claim(
@@ -450,14 +600,15 @@ def c9(ctx: Context) -> tuple[str, str]:
     study=ALG,
     needs=ALGORITHMS,
 )
-def c10(ctx: Context) -> tuple[str, str]:
-    ok, ev = 0, []
+def c10(ctx: Context) -> Outcome:
+    ok, ev, m = 0, [], Margins()
     for veh in ctx.vehicles:
         sel = pick(ctx.rows, ALG, vehicle=veh, road="perryman3")
         sd = {a: float(np.nanstd(curve(sel, a, "norm_response")[1])) for a in ALGORITHMS}
         ok += int(min(sd, key=sd.get) == "gpc-explicit")
+        m.add(f"{veh} gpc-explicit std", sd["gpc-explicit"], min(v for a, v in sd.items() if a != "gpc-explicit"))
         ev.append(f"{veh}: " + ", ".join(f"{a} {_fmt(v)}" for a, v in sd.items()))
-    return _count_verdict(ok, len(ctx.vehicles)), "std of normalized response over speeds: " + "; ".join(ev)
+    return Outcome(_count_verdict(ok, len(ctx.vehicles)), "std of normalized response over speeds: " + "; ".join(ev), m)
 
 
 @claim(
@@ -470,8 +621,8 @@ def c10(ctx: Context) -> tuple[str, str]:
     study=PREVIEW,
     needs=("N=0",),
 )
-def c11(ctx: Context) -> tuple[str, str]:
-    ok, ev = 0, []
+def c11(ctx: Context) -> Outcome:
+    ok, ev, m = 0, [], Margins()
     roads = list(dict.fromkeys(r["road.kind"] for r in pick(ctx.rows, PREVIEW)))
     for road in roads:
         sel = pick(ctx.rows, PREVIEW, road=road)
@@ -487,9 +638,18 @@ def c11(ctx: Context) -> tuple[str, str]:
         early = g[few] >= 0.8 * gmax if big else False
         mid = max((n for n in ns if n <= 20), default=ns[0])
         flat = (gmax - g[mid]) <= 0.1 * abs(gmax) + 0.02
+        m.add(f"{road} gain R(Nmax) - R(0)", gmax, 0.05)
+        if big:
+            m.add(f"{road} gain by N={few}", g[few], 0.8 * gmax)
+        m.add(f"{road} gain beyond N={mid}", gmax - g[mid], 0.1 * abs(gmax) + 0.02)
         ok += int(big and early and flat)
         ev.append(f"{road}: mean response " + ", ".join(f"N={n} {_fmt(mean[n])}" for n in ns))
-    return _count_verdict(ok, len(roads)), "; ".join(ev)
+    return Outcome(_count_verdict(ok, len(roads)), "; ".join(ev), m)
+
+
+def _sine_id_hz(label: str) -> float:
+    """The identification frequency [Hz] of an ``"ID sine 10 Hz"`` label."""
+    return float(label.split()[2])
 
 
 @claim(
@@ -499,15 +659,16 @@ def c11(ctx: Context) -> tuple[str, str]:
     "shifts with the identification frequency; multi-frequency identifications are not valid over the whole "
     "range.",
     figures=("fig15",),
-    criterion="(a) the geometric centre of the valid speeds (sine road: Hz) rises with the ID "
-    "frequency and (b) white-noise and multi-sine IDs are invalid (response <= 0) at some speed; both = "
+    criterion="(a) the sine IDs with a valid speed, in order of ID frequency, have pairwise different sets of "
+    "valid speeds whose geometric centres (sine road: Hz) rise strictly from each to the next (identical sets "
+    "are no shift) and (b) white-noise and multi-sine IDs are invalid (response <= 0) at some speed; both = "
     "reproduced, one = partly",
     study=ID_IMPLICIT,
     needs=("ID white noise",),
 )
-def c12(ctx: Context) -> tuple[str, str]:
+def c12(ctx: Context) -> Outcome:
     sel = pick(ctx.rows, ID_IMPLICIT)
-    centres, ev = [], []
+    bands, ev, m = [], [], Margins()
     for lab in labels(sel):
         if lab == "passive":
             continue
@@ -515,15 +676,29 @@ def c12(ctx: Context) -> tuple[str, str]:
         valid = s[resp > 0]
         centre = float(np.exp(np.mean(np.log(valid)))) if valid.size else math.nan
         width = float(valid.max() - valid.min()) if valid.size else 0.0
-        if lab.startswith("ID sine"):
-            centres.append(centre)
+        if lab.startswith("ID sine") and valid.size:
+            bands.append((_sine_id_hz(lab), frozenset(valid.tolist()), centre))
         ev.append(f"{lab}: valid {valid.size}/{len(s)} speeds, centre {_fmt(centre)} Hz, span {_fmt(width)} Hz")
-    finite = [c for c in centres if math.isfinite(c)]
-    shifts = len(finite) >= 2 and all(b >= a for a, b in zip(finite, finite[1:])) and finite[-1] > finite[0]
+    bands.sort(key=lambda b: b[0])
+    shifts = len(bands) >= 2
+    for (fa, va, ca), (fb, vb, cb) in zip(bands, bands[1:]):
+        moved = va != vb and cb > ca
+        shifts = shifts and moved
+        if va != vb:  # identical sets are no shift, however close to one
+            m.add(f"centre rise {fa:g} -> {fb:g} Hz ID", cb / ca - 1.0, 0.0)
+    ev.append(
+        "valid bands "
+        + ("shift" if shifts else "do not shift")
+        + f" with the ID frequency ({len(bands)} sine IDs with a valid speed)"
+    )
     multi = [lab for lab in labels(sel) if not lab.startswith("ID sine") and lab != "passive"]
-    not_all = all(np.any(curve(sel, lab, "norm_response")[1] <= 0) for lab in multi)
+    not_all = True
+    for lab in multi:
+        worst = float(np.nanmin(curve(sel, lab, "norm_response")[1]))
+        not_all = not_all and worst <= 0
+        m.add(f"{lab} lowest response", worst, 0.0)
     parts = int(shifts) + int(not_all)
-    return (REPRODUCED if parts == 2 else PARTLY if parts == 1 else NOT), "; ".join(ev)
+    return Outcome(REPRODUCED if parts == 2 else PARTLY if parts == 1 else NOT, "; ".join(ev), m)
 
 
 @claim(
@@ -536,13 +711,17 @@ def c12(ctx: Context) -> tuple[str, str]:
     study=ID_EXPLICIT,
     needs=("ID white noise", "ID sine 10 Hz"),
 )
-def c13(ctx: Context) -> tuple[str, str]:
+def c13(ctx: Context) -> Outcome:
     sel = pick(ctx.rows, ID_EXPLICIT)
+    m = Margins()
     mean = {lab: float(np.nanmean(curve(sel, lab, "norm_response")[1])) for lab in labels(sel) if lab != "passive"}
     sines = [v for k, v in mean.items() if k.startswith("ID sine")]
     broad = [v for k, v in mean.items() if not k.startswith("ID sine")]
     verdict = REPRODUCED if min(broad) > max(sines) else PARTLY if min(broad) > float(np.mean(sines)) else NOT
-    return verdict, "mean normalized response: " + ", ".join(f"{k} {_fmt(v)}" for k, v in mean.items())
+    m.add("lowest broadband - best sine mean response", min(broad) - max(sines), 0.0)
+    if verdict != REPRODUCED:
+        m.add("lowest broadband - sine average", min(broad) - float(np.mean(sines)), 0.0)
+    return Outcome(verdict, "mean normalized response: " + ", ".join(f"{k} {_fmt(v)}" for k, v in mean.items()), m)
 
 
 @claim(
@@ -557,14 +736,17 @@ def c13(ctx: Context) -> tuple[str, str]:
     study=REID,
     needs=("gpc-implicit re-identified", "gpc-explicit"),
 )
-def c14(ctx: Context) -> tuple[str, str]:
+def c14(ctx: Context) -> Outcome:
     sel = pick(ctx.rows, REID)
+    m = Margins()
     s, re = curve(sel, "gpc-implicit re-identified", "norm_response")
     _, ex = curve(sel, "gpc-explicit", "norm_response")
     frac = float(np.mean(re > ex))
-    return _fraction_verdict([frac]), (
+    return Outcome(
+        _fraction_verdict([frac], m),
         f"re-identified GPC implicit above GPC explicit at {int(np.sum(re > ex))}/"
-        f"{len(s)} speeds; median responses {_fmt(med(re))} vs {_fmt(med(ex))}"
+        f"{len(s)} speeds; median responses {_fmt(med(re))} vs {_fmt(med(ex))}",
+        m,
     )
 
 
@@ -575,36 +757,46 @@ def c14(ctx: Context) -> tuple[str, str]:
     "algorithm's performance: the weights lower the sensor objective at the rate they raise the actuator "
     "objective (where the laws control the system).",
     figures=("fig18", "fig19", "fig20", "fig21"),
-    criterion=f"light vehicle, Perryman 3 stand-in, R in {WEIGHTS_R}: over speeds where every weight is valid, "
-    "max/min of the median normalized effectiveness across weights <= 1.5, for every algorithm valid at some speed "
-    "under all weights (all = reproduced, some = partly)",
+    criterion=f"light vehicle, Perryman 3 stand-in, R in {WEIGHTS_R}; every weight variant scored with the same "
+    "fixed weights: the sensor objective (the algorithm's outputs and Q, no force term: response "
+    "1 - J_sensor/J_open) and the actuator objective (force RMS over LQR R = 1); over speeds where every weight "
+    "lowers the sensor objective, max/min across weights of the median sensor response per unit actuator "
+    "<= 1.5, per algorithm; an algorithm with no such speed counts as not reproducing it (all = reproduced, "
+    "some = partly)",
     study=WEIGHTS,
     needs=("lqr R=1",),
 )
-def c15(ctx: Context) -> tuple[str, str]:
+def c15(ctx: Context) -> Outcome:
     sel = pick(ctx.rows, WEIGHTS)
-    ok, total, ev = 0, 0, []
+    ok, total, ev, m = 0, 0, [], Margins()
     for alg in ALGORITHMS:
         labs = [lab for lab in labels(sel) if lab.startswith(f"{alg} R=")]
         if not labs:
             continue
-        resp = np.array([curve(sel, lab, "norm_response")[1] for lab in labs])
-        eff = np.array([curve(sel, lab, "norm_effectiveness")[1] for lab in labs])
-        valid = np.all(resp > 0, axis=0)
-        if not valid.any():
-            # The report excepts laws that cannot control the system.
-            ev.append(f"{alg}: no speed where every weight is valid (outside the claim)")
-            continue
-        meds = [med(e[valid]) for e in eff]
-        ratio = (max(meds) / min(meds)) if min(meds) > 0 else math.inf
         total += 1
-        ok += int(ratio <= 1.5)
-        ev.append(
-            f"{alg}: valid for all weights at {int(valid.sum())} speeds, median effectiveness "
-            + ", ".join(f"{lab.split()[-1]} {_fmt(m)}" for lab, m in zip(labs, meds))
-            + f" (max/min {_fmt(ratio)})"
+        sensor = np.array([curve(sel, lab, "norm_sensor_response")[1] for lab in labs])
+        actuator = np.array([curve(sel, lab, "norm_actuator")[1] for lab in labs])
+        valid = np.all(sensor > 0, axis=0)
+        objectives = ", ".join(
+            f"{lab.split()[-1]} sensor {_fmt(med(sr))} actuator {_fmt(med(ac))}"
+            for lab, sr, ac in zip(labs, sensor, actuator)
         )
-    return _count_verdict(ok, total), "; ".join(ev)
+        if not valid.any():
+            ev.append(
+                f"{alg}: no speed where every weight lowers the sensor objective (counts as not reproduced); "
+                f"medians {objectives}"
+            )
+            continue
+        meds = [med(sr[valid] / ac[valid]) for sr, ac in zip(sensor, actuator)]
+        ratio = (max(meds) / min(meds)) if min(meds) > 0 else math.inf
+        ok += int(ratio <= 1.5)
+        m.add(f"{alg} max/min sensor response per actuator", ratio, 1.5)
+        ev.append(
+            f"{alg}: every weight valid at {int(valid.sum())} speeds; median sensor response per actuator "
+            + ", ".join(f"{lab.split()[-1]} {_fmt(x)}" for lab, x in zip(labs, meds))
+            + f" (max/min {_fmt(ratio)}); medians {objectives}"
+        )
+    return Outcome(_count_verdict(ok, total), "; ".join(ev), m)
 
 
 @claim(
@@ -618,8 +810,8 @@ def c15(ctx: Context) -> tuple[str, str]:
     study=ALG,
     needs=ALGORITHMS,
 )
-def c16(ctx: Context) -> tuple[str, str]:
-    ok, total, ev = 0, 0, []
+def c16(ctx: Context) -> Outcome:
+    ok, total, ev, m = 0, 0, [], Margins()
     for veh in ctx.vehicles:
         for road in ("sine", "curb", "perryman3"):
             sel = pick(ctx.rows, ALG, vehicle=veh, road=road)
@@ -627,9 +819,12 @@ def c16(ctx: Context) -> tuple[str, str]:
                 mb, mi = med(curve(sel, base, "norm_response")[1]), med(curve(sel, informed, "norm_response")[1])
                 total += 1
                 ok += int(mi > mb)
+                m.add(f"{veh} {road} {informed} - {base} median response", mi - mb, 0.0)
                 ev.append(f"{veh} {road} {informed} {_fmt(mi)} vs {base} {_fmt(mb)}")
     frac = ok / total if total else math.nan
-    return _fraction_verdict([frac], full=0.99, part=0.6), f"{ok}/{total} pairs: " + "; ".join(ev)
+    return Outcome(
+        _fraction_verdict([frac], Margins(), full=0.99, part=0.6), f"{ok}/{total} pairs: " + "; ".join(ev), m
+    )
 
 
 @claim(
@@ -642,8 +837,9 @@ def c16(ctx: Context) -> tuple[str, str]:
     study=REID,
     needs=("gpc-implicit re-identified", "lqr", "lqr-preview", "gpc-explicit"),
 )
-def c17(ctx: Context) -> tuple[str, str]:
+def c17(ctx: Context) -> Outcome:
     sel = pick(ctx.rows, REID)
+    m = Margins()
     s, re = curve(sel, "gpc-implicit re-identified", "norm_response")
     others = np.array(
         [
@@ -653,8 +849,10 @@ def c17(ctx: Context) -> tuple[str, str]:
         ]
     )
     best = re >= others.max(axis=0)
-    return _fraction_verdict([float(np.mean(best))]), (
-        f"re-identified GPC implicit best of {len(others) + 1} algorithms at {int(best.sum())}/{len(s)} speeds"
+    return Outcome(
+        _fraction_verdict([float(np.mean(best))], m),
+        f"re-identified GPC implicit best of {len(others) + 1} algorithms at {int(best.sum())}/{len(s)} speeds",
+        m,
     )
 
 
@@ -670,8 +868,8 @@ def c17(ctx: Context) -> tuple[str, str]:
     study=STATE_CONV,
     needs=("lqr absolute", "lqr relative"),
 )
-def c18(ctx: Context) -> tuple[str, str]:
-    fracs, ev = [], []
+def c18(ctx: Context) -> Outcome:
+    fracs, ev, m = [], [], Margins()
     for veh in list(dict.fromkeys(r["vehicle.name"] for r in pick(ctx.rows, STATE_CONV))):
         sel = pick(ctx.rows, STATE_CONV, vehicle=veh)
         for alg in ("lqr", "lqr-preview"):
@@ -679,4 +877,4 @@ def c18(ctx: Context) -> tuple[str, str]:
             _, rl = curve(sel, f"{alg} relative", "wk_rms_zdd_s_mps2")
             fracs.append(float(np.mean(rl < ab)))
             ev.append(f"{veh} {alg}: median Wk RMS relative {_fmt(med(rl))} vs absolute {_fmt(med(ab))} m/s²")
-    return _fraction_verdict([float(np.mean(fracs))]), "; ".join(ev)
+    return Outcome(_fraction_verdict([float(np.mean(fracs))], m), "; ".join(ev), m)

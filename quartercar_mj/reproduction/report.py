@@ -15,7 +15,7 @@ from ..studies.grid import (
     CURB_SETTLING_BAND,
     Study,
 )
-from .claims import NOT, PARTLY, REPRODUCED, UNTESTED, Claim, curve, labels, med, pick
+from .claims import NOT, PARTLY, REPRODUCED, THIN, UNTESTED, Claim, curve, labels, med, pick
 from .studies import (
     FULL,
     ID_SINE_HZ,
@@ -23,6 +23,8 @@ from .studies import (
     QUICK,
     REIDENTIFY_AT_S,
     TIME_HISTORY_SPEED_MPS,
+    UNSATURATED,
+    UNSATURATED_LIMIT_N,
     WEIGHTS_R,
 )
 
@@ -87,6 +89,18 @@ def _md_escape(text: str) -> str:
     return text.replace("|", "\\|")
 
 
+def _margin_cell(c: Claim) -> str:
+    if c.verdict == UNTESTED or c.margin != c.margin:
+        return "-"
+    return f"{c.margin:.2g}" + (" **thin**" if c.thin else "")
+
+
+def _grid_cell(c: Claim) -> str:
+    if not c.halves:
+        return "-"
+    return " / ".join(v for v, _ in c.halves) + (" **grid-sensitive**" if c.grid_sensitive else "")
+
+
 def reproduction_md(
     claims: Sequence[Claim],
     fig_files: Mapping[str, list[str]],
@@ -115,24 +129,36 @@ def reproduction_md(
         ]
     lines += [
         f"Verdicts: {count[REPRODUCED]} reproduced, {count[PARTLY]} partly, {count[NOT]} not reproduced, "
-        f"{count[UNTESTED]} not evaluated. Each verdict follows from the stated criterion and the numbers; no "
-        "parameter was tuned towards the report.",
+        f"{count[UNTESTED]} not evaluated; {sum(c.thin for c in claims)} thin (the closest comparison within "
+        f"{THIN:.0%} of its threshold), {sum(c.grid_sensitive for c in claims)} grid-sensitive (the verdict "
+        "changes on the even or the odd speeds alone). Each verdict follows from the stated criterion and the "
+        "numbers; no parameter was tuned towards the report.",
         "",
-        "| claim | section | the report says | figure | verdict |",
-        "|---|---|---|---|---|",
+        "| claim | section | the report says | figure | verdict | margin | even / odd speeds |",
+        "|---|---|---|---|---|---|---|",
     ]
     for c in claims:
         figs = ", ".join(f"[{f}](figures/{fig_files[f][0]})" if f in fig_files else f for f in c.figures)
-        lines.append(f"| {c.id} | {c.section} | {_md_escape(c.text)} | {figs} | **{c.verdict}** |")
+        lines.append(
+            f"| {c.id} | {c.section} | {_md_escape(c.text)} | {figs} | **{c.verdict}** | {_margin_cell(c)} | "
+            f"{_grid_cell(c)} |"
+        )
     lines += ["", "## Claims in detail", ""]
     for c in claims:
         lines += [
-            f"### {c.id} ({c.section}): {c.verdict}",
+            f"### {c.id} ({c.section}): {c.verdict}{' (thin)' if c.thin else ''}"
+            f"{' (grid-sensitive)' if c.grid_sensitive else ''}",
             "",
             f"> {c.text}",
             "",
             f"- Criterion: {c.criterion}.",
             f"- Numbers: {c.evidence}.",
+            f"- Margin: {_margin_cell(c)}" + (f" ({_md_escape(c.margin_of)})." if c.margin_of else "."),
+        ]
+        for half, (verdict, evidence) in zip(("even", "odd"), c.halves):
+            if verdict != c.verdict:
+                lines.append(f"- On the {half} speeds alone: **{verdict}**; numbers: {evidence}.")
+        lines += [
             "- Figures: "
             + (
                 ", ".join(f"`figures/{n}`" for f in c.figures for n in fig_files.get(f, []))
@@ -209,6 +235,47 @@ def diagnostics_md(rows) -> list[str]:
                 cells.append(f"F_rms/J {share:.2f}, sat {sat:.1f} s, Wk {wk:.2f}")
             cells.append(f"{med(curve(sel, 'passive', 'wk_rms_zdd_s_mps2')[1]):.2f}")
             out.append(f"| {veh} | {road} | " + " | ".join(cells) + " |")
+    return out + unsaturated_md(rows)
+
+
+def unsaturated_md(rows) -> list[str]:
+    """The LQR forms of the 6.1 grid beside the same laws with the actuator limit removed."""
+    free = pick(rows, UNSATURATED)
+    if not free:
+        return []
+    forms = [lab for lab in labels(free) if lab != "passive"]
+    out = [
+        "",
+        "### Is saturation the cause? The LQR forms without the actuator limit",
+        "",
+        f"The `{UNSATURATED}` study reruns each LQR form with an actuator limit of {UNSATURATED_LIMIT_N:.0e} N "
+        "(never reached) on the 6.1 grid; medians over speeds of the normalized response (`sat`: saturation "
+        "time of the limited run).",
+        "",
+        "| vehicle | road | " + " | ".join(f"{f} limited | {f} unlimited" for f in forms) + " |",
+        "|---|---|" + "---|---|" * len(forms),
+    ]
+    # Per form, over the (vehicle, road) cases where the limited law saturates: does the limit cost it?
+    tally = {f: [0, 0] for f in forms}
+    for veh in dict.fromkeys(r["vehicle.name"] for r in free):
+        for road in dict.fromkeys(r["road.kind"] for r in free):
+            lim = pick(rows, "6.1-algorithms", vehicle=veh, road=road)
+            unl = pick(rows, UNSATURATED, vehicle=veh, road=road)
+            cells = []
+            for f in forms:
+                a, b = med(curve(lim, f, "norm_response")[1]), med(curve(unl, f, "norm_response")[1])
+                sat = med(curve(lim, f, "saturation_time_s")[1])
+                if sat > 0:
+                    tally[f][0 if b > a else 1] += 1
+                cells += [f"{a:.3g} (sat {sat:.1f} s)", f"{b:.3g}"]
+            out.append(f"| {veh} | {road} | " + " | ".join(cells) + " |")
+    out.append("")
+    for f, (better, other) in tally.items():
+        out.append(
+            f"- {f}: of the {better + other} (vehicle, road) cases where it saturates (median `sat` > 0), removing "
+            f"the limit raises its median response in {better} and leaves it lower or equal in {other}"
+            + (": saturation is not what makes it score below open loop." if other and not better else ".")
+        )
     return out
 
 

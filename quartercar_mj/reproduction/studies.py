@@ -7,7 +7,7 @@ figures, ``results.csv`` and ``REPRODUCTION.md``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from ..params import vehicle
 from ..spec import ControllerSpec, RoadSpec
@@ -26,6 +26,9 @@ ID_SINE_HZ = (2.0, 5.0, 10.0, 20.0)
 REIDENTIFY_AT_S = (1.0,)
 # Section 6.4: force weights R around the tables' R = 1 (state weights at table values).
 WEIGHTS_R = (0.1, 1.0, 10.0, 100.0)
+# Diagnostics: an actuator limit no run reaches [N] (the LQR forms without saturation).
+UNSATURATED_LIMIT_N = 1e9
+UNSATURATED = "diag-unsaturated"
 
 
 @dataclass(frozen=True)
@@ -146,4 +149,17 @@ def report_studies(quick: bool = False) -> list[Study]:
             ),
         ),
     ]
+    studies.append(
+        _study(
+            UNSATURATED,
+            "diagnostics: the LQR forms with the actuator limit removed (beyond the report)",
+            (
+                replace(light, actuator_limit_N=UNSATURATED_LIMIT_N),
+                replace(heavy, actuator_limit_N=UNSATURATED_LIMIT_N),
+            ),
+            ROADS,
+            grid.algorithms,
+            (passive, *(_v(a, a, beyond=True) for a in ("lqr", "lqr-preview"))),
+        )
+    )
     return studies

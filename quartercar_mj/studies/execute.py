@@ -126,10 +126,13 @@ def run_group(group: Group) -> list[dict[str, Any]]:
         if objective is not None:
             J = objective_J(result.trajectory, objective, dt)
             J_open = objective_J(passive.trajectory, objective, dt, passive=True)
+            # The sensor objective: the same outputs and Q without the force term (section 6.4).
+            J_sensor = objective_J(result.trajectory, objective, dt, passive=True)
         else:
-            J = J_open = nan
+            J = J_open = J_sensor = nan
         metrics.update(J=J, J_open=J_open, ref_rms_force_N=ref_force, ref_mean_abs_power_W=ref_power)
         metrics.update(normalized(J, J_open, metrics["rms_force_N"], ref_force, metrics["mean_abs_power_W"], ref_power))
+        metrics.update(J_sensor=J_sensor, norm_sensor_response=1.0 - J_sensor / J_open if J_open > 0 else nan)
         rec.update(controller=result.controller_info, metrics=metrics)
         if group.keep_trajectory:
             rec["trajectory"] = dict(result.trajectory.columns)
