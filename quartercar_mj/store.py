@@ -109,6 +109,11 @@ class Store:
         tables = ("runs", "trajectories") if with_trajectory else ("runs",)
         return all(self._db.execute(f"SELECT 1 FROM {t} WHERE key = ?", (key,)).fetchone() is not None for t in tables)
 
+    def failed(self, key: str) -> bool:
+        """Whether run ``key`` is stored as failed (a status starting ``failed``)."""
+        row = self._db.execute("SELECT status FROM runs WHERE key = ?", (key,)).fetchone()
+        return row is not None and str(row[0]).startswith("failed")
+
     def put(self, records: Iterable[Mapping[str, Any]]) -> None:
         """Store run records in one transaction.
 

@@ -120,13 +120,13 @@ def test_curb_metrics_measure_the_command_lead_of_a_preview_controller(test_cont
 def test_store_resumes_an_interrupted_study(test_controllers, tmp_path):
     study = small_study(speeds=(2.0, 4.0, 8.0))
     with Store(tmp_path / "s.sqlite") as store, cf.ThreadPoolExecutor(1) as pool:
-        assert run_studies([study], store, pool, progress=False) == 3
+        assert run_studies([study], store, pool, progress=False).groups_run == 3
         assert store.count() == 6
-        assert run_studies([study], store, pool, progress=False) == 0
+        assert run_studies([study], store, pool, progress=False).groups_run == 0
         # Simulate an interruption that lost one run: only its group runs again.
         store._db.execute("DELETE FROM runs WHERE key = ?", (study.groups()[1].keys()[1],))
         assert [g.speed_mps for g in pending_groups([study], store)] == [4.0]
-        assert run_studies([study], store, pool, progress=False) == 1
+        assert run_studies([study], store, pool, progress=False).groups_run == 1
 
 
 def test_kept_trajectories_round_trip(test_controllers, tmp_path):
@@ -167,7 +167,7 @@ def test_dask_executor_runs_a_study(test_controllers, tmp_path):
     study = small_study(speeds=(3.0,))
     with LocalCluster(n_workers=1, processes=False, dashboard_address=None) as cluster:
         with Store(tmp_path / "s.sqlite") as store, make_executor(cluster.scheduler_address) as ex:
-            assert run_studies([study], store, ex, progress=False) == 1
+            assert run_studies([study], store, ex, progress=False).groups_run == 1
             assert store.count() == 2
 
 

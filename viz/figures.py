@@ -93,10 +93,16 @@ def normalized_vs_speed(
     names = list(dict.fromkeys(str(r[by]) for r in rows))
     colors = {n: f"C{i % 10}" for i, n in enumerate(names)}
     for ax, (metric, label) in zip(axes, panels):
+        drawn = 0
         for name, (xs, ys) in series(rows, metric, by).items():
             if name in skip and metric.startswith("norm_"):
                 continue
             ax.plot(xs, ys, marker=".", ms=4, lw=1.2, label=name, color=colors[name], ls="--" if name in skip else "-")
+            drawn += int(np.isfinite(np.asarray(ys, float)).any())
+        if not drawn:  # every run failed or diverged: an empty panel that says so
+            ax.text(0.5, 0.5, "no finite values (failed or diverged runs)", transform=ax.transAxes, ha="center")
+            ax.set_ylabel(label, fontsize=8)
+            continue
         if metric == "norm_response":
             ax.axhline(0.0, color="k", lw=0.6)
         if metric in ("norm_response", "norm_effectiveness"):

@@ -376,11 +376,30 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
     study = study_from_toml(args.spec)
     out = Path(args.out) if args.out else Path("logs") / f"sweep-{study.name}"
-    paths = write_sweep(study, out, scheduler=args.scheduler, workers=args.workers, progress=not args.no_progress)
+    outcomes = []
+    paths = write_sweep(
+        study,
+        out,
+        scheduler=args.scheduler,
+        workers=args.workers,
+        progress=not args.no_progress,
+        on_outcome=outcomes.append,
+    )
     print(f"{out}: study {study.name!r}, {study.n_runs} runs")
     for path in paths.values():
         print(f"  {path}")
-    return 0
+    return _report_outcome(outcomes)
+
+
+def _report_outcome(outcomes) -> int:
+    """Print the study's done / failed / skipped counts; exit status 1 if a case failed."""
+    status = 0
+    for outcome in outcomes:
+        print(outcome.summary())
+        for case in outcome.failed:
+            print(f"  FAILED {case}")
+        status = max(status, 1 if outcome.runs_failed else 0)
+    return status
 
 
 def _positive_int(text: str) -> int:
@@ -429,13 +448,19 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from .reproduce import reproduce
 
     out = Path(args.out) if args.out else Path("logs") / ("reproduce-quick" if args.quick else "reproduce")
+    outcomes = []
     paths = reproduce(
-        out, quick=args.quick, scheduler=args.scheduler, workers=args.workers, progress=not args.no_progress
+        out,
+        quick=args.quick,
+        scheduler=args.scheduler,
+        workers=args.workers,
+        progress=not args.no_progress,
+        on_outcome=outcomes.append,
     )
     print(f"{out}: the report's studies{' (quick grid)' if args.quick else ''}")
     for path in paths.values():
         print(f"  {path}")
-    return 0
+    return _report_outcome(outcomes)
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
@@ -575,8 +600,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (InputError, DesignError, UnstableRunError) as exc:
         sys.stderr.write(f"quartercar: error: {exc}\n")
         return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        sys.stderr.write("quartercar: interrupted\n")
+    except KeyboardInterrupt as exc:
+        # A study says how many runs it stored and how to resume.
+        sys.stderr.write(f"quartercar: {exc or 'interrupted'}\n")
         return 130
 
 

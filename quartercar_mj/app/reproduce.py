@@ -15,7 +15,7 @@ Artifacts in the output directory:
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -27,7 +27,7 @@ from ..reproduction.claims import curve, evaluate_claims, labels, pick
 from ..reproduction.report import ALGORITHM_FIGURES, WEIGHT_FIGURES, reproduction_md, vehicle_modes
 from ..reproduction.studies import TIME_HISTORY_SPEED_MPS, report_studies
 from ..store import Store
-from ..studies.execute import make_executor, run_studies
+from ..studies.execute import StudyOutcome, make_executor, run_studies
 from ..studies.grid import SWEEP_RRD_METRICS
 from ..studies.table import study_rows, write_results_csv
 from ..viz import figures
@@ -139,6 +139,7 @@ def reproduce(
     scheduler: str | None = None,
     workers: int | None = None,
     progress: bool = True,
+    on_outcome: Callable[[StudyOutcome], None] | None = None,
     timings: dict[str, float] | None = None,
 ) -> dict[str, Path]:
     """Run every report study (resuming from ``out_dir/store.sqlite``) and write the artifacts.
@@ -162,7 +163,9 @@ def reproduce(
         # Only now that the store is validated: a stale report must not look like this run's.
         remove_stale(out, (md_path.name, SUMS_NAME))
         with make_executor(scheduler, workers) as executor:
-            run_studies(studies, store, executor, progress)
+            outcome = run_studies(studies, store, executor, progress)
+        if on_outcome is not None:
+            on_outcome(outcome)
         t_sim = time.perf_counter()
         rows = [row for s in studies for row in study_rows(s, store)]
         write_results_csv(rows, out / "results.csv")

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from ..atomic import atomic_dir, open_study_dir
 from ..integrity import SUMS_NAME, write_sums
 from ..store import Store
-from ..studies.execute import make_executor, run_studies
+from ..studies.execute import StudyOutcome, make_executor, run_studies
 from ..studies.grid import SWEEP_RRD_METRICS, Study
 from ..studies.table import study_rows, write_results_csv
 from ..viz import figures
@@ -29,6 +30,7 @@ def write_sweep(
     scheduler: str | None = None,
     workers: int | None = None,
     progress: bool = True,
+    on_outcome: Callable[[StudyOutcome], None] | None = None,
 ) -> dict[str, Path]:
     """Run a study into ``out_dir`` (resuming from its store) and write its artifacts.
 
@@ -47,7 +49,9 @@ def write_sweep(
         # must not pass for this one's if this one fails.
         remove_stale(out, ("results.csv", "sweep.rrd", SUMS_NAME))
         with make_executor(scheduler, workers) as executor:
-            run_studies([study], store, executor, progress)
+            outcome = run_studies([study], store, executor, progress)
+        if on_outcome is not None:
+            on_outcome(outcome)
         rows = study_rows(study, store)
     with atomic_dir(out / "figures") as tmp:
         for veh in study.vehicles:

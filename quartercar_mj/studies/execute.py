@@ -11,9 +11,17 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import contextlib
+import ctypes
 import math
+import multiprocessing
 import os
+import signal
+import tempfile
+import threading
+import time
 from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -140,6 +148,55 @@ def run_group(group: Group) -> list[dict[str, Any]]:
     return records
 
 
+# Reason stored for a case whose worker process died on both of its attempts.
+WORKER_DIED = "failed: its worker process died while running it, twice (killed, or out of memory)"
+# Linux prctl option: a signal the kernel sends a process when its parent dies.
+_PR_SET_PDEATHSIG = 1
+
+
+def _worker_init(parent_pid: int) -> None:
+    """Pool worker set-up: leave Ctrl-C to the coordinator, and die with it.
+
+    The kernel kills the worker (SIGKILL) when the coordinator dies, however it dies
+    (SIGKILL, SIGTERM, a crash): a worker never outlives it. Where ``prctl`` is missing
+    (not Linux), a daemon thread polls the parent instead.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        armed = libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        armed = False
+    if os.getppid() != parent_pid:  # the coordinator died before the signal was armed
+        os._exit(1)
+    if not armed:
+
+        def watch() -> None:
+            while os.getppid() == parent_pid:
+                time.sleep(1.0)
+            os._exit(1)
+
+        threading.Thread(target=watch, daemon=True).start()
+
+
+class StudyPool(cf.ProcessPoolExecutor):
+    """A local process pool whose workers die with the coordinator (:func:`_worker_init`).
+
+    Parameters
+    ----------
+    workers : int
+        Worker processes.
+    """
+
+    def __init__(self, workers: int) -> None:
+        super().__init__(max_workers=workers, initializer=_worker_init, initargs=(os.getpid(),))
+        self.workers = workers
+
+    def fresh(self, workers: int | None = None) -> StudyPool:
+        """A new pool of ``workers`` (default: as many as this one) after this one broke."""
+        return StudyPool(workers or self.workers)
+
+
 @contextlib.contextmanager
 def make_executor(scheduler: str | None = None, workers: int | None = None) -> Iterator[cf.Executor]:
     """The executor a study runs on.
@@ -148,7 +205,7 @@ def make_executor(scheduler: str | None = None, workers: int | None = None) -> I
     ----------
     scheduler : str, optional
         Address of a Dask distributed scheduler (``tcp://host:8786``); its workers must
-        be able to import this package. Default: a local process pool.
+        be able to import this package. Default: a local :class:`StudyPool`.
     workers : int, optional
         Local processes (default: all cores).
     """
@@ -167,12 +224,18 @@ def make_executor(scheduler: str | None = None, workers: int | None = None) -> I
     n = workers if workers is not None else (os.cpu_count() or 1)
     if n < 1:
         raise InputError(f"workers={n} must be >= 1")
-    with cf.ProcessPoolExecutor(max_workers=n) as pool:
+    pool = StudyPool(n)
+    try:
         yield pool
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def pending_groups(studies: Sequence[Study], store: Store) -> list[Group]:
-    """Groups with at least one run (or a wanted trajectory) not yet in the store."""
+    """Groups with at least one run (or a wanted trajectory) not yet in the store.
+
+    A run stored as failed (:data:`WORKER_DIED`) is pending again: resuming retries it.
+    """
     out, seen = [], set()
     for study in studies:
         for group in study.groups():
@@ -183,34 +246,192 @@ def pending_groups(studies: Sequence[Study], store: Store) -> list[Group]:
     return out
 
 
-def run_studies(studies: Sequence[Study], store: Store, executor: cf.Executor, progress: bool = True) -> int:
+@dataclass(frozen=True)
+class StudyOutcome:
+    """What :func:`run_studies` did.
+
+    Attributes
+    ----------
+    groups_run : int
+        Groups (grid points) computed now.
+    runs_done, runs_failed, runs_skipped : int
+        Runs computed and stored now; stored as failed (their worker died twice); already
+        in the store before this call.
+    failed : tuple of str
+        One line per failed case.
+    """
+
+    groups_run: int
+    runs_done: int
+    runs_failed: int
+    runs_skipped: int
+    failed: tuple[str, ...] = ()
+
+    def summary(self) -> str:
+        """``"N runs done, M failed, K skipped (already stored)"``."""
+        return f"{self.runs_done} runs done, {self.runs_failed} failed, {self.runs_skipped} skipped (already stored)"
+
+
+class StudyInterrupted(KeyboardInterrupt):
+    """Ctrl-C during a study: the runs finished so far are stored; the message says how to resume."""
+
+
+def _run_marked(group: Group, marks: str, ident: int) -> list[dict[str, Any]]:
+    # The marker file says "a worker is running this group": after a worker died, the
+    # groups whose markers remain were in flight, and only they are suspects.
+    mark = Path(marks) / str(ident)
+    mark.write_text(str(os.getpid()))
+    try:
+        return run_group(group)
+    finally:
+        mark.unlink(missing_ok=True)
+
+
+def _describe(group: Group) -> str:
+    return f"{group.vehicle.name} {group.road.kind} {group.speed_mps:g} m/s ({len(group.variants)} runs)"
+
+
+def _failed_records(group: Group, reason: str) -> list[dict[str, Any]]:
+    return [
+        {"key": key, "spec": group.spec(v.controller).to_dict(), "status": reason, "controller": {}, "metrics": {}}
+        for key, v in dict(zip(group.keys(), group.variants)).items()
+    ]
+
+
+def _killed_on_dask(exc: BaseException) -> bool:
+    # Dask reschedules the tasks of a lost worker itself and gives up on a task that
+    # keeps killing workers with KilledWorker.
+    return type(exc).__name__ == "KilledWorker"
+
+
+def run_studies(studies: Sequence[Study], store: Store, executor: cf.Executor, progress: bool = True) -> StudyOutcome:
     """Run every pending group of ``studies`` on ``executor``; store runs as they finish.
 
-    Returns
-    -------
-    int
-        The number of groups run (0 when everything was already stored).
+    Lost workers: when a :class:`StudyPool` worker dies mid-case (SIGKILL, out of memory),
+    the pool breaks; the cases that were running get one retry each, alone on a fresh
+    one-worker pool (so a case that kills its worker again is known to be the one), and
+    the cases that had not started continue on a fresh pool. A case that kills its worker
+    twice is stored as failed (:data:`WORKER_DIED`); the study goes on. On Dask, the
+    cluster retries a lost worker's tasks itself; a task it gives up on is stored as failed.
+
+    Raises
+    ------
+    StudyInterrupted
+        On Ctrl-C, after stopping the workers; what finished is stored.
     """
     from tqdm import tqdm
 
     groups = pending_groups(studies, store)
+    every = {k for s in studies for g in s.groups() for k in g.keys()}
+    skipped = len(every - {k for g in groups for k in g.keys()})
     if not groups:
-        return 0
-    futures = {executor.submit(run_group, g): g for g in groups}
+        return StudyOutcome(0, 0, 0, skipped)
     bar = tqdm(
         total=sum(len(g.variants) for g in groups), unit="run", disable=not progress, desc="runs", dynamic_ncols=True
     )
+    failed: list[str] = []
+    n_failed = n_done = ran = 0
+    pool = executor
+    owned: list[cf.Executor] = []
+    queue = list(groups)
+    try:
+        with tempfile.TemporaryDirectory(prefix="quartercar-marks-") as marks:
+            while queue:
+                unfinished, broken, stored = _run_round(queue, pool, store, marks, bar)
+                ran += len(queue) - len(unfinished)
+                n_done += stored
+                if not unfinished:
+                    break
+                if not broken:  # Dask gave up on these: their tasks kept killing workers
+                    for g in unfinished:
+                        store.put(_failed_records(g, WORKER_DIED))
+                        failed.append(_describe(g))
+                        n_failed += len(g.variants)
+                    break
+                if not isinstance(pool, StudyPool):
+                    raise cf.process.BrokenProcessPool("a worker of the study's process pool died")
+                pool.shutdown(wait=True, cancel_futures=True)
+                running = {int(p.name) for p in Path(marks).iterdir()}
+                for p in Path(marks).iterdir():
+                    p.unlink()
+                suspects = [g for i, g in enumerate(queue) if i in running and g in unfinished]
+                for g in suspects:  # one retry each, alone
+                    iso = pool.fresh(1)
+                    owned.append(iso)
+                    left, _, stored = _run_round([g], iso, store, marks, bar)
+                    n_done += stored
+                    iso.shutdown(wait=True, cancel_futures=True)
+                    if left:
+                        store.put(_failed_records(g, WORKER_DIED))
+                        failed.append(_describe(g))
+                        n_failed += len(g.variants)
+                    else:
+                        ran += 1
+                queue = [g for g in unfinished if g not in suspects]
+                if queue:
+                    pool = pool.fresh()
+                    owned.append(pool)
+    except KeyboardInterrupt:
+        for ex in [pool, *owned]:
+            if isinstance(ex, cf.ProcessPoolExecutor):
+                ex.shutdown(wait=False, cancel_futures=True)
+        for child in multiprocessing.active_children():
+            child.terminate()
+        raise StudyInterrupted(
+            f"interrupted: {len(every) - sum(len(set(g.keys())) for g in pending_groups(studies, store))} of "
+            f"{len(every)} runs are stored in {store.path}; "
+            "run the same command again to resume"
+        ) from None
+    finally:
+        bar.close()
+        for ex in owned:
+            ex.shutdown(wait=False, cancel_futures=True)
+    return StudyOutcome(ran, n_done, n_failed, skipped, tuple(failed))
+
+
+def _run_round(
+    queue: Sequence[Group], pool: cf.Executor, store: Store, marks: str, bar
+) -> tuple[list[Group], bool, int]:
+    """Submit ``queue`` to ``pool`` and store what finishes.
+
+    Returns (the unfinished groups in queue order, whether the pool broke, runs stored).
+    """
+    if isinstance(pool, StudyPool):
+        futures = {pool.submit(_run_marked, g, marks, i): g for i, g in enumerate(queue)}
+    else:
+        futures = {pool.submit(run_group, g): g for g in queue}
+    unfinished, broken, stored = [], False, 0
     try:
         for fut in cf.as_completed(futures):
-            store.put(fut.result())
-            bar.update(len(futures[fut].variants))
+            exc = fut.exception()
+            if exc is None:
+                records = fut.result()
+                store.put(records)
+                stored += len(records)
+                bar.update(len(futures[fut].variants))
+            elif isinstance(exc, cf.process.BrokenProcessPool):
+                broken = True
+                unfinished.append(futures[fut])
+            elif _killed_on_dask(exc):
+                unfinished.append(futures[fut])
+            else:
+                raise exc
     except BaseException:
         for fut in futures:
             fut.cancel()
         raise
-    finally:
-        bar.close()
-    return len(groups)
+    order = {id(g): i for i, g in enumerate(queue)}
+    return sorted(unfinished, key=lambda g: order[id(g)]), broken, stored
 
 
-__all__ = ["curb_metrics", "run_group", "make_executor", "pending_groups", "run_studies"]
+__all__ = [
+    "curb_metrics",
+    "run_group",
+    "make_executor",
+    "pending_groups",
+    "run_studies",
+    "StudyOutcome",
+    "StudyInterrupted",
+    "StudyPool",
+    "WORKER_DIED",
+]

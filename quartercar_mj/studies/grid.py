@@ -120,8 +120,8 @@ class Group:
         return [self.spec(v.controller).key() for v in self.variants]
 
     def done(self, store: Store) -> bool:
-        """Whether every variant's run (and trajectory, if kept) is already in ``store``."""
-        return all(store.has(k, with_trajectory=self.keep_trajectory) for k in self.keys())
+        """Whether every variant's run (and trajectory, if kept) is in ``store``, none as failed."""
+        return all(store.has(k, with_trajectory=self.keep_trajectory) and not store.failed(k) for k in self.keys())
 
 
 @dataclass(frozen=True)

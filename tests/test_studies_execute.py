@@ -1,0 +1,171 @@
+"""The study executor under faults: lost workers, a dead coordinator, Ctrl-C and resume.
+
+The faults are real: controllers in ``tests/data/fault_laws.py`` SIGKILL the worker
+process that builds them, and the coordinator is a real ``quartercar sweep`` process
+signalled from here.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from quartercar_mj.app.cli import main
+from quartercar_mj.params import vehicle
+from quartercar_mj.spec import ControllerSpec, RoadSpec
+from quartercar_mj.store import Store
+from quartercar_mj.studies.execute import WORKER_DIED, make_executor, pending_groups, run_studies
+from quartercar_mj.studies.grid import Study, Variant
+from quartercar_mj.studies.table import study_rows
+
+DATA = Path(__file__).resolve().parent / "data"
+PASSIVE = Variant("passive", ControllerSpec("passive"))
+
+
+@pytest.fixture
+def on_path(monkeypatch):
+    monkeypatch.syspath_prepend(str(DATA))
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(DATA), os.environ.get("PYTHONPATH", "")]))
+
+
+def _study(name: str, *variants: Variant, speeds=(2.0, 4.0, 6.0)) -> Study:
+    return Study(name, name, (vehicle("light"),), (RoadSpec("sine"),), speeds, (PASSIVE, *variants), duration_s=0.5)
+
+
+def _metrics(study: Study, store: Store) -> list[str]:
+    # repr: NaN (J of a law without an objective) compares equal to itself this way.
+    return [
+        repr((r["label"], r["speed_mps"], r["status"], r["rms_zdd_s_mps2"], r["J"])) for r in study_rows(study, store)
+    ]
+
+
+def test_a_worker_killed_mid_case_costs_that_case_one_retry(on_path, tmp_path):
+    flag = tmp_path / "killed-once"
+    study = _study("once", Variant("k", ControllerSpec("fault_laws:kill_once", params={"flag": str(flag)})))
+    with Store(tmp_path / "a.sqlite") as store, make_executor(workers=2) as ex:
+        outcome = run_studies([study], store, ex, progress=False)
+        killed = _metrics(study, store)
+    assert flag.exists()  # a worker really died
+    assert (outcome.runs_done, outcome.runs_failed, outcome.runs_skipped) == (6, 0, 0)
+    # The same study where nothing dies (the flag exists now): identical results.
+    with Store(tmp_path / "b.sqlite") as store, make_executor(workers=2) as ex:
+        run_studies([study], store, ex, progress=False)
+        assert _metrics(study, store) == killed
+    assert all("'ok'" in row for row in killed)
+
+
+def test_a_case_that_kills_its_worker_twice_is_stored_as_failed(on_path, tmp_path):
+    good = _study("good", speeds=(2.0, 4.0))
+    bad = _study("bad", Variant("k", ControllerSpec("fault_laws:kill_always")), speeds=(3.0,))
+    with Store(tmp_path / "s.sqlite") as store, make_executor(workers=2) as ex:
+        outcome = run_studies([good, bad], store, ex, progress=False)
+        assert (outcome.runs_done, outcome.runs_failed) == (2, 2)
+        assert outcome.failed == ("light sine 3 m/s (2 runs)",)
+        statuses = {r["label"]: r["status"] for r in study_rows(bad, store)}
+        assert statuses == {"passive": WORKER_DIED, "k": WORKER_DIED}
+        # Resuming retries the failed case (and only it).
+        assert [g.speed_mps for g in pending_groups([good, bad], store)] == [3.0]
+
+
+def test_the_command_line_exits_1_and_lists_failed_cases(on_path, tmp_path, capsys):
+    toml = tmp_path / "s.toml"
+    toml.write_text(
+        'name = "bad"\nvehicles = ["light"]\nroads = ["sine"]\nspeeds_mps = [2.0, 4.0]\nduration_s = 0.5\n'
+        'controllers = [{ label = "k", name = "fault_laws:kill_always" }]\n'
+    )
+    assert main(["sweep", str(toml), "--out", str(tmp_path / "out"), "--workers", "2", "--no-progress"]) == 1
+    out = capsys.readouterr().out
+    assert "0 runs done, 2 failed, 0 skipped" in out
+    assert out.count("FAILED light sine") == 2
+
+
+def _children(pid: int) -> list[int]:
+    kids = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            kids.append(int(stat.parent.name))
+    return kids
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"  # a zombie has exited; only its parent's reaping is left
+
+
+def _sweep(tmp_path: Path, seconds: float, speeds: str) -> subprocess.Popen:
+    toml = tmp_path / "slow.toml"
+    toml.write_text(
+        f'name = "slow"\nvehicles = ["light"]\nroads = ["sine"]\nspeeds_mps = [{speeds}]\nduration_s = 0.5\n'
+        f'controllers = [{{ label = "slow", name = "fault_laws:slow", params = {{ seconds = {seconds} }} }}]\n'
+    )
+    cmd = [sys.executable, "-m", "quartercar_mj", "sweep", str(toml), "--out", str(tmp_path / "out"), "--workers", "2"]
+    return subprocess.Popen(
+        [*cmd, "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+    )
+
+
+def _wait(pred, timeout_s: float) -> bool:
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        if pred():
+            return True
+        time.sleep(0.05)
+    return pred()
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc (Linux)")
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
+def test_workers_exit_within_5_s_of_the_coordinators_death(on_path, tmp_path, sig):
+    proc = _sweep(tmp_path, 60.0, "2.0, 4.0, 6.0")
+    try:
+        assert _wait(lambda: len(_children(proc.pid)) >= 2, 30.0), proc.stderr.read() if proc.poll() else ""
+        workers = _children(proc.pid)
+        os.kill(proc.pid, sig)
+        proc.wait(10)
+        assert _wait(lambda: not any(_alive(w) for w in workers), 5.0), [w for w in workers if _alive(w)]
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+
+
+def _stored(db: Path) -> int:
+    try:
+        with sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=1) as con:
+            return int(con.execute("SELECT COUNT(*) FROM runs").fetchone()[0])
+    except sqlite3.Error:
+        return 0
+
+
+def test_ctrl_c_stops_in_one_line_and_the_study_resumes(on_path, tmp_path, capsys):
+    proc = _sweep(tmp_path, 1.0, "1.0, 2.0, 3.0, 4.0, 5.0, 6.0")
+    db = tmp_path / "out" / "store.sqlite"
+    try:
+        assert _wait(lambda: _stored(db) >= 2, 60.0)
+        os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does: the whole group
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130
+    assert err.count("\n") == 1 and err.startswith("quartercar: interrupted: ") and "resume" in err, err
+    before = _stored(db)
+    assert 2 <= before < 6  # six runs: one variant at six speeds
+    toml = tmp_path / "slow.toml"
+    assert main(["sweep", str(toml), "--out", str(tmp_path / "out"), "--workers", "2", "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    assert f"{6 - before} runs done, 0 failed, {before} skipped (already stored)" in out
+    assert _stored(db) == 6  # every case exactly once
