@@ -169,3 +169,63 @@ def test_ctrl_c_stops_in_one_line_and_the_study_resumes(on_path, tmp_path, capsy
     out = capsys.readouterr().out
     assert f"{6 - before} runs done, 0 failed, {before} skipped (already stored)" in out
     assert _stored(db) == 6  # every case exactly once
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_a_real_dask_cluster_survives_a_lost_worker(on_path, tmp_path):
+    """``dask scheduler`` and two ``dask worker`` processes on 127.0.0.1; one worker is
+    SIGKILLed mid-study; the cluster reschedules its tasks and the study's results equal
+    a local run's."""
+    import threading
+
+    dask = str(Path(sys.executable).with_name("dask"))
+    address = f"tcp://127.0.0.1:{_free_port()}"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(DATA), os.environ.get("PYTHONPATH", "")])}
+    common = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "env": env, "cwd": tmp_path}
+    port = address.rsplit(":", 1)[1]
+    sched = subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", port, "--no-dashboard"], **common)
+    workers = [
+        subprocess.Popen([dask, "worker", address, "--nthreads", "1", "--no-nanny", "--no-dashboard"], **common)
+        for _ in range(2)
+    ]
+    study = _study(
+        "dask", Variant("slow", ControllerSpec("fault_laws:slow", params={"seconds": 2.0})), speeds=(1.0, 2.0, 3.0, 4.0)
+    )
+    try:
+        from dask.distributed import Client
+
+        client = Client(address, timeout=60)
+        client.wait_for_workers(2, timeout=60)
+        outcome: list = []
+
+        def go() -> None:  # the study, in its own thread (SQLite objects stay in theirs)
+            with Store(tmp_path / "dask.sqlite") as store, make_executor(address) as ex:
+                outcome.append(run_studies([study], store, ex, progress=False))
+                outcome.append(_metrics(study, store))
+
+        runner = threading.Thread(target=go)
+        runner.start()
+        # Kill a worker while it is inside a case (each takes >= 2 s).
+        assert _wait(lambda: all(client.processing().values()) and len(client.processing()) == 2, 60.0)
+        time.sleep(0.5)
+        workers[0].kill()
+        runner.join(120)
+        assert not runner.is_alive() and len(outcome) == 2
+        assert (outcome[0].runs_done, outcome[0].runs_failed) == (8, 0)
+        on_dask = outcome[1]
+        assert workers[0].wait(5) == -signal.SIGKILL
+        client.close()
+    finally:
+        for p in [*workers, sched]:
+            p.kill()
+            p.wait(10)
+    with Store(tmp_path / "local.sqlite") as store, make_executor(workers=2) as ex:
+        run_studies([study], store, ex, progress=False)
+        assert _metrics(study, store) == on_dask
