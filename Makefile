@@ -60,6 +60,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_contact.py
 	$(BIN)/python benchmarks/bench_rig.py
 	$(BIN)/python benchmarks/bench_reproduce.py
+	$(BIN)/python benchmarks/bench_sweep_memory.py
 
 clean:
 	rm -rf $(VENV) logs/*/ .pytest_cache

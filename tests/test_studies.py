@@ -218,6 +218,7 @@ def test_sweep_command_writes_every_artifact(test_controllers, tmp_path, capsys)
     assert {c.name for c in verify_sums(out) if c.ok} == {
         "quartercar-output.json",
         "results.csv",
+        "results.parquet",
         "sweep.rrd",
         "figures/mini-light-perryman3.png",
         "figures/mini-light-sine.png",

@@ -40,6 +40,20 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
+def band(xs: np.ndarray, ys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Median and 10-90 % band of ``ys`` at each distinct ``x`` (repeats: seeds).
+
+    Returns (x, median, p10, p90), each of shape (n_distinct,); NaN where no value is finite.
+    """
+    ux = np.unique(xs)
+    stats = np.full((3, len(ux)), np.nan)
+    for i, x in enumerate(ux):
+        v = ys[(xs == x) & np.isfinite(ys)]
+        if v.size:
+            stats[:, i] = np.percentile(v, [50.0, 10.0, 90.0])
+    return ux, stats[0], stats[1], stats[2]
+
+
 def series(
     rows: Iterable[Mapping[str, Any]], metric: str, by: str = "label", x: str = "speed_mps"
 ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -97,6 +111,9 @@ def normalized_vs_speed(
         for name, (xs, ys) in series(rows, metric, by).items():
             if name in skip and metric.startswith("norm_"):
                 continue
+            if len(np.unique(xs)) < len(xs):  # several seeds per speed: median and 10-90 % band
+                xs, ys, lo, hi = band(xs, ys)
+                ax.fill_between(xs, lo, hi, color=colors[name], alpha=0.2, lw=0)
             ax.plot(xs, ys, marker=".", ms=4, lw=1.2, label=name, color=colors[name], ls="--" if name in skip else "-")
             drawn += int(np.isfinite(np.asarray(ys, float)).any())
         if not drawn:  # every run failed or diverged: an empty panel that says so

@@ -499,7 +499,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--no-log", action="store_true", help="skip the logs (run.rrd, run.mcap, layout.foxglove.json)")
     run.set_defaults(func=_cmd_run)
     sweep = sub.add_parser(
-        "sweep", help="run a user study (TOML) and write results.csv, figures, sweep.rrd, store.sqlite, SHA256SUMS"
+        "sweep",
+        help="run a user study (TOML) and write results.csv, results.parquet, figures, sweep.rrd, store.sqlite, "
+        "SHA256SUMS",
     )
     sweep.add_argument("spec", metavar="SPEC.toml", help="study file (see README)")
     sweep.add_argument("--out", default=None, metavar="DIR", help="output directory (default logs/sweep-NAME)")

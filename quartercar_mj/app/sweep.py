@@ -11,7 +11,7 @@ from ..integrity import SUMS_NAME, write_sums
 from ..store import Store
 from ..studies.execute import StudyOutcome, make_executor, run_studies
 from ..studies.grid import SWEEP_RRD_METRICS, Study
-from ..studies.table import study_rows, write_results_csv
+from ..studies.table import study_rows, write_results_csv, write_results_parquet
 from ..viz import figures
 from ..viz.sweep import write_sweep_rrd
 from .study_dir import check_study_inputs, remove_stale
@@ -34,8 +34,10 @@ def write_sweep(
 ) -> dict[str, Path]:
     """Run a study into ``out_dir`` (resuming from its store) and write its artifacts.
 
-    Writes ``store.sqlite`` (resumable), ``results.csv`` and one figure per vehicle and
-    road under ``figures/`` (normalized metrics against speed).
+    Writes ``store.sqlite`` (resumable), ``results.csv`` and ``results.parquet`` (the same
+    rows), ``sweep.rrd`` and one figure per vehicle (per cell of a vehicle-parameter grid)
+    and road under ``figures/``: normalized metrics against speed, over several seeds
+    their median and 10-90 % band.
 
     Returns
     -------
@@ -47,26 +49,30 @@ def write_sweep(
     with Store(out / "store.sqlite") as store:
         # Only now that the inputs and the store are validated: a previous study's table
         # must not pass for this one's if this one fails.
-        remove_stale(out, ("results.csv", "sweep.rrd", SUMS_NAME))
+        remove_stale(out, ("results.csv", "results.parquet", "sweep.rrd", SUMS_NAME))
         with make_executor(scheduler, workers) as executor:
             outcome = run_studies([study], store, executor, progress)
         if on_outcome is not None:
             on_outcome(outcome)
         rows = study_rows(study, store)
+    seeds = study.effective_seeds()
+    spread = f" (median and 10-90 % band over {len(seeds)} seeds)" if len(seeds) > 1 else ""
     with atomic_dir(out / "figures") as tmp:
-        for veh in study.vehicles:
+        for veh_label in study.vehicle_labels().values():
             for _road, road_label in study.road_labels().items():
-                sel = [r for r in rows if r["vehicle.name"] == veh.name and r["road"] == road_label]
+                sel = [r for r in rows if r.get("vehicle", r["vehicle.name"]) == veh_label and r["road"] == road_label]
                 figures.normalized_vs_speed(
                     sel,
-                    tmp / figure_name(study.name, veh.name, road_label),
-                    f"{study.title}: {veh.name} vehicle, {road_label} road",
+                    tmp / figure_name(study.name, veh_label, road_label),
+                    f"{study.title}: {veh_label} vehicle, {road_label} road{spread}",
                 )
     write_sweep_rrd(rows, out / "sweep.rrd", metrics=SWEEP_RRD_METRICS, title=study.name)
+    write_results_parquet(rows, out / "results.parquet")
     write_results_csv(rows, out / "results.csv")
     return {
         "store": out / "store.sqlite",
         "results": out / "results.csv",
+        "table": out / "results.parquet",
         "figures": out / "figures",
         "recording": out / "sweep.rrd",
         "checksums": write_sums(out, exclude=("store.sqlite",)),

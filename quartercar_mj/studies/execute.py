@@ -389,39 +389,61 @@ def run_studies(studies: Sequence[Study], store: Store, executor: cf.Executor, p
     return StudyOutcome(ran, n_done, n_failed, skipped, tuple(failed))
 
 
+# Cases in flight per worker: the coordinator holds this many futures, never the whole grid.
+IN_FLIGHT_PER_WORKER = 4
+
+
 def _run_round(
     queue: Sequence[Group], pool: cf.Executor, store: Store, marks: str, bar
 ) -> tuple[list[Group], bool, int]:
-    """Submit ``queue`` to ``pool`` and store what finishes.
+    """Stream ``queue`` through ``pool`` (a bounded window in flight) and store what finishes.
 
     Returns (the unfinished groups in queue order, whether the pool broke, runs stored).
     """
-    if isinstance(pool, StudyPool):
-        futures = {pool.submit(_run_marked, g, marks, i): g for i, g in enumerate(queue)}
-    else:
-        futures = {pool.submit(run_group, g): g for g in queue}
-    unfinished, broken, stored = [], False, 0
+    workers = pool.workers if isinstance(pool, StudyPool) else 16
+    window = IN_FLIGHT_PER_WORKER * workers
+    todo = iter(enumerate(queue))
+    in_flight: dict[cf.Future, int] = {}
+    unfinished: list[int] = []
+    broken, stored = False, 0
+
+    def submit() -> bool:
+        nxt = next(todo, None)
+        if nxt is None:
+            return False
+        i, g = nxt
+        fut = pool.submit(_run_marked, g, marks, i) if isinstance(pool, StudyPool) else pool.submit(run_group, g)
+        in_flight[fut] = i
+        return True
+
     try:
-        for fut in cf.as_completed(futures):
-            exc = fut.exception()
-            if exc is None:
-                records = fut.result()
-                store.put(records)
-                stored += len(records)
-                bar.update(len(futures[fut].variants))
-            elif isinstance(exc, cf.process.BrokenProcessPool):
-                broken = True
-                unfinished.append(futures[fut])
-            elif _killed_on_dask(exc):
-                unfinished.append(futures[fut])
-            else:
-                raise exc
+        while len(in_flight) < window and submit():
+            pass
+        while in_flight:
+            done, _ = cf.wait(in_flight, return_when=cf.FIRST_COMPLETED)
+            for fut in done:
+                i = in_flight.pop(fut)
+                exc = fut.exception()
+                if exc is None:
+                    records = fut.result()
+                    store.put(records)
+                    stored += len(records)
+                    bar.update(len(queue[i].variants))
+                elif isinstance(exc, cf.process.BrokenProcessPool):
+                    broken = True
+                    unfinished.append(i)
+                elif _killed_on_dask(exc):
+                    unfinished.append(i)
+                else:
+                    raise exc
+            while not broken and len(in_flight) < window and submit():
+                pass
     except BaseException:
-        for fut in futures:
+        for fut in in_flight:
             fut.cancel()
         raise
-    order = {id(g): i for i, g in enumerate(queue)}
-    return sorted(unfinished, key=lambda g: order[id(g)]), broken, stored
+    unfinished.extend(i for i, _ in todo)  # never submitted: the pool broke first
+    return [queue[i] for i in sorted(unfinished)], broken, stored
 
 
 __all__ = [

@@ -11,6 +11,7 @@ Groups are the unit of work sent to an executor (:mod:`quartercar_mj.studies.exe
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 from dataclasses import dataclass
@@ -145,6 +146,9 @@ class Study:
     duration_s : float
         Run length [s].
     seed : int
+    seeds : tuple of int
+        Road realizations: when given, every grid point runs once per seed (``seed`` is
+        then unused); the figures show the median and the 10-90 % band over them.
     keep : tuple of (vehicle name, road kind, speed_mps)
         Grid points whose full trajectories are stored (for time-history figures).
     plant : {"car", "rig"}
@@ -168,8 +172,15 @@ class Study:
     plant: PlantKind = "car"
     rig: RigSpec | None = None
     rig_masses: MassMode = "scaled"
+    seeds: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "seeds", tuple(self.seeds))
+        for s in self.seeds:
+            if isinstance(s, bool) or not isinstance(s, int) or s < 0:
+                raise InputError(f"study {self.name!r}: seed {s!r} must be an integer >= 0")
+        if len(set(self.seeds)) != len(self.seeds):
+            raise InputError(f"study {self.name!r} lists a seed twice")
         if self.plant == "rig":
             if self.rig is None:
                 object.__setattr__(self, "rig", RigSpec())
@@ -200,9 +211,6 @@ class Study:
             items = getattr(self, attr)
             if len(set(items)) != len(items):
                 raise InputError(f"study {self.name!r} lists the same {attr[:-1]} twice")
-        names = [v.name for v in self.vehicles]
-        if len(set(names)) != len(names):
-            raise InputError(f"study {self.name!r}: vehicles must have distinct names, got {', '.join(names)}")
         for s in self.speeds_mps:
             if isinstance(s, bool) or not isinstance(s, (int, float)) or not math.isfinite(s) or s <= 0:
                 raise InputError(f"study {self.name!r}: speed {s!r} must be a finite number > 0")
@@ -235,8 +243,30 @@ class Study:
         labels = [lab if labels.count(lab) == 1 else f"{lab}-{i + 1}" for i, lab in enumerate(labels)]
         return dict(zip(self.roads, labels))
 
+    def vehicle_labels(self) -> dict[Vehicle, str]:
+        """A name per vehicle, unique in the study: its preset name, plus the parameters
+        in which vehicles of the same name differ (a parameter grid), e.g.
+        ``light k_s_Npm=15000``."""
+        labels = {}
+        for veh in self.vehicles:
+            same = [v for v in self.vehicles if v.name == veh.name]
+            if len(same) == 1:
+                labels[veh] = veh.name
+                continue
+            differ = [
+                f.name
+                for f in dataclasses.fields(veh)
+                if f.name != "name" and len({repr(getattr(v, f.name)) for v in same}) > 1
+            ]
+            labels[veh] = " ".join([veh.name, *(f"{n}={getattr(veh, n):g}" for n in differ)])
+        return labels
+
+    def effective_seeds(self) -> tuple[int, ...]:
+        """The seeds the grid runs: :attr:`seeds`, or just :attr:`seed`."""
+        return self.seeds or (self.seed,)
+
     def groups(self) -> list[Group]:
-        """One group per (vehicle, road, speed), in definition order."""
+        """One group per (vehicle, road, speed, seed), in definition order."""
         keep = {(v, r, float(s)) for v, r, s in self.keep}
         return [
             Group(
@@ -247,7 +277,7 @@ class Study:
                 self.variants,
                 self.reference,
                 self.duration_s,
-                self.seed,
+                seed,
                 (veh.name, road.kind, float(speed)) in keep,
                 self.plant,
                 self.rig,
@@ -256,12 +286,19 @@ class Study:
             for veh in self.vehicles
             for road in self.roads
             for speed in self.speeds_mps
+            for seed in self.effective_seeds()
         ]
 
     @property
     def n_runs(self) -> int:
-        """Variant runs in the grid: vehicles x roads x speeds x variants."""
-        return len(self.vehicles) * len(self.roads) * len(self.speeds_mps) * len(self.variants)
+        """Variant runs in the grid: vehicles x roads x speeds x seeds x variants."""
+        return (
+            len(self.vehicles)
+            * len(self.roads)
+            * len(self.speeds_mps)
+            * len(self.effective_seeds())
+            * len(self.variants)
+        )
 
 
 MAX_GRID_SPEEDS = 10_000

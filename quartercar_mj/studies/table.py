@@ -34,6 +34,10 @@ def study_rows(study: Study, store: Store) -> list[dict[str, Any]]:
     """
     rows = []
     road_labels = study.road_labels()
+    vehicle_labels = study.vehicle_labels()
+    # A vehicle-parameter grid puts vehicles of one name in the study: a ``vehicle``
+    # column tells them apart (other studies keep their columns unchanged).
+    label_vehicles = any(label != veh.name for veh, label in vehicle_labels.items())
     for group in study.groups():
         for variant, key in zip(group.variants, group.keys()):
             rec = store.get(key)
@@ -43,6 +47,7 @@ def study_rows(study: Study, store: Store) -> list[dict[str, Any]]:
                 "study": study.name,
                 "label": variant.label,
                 "road": road_labels[group.road],
+                **({"vehicle": vehicle_labels[group.vehicle]} if label_vehicles else {}),
                 "beyond_report": int(variant.beyond_report),
                 "status": rec["status"],
                 "key": key,
@@ -77,4 +82,30 @@ def write_results_csv(rows: Sequence[dict[str, Any]], path: str | Path) -> None:
             writer.writerow([_cell(row.get(c)) for c in columns])
 
 
-__all__ = ["study_rows", "write_results_csv"]
+def write_results_parquet(rows: Sequence[dict[str, Any]], path: str | Path) -> None:
+    """The rows of :func:`write_results_csv` as a Parquet file (pyarrow), atomically.
+
+    A column whose values are all numbers (or missing) is float64, an all-integer one
+    int64; any other column is text, with missing values null.
+    """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    columns: dict[str, None] = {}
+    for row in rows:
+        columns.update(dict.fromkeys(row))
+    arrays = {}
+    for name in columns:
+        values = [row.get(name) for row in rows]
+        present = [v for v in values if v is not None]
+        if present and all(isinstance(v, int) and not isinstance(v, bool) for v in present):
+            arrays[name] = pa.array(values, type=pa.int64())
+        elif present and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in present):
+            arrays[name] = pa.array([math.nan if v is None else float(v) for v in values], type=pa.float64())
+        else:
+            arrays[name] = pa.array([None if v is None else str(v) for v in values], type=pa.string())
+    with atomic_file(path) as tmp:
+        pq.write_table(pa.table(arrays), tmp)
+
+
+__all__ = ["study_rows", "write_results_csv", "write_results_parquet"]

@@ -43,7 +43,51 @@ _TOML_KEYS = {
     "plant",
     "rig",
     "rig_masses",
+    "grid",
 }
+
+# Most runs a study file may ask for (its grid's product, checked before anything runs).
+MAX_STUDY_RUNS = 1_000_000
+_GRID_KEYS = {"seed", "vehicle", "controller"}
+
+
+def _grid_axes(grid: Any) -> tuple[tuple[int, ...], list[tuple[str, list]], list[tuple[str, list]]]:
+    """The ``[grid]`` table: seeds, vehicle-parameter axes and controller-field axes."""
+    if not isinstance(grid, dict):
+        raise InputError("grid must be a table, e.g. [grid] seed = [0, 1, 2]")
+    extra = sorted(set(grid) - _GRID_KEYS)
+    if extra:
+        raise InputError(f"unknown grid key(s) {', '.join(extra)}; valid: {', '.join(sorted(_GRID_KEYS))}")
+    seeds = tuple(_toml_list("grid.seed", grid.get("seed", [])))
+    for s in seeds:
+        if isinstance(s, bool) or not isinstance(s, int) or s < 0:
+            raise InputError(f"grid seed {s!r} must be an integer >= 0")
+    axes = []
+    for part in ("vehicle", "controller"):
+        table = grid.get(part, {})
+        if not isinstance(table, dict):
+            raise InputError(f"grid.{part} must be a table of NAME = [values]")
+        found = []
+        for name, values in table.items():
+            values = _toml_list(f"grid.{part}.{name}", values)
+            if not values:
+                raise InputError(f"grid.{part}.{name} is empty")
+            found.append((name, values))
+        axes.append(found)
+    return seeds, axes[0], axes[1]
+
+
+def _product(axes: list[tuple[str, list]]) -> list[dict[str, Any]]:
+    cells: list[dict[str, Any]] = [{}]
+    for name, values in axes:
+        cells = [{**c, name: v} for c in cells for v in values]
+    return cells
+
+
+def _cell_label(cell: dict[str, Any]) -> str:
+    return " ".join(
+        f"{k}={v:g}" if isinstance(v, (int, float)) and not isinstance(v, bool) else f"{k}={v}" for k, v in cell.items()
+    )
 
 
 def _road_spec(entry: Any) -> RoadSpec:
@@ -92,6 +136,10 @@ def study_from_toml(path: str | Path) -> Study:
         plant = "rig"                             # optional: every run on the test rig
         rig = { guide_friction_N = 35.0 }         # optional: RigSpec fields
         rig_masses = "scaled"                     # optional: scaled | vehicle
+        [grid]                                    # optional: a Cartesian product of
+        seed = [0, 1, 2, 3]                       #   road realizations,
+        vehicle = { k_s_Npm = [15000, 20000] }    #   vehicle parameters (per vehicle)
+        controller = { r = [0.1, 1.0, 10.0] }     #   and controller fields (per controller but passive)
         [[controllers]]
         name = "passive"
         [[controllers]]
@@ -119,7 +167,29 @@ def study_from_toml(path: str | Path) -> Study:
     overrides = data.get("vehicle_set", {})
     if not isinstance(overrides, dict):
         raise InputError("vehicle_set must be a table of parameter = value")
-    vehicles = tuple(vehicle(str(v), **overrides) for v in _toml_list("vehicles", data["vehicles"]))
+    seeds, vehicle_axes, controller_axes = _grid_axes(data.get("grid", {}))
+    if seeds and "seed" in data:
+        raise InputError("give either seed or grid.seed, not both")
+    names = _toml_list("vehicles", data["vehicles"])
+    vehicle_cells, controller_cells = _product(vehicle_axes), _product(controller_axes)
+    # The grid's size, before any vehicle or controller is built.
+    n_speeds = len(data["speeds_mps"]) if isinstance(data.get("speeds_mps"), list) else 1
+    if isinstance(data.get("speeds"), dict) and isinstance(data["speeds"].get("n"), int):
+        n_speeds = data["speeds"]["n"]
+    n_ctrl = len(data["controllers"]) if isinstance(data["controllers"], list) else 1
+    n_roads = len(data["roads"]) if isinstance(data["roads"], list) else 1
+    size = len(names) * len(vehicle_cells) * n_roads * n_speeds * max(len(seeds), 1) * n_ctrl * len(controller_cells)
+    if size > MAX_STUDY_RUNS:
+        raise InputError(
+            f"study file {str(p)!r} asks for {size:,} runs (vehicles x vehicle grid x roads x speeds x seeds x "
+            f"controllers x controller grid), more than {MAX_STUDY_RUNS:,}; split it"
+        )
+    # Vehicle parameters are floats: 15000 and 15000.0 are one vehicle (and one spec key).
+    vehicle_cells = [
+        {k: float(v) if isinstance(v, int) and not isinstance(v, bool) else v for k, v in cell.items()}
+        for cell in vehicle_cells
+    ]
+    vehicles = tuple(vehicle(str(v), **{**overrides, **cell}) for v in names for cell in vehicle_cells)
     if "speeds_mps" in data and "speeds" in data:
         raise InputError("give either speeds_mps or speeds, not both")
     if "speeds" in data:
@@ -145,7 +215,13 @@ def study_from_toml(path: str | Path) -> Study:
         if not isinstance(label, str):
             raise InputError(f"controller label {label!r} must be a string")
         beyond = bool(entry.pop("beyond_report", False))
-        variants.append(Variant(label, controller_spec(entry), beyond))
+        for cell in controller_cells:
+            if cell and entry.get("name") == "passive":  # the open-loop car has no fields to vary
+                if cell is controller_cells[0]:
+                    variants.append(Variant(label, controller_spec(entry), beyond))
+                continue
+            cell_label = f"{label} {_cell_label(cell)}" if cell else label
+            variants.append(Variant(cell_label, controller_spec({**entry, **cell}), beyond))
     ref_entry = data.get("reference", REFERENCE.name)
     if ref_entry is False:
         reference = None
@@ -178,7 +254,8 @@ def study_from_toml(path: str | Path) -> Study:
         plant=data.get("plant", "car"),
         rig=rig,
         rig_masses=data.get("rig_masses", "scaled"),
+        seeds=seeds,
     )
 
 
-__all__ = ["controller_spec", "study_from_toml"]
+__all__ = ["MAX_STUDY_RUNS", "controller_spec", "study_from_toml"]
