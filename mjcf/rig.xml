@@ -2,8 +2,9 @@
 
      A static frame (base plate, two columns, crosshead) carries three vertical slides:
 
-     shaker_z   the road-shaker platform, driven by a position servo with velocity
-                feedforward (actuators shaker_pos and shaker_vel, whose summed force the
+     shaker_z   the road-shaker platform, driven by a position servo with velocity,
+                acceleration and load feedforward (actuators shaker_pos, shaker_vel and
+                shaker_ff, whose summed force the
                 joint clamps at the shaker's force limit, actuatorfrcrange) and held in
                 its stroke by end stops (joint range);
      hub_z      the unsprung carriage (mass stack) with the tire on the platform;
@@ -90,6 +91,9 @@
     <!-- Shaker servo: kp (z_ref - z_p) + kv (zd_ref - zd_p); ctrl = reference height, rate. -->
     <position name="shaker_pos" joint="shaker_z" kp="2.5e6"/>
     <velocity name="shaker_vel" joint="shaker_z" kv="2.8e4"/>
+    <!-- Servo feedforward: acceleration (platform mass times the reference's) and the
+         measured tire load; RigPlant sets it every physics step. -->
+    <motor name="shaker_ff" joint="shaker_z" gear="1"/>
   </actuator>
 
   <sensor>

@@ -44,6 +44,7 @@ OUTPUT_FILES: dict[str, tuple[str, ...]] = {
     "compare-tire": (OUTPUT_MARKER, _SUMS, "comparison.csv", "SUMMARY.md", "metrics-*.png", "history-*.png")
     + tuple(f"runs/*/*/{name}" for name in _RUN_FILES),
     "validate-rig": (OUTPUT_MARKER, _SUMS, "VALIDATION.md", "checks.csv", "rig.xml", "validation.json")
+    + ("envelope.png", "drives/*.csv")
     + tuple(f"runs/*/{name}" for name in _RUN_FILES),
     "sweep": _STUDY_FILES,
     "reproduce": (*_STUDY_FILES, "REPRODUCTION.md"),

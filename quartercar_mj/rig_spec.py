@@ -55,8 +55,21 @@ class RigSpec:
         Damping ratio of the shaker servo loop.
     shaker_moving_mass_kg : float
         Platform and ram mass [kg].
+    shaker_acceleration_feedforward : float
+        Fraction of the reference acceleration times the platform mass the servo feeds
+        forward (0: velocity feedforward only; 1: the platform's own inertia cancelled).
+    shaker_load_compensation : float
+        Fraction of the tire load, measured by the load cell under the tire spring, the
+        servo feeds forward (0: none; 1: the carriages decoupled from the platform).
+        Below 1 for a load cell and valve that are not perfectly calibrated.
     guide_friction_N : float
         Coulomb friction of each carriage's guides (``frictionloss``) [N].
+    floor_load_limit_N : float
+        Rating of the floor anchors: peak of the vertical load the rig puts on the floor
+        (weight of the moving masses plus their inertia forces) [N].
+    frame_load_limit_N : float
+        Rating of the columns and crosshead: peak of the load the carriages put on the
+        frame through their guides and end stops [N].
     sample_rate_Hz : float
         Highest control / data-acquisition rate of the rig's real-time target [Hz].
     bandwidth_ratio_min : float
@@ -79,19 +92,23 @@ class RigSpec:
     max_carriage_mass_kg: float = 250.0
     sprung_tare_kg: float = 30.0
     unsprung_tare_kg: float = 12.0
-    sprung_travel_m: float = 0.20
+    sprung_travel_m: float = 0.25
     unsprung_travel_m: float = 0.15
-    suspension_stroke_m: float = 0.10
-    actuator_peak_force_N: float = 5000.0
-    actuator_velocity_limit_mps: float = 1.5
+    suspension_stroke_m: float = 0.15
+    actuator_peak_force_N: float = 8000.0
+    actuator_velocity_limit_mps: float = 3.0
     shaker_stroke_m: float = 0.125
     shaker_velocity_limit_mps: float = 2.0
-    shaker_acceleration_limit_mps2: float = 100.0
+    shaker_acceleration_limit_mps2: float = 200.0
     shaker_force_limit_N: float = 25000.0
-    shaker_bandwidth_Hz: float = 50.0
+    shaker_bandwidth_Hz: float = 120.0
     shaker_damping_ratio: float = 0.7
     shaker_moving_mass_kg: float = 60.0
-    guide_friction_N: float = 20.0
+    shaker_acceleration_feedforward: float = 1.0
+    shaker_load_compensation: float = 0.5
+    guide_friction_N: float = 10.0
+    floor_load_limit_N: float = 40000.0
+    frame_load_limit_N: float = 10000.0
     sample_rate_Hz: float = 1000.0
     bandwidth_ratio_min: float = 2.0
     mode_tolerance: float = 0.05
@@ -100,7 +117,13 @@ class RigSpec:
     flatness_tolerance: float = 0.10
 
     def __post_init__(self) -> None:
-        nonnegative = ("sprung_tare_kg", "unsprung_tare_kg", "guide_friction_N")
+        nonnegative = (
+            "sprung_tare_kg",
+            "unsprung_tare_kg",
+            "guide_friction_N",
+            "shaker_acceleration_feedforward",
+            "shaker_load_compensation",
+        )
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
@@ -110,6 +133,9 @@ class RigSpec:
                     raise InputError(f"rig parameter {f.name}={value!r} must be >= 0")
             elif value <= 0:
                 raise InputError(f"rig parameter {f.name}={value!r} must be > 0")
+        for name in ("shaker_acceleration_feedforward", "shaker_load_compensation"):
+            if getattr(self, name) > 1:
+                raise InputError(f"rig parameter {name}={getattr(self, name)!r} must be <= 1 (a fraction)")
 
     def replace(self, **overrides: Any) -> RigSpec:
         """A copy with some fields overridden (validated; unknown names are an InputError)."""
@@ -118,6 +144,26 @@ class RigSpec:
         if unknown:
             raise InputError(f"unknown rig parameter {unknown[0]!r}; known: {', '.join(sorted(names))}")
         return dataclasses.replace(self, **overrides)
+
+
+# The rig's configuration for each vehicle preset (what changes when the rig is set up for
+# it): the heavy vehicle's scaled corner needs more suspension stroke, sprung travel and
+# actuator force on the default plan, and its tire, stiff against the platform, a larger
+# share of the tire load fed forward (tracking of its 10 Hz sine within 5 %).
+CONFIGURATIONS: dict[str, dict[str, float]] = {
+    "light": {},
+    "heavy": {
+        "suspension_stroke_m": 0.25,
+        "sprung_travel_m": 0.35,
+        "actuator_peak_force_N": 15000.0,
+        "shaker_load_compensation": 0.8,
+    },
+}
+
+
+def configuration(vehicle_name: str) -> RigSpec:
+    """The default rig set up for a vehicle preset (:data:`CONFIGURATIONS`; others: the default)."""
+    return RigSpec().replace(**CONFIGURATIONS.get(vehicle_name, {}))
 
 
 def mass_scale(veh: Vehicle, rig: RigSpec) -> float:

@@ -30,6 +30,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Sequence
+from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -45,7 +46,8 @@ from .params import Vehicle
 from .plants.ideal import MEASURED
 from .plants.rig import build_rig, overload, rig_modes, shaker_bandwidth_Hz, shaker_gain_deviation, static_shaker_load_N
 from .registry import check_controller_name
-from .rig_spec import RigSpec, mass_scale, represent, represent_controller
+from .rig_drive import DRIVE_MODES, Drive, DriveMode, ShakerEnvelope, build_drive, response_band_Hz
+from .rig_spec import RigSpec, represent, represent_controller
 from .roads import ROAD_KINDS
 from .spec import ControllerSpec, RoadSpec, RunSpec, read_toml
 
@@ -53,7 +55,29 @@ from .spec import ControllerSpec, RoadSpec, RunSpec, read_toml
 REPORT_CONTROLLERS = ("passive", "lqr", "lqr-preview", "gpc-implicit", "gpc-explicit")
 REPORT_ROADS = ("curb", "sine", "perryman3")
 REPORT_SPEEDS_MPS = (10.0,)
+# The default plan's sine: the report's 10 Hz at 10 m/s with a twentieth of its 0.20 m
+# amplitude, where the tire stays on the platform; the report's own asks 12.6 m/s and
+# 790 m/s^2 of any shaker (the plan's feasibility section and `quartercar size-rig` say
+# so with numbers).
+PLAN_SINE_AMPLITUDE_M = 0.01
+# The default plan's controllers: the report's, but for the table weights' absolute-state
+# LQR and GPC implicit, which pull the tire back toward the start height and ask the car
+# model itself (no end stops) for more suspension travel than any rig of this class has
+# (docs/rig.md gives the numbers); `--controllers` runs them.
+DEFAULT_CONTROLLERS = ("passive", "lqr-preview", "gpc-explicit")
+# For the heavy vehicle GPC explicit too: identified on the rig (its white-noise road
+# through the shaker), it does not reproduce the car (docs/rig.md gives the numbers).
+VEHICLE_CONTROLLERS = {"heavy": ("passive", "lqr-preview")}
+
+
+def default_controllers(vehicle_name: str) -> tuple[str, ...]:
+    """The default plan's controllers for a vehicle preset."""
+    return VEHICLE_CONTROLLERS.get(vehicle_name, DEFAULT_CONTROLLERS)
+
+
+DEFAULT_ROADS = (RoadSpec("curb"), RoadSpec("sine", sine_amplitude_m=PLAN_SINE_AMPLITUDE_M), RoadSpec("perryman3"))
 RIG_CASE = "rig"
+DRIVE_CASE = "drive"
 VALIDATION_MD = "VALIDATION.md"
 CHECKS_CSV = "checks.csv"
 
@@ -67,9 +91,11 @@ class ValidationPlan:
     Attributes
     ----------
     controllers : tuple of str
-        Registry names (default: the report's five).
+        Registry names (default :data:`DEFAULT_CONTROLLERS`: the report's but the
+        absolute-state LQR and GPC implicit).
     roads : tuple of RoadSpec
-        Default: the report's curb, sine and Perryman 3 stand-in.
+        Default: the report's curb and Perryman 3 stand-in, and its sine at a tenth of
+        the amplitude (:data:`DEFAULT_ROADS`).
     speeds_mps : tuple of float
         Default: 10 m/s, the report's time-history speed.
     masses : {"scaled", "vehicle"}
@@ -77,16 +103,42 @@ class ValidationPlan:
     duration_s, control_dt_s, physics_dt_s : float
         Run timing [s].
     seed : int
+    drive_tolerance : float
+        Largest distortion of a drive against its road the plan accepts: relative change
+        of the RMS height over the band the vehicle responds to
+        (:func:`quartercar_mj.rig_drive.response_band_Hz`).
+    envelope_usage : float
+        Fraction of the shaker's stroke and velocity a drive is built to; the rest is
+        room for the rig's response and tracking error.
+    acceleration_usage : float
+        The same for the acceleration and the force: the platform's acceleration
+        overshoots a drive's (measured: up to 1.75 x at a curb rise's corners).
+    mechanism_checks : bool
+        Also run each case with the guide friction off (its effect on the controller's
+        objective is checked) and with one control period of extra latency (its effect
+        is reported).
+    drive_mode : {"envelope", "least-demanding"}
+        How drives are built (:func:`quartercar_mj.rig_drive.build_drive`): the least
+        distorted the shaker plays, or the least demanding the tolerance accepts (what
+        ``quartercar size-rig`` sizes for and writes into its rig file).
+    modal_test : bool
+        Run the sine-dwell modal test of the MuJoCo rig (the two resonance checks).
     """
 
-    controllers: tuple[str, ...] = REPORT_CONTROLLERS
-    roads: tuple[RoadSpec, ...] = tuple(RoadSpec(kind) for kind in REPORT_ROADS)
+    controllers: tuple[str, ...] = DEFAULT_CONTROLLERS
+    roads: tuple[RoadSpec, ...] = DEFAULT_ROADS
     speeds_mps: tuple[float, ...] = REPORT_SPEEDS_MPS
     masses: MassMode = "scaled"
     duration_s: float = 12.0
     control_dt_s: float = 0.01
     physics_dt_s: float = 0.001
     seed: int = 0
+    drive_tolerance: float = 0.10
+    envelope_usage: float = 0.9
+    acceleration_usage: float = 0.5
+    mechanism_checks: bool = True
+    drive_mode: DriveMode = "envelope"
+    modal_test: bool = True
 
     def __post_init__(self) -> None:
         for name in self.controllers:
@@ -102,6 +154,22 @@ class ValidationPlan:
         for v in self.speeds_mps:
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
                 raise InputError(f"speed {v!r} must be a finite number > 0 [m/s]")
+        for name, lo, hi in (
+            ("drive_tolerance", 0.0, math.inf),
+            ("envelope_usage", 0.0, 1.0),
+            ("acceleration_usage", 0.0, 1.0),
+        ):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (lo < v <= hi):
+                raise InputError(f"{name}={v!r} must be a number in ({lo:g}, {hi:g}]")
+        if self.drive_mode not in DRIVE_MODES:
+            raise InputError(f"unknown drive_mode {self.drive_mode!r}; choose from {', '.join(DRIVE_MODES)}")
+        for name in ("mechanism_checks", "modal_test"):
+            if not isinstance(getattr(self, name), bool):
+                raise InputError(f"{name}={getattr(self, name)!r} must be true or false")
+        labels = [road_label(r) for r in self.roads]
+        if len(set(labels)) != len(labels):
+            raise InputError(f"the plan names a road twice: {', '.join(labels)}")
         # Timing and seed checked as a run checks them, before any rig check uses them.
         from .params import PRESETS
 
@@ -113,16 +181,46 @@ class ValidationPlan:
             seed=self.seed,
         )
 
-    def specs(self, veh: Vehicle, rig: RigSpec) -> list[RunSpec]:
-        """The run specs: the vehicle as the rig carries it (and the controllers' force
-        weight to match, :func:`~quartercar_mj.rig.represent_controller`), every controller
-        x road x speed."""
+    def drive_length_s(self) -> float:
+        """Length of a drive: the run, the longest preview and two ticks [s]."""
+        preview = max(ControllerSpec(name=c).preview_samples for c in self.controllers)
+        return self.duration_s + (preview + 2) * self.control_dt_s
+
+    def drives(self, veh: Vehicle, rig: RigSpec) -> list[Drive]:
+        """The shaker drive of every road x speed (:func:`~quartercar_mj.rig_drive.build_drive`),
+        for the rig carrying ``veh`` (its envelope with that payload, the vehicle's band)."""
+        carried = represent(veh, rig, self.masses)
+        env = ShakerEnvelope.of(rig, carried)
+        band = response_band_Hz(veh, rig)
+        return [
+            build_drive(
+                road,
+                road_label(road),
+                float(v),
+                self.drive_length_s(),
+                self.physics_dt_s,
+                self.seed,
+                env,
+                band,
+                self.drive_tolerance,
+                self.envelope_usage,
+                self.drive_mode,
+                self.acceleration_usage,
+            )
+            for road in self.roads
+            for v in self.speeds_mps
+        ]
+
+    def specs(self, veh: Vehicle, rig: RigSpec, road: RoadSpec, speed_mps: float) -> list[RunSpec]:
+        """The run specs on one road (a drive file) and speed: the vehicle as the rig carries
+        it (and the controllers' force weight to match,
+        :func:`~quartercar_mj.rig.represent_controller`), every controller."""
         carried = represent(veh, rig, self.masses)
         return [
             RunSpec(
                 vehicle=carried,
                 road=road,
-                speed_mps=float(v),
+                speed_mps=float(speed_mps),
                 controller=represent_controller(ControllerSpec(name=c), veh, rig, self.masses),
                 duration_s=self.duration_s,
                 seed=self.seed,
@@ -131,10 +229,25 @@ class ValidationPlan:
                 plant="rig",
                 rig=rig,
             )
-            for road in self.roads
-            for v in self.speeds_mps
             for c in self.controllers
         ]
+
+
+def road_label(road: RoadSpec) -> str:
+    """Name of a road in reports: its kind, with a sine's amplitude and wavelength or a
+    random road's class when they are not the report's, a CSV's file name."""
+    if road.kind == "sine":
+        extra = []
+        if road.sine_amplitude_m != 0.20:
+            extra.append(f"{1e3 * road.sine_amplitude_m:g} mm")
+        if road.sine_wavelength_m != 1.0:
+            extra.append(f"{road.sine_wavelength_m:g} m")
+        return "sine" + (f" {' '.join(extra)}" if extra else "")
+    if road.kind == "perryman3" and road.iso_class != "D":
+        return f"perryman3 {road.iso_class}"
+    if road.kind == "csv":
+        return f"csv {Path(str(road.csv_path)).stem}"
+    return road.kind
 
 
 @dataclass(frozen=True)
@@ -317,37 +430,31 @@ def vehicle_resonances(veh: Vehicle) -> dict[str, float]:
     return out
 
 
+def vehicle_masses(veh: Vehicle, rig: RigSpec) -> list[tuple[str, float, float]]:
+    """The vehicle's own masses against the carriage limit: ``(name, kg, limit kg)`` rows,
+    and :func:`~quartercar_mj.rig_spec.mass_scale` is what the scaled representation
+    multiplies them by."""
+    lim = rig.max_carriage_mass_kg
+    return [("sprung (quarter)", veh.sprung_mass_kg, lim), ("unsprung", veh.unsprung_mass_kg, lim)]
+
+
 def rig_checks(veh: Vehicle, rig: RigSpec, plan: ValidationPlan) -> list[Check]:
     """Checks from the specification, the linear rig model and the sine-dwell modal test.
 
     Parameters
     ----------
     veh : Vehicle
-        The vehicle itself (its masses are checked unscaled too).
+        The vehicle itself; its masses as the plan's representation carries them are
+        checked (the vehicle's own are the plan's to report, :func:`vehicle_masses`).
     rig : RigSpec
     plan : ValidationPlan
         Its mass representation and control period.
     """
     carried = represent(veh, rig, plan.masses)
     lim = rig.max_carriage_mass_kg
-    scale = mass_scale(veh, rig)
-    how = (
-        f"the rig carries it scaled by {scale:.4g}"
-        if plan.masses == "scaled" and scale < 1
-        else "the rig carries it as is"
-    )
+    how = f"{plan.masses} masses; report: carriages up to {lim:g} kg"
     out = [
-        Check(
-            RIG_CASE,
-            "vehicle sprung mass (quarter) on one carriage",
-            veh.sprung_mass_kg,
-            lim,
-            "kg",
-            note=f"report: carriages up to {lim:g} kg; {how}",
-            inclusive=True,
-        ),
-        Check(RIG_CASE, "vehicle unsprung mass on one carriage", veh.unsprung_mass_kg, lim, "kg", inclusive=True),
-        Check(RIG_CASE, "sprung carriage mass as carried", carried.sprung_mass_kg, lim, "kg", inclusive=True),
+        Check(RIG_CASE, "sprung carriage mass as carried", carried.sprung_mass_kg, lim, "kg", note=how, inclusive=True),
         Check(RIG_CASE, "unsprung carriage mass as carried", carried.unsprung_mass_kg, lim, "kg", inclusive=True),
         Check(
             RIG_CASE,
@@ -398,8 +505,10 @@ def rig_checks(veh: Vehicle, rig: RigSpec, plan: ValidationPlan) -> list[Check]:
             )
             for name, _, _ in RESONANCES
         ]
-    else:
+    elif plan.modal_test:
         measured = measured_resonances(carried, rig, physics_dt_s=plan.physics_dt_s)
+    else:
+        measured = {}
     for name, f_rig in measured.items():
         f_veh = reference[name]
         out.append(
@@ -514,19 +623,108 @@ def run_checks(case: str, traj, rig: RigSpec) -> list[Check]:
         Check(case, "shaker tracking error (RMS / road RMS)", tracking, rig.tracking_error_max, "1"),
         Check(
             case,
-            "tire load stays positive",
-            float(np.min(traj["tire_force_N"])),
-            0.0,
+            "floor load",
+            _peak(traj, "peak_floor_load_N"),
+            rig.floor_load_limit_N,
             "N",
-            "min",
-            note="the tire spring is bilateral; below 0 a real tire leaves the platform",
+            note="weight and inertia forces of the platform and carriages, sum m (zdd + g)",
+        ),
+        Check(
+            case,
+            "frame load",
+            _peak(traj, "peak_frame_load_N"),
+            rig.frame_load_limit_N,
+            "N",
+            note="guide friction and end stops of the carriages on the columns",
+        ),
+        Check(
+            case,
+            "end-stop impacts",
+            float(np.sum(traj["stop_impacts"])),
+            0.0,
+            "",
+            note=f"peak end-stop force {_peak(traj, 'peak_stop_force_N'):.4g} N (carriages, suspension, shaker)",
+            inclusive=True,
         ),
     ]
 
 
-def response_checks(case: str, traj, reference, rig: RigSpec) -> list[Check]:
-    """How closely the rig reproduces the vehicle: RMS chassis acceleration and suspension
-    travel of a rig run against the same run on the idealized car (``reference``)."""
+def drive_checks(drive: Drive, rig: RigSpec, plan: ValidationPlan, carried: Vehicle) -> list[Check]:
+    """Checks of one drive: its distortion against the plan's tolerance and what it asks of
+    the shaker against the rig's limits (at a limit passes: the drive is playable)."""
+    case = f"{DRIVE_CASE}: {drive.label}"
+    env = ShakerEnvelope.of(rig, carried)
+    out = [
+        Check(
+            case,
+            "drive distortion (band RMS)",
+            drive.distortion,
+            plan.drive_tolerance,
+            "1",
+            note=f"{drive.method}: {drive.detail}; band {drive.band_Hz[0]:.3g}-{drive.band_Hz[1]:.3g} Hz",
+            inclusive=True,
+        )
+    ]
+    units = {"stroke": "m", "velocity": "m/s", "acceleration": "m/s^2", "force": "N"}
+    road = drive.road_demand.limits(env)
+    for name, (demand, limit) in drive.demand.limits(env).items():
+        note = f"the road itself asks {road[name][0]:.4g} {units[name]}"
+        if name == "force":
+            note += " (static load, platform inertia and the passive vehicle's tire load)"
+        out.append(Check(case, f"drive {name}", demand, limit, units[name], note=note, inclusive=True))
+    return out
+
+
+@dataclass(frozen=True)
+class Feasibility:
+    """What one literal road at one speed asks of the shaker.
+
+    Attributes
+    ----------
+    road : str
+    speed_mps : float
+    demand : dict of str to (float, float)
+        ``{limit: (demand, rig limit)}`` for stroke, velocity, acceleration, force.
+    """
+
+    road: str
+    speed_mps: float
+    demand: dict[str, tuple[float, float]]
+
+    @property
+    def playable(self) -> bool:
+        """Whether the shaker plays the road as it is."""
+        return all(d <= lim for d, lim in self.demand.values())
+
+    def ratios(self) -> dict[str, float]:
+        """Demand over limit per limit."""
+        return {k: d / lim for k, (d, lim) in self.demand.items()}
+
+
+def feasibility(
+    veh: Vehicle, rig: RigSpec, plan: ValidationPlan, roads: Sequence[RoadSpec], speeds_mps: Sequence[float]
+) -> list[Feasibility]:
+    """What each literal road at each speed asks of the shaker carrying ``veh`` (over the
+    plan's duration, at its physics step), against the rig's limits."""
+    from .rig_drive import Demand
+
+    env = ShakerEnvelope.of(rig, represent(veh, rig, plan.masses))
+    out = []
+    for road in roads:
+        profile = road.build(plan.seed)
+        for v in speeds_mps:
+            n = int(math.ceil(plan.duration_s / plan.physics_dt_s)) + 1
+            x = float(v) * plan.physics_dt_s * np.arange(n)
+            x = x[x <= profile.length_m]
+            demand = Demand.of(profile.height_m(x), plan.physics_dt_s, env)
+            out.append(Feasibility(road_label(road), float(v), demand.limits(env)))
+    return out
+
+
+def response_checks(case: str, traj, reference, rig: RigSpec, static_tire_load_N: float) -> list[Check]:
+    """How closely the rig reproduces the vehicle: RMS chassis acceleration, RMS suspension
+    travel and the minimum tire load (as a fraction of ``static_tire_load_N``) of a rig run
+    against the same run on the idealized car (``reference``)."""
     out = []
     for label, column in (
         ("chassis RMS acceleration vs the car model", "zdd_s_mps2"),
@@ -538,12 +736,197 @@ def response_checks(case: str, traj, reference, rig: RigSpec) -> list[Check]:
         out.append(
             Check(case, label, deviation, rig.response_tolerance, "1", note=f"rig {rig_rms:.4g}, car {car_rms:.4g}")
         )
+    # Lift-off is the drive's and the vehicle's (the car model's tire is bilateral too):
+    # the rig is checked against the car, the car's own minimum reported.
+    rig_min, car_min = float(np.min(traj["tire_force_N"])), float(np.min(reference["tire_force_N"]))
+    out.append(
+        Check(
+            case,
+            "minimum tire load vs the car model (of the static load)",
+            abs(rig_min - car_min) / static_tire_load_N,
+            rig.response_tolerance,
+            "1",
+            note=f"rig {rig_min:.4g} N, car {car_min:.4g} N"
+            + (
+                "; below 0 the tire would leave the road (the car model's tire is bilateral too)"
+                if car_min <= 0
+                else ""
+            ),
+        )
+    )
     return out
 
 
 def case_label(spec: RunSpec) -> str:
     """``"controller / road / speed"`` of a run."""
     return f"{spec.controller.name} / {spec.road.kind} / {spec.speed_mps:g} m/s"
+
+
+class OneTickLate:
+    """A controller whose command reaches the actuator one control period late (the extra
+    sensor-to-actuator latency of a hardware loop); the first tick applies no force.
+
+    Everything else (identification, preview, description) is the wrapped controller's.
+    """
+
+    def __init__(self, inner) -> None:
+        self._inner = inner
+        self._held = 0.0
+
+    def __getattr__(self, name: str):
+        return getattr(self._inner, name)
+
+    @property
+    def name(self) -> str:
+        return self._inner.name
+
+    @property
+    def preview_samples(self) -> int:
+        return self._inner.preview_samples
+
+    def reset(self) -> None:
+        self._inner.reset()
+        self._held = 0.0
+
+    def __call__(self, obs) -> float:
+        out, self._held = self._held, float(self._inner(obs))
+        return out
+
+    def internals(self):
+        return self._inner.internals()
+
+    def describe(self) -> dict:
+        return {**self._inner.describe(), "extra_latency_ticks": 1}
+
+
+def objective_of(result) -> tuple[float, str]:
+    """The run's score: the controller's objective ``J`` (its own outputs and weights,
+    :func:`~quartercar_mj.metrics.objective_J`), or for a controller without one (passive)
+    the RMS chassis acceleration."""
+    from .metrics import objective_J
+
+    traj = result.trajectory
+    objective = result.controller_info.get("objective")
+    if objective:
+        return objective_J(traj, objective, result.spec.control_dt_s), "J"
+    return float(np.sqrt(np.mean(np.square(traj["zdd_s_mps2"])))), "RMS chassis acceleration [m/s^2]"
+
+
+@dataclass(frozen=True)
+class Effect:
+    """How much a change to the rig or loop moves a run's objective.
+
+    Attributes
+    ----------
+    case, name : str
+    objective : str
+        What is scored (:func:`objective_of`).
+    value, changed : float
+        The objective on the rig as specified and with the change.
+    what : str
+        The change, e.g. ``"with the guide friction off"``.
+    """
+
+    case: str
+    name: str
+    objective: str
+    value: float
+    changed: float
+    what: str
+
+    @property
+    def effect(self) -> float:
+        """``|changed - value| / |value|``."""
+        return abs(self.changed - self.value) / abs(self.value) if self.value else math.inf
+
+    def check(self, tolerance: float) -> Check:
+        """The effect as a check against ``tolerance``."""
+        return Check(
+            self.case,
+            self.name,
+            self.effect,
+            tolerance,
+            "1",
+            note=f"{self.objective}: {self.value:.4g} on the rig, {self.changed:.4g} {self.what}",
+        )
+
+
+@dataclass(frozen=True)
+class CaseTask:
+    """One validation case for :func:`run_case`: a label, the rig run's spec and what else to run."""
+
+    case: str
+    spec: RunSpec
+    mechanism: bool = True
+    keep_result: bool = False
+
+
+def run_case(task: CaseTask) -> tuple[list[Check], list[Effect], Any]:
+    """Run one case: the rig run and its checks, the idealized car on the same drive
+    (fidelity) and, with ``task.mechanism``, the rig with its guide friction off and with
+    one control period of extra latency (their effect on the objective).
+
+    A module-level function of picklable arguments, so that a process pool or a Dask
+    cluster can run the cases.
+
+    Returns
+    -------
+    (checks, effects, result)
+        ``effects`` the reported (unchecked) latency effects; ``result`` the rig run's
+        :class:`~quartercar_mj.sim.RunResult` if ``task.keep_result``, else None.
+    """
+    from .registry import make_controller
+    from .sim import simulate
+
+    case, spec = task.case, task.spec
+    effects: list[Effect] = []
+    try:
+        result = simulate(spec)
+    except UnstableRunError as exc:  # a finding about the rig; bad input (InputError) is raised
+        return [Check(case, "run completes", math.nan, 0.0, "", "min", note=str(exc))], effects, None
+    except InputError as exc:
+        # A controller that cannot be identified on the rig is a finding when the same spec
+        # runs on the car; otherwise the input is bad, and that error is raised.
+        simulate(dataclasses.replace(spec, plant="car", rig=None))
+        note = f"fails on the rig, runs on the car: {exc}"
+        return [Check(case, "run completes", math.nan, 0.0, "", "min", note=note)], effects, None
+    traj = result.trajectory
+    checks = run_checks(case, traj, spec.rig)
+    try:
+        reference = simulate(dataclasses.replace(spec, plant="car", rig=None)).trajectory
+    except UnstableRunError as exc:
+        checks.append(Check(case, "car model run completes", math.nan, 0.0, "", "min", note=str(exc)))
+    else:
+        checks += response_checks(case, traj, reference, spec.rig, spec.vehicle.static_tire_load_N)
+    if task.mechanism:
+        rig = spec.rig
+        variants = (
+            (
+                "guide friction effect on the objective",
+                dataclasses.replace(spec, rig=rig.replace(guide_friction_N=0.0)),
+                None,
+                "with the guide friction off",
+            ),
+            (
+                "one tick of extra latency, effect on the objective",
+                spec,
+                OneTickLate(make_controller(spec.controller, spec.vehicle, spec.control_dt_s)),
+                f"with the command {1e3 * spec.control_dt_s:g} ms late",
+            ),
+        )
+        for name, other_spec, ctrl, what in variants:
+            try:
+                other = simulate(other_spec, controller=ctrl)
+            except UnstableRunError as exc:
+                effect = Effect(case, name, *objective_of(result)[::-1], math.nan, what + f": {exc}")
+            else:
+                j, label = objective_of(result)
+                effect = Effect(case, name, label, j, objective_of(other)[0], what)
+            if ctrl is None:  # the friction is the rig's: its effect is checked
+                checks.append(effect.check(rig.response_tolerance))
+            else:  # the latency is the hardware loop's: its effect is reported
+                effects.append(effect)
+    return checks, effects, (result if task.keep_result else None)
 
 
 @dataclass
@@ -557,13 +940,20 @@ class RigValidation:
     rig : RigSpec
     plan : ValidationPlan
     checks : list of Check
-        Rig checks first, then each run's.
+        Rig checks first, then each drive's, then each run's.
     model_xml : str
         The rig model carrying the vehicle (MJCF after the MjSpec edits); empty if the
         rig cannot hold it.
     wall_time_s : float
     results : list of RunResult
         The runs, when ``validate_rig(..., keep_results=True)``.
+    drives : list of Drive
+        The shaker drive of each road and speed.
+    feasibility : list of Feasibility
+        What the report's literal roads at the plan's speeds ask of the shaker.
+    effects : list of Effect
+        One control period of extra latency: its effect on each run's objective
+        (reported, not checked: the hardware loop's latency is not the rig's design).
     """
 
     vehicle: Vehicle
@@ -573,6 +963,9 @@ class RigValidation:
     model_xml: str
     wall_time_s: float = 0.0
     results: list[Any] = field(default_factory=list, repr=False)
+    drives: list[Drive] = field(default_factory=list, repr=False)
+    feasibility: list[Feasibility] = field(default_factory=list)
+    effects: list[Effect] = field(default_factory=list)
 
     @property
     def passed(self) -> bool:
@@ -588,8 +981,9 @@ def validate_rig(
     plan: ValidationPlan | None = None,
     progress: bool = False,
     keep_results: bool = False,
+    executor: Executor | None = None,
 ) -> RigValidation:
-    """Run the plan on the rig and check every limit.
+    """Build the plan's drives, run them on the rig and check every limit.
 
     Parameters
     ----------
@@ -597,56 +991,70 @@ def validate_rig(
     rig : RigSpec, optional
     plan : ValidationPlan, optional
     progress : bool
-        Show a tqdm progress bar over the runs.
+        Show a tqdm progress bar over the cases.
     keep_results : bool
-        Keep each run's :class:`~quartercar_mj.sim.RunResult` (for writing logs).
+        Keep each rig run's :class:`~quartercar_mj.sim.RunResult` (for writing logs).
+    executor : concurrent.futures.Executor, optional
+        Runs the cases (:func:`run_case`), e.g. a process pool or a Dask client's
+        executor; default: one after the other in this process.
 
     Returns
     -------
     RigValidation
         If the rig cannot hold the vehicle at all (its weight above the shaker's force
         limit), the runs are not made and each is recorded as a failed check; so is a
-        run that diverges.
+        run that diverges. A drive outside the shaker's envelope is not played (a rig's
+        controller refuses such a file): its drive checks fail with their margins.
 
     Raises
     ------
     InputError
         A plan the runs reject (e.g. a road shorter than a run).
     """
+    import tempfile
     import time
 
     from tqdm import tqdm
-
-    from .sim import simulate
 
     t0 = time.perf_counter()
     rig = rig if rig is not None else RigSpec()
     plan = plan if plan is not None else ValidationPlan()
     checks = rig_checks(veh, rig, plan)
-    specs = plan.specs(veh, rig)
+    carried = represent(veh, rig, plan.masses)
+    why = overload(carried, rig)  # a finding; any other build error is bad input
+    model_xml = "" if why else build_rig(carried, rig, plan.physics_dt_s).spec.to_xml()
+    literal = tuple(RoadSpec(kind) for kind in REPORT_ROADS)
+    feasible = feasibility(veh, rig, plan, literal, plan.speeds_mps)
+    drives = plan.drives(veh, rig)
     results = []
-    why = overload(specs[0].vehicle, rig)  # a finding; any other build error is bad input
-    plant = None if why else build_rig(specs[0].vehicle, rig, plan.physics_dt_s)
-    model_xml = plant.spec.to_xml() if plant is not None else ""
-    for spec in tqdm(specs, desc="rig validation", unit="run", disable=not progress):
-        case = case_label(spec)
-        if plant is None:
-            checks.append(Check(case, "run completes", math.nan, 0.0, "", "min", note=why))
-            continue
-        try:
-            result = simulate(spec, plant=plant)
-        except UnstableRunError as exc:  # a finding about the rig; bad input (InputError) is raised
-            checks.append(Check(case, "run completes", math.nan, 0.0, "", "min", note=str(exc)))
-            continue
-        checks += run_checks(case, result.trajectory, rig)
-        try:
-            reference = simulate(dataclasses.replace(spec, plant="car", rig=None)).trajectory
-        except UnstableRunError as exc:
-            checks.append(Check(case, "car model run completes", math.nan, 0.0, "", "min", note=str(exc)))
-        else:
-            checks += response_checks(case, result.trajectory, reference, rig)
-        if keep_results:
-            results.append(result)
+    with tempfile.TemporaryDirectory(prefix="quartercar-drives-") as tmp:
+        tasks, skipped = [], []
+        for shaker_drive in drives:
+            these = drive_checks(shaker_drive, rig, plan, carried)
+            checks += these
+            road = RoadSpec("csv", csv_path=str(shaker_drive.write_csv(Path(tmp) / shaker_drive.file_name)))
+            refused = [c for c in these if c.name != "drive distortion (band RMS)" and not c.passed]
+            for spec in plan.specs(veh, rig, road, shaker_drive.speed_mps):
+                case = f"{spec.controller.name} / {shaker_drive.label}"
+                if why:
+                    skipped.append(Check(case, "run completes", math.nan, 0.0, "", "min", note=why))
+                elif refused:
+                    names = ", ".join(c.name for c in refused)
+                    skipped.append(
+                        Check(case, "run completes", math.nan, 0.0, "", "min", note=f"not played: the {names} exceed")
+                    )
+                else:
+                    tasks.append(CaseTask(case, spec, plan.mechanism_checks, keep_results))
+        mapped = executor.map(run_case, tasks) if executor is not None else map(run_case, tasks)
+        effects = []
+        for case_checks, case_effects, result in tqdm(
+            mapped, total=len(tasks), desc="rig validation", unit="case", disable=not progress
+        ):
+            checks += case_checks
+            effects += case_effects
+            if result is not None:
+                results.append(result)
+        checks += skipped
     return RigValidation(
         vehicle=veh,
         rig=rig,
@@ -655,6 +1063,9 @@ def validate_rig(
         model_xml=model_xml,
         wall_time_s=time.perf_counter() - t0,
         results=results,
+        drives=drives,
+        feasibility=feasible,
+        effects=effects,
     )
 
 
@@ -664,7 +1075,9 @@ def _fmt(value: float) -> str:
 
 def _cell(c: Check) -> str:
     pct = c.margin_fraction
-    if c.margin == 0.0:
+    if c.margin == 0.0 and c.limit == 0.0:
+        margin = "none"
+    elif c.margin == 0.0:
         margin = "at limit"
     elif math.isfinite(pct):
         margin = f"{100 * pct:+.0f} %"
@@ -677,48 +1090,126 @@ def _bound(c: Check) -> str:
     return ("<=" if c.inclusive else "<") if c.sense == "max" else (">=" if c.inclusive else ">")
 
 
-def validation_markdown(v: RigValidation) -> str:
-    """The ``VALIDATION.md`` report: verdict, rig checks, a case x check matrix, failures."""
+def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
+    return ["| " + " | ".join(header) + " |", "|---" * len(header) + "|"] + ["| " + " | ".join(r) + " |" for r in rows]
+
+
+def _check_rows(checks: Sequence[Check]) -> list[list[str]]:
+    return [
+        [c.case, c.name, _fmt(c.measured), f"{_bound(c)} {_fmt(c.limit)}", c.unit, _fmt(c.margin), _cell(c), c.note]
+        for c in checks
+    ]
+
+
+def validation_markdown(v: RigValidation, figure: str | None = None) -> str:
+    """The ``VALIDATION.md`` report.
+
+    (a) what the test plan asks of any shaker: the vehicle's own masses, the report's
+    literal roads at the plan's speeds against the envelope, the drives built from the
+    plan's roads (and ``figure``, the envelope plot's file name, if given); (b) the rig's
+    own checks: rig, drives, a run x check matrix, the mechanism effects and the worst
+    case per check.
+    """
     plan, rig = v.plan, v.rig
     n_fail = len(v.failed())
     rig_rows = [c for c in v.checks if c.case == RIG_CASE]
-    runs = [c for c in v.checks if c.case != RIG_CASE]
+    drive_rows = [c for c in v.checks if c.case.startswith(f"{DRIVE_CASE}: ")]
+    runs = [c for c in v.checks if c.case != RIG_CASE and not c.case.startswith(f"{DRIVE_CASE}: ")]
     lines = [
         f"# Test-rig validation: {v.vehicle.name} vehicle",
         "",
         f"**{'PASS' if v.passed else 'FAIL'}**: {len(v.checks) - n_fail} of {len(v.checks)} checks pass "
         f"({n_fail} fail). Rig: carriages up to {rig.max_carriage_mass_kg:g} kg (ARL-TR-5524 section 8); the "
         f"other limits are this rig specification's (`checks.csv` has every number). Vehicle masses: "
-        f"`{plan.masses}`. Runs: {', '.join(plan.controllers)} on {', '.join(r.kind for r in plan.roads)} at "
-        f"{', '.join(f'{s:g}' for s in plan.speeds_mps)} m/s, {plan.duration_s:g} s each "
-        f"({v.wall_time_s:.1f} s wall).",
+        f"`{plan.masses}`. Runs: {', '.join(plan.controllers)} on the drives of "
+        f"{', '.join(road_label(r) for r in plan.roads)} at {', '.join(f'{s:g}' for s in plan.speeds_mps)} m/s, "
+        f"{plan.duration_s:g} s each ({v.wall_time_s:.1f} s wall).",
         "",
         "Margin: distance to the limit on the safe side (limit - measured for an upper limit), in % of the "
         "limit; a check passes when it is positive.",
         "",
-        "## Rig checks",
+        "## (a) What the test plan asks of any shaker",
         "",
-        "| check | measured | limit | unit | margin | verdict | note |",
-        "|---|---|---|---|---|---|---|",
     ]
-    lines += [
-        f"| {c.name} | {_fmt(c.measured)} | {_bound(c)} {_fmt(c.limit)} | {c.unit} | "
-        f"{_fmt(c.margin)} | {_cell(c)} | {c.note} |"
-        for c in rig_rows
-    ]
+    masses = "; ".join(f"{name} {kg:.4g} kg" for name, kg, _ in vehicle_masses(v.vehicle, rig))
+    scale = min(1.0, *(lim / kg for _, kg, lim in vehicle_masses(v.vehicle, rig)))
+    lines.append(
+        f"The vehicle's own masses: {masses}, on carriages of up to {rig.max_carriage_mass_kg:g} kg"
+        + (
+            f": over by {max(kg - lim for _, kg, lim in vehicle_masses(v.vehicle, rig)):.4g} kg; the scaled "
+            f"representation carries it times {scale:.4g} (frequencies, damping ratios and displacements kept)."
+            if scale < 1
+            else ": within."
+        )
+    )
+    if v.feasibility:
+        units = {"stroke": "m", "velocity": "m/s", "acceleration": "m/s^2", "force": "N"}
+        lines += [
+            "",
+            "The report's roads as they are (the shaker's limits in brackets; force: static load, platform inertia "
+            "and the passive vehicle's tire load):",
+            "",
+        ]
+        rows = []
+        for f in v.feasibility:
+            cells = [f.road, f"{f.speed_mps:g}"]
+            for name, (d, lim) in f.demand.items():
+                cells.append(f"{d:.4g} {units[name]} ({d / lim:.3g} x)")
+            cells.append("yes" if f.playable else f"**no**: {max(f.ratios().values()):.3g} x the envelope")
+            rows.append(cells)
+        lines += _table(["road", "speed [m/s]", "stroke", "velocity", "acceleration", "force", "playable"], rows)
+    if v.drives:
+        lines += [
+            "",
+            f"The plan's drives ({plan.drive_mode}; distortion: change of the RMS height over the band the "
+            f"vehicle responds to, accepted up to {plan.drive_tolerance:g}):",
+            "",
+        ]
+        rows = [
+            [
+                d.label,
+                d.method,
+                f"{d.distortion:.3g}",
+                f"{d.demand.stroke_m:.4g}",
+                f"{d.demand.velocity_mps:.4g}",
+                f"{d.demand.acceleration_mps2:.4g}",
+                f"{d.demand.force_N:.4g}",
+                d.detail,
+            ]
+            for d in v.drives
+        ]
+        lines += _table(
+            ["drive", "method", "distortion", "stroke [m]", "velocity [m/s]", "acc. [m/s^2]", "force [N]", "how"], rows
+        )
+    if figure:
+        lines += ["", f"![Shaker envelope and the plan's demands]({figure})"]
+    lines += ["", "## (b) The rig's own checks", "", "### Rig checks", ""]
+    lines += _table(["case", "check", "measured", "limit", "unit", "margin", "verdict", "note"], _check_rows(rig_rows))
+    if drive_rows:
+        lines += ["", "### Drives against the rig's limits", ""]
+        lines += _table(
+            ["case", "check", "measured", "limit", "unit", "margin", "verdict", "note"], _check_rows(drive_rows)
+        )
     names = list(dict.fromkeys(c.name for c in runs))
     cases = list(dict.fromkeys(c.case for c in runs))
     grid = {(c.case, c.name): c for c in runs}
-    lines += [
-        "",
-        "## Run checks (verdict and margin in % of the limit)",
-        "",
-        "| run | " + " | ".join(names) + " |",
-        "|---" * (len(names) + 1) + "|",
-    ]
-    for case in cases:
-        lines.append(
-            f"| {case} | " + " | ".join(_cell(grid[(case, n)]) if (case, n) in grid else "" for n in names) + " |"
+    if runs:
+        lines += ["", "### Run checks (verdict and margin in % of the limit)", ""]
+        lines += _table(
+            ["run", *names],
+            [[case] + [_cell(grid[(case, n)]) if (case, n) in grid else "" for n in names] for case in cases],
+        )
+    if v.effects:
+        lines += [
+            "",
+            "### One control period of extra latency (reported, not checked)",
+            "",
+            "A hardware loop adds sensor-to-actuator latency; its effect on each run's objective:",
+            "",
+        ]
+        lines += _table(
+            ["run", "objective", "on the rig", "one tick late", "effect"],
+            [[e.case, e.objective, f"{e.value:.4g}", f"{e.changed:.4g}", f"{100 * e.effect:.1f} %"] for e in v.effects],
         )
 
     def rank(c: Check) -> float:
@@ -729,20 +1220,14 @@ def validation_markdown(v: RigValidation) -> str:
         if math.isfinite(c.margin) and (c.name not in worst or rank(c) < rank(worst[c.name])):
             worst[c.name] = c
     if worst:
-        lines += [
-            "",
-            "## Worst case per run check",
-            "",
-            "| check | run | measured | limit | unit | margin |",
-            "|---|---|---|---|---|---|",
-        ]
-        lines += [
-            f"| {n} | {c.case} | {_fmt(c.measured)} | {_bound(c)} {_fmt(c.limit)} | {c.unit} | {_cell(c)} |"
-            for n, c in worst.items()
-        ]
+        lines += ["", "### Worst case per run check", ""]
+        lines += _table(
+            ["check", "run", "measured", "limit", "unit", "margin"],
+            [[n, c.case, _fmt(c.measured), f"{_bound(c)} {_fmt(c.limit)}", c.unit, _cell(c)] for n, c in worst.items()],
+        )
     notes = [c for c in runs if c.note and not math.isfinite(c.measured)]
     if notes:
-        lines += ["", "## Runs not made", ""] + [f"- {c.case}: {c.note}" for c in notes]
+        lines += ["", "### Runs not made", ""] + [f"- {c.case}: {c.note}" for c in notes]
     return "\n".join(lines) + "\n"
 
 
@@ -828,4 +1313,5 @@ __all__ = [
     "run_checks",
     "validate_rig",
     "validation_markdown",
+    "vehicle_masses",
 ]

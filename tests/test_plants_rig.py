@@ -37,8 +37,10 @@ from quartercar_mj.spec import ControllerSpec, RoadSpec, RunSpec
 
 LIGHT = params.vehicle("light")
 RIG_LIGHT = represent(LIGHT, RigSpec())
-# Friction off, every end stop and force limit out of reach.
+# Friction off, every end stop and force limit out of reach; a 50 Hz servo (its fastest
+# mode at w dt = 0.15 with the 1 ms step).
 FREE = RigSpec(
+    shaker_bandwidth_Hz=50.0,
     guide_friction_N=0.0,
     sprung_travel_m=10.0,
     unsprung_travel_m=10.0,
@@ -135,9 +137,22 @@ def test_rig_matches_its_linear_model_with_the_servo():
         plant.set_road(z[i], zd[i])
         mujoco.mj_step(plant.model, plant.data)
         mujoco.mj_forward(plant.model, plant.data)
-    sysd = ct.c2d(rig_state_space(RIG_LIGHT, FREE), dt, method="zoh")
-    ref = ct.forced_response(sysd, U=np.vstack([force, z, zd])).states.T
+    # The servo's acceleration feedforward: the change of the commanded rate over a step.
+    zdd = np.diff(zd, prepend=0.0) / dt
+    # The load feedforward is a force computed from each step's start state and held over
+    # the step: the reference closes it in discrete time around the ZOH model without it.
+    g = FREE.shaker_load_compensation
+    open_loop = rig_state_space(RIG_LIGHT, FREE.replace(shaker_load_compensation=0.0))
+    b = np.column_stack([open_loop.B, np.eye(6)[:, 1] / FREE.shaker_moving_mass_kg])
+    sysd = ct.c2d(ct.ss(open_loop.A, b, np.eye(6), 0), dt, method="zoh")
+    ku, cu = RIG_LIGHT.k_u_Npm, RIG_LIGHT.c_u_Nspm
+    x, ref = np.zeros(6), np.empty((len(t), 6))
+    for i in range(len(t)):
+        ref[i] = x
+        load = ku * (x[0] - x[2]) + cu * (x[1] - x[3])
+        x = sysd.A @ x + sysd.B @ np.array([force[i], z[i], zd[i], zdd[i], g * load])
     scale = np.max(np.abs(ref), axis=0)
+    assert g > 0 and FREE.shaker_acceleration_feedforward > 0
     assert np.max(np.abs(rec - ref) / scale) < 2e-5  # RK4 at w dt = 0.15 (the servo's mode)
 
 
@@ -255,9 +270,11 @@ def test_shaker_end_stops_on_the_report_sine():
 
 
 def test_shaker_bandwidth_as_designed():
-    """Sine tracking of the loaded shaker measured in MuJoCo: the -3 dB frequency matches
-    python-control's bandwidth of the loaded servo (1 %) and the design value (5 %)."""
-    rig = RigSpec()
+    """Sine tracking of the loaded shaker measured in MuJoCo, its feedforward of
+    acceleration and load off: the -3 dB frequency matches python-control's bandwidth of
+    the loaded feedback loop (1 %) and the design value (5 %)."""
+    # At the 50 Hz design (the default 120 Hz measures 118.5 Hz here, python-control 120.2 Hz).
+    rig = RigSpec(shaker_bandwidth_Hz=50.0, shaker_acceleration_feedforward=0.0, shaker_load_compensation=0.0)
     plant = build_rig(RIG_LIGHT, rig)
     dt = plant.physics_dt_s
 
@@ -277,7 +294,7 @@ def test_shaker_bandwidth_as_designed():
         coef = np.linalg.lstsq(basis, out[tail], rcond=None)[0]
         return float(np.hypot(*coef)) / 1e-3
 
-    lo, hi = 30.0, 80.0
+    lo, hi = 0.5 * rig.shaker_bandwidth_Hz, 1.5 * rig.shaker_bandwidth_Hz
     for _ in range(9):
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if gain(mid) > 1 / math.sqrt(2) else (lo, mid)
@@ -398,17 +415,20 @@ def test_car_spec_key_unchanged_by_the_rig_fields():
 
 
 def test_shaker_gain_flatness_matches_the_servo_transfer_function():
-    """With a feather-light load the loaded shaker is the bare servo with velocity feedforward,
-    G = (2 zeta w s + w^2) / (s^2 + 2 zeta w s + w^2) (reference: that formula on a fine grid)."""
-    rig = RigSpec()
+    """With a feather-light load the loaded shaker is the bare servo with velocity feedforward
+    and a fraction a of the acceleration feedforward,
+    G = (a s^2 + 2 zeta w s + w^2) / (s^2 + 2 zeta w s + w^2) (reference: that formula on a
+    fine grid)."""
     feather = params.vehicle(
         "light", sprung_mass_kg=1e-3, unsprung_mass_kg=1e-3, k_s_Npm=1e-3, k_u_Npm=1e-3, c_s_Nspm=0.0, c_u_Nspm=0.0
     )
-    dev, f_at = shaker_gain_deviation(feather, rig, 30.0, n=3000)
-    zeta = rig.shaker_damping_ratio
-    wn = 2 * np.pi * rig.shaker_bandwidth_Hz / bandwidth_factor(zeta)
-    f = np.linspace(0.01, 30.0, 30000)
-    s = 2j * np.pi * f
-    gain = np.abs((2 * zeta * wn * s + wn**2) / (s**2 + 2 * zeta * wn * s + wn**2))
-    assert dev == pytest.approx(np.max(np.abs(gain - 1.0)), rel=1e-4)
-    assert f_at == pytest.approx(f[np.argmax(np.abs(gain - 1.0))], abs=0.02)
+    for a in (0.0, 0.5):
+        rig = RigSpec(shaker_acceleration_feedforward=a)
+        dev, f_at = shaker_gain_deviation(feather, rig, 30.0, n=3000)
+        zeta = rig.shaker_damping_ratio
+        wn = 2 * np.pi * rig.shaker_bandwidth_Hz / bandwidth_factor(zeta)
+        f = np.linspace(0.01, 30.0, 3000)  # the same grid
+        s = 2j * np.pi * f
+        gain = np.abs((a * s**2 + 2 * zeta * wn * s + wn**2) / (s**2 + 2 * zeta * wn * s + wn**2))
+        assert dev == pytest.approx(np.max(np.abs(gain - 1.0)), rel=1e-5)
+        assert f_at == pytest.approx(f[np.argmax(np.abs(gain - 1.0))], abs=0.02)

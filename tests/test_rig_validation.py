@@ -12,6 +12,7 @@ import csv
 import dataclasses
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -31,6 +32,7 @@ from quartercar_mj.rig_validation import (
     plan_from,
     rig_checks,
     validate_rig,
+    validation_markdown,
     vehicle_resonances,
 )
 from quartercar_mj.sim import simulate
@@ -38,7 +40,10 @@ from quartercar_mj.spec import RoadSpec, RunSpec
 
 LIGHT = params.vehicle("light")
 PLAN = ValidationPlan(
-    controllers=("passive", "lqr-preview"), roads=(RoadSpec("perryman3"), RoadSpec("curb")), duration_s=4.0
+    controllers=("passive", "lqr-preview"),
+    roads=(RoadSpec("perryman3"), RoadSpec("curb")),
+    duration_s=4.0,
+    modal_test=False,  # tested on its own below
 )
 
 
@@ -47,12 +52,27 @@ def validation():
     return validate_rig(LIGHT, RigSpec(), PLAN, keep_results=True)
 
 
+def _case(validation, result) -> str:
+    """The case label of a kept run: its controller and the drive its road file holds."""
+    name = Path(str(result.spec.road.csv_path)).name
+    drive = next(d for d in validation.drives if d.file_name == name)
+    return f"{result.spec.controller.name} / {drive.label}"
+
+
+def _on_drive(validation, result, tmp_path) -> RunSpec:
+    """The run's spec with its drive written again (the validation's own copy is gone)."""
+    name = Path(str(result.spec.road.csv_path)).name
+    drive = next(d for d in validation.drives if d.file_name == name)
+    road = RoadSpec("csv", csv_path=str(drive.write_csv(tmp_path / name)))
+    return dataclasses.replace(result.spec, road=road)
+
+
 def test_run_margins_recomputed_from_the_trajectory(validation):
     """Every run check's measured value and margin follow from the trajectory and limits."""
     rig = validation.rig
     for result in validation.results:
         traj = result.trajectory
-        case = f"{result.spec.controller.name} / {result.spec.road.kind} / {result.spec.speed_mps:g} m/s"
+        case = _case(validation, result)
         got = {c.name: c for c in validation.checks if c.case == case}
         road = traj["road_m"]
         expected = {
@@ -70,19 +90,23 @@ def test_run_margins_recomputed_from_the_trajectory(validation):
             assert c.measured == pytest.approx(measured, rel=1e-12) and c.limit == limit
             assert c.margin == pytest.approx(limit - measured, rel=1e-9, abs=1e-12)
             assert c.passed == (measured < limit)
-        tire = got["tire load stays positive"]
-        assert tire.margin == pytest.approx(np.min(traj["tire_force_N"]))
+        assert got["end-stop impacts"].measured == np.sum(traj["stop_impacts"])
+        assert got["floor load"].measured == np.max(traj["peak_floor_load_N"])
 
 
-def test_response_checks_against_the_car_run(validation):
-    """The fidelity checks: the rig run's RMS chassis acceleration and suspension travel
-    against the same spec simulated on the idealized car (recomputed here)."""
+def test_response_checks_against_the_car_run_on_the_same_drive(validation, tmp_path):
+    """The fidelity checks: the rig run's RMS chassis acceleration, suspension travel and
+    minimum tire load against the same spec, on the same drive file, simulated on the
+    idealized car (recomputed here); the guide-friction check against the rig with its
+    friction off (objective J of the controller)."""
+    from quartercar_mj.metrics import objective_J
+
     result = next(
-        r for r in validation.results if r.spec.controller.name == "passive" and r.spec.road.kind == "perryman3"
+        r for r in validation.results if r.spec.controller.name == "lqr-preview" and "perryman3" in _case(validation, r)
     )
-    car = simulate(dataclasses.replace(result.spec, plant="car", rig=None)).trajectory
-    case = "passive / perryman3 / 10 m/s"
-    got = {c.name: c for c in validation.checks if c.case == case}
+    spec = _on_drive(validation, result, tmp_path)
+    car = simulate(dataclasses.replace(spec, plant="car", rig=None)).trajectory
+    got = {c.name: c for c in validation.checks if c.case == _case(validation, result)}
     for name, col in (
         ("chassis RMS acceleration vs the car model", "zdd_s_mps2"),
         ("suspension RMS travel vs the car model", "susp_defl_m"),
@@ -90,6 +114,12 @@ def test_response_checks_against_the_car_run(validation):
         rig_rms, car_rms = (np.sqrt(np.mean(t[col] ** 2)) for t in (result.trajectory, car))
         assert got[name].measured == pytest.approx(abs(rig_rms - car_rms) / car_rms, rel=1e-9)
         assert got[name].limit == validation.rig.response_tolerance
+    tire = got["minimum tire load vs the car model (of the static load)"]
+    lift = abs(np.min(result.trajectory["tire_force_N"]) - np.min(car["tire_force_N"]))
+    assert tire.measured == pytest.approx(lift / spec.vehicle.static_tire_load_N, rel=1e-9)
+    smooth = simulate(dataclasses.replace(spec, rig=spec.rig.replace(guide_friction_N=0.0)))
+    j, j0 = (objective_J(r.trajectory, r.controller_info["objective"], 0.01) for r in (result, smooth))
+    assert got["guide friction effect on the objective"].measured == pytest.approx(abs(j0 - j) / j, rel=1e-9)
 
 
 def test_peaks_cover_the_control_samples(validation):
@@ -114,20 +144,22 @@ def test_peaks_are_the_maxima_over_every_physics_step():
     np.testing.assert_array_equal(coarse["peak_shaker_zd_mps"], ref)
 
 
-def test_rig_checks_report_the_vehicle_mass_honestly():
-    """Light vehicle: 288.9 kg sprung on a 250 kg carriage fails by 38.9 kg unscaled; the
-    scaled representation carries exactly 250 kg and keeps the modes (Vehicle.modes)."""
-    checks = {c.name: c for c in rig_checks(LIGHT, RigSpec(), ValidationPlan())}
-    own = checks["vehicle sprung mass (quarter) on one carriage"]
-    assert not own.passed and own.margin == pytest.approx(250.0 - 1155.6 / 4)
+def test_rig_checks_report_the_vehicle_mass_honestly(validation):
+    """Light vehicle: 288.9 kg sprung on a 250 kg carriage is over by 38.9 kg (reported in
+    the plan's section); the scaled representation carries exactly 250 kg and keeps the
+    modes (Vehicle.modes); unscaled, the carried-mass check fails."""
+    checks = {c.name: c for c in rig_checks(LIGHT, RigSpec(), ValidationPlan(modal_test=False))}
+    assert "vehicle sprung mass (quarter) on one carriage" not in checks
+    assert "over by 38.9 kg" in validation_markdown(validation)
     carried = checks["sprung carriage mass as carried"]
     assert carried.passed and carried.margin == pytest.approx(0.0, abs=1e-9)
     (vb, _), (vh, _) = LIGHT.modes()
     rh = rig_modes(represent(LIGHT, RigSpec()), RigSpec())[1][0]
     hop = checks["wheel-hop mode deviation, linear rig model"]
     assert hop.measured == pytest.approx(abs(rh - vh) / vh)
-    unscaled = {c.name: c for c in rig_checks(LIGHT, RigSpec(), ValidationPlan(masses="vehicle"))}
+    unscaled = {c.name: c for c in rig_checks(LIGHT, RigSpec(), ValidationPlan(masses="vehicle", modal_test=False))}
     assert not unscaled["sprung carriage mass as carried"].passed
+    assert unscaled["sprung carriage mass as carried"].margin == pytest.approx(250.0 - 1155.6 / 4)
 
 
 def test_sine_dwell_finds_the_linear_rig_model_resonances():
@@ -140,7 +172,8 @@ def test_sine_dwell_finds_the_linear_rig_model_resonances():
     rig = RigSpec(guide_friction_N=0.0)
     measured = measured_resonances(carried, rig)
     sys = rig_state_space(carried, rig)
-    road = ct.ss2tf(sys[:, 1]) + ct.ss2tf(sys[:, 2]) * ct.tf("s")
+    s = ct.tf("s")  # the road's height, rate and (the servo's feedforward) acceleration
+    road = ct.ss2tf(sys[:, 1]) + ct.ss2tf(sys[:, 2]) * s + ct.ss2tf(sys[:, 3]) * s * s
     for (name, f0), row in zip(zip(("body", "wheel-hop"), (m[0] for m in rig_modes(carried, rig))), (4, 2)):
         f = np.linspace(0.6 * f0, 1.6 * f0, 20001)
         peak = f[np.argmax(np.abs(road[row, 0](2j * np.pi * f)))]
@@ -157,7 +190,7 @@ def test_heavy_vehicle_unscaled_is_refused_with_a_reason():
         RigSpec(),
         ValidationPlan(masses="vehicle", controllers=("passive",), roads=(RoadSpec("curb"),)),
     )
-    runs = [c for c in v.checks if c.case != RIG_CASE]
+    runs = [c for c in v.checks if c.case != RIG_CASE and not c.case.startswith("drive: ")]
     assert len(runs) == 1 and not runs[0].passed and "shaker force limit" in runs[0].note
     assert not v.passed
 
@@ -175,11 +208,16 @@ def test_validation_files(validation, tmp_path):
     assert len(rows) == len(validation.checks)
     assert {r["passed"] for r in rows} <= {"True", "False"}
     text = out["report"].read_text()
-    assert "vehicle sprung mass (quarter) on one carriage | 288.9 | <= 250" in text
-    assert "lqr-preview / perryman3 / 10 m/s" in text
+    assert text.index("## (a) What the test plan asks") < text.index("## (b) The rig's own checks")
+    assert "lqr-preview / perryman3 @ 10 m/s" in text and "![Shaker envelope" in text
     record = json.loads(out["record"].read_text())
     assert record["n_failed"] == len(validation.failed())
     assert (tmp_path / "val" / "rig.xml").read_text().startswith("<mujoco")
+    assert (tmp_path / "val" / "envelope.png").stat().st_size > 10_000
+    for drive in validation.drives:  # the drive files replay as roads: the same heights
+        road = RoadSpec("csv", csv_path=str(tmp_path / "val" / "drives" / drive.file_name)).build(0)
+        x = drive.speed_mps * drive.dt_s * np.arange(drive.z_m.size)
+        np.testing.assert_array_equal(road.height_m(x), drive.z_m)
 
 
 def test_rig_toml(tmp_path):
@@ -210,11 +248,14 @@ def test_cli_validate_rig(tmp_path, capsys):
             "--out",
             str(out),
             "--no-progress",
+            "--workers",
+            "1",
         ]
     )
     printed = capsys.readouterr().out
-    assert status == 1 and "FAIL" in printed  # the light vehicle's own mass exceeds 250 kg
+    assert status == 0 and "PASS" in printed, printed
     assert (out / "VALIDATION.md").exists() and (out / "SHA256SUMS").exists()
+    assert (out / "drives" / "perryman3-10mps.csv").exists()
 
 
 @pytest.mark.parametrize(
@@ -278,3 +319,74 @@ def test_cli_run_on_the_rig(tmp_path):
 def test_plan_timing_is_checked_before_any_rig_check(fields, message):
     with pytest.raises(InputError, match=message):
         plan_from(fields)
+
+
+FIDELITY = {
+    "chassis RMS acceleration vs the car model",
+    "suspension RMS travel vs the car model",
+    "minimum tire load vs the car model (of the static load)",
+}
+# A rig too weak in one respect: the check that names it fails with its margin; every other
+# failure is one the weakness causes (a saturated actuator or a carriage on its stops does
+# not reproduce the car; a stop carries load into the frame and floor; a soft servo moves
+# the wheel hop); the same plan on the default rig passes.
+WEAK = [
+    ("shaker_stroke_m", 0.08, "curb", "drive stroke", "shaker_stroke_m", {"drive stroke", "run completes"}),
+    (
+        "actuator_peak_force_N",
+        1500.0,
+        "perryman3",
+        "actuator force commanded",
+        "actuator_peak_force_N",
+        {"actuator force commanded"} | FIDELITY,
+    ),
+    (
+        "sprung_travel_m",
+        0.1,
+        "curb",
+        "sprung carriage travel",
+        "sprung_travel_m",
+        {"sprung carriage travel", "end-stop impacts", "floor load", "frame load"} | FIDELITY,
+    ),
+    (
+        "shaker_bandwidth_Hz",
+        20.0,
+        "perryman3",
+        "shaker bandwidth (loaded, -3 dB)",
+        None,
+        {
+            "shaker bandwidth (loaded, -3 dB)",
+            "shaker gain flatness (loaded) up to the bandwidth target",
+            "wheel-hop mode deviation, linear rig model",
+            "shaker tracking error (RMS / road RMS)",
+        }
+        | FIDELITY,
+    ),
+]
+QUICK = dict(controllers=("passive", "lqr-preview"), duration_s=3.0, modal_test=False, mechanism_checks=False)
+
+
+@pytest.mark.parametrize("field,value,road,check,limit_field,allowed", WEAK, ids=[w[0] for w in WEAK])
+def test_a_rig_too_weak_in_one_respect_fails_the_matching_checks(field, value, road, check, limit_field, allowed):
+    plan = ValidationPlan(roads=(RoadSpec(road),), **QUICK)
+    assert validate_rig(LIGHT, RigSpec(), plan).passed
+    weak = validate_rig(LIGHT, RigSpec().replace(**{field: value}), plan)
+    failed = weak.failed()
+    assert {c.name for c in failed} <= allowed, sorted({c.name for c in failed} - allowed)
+    named = [c for c in failed if c.name == check]
+    assert named and all(c.margin < 0 for c in named)
+    for c in named:
+        if limit_field is not None:
+            assert c.limit == value and c.margin == pytest.approx(value - c.measured, rel=1e-12)
+        assert c.row()["margin"] == c.margin and not c.row()["passed"]
+
+
+def test_the_executor_runs_the_same_cases(tmp_path):
+    """A process pool gives the same checks, in the same order, as running in-process."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    plan = ValidationPlan(roads=(RoadSpec("perryman3"), RoadSpec("curb")), **QUICK)
+    serial = validate_rig(LIGHT, RigSpec(), plan)
+    with ProcessPoolExecutor(max_workers=2) as pool:
+        pooled = validate_rig(LIGHT, RigSpec(), plan, executor=pool)
+    assert [c.row() for c in pooled.checks] == [c.row() for c in serial.checks]

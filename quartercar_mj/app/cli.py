@@ -281,13 +281,15 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def _cmd_validate_rig(args: argparse.Namespace) -> int:
     from ..atomic import check_output_dir
     from ..params import vehicle
-    from ..rig_spec import RigSpec
-    from ..rig_validation import load_rig_toml, plan_from, validate_rig
+    from ..rig_spec import configuration
+    from ..rig_validation import default_controllers, load_rig_toml, plan_from, validate_rig
     from ..spec import RoadSpec
+    from ..studies.execute import make_executor
     from .validate_rig import write_validation
 
     veh = vehicle(args.vehicle, **dict(args.overrides))
-    rig, fields = load_rig_toml(args.spec) if args.spec else (RigSpec(), {})
+    rig, fields = load_rig_toml(args.spec) if args.spec else (configuration(args.vehicle), {})
+    fields.setdefault("controllers", default_controllers(args.vehicle))
     names = [n.strip() for n in args.controllers.split(",") if n.strip()] if args.controllers else None
     roads = [RoadSpec(r.strip()) for r in args.roads.split(",") if r.strip()] if args.roads else None
     plan = plan_from(
@@ -300,7 +302,8 @@ def _cmd_validate_rig(args: argparse.Namespace) -> int:
     )
     out = Path(args.out) if args.out else Path("logs") / f"validate-rig-{veh.name}"
     check_output_dir(out, "validate-rig")  # before the runs, not after
-    result = validate_rig(veh, rig, plan, progress=not args.no_progress, keep_results=args.logs)
+    with make_executor(args.scheduler, args.workers) as executor:
+        result = validate_rig(veh, rig, plan, progress=not args.no_progress, keep_results=args.logs, executor=executor)
     paths = write_validation(result, out, logs=args.logs)
     n_fail = len(result.failed())
     print(
@@ -559,16 +562,22 @@ def build_parser() -> argparse.ArgumentParser:
         "--spec",
         default=None,
         metavar="RIG.toml",
-        help="rig specification and [validation] plan (default: the built-in rig and plan)",
+        help="rig specification and [validation] plan (default: the built-in rig set up for the vehicle, "
+        "and the default plan)",
     )
     val.add_argument("--masses", default=None, metavar="MODE", help="scaled | vehicle (default: the plan's, scaled)")
     val.add_argument(
         "--controllers",
         default=None,
         metavar="C1,C2,...",
-        help="controllers (default passive,lqr,lqr-preview,gpc-implicit,gpc-explicit)",
+        help="controllers (default passive,lqr-preview,gpc-explicit; heavy: passive,lqr-preview)",
     )
-    val.add_argument("--roads", default=None, metavar="R1,R2,...", help="roads (default curb,sine,perryman3)")
+    val.add_argument(
+        "--roads",
+        default=None,
+        metavar="R1,R2,...",
+        help="roads, as the report's (default: curb, the sine at 10 mm, perryman3)",
+    )
     val.add_argument("--speeds", type=_float_list, default=None, metavar="V1,V2,...", help="speeds [m/s] (default 10)")
     val.add_argument("--duration", type=_finite_float, default=None, metavar="S", help="run length [s] (default 12)")
     val.add_argument("--out", default=None, metavar="DIR", help="output directory (default logs/validate-rig-VEHICLE)")
@@ -576,7 +585,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--logs", action="store_true", help="also write every run (trajectory, run.rrd, run.mcap) under runs/"
     )
     val.add_argument("--show", type=int, default=10, metavar="N", help="failed checks to print (default 10)")
-    val.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _add_executor_arguments(val)
     val.set_defaults(func=_cmd_validate_rig)
     rep = sub.add_parser("reproduce", help="run the report's studies; write figures, results.csv, REPRODUCTION.md")
     rep.add_argument("--out", default=None, metavar="DIR", help="output directory (default logs/reproduce[-quick])")

@@ -1,4 +1,5 @@
-"""``quartercar validate-rig``: write the validation's report, checks table, record and runs."""
+"""``quartercar validate-rig``: write the validation's report, checks table, record, drive
+files, envelope figure and runs."""
 
 from __future__ import annotations
 
@@ -10,12 +11,29 @@ from pathlib import Path
 from ..atomic import atomic_dir
 from ..integrity import write_sums
 from ..record import jsonable
+from ..rig_drive import ShakerEnvelope, band_amplitudes
+from ..rig_spec import represent
 from ..rig_validation import CHECKS_CSV, VALIDATION_MD, RigValidation, validation_markdown
+from ..viz.rig_envelope import envelope_figure
 from .output import write_run
+
+ENVELOPE_PNG = "envelope.png"
+DRIVES_DIR = "drives"
+
+
+def write_envelope(v: RigValidation, path: Path) -> Path:
+    """The shaker envelope with the payload ``v`` carries, each literal road's and drive's demand."""
+    env = ShakerEnvelope.of(v.rig, represent(v.vehicle, v.rig, v.plan.masses))
+    demands = []
+    for d in v.drives:
+        demands.append((d.label, *band_amplitudes(d.road_z_m, d.dt_s), False))
+        demands.append((d.label, *band_amplitudes(d.z_m, d.dt_s), True))
+    return envelope_figure(env, demands, path)
 
 
 def write_validation(v: RigValidation, out_dir: str | Path, logs: bool = False) -> dict[str, Path]:
-    """Write ``VALIDATION.md``, ``checks.csv``, ``rig.xml``, ``validation.json`` atomically.
+    """Write ``VALIDATION.md``, ``checks.csv``, ``rig.xml``, ``validation.json``, the drive
+    files ``drives/ROAD-SPEEDmps.csv`` and ``envelope.png`` atomically.
 
     Parameters
     ----------
@@ -41,13 +59,36 @@ def write_validation(v: RigValidation, out_dir: str | Path, logs: bool = False) 
             "n_checks": len(v.checks),
             "n_failed": len(v.failed()),
             "wall_time_s": v.wall_time_s,
+            "drives": [
+                {
+                    "road": d.road,
+                    "speed_mps": d.speed_mps,
+                    "method": d.method,
+                    "detail": d.detail,
+                    "distortion": d.distortion,
+                    "band_Hz": list(d.band_Hz),
+                    "demand": dataclasses.asdict(d.demand),
+                    "road_demand": dataclasses.asdict(d.road_demand),
+                    "file": f"{DRIVES_DIR}/{d.file_name}",
+                }
+                for d in v.drives
+            ],
+            "feasibility": [
+                {"road": f.road, "speed_mps": f.speed_mps, "playable": f.playable, "demand": f.demand}
+                for f in v.feasibility
+            ],
+            "latency_effects": [dataclasses.asdict(e) | {"effect": e.effect} for e in v.effects],
         }
         (tmp / "validation.json").write_text(json.dumps(jsonable(record), indent=2) + "\n")
+        for d in v.drives:
+            (tmp / DRIVES_DIR).mkdir(exist_ok=True)
+            d.write_csv(tmp / DRIVES_DIR / d.file_name)
+        figure = write_envelope(v, tmp / ENVELOPE_PNG).name if v.drives else None
         if logs:
             for result in v.results:
                 s = result.spec
-                write_run(result, tmp / "runs" / f"{s.controller.name}-{s.road.kind}-{s.speed_mps:g}mps")
-        (tmp / VALIDATION_MD).write_text(validation_markdown(v))
+                write_run(result, tmp / "runs" / f"{s.controller.name}-{Path(str(s.road.csv_path)).stem}")
+        (tmp / VALIDATION_MD).write_text(validation_markdown(v, figure))
         write_sums(tmp)
     out = Path(out_dir)
     return {"report": out / VALIDATION_MD, "checks": out / CHECKS_CSV, "record": out / "validation.json"}

@@ -13,11 +13,16 @@ The rig model
 -------------
 * A static frame (base plate, two columns, crosshead).
 * A road-shaker platform on a vertical slide ``shaker_z``: a position servo with
-  velocity feedforward, ``F = kp (z_ref - z_p) + kv (zd_ref - zd_p) + F_static``, whose
-  gains put the unloaded platform's -3 dB tracking bandwidth at
-  :attr:`RigSpec.shaker_bandwidth_Hz` with damping ratio
-  :attr:`RigSpec.shaker_damping_ratio`. ``F_static`` (the rig's weight) is what the
-  servo's integrator holds at rest, modelled as a constant feedforward. The joint clamps
+  velocity, acceleration and load feedforward,
+  ``F = kp (z_ref - z_p) + kv (zd_ref - zd_p) + a m_p zdd_ref + g F_tire + F_static``,
+  whose feedback gains put the unloaded platform's -3 dB tracking bandwidth (feedforward
+  of velocity only) at :attr:`RigSpec.shaker_bandwidth_Hz` with damping ratio
+  :attr:`RigSpec.shaker_damping_ratio`; ``a`` is
+  :attr:`RigSpec.shaker_acceleration_feedforward` (``zdd_ref`` the reference's second
+  difference at the physics step) and ``g`` :attr:`RigSpec.shaker_load_compensation`
+  (``F_tire`` the dynamic tire load a load cell under the tire spring measures).
+  ``F_static`` (the rig's weight) is what the servo's integrator holds at rest, modelled
+  as a constant feedforward. The joint clamps
   the summed servo force at :attr:`RigSpec.shaker_force_limit_N` (``actuatorfrcrange``)
   and its range is the shaker stroke (end stops). Velocity and acceleration limits are
   checked, not modelled.
@@ -111,32 +116,36 @@ def overload(veh: Vehicle, rig: RigSpec) -> str:
 
 
 RIG_STATES = ("z_p", "zd_p", "z_u", "zd_u", "z_s", "zd_s")
-RIG_INPUTS = ("F", "z_ref", "zd_ref")
+RIG_INPUTS = ("F", "z_ref", "zd_ref", "zdd_ref")
 
 
-def rig_state_space(veh: Vehicle, rig: RigSpec) -> ct.StateSpace:
+def rig_state_space(veh: Vehicle, rig: RigSpec, feedforward: bool = True) -> ct.StateSpace:
     """Linear model of the rig about its static equilibrium (friction, stops and limits off).
 
     States :data:`RIG_STATES` (platform, unsprung, sprung heights [m] and rates [m/s]);
-    inputs :data:`RIG_INPUTS` (actuator force [N], shaker reference height [m] and rate
-    [m/s]); outputs the states.
+    inputs :data:`RIG_INPUTS` (actuator force [N], shaker reference height [m], rate
+    [m/s] and acceleration [m/s^2]); outputs the states. ``feedforward=False``: the servo's
+    feedback alone with velocity feedforward (no acceleration or load feedforward).
     """
     kp, kv = shaker_gains(rig)
+    acc_ff = rig.shaker_acceleration_feedforward if feedforward else 0.0
+    # The load feedforward cancels a fraction g of the tire's force on the platform.
+    rest = 1.0 - (rig.shaker_load_compensation if feedforward else 0.0)
     mp, mu, ms = rig.shaker_moving_mass_kg, veh.unsprung_mass_kg, veh.sprung_mass_kg
     ku, cu, ks, cs = veh.k_u_Npm, veh.c_u_Nspm, veh.k_s_Npm, veh.c_s_Nspm
     a = np.zeros((6, 6))
     a[0, 1] = a[2, 3] = a[4, 5] = 1.0
-    a[1] = [-(kp + ku) / mp, -(kv + cu) / mp, ku / mp, cu / mp, 0.0, 0.0]
+    a[1] = [-(kp + rest * ku) / mp, -(kv + rest * cu) / mp, rest * ku / mp, rest * cu / mp, 0.0, 0.0]
     a[3] = [ku / mu, cu / mu, -(ku + ks) / mu, -(cu + cs) / mu, ks / mu, cs / mu]
     a[5] = [0.0, 0.0, ks / ms, cs / ms, -ks / ms, -cs / ms]
-    b = np.zeros((6, 3))
-    b[1, 1], b[1, 2] = kp / mp, kv / mp
+    b = np.zeros((6, 4))
+    b[1, 1], b[1, 2], b[1, 3] = kp / mp, kv / mp, acc_ff
     b[3, 0], b[5, 0] = -1.0 / mu, 1.0 / ms
     return ct.ss(
         a,
         b,
         np.eye(6),
-        np.zeros((6, 3)),
+        np.zeros((6, 4)),
         states=list(RIG_STATES),
         inputs=list(RIG_INPUTS),
         outputs=list(RIG_STATES),
@@ -144,16 +153,43 @@ def rig_state_space(veh: Vehicle, rig: RigSpec) -> ct.StateSpace:
     )
 
 
-def shaker_tracking_tf(veh: Vehicle, rig: RigSpec) -> ct.TransferFunction:
-    """Transfer function from the road height to the platform height, rig loaded by the carriages."""
-    sys = rig_state_space(veh, rig)
-    g = ct.ss2tf(sys[0, 1]) + ct.ss2tf(sys[0, 2]) * ct.tf("s")
+def shaker_tracking_tf(veh: Vehicle, rig: RigSpec, feedforward: bool = True) -> ct.TransferFunction:
+    """Transfer function from the road height to the platform height, rig loaded by the carriages.
+
+    ``feedforward=False``: the feedback loop with velocity feedforward only (see
+    :func:`rig_state_space`).
+    """
+    sys = rig_state_space(veh, rig, feedforward)
+    s = ct.tf("s")
+    g = ct.ss2tf(sys[0, 1]) + ct.ss2tf(sys[0, 2]) * s + ct.ss2tf(sys[0, 3]) * s * s
     return ct.minreal(g, verbose=False)
 
 
+def shaker_tracking_response(veh: Vehicle, rig: RigSpec, f_Hz: np.ndarray, feedforward: bool = True) -> np.ndarray:
+    """Complex frequency response ``z_p / z_r`` of the loaded shaker at ``f_Hz`` [Hz].
+
+    From the state space of :func:`rig_state_space` (``(j w I - A)^-1 B`` with the road's
+    height, rate ``j w z_r`` and acceleration ``-w^2 z_r``), which stays accurate where a
+    transfer function's pole-zero cancellation would not (a feather-light load).
+    """
+    sys = rig_state_space(veh, rig, feedforward)
+    a, b = np.asarray(sys.A), np.asarray(sys.B)
+    out = np.empty(len(np.atleast_1d(f_Hz)), complex)
+    for i, f in enumerate(np.atleast_1d(np.asarray(f_Hz, float))):
+        s = 2j * np.pi * f
+        x = np.linalg.solve(s * np.eye(6) - a, b @ np.array([0.0, 1.0, s, s * s]))
+        out[i] = x[RIG_STATES.index("z_p")]
+    return out
+
+
 def shaker_bandwidth_Hz(veh: Vehicle, rig: RigSpec) -> float:
-    """-3 dB tracking bandwidth of the loaded shaker [Hz] (python-control ``bandwidth``)."""
-    return float(ct.bandwidth(shaker_tracking_tf(veh, rig))) / (2.0 * math.pi)
+    """-3 dB bandwidth of the loaded shaker's feedback loop [Hz] (python-control ``bandwidth``).
+
+    Of the servo without its acceleration and load feedforward: the feedforward makes the
+    model's tracking gain tend to 1 at every frequency (a real valve's bandwidth caps it),
+    so the feedback loop is what corrects whatever the feedforward leaves.
+    """
+    return float(ct.bandwidth(shaker_tracking_tf(veh, rig, feedforward=False))) / (2.0 * math.pi)
 
 
 def shaker_gain_deviation(veh: Vehicle, rig: RigSpec, f_max_Hz: float, n: int = 400) -> tuple[float, float]:
@@ -162,11 +198,11 @@ def shaker_gain_deviation(veh: Vehicle, rig: RigSpec, f_max_Hz: float, n: int = 
     Returns
     -------
     (deviation, f_Hz)
-        The deviation (fraction) and the frequency where it occurs [Hz] (python-control
-        frequency response of :func:`shaker_tracking_tf` on a linear grid of ``n`` points).
+        The deviation (fraction) and the frequency where it occurs [Hz]
+        (:func:`shaker_tracking_response` on a linear grid of ``n`` points).
     """
     f = np.linspace(f_max_Hz / n, f_max_Hz, n)
-    mag = np.abs(shaker_tracking_tf(veh, rig)(2j * np.pi * f))
+    mag = np.abs(shaker_tracking_response(veh, rig, f))
     i = int(np.argmax(np.abs(mag - 1.0)))
     return float(abs(mag[i] - 1.0)), float(f[i])
 
@@ -263,6 +299,10 @@ RIG_MEASURED = (
     "peak_shaker_zdd_mps2",
     "peak_shaker_force_N",
     "peak_actuator_rate_mps",
+    "peak_floor_load_N",
+    "peak_frame_load_N",
+    "peak_stop_force_N",
+    "stop_impacts",
 )
 
 
@@ -274,9 +314,13 @@ class RigPlant(Plant):
     returns the seven :data:`~quartercar_mj.plants.ideal.MEASURED` values (heights from the
     static equilibrium, accelerations without gravity) followed by :data:`RIG_MEASURED`:
     the platform's height, rate, acceleration and servo force, the tire deflection and
-    its rate, and the peaks of ``|zd_p|``, ``|zdd_p|``, ``|F_shaker|`` and the actuator
-    rate ``|zd_s - zd_u|`` over the physics steps since the previous reading (a 1 kHz
-    data logger's view at the default step; cleared by each reading).
+    its rate, and the peaks of ``|zd_p|``, ``|zdd_p|``, ``|F_shaker|``, the actuator
+    rate ``|zd_s - zd_u|``, the floor load (weight and inertia forces of the moving
+    masses, ``sum m (zdd + g)``), the frame load (the carriages' guide friction and end
+    stops on the columns) and the end stops' force (every joint and tendon limit) over
+    the physics steps since the previous reading (a 1 kHz data logger's view at the
+    default step; cleared by each reading), and how many end-stop impacts (a stop coming
+    into contact) began in them.
 
     Attributes
     ----------
@@ -339,10 +383,25 @@ class RigPlant(Plant):
         self._offset = np.zeros(len(idx))
         self._offset[[2, 5, 9]] = float(np.linalg.norm(m.opt.gravity))  # accelerometers read +g at rest
         self._peak_idx = np.array(
-            [sens["zd_p"], sens["shaker_acc"] + 2, sens["shaker_force"], sens["zd_s"], sens["zd_u"]], dtype=int
+            [
+                sens["zd_p"],
+                sens["shaker_acc"] + 2,
+                sens["shaker_force"],
+                sens["zd_s"],
+                sens["zd_u"],
+                sens["hub_acc"] + 2,
+                sens["chassis_acc"] + 2,
+            ],
+            dtype=int,
         )
         self._g = float(self._offset[2])
-        self._peaks = [0.0, 0.0, 0.0, 0.0]
+        self._ff = int(m.actuator("shaker_ff").id)
+        self._dt = float(m.opt.timestep)
+        self._qpos = [int(m.joint(n).qposadr[0]) for n in ("shaker_z", "hub_z")]
+        self._dof = [int(m.joint(n).dofadr[0]) for n in ("shaker_z", "hub_z", "chassis_z")]
+        self._masses = (rig.shaker_moving_mass_kg, vehicle.unsprung_mass_kg, vehicle.sprung_mass_kg)
+        self._acc_ff_kg = rig.shaker_acceleration_feedforward * rig.shaker_moving_mass_kg
+        self._load_gain = rig.shaker_load_compensation
         self.reset()
 
     @property
@@ -356,18 +415,37 @@ class RigPlant(Plant):
         mujoco.mj_resetData(m, d)
         d.ctrl[self._pos] = self._hold_m
         d.ctrl[self._vel] = 0.0
+        d.ctrl[self._ff] = 0.0
         mujoco.mj_forward(m, d)
-        self._peaks = [0.0, 0.0, 0.0, 0.0]
+        self._clear_peaks()
+        self._zd_ref_prev = 0.0
+        self._at_stop = False
+
+    def _clear_peaks(self) -> None:
+        # |zd_p|, |zdd_p|, |F_shaker|, |zd_s - zd_u|, floor load, frame load, stop force, impacts
+        self._peaks = [0.0] * 8
 
     def set_road(self, z_r_m: float, zd_r_mps: float) -> None:
         """Command the shaker to the road height and rate for the next physics step.
 
-        Also folds the readings of the step just taken into the running peaks.
+        The feedforward force: the reference's acceleration (the change of the rate over
+        the step, the second difference of the heights) times the platform mass times
+        :attr:`RigSpec.shaker_acceleration_feedforward`, plus the dynamic tire load on the
+        platform (a load cell's reading of the current state) times
+        :attr:`RigSpec.shaker_load_compensation`. Also folds the readings of the step just
+        taken into the running peaks.
         """
         self._fold_peaks()
-        ctrl = self.data.ctrl
+        d, v = self.data, self.vehicle
+        ctrl = d.ctrl
         ctrl[self._pos] = z_r_m + self._hold_m
         ctrl[self._vel] = zd_r_mps
+        zdd_ref = (zd_r_mps - self._zd_ref_prev) / self._dt
+        self._zd_ref_prev = zd_r_mps
+        z_p, z_u = d.qpos[self._qpos[0]], d.qpos[self._qpos[1]]
+        zd_p, zd_u = d.qvel[self._dof[0]], d.qvel[self._dof[1]]
+        tire_load = v.k_u_Npm * (z_p - z_u) + v.c_u_Nspm * (zd_p - zd_u)  # on the platform, downward
+        ctrl[self._ff] = self._acc_ff_kg * zdd_ref + self._load_gain * tire_load
 
     def after_tick(self) -> None:
         """Fold the tick's last physics step into the peaks (see :meth:`_fold_peaks`)."""
@@ -383,38 +461,47 @@ class RigPlant(Plant):
         """
         # Runs every physics step: one fancy index and plain float comparisons (half the
         # cost of per-element numpy indexing with abs/max).
-        zd_p, acc_p, f_p, zd_s, zd_u = self.data.sensordata[self._peak_idx].tolist()
+        d = self.data
+        zd_p, acc_p, f_p, zd_s, zd_u, acc_u, acc_s = d.sensordata[self._peak_idx].tolist()
+        mp, mu, ms = self._masses
+        floor = mp * acc_p + mu * acc_u + ms * acc_s  # accelerometers read zdd + g
         acc_p -= self._g
         rate = zd_s - zd_u
+        # Frame load: the constraint forces on the carriages (guide friction, their end
+        # stops); the suspension stop acts on both with opposite signs and cancels.
+        frame = d.qfrc_constraint[self._dof[1]] + d.qfrc_constraint[self._dof[2]]
         p = self._peaks
-        if zd_p < 0.0:
-            zd_p = -zd_p
-        if acc_p < 0.0:
-            acc_p = -acc_p
-        if f_p < 0.0:
-            f_p = -f_p
-        if rate < 0.0:
-            rate = -rate
-        if zd_p > p[0]:
-            p[0] = zd_p
-        if acc_p > p[1]:
-            p[1] = acc_p
-        if f_p > p[2]:
-            p[2] = f_p
-        if rate > p[3]:
-            p[3] = rate
+        for i, x in enumerate((zd_p, acc_p, f_p, rate, floor, frame)):
+            if x < 0.0:
+                x = -x
+            if x > p[i]:
+                p[i] = x
+        if d.nl:  # a joint or tendon limit is active: an end stop carries load
+            start = d.ne + d.nf
+            stop = float(np.abs(d.efc_force[start : start + d.nl]).sum())
+            if stop > p[6]:
+                p[6] = stop
+            if not self._at_stop:
+                p[7] += 1.0
+            self._at_stop = True
+        else:
+            self._at_stop = False
 
     def set_force(self, force_N: float) -> None:
         self.data.ctrl[self._act] = force_N
 
     def measure(self) -> np.ndarray:
-        """Readings in ``MEASURED + RIG_MEASURED`` order, shape (17,); clears the peaks."""
+        """Readings in ``MEASURED + RIG_MEASURED`` order, shape (21,); clears the peaks.
+
+        The peaks cover the physics steps since the previous reading and the current
+        state's rates, accelerations and forces.
+        """
         out = np.empty(self.n_record)
         base = self.data.sensordata[self._sensor_idx] - self._offset
         out[: len(base)] = base
         cur = (abs(base[8]), abs(base[9]), abs(base[10]), abs(base[1] - base[4]))
-        out[len(base) :] = [max(a, b) for a, b in zip(self._peaks, cur)]
-        self._peaks = [0.0, 0.0, 0.0, 0.0]
+        out[len(base) :] = [max(a, b) for a, b in zip(self._peaks, cur)] + self._peaks[4:]
+        self._clear_peaks()
         return out
 
     def tire_force_N(self, tire_defl_m: np.ndarray, tire_defl_rate_mps: np.ndarray) -> np.ndarray:
@@ -427,7 +514,7 @@ class RigPlant(Plant):
         return v.static_tire_load_N - v.k_u_Npm * np.asarray(tire_defl_m) - v.c_u_Nspm * np.asarray(tire_defl_rate_mps)
 
     def tire_columns(self, rec: np.ndarray, road_m: np.ndarray, road_rate_mps: np.ndarray) -> dict[str, np.ndarray]:
-        """Trajectory columns of the rig from the recorded measurements ``rec`` (n, 17).
+        """Trajectory columns of the rig from the recorded measurements ``rec`` (n, 21).
 
         ``tire_defl_m`` is measured against the platform (not the commanded road);
         the shaker's columns and the per-tick peaks follow.
@@ -509,6 +596,7 @@ def build_rig(
         ("tendon", "tire"),
         ("actuator", "shaker_pos"),
         ("actuator", "shaker_vel"),
+        ("actuator", "shaker_ff"),
         ("geom", "wheel"),
         ("geom", "chassis_stack"),
         ("geom", "frame_column_left"),
@@ -549,6 +637,7 @@ __all__ = [
     "shaker_bandwidth_Hz",
     "shaker_gain_deviation",
     "shaker_gains",
+    "shaker_tracking_response",
     "shaker_tracking_tf",
     "static_shaker_load_N",
 ]
