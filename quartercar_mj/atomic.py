@@ -30,7 +30,7 @@ from .errors import InputError
 _UMASK = os.umask(0)
 os.umask(_UMASK)
 
-Command = Literal["run", "compare-tire", "validate-rig", "sweep", "reproduce"]
+Command = Literal["run", "compare-tire", "validate-rig", "size-rig", "sweep", "reproduce"]
 OUTPUT_MARKER = "quartercar-output.json"
 OUTPUT_FORMAT = 1
 _SUMS = "SHA256SUMS"  # integrity.SUMS_NAME (integrity imports this module)
@@ -46,6 +46,7 @@ OUTPUT_FILES: dict[str, tuple[str, ...]] = {
     "validate-rig": (OUTPUT_MARKER, _SUMS, "VALIDATION.md", "checks.csv", "rig.xml", "validation.json")
     + ("envelope.png", "drives/*.csv")
     + tuple(f"runs/*/{name}" for name in _RUN_FILES),
+    "size-rig": (OUTPUT_MARKER, _SUMS, "SIZING.md", "rig.toml", "sizing.json"),
     "sweep": _STUDY_FILES,
     "reproduce": (*_STUDY_FILES, "REPRODUCTION.md"),
 }

@@ -50,6 +50,8 @@ FILTER_ORDER = 2
 # Bisection steps of the drive searches (cut-offs, rise speeds, amplitudes).
 SEARCH_STEPS = 40
 LIMITS = ("stroke", "velocity", "acceleration", "force")
+# A least demanding curb rise reaches its speed in this time [s] (any rig: the plan's drive).
+LEAST_RISE_RAMP_S = 0.02
 
 
 @dataclass(frozen=True)
@@ -524,13 +526,16 @@ def build_drive(
         return finish(k * shape, "amplitude", detail)
 
     if road.kind == "curb":
-        # The rise's acceleration: the shaker's, or less where the force limit binds first.
-        acc_limit = target.acceleration_mps2
+        # The rise's acceleration: the shaker's, or less where the force limit binds first;
+        # least demanding: a rise of a fixed shape (its speed reached in LEAST_RISE_RAMP_S),
+        # so that the drive is the plan's whatever the rig.
+        v0 = 1.0 if least else target.velocity_mps
+        acc_limit = v0 / LEAST_RISE_RAMP_S if least else target.acceleration_mps2
 
         def rise(q: float, k: float = 1.0) -> np.ndarray:
             # The rise's corners rounded by a zero-phase low-pass at the band's upper edge: a
             # servo overshoots a step in acceleration (about 2.5 x at the sharp corners).
-            z = _rise_limited(k * z_road, dt_s, q * target.velocity_mps, q * acc_limit)
+            z = _rise_limited(k * z_road, dt_s, q * v0, q * acc_limit)
             z = _butter(z, dt_s, None, band_Hz[1])
             return z - z[0]
 
@@ -550,7 +555,7 @@ def build_drive(
                 k = _bisect(lambda k: distortion(rise(1.0, k)) > tolerance, k, 1.0)[1]
                 why_k = f"{held} (the stroke needs {k_env:.3g})"
         q = 1.0
-        if least:  # the slowest rise within the tolerance, in the envelope's proportions
+        if least:  # the slowest rise within the tolerance
             q = _bisect(lambda q: distortion(rise(q)) > tolerance, 1e-4, 1e4, log=True)[1]
         elif distortion(rise(1.0, k)) > tolerance:
             q = _bisect(lambda q: distortion(rise(q, k)) > tolerance, 1.0, 1e4, log=True)[1]
@@ -561,7 +566,7 @@ def build_drive(
                 if over <= 1.0 or distortion(rise(q / over, k)) > tolerance:
                     break
                 q /= over
-        acc, vel = q * acc_limit, q * target.velocity_mps
+        acc, vel = q * acc_limit, q * v0
         height = k * road_demand.stroke_m
         detail = (
             f"steps as rises limited to {vel:.4g} m/s and {acc:.4g} m/s^2 "

@@ -853,12 +853,14 @@ class Effect:
 
 @dataclass(frozen=True)
 class CaseTask:
-    """One validation case for :func:`run_case`: a label, the rig run's spec and what else to run."""
+    """One validation case for :func:`run_case`: a label, the rig run's spec and what else to
+    run (``mechanism``: the friction-off run and, with ``latency``, the one-tick-late run)."""
 
     case: str
     spec: RunSpec
     mechanism: bool = True
     keep_result: bool = False
+    latency: bool = True
 
 
 def run_case(task: CaseTask) -> tuple[list[Check], list[Effect], Any]:
@@ -913,7 +915,7 @@ def run_case(task: CaseTask) -> tuple[list[Check], list[Effect], Any]:
                 OneTickLate(make_controller(spec.controller, spec.vehicle, spec.control_dt_s)),
                 f"with the command {1e3 * spec.control_dt_s:g} ms late",
             ),
-        )
+        )[: 2 if task.latency else 1]
         for name, other_spec, ctrl, what in variants:
             try:
                 other = simulate(other_spec, controller=ctrl)
@@ -1274,19 +1276,28 @@ def load_rig_toml(path: str | Path) -> tuple[RigSpec, dict[str, Any]]:
     if not isinstance(plan, dict):
         raise InputError(f"'validation' in {str(p)!r} must be a table")
     rig = RigSpec().replace(**data)
-    unknown = sorted(set(plan) - _PLAN_KEYS)
+    return rig, plan_table(plan, _PLAN_KEYS, "validation", str(p))
+
+
+def plan_table(table: dict[str, Any], keys: set[str], what: str, path: str) -> dict[str, Any]:
+    """A plan table's fields: unknown keys refused, lists as tuples, roads as RoadSpec.
+
+    Raises
+    ------
+    InputError
+        An unknown key, or a list key whose value is not a list.
+    """
+    unknown = sorted(set(table) - keys)
     if unknown:
-        raise InputError(
-            f"unknown validation key(s) {', '.join(unknown)} in {str(p)!r}; valid: {', '.join(sorted(_PLAN_KEYS))}"
-        )
+        raise InputError(f"unknown {what} key(s) {', '.join(unknown)} in {path!r}; valid: {', '.join(sorted(keys))}")
     out: dict[str, Any] = {}
-    for key, value in plan.items():
-        if key in ("controllers", "roads", "speeds_mps"):
+    for key, value in table.items():
+        if key in ("vehicles", "controllers", "roads", "speeds_mps"):
             if not isinstance(value, list):
-                raise InputError(f"validation {key} in {str(p)!r} must be a list")
-            value = tuple(_road(r, str(p)) for r in value) if key == "roads" else tuple(value)
+                raise InputError(f"{what} {key} in {path!r} must be a list")
+            value = tuple(_road(r, path) for r in value) if key == "roads" else tuple(value)
         out[key] = value
-    return rig, out
+    return out
 
 
 def plan_from(fields: dict[str, Any], **overrides: Sequence | str | float | None) -> ValidationPlan:

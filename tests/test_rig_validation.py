@@ -390,3 +390,15 @@ def test_the_executor_runs_the_same_cases(tmp_path):
     with ProcessPoolExecutor(max_workers=2) as pool:
         pooled = validate_rig(LIGHT, RigSpec(), plan, executor=pool)
     assert [c.row() for c in pooled.checks] == [c.row() for c in serial.checks]
+
+
+@pytest.mark.parametrize("name", ["light", "heavy"])
+def test_the_default_design_passes_its_default_plan(tmp_path, capsys, name):
+    """The default rig, set up for the vehicle, on the default plan (its controllers, the
+    curb, the 10 mm sine and Perryman 3 at 10 m/s, modal test and mechanism checks), runs
+    shortened to 4 s: exit status 0 (the 12 s plan's numbers are in docs/rig.md)."""
+    out = tmp_path / name
+    status = main(["validate-rig", "--vehicle", name, "--duration", "4", "--out", str(out), "--no-progress"])
+    assert status == 0, capsys.readouterr().out
+    record = json.loads((out / "validation.json").read_text())
+    assert record["passed"] and record["n_failed"] == 0 and len(record["drives"]) == 3

@@ -278,6 +278,52 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_size_rig(args: argparse.Namespace) -> int:
+    from ..atomic import check_output_dir
+    from ..rig_sizing import load_sizing_toml, size_rig, sizing_plan_from
+    from ..rig_spec import RigSpec
+    from ..rig_validation import load_rig_toml
+    from ..spec import RoadSpec
+    from ..studies.execute import make_executor
+    from .size_rig import write_sizing
+
+    fields = load_sizing_toml(args.plan) if args.plan else {}
+    base = load_rig_toml(args.spec)[0] if args.spec else RigSpec()
+
+    def names(text: str | None) -> tuple[str, ...] | None:
+        return tuple(n.strip() for n in text.split(",") if n.strip()) if text else None
+
+    roads = names(args.roads)
+    plan = sizing_plan_from(
+        fields,
+        vehicles=names(args.vehicles),
+        controllers=names(args.controllers),
+        roads=tuple(RoadSpec(r) for r in roads) if roads else None,
+        speeds_mps=tuple(args.speeds) if args.speeds is not None else None,
+        margin=args.margin,
+        drive_tolerance=args.tolerance,
+        duration_s=args.duration,
+    )
+    out = Path(args.out) if args.out else Path("logs") / "size-rig"
+    check_output_dir(out, "size-rig")  # before the runs, not after
+    with make_executor(args.scheduler, args.workers) as executor:
+        sizing = size_rig(plan, base, executor=executor, progress=not args.no_progress)
+    paths = write_sizing(sizing, out)
+    print(
+        f"{out}: rig sized for {', '.join(plan.vehicles)} with margin {plan.margin:g} ({sizing.wall_time_s:.1f} s wall)"
+    )
+    for n in sizing.needs:
+        unit = f" {n.unit}" if n.unit not in ("", "1") else ""
+        print(f"  {n.name}: {n.required:.4g}{unit} (worst {n.worst:.4g}: {n.case})")
+    for note in sizing.notes[: max(args.show, 0)]:
+        print(f"  note: {note}")
+    if len(sizing.notes) > max(args.show, 0):
+        print(f"  ... {len(sizing.notes) - max(args.show, 0)} more notes in {paths['report']}")
+    for path in paths.values():
+        print(f"  {path}")
+    return 0
+
+
 def _cmd_validate_rig(args: argparse.Namespace) -> int:
     from ..atomic import check_output_dir
     from ..params import vehicle
@@ -587,6 +633,37 @@ def build_parser() -> argparse.ArgumentParser:
     val.add_argument("--show", type=int, default=10, metavar="N", help="failed checks to print (default 10)")
     _add_executor_arguments(val)
     val.set_defaults(func=_cmd_validate_rig)
+    size = sub.add_parser(
+        "size-rig",
+        help="size the 2-DOF test rig for a test plan with a design margin; write rig.toml (a validate-rig "
+        "--spec file) and SIZING.md",
+    )
+    size.add_argument(
+        "--plan",
+        default=None,
+        metavar="PLAN.toml",
+        help="test plan: vehicles, controllers, roads, speeds_mps, margin, drive_tolerance, duration_s, masses, seed",
+    )
+    size.add_argument(
+        "--spec", default=None, metavar="RIG.toml", help="base rig whose servo, masses and friction are kept"
+    )
+    size.add_argument("--vehicles", default=None, metavar="V1,V2", help="vehicle presets (default light,heavy)")
+    size.add_argument(
+        "--controllers", default=None, metavar="C1,C2,...", help="controllers (default: each vehicle's default plan's)"
+    )
+    size.add_argument(
+        "--roads", default=None, metavar="R1,R2,...", help="roads (default: curb, the sine at 10 mm, perryman3)"
+    )
+    size.add_argument("--speeds", type=_float_list, default=None, metavar="V1,V2,...", help="speeds [m/s] (default 10)")
+    size.add_argument("--margin", type=_finite_float, default=None, metavar="M", help="design margin (default 0.25)")
+    size.add_argument(
+        "--tolerance", type=_finite_float, default=None, metavar="D", help="accepted drive distortion (default 0.1)"
+    )
+    size.add_argument("--duration", type=_finite_float, default=None, metavar="S", help="run length [s] (default 12)")
+    size.add_argument("--out", default=None, metavar="DIR", help="output directory (default logs/size-rig)")
+    size.add_argument("--show", type=int, default=10, metavar="N", help="notes to print (default 10)")
+    _add_executor_arguments(size)
+    size.set_defaults(func=_cmd_size_rig)
     rep = sub.add_parser("reproduce", help="run the report's studies; write figures, results.csv, REPRODUCTION.md")
     rep.add_argument("--out", default=None, metavar="DIR", help="output directory (default logs/reproduce[-quick])")
     rep.add_argument("--quick", action="store_true", help="a reduced grid that runs in under a minute")

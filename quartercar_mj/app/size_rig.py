@@ -1,0 +1,31 @@
+"""``quartercar size-rig``: write the sized rig specification and the sizing report."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+from ..atomic import atomic_dir
+from ..integrity import write_sums
+from ..record import jsonable
+from ..rig_sizing import RIG_TOML, SIZING_MD, Sizing, rig_toml, sizing_markdown
+
+
+def write_sizing(s: Sizing, out_dir: str | Path) -> dict[str, Path]:
+    """Write ``rig.toml`` (a ``validate-rig --spec`` file), ``SIZING.md`` and ``sizing.json`` atomically."""
+    with atomic_dir(out_dir, "size-rig") as tmp:
+        (tmp / RIG_TOML).write_text(rig_toml(s))
+        record = {
+            "plan": dataclasses.asdict(s.plan),
+            "base": dataclasses.asdict(s.base),
+            "rig": dataclasses.asdict(s.rig),
+            "needs": [dataclasses.asdict(n) for n in s.needs],
+            "notes": s.notes,
+            "wall_time_s": s.wall_time_s,
+        }
+        (tmp / "sizing.json").write_text(json.dumps(jsonable(record), indent=2) + "\n")
+        (tmp / SIZING_MD).write_text(sizing_markdown(s))
+        write_sums(tmp)
+    out = Path(out_dir)
+    return {"spec": out / RIG_TOML, "report": out / SIZING_MD, "record": out / "sizing.json"}

@@ -1,0 +1,428 @@
+"""Sizing the test rig from a test plan: what the rig needs to meet the plan with a margin.
+
+:func:`size_rig` builds the plan's least demanding drives (the distortion the plan accepts
+spent, :func:`quartercar_mj.rig_drive.build_drive`), runs every vehicle x controller x
+drive on the rig with its limits out of reach, and takes each limit as the worst peak
+times ``1 + margin``: shaker stroke, velocity, acceleration, force and bandwidth;
+actuator force, velocity and the suspension stroke; carriage travel and mass range; the
+floor and frame loads; and the guide-friction budget (the friction at which the
+friction's effect on the controllers' objective reaches the plan's tolerance over the
+margin, extrapolated linearly from the rig's own friction). The sized
+:class:`~quartercar_mj.rig_spec.RigSpec` keeps every other design value of the base rig
+(servo, masses, friction), so the sized rig moves exactly as the runs did and
+``validate-rig --spec`` on its file passes the same plan with the margin.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Sequence
+from concurrent.futures import Executor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .choices import MASS_MODES, MassMode
+from .errors import InputError
+from .params import PRESETS, vehicle
+from .plants.rig import rig_modes
+from .rig_spec import RigSpec, represent
+from .rig_validation import (
+    DEFAULT_ROADS,
+    CaseTask,
+    ValidationPlan,
+    default_controllers,
+    road_label,
+    run_case,
+)
+from .spec import RoadSpec
+
+SIZING_MD = "SIZING.md"
+RIG_TOML = "rig.toml"
+# Limits out of reach for the sizing runs (the runs then show what the plan asks).
+UNBOUNDED = {
+    "shaker_stroke_m": 10.0,
+    "shaker_velocity_limit_mps": 1e3,
+    "shaker_acceleration_limit_mps2": 1e6,
+    "shaker_force_limit_N": 1e9,
+    "actuator_peak_force_N": 1e9,
+    "actuator_velocity_limit_mps": 1e3,
+    "sprung_travel_m": 10.0,
+    "unsprung_travel_m": 10.0,
+    "suspension_stroke_m": 10.0,
+    "floor_load_limit_N": 1e12,
+    "frame_load_limit_N": 1e12,
+}
+
+
+@dataclass(frozen=True)
+class SizingPlan:
+    """A test plan to size the rig for.
+
+    Attributes
+    ----------
+    vehicles : tuple of str
+        Vehicle presets.
+    controllers : tuple of str, optional
+        Registry names; default each vehicle's default plan's
+        (:func:`~quartercar_mj.rig_validation.default_controllers`).
+    roads : tuple of RoadSpec
+    speeds_mps : tuple of float
+    margin : float
+        Design margin: each limit is the worst case times ``1 + margin``.
+    drive_tolerance : float
+        Distortion of the drives the plan accepts (see ``ValidationPlan``).
+    masses : {"scaled", "vehicle"}
+    duration_s : float
+    seed : int
+    """
+
+    vehicles: tuple[str, ...] = ("light", "heavy")
+    controllers: tuple[str, ...] | None = None
+    roads: tuple[RoadSpec, ...] = DEFAULT_ROADS
+    speeds_mps: tuple[float, ...] = (10.0,)
+    margin: float = 0.25
+    drive_tolerance: float = 0.10
+    masses: MassMode = "scaled"
+    duration_s: float = 12.0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not self.vehicles:
+            raise InputError("the sizing plan needs at least one vehicle")
+        for name in self.vehicles:
+            if name not in PRESETS:
+                raise InputError(f"unknown vehicle {name!r}; choose from {', '.join(PRESETS)}")
+        m = self.margin
+        if isinstance(m, bool) or not isinstance(m, (int, float)) or not math.isfinite(m) or m < 0:
+            raise InputError(f"margin={m!r} must be a finite number >= 0")
+        if self.masses not in MASS_MODES:
+            raise InputError(f"unknown rig mass representation {self.masses!r}; choose from {', '.join(MASS_MODES)}")
+        for name in self.vehicles:  # every field checked as the validation checks it
+            self.validation(name)
+
+    def validation(self, vehicle_name: str, mechanism: bool = True) -> ValidationPlan:
+        """The validation plan of one vehicle: the same runs, least demanding drives."""
+        return ValidationPlan(
+            controllers=self.controllers or default_controllers(vehicle_name),
+            roads=self.roads,
+            speeds_mps=self.speeds_mps,
+            masses=self.masses,
+            duration_s=self.duration_s,
+            seed=self.seed,
+            drive_tolerance=self.drive_tolerance,
+            drive_mode="least-demanding",
+            mechanism_checks=mechanism,
+            modal_test=False,
+        )
+
+
+@dataclass(frozen=True)
+class Need:
+    """One thing the rig needs.
+
+    Attributes
+    ----------
+    name : str
+    required : float
+        What the rig needs, margin included [unit].
+    worst : float
+        The worst case's value, without the margin [unit].
+    unit : str
+    case : str
+        Where the worst case occurs (vehicle / controller / drive).
+    field : str or None
+        The :class:`RigSpec` field the sized rig sets to ``required``.
+    note : str
+    """
+
+    name: str
+    required: float
+    worst: float
+    unit: str
+    case: str
+    field: str | None = None
+    note: str = ""
+
+
+@dataclass
+class Sizing:
+    """A finished sizing: the needs, the sized rig, the plan, the base rig."""
+
+    plan: SizingPlan
+    base: RigSpec
+    needs: list[Need]
+    rig: RigSpec
+    wall_time_s: float = 0.0
+    notes: list[str] = field(default_factory=list)
+
+
+# Run peaks: need name, trajectory column, unit, RigSpec field.
+PEAKS = (
+    ("shaker stroke", "shaker_z_m", "m", "shaker_stroke_m"),
+    ("shaker velocity", "peak_shaker_zd_mps", "m/s", "shaker_velocity_limit_mps"),
+    ("shaker acceleration", "peak_shaker_zdd_mps2", "m/s^2", "shaker_acceleration_limit_mps2"),
+    ("shaker force (static load included)", "peak_shaker_force_N", "N", "shaker_force_limit_N"),
+    ("actuator force", "force_cmd_N", "N", "actuator_peak_force_N"),
+    ("actuator velocity", "peak_actuator_rate_mps", "m/s", "actuator_velocity_limit_mps"),
+    ("suspension stroke", "susp_defl_m", "m", "suspension_stroke_m"),
+    ("sprung carriage travel", "z_s_m", "m", "sprung_travel_m"),
+    ("unsprung carriage travel", "z_u_m", "m", "unsprung_travel_m"),
+    ("floor load", "peak_floor_load_N", "N", "floor_load_limit_N"),
+    ("frame load", "peak_frame_load_N", "N", "frame_load_limit_N"),
+)
+# What each drive asks (Demand attribute) for the shaker's needs.
+DRIVE_DEMANDS = {
+    "shaker stroke": "stroke_m",
+    "shaker velocity": "velocity_mps",
+    "shaker acceleration": "acceleration_mps2",
+    "shaker force (static load included)": "force_N",
+}
+
+
+def size_rig(
+    plan: SizingPlan, base: RigSpec | None = None, executor: Executor | None = None, progress: bool = False
+) -> Sizing:
+    """Size the rig for ``plan`` (see the module docstring).
+
+    Parameters
+    ----------
+    plan : SizingPlan
+    base : RigSpec, optional
+        The design whose servo, masses, friction and tolerances are kept (default
+        ``RigSpec()``).
+    executor : concurrent.futures.Executor, optional
+        Runs the cases (default: in this process).
+    progress : bool
+        A tqdm progress bar over the cases.
+    """
+    from tqdm import tqdm
+
+    t0 = time.perf_counter()
+    base = base if base is not None else RigSpec()
+    free = base.replace(**UNBOUNDED)
+    worst: dict[str, tuple[float, str]] = {}
+
+    def take(name: str, value: float, case: str) -> None:
+        if name not in worst or value > worst[name][0]:
+            worst[name] = (float(value), case)
+
+    tasks, masses, hops = [], [], []
+    friction: list[tuple[float, str]] = []
+    for name in plan.vehicles:
+        veh = vehicle(name)
+        vplan = plan.validation(name)
+        carried = represent(veh, base, plan.masses)
+        masses.append((name, carried.sprung_mass_kg, carried.unsprung_mass_kg))
+        hops.append((name, rig_modes(carried, base)[1][0]))
+        for drive in vplan.drives(veh, free):
+            for key, attr in DRIVE_DEMANDS.items():
+                take(key, getattr(drive.demand, attr), f"{name} / drive {drive.label}")
+            tasks.append((name, drive, vplan))
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="quartercar-sizing-") as tmp:
+        cases = []
+        for name, drive, vplan in tasks:
+            file = Path(tmp) / f"{name}-{drive.file_name}"
+            road = RoadSpec("csv", csv_path=str(drive.write_csv(file)))
+            for spec in vplan.specs(vehicle(name), free, road, drive.speed_mps):
+                case = f"{name} / {spec.controller.name} / {drive.label}"
+                cases.append(CaseTask(case, spec, mechanism=True, keep_result=True, latency=False))
+        mapped = executor.map(run_case, cases) if executor is not None else map(run_case, cases)
+        notes = []
+        for task, (checks, _effects, result) in tqdm(
+            zip(cases, mapped), total=len(cases), desc="rig sizing", unit="case", disable=not progress
+        ):
+            if result is None:
+                why = "; ".join(c.note for c in checks if c.name == "run completes")
+                notes.append(f"{task.case}: not run ({why})")
+                continue
+            traj = result.trajectory
+            for need, column, _unit, _field in PEAKS:
+                take(need, float(np.max(np.abs(traj[column]))), task.case)
+            for c in checks:
+                if c.name == "guide friction effect on the objective" and math.isfinite(c.measured):
+                    friction.append((c.measured, task.case))
+                elif c.name != "guide friction effect on the objective" and not c.passed:
+                    notes.append(f"{task.case}: {c.name} fails on the rig whatever its limits ({c.note})")
+    k = 1.0 + plan.margin
+    needs = []
+    for need, _column, unit, fld in PEAKS:
+        if need in worst:
+            value, case = worst[need]
+            needs.append(Need(need, k * value, value, unit, case, fld))
+    (hop_vehicle, hop) = max(hops, key=lambda h: h[1])
+    bw = base.bandwidth_ratio_min * hop
+    needs.append(
+        Need(
+            "shaker bandwidth (feedback, loaded)",
+            k * bw,
+            bw,
+            "Hz",
+            f"{hop_vehicle}: {base.bandwidth_ratio_min:g} x its wheel hop on the rig {hop:.4g} Hz",
+            "shaker_bandwidth_Hz" if base.shaker_bandwidth_Hz < k * bw else None,
+            note=f"the base servo's {base.shaker_bandwidth_Hz:g} Hz is kept if higher",
+        )
+    )
+    for label, i in (("sprung", 1), ("unsprung", 2)):
+        lo = min(m[i] for m in masses)
+        hi = max(masses, key=lambda m: m[i])
+        needs.append(
+            Need(
+                f"{label} carriage mass range",
+                hi[i],
+                lo,
+                "kg",
+                f"{hi[0]} (largest), {min(masses, key=lambda m: m[i])[0]} (smallest {lo:.4g} kg)",
+                note=f"carriage limit {base.max_carriage_mass_kg:g} kg; the tare must stay below {lo:.4g} kg",
+            )
+        )
+    if friction and base.guide_friction_N > 0:
+        effect, case = max(friction)
+        budget = base.guide_friction_N * base.response_tolerance / (k * effect) if effect > 0 else math.inf
+        needs.append(
+            Need(
+                "guide friction budget (each carriage)",
+                budget,
+                effect,
+                "N",
+                case,
+                note=f"worst effect on the objective {100 * effect:.3g} % at {base.guide_friction_N:g} N, "
+                f"extrapolated linearly to {100 * base.response_tolerance:g} % / {k:g}",
+            )
+        )
+        if budget < base.guide_friction_N:
+            notes.append(
+                f"the base rig's guide friction {base.guide_friction_N:g} N is above the budget {budget:.3g} N"
+            )
+    # A limit the plan does not use (passive: no actuator force) keeps the base rig's value.
+    sized = base.replace(**{n.field: n.required for n in needs if n.field is not None and n.required > 0})
+    notes += [f"{n.name}: the plan asks none; the base rig's value is kept" for n in needs if n.required == 0]
+    return Sizing(plan, base, needs, sized, time.perf_counter() - t0, notes)
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, (tuple, list)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{ " + ", ".join(f"{k} = {_toml_value(v)}" for k, v in value.items()) + " }"
+    raise TypeError(f"cannot write {value!r} to TOML")
+
+
+def _road_entry(road: RoadSpec) -> dict[str, Any]:
+    default = RoadSpec(road.kind)
+    return {
+        f.name: getattr(road, f.name)
+        for f in dataclasses.fields(RoadSpec)
+        if f.name == "kind" or (getattr(road, f.name) != getattr(default, f.name) and getattr(road, f.name) is not None)
+    }
+
+
+def rig_toml(s: Sizing) -> str:
+    """The sized rig as a ``validate-rig --spec`` file: every :class:`RigSpec` field and a
+    ``[validation]`` table with the plan's runs and its least demanding drives."""
+    lines = [
+        "# Rig specification sized by `quartercar size-rig` for the plan below, margin "
+        f"{s.plan.margin:g} (SIZING.md has the worst case behind every number).",
+    ]
+    lines += [f"{f.name} = {_toml_value(float(getattr(s.rig, f.name)))}" for f in dataclasses.fields(RigSpec)]
+    lines += ["", "[validation]"]
+    if s.plan.controllers:
+        lines.append(f"controllers = {_toml_value(list(s.plan.controllers))}")
+    lines += [
+        f"roads = {_toml_value([_road_entry(r) for r in s.plan.roads])}",
+        f"speeds_mps = {_toml_value([float(v) for v in s.plan.speeds_mps])}",
+        f"masses = {_toml_value(s.plan.masses)}",
+        f"duration_s = {_toml_value(float(s.plan.duration_s))}",
+        f"seed = {s.plan.seed}",
+        f"drive_tolerance = {_toml_value(float(s.plan.drive_tolerance))}",
+        'drive_mode = "least-demanding"',
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def sizing_markdown(s: Sizing) -> str:
+    """The ``SIZING.md`` report: every need with its worst case and the RigSpec field it sets."""
+    p = s.plan
+    lines = [
+        "# Test-rig sizing",
+        "",
+        f"Plan: {', '.join(p.vehicles)} ({p.masses} masses); controllers "
+        f"{', '.join(p.controllers) if p.controllers else 'each vehicle default'}; drives of "
+        f"{', '.join(road_label(r) for r in p.roads)} at {', '.join(f'{v:g}' for v in p.speeds_mps)} m/s, least "
+        f"demanding within a distortion of {p.drive_tolerance:g}; {p.duration_s:g} s runs; design margin "
+        f"{p.margin:g} ({s.wall_time_s:.1f} s wall). Every number is the worst case times {1 + p.margin:g}; "
+        f"`{RIG_TOML}` is the base rig with these limits, and `quartercar validate-rig --spec {RIG_TOML} "
+        "--vehicle NAME` runs the same plan on it.",
+        "",
+        "| need | required | worst case | unit | where | RigSpec field | note |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    lines += [
+        f"| {n.name} | {n.required:.4g} | {n.worst:.4g} | {n.unit} | {n.case} | {n.field or ''} | {n.note} |"
+        for n in s.needs
+    ]
+    if s.notes:
+        lines += ["", "## What the limits do not fix", ""] + [f"- {n}" for n in s.notes]
+    return "\n".join(lines) + "\n"
+
+
+_SIZING_KEYS = {f.name for f in dataclasses.fields(SizingPlan)}
+
+
+def load_sizing_toml(path: str | Path) -> dict[str, Any]:
+    """Read a test plan file: :class:`SizingPlan` fields (roads as names or tables).
+
+    Example::
+
+        vehicles = ["light"]
+        controllers = ["passive", "lqr-preview"]
+        roads = ["curb", { kind = "sine", sine_amplitude_m = 0.01 }]
+        speeds_mps = [10.0]
+        margin = 0.25
+
+    Raises
+    ------
+    InputError
+        Missing or malformed file, unknown keys, bad values.
+    """
+    from .rig_validation import plan_table
+    from .spec import read_toml
+
+    p = Path(path)
+    return plan_table(read_toml(p, "test plan"), _SIZING_KEYS, "test plan", str(p))
+
+
+def sizing_plan_from(fields: dict[str, Any], **overrides: Sequence | str | float | None) -> SizingPlan:
+    """A :class:`SizingPlan` from a plan file's fields and command-line overrides (None: keep)."""
+    merged = dict(fields)
+    merged.update({k: v for k, v in overrides.items() if v is not None})
+    try:
+        return SizingPlan(**merged)
+    except TypeError as exc:
+        raise InputError(f"invalid sizing plan: {exc}") from None
+
+
+__all__ = [
+    "Need",
+    "Sizing",
+    "SizingPlan",
+    "load_sizing_toml",
+    "rig_toml",
+    "size_rig",
+    "sizing_markdown",
+    "sizing_plan_from",
+]
