@@ -320,7 +320,9 @@ def band_amplitudes(z_m: np.ndarray, dt_s: float, f_lo_Hz: float = 0.1, f_hi_Hz:
     centres = centres[centres < 0.5 / dt_s / 2 ** (1 / 6)]
     z = np.asarray(z_m, float)
     n = 2 * z.size
-    spec = np.fft.rfft(z, n)
+    # Mirrored, not zero-padded: a command ending away from zero (a curb's level) would
+    # otherwise show the padding's step as broadband demand.
+    spec = np.fft.rfft(np.concatenate([z, z[::-1]]), n)
     f = np.fft.rfftfreq(n, dt_s)
     amp = np.empty(centres.size)
     for i, fc in enumerate(centres):

@@ -8,12 +8,15 @@ import dataclasses
 import json
 from pathlib import Path
 
+import numpy as np
+
 from ..atomic import atomic_dir
 from ..integrity import write_sums
 from ..record import jsonable
 from ..rig_drive import ShakerEnvelope, band_amplitudes
 from ..rig_spec import represent
-from ..rig_validation import CHECKS_CSV, VALIDATION_MD, RigValidation, validation_markdown
+from ..rig_validation import CHECKS_CSV, REPORT_ROADS, VALIDATION_MD, RigValidation, road_label, validation_markdown
+from ..spec import RoadSpec
 from ..viz.rig_envelope import envelope_figure
 from .output import write_run
 
@@ -28,6 +31,17 @@ def write_envelope(v: RigValidation, path: Path) -> Path:
     for d in v.drives:
         demands.append((d.label, *band_amplitudes(d.road_z_m, d.dt_s), False))
         demands.append((d.label, *band_amplitudes(d.z_m, d.dt_s), True))
+    # The report's literal roads the plan's drives do not already show (its 0.20 m sine).
+    shown = {d.label for d in v.drives}
+    dt = v.plan.physics_dt_s
+    n = int(v.plan.duration_s / dt) + 1
+    for kind in REPORT_ROADS:
+        road = RoadSpec(kind)
+        for speed in v.plan.speeds_mps:
+            label = f"{road_label(road)} @ {speed:g} m/s"
+            if label not in shown:
+                z = road.build(v.plan.seed).height_m(speed * dt * np.arange(n))
+                demands.append((f"report's {label}", *band_amplitudes(z, dt), False))
     return envelope_figure(env, demands, path)
 
 
