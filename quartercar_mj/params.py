@@ -24,6 +24,11 @@ import numpy as np
 from .errors import InputError
 from .linear import matrices
 
+# Range of every vehicle parameter [SI units]: positive ones at least VEHICLE_MIN, all at
+# most VEHICLE_MAX (a 1e7 kg corner on a 1e10 N/m spring is still far inside).
+VEHICLE_MIN = 1e-6
+VEHICLE_MAX = 1e10
+
 VehicleName = Literal["light", "heavy"]
 
 GRAVITY_MPS2 = 9.81
@@ -78,6 +83,10 @@ class Vehicle:
                 raise InputError(f"vehicle parameter {field}={value!r} must be > 0")
             if field in nonnegative and value < 0:
                 raise InputError(f"vehicle parameter {field}={value!r} must be >= 0")
+            if value > VEHICLE_MAX or (field in positive and value < VEHICLE_MIN):
+                # Later arithmetic (modes, the rig's scaling, LQR weights) must not overflow
+                # or divide by zero.
+                raise InputError(f"vehicle parameter {field}={value!r} is outside {VEHICLE_MIN:g}..{VEHICLE_MAX:g}")
         if not math.isfinite(self.static_tire_load_N):
             raise InputError(
                 f"vehicle masses {self.sprung_mass_kg:g} + {self.unsprung_mass_kg:g} kg give a "

@@ -14,6 +14,7 @@ Every road maps travelled distance ``x_m`` (array, [m]) to road height under the
 from __future__ import annotations
 
 import csv
+import io
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,6 +24,7 @@ import numpy as np
 
 from .choices import ROAD_KINDS
 from .errors import InputError
+from .inputs import MAX_CSV_BYTES, read_text_input
 
 RoadKind = Literal["sine", "curb", "perryman3", "csv"]
 
@@ -246,34 +248,32 @@ def load_csv(path: str | Path) -> TabulatedRoad:
         not strictly increasing or not starting at 0 or above.
     """
     p = Path(path)
-    if not p.is_file():
-        raise InputError(f"road CSV {str(p)!r} does not exist")
+    text = read_text_input(p, "road CSV", MAX_CSV_BYTES)
     rows: list[tuple[float, float]] = []
+    reader = csv.reader(io.StringIO(text, newline=""))
+    lineno = 0
     try:
-        with p.open(newline="") as fh:
-            header_allowed = True
-            for lineno, row in enumerate(csv.reader(fh), start=1):
-                if not row or all(not c.strip() for c in row) or row[0].lstrip().startswith("#"):
+        header_allowed = True
+        for lineno, row in enumerate(reader, start=1):
+            if not row or all(not c.strip() for c in row) or row[0].lstrip().startswith("#"):
+                continue
+            if len(row) != 2:
+                raise InputError(
+                    f"road CSV {str(p)!r} line {lineno}: expected 2 columns distance_m,height_m, got {len(row)}"
+                )
+            try:
+                xs, zs = float(row[0]), float(row[1])
+            except ValueError:
+                if header_allowed:  # the first row that is not blank or a comment
+                    header_allowed = False
                     continue
-                if len(row) != 2:
-                    raise InputError(
-                        f"road CSV {str(p)!r} line {lineno}: expected 2 columns distance_m,height_m, got {len(row)}"
-                    )
-                try:
-                    xs, zs = float(row[0]), float(row[1])
-                except ValueError:
-                    if header_allowed:  # the first row that is not blank or a comment
-                        header_allowed = False
-                        continue
-                    raise InputError(f"road CSV {str(p)!r} line {lineno}: non-numeric value {row!r}") from None
-                header_allowed = False
-                if not (math.isfinite(xs) and math.isfinite(zs)):
-                    raise InputError(f"road CSV {str(p)!r} line {lineno}: non-finite value {row!r}")
-                rows.append((xs, zs))
-    except UnicodeDecodeError:
-        raise InputError(f"road CSV {str(p)!r} is not a text file") from None
-    except OSError as exc:
-        raise InputError(f"road CSV {str(p)!r} cannot be read: {exc.strerror or exc}") from None
+                raise InputError(f"road CSV {str(p)!r} line {lineno}: non-numeric value {row!r:.80}") from None
+            header_allowed = False
+            if not (math.isfinite(xs) and math.isfinite(zs)):
+                raise InputError(f"road CSV {str(p)!r} line {lineno}: non-finite value {row!r:.80}")
+            rows.append((xs, zs))
+    except csv.Error as exc:  # a field longer than csv.field_size_limit(), a NUL, a stray quote
+        raise InputError(f"road CSV {str(p)!r} line {lineno + 1}: {exc}") from None
     if len(rows) < 2:
         raise InputError(f"road CSV {str(p)!r} has {len(rows)} data rows; need at least 2")
     arr = np.array(rows)

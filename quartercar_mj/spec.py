@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any, Literal
 from .choices import PLANT_KINDS, TIRE_KINDS, PlantKind
 from .controllers.base import ID_DISTURBANCES
 from .errors import InputError
+from .inputs import MAX_CSV_BYTES, MAX_MJCF_BYTES, MAX_TOML_BYTES, check_input_file, read_text_input
 from .integrity import sha256_of
 from .params import Vehicle
 from .rig_spec import RigSpec
@@ -48,6 +49,10 @@ class RoadSpec:
     def __post_init__(self) -> None:
         if self.kind not in ROAD_KINDS:
             raise InputError(f"unknown road {self.kind!r}; choose from {', '.join(ROAD_KINDS)}")
+        if not isinstance(self.iso_class, str):
+            raise InputError(f"iso_class={self.iso_class!r} must be a string, e.g. 'D'")
+        for name in ("sine_wavelength_m", "sine_amplitude_m"):
+            _check_number(name, getattr(self, name), low=0.0, strict=True)
         if self.csv_path is not None and not isinstance(self.csv_path, (str, PathLike)):
             raise InputError(f"csv_path={self.csv_path!r} must be a path")
         if self.csv_path is not None and self.kind != "csv":
@@ -77,19 +82,19 @@ def read_toml(path: str | PathLike, what: str) -> dict[str, Any]:
     Raises
     ------
     InputError
-        Missing, unreadable or malformed file.
+        Missing, not a regular file, larger than :data:`~quartercar_mj.inputs.MAX_TOML_BYTES`,
+        unreadable, nested too deeply or malformed.
     """
     import tomllib
 
     p = Path(path)
+    text = read_text_input(p, what, MAX_TOML_BYTES)
     try:
-        return tomllib.loads(p.read_text())
-    except FileNotFoundError:
-        raise InputError(f"{what} {str(p)!r} does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read {what} {str(p)!r}: {exc}") from None
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{what} {str(p)!r} is not valid TOML: {exc}") from None
+    except RecursionError:  # arrays or tables nested thousands deep
+        raise InputError(f"{what} {str(p)!r} is nested too deeply") from None
 
 
 def _check_number(name: str, value: Any, *, low: float, strict: bool) -> None:
@@ -107,6 +112,7 @@ def _check_number(name: str, value: Any, *, low: float, strict: bool) -> None:
 # a (id_samples) x (4 p) regressor; a run keeps every physics step's road height.
 MAX_CONTROLLER_SIZE = {"preview_samples": 10_000, "arx_order": 100, "horizon": 1_000, "id_samples": 1_000_000}
 MAX_PHYSICS_STEPS = 100_000_000  # 28 h simulated at 1 kHz, about 15 min of stepping
+MAX_SPEED_MPS = 1000.0  # about Mach 3: a road's distance and a recording's speed axis stay finite
 
 
 def _check_int(name: str, value: Any, low: int, high: int | None = None) -> None:
@@ -322,6 +328,8 @@ class RunSpec:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
                 raise InputError(f"{name}={value!r} must be a finite number > 0")
+        if self.speed_mps > MAX_SPEED_MPS:
+            raise InputError(f"speed_mps={self.speed_mps!r} exceeds the limit {MAX_SPEED_MPS:g} m/s")
         if self.tire not in TIRE_KINDS:
             raise InputError(f"unknown tire {self.tire!r}; choose from {', '.join(TIRE_KINDS)}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
@@ -382,19 +390,24 @@ class RunSpec:
         """SHA-256 of the input files the spec names (road CSV, MJCF), by field.
 
         A path alone does not pin a run's numbers: the file behind it can change.
-        A file that cannot be read gets ``"unreadable"`` (building the run then fails
-        with its own error).
+
+        Raises
+        ------
+        InputError
+            A file that is missing, not a regular file, too large or unreadable: it is
+            checked before it is hashed (hashing a FIFO or ``/dev/zero`` never ends).
         """
         out = {}
-        for field_name, path in (
-            ("road.csv_path", self.road.csv_path if self.road.kind == "csv" else None),
-            ("mjcf_path", self.mjcf_path),
+        for field_name, what, limit, path in (
+            ("road.csv_path", "road CSV", MAX_CSV_BYTES, self.road.csv_path if self.road.kind == "csv" else None),
+            ("mjcf_path", "MJCF file", MAX_MJCF_BYTES, self.mjcf_path),
         ):
             if path is not None:
+                check_input_file(path, what, limit)
                 try:
                     out[field_name] = sha256_of(path)
-                except OSError:
-                    out[field_name] = "unreadable"
+                except OSError as exc:
+                    raise InputError(f"{what} {str(path)!r} cannot be read: {exc.strerror or exc}") from None
         return out
 
     def key(self) -> str:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import io
 import json
 import sqlite3
+import zipfile
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -39,6 +40,11 @@ CREATE TABLE IF NOT EXISTS trajectories (
     npz BLOB NOT NULL
 );
 """
+_COLUMNS = {
+    "runs": ["key", "spec_json", "controller_json", "metrics_json", "status"],
+    "meta": ["name", "value"],
+    "trajectories": ["key", "npz"],
+}
 
 
 def _nan_to_none(obj: Any) -> Any:
@@ -85,14 +91,34 @@ class Store:
             with self._db:
                 self._db.execute("INSERT OR IGNORE INTO meta VALUES ('record_version', ?)", (RECORD_VERSION,))
             found = self._db.execute("SELECT value FROM meta WHERE name = 'record_version'").fetchone()[0]
+            check = self._db.execute("PRAGMA quick_check").fetchone()[0]
+            columns = {table: [r[1] for r in self._db.execute(f"PRAGMA table_info({table})")] for table in _COLUMNS}
         except sqlite3.DatabaseError as exc:
             raise InputError(f"cannot open results store {self.path!r}: {exc}") from None
+        if check != "ok" or columns != _COLUMNS:
+            self._db.close()
+            raise self._damaged(f"integrity check: {check}" if check != "ok" else "its tables have other columns")
+        try:  # every record parses, before a resumed study deletes anything or runs
+            for row in self._db.execute("SELECT key, spec_json, controller_json, metrics_json, status FROM runs"):
+                self._record(row)
+        except sqlite3.DatabaseError as exc:
+            self._db.close()
+            raise self._damaged(exc) from None
+        except BaseException:
+            self._db.close()
+            raise
         if found != RECORD_VERSION:
             self._db.close()
             raise InputError(
                 f"results store {self.path!r} holds records of version {found}, this build writes "
                 f"{RECORD_VERSION}; delete it or choose another output directory"
             )
+
+    def _damaged(self, detail: object) -> InputError:
+        return InputError(
+            f"results store {self.path!r} is damaged ({' '.join(str(detail).split())[:160]}); "
+            "delete it or choose another output directory"
+        )
 
     def close(self) -> None:
         """Close the database connection."""
@@ -107,7 +133,12 @@ class Store:
     def has(self, key: str, with_trajectory: bool = False) -> bool:
         """Whether run ``key`` is stored (and, if asked, its trajectory too)."""
         tables = ("runs", "trajectories") if with_trajectory else ("runs",)
-        return all(self._db.execute(f"SELECT 1 FROM {t} WHERE key = ?", (key,)).fetchone() is not None for t in tables)
+        try:
+            return all(
+                self._db.execute(f"SELECT 1 FROM {t} WHERE key = ?", (key,)).fetchone() is not None for t in tables
+            )
+        except sqlite3.DatabaseError as exc:
+            raise self._damaged(exc) from None
 
     def failed(self, key: str) -> bool:
         """Whether run ``key`` is stored as failed (a status starting ``failed``)."""
@@ -140,24 +171,47 @@ class Store:
 
     def get(self, key: str) -> dict[str, Any] | None:
         """A stored record (without trajectory), or ``None``."""
-        row = self._db.execute(
-            "SELECT spec_json, controller_json, metrics_json, status FROM runs WHERE key = ?", (key,)
-        ).fetchone()
-        if row is None:
-            return None
-        return {
-            "key": key,
-            "spec": json.loads(row[0]),
-            "controller": json.loads(row[1]),
-            "metrics": _none_to_nan(json.loads(row[2])),
-            "status": row[3],
-        }
+        try:
+            row = self._db.execute(
+                "SELECT key, spec_json, controller_json, metrics_json, status FROM runs WHERE key = ?", (key,)
+            ).fetchone()
+        except sqlite3.DatabaseError as exc:
+            raise self._damaged(exc) from None
+        return None if row is None else self._record(row)
+
+    def _record(self, row: tuple) -> dict[str, Any]:
+        """A record from a ``runs`` row; an :class:`InputError` if the row is damaged."""
+        key = row[0]
+        try:
+            rec = {
+                "key": key,
+                "spec": json.loads(row[1]),
+                "controller": json.loads(row[2]),
+                "metrics": json.loads(row[3]),
+                "status": row[4],
+            }
+            if not isinstance(key, str) or not all(isinstance(rec[k], dict) for k in ("spec", "controller", "metrics")):
+                raise ValueError(f"run {str(key)[:12]} is not a record")
+            if not isinstance(rec["status"], str):
+                raise ValueError(f"run {key[:12]} has no status")
+            if not all(v is None or isinstance(v, (int, float)) for v in rec["metrics"].values()):
+                raise ValueError(f"run {key[:12]} has a metric that is not a number")
+        except (TypeError, ValueError) as exc:  # JSONDecodeError is a ValueError
+            raise self._damaged(exc) from None
+        rec["metrics"] = _none_to_nan(rec["metrics"])
+        return rec
 
     def trajectory(self, key: str) -> dict[str, np.ndarray] | None:
         """The stored trajectory columns of run ``key``, or ``None`` if it was not kept."""
-        row = self._db.execute("SELECT npz FROM trajectories WHERE key = ?", (key,)).fetchone()
-        return None if row is None else decode_trajectory(row[0])
+        try:
+            row = self._db.execute("SELECT npz FROM trajectories WHERE key = ?", (key,)).fetchone()
+            return None if row is None else decode_trajectory(row[0])
+        except (sqlite3.DatabaseError, zipfile.BadZipFile, OSError, TypeError, ValueError, KeyError) as exc:
+            raise self._damaged(exc) from None
 
     def count(self) -> int:
         """Number of runs in the store."""
-        return int(self._db.execute("SELECT COUNT(*) FROM runs").fetchone()[0])
+        try:
+            return int(self._db.execute("SELECT COUNT(*) FROM runs").fetchone()[0])
+        except sqlite3.DatabaseError as exc:
+            raise self._damaged(exc) from None

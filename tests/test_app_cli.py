@@ -91,7 +91,8 @@ def test_run_writes_json_and_csv(tmp_path, capsys):
         (["--controller", "gpc-implicit", "--id-frequency", "80"], "Nyquist frequency 50 Hz"),
         (["--set", "name=5"], "unknown vehicle parameter 'name'"),
         # A contact road too long to build as a heightfield.
-        (["--tire", "contact", "--road", "sine", "--speed", "1e300", "--duration", "0.1"], "heightfield samples"),
+        (["--tire", "contact", "--road", "sine", "--speed", "1000", "--duration", "1000"], "heightfield samples"),
+        (["--speed", "1e300"], "speed_mps=1e+300 exceeds the limit 1000 m/s"),
         (["--screenshot-not-a-flag"], "unrecognized arguments"),
         # Rig options on the quarter car would be ignored.
         (["--rig-masses", "vehicle"], "--rig-masses is an option of --plant rig"),

@@ -63,6 +63,13 @@ def tree(folder: Path) -> dict[str, bytes]:
     return {p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
 
 
+def refused_study(tmp_path: Path, capsys, old: str, new: str, needle: str) -> None:
+    """The sweep of ``SWEEP_TOML`` with ``old`` replaced by ``new`` is refused, writing nothing."""
+    assert old in SWEEP_TOML
+    refused(["sweep", sweep_file(tmp_path, SWEEP_TOML.replace(old, new)), "--out", str(tmp_path / "o")], capsys, needle)
+    assert not (tmp_path / "o").exists()
+
+
 def sweep_file(tmp_path: Path, text: str = SWEEP_TOML) -> str:
     path = tmp_path / "study.toml"
     path.write_text(text)
@@ -251,3 +258,250 @@ def test_check_bad_paths_are_one_line(tmp_path, capsys, make):
         os.mkfifo(path)
     arg = {"nul": str(tmp_path / "a\0b"), "long": str(tmp_path / ("x" * 300))}.get(make, str(path))
     refused(["check", arg], capsys)
+
+
+# --- hangs --------------------------------------------------------------------------
+
+
+@pytest.fixture
+def fifo(tmp_path):
+    import os
+
+    path = tmp_path / "pipe.csv"
+    os.mkfifo(path)
+    return path
+
+
+def test_a_fifo_road_csv_in_a_sweep_is_refused_before_it_is_read(tmp_path, capsys, fifo):
+    text = SWEEP_TOML.replace('roads = ["sine"]', f'roads = [{{ kind = "csv", csv_path = "{fifo}" }}]')
+    out = tmp_path / "o"
+    refused(["sweep", sweep_file(tmp_path, text), "--out", str(out), "--no-progress"], capsys, "is not a regular file")
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("device", ["fifo", "/dev/zero"])
+def test_a_fifo_or_device_as_an_input_file_never_hangs(tmp_path, capsys, fifo, device):
+    path = str(fifo) if device == "fifo" else device
+    for argv in (
+        ["sweep", path, "--out", str(tmp_path / "s")],
+        ["run", "--plant", "rig", "--rig-spec", path, "--duration", "0.05", "--out", str(tmp_path / "r")],
+        ["validate-rig", "--spec", path, "--out", str(tmp_path / "v")],
+        ["run", "--road", "csv", "--road-csv", path, "--duration", "0.05", "--out", str(tmp_path / "c")],
+        ["run", "--mjcf", path, "--duration", "0.05", "--out", str(tmp_path / "m")],
+    ):
+        refused(argv, capsys, "is not a regular file")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pipe.csv"]
+
+
+def _limited_run(tmp_path: Path, limit_bytes: int, *args: str):
+    """``quartercar run`` in a child whose files may not grow beyond ``limit_bytes`` (as on
+    a full disk: writes fail with EFBIG; SIGXFSZ ignored)."""
+    import resource
+    import subprocess
+    import sys
+
+    def limit():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit_bytes, limit_bytes))
+
+    out = tmp_path / "full"
+    cmd = [sys.executable, "-m", "quartercar_mj", "run", "--duration", "12", *args, "--out", str(out)]
+    proc = subprocess.run(cmd, preexec_fn=limit, capture_output=True, text=True, timeout=300)
+    return proc, out
+
+
+@pytest.mark.parametrize("args", [(), ("--no-log",)])
+def test_a_write_that_fails_mid_run_is_one_line_and_leaves_no_partial_folder(tmp_path, args):
+    proc, out = _limited_run(tmp_path, 150_000, *args)
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 1 and len(lines) == 1 and lines[0].startswith("quartercar: error: "), proc.stderr
+    assert "internal error" not in lines[0]
+    assert list(tmp_path.iterdir()) == []  # neither the folder nor a .partial-* sibling
+
+
+def test_a_stuck_log_writer_is_given_a_bounded_time():
+    import threading
+
+    from quartercar_mj.viz import bounded
+
+    release = threading.Event()
+    try:
+        with pytest.raises(OSError, match="did not finish within 0.2 s"):
+            bounded.bounded_write(lambda: release.wait(30), Path("/tmp/x.rrd"), timeout_s=0.2)
+        assert len(bounded.STUCK) == 1
+    finally:
+        release.set()
+        bounded.STUCK.clear()
+    with pytest.raises(OSError, match="cannot write x.rrd: File-writer thread shut down prematurely"):
+        bounded.bounded_write(_raise_rerun_error, Path("/tmp/x.rrd"))
+
+
+def _raise_rerun_error():
+    raise RuntimeError("File-writer thread shut down prematurely")
+
+
+# --- tracebacks ---------------------------------------------------------------------
+
+
+def mjcf_copy(tmp_path: Path, edit) -> Path:
+    from quartercar_mj.plants.mjcf import MJCF_DIR
+
+    folder = tmp_path / "model"
+    folder.mkdir()
+    (folder / "scene_ideal.xml").write_text((MJCF_DIR / "scene_ideal.xml").read_text())
+    model = (MJCF_DIR / "quartercar_ideal.xml").read_text()
+    edited = edit(model)
+    assert edited != model
+    (folder / "quartercar_ideal.xml").write_text(edited)
+    return folder / "scene_ideal.xml"
+
+
+@pytest.mark.parametrize(
+    "old, new, needle",
+    [
+        ('<jointvel name="zd_u"', '<jointvel name="zd_u_renamed"', "lacks the sensor named 'zd_u'"),
+        ('name="hub"', 'name="wheel_hub"', "lacks the body named 'hub'"),
+        ('name="suspension"', 'name="spring"', "lacks the tendon named 'suspension'"),
+        (
+            '<jointpos name="z_s" joint="chassis_z"/>',
+            '<jointpos name="z_s" joint="chassis_z"/><framepos name="extra" objtype="body" objname="hub"/>',
+            "",  # an extra sensor is fine
+        ),
+    ],
+)
+def test_an_mjcf_lacking_or_renaming_a_required_element_names_it(tmp_path, capsys, old, new, needle):
+    scene = mjcf_copy(tmp_path, lambda text: text.replace(old, new))
+    argv = ["run", "--mjcf", str(scene), "--duration", "0.05", "--no-log", "--out", str(tmp_path / "o")]
+    if needle:
+        refused(argv, capsys, needle)
+    else:
+        assert cli(argv, capsys)[0] == 0
+
+
+def test_a_scalar_chassis_acc_elsewhere_in_the_sensor_list_is_refused(tmp_path, capsys):
+    """Silent wrong result before: the plant read the accelerometer's z two places further on."""
+    scene = mjcf_copy(
+        tmp_path,
+        lambda text: text.replace('<accelerometer name="chassis_acc" site="chassis_imu"/>', "").replace(
+            '<actuatorfrc name="force" actuator="actuator"/>',
+            '<actuatorfrc name="force" actuator="actuator"/><jointvel name="chassis_acc" joint="hub_z"/>',
+        ),
+    )
+    argv = ["run", "--mjcf", str(scene), "--duration", "0.05", "--no-log", "--out", str(tmp_path / "o")]
+    refused(argv, capsys, "sensor 'chassis_acc' must be a accelerometer sensor of dimension 3, not a jointvel")
+
+
+def test_compare_tire_refuses_an_mjcf_it_would_ignore(tmp_path, capsys):
+    refused(["compare-tire", "--mjcf", "MISSING.xml", "--out", str(tmp_path / "o")], capsys, "--mjcf")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_extreme_vehicle_values_are_refused_before_any_arithmetic(tmp_path, capsys):
+    for value in ("1e300", "1e-300"):
+        argv = ["run", "--plant", "rig", "--set", f"sprung_mass_kg={value}", "--out", str(tmp_path / "o")]
+        refused(argv, capsys, "is outside 1e-06..1e+10")
+
+
+def test_a_huge_csv_field_is_one_line(tmp_path, capsys):
+    road = tmp_path / "road.csv"
+    road.write_text("distance_m,height_m\n0,0\n" + "1," + "9" * 200_000 + "\n")
+    argv = ["run", "--road", "csv", "--road-csv", str(road), "--duration", "0.05", "--out", str(tmp_path / "o")]
+    line = refused(argv, capsys, "field larger than field limit")
+    assert len(line) < 400
+
+
+def test_a_toml_nested_thousands_deep_is_one_line(tmp_path, capsys):
+    deep = "x = " + "[" * 3000 + "]" * 3000 + "\n"
+    refused(["sweep", sweep_file(tmp_path, deep + SWEEP_TOML)], capsys, "nested too deeply")
+
+
+@pytest.mark.parametrize(
+    "old, new, needle",
+    [
+        ('roads = ["sine"]', 'roads = [{ kind = "perryman3", iso_class = [1] }]', "iso_class=[1] must be a string"),
+        ('roads = ["sine"]', 'roads = [{ kind = "sine", sine_wavelength_m = { a = 1 } }]', "sine_wavelength_m"),
+        ('vehicles = ["light"]', 'vehicles = ["light"]\nvehicle_set = { k_s_Npm = [1] }', "k_s_Npm=[1]"),
+        ('roads = ["sine"]', 'roads = [{ kind = "csv", csv_path = "a\\u0000b" }]', "cannot be read"),
+        ("speeds_mps = [5.0]", "speeds_mps = [1e17]", "exceeds the limit 1000 m/s"),
+        ('name = "passive"', 'name = "passive"\nbeyond_report = "x"', "beyond_report='x' must be true or false"),
+    ],
+)
+def test_wrong_types_and_values_in_a_study_are_one_line(tmp_path, capsys, old, new, needle):
+    refused_study(tmp_path, capsys, old, new, needle)
+
+
+@pytest.mark.parametrize("make", ["long", "loop", "nul"])
+def test_bad_paths_are_one_line(tmp_path, capsys, make):
+    bad = {"long": str(tmp_path / ("x" * 300)), "loop": str(tmp_path / "loop"), "nul": str(tmp_path / "a\0b")}[make]
+    if make == "loop":
+        Path(bad).symlink_to(bad)
+    refused(["run", "--road", "csv", "--road-csv", bad, "--duration", "0.05", "--out", str(tmp_path / "o")], capsys)
+    refused(["run", "--duration", "0.05", "--no-log", "--out", bad], capsys)
+    refused(["sweep", bad], capsys)
+
+
+@pytest.fixture
+def finished_sweep(tmp_path, capsys):
+    out = tmp_path / "s"
+    assert cli(["sweep", sweep_file(tmp_path), "--out", str(out), "--no-progress", "--workers", "1"], capsys)[0] == 0
+    return out
+
+
+@pytest.mark.parametrize(
+    "damage, needle",
+    [
+        ("UPDATE runs SET metrics_json = '{not json'", "is damaged"),
+        ("UPDATE runs SET spec_json = '[]'", "is damaged"),
+        ("UPDATE runs SET metrics_json = '{\"J\": [1]}'", "is damaged"),
+        ("ALTER TABLE runs RENAME COLUMN status TO state", "is damaged"),
+        ("garble", "results store"),
+    ],
+)
+def test_a_corrupted_store_on_resume_is_one_line(tmp_path, capsys, finished_sweep, damage, needle):
+    import sqlite3
+
+    store = finished_sweep / "store.sqlite"
+    if damage == "garble":
+        data = bytearray(store.read_bytes())
+        data[100:4000] = b"\xff" * 3900
+        store.write_bytes(bytes(data))
+    else:
+        with sqlite3.connect(store) as db:
+            db.execute(damage)
+    refused(["sweep", sweep_file(tmp_path), "--out", str(finished_sweep), "--no-progress"], capsys, needle)
+    assert (finished_sweep / "results.csv").exists()  # nothing deleted for a store that cannot be used
+
+
+def test_view_web_with_a_port_in_use_is_one_line(run_folder, capsys):
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        for option in ("--port", "--web-viewer-port"):
+            status, err = cli(["view", str(run_folder), "--web", option, str(port)], capsys, timeout_s=30)
+            lines = err.strip().splitlines()
+            assert status == 2 and lines == [lines[0]] and f"{option} {port}: cannot listen" in lines[0], err
+    assert "web viewer:" not in capsys.readouterr().out  # no URL printed as if serving
+
+
+# --- sizes --------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "old, new, needle",
+    [
+        (
+            "speeds_mps = [5.0]\nduration_s = 0.2",
+            "speeds = { min_mps = 1, max_mps = 30, n = 1001 }\nduration_s = 50000.0",
+            "above the limit 1e+10",
+        ),
+        ("speeds_mps = [5.0]", "speeds_mps = [" + ", ".join(["5.0"] * 10001) + "]", "above the limit 10000"),
+        ("speeds_mps = [5.0]", "speeds = { min_mps = 1, max_mps = 30, n = 1.5 }", "n=1.5 must be an integer"),
+        ("speeds_mps = [5.0]", 'speeds = { min_mps = 1, max_mps = 30, n = "2" }', "n='2' must be an integer"),
+        ("speeds_mps = [5.0]", "speeds = { min_mps = true, max_mps = 30, n = 2 }", "speed grid True..30"),
+    ],
+)
+def test_sizes_and_types_of_a_study_grid(tmp_path, capsys, old, new, needle):
+    refused_study(tmp_path, capsys, old, new, needle)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from quartercar_mj import roads
+from quartercar_mj import inputs, roads
 from quartercar_mj.errors import InputError
 
 
@@ -90,9 +90,9 @@ def test_unreadable_csv_is_bad_input(tmp_path, monkeypatch):
     p = tmp_path / "road.csv"
     p.write_text("0,0\n1,0\n")
 
-    def denied(self, *args, **kwargs):
+    def denied(*args, **kwargs):
         raise PermissionError(13, "Permission denied")
 
-    monkeypatch.setattr(type(p), "open", denied)
+    monkeypatch.setattr(inputs.os, "open", denied)
     with pytest.raises(InputError, match="cannot be read: Permission denied"):
         roads.load_csv(p)

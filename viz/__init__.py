@@ -41,11 +41,13 @@ def write_logs(result: RunResult, out_dir: str | Path, record: dict[str, Any] | 
     """
     from quartercar_mj.atomic import atomic_file
 
+    from .bounded import bounded_write
     from .mcap_file import foxglove_layout, write_run_mcap
     from .rrd import write_run_rrd
 
     out = Path(out_dir)
-    files = [write_run_rrd(result, out / RUN_RRD, record), write_run_mcap(result, out / RUN_MCAP, record)]
+    files = [write_run_rrd(result, out / RUN_RRD, record)]
+    bounded_write(lambda: files.append(write_run_mcap(result, out / RUN_MCAP, record)), out / RUN_MCAP)
     with atomic_file(out / FOXGLOVE_LAYOUT) as tmp:
         tmp.write_text(foxglove_layout(result.trajectory.names) + "\n")
     return files + [out / FOXGLOVE_LAYOUT]

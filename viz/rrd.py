@@ -28,6 +28,7 @@ import rerun.blueprint as rrb
 
 from quartercar_mj.atomic import atomic_file
 
+from .bounded import LOG_WRITE_TIMEOUT_S, bounded_write
 from .rig_scene import log_rig_rrd, rig_geometry_of
 from .scene import (
     CarGeometry,
@@ -246,7 +247,8 @@ def write_run_rrd(result: RunResult, path: str | Path, record: dict[str, Any] | 
     time = rr.TimeColumn(TIMELINE, duration=np.asarray(traj["t_s"], float))
     names = signal_columns(traj.names)
     out = Path(path)
-    with atomic_file(out) as tmp:
+
+    def write(tmp: Path) -> None:
         rec = rr.RecordingStream(APP_ID)
         try:
             rec.save(str(tmp), default_blueprint=blueprint(names, geom))
@@ -258,8 +260,11 @@ def write_run_rrd(result: RunResult, path: str | Path, record: dict[str, Any] | 
             )
             _log_scene(rec, result, geom, time)
             _log_signals(rec, result, time)
-            rec.flush()
+            rec.flush(timeout_sec=LOG_WRITE_TIMEOUT_S)
         finally:
             # Writes the RRD footer; without it the file fails verification.
             rec.disconnect()
+
+    with atomic_file(out) as tmp:
+        bounded_write(lambda: write(tmp), out)
     return out

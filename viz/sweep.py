@@ -23,6 +23,7 @@ import rerun.blueprint as rrb
 
 from quartercar_mj.atomic import atomic_file
 
+from .bounded import LOG_WRITE_TIMEOUT_S, bounded_write
 from .rrd import PALETTE
 
 APP_ID = "quartercar_mj_sweep"
@@ -124,7 +125,8 @@ def write_sweep_rrd(
     colors = {lab: PALETTE[i % len(PALETTE)] for i, lab in enumerate(labels)}
     groups = list(dict.fromkeys(_group(r) for r in rows))
     out = Path(path)
-    with atomic_file(out) as tmp:
+
+    def write(tmp: Path) -> None:
         rec = rr.RecordingStream(APP_ID)
         try:
             all_speeds = [speed_index(float(r["speed_mps"])) for r in rows]
@@ -151,9 +153,12 @@ def write_sweep_rrd(
                             indexes=[rr.TimeColumn(TIMELINE, sequence=speeds)],
                             columns=rr.Scalars.columns(scalars=vals),
                         )
-            rec.flush()
+            rec.flush(timeout_sec=LOG_WRITE_TIMEOUT_S)
         finally:
             rec.disconnect()
+
+    with atomic_file(out) as tmp:
+        bounded_write(lambda: write(tmp), out)
     return out
 
 

@@ -126,6 +126,25 @@ def _stop(proc: subprocess.Popen) -> None:
             proc.wait(STOP_TIMEOUT_S)
 
 
+def check_port_free(port: int, option: str) -> None:
+    """Refuse a port on 127.0.0.1 that another program listens on, before the viewer starts
+    (it would print its URL, then fail with a multi-line error).
+
+    Raises
+    ------
+    InputError
+        Naming the option and the port.
+    """
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            s.bind((LOOPBACK, port))
+        except OSError as exc:
+            raise InputError(
+                f"{option} {port}: cannot listen on {LOOPBACK}:{port}: {exc.strerror or exc}; choose another port"
+            ) from None
+
+
 def view(path: str | Path, web: bool = False, port: int | None = None, web_port: int | None = None) -> int:
     """Open a run's or study's recording in the Rerun viewer and wait until it closes.
 
@@ -151,6 +170,11 @@ def view(path: str | Path, web: bool = False, port: int | None = None, web_port:
         raise InputError(
             "no display to open the viewer on (DISPLAY and WAYLAND_DISPLAY are unset); use --web, or --screenshot PNG"
         )
+    for option, value in (("--port", port), ("--web-viewer-port", web_port if web else None)):
+        if value is not None:
+            check_port_free(value, option)
+    if web and port is not None and port == web_port:
+        raise InputError(f"--port and --web-viewer-port are both {port}; give two different ports")
     web_port = web_port or next(p for p in free_ports(2) if p != port)
     cmd = viewer_command(files, web=web, port=port, web_port=web_port)
     if web:

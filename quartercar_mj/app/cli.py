@@ -7,7 +7,9 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import errno
 import math
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -376,6 +378,8 @@ def _cmd_compare_tire(args: argparse.Namespace) -> int:
     from ..tire_comparison import TireComparison
     from .compare_tire import write_comparison
 
+    if args.mjcf is not None:
+        raise InputError("--mjcf is not an option of compare-tire: each tire model is built from its own MJCF")
     names = [n.strip() for n in args.controller.split(",") if n.strip()]
     for name in names:
         check_controller_name(name)
@@ -680,18 +684,72 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``quartercar`` console script; returns the exit status."""
+    """Entry point of the ``quartercar`` console script; returns the exit status.
+
+    If a log writer got stuck (a full disk, see :mod:`quartercar_mj.viz.bounded`), the
+    process ends here at once (``os._exit``) rather than in exit handlers that would wait
+    for it forever.
+    """
+    status = _main(argv)
+    bounded = sys.modules.get("quartercar_mj.viz.bounded")
+    if bounded is not None and bounded.STUCK:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(status)
+    return status
+
+
+def _main(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    # The Rerun SDK logs its own errors (a full disk) to stderr in several lines; the
+    # command reports them in one. Its logger reads RUST_LOG once, when first used; the
+    # viewer (quartercar view) and any process started later keep their messages.
+    quiet = args.command != "view" and "RUST_LOG" not in os.environ
+    if quiet:
+        os.environ["RUST_LOG"] = "off"
     try:
         return int(args.func(args))
     except (InputError, DesignError, UnstableRunError) as exc:
-        sys.stderr.write(f"quartercar: error: {exc}\n")
-        return EXIT_BAD_INPUT
+        return _fail(str(exc), EXIT_BAD_INPUT)
     except KeyboardInterrupt as exc:
         # A study says how many runs it stored and how to resume.
         sys.stderr.write(f"quartercar: {exc or 'interrupted'}\n")
         return 130
+    except OSError as exc:
+        return _fail(_os_message(exc), EXIT_BAD_INPUT if exc.errno in _BAD_PATH_ERRNOS else EXIT_ENVIRONMENT)
+    except RecursionError:
+        return _fail("input nested too deeply", EXIT_BAD_INPUT)
+    except MemoryError:
+        return _fail("out of memory", EXIT_ENVIRONMENT)
+    except Exception as exc:  # a bug: still one line, named as one (the tests assert it never shows)
+        return _fail(f"{INTERNAL_ERROR} {type(exc).__name__}: {exc}", EXIT_ENVIRONMENT)
+    finally:
+        if quiet:
+            os.environ.pop("RUST_LOG", None)
+
+
+# Exit status of an environment failure (full disk, permission, I/O error); 2 is bad input.
+EXIT_ENVIRONMENT = 1
+INTERNAL_ERROR = "internal error (please report it):"
+# OSError kinds that mean a path of the user's is wrong, not the machine: bad input.
+_BAD_PATH_ERRNOS = frozenset(
+    {errno.ENOENT, errno.ENOTDIR, errno.EISDIR, errno.ENAMETOOLONG, errno.ELOOP, errno.EEXIST, errno.EINVAL}
+)
+
+
+def _os_message(exc: OSError) -> str:
+    what = exc.strerror or str(exc)
+    if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+        what += " (the disk is full: nothing was left behind that looks complete)"
+    name = exc.filename if exc.filename is not None else None
+    return f"{what}: {str(name)!r}" if name is not None else what
+
+
+def _fail(message: str, status: int) -> int:
+    """Write ``quartercar: error: MESSAGE`` as one line (newlines folded) and return ``status``."""
+    sys.stderr.write(f"quartercar: error: {' '.join(str(message).split())}\n")
+    return status
 
 
 if __name__ == "__main__":

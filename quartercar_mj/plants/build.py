@@ -18,6 +18,19 @@ def build_plant(spec: RunSpec) -> Plant:
     InputError
         Bad MJCF, an unknown tire, or a rig that cannot carry the vehicle.
     """
+    try:
+        return _build(spec)
+    except (AttributeError, IndexError, KeyError, TypeError) as exc:
+        if spec.mjcf_path is None:
+            raise  # the shipped models name every element: a bug, not bad input
+        detail = " ".join(str(exc).split())[:160]
+        raise InputError(
+            f"MJCF file {str(spec.mjcf_path)!r} lacks or misnames an element the {spec.plant} plant "
+            f"needs ({type(exc).__name__}: {detail})"
+        ) from None
+
+
+def _build(spec: RunSpec) -> Plant:
     if spec.plant == "rig":
         return build_rig(spec.vehicle, spec.rig, spec.physics_dt_s, spec.mjcf_path)
     if spec.tire == "ideal":

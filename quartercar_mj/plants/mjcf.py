@@ -12,6 +12,7 @@ from pathlib import Path
 import mujoco
 
 from ..errors import InputError
+from ..inputs import MAX_MJCF_BYTES, check_input_file
 
 MJCF_DIR = Path(str(resources.files("quartercar_mj.mjcf")))
 
@@ -21,6 +22,7 @@ REQUIRED = {
     "tendon": ("suspension",),
     "actuator": ("actuator",),
     "sensor": ("z_s", "zd_s", "chassis_acc", "z_u", "zd_u", "force"),
+    "body": ("chassis", "hub"),
 }
 
 
@@ -32,9 +34,7 @@ def load_spec(path: str | Path) -> mujoco.MjSpec:
     InputError
         Missing file, or MuJoCo's parser rejects it (its first message line is kept).
     """
-    p = Path(path)
-    if not p.is_file():
-        raise InputError(f"MJCF file {str(p)!r} does not exist")
+    p = check_input_file(path, "MJCF file", MAX_MJCF_BYTES)
     if p.suffix.lower() != ".xml":
         raise InputError(f"MJCF file {str(p)!r} must be an .xml file")
     try:
@@ -46,19 +46,85 @@ def load_spec(path: str | Path) -> mujoco.MjSpec:
 
 def check_required(spec: mujoco.MjSpec, path: str) -> None:
     """Refuse a spec that lacks an element of :data:`REQUIRED` (naming its kind and name)."""
-    finders = {"joint": spec.joint, "tendon": spec.tendon, "actuator": spec.actuator, "sensor": spec.sensor}
+    finders = {
+        "body": spec.body,
+        "joint": spec.joint,
+        "tendon": spec.tendon,
+        "actuator": spec.actuator,
+        "sensor": spec.sensor,
+    }
     for kind, names in REQUIRED.items():
         for name in names:
             if finders[kind](name) is None:
                 raise InputError(f"MJCF file {path!r} lacks the {kind} named {name!r}")
 
 
+# Kind (MuJoCo sensor type) and dimension of every sensor the plants read by name, and
+# the kind of every joint they address: a model whose element of that name is of another
+# kind would be read at the wrong addresses (e.g. a scalar ``chassis_acc`` whose z
+# component the plant takes two places further on, in another sensor).
+SENSOR_KINDS = {
+    "z_s": ("jointpos", 1),
+    "zd_s": ("jointvel", 1),
+    "chassis_acc": ("accelerometer", 3),
+    "z_u": ("jointpos", 1),
+    "zd_u": ("jointvel", 1),
+    "hub_acc": ("accelerometer", 3),
+    "susp_defl": ("tendonpos", 1),
+    "force": ("actuatorfrc", 1),
+    "z_p": ("jointpos", 1),
+    "zd_p": ("jointvel", 1),
+    "shaker_acc": ("accelerometer", 3),
+    "shaker_force": ("jointactuatorfrc", 1),
+    "tire_defl": ("tendonpos", 1),
+    "tire_defl_rate": ("tendonvel", 1),
+    "tire_contact": ("contact", None),
+    "speed": ("jointvel", 1),
+}
+SLIDE_JOINTS = ("chassis_z", "hub_z", "shaker_z", "carriage_x", "tire_z")
+_SENSOR_TYPE = {
+    "jointpos": mujoco.mjtSensor.mjSENS_JOINTPOS,
+    "jointvel": mujoco.mjtSensor.mjSENS_JOINTVEL,
+    "accelerometer": mujoco.mjtSensor.mjSENS_ACCELEROMETER,
+    "tendonpos": mujoco.mjtSensor.mjSENS_TENDONPOS,
+    "tendonvel": mujoco.mjtSensor.mjSENS_TENDONVEL,
+    "actuatorfrc": mujoco.mjtSensor.mjSENS_ACTUATORFRC,
+    "jointactuatorfrc": mujoco.mjtSensor.mjSENS_JOINTACTFRC,
+    "contact": mujoco.mjtSensor.mjSENS_CONTACT,
+}
+
+
+def check_kinds(m: mujoco.MjModel, path: str | Path) -> None:
+    """Refuse a compiled model whose named sensors or joints are of another kind or size
+    than :data:`SENSOR_KINDS` and :data:`SLIDE_JOINTS` say (naming the element)."""
+    for name, (kind, dim) in SENSOR_KINDS.items():
+        i = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, name)
+        if i < 0:
+            continue
+        got, got_dim = int(m.sensor_type[i]), int(m.sensor_dim[i])
+        if got != _SENSOR_TYPE[kind] or (dim is not None and got_dim != dim):
+            got_kind = mujoco.mjtSensor(got).name.removeprefix("mjSENS_").lower()
+            raise InputError(
+                f"MJCF file {str(path)!r}: sensor {name!r} must be a {kind} sensor"
+                f"{f' of dimension {dim}' if dim is not None else ''}, not a {got_kind} of dimension {got_dim}"
+            )
+    for name in SLIDE_JOINTS:
+        i = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
+        if i >= 0 and int(m.jnt_type[i]) != mujoco.mjtJoint.mjJNT_SLIDE:
+            raise InputError(f"MJCF file {str(path)!r}: joint {name!r} must be a slide joint")
+
+
 def compile_spec(spec: mujoco.MjSpec, path: str | Path) -> mujoco.MjModel:
-    """Compile an edited spec; MuJoCo's compiler errors become an :class:`InputError`."""
+    """Compile an edited spec and check its elements' kinds (:func:`check_kinds`).
+
+    MuJoCo's compiler errors become an :class:`InputError`.
+    """
     try:
-        return spec.compile()
+        model = spec.compile()
     except Exception as exc:
         raise InputError(f"MJCF file {str(path)!r} does not compile: {str(exc).strip().splitlines()[0]}") from None
+    check_kinds(model, path)
+    return model
 
 
 def has_sensor(m: mujoco.MjModel, name: str) -> bool:

@@ -25,7 +25,7 @@ from ..params import Vehicle
 from ..plants.rig import check_buildable
 from ..registry import check_controller_name
 from ..rig_spec import RigSpec, represent, represent_controller
-from ..spec import ControllerSpec, PlantKind, RoadSpec, RunSpec
+from ..spec import MAX_SPEED_MPS, ControllerSpec, PlantKind, RoadSpec, RunSpec
 from ..store import Store
 
 PASSIVE = ControllerSpec(name="passive")
@@ -211,9 +211,15 @@ class Study:
             items = getattr(self, attr)
             if len(set(items)) != len(items):
                 raise InputError(f"study {self.name!r} lists the same {attr[:-1]} twice")
+        if len(self.speeds_mps) > MAX_GRID_SPEEDS:
+            raise InputError(
+                f"study {self.name!r} has {len(self.speeds_mps)} speeds, above the limit {MAX_GRID_SPEEDS}"
+            )
         for s in self.speeds_mps:
             if isinstance(s, bool) or not isinstance(s, (int, float)) or not math.isfinite(s) or s <= 0:
                 raise InputError(f"study {self.name!r}: speed {s!r} must be a finite number > 0")
+            if s > MAX_SPEED_MPS:
+                raise InputError(f"study {self.name!r}: speed {s!r} exceeds the limit {MAX_SPEED_MPS:g} m/s")
         for ctrl in [v.controller for v in self.variants] + ([self.reference] if self.reference else []):
             try:
                 check_controller_name(ctrl.name)
@@ -221,6 +227,14 @@ class Study:
                 raise InputError(f"study {self.name!r}: {exc}") from None
         # Timing and seed are checked once here rather than in every worker.
         spec = self.groups()[0].spec(self.variants[0].controller)
+        # Every grid point runs the passive car and the reference besides the variants.
+        runs = len(self.vehicles) * len(self.roads) * len(self.speeds_mps) * len(self.seeds) * (len(self.variants) + 2)
+        steps = runs * spec.duration_s / spec.physics_dt_s
+        if steps > MAX_STUDY_PHYSICS_STEPS:
+            raise InputError(
+                f"study {self.name!r}: {runs} runs of {spec.duration_s / spec.physics_dt_s:.3g} physics steps "
+                f"are {steps:.3g} steps, above the limit {MAX_STUDY_PHYSICS_STEPS:.0e}"
+            )
         if self.plant == "rig":
             for veh in self.vehicles:  # a rig that cannot carry one of them fails before any case runs
                 check_buildable(represent(veh, self.rig, self.rig_masses), self.rig, spec.physics_dt_s)
@@ -302,6 +316,9 @@ class Study:
 
 
 MAX_GRID_SPEEDS = 10_000
+# Total physics steps of a study (its runs, with each grid point's passive and reference
+# runs, times the steps per run): about a day of stepping on one core.
+MAX_STUDY_PHYSICS_STEPS = 10_000_000_000
 
 
 def log_speeds(lo_mps: float, hi_mps: float, n: int) -> tuple[float, ...]:

@@ -198,8 +198,8 @@ def study_from_toml(path: str | Path) -> Study:
         if extra:
             raise InputError(f"unknown speeds key(s) {', '.join(extra)}; valid: min_mps, max_mps, n")
         try:
-            lo, hi, n = float(grid["min_mps"]), float(grid["max_mps"]), int(grid["n"])
-        except (KeyError, TypeError, ValueError):
+            lo, hi, n = grid["min_mps"], grid["max_mps"], grid["n"]  # types checked by log_speeds
+        except (KeyError, TypeError):
             raise InputError("speeds must be a table { min_mps = ..., max_mps = ..., n = ... }") from None
         speeds = log_speeds(lo, hi, n)
     elif "speeds_mps" in data:
@@ -214,7 +214,9 @@ def study_from_toml(path: str | Path) -> Study:
         label = entry.pop("label", entry.get("name", ""))
         if not isinstance(label, str):
             raise InputError(f"controller label {label!r} must be a string")
-        beyond = bool(entry.pop("beyond_report", False))
+        beyond = entry.pop("beyond_report", False)
+        if not isinstance(beyond, bool):
+            raise InputError(f"beyond_report={beyond!r} must be true or false")
         for cell in controller_cells:
             if cell and entry.get("name") == "passive":  # the open-loop car has no fields to vary
                 if cell is controller_cells[0]:
