@@ -25,9 +25,10 @@ from .errors import InputError
 from .linear import matrices
 
 # Range of every vehicle parameter [SI units]: positive ones at least VEHICLE_MIN, all at
-# most VEHICLE_MAX (a 1e7 kg corner on a 1e10 N/m spring is still far inside).
-VEHICLE_MIN = 1e-6
-VEHICLE_MAX = 1e10
+# most VEHICLE_MAX: products of a few of them stay far from overflow (1e308), and the
+# tests' deliberately unstable runs (a 1e-9 kg chassis, a 1e12 N actuator) stay inside.
+VEHICLE_MIN = 1e-12
+VEHICLE_MAX = 1e15
 
 VehicleName = Literal["light", "heavy"]
 

@@ -399,7 +399,7 @@ def test_compare_tire_refuses_an_mjcf_it_would_ignore(tmp_path, capsys):
 def test_extreme_vehicle_values_are_refused_before_any_arithmetic(tmp_path, capsys):
     for value in ("1e300", "1e-300"):
         argv = ["run", "--plant", "rig", "--set", f"sprung_mass_kg={value}", "--out", str(tmp_path / "o")]
-        refused(argv, capsys, "is outside 1e-06..1e+10")
+        refused(argv, capsys, "is outside 1e-12..1e+15")
 
 
 def test_a_huge_csv_field_is_one_line(tmp_path, capsys):
