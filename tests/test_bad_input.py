@@ -7,6 +7,7 @@ Every case ends in one line ``quartercar: error: ...`` and exit status 2 (bad in
 from __future__ import annotations
 
 import json
+import multiprocessing
 import signal
 from pathlib import Path
 
@@ -35,6 +36,9 @@ def cli(argv: list[str], capsys, timeout_s: int = 120) -> tuple[int, str]:
     """Run ``quartercar argv`` in this process; (exit status, stderr). A hang fails the test."""
 
     def alarm(*_):
+        # The command's worker processes first, or leaving its pool would wait for them.
+        for child in multiprocessing.active_children():
+            child.kill()
         raise Hang(f"quartercar {' '.join(argv)} did not finish within {timeout_s} s")
 
     old = signal.signal(signal.SIGALRM, alarm)

@@ -228,7 +228,8 @@ class Study:
         # Timing and seed are checked once here rather than in every worker.
         spec = self.groups()[0].spec(self.variants[0].controller)
         # Every grid point runs the passive car and the reference besides the variants.
-        runs = len(self.vehicles) * len(self.roads) * len(self.speeds_mps) * len(self.seeds) * (len(self.variants) + 2)
+        runs = len(self.vehicles) * len(self.roads) * len(self.speeds_mps) * len(self.effective_seeds())
+        runs *= len(self.variants) + 2
         steps = runs * spec.duration_s / spec.physics_dt_s
         if steps > MAX_STUDY_PHYSICS_STEPS:
             raise InputError(
