@@ -1,9 +1,11 @@
 <!-- Idealized quarter car of ARL-TR-5524 (section 3): two masses on vertical slides,
      suspension spring/damper and active actuator on one fixed tendon between them,
-     and a point-follower tire: the hub joint's spring pulls toward the road height,
-     which the simulator writes into the joint's spring reference (qpos_spring) every
-     physics step. Gravity is off as in the report; all displacements are from static
-     equilibrium. Numbers here are placeholders: quartercar_mj.model sets every
+     and a point-follower tire: a spring/damper tendon between the hub and a road slide
+     (road_z) under it. The simulator moves the road slide: before a physics step it
+     sets its height and rate so that the road follows the step's line (exact mean and
+     mean rate), and MuJoCo integrates it; its huge armature keeps the tire force from
+     slowing it. Gravity is off as in the report; all displacements are from static
+     equilibrium. Numbers here are placeholders: quartercar_mj.plants.ideal sets every
      vehicle parameter by name through MjSpec. -->
 <mujoco model="quartercar_ideal">
   <compiler angle="radian" autolimits="true"/>
@@ -22,11 +24,17 @@
       <site name="susp_top" pos="0 0 -0.08"/>
     </body>
     <body name="hub" pos="0 0 0.3">
-      <joint name="hub_z" type="slide" axis="0 0 1" stiffness="155900" damping="0"/>
+      <joint name="hub_z" type="slide" axis="0 0 1"/>
       <inertial pos="0 0 0" mass="28.58" diaginertia="1 1 1"/>
       <geom name="wheel" type="cylinder" size="0.3 0.1" euler="1.5707963 0 0" rgba="0.15 0.15 0.15 1"/>
       <site name="hub_imu" pos="0 0 0"/>
       <site name="susp_bottom" pos="0 0 0.1"/>
+    </body>
+    <!-- The road under the tire, prescribed in time: a kinematic slide (armature 1e12 kg:
+         a 1e6 N tire force changes its rate by 1e-8 m/s over a 10 ms tick). -->
+    <body name="road" pos="0 0 0">
+      <joint name="road_z" type="slide" axis="0 0 1" armature="1e12"/>
+      <inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/>
     </body>
   </worldbody>
 
@@ -35,6 +43,11 @@
     <fixed name="suspension" stiffness="19960" damping="816.46" springlength="0">
       <joint joint="chassis_z" coef="1"/>
       <joint joint="hub_z" coef="-1"/>
+    </fixed>
+    <!-- length = z_u - z_r: the tire deflection; the tire's spring and damper act on it. -->
+    <fixed name="tire" stiffness="155900" damping="0" springlength="0">
+      <joint joint="hub_z" coef="1"/>
+      <joint joint="road_z" coef="-1"/>
     </fixed>
   </tendon>
 

@@ -13,27 +13,35 @@ from .controllers import DesignError, IdentificationRequest
 from .errors import InputError
 from .loop import RoadInput, drive
 from .plants.base import Plant
+from .roads import linear_integral
 from .spec import RunSpec
 
 # The report's composite identification disturbance (section 6.3) [Hz].
 MULTISINE_HZ = (1.0, 5.0, 7.0, 11.0, 17.0)
 
 
-def disturbance_road(req: IdentificationRequest, t_s: np.ndarray, control_dt_s: float, seed: int) -> np.ndarray:
-    """Road height [m] of the identification experiment at times ``t_s``.
+def disturbance_road(
+    req: IdentificationRequest, t_s: np.ndarray, control_dt_s: float, seed: int, integral: bool = False
+) -> np.ndarray:
+    """Road height [m] of the identification experiment at times ``t_s`` (or, with
+    ``integral``, its running integral from 0 [m s]).
 
     White noise is drawn at the control ticks (seeded with ``[seed, 1]``) and linearly
     interpolated in between, so the road rate stays finite.
     """
     a = req.amplitude_m
-    if req.disturbance == "sine":
-        return a * np.sin(2 * np.pi * req.frequency_Hz * t_s)
-    if req.disturbance == "multisine":
-        return (a / len(MULTISINE_HZ)) * np.sum([np.sin(2 * np.pi * f * t_s) for f in MULTISINE_HZ], axis=0)
+    if req.disturbance in ("sine", "multisine"):
+        freqs = (req.frequency_Hz,) if req.disturbance == "sine" else MULTISINE_HZ
+        gain = a / len(freqs)
+        w = 2 * np.pi * np.asarray(freqs)[:, None]
+        if integral:
+            return gain * np.sum((1.0 - np.cos(w * t_s)) / w, axis=0)
+        return gain * np.sum(np.sin(w * t_s), axis=0)
     if req.disturbance == "white":
         n = int(np.ceil(t_s[-1] / control_dt_s)) + 2
         ticks = a * np.random.default_rng([seed, 1]).standard_normal(n)
-        return np.interp(t_s, control_dt_s * np.arange(n), ticks)
+        grid = control_dt_s * np.arange(n)
+        return linear_integral(t_s, grid, ticks) if integral else np.interp(t_s, grid, ticks)
     if req.disturbance == "none":
         return np.zeros_like(t_s)
     raise InputError(f"unknown identification disturbance {req.disturbance!r}")
@@ -57,11 +65,14 @@ def run_identification(spec: RunSpec, plant: Plant, ctrl, req: IdentificationReq
         )
     n, sub, dt_c, dt_p = req.n_samples, spec.substeps, spec.control_dt_s, spec.physics_dt_s
     n_prev = int(getattr(ctrl, "preview_samples", 0))
-    road = RoadInput.sampled(
-        disturbance_road(req, dt_p * np.arange(n * sub + 1), dt_c, spec.seed),
+    road = RoadInput.from_function(
+        lambda t: disturbance_road(req, t, dt_c, spec.seed),
+        lambda t: disturbance_road(req, t, dt_c, spec.seed, integral=True),
         disturbance_road(req, dt_c * np.arange(n + n_prev + 1), dt_c, spec.seed),  # observed as in the main run
-        dt_p,
-        dt_c,
+        n_ticks=n,
+        physics_dt_s=dt_p,
+        control_dt_s=dt_c,
+        substeps=sub,
     )
     plant.reset()
     ctrl.begin_identification(spec.seed)

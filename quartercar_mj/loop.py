@@ -10,10 +10,21 @@ dwell (:mod:`quartercar_mj.rig_validation`). Its timing, per control tick ``k`` 
    chassis acceleration is still under ``u_{k-1}``) and the road preview it asked for.
 2. The command is saturated at the vehicle's actuator limit and held (zero-order hold) for
    the tick's ``substeps`` physics steps.
-3. Before every physics step ``i`` the road height under the tire ``z_r(t_i)`` and the mean
-   road rate over the step are prescribed (:meth:`Plant.set_road`, where the road is an
-   input) and held over the step (RK4 holds them over its four stages). On the contact
-   tires the road is geometry and the substeps of a tick run inside MuJoCo at once.
+3. The road over each physics step ``[t_i, t_i + h)`` is given by its exact mean height
+   over the step, its mean rate and its curvature (the second difference of the heights
+   at the step's start, middle and end) (:class:`RoadInput`; :meth:`Plant.set_road` before the step, where the road is
+   an input). The idealized car moves its road slide along that parabola, so RK4
+   integrates a road with the right mean, rate and curvature over every step: the error
+   against the continuous-time model falls as ``h^3`` to ``h^4`` on smooth roads
+   (docs/architecture.md). The rig's shaker holds the mean and the mean rate (a jump
+   included) as its reference. On the idealized car a road discontinuity (the curb's rise
+   and drop) splits the physics step containing it at its true time ``t* = x / v``: the
+   road slide jumps there (:meth:`Plant.road_jump` adds the tire damper's impulse), so
+   the jump acts exactly then. Where the road is one straight line
+   over a whole tick (the curb's level stretches), a plant that integrates its road
+   (:attr:`Plant.integrates_road`) runs the tick's steps inside MuJoCo in one call. On the
+   contact tires the road is geometry and the substeps of a tick always run inside
+   MuJoCo at once.
 4. Row ``k`` of the record holds what the sensors read at ``t_k`` (the controller's
    observation, as a rig's data logger samples it) and, in column :data:`FORCE`, the force
    applied over ``[t_k, t_{k+1})`` (the actuator-force sensor after the tick's first
@@ -101,31 +112,153 @@ def tick_rates(z_tick: np.ndarray, control_dt_s: float) -> np.ndarray:
     return zd
 
 
+# Two steps' road lines closer than this [m] count as one line (whole-tick stepping).
+LINE_TOLERANCE_M = 1e-10
+# A discontinuity this close to a step boundary (fraction of the step) is placed on it.
+SPLIT_TOLERANCE = 1e-9
+
+
+@dataclass(frozen=True)
+class Split:
+    """A physics step with a road discontinuity (a jump of the road's height) in it.
+
+    Attributes
+    ----------
+    fraction : float
+        Where the jump falls, as a fraction of the step (0 to 1; at 0 or 1 it is on the
+        step's start or end and one part is empty).
+    before, after : tuple of (float, float) or None
+        The road's mean height [m] and mean rate [m/s] over each part (each part a line);
+        ``None`` for an empty part.
+    jump_m : float
+        The height change [m].
+    """
+
+    fraction: float
+    before: tuple[float, float] | None
+    after: tuple[float, float] | None
+    jump_m: float
+
+
 @dataclass(frozen=True)
 class RoadInput:
     """The road of one run, sampled for the loop.
 
     Attributes
     ----------
-    z_phys_m : ndarray, shape (n_ticks * substeps + 1,)
-        Road height at each physics step start [m].
-    zd_phys_mps : ndarray, shape (n_ticks * substeps,)
-        Mean road rate over each physics step [m/s].
+    z_step_m : ndarray, shape (n_ticks * substeps,)
+        Mean road height over each physics step [m].
+    zd_step_mps : ndarray, shape (n_ticks * substeps,)
+        Mean road rate over each physics step [m/s]: the road's change over the step
+        divided by the step, a jump included (what a plant that holds the road over the
+        step needs to see the jump's rate).
+    zdd_step_mps2 : ndarray, shape (n_ticks * substeps,)
+        Road curvature over each physics step [m/s^2]: ``4 (z_0 - 2 z_mid + z_1) / h^2`` of
+        the heights at the step's start, middle and end (0 where the road runs straight
+        over the step, and on a step with a jump).
     z_tick_m : ndarray, shape (n_ticks + n_preview + 1,)
         Road height at the control ticks, including the preview window past the end [m].
     zd_tick_mps : ndarray, shape like ``z_tick_m``
         Road rate the controller observes at each tick (:func:`tick_rates`) [m/s].
+    splits : dict of int to Split
+        Physics steps (by index) that contain a jump of the road.
+    one_line : ndarray of bool, shape (n_ticks,)
+        True where the road is one straight line over the whole tick (and no step of it
+        has a jump): the tick can run inside MuJoCo in one call.
     """
 
-    z_phys_m: np.ndarray
-    zd_phys_mps: np.ndarray
+    z_step_m: np.ndarray
+    zd_step_mps: np.ndarray
+    zdd_step_mps2: np.ndarray
     z_tick_m: np.ndarray
     zd_tick_mps: np.ndarray
+    splits: dict[int, Split]
+    one_line: np.ndarray
 
     @classmethod
-    def sampled(cls, z_phys_m: np.ndarray, z_tick_m: np.ndarray, physics_dt_s: float, control_dt_s: float) -> RoadInput:
-        """From heights at the physics steps and at the ticks (rates by differences)."""
-        return cls(z_phys_m, np.diff(z_phys_m) / physics_dt_s, z_tick_m, tick_rates(z_tick_m, control_dt_s))
+    def from_means(
+        cls,
+        z_step_m: np.ndarray,
+        zd_step_mps: np.ndarray,
+        zdd_step_mps2: np.ndarray,
+        z_tick_m: np.ndarray,
+        *,
+        physics_dt_s: float,
+        control_dt_s: float,
+        substeps: int,
+        splits: dict[int, Split] | None = None,
+    ) -> RoadInput:
+        """From the per-step means, rates (jumps included, each named in ``splits``) and
+        curvatures; finds the ticks over which the road is one line."""
+        splits = dict(splits or {})
+        h = physics_dt_s
+        z_step = np.ascontiguousarray(z_step_m, float)
+        zd_step = np.ascontiguousarray(zd_step_mps, float)
+        zdd_step = np.ascontiguousarray(zdd_step_mps2, float)
+        smooth = zd_step.copy()  # the continuous part's rates
+        for i, split in splits.items():
+            smooth[i] -= split.jump_m / h
+            zdd_step[i] = 0.0
+        z, zd, zdd = (a.reshape(-1, substeps) for a in (z_step, smooth, zdd_step))
+        line = z[:, :1] + zd[:, :1] * (h * np.arange(substeps))
+        one_line = (
+            (np.abs(z - line) <= LINE_TOLERANCE_M).all(axis=1)
+            & (np.abs(zd - zd[:, :1]) * h <= LINE_TOLERANCE_M).all(axis=1)
+            & (np.abs(zdd) * h * h <= LINE_TOLERANCE_M).all(axis=1)
+        )
+        for i in splits:
+            one_line[i // substeps] = False
+        return cls(z_step, zd_step, zdd_step, z_tick_m, tick_rates(z_tick_m, control_dt_s), splits, one_line)
+
+    @classmethod
+    def from_function(
+        cls,
+        height,
+        integral,
+        z_tick_m: np.ndarray,
+        *,
+        n_ticks: int,
+        physics_dt_s: float,
+        control_dt_s: float,
+        substeps: int,
+    ) -> RoadInput:
+        """From a continuous road given in time: ``height(t_s)`` [m] and its running integral
+        ``integral(t_s)`` [m s], both vectorized."""
+        h = physics_dt_s
+        t = h * np.arange(n_ticks * substeps + 1)
+        z = height(t)
+        return cls.from_means(
+            np.diff(integral(t)) / h,
+            np.diff(z) / h,
+            curvatures(z, height(t[:-1] + 0.5 * h), h),
+            z_tick_m,
+            physics_dt_s=h,
+            control_dt_s=control_dt_s,
+            substeps=substeps,
+        )
+
+
+def curvatures(z_edges_m: np.ndarray, z_mid_m: np.ndarray, h_s: float) -> np.ndarray:
+    """Road curvature over each step [m/s^2] from the heights at the steps' edges (n + 1)
+    and middles (n): ``4 (z_0 - 2 z_mid + z_1) / h^2``."""
+    return 4.0 * (z_edges_m[:-1] - 2.0 * z_mid_m + z_edges_m[1:]) / (h_s * h_s)
+
+
+def _split_step(m: mujoco.MjModel, d: mujoco.MjData, plant: Plant, split: Split, h: float) -> None:
+    """A physics step with a road jump in it: a MuJoCo step for each non-empty part, the
+    jump between them (:meth:`Plant.road_jump`)."""
+    try:
+        if split.before is not None:
+            m.opt.timestep = split.fraction * h
+            plant.set_road(*split.before, 0.0)
+            mujoco.mj_step(m, d)
+        plant.road_jump(split.jump_m)
+        if split.after is not None:
+            m.opt.timestep = (1.0 - split.fraction) * h
+            plant.set_road(*split.after, 0.0)
+            mujoco.mj_step(m, d)
+    finally:
+        m.opt.timestep = h
 
 
 @dataclass(frozen=True)
@@ -203,7 +336,14 @@ def drive(
     step, forward, measure = mujoco.mj_step, mujoco.mj_forward, plant.measure
     set_road = plant.set_road if plant.per_step_road else None
     after_tick = plant.after_tick
-    z_phys, zd_phys, z_tick, zd_tick = road.z_phys_m, road.zd_phys_mps, road.z_tick_m, road.zd_tick_mps
+    z_step, zd_step, zdd_step = road.z_step_m, road.zd_step_mps, road.zdd_step_mps2
+    z_tick, zd_tick = road.z_tick_m, road.zd_tick_mps
+    # Jumps are timed where the plant moves its road; a plant that holds the road over a
+    # step sees a jump as the step's rate, and a road of geometry has its edges already.
+    splits = road.splits if plant.integrates_road else {}
+    split_ticks = {i // sub for i in splits}
+    whole = road.one_line if plant.integrates_road else np.zeros(n, bool)
+    h = float(m.opt.timestep)
 
     for k in range(n):
         forward(m, d)
@@ -225,18 +365,30 @@ def drive(
         cmd[k] = u_cmd
         plant.set_force(min(max(u_cmd, -lim), lim))
         rec[k] = y
-        if set_road is None:
+        i0 = k * sub
+        if set_road is None or whole[k]:
+            # The road is geometry, or one line over the tick that the plant integrates.
+            if set_road is not None:
+                set_road(z_step[i0], zd_step[i0], 0.0)
             step(m, d)
             rec[k, FORCE] = measure()[FORCE]
             if sub > 1:
                 step(m, d, sub - 1)
+        elif k in split_ticks:
+            for i in range(i0, i0 + sub):
+                if i in splits:
+                    _split_step(m, d, plant, splits[i], h)
+                else:
+                    set_road(z_step[i], zd_step[i], zdd_step[i])
+                    step(m, d)
+                if i == i0:
+                    rec[k, FORCE] = measure()[FORCE]
         else:
-            i0 = k * sub
-            set_road(z_phys[i0], zd_phys[i0])
+            set_road(z_step[i0], zd_step[i0], zdd_step[i0])
             step(m, d)
             rec[k, FORCE] = measure()[FORCE]
             for i in range(i0 + 1, i0 + sub):
-                set_road(z_phys[i], zd_phys[i])
+                set_road(z_step[i], zd_step[i], zdd_step[i])
                 step(m, d)
         after_tick()
         if record_internals:

@@ -349,12 +349,20 @@ def dwell_gain(plant, f_Hz: float, amplitude_m: float, settle_s: float, output: 
     n = n_settle + n_fit
     z = amplitude_m * np.sin(w * (dt * np.arange(n + 1)))
     # Through the stepping loop at one physics step per tick, passive: every step's
-    # start state is a sample (the road rate is the mean over the step, as in any run).
+    # start state is a sample (the road is the step's mean and mean rate, as in any run).
     plant.reset()
     rec = drive(
         plant,
         Passive(),
-        RoadInput.sampled(z, z, dt, dt),
+        RoadInput.from_function(
+            lambda t: amplitude_m * np.sin(w * t),
+            lambda t: amplitude_m * (1.0 - np.cos(w * t)) / w,
+            z,
+            n_ticks=n,
+            physics_dt_s=dt,
+            control_dt_s=dt,
+            substeps=1,
+        ),
         n_ticks=n,
         substeps=1,
         control_dt_s=dt,

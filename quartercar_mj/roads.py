@@ -9,6 +9,11 @@ Every road maps travelled distance ``x_m`` (array, [m]) to road height under the
 * ``perryman3`` : a **synthetic stand-in** for the unpublished Aberdeen Proving Ground
   Perryman 3 course data: a seeded ISO 8608 random profile (see :class:`IsoRandomRoad`).
 * ``csv``   : a measured profile from a file of ``distance_m,height_m`` rows.
+
+Besides its heights, every road gives their running integral (:meth:`Road.integral_m2`), from
+which a run takes the road's exact mean over each physics step, and its discontinuities
+(:attr:`Road.jumps`: the curb's rise and drop), which a run places at their true times
+(:mod:`quartercar_mj.loop`). Heights are right-continuous at a jump.
 """
 
 from __future__ import annotations
@@ -18,7 +23,7 @@ import io
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal, Protocol
+from typing import ClassVar, Literal, Protocol
 
 import numpy as np
 
@@ -43,6 +48,15 @@ class Road(Protocol):
         """Road height [m] at distances ``x_m`` [m] (same shape)."""
         ...
 
+    def integral_m2(self, x_m: np.ndarray) -> np.ndarray:
+        """``int_0^x z_r(s) ds`` [m^2] at distances ``x_m`` [m] (same shape)."""
+        ...
+
+    @property
+    def jumps(self) -> tuple[tuple[float, float], ...]:
+        """Discontinuities as ``(distance_m, height change_m)``, by distance (empty if continuous)."""
+        ...
+
     @property
     def length_m(self) -> float:
         """Distance up to which the profile is defined [m] (``inf`` if unbounded)."""
@@ -60,6 +74,7 @@ class SineRoad:
     amplitude_m: float = 0.20
     wavelength_m: float = 1.0
     name: str = "sine"
+    jumps: ClassVar[tuple[tuple[float, float], ...]] = ()
 
     def __post_init__(self) -> None:
         _require_positive("sine wavelength_m", self.wavelength_m)
@@ -67,6 +82,10 @@ class SineRoad:
 
     def height_m(self, x_m: np.ndarray) -> np.ndarray:
         return self.amplitude_m * np.sin(2 * np.pi * np.asarray(x_m, float) / self.wavelength_m)
+
+    def integral_m2(self, x_m: np.ndarray) -> np.ndarray:
+        k = 2 * np.pi / self.wavelength_m
+        return (self.amplitude_m / k) * (1.0 - np.cos(k * np.asarray(x_m, float)))
 
     @property
     def length_m(self) -> float:
@@ -101,6 +120,14 @@ class CurbRoad:
     def height_m(self, x_m: np.ndarray) -> np.ndarray:
         x = np.asarray(x_m, float)
         return np.where((x >= self.rise_at_m) & (x < self.drop_at_m), self.height_step_m, 0.0)
+
+    def integral_m2(self, x_m: np.ndarray) -> np.ndarray:
+        x = np.asarray(x_m, float)
+        return self.height_step_m * np.clip(x - self.rise_at_m, 0.0, self.level_length_m)
+
+    @property
+    def jumps(self) -> tuple[tuple[float, float], ...]:
+        return ((self.rise_at_m, self.height_step_m), (self.drop_at_m, -self.height_step_m))
 
     @property
     def length_m(self) -> float:
@@ -148,7 +175,9 @@ class IsoRandomRoad:
     dx_m: float = 0.01
     waviness: float = 2.0
     name: str = "perryman3"
+    jumps: ClassVar[tuple[tuple[float, float], ...]] = ()
     _grid: np.ndarray = field(init=False, repr=False, compare=False)
+    _integral: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not isinstance(self.iso_class, str) or self.iso_class not in ISO8608_CLASS_GD_M3:
@@ -158,6 +187,7 @@ class IsoRandomRoad:
         if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
             raise InputError(f"road seed={self.seed!r} must be a non-negative integer")
         object.__setattr__(self, "_grid", self._synthesize())
+        object.__setattr__(self, "_integral", _segment_integrals(np.full(self._grid.size - 1, self.dx_m), self._grid))
 
     @property
     def gd_n0_m3(self) -> float:
@@ -189,6 +219,9 @@ class IsoRandomRoad:
         x = np.asarray(x_m, float)
         grid_x = np.arange(self._grid.size) * self.dx_m
         return np.interp(x, grid_x, self._grid)
+
+    def integral_m2(self, x_m: np.ndarray) -> np.ndarray:
+        return linear_integral(x_m, np.arange(self._grid.size) * self.dx_m, self._grid, self._integral)
 
     @property
     def length_m(self) -> float:
@@ -226,9 +259,13 @@ class TabulatedRoad:
     raw_height_m: np.ndarray
     source: str = ""
     name: str = "csv"
+    jumps: ClassVar[tuple[tuple[float, float], ...]] = ()
 
     def height_m(self, x_m: np.ndarray) -> np.ndarray:
         return np.interp(np.asarray(x_m, float), self.distance_m, self.raw_height_m - self.raw_height_m[0])
+
+    def integral_m2(self, x_m: np.ndarray) -> np.ndarray:
+        return linear_integral(x_m, self.distance_m, self.raw_height_m - self.raw_height_m[0])
 
     @property
     def length_m(self) -> float:
@@ -318,6 +355,31 @@ def make_road(
             raise InputError("road 'csv' needs a profile file (--road-csv PATH)")
         return load_csv(csv_path)
     raise InputError(f"unknown road {kind!r}; choose from {', '.join(ROAD_KINDS)}")
+
+
+def _segment_integrals(dx_m: np.ndarray, z_m: np.ndarray) -> np.ndarray:
+    """Running integral [m^2] of the linear interpolant of ``z_m`` at its own points
+    (spacings ``dx_m``), 0 at the first; shape like ``z_m``."""
+    return np.concatenate([[0.0], np.cumsum(0.5 * (z_m[1:] + z_m[:-1]) * dx_m)])
+
+
+def linear_integral(
+    x_m: np.ndarray, xs_m: np.ndarray, zs_m: np.ndarray, integral_m2: np.ndarray | None = None
+) -> np.ndarray:
+    """``int_{xs[0]}^x`` of the linear interpolant of ``(xs_m, zs_m)``, held flat past both ends
+    as :func:`numpy.interp` is.
+
+    ``integral_m2`` is the running integral at the points themselves, computed here unless
+    given (a long profile computes it once).
+    """
+    if integral_m2 is None:
+        integral_m2 = _segment_integrals(np.diff(xs_m), zs_m)
+    x = np.asarray(x_m, float)
+    j = np.clip(np.searchsorted(xs_m, x, side="right") - 1, 0, xs_m.size - 2)
+    s = np.clip(x, xs_m[0], xs_m[-1]) - xs_m[j]
+    slope = (zs_m[j + 1] - zs_m[j]) / (xs_m[j + 1] - xs_m[j])
+    inside = integral_m2[j] + s * (zs_m[j] + 0.5 * slope * s)
+    return inside + zs_m[0] * np.minimum(x - xs_m[0], 0.0) + zs_m[-1] * np.maximum(x - xs_m[-1], 0.0)
 
 
 def _require_positive(what: str, value: float) -> None:

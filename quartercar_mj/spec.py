@@ -259,6 +259,19 @@ class ControllerSpec:
             _check_number("reidentify_at_s entry", value, low=0.0, strict=False)
 
 
+# How the stepping loop gives the road to a physics step (quartercar_mj.loop), part of
+# every run's key: runs stored under an earlier timing (the road height at each step's
+# start) are not taken for runs under this one.
+ROAD_TIMING = "step-mean-line"
+# Default MuJoCo step per plant [s]. The idealized car (RK4, its road slide moved along
+# each step's parabola) keeps chassis and hub height and chassis acceleration within 3e-4
+# of their peaks against the continuous-time model at 2.5 ms, on every road up to 40 m/s;
+# at 5 ms the 20-40 m/s sine exceeds 1e-3 (tests/test_continuous_time.py,
+# docs/decisions.md). The contact tires' stiff contacts and the rig's 50 Hz shaker servo
+# (its fastest mode times the step must stay below 0.5) keep 1 ms.
+DEFAULT_PHYSICS_DT_S: dict[str, float] = {"ideal": 2.5e-3, "contact": 1e-3, "contact-envelope": 1e-3, "rig": 1e-3}
+
+
 @dataclass(frozen=True)
 class RunSpec:
     """One run: vehicle, road, speed, controller, tire model, timing, seed.
@@ -280,8 +293,10 @@ class RunSpec:
         Seed of every random element (random road, excitation).
     control_dt_s : float
         Control and measurement period [s] (report: 0.01 s).
-    physics_dt_s : float
+    physics_dt_s : float, optional
         MuJoCo step [s]; must divide ``control_dt_s`` into an integer number of substeps.
+        ``None`` (the default) is the plant's :data:`DEFAULT_PHYSICS_DT_S`, filled in here,
+        so the spec (and its key) always holds the number.
     mjcf_path : str, optional
         Alternative MJCF scene for the model.
     plant : {"car", "rig"}
@@ -300,7 +315,7 @@ class RunSpec:
     duration_s: float = 12.0
     seed: int = 0
     control_dt_s: float = 0.01
-    physics_dt_s: float = 0.001
+    physics_dt_s: float | None = None
     mjcf_path: str | None = None
     plant: PlantKind = "car"
     rig: RigSpec | None = None
@@ -319,6 +334,9 @@ class RunSpec:
                 )
         elif self.rig is not None:
             raise InputError("rig is an option of plant='rig'")
+        if self.physics_dt_s is None:
+            kind = "rig" if self.plant == "rig" else (self.tire if self.tire in TIRE_KINDS else "ideal")
+            object.__setattr__(self, "physics_dt_s", DEFAULT_PHYSICS_DT_S[kind])
         for name, kind in (("vehicle", Vehicle), ("road", RoadSpec), ("controller", ControllerSpec)):
             if not isinstance(getattr(self, name), kind):
                 raise InputError(f"{name}={getattr(self, name)!r} must be a {kind.__name__}")
@@ -411,11 +429,13 @@ class RunSpec:
         return out
 
     def key(self) -> str:
-        """Stable hash of the full spec and of its input files' contents (hex SHA-256),
-        e.g. for a results store: editing a road CSV makes a new key, so a resumed study
-        reruns the cases on it."""
-        spec = self.to_dict()
+        """Stable hash of the full spec, of its input files' contents and of the loop's
+        :data:`ROAD_TIMING` (hex SHA-256), e.g. for a results store: editing a road CSV
+        makes a new key, and so does a new road timing, so a resumed study reruns the
+        cases on it."""
+        payload: dict[str, Any] = {"spec": self.to_dict(), "road_timing": ROAD_TIMING}
         digests = self.input_digests()
-        # Specs without input files keep the key they had before digests were added.
-        blob = json.dumps({"spec": spec, "inputs": digests} if digests else spec, sort_keys=True, default=str).encode()
+        if digests:
+            payload["inputs"] = digests
+        blob = json.dumps(payload, sort_keys=True, default=str).encode()
         return hashlib.sha256(blob).hexdigest()

@@ -52,7 +52,7 @@ def test_run_writes_json_and_csv(tmp_path, capsys):
     rec = json.loads((out / "run.json").read_text())
     assert rec["spec"]["speed_mps"] == 10.0 and rec["spec"]["vehicle"]["name"] == "light"
     assert rec["versions"]["mujoco"].startswith("4.")
-    assert rec["substeps"] == 10 and rec["n_ticks"] == 200
+    assert rec["substeps"] == 4 and rec["n_ticks"] == 200
     assert "rms_zdd_s_mps2" in rec["metrics"]
     header = (out / "trajectory.csv").read_text().splitlines()[0].split(",")
     assert set(REQUIRED_COLUMNS) <= set(header) and header[: len(COLUMNS)] == list(COLUMNS)

@@ -52,6 +52,9 @@ def test_identification_on_mujoco_recovers_the_plant(veh_name):
 
     Sensors at tick k: z_s(k), z_u(k) and zdd_s(k) = A_c[1] x(k) + B_c[1] u(k-1), so
     h_1 = [C B; A_c[1] B + B_c[1]] and h_j = [C; A_c[1]] A^(j-1) B for j >= 2.
+    At a 1 ms physics step RK4's own error stays below the tolerance (at the default
+    2.5 ms it is 3e-5, which tests/test_continuous_time.py bounds against the
+    continuous-time model instead).
     """
     v = vehicle(veh_name)
     spec = RunSpec(
@@ -60,6 +63,7 @@ def test_identification_on_mujoco_recovers_the_plant(veh_name):
         speed_mps=2.0,
         duration_s=0.05,
         controller=ControllerSpec(name="gpc-implicit", id_disturbance="none"),
+        physics_dt_s=1e-3,
     )
     ctrl = make_controller(spec.controller, v, spec.control_dt_s)
     sim.simulate(spec, controller=ctrl)

@@ -3,14 +3,16 @@
 Independent references: scipy's discrete algebraic Riccati solver for the regulator,
 ``control.dlqr`` on the augmented shift-register system for the preview gains (the
 textbook construction, e.g. Tomizuka, ASME JDSMC 98(3) 1976), and the exact
-zero-order-hold linear closed loop (``linear.discrete`` at the physics step, road per
-physics step) driven by the same controller object for the MuJoCo comparison.
+discretization of the loop's hybrid system (``tests/exact_reference.py``: force held per
+tick, the road's line per physics step) driven by the same controller object for the
+MuJoCo comparison.
 """
 
 import control as ct
 import numpy as np
 import pytest
 import scipy.linalg
+from exact_reference import closed_loop
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -126,35 +128,20 @@ def test_preview_lowers_quadratic_cost_on_known_step(veh_name):
 
 
 def linear_closed_loop(spec, ctrl):
-    """Exact ZOH linear quarter car at the physics step, closed by ``ctrl`` at the ticks."""
-    a, b, c, d = (np.asarray(m) for m in ct.ssdata(linear.discrete(spec.vehicle, spec.physics_dt_s)))
+    """Exact discretization of the linear quarter car (``tests/exact_reference.py``), closed
+    by ``ctrl`` at the ticks with the observation the loop builds."""
     n_prev = ctrl.preview_samples
-    zp, zdp, z_tick = sim.road_samples(spec, spec.road.build(spec.seed), n_prev)
-    lim = spec.vehicle.actuator_limit_N
-    x, u = np.zeros(4), 0.0
-    xs, us = [], []
     ctrl.reset()
-    for k in range(spec.n_ticks):
-        i0 = k * spec.substeps
-        acc = (c @ x + d @ np.array([u, zp[i0], zdp[i0]]))[4]
+    dt = spec.control_dt_s
+
+    def law(k, x, acc, z_tick):
         obs = Observation(
-            k * spec.control_dt_s,
-            x[0],
-            x[1],
-            acc,
-            x[2],
-            x[3],
-            z_tick[k],
-            0.0,
-            z_tick[k + 1 : k + 1 + n_prev],
-            spec.speed_mps,
+            k * dt, x[0], x[1], acc, x[2], x[3], z_tick[k], 0.0, z_tick[k + 1 : k + 1 + n_prev], spec.speed_mps
         )
-        u = float(np.clip(ctrl(obs), -lim, lim))
-        xs.append(x.copy())
-        us.append(u)
-        for i in range(i0, i0 + spec.substeps):
-            x = a @ x + b @ np.array([u, zp[i], zdp[i]])
-    return np.array(xs), np.array(us)
+        return ctrl(obs)
+
+    xs, us, _ = closed_loop(spec, law, n_prev)
+    return xs, us
 
 
 @pytest.mark.parametrize(

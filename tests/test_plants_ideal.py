@@ -16,21 +16,49 @@ def test_parameters_applied_by_name(name):
     assert m.body("hub").mass[0] == pytest.approx(v.unsprung_mass_kg)
     assert m.tendon_stiffness[m.tendon("suspension").id] == pytest.approx(v.k_s_Npm)
     assert m.tendon_damping[m.tendon("suspension").id] == pytest.approx(v.c_s_Nspm)
-    assert m.jnt_stiffness[m.joint("hub_z").id] == pytest.approx(v.k_u_Npm)
+    assert m.tendon_stiffness[m.tendon("tire").id] == pytest.approx(v.k_u_Npm)
+    assert m.tendon_damping[m.tendon("tire").id] == pytest.approx(v.c_u_Nspm)
     assert list(m.actuator("actuator").ctrlrange) == [-v.actuator_limit_N, v.actuator_limit_N]
     assert not m.opt.gravity.any()
-    assert m.opt.timestep == 1e-3
+    assert m.opt.timestep == 1e-3  # build_ideal's own default (RunSpec's is 2.5 ms)
 
 
 def test_tire_spring_pulls_toward_road_reference():
-    v = vehicle("light")
-    p = ideal.build_ideal(v)
-    p.set_road(0.01, 0.0)
     import mujoco
 
+    v = vehicle("light", c_u_Nspm=300.0)
+    p = ideal.build_ideal(v)
+    p.set_road(0.01, 0.2)
+    h = p.model.opt.timestep
     mujoco.mj_forward(p.model, p.data)
-    # Generalized spring force on the hub: k_u (z_r - z_u) = 1559 N at rest.
-    assert p.data.qfrc_spring[p.model.joint("hub_z").dofadr[0]] == pytest.approx(v.k_u_Npm * 0.01)
+    # The road slide starts the step half a step's rise below the mean, moving at the rate.
+    road = p.model.joint("road_z")
+    assert p.data.qpos[road.qposadr[0]] == pytest.approx(0.01 - 0.1 * h)
+    assert p.data.qvel[road.dofadr[0]] == pytest.approx(0.2)
+    # Generalized tire force on the hub: k_u (z_r - z_u) + c_u (zd_r - zd_u) at rest.
+    hub = p.model.joint("hub_z").dofadr[0]
+    assert p.data.qfrc_passive[hub] == pytest.approx(v.k_u_Npm * (0.01 - 0.1 * h) + 300.0 * 0.2)
+    # Over one step the slide moves along the line (its armature ignores the tire force).
+    mujoco.mj_step(p.model, p.data)
+    assert p.data.qpos[road.qposadr[0]] == pytest.approx(0.01 + 0.1 * h, abs=1e-12)
+
+
+def test_road_slide_follows_the_parabola_and_the_jump_kicks_the_hub():
+    import mujoco
+
+    v = vehicle("light", c_u_Nspm=300.0)
+    p = ideal.build_ideal(v)
+    h = p.model.opt.timestep
+    road = p.model.joint("road_z")
+    p.set_road(0.0, 1.0, 400.0)
+    mujoco.mj_step(p.model, p.data)
+    # z(s) = z + zd s + zdd (s^2 - h^2 / 12) / 2 at s = h / 2.
+    assert p.data.qpos[road.qposadr[0]] == pytest.approx(0.5 * h + 200.0 * (h * h / 4 - h * h / 12), rel=1e-9)
+    assert p.data.qvel[road.dofadr[0]] == pytest.approx(1.0 + 200.0 * h, rel=1e-9)
+    hub = p.model.joint("hub_z").dofadr[0]
+    before = p.data.qvel[hub]
+    p.road_jump(0.1)
+    assert p.data.qvel[hub] - before == pytest.approx(300.0 * 0.1 / v.unsprung_mass_kg)
 
 
 def test_actuator_acts_between_masses():

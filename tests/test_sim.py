@@ -1,16 +1,17 @@
 """The idealized MuJoCo model integrates the linear model faithfully.
 
-Reference: the exact zero-order-hold discretization (``linear.discrete``, itself checked
-against Van Loan's matrix exponential in test_linear) at the physics step, with the road
-sampled at every physics step and the force held over each control tick, exactly the
-hybrid system the stepping loop realizes. Tolerance from the issue: 0.5 % of the peak.
+Reference: the exact discretization of the hybrid system the stepping loop realizes
+(``tests/exact_reference.py``: the equations of motion written out, the road moving along
+its per-step line through the step's mean at the mean rate, the force held over each
+control tick; one matrix exponential per physics step). Tolerance from the issue: 0.5 %
+of the peak; RK4 lands far inside it.
 """
 
-import control as ct
 import numpy as np
 import pytest
+from exact_reference import closed_loop
 
-from quartercar_mj import linear, sim
+from quartercar_mj import sim
 from quartercar_mj.controllers import Observation
 from quartercar_mj.errors import InputError
 from quartercar_mj.params import vehicle
@@ -18,22 +19,9 @@ from quartercar_mj.spec import RoadSpec, RunSpec
 
 
 def reference(spec, gain=None):
-    """Exact ZOH simulation; ``gain`` (shape (4,)) closes u = -K x at the control ticks."""
-    a, b, c, d = (np.asarray(m) for m in ct.ssdata(linear.discrete(spec.vehicle, spec.physics_dt_s)))
-    zp, zdp, _ = sim.road_samples(spec, spec.road.build(spec.seed), 0)
-    x, u = np.zeros(4), 0.0
-    lim = spec.vehicle.actuator_limit_N
-    xs, us, accs = [], [], []
-    for i in range(len(zdp)):
-        if i % spec.substeps == 0:
-            if gain is not None:
-                u = float(np.clip(-gain @ x, -lim, lim))
-            # The acceleration is sampled before the new force acts (causal sensor).
-            accs.append((c @ x + d @ np.array([us[-1] if us else 0.0, zp[i], zdp[i]]))[4])
-            xs.append(x.copy())
-            us.append(u)
-        x = a @ x + b @ np.array([u, zp[i], zdp[i]])
-    return np.array(xs), np.array(us), np.array(accs)
+    """Exact discretization; ``gain`` (shape (4,)) closes u = -K x at the control ticks."""
+    law = None if gain is None else (lambda k, x, acc, z_tick: -gain @ x)
+    return closed_loop(spec, law)
 
 
 def rel_err(got, want):
@@ -77,6 +65,10 @@ class StateFeedback:
 
 @pytest.mark.parametrize("veh,q", [("light", 1e8), ("heavy", 1e12)])
 def test_closed_loop_fixed_gain_matches_exact_zoh(veh, q):
+    import control as ct
+
+    from quartercar_mj import linear
+
     v = vehicle(veh)
     sysd = linear.discrete(v, 0.01)
     gain, _, _ = ct.dlqr(sysd.A, sysd.B[:, :1], q * np.diag([1.0, 0, 1, 1]), 1.0)

@@ -18,7 +18,7 @@ from quartercar_mj import linear
 from quartercar_mj.controllers import GPC, DesignError, IdentificationRequest
 from quartercar_mj.errors import InputError
 from quartercar_mj.params import vehicle
-from quartercar_mj.spec import ControllerSpec, RoadSpec, RunSpec
+from quartercar_mj.spec import ROAD_TIMING, ControllerSpec, RoadSpec, RunSpec
 
 # Refused as bad input by the simulator (InputError) or by the control law itself (DesignError).
 BAD_INPUT = (InputError, DesignError)
@@ -117,8 +117,21 @@ def test_key_follows_the_road_csv_contents(tmp_path):
     assert spec.input_digests() == {"road.csv_path": hashlib.sha256(p.read_bytes()).hexdigest()}
 
 
-def test_key_of_a_spec_without_input_files_is_the_spec_hash():
-    """Specs naming no files keep the key stores made before digests were added."""
+def test_key_of_a_spec_without_input_files_is_the_hash_of_spec_and_road_timing():
+    """The key hashes the spec and the loop's road timing: a store made under another
+    timing (the road held at each step's start) has no key in common with this one."""
     spec = RunSpec(vehicle=vehicle("light"))
     assert spec.input_digests() == {}
-    assert spec.key() == hashlib.sha256(json.dumps(spec.to_dict(), sort_keys=True, default=str).encode()).hexdigest()
+    payload = {"spec": spec.to_dict(), "road_timing": ROAD_TIMING}
+    assert spec.key() == hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()
+    before = hashlib.sha256(json.dumps(spec.to_dict(), sort_keys=True, default=str).encode()).hexdigest()
+    assert spec.key() != before
+
+
+def test_default_physics_step_per_plant():
+    """The spec holds the number: 2.5 ms on the idealized car, 1 ms on the contact tires and the rig."""
+    light = vehicle("light")
+    assert RunSpec(vehicle=light).physics_dt_s == 2.5e-3 and RunSpec(vehicle=light).substeps == 4
+    assert RunSpec(vehicle=light, tire="contact").physics_dt_s == 1e-3
+    assert RunSpec(vehicle=light, plant="rig").physics_dt_s == 1e-3
+    assert RunSpec(vehicle=light, physics_dt_s=1e-3).to_dict()["physics_dt_s"] == 1e-3

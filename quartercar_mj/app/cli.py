@@ -188,7 +188,11 @@ def add_run_arguments(p: argparse.ArgumentParser, tire: bool = True) -> None:
         "--control-dt", type=_finite_float, default=0.01, metavar="S", help="control period [s] (default 0.01)"
     )
     p.add_argument(
-        "--physics-dt", type=_finite_float, default=0.001, metavar="S", help="MuJoCo step [s] (default 0.001)"
+        "--physics-dt",
+        type=_finite_float,
+        default=None,
+        metavar="S",
+        help="MuJoCo step [s] (default 0.0025 on the idealized car, 0.001 on the contact tires and the rig)",
     )
     p.add_argument("--mjcf", default=None, metavar="PATH", help="alternative MJCF scene for the model")
 
@@ -397,7 +401,7 @@ def _cmd_compare_tire(args: argparse.Namespace) -> int:
         duration_s=base.duration_s,
         seed=base.seed,
         control_dt_s=base.control_dt_s,
-        physics_dt_s=base.physics_dt_s,
+        physics_dt_s=args.physics_dt if args.physics_dt is not None else TireComparison.physics_dt_s,
     )
     out = Path(args.out) if args.out else Path("logs") / f"compare-tire-{cmp.vehicle.name}-{cmp.road.kind}"
     check_output_dir(out, "compare-tire")  # before the runs, not after

@@ -11,7 +11,11 @@ here. Per control tick ``k`` (time ``t_k``) the loop calls, in this order:
 2. :meth:`Plant.set_force` with the saturated command, held over the tick;
 3. for each of the tick's physics steps: :meth:`Plant.set_road` (only where
    :attr:`Plant.per_step_road` is true) and ``mujoco.mj_step``; after the tick's first step
-   :meth:`Plant.measure` again, for the applied actuator force;
+   :meth:`Plant.measure` again, for the applied actuator force. A plant that integrates its
+   road (:attr:`Plant.integrates_road`) gets one :meth:`Plant.set_road` for a tick over which
+   the road is one line, and the tick's steps run in one ``mujoco.mj_step(m, d, nstep)``;
+   a step that contains a jump of the road runs as two MuJoCo steps split at it
+   (``model.opt.timestep`` set to each part's length) with :meth:`Plant.road_jump` between;
 4. :meth:`Plant.after_tick` (the tick's last physics step has run).
 
 After the run the loop asks :meth:`Plant.tire_columns` for the tire's trajectory columns
@@ -47,6 +51,9 @@ class Plant(abc.ABC):
         disturbance, can then be replayed); false if it is geometry built into the model.
     per_step_road : bool
         True if the loop must call :meth:`set_road` before every physics step.
+    integrates_road : bool
+        True if the road is a state of the model that MuJoCo moves at the set rate: the
+        loop then sets it only where the road's line changes.
     n_record : int
         Length of :meth:`measure`'s output.
     """
@@ -58,6 +65,7 @@ class Plant(abc.ABC):
     tire: str = "ideal"
     road_input: ClassVar[bool] = True
     per_step_road: ClassVar[bool] = True
+    integrates_road: ClassVar[bool] = False
     n_record: int
 
     @property
@@ -69,12 +77,23 @@ class Plant(abc.ABC):
     def reset(self) -> None:
         """Back to the static equilibrium (all reported displacements zero), sensors current."""
 
-    def set_road(self, z_r_m: float, zd_r_mps: float) -> None:  # noqa: B027 (optional hook)
-        """Prescribe the road height [m] and rate [m/s] under the tire for the next physics step.
+    def set_road(self, z_r_m: float, zd_r_mps: float, zdd_r_mps2: float = 0.0) -> None:  # noqa: B027 (optional hook)
+        """Prescribe the road under the tire for the next physics step (length ``model.opt.timestep``).
 
+        ``z_r_m`` is the road's mean height over the step [m], ``zd_r_mps`` its mean rate
+        [m/s] and ``zdd_r_mps2`` its curvature [m/s^2]: over the step the road is the parabola
+        ``z_r + zd_r s + zdd_r (s^2 - h^2 / 12) / 2`` of ``s = t - t_mid``, whose mean is
+        ``z_r`` and mean rate ``zd_r``. A plant may move its road along it (the idealized
+        car) or hold the mean and rate (the rig's shaker reference); both converge at
+        second order or better to the continuous road.
         Called before every physics step when :attr:`per_step_road` is true; a no-op for a
         plant whose road is geometry.
         """
+
+    def road_jump(self, jump_m: float) -> None:  # noqa: B027 (optional hook)
+        """The road under the tire jumps by ``jump_m`` [m] now (a plant that integrates its
+        road): apply what the jump does at once, e.g. the tire damper's impulse. The next
+        :meth:`set_road` moves the road itself."""
 
     @abc.abstractmethod
     def set_force(self, force_N: float) -> None:

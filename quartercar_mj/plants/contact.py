@@ -495,8 +495,9 @@ class EnvelopePlant(ContactPlant):
         self.set_road(0.0, 0.0)
         mujoco.mj_forward(self.model, self.data)  # sensors under the tire force
 
-    def _springs(self, commit: bool) -> tuple[float, float, int]:
-        """Vertical force [N], stiffness about the current height [N/m], compressed springs.
+    def _springs(self, commit: bool, ahead_s: float = 0.0) -> tuple[float, float, int]:
+        """Vertical force [N], stiffness about the current height [N/m], compressed springs,
+        with the hub ``ahead_s`` further along the road at the carriage's speed.
 
         Spring ``i`` (direction ``(sin phi, -cos phi)``) whose ray meets the road at
         ``rho < R`` pushes the hub up with ``k_r (R - rho) cos phi`` plus ``c_r`` times its
@@ -507,7 +508,7 @@ class EnvelopePlant(ContactPlant):
         m, d = self.model, self.data
         qpos = d.qpos
         pnt = self._pnt
-        pnt[0] = qpos[self._x_qpos]
+        pnt[0] = qpos[self._x_qpos] + ahead_s * d.qvel[self._x_dof]
         pnt[2] = self._hub0 + qpos[self._hub_qpos]
         r = self._radius
         mujoco.mj_multiRay(
@@ -540,13 +541,16 @@ class EnvelopePlant(ContactPlant):
         force = max(self._k_r * spring + self._c_r * damper, 0.0)
         return force, (self._k_r * slope if force > 0.0 else 0.0), engaged
 
-    def set_road(self, z_r_m: float, zd_r_mps: float) -> None:
-        """Update the radial springs from the road geometry under the hub's current position.
+    def set_road(self, z_r_m: float, zd_r_mps: float, zdd_r_mps2: float = 0.0) -> None:
+        """Update the radial springs from the road geometry under the hub for the next step.
 
-        The force enters as an applied force on ``hub_z``; its derivative as that joint's
-        stiffness about the current height, so RK4 follows it within the step.
+        The rays are cast from where the hub will be at the middle of the step along the
+        road (the carriage's position advanced by half a step), so the force held over the
+        step is the road's at mid-step; the force enters as an applied force on ``hub_z``,
+        its derivative as that joint's stiffness about the current height, so RK4 follows
+        it within the step. The arguments are not used (the road is geometry).
         """
-        force, stiffness, _ = self._springs(commit=True)
+        force, stiffness, _ = self._springs(commit=True, ahead_s=0.5 * self.model.opt.timestep)
         m, d = self.model, self.data
         m.jnt_stiffness[self._hub_jnt] = stiffness
         m.qpos_spring[self._hub_qpos] = d.qpos[self._hub_qpos]

@@ -19,6 +19,9 @@ from .base import Plant
 from .mjcf import MJCF_DIR, check_required, compile_spec, has_sensor, load_spec
 
 IDEAL_SCENE = MJCF_DIR / "scene_ideal.xml"
+# The idealized tire's elements besides the common ones: the road slide and the tire
+# spring/damper between it and the hub.
+IDEAL_REQUIRED = (("joint", "road_z"), ("tendon", "tire"))
 
 
 # Order of :meth:`Plant.measure`.
@@ -33,10 +36,10 @@ def apply_vehicle(spec: mujoco.MjSpec, veh: Vehicle, physics_dt_s: float) -> Non
     susp = spec.tendon("suspension")
     susp.stiffness = [veh.k_s_Npm, 0.0, 0.0]
     susp.damping = [veh.c_s_Nspm, 0.0, 0.0]
-    hub = spec.joint("hub_z")
-    # The point-follower tire: a joint spring whose reference (qpos_spring) is the road height.
-    hub.stiffness = [veh.k_u_Npm, 0.0, 0.0]
-    hub.damping = [veh.c_u_Nspm, 0.0, 0.0]
+    # The point-follower tire: a spring and damper between the hub and the road slide.
+    tire = spec.tendon("tire")
+    tire.stiffness = [veh.k_u_Npm, 0.0, 0.0]
+    tire.damping = [veh.c_u_Nspm, 0.0, 0.0]
     act = spec.actuator("actuator")
     act.ctrlrange = [-veh.actuator_limit_N, veh.actuator_limit_N]
     act.forcerange = [-veh.actuator_limit_N, veh.actuator_limit_N]
@@ -66,15 +69,26 @@ class IdealPlant(Plant):
     spec: mujoco.MjSpec
     vehicle: Vehicle
     tire: str = "ideal"
-    # The road is an input (not geometry), set before every physics step, so any road
-    # prescribed in time can be replayed (identification runs).
+    # The road is an input (not geometry): a slide the loop moves, so any road prescribed
+    # in time can be replayed (identification runs).
+    integrates_road = True
     n_record = len(MEASURED)
 
     def __post_init__(self) -> None:
         m = self.model
-        hub = m.joint("hub_z")
-        self._hub_qpos = int(hub.qposadr[0])
-        self._hub_dof = int(hub.dofadr[0])
+        road = m.joint("road_z")
+        self._road_qpos = int(road.qposadr[0])
+        self._road_dof = int(road.dofadr[0])
+        # The slide's entry of the (diagonal) mass matrix: its body's mass plus armature.
+        self._road_inertia = float(m.dof_armature[self._road_dof] + m.body_mass[m.jnt_bodyid[road.id]])
+        # The tire tendon's damping and its direction in joint space (length z_u - z_r).
+        tire = m.tendon("tire").id
+        self._tire_damping = float(m.tendon_damping[tire])
+        d = mujoco.MjData(m)
+        mujoco.mj_forward(m, d)
+        self._tire_dir = np.zeros(m.nv)
+        row = slice(m.ten_J_rowadr[tire], m.ten_J_rowadr[tire] + m.ten_J_rownnz[tire])
+        self._tire_dir[m.ten_J_colind[row]] = d.ten_J[row]  # ten_J is stored sparse
         self._act = int(m.actuator("actuator").id)
         acc = m.sensor("chassis_acc").adr[0]
         hub_acc = m.sensor("hub_acc").adr[0] if has_sensor(m, "hub_acc") else None
@@ -89,23 +103,37 @@ class IdealPlant(Plant):
         ]
         self._sensor_idx = np.array(idx, dtype=int)
         self._has_hub_acc = hub_acc is not None
-        self._cu = self.vehicle.c_u_Nspm
 
     def reset(self) -> None:
         """Back to static equilibrium (all displacements zero) on a road at height 0."""
         mujoco.mj_resetData(self.model, self.data)
-        self.model.qpos_spring[self._hub_qpos] = 0.0
         mujoco.mj_forward(self.model, self.data)
 
-    def set_road(self, z_r_m: float, zd_r_mps: float) -> None:
-        """Prescribe the road under the tire for the next physics step.
+    def set_road(self, z_r_m: float, zd_r_mps: float, zdd_r_mps2: float = 0.0) -> None:
+        """Move the road slide along the step's parabola (:meth:`Plant.set_road`).
 
-        The tire spring pulls toward ``z_r`` (its spring reference); tire damping acts on
-        ``zd_u - zd_r``, whose road part enters as an applied force ``c_u zd_r``.
+        Sets the slide's height and rate at the step's start and holds its acceleration
+        as an applied force (its inertia times the curvature); the slide's huge armature
+        keeps the tire force from changing its motion, so MuJoCo moves the road exactly
+        along the parabola (along a line over the whole tick when the loop steps a
+        straight tick at once). The tire spring and damper act on ``z_u - z_r`` and
+        ``zd_u - zd_r``.
         """
-        self.model.qpos_spring[self._hub_qpos] = z_r_m
-        if self._cu:
-            self.data.qfrc_applied[self._hub_dof] = self._cu * zd_r_mps
+        d, h = self.data, self.model.opt.timestep
+        d.qpos[self._road_qpos] = z_r_m - 0.5 * h * zd_r_mps + h * h / 12.0 * zdd_r_mps2
+        d.qvel[self._road_dof] = zd_r_mps - 0.5 * h * zdd_r_mps2
+        d.qfrc_applied[self._road_dof] = self._road_inertia * zdd_r_mps2
+
+    def road_jump(self, jump_m: float) -> None:
+        """The tire damper's impulse of a road jump: ``c_u dz`` on the tire tendon
+        (compressing it for a rise), into the velocities through the mass matrix."""
+        if not self._tire_damping:
+            return
+        m, d = self.model, self.data
+        impulse = (self._tire_dir * (self._tire_damping * jump_m)).reshape(1, m.nv)
+        dv = np.empty((1, m.nv))
+        mujoco.mj_solveM(m, d, dv, impulse)
+        d.qvel[:] += dv[0]
 
     def set_force(self, force_N: float) -> None:
         self.data.ctrl[self._act] = force_N
@@ -156,7 +184,7 @@ def build_ideal(veh: Vehicle, physics_dt_s: float = 1e-3, mjcf_path: str | Path 
         MuJoCo time step [s].
     mjcf_path : path, optional
         Scene or model file to use instead of ``mjcf/scene_ideal.xml``; it must name the
-        elements in :data:`REQUIRED`.
+        elements in :data:`~quartercar_mj.plants.mjcf.REQUIRED` and :data:`IDEAL_REQUIRED`.
 
     Returns
     -------
@@ -166,6 +194,9 @@ def build_ideal(veh: Vehicle, physics_dt_s: float = 1e-3, mjcf_path: str | Path 
     path = Path(mjcf_path) if mjcf_path is not None else IDEAL_SCENE
     spec = load_spec(path)
     check_required(spec, str(path))
+    for kind, name in IDEAL_REQUIRED:
+        if getattr(spec, kind)(name) is None:
+            raise InputError(f"MJCF file {str(path)!r} lacks the {kind} named {name!r} (idealized tire)")
     apply_vehicle(spec, veh, physics_dt_s)
     model = compile_spec(spec, path)
     if model.opt.gravity.any():

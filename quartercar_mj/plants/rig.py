@@ -425,8 +425,9 @@ class RigPlant(Plant):
         # |zd_p|, |zdd_p|, |F_shaker|, |zd_s - zd_u|, floor load, frame load, stop force, impacts
         self._peaks = [0.0] * 8
 
-    def set_road(self, z_r_m: float, zd_r_mps: float) -> None:
-        """Command the shaker to the road height and rate for the next physics step.
+    def set_road(self, z_r_m: float, zd_r_mps: float, zdd_r_mps2: float = 0.0) -> None:
+        """Command the shaker to the road's mean height and rate over the next physics step
+        (the servo holds them; the curvature is not used).
 
         The feedforward force: the reference's acceleration (the change of the rate over
         the step, the second difference of the heights) times the platform mass times
