@@ -249,7 +249,8 @@ def size_rig(
                 if c.name == "guide friction effect on the objective" and math.isfinite(c.measured):
                     friction.append((c.measured, task.case))
                 elif c.name != "guide friction effect on the objective" and not c.passed:
-                    notes.append(f"{task.case}: {c.name} fails on the rig whatever its limits ({c.note})")
+                    why = f"{c.measured:.4g} against {_bound_text(c)} {c.limit:.4g}" + (f"; {c.note}" if c.note else "")
+                    notes.append(f"{task.case}: {c.name} fails on the rig whatever its limits ({why})")
     k = 1.0 + plan.margin
     needs = []
     for need, _column, unit, fld in PEAKS:
@@ -304,6 +305,10 @@ def size_rig(
     sized = base.replace(**{n.field: n.required for n in needs if n.field is not None and n.required > 0})
     notes += [f"{n.name}: the plan asks none; the base rig's value is kept" for n in needs if n.required == 0]
     return Sizing(plan, base, needs, sized, time.perf_counter() - t0, notes)
+
+
+def _bound_text(c) -> str:
+    return "a limit of" if c.sense == "max" else "a minimum of"
 
 
 def _toml_value(value: Any) -> str:
