@@ -23,6 +23,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from ..fmt import number
 from ..studies.grid import COMMAND_ONSET_FRACTION, CURB_PREDROP_MARGIN_S, CURB_SETTLING_BAND
 from .studies import ALGORITHMS, REIDENTIFY_AT_S, TIME_HISTORY_SPEED_MPS, WEIGHTS_R
 
@@ -135,7 +136,7 @@ def labels(rows: Rows) -> list[str]:
 
 
 def _fmt(x: float) -> str:
-    return "nan" if not math.isfinite(x) else f"{x:.3g}"
+    return number(x, digits=3, missing="nan")
 
 
 def _fraction_verdict(fracs: Sequence[float], m: Margins, full: float = 0.7, part: float = 0.4) -> str:
