@@ -9,7 +9,12 @@ Prints, measured in this one process:
   (vehicle, road, speed) group needs, deduplicated) and simulations per second;
 - the serial cost of one 12 s run per controller (best of ``--repeat``), the serial
   CPU time the study would take from those, and the parallel efficiency
-  ``serial estimate / (simulation wall x workers)``.
+  ``serial estimate / (simulation wall x workers)``;
+- the stepping loop's cost per simulated second of a passive run against a bare Python
+  loop of ``mj_step`` on the same compiled model at the same physics step (best of
+  ``--repeat``), on the sine (every physics step gets its road) and on the curb (its level
+  ticks run inside MuJoCo in one call);
+- the identification experiments run and replayed from the cache in this process.
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ from collections import Counter
 
 from quartercar_mj import sim
 from quartercar_mj.app.reproduce import reproduce
+from quartercar_mj.identification import EXPERIMENTS
 from quartercar_mj.params import vehicle
 from quartercar_mj.reproduction.studies import report_studies
 from quartercar_mj.spec import RoadSpec, RunSpec
@@ -56,6 +62,29 @@ def serial_cost(name: str, repeat: int) -> float:
     return best
 
 
+def loop_cost(road: str, repeat: int) -> tuple[float, float, int]:
+    """Wall time per simulated second [s/s] of a passive 12 s light run and of a bare
+    ``mj_step`` loop taking as many physics steps on the same model; the step count."""
+    import mujoco
+
+    spec = RunSpec(vehicle=vehicle("light"), road=RoadSpec(road), speed_mps=10.0)
+    plant = sim.build_plant(spec)
+    nstep = spec.n_ticks * spec.substeps
+    sim.simulate(spec, plant=plant)  # warm-up
+    loop, bare = float("inf"), float("inf")
+    m, d, step = plant.model, plant.data, mujoco.mj_step
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        sim.simulate(spec, plant=plant)
+        loop = min(loop, time.perf_counter() - t0)
+        plant.reset()
+        t0 = time.perf_counter()
+        for _ in range(nstep):
+            step(m, d)
+        bare = min(bare, time.perf_counter() - t0)
+    return loop / spec.duration_s, bare / spec.duration_s, nstep
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--quick", action="store_true", help="benchmark the quick grid instead")
@@ -85,6 +114,17 @@ def main() -> None:
         f"{serial / (timings['simulate'] * args.workers):.2f}"
     )
     print(f"  share of wall in simulation {timings['simulate'] / wall:.2f}")
+    step_ms = RunSpec(vehicle=vehicle("light")).physics_dt_s * 1e3
+    for road in ("sine", "curb"):
+        loop, bare, nstep = loop_cost(road, args.repeat)
+        print(
+            f"  loop per simulated s ({road}, passive, {nstep} steps of {step_ms:g} ms per 12 s): "
+            f"{loop * 1e3:.2f} ms against bare mj_step {bare * 1e3:.2f} ms, ratio {loop / bare:.2f}"
+        )
+    print(
+        f"  identification experiments in this process: {EXPERIMENTS.misses} run, {EXPERIMENTS.hits} replayed "
+        "(each pool worker keeps its own cache)"
+    )
     print(
         f"  load average (1, 5, 15 min) at the end: {', '.join(f'{x:.1f}' for x in os.getloadavg())} "
         "(the machine is shared; > cores means the study did not have them to itself)"

@@ -2,19 +2,25 @@
 
 Measured, not computed: the controller's excitation drives the same plant as the main
 run, over a road disturbance prescribed in time, and the controller fits its model to
-what the sensors read (report section 4.3; docs/decisions.md#id-run).
+what the sensors read (report section 4.3; docs/decisions.md#id-run). The experiment does
+not depend on the main run's road or speed, so a process runs each distinct one once and
+replays it to the next controller that asks for it (:class:`ExperimentCache`).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import json
+from collections import OrderedDict
+
 import numpy as np
 
-from .controllers import DesignError, IdentificationRequest
+from .controllers import DesignError, IdentificationRequest, Observation
 from .errors import InputError
 from .loop import RoadInput, drive
 from .plants.base import Plant
 from .roads import linear_integral
-from .spec import RunSpec
+from .spec import ROAD_TIMING, RunSpec
 
 # The report's composite identification disturbance (section 6.3) [Hz].
 MULTISINE_HZ = (1.0, 5.0, 7.0, 11.0, 17.0)
@@ -47,8 +53,92 @@ def disturbance_road(
     raise InputError(f"unknown identification disturbance {req.disturbance!r}")
 
 
-def run_identification(spec: RunSpec, plant: Plant, ctrl, req: IdentificationRequest) -> None:
+class ExperimentCache:
+    """Identification experiments already run in this process, for replay.
+
+    An experiment's sensor readings depend on the plant, the road disturbance, the seed
+    and the controller's excitation, not on the main run's road or speed: every GPC run of
+    a study's vehicle repeats the same one. Each entry keeps what the controller observed
+    and commanded at every tick; a later controller of the same experiment is fed the
+    same observations, and the replay counts only if it commands exactly the same forces
+    (then it has exactly the data the experiment would give it). Least recently used
+    entries go beyond :attr:`max_entries`.
+    """
+
+    def __init__(self, max_entries: int = 64) -> None:
+        self.max_entries = max_entries
+        self._entries: OrderedDict[str, list[tuple[Observation, float]]] = OrderedDict()
+        self.hits = self.misses = 0
+
+    def get(self, key: str) -> list[tuple[Observation, float]] | None:
+        entry = self._entries.get(key)
+        if entry is not None:
+            self._entries.move_to_end(key)
+        return entry
+
+    def put(self, key: str, entry: list[tuple[Observation, float]]) -> None:
+        self._entries[key] = entry
+        self._entries.move_to_end(key)
+        while len(self._entries) > self.max_entries:
+            self._entries.popitem(last=False)
+
+    def clear(self) -> None:
+        self._entries.clear()
+        self.hits = self.misses = 0
+
+
+#: The process's cache (each worker of a study has its own).
+EXPERIMENTS = ExperimentCache()
+
+
+def experiment_key(spec: RunSpec, plant: Plant, req: IdentificationRequest, n_preview: int) -> str:
+    """What an identification experiment's readings depend on, as a string: the plant it
+    runs on (vehicle, kind, rig, model file and its contents, steps), the request, the
+    seed and the preview length of the observations."""
+    model = spec.mjcf_path if plant.road_input else None
+    parts = {
+        "vehicle": dataclasses.asdict(spec.vehicle),
+        "plant": type(plant).__name__,
+        "rig": dataclasses.asdict(spec.rig) if spec.rig is not None and plant.road_input else None,
+        "mjcf": [str(model), spec.input_digests().get("mjcf_path")] if model is not None else None,
+        "dt": [spec.physics_dt_s, spec.control_dt_s],
+        "request": dataclasses.asdict(req),
+        "seed": spec.seed,
+        "preview": n_preview,
+        "road_timing": ROAD_TIMING,
+    }
+    return json.dumps(parts, sort_keys=True, default=str)
+
+
+class _Recorder:
+    """Passes observations to a controller and keeps them with its commands."""
+
+    def __init__(self, ctrl) -> None:
+        self.ctrl, self.name = ctrl, getattr(ctrl, "name", ctrl)
+        self.seen: list[tuple[Observation, float]] = []
+
+    def __call__(self, obs: Observation):
+        u = self.ctrl(obs)
+        self.seen.append((obs, u))
+        return u
+
+
+def _replay(ctrl, seed: int, entry: list[tuple[Observation, float]]) -> bool:
+    """Feed a stored experiment to ``ctrl``; True if it commanded exactly the stored forces."""
+    ctrl.begin_identification(seed)
+    for obs, u in entry:
+        if ctrl(obs) != u:
+            return False
+    return True
+
+
+def run_identification(
+    spec: RunSpec, plant: Plant, ctrl, req: IdentificationRequest, cache: ExperimentCache | None = EXPERIMENTS
+) -> None:
     """Run the experiment on ``plant`` and let ``ctrl`` identify; leaves the plant reset.
+
+    With a ``cache``, an experiment already run in this process is replayed instead
+    (:class:`ExperimentCache`); ``None`` always runs it.
 
     Raises
     ------
@@ -65,32 +155,43 @@ def run_identification(spec: RunSpec, plant: Plant, ctrl, req: IdentificationReq
         )
     n, sub, dt_c, dt_p = req.n_samples, spec.substeps, spec.control_dt_s, spec.physics_dt_s
     n_prev = int(getattr(ctrl, "preview_samples", 0))
-    road = RoadInput.from_function(
-        lambda t: disturbance_road(req, t, dt_c, spec.seed),
-        lambda t: disturbance_road(req, t, dt_c, spec.seed, integral=True),
-        disturbance_road(req, dt_c * np.arange(n + n_prev + 1), dt_c, spec.seed),  # observed as in the main run
-        n_ticks=n,
-        physics_dt_s=dt_p,
-        control_dt_s=dt_c,
-        substeps=sub,
-    )
-    plant.reset()
-    ctrl.begin_identification(spec.seed)
-    # The experiment stands still: the disturbance is prescribed in time (speed 0).
-    drive(
-        plant,
-        ctrl,
-        road,
-        n_ticks=n,
-        substeps=sub,
-        control_dt_s=dt_c,
-        speed_mps=0.0,
-        force_limit_N=spec.vehicle.actuator_limit_N,
-        n_preview=n_prev,
-        record_internals=False,
-    )
+    key = experiment_key(spec, plant, req, n_prev) if cache is not None else None
+    entry = cache.get(key) if cache is not None else None
+    if entry is not None and _replay(ctrl, spec.seed, entry):
+        cache.hits += 1
+    else:
+        if entry is not None:
+            ctrl.reset()  # a partial replay: start the controller afresh
+        road = RoadInput.from_function(
+            lambda t: disturbance_road(req, t, dt_c, spec.seed),
+            lambda t: disturbance_road(req, t, dt_c, spec.seed, integral=True),
+            disturbance_road(req, dt_c * np.arange(n + n_prev + 1), dt_c, spec.seed),  # observed as in the main run
+            n_ticks=n,
+            physics_dt_s=dt_p,
+            control_dt_s=dt_c,
+            substeps=sub,
+        )
+        plant.reset()
+        ctrl.begin_identification(spec.seed)
+        recorder = _Recorder(ctrl)
+        # The experiment stands still: the disturbance is prescribed in time (speed 0).
+        drive(
+            plant,
+            recorder,
+            road,
+            n_ticks=n,
+            substeps=sub,
+            control_dt_s=dt_c,
+            speed_mps=0.0,
+            force_limit_N=spec.vehicle.actuator_limit_N,
+            n_preview=n_prev,
+            record_internals=False,
+        )
+        plant.reset()
+        if cache is not None:
+            cache.misses += 1
+            cache.put(key, recorder.seen)
     try:
         ctrl.finish_identification()
     except DesignError as exc:  # the data cannot support the controller's model
         raise InputError(str(exc)) from None
-    plant.reset()

@@ -126,3 +126,58 @@ def test_identification_observes_the_road_rate_as_the_main_run_does():
         z, zd = np.array(ctrl.seen[phase]).T
         assert len(z) == 50 and zd[0] == 0.0
         assert np.allclose(zd[1:], np.diff(z) / 0.01, rtol=1e-12, atol=1e-12)
+
+
+def _gpc_run(road, speed, **options):
+    spec = RunSpec(
+        vehicle=vehicle("light"),
+        road=RoadSpec(road),
+        speed_mps=speed,
+        duration_s=1.0,
+        controller=ControllerSpec(name="gpc-explicit", **options),
+    )
+    return sim.simulate(spec)
+
+
+def test_integral_of_each_disturbance_is_its_running_integral():
+    """The per-step means come from this integral: it must be the heights' integral."""
+    from scipy.integrate import cumulative_trapezoid
+
+    t = np.linspace(0.0, 4.0, 400_001)
+    for kind in ("sine", "multisine", "white", "none"):
+        req = IdentificationRequest(400, kind, 10.0, 0.02)
+        want = cumulative_trapezoid(disturbance_road(req, t, 0.01, 5), t, initial=0.0)
+        got = disturbance_road(req, t, 0.01, 5, integral=True)
+        assert np.max(np.abs(got - want)) < 1e-9, kind
+
+
+def test_experiment_is_replayed_bit_for_bit():
+    """A second run with the same identification settings on another road and speed replays
+    the stored experiment; its result equals a run that identifies afresh, to the bit."""
+    from quartercar_mj.identification import EXPERIMENTS
+
+    EXPERIMENTS.clear()
+    _gpc_run("curb", 10.0)
+    assert (EXPERIMENTS.misses, EXPERIMENTS.hits) == (1, 0)
+    replayed = _gpc_run("sine", 3.0)
+    assert (EXPERIMENTS.misses, EXPERIMENTS.hits) == (1, 1)
+    EXPERIMENTS.clear()
+    fresh = _gpc_run("sine", 3.0)
+    assert EXPERIMENTS.misses == 1
+    for name in fresh.trajectory.names:
+        assert np.array_equal(fresh.trajectory[name], replayed.trajectory[name], equal_nan=True), name
+    assert fresh.controller_info == replayed.controller_info
+
+
+def test_replay_that_commands_other_forces_runs_the_experiment():
+    """The key leaves out the controller's excitation; a controller that commands other
+    forces than the stored ones does not take the stored data but runs its own."""
+    from quartercar_mj.identification import EXPERIMENTS
+
+    EXPERIMENTS.clear()
+    _gpc_run("curb", 10.0)
+    stronger = _gpc_run("curb", 10.0, id_excitation_N=2000.0)
+    assert (EXPERIMENTS.misses, EXPERIMENTS.hits) == (2, 0)
+    EXPERIMENTS.clear()
+    fresh = _gpc_run("curb", 10.0, id_excitation_N=2000.0)
+    assert np.array_equal(fresh.trajectory["force_N"], stronger.trajectory["force_N"])
