@@ -32,7 +32,8 @@ dwell (:mod:`quartercar_mj.rig_validation`). Its timing, per control tick ``k`` 
    controller sees and optimizes; sampling the acceleration just after the force step
    instead adds the intersample jump ``(u_k - u_{k-1}) / m_s`` to every sample.
 5. :meth:`Plant.after_tick` runs after the tick's last physics step; then MuJoCo's
-   instability warnings are checked (:func:`check_stable`).
+   instability resets are caught (its clock falls behind the tick's; :func:`check_stable`
+   names the warning), and the warnings are checked once more after the last tick.
 """
 
 from __future__ import annotations
@@ -344,11 +345,13 @@ def drive(
     split_ticks = {i // sub for i in splits}
     whole = road.one_line if plant.integrates_road else np.zeros(n, bool)
     h = float(m.opt.timestep)
+    t0 = float(d.time)
 
     for k in range(n):
         forward(m, d)
         y = measure()
-        if not (np.isfinite(y).all() and abs(y[0]) < DIVERGENCE_LIMIT_M and abs(y[3]) < DIVERGENCE_LIMIT_M):
+        # One sum is finite exactly when every reading is (a cheap test, every tick).
+        if not (math.isfinite(y.sum()) and abs(y[0]) < DIVERGENCE_LIMIT_M and abs(y[3]) < DIVERGENCE_LIMIT_M):
             raise UnstableRunError(f"run diverged at t={k * dt_c:.3f} s (z_s={y[0]:.3g} m, z_u={y[3]:.3g} m)")
         obs = Observation(
             k * dt_c, y[0], y[1], y[2], y[3], y[4], z_tick[k], zd_tick[k], z_tick[k + 1 : k + 1 + n_preview], speed_mps
@@ -397,5 +400,9 @@ def drive(
                 if col is None:
                     col = internals[key] = np.full(n, np.nan)
                 col[k] = value
-        check_stable(d, k * dt_c)
+        # MuJoCo resets the data (time included) on an instability: a clock behind the
+        # tick's end is the cheap sign of it; the warnings then name it.
+        if d.time < t0 + (k + 1) * dt_c - 0.5 * h:
+            check_stable(d, k * dt_c)
+    check_stable(d, n * dt_c)
     return TickRecord(rec, cmd, internals)

@@ -19,7 +19,9 @@ on the command line, a ``params`` table in a study TOML) and returns an object o
 
 from __future__ import annotations
 
+import copy
 import importlib
+from collections import OrderedDict
 from collections.abc import Callable
 from importlib import metadata
 from typing import Any
@@ -28,6 +30,7 @@ import numpy as np
 
 from . import linear
 from .controllers import GPC, LQR, Controller, DesignError, IdentificationRequest, Passive
+from .controllers.weights import serial_blas
 from .errors import InputError
 from .params import Vehicle
 from .spec import ControllerSpec
@@ -194,8 +197,35 @@ def controller_names() -> tuple[str, ...]:
     return tuple(dict.fromkeys([*FACTORIES, *USER, *sorted(_entry_points())]))
 
 
+# Built-in controllers designed in this process, never run (make_controller hands out
+# copies): a study designs the same LQR for every road and speed of a vehicle.
+_DESIGNED: OrderedDict[tuple, Controller] = OrderedDict()
+MAX_DESIGNED = 256
+
+
+def _designed(factory, spec: ControllerSpec, veh: Vehicle, control_dt_s: float) -> Controller:
+    """The pristine built-in controller of ``(spec, veh, control_dt_s)``, designed once
+    (BLAS single-threaded: the designs factor small matrices)."""
+    key = (spec, veh, float(control_dt_s))
+    try:
+        ctrl = _DESIGNED.get(key)
+    except TypeError:  # an unhashable field: design it every time
+        key, ctrl = None, None
+    if ctrl is None:
+        with serial_blas():
+            ctrl = factory(spec, veh, control_dt_s)
+        if key is not None:
+            _DESIGNED[key] = ctrl
+            while len(_DESIGNED) > MAX_DESIGNED:
+                _DESIGNED.popitem(last=False)
+    return ctrl
+
+
 def make_controller(spec: ControllerSpec, veh: Vehicle, control_dt_s: float) -> Controller:
     """Build the controller a spec names.
+
+    A built-in controller's design (gains, weights) is computed once per process for each
+    ``(spec, vehicle, control period)`` and each call returns a fresh copy of it.
 
     Raises
     ------
@@ -210,7 +240,7 @@ def make_controller(spec: ControllerSpec, veh: Vehicle, control_dt_s: float) -> 
                 raise InputError(
                     f"controller {spec.name!r} takes no params (got {', '.join(k for k, _ in spec.params)})"
                 )
-            return factory(spec, veh, control_dt_s)
+            return copy.deepcopy(_designed(factory, spec, veh, control_dt_s))
         user = user_factory(spec.name)
         try:
             ctrl = user(vehicle=veh, control_dt_s=control_dt_s, **dict(spec.params))

@@ -145,3 +145,28 @@ def test_bad_names_on_the_command_line_are_one_line(on_path, capsys):
     assert main(["run", "--controller", "no_such_module_xyz:f", "--duration", "0.1", "--no-log"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("quartercar: error: controller 'no_such_module_xyz:f'") and err.count("\n") == 1
+
+
+def test_builtin_designs_are_computed_once_and_handed_out_as_copies():
+    """A study designs the same controller for every road and speed: the design is kept,
+    each call gets its own copy, and a run of one copy leaves the next untouched."""
+    import numpy as np
+
+    from quartercar_mj import registry, sim
+    from quartercar_mj.params import vehicle
+    from quartercar_mj.spec import ControllerSpec, RoadSpec, RunSpec
+
+    v = vehicle("light")
+    spec = RunSpec(
+        vehicle=v, road=RoadSpec("curb"), speed_mps=10.0, duration_s=0.5, controller=ControllerSpec("gpc-explicit")
+    )
+    first = registry.make_controller(spec.controller, v, 0.01)
+    key = (spec.controller, v, 0.01)
+    assert key in registry._DESIGNED
+    second = registry.make_controller(spec.controller, v, 0.01)
+    assert first is not second and first is not registry._DESIGNED[key]
+    a = sim.simulate(spec, controller=first).trajectory["force_N"]
+    b = sim.simulate(spec, controller=second).trajectory["force_N"]
+    assert np.array_equal(a, b)
+    lqr = [registry.make_controller(ControllerSpec("lqr"), v, 0.01) for _ in range(2)]
+    assert np.array_equal(lqr[0].K, lqr[1].K) and lqr[0].K is not lqr[1].K

@@ -155,12 +155,16 @@ _PR_SET_PDEATHSIG = 1
 
 
 def _worker_init(parent_pid: int) -> None:
-    """Pool worker set-up: leave Ctrl-C to the coordinator, and die with it.
+    """Pool worker set-up: leave Ctrl-C to the coordinator, die with it, run BLAS on one thread.
 
     The kernel kills the worker (SIGKILL) when the coordinator dies, however it dies
     (SIGKILL, SIGTERM, a crash): a worker never outlives it. Where ``prctl`` is missing
-    (not Linux), a daemon thread polls the parent instead.
+    (not Linux), a daemon thread polls the parent instead. The pool already keeps every
+    core busy with one case each; a BLAS thread pool per worker would only contend.
     """
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(limits=1)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         libc = ctypes.CDLL(None, use_errno=True)
