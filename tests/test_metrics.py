@@ -1,7 +1,7 @@
 """Metric functions on analytic signals, and Wk against the ISO 2631-1 table.
 
-References: ISO 2631-1:1997 table 3 (Wk), as quoted in ../shared/notes/domain.md
-section 5; closed-form RMS, fourth-power mean and first-order step responses.
+References: ISO 2631-1:1997 table 3 (Wk), its sections and table values as written in
+docs/decisions.md ("Ride and road-holding metrics"); closed-form RMS, fourth-power mean and first-order step responses.
 """
 
 import math

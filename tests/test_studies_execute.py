@@ -127,7 +127,6 @@ def _wait(pred, timeout_s: float) -> bool:
     return pred()
 
 
-@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc (Linux)")
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
 def test_workers_exit_within_5_s_of_the_coordinators_death(on_path, tmp_path, sig):
     proc = _sweep(tmp_path, 60.0, "2.0, 4.0, 6.0")

@@ -1,7 +1,7 @@
 """Validators: the formats' own checkers accept good logs and reject broken ones.
 
 Reference behaviour: ``rerun rrd verify`` / ``rerun mcap check`` (rerun 0.41) and the
-``mcap`` reader's CRC checks; ``shared/notes/logging.md`` section 2 and 5.
+``mcap`` reader's CRC checks (docs/logs.md, the checks of `viz.validate`).
 """
 
 from __future__ import annotations
