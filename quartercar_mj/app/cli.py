@@ -151,8 +151,8 @@ def controller_spec_from_args(args: argparse.Namespace):
     )
 
 
-def add_run_arguments(p: argparse.ArgumentParser, tire: bool = True) -> None:
-    """Options shared by every command that runs a simulation (``tire``: offer ``--tire``)."""
+def add_vehicle_arguments(p: argparse.ArgumentParser) -> None:
+    """``--vehicle`` (a preset) and ``--set NAME=VALUE`` (its parameter overrides)."""
     p.add_argument("--vehicle", default="light", help="vehicle preset: light | heavy (default light)")
     p.add_argument(
         "--set",
@@ -163,6 +163,11 @@ def add_run_arguments(p: argparse.ArgumentParser, tire: bool = True) -> None:
         metavar="NAME=VALUE",
         help="override a vehicle parameter, e.g. --set sprung_mass_kg=300 (repeatable)",
     )
+
+
+def add_run_arguments(p: argparse.ArgumentParser, tire: bool = True) -> None:
+    """Options shared by every command that runs a simulation (``tire``: offer ``--tire``)."""
+    add_vehicle_arguments(p)
     p.add_argument("--road", default="curb", help=f"road: {' | '.join(ROAD_KINDS)} (default curb)")
     p.add_argument("--road-csv", default=None, metavar="PATH", help="profile file (distance_m,height_m) for --road csv")
     p.add_argument("--iso-class", default="D", help="ISO 8608 class of the perryman3 stand-in (default D)")
@@ -602,16 +607,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="run the report's controllers and roads on the 2-DOF test rig; "
         "write VALIDATION.md, checks.csv (exit 1 if a check fails)",
     )
-    val.add_argument("--vehicle", default="light", help="vehicle preset: light | heavy (default light)")
-    val.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        type=_override,
-        default=[],
-        metavar="NAME=VALUE",
-        help="override a vehicle parameter (repeatable)",
-    )
+    add_vehicle_arguments(val)
     val.add_argument(
         "--spec",
         default=None,
