@@ -16,7 +16,7 @@ import numpy as np
 from .errors import DesignError
 
 # Road disturbances an identification experiment can prescribe.
-ID_DISTURBANCES: tuple[str, ...] = ("sine", "white", "multisine", "none")
+ID_DISTURBANCES: tuple[str, ...] = ("sine", "white", "multisine", "none", "operating")
 
 
 @dataclass(frozen=True, slots=True)

@@ -29,6 +29,7 @@ from collections.abc import Mapping
 from typing import Any, Literal
 
 import numpy as np
+import scipy.linalg
 
 from .base import IdentificationRequest, Observation
 from .errors import DesignError
@@ -39,6 +40,9 @@ GpcForm = Literal["implicit", "explicit", "preview"]
 
 # Trajectory columns of the three GPC sensors (report: 3 sensors; docs/decisions.md#gpc-sensors).
 OUTPUT_COLUMNS = ["z_s_m", "z_u_m", "zdd_s_mps2"]
+# PBH test of :meth:`GPC.loop_modes`: a mode whose left eigenvector's projection on the force
+# direction is below this fraction of the two norms is one the force cannot affect.
+UNCONTROLLABLE_TOL = 1e-7
 
 PHASE_IDENTIFYING, PHASE_CONTROL = 0, 1
 
@@ -119,6 +123,8 @@ class GPC:
     reidentify_at_s : tuple of float
         Main-run times [s] at which to start a closed-loop re-identification.
     name : str
+    id_fit : {"pinv", "scaled"}
+        Fit of the rank-deficient identification (:func:`controllers.sysid.fit_arx`).
     """
 
     def __init__(
@@ -134,6 +140,7 @@ class GPC:
         preview_samples: int = 0,
         reidentify_at_s: tuple[float, ...] = (),
         name: str = "gpc",
+        id_fit: str = "pinv",
     ) -> None:
         if form not in ("implicit", "explicit", "preview"):
             raise DesignError(f"unknown GPC form {form!r}; choose from implicit, explicit, preview")
@@ -166,6 +173,9 @@ class GPC:
         self.force_limit_N = float(force_limit_N)
         self.preview_samples = int(preview_samples) if form == "preview" else 0
         self.reidentify_at_s = tuple(sorted(float(t) for t in reidentify_at_s))
+        if id_fit not in ("pinv", "scaled"):
+            raise DesignError(f"unknown identification fit {id_fit!r}; choose from pinv, scaled")
+        self.id_fit = id_fit
         self._explicit = form != "implicit"
         self._rng = np.random.default_rng(0)
         self.reset()
@@ -260,7 +270,9 @@ class GPC:
     def _fit(self, t_start_s: float | None, t_switch_s: float) -> None:
         data = np.asarray(self._data)
         with serial_blas():
-            model, quality = identify(data[:, :3], data[:, 3], data[:, 4] if self._explicit else None, self.order)
+            model, quality = identify(
+                data[:, :3], data[:, 3], data[:, 4] if self._explicit else None, self.order, fit=self.id_fit
+            )
             self._design(model)
         self.history.append(
             {
@@ -295,14 +307,12 @@ class GPC:
         self.model = model
         self._k_past = k_past
 
-    def nominal_spectral_radius(self) -> float:
-        """Largest closed-loop pole magnitude of the identified model under the current law.
+    def _loop(self) -> tuple[np.ndarray, np.ndarray]:
+        """The identified model's closed loop under the current law, and the force's input direction.
 
-        The loop state is the past-data vector ``z_p`` (road held at zero); a value
-        below 1 means the law stabilizes the model it was designed on.
+        The loop state is the past-data vector ``z_p`` (road held at zero); the input
+        vector is where a force added to the law's command enters it.
         """
-        if self.model is None:
-            return float("nan")
         p, q = self.order, 3
         n_y, n_u = p * q, p - 1
         k = self._k_past
@@ -316,7 +326,61 @@ class GPC:
             m[n_y + 1 : n_y + n_u, n_y : n_y + n_u - 1] = np.eye(n_u - 1)
         if self._explicit:
             m[n_y + n_u + 1 :, n_y + n_u : n - 1] = np.eye(p - 1)  # d shifts in zeros
-        return float(np.max(np.abs(np.linalg.eigvals(m))))
+        b = np.zeros(n)
+        b[:q] = t1[:, 0]
+        if n_u:
+            b[n_y] = 1.0
+        return m, b
+
+    def nominal_spectral_radius(self) -> float:
+        """Largest closed-loop pole magnitude of the identified model under the current law.
+
+        Every mode counts, including those the force cannot affect (see
+        :meth:`loop_modes`); a value below 1 means the law stabilizes the model it was
+        designed on.
+        """
+        if self.model is None:
+            return float("nan")
+        return float(np.max(np.abs(np.linalg.eigvals(self._loop()[0]))))
+
+    def loop_modes(self, tol: float = UNCONTROLLABLE_TOL) -> dict[str, Any]:
+        """The identified model's closed-loop modes, split by whether the force can affect them.
+
+        A mode whose left eigenvector ``w`` is orthogonal to the force's input direction
+        ``b`` (PBH test on the balanced loop, ``|w^H b| <= tol |w| |b|``) is one no law can
+        move: for an implicit law identified on a sine, the absorbed disturbance mode on the
+        unit circle. The law's stability is judged on the others; an unaffected mode
+        outside the unit circle means the identified model itself is unstable where no
+        force reaches, which the data cannot support.
+
+        Returns
+        -------
+        dict
+            ``spectral_radius_controllable`` (largest ``|z|`` of the modes the force
+            affects), ``uncontrollable_modes_abs`` (``|z|`` of the others above 0.5,
+            largest first) and ``stabilizes_model`` (the first below 1 and none of the
+            others above 1 + 1e-9).
+        """
+        if self.model is None:
+            return {
+                "spectral_radius_controllable": float("nan"),
+                "uncontrollable_modes_abs": [],
+                "stabilizes_model": False,
+            }
+        m, b = self._loop()
+        # Balancing first: the loop mixes metres, m/s^2 and newtons.
+        m_bal, scale = scipy.linalg.matrix_balance(m, permute=False, separate=True)
+        b_bal = b / scale[0]
+        z, w = np.linalg.eig(m_bal.T)  # left eigenvectors of the loop
+        reach = np.abs(w.conj().T @ b_bal) / (np.linalg.norm(w, axis=0) * np.linalg.norm(b_bal))
+        free = reach > tol
+        radius = float(np.max(np.abs(z[free]))) if free.any() else 0.0
+        fixed = sorted((float(a) for a in np.abs(z[~free]) if a > 0.5), reverse=True)
+        return {
+            "spectral_radius_controllable": radius,
+            "uncontrollable_modes_abs": fixed,
+            "stabilizes_model": bool(radius < 1.0 and (not fixed or fixed[0] <= 1.0 + 1e-9)),
+        }
 
     def describe(self) -> dict[str, Any]:
         m = self.model
@@ -329,6 +393,7 @@ class GPC:
             "preview_samples": self.preview_samples,
             "excitation_N": self.excitation_N,
             "identification_request": self.identification_request.as_dict(),
+            **({"id_fit": self.id_fit} if self.id_fit != "pinv" else {}),
             "identifications": self.history,
             "objective": {"outputs": OUTPUT_COLUMNS, "Q": self.Q.tolist(), "R": self.R.tolist()},
         }
@@ -338,6 +403,7 @@ class GPC:
                     "K_past": self._k_past.tolist(),
                     "K_preview": self._k_prev.tolist(),
                     "nominal_spectral_radius": self.nominal_spectral_radius(),
+                    **self.loop_modes(),
                     "arx": {"alpha": m.alpha.tolist(), "beta": m.beta.tolist(), "gamma": m.gamma.tolist()},
                     "markov_u_to_y": m.markov(10)[:, :, 0].tolist(),
                 }

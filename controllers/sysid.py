@@ -119,8 +119,12 @@ def regressor(y, u, d, p: int) -> tuple[np.ndarray, np.ndarray]:
     return np.hstack(cols), y[p:]
 
 
-def fit_arx(y, u, d=None, order: int = 6) -> ArxModel:
+def fit_arx(y, u, d=None, order: int = 6, fit: str = "pinv") -> ArxModel:
     """Minimum-norm least-squares ARX fit (pseudo-inverse of the data matrix).
+
+    With ``fit="scaled"`` each regressor column is first divided by its RMS, so the
+    minimum-norm solution among the exact fits of rank-deficient data does not depend on
+    the units of the channels; the report's fit is the plain pseudo-inverse (``"pinv"``).
 
     Parameters
     ----------
@@ -132,9 +136,17 @@ def fit_arx(y, u, d=None, order: int = 6) -> ArxModel:
         Measured disturbances (explicit form).
     order : int
         ``p``.
+    fit : {"pinv", "scaled"}
     """
     phi, target = regressor(y, u, d, order)
-    coef = (np.linalg.pinv(phi) @ target).T
+    if fit == "scaled":
+        scale = np.sqrt(np.mean(phi**2, axis=0))
+        scale[scale == 0] = 1.0
+        coef = ((np.linalg.pinv(phi / scale) @ target) / scale[:, None]).T
+    elif fit == "pinv":
+        coef = (np.linalg.pinv(phi) @ target).T
+    else:
+        raise DesignError(f"unknown identification fit {fit!r}; choose from pinv, scaled")
     q, m = target.shape[1], _as_2d("u", u).shape[1]
     r = 0 if d is None else _as_2d("d", d).shape[1]
     p = order
@@ -189,6 +201,7 @@ def identify(
     order: int = 6,
     pe_condition_max: float = PE_CONDITION_MAX,
     holdout_error_max: float = HOLDOUT_ERROR_MAX,
+    fit: str = "pinv",
 ) -> tuple[ArxModel, IdQuality]:
     """Fit an ARX model and check that the data support it.
 
@@ -219,7 +232,7 @@ def identify(
             f"order-{p + 1} Hankel matrix exceeds {pe_condition_max:g}"
         )
     d_all = None if d is None else _as_2d("d", d, l)
-    trial = fit_arx(y[:n_fit], u[:n_fit], None if d_all is None else d_all[:n_fit], p)
+    trial = fit_arx(y[:n_fit], u[:n_fit], None if d_all is None else d_all[:n_fit], p, fit)
     # Hold-out predictions use the measured history just before the held-out part.
     lo = n_fit - p
     pred = trial.predict(y[lo:], u[lo:], None if d_all is None else d_all[lo:])
@@ -235,5 +248,5 @@ def identify(
             f"{err[worst]:.3g} (output {worst}) exceeds {holdout_error_max:g} of the output RMS"
         )
     phi, _ = regressor(y, u, d_all, p)
-    model = fit_arx(y, u, d_all, p)
+    model = fit_arx(y, u, d_all, p, fit)
     return model, IdQuality(n_samples=l, pe_condition=pe, regressor_condition=_condition(phi), holdout_error=err)

@@ -153,6 +153,9 @@ def run_identification(
             f"the identification experiment prescribes the road in time, which needs tire='ideal'; "
             f"tire {plant.tire!r} rolls over road geometry"
         )
+    if req.disturbance == "operating":
+        # The road's own excitation at this speed (RunSpec checked the road is the sine).
+        req = dataclasses.replace(req, disturbance="sine", frequency_Hz=spec.speed_mps / spec.road.sine_wavelength_m)
     n, sub, dt_c, dt_p = req.n_samples, spec.substeps, spec.control_dt_s, spec.physics_dt_s
     n_prev = int(getattr(ctrl, "preview_samples", 0))
     key = experiment_key(spec, plant, req, n_prev) if cache is not None else None

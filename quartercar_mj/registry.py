@@ -111,6 +111,7 @@ def _gpc(spec: ControllerSpec, veh: Vehicle, dt: float, form: str) -> GPC:
         preview_samples=spec.preview_samples if form == "preview" else 0,
         reidentify_at_s=spec.reidentify_at_s,
         name=spec.name,
+        id_fit=spec.id_fit,
     )
 
 

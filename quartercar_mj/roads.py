@@ -176,6 +176,7 @@ class IsoRandomRoad:
     waviness: float = 2.0
     name: str = "perryman3"
     jumps: ClassVar[tuple[tuple[float, float], ...]] = ()
+    highpass_m: float | None = None
     _grid: np.ndarray = field(init=False, repr=False, compare=False)
     _integral: np.ndarray = field(init=False, repr=False, compare=False)
 
@@ -207,6 +208,11 @@ class IsoRandomRoad:
         band = (n >= lo) & (n <= hi)
         amp = np.zeros_like(n)
         amp[band] = np.sqrt(2.0 * self.target_psd_m3(n[band]) * dn)
+        if self.highpass_m is not None:
+            # Zero-phase second-order Butterworth high-pass at 1/highpass_m cycles/m: the
+            # filter's gain on every spectral line, phases untouched.
+            ratio = n * self.highpass_m
+            amp *= ratio**2 / np.sqrt(1.0 + ratio**4)
         rng = np.random.default_rng(self.seed)
         phase = rng.uniform(0.0, 2 * np.pi, size=n.size)
         # irfft of X gives (1/N) sum X_k e^{i 2 pi k j / N}; a cosine of amplitude a needs |X_k| = a N / 2.
@@ -329,6 +335,7 @@ def make_road(
     iso_class: str = "D",
     sine_wavelength_m: float = 1.0,
     sine_amplitude_m: float = 0.20,
+    highpass_m: float | None = None,
 ) -> Road:
     """Build a road by name.
 
@@ -343,13 +350,15 @@ def make_road(
         ISO 8608 class of the ``perryman3`` stand-in.
     sine_wavelength_m, sine_amplitude_m : float
         Wavelength [m] and half-amplitude [m] of ``sine``.
+    highpass_m : float, optional
+        Detrending high-pass wavelength [m] of the ``perryman3`` stand-in.
     """
     if kind == "sine":
         return SineRoad(amplitude_m=sine_amplitude_m, wavelength_m=sine_wavelength_m)
     if kind == "curb":
         return CurbRoad()
     if kind == "perryman3":
-        return IsoRandomRoad(iso_class=iso_class, seed=seed)
+        return IsoRandomRoad(iso_class=iso_class, seed=seed, highpass_m=highpass_m)
     if kind == "csv":
         if csv_path is None:
             raise InputError("road 'csv' needs a profile file (--road-csv PATH)")

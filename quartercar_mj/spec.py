@@ -38,6 +38,10 @@ class RoadSpec:
         Profile file for ``csv``.
     sine_wavelength_m, sine_amplitude_m : float
         Wavelength [m] and half-amplitude [m] of ``sine`` (report: 1 m, 0.20 m).
+    highpass_m : float, optional
+        ``perryman3`` only: the stand-in detrended by a zero-phase second-order Butterworth
+        high-pass at this wavelength [m] (Army course profiles: 60 ft = 18.288 m). Left out
+        of the spec's key when None.
     """
 
     kind: str = "curb"
@@ -45,6 +49,7 @@ class RoadSpec:
     csv_path: str | None = None
     sine_wavelength_m: float = 1.0
     sine_amplitude_m: float = 0.20
+    highpass_m: float | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in ROAD_KINDS:
@@ -58,6 +63,10 @@ class RoadSpec:
         if self.csv_path is not None and self.kind != "csv":
             # It would be ignored, yet change the spec's key.
             raise InputError(f"csv_path={str(self.csv_path)!r} is only for road kind 'csv', not {self.kind!r}")
+        if self.highpass_m is not None:
+            _check_number("road highpass_m", self.highpass_m, low=0.0, strict=True)
+            if self.kind != "perryman3":
+                raise InputError(f"highpass_m is an option of road 'perryman3', not {self.kind!r}")
 
     def build(self, seed: int) -> Road:
         """The road object, seeded with the run's seed."""
@@ -68,12 +77,16 @@ class RoadSpec:
             iso_class=self.iso_class,
             sine_wavelength_m=self.sine_wavelength_m,
             sine_amplitude_m=self.sine_amplitude_m,
+            highpass_m=self.highpass_m,
         )
 
 
 StateConvention = Literal["absolute", "relative"]
 STATE_CONVENTIONS: tuple[str, ...] = ("absolute", "relative")
-IdDisturbance = Literal["sine", "white", "multisine", "none"]
+# Fit of the rank-deficient identification (controllers.sysid.fit_arx).
+IdFit = Literal["pinv", "scaled"]
+ID_FITS: tuple[str, ...] = ("pinv", "scaled")
+IdDisturbance = Literal["sine", "white", "multisine", "none", "operating"]
 
 
 def read_toml(path: str | PathLike, what: str) -> dict[str, Any]:
@@ -183,7 +196,7 @@ class ControllerSpec:
     id_excitation_N : float, optional
         Standard deviation [N] of the band-limited white-noise actuator excitation;
         ``None`` is 10 % of the vehicle's actuator limit.
-    id_disturbance : {"sine", "white", "multisine", "none"}, optional
+    id_disturbance : {"sine", "white", "multisine", "none", "operating"}, optional
         Road during identification; ``None`` is the table's (implicit: 10 Hz sine,
         explicit and preview: white noise). ``multisine`` is the report's 1, 5, 7, 11,
         17 Hz composite.
@@ -199,6 +212,12 @@ class ControllerSpec:
         Keyword parameters of a user's controller (``module:callable`` or an entry point,
         see :mod:`quartercar_mj.registry`), sorted by name; the built-in controllers take
         none. A mapping is accepted.
+    id_fit : {"pinv", "scaled"}
+        Fit of the rank-deficient identification data: the plain pseudo-inverse (the
+        report's) or the column-scaled minimum-norm solution. Left out of the key at "pinv".
+
+    ``id_disturbance="operating"`` identifies on a sine at the run's own road frequency
+    (speed / sine wavelength; the sine road only).
     """
 
     name: str = "passive"
@@ -216,6 +235,7 @@ class ControllerSpec:
     id_amplitude_m: float = 0.02
     reidentify_at_s: tuple[float, ...] = ()
     params: tuple[tuple[str, float | str], ...] = ()
+    id_fit: IdFit = "pinv"
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
@@ -247,6 +267,8 @@ class ControllerSpec:
                 f"unknown id_disturbance {self.id_disturbance!r}; choose from {', '.join(ID_DISTURBANCES)}"
             )
         _check_number("id_frequency_Hz", self.id_frequency_Hz, low=0.0, strict=True)
+        if self.id_fit not in ID_FITS:
+            raise InputError(f"unknown id_fit {self.id_fit!r}; choose from {', '.join(ID_FITS)}")
         _check_number("id_amplitude_m", self.id_amplitude_m, low=0.0, strict=False)
         times = self.reidentify_at_s
         if isinstance(times, (int, float)) and not isinstance(times, bool):
@@ -373,6 +395,18 @@ class RunSpec:
                 f"reidentify_at_s entry {late[0]:g} s is not inside the run (duration_s={self.duration_s:g})"
             )
         nyquist_Hz = 0.5 / self.control_dt_s
+        if ctrl.id_disturbance == "operating":
+            if self.road.kind != "sine":
+                raise InputError(
+                    f"id_disturbance='operating' identifies on the sine road's frequency at the run's speed; "
+                    f"road {self.road.kind!r} has none"
+                )
+            f_Hz = self.speed_mps / self.road.sine_wavelength_m
+            if f_Hz >= nyquist_Hz:
+                raise InputError(
+                    f"id_disturbance='operating' at {self.speed_mps:g} m/s is a {f_Hz:g} Hz sine, not below the "
+                    f"control rate's Nyquist frequency {nyquist_Hz:g} Hz"
+                )
         if ctrl.id_disturbance in (None, "sine") and ctrl.id_frequency_Hz >= nyquist_Hz:
             # Sampled at the control rate it would alias to another frequency.
             raise InputError(
@@ -400,6 +434,11 @@ class RunSpec:
         if not self.controller.params:
             # Specs of the built-in controllers keep the key they had before user controllers.
             del out["controller"]["params"]
+        # Options added later keep the earlier specs' keys at their defaults.
+        if self.controller.id_fit == "pinv":
+            del out["controller"]["id_fit"]
+        if self.road.highpass_m is None:
+            del out["road"]["highpass_m"]
         if self.plant == "car":
             del out["plant"], out["rig"]
         return out

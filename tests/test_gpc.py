@@ -289,3 +289,75 @@ def test_reidentification_finishing_on_the_last_tick_is_recorded_unswitched():
     hist = sim.simulate(spec).controller_info["identifications"]
     assert [h["closed_loop"] for h in hist] == [False, True]
     assert hist[1]["t_start_s"] == pytest.approx(0.5) and np.isnan(hist[1]["t_switch_s"])
+
+
+def test_stability_check_leaves_out_the_absorbed_disturbance_mode():
+    """Identified on the 10 Hz sine, the implicit model absorbs the sine as a mode on the unit circle
+    that no force moves: all modes together read 1 within rounding; the modes the force affects are
+    inside the circle, and the absorbed pair is reported apart (at the sine's |z| = 1)."""
+    spec = RunSpec(
+        vehicle=vehicle("light"),
+        road=RoadSpec("sine"),
+        speed_mps=5.0,
+        duration_s=1.0,
+        controller=ControllerSpec(name="gpc-implicit"),
+    )
+    info = sim.simulate(spec).controller_info
+    assert info["identification_request"]["disturbance"] == "sine"
+    assert abs(info["nominal_spectral_radius"] - 1.0) < 1e-9
+    assert info["spectral_radius_controllable"] < 0.999
+    assert [round(a, 9) for a in info["uncontrollable_modes_abs"][:2]] == [1.0, 1.0]
+    assert info["stabilizes_model"]
+    # Identified on white noise there is no absorbed mode: both radii agree.
+    white = sim.simulate(
+        RunSpec(
+            vehicle=vehicle("light"),
+            road=RoadSpec("sine"),
+            speed_mps=5.0,
+            duration_s=1.0,
+            controller=ControllerSpec(name="gpc-implicit", id_disturbance="white"),
+        )
+    ).controller_info
+    assert white["spectral_radius_controllable"] == pytest.approx(white["nominal_spectral_radius"], rel=1e-9)
+
+
+def identified(form, disturbance, amplitude_m):
+    """The Markov parameters and the law's gains identified on MuJoCo at one identification amplitude."""
+    spec = RunSpec(
+        vehicle=vehicle("light"),
+        road=RoadSpec("sine"),
+        speed_mps=5.0,
+        duration_s=0.2,
+        controller=ControllerSpec(name=form, id_disturbance=disturbance, id_amplitude_m=amplitude_m),
+    )
+    info = sim.simulate(spec).controller_info
+    return np.array(info["markov_u_to_y"]), np.array(info["K_past"])
+
+
+def relative_change(a, b):
+    return float(np.max(np.abs(a - b)) / np.max(np.abs(a)))
+
+
+@pytest.mark.parametrize(
+    "form, disturbance",
+    [
+        ("gpc-implicit", "sine"),
+        ("gpc-explicit", "white"),
+        pytest.param(
+            "gpc-explicit",
+            "multisine",
+            marks=pytest.mark.xfail(
+                strict=True,
+                reason="unsound: the multisine identification's law depends on the excitation amplitude "
+                "(issue 11, not fixed; docs/reproduction.md)",
+            ),
+        ),
+    ],
+)
+def test_noise_free_identification_does_not_depend_on_the_amplitude(form, disturbance):
+    """An exact fit of noise-free data cannot depend on the road amplitude of the experiment:
+    the Markov parameters and the law's gains agree to 1e-6 between 0.002 m and 0.2 m."""
+    h_small, k_small = identified(form, disturbance, 0.002)
+    h_large, k_large = identified(form, disturbance, 0.2)
+    assert relative_change(h_small, h_large) < 1e-6
+    assert relative_change(k_small, k_large) < 1e-6

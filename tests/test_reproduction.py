@@ -9,9 +9,14 @@ import pytest
 
 from quartercar_mj.app import cli
 from quartercar_mj.integrity import verify_sums
+from quartercar_mj.profiles import CHOICES, default_profiles
 from quartercar_mj.reproduction.claims import REPRODUCED, evaluate_claims
 from quartercar_mj.reproduction.report import ALGORITHM_FIGURES
 from quartercar_mj.reproduction.studies import report_studies
+
+# The quick study runs every reading profile (about 4 min on an idle 2-core machine); on a
+# loaded one its setup needs more than the suite's 600 s default.
+QUICK_TIMEOUT = pytest.mark.timeout(1800)
 
 
 @pytest.fixture(scope="module")
@@ -26,10 +31,12 @@ def read_rows(path):
         return list(csv.DictReader(fh))
 
 
+@QUICK_TIMEOUT
 def test_quick_reproduce_writes_every_artifact(quick_out):
     studies = report_studies(quick=True)
     rows = read_rows(quick_out / "results.csv")
-    assert len(rows) == sum(s.n_runs for s in studies)
+    names = [p.name for p in default_profiles()]
+    assert [r["profile"] for r in rows] == [n for n in names for _ in range(sum(s.n_runs for s in studies))]
     assert {r["study"] for r in rows} == {s.name for s in studies}
     figs = {p.name for p in (quick_out / "figures").iterdir()}
     for (veh, road), fid in ALGORITHM_FIGURES.items():
@@ -50,6 +57,14 @@ def test_quick_reproduce_writes_every_artifact(quick_out):
             re.M,
         )
     assert "## Reconstruction decisions used" in md and "synthetic stand-in" in md
+    # Every profile's verdicts side by side, the ablation and the verdict matrix.
+    table = md[md.index("## Verdicts by profile") :]
+    assert "| claim | " + " | ".join(f"`{n}`" for n in names) + " |" in table
+    for i in range(1, 19):
+        assert re.search(rf"^\| C{i} \|( (reproduced|partly|not|n/e)( \([a-z, ]+\))? \|){{{len(names)}}}$", table, re.M)
+    ablation = md[md.index("## Ablation") :]
+    assert all(f"`{c.field} = {c.value!r}`" in ablation for c in CHOICES)
+    assert "verdict-matrix.png" in figs and "(figures/verdict-matrix.png)" in md
     # Every figure the report links exists.
     for name in re.findall(r"\(figures/([^)]+)\)", md):
         assert name in figs
@@ -60,6 +75,7 @@ def test_quick_reproduce_writes_every_artifact(quick_out):
     }
 
 
+@QUICK_TIMEOUT
 def test_normalizations_on_the_report_grid(quick_out):
     """Passive gives response 0; LQR with R = 1 (the reference) gives actuator 1."""
     rows = read_rows(quick_out / "results.csv")
@@ -70,6 +86,7 @@ def test_normalizations_on_the_report_grid(quick_out):
     assert all(float(r["J_open"]) > 0 for r in lqr)
 
 
+@QUICK_TIMEOUT
 def test_quick_results_match_the_stored_copy(quick_out):
     """``tests/data/reproduce-quick-results.csv`` was written by ``reproduce --quick`` on main
     before the layout change (tip 02cdccc); a change that moves code must not move a digit.
@@ -78,6 +95,7 @@ def test_quick_results_match_the_stored_copy(quick_out):
     assert (quick_out / "results.csv").read_bytes() == stored
 
 
+@QUICK_TIMEOUT
 def test_reproduce_resumes_and_is_deterministic(quick_out, tmp_path):
     """A second run finds every case in the store and rewrites an identical results table."""
     before = (quick_out / "results.csv").read_bytes()
@@ -333,3 +351,13 @@ def test_grid_halves_flag_a_claim_that_flips():
     c14 = by_id(rows, check_grid=True)["C14"]
     assert c14.verdict == "partly" and [v for v, _ in c14.halves] == [REPRODUCED, "not reproduced"]
     assert c14.grid_sensitive
+
+
+def test_reproduce_profile_option(tmp_path, capsys):
+    """``--profile`` names are checked before anything runs: an unknown one is bad input (exit 2)."""
+    assert (
+        cli.main(["reproduce", "--quick", "--profile", "literal", "--profile", "nope", "--out", str(tmp_path / "x")])
+        == 2
+    )
+    assert "quartercar: error: unknown profile 'nope'" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()

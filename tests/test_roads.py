@@ -96,3 +96,23 @@ def test_unreadable_csv_is_bad_input(tmp_path, monkeypatch):
     monkeypatch.setattr(inputs.os, "open", denied)
     with pytest.raises(InputError, match="cannot be read: Permission denied"):
         roads.load_csv(p)
+
+
+def test_perryman3_highpass_gain_is_second_order_butterworth():
+    """Detrended at 18.288 m (60 ft), each spectral line of the stand-in is scaled by the zero-phase
+    second-order Butterworth gain (n L)^2 / sqrt(1 + (n L)^4); the raw profile is unchanged."""
+    raw = roads.IsoRandomRoad(seed=3, profile_length_m=512.0)
+    hp = roads.IsoRandomRoad(seed=3, profile_length_m=512.0, highpass_m=18.288)
+    spec_raw, spec_hp = np.fft.rfft(raw._grid[:-1]), np.fft.rfft(hp._grid[:-1])
+    n = np.fft.rfftfreq(raw._grid.size - 1, d=raw.dx_m)
+    live = np.abs(spec_raw) > 1e-9 * np.abs(spec_raw).max()
+    live[0] = False  # the mean: both profiles are shifted to z(0) = 0
+    ratio = n[live] * 18.288
+    np.testing.assert_allclose(
+        np.abs(spec_hp[live]) / np.abs(spec_raw[live]), ratio**2 / np.sqrt(1 + ratio**4), rtol=1e-9
+    )
+    assert hp.rms_m() < raw.rms_m()
+    with pytest.raises(InputError, match="only|option"):
+        from quartercar_mj.spec import RoadSpec
+
+        RoadSpec("sine", highpass_m=18.288)

@@ -435,3 +435,22 @@ def test_a_sweep_on_the_test_rig(test_controllers, tmp_path):
     )
     assert passive_5["rms_zdd_s_mps2"] == direct.metrics["rms_zdd_s_mps2"]
     assert passive_5["key"] == direct.spec.key()
+
+
+def test_toml_profile_supplies_choices_that_the_file_can_override(tmp_path):
+    """``profile = "reader"``: the relative LQR state and the detrended Perryman 3 stand-in, except
+    where the file sets the option itself."""
+    path = tmp_path / "p.toml"
+    path.write_text(
+        'name = "p"\nvehicles = ["light"]\nspeeds_mps = [5.0]\nprofile = "reader"\n'
+        'roads = ["perryman3", "sine", { kind = "perryman3", highpass_m = 10.0, iso_class = "C" }]\n'
+        '[[controllers]]\nname = "lqr"\n'
+        '[[controllers]]\nlabel = "lqr abs"\nname = "lqr"\nstate_convention = "absolute"\n'
+    )
+    study = study_from_toml(path)
+    assert [v.controller.state_convention for v in study.variants] == ["relative", "absolute"]
+    assert [r.highpass_m for r in study.roads] == [pytest.approx(18.288), None, 10.0]
+    assert study.reference.state_convention == "relative"
+    path.write_text(path.read_text().replace('"reader"', '"nope"'))
+    with pytest.raises(InputError, match="unknown profile"):
+        study_from_toml(path)

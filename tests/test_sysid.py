@@ -102,3 +102,15 @@ def test_refuses_too_few_samples():
     y, u, _ = simulate(30, np.random.default_rng(5))
     with pytest.raises(DesignError, match="30 samples"):
         identify(y, u, None, 6)
+
+
+def test_scaled_fit_is_an_exact_fit_with_the_same_markov_parameters():
+    """The column-scaled minimum-norm fit picks another of the exact fits of rank-deficient
+    noise-free data: the same system Markov parameters as the plain pseudo-inverse."""
+    y, u, d = simulate(400, np.random.default_rng(1), with_d=True)
+    plain, scaled = fit_arx(y, u, d, order=6), fit_arx(y, u, d, order=6, fit="scaled")
+    assert rel(scaled.markov(30)[1:], TRUE) < 1e-6
+    assert rel(scaled.markov(30)[1:], plain.markov(30)[1:]) < 1e-6
+    assert not np.allclose(scaled.coefficients(), plain.coefficients())  # a different exact fit
+    with pytest.raises(DesignError, match="unknown identification fit"):
+        fit_arx(y, u, d, order=6, fit="ridge")

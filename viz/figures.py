@@ -211,3 +211,58 @@ def metric_vs_parameter(
     ax.set_title(title, fontsize=10)
     fig.tight_layout()
     return _save(fig, path)
+
+
+# Verdict colours of the verdict matrix (claims x profiles).
+VERDICT_COLOURS = {
+    "reproduced": "#2e7d32",
+    "partly": "#f9a825",
+    "not reproduced": "#c62828",
+    "not evaluated": "#9e9e9e",
+}
+
+
+def verdict_matrix(
+    claims: Sequence[str],
+    profiles: Sequence[str],
+    verdicts: Mapping[tuple[str, str], str],
+    path: str | Path,
+    title: str,
+    marks: Mapping[tuple[str, str], str] | None = None,
+) -> Path:
+    """A claims x profiles grid coloured by verdict, with an optional short mark per cell (thin, grid).
+
+    Parameters
+    ----------
+    verdicts : mapping
+        ``(claim, profile)`` to one of the keys of :data:`VERDICT_COLOURS`.
+    marks : mapping, optional
+        ``(claim, profile)`` to text written in the cell.
+    """
+    from matplotlib.colors import to_rgb
+    from matplotlib.patches import Patch
+
+    plt = _pyplot()
+    img = np.array([[to_rgb(VERDICT_COLOURS[verdicts[(c, p)]]) for p in profiles] for c in claims])
+    fig, ax = plt.subplots(figsize=(1.6 + 1.3 * len(profiles), 0.9 + 0.32 * len(claims)))
+    ax.imshow(img, aspect="auto")
+    ax.set_xticks(range(len(profiles)), profiles, rotation=30, ha="right", fontsize=8)
+    ax.set_yticks(range(len(claims)), claims, fontsize=8)
+    for i, c in enumerate(claims):
+        for j, p in enumerate(profiles):
+            text = (marks or {}).get((c, p), "")
+            if text:
+                ax.text(j, i, text, ha="center", va="center", fontsize=7, color="white")
+    ax.set_xticks(np.arange(len(profiles) + 1) - 0.5, minor=True)
+    ax.set_yticks(np.arange(len(claims) + 1) - 0.5, minor=True)
+    ax.grid(which="minor", color="white", linewidth=1.5)
+    ax.tick_params(which="minor", length=0)
+    ax.legend(
+        handles=[Patch(color=col, label=v) for v, col in VERDICT_COLOURS.items()],
+        loc="upper left",
+        bbox_to_anchor=(1.01, 1.0),
+        fontsize=8,
+    )
+    ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)

@@ -518,6 +518,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         workers=args.workers,
         progress=not args.no_progress,
         on_outcome=outcomes.append,
+        profiles=args.profile,
     )
     print(f"{out}: the report's studies{' (quick grid)' if args.quick else ''}")
     for path in paths.values():
@@ -671,6 +672,14 @@ def build_parser() -> argparse.ArgumentParser:
     rep = sub.add_parser("reproduce", help="run the report's studies; write figures, results.csv, REPRODUCTION.md")
     rep.add_argument("--out", default=None, metavar="DIR", help="output directory (default logs/reproduce[-quick])")
     rep.add_argument("--quick", action="store_true", help="a reduced grid that runs in under a minute")
+    rep.add_argument(
+        "--profile",
+        action="append",
+        default=None,
+        metavar="NAME",
+        help="reading profile to run (repeatable; default: literal, reader and literal's single switches "
+        "literal+FIELD); the first one's rows make the figures",
+    )
     _add_executor_arguments(rep)
     rep.set_defaults(func=_cmd_reproduce)
     chk = sub.add_parser(

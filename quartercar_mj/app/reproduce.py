@@ -23,8 +23,9 @@ import numpy as np
 
 from ..atomic import atomic_dir, atomic_file, open_study_dir
 from ..integrity import SUMS_NAME, write_sums
-from ..reproduction.claims import curve, evaluate_claims, labels, pick
-from ..reproduction.report import ALGORITHM_FIGURES, WEIGHT_FIGURES, reproduction_md, vehicle_modes
+from ..profiles import Profile, default_profiles, profile
+from ..reproduction.claims import Claim, curve, evaluate_claims, labels, pick
+from ..reproduction.report import ALGORITHM_FIGURES, WEIGHT_FIGURES, profiles_md, reproduction_md, vehicle_modes
 from ..reproduction.studies import TIME_HISTORY_SPEED_MPS, report_studies
 from ..store import Store
 from ..studies.execute import StudyOutcome, make_executor, run_studies
@@ -132,6 +133,27 @@ def write_figures(rows: Sequence[Mapping[str, Any]], store: Store, fig_dir: Path
     return out
 
 
+def _series(row: Mapping[str, Any], first: str) -> str:
+    """The sweep.rrd series of a row: the first profile's under the study's name, others prefixed."""
+    prefix = "" if row["profile"] == first else f"{row['profile']} / "
+    return f"{prefix}{row['study']}: {row['label']}"
+
+
+def write_verdict_matrix(verdicts: Mapping[str, Sequence[Claim]], path: Path) -> Path:
+    """The claims x profiles figure of :func:`reproduce` (thin and grid-sensitive cells marked)."""
+    names = list(verdicts)
+    claims = [c.id for c in verdicts[names[0]]]
+    cells = {(c.id, n): c for n in names for c in verdicts[n]}
+    return figures.verdict_matrix(
+        claims,
+        names,
+        {k: c.verdict for k, c in cells.items()},
+        path,
+        "Verdicts by reading profile (t: thin margin, g: grid-sensitive)",
+        marks={k: ("t" if c.thin else "") + ("g" if c.grid_sensitive else "") for k, c in cells.items()},
+    )
+
+
 def reproduce(
     out_dir: str | Path,
     *,
@@ -141,6 +163,7 @@ def reproduce(
     progress: bool = True,
     on_outcome: Callable[[StudyOutcome], None] | None = None,
     timings: dict[str, float] | None = None,
+    profiles: Sequence[str | Profile] | None = None,
 ) -> dict[str, Path]:
     """Run every report study (resuming from ``out_dir/store.sqlite``) and write the artifacts.
 
@@ -148,6 +171,15 @@ def reproduce(
     ----------
     timings : dict, optional
         Filled with the wall time [s] of the phases ``simulate`` and ``artifacts``.
+    profiles : sequence of str or Profile, optional
+        Reading profiles to run (:mod:`quartercar_mj.profiles`); default every named profile
+        and the ablation's single switches. The first one's rows make the figures and the
+        claims in detail; ``results.csv`` has a ``profile`` column.
+
+    Raises
+    ------
+    InputError
+        An unknown profile name (before anything runs).
 
     Returns
     -------
@@ -155,7 +187,10 @@ def reproduce(
         Artifact name to path.
     """
     t0 = time.perf_counter()
-    studies = report_studies(quick)
+    profs = [p if isinstance(p, Profile) else profile(p) for p in (profiles or default_profiles())]
+    profs = list({p.name: p for p in profs}.values())
+    studies_of = {p.name: report_studies(quick, p) for p in profs}
+    studies = [s for p in profs for s in studies_of[p.name]]
     check_study_inputs(studies)
     out = open_study_dir(out_dir, "reproduce")
     md_path = out / "REPRODUCTION.md"
@@ -167,19 +202,31 @@ def reproduce(
         if on_outcome is not None:
             on_outcome(outcome)
         t_sim = time.perf_counter()
-        rows = [row for s in studies for row in study_rows(s, store)]
+        rows_of = {
+            p.name: [{"profile": p.name, **row} for s in studies_of[p.name] for row in study_rows(s, store)]
+            for p in profs
+        }
+        rows = [r for p in profs for r in rows_of[p.name]]
         write_results_csv(rows, out / "results.csv")
+        first = rows_of[profs[0].name]
+        modes = vehicle_modes(["light", "heavy"])
+        verdicts = {p.name: evaluate_claims(rows_of[p.name], modes) for p in profs}
         with atomic_dir(out / "figures") as tmp:
-            fig_files = write_figures(rows, store, tmp)
+            fig_files = write_figures(first, store, tmp)
+            write_verdict_matrix(verdicts, tmp / "verdict-matrix.png")
+            fig_files["verdict-matrix"] = ["verdict-matrix.png"]
     write_sweep_rrd(
-        [{**r, "series": f"{r['study']}: {r['label']}"} for r in rows],
+        [{**r, "series": _series(r, profs[0].name)} for r in rows],
         out / "sweep.rrd",
         metrics=SWEEP_RRD_METRICS,
         by="series",
         title="reproduce",
     )
-    claims = evaluate_claims(rows, vehicle_modes(["light", "heavy"]))
-    text = reproduction_md(claims, fig_files, rows, studies, quick, time.perf_counter() - t0)
+    claims = verdicts[profs[0].name]
+    text = reproduction_md(
+        claims, fig_files, first, studies_of[profs[0].name], quick, time.perf_counter() - t0, profile=profs[0]
+    )
+    text += profiles_md(profs, verdicts)
     with atomic_file(md_path) as tmp_md:
         tmp_md.write_text(text)
     write_sums(out, exclude=("store.sqlite",))

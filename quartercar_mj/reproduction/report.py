@@ -8,6 +8,7 @@ import numpy as np
 
 from ..metrics import J_CUTOFF_HZ, WK_MIN_RATE_HZ
 from ..params import vehicle
+from ..profiles import LITERAL, Profile
 from ..record import software_versions
 from ..studies.grid import (
     COMMAND_ONSET_FRACTION,
@@ -108,8 +109,12 @@ def reproduction_md(
     studies: Sequence[Study],
     quick: bool,
     wall_s: float,
+    profile: Profile = LITERAL,
 ) -> str:
-    """The text of REPRODUCTION.md."""
+    """The text of REPRODUCTION.md up to the profiles' sections (:func:`profiles_md`).
+
+    ``claims``, ``rows`` and ``studies`` are those of ``profile``.
+    """
     count = {v: sum(c.verdict == v for c in claims) for v in (REPRODUCED, PARTLY, NOT, UNTESTED)}
     versions = software_versions()
     lines = [
@@ -119,6 +124,11 @@ def reproduction_md(
         f"({len(rows)} result rows of {len(studies)} studies; this invocation {wall_s:.0f} s wall). "
         f"mujoco {versions.get('mujoco')}, control {versions.get('control')}, numpy {versions.get('numpy')}, "
         f"python {versions.get('python')}.",
+        "",
+    ]
+    lines += [
+        f"Reading profile of the figures and the claims in detail: **{profile.name}** ({profile.description}); "
+        "every profile's verdicts are in [Verdicts by profile](#verdicts-by-profile).",
         "",
     ]
     if quick:
@@ -279,6 +289,80 @@ def unsaturated_md(rows) -> list[str]:
     return out
 
 
+_SHORT = {REPRODUCED: "reproduced", PARTLY: "partly", NOT: "not", UNTESTED: "n/e"}
+
+
+def _cell(c: Claim) -> str:
+    marks = [m for m, on in (("thin", c.thin), ("grid", c.grid_sensitive)) if on]
+    return _SHORT[c.verdict] + (f" ({', '.join(marks)})" if marks else "")
+
+
+def _counts(claims: Sequence[Claim]) -> str:
+    return " / ".join(str(sum(c.verdict == v for c in claims)) for v in (REPRODUCED, PARTLY, NOT, UNTESTED))
+
+
+def profiles_md(profiles: Sequence[Profile], verdicts: Mapping[str, Sequence[Claim]]) -> str:
+    """REPRODUCTION.md's profile sections: the profiles, every claim's verdict under each, the ablation.
+
+    Parameters
+    ----------
+    profiles : sequence of Profile
+        In the order they ran.
+    verdicts : mapping
+        Profile name to its claims (:func:`~quartercar_mj.reproduction.claims.evaluate_claims`).
+    """
+    names = [p.name for p in profiles]
+    lines = ["", "## Reading profiles", ""]
+    for p in profiles:
+        switched = p.switched()
+        if len(switched) == 1 and p.description == switched[0].summary:  # an ablation step
+            (c,) = switched
+            lines.append(f"- `{p.name}`: `literal` with `{c.field} = {getattr(p, c.field)!r}` alone.")
+            continue
+        lines.append(f"- `{p.name}`: {p.description}." + ("" if switched else " Every choice as in `literal`."))
+        for c in switched:
+            lines.append(f"  - {c.summary} (`{c.field} = {getattr(p, c.field)!r}`); support: {c.support}.")
+    lines += [
+        "",
+        "## Verdicts by profile",
+        "",
+        "thin: the closest comparison within 10 % of its threshold; grid: the verdict changes on the even or "
+        "the odd speeds alone; n/e: not evaluated.",
+        "",
+        "![Verdicts by profile](figures/verdict-matrix.png)",
+        "",
+        "| claim | " + " | ".join(f"`{n}`" for n in names) + " |",
+        "|---|" + "---|" * len(names),
+    ]
+    by = {n: {c.id: c for c in verdicts[n]} for n in names}
+    for cid in by[names[0]]:
+        lines.append(f"| {cid} | " + " | ".join(_cell(by[n][cid]) for n in names) + " |")
+    lines.append("| reproduced / partly / not / n/e | " + " | ".join(_counts(verdicts[n]) for n in names) + " |")
+    single = [p for p in profiles if p.name != LITERAL.name and len(p.switched()) == 1]
+    if LITERAL.name in by and single:
+        lines += [
+            "",
+            "## Ablation",
+            "",
+            "Each row starts from `literal` and switches one choice alone; the claims whose verdict it changes.",
+            "",
+            "| switch | choice | claims flipped (literal -> switched) | reproduced / partly / not / n/e |",
+            "|---|---|---|---|",
+        ]
+        for p in single:
+            (c,) = p.switched()
+            flips = [
+                f"{cid} {by[LITERAL.name][cid].verdict} -> {by[p.name][cid].verdict}"
+                for cid in by[p.name]
+                if by[p.name][cid].verdict != by[LITERAL.name][cid].verdict
+            ]
+            lines.append(
+                f"| `{c.field} = {c.value!r}` | {_md_escape(c.summary)} | {'; '.join(flips) or 'none'} | "
+                f"{_counts(verdicts[p.name])} |"
+            )
+    return "\n".join(lines) + "\n"
+
+
 def vehicle_modes(names: Sequence[str]) -> dict[str, tuple[float, float]]:
     """Damped natural frequencies (body, wheel hop) [Hz] of each vehicle's model."""
     out = {}
@@ -288,4 +372,4 @@ def vehicle_modes(names: Sequence[str]) -> dict[str, tuple[float, float]]:
     return out
 
 
-__all__ = ["reproduction_md", "decisions", "diagnostics_md", "vehicle_modes"]
+__all__ = ["reproduction_md", "profiles_md", "decisions", "diagnostics_md", "vehicle_modes"]

@@ -7,9 +7,11 @@ figures, ``results.csv`` and ``REPRODUCTION.md``.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, replace
 
 from ..params import vehicle
+from ..profiles import LITERAL, Profile, apply_controller, apply_road
 from ..spec import ControllerSpec, RoadSpec
 from ..studies.grid import PASSIVE, Study, Variant, log_speeds
 
@@ -47,17 +49,31 @@ def _v(label: str, name: str, beyond: bool = False, **options) -> Variant:
     return Variant(label, ControllerSpec(name=name, **options), beyond)
 
 
+def _under(study: Study, prof: Profile, keep: tuple[str, ...] = ()) -> Study:
+    """``study`` with its controllers and roads as ``prof`` reads them (``keep``: options the study fixes)."""
+    variants = tuple(
+        dataclasses.replace(v, controller=apply_controller(v.controller, prof, keep)) for v in study.variants
+    )
+    roads = tuple(apply_road(r, prof) for r in study.roads)
+    # The normalized actuator's reference is the profile's LQR too.
+    reference = None if study.reference is None else apply_controller(study.reference, prof)
+    return dataclasses.replace(study, variants=variants, roads=roads, reference=reference)
+
+
 def _study(name: str, title: str, vehicles, roads, speeds, variants, **kw) -> Study:
     return Study(name, title, tuple(vehicles), tuple(roads), tuple(speeds), tuple(variants), **kw)
 
 
-def report_studies(quick: bool = False) -> list[Study]:
+def report_studies(quick: bool = False, profile: Profile = LITERAL) -> list[Study]:
     """The studies of the report's sections 6.1-6.4, plus the extensions.
 
     Parameters
     ----------
     quick : bool
         A reduced grid (3 speeds, fewer variants) that runs in well under a minute.
+    profile : Profile
+        The reading of the report (:mod:`quartercar_mj.profiles`); the state-convention
+        extension keeps its two conventions under every profile.
     """
     grid = QUICK if quick else FULL
     light, heavy = vehicle("light"), vehicle("heavy")
@@ -149,6 +165,7 @@ def report_studies(quick: bool = False) -> list[Study]:
             ),
         ),
     ]
+    studies = [_under(s, profile, ("state_convention",) if s.name == "ext-state-convention" else ()) for s in studies]
     studies.append(
         _study(
             UNSATURATED,
@@ -162,4 +179,5 @@ def report_studies(quick: bool = False) -> list[Study]:
             (passive, *(_v(a, a, beyond=True) for a in ("lqr", "lqr-preview"))),
         )
     )
+    studies[-1] = _under(studies[-1], profile)
     return studies

@@ -8,6 +8,7 @@ from typing import Any
 
 from ..errors import InputError
 from ..params import vehicle
+from ..profiles import apply_controller, apply_road, profile
 from ..rig_spec import RigSpec
 from ..spec import ControllerSpec, RoadSpec, read_toml
 from .grid import REFERENCE, Study, Variant, log_speeds
@@ -44,6 +45,7 @@ _TOML_KEYS = {
     "rig",
     "rig_masses",
     "grid",
+    "profile",
 }
 
 # Most runs a study file may ask for (its grid's product, checked before anything runs).
@@ -140,6 +142,8 @@ def study_from_toml(path: str | Path) -> Study:
         seed = [0, 1, 2, 3]                       #   road realizations,
         vehicle = { k_s_Npm = [15000, 20000] }    #   vehicle parameters (per vehicle)
         controller = { r = [0.1, 1.0, 10.0] }     #   and controller fields (per controller but passive)
+        profile = "reader"                        # optional: a reading profile's choices
+                                                  # (options given here win over it)
         [[controllers]]
         name = "passive"
         [[controllers]]
@@ -206,6 +210,9 @@ def study_from_toml(path: str | Path) -> Study:
         speeds = tuple(_toml_list("speeds_mps", data["speeds_mps"]))
     else:
         raise InputError(f"study file {str(p)!r} lacks speeds_mps or speeds")
+    if "profile" in data and not isinstance(data["profile"], str):
+        raise InputError(f"profile={data['profile']!r} must be a profile name")
+    prof = profile(data.get("profile", "literal"))
     variants = []
     for entry in _toml_list("controllers", data["controllers"]):
         if not isinstance(entry, dict):
@@ -220,17 +227,21 @@ def study_from_toml(path: str | Path) -> Study:
         for cell in controller_cells:
             if cell and entry.get("name") == "passive":  # the open-loop car has no fields to vary
                 if cell is controller_cells[0]:
-                    variants.append(Variant(label, controller_spec(entry), beyond))
+                    variants.append(
+                        Variant(label, apply_controller(controller_spec(entry), prof, tuple(entry)), beyond)
+                    )
                 continue
             cell_label = f"{label} {_cell_label(cell)}" if cell else label
-            variants.append(Variant(cell_label, controller_spec({**entry, **cell}), beyond))
+            variants.append(
+                Variant(cell_label, apply_controller(controller_spec({**entry, **cell}), prof, (*entry, *cell)), beyond)
+            )
     ref_entry = data.get("reference", REFERENCE.name)
     if ref_entry is False:
         reference = None
     elif isinstance(ref_entry, str):
-        reference = controller_spec({"name": ref_entry})
+        reference = apply_controller(controller_spec({"name": ref_entry}), prof)
     elif isinstance(ref_entry, dict):
-        reference = controller_spec(ref_entry)
+        reference = apply_controller(controller_spec(ref_entry), prof, tuple(ref_entry))
     else:
         raise InputError(f"reference {ref_entry!r} must be a controller name, a table or false")
     keep = tuple(_keep_entry(k) for k in _toml_list("keep", data.get("keep", [])))
@@ -246,7 +257,10 @@ def study_from_toml(path: str | Path) -> Study:
         name=str(data["name"]),
         title=str(data.get("title", data["name"])),
         vehicles=vehicles,
-        roads=tuple(_road_spec(r) for r in _toml_list("roads", data["roads"])),
+        roads=tuple(
+            apply_road(_road_spec(r), prof, tuple(r) if isinstance(r, dict) else ())
+            for r in _toml_list("roads", data["roads"])
+        ),
         speeds_mps=speeds,
         variants=tuple(variants),
         reference=reference,
