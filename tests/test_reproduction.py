@@ -1,6 +1,7 @@
 """``quartercar reproduce --quick`` end to end: every artifact, normalizations, resume, determinism."""
 
 import csv
+import math
 import re
 from pathlib import Path
 
@@ -11,7 +12,7 @@ from quartercar_mj.app import cli
 from quartercar_mj.integrity import verify_sums
 from quartercar_mj.profiles import CHOICES, default_profiles
 from quartercar_mj.reproduction.claims import REPRODUCED, evaluate_claims
-from quartercar_mj.reproduction.report import ALGORITHM_FIGURES
+from quartercar_mj.reproduction.report import ALGORITHM_FIGURES, vehicle_modes
 from quartercar_mj.reproduction.studies import report_studies
 
 # The quick study runs every reading profile (about 4 min on an idle 2-core machine); on a
@@ -361,3 +362,43 @@ def test_reproduce_profile_option(tmp_path, capsys):
     )
     assert "quartercar: error: unknown profile 'nope'" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
+
+
+FULL_CLAIM_INPUTS = Path(__file__).parent / "data" / "reproduce-full-claim-inputs.csv.gz"
+TEXT_COLUMNS = ("profile", "study", "label", "vehicle.name", "road.kind")
+
+
+def full_study_rows():
+    """The columns the claims read, for the profiles literal and reader, from the store of a full
+    ``quartercar reproduce`` (the rows ``study_rows`` gives; extracted by the commit that added
+    the file)."""
+    import gzip
+
+    with gzip.open(FULL_CLAIM_INPUTS, "rt", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    return [{k: (v if k in TEXT_COLUMNS else float(v) if v else math.nan) for k, v in r.items()} for r in rows]
+
+
+@pytest.mark.parametrize("profile", ["literal", "reader"])
+def test_verdicts_on_half_grids_of_the_full_study(profile):
+    """Cut to its even or its odd speeds, the full study gives every claim the same verdict, or the
+    claim is reported grid-sensitive with the half's own numbers. The halves are cut here, from the
+    stored rows, independently of ``half_grid``; C12, which used to turn from partly to reproduced on
+    the even speeds (identical valid sets counted as a shift, an ID valid nowhere left out), holds
+    its verdict."""
+    rows = [r for r in full_study_rows() if r["profile"] == profile]
+    modes = vehicle_modes(["light", "heavy"])
+    full = {c.id: c for c in evaluate_claims(rows, modes)}
+    for parity in (0, 1):
+        kept = []
+        for study in dict.fromkeys(r["study"] for r in rows):
+            sel = [r for r in rows if r["study"] == study]
+            grid = sorted({r["speed_mps"] for r in sel})
+            keep = set(grid) if len(grid) < 2 else set(grid[parity::2])
+            kept += [r for r in sel if r["speed_mps"] in keep]
+        half = {c.id: c for c in evaluate_claims(kept, modes, check_grid=False)}
+        for cid, c in full.items():
+            assert c.halves[parity] == (half[cid].verdict, half[cid].evidence)
+            if half[cid].verdict not in (c.verdict, "not evaluated"):
+                assert c.grid_sensitive
+    assert full["C12"].verdict == full["C12"].halves[0][0] == full["C12"].halves[1][0]

@@ -660,16 +660,17 @@ def _sine_id_hz(label: str) -> float:
     "shifts with the identification frequency; multi-frequency identifications are not valid over the whole "
     "range.",
     figures=("fig15",),
-    criterion="(a) the sine IDs with a valid speed, in order of ID frequency, have pairwise different sets of "
-    "valid speeds whose geometric centres (sine road: Hz) rise strictly from each to the next (identical sets "
-    "are no shift) and (b) white-noise and multi-sine IDs are invalid (response <= 0) at some speed; both = "
+    criterion="(a) every sine ID has a valid speed, and in order of ID frequency their sets of valid speeds "
+    "differ and their geometric centres (sine road: Hz) rise strictly from each to the next (identical sets "
+    "are no shift; an ID valid nowhere shows no band, and leaving it out would raise the verdict) and (b) "
+    "white-noise and multi-sine IDs are invalid (response <= 0) at some speed; both = "
     "reproduced, one = partly",
     study=ID_IMPLICIT,
     needs=("ID white noise",),
 )
 def c12(ctx: Context) -> Outcome:
     sel = pick(ctx.rows, ID_IMPLICIT)
-    bands, ev, m = [], [], Margins()
+    bands, ev, m, nowhere = [], [], Margins(), []
     for lab in labels(sel):
         if lab == "passive":
             continue
@@ -677,11 +678,14 @@ def c12(ctx: Context) -> Outcome:
         valid = s[resp > 0]
         centre = float(np.exp(np.mean(np.log(valid)))) if valid.size else math.nan
         width = float(valid.max() - valid.min()) if valid.size else 0.0
-        if lab.startswith("ID sine") and valid.size:
-            bands.append((_sine_id_hz(lab), frozenset(valid.tolist()), centre))
+        if lab.startswith("ID sine"):
+            if valid.size:
+                bands.append((_sine_id_hz(lab), frozenset(valid.tolist()), centre))
+            else:
+                nowhere.append(lab)
         ev.append(f"{lab}: valid {valid.size}/{len(s)} speeds, centre {_fmt(centre)} Hz, span {_fmt(width)} Hz")
     bands.sort(key=lambda b: b[0])
-    shifts = len(bands) >= 2
+    shifts = len(bands) >= 2 and not nowhere
     for (fa, va, ca), (fb, vb, cb) in zip(bands, bands[1:]):
         moved = va != vb and cb > ca
         shifts = shifts and moved
@@ -690,7 +694,9 @@ def c12(ctx: Context) -> Outcome:
     ev.append(
         "valid bands "
         + ("shift" if shifts else "do not shift")
-        + f" with the ID frequency ({len(bands)} sine IDs with a valid speed)"
+        + f" with the ID frequency ({len(bands)} sine IDs with a valid speed"
+        + (f"; valid nowhere: {', '.join(nowhere)}" if nowhere else "")
+        + ")"
     )
     multi = [lab for lab in labels(sel) if not lab.startswith("ID sine") and lab != "passive"]
     not_all = True
