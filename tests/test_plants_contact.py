@@ -7,6 +7,8 @@ once ``x_e - x < sqrt(2 R h - h^2)``); Davis's radial-spring tire on flat ground
 (:func:`contact.flat_load_N`, whose tangent is ``k_r`` per compressed spring).
 """
 
+from pathlib import Path
+
 import mujoco
 import numpy as np
 import pytest
@@ -269,3 +271,14 @@ def test_radial_spring_tire_touches_curb_early_and_rises_gradually(veh):
     mid = np.argmin(np.abs(rigid["x_m"] - (edge - 0.5 * np.sqrt(2 * r * h - h * h))))
     assert env["z_u_m"][mid] < rigid["z_u_m"][mid]
     assert np.max(np.diff(env["z_u_m"])) < np.max(np.diff(rigid["z_u_m"]))
+
+
+def test_a_model_without_the_contact_sensor_is_refused_naming_it(tmp_path):
+    # The contact plant reads the tire's contact force by name; a model without it must be
+    # refused before anything is built, naming the element and the plant it is for.
+    src = Path(contact.CONTACT_SCENE).parent
+    for f in ("scene_contact.xml", "quartercar_contact.xml"):
+        text = (src / f).read_text()
+        (tmp_path / f).write_text(text.replace('name="tire_contact"', 'name="contact_renamed"'))
+    with pytest.raises(InputError, match=r"lacks the sensor named 'tire_contact' \(contact tire\)"):
+        contact.build_contact(vehicle("light"), CurbRoad(), 5.0, 1.0, mjcf_path=tmp_path / "scene_contact.xml")

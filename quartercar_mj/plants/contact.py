@@ -596,18 +596,20 @@ def build_contact(
     """
     path = Path(mjcf_path) if mjcf_path is not None else CONTACT_SCENE
     spec = load_spec(path)
-    check_required(spec, str(path))
-    for kind, name in (
-        ("joint", "carriage_x"),
-        ("body", "tire_ring"),
-        ("joint", "tire_z"),
-        ("geom", "wheel"),
-        ("sensor", "tire_contact"),
-        ("sensor", "speed"),
-        ("sensor", "hub_acc"),
-    ):
-        if getattr(spec, kind)(name) is None:
-            raise InputError(f"MJCF file {str(path)!r} lacks the {kind} named {name!r} (contact tire)")
+    check_required(
+        spec,
+        str(path),
+        (
+            ("joint", "carriage_x"),
+            ("body", "tire_ring"),
+            ("joint", "tire_z"),
+            ("geom", "wheel"),
+            ("sensor", "tire_contact"),
+            ("sensor", "speed"),
+            ("sensor", "hub_acc"),
+        ),
+        purpose="contact tire",
+    )
     tread = apply_contact_vehicle(spec, veh, tire, physics_dt_s)
     x0, x1 = road_extent_m(speed_mps, duration_s, veh.wheel_radius_m)
     info = add_road_geometry(spec, road, x0, x1)

@@ -193,10 +193,7 @@ def build_ideal(veh: Vehicle, physics_dt_s: float = 1e-3, mjcf_path: str | Path 
     """
     path = Path(mjcf_path) if mjcf_path is not None else IDEAL_SCENE
     spec = load_spec(path)
-    check_required(spec, str(path))
-    for kind, name in IDEAL_REQUIRED:
-        if getattr(spec, kind)(name) is None:
-            raise InputError(f"MJCF file {str(path)!r} lacks the {kind} named {name!r} (idealized tire)")
+    check_required(spec, str(path), IDEAL_REQUIRED, purpose="idealized tire")
     apply_vehicle(spec, veh, physics_dt_s)
     model = compile_spec(spec, path)
     if model.opt.gravity.any():

@@ -6,6 +6,7 @@ checkout), so a wheel install finds them as well as a checkout does.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from importlib import resources
 from pathlib import Path
 
@@ -44,19 +45,35 @@ def load_spec(path: str | Path) -> mujoco.MjSpec:
         raise InputError(f"MJCF file {str(p)!r} is malformed: {first}") from None
 
 
-def check_required(spec: mujoco.MjSpec, path: str) -> None:
-    """Refuse a spec that lacks an element of :data:`REQUIRED` (naming its kind and name)."""
-    finders = {
-        "body": spec.body,
-        "joint": spec.joint,
-        "tendon": spec.tendon,
-        "actuator": spec.actuator,
-        "sensor": spec.sensor,
-    }
+def check_required(
+    spec: mujoco.MjSpec, path: str, extra: Iterable[tuple[str, str]] = (), purpose: str | None = None
+) -> None:
+    """Refuse a spec that lacks an element the plant reads by name (naming its kind and name).
+
+    Parameters
+    ----------
+    spec : mujoco.MjSpec
+    path : str
+        The file, for the message.
+    extra : iterable of (kind, name)
+        Elements a particular plant needs beyond :data:`REQUIRED`; ``kind`` is an
+        :class:`mujoco.MjSpec` finder (``"joint"``, ``"geom"``, ``"sensor"``, ...).
+    purpose : str, optional
+        The plant they are for, named in the message of a missing ``extra`` element.
+
+    Raises
+    ------
+    InputError
+        The first missing element.
+    """
     for kind, names in REQUIRED.items():
         for name in names:
-            if finders[kind](name) is None:
+            if getattr(spec, kind)(name) is None:
                 raise InputError(f"MJCF file {path!r} lacks the {kind} named {name!r}")
+    for kind, name in extra:
+        if getattr(spec, kind)(name) is None:
+            why = f" ({purpose})" if purpose else ""
+            raise InputError(f"MJCF file {path!r} lacks the {kind} named {name!r}{why}")
 
 
 # Kind (MuJoCo sensor type) and dimension of every sensor the plants read by name, and

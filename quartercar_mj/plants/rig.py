@@ -590,29 +590,31 @@ def build_rig(
     rig = rig if rig is not None else RigSpec()
     path = Path(mjcf_path) if mjcf_path is not None else RIG_SCENE
     spec = load_spec(path)
-    check_required(spec, str(path))
-    for kind, name in (
-        ("joint", "shaker_z"),
-        ("body", "shaker"),
-        ("tendon", "tire"),
-        ("actuator", "shaker_pos"),
-        ("actuator", "shaker_vel"),
-        ("actuator", "shaker_ff"),
-        ("geom", "wheel"),
-        ("geom", "chassis_stack"),
-        ("geom", "frame_column_left"),
-        ("geom", "frame_column_right"),
-        ("geom", "frame_crosshead"),
-        ("sensor", "hub_acc"),
-        ("sensor", "z_p"),
-        ("sensor", "zd_p"),
-        ("sensor", "shaker_acc"),
-        ("sensor", "shaker_force"),
-        ("sensor", "tire_defl"),
-        ("sensor", "tire_defl_rate"),
-    ):
-        if getattr(spec, kind)(name) is None:
-            raise InputError(f"MJCF file {str(path)!r} lacks the {kind} named {name!r} (test rig)")
+    check_required(
+        spec,
+        str(path),
+        (
+            ("joint", "shaker_z"),
+            ("body", "shaker"),
+            ("tendon", "tire"),
+            ("actuator", "shaker_pos"),
+            ("actuator", "shaker_vel"),
+            ("actuator", "shaker_ff"),
+            ("geom", "wheel"),
+            ("geom", "chassis_stack"),
+            ("geom", "frame_column_left"),
+            ("geom", "frame_column_right"),
+            ("geom", "frame_crosshead"),
+            ("sensor", "hub_acc"),
+            ("sensor", "z_p"),
+            ("sensor", "zd_p"),
+            ("sensor", "shaker_acc"),
+            ("sensor", "shaker_force"),
+            ("sensor", "tire_defl"),
+            ("sensor", "tire_defl_rate"),
+        ),
+        purpose="test rig",
+    )
     check_buildable(veh, rig, physics_dt_s)
     apply_rig(spec, veh, rig, physics_dt_s)
     model = compile_spec(spec, path)
