@@ -331,6 +331,22 @@ def test_c1_vehicle_without_valid_speed_is_not_evaluable():
     assert by_id(sine_rows({"light": none_valid, "heavy": none_valid}))["C1"].verdict == "not evaluated"
 
 
+def test_c10_vehicle_without_a_perryman3_response_is_not_evaluable():
+    """C10 compares the spread over speeds of the four algorithms on Perryman 3; a vehicle where one
+    algorithm has no finite response cannot be compared (not evaluable, at most partly), not scored."""
+    flat = {"gpc-explicit": (0.3, 0.3, 0.3), "gpc-implicit": (-1.0, 0.5, -2.0), "lqr": (0.1, 0.4, 0.2)}
+    flat["lqr-preview"] = (0.0, 0.5, 0.9)
+    missing = {**flat, "lqr": (math.nan,) * 3}
+
+    def rows(by_vehicle):
+        return [{**r, "road.kind": "perryman3"} for r in sine_rows(by_vehicle)]
+
+    assert by_id(rows({"light": flat, "heavy": flat}))["C10"].verdict == REPRODUCED
+    c10 = by_id(rows({"light": flat, "heavy": missing}))["C10"]
+    assert c10.verdict == "partly" and "heavy: an algorithm has no finite response" in c10.evidence
+    assert by_id(rows({"light": missing, "heavy": missing}))["C10"].verdict == "not evaluated"
+
+
 def test_a_verdict_near_its_threshold_is_thin():
     """C6 turns on the lead time against 0.05 s: 0.052 s reproduces it, thinly; 0.2 s does not make it thin."""
     th = [row("6.1-time-histories", "lqr-preview", 10.0, curb_command_lead_s=0.052, curb_settling_s=1.0)]

@@ -602,14 +602,21 @@ def c9(ctx: Context) -> Outcome:
     needs=ALGORITHMS,
 )
 def c10(ctx: Context) -> Outcome:
-    ok, ev, m = 0, [], Margins()
+    ok, total, ev, m = 0, 0, [], Margins()
     for veh in ctx.vehicles:
         sel = pick(ctx.rows, ALG, vehicle=veh, road="perryman3")
-        sd = {a: float(np.nanstd(curve(sel, a, "norm_response")[1])) for a in ALGORITHMS}
+        resp = {a: curve(sel, a, "norm_response")[1] for a in ALGORITHMS}
+        if not all(np.isfinite(r).any() for r in resp.values()):
+            ev.append(f"{veh}: an algorithm has no finite response on Perryman 3 (not evaluable)")
+            continue
+        sd = {a: float(np.nanstd(r)) for a, r in resp.items()}
+        total += 1
         ok += int(min(sd, key=sd.get) == "gpc-explicit")
         m.add(f"{veh} gpc-explicit std", sd["gpc-explicit"], min(v for a, v in sd.items() if a != "gpc-explicit"))
         ev.append(f"{veh}: " + ", ".join(f"{a} {_fmt(v)}" for a, v in sd.items()))
-    return Outcome(_count_verdict(ok, len(ctx.vehicles)), "std of normalized response over speeds: " + "; ".join(ev), m)
+    # a vehicle that cannot be evaluated leaves the claim at most partly, as in C1
+    verdict = _count_verdict(ok, len(ctx.vehicles)) if total else UNTESTED
+    return Outcome(verdict, "std of normalized response over speeds: " + "; ".join(ev), m)
 
 
 @claim(
