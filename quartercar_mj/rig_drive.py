@@ -220,6 +220,8 @@ class Drive:
         What the road itself and the drive ask of the shaker.
     road_z_m : ndarray
         The road under the tire on the same time grid [m].
+    tolerance : float
+        The distortion the plan accepts for this drive (what it was built to).
     """
 
     road: str
@@ -233,6 +235,7 @@ class Drive:
     road_demand: Demand
     demand: Demand
     road_z_m: np.ndarray = field(repr=False)
+    tolerance: float = math.inf
 
     @property
     def label(self) -> str:
@@ -492,6 +495,7 @@ def build_drive(
             road_demand=road_demand,
             demand=Demand.of(z, dt_s, env),
             road_z_m=z_road,
+            tolerance=tolerance,
         )
 
     least = mode == "least-demanding"

@@ -33,6 +33,7 @@ from .plants.rig import rig_modes
 from .rig_spec import RigSpec, represent
 from .rig_validation import (
     DEFAULT_ROADS,
+    SINE_DRIVE_TOLERANCE,
     CaseTask,
     ValidationPlan,
     default_controllers,
@@ -74,8 +75,12 @@ class SizingPlan:
     speeds_mps : tuple of float
     margin : float
         Design margin: each limit is the worst case times ``1 + margin``.
-    drive_tolerance : float
-        Distortion of the drives the plan accepts (see ``ValidationPlan``).
+    drive_tolerance, sine_drive_tolerance : float
+        Distortion of the drives the plan accepts, of a sine's (see ``ValidationPlan``).
+    suspension_travel_m : float, optional
+        The vehicles' suspension travel (see ``ValidationPlan``): a case whose car model
+        needs more is the plan's, not sized for (listed in the notes); ``inf``: every
+        case sized for.
     masses : {"scaled", "vehicle"}
     duration_s : float
     seed : int
@@ -87,6 +92,8 @@ class SizingPlan:
     speeds_mps: tuple[float, ...] = (10.0,)
     margin: float = 0.25
     drive_tolerance: float = 0.10
+    sine_drive_tolerance: float = SINE_DRIVE_TOLERANCE
+    suspension_travel_m: float | None = None
     masses: MassMode = "scaled"
     duration_s: float = 12.0
     seed: int = 0
@@ -115,6 +122,8 @@ class SizingPlan:
             duration_s=self.duration_s,
             seed=self.seed,
             drive_tolerance=self.drive_tolerance,
+            sine_drive_tolerance=self.sine_drive_tolerance,
+            suspension_travel_m=self.suspension_travel_m,
             drive_mode="least-demanding",
             mechanism_checks=mechanism,
             modal_test=False,
@@ -232,12 +241,19 @@ def size_rig(
             road = RoadSpec("csv", csv_path=str(drive.write_csv(file)))
             for spec in vplan.specs(vehicle(name), free, road, drive.speed_mps):
                 case = f"{name} / {spec.controller.name} / {drive.label}"
-                cases.append(CaseTask(case, spec, mechanism=True, keep_result=True, latency=False))
+                travel = vplan.travel_m(vehicle(name))
+                cases.append(CaseTask(case, spec, mechanism=True, keep_result=True, latency=False, travel_m=travel))
         mapped = executor.map(run_case, cases) if executor is not None else map(run_case, cases)
         notes = []
-        for task, (checks, _effects, result) in tqdm(
+        for task, (checks, _effects, result, demand) in tqdm(
             zip(cases, mapped), total=len(cases), desc="rig sizing", unit="case", disable=not progress
         ):
+            if demand is not None and not demand.played:
+                notes.append(
+                    f"{task.case}: the plan's, not sized for: the car model itself needs {demand.peak_m:.4g} m of "
+                    f"suspension travel (RMS {demand.rms_m:.4g} m), the vehicle has {demand.travel_m:.4g} m"
+                )
+                continue
             if result is None:
                 why = "; ".join(c.note for c in checks if c.name == "run completes")
                 notes.append(f"{task.case}: not run ({why})")
@@ -354,8 +370,11 @@ def rig_toml(s: Sizing) -> str:
         f"duration_s = {_toml_value(float(s.plan.duration_s))}",
         f"seed = {s.plan.seed}",
         f"drive_tolerance = {_toml_value(float(s.plan.drive_tolerance))}",
+        f"sine_drive_tolerance = {_toml_value(float(s.plan.sine_drive_tolerance))}",
         'drive_mode = "least-demanding"',
     ]
+    if s.plan.suspension_travel_m is not None:
+        lines.append(f"suspension_travel_m = {_toml_value(float(s.plan.suspension_travel_m))}")
     return "\n".join(lines) + "\n"
 
 
@@ -368,7 +387,8 @@ def sizing_markdown(s: Sizing) -> str:
         f"Plan: {', '.join(p.vehicles)} ({p.masses} masses); controllers "
         f"{', '.join(p.controllers) if p.controllers else 'each vehicle default'}; drives of "
         f"{', '.join(road_label(r) for r in p.roads)} at {', '.join(f'{v:g}' for v in p.speeds_mps)} m/s, least "
-        f"demanding within a distortion of {p.drive_tolerance:g}; {p.duration_s:g} s runs; design margin "
+        f"demanding within a distortion of {p.drive_tolerance:g} (a sine's {p.sine_drive_tolerance:g}); "
+        f"{p.duration_s:g} s runs; design margin "
         f"{p.margin:g} ({s.wall_time_s:.1f} s wall). Every number is the worst case times {1 + p.margin:g}; "
         f"`{RIG_TOML}` is the base rig with these limits, and `quartercar validate-rig --spec {RIG_TOML} "
         "--vehicle NAME` runs the same plan on it.",

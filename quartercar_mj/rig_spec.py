@@ -42,7 +42,9 @@ class RigSpec:
     actuator_peak_force_N : float
         Active actuator's peak force; the model saturates there [N].
     actuator_velocity_limit_mps : float
-        Active actuator's velocity limit (checked) [m/s].
+        Active actuator's velocity limit (checked) [m/s]. Default 5 m/s: the report's
+        sine played at the shaker's envelope (25 mm at 10 Hz) moves the light vehicle's
+        suspension at up to 3.8 m/s (GPC explicit).
     shaker_stroke_m : float
         Shaker end stops [m].
     shaker_velocity_limit_mps, shaker_acceleration_limit_mps2 : float
@@ -71,7 +73,10 @@ class RigSpec:
         Rating of the columns and crosshead: peak of the load the carriages put on the
         frame through their guides and end stops [N].
     sample_rate_Hz : float
-        Highest control / data-acquisition rate of the rig's real-time target [Hz].
+        Highest control / data-acquisition rate of the rig's real-time target [Hz]; one
+        of its samples is the sensor-to-actuator latency the hardware loop adds (read at
+        a sample, written at the next). Default 2 kHz: at 1 kHz the 1 ms latency makes
+        GPC explicit unstable on the curb (its objective 67 x), at 0.5 ms it moves 4 %.
     bandwidth_ratio_min : float
         The shaker's bandwidth must exceed the wheel-hop frequency by this factor.
     mode_tolerance : float
@@ -96,7 +101,7 @@ class RigSpec:
     unsprung_travel_m: float = 0.15
     suspension_stroke_m: float = 0.15
     actuator_peak_force_N: float = 8000.0
-    actuator_velocity_limit_mps: float = 3.0
+    actuator_velocity_limit_mps: float = 5.0
     shaker_stroke_m: float = 0.125
     shaker_velocity_limit_mps: float = 2.0
     shaker_acceleration_limit_mps2: float = 200.0
@@ -109,7 +114,7 @@ class RigSpec:
     guide_friction_N: float = 10.0
     floor_load_limit_N: float = 40000.0
     frame_load_limit_N: float = 10000.0
-    sample_rate_Hz: float = 1000.0
+    sample_rate_Hz: float = 2000.0
     bandwidth_ratio_min: float = 2.0
     mode_tolerance: float = 0.05
     tracking_error_max: float = 0.05

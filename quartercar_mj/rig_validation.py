@@ -55,19 +55,26 @@ from .spec import ControllerSpec, RoadSpec, RunSpec, read_toml
 REPORT_CONTROLLERS = ("passive", "lqr", "lqr-preview", "gpc-implicit", "gpc-explicit")
 REPORT_ROADS = ("curb", "sine", "perryman3")
 REPORT_SPEEDS_MPS = (10.0,)
-# The default plan's sine: the report's 10 Hz at 10 m/s with a twentieth of its 0.20 m
-# amplitude, where the tire stays on the platform; the report's own asks 12.6 m/s and
-# 790 m/s^2 of any shaker (the plan's feasibility section and `quartercar size-rig` say
-# so with numbers).
-PLAN_SINE_AMPLITUDE_M = 0.01
-# The default plan's controllers: the report's, but for the table weights' absolute-state
-# LQR and GPC implicit, which pull the tire back toward the start height and ask the car
-# model itself (no end stops) for more suspension travel than any rig of this class has
-# (docs/rig.md gives the numbers); `--controllers` runs them.
-DEFAULT_CONTROLLERS = ("passive", "lqr-preview", "gpc-explicit")
-# For the heavy vehicle GPC explicit too: identified on the rig (its white-noise road
-# through the shaker), it does not reproduce the car (docs/rig.md gives the numbers).
-VEHICLE_CONTROLLERS = {"heavy": ("passive", "lqr-preview")}
+# The default plan's controllers: the report's. Where one asks the car model itself for more
+# suspension travel than the vehicle has (the table weights' absolute-state LQR and GPC
+# implicit on the curb and Perryman 3), that case is the plan's, reported in part (a) and
+# not played (:data:`VEHICLE_SUSPENSION_TRAVEL_M`).
+DEFAULT_CONTROLLERS = REPORT_CONTROLLERS
+# For the heavy vehicle neither GPC: identified on the rig (its white-noise road through
+# the shaker), GPC explicit does not reproduce the car on any road, GPC implicit not the
+# minimum tire load on the sine (its curb and Perryman 3 are beyond the vehicle's travel);
+# docs/rig.md gives the numbers.
+VEHICLE_CONTROLLERS = {"heavy": ("passive", "lqr", "lqr-preview")}
+# Suspension travel (+- from static) of the vehicle a plan represents [m]: the report states
+# none; this project's assumption for each preset, the default rig configuration's
+# suspension stroke (the rig carries the vehicle's whole travel). A run whose car model
+# (no end stops) needs more has left the vehicle: no rig can reproduce it.
+VEHICLE_SUSPENSION_TRAVEL_M = {"light": 0.15, "heavy": 0.25}
+# The default plan's sine: the report's (0.20 m, 1 m wavelength: 10 Hz at 10 m/s), its
+# amplitude reduced to the shaker's envelope at its frequency. A sine's linear responses
+# scale with its amplitude, so the plan accepts it down to a tenth of the report's (a band
+# RMS distortion of up to 0.9); the other roads keep the 10 % of `drive_tolerance`.
+SINE_DRIVE_TOLERANCE = 0.9
 
 
 def default_controllers(vehicle_name: str) -> tuple[str, ...]:
@@ -75,7 +82,7 @@ def default_controllers(vehicle_name: str) -> tuple[str, ...]:
     return VEHICLE_CONTROLLERS.get(vehicle_name, DEFAULT_CONTROLLERS)
 
 
-DEFAULT_ROADS = (RoadSpec("curb"), RoadSpec("sine", sine_amplitude_m=PLAN_SINE_AMPLITUDE_M), RoadSpec("perryman3"))
+DEFAULT_ROADS = (RoadSpec("curb"), RoadSpec("sine"), RoadSpec("perryman3"))
 RIG_CASE = "rig"
 DRIVE_CASE = "drive"
 VALIDATION_MD = "VALIDATION.md"
@@ -91,11 +98,10 @@ class ValidationPlan:
     Attributes
     ----------
     controllers : tuple of str
-        Registry names (default :data:`DEFAULT_CONTROLLERS`: the report's but the
-        absolute-state LQR and GPC implicit).
+        Registry names (default :data:`DEFAULT_CONTROLLERS`: the report's).
     roads : tuple of RoadSpec
-        Default: the report's curb and Perryman 3 stand-in, and its sine at a tenth of
-        the amplitude (:data:`DEFAULT_ROADS`).
+        Default: the report's curb, sine and Perryman 3 stand-in (:data:`DEFAULT_ROADS`),
+        each played as the drive the shaker can follow.
     speeds_mps : tuple of float
         Default: 10 m/s, the report's time-history speed.
     masses : {"scaled", "vehicle"}
@@ -107,6 +113,15 @@ class ValidationPlan:
         Largest distortion of a drive against its road the plan accepts: relative change
         of the RMS height over the band the vehicle responds to
         (:func:`quartercar_mj.rig_drive.response_band_Hz`).
+    sine_drive_tolerance : float
+        The same for a sine road (default :data:`SINE_DRIVE_TOLERANCE`, 0.9: its amplitude
+        down to a tenth of the road's).
+    suspension_travel_m : float, optional
+        Suspension travel (+- from static) of the vehicle the plan represents [m]; a case
+        whose idealized car (on the same drive, no end stops) needs more is the plan's,
+        reported and not played on the rig. Default: the preset's
+        (:data:`VEHICLE_SUSPENSION_TRAVEL_M`), none for another vehicle; ``inf``: every
+        case played.
     envelope_usage : float
         Fraction of the shaker's stroke and velocity a drive is built to; the rest is
         room for the rig's response and tracking error.
@@ -114,8 +129,9 @@ class ValidationPlan:
         The same for the acceleration and the force: the platform's acceleration
         overshoots a drive's (measured: up to 1.75 x at a curb rise's corners).
     mechanism_checks : bool
-        Also run each case with the guide friction off (its effect on the controller's
-        objective is checked) and with one control period of extra latency (its effect
+        Also run each case with the guide friction off and with the latency of one
+        sample of the rig's real-time target (their effects on the controller's
+        objective are checked), and with one control period of extra latency (its effect
         is reported).
     drive_mode : {"envelope", "least-demanding"}
         How drives are built (:func:`quartercar_mj.rig_drive.build_drive`): the least
@@ -134,6 +150,8 @@ class ValidationPlan:
     physics_dt_s: float = 0.001
     seed: int = 0
     drive_tolerance: float = 0.10
+    sine_drive_tolerance: float = SINE_DRIVE_TOLERANCE
+    suspension_travel_m: float | None = None
     envelope_usage: float = 0.9
     acceleration_usage: float = 0.5
     mechanism_checks: bool = True
@@ -156,12 +174,16 @@ class ValidationPlan:
                 raise InputError(f"speed {v!r} must be a finite number > 0 [m/s]")
         for name, lo, hi in (
             ("drive_tolerance", 0.0, math.inf),
+            ("sine_drive_tolerance", 0.0, math.inf),
             ("envelope_usage", 0.0, 1.0),
             ("acceleration_usage", 0.0, 1.0),
         ):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (lo < v <= hi):
                 raise InputError(f"{name}={v!r} must be a number in ({lo:g}, {hi:g}]")
+        t = self.suspension_travel_m
+        if t is not None and (isinstance(t, bool) or not isinstance(t, (int, float)) or math.isnan(t) or t <= 0):
+            raise InputError(f"suspension_travel_m={t!r} must be a number > 0 [m] (inf: no limit)")
         if self.drive_mode not in DRIVE_MODES:
             raise InputError(f"unknown drive_mode {self.drive_mode!r}; choose from {', '.join(DRIVE_MODES)}")
         for name in ("mechanism_checks", "modal_test"):
@@ -180,6 +202,17 @@ class ValidationPlan:
             physics_dt_s=self.physics_dt_s,
             seed=self.seed,
         )
+
+    def tolerance(self, road: RoadSpec) -> float:
+        """The distortion the plan accepts for a road's drive."""
+        return self.sine_drive_tolerance if road.kind == "sine" else self.drive_tolerance
+
+    def travel_m(self, veh: Vehicle) -> float:
+        """The vehicle's suspension travel the plan's cases must stay within in the car
+        model [m] (:attr:`suspension_travel_m`; inf: no limit)."""
+        if self.suspension_travel_m is not None:
+            return float(self.suspension_travel_m)
+        return VEHICLE_SUSPENSION_TRAVEL_M.get(veh.name, math.inf)
 
     def drive_length_s(self) -> float:
         """Length of a drive: the run, the longest preview and two ticks [s]."""
@@ -202,7 +235,7 @@ class ValidationPlan:
                 self.seed,
                 env,
                 band,
-                self.drive_tolerance,
+                self.tolerance(road),
                 self.envelope_usage,
                 self.drive_mode,
                 self.acceleration_usage,
@@ -667,7 +700,7 @@ def drive_checks(drive: Drive, rig: RigSpec, plan: ValidationPlan, carried: Vehi
             case,
             "drive distortion (band RMS)",
             drive.distortion,
-            plan.drive_tolerance,
+            drive.tolerance,
             "1",
             note=f"{drive.method}: {drive.detail}; band {drive.band_Hz[0]:.3g}-{drive.band_Hz[1]:.3g} Hz",
             inclusive=True,
@@ -860,83 +893,154 @@ class Effect:
 
 
 @dataclass(frozen=True)
+class CarDemand:
+    """What one case asks of the vehicle: the idealized car (no end stops) on the same drive.
+
+    Attributes
+    ----------
+    case : str
+    peak_m, rms_m : float
+        Peak and RMS suspension travel ``|z_s - z_u|`` of the car model [m].
+    travel_m : float
+        The vehicle's suspension travel the plan assumes [m] (inf: no limit).
+    """
+
+    case: str
+    peak_m: float
+    rms_m: float
+    travel_m: float
+
+    @property
+    def played(self) -> bool:
+        """Whether the car model stays within the vehicle's travel (the case is played on the rig)."""
+        return self.peak_m <= self.travel_m
+
+
+@dataclass(frozen=True)
 class CaseTask:
     """One validation case for :func:`run_case`: a label, the rig run's spec and what else to
-    run (``mechanism``: the friction-off run and, with ``latency``, the one-tick-late run)."""
+    run (``mechanism``: the friction-off run, with ``latency_s`` above 0 the run with the
+    command that much late (checked), with ``latency`` the one-tick-late run (reported));
+    ``travel_m``: the vehicle's suspension travel, beyond which the case is not played."""
 
     case: str
     spec: RunSpec
     mechanism: bool = True
     keep_result: bool = False
     latency: bool = True
+    travel_m: float = math.inf
+    latency_s: float = 0.0
 
 
-def run_case(task: CaseTask) -> tuple[list[Check], list[Effect], Any]:
-    """Run one case: the rig run and its checks, the idealized car on the same drive
-    (fidelity) and, with ``task.mechanism``, the rig with its guide friction off and with
-    one control period of extra latency (their effect on the objective).
+def real_time_latency_s(rig: RigSpec) -> float:
+    """Sensor-to-actuator latency of the rig's real-time target: one of its samples,
+    ``1 / sample_rate_Hz`` (it reads the sensors at a sample and writes the command at the
+    next) [s]."""
+    return 1.0 / rig.sample_rate_Hz
+
+
+def run_case(task: CaseTask) -> tuple[list[Check], list[Effect], Any, CarDemand | None]:
+    """Run one case: the idealized car on the drive (what the case asks of the vehicle, and
+    the fidelity reference), and, if the car stays within ``task.travel_m``, the rig run
+    and its checks and, with ``task.mechanism``, the rig with its guide friction off, with
+    the real-time target's latency and with one control period of extra latency (their
+    effect on the objective).
 
     A module-level function of picklable arguments, so that a process pool or a Dask
     cluster can run the cases.
 
     Returns
     -------
-    (checks, effects, result)
-        ``effects`` the reported (unchecked) latency effects; ``result`` the rig run's
-        :class:`~quartercar_mj.sim.RunResult` if ``task.keep_result``, else None.
+    (checks, effects, result, demand)
+        ``effects`` the reported (unchecked) one-tick latency effects; ``result`` the rig
+        run's :class:`~quartercar_mj.sim.RunResult` if ``task.keep_result``, else None;
+        ``demand`` the car model's suspension travel (None if the car run diverged). A
+        case beyond the vehicle's travel has no checks and no result.
     """
     from .registry import make_controller
     from .sim import simulate
 
     case, spec = task.case, task.spec
     effects: list[Effect] = []
+    car_spec = dataclasses.replace(spec, plant="car", rig=None)
+    reference, demand, car_failure = None, None, None
+    try:
+        reference = simulate(car_spec).trajectory
+    except UnstableRunError as exc:
+        car_failure = Check(case, "car model run completes", math.nan, 0.0, "", "min", note=str(exc))
+    else:
+        susp = np.asarray(reference["susp_defl_m"], float)
+        demand = CarDemand(case, float(np.max(np.abs(susp))), float(np.sqrt(np.mean(susp**2))), task.travel_m)
+        if not demand.played:
+            return [], effects, None, demand
     try:
         result = simulate(spec)
     except UnstableRunError as exc:  # a finding about the rig; bad input (InputError) is raised
-        return [Check(case, "run completes", math.nan, 0.0, "", "min", note=str(exc))], effects, None
+        return [Check(case, "run completes", math.nan, 0.0, "", "min", note=str(exc))], effects, None, demand
     except InputError as exc:
         # A controller that cannot be identified on the rig is a finding when the same spec
         # runs on the car; otherwise the input is bad, and that error is raised.
-        simulate(dataclasses.replace(spec, plant="car", rig=None))
+        if reference is None:
+            simulate(car_spec)
         note = f"fails on the rig, runs on the car: {exc}"
-        return [Check(case, "run completes", math.nan, 0.0, "", "min", note=note)], effects, None
+        return [Check(case, "run completes", math.nan, 0.0, "", "min", note=note)], effects, None, demand
     traj = result.trajectory
     checks = run_checks(case, traj, spec.rig)
-    try:
-        reference = simulate(dataclasses.replace(spec, plant="car", rig=None)).trajectory
-    except UnstableRunError as exc:
-        checks.append(Check(case, "car model run completes", math.nan, 0.0, "", "min", note=str(exc)))
+    if car_failure is not None:
+        checks.append(car_failure)
     else:
         checks += response_checks(case, traj, reference, spec.rig, spec.vehicle.static_tire_load_N)
     if task.mechanism:
         rig = spec.rig
-        variants = (
+        late = build_rig(spec.vehicle, rig, spec.physics_dt_s) if task.latency_s > 0 else None
+        if late is not None:
+            late.command_delay_s = task.latency_s
+        variants = [
             (
                 "guide friction effect on the objective",
                 dataclasses.replace(spec, rig=rig.replace(guide_friction_N=0.0)),
                 None,
+                None,
                 "with the guide friction off",
-            ),
-            (
-                "one tick of extra latency, effect on the objective",
-                spec,
-                OneTickLate(make_controller(spec.controller, spec.vehicle, spec.control_dt_s)),
-                f"with the command {1e3 * spec.control_dt_s:g} ms late",
-            ),
-        )[: 2 if task.latency else 1]
-        for name, other_spec, ctrl, what in variants:
+                True,
+            )
+        ]
+        if late is not None:
+            variants.append(
+                (
+                    "real-time target latency effect on the objective",
+                    spec,
+                    None,
+                    late,
+                    f"with the command {1e3 * task.latency_s:.4g} ms late (one sample of the "
+                    f"{rig.sample_rate_Hz:g} Hz real-time target)",
+                    True,
+                )
+            )
+        if task.latency:
+            variants.append(
+                (
+                    "one tick of extra latency, effect on the objective",
+                    spec,
+                    OneTickLate(make_controller(spec.controller, spec.vehicle, spec.control_dt_s)),
+                    None,
+                    f"with the command {1e3 * spec.control_dt_s:g} ms late",
+                    False,
+                )
+            )
+        for name, other_spec, ctrl, plant, what, checked in variants:
             try:
-                other = simulate(other_spec, controller=ctrl)
+                other = simulate(other_spec, controller=ctrl, plant=plant)
             except UnstableRunError as exc:
                 effect = Effect(case, name, *objective_of(result)[::-1], math.nan, what + f": {exc}")
             else:
                 j, label = objective_of(result)
                 effect = Effect(case, name, label, j, objective_of(other)[0], what)
-            if ctrl is None:  # the friction is the rig's: its effect is checked
+            if checked:  # the rig's friction and its real-time target's latency: checked
                 checks.append(effect.check(rig.response_tolerance))
-            else:  # the latency is the hardware loop's: its effect is reported
+            else:  # a tick of latency is a loop that writes late: reported
                 effects.append(effect)
-    return checks, effects, (result if task.keep_result else None)
+    return checks, effects, (result if task.keep_result else None), demand
 
 
 @dataclass
@@ -963,7 +1067,11 @@ class RigValidation:
         What the report's literal roads at the plan's speeds ask of the shaker.
     effects : list of Effect
         One control period of extra latency: its effect on each run's objective
-        (reported, not checked: the hardware loop's latency is not the rig's design).
+        (reported, not checked: a loop that writes a tick late is not the rig's design;
+        the real-time target's own latency is checked).
+    demands : list of CarDemand
+        What each case asks of the vehicle (the car model's suspension travel); a case
+        beyond the vehicle's travel is the plan's and is not played on the rig.
     """
 
     vehicle: Vehicle
@@ -976,10 +1084,15 @@ class RigValidation:
     drives: list[Drive] = field(default_factory=list, repr=False)
     feasibility: list[Feasibility] = field(default_factory=list)
     effects: list[Effect] = field(default_factory=list)
+    demands: list[CarDemand] = field(default_factory=list)
 
     @property
     def passed(self) -> bool:
         return all(c.passed for c in self.checks)
+
+    def beyond_vehicle(self) -> list[CarDemand]:
+        """The cases the plan asks beyond the vehicle's travel (not played)."""
+        return [d for d in self.demands if not d.played]
 
     def failed(self) -> list[Check]:
         return [c for c in self.checks if not c.passed]
@@ -1054,14 +1167,25 @@ def validate_rig(
                         Check(case, "run completes", math.nan, 0.0, "", "min", note=f"not played: the {names} exceed")
                     )
                 else:
-                    tasks.append(CaseTask(case, spec, plan.mechanism_checks, keep_results))
+                    tasks.append(
+                        CaseTask(
+                            case,
+                            spec,
+                            plan.mechanism_checks,
+                            keep_results,
+                            travel_m=plan.travel_m(veh),
+                            latency_s=real_time_latency_s(rig),
+                        )
+                    )
         mapped = executor.map(run_case, tasks) if executor is not None else map(run_case, tasks)
-        effects = []
-        for case_checks, case_effects, result in tqdm(
+        effects, demands = [], []
+        for case_checks, case_effects, result, demand in tqdm(
             mapped, total=len(tasks), desc="rig validation", unit="case", disable=not progress
         ):
             checks += case_checks
             effects += case_effects
+            if demand is not None:
+                demands.append(demand)
             if result is not None:
                 results.append(result)
         checks += skipped
@@ -1076,6 +1200,7 @@ def validate_rig(
         drives=drives,
         feasibility=feasible,
         effects=effects,
+        demands=demands,
     )
 
 
@@ -1172,7 +1297,8 @@ def validation_markdown(v: RigValidation, figure: str | None = None) -> str:
         lines += [
             "",
             f"The plan's drives ({plan.drive_mode}; distortion: change of the RMS height over the band the "
-            f"vehicle responds to, accepted up to {plan.drive_tolerance:g}):",
+            f"vehicle responds to, accepted up to {plan.drive_tolerance:g}, a sine's up to "
+            f"{plan.sine_drive_tolerance:g}: its amplitude reduced to the envelope at its frequency):",
             "",
         ]
         rows = [
@@ -1193,6 +1319,35 @@ def validation_markdown(v: RigValidation, figure: str | None = None) -> str:
         )
     if figure:
         lines += ["", f"![Shaker envelope and the plan's demands]({figure})"]
+    if v.demands:
+        travel = v.demands[0].travel_m
+        beyond = v.beyond_vehicle()
+        lines += [
+            "",
+            f"What each case asks of the vehicle: the idealized car (no end stops) on the same drive, against the "
+            f"vehicle's suspension travel of {_fmt(travel)} m the plan assumes. {len(v.demands) - len(beyond)} of "
+            f"{len(v.demands)} cases stay within it and are played on the rig"
+            + (
+                f"; {len(beyond)} ask more of the car model itself, which no rig reproduces: they are the plan's, "
+                "not played (no rig check)."
+                if beyond
+                else "."
+            ),
+            "",
+        ]
+        lines += _table(
+            ["case", "peak suspension travel [m]", "RMS [m]", "of the vehicle's travel", "played"],
+            [
+                [
+                    d.case,
+                    f"{d.peak_m:.4g}",
+                    f"{d.rms_m:.4g}",
+                    f"{d.peak_m / d.travel_m:.3g} x" if math.isfinite(d.travel_m) else "n/a",
+                    "yes" if d.played else "**no**: beyond the vehicle",
+                ]
+                for d in v.demands
+            ],
+        )
     lines += ["", "## (b) The rig's own checks", "", "### Rig checks", ""]
     lines += _table(["case", "check", "measured", "limit", "unit", "margin", "verdict", "note"], _check_rows(rig_rows))
     if drive_rows:
@@ -1214,7 +1369,8 @@ def validation_markdown(v: RigValidation, figure: str | None = None) -> str:
             "",
             "### One control period of extra latency (reported, not checked)",
             "",
-            "A hardware loop adds sensor-to-actuator latency; its effect on each run's objective:",
+            "A loop that writes its command a control period late (the real-time target's own one-sample "
+            "latency is checked above); its effect on each run's objective:",
             "",
         ]
         lines += _table(

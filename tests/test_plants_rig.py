@@ -29,6 +29,7 @@ from quartercar_mj.plants.rig import (
     shaker_bandwidth_Hz,
     shaker_gain_deviation,
     shaker_gains,
+    shaker_tracking_response,
 )
 from quartercar_mj.registry import controller_names
 from quartercar_mj.rig_spec import RigSpec, mass_scale, represent, represent_controller
@@ -269,38 +270,91 @@ def test_shaker_end_stops_on_the_report_sine():
     assert rig.shaker_stroke_m - 1e-3 < peak < rig.shaker_stroke_m + rig.shaker_force_limit_N / k_stop
 
 
+def _tracking_gain(plant, f_Hz: float) -> float:
+    """|z_p / z_r| of a 1 mm sine held over each physics step (height and rate sampled at
+    the step's start), fitted after 6 periods."""
+    dt = plant.physics_dt_s
+    plant.reset()
+    n = int(round(12 / f_Hz / dt))
+    t = dt * np.arange(n)
+    z = 1e-3 * np.sin(2 * np.pi * f_Hz * t)
+    zd = 1e-3 * 2 * np.pi * f_Hz * np.cos(2 * np.pi * f_Hz * t)
+    out = np.empty(n)
+    for i in range(n):
+        plant.set_road(z[i], zd[i])
+        mujoco.mj_step(plant.model, plant.data)
+        out[i] = plant.data.sensor("z_p").data[0]
+    tail = t > 6 / f_Hz  # transient gone; least-squares sine fit at the drive frequency
+    basis = np.column_stack([np.sin(2 * np.pi * f_Hz * (t[tail] + dt)), np.cos(2 * np.pi * f_Hz * (t[tail] + dt))])
+    coef = np.linalg.lstsq(basis, out[tail], rcond=None)[0]
+    return float(np.hypot(*coef)) / 1e-3
+
+
+def _minus_3dB_Hz(gain, lo: float, hi: float, steps: int = 9) -> float:
+    for _ in range(steps):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if gain(mid) > 1 / math.sqrt(2) else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
 def test_shaker_bandwidth_as_designed():
     """Sine tracking of the loaded shaker measured in MuJoCo, its feedforward of
     acceleration and load off: the -3 dB frequency matches python-control's bandwidth of
     the loaded feedback loop (1 %) and the design value (5 %)."""
-    # At the 50 Hz design (the default 120 Hz measures 118.5 Hz here, python-control 120.2 Hz).
+    # At the 50 Hz design (at the default 120 Hz the 1 ms hold and the force clamp lower it: the next test).
     rig = RigSpec(shaker_bandwidth_Hz=50.0, shaker_acceleration_feedforward=0.0, shaker_load_compensation=0.0)
     plant = build_rig(RIG_LIGHT, rig)
-    dt = plant.physics_dt_s
-
-    def gain(f_Hz: float) -> float:
-        plant.reset()
-        n = int(round(12 / f_Hz / dt))
-        t = dt * np.arange(n)
-        z = 1e-3 * np.sin(2 * np.pi * f_Hz * t)
-        zd = 1e-3 * 2 * np.pi * f_Hz * np.cos(2 * np.pi * f_Hz * t)
-        out = np.empty(n)
-        for i in range(n):
-            plant.set_road(z[i], zd[i])
-            mujoco.mj_step(plant.model, plant.data)
-            out[i] = plant.data.sensor("z_p").data[0]
-        tail = t > 6 / f_Hz  # transient gone; least-squares sine fit at the drive frequency
-        basis = np.column_stack([np.sin(2 * np.pi * f_Hz * (t[tail] + dt)), np.cos(2 * np.pi * f_Hz * (t[tail] + dt))])
-        coef = np.linalg.lstsq(basis, out[tail], rcond=None)[0]
-        return float(np.hypot(*coef)) / 1e-3
-
-    lo, hi = 0.5 * rig.shaker_bandwidth_Hz, 1.5 * rig.shaker_bandwidth_Hz
-    for _ in range(9):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if gain(mid) > 1 / math.sqrt(2) else (lo, mid)
-    measured = 0.5 * (lo + hi)
+    measured = _minus_3dB_Hz(lambda f: _tracking_gain(plant, f), 0.5 * rig.shaker_bandwidth_Hz, 1.5 * 50.0)
     assert measured == pytest.approx(shaker_bandwidth_Hz(RIG_LIGHT, rig), rel=0.01)
     assert measured == pytest.approx(rig.shaker_bandwidth_Hz, rel=0.05)
+
+
+def test_shaker_bandwidth_at_120_Hz_is_the_sampled_loop():
+    """Why MuJoCo's -3 dB frequency of the default 120 Hz servo (feedforward of acceleration
+    and load off) lies below python-control's 120.2 Hz of the continuous loop: (1) the
+    servo holds its reference over each 1 ms physics step, as a digital servo holds its
+    DAC output, and (2) the 1 mm test sine's platform inertia alone, ``m_p w^2 A``, asks
+    more than the servo's 25 kN near 120 Hz, so the summed force clamps. Reference: the
+    exact zero-order-hold discretization (scipy ``cont2discrete``) of the continuous
+    loaded loop (Newton's equations of ``rig_state_space``, reference height and rate held
+    over the step). With the force limit out of reach MuJoCo's -3 dB is the ZOH model's
+    within 0.2 % (the hold: -2.2 % at 1 ms, ``|G(j w)| sinc(w h / 2) = 1/sqrt(2)`` there;
+    within 0.3 % of the continuous value at 0.1 ms): not RK4 (its error at
+    |lambda| h = 0.37 is about 1e-4), no actuator dynamics (the servo is a force on the
+    platform). With the 25 kN clamp it measures lower still."""
+    from scipy import signal
+
+    clamped = RigSpec(shaker_acceleration_feedforward=0.0, shaker_load_compensation=0.0, guide_friction_N=0.0)
+    rig = clamped.replace(shaker_force_limit_N=1e9)
+    continuous = shaker_bandwidth_Hz(RIG_LIGHT, rig)
+    sys = rig_state_space(RIG_LIGHT, rig, feedforward=False)
+    i = RIG_STATES.index("z_p")
+    lo, hi = 0.5 * rig.shaker_bandwidth_Hz, 1.5 * rig.shaker_bandwidth_Hz
+    for dt in (1e-3, 1e-4):
+        ad, bd, cd, _, _ = signal.cont2discrete(
+            (np.asarray(sys.A), np.asarray(sys.B)[:, 1:3], np.asarray(sys.C)[i : i + 1], np.zeros((1, 2))), dt, "zoh"
+        )
+
+        def zoh_gain(f_Hz: float) -> float:
+            w = 2 * np.pi * f_Hz
+            x = np.linalg.solve(np.exp(1j * w * dt) * np.eye(6) - ad, bd @ np.array([1.0, 1j * w]))
+            return float(abs((cd @ x)[0]))
+
+        plant = build_rig(RIG_LIGHT, rig, physics_dt_s=dt)
+        measured = _minus_3dB_Hz(lambda f: _tracking_gain(plant, f), lo, hi)
+        sampled = _minus_3dB_Hz(zoh_gain, lo, hi, steps=40)
+        assert measured == pytest.approx(sampled, rel=2e-3), dt
+        if dt == 1e-3:
+            assert measured / continuous - 1 == pytest.approx(-0.022, abs=0.003)
+            hold = np.sinc(measured * dt)  # numpy's sinc(x) = sin(pi x) / (pi x): sinc(w h / 2) of the hold
+            gain = abs(shaker_tracking_response(RIG_LIGHT, rig, np.array([measured]), feedforward=False)[0])
+            assert gain * hold == pytest.approx(1 / math.sqrt(2), rel=5e-3)
+            # The 25 kN clamp: the platform's inertia at 1 mm near 120 Hz is above it.
+            assert rig.shaker_moving_mass_kg * (2 * np.pi * measured) ** 2 * 1e-3 > clamped.shaker_force_limit_N
+            saturated = _minus_3dB_Hz(lambda f: _tracking_gain(build_rig(RIG_LIGHT, clamped, dt), f), lo, hi)
+            assert saturated < 0.99 * measured
+        else:
+            assert measured == pytest.approx(continuous, rel=3e-3)
 
 
 def test_bandwidth_factor_solves_the_half_power_equation():

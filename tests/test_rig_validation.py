@@ -14,6 +14,7 @@ import json
 import math
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -395,10 +396,93 @@ def test_the_executor_runs_the_same_cases(tmp_path):
 @pytest.mark.parametrize("name", ["light", "heavy"])
 def test_the_default_design_passes_its_default_plan(tmp_path, capsys, name):
     """The default rig, set up for the vehicle, on the default plan (its controllers, the
-    curb, the 10 mm sine and Perryman 3 at 10 m/s, modal test and mechanism checks), runs
+    report's curb, sine at the envelope's amplitude and Perryman 3 at 10 m/s, modal test and
+    mechanism checks, the cases beyond the vehicle's travel left to the plan), runs
     shortened to 4 s: exit status 0 (the 12 s plan's numbers are in docs/rig.md)."""
     out = tmp_path / name
     status = main(["validate-rig", "--vehicle", name, "--duration", "4", "--out", str(out), "--no-progress"])
     assert status == 0, capsys.readouterr().out
     record = json.loads((out / "validation.json").read_text())
     assert record["passed"] and record["n_failed"] == 0 and len(record["drives"]) == 3
+
+
+def test_a_case_beyond_the_vehicle_is_the_plans_not_the_rigs(tmp_path):
+    """The absolute-state LQR on the curb asks the car model itself (no end stops) for more
+    suspension travel than the light vehicle's 0.15 m: the case is reported in part (a) with
+    the car's own peak (recomputed here from a separate car run on the same drive file) and
+    not played, so the validation passes; with no travel limit it is played and fails the
+    rig's suspension stroke by a margin."""
+    plan = ValidationPlan(
+        controllers=("lqr",), roads=(RoadSpec("curb"),), duration_s=3.0, modal_test=False, mechanism_checks=False
+    )
+    v = validate_rig(LIGHT, RigSpec(), plan)
+    assert v.passed, [(c.case, c.name) for c in v.failed()]
+    (demand,) = v.demands
+    assert not demand.played and demand.travel_m == 0.15
+    assert not [c for c in v.checks if c.case == demand.case]
+    drive = v.drives[0]
+    road = RoadSpec("csv", csv_path=str(drive.write_csv(tmp_path / drive.file_name)))
+    (spec,) = plan.specs(LIGHT, RigSpec(), road, drive.speed_mps)
+    car = simulate(dataclasses.replace(spec, plant="car", rig=None)).trajectory
+    assert demand.peak_m == pytest.approx(float(np.max(np.abs(car["susp_defl_m"]))), rel=1e-12)
+    assert demand.peak_m > 0.15
+    text = validation_markdown(v)
+    assert "**no**: beyond the vehicle" in text and "1 ask more of the car model itself" in text
+    played = validate_rig(LIGHT, RigSpec(), dataclasses.replace(plan, suspension_travel_m=math.inf))
+    stroke = [c for c in played.failed() if c.name == "suspension stroke"]
+    assert stroke and stroke[0].margin < 0 and played.demands[0].played
+
+
+def test_the_default_sine_is_the_reports_at_the_envelope():
+    """The default plan's sine is the report's 0.20 m at 10 Hz (10 m/s), its amplitude the
+    envelope's at that frequency (hand-computed: 0.9 of the velocity over w, 0.5 of the
+    acceleration over w^2; the force is not the binding limit here), its distortion
+    1 - amplitude / 0.20 within the plan's 0.9; a shaker of 60 m/s^2 plays 0.038 of the
+    report's, which the plan does not accept: the drive is held at the tolerance (20 mm,
+    79 m/s^2) and fails its acceleration check by a margin."""
+    from quartercar_mj.rig_validation import drive_checks
+
+    plan = ValidationPlan(roads=(RoadSpec("sine"),), modal_test=False)
+    rig = RigSpec()
+    (drive,) = plan.drives(LIGHT, rig)
+    w = 2 * np.pi * 10.0
+    amplitude = min(0.9 * rig.shaker_velocity_limit_mps / w, 0.5 * rig.shaker_acceleration_limit_mps2 / w**2)
+    assert np.max(np.abs(drive.z_m)) == pytest.approx(amplitude, rel=1e-3)
+    assert drive.distortion == pytest.approx(1 - amplitude / 0.20, abs=2e-3)
+    carried = represent(LIGHT, rig)
+    assert all(c.passed for c in drive_checks(drive, rig, plan, carried))
+    weak = rig.replace(shaker_acceleration_limit_mps2=60.0)
+    (held,) = plan.drives(LIGHT, weak)
+    assert held.distortion == pytest.approx(plan.sine_drive_tolerance, abs=1e-6)
+    checks = {c.name: c for c in drive_checks(held, weak, plan, carried)}
+    assert checks["drive distortion (band RMS)"].passed
+    assert not checks["drive acceleration"].passed and checks["drive acceleration"].margin < 0
+
+
+def test_the_real_time_targets_latency_is_checked():
+    """A command delayed by the rig's real-time target (one of its samples): the plant
+    applies the previous force until then, the blend over the step where the switch falls
+    (the same impulse); the validation checks its effect on the objective. GPC explicit
+    on the curb goes unstable with a 1 kHz target's 1 ms and stays within the 10 % with the
+    default 2 kHz target's 0.5 ms."""
+    from quartercar_mj.plants.rig import build_rig
+
+    plant = build_rig(represent(LIGHT, RigSpec()), RigSpec())
+    plant.command_delay_s = 1.5e-3  # 1.5 physics steps
+    plant.reset()
+    act = plant.model.actuator("actuator").id
+    applied = []
+    for force in (100.0, -40.0):
+        plant.set_force(force)
+        for _ in range(4):
+            plant.set_road(0.0, 0.0)
+            applied.append(float(plant.data.ctrl[act]))
+            mujoco.mj_step(plant.model, plant.data)
+    # 0, 0.5 of 0 + 0.5 of 100, then 100; the next command likewise from 100.
+    assert applied == pytest.approx([0.0, 50.0, 100.0, 100.0, 100.0, 30.0, -40.0, -40.0])
+    plan = ValidationPlan(controllers=("gpc-explicit",), roads=(RoadSpec("curb"),), duration_s=4.0, modal_test=False)
+    name = "real-time target latency effect on the objective"
+    fast = {c.name: c for c in validate_rig(LIGHT, RigSpec(), plan).checks if c.name == name}[name]
+    slow = {c.name: c for c in validate_rig(LIGHT, RigSpec(sample_rate_Hz=1000.0), plan).checks if c.name == name}
+    assert fast.passed and "0.5 ms late" in fast.note
+    assert not slow[name].passed and "1 ms late" in slow[name].note

@@ -39,6 +39,17 @@ def _finite_float(text: str) -> float:
     return value
 
 
+def _travel(text: str) -> float:
+    """A suspension travel [m]: a number > 0, or ``inf`` (no limit)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if math.isnan(value) or value <= 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be a number > 0 [m] or inf")
+    return value
+
+
 def _override(text: str) -> tuple[str, float]:
     name, sep, value = text.partition("=")
     if not sep:
@@ -313,6 +324,8 @@ def _cmd_size_rig(args: argparse.Namespace) -> int:
         speeds_mps=tuple(args.speeds) if args.speeds is not None else None,
         margin=args.margin,
         drive_tolerance=args.tolerance,
+        sine_drive_tolerance=args.sine_tolerance,
+        suspension_travel_m=args.travel,
         duration_s=args.duration,
     )
     out = Path(args.out) if args.out else Path("logs") / "size-rig"
@@ -627,7 +640,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--roads",
         default=None,
         metavar="R1,R2,...",
-        help="roads, as the report's (default: curb, the sine at 10 mm, perryman3)",
+        help="roads, as the report's (default: curb, sine, perryman3)",
     )
     val.add_argument("--speeds", type=_float_list, default=None, metavar="V1,V2,...", help="speeds [m/s] (default 10)")
     val.add_argument("--duration", type=_finite_float, default=None, metavar="S", help="run length [s] (default 12)")
@@ -657,12 +670,27 @@ def build_parser() -> argparse.ArgumentParser:
         "--controllers", default=None, metavar="C1,C2,...", help="controllers (default: each vehicle's default plan's)"
     )
     size.add_argument(
-        "--roads", default=None, metavar="R1,R2,...", help="roads (default: curb, the sine at 10 mm, perryman3)"
+        "--roads", default=None, metavar="R1,R2,...", help="roads (default: the report's curb, sine and perryman3)"
     )
     size.add_argument("--speeds", type=_float_list, default=None, metavar="V1,V2,...", help="speeds [m/s] (default 10)")
     size.add_argument("--margin", type=_finite_float, default=None, metavar="M", help="design margin (default 0.25)")
     size.add_argument(
         "--tolerance", type=_finite_float, default=None, metavar="D", help="accepted drive distortion (default 0.1)"
+    )
+    size.add_argument(
+        "--sine-tolerance",
+        type=_finite_float,
+        default=None,
+        metavar="D",
+        help="accepted distortion of a sine's drive (default 0.9: its amplitude down to a tenth)",
+    )
+    size.add_argument(
+        "--travel",
+        type=_travel,
+        default=None,
+        metavar="M",
+        help="the vehicles' suspension travel [m]: a case whose car model needs more is not sized for "
+        "(default: light 0.15, heavy 0.25; inf: every case)",
     )
     size.add_argument("--duration", type=_finite_float, default=None, metavar="S", help="run length [s] (default 12)")
     size.add_argument("--out", default=None, metavar="DIR", help="output directory (default logs/size-rig)")

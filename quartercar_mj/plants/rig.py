@@ -53,6 +53,7 @@ its margin. :func:`represent_controller` scales the controllers' force weight to
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import math
 from pathlib import Path
@@ -330,6 +331,12 @@ class RigPlant(Plant):
     rig : RigSpec
     tire : str
         ``"ideal"``: a tire spring on a shaker, the road prescribed in time.
+    command_delay_s : float
+        Time between :meth:`set_force` and the force acting (default 0) [s]: a hardware
+        loop's sensor-to-actuator latency (the validation's latency check). A delay of
+        ``(m + f)`` physics steps (``0 <= f < 1``) holds the previous force for ``m``
+        steps, applies ``f`` of it and ``1 - f`` of the new one over the next (the same
+        impulse as the switch within that step), then the new one.
     """
 
     tire = "ideal"
@@ -402,6 +409,7 @@ class RigPlant(Plant):
         self._masses = (rig.shaker_moving_mass_kg, vehicle.unsprung_mass_kg, vehicle.sprung_mass_kg)
         self._acc_ff_kg = rig.shaker_acceleration_feedforward * rig.shaker_moving_mass_kg
         self._load_gain = rig.shaker_load_compensation
+        self.command_delay_s = 0.0
         self.reset()
 
     @property
@@ -420,6 +428,9 @@ class RigPlant(Plant):
         self._clear_peaks()
         self._zd_ref_prev = 0.0
         self._at_stop = False
+        self._steps = 0
+        self._applied = 0.0
+        self._queued: collections.deque[tuple[int, float, float]] = collections.deque()
 
     def _clear_peaks(self) -> None:
         # |zd_p|, |zdd_p|, |F_shaker|, |zd_s - zd_u|, floor load, frame load, stop force, impacts
@@ -439,6 +450,15 @@ class RigPlant(Plant):
         self._fold_peaks()
         d, v = self.data, self.vehicle
         ctrl = d.ctrl
+        queued = self._queued
+        while queued and queued[0][0] <= self._steps:
+            step, force, old = queued[0]
+            if step == self._steps and old > 0.0:  # the switch falls inside this step
+                ctrl[self._act] = old * self._applied + (1.0 - old) * force
+                break
+            queued.popleft()
+            ctrl[self._act] = self._applied = force
+        self._steps += 1
         ctrl[self._pos] = z_r_m + self._hold_m
         ctrl[self._vel] = zd_r_mps
         zdd_ref = (zd_r_mps - self._zd_ref_prev) / self._dt
@@ -489,7 +509,16 @@ class RigPlant(Plant):
             self._at_stop = False
 
     def set_force(self, force_N: float) -> None:
-        self.data.ctrl[self._act] = force_N
+        """Command the active actuator; with :attr:`command_delay_s` above 0 (a hardware
+        loop's sensor-to-actuator latency) the force takes effect that much later
+        (the previous command acts until then; before the first, none)."""
+        if self.command_delay_s > 0.0:
+            steps = self.command_delay_s / self._dt
+            whole = math.floor(steps + 1e-9)
+            old = max(steps - whole, 0.0) if steps - whole > 1e-9 else 0.0
+            self._queued.append((self._steps + whole, force_N, old))
+        else:
+            self.data.ctrl[self._act] = force_N
 
     def measure(self) -> np.ndarray:
         """Readings in ``MEASURED + RIG_MEASURED`` order, shape (21,); clears the peaks.
