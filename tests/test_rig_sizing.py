@@ -86,3 +86,17 @@ def test_cli_size_rig(tmp_path, capsys):
     assert main([*args, "--out", str(out), "--no-progress", "--workers", "1"]) == 0
     printed = capsys.readouterr().out
     assert "shaker stroke" in printed and (out / "rig.toml").exists() and (out / "SHA256SUMS").exists()
+
+
+def test_a_case_beyond_the_vehicle_is_not_sized_for_unless_asked():
+    """The absolute-state LQR on the curb needs more suspension travel in the car model than
+    the light vehicle's 0.15 m: the sizing lists it as the plan's and sizes nothing for it
+    (no suspension stroke need); with ``suspension_travel_m = inf`` (the literal plan's
+    sizing) it is sized for, its stroke need the car-reproducing run's peak x 1.25."""
+    plan = SizingPlan(vehicles=("light",), controllers=("lqr",), roads=(RoadSpec("curb"),), duration_s=3.0)
+    skipped = size_rig(plan)
+    assert any("the plan's, not sized for" in n for n in skipped.notes)
+    assert "suspension stroke" not in {n.name for n in skipped.needs}
+    sized = size_rig(SizingPlan(**{**plan.__dict__, "suspension_travel_m": math.inf}))
+    stroke = {n.name: n for n in sized.needs}["suspension stroke"]
+    assert stroke.worst > 0.15 and stroke.required == pytest.approx(1.25 * stroke.worst, rel=1e-12)
