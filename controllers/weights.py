@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from threadpoolctl import threadpool_limits
+from threadpoolctl import ThreadpoolController
 
 from .errors import DesignError
 
@@ -55,4 +55,14 @@ def serial_blas():
     The designs factor small dense matrices; multithreaded OpenBLAS on a loaded 2-core
     machine took 136 ms for one 394 x 31 SVD that takes 0.26 ms on one thread.
     """
-    return threadpool_limits(limits=1)
+    global _POOLS
+    if _POOLS is None:
+        # Finding the loaded BLAS libraries costs about 3-9 ms a call (it walks the process's
+        # shared objects); they are found once, after SciPy's LAPACK is loaded.
+        import scipy.linalg  # noqa: F401
+
+        _POOLS = ThreadpoolController()
+    return _POOLS.limit(limits=1)
+
+
+_POOLS: ThreadpoolController | None = None

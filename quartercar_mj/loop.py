@@ -347,14 +347,26 @@ def drive(
     h = float(m.opt.timestep)
     t0 = float(d.time)
 
+    # The per-step road as ready-made writes (no call or arithmetic per step), where the
+    # plant offers them; the straight ticks and the split steps still go through set_road.
+    program = plant.road_program(z_step, zd_step, zdd_step) if set_road is not None else None
+    if program is not None:
+        (q_t, q_i), (v_t, v_i), (f_t, f_i) = program.targets
+        q_vals, v_vals, f_vals = program.values
+    # The observation's road as Python floats, read once per tick.
+    z_tick_l, zd_tick_l = z_tick[: n + 1].tolist(), zd_tick[:n].tolist()
+    internals_of = ctrl.internals if record_internals else None
+    isfinite, limit = math.isfinite, DIVERGENCE_LIMIT_M
+
     for k in range(n):
         forward(m, d)
         y = measure()
         # One sum is finite exactly when every reading is (a cheap test, every tick).
-        if not (math.isfinite(y.sum()) and abs(y[0]) < DIVERGENCE_LIMIT_M and abs(y[3]) < DIVERGENCE_LIMIT_M):
+        if not (isfinite(y.sum()) and abs(y[0]) < limit and abs(y[3]) < limit):
             raise UnstableRunError(f"run diverged at t={k * dt_c:.3f} s (z_s={y[0]:.3g} m, z_u={y[3]:.3g} m)")
+        y0, y1, y2, y3, y4 = y[:5].tolist()
         obs = Observation(
-            k * dt_c, y[0], y[1], y[2], y[3], y[4], z_tick[k], zd_tick[k], z_tick[k + 1 : k + 1 + n_preview], speed_mps
+            k * dt_c, y0, y1, y2, y3, y4, z_tick_l[k], zd_tick_l[k], z_tick[k + 1 : k + 1 + n_preview], speed_mps
         )
         u_raw = ctrl(obs)
         try:
@@ -363,7 +375,7 @@ def drive(
             raise InputError(
                 f"controller {_name(ctrl)!r} returned {u_raw!r} at t={k * dt_c:.3f} s, not a force [N]"
             ) from None
-        if not math.isfinite(u_cmd):
+        if not isfinite(u_cmd):
             raise UnstableRunError(f"controller {_name(ctrl)!r} returned a non-finite force at t={k * dt_c:.3f} s")
         cmd[k] = u_cmd
         plant.set_force(min(max(u_cmd, -lim), lim))
@@ -386,6 +398,17 @@ def drive(
                     step(m, d)
                 if i == i0:
                     rec[k, FORCE] = measure()[FORCE]
+        elif program is not None:
+            q_t[q_i] = q_vals[i0]
+            v_t[v_i] = v_vals[i0]
+            f_t[f_i] = f_vals[i0]
+            step(m, d)
+            rec[k, FORCE] = measure()[FORCE]
+            for i in range(i0 + 1, i0 + sub):
+                q_t[q_i] = q_vals[i]
+                v_t[v_i] = v_vals[i]
+                f_t[f_i] = f_vals[i]
+                step(m, d)
         else:
             set_road(z_step[i0], zd_step[i0], zdd_step[i0])
             step(m, d)
@@ -394,8 +417,8 @@ def drive(
                 set_road(z_step[i], zd_step[i], zdd_step[i])
                 step(m, d)
         after_tick()
-        if record_internals:
-            for key, value in ctrl.internals().items():
+        if internals_of is not None:
+            for key, value in internals_of().items():
                 col = internals.get(key)
                 if col is None:
                     col = internals[key] = np.full(n, np.nan)

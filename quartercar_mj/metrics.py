@@ -210,8 +210,16 @@ def objective_J(
         Low-pass cut-off [Hz] (:data:`J_CUTOFF_HZ`); zero initial filter state, as the
         report starts from rest.
     """
-    b, a = signal.butter(1, cutoff_hz, fs=1.0 / dt_s)
+    b, a = _j_lowpass(cutoff_hz, 1.0 / dt_s)
     return float(np.mean(signal.lfilter(b, a, objective_series(traj, objective, passive=passive))))
+
+
+@lru_cache(maxsize=8)
+def _j_lowpass(cutoff_hz: float, fs_hz: float) -> tuple[np.ndarray, np.ndarray]:
+    # Designing the filter costs more than filtering a run with it; a study has one rate.
+    b, a = signal.butter(1, cutoff_hz, fs=fs_hz)
+    b.flags.writeable = a.flags.writeable = False
+    return b, a
 
 
 def normalized(

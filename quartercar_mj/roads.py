@@ -19,6 +19,7 @@ which a run takes the road's exact mean over each physics step, and its disconti
 from __future__ import annotations
 
 import csv
+import functools
 import io
 import math
 from dataclasses import dataclass, field
@@ -179,6 +180,7 @@ class IsoRandomRoad:
     highpass_m: float | None = None
     _grid: np.ndarray = field(init=False, repr=False, compare=False)
     _integral: np.ndarray = field(init=False, repr=False, compare=False)
+    _grid_x: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not isinstance(self.iso_class, str) or self.iso_class not in ISO8608_CLASS_GD_M3:
@@ -189,6 +191,9 @@ class IsoRandomRoad:
             raise InputError(f"road seed={self.seed!r} must be a non-negative integer")
         object.__setattr__(self, "_grid", self._synthesize())
         object.__setattr__(self, "_integral", _segment_integrals(np.full(self._grid.size - 1, self.dx_m), self._grid))
+        object.__setattr__(self, "_grid_x", np.arange(self._grid.size) * self.dx_m)
+        for a in (self._grid, self._integral, self._grid_x):
+            a.flags.writeable = False  # shared between runs (make_road's cache)
 
     @property
     def gd_n0_m3(self) -> float:
@@ -222,12 +227,10 @@ class IsoRandomRoad:
         return z - z[0]
 
     def height_m(self, x_m: np.ndarray) -> np.ndarray:
-        x = np.asarray(x_m, float)
-        grid_x = np.arange(self._grid.size) * self.dx_m
-        return np.interp(x, grid_x, self._grid)
+        return np.interp(np.asarray(x_m, float), self._grid_x, self._grid)
 
     def integral_m2(self, x_m: np.ndarray) -> np.ndarray:
-        return linear_integral(x_m, np.arange(self._grid.size) * self.dx_m, self._grid, self._integral)
+        return linear_integral(x_m, self._grid_x, self._grid, self._integral)
 
     @property
     def length_m(self) -> float:
@@ -358,12 +361,22 @@ def make_road(
     if kind == "curb":
         return CurbRoad()
     if kind == "perryman3":
-        return IsoRandomRoad(iso_class=iso_class, seed=seed, highpass_m=highpass_m)
+        try:
+            return _iso_road(iso_class, seed, highpass_m)
+        except TypeError:  # an unhashable argument: let the road's own checks name it
+            return IsoRandomRoad(iso_class=iso_class, seed=seed, highpass_m=highpass_m)
     if kind == "csv":
         if csv_path is None:
             raise InputError("road 'csv' needs a profile file (--road-csv PATH)")
         return load_csv(csv_path)
     raise InputError(f"unknown road {kind!r}; choose from {', '.join(ROAD_KINDS)}")
+
+
+@functools.lru_cache(maxsize=4)
+def _iso_road(iso_class: str, seed: int, highpass_m: float | None) -> IsoRandomRoad:
+    # Synthesizing the 2 km profile (an FFT of 10^5 lines) costs about 10 ms and every run
+    # on it, and its metrics, build it again: a study's few (class, seed) are built once.
+    return IsoRandomRoad(iso_class=iso_class, seed=seed, highpass_m=highpass_m)
 
 
 def _segment_integrals(dx_m: np.ndarray, z_m: np.ndarray) -> np.ndarray:

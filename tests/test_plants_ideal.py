@@ -93,3 +93,20 @@ def test_spec_round_trips_to_xml():
     p = ideal.build_ideal(vehicle("heavy"))
     xml = p.spec.to_xml()
     assert 'name="hub_z"' in xml and "6500000" in xml
+
+
+def test_road_program_writes_what_set_road_writes_bit_for_bit():
+    """The loop's precomputed road (one array write per entry and step) is set_road's."""
+    import numpy as np
+
+    p = ideal.build_ideal(vehicle("light"), 2.5e-3)
+    rng = np.random.default_rng(3)
+    z, zd, zdd = rng.normal(size=(3, 50)) * [[0.05], [0.5], [50.0]]
+    program = p.road_program(z, zd, zdd)
+    for i in range(z.size):
+        p.set_road(z[i], zd[i], zdd[i])
+        expected = [float(target[index]) for target, index in program.targets]
+        for (target, index), values in zip(program.targets, program.values):
+            target[index] = 0.0
+            target[index] = values[i]
+        assert [float(target[index]) for target, index in program.targets] == expected

@@ -26,12 +26,34 @@ every identification experiment from the plant's static equilibrium.
 from __future__ import annotations
 
 import abc
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import mujoco
 import numpy as np
 
 from ..params import Vehicle
+
+
+@dataclass(frozen=True)
+class RoadProgram:
+    """A plant's road for a whole run as the entries the loop writes before each step.
+
+    Before physics step ``i`` the loop sets ``target[index] = values[i]`` for each of the
+    three (target, index, values): the same numbers :meth:`Plant.set_road` would write,
+    computed for every step at once, so the loop does no per-step arithmetic or call.
+
+    Attributes
+    ----------
+    targets : tuple of (ndarray, int)
+        Three arrays of the plant's ``MjData`` (views that live as long as it) and the
+        entry of each.
+    values : tuple of list of float
+        Three lists of per-step values, one per target.
+    """
+
+    targets: tuple[tuple[np.ndarray, int], tuple[np.ndarray, int], tuple[np.ndarray, int]]
+    values: tuple[list[float], list[float], list[float]]
 
 
 class Plant(abc.ABC):
@@ -89,6 +111,23 @@ class Plant(abc.ABC):
         Called before every physics step when :attr:`per_step_road` is true; a no-op for a
         plant whose road is geometry.
         """
+
+    def road_program(
+        self, z_step_m: np.ndarray, zd_step_mps: np.ndarray, zdd_step_mps2: np.ndarray
+    ) -> RoadProgram | None:
+        """The writes :meth:`set_road` would make for every physics step, computed at once.
+
+        Parameters
+        ----------
+        z_step_m, zd_step_mps, zdd_step_mps2 : ndarray, shape (n_steps,)
+            The arguments of :meth:`set_road` for each step (at the model's time step).
+
+        Returns
+        -------
+        RoadProgram or None
+            ``None`` (the default): the loop calls :meth:`set_road` before each step.
+        """
+        return None
 
     def road_jump(self, jump_m: float) -> None:  # noqa: B027 (optional hook)
         """The road under the tire jumps by ``jump_m`` [m] now (a plant that integrates its

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..params import Vehicle
-from .base import Plant
+from .base import Plant, RoadProgram
 from .mjcf import MJCF_DIR, check_required, compile_spec, has_sensor, load_spec
 
 IDEAL_SCENE = MJCF_DIR / "scene_ideal.xml"
@@ -103,6 +103,10 @@ class IdealPlant(Plant):
         ]
         self._sensor_idx = np.array(idx, dtype=int)
         self._has_hub_acc = hub_acc is not None
+        # Views into the data, taken once (each attribute access builds a new one; the
+        # data object lives as long as the plant and mj_resetData keeps its buffers).
+        self._sensordata = self.data.sensordata
+        self._ctrl = self.data.ctrl
 
     def reset(self) -> None:
         """Back to static equilibrium (all displacements zero) on a road at height 0."""
@@ -124,6 +128,18 @@ class IdealPlant(Plant):
         d.qvel[self._road_dof] = zd_r_mps - 0.5 * h * zdd_r_mps2
         d.qfrc_applied[self._road_dof] = self._road_inertia * zdd_r_mps2
 
+    def road_program(self, z_step_m: np.ndarray, zd_step_mps: np.ndarray, zdd_step_mps2: np.ndarray) -> RoadProgram:
+        """:meth:`set_road`'s writes for every step at once (the same expressions, elementwise)."""
+        d, h = self.data, float(self.model.opt.timestep)
+        z, zd, zdd = (np.asarray(a, float) for a in (z_step_m, zd_step_mps, zdd_step_mps2))
+        qpos = z - 0.5 * h * zd + h * h / 12.0 * zdd
+        qvel = zd - 0.5 * h * zdd
+        qfrc = self._road_inertia * zdd
+        return RoadProgram(
+            ((d.qpos, self._road_qpos), (d.qvel, self._road_dof), (d.qfrc_applied, self._road_dof)),
+            (qpos.tolist(), qvel.tolist(), qfrc.tolist()),
+        )
+
     def road_jump(self, jump_m: float) -> None:
         """The tire damper's impulse of a road jump: ``c_u dz`` on the tire tendon
         (compressing it for a rise), into the velocities through the mass matrix."""
@@ -136,11 +152,11 @@ class IdealPlant(Plant):
         d.qvel[:] += dv[0]
 
     def set_force(self, force_N: float) -> None:
-        self.data.ctrl[self._act] = force_N
+        self._ctrl[self._act] = force_N
 
     def measure(self) -> np.ndarray:
         """Sensor readings in :data:`MEASURED` order, shape (7,)."""
-        out = self.data.sensordata[self._sensor_idx]
+        out = self._sensordata[self._sensor_idx]
         if not self._has_hub_acc:
             out[5] = np.nan
         return out
