@@ -4,9 +4,11 @@ Prints, measured in this one process:
 
 - the wall time of the whole study (fresh store), split into the simulation phase
   (all cases on a local process pool over every core) and the artifacts phase
-  (results table, figures, REPRODUCTION.md);
+  (results table, figures, REPRODUCTION.md), and its CPU time (this process and the pool
+  workers: on a shared machine the CPU time is the comparable figure);
 - the number of simulations (variants plus the passive and reference runs each
-  (vehicle, road, speed) group needs, deduplicated) and simulations per second;
+  (vehicle, road, speed) group needs, each distinct run once across studies and reading
+  profiles, as the executor runs them) and simulations per second;
 - the serial cost of one 12 s run per controller (best of ``--repeat``), the serial
   CPU time the study would take from those, and the parallel efficiency
   ``serial estimate / (simulation wall x workers)``;
@@ -21,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import tempfile
 import time
 from collections import Counter
@@ -29,6 +32,7 @@ from quartercar_mj import sim
 from quartercar_mj.app.reproduce import reproduce
 from quartercar_mj.identification import EXPERIMENTS
 from quartercar_mj.params import vehicle
+from quartercar_mj.profiles import default_profiles, profile
 from quartercar_mj.reproduction.studies import report_studies
 from quartercar_mj.spec import RoadSpec, RunSpec
 from quartercar_mj.store import Store
@@ -36,8 +40,16 @@ from quartercar_mj.studies.execute import pending_groups
 from quartercar_mj.studies.grid import PASSIVE
 
 
+def cpu_s() -> float:
+    """CPU time [s] of this process and of its waited-for children (the pool workers)."""
+    return sum(
+        u.ru_utime + u.ru_stime
+        for u in (resource.getrusage(w) for w in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN))
+    )
+
+
 def simulations(studies) -> Counter:
-    """Controller name -> simulations the studies need on a fresh store."""
+    """Controller name -> simulations the studies need on a fresh store (each distinct run once)."""
     with Store(":memory:") as empty:
         groups = pending_groups(studies, empty)
     seen, count = set(), Counter()
@@ -90,22 +102,29 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="benchmark the quick grid instead")
     ap.add_argument("--workers", type=int, default=os.cpu_count())
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--profile", action="append", help="reading profile (repeatable; default: all of reproduce's)")
     args = ap.parse_args()
-    studies = report_studies(args.quick)
+    profs = [profile(p) if isinstance(p, str) else p for p in (args.profile or default_profiles())]
+    studies = [s for p in profs for s in report_studies(args.quick, p)]
     need = simulations(studies)
-    cost = {name: serial_cost(name, args.repeat) for name in need}
-    serial = sum(need[n] * cost[n] for n in need)
     timings: dict[str, float] = {}
     with tempfile.TemporaryDirectory() as tmp:
-        t0 = time.perf_counter()
-        reproduce(tmp, quick=args.quick, workers=args.workers, progress=False, timings=timings)
-        wall = time.perf_counter() - t0
+        t0, c0 = time.perf_counter(), cpu_s()
+        reproduce(tmp, quick=args.quick, workers=args.workers, progress=False, timings=timings, profiles=profs)
+        wall, cpu = time.perf_counter() - t0, cpu_s() - c0
+    # Measured after the study: forked pool workers would inherit this process's caches.
+    cost = {name: serial_cost(name, args.repeat) for name in need}
+    serial = sum(need[n] * cost[n] for n in need)
     n = sum(need.values())
-    print(f"reproduce{' --quick' if args.quick else ''} on {args.workers} worker(s), {os.cpu_count()} core(s)")
+    print(
+        f"reproduce{' --quick' if args.quick else ''} --profile {' '.join(p.name for p in profs)} "
+        f"on {args.workers} worker(s), {os.cpu_count()} core(s)"
+    )
     print(
         f"  wall time            {wall:8.1f} s   (simulation {timings['simulate']:.1f} s, "
         f"artifacts {timings['artifacts']:.1f} s)"
     )
+    print(f"  CPU time             {cpu:8.1f} s   (coordinator and pool workers)")
     print(f"  simulations          {n:8d}     ({', '.join(f'{k} {v}' for k, v in sorted(need.items()))})")
     print(f"  simulations / s      {n / timings['simulate']:8.2f}")
     print("  serial 12 s run [s]  " + ", ".join(f"{k} {v:.3f}" for k, v in sorted(cost.items())))

@@ -98,9 +98,18 @@ def wk_weighted(acc_mps2: np.ndarray, dt_s: float) -> tuple[np.ndarray, float]:
     """
     factor = max(1, math.ceil(WK_MIN_RATE_HZ * dt_s - 1e-9))
     acc = np.asarray(acc_mps2, float)
-    up = signal.resample_poly(acc, factor, 1) if factor > 1 else acc
+    up = signal.resample_poly(acc, factor, 1, window=_upsampling_fir(factor)) if factor > 1 else acc
     dt_w = dt_s / factor
     return signal.sosfilt(wk_sos(1.0 / dt_w), up), dt_w
+
+
+@lru_cache(maxsize=8)
+def _upsampling_fir(factor: int) -> np.ndarray:
+    # resample_poly's own anti-imaging filter for this factor (its default Kaiser window,
+    # beta 5, 10 zero crossings per side), designed once: passing it gives the same samples.
+    h = signal.firwin(2 * 10 * factor + 1, 1.0 / factor, window=("kaiser", 5.0))
+    h.flags.writeable = False
+    return h
 
 
 def iso2631(acc_mps2: np.ndarray, dt_s: float) -> dict[str, float]:
@@ -256,6 +265,47 @@ def normalized(
         "norm_actuator_power": ratio(power_W, ref_power_W),
         "norm_effectiveness": ratio(response, actuator) if actuator > 0 else float("nan"),
     }
+
+
+def against_reference(
+    metrics: Mapping[str, float], ref_metrics: Mapping[str, float] | None, *, passive: bool
+) -> dict[str, float]:
+    """A run's metrics with the entries that depend on its study's reference run.
+
+    The same run (one store key) can belong to groups with different references (another
+    reading profile's LQR): its own metrics are its own, while these are computed per group
+    from the reference run's stored metrics, so a run shared that way is right in each.
+
+    Parameters
+    ----------
+    metrics : mapping
+        The run's metrics with its own ``J``, ``J_open``, ``J_sensor`` (its objective; for
+        the passive car any value), ``rms_force_N`` and ``mean_abs_power_W``.
+    ref_metrics : mapping or None
+        The reference run's metrics (``None`` or empty: no reference, or it failed).
+    passive : bool
+        The run is the passive car: it has no objective of its own and is scored with the
+        reference's, so its ``J = J_open = J_sensor`` is the reference's ``J_open`` (the
+        passive run scored with the reference's outputs and weights, ``u = 0``).
+
+    Returns
+    -------
+    dict
+        ``metrics`` with ``J``, ``J_open``, ``J_sensor`` (passive car), ``ref_rms_force_N``,
+        ``ref_mean_abs_power_W``, :func:`normalized`'s entries and ``norm_sensor_response``.
+    """
+    nan = float("nan")
+    ref = ref_metrics or {}
+    out = dict(metrics)
+    ref_force, ref_power = ref.get("rms_force_N", nan), ref.get("mean_abs_power_W", nan)
+    if passive:
+        J = J_open = J_sensor = ref.get("J_open", nan)
+    else:
+        J, J_open, J_sensor = out["J"], out["J_open"], out["J_sensor"]
+    out.update(J=J, J_open=J_open, ref_rms_force_N=ref_force, ref_mean_abs_power_W=ref_power)
+    out.update(normalized(J, J_open, out["rms_force_N"], ref_force, out["mean_abs_power_W"], ref_power))
+    out.update(J_sensor=J_sensor, norm_sensor_response=1.0 - J_sensor / J_open if J_open > 0 else nan)
+    return out
 
 
 def run_metrics(traj, spec) -> dict[str, float]:

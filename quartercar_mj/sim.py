@@ -240,7 +240,7 @@ def _simulate(spec: RunSpec, controller: Controller | None, plant: Plant | None)
         spec=spec,
         trajectory=traj,
         controller_info=ctrl.describe(),
-        model_xml=plant.spec.to_xml(),
+        model_xml=plant.model_xml(),
         wall_time_s=time.perf_counter() - wall0,
         metrics=run_metrics(traj, spec),
         plant_info=plant.describe(),

@@ -20,8 +20,9 @@ import numpy as np
 from .errors import InputError
 
 # Version of the stored records' metric definitions: a store written by another
-# version is refused rather than mixed with fresh runs.
-RECORD_VERSION = "2"
+# version is refused rather than mixed with fresh runs. Version 3: every group's
+# reference run is stored, and the results table normalizes by it per group.
+RECORD_VERSION = "3"
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS runs (

@@ -110,3 +110,23 @@ def test_road_program_writes_what_set_road_writes_bit_for_bit():
             target[index] = 0.0
             target[index] = values[i]
         assert [float(target[index]) for target, index in program.targets] == expected
+
+
+def test_the_constraint_stage_is_skipped_only_where_nothing_can_constrain_and_changes_nothing():
+    import mujoco
+    import numpy as np
+
+    from quartercar_mj import sim
+    from quartercar_mj.plants.contact import build_contact
+    from quartercar_mj.spec import ControllerSpec, RoadSpec, RunSpec
+
+    off = int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+    spec = RunSpec(vehicle=vehicle("light"), road=RoadSpec("curb"), speed_mps=5.0, controller=ControllerSpec("lqr"))
+    plant = sim.build_plant(spec)
+    assert plant.model.opt.disableflags & off
+    skipped = sim.simulate(spec, plant=plant).trajectory
+    plant.model.opt.disableflags &= ~off
+    full = sim.simulate(spec, plant=plant).trajectory
+    assert all(np.array_equal(skipped[n], full[n], equal_nan=True) for n in full.names)
+    contact = build_contact(vehicle("light"), RoadSpec("curb").build(0), 5.0, 1.0)
+    assert not ideal.constraint_free(contact.model)  # its tire collides with the road

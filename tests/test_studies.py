@@ -454,3 +454,43 @@ def test_toml_profile_supplies_choices_that_the_file_can_override(tmp_path):
     path.write_text(path.read_text().replace('"reader"', '"nope"'))
     with pytest.raises(InputError, match="unknown profile"):
         study_from_toml(path)
+
+
+def test_a_run_shared_by_groups_of_other_references_runs_once_and_is_normalized_by_each(test_controllers, monkeypatch):
+    """Two studies share the passive and skyhook runs but normalize by different references
+    (as two reading profiles do): each distinct run is simulated once, and each study's rows
+    carry its own reference's normalization whichever group stored the shared run."""
+    from quartercar_mj.studies import execute
+
+    monkeypatch.setitem(registry.FACTORIES, "stiff-test", lambda spec, veh, dt: Skyhook(8000.0))
+    variants = (Variant("passive", ControllerSpec("passive")), Variant("sky", ControllerSpec("skyhook-test")))
+
+    def study(name, reference):
+        return Study(name, "t", (vehicle("light"),), (RoadSpec("sine"),), (2.0, 8.0), variants, reference, 1.0)
+
+    own, other = study("own", ControllerSpec("skyhook-test")), study("other", ControllerSpec("stiff-test"))
+    calls = []
+
+    def counted(spec, plant):
+        calls.append(spec.key())
+        return simulate(spec, plant)
+
+    simulate = execute._simulate
+    monkeypatch.setattr(execute, "_simulate", counted)
+    with Store(":memory:") as store, cf.ThreadPoolExecutor(1) as pool:
+        outcome = run_studies([own, other], store, pool, progress=False)
+        rows = {
+            name: {(r["label"], r["speed_mps"]): r for r in study_rows(s, store)}
+            for name, s in (("own", own), ("other", other))
+        }
+    assert sorted(calls) == sorted(set(calls)) and len(calls) == 2 * 3  # passive, skyhook, stiff per speed
+    assert outcome.runs_done == 2 * 2  # the variants' runs; the stiff reference is stored, not counted
+    for speed in (2.0, 8.0):
+        sky_own, sky_other = rows["own"][("sky", speed)], rows["other"][("sky", speed)]
+        assert sky_own["key"] == sky_other["key"]
+        assert sky_own["norm_actuator"] == 1.0
+        assert 0.0 < sky_other["norm_actuator"] < 1.0  # the stiffer reference pushes harder
+        assert sky_other["ref_rms_force_N"] > sky_own["ref_rms_force_N"]
+        # The passive car is scored with each study's reference weights (the same here).
+        assert rows["own"][("passive", speed)]["J"] == sky_own["J_open"]
+        assert rows["other"][("passive", speed)]["norm_response"] == 0.0

@@ -7,6 +7,7 @@ signalled from here.
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import sqlite3
@@ -141,12 +142,14 @@ def test_workers_exit_within_5_s_of_the_coordinators_death(on_path, tmp_path, si
             os.killpg(proc.pid, signal.SIGKILL)
 
 
-def _stored(db: Path) -> int:
+def _stored(db: Path, controller: str = "fault_laws:slow") -> int:
+    """Stored runs of ``controller`` (the store also holds each speed's reference LQR run)."""
     try:
         with sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=1) as con:
-            return int(con.execute("SELECT COUNT(*) FROM runs").fetchone()[0])
+            rows = con.execute("SELECT spec_json FROM runs").fetchall()
     except sqlite3.Error:
         return 0
+    return sum(json.loads(r[0])["controller"]["name"] == controller for r in rows)
 
 
 def test_ctrl_c_stops_in_one_line_and_the_study_resumes(on_path, tmp_path, capsys):
@@ -167,7 +170,7 @@ def test_ctrl_c_stops_in_one_line_and_the_study_resumes(on_path, tmp_path, capsy
     assert main(["sweep", str(toml), "--out", str(tmp_path / "out"), "--workers", "2", "--no-progress"]) == 0
     out = capsys.readouterr().out
     assert f"{6 - before} runs done, 0 failed, {before} skipped (already stored)" in out
-    assert _stored(db) == 6  # every case exactly once
+    assert _stored(db) == 6 and _stored(db, "lqr") == 6  # every case exactly once, and its reference
 
 
 def _free_port() -> int:

@@ -162,6 +162,14 @@ class Plant(abc.ABC):
             At least ``tire_force_N`` (compression positive) and ``liftoff`` (0 or 1).
         """
 
+    def model_xml(self) -> str:
+        """``spec.to_xml()``, written once per plant (about 1 ms; a plant serves many runs
+        and its spec is not edited after the build)."""
+        xml = self.__dict__.get("_model_xml")
+        if xml is None:
+            xml = self.__dict__["_model_xml"] = self.spec.to_xml()
+        return xml
+
     def describe(self) -> dict[str, Any]:
         """How the plant was built, for the run record (empty for the idealized car)."""
         return {}

@@ -214,6 +214,26 @@ def build_ideal(veh: Vehicle, physics_dt_s: float = 1e-3, mjcf_path: str | Path 
     model = compile_spec(spec, path)
     if model.opt.gravity.any():
         raise InputError(f"MJCF file {str(path)!r}: the idealized model must have gravity off (report section 6)")
+    if constraint_free(model):
+        # Nothing in the model can make a constraint, yet MuJoCo's constraint stage costs
+        # about a fifth of each step; skipping it leaves every number the same (qacc is
+        # qacc_smooth either way). Set on the model only: the recorded XML is the user's.
+        model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
     plant = IdealPlant(model=model, data=mujoco.MjData(model), spec=spec, vehicle=veh)
     plant.reset()
     return plant
+
+
+def constraint_free(model: mujoco.MjModel) -> bool:
+    """Whether no constraint can arise in ``model``: no equality, joint or tendon limit,
+    friction loss, explicit contact pair or colliding geom, and no flex."""
+    return (
+        model.neq == 0
+        and model.npair == 0
+        and model.nflex == 0
+        and not model.jnt_limited.any()
+        and not model.tendon_limited.any()
+        and not model.dof_frictionloss.any()
+        and not model.tendon_frictionloss.any()
+        and not (model.geom_contype.any() or model.geom_conaffinity.any())
+    )

@@ -27,11 +27,11 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError, UnstableRunError
-from ..metrics import normalized, objective_J, settling_time_s
+from ..metrics import against_reference, objective_J, settling_time_s
 from ..plants.build import build_plant
 from ..roads import CurbRoad
 from ..sim import simulate
-from ..spec import ControllerSpec, RunSpec
+from ..spec import RunSpec
 from ..store import Store
 from .grid import (
     COMMAND_ONSET_FRACTION,
@@ -83,69 +83,89 @@ def _simulate(spec: RunSpec, plant):
 
 
 def run_group(group: Group) -> list[dict[str, Any]]:
-    """Run one group and return a record per distinct variant run (see :meth:`Store.put`).
+    """Run one group and return a record per distinct run (see :func:`run_groups`)."""
+    return run_groups((group,))
 
-    Each record's metrics hold :func:`~quartercar_mj.metrics.run_metrics`, the curb
-    metrics, ``J`` (the algorithm's own outputs and weights), ``J_open`` (the passive
-    run scored with the same outputs and weights, ``u = 0``) and the normalizations.
-    The passive variant is scored with the reference controller's weights, so its
-    normalized response is 0 by construction.
+
+def run_groups(groups: Sequence[Group]) -> list[dict[str, Any]]:
+    """Run groups of one grid point, each distinct run once; a record per distinct run.
+
+    The groups share their passive run (the same vehicle, road, speed, duration, seed and
+    plant: :func:`bundles`); a run that several of them hold (another study's, another
+    reading profile's, the reference) is simulated once and recorded once.
+
+    Each record (see :meth:`Store.put`) holds :func:`~quartercar_mj.metrics.run_metrics`,
+    the curb metrics, ``J`` (the algorithm's own outputs and weights), ``J_open`` (the
+    passive run scored with the same outputs and weights, ``u = 0``), ``J_sensor`` and
+    the normalizations by the first group's reference
+    (:func:`~quartercar_mj.metrics.against_reference`; the results table computes those per
+    group). The passive variant is scored with the reference controller's weights, so its
+    normalized response is 0 by construction. A group's reference run is recorded too, with
+    ``"reference_only": True`` if no group has it as a variant.
     """
-
-    base = group.spec(PASSIVE)
+    base = groups[0].spec(PASSIVE)
     plant = build_plant(base)
     results: dict[str, tuple[Any, str]] = {}
+    dt = base.control_dt_s
 
-    def run(controller: ControllerSpec):
-        spec = group.spec(controller)
+    def run(spec: RunSpec):
         key = spec.key()
         if key not in results:
             results[key] = _simulate(spec, plant)
         return results[key]
 
-    passive, passive_status = run(PASSIVE)
-    if passive is None:
-        raise UnstableRunError(f"passive run diverged at {group.speed_mps} m/s: {passive_status}")
-    ref = run(group.reference)[0] if group.reference is not None else None
-    ref_objective = ref.controller_info.get("objective") if ref is not None else None
-    nan = float("nan")
-    ref_force = ref.metrics["rms_force_N"] if ref is not None else nan
-    ref_power = ref.metrics["mean_abs_power_W"] if ref is not None else nan
-    dt = base.control_dt_s
+    records: dict[str, dict[str, Any]] = {}
+    for group in groups:
+        passive, passive_status = run(group.spec(PASSIVE))
+        if passive is None:
+            raise UnstableRunError(f"passive run diverged at {group.speed_mps} m/s: {passive_status}")
+        ref = run(group.spec(group.reference))[0] if group.reference is not None else None
+        ref_objective = ref.controller_info.get("objective") if ref is not None else None
+        ref_metrics = None
+        if ref is not None:
+            ref_metrics = dict(ref.metrics)
+            ref_metrics["J_open"] = (
+                objective_J(passive.trajectory, ref_objective, dt, passive=True) if ref_objective else float("nan")
+            )
+        wanted = [(v.controller, False) for v in group.variants]
+        if group.reference is not None:
+            wanted.append((group.reference, True))
+        for controller, reference_only in wanted:
+            spec = group.spec(controller)
+            key = spec.key()
+            result, status = run(spec)
+            rec = records.get(key)
+            if rec is None:
+                rec = records[key] = _record(spec, key, result, status, passive, ref_metrics, dt)
+                if reference_only:
+                    rec["reference_only"] = True
+            elif not reference_only:
+                rec.pop("reference_only", None)
+            if group.keep_trajectory and not reference_only and result is not None and rec["trajectory"] is None:
+                rec["trajectory"] = dict(result.trajectory.columns)
+    return list(records.values())
 
-    records, seen = [], set()
-    for variant in group.variants:
-        spec = group.spec(variant.controller)
-        key = spec.key()
-        if key in seen:
-            continue
-        seen.add(key)
-        result, status = run(variant.controller)
-        rec: dict[str, Any] = {"key": key, "spec": spec.to_dict(), "status": status, "trajectory": None}
-        if result is None:
-            rec.update(controller={}, metrics={})
-            records.append(rec)
-            continue
-        objective = result.controller_info.get("objective")
-        if objective is None and variant.controller.name == PASSIVE.name:
-            objective = ref_objective
-        metrics = dict(result.metrics)
-        metrics.update(curb_metrics(result))
-        if objective is not None:
-            J = objective_J(result.trajectory, objective, dt)
-            J_open = objective_J(passive.trajectory, objective, dt, passive=True)
-            # The sensor objective: the same outputs and Q without the force term (section 6.4).
-            J_sensor = objective_J(result.trajectory, objective, dt, passive=True)
-        else:
-            J = J_open = J_sensor = nan
-        metrics.update(J=J, J_open=J_open, ref_rms_force_N=ref_force, ref_mean_abs_power_W=ref_power)
-        metrics.update(normalized(J, J_open, metrics["rms_force_N"], ref_force, metrics["mean_abs_power_W"], ref_power))
-        metrics.update(J_sensor=J_sensor, norm_sensor_response=1.0 - J_sensor / J_open if J_open > 0 else nan)
-        rec.update(controller=result.controller_info, metrics=metrics)
-        if group.keep_trajectory:
-            rec["trajectory"] = dict(result.trajectory.columns)
-        records.append(rec)
-    return records
+
+def _record(spec: RunSpec, key: str, result, status: str, passive, ref_metrics, dt: float) -> dict[str, Any]:
+    """The store record of one run (no trajectory); ``passive`` is the group's passive result."""
+    rec: dict[str, Any] = {"key": key, "spec": spec.to_dict(), "status": status, "trajectory": None}
+    if result is None:
+        rec.update(controller={}, metrics={})
+        return rec
+    nan = float("nan")
+    objective = result.controller_info.get("objective")
+    is_passive = objective is None and spec.controller.name == PASSIVE.name
+    metrics = dict(result.metrics)
+    metrics.update(curb_metrics(result))
+    if objective is not None:
+        metrics["J"] = objective_J(result.trajectory, objective, dt)
+        metrics["J_open"] = objective_J(passive.trajectory, objective, dt, passive=True)
+        # The sensor objective: the same outputs and Q without the force term (section 6.4).
+        metrics["J_sensor"] = objective_J(result.trajectory, objective, dt, passive=True)
+    else:
+        metrics.update(J=nan, J_open=nan, J_sensor=nan)
+    rec.update(controller=result.controller_info, metrics=against_reference(metrics, ref_metrics, passive=is_passive))
+    return rec
 
 
 # Reason stored for a case whose worker process died on both of its attempts.
@@ -280,25 +300,41 @@ class StudyInterrupted(KeyboardInterrupt):
     """Ctrl-C during a study: the runs finished so far are stored; the message says how to resume."""
 
 
-def _run_marked(group: Group, marks: str, ident: int) -> list[dict[str, Any]]:
+def _run_marked(bundle: tuple[Group, ...], marks: str, ident: int) -> list[dict[str, Any]]:
     # The marker file says "a worker is running this group": after a worker died, the
     # groups whose markers remain were in flight, and only they are suspects.
     mark = Path(marks) / str(ident)
     mark.write_text(str(os.getpid()))
     try:
-        return run_group(group)
+        return run_groups(bundle)
     finally:
         mark.unlink(missing_ok=True)
 
 
-def _describe(group: Group) -> str:
-    return f"{group.vehicle.name} {group.road.kind} {group.speed_mps:g} m/s ({len(group.variants)} runs)"
+def bundles(groups: Sequence[Group]) -> list[tuple[Group, ...]]:
+    """The groups by grid point (one passive run: same vehicle, road, speed, duration, seed
+    and plant), in order of first appearance: the unit of work, so that a run several
+    groups hold is simulated once (:func:`run_groups`)."""
+    out: dict[str, list[Group]] = {}
+    for g in groups:
+        out.setdefault(g.spec(PASSIVE).key(), []).append(g)
+    return [tuple(b) for b in out.values()]
 
 
-def _failed_records(group: Group, reason: str) -> list[dict[str, Any]]:
+def _n_runs(bundle: Sequence[Group]) -> int:
+    return len({k for g in bundle for k in g.keys()})
+
+
+def _describe(bundle: Sequence[Group]) -> str:
+    g = bundle[0]
+    return f"{g.vehicle.name} {g.road.kind} {g.speed_mps:g} m/s ({_n_runs(bundle)} runs)"
+
+
+def _failed_records(bundle: Sequence[Group], reason: str) -> list[dict[str, Any]]:
+    specs = {k: g.spec(v.controller) for g in bundle for k, v in zip(g.keys(), g.variants)}
     return [
-        {"key": key, "spec": group.spec(v.controller).to_dict(), "status": reason, "controller": {}, "metrics": {}}
-        for key, v in dict(zip(group.keys(), group.variants)).items()
+        {"key": key, "spec": spec.to_dict(), "status": reason, "controller": {}, "metrics": {}}
+        for key, spec in specs.items()
     ]
 
 
@@ -330,27 +366,25 @@ def run_studies(studies: Sequence[Study], store: Store, executor: cf.Executor, p
     skipped = len(every - {k for g in groups for k in g.keys()})
     if not groups:
         return StudyOutcome(0, 0, 0, skipped)
-    bar = tqdm(
-        total=sum(len(g.variants) for g in groups), unit="run", disable=not progress, desc="runs", dynamic_ncols=True
-    )
+    queue = bundles(groups)
+    bar = tqdm(total=sum(_n_runs(b) for b in queue), unit="run", disable=not progress, desc="runs", dynamic_ncols=True)
     failed: list[str] = []
     n_failed = n_done = ran = 0
     pool = executor
     owned: list[cf.Executor] = []
-    queue = list(groups)
     try:
         with tempfile.TemporaryDirectory(prefix="quartercar-marks-") as marks:
             while queue:
                 unfinished, broken, stored = _run_round(queue, pool, store, marks, bar)
-                ran += len(queue) - len(unfinished)
+                ran += sum(len(b) for b in queue) - sum(len(queue[i]) for i in unfinished)
                 n_done += stored
                 if not unfinished:
                     break
                 if not broken:  # Dask gave up on these: their tasks kept killing workers
-                    for g in unfinished:
-                        store.put(_failed_records(g, WORKER_DIED))
-                        failed.append(_describe(g))
-                        n_failed += len(g.variants)
+                    for b in (queue[i] for i in unfinished):
+                        store.put(_failed_records(b, WORKER_DIED))
+                        failed.append(_describe(b))
+                        n_failed += _n_runs(b)
                     break
                 if not isinstance(pool, StudyPool):
                     raise cf.process.BrokenProcessPool("a worker of the study's process pool died")
@@ -358,20 +392,24 @@ def run_studies(studies: Sequence[Study], store: Store, executor: cf.Executor, p
                 running = {int(p.name) for p in Path(marks).iterdir()}
                 for p in Path(marks).iterdir():
                     p.unlink()
-                suspects = [g for i, g in enumerate(queue) if i in running and g in unfinished]
-                for g in suspects:  # one retry each, alone
+                # Positions in the queue, not the groups themselves: comparing frozen groups
+                # field by field is quadratic in a large grid.
+                suspects = [queue[i] for i in unfinished if i in running]
+                for b in suspects:  # one retry each, alone
                     iso = pool.fresh(1)
                     owned.append(iso)
-                    left, _, stored = _run_round([g], iso, store, marks, bar)
+                    left, _, stored = _run_round([b], iso, store, marks, bar)
                     n_done += stored
                     iso.shutdown(wait=True, cancel_futures=True)
+                    for p in Path(marks).iterdir():  # a worker that died here left its marker
+                        p.unlink()
                     if left:
-                        store.put(_failed_records(g, WORKER_DIED))
-                        failed.append(_describe(g))
-                        n_failed += len(g.variants)
+                        store.put(_failed_records(b, WORKER_DIED))
+                        failed.append(_describe(b))
+                        n_failed += _n_runs(b)
                     else:
-                        ran += 1
-                queue = [g for g in unfinished if g not in suspects]
+                        ran += len(b)
+                queue = [queue[i] for i in unfinished if i not in running]
                 if queue:
                     pool = pool.fresh()
                     owned.append(pool)
@@ -395,14 +433,18 @@ def run_studies(studies: Sequence[Study], store: Store, executor: cf.Executor, p
 
 # Cases in flight per worker: the coordinator holds this many futures, never the whole grid.
 IN_FLIGHT_PER_WORKER = 4
+# Longest time [s] finished runs wait in the coordinator before they are committed.
+COMMIT_EVERY_S = 1.0
 
 
 def _run_round(
-    queue: Sequence[Group], pool: cf.Executor, store: Store, marks: str, bar
-) -> tuple[list[Group], bool, int]:
-    """Stream ``queue`` through ``pool`` (a bounded window in flight) and store what finishes.
+    queue: Sequence[tuple[Group, ...]], pool: cf.Executor, store: Store, marks: str, bar
+) -> tuple[list[int], bool, int]:
+    """Stream ``queue`` (:func:`bundles`) through ``pool`` (a bounded window in flight) and
+    store what finishes.
 
-    Returns (the unfinished groups in queue order, whether the pool broke, runs stored).
+    Returns (the positions in ``queue`` of the unfinished bundles, ascending; whether the
+    pool broke; runs stored).
     """
     workers = pool.workers if isinstance(pool, StudyPool) else 16
     window = IN_FLIGHT_PER_WORKER * workers
@@ -416,23 +458,37 @@ def _run_round(
         if nxt is None:
             return False
         i, g = nxt
-        fut = pool.submit(_run_marked, g, marks, i) if isinstance(pool, StudyPool) else pool.submit(run_group, g)
+        fut = pool.submit(_run_marked, g, marks, i) if isinstance(pool, StudyPool) else pool.submit(run_groups, g)
         in_flight[fut] = i
         return True
+
+    # Finished runs are committed in batches: a commit waits for the disk (about 25 ms on
+    # the development VM, as long as a run), and a study of 10^3 groups would spend most of a
+    # minute in them. At most COMMIT_EVERY_S of work is lost if the coordinator is killed
+    # (it is run again on resume); every other way out stores the batch first.
+    batch: list[dict[str, Any]] = []
+    last_commit = time.monotonic()
+
+    def commit() -> None:
+        nonlocal last_commit
+        if batch:
+            store.put(batch)
+            batch.clear()
+        last_commit = time.monotonic()
 
     try:
         while len(in_flight) < window and submit():
             pass
         while in_flight:
-            done, _ = cf.wait(in_flight, return_when=cf.FIRST_COMPLETED)
+            done, _ = cf.wait(in_flight, timeout=COMMIT_EVERY_S, return_when=cf.FIRST_COMPLETED)
             for fut in done:
                 i = in_flight.pop(fut)
                 exc = fut.exception()
                 if exc is None:
                     records = fut.result()
-                    store.put(records)
-                    stored += len(records)
-                    bar.update(len(queue[i].variants))
+                    batch.extend(records)
+                    stored += sum(not r.get("reference_only") for r in records)
+                    bar.update(_n_runs(queue[i]))
                 elif isinstance(exc, cf.process.BrokenProcessPool):
                     broken = True
                     unfinished.append(i)
@@ -442,17 +498,23 @@ def _run_round(
                     raise exc
             while not broken and len(in_flight) < window and submit():
                 pass
+            if time.monotonic() - last_commit >= COMMIT_EVERY_S:
+                commit()
     except BaseException:
         for fut in in_flight:
             fut.cancel()
         raise
+    finally:
+        commit()
     unfinished.extend(i for i, _ in todo)  # never submitted: the pool broke first
-    return [queue[i] for i in sorted(unfinished)], broken, stored
+    return sorted(unfinished), broken, stored
 
 
 __all__ = [
     "curb_metrics",
     "run_group",
+    "run_groups",
+    "bundles",
     "make_executor",
     "pending_groups",
     "run_studies",

@@ -120,9 +120,17 @@ class Group:
         """Store keys of the variants' runs, in variant order."""
         return [self.spec(v.controller).key() for v in self.variants]
 
+    def reference_key(self) -> str | None:
+        """Store key of the reference run (``None`` without a reference)."""
+        return self.spec(self.reference).key() if self.reference is not None else None
+
     def done(self, store: Store) -> bool:
-        """Whether every variant's run (and trajectory, if kept) is in ``store``, none as failed."""
-        return all(store.has(k, with_trajectory=self.keep_trajectory) and not store.failed(k) for k in self.keys())
+        """Whether every variant's run (and trajectory, if kept) is in ``store``, none as failed,
+        and the reference run too (the results table normalizes by it)."""
+        ref = self.reference_key()
+        return all(
+            store.has(k, with_trajectory=self.keep_trajectory) and not store.failed(k) for k in self.keys()
+        ) and (ref is None or (store.has(ref) and not store.failed(ref)))
 
 
 @dataclass(frozen=True)

@@ -10,8 +10,9 @@ from typing import Any
 
 from ..atomic import atomic_file
 from ..errors import InputError
+from ..metrics import against_reference
 from ..store import Store
-from .grid import Study
+from .grid import PASSIVE, Study
 
 
 def _flatten(prefix: str, obj: Any, out: dict[str, Any]) -> None:
@@ -39,6 +40,9 @@ def study_rows(study: Study, store: Store) -> list[dict[str, Any]]:
     # column tells them apart (other studies keep their columns unchanged).
     label_vehicles = any(label != veh.name for veh, label in vehicle_labels.items())
     for group in study.groups():
+        ref_key = group.reference_key()
+        ref = store.get(ref_key) if ref_key is not None else None
+        ref_metrics = ref["metrics"] if ref is not None else None
         for variant, key in zip(group.variants, group.keys()):
             rec = store.get(key)
             if rec is None:
@@ -53,7 +57,17 @@ def study_rows(study: Study, store: Store) -> list[dict[str, Any]]:
                 "key": key,
             }
             _flatten("", rec["spec"], row)
-            row.update(rec["metrics"])
+            metrics = rec["metrics"]
+            if metrics:  # a run that failed has none
+                if ref_key is not None and ref is None:  # (the reference of a failed case is not stored)
+                    raise InputError(
+                        f"reference run {ref_key[:12]} of study {study.name!r} is not in the store {store.path!r}"
+                    )
+                # The normalizations by this group's reference: the stored run may be shared
+                # with a group whose reference differs (another reading profile's).
+                passive = variant.controller.name == PASSIVE.name and "objective" not in rec["controller"]
+                metrics = dict(sorted(against_reference(metrics, ref_metrics, passive=passive).items()))
+            row.update(metrics)
             rows.append(row)
     return rows
 
