@@ -2,7 +2,10 @@
 
 Runs are keyed by :meth:`RunSpec.key` (a hash of the full spec), so a run shared by
 several studies is stored once, and an interrupted study resumes by skipping every run
-already present. Only the coordinating process writes; workers return plain records.
+already present. Only the coordinating process writes; workers return plain records. What
+depends on a group's reference run (the normalized actuator and effectiveness, the passive
+car's J) is computed per group by the results table from the stored reference run, since a
+run shared by groups with different references has one record.
 """
 
 from __future__ import annotations
