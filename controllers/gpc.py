@@ -402,6 +402,8 @@ class GPC:
                 {
                     "K_past": self._k_past.tolist(),
                     "K_preview": self._k_prev.tolist(),
+                    # False if any identification's data could not support the model (run.json).
+                    "identification_supported": all(h.get("supported", True) for h in self.history),
                     "nominal_spectral_radius": self.nominal_spectral_radius(),
                     **self.loop_modes(),
                     "arx": {"alpha": m.alpha.tolist(), "beta": m.beta.tolist(), "gamma": m.gamma.tolist()},

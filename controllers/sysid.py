@@ -10,8 +10,18 @@ force is applied, so ``y(k)`` cannot depend on ``u(k)``. The coefficients are th
 minimum-norm least-squares solution (the report's pseudo-inverse). With noise-free data
 the regressor is rank deficient whenever ``p q`` exceeds the plant order, and any exact
 fit then gives the same input-output behaviour, so the quality of the data is judged by
-the persistency of excitation of the actuator input and by the one-step prediction error
-on held-out samples, not by the regressor's condition number (which is only logged).
+the persistency of excitation of the actuator input, by the one-step prediction error on
+held-out samples and by the *effective* condition number of the column-scaled data matrix
+(largest over smallest nonzero singular value, after dividing each column by its RMS), not
+by the raw regressor's condition number (which is only logged: it is infinite for every
+rank-deficient fit and mixes metres, m/s^2 and newtons).
+
+The effective condition number is what decides whether the data determine the exact fit.
+Noise-free data are exact only to rounding; the fit's coefficients carry that rounding
+amplified by it. A disturbance with more modes than the model's lags resolve makes it
+explode: the explicit model's ``p + 1`` road samples cannot represent the road between
+samples (what the plant feels) once the road has more than ``p + 1`` modes, and the exact
+fit then rebuilds the rest from the outputs' lags (docs/decisions.md#identification-quality).
 """
 
 from __future__ import annotations
@@ -26,6 +36,14 @@ from .errors import DesignError
 PE_CONDITION_MAX = 1e3  # condition number of the (p+1)-row Hankel matrix of u
 HOLDOUT_ERROR_MAX = 0.5  # one-step prediction RMS error / output RMS, worst output
 HOLDOUT_FRACTION = 0.25  # last part of the record kept out of the fit for that check
+# Effective condition number of the column-scaled data matrix of rank-deficient (exact-fit)
+# data (docs/decisions.md#identification-quality): the exact fit carries the data's rounding
+# amplified by it (about 1e6 * eps = 2e-10 here).
+# Measured: every sine (0.25-40 Hz) and white-noise identification of either vehicle <= 2.2e3;
+# the 1-5-7-11-17 Hz multi-sine at p = 6 >= 4e8 (explicit) and >= 1.4e11 (implicit), its
+# Markov parameters then moving by 5e-3 and its law by O(1) with the road amplitude.
+FIT_CONDITION_MAX = 1e6
+EPS = float(np.finfo(float).eps)  # rounding of double-precision data
 
 
 @dataclass(frozen=True)
@@ -124,7 +142,11 @@ def fit_arx(y, u, d=None, order: int = 6, fit: str = "pinv") -> ArxModel:
 
     With ``fit="scaled"`` each regressor column is first divided by its RMS, so the
     minimum-norm solution among the exact fits of rank-deficient data does not depend on
-    the units of the channels; the report's fit is the plain pseudo-inverse (``"pinv"``).
+    the units of the channels, and singular values below the rank tolerance
+    ``max(rows, columns) * eps`` of the scaled matrix are cut. The RMS depends on the
+    excitation amplitudes, so that solution (not its Markov parameters) does too; the
+    report's fit is the plain pseudo-inverse (``"pinv"``), which is the same exact fit at
+    every amplitude (docs/decisions.md#identification-quality).
 
     Parameters
     ----------
@@ -142,7 +164,10 @@ def fit_arx(y, u, d=None, order: int = 6, fit: str = "pinv") -> ArxModel:
     if fit == "scaled":
         scale = np.sqrt(np.mean(phi**2, axis=0))
         scale[scale == 0] = 1.0
-        coef = ((np.linalg.pinv(phi / scale) @ target) / scale[:, None]).T
+        # Scaled, the rounding of noise-free data sits at 1e-15..1e-14 of the largest singular
+        # value, above pinv's default cut-off (1e-15): cut at the rank tolerance instead, or
+        # those directions enter the fit (Markov parameters off by 3e-3..9e-3, measured).
+        coef = ((np.linalg.pinv(phi / scale, rcond=max(phi.shape) * EPS) @ target) / scale[:, None]).T
     elif fit == "pinv":
         coef = (np.linalg.pinv(phi) @ target).T
     else:
@@ -170,6 +195,16 @@ class IdQuality:
         (persistency of excitation of order ``p+1``); judged against :data:`PE_CONDITION_MAX`.
     regressor_condition : float
         Condition number of the whole data matrix (logged only; see module docstring).
+    fit_condition : float
+        Effective condition number of the column-scaled data matrix at its numerical rank
+        (:func:`fit_condition`); judged against :data:`FIT_CONDITION_MAX`.
+    fit_rank : int
+        That numerical rank (of ``n_reg`` columns).
+    unsupported : str
+        Empty if the data support the model; otherwise why not (rank-deficient data above
+        :data:`FIT_CONDITION_MAX`). Such a model is returned, flagged: the caller must not
+        use it silently (``as_dict()["supported"]`` is False, and a study records the run
+        as refused).
     holdout_error : tuple of float
         Per output, RMS one-step prediction error over RMS output on the held-out last
         :data:`HOLDOUT_FRACTION` of the record, model fitted on the rest.
@@ -179,12 +214,19 @@ class IdQuality:
     pe_condition: float
     regressor_condition: float
     holdout_error: tuple[float, ...]
+    fit_condition: float = float("nan")
+    fit_rank: int = 0
+    unsupported: str = ""
 
     def as_dict(self) -> dict:
         return {
             "n_samples": self.n_samples,
             "pe_condition": self.pe_condition,
             "regressor_condition": self.regressor_condition,
+            "fit_condition": self.fit_condition,
+            "fit_rank": self.fit_rank,
+            "supported": not self.unsupported,
+            **({"unsupported_reason": self.unsupported} if self.unsupported else {}),
             "holdout_error": list(self.holdout_error),
         }
 
@@ -192,6 +234,34 @@ class IdQuality:
 def _condition(a: np.ndarray) -> float:
     s = np.linalg.svd(a, compute_uv=False)
     return float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
+
+
+def fit_condition(phi: np.ndarray) -> tuple[float, int]:
+    """Effective condition number and numerical rank of a data matrix, free of its units.
+
+    Each column is divided by its RMS (a zero column stays zero), so the number does not
+    depend on the units of ``y``, ``u`` and ``d``; the rank counts the singular values
+    above ``max(rows, columns) * eps`` times the largest (numpy's rank tolerance, the
+    rounding level of the data), and the condition number is the largest over the
+    smallest of those.
+
+    Parameters
+    ----------
+    phi : ndarray, shape (rows, columns)
+
+    Returns
+    -------
+    condition : float
+        ``s_1 / s_rank`` (1 for a single nonzero direction; inf for an all-zero matrix).
+    rank : int
+    """
+    scale = np.sqrt(np.mean(phi**2, axis=0))
+    scale[scale == 0] = 1.0
+    s = np.linalg.svd(phi / scale, compute_uv=False)
+    if not s.size or s[0] == 0:
+        return float("inf"), 0
+    rank = int(np.sum(s > max(phi.shape) * EPS * s[0]))
+    return float(s[0] / s[rank - 1]), rank
 
 
 def identify(
@@ -202,6 +272,7 @@ def identify(
     pe_condition_max: float = PE_CONDITION_MAX,
     holdout_error_max: float = HOLDOUT_ERROR_MAX,
     fit: str = "pinv",
+    fit_condition_max: float = FIT_CONDITION_MAX,
 ) -> tuple[ArxModel, IdQuality]:
     """Fit an ARX model and check that the data support it.
 
@@ -213,6 +284,10 @@ def identify(
     DesignError
         Too few samples for the regressor, an input that is not persistently exciting,
         or a hold-out prediction error above the threshold (values and thresholds named).
+        Rank-deficient (exact-fit) data that do not determine the exact fit beyond
+        rounding (effective condition number of the column-scaled data matrix above
+        ``fit_condition_max``) are not refused here but flagged in the returned quality
+        (:attr:`IdQuality.unsupported`).
     """
     y = _as_2d("y", y)
     u = _as_2d("u", u, len(y))
@@ -248,5 +323,25 @@ def identify(
             f"{err[worst]:.3g} (output {worst}) exceeds {holdout_error_max:g} of the output RMS"
         )
     phi, _ = regressor(y, u, d_all, p)
+    kappa, rank = fit_condition(phi)
+    unsupported = ""
+    # Only an exact fit (rank-deficient data) must be determined beyond rounding: full-rank
+    # data (model mismatch or noise) have one least-squares fit, judged by the hold-out check.
+    if rank < phi.shape[1] and not kappa <= fit_condition_max:
+        unsupported = (
+            f"identification data cannot determine the order-{p} model: the column-scaled data matrix has "
+            f"effective condition number {kappa:.3g} (rank {rank} of {phi.shape[1]} columns), above "
+            f"{fit_condition_max:g}, so the fit is rounding, not data (it changes with the excitation "
+            f"amplitude); a disturbance with more modes than the model's lags resolve does this (the "
+            f"1-5-7-11-17 Hz multi-sine at order 6): identify on a sine or white noise, or raise the order"
+        )
     model = fit_arx(y, u, d_all, p, fit)
-    return model, IdQuality(n_samples=l, pe_condition=pe, regressor_condition=_condition(phi), holdout_error=err)
+    return model, IdQuality(
+        n_samples=l,
+        pe_condition=pe,
+        regressor_condition=_condition(phi),
+        holdout_error=err,
+        fit_condition=kappa,
+        fit_rank=rank,
+        unsupported=unsupported,
+    )

@@ -189,37 +189,41 @@ def test_bad_controller_flags(tmp_path, capsys, args, needle):
 
 
 def test_gpc_flags(tmp_path):
+    """The flags reach the controller; the multi-sine needs an order whose lags resolve it
+    (docs/decisions.md#identification-quality): at order 4 run.json flags it unsupported."""
+
+    def args(order, out):
+        return [
+            "run",
+            "--controller",
+            "gpc-explicit",
+            "--road",
+            "sine",
+            "--speed",
+            "2",
+            "--duration",
+            "1",
+            "--arx-order",
+            str(order),
+            "--horizon",
+            "10",
+            "--id-samples",
+            "300",
+            "--id-disturbance",
+            "multisine",
+            "--id-excitation",
+            "500",
+            "--out",
+            str(out),
+        ]
+
+    assert main(args(4, tmp_path / "flagged")) == 0
+    ident = json.loads((tmp_path / "flagged" / "run.json").read_text())["controller"]["identifications"][0]
+    assert not ident["supported"] and "effective condition number" in ident["unsupported_reason"]
     out = tmp_path / "gpc"
-    assert (
-        main(
-            [
-                "run",
-                "--controller",
-                "gpc-explicit",
-                "--road",
-                "sine",
-                "--speed",
-                "2",
-                "--duration",
-                "1",
-                "--arx-order",
-                "4",
-                "--horizon",
-                "10",
-                "--id-samples",
-                "300",
-                "--id-disturbance",
-                "multisine",
-                "--id-excitation",
-                "500",
-                "--out",
-                str(out),
-            ]
-        )
-        == 0
-    )
+    assert main(args(16, out)) == 0
     ctrl = json.loads((out / "run.json").read_text())["controller"]
-    assert ctrl["arx_order"] == 4 and ctrl["horizon"] == 10 and ctrl["excitation_N"] == 500.0
+    assert ctrl["arx_order"] == 16 and ctrl["horizon"] == 10 and ctrl["excitation_N"] == 500.0
     assert ctrl["identification_request"] == {
         "n_samples": 300,
         "disturbance": "multisine",

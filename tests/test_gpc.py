@@ -9,6 +9,7 @@ section 6's objective J, ``metrics.objective_J``).
 
 import numpy as np
 import pytest
+from exact_reference import augmented_step
 
 from quartercar_mj import linear, metrics, sim
 from quartercar_mj.controllers import GPC, DesignError, IdentificationRequest, Observation
@@ -321,43 +322,83 @@ def test_stability_check_leaves_out_the_absorbed_disturbance_mode():
     assert white["spectral_radius_controllable"] == pytest.approx(white["nominal_spectral_radius"], rel=1e-9)
 
 
-def identified(form, disturbance, amplitude_m):
-    """The Markov parameters and the law's gains identified on MuJoCo at one identification amplitude."""
-    spec = RunSpec(
-        vehicle=vehicle("light"),
-        road=RoadSpec("sine"),
-        speed_mps=5.0,
-        duration_s=0.2,
-        controller=ControllerSpec(name=form, id_disturbance=disturbance, id_amplitude_m=amplitude_m),
+def identification_run(form, disturbance, amplitude_m, order=6, fit="pinv"):
+    """Identify on MuJoCo at one identification amplitude, then 0.2 s on the sine road at 5 m/s."""
+    controller = ControllerSpec(
+        name=form, id_disturbance=disturbance, id_amplitude_m=amplitude_m, arx_order=order, id_fit=fit
     )
-    info = sim.simulate(spec).controller_info
-    return np.array(info["markov_u_to_y"]), np.array(info["K_past"])
+    spec = RunSpec(
+        vehicle=vehicle("light"), road=RoadSpec("sine"), speed_mps=5.0, duration_s=0.2, controller=controller
+    )
+    return sim.simulate(spec)
+
+
+def identified(form, disturbance, amplitude_m, order=6, fit="pinv"):
+    """Markov parameters, law gains and the main run's force of :func:`identification_run`."""
+    run = identification_run(form, disturbance, amplitude_m, order, fit)
+    info = run.controller_info
+    return np.array(info["markov_u_to_y"]), np.array(info["K_past"]), run.trajectory["force_cmd_N"]
 
 
 def relative_change(a, b):
     return float(np.max(np.abs(a - b)) / np.max(np.abs(a)))
 
 
+def true_markov(veh, n, dt=0.01):
+    """Markov parameters from the force to ``[z_s, z_u, zdd_s]`` of the exact ZOH model,
+    shape (n, 3): the equations of motion written out in tests/exact_reference.py, one
+    scipy ``expm`` over the control tick; ``zdd_s(k)`` reads the force of tick ``k-1``,
+    so ``h_1`` also carries its feedthrough ``1/m_s``."""
+    step = augmented_step(veh, dt)
+    a, b = step[:4, :4], step[:4, 6]
+    ms, ks, cs = veh.sprung_mass_kg, veh.k_s_Npm, veh.c_s_Nspm
+    c = np.array([[1.0, 0, 0, 0], [0, 0, 1.0, 0], [-ks / ms, -cs / ms, ks / ms, cs / ms]])
+    h = np.array([c @ np.linalg.matrix_power(a, j - 1) @ b for j in range(1, n + 1)])
+    h[0, 2] += 1.0 / ms
+    return h
+
+
 @pytest.mark.parametrize(
-    "form, disturbance",
-    [
-        ("gpc-implicit", "sine"),
-        ("gpc-explicit", "white"),
-        pytest.param(
-            "gpc-explicit",
-            "multisine",
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="unsound: the multisine identification's law depends on the excitation amplitude "
-                "(issue 11, not fixed; docs/reproduction.md)",
-            ),
-        ),
-    ],
+    "form, disturbance, order",
+    [("gpc-implicit", "sine", 6), ("gpc-explicit", "white", 6), ("gpc-explicit", "multisine", 16)],
 )
-def test_noise_free_identification_does_not_depend_on_the_amplitude(form, disturbance):
+def test_noise_free_identification_does_not_depend_on_the_amplitude(form, disturbance, order):
     """An exact fit of noise-free data cannot depend on the road amplitude of the experiment:
-    the Markov parameters and the law's gains agree to 1e-6 between 0.002 m and 0.2 m."""
-    h_small, k_small = identified(form, disturbance, 0.002)
-    h_large, k_large = identified(form, disturbance, 0.2)
+    the Markov parameters, the law's gains and the closed-loop force agree to 1e-6 between
+    0.002 m and 0.2 m, and the Markov parameters are the exact ZOH model's (to RK4's error at
+    the 2.5 ms physics step, 3.4e-5). The multi-sine needs an order whose lags resolve it
+    (at the report's order 6 it is flagged unsupported: the next test)."""
+    h_small, k_small, f_small = identified(form, disturbance, 0.002, order)
+    h_large, k_large, f_large = identified(form, disturbance, 0.2, order)
     assert relative_change(h_small, h_large) < 1e-6
     assert relative_change(k_small, k_large) < 1e-6
+    assert relative_change(f_small, f_large) < 1e-6
+    true = true_markov(vehicle("light"), 10)
+    for row in range(3):  # per sensor: they differ by orders of magnitude
+        assert relative_change(true[:, row], h_large[1:, row]) < 1e-4
+
+
+@pytest.mark.parametrize("form, disturbance", [("gpc-implicit", "sine"), ("gpc-explicit", "white")])
+def test_scaled_fit_has_the_exact_markov_parameters_at_every_amplitude(form, disturbance):
+    """The column-scaled ablation fit cuts the scaled matrix's rounding directions: its Markov
+    parameters are the exact ZOH model's at every amplitude (with numpy's default cut-off
+    they were off by 3e-3 and moved with the amplitude). Its law is not amplitude-invariant,
+    by construction (docs/decisions.md#identification-quality)."""
+    h_small = identified(form, disturbance, 0.002, fit="scaled")[0]
+    h_large = identified(form, disturbance, 0.2, fit="scaled")[0]
+    assert relative_change(h_small, h_large) < 1e-6
+    true = true_markov(vehicle("light"), 10)
+    for row in range(3):
+        assert relative_change(true[:, row], h_large[1:, row]) < 1e-4
+
+
+@pytest.mark.parametrize("form", ["gpc-implicit", "gpc-explicit"])
+@pytest.mark.parametrize("amplitude_m", [0.002, 0.02, 0.2])
+def test_multisine_identification_at_the_report_order_is_flagged_unsupported(form, amplitude_m):
+    """At order 6 the multi-sine's data cannot determine the model (effective condition number
+    of the scaled data matrix 4e8-1e13): run.json says so with the reason, and a study
+    records the run as refused (tests/data/reproduce-quick-results.csv)."""
+    info = identification_run(form, "multisine", amplitude_m).controller_info
+    ident = info["identifications"][0]
+    assert not info["identification_supported"] and not ident["supported"] and ident["fit_condition"] > 1e8
+    assert "effective condition number" in ident["unsupported_reason"]

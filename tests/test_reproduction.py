@@ -262,6 +262,27 @@ def id_rows(valid_speeds_of):
     return out
 
 
+def test_refused_identifications_are_left_out_not_counted():
+    """A variant whose identification was refused (status ``refused: ...``, no metrics) is no
+    evidence: C13 and C12 leave it out, name it, and cap the verdict at partly (leaving it out
+    must not raise a verdict), rather than average a NaN or call it invalid."""
+    refused = [
+        {**row(study, "ID multi-sine 1-5-7-11-17 Hz", s), "status": "refused: effective condition number 5e8"}
+        for study in ("6.3-identification-gpc-explicit", "6.3-identification-gpc-implicit")
+        for s in (1.0, 2.0, 4.0, 8.0, 16.0)
+    ]
+    explicit = [
+        row("6.3-identification-gpc-explicit", lab, s, norm_response=v)
+        for lab, v in (("ID sine 10 Hz", 0.1), ("ID white noise", 0.3))
+        for s in (1.0, 2.0, 4.0, 8.0, 16.0)
+    ]
+    implicit = [r for r in id_rows({2.0: {1.0, 2.0}, 5.0: {2.0, 4.0}}) if not r["label"].startswith("ID multi")]
+    claims = by_id(explicit + implicit + refused)
+    # White noise alone beats the sines; the refused multi-sine cannot make that "reproduced".
+    assert claims["C13"].verdict == "partly" and "left out: ID multi-sine" in claims["C13"].evidence
+    assert "left out: ID multi-sine" in claims["C12"].evidence
+
+
 def test_c12_identical_valid_sets_are_no_shift():
     """Three IDs valid at the same speeds and a fourth higher used to pass as a shift (rising centres)."""
     same = id_rows({2.0: {2.0, 4.0}, 5.0: {2.0, 4.0}, 10.0: {2.0, 4.0}, 20.0: {4.0, 8.0}})

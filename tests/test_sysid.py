@@ -3,15 +3,25 @@
 Reference: the Markov parameters ``C A^(j-1) B`` of a known discrete system (the light
 quarter car's exact ZOH model, outputs z_s, z_u, zd_s), Juang, *Applied System
 Identification* (1994), ch. 6: an ARX model of sufficient order reproduces them exactly
-from noise-free data.
+from noise-free data. For the multi-sine road, the exact discretization of the car driven
+by the continuous road (its sine components as states of one matrix exponential, scipy's
+``expm``), written out here.
 """
 
 import numpy as np
 import pytest
+import scipy.linalg
 
 from quartercar_mj import linear
 from quartercar_mj.controllers import DesignError
-from quartercar_mj.controllers.sysid import HOLDOUT_ERROR_MAX, PE_CONDITION_MAX, fit_arx, identify, regressor
+from quartercar_mj.controllers.sysid import (
+    FIT_CONDITION_MAX,
+    HOLDOUT_ERROR_MAX,
+    PE_CONDITION_MAX,
+    fit_arx,
+    identify,
+    regressor,
+)
 from quartercar_mj.params import vehicle
 
 SYS = linear.discrete(vehicle("light"), 0.01)
@@ -114,3 +124,73 @@ def test_scaled_fit_is_an_exact_fit_with_the_same_markov_parameters():
     assert not np.allclose(scaled.coefficients(), plain.coefficients())  # a different exact fit
     with pytest.raises(DesignError, match="unknown identification fit"):
         fit_arx(y, u, d, order=6, fit="ridge")
+
+
+MULTISINE_HZ = (1.0, 5.0, 7.0, 11.0, 17.0)  # the report's composite (section 6.3)
+
+
+def multisine_drive(amplitude_m, l=400, interpolated=False):
+    """The light car (z_s, z_u, zd_s) under white-noise force and the multi-sine road.
+
+    ``interpolated=False``: the road is the continuous sum of sines, ``amplitude / 5`` each;
+    the car's state and the 10 sine states step together through one exact matrix
+    exponential (force held over the tick). ``interpolated=True``: the road moves along
+    straight lines between its samples at the ticks, as the white-noise identification road
+    does, so its path between samples is a function of two samples.
+    """
+    a_c, b_c = np.asarray(linear.continuous(vehicle("light")).A), np.asarray(linear.continuous(vehicle("light")).B)
+    h, g = 0.01, amplitude_m / len(MULTISINE_HZ)
+    u = 1000.0 * np.random.default_rng(7).standard_normal(l)
+    w = 2 * np.pi * np.array(MULTISINE_HZ)
+    t = h * np.arange(l + 1)
+    d = g * np.sin(w[:, None] * t).sum(axis=0)
+    if interpolated:  # state [x, road at the tick, road rate over the tick, force]
+        m = np.zeros((7, 7))
+        m[:4, :4], m[:4, 4], m[:4, 5], m[:4, 6], m[4, 5] = a_c, b_c[:, 1], b_c[:, 2], b_c[:, 0], 1.0
+    else:  # state [x, sin(w_i t), cos(w_i t) ..., force]
+        m = np.zeros((15, 15))
+        m[:4, :4], m[:4, -1] = a_c, b_c[:, 0]
+        for i, wi in enumerate(w):
+            m[4 + 2 * i, 5 + 2 * i], m[5 + 2 * i, 4 + 2 * i] = wi, -wi
+            m[:4, 4 + 2 * i] += g * b_c[:, 1]  # z_r
+            m[:4, 5 + 2 * i] += g * wi * b_c[:, 2]  # zd_r
+    step = scipy.linalg.expm(m * h)
+    state = np.zeros(m.shape[0])
+    if not interpolated:
+        state[5:14:2] = 1.0  # cos = 1, sin = 0 at t = 0
+    ys = []
+    for k in range(l):
+        ys.append(C @ state[:4])
+        if interpolated:
+            state[4:6] = d[k], (d[k + 1] - d[k]) / h
+        state[-1] = u[k]
+        state = step @ state
+    return np.array(ys), u, d[:l]
+
+
+@pytest.mark.parametrize("order", [6])
+def test_refuses_a_multisine_the_model_cannot_resolve(order):
+    """Why the report's order-6 explicit model cannot be identified from the continuous
+    multi-sine: its 7 road samples do not determine the road between samples (10 modes),
+    so the exact fit rebuilds it from the outputs' lags, at an effective condition number
+    above 1e9; that fit is rounding and moves with the amplitude. It is flagged unsupported."""
+    for amplitude in (0.002, 0.2):
+        _, quality = identify(*multisine_drive(amplitude), order)
+        assert quality.fit_condition > 1e9 and quality.fit_rank < 31
+        assert f"above {FIT_CONDITION_MAX:g}" in quality.unsupported and not quality.as_dict()["supported"]
+    small, large = (fit_arx(*multisine_drive(a), order) for a in (0.002, 0.2))
+    assert rel(small.markov(30)[1:], large.markov(30)[1:]) > 1e-4  # what the refusal keeps out
+
+
+def test_multisine_is_sound_when_the_road_is_a_function_of_its_samples_or_the_order_resolves_it():
+    """The same multi-sine at order 6 with the road interpolated between its samples, and
+    the continuous multi-sine at order 16: accepted, amplitude-invariant, the true Markov
+    parameters."""
+    for interpolated, order in ((True, 6), (False, 16)):
+        fits = []
+        for amplitude in (0.002, 0.2):
+            model, quality = identify(*multisine_drive(amplitude, interpolated=interpolated), order)
+            assert quality.fit_condition < FIT_CONDITION_MAX and quality.as_dict()["supported"]
+            fits.append(model.markov(30)[1:])
+            assert rel(fits[-1], TRUE) < 1e-6
+        assert rel(fits[0], fits[1]) < 1e-6

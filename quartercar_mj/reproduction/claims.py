@@ -135,6 +135,16 @@ def labels(rows: Rows) -> list[str]:
     return list(dict.fromkeys(r["label"] for r in rows))
 
 
+def refused(rows: Rows) -> list[str]:
+    """Labels whose every run was refused (their identification data cannot support the
+    model, ``status`` ``refused: ...``): no law, so no evidence either way."""
+    return [
+        lab
+        for lab in labels(rows)
+        if all(str(r.get("status", "ok")).startswith("refused") for r in rows if r["label"] == lab)
+    ]
+
+
 def _fmt(x: float) -> str:
     return number(x, digits=3, missing="nan")
 
@@ -671,15 +681,16 @@ def _sine_id_hz(label: str) -> float:
     "differ and their geometric centres (sine road: Hz) rise strictly from each to the next (identical sets "
     "are no shift; an ID valid nowhere shows no band, and leaving it out would raise the verdict) and (b) "
     "white-noise and multi-sine IDs are invalid (response <= 0) at some speed; both = "
-    "reproduced, one = partly",
+    "reproduced, one = partly; a refused ID is left out and caps the verdict at partly",
     study=ID_IMPLICIT,
     needs=("ID white noise",),
 )
 def c12(ctx: Context) -> Outcome:
     sel = pick(ctx.rows, ID_IMPLICIT)
     bands, ev, m, nowhere = [], [], Margins(), []
+    out = refused(sel)
     for lab in labels(sel):
-        if lab == "passive":
+        if lab == "passive" or lab in out:
             continue
         s, resp = curve(sel, lab, "norm_response")
         valid = s[resp > 0]
@@ -705,14 +716,18 @@ def c12(ctx: Context) -> Outcome:
         + (f"; valid nowhere: {', '.join(nowhere)}" if nowhere else "")
         + ")"
     )
-    multi = [lab for lab in labels(sel) if not lab.startswith("ID sine") and lab != "passive"]
+    if out:
+        ev.append(f"identification refused (data cannot support the model), left out: {', '.join(out)}")
+    multi = [lab for lab in labels(sel) if not lab.startswith("ID sine") and lab not in ("passive", *out)]
     not_all = True
     for lab in multi:
         worst = float(np.nanmin(curve(sel, lab, "norm_response")[1]))
         not_all = not_all and worst <= 0
         m.add(f"{lab} lowest response", worst, 0.0)
     parts = int(shifts) + int(not_all)
-    return Outcome(REPRODUCED if parts == 2 else PARTLY if parts == 1 else NOT, "; ".join(ev), m)
+    verdict = REPRODUCED if parts == 2 else PARTLY if parts == 1 else NOT
+    # A refused identification is no evidence for (b): leaving it out must not raise the verdict.
+    return Outcome(PARTLY if out and verdict == REPRODUCED else verdict, "; ".join(ev), m)
 
 
 @claim(
@@ -721,21 +736,31 @@ def c12(ctx: Context) -> Outcome:
     text="GPC explicit improves with white-noise or composite identification disturbances.",
     figures=("fig16",),
     criterion="mean normalized response over speeds of both broadband IDs above every sine ID = reproduced; "
-    "above the sine IDs' average = partly",
+    "above the sine IDs' average = partly; a refused broadband ID caps the verdict at partly",
     study=ID_EXPLICIT,
     needs=("ID white noise", "ID sine 10 Hz"),
 )
 def c13(ctx: Context) -> Outcome:
     sel = pick(ctx.rows, ID_EXPLICIT)
     m = Margins()
-    mean = {lab: float(np.nanmean(curve(sel, lab, "norm_response")[1])) for lab in labels(sel) if lab != "passive"}
+    out = refused(sel)
+    mean = {
+        lab: float(np.nanmean(curve(sel, lab, "norm_response")[1]))
+        for lab in labels(sel)
+        if lab not in ("passive", *out)
+    }
     sines = [v for k, v in mean.items() if k.startswith("ID sine")]
     broad = [v for k, v in mean.items() if not k.startswith("ID sine")]
     verdict = REPRODUCED if min(broad) > max(sines) else PARTLY if min(broad) > float(np.mean(sines)) else NOT
     m.add("lowest broadband - best sine mean response", min(broad) - max(sines), 0.0)
     if verdict != REPRODUCED:
         m.add("lowest broadband - sine average", min(broad) - float(np.mean(sines)), 0.0)
-    return Outcome(verdict, "mean normalized response: " + ", ".join(f"{k} {_fmt(v)}" for k, v in mean.items()), m)
+    text = "mean normalized response: " + ", ".join(f"{k} {_fmt(v)}" for k, v in mean.items())
+    if out:
+        # No evidence about the refused disturbance: leaving it out must not raise the verdict.
+        verdict = PARTLY if verdict == REPRODUCED else verdict
+        text += f"; identification refused (data cannot support the model), left out: {', '.join(out)}"
+    return Outcome(verdict, text, m)
 
 
 @claim(

@@ -77,9 +77,15 @@ def curb_metrics(result) -> dict[str, float]:
 def _simulate(spec: RunSpec, plant):
 
     try:
-        return simulate(spec, plant=plant), "ok"
+        result = simulate(spec, plant=plant)
     except UnstableRunError as exc:
         return None, f"unstable: {exc}"
+    # An identification whose data cannot support the model is flagged by the controller;
+    # a study does not score that law (controllers.sysid.IdQuality.unsupported).
+    for ident in result.controller_info.get("identifications", []):
+        if not ident.get("supported", True):
+            return None, f"refused: {ident['unsupported_reason']}"
+    return result, "ok"
 
 
 def run_group(group: Group) -> list[dict[str, Any]]:
