@@ -402,7 +402,7 @@ def test_reproduce_profile_option(tmp_path, capsys):
 
 
 FULL_CLAIM_INPUTS = Path(__file__).parent / "data" / "reproduce-full-claim-inputs.csv.gz"
-TEXT_COLUMNS = ("profile", "study", "label", "vehicle.name", "road.kind")
+TEXT_COLUMNS = ("profile", "study", "label", "vehicle.name", "road.kind", "status")
 
 
 def full_study_rows():
