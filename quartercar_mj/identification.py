@@ -132,6 +132,28 @@ def _replay(ctrl, seed: int, entry: list[tuple[Observation, float]]) -> bool:
     return True
 
 
+def unsupported_identifications(controller_info: dict) -> list[str]:
+    """Why each identification of a run could not support its model (empty: all sound).
+
+    Parameters
+    ----------
+    controller_info : dict
+        A controller's ``describe()`` (``SimResult.controller_info``); its
+        ``identifications`` carry ``supported`` and ``unsupported_reason``
+        (``controllers.sysid.IdQuality``).
+
+    Returns
+    -------
+    list of str
+        One reason per flagged identification, in order.
+    """
+    return [
+        str(ident.get("unsupported_reason", "the data cannot support the model"))
+        for ident in controller_info.get("identifications", [])
+        if not ident.get("supported", True)
+    ]
+
+
 def run_identification(
     spec: RunSpec, plant: Plant, ctrl, req: IdentificationRequest, cache: ExperimentCache | None = EXPERIMENTS
 ) -> None:

@@ -188,7 +188,7 @@ def test_bad_controller_flags(tmp_path, capsys, args, needle):
     assert not out.exists()
 
 
-def test_gpc_flags(tmp_path):
+def test_gpc_flags(tmp_path, capsys):
     """The flags reach the controller; the multi-sine needs an order whose lags resolve it
     (docs/decisions.md#identification-quality): at order 4 run.json flags it unsupported."""
 
@@ -220,8 +220,12 @@ def test_gpc_flags(tmp_path):
     assert main(args(4, tmp_path / "flagged")) == 0
     ident = json.loads((tmp_path / "flagged" / "run.json").read_text())["controller"]["identifications"][0]
     assert not ident["supported"] and "effective condition number" in ident["unsupported_reason"]
+    # never used silently: the command says so on stderr, in one line
+    warning = [ln for ln in capsys.readouterr().err.splitlines() if "flagged unsupported" in ln]
+    assert len(warning) == 1 and warning[0].startswith("quartercar: warning: gpc-explicit's identification")
     out = tmp_path / "gpc"
     assert main(args(16, out)) == 0
+    assert "flagged unsupported" not in capsys.readouterr().err
     ctrl = json.loads((out / "run.json").read_text())["controller"]
     assert ctrl["arx_order"] == 16 and ctrl["horizon"] == 10 and ctrl["excitation_N"] == 500.0
     assert ctrl["identification_request"] == {

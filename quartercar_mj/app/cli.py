@@ -276,6 +276,7 @@ def spec_from_args(args: argparse.Namespace, speed_mps: float):
 
 def _cmd_run(args: argparse.Namespace) -> int:
     from ..atomic import check_output_dir
+    from ..identification import unsupported_identifications
     from ..sim import simulate
     from .output import write_run
 
@@ -297,6 +298,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
     )
     for name in sorted(p.name for p in out.iterdir()):
         print(f"  {out / name}")
+    for reason in unsupported_identifications(result.controller_info):
+        # The run is written (it is what happened), but its law is not evidence: say so.
+        print(
+            f"quartercar: warning: {spec.controller.name}'s identification is flagged unsupported: {reason}",
+            file=sys.stderr,
+        )
     return 0
 
 

@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError, UnstableRunError
+from ..identification import unsupported_identifications
 from ..metrics import against_reference, objective_J, settling_time_s
 from ..plants.build import build_plant
 from ..roads import CurbRoad
@@ -82,9 +83,9 @@ def _simulate(spec: RunSpec, plant):
         return None, f"unstable: {exc}"
     # An identification whose data cannot support the model is flagged by the controller;
     # a study does not score that law (controllers.sysid.IdQuality.unsupported).
-    for ident in result.controller_info.get("identifications", []):
-        if not ident.get("supported", True):
-            return None, f"refused: {ident['unsupported_reason']}"
+    flagged = unsupported_identifications(result.controller_info)
+    if flagged:
+        return None, f"refused: {flagged[0]}"
     return result, "ok"
 
 
