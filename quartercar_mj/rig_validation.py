@@ -60,11 +60,33 @@ REPORT_SPEEDS_MPS = (10.0,)
 # implicit on the curb and Perryman 3), that case is the plan's, reported in part (a) and
 # not played (:data:`VEHICLE_SUSPENSION_TRAVEL_M`).
 DEFAULT_CONTROLLERS = REPORT_CONTROLLERS
-# For the heavy vehicle neither GPC: identified on the rig (its white-noise road through
-# the shaker), GPC explicit does not reproduce the car on any road, GPC implicit not the
-# minimum tire load on the sine (its curb and Perryman 3 are beyond the vehicle's travel);
-# docs/rig.md gives the numbers.
+# For the heavy vehicle neither GPC (:data:`LEFT_OUT` says why; docs/rig.md, "What the
+# default plan leaves out", gives the measurements).
 VEHICLE_CONTROLLERS = {"heavy": ("passive", "lqr", "lqr-preview")}
+# The report's controllers a preset's default plan leaves out, and why: part (a) of
+# VALIDATION.md states it whenever the plan does not run one of them.
+LEFT_OUT = {
+    "heavy": {
+        "gpc-explicit": (
+            "the default design does not reproduce it. Its 0.02 m white-noise identification road asks the "
+            "shaker for 9.4 m/s and 17 000 m/s^2 (at the 1 ms step; envelope 2 m/s, 200 m/s^2) and the 25 kN "
+            "servo clamps, so the model identified on the rig is 33 % off the car's (u to z_u) and the run "
+            "is not the car's (chassis RMS 11.8 against 2.29 m/s^2 on the sine); with the road within the "
+            "envelope (0.1 mm) the model is within 0.7 % and the sine within 0.1 %, but the law's lightly "
+            "damped modes (0.25 Hz, |z| 0.99885; wheel hop damping ratio 0.024) make the curb and Perryman "
+            "3 hang on the guide friction: 7.7 / 7.8 m/s^2 against the car's 0.31 / 0.49 with the 10 N "
+            "guides, +10 / +2 % with 0.5 N, +4 / +0.5 % with 0.2 N. With both (0.1 mm, 0.2 N) 203 of "
+            "208 checks pass: suspension RMS travel 17 / 16 % off on the curb and Perryman 3, the "
+            "friction effect 11 % on the curb, and on the sine the actuator at 6.6 m/s (5 m/s) and the "
+            "shaker at its 25 kN"
+        ),
+        "gpc-implicit": (
+            "its curb and Perryman 3 leave the vehicle's travel in the car model itself (1.02 / 0.81 m); "
+            "on the sine, identified on the rig, its minimum tire load is 16 % of the static load off the "
+            "car's (10 % allowed); only a perfect load feedforward (1.0) brings it within (8.8 %)"
+        ),
+    }
+}
 # Suspension travel (+- from static) of the vehicle a plan represents [m]: the report states
 # none; this project's assumption for each preset, the default rig configuration's
 # suspension stroke (the rig carries the vehicle's whole travel). A run whose car model
@@ -1277,6 +1299,10 @@ def validation_markdown(v: RigValidation, figure: str | None = None) -> str:
             else ": within."
         )
     )
+    left_out = {c: why for c, why in LEFT_OUT.get(v.vehicle.name, {}).items() if c not in plan.controllers}
+    if left_out:
+        lines += ["", "The report's controllers this plan leaves out for this vehicle, and why:", ""]
+        lines += [f"- **{c}**: {why}." for c, why in left_out.items()]
     if v.feasibility:
         units = {"stroke": "m", "velocity": "m/s", "acceleration": "m/s^2", "force": "N"}
         lines += [

@@ -486,3 +486,73 @@ def test_the_real_time_targets_latency_is_checked():
     slow = {c.name: c for c in validate_rig(LIGHT, RigSpec(sample_rate_Hz=1000.0), plan).checks if c.name == name}
     assert fast.passed and "0.5 ms late" in fast.note
     assert not slow[name].passed and "1 ms late" in slow[name].note
+
+
+def test_why_the_heavy_plan_leaves_gpc_explicit_out(tmp_path):
+    """Why the heavy plan leaves GPC explicit out (docs/rig.md), measured. The controllers'
+    0.02 m white-noise identification road asks the shaker for several times its velocity
+    and acceleration (finite differences of the road at the physics step, an independent
+    reference); identified on it through the shaker the model is tens of % off the car's
+    and the sine does not reproduce the car. A 0.1 mm road is within half the envelope, the
+    model within 1 % and the sine within 1 %; on the curb the law's lightly damped modes
+    then hang on the guide friction: many times the car's chassis RMS with the 10 N guides,
+    within the 10 % with 0.2 N. Part (a) of the report states both left-out controllers."""
+    from quartercar_mj.controllers import IdentificationRequest
+    from quartercar_mj.identification import disturbance_road
+    from quartercar_mj.rig_spec import configuration
+    from quartercar_mj.rig_validation import LEFT_OUT, default_controllers
+
+    heavy = params.vehicle("heavy")
+    rig = configuration("heavy")
+    plan = ValidationPlan(controllers=("gpc-explicit",), duration_s=6.0, mechanism_checks=False, modal_test=False)
+    h = plan.physics_dt_s
+    small = 1e-4
+    for amplitude in (0.02, small):
+        req = IdentificationRequest(n_samples=400, disturbance="white", frequency_Hz=10.0, amplitude_m=amplitude)
+        z = disturbance_road(req, h * np.arange(4001), plan.control_dt_s, plan.seed)
+        v, a = np.max(np.abs(np.diff(z))) / h, np.max(np.abs(np.diff(z, 2))) / h**2
+        if amplitude == small:
+            assert v < 0.5 * rig.shaker_velocity_limit_mps and a < 0.5 * rig.shaker_acceleration_limit_mps2
+        else:
+            assert v > 4 * rig.shaker_velocity_limit_mps and a > 80 * rig.shaker_acceleration_limit_mps2
+
+    def run(spec) -> tuple[float, np.ndarray]:
+        r = simulate(spec)
+        acc = np.asarray(r.trajectory["zdd_s_mps2"])
+        return float(np.sqrt(np.mean(acc**2))), np.asarray(r.controller_info["markov_u_to_y"])
+
+    drives = {d.label.split(" ")[0]: d for d in plan.drives(heavy, rig)}
+    off, markov_off = {}, {}
+    for road in ("sine", "curb"):
+        d = drives[road]
+        (spec,) = plan.specs(
+            heavy, rig, RoadSpec("csv", csv_path=str(d.write_csv(tmp_path / d.file_name))), d.speed_mps
+        )
+        assert spec.controller.id_amplitude_m == 0.02 and spec.rig.guide_friction_N == 10.0
+        within = dataclasses.replace(spec, controller=dataclasses.replace(spec.controller, id_amplitude_m=small))
+        variants = {"0.02 m": spec, "0.1 mm": within}
+        if road == "curb":
+            variants = {
+                "0.1 mm": within,
+                "0.1 mm, 0.2 N": dataclasses.replace(within, rig=rig.replace(guide_friction_N=0.2)),
+            }
+        car = {}
+        for label, s in variants.items():
+            key = s.controller.id_amplitude_m
+            if key not in car:
+                car[key] = run(dataclasses.replace(s, plant="car", rig=None))
+            on_rig = run(s)
+            off[road, label] = abs(on_rig[0] / car[key][0] - 1)
+            m_car = car[key][1]
+            markov_off[road, label] = float(np.max(np.abs(on_rig[1] - m_car).max(axis=0) / np.abs(m_car).max(axis=0)))
+    assert markov_off["sine", "0.02 m"] > 0.2 and markov_off["sine", "0.1 mm"] < 0.01
+    assert off["sine", "0.02 m"] > 2 * rig.response_tolerance and off["sine", "0.1 mm"] < 0.01
+    assert off["curb", "0.1 mm"] > 1.0 and off["curb", "0.1 mm, 0.2 N"] < rig.response_tolerance
+    assert not {"gpc-explicit", "gpc-implicit"} & set(default_controllers("heavy"))
+    v = validate_rig(heavy, rig, ValidationPlan(controllers=("passive",), roads=(RoadSpec("sine"),), duration_s=2.0))
+    part_a = validation_markdown(v).split("## (a)")[1].split("## (b)")[0]
+    assert "leaves out for this vehicle, and why" in part_a
+    assert all(f"- **{c}**: {why}." in part_a for c, why in LEFT_OUT["heavy"].items())
+    assert "leaves out" not in validation_markdown(
+        validate_rig(LIGHT, RigSpec(), dataclasses.replace(PLAN, duration_s=1.0))
+    )
