@@ -154,14 +154,22 @@ class RigSpec:
 # The rig's configuration for each vehicle preset (what changes when the rig is set up for
 # it): the heavy vehicle's scaled corner needs more suspension stroke, sprung travel and
 # actuator force on the default plan, and its tire, stiff against the platform, a larger
-# share of the tire load fed forward (tracking of its 10 Hz sine within 5 %).
+# share of the tire load fed forward (tracking of its 10 Hz sine within 5 %). Both get
+# air-bearing guides (0.05 N): GPC explicit's identified law leaves lightly damped modes
+# that rolling guides' 10 N excites (heavy, curb: chassis RMS 7.7 m/s^2 against the car's
+# 0.31; 0.2 N: suspension RMS travel 17 % off; light, curb: the friction's effect 28 %);
+# on the heavy vehicle's sine it moves the actuator at 6.6 m/s and asks the 25 kN shaker
+# for more (a faster valve, 8 m/s, and a 40 kN shaker).
 CONFIGURATIONS: dict[str, dict[str, float]] = {
-    "light": {},
+    "light": {"guide_friction_N": 0.05},
     "heavy": {
         "suspension_stroke_m": 0.25,
         "sprung_travel_m": 0.35,
         "actuator_peak_force_N": 15000.0,
+        "actuator_velocity_limit_mps": 8.0,
+        "shaker_force_limit_N": 40000.0,
         "shaker_load_compensation": 0.8,
+        "guide_friction_N": 0.05,
     },
 }
 

@@ -45,7 +45,7 @@ from .loop import RoadInput, drive
 from .params import Vehicle
 from .plants.ideal import MEASURED
 from .plants.rig import build_rig, overload, rig_modes, shaker_bandwidth_Hz, shaker_gain_deviation, static_shaker_load_N
-from .registry import check_controller_name
+from .registry import GPC_ID_DISTURBANCE, check_controller_name
 from .rig_drive import DRIVE_MODES, Drive, DriveMode, ShakerEnvelope, build_drive, response_band_Hz
 from .rig_spec import RigSpec, represent, represent_controller
 from .roads import ROAD_KINDS
@@ -60,30 +60,25 @@ REPORT_SPEEDS_MPS = (10.0,)
 # implicit on the curb and Perryman 3), that case is the plan's, reported in part (a) and
 # not played (:data:`VEHICLE_SUSPENSION_TRAVEL_M`).
 DEFAULT_CONTROLLERS = REPORT_CONTROLLERS
-# For the heavy vehicle neither GPC (:data:`LEFT_OUT` says why; docs/rig.md, "What the
+# For the heavy vehicle not GPC implicit (:data:`LEFT_OUT` says why; docs/rig.md, "What the
 # default plan leaves out", gives the measurements).
-VEHICLE_CONTROLLERS = {"heavy": ("passive", "lqr", "lqr-preview")}
+VEHICLE_CONTROLLERS = {"heavy": ("passive", "lqr", "lqr-preview", "gpc-explicit")}
+# RMS height of the default plan's white-noise identification road on the rig [m]
+# (:attr:`ValidationPlan.identification_noise_m`): the controllers' own 0.02 m, held at the
+# 10 ms ticks and linearly interpolated, asks the shaker for 9.4 m/s and 17 000 m/s^2 at
+# the 1 ms physics step (its corners), far beyond its 2 m/s and 200 m/s^2, and its 25 kN
+# servo clamps (the heavy vehicle's model identified on the rig is then 33 % off the
+# car's); 0.1 mm asks 0.047 m/s and 85 m/s^2, within half the envelope.
+RIG_ID_WHITE_NOISE_M = 1e-4
 # The report's controllers a preset's default plan leaves out, and why: part (a) of
 # VALIDATION.md states it whenever the plan does not run one of them.
 LEFT_OUT = {
     "heavy": {
-        "gpc-explicit": (
-            "the default design does not reproduce it. Its 0.02 m white-noise identification road asks the "
-            "shaker for 9.4 m/s and 17 000 m/s^2 (at the 1 ms step; envelope 2 m/s, 200 m/s^2) and the 25 kN "
-            "servo clamps, so the model identified on the rig is 33 % off the car's (u to z_u) and the run "
-            "is not the car's (chassis RMS 11.8 against 2.29 m/s^2 on the sine); with the road within the "
-            "envelope (0.1 mm) the model is within 0.7 % and the sine within 0.1 %, but the law's lightly "
-            "damped modes (0.25 Hz, |z| 0.99885; wheel hop damping ratio 0.024) make the curb and Perryman "
-            "3 hang on the guide friction: 7.7 / 7.8 m/s^2 against the car's 0.31 / 0.49 with the 10 N "
-            "guides, +10 / +2 % with 0.5 N, +4 / +0.5 % with 0.2 N. With both (0.1 mm, 0.2 N) 203 of "
-            "208 checks pass: suspension RMS travel 17 / 16 % off on the curb and Perryman 3, the "
-            "friction effect 11 % on the curb, and on the sine the actuator at 6.6 m/s (5 m/s) and the "
-            "shaker at its 25 kN"
-        ),
         "gpc-implicit": (
             "its curb and Perryman 3 leave the vehicle's travel in the car model itself (1.02 / 0.81 m); "
             "on the sine, identified on the rig, its minimum tire load is 16 % of the static load off the "
-            "car's (10 % allowed); only a perfect load feedforward (1.0) brings it within (8.8 %)"
+            "car's (10 % allowed; 15.7 % with this configuration's 40 kN shaker, 8 m/s actuator and 0.05 N "
+            "guides); only a perfect load feedforward (1.0) brings it within (8.8 %)"
         ),
     }
 }
@@ -161,6 +156,12 @@ class ValidationPlan:
         ``quartercar size-rig`` sizes for and writes into its rig file).
     modal_test : bool
         Run the sine-dwell modal test of the MuJoCo rig (the two resonance checks).
+    identification_noise_m : float, optional
+        RMS height [m] of a GPC's white-noise identification road on the rig and on the
+        car it is compared with, where below the controller's own: the identification
+        drive the shaker plays (``quartercar validate-rig`` without ``--spec``:
+        :data:`RIG_ID_WHITE_NOISE_M`, within half the default shaker's envelope). Default:
+        the controllers' own (0.02 m).
     """
 
     controllers: tuple[str, ...] = DEFAULT_CONTROLLERS
@@ -179,6 +180,7 @@ class ValidationPlan:
     mechanism_checks: bool = True
     drive_mode: DriveMode = "envelope"
     modal_test: bool = True
+    identification_noise_m: float | None = None
 
     def __post_init__(self) -> None:
         for name in self.controllers:
@@ -203,6 +205,9 @@ class ValidationPlan:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (lo < v <= hi):
                 raise InputError(f"{name}={v!r} must be a number in ({lo:g}, {hi:g}]")
+        n = self.identification_noise_m
+        if n is not None and (isinstance(n, bool) or not isinstance(n, (int, float)) or not (0 < n < math.inf)):
+            raise InputError(f"identification_noise_m={n!r} must be a finite number > 0 [m]")
         t = self.suspension_travel_m
         if t is not None and (isinstance(t, bool) or not isinstance(t, (int, float)) or math.isnan(t) or t <= 0):
             raise InputError(f"suspension_travel_m={t!r} must be a number > 0 [m] (inf: no limit)")
@@ -266,6 +271,15 @@ class ValidationPlan:
             for v in self.speeds_mps
         ]
 
+    def identification(self, ctrl: ControllerSpec) -> ControllerSpec:
+        """The controller with its white-noise identification road as the rig plays it
+        (:attr:`identification_noise_m`, where below its own); others unchanged."""
+        noise = self.identification_noise_m
+        disturbance = ctrl.id_disturbance or GPC_ID_DISTURBANCE.get(ctrl.name.removeprefix("gpc-"))
+        if noise is None or disturbance != "white" or ctrl.id_amplitude_m <= noise:
+            return ctrl
+        return dataclasses.replace(ctrl, id_amplitude_m=noise)
+
     def specs(self, veh: Vehicle, rig: RigSpec, road: RoadSpec, speed_mps: float) -> list[RunSpec]:
         """The run specs on one road (a drive file) and speed: the vehicle as the rig carries
         it (and the controllers' force weight to match,
@@ -276,7 +290,7 @@ class ValidationPlan:
                 vehicle=carried,
                 road=road,
                 speed_mps=float(speed_mps),
-                controller=represent_controller(ControllerSpec(name=c), veh, rig, self.masses),
+                controller=self.identification(represent_controller(ControllerSpec(name=c), veh, rig, self.masses)),
                 duration_s=self.duration_s,
                 seed=self.seed,
                 control_dt_s=self.control_dt_s,

@@ -488,30 +488,36 @@ def test_the_real_time_targets_latency_is_checked():
     assert not slow[name].passed and "1 ms late" in slow[name].note
 
 
-def test_why_the_heavy_plan_leaves_gpc_explicit_out(tmp_path):
-    """Why the heavy plan leaves GPC explicit out (docs/rig.md), measured. The controllers'
+def test_heavy_gpc_explicit_needs_the_identification_drive_and_air_bearing_guides(tmp_path):
+    """What heavy GPC explicit needs of the rig (docs/rig.md), measured. The controllers'
     0.02 m white-noise identification road asks the shaker for several times its velocity
     and acceleration (finite differences of the road at the physics step, an independent
     reference); identified on it through the shaker the model is tens of % off the car's
-    and the sine does not reproduce the car. A 0.1 mm road is within half the envelope, the
-    model within 1 % and the sine within 1 %; on the curb the law's lightly damped modes
-    then hang on the guide friction: many times the car's chassis RMS with the 10 N guides,
-    within the 10 % with 0.2 N. Part (a) of the report states both left-out controllers."""
+    and the sine does not reproduce the car. The default plan's 0.1 mm road is within half
+    the envelope, the model within 1 % and the sine within 2 %. On the curb the law's
+    lightly damped modes then need the configuration's 0.05 N guides: with 10 N rolling
+    guides the chassis RMS is many times the car's. Part (a) of the report states the
+    controller the heavy plan still leaves out (GPC implicit) and why."""
     from quartercar_mj.controllers import IdentificationRequest
     from quartercar_mj.identification import disturbance_road
     from quartercar_mj.rig_spec import configuration
-    from quartercar_mj.rig_validation import LEFT_OUT, default_controllers
+    from quartercar_mj.rig_validation import LEFT_OUT, RIG_ID_WHITE_NOISE_M, default_controllers
 
     heavy = params.vehicle("heavy")
     rig = configuration("heavy")
-    plan = ValidationPlan(controllers=("gpc-explicit",), duration_s=6.0, mechanism_checks=False, modal_test=False)
+    plan = ValidationPlan(
+        controllers=("gpc-explicit",),
+        duration_s=6.0,
+        mechanism_checks=False,
+        modal_test=False,
+        identification_noise_m=RIG_ID_WHITE_NOISE_M,
+    )
     h = plan.physics_dt_s
-    small = 1e-4
-    for amplitude in (0.02, small):
+    for amplitude in (0.02, RIG_ID_WHITE_NOISE_M):
         req = IdentificationRequest(n_samples=400, disturbance="white", frequency_Hz=10.0, amplitude_m=amplitude)
         z = disturbance_road(req, h * np.arange(4001), plan.control_dt_s, plan.seed)
         v, a = np.max(np.abs(np.diff(z))) / h, np.max(np.abs(np.diff(z, 2))) / h**2
-        if amplitude == small:
+        if amplitude == RIG_ID_WHITE_NOISE_M:
             assert v < 0.5 * rig.shaker_velocity_limit_mps and a < 0.5 * rig.shaker_acceleration_limit_mps2
         else:
             assert v > 4 * rig.shaker_velocity_limit_mps and a > 80 * rig.shaker_acceleration_limit_mps2
@@ -525,17 +531,13 @@ def test_why_the_heavy_plan_leaves_gpc_explicit_out(tmp_path):
     off, markov_off = {}, {}
     for road in ("sine", "curb"):
         d = drives[road]
-        (spec,) = plan.specs(
-            heavy, rig, RoadSpec("csv", csv_path=str(d.write_csv(tmp_path / d.file_name))), d.speed_mps
-        )
-        assert spec.controller.id_amplitude_m == 0.02 and spec.rig.guide_friction_N == 10.0
-        within = dataclasses.replace(spec, controller=dataclasses.replace(spec.controller, id_amplitude_m=small))
-        variants = {"0.02 m": spec, "0.1 mm": within}
+        road_spec = RoadSpec("csv", csv_path=str(d.write_csv(tmp_path / d.file_name)))
+        (spec,) = plan.specs(heavy, rig, road_spec, d.speed_mps)
+        (own,) = dataclasses.replace(plan, identification_noise_m=None).specs(heavy, rig, road_spec, d.speed_mps)
+        assert spec.controller.id_amplitude_m == RIG_ID_WHITE_NOISE_M and own.controller.id_amplitude_m == 0.02
+        variants = {"0.02 m": own, "plan": spec}
         if road == "curb":
-            variants = {
-                "0.1 mm": within,
-                "0.1 mm, 0.2 N": dataclasses.replace(within, rig=rig.replace(guide_friction_N=0.2)),
-            }
+            variants = {"plan": spec, "10 N guides": dataclasses.replace(spec, rig=rig.replace(guide_friction_N=10.0))}
         car = {}
         for label, s in variants.items():
             key = s.controller.id_amplitude_m
@@ -545,10 +547,10 @@ def test_why_the_heavy_plan_leaves_gpc_explicit_out(tmp_path):
             off[road, label] = abs(on_rig[0] / car[key][0] - 1)
             m_car = car[key][1]
             markov_off[road, label] = float(np.max(np.abs(on_rig[1] - m_car).max(axis=0) / np.abs(m_car).max(axis=0)))
-    assert markov_off["sine", "0.02 m"] > 0.2 and markov_off["sine", "0.1 mm"] < 0.01
-    assert off["sine", "0.02 m"] > 2 * rig.response_tolerance and off["sine", "0.1 mm"] < 0.01
-    assert off["curb", "0.1 mm"] > 1.0 and off["curb", "0.1 mm, 0.2 N"] < rig.response_tolerance
-    assert not {"gpc-explicit", "gpc-implicit"} & set(default_controllers("heavy"))
+    assert markov_off["sine", "0.02 m"] > 0.1 and markov_off["sine", "plan"] < 0.01
+    assert off["sine", "0.02 m"] > 2 * rig.response_tolerance and off["sine", "plan"] < 0.02
+    assert off["curb", "plan"] < rig.response_tolerance and off["curb", "10 N guides"] > 1.0
+    assert "gpc-explicit" in default_controllers("heavy") and "gpc-implicit" not in default_controllers("heavy")
     v = validate_rig(heavy, rig, ValidationPlan(controllers=("passive",), roads=(RoadSpec("sine"),), duration_s=2.0))
     part_a = validation_markdown(v).split("## (a)")[1].split("## (b)")[0]
     assert "leaves out for this vehicle, and why" in part_a

@@ -359,7 +359,7 @@ def _cmd_validate_rig(args: argparse.Namespace) -> int:
     from ..atomic import check_output_dir
     from ..params import vehicle
     from ..rig_spec import configuration
-    from ..rig_validation import default_controllers, load_rig_toml, plan_from, validate_rig
+    from ..rig_validation import RIG_ID_WHITE_NOISE_M, default_controllers, load_rig_toml, plan_from, validate_rig
     from ..spec import RoadSpec
     from ..studies.execute import make_executor
     from .validate_rig import write_validation
@@ -367,6 +367,8 @@ def _cmd_validate_rig(args: argparse.Namespace) -> int:
     veh = vehicle(args.vehicle, **dict(args.overrides))
     rig, fields = load_rig_toml(args.spec) if args.spec else (configuration(args.vehicle), {})
     fields.setdefault("controllers", default_controllers(args.vehicle))
+    if not args.spec:  # the default design's plan: its identification drive
+        fields.setdefault("identification_noise_m", RIG_ID_WHITE_NOISE_M)
     names = [n.strip() for n in args.controllers.split(",") if n.strip()] if args.controllers else None
     roads = [RoadSpec(r.strip()) for r in args.roads.split(",") if r.strip()] if args.roads else None
     plan = plan_from(
