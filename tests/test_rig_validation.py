@@ -558,3 +558,6 @@ def test_heavy_gpc_explicit_needs_the_identification_drive_and_air_bearing_guide
     assert "leaves out" not in validation_markdown(
         validate_rig(LIGHT, RigSpec(), dataclasses.replace(PLAN, duration_s=1.0))
     )
+    for bad in (0.0, -1e-4, math.inf, True):
+        with pytest.raises(InputError, match="identification_noise_m"):
+            ValidationPlan(identification_noise_m=bad)
