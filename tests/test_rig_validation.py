@@ -561,3 +561,19 @@ def test_heavy_gpc_explicit_needs_the_identification_drive_and_air_bearing_guide
     for bad in (0.0, -1e-4, math.inf, True):
         with pytest.raises(InputError, match="identification_noise_m"):
             ValidationPlan(identification_noise_m=bad)
+
+
+def test_logged_runs_name_the_drive_they_played(tmp_path):
+    """`validate-rig --logs` writes every run; each run's drive lived in a temporary folder while the
+    validation ran, so run.json must name a copy that the output keeps (drives/, same SHA-256). It
+    used to fail with "road CSV ... does not exist" after the temporary folder was gone."""
+    import hashlib
+
+    out = tmp_path / "v"
+    args = ["validate-rig", "--controllers", "passive", "--roads", "curb", "--duration", "1"]
+    assert main([*args, "--logs", "--workers", "1", "--no-progress", "--out", str(out)]) == 0
+    (run,) = (out / "runs").iterdir()
+    record = json.loads((run / "run.json").read_text())
+    drive = out / "drives" / Path(record["spec"]["road"]["csv_path"]).name
+    assert record["input_sha256"]["road.csv_path"] == hashlib.sha256(drive.read_bytes()).hexdigest()
+    assert main(["check", str(out)]) == 0

@@ -643,7 +643,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--controllers",
         default=None,
         metavar="C1,C2,...",
-        help="controllers (default passive,lqr-preview,gpc-explicit; heavy: passive,lqr-preview)",
+        help="controllers (default: the report's five; heavy: passive,lqr,lqr-preview,gpc-explicit)",
     )
     val.add_argument(
         "--roads",

@@ -101,7 +101,11 @@ def write_validation(v: RigValidation, out_dir: str | Path, logs: bool = False) 
         if logs:
             for result in v.results:
                 s = result.spec
-                write_run(result, tmp / "runs" / f"{s.controller.name}-{Path(str(s.road.csv_path)).stem}")
+                # The run played a drive file that lived only while validate_rig ran; its copy
+                # in drives/ (the same bytes, so the same input_sha256) is what run.json names.
+                drive = tmp / DRIVES_DIR / Path(str(s.road.csv_path)).name
+                s = dataclasses.replace(s, road=dataclasses.replace(s.road, csv_path=str(drive)))
+                write_run(dataclasses.replace(result, spec=s), tmp / "runs" / f"{s.controller.name}-{drive.stem}")
         (tmp / VALIDATION_MD).write_text(validation_markdown(v, figure))
         write_sums(tmp)
     out = Path(out_dir)
