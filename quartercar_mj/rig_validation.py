@@ -41,6 +41,7 @@ from .choices import MASS_MODES, MassMode
 from .controllers import Passive
 from .errors import InputError, UnstableRunError
 from .fmt import number
+from .identification import unsupported_identifications
 from .loop import RoadInput, drive
 from .params import Vehicle
 from .plants.ideal import MEASURED
@@ -1022,6 +1023,9 @@ def run_case(task: CaseTask) -> tuple[list[Check], list[Effect], Any, CarDemand 
         return [Check(case, "run completes", math.nan, 0.0, "", "min", note=note)], effects, None, demand
     traj = result.trajectory
     checks = run_checks(case, traj, spec.rig)
+    for reason in unsupported_identifications(result.controller_info):
+        # A law fitted to rounding is no evidence about the rig: never passed silently.
+        checks.append(Check(case, "identification supported by its data", math.nan, 0.0, "", "min", note=reason))
     if car_failure is not None:
         checks.append(car_failure)
     else:
@@ -1071,6 +1075,10 @@ def run_case(task: CaseTask) -> tuple[list[Check], list[Effect], Any, CarDemand 
                 effect = Effect(case, name, *objective_of(result)[::-1], math.nan, what + f": {exc}")
             else:
                 j, label = objective_of(result)
+                if unsupported_identifications(other.controller_info):
+                    # e.g. with the friction off the rig is linear, its noise-free data exact and
+                    # the law's fit rounding (controllers.sysid): the effect is shown, flagged
+                    what += "; its identification is flagged unsupported by its data (docs/rig.md)"
                 effect = Effect(case, name, label, j, objective_of(other)[0], what)
             if checked:  # the rig's friction and its real-time target's latency: checked
                 checks.append(effect.check(rig.response_tolerance))

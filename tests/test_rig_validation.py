@@ -577,3 +577,22 @@ def test_logged_runs_name_the_drive_they_played(tmp_path):
     drive = out / "drives" / Path(record["spec"]["road"]["csv_path"]).name
     assert record["input_sha256"]["road.csv_path"] == hashlib.sha256(drive.read_bytes()).hexdigest()
     assert main(["check", str(out)]) == 0
+
+
+def test_a_flagged_identification_is_never_passed_silently(tmp_path):
+    """With the guide friction off the rig is linear, so a GPC implicit identified on the report's
+    sine has exact, noise-free data at its order-6 model's limit (docs/rig.md): the friction
+    effect's check says that variant's identification is flagged unsupported."""
+    from quartercar_mj.rig_validation import CaseTask, ValidationPlan, run_case
+
+    from quartercar_mj.rig_spec import configuration
+
+    veh, rig = params.vehicle("light"), configuration("light")
+    plan = ValidationPlan(controllers=("gpc-implicit",), duration_s=2.0)
+    drive = next(d for d in plan.drives(veh, rig) if d.label.startswith("sine"))
+    road = RoadSpec("csv", csv_path=str(drive.write_csv(tmp_path / drive.file_name)))
+    (spec,) = plan.specs(veh, rig, road, drive.speed_mps)
+    checks, _, _, _ = run_case(CaseTask("gpc-implicit / sine", spec, latency=False, travel_m=plan.travel_m(veh)))
+    friction = next(c for c in checks if c.name == "guide friction effect on the objective")
+    assert "identification is flagged unsupported" in friction.note
+    assert not any(c.name == "identification supported by its data" for c in checks)  # the rig run itself is sound
