@@ -583,9 +583,8 @@ def test_a_flagged_identification_is_never_passed_silently(tmp_path):
     """With the guide friction off the rig is linear, so a GPC implicit identified on the report's
     sine has exact, noise-free data at its order-6 model's limit (docs/rig.md): the friction
     effect's check says that variant's identification is flagged unsupported."""
-    from quartercar_mj.rig_validation import CaseTask, ValidationPlan, run_case
-
     from quartercar_mj.rig_spec import configuration
+    from quartercar_mj.rig_validation import CaseTask, ValidationPlan, run_case
 
     veh, rig = params.vehicle("light"), configuration("light")
     plan = ValidationPlan(controllers=("gpc-implicit",), duration_s=2.0)
