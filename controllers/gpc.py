@@ -195,9 +195,13 @@ class GPC:
 
     def _clear_buffers(self) -> None:
         p = self.order
-        self._y = np.zeros((p, 3))  # y(k), y(k-1), ...
-        self._u = np.zeros(max(p - 1, 0))  # u(k-1), ..., u(k-p+1)
-        self._d = np.zeros(p)  # d(k), ..., d(k-p+1)
+        n_y, n_u, n_d = 3 * p, max(p - 1, 0), p if self._explicit else 0
+        # One buffer holds the law's regressor [y lags, u lags, d lags] in the order of
+        # k_past; _y, _u and _d are views into it, so the law reads it without assembling it.
+        self._regressor = np.zeros(n_y + n_u + n_d)
+        self._y = self._regressor[:n_y].reshape(p, 3)  # y(k), y(k-1), ...
+        self._u = self._regressor[n_y : n_y + n_u]  # u(k-1), ..., u(k-p+1)
+        self._d = self._regressor[n_y + n_u :] if self._explicit else np.zeros(p)  # d(k), ..., d(k-p+1)
         self._data: list[tuple[float, float, float, float, float]] = []
         self._collect_start_s: float | None = None
         self._excitation = 0.0
@@ -258,7 +262,7 @@ class GPC:
         return u
 
     def _law(self, obs: Observation) -> float:
-        u = float(self._k_past @ np.concatenate([self._y.ravel(), self._u, self._d if self._explicit else []]))
+        u = float(self._k_past @ self._regressor)
         if self.preview_samples:
             u += float(self._k_prev @ obs.preview_m)
         return u
