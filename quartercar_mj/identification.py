@@ -17,6 +17,7 @@ import numpy as np
 
 from .controllers import DesignError, IdentificationRequest, Observation
 from .errors import InputError
+from .integrity import sha256_of
 from .loop import RoadInput, drive
 from .plants.base import Plant
 from .roads import linear_integral
@@ -100,7 +101,7 @@ def experiment_key(spec: RunSpec, plant: Plant, req: IdentificationRequest, n_pr
         "vehicle": dataclasses.asdict(spec.vehicle),
         "plant": type(plant).__name__,
         "rig": dataclasses.asdict(spec.rig) if spec.rig is not None and plant.road_input else None,
-        "mjcf": [str(model), spec.input_digests().get("mjcf_path")] if model is not None else None,
+        "mjcf": [str(model), sha256_of(model)] if model is not None else None,  # not the road CSV's
         "dt": [spec.physics_dt_s, spec.control_dt_s],
         "request": dataclasses.asdict(req),
         "seed": spec.seed,

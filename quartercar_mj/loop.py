@@ -195,7 +195,7 @@ class RoadInput:
         h = physics_dt_s
         z_step = np.ascontiguousarray(z_step_m, float)
         zd_step = np.ascontiguousarray(zd_step_mps, float)
-        zdd_step = np.ascontiguousarray(zdd_step_mps2, float)
+        zdd_step = np.array(zdd_step_mps2, float)  # a copy: the split steps are zeroed below
         smooth = zd_step.copy()  # the continuous part's rates
         for i, split in splits.items():
             smooth[i] -= split.jump_m / h

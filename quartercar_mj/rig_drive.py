@@ -50,6 +50,7 @@ FILTER_ORDER = 2
 # Bisection steps of the drive searches (cut-offs, rise speeds, amplitudes).
 SEARCH_STEPS = 40
 LIMITS = ("stroke", "velocity", "acceleration", "force")
+LIMIT_UNITS = {"stroke": "m", "velocity": "m/s", "acceleration": "m/s^2", "force": "N"}  # SI unit of each limit
 # A least demanding curb rise reaches its speed in this time [s] (any rig: the plan's drive).
 LEAST_RISE_RAMP_S = 0.02
 

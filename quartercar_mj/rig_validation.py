@@ -47,8 +47,8 @@ from .params import Vehicle
 from .plants.ideal import MEASURED
 from .plants.rig import build_rig, overload, rig_modes, shaker_bandwidth_Hz, shaker_gain_deviation, static_shaker_load_N
 from .registry import GPC_ID_DISTURBANCE, check_controller_name
-from .rig_drive import DRIVE_MODES, Drive, DriveMode, ShakerEnvelope, build_drive, response_band_Hz
-from .rig_spec import RigSpec, represent, represent_controller
+from .rig_drive import DRIVE_MODES, LIMIT_UNITS, Drive, DriveMode, ShakerEnvelope, build_drive, response_band_Hz
+from .rig_spec import RigSpec, mass_scale, represent, represent_controller
 from .roads import ROAD_KINDS
 from .spec import ControllerSpec, RoadSpec, RunSpec, read_toml
 
@@ -743,13 +743,12 @@ def drive_checks(drive: Drive, rig: RigSpec, plan: ValidationPlan, carried: Vehi
             inclusive=True,
         )
     ]
-    units = {"stroke": "m", "velocity": "m/s", "acceleration": "m/s^2", "force": "N"}
     road = drive.road_demand.limits(env)
     for name, (demand, limit) in drive.demand.limits(env).items():
-        note = f"the road itself asks {road[name][0]:.4g} {units[name]}"
+        note = f"the road itself asks {road[name][0]:.4g} {LIMIT_UNITS[name]}"
         if name == "force":
             note += " (static load, platform inertia and the passive vehicle's tire load)"
-        out.append(Check(case, f"drive {name}", demand, limit, units[name], note=note, inclusive=True))
+        out.append(Check(case, f"drive {name}", demand, limit, LIMIT_UNITS[name], note=note, inclusive=True))
     return out
 
 
@@ -854,14 +853,6 @@ class OneTickLate:
     def __getattr__(self, name: str):
         return getattr(self._inner, name)
 
-    @property
-    def name(self) -> str:
-        return self._inner.name
-
-    @property
-    def preview_samples(self) -> int:
-        return self._inner.preview_samples
-
     def reset(self) -> None:
         self._inner.reset()
         self._held = 0.0
@@ -869,9 +860,6 @@ class OneTickLate:
     def __call__(self, obs) -> float:
         out, self._held = self._held, float(self._inner(obs))
         return out
-
-    def internals(self):
-        return self._inner.internals()
 
     def describe(self) -> dict:
         return {**self._inner.describe(), "extra_latency_ticks": 1}
@@ -1015,12 +1003,11 @@ def run_case(task: CaseTask) -> tuple[list[Check], list[Effect], Any, CarDemand 
     except UnstableRunError as exc:  # a finding about the rig; bad input (InputError) is raised
         return [Check(case, "run completes", math.nan, 0.0, "", "min", note=str(exc))], effects, None, demand
     except InputError as exc:
-        # A controller that cannot be identified on the rig is a finding when the same spec
-        # runs on the car; otherwise the input is bad, and that error is raised.
-        if reference is None:
-            simulate(car_spec)
-        note = f"fails on the rig, runs on the car: {exc}"
-        return [Check(case, "run completes", math.nan, 0.0, "", "min", note=note)], effects, None, demand
+        # A controller that cannot be identified on the rig is a finding: the same spec got past
+        # the car run above (bad input would have raised there), which ran or diverged.
+        note = f"fails on the rig, {'runs' if car_failure is None else 'diverges'} on the car: {exc}"
+        checks = [Check(case, "run completes", math.nan, 0.0, "", "min", note=note)]
+        return checks + ([car_failure] if car_failure is not None else []), effects, None, demand
     traj = result.trajectory
     checks = run_checks(case, traj, spec.rig)
     for reason in unsupported_identifications(result.controller_info):
@@ -1310,12 +1297,13 @@ def validation_markdown(v: RigValidation, figure: str | None = None) -> str:
         "## (a) What the test plan asks of any shaker",
         "",
     ]
-    masses = "; ".join(f"{name} {kg:.4g} kg" for name, kg, _ in vehicle_masses(v.vehicle, rig))
-    scale = min(1.0, *(lim / kg for _, kg, lim in vehicle_masses(v.vehicle, rig)))
+    own = vehicle_masses(v.vehicle, rig)
+    masses = "; ".join(f"{name} {kg:.4g} kg" for name, kg, _ in own)
+    scale = mass_scale(v.vehicle, rig)
     lines.append(
         f"The vehicle's own masses: {masses}, on carriages of up to {rig.max_carriage_mass_kg:g} kg"
         + (
-            f": over by {max(kg - lim for _, kg, lim in vehicle_masses(v.vehicle, rig)):.4g} kg; the scaled "
+            f": over by {max(kg - lim for _, kg, lim in own):.4g} kg; the scaled "
             f"representation carries it times {scale:.4g} (frequencies, damping ratios and displacements kept)."
             if scale < 1
             else ": within."
@@ -1326,7 +1314,6 @@ def validation_markdown(v: RigValidation, figure: str | None = None) -> str:
         lines += ["", "The report's controllers this plan leaves out for this vehicle, and why:", ""]
         lines += [f"- **{c}**: {why}." for c, why in left_out.items()]
     if v.feasibility:
-        units = {"stroke": "m", "velocity": "m/s", "acceleration": "m/s^2", "force": "N"}
         lines += [
             "",
             "The report's roads as they are (the shaker's limits in brackets; force: static load, platform inertia "
@@ -1337,7 +1324,7 @@ def validation_markdown(v: RigValidation, figure: str | None = None) -> str:
         for f in v.feasibility:
             cells = [f.road, f"{f.speed_mps:g}"]
             for name, (d, lim) in f.demand.items():
-                cells.append(f"{d:.4g} {units[name]} ({d / lim:.3g} x)")
+                cells.append(f"{d:.4g} {LIMIT_UNITS[name]} ({d / lim:.3g} x)")
             cells.append("yes" if f.playable else f"**no**: {max(f.ratios().values()):.3g} x the envelope")
             rows.append(cells)
         lines += _table(["road", "speed [m/s]", "stroke", "velocity", "acceleration", "force", "playable"], rows)

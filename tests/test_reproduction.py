@@ -283,6 +283,20 @@ def test_refused_identifications_are_left_out_not_counted():
     assert "left out: ID multi-sine" in claims["C12"].evidence
 
 
+def test_a_refused_needed_variant_leaves_the_claim_not_evaluated():
+    """C13 compares the broadband IDs with the sine IDs; with the white noise (which it needs) and the
+    multi-sine both refused there is no broadband law at all: not evaluated, naming it (it raised
+    ValueError on an empty comparison before)."""
+    refused = [
+        {**row("6.3-identification-gpc-explicit", lab, s), "status": "refused: effective condition number 5e8"}
+        for lab in ("ID white noise", "ID multi-sine 1-5-7-11-17 Hz")
+        for s in (1.0, 2.0, 4.0)
+    ]
+    sines = [row("6.3-identification-gpc-explicit", "ID sine 10 Hz", s, norm_response=0.1) for s in (1.0, 2.0, 4.0)]
+    c13 = by_id(sines + refused)["C13"]
+    assert c13.verdict == "not evaluated" and "identification refused for ID white noise" in c13.evidence
+
+
 def test_c12_identical_valid_sets_are_no_shift():
     """Three IDs valid at the same speeds and a fourth higher used to pass as a shift (rising centres)."""
     same = id_rows({2.0: {2.0, 4.0}, 5.0: {2.0, 4.0}, 10.0: {2.0, 4.0}, 20.0: {4.0, 8.0}})

@@ -259,9 +259,14 @@ def claim(
 
 
 def _missing(rows: Rows, study: str, needed: Sequence[str]) -> str | None:
-    have = set(labels(pick(rows, study)))
+    sel = pick(rows, study)
+    have = set(labels(sel))
     lack = [n for n in needed if n not in have]
-    return f"runs missing for {', '.join(lack)} (controller not in this build?)" if lack else None
+    if lack:
+        return f"runs missing for {', '.join(lack)} (controller not in this build?)"
+    # A needed variant whose every run was refused gave no law: nothing to compare it by.
+    out = [n for n in needed if n in set(refused(sel))]
+    return f"identification refused for {', '.join(out)} (data cannot support the model)" if out else None
 
 
 def half_grid(rows: Rows, half: Half) -> list[Mapping[str, Any]]:
