@@ -134,20 +134,41 @@ class Store:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    def has(self, key: str, with_trajectory: bool = False) -> bool:
-        """Whether run ``key`` is stored (and, if asked, its trajectory too)."""
-        tables = ("runs", "trajectories") if with_trajectory else ("runs",)
+    def _status(self, key: str) -> str | None:
+        """The stored status of run ``key`` (``None`` if it is not stored): one primary-key lookup."""
         try:
-            return all(
-                self._db.execute(f"SELECT 1 FROM {t} WHERE key = ?", (key,)).fetchone() is not None for t in tables
-            )
+            row = self._db.execute("SELECT status FROM runs WHERE key = ?", (key,)).fetchone()
+        except sqlite3.DatabaseError as exc:
+            raise self._damaged(exc) from None
+        return None if row is None else str(row[0])
+
+    def _has_trajectory(self, key: str) -> bool:
+        try:
+            return self._db.execute("SELECT 1 FROM trajectories WHERE key = ?", (key,)).fetchone() is not None
         except sqlite3.DatabaseError as exc:
             raise self._damaged(exc) from None
 
+    def has(self, key: str, with_trajectory: bool = False) -> bool:
+        """Whether run ``key`` is stored (and, if asked, its trajectory too)."""
+        return self._status(key) is not None and (not with_trajectory or self._has_trajectory(key))
+
     def failed(self, key: str) -> bool:
         """Whether run ``key`` is stored as failed (a status starting ``failed``)."""
-        row = self._db.execute("SELECT status FROM runs WHERE key = ?", (key,)).fetchone()
-        return row is not None and str(row[0]).startswith("failed")
+        status = self._status(key)
+        return status is not None and status.startswith("failed")
+
+    def complete(self, key: str, with_trajectory: bool = False) -> bool:
+        """Whether run ``key`` is stored, not as failed (and, if asked, with its trajectory).
+
+        What a resumed study skips: :meth:`has` and not :meth:`failed`, from one lookup of
+        the run's row.
+        """
+        status = self._status(key)
+        return (
+            status is not None
+            and not status.startswith("failed")
+            and (not with_trajectory or self._has_trajectory(key))
+        )
 
     def put(self, records: Iterable[Mapping[str, Any]]) -> None:
         """Store run records in one transaction.

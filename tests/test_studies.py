@@ -305,6 +305,28 @@ def test_store_refuses_records_of_another_version(tmp_path):
         Store(path)
 
 
+def test_store_complete_is_stored_not_failed_and_with_the_trajectory_asked():
+    def rec(key, status, trajectory=None):
+        return {"key": key, "spec": {}, "controller": {}, "metrics": {}, "status": status, "trajectory": trajectory}
+
+    with Store(":memory:") as store:
+        store.put([rec("ok", "ok"), rec("kept", "ok", {"t_s": np.zeros(3)}), rec("died", "failed: died")])
+        for key in ("ok", "kept", "died", "missing"):
+            for traj in (False, True):
+                expected = store.has(key, with_trajectory=traj) and not store.failed(key)
+                assert store.complete(key, with_trajectory=traj) is expected
+        assert store.complete("ok") and not store.complete("ok", with_trajectory=True)
+        assert store.complete("kept", with_trajectory=True) and not store.complete("died")
+
+
+def test_a_group_hashes_its_keys_once(test_controllers, monkeypatch):
+    group = small_study().groups()[0]
+    first = (group.keys(), group.reference_key(), group.passive_key())
+    assert first[0] == tuple(group.spec(v.controller).key() for v in group.variants)
+    monkeypatch.setattr(RunSpec, "key", lambda self: pytest.fail("a key was hashed again"))
+    assert (group.keys(), group.reference_key(), group.passive_key()) == first
+
+
 def test_store_rejects_a_file_that_is_not_sqlite(tmp_path):
     bad = tmp_path / "bad.sqlite"
     bad.write_text("not a database " * 100)

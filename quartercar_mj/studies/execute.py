@@ -115,18 +115,17 @@ def run_groups(groups: Sequence[Group]) -> list[dict[str, Any]]:
     results: dict[str, tuple[Any, str]] = {}
     dt = base.control_dt_s
 
-    def run(spec: RunSpec):
-        key = spec.key()
+    def run(spec: RunSpec, key: str):
         if key not in results:
             results[key] = _simulate(spec, plant)
         return results[key]
 
     records: dict[str, dict[str, Any]] = {}
     for group in groups:
-        passive, passive_status = run(group.spec(PASSIVE))
+        passive, passive_status = run(group.spec(PASSIVE), group.passive_key())
         if passive is None:
             raise UnstableRunError(f"passive run diverged at {group.speed_mps} m/s: {passive_status}")
-        ref = run(group.spec(group.reference))[0] if group.reference is not None else None
+        ref = run(group.spec(group.reference), group.reference_key())[0] if group.reference is not None else None
         ref_objective = ref.controller_info.get("objective") if ref is not None else None
         ref_metrics = None
         if ref is not None:
@@ -134,13 +133,12 @@ def run_groups(groups: Sequence[Group]) -> list[dict[str, Any]]:
             ref_metrics["J_open"] = (
                 objective_J(passive.trajectory, ref_objective, dt, passive=True) if ref_objective else float("nan")
             )
-        wanted = [(v.controller, False) for v in group.variants]
+        wanted = [(v.controller, key, False) for v, key in zip(group.variants, group.keys())]
         if group.reference is not None:
-            wanted.append((group.reference, True))
-        for controller, reference_only in wanted:
+            wanted.append((group.reference, group.reference_key(), True))
+        for controller, key, reference_only in wanted:
             spec = group.spec(controller)
-            key = spec.key()
-            result, status = run(spec)
+            result, status = run(spec, key)
             rec = records.get(key)
             if rec is None:
                 rec = records[key] = _record(spec, key, result, status, passive, ref_metrics, dt)
@@ -267,13 +265,17 @@ def pending_groups(studies: Sequence[Study], store: Store) -> list[Group]:
 
     A run stored as failed (:data:`WORKER_DIED`) is pending again: resuming retries it.
     """
+    return _pending([g for study in studies for g in study.groups()], store)
+
+
+def _pending(groups: Sequence[Group], store: Store) -> list[Group]:
+    """:func:`pending_groups` of groups already built (their keys hashed once)."""
     out, seen = [], set()
-    for study in studies:
-        for group in study.groups():
-            ident = (tuple(group.keys()), group.keep_trajectory, group.reference)
-            if ident not in seen and not group.done(store):
-                seen.add(ident)
-                out.append(group)
+    for group in groups:
+        ident = (group.keys(), group.keep_trajectory, group.reference)
+        if ident not in seen and not group.done(store):
+            seen.add(ident)
+            out.append(group)
     return out
 
 
@@ -324,7 +326,7 @@ def bundles(groups: Sequence[Group]) -> list[tuple[Group, ...]]:
     groups hold is simulated once (:func:`run_groups`)."""
     out: dict[str, list[Group]] = {}
     for g in groups:
-        out.setdefault(g.spec(PASSIVE).key(), []).append(g)
+        out.setdefault(g.passive_key(), []).append(g)
     return [tuple(b) for b in out.values()]
 
 
@@ -368,8 +370,10 @@ def run_studies(studies: Sequence[Study], store: Store, executor: cf.Executor, p
     """
     from tqdm import tqdm
 
-    groups = pending_groups(studies, store)
-    every = {k for s in studies for g in s.groups() for k in g.keys()}
+    # The groups are built once, so each run's key is hashed once (Group.keys).
+    all_groups = [g for s in studies for g in s.groups()]
+    groups = _pending(all_groups, store)
+    every = {k for g in all_groups for k in g.keys()}
     skipped = len(every - {k for g in groups for k in g.keys()})
     if not groups:
         return StudyOutcome(0, 0, 0, skipped)
@@ -427,7 +431,7 @@ def run_studies(studies: Sequence[Study], store: Store, executor: cf.Executor, p
         for child in multiprocessing.active_children():
             child.terminate()
         raise StudyInterrupted(
-            f"interrupted: {len(every) - sum(len(set(g.keys())) for g in pending_groups(studies, store))} of "
+            f"interrupted: {len(every) - sum(len(set(g.keys())) for g in _pending(all_groups, store))} of "
             f"{len(every)} runs are stored in {store.path}; "
             "run the same command again to resume"
         ) from None

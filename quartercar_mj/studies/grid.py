@@ -12,6 +12,7 @@ Groups are the unit of work sent to an executor (:mod:`quartercar_mj.studies.exe
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import re
 from dataclasses import dataclass
@@ -116,21 +117,45 @@ class Group:
             seed=self.seed,
         )
 
-    def keys(self) -> list[str]:
-        """Store keys of the variants' runs, in variant order."""
-        return [self.spec(v.controller).key() for v in self.variants]
+    # The keys are hashed once per group and kept with it (a run spec's key serializes and
+    # hashes the whole spec and its input files; the coordinator asks for them many times).
+    # A frozen dataclass still has an instance dict, which cached_property writes directly;
+    # the cached keys travel with the group to the workers, so both sides use the same keys.
+    @functools.cached_property
+    def _variant_keys(self) -> tuple[str, ...]:
+        return tuple(self.spec(v.controller).key() for v in self.variants)
+
+    @functools.cached_property
+    def _reference_key(self) -> str | None:
+        return self.spec(self.reference).key() if self.reference is not None else None
+
+    @functools.cached_property
+    def _passive_key(self) -> str:
+        return self.spec(PASSIVE).key()
+
+    def keys(self) -> tuple[str, ...]:
+        """Store keys of the variants' runs, in variant order.
+
+        Computed on the first call and kept: an input file edited afterwards (a road CSV)
+        changes the keys of a new group, not of this one.
+        """
+        return self._variant_keys
 
     def reference_key(self) -> str | None:
         """Store key of the reference run (``None`` without a reference)."""
-        return self.spec(self.reference).key() if self.reference is not None else None
+        return self._reference_key
+
+    def passive_key(self) -> str:
+        """Store key of the passive run: the same for every group of one grid point."""
+        return self._passive_key
 
     def done(self, store: Store) -> bool:
         """Whether every variant's run (and trajectory, if kept) is in ``store``, none as failed,
         and the reference run too (the results table normalizes by it)."""
         ref = self.reference_key()
-        return all(
-            store.has(k, with_trajectory=self.keep_trajectory) and not store.failed(k) for k in self.keys()
-        ) and (ref is None or (store.has(ref) and not store.failed(ref)))
+        return all(store.complete(k, with_trajectory=self.keep_trajectory) for k in self.keys()) and (
+            ref is None or store.complete(ref)
+        )
 
 
 @dataclass(frozen=True)
