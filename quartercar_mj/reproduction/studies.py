@@ -164,9 +164,6 @@ def report_studies(quick: bool = False, profile: Profile = LITERAL) -> list[Stud
                 ),
             ),
         ),
-    ]
-    studies = [_under(s, profile, ("state_convention",) if s.name == "ext-state-convention" else ()) for s in studies]
-    studies.append(
         _study(
             UNSATURATED,
             "diagnostics: the LQR forms with the actuator limit removed (beyond the report)",
@@ -177,7 +174,6 @@ def report_studies(quick: bool = False, profile: Profile = LITERAL) -> list[Stud
             ROADS,
             grid.algorithms,
             (passive, *(_v(a, a, beyond=True) for a in ("lqr", "lqr-preview"))),
-        )
-    )
-    studies[-1] = _under(studies[-1], profile)
-    return studies
+        ),
+    ]
+    return [_under(s, profile, ("state_convention",) if s.name == "ext-state-convention" else ()) for s in studies]
