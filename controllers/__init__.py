@@ -10,7 +10,7 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from .base import Controller, IdentificationRequest, Observation
+    from .base import Controller, IdentificationRequest, LinearLaw, Observation
     from .errors import DesignError
     from .gpc import GPC
     from .lqr import LQR
@@ -19,6 +19,7 @@ if TYPE_CHECKING:
 _WHERE = {
     "Controller": "base",
     "IdentificationRequest": "base",
+    "LinearLaw": "base",
     "Observation": "base",
     "DesignError": "errors",
     "GPC": "gpc",
@@ -26,7 +27,7 @@ _WHERE = {
     "Passive": "passive",
 }
 
-__all__ = ["Controller", "DesignError", "GPC", "IdentificationRequest", "LQR", "Observation", "Passive"]
+__all__ = ["Controller", "DesignError", "GPC", "IdentificationRequest", "LQR", "LinearLaw", "Observation", "Passive"]
 
 
 def __getattr__(name: str) -> Any:

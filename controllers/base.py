@@ -61,6 +61,72 @@ class Observation:
         return np.array([self.z_s_m, self.zd_s_mps, self.z_u_m, self.zd_u_mps])
 
 
+# The observation as a vector, in this order, for a :class:`LinearLaw`'s taps.
+OBSERVED: tuple[str, ...] = ("z_s_m", "zd_s_mps", "zdd_s_mps2", "z_u_m", "zd_u_mps", "road_m", "road_rate_mps")
+
+
+@dataclass(frozen=True, eq=False)
+class LinearLaw:
+    """A controller's law for a whole run, when it is linear and time-invariant.
+
+    With ``o_k`` the observation at tick ``k`` as a vector (:data:`OBSERVED` order),
+    ``a_k`` the force the controller counts as applied (its command clipped to
+    ``+-force_limit_N``) and ``p_k`` the previewed road heights ``z_r(k+1..k+N)``::
+
+        u_k = sum_j taps[j] . o_{k-j} + sum_j force_taps[j] . a_{k-1-j} + f_k
+        f_k = feedforward_taps . o_k + preview . p_k
+
+    with every lag before the run's first tick zero. It is the same law the controller's
+    ``__call__`` evaluates, written as numbers, so that a simulator can evaluate it in
+    compiled code without a Python call per tick; a controller offers it through
+    ``linear_law()`` (``None`` when its law is not such over the coming run, e.g. while
+    it still identifies). The controller's own state is not advanced by a run evaluated
+    this way.
+
+    Attributes
+    ----------
+    taps : ndarray, shape (L, 7)
+        Gains on ``o_k .. o_{k-L+1}`` [N per unit of each observed quantity].
+    force_taps : ndarray, shape (M,)
+        Gains on ``a_{k-1} .. a_{k-M}`` [N/N].
+    feedforward_taps : ndarray, shape (7,)
+        Gains on ``o_k`` of the part logged as ``feedforward_name``.
+    preview : ndarray, shape (N,)
+        Gains on the previewed heights [N/m]; ``N`` is the controller's ``preview_samples``.
+    force_limit_N : float
+        Clip of the command in ``a_k`` [N] (``inf``: no force taps to feed).
+    feedforward_name : str or None
+        Internal signal (:meth:`Controller.internals`) that logs ``f_k`` each tick.
+    constant_internals : tuple of (str, float)
+        Internal signals that stay constant over the run.
+    """
+
+    taps: np.ndarray
+    force_taps: np.ndarray
+    feedforward_taps: np.ndarray
+    preview: np.ndarray
+    force_limit_N: float = float("inf")
+    feedforward_name: str | None = None
+    constant_internals: tuple[tuple[str, float], ...] = ()
+
+    def __post_init__(self) -> None:
+        n_obs = len(OBSERVED)
+        for name, shape in (
+            ("taps", (-1, n_obs)),
+            ("force_taps", (-1,)),
+            ("feedforward_taps", (n_obs,)),
+            ("preview", (-1,)),
+        ):
+            value = np.ascontiguousarray(getattr(self, name), dtype=float)
+            if value.ndim != len(shape) or any(s not in (-1, v) for s, v in zip(shape, value.shape, strict=True)):
+                raise DesignError(f"LinearLaw {name} has shape {value.shape}, expected {shape} (-1: any)")
+            if not np.isfinite(value).all():
+                raise DesignError(f"LinearLaw {name} is not finite")
+            object.__setattr__(self, name, value)
+        if self.taps.shape[0] < 1:
+            raise DesignError("LinearLaw taps needs at least the current tick's row")
+
+
 @dataclass(frozen=True)
 class IdentificationRequest:
     """An identification experiment a controller asks the simulator to run first.

@@ -31,7 +31,7 @@ from typing import Any, Literal
 import numpy as np
 import scipy.linalg
 
-from .base import IdentificationRequest, Observation
+from .base import OBSERVED, IdentificationRequest, LinearLaw, Observation
 from .errors import DesignError
 from .sysid import ArxModel, identify
 from .weights import check_weight, serial_blas
@@ -269,6 +269,40 @@ class GPC:
 
     def internals(self) -> Mapping[str, float]:
         return {"phase": float(self._tick_phase), "laws": float(self._tick_laws), "excitation_N": self._excitation}
+
+    def linear_law(self) -> LinearLaw | None:
+        """The identified law as numbers (:class:`~controllers.base.LinearLaw`), or
+        ``None`` where the coming run is not one linear law: before the identification,
+        with a closed-loop re-identification to come (its excitation and the law's
+        switch), or with lag histories already filled (mid-run)."""
+        if (
+            self.model is None
+            or self._phase != PHASE_CONTROL
+            or self._pending
+            or self._switch_pending
+            or self._regressor.any()
+        ):
+            return None
+        p, col = self.order, {name: i for i, name in enumerate(OBSERVED)}
+        k = self._k_past
+        n_y, n_u = 3 * p, max(p - 1, 0)
+        taps = np.zeros((p, len(OBSERVED)))
+        for j, name in enumerate(OUTPUT_COLUMNS):  # y = [z_s, z_u, zdd_s], lags j = 0..p-1
+            taps[:, col[name]] = k[j:n_y:3]
+        if self._explicit:
+            taps[:, col["road_m"]] = k[n_y + n_u :]
+        return LinearLaw(
+            taps,
+            k[n_y : n_y + n_u].copy(),
+            np.zeros(len(OBSERVED)),
+            self._k_prev.copy() if self.preview_samples else np.zeros(0),
+            force_limit_N=self.force_limit_N,
+            constant_internals=(
+                ("phase", float(PHASE_CONTROL)),
+                ("laws", float(len(self.history))),
+                ("excitation_N", 0.0),
+            ),
+        )
 
     # -- design ------------------------------------------------------------------
     def _fit(self, t_start_s: float | None, t_switch_s: float) -> None:

@@ -24,7 +24,7 @@ from typing import Any, Literal
 import control as ct
 import numpy as np
 
-from .base import Observation
+from .base import OBSERVED, LinearLaw, Observation
 from .errors import DesignError
 from .weights import check_weight, serial_blas
 
@@ -160,6 +160,27 @@ class LQR:
 
     def internals(self) -> Mapping[str, float]:
         return {"feedforward_N": self._last_ff} if self.preview_samples else {}
+
+    def linear_law(self) -> LinearLaw:
+        """This law as numbers (:class:`~controllers.base.LinearLaw`): ``-K`` on the
+        state in its convention, the preview feedforward on the road heights."""
+        col = {name: i for i, name in enumerate(OBSERVED)}
+        taps = np.zeros((1, len(OBSERVED)))
+        k = self.K
+        if self.state_convention == "absolute":
+            for gain, name in zip(k, ("z_s_m", "zd_s_mps", "z_u_m", "zd_u_mps"), strict=True):
+                taps[0, col[name]] = -gain
+        else:  # [z_s - z_u, zd_s, z_u - z_r, zd_u]
+            taps[0, col["z_s_m"]] = -k[0]
+            taps[0, col["zd_s_mps"]] = -k[1]
+            taps[0, col["z_u_m"]] = k[0] - k[2]
+            taps[0, col["road_m"]] = k[2]
+            taps[0, col["zd_u_mps"]] = -k[3]
+        ff = np.zeros(len(OBSERVED))
+        if not self.preview_samples:
+            return LinearLaw(taps, np.zeros(0), ff, np.zeros(0))
+        ff[col["road_m"]] = -self._ff0
+        return LinearLaw(taps, np.zeros(0), ff, -self._ff_rest, feedforward_name="feedforward_N")
 
     def describe(self) -> dict[str, Any]:
         return {

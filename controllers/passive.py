@@ -5,7 +5,9 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from .base import Observation
+import numpy as np
+
+from .base import OBSERVED, LinearLaw, Observation
 
 
 class Passive:
@@ -25,3 +27,8 @@ class Passive:
 
     def describe(self) -> dict[str, Any]:
         return {"name": self.name}
+
+    def linear_law(self) -> LinearLaw:
+        """Zero gains (:class:`~controllers.base.LinearLaw`)."""
+        n = len(OBSERVED)
+        return LinearLaw(np.zeros((1, n)), np.zeros(0), np.zeros(n), np.zeros(0))

@@ -297,10 +297,14 @@ def drive(
     force_limit_N: float,
     n_preview: int = 0,
     record_internals: bool = True,
+    compiled: bool = True,
 ) -> TickRecord:
     """Step ``plant`` under ``ctrl`` for ``n_ticks`` control ticks (timing: module docstring).
 
-    The plant is stepped from its current state (callers reset it).
+    The plant is stepped from its current state (callers reset it). Where the
+    controller's law over the run is one :class:`~controllers.base.LinearLaw` and the
+    plant offers :meth:`Plant.compiled_io`, the same loop runs in compiled code
+    (:mod:`quartercar_mj.compiled`); the controller is then not called.
 
     Parameters
     ----------
@@ -321,6 +325,8 @@ def drive(
         Road samples past the current tick in each observation.
     record_internals : bool
         Record :meth:`Controller.internals` every tick.
+    compiled : bool
+        Allow the compiled loop (``False``: always call the controller from Python).
 
     Raises
     ------
@@ -330,6 +336,10 @@ def drive(
         The controller returned something that is not a number.
     """
     n, sub, dt_c, lim = n_ticks, substeps, control_dt_s, force_limit_N
+    if compiled:
+        fast = _compiled_parts(plant, ctrl, n_preview)
+        if fast is not None:
+            return _drive_compiled(plant, ctrl, *fast, road, n, sub, dt_c, lim, n_preview, record_internals)
     m, d = plant.model, plant.data
     rec = np.empty((n, plant.n_record))
     cmd = np.empty(n)
@@ -428,4 +438,86 @@ def drive(
         if d.time < t0 + (k + 1) * dt_c - 0.5 * h:
             check_stable(d, k * dt_c)
     check_stable(d, n * dt_c)
+    return TickRecord(rec, cmd, internals)
+
+
+def _compiled_parts(plant: Plant, ctrl: Controller, n_preview: int):
+    """``(io, law)`` when the compiled loop can run this plant under this controller."""
+    io = plant.compiled_io()
+    linear_law = getattr(ctrl, "linear_law", None)
+    if io is None or linear_law is None:
+        return None
+    law = linear_law()
+    if law is None or law.preview.size != n_preview:
+        return None
+    from . import compiled
+
+    return (io, law) if compiled.available() else None
+
+
+def _drive_compiled(plant, ctrl, io, law, road, n, sub, dt_c, lim, n_preview, record_internals) -> TickRecord:
+    """:func:`drive` in compiled code for a :class:`~controllers.base.LinearLaw`."""
+    from . import compiled
+
+    m, d = plant.model, plant.data
+    h = float(m.opt.timestep)
+    program = plant.road_program(road.z_step_m, road.zd_step_mps, road.zdd_step_mps2)
+    q_vals, v_vals, f_vals = (np.asarray(v, float) for v in program.values)
+    # A straight tick's road as set_road(z, zd, 0.0) writes it (the same expressions).
+    line_q = np.asarray(plant.road_program(road.z_step_m, road.zd_step_mps, np.zeros_like(road.z_step_m)).values[0])
+    whole = np.ascontiguousarray(road.one_line[:n], bool)
+    stop = np.zeros(n, bool)
+    for i in road.splits:
+        stop[i // sub] = True
+    # The straight ticks read the line's own height; the rate is the step's (qvel = zd).
+    q_whole = np.where(np.repeat(whole, sub), line_q[: n * sub], q_vals[: n * sub])
+    v_whole = np.where(np.repeat(whole, sub), road.zd_step_mps[: n * sub], v_vals[: n * sub])
+    rec = np.empty((n, plant.n_record))
+    cmd = np.empty(n)
+    ff_rec = np.zeros(n)
+    obs_hist = np.zeros(law.taps.shape)
+    force_hist = np.zeros(law.force_taps.shape)
+    z_tick = np.ascontiguousarray(road.z_tick_m, float)
+    zd_tick = np.ascontiguousarray(road.zd_tick_mps, float)
+    ticks = compiled.kernel()
+    saved_flags = m.opt.disableflags
+    m.opt.disableflags = saved_flags | int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
+    try:
+        k = 0
+        while k < n:
+            code, k = ticks(
+                m._address, d._address, k, n, sub, d.sensordata, io.sensor_index, d.ctrl, io.actuator,
+                d.qpos, d.qvel, d.qfrc_applied, io.road_qpos, io.road_dof, q_whole, v_whole, f_vals,
+                whole, stop, z_tick, zd_tick, n_preview, law.taps, law.force_taps, law.feedforward_taps,
+                law.preview, law.force_limit_N, lim, obs_hist, force_hist, rec, cmd, ff_rec, DIVERGENCE_LIMIT_M,
+            )  # fmt: skip
+            if code == compiled.DONE:
+                break
+            if code == compiled.DIVERGED:
+                check_stable(d, k * dt_c)
+                raise UnstableRunError(
+                    f"run diverged at t={k * dt_c:.3f} s (z_s={rec[k, 0]:.3g} m, z_u={rec[k, 3]:.3g} m)"
+                )
+            if code == compiled.NONFINITE:
+                raise UnstableRunError(f"controller {_name(ctrl)!r} returned a non-finite force at t={k * dt_c:.3f} s")
+            # A tick with a road jump: its steps in Python, as drive() steps them.
+            i0 = k * sub
+            for i in range(i0, i0 + sub):
+                if i in road.splits:
+                    _split_step(m, d, plant, road.splits[i], h)
+                else:
+                    plant.set_road(road.z_step_m[i], road.zd_step_mps[i], road.zdd_step_mps2[i])
+                    mujoco.mj_step(m, d)
+                if i == i0:
+                    rec[k, FORCE] = plant.measure()[FORCE]
+            k += 1
+    finally:
+        m.opt.disableflags = saved_flags
+    check_stable(d, n * dt_c)
+    internals: dict[str, np.ndarray] = {}
+    if record_internals:
+        if law.feedforward_name is not None:
+            internals[law.feedforward_name] = ff_rec
+        for name, value in law.constant_internals:
+            internals[name] = np.full(n, value)
     return TickRecord(rec, cmd, internals)

@@ -864,6 +864,10 @@ class OneTickLate:
     def describe(self) -> dict:
         return {**self._inner.describe(), "extra_latency_ticks": 1}
 
+    def linear_law(self) -> None:
+        """None: the delay is not in the wrapped law's numbers, so the loop calls this object."""
+        return None
+
 
 def objective_of(result) -> tuple[float, str]:
     """The run's score: the controller's objective ``J`` (its own outputs and weights,

@@ -36,6 +36,31 @@ from ..params import Vehicle
 
 
 @dataclass(frozen=True)
+class CompiledIO:
+    """Where the compiled loop (:mod:`quartercar_mj.compiled`) reads and drives a plant.
+
+    A plant offers it when a tick of it is exactly: ``mj_forward``, the sensors read,
+    the force written, and per physics step the road slide's ``qpos``, ``qvel`` and
+    ``qfrc_applied`` written (:meth:`Plant.road_program`) before ``mj_step``, with nothing
+    after the tick (:meth:`Plant.after_tick` a no-op).
+
+    Attributes
+    ----------
+    sensor_index : ndarray of int64, shape (7,)
+        Entries of ``data.sensordata`` that :meth:`Plant.measure` returns, in its order.
+    actuator : int
+        The actuator whose ``data.ctrl`` entry :meth:`Plant.set_force` writes.
+    road_qpos, road_dof : int
+        The road slide's ``qpos`` and dof address (the entries the road program writes).
+    """
+
+    sensor_index: np.ndarray
+    actuator: int
+    road_qpos: int
+    road_dof: int
+
+
+@dataclass(frozen=True)
 class RoadProgram:
     """A plant's road for a whole run as the entries the loop writes before each step.
 
@@ -127,6 +152,10 @@ class Plant(abc.ABC):
         RoadProgram or None
             ``None`` (the default): the loop calls :meth:`set_road` before each step.
         """
+        return None
+
+    def compiled_io(self) -> CompiledIO | None:
+        """How the compiled loop steps this plant, or ``None`` (the default): the Python loop."""
         return None
 
     def road_jump(self, jump_m: float) -> None:  # noqa: B027 (optional hook)

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..params import Vehicle
-from .base import Plant, RoadProgram
+from .base import CompiledIO, Plant, RoadProgram
 from .mjcf import MJCF_DIR, check_required, compile_spec, has_sensor, load_spec
 
 IDEAL_SCENE = MJCF_DIR / "scene_ideal.xml"
@@ -139,6 +139,13 @@ class IdealPlant(Plant):
             ((d.qpos, self._road_qpos), (d.qvel, self._road_dof), (d.qfrc_applied, self._road_dof)),
             (qpos.tolist(), qvel.tolist(), qfrc.tolist()),
         )
+
+    def compiled_io(self) -> CompiledIO | None:
+        """The sensors, actuator and road slide for the compiled loop; ``None`` without a
+        hub accelerometer (:meth:`measure` fills that reading with NaN)."""
+        if not self._has_hub_acc:
+            return None
+        return CompiledIO(self._sensor_idx.astype(np.int64), self._act, self._road_qpos, self._road_dof)
 
     def road_jump(self, jump_m: float) -> None:
         """The tire damper's impulse of a road jump: ``c_u dz`` on the tire tendon
