@@ -8,7 +8,7 @@ import numpy as np
 
 from ..metrics import J_CUTOFF_HZ, WK_MIN_RATE_HZ
 from ..params import vehicle
-from ..profiles import LITERAL, Profile
+from ..profiles import LITERAL, Profile, ablation
 from ..record import software_versions
 from ..studies.grid import (
     COMMAND_ONSET_FRACTION,
@@ -312,10 +312,11 @@ def profiles_md(profiles: Sequence[Profile], verdicts: Mapping[str, Sequence[Cla
         Profile name to its claims (:func:`~quartercar_mj.reproduction.claims.evaluate_claims`).
     """
     names = [p.name for p in profiles]
+    steps = ablation()
     lines = ["", "## Reading profiles", ""]
     for p in profiles:
         switched = p.switched()
-        if len(switched) == 1 and p.description == switched[0].summary:  # an ablation step
+        if p in steps:
             (c,) = switched
             lines.append(f"- `{p.name}`: `literal` with `{c.field} = {getattr(p, c.field)!r}` alone.")
             continue
@@ -338,7 +339,7 @@ def profiles_md(profiles: Sequence[Profile], verdicts: Mapping[str, Sequence[Cla
     for cid in by[names[0]]:
         lines.append(f"| {cid} | " + " | ".join(_cell(by[n][cid]) for n in names) + " |")
     lines.append("| reproduced / partly / not / n/e | " + " | ".join(_counts(verdicts[n]) for n in names) + " |")
-    single = [p for p in profiles if p.name != LITERAL.name and len(p.switched()) == 1]
+    single = [p for p in profiles if p in steps]
     if LITERAL.name in by and single:
         lines += [
             "",
