@@ -125,6 +125,10 @@ class GPC:
     name : str
     id_fit : {"pinv", "scaled"}
         Fit of the rank-deficient identification (:func:`controllers.sysid.fit_arx`).
+    id_cutoff : float
+        Resolution of the identification data: relative singular value of the
+        column-scaled data matrix below which a direction is not fitted
+        (:func:`controllers.sysid.fit_arx`); 0 (default): every direction, the report's fit.
     """
 
     def __init__(
@@ -141,6 +145,7 @@ class GPC:
         reidentify_at_s: tuple[float, ...] = (),
         name: str = "gpc",
         id_fit: str = "pinv",
+        id_cutoff: float = 0.0,
     ) -> None:
         if form not in ("implicit", "explicit", "preview"):
             raise DesignError(f"unknown GPC form {form!r}; choose from implicit, explicit, preview")
@@ -176,6 +181,9 @@ class GPC:
         if id_fit not in ("pinv", "scaled"):
             raise DesignError(f"unknown identification fit {id_fit!r}; choose from pinv, scaled")
         self.id_fit = id_fit
+        if isinstance(id_cutoff, bool) or not isinstance(id_cutoff, (int, float)) or not 0 <= id_cutoff < 1:
+            raise DesignError(f"id_cutoff={id_cutoff!r} must be a number in [0, 1)")
+        self.id_cutoff = float(id_cutoff)
         self._explicit = form != "implicit"
         self._rng = np.random.default_rng(0)
         self.reset()
@@ -309,7 +317,12 @@ class GPC:
         data = np.asarray(self._data)
         with serial_blas():
             model, quality = identify(
-                data[:, :3], data[:, 3], data[:, 4] if self._explicit else None, self.order, fit=self.id_fit
+                data[:, :3],
+                data[:, 3],
+                data[:, 4] if self._explicit else None,
+                self.order,
+                fit=self.id_fit,
+                cutoff=self.id_cutoff,
             )
             self._design(model)
         self.history.append(
@@ -432,6 +445,7 @@ class GPC:
             "excitation_N": self.excitation_N,
             "identification_request": self.identification_request.as_dict(),
             **({"id_fit": self.id_fit} if self.id_fit != "pinv" else {}),
+            **({"id_cutoff": self.id_cutoff} if self.id_cutoff else {}),
             "identifications": self.history,
             "objective": {"outputs": OUTPUT_COLUMNS, "Q": self.Q.tolist(), "R": self.R.tolist()},
         }

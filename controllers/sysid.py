@@ -137,7 +137,29 @@ def regressor(y, u, d, p: int) -> tuple[np.ndarray, np.ndarray]:
     return np.hstack(cols), y[p:]
 
 
-def fit_arx(y, u, d=None, order: int = 6, fit: str = "pinv") -> ArxModel:
+def resolved(phi: np.ndarray, cutoff: float) -> np.ndarray:
+    """The data matrix without its directions below ``cutoff``.
+
+    The directions are the singular vectors of the column-scaled matrix (each column over
+    its RMS, as :func:`fit_condition`); those whose singular value is below ``cutoff``
+    times the largest are removed, the rest is scaled back.
+
+    Parameters
+    ----------
+    phi : ndarray, shape (rows, columns)
+    cutoff : float
+        Relative singular value, in [0, 1); 0 returns ``phi`` itself.
+    """
+    if cutoff <= 0:
+        return phi
+    scale = np.sqrt(np.mean(phi**2, axis=0))
+    scale[scale == 0] = 1.0
+    left, s, right = np.linalg.svd(phi / scale, full_matrices=False)
+    keep = s > cutoff * s[0]
+    return ((left[:, keep] * s[keep]) @ right[keep]) * scale
+
+
+def fit_arx(y, u, d=None, order: int = 6, fit: str = "pinv", cutoff: float = 0.0) -> ArxModel:
     """Minimum-norm least-squares ARX fit (pseudo-inverse of the data matrix).
 
     With ``fit="scaled"`` each regressor column is first divided by its RMS, so the
@@ -147,6 +169,13 @@ def fit_arx(y, u, d=None, order: int = 6, fit: str = "pinv") -> ArxModel:
     excitation amplitudes, so that solution (not its Markov parameters) does too; the
     report's fit is the plain pseudo-inverse (``"pinv"``), which is the same exact fit at
     every amplitude (docs/decisions.md#identification-quality).
+
+    With ``cutoff`` above 0 the data's directions below the data's resolution are removed
+    first (:func:`resolved`): a plant with more dynamics than the model it stands for (a
+    test rig's shaker servo and guide friction under the vehicle) adds directions far below
+    the model's, and an exact fit would take them as data. Where the data have no
+    direction between ``cutoff`` and the rounding level (every noise-free record of the
+    model itself), the fit is the same.
 
     Parameters
     ----------
@@ -159,8 +188,12 @@ def fit_arx(y, u, d=None, order: int = 6, fit: str = "pinv") -> ArxModel:
     order : int
         ``p``.
     fit : {"pinv", "scaled"}
+    cutoff : float
+        Resolution of the data: relative singular value of the column-scaled data matrix
+        below which a direction is not fitted (0: every direction, the report's fit).
     """
     phi, target = regressor(y, u, d, order)
+    phi = resolved(phi, cutoff)
     if fit == "scaled":
         scale = np.sqrt(np.mean(phi**2, axis=0))
         scale[scale == 0] = 1.0
@@ -236,18 +269,20 @@ def _condition(a: np.ndarray) -> float:
     return float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
 
 
-def fit_condition(phi: np.ndarray) -> tuple[float, int]:
+def fit_condition(phi: np.ndarray, cutoff: float = 0.0) -> tuple[float, int]:
     """Effective condition number and numerical rank of a data matrix, free of its units.
 
     Each column is divided by its RMS (a zero column stays zero), so the number does not
     depend on the units of ``y``, ``u`` and ``d``; the rank counts the singular values
-    above ``max(rows, columns) * eps`` times the largest (numpy's rank tolerance, the
-    rounding level of the data), and the condition number is the largest over the
-    smallest of those.
+    above ``max(rows, columns) * eps`` (numpy's rank tolerance, the rounding level of the
+    data) or ``cutoff``, whichever is larger, times the largest, and the condition number
+    is the largest over the smallest of those.
 
     Parameters
     ----------
     phi : ndarray, shape (rows, columns)
+    cutoff : float
+        Resolution of the data (:func:`fit_arx`): directions below it are not fitted.
 
     Returns
     -------
@@ -260,7 +295,7 @@ def fit_condition(phi: np.ndarray) -> tuple[float, int]:
     s = np.linalg.svd(phi / scale, compute_uv=False)
     if not s.size or s[0] == 0:
         return float("inf"), 0
-    rank = int(np.sum(s > max(phi.shape) * EPS * s[0]))
+    rank = int(np.sum(s > max(max(phi.shape) * EPS, cutoff) * s[0]))
     return float(s[0] / s[rank - 1]), rank
 
 
@@ -273,8 +308,12 @@ def identify(
     holdout_error_max: float = HOLDOUT_ERROR_MAX,
     fit: str = "pinv",
     fit_condition_max: float = FIT_CONDITION_MAX,
+    cutoff: float = 0.0,
 ) -> tuple[ArxModel, IdQuality]:
     """Fit an ARX model and check that the data support it.
+
+    ``cutoff`` is the data's resolution (:func:`fit_arx`), for the fits and the effective
+    condition number alike.
 
     The returned model is fitted on all samples; the hold-out check fits on the first
     ``1 - HOLDOUT_FRACTION`` of them.
@@ -307,7 +346,7 @@ def identify(
             f"order-{p + 1} Hankel matrix exceeds {pe_condition_max:g}"
         )
     d_all = None if d is None else _as_2d("d", d, l)
-    trial = fit_arx(y[:n_fit], u[:n_fit], None if d_all is None else d_all[:n_fit], p, fit)
+    trial = fit_arx(y[:n_fit], u[:n_fit], None if d_all is None else d_all[:n_fit], p, fit, cutoff)
     # Hold-out predictions use the measured history just before the held-out part.
     lo = n_fit - p
     pred = trial.predict(y[lo:], u[lo:], None if d_all is None else d_all[lo:])
@@ -323,7 +362,7 @@ def identify(
             f"{err[worst]:.3g} (output {worst}) exceeds {holdout_error_max:g} of the output RMS"
         )
     phi, _ = regressor(y, u, d_all, p)
-    kappa, rank = fit_condition(phi)
+    kappa, rank = fit_condition(phi, cutoff)
     unsupported = ""
     # Only an exact fit (rank-deficient data) must be determined beyond rounding: full-rank
     # data (model mismatch or noise) have one least-squares fit, judged by the hold-out check.
@@ -335,7 +374,7 @@ def identify(
             f"amplitude); a disturbance with more modes than the model's lags resolve does this (the "
             f"1-5-7-11-17 Hz multi-sine at order 6): identify on a sine or white noise, or raise the order"
         )
-    model = fit_arx(y, u, d_all, p, fit)
+    model = fit_arx(y, u, d_all, p, fit, cutoff)
     return model, IdQuality(
         n_samples=l,
         pe_condition=pe,

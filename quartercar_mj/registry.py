@@ -112,6 +112,7 @@ def _gpc(spec: ControllerSpec, veh: Vehicle, dt: float, form: str) -> GPC:
         reidentify_at_s=spec.reidentify_at_s,
         name=spec.name,
         id_fit=spec.id_fit,
+        id_cutoff=spec.id_cutoff,
     )
 
 

@@ -61,9 +61,9 @@ REPORT_SPEEDS_MPS = (10.0,)
 # implicit on the curb and Perryman 3), that case is the plan's, reported in part (a) and
 # not played (:data:`VEHICLE_SUSPENSION_TRAVEL_M`).
 DEFAULT_CONTROLLERS = REPORT_CONTROLLERS
-# For the heavy vehicle not GPC implicit (:data:`LEFT_OUT` says why; docs/rig.md, "What the
-# default plan leaves out", gives the measurements).
-VEHICLE_CONTROLLERS = {"heavy": ("passive", "lqr", "lqr-preview", "gpc-explicit")}
+# A preset's default plan's controllers where not the report's (none: since the rig's
+# identification has its resolution, RIG_ID_CUTOFF, both vehicles run all five).
+VEHICLE_CONTROLLERS: dict[str, tuple[str, ...]] = {}
 # RMS height of the default plan's white-noise identification road on the rig [m]
 # (:attr:`ValidationPlan.identification_noise_m`): the controllers' own 0.02 m, held at the
 # 10 ms ticks and linearly interpolated, asks the shaker for 9.4 m/s and 17 000 m/s^2 at
@@ -71,18 +71,19 @@ VEHICLE_CONTROLLERS = {"heavy": ("passive", "lqr", "lqr-preview", "gpc-explicit"
 # servo clamps (the heavy vehicle's model identified on the rig is then 33 % off the
 # car's); 0.1 mm asks 0.047 m/s and 85 m/s^2, within half the envelope.
 RIG_ID_WHITE_NOISE_M = 1e-4
+# Resolution of the default plan's GPC identifications on the rig and on the car compared
+# with it (:attr:`ValidationPlan.identification_cutoff`, ControllerSpec.id_cutoff): the
+# directions of the column-scaled identification data below 1e-3 of the largest are not
+# fitted. Measured (both vehicles, GPC implicit on its 10 Hz sine and GPC explicit on the
+# 0.1 mm road): the car's data have every direction at >= 4.0e-2 of the largest and the
+# rest at rounding (1e-15), so its fit is the report's (its runs equal to 4e-10); the rig
+# adds directions at <= 1.2e-4 (the shaker servo's platform) down to 3e-9 (the guide
+# friction), which the exact fit took as data: heavy GPC implicit's sine tire load then
+# moved 7.3 % of the static load (of the 15.7 % it was off the car's).
+RIG_ID_CUTOFF = 1e-3
 # The report's controllers a preset's default plan leaves out, and why: part (a) of
 # VALIDATION.md states it whenever the plan does not run one of them.
-LEFT_OUT = {
-    "heavy": {
-        "gpc-implicit": (
-            "its curb and Perryman 3 leave the vehicle's travel in the car model itself (1.02 / 0.81 m); "
-            "on the sine, identified on the rig, its minimum tire load is 16 % of the static load off the "
-            "car's (10 % allowed; 15.7 % with this configuration's 40 kN shaker, 8 m/s actuator and 0.05 N "
-            "guides); only a perfect load feedforward (1.0) brings it within (8.8 %)"
-        ),
-    }
-}
+LEFT_OUT: dict[str, dict[str, str]] = {}
 # Suspension travel (+- from static) of the vehicle a plan represents [m]: the report states
 # none; this project's assumption for each preset, the default rig configuration's
 # suspension stroke (the rig carries the vehicle's whole travel). A run whose car model
@@ -93,6 +94,11 @@ VEHICLE_SUSPENSION_TRAVEL_M = {"light": 0.15, "heavy": 0.25}
 # scale with its amplitude, so the plan accepts it down to a tenth of the report's (a band
 # RMS distortion of up to 0.9); the other roads keep the 10 % of `drive_tolerance`.
 SINE_DRIVE_TOLERANCE = 0.9
+
+
+def is_gpc(name: str) -> bool:
+    """Whether a registry name is one of the built-in GPCs (which identify before they run)."""
+    return name.startswith("gpc-") and name.removeprefix("gpc-") in GPC_ID_DISTURBANCE
 
 
 def default_controllers(vehicle_name: str) -> tuple[str, ...]:
@@ -163,6 +169,12 @@ class ValidationPlan:
         drive the shaker plays (``quartercar validate-rig`` without ``--spec``:
         :data:`RIG_ID_WHITE_NOISE_M`, within half the default shaker's envelope). Default:
         the controllers' own (0.02 m).
+    identification_cutoff : float, optional
+        Resolution of a GPC's identification data on the rig and on the car it is
+        compared with (``ControllerSpec.id_cutoff``: directions of the column-scaled data
+        matrix below this fraction of the largest are not fitted; ``quartercar
+        validate-rig`` without ``--spec``: :data:`RIG_ID_CUTOFF`). Default: the
+        controllers' own (0, the report's fit).
     """
 
     controllers: tuple[str, ...] = DEFAULT_CONTROLLERS
@@ -182,6 +194,7 @@ class ValidationPlan:
     drive_mode: DriveMode = "envelope"
     modal_test: bool = True
     identification_noise_m: float | None = None
+    identification_cutoff: float | None = None
 
     def __post_init__(self) -> None:
         for name in self.controllers:
@@ -209,6 +222,9 @@ class ValidationPlan:
         n = self.identification_noise_m
         if n is not None and (isinstance(n, bool) or not isinstance(n, (int, float)) or not (0 < n < math.inf)):
             raise InputError(f"identification_noise_m={n!r} must be a finite number > 0 [m]")
+        c = self.identification_cutoff
+        if c is not None and (isinstance(c, bool) or not isinstance(c, (int, float)) or not (0 <= c < 1)):
+            raise InputError(f"identification_cutoff={c!r} must be a number in [0, 1)")
         t = self.suspension_travel_m
         if t is not None and (isinstance(t, bool) or not isinstance(t, (int, float)) or math.isnan(t) or t <= 0):
             raise InputError(f"suspension_travel_m={t!r} must be a number > 0 [m] (inf: no limit)")
@@ -273,13 +289,19 @@ class ValidationPlan:
         ]
 
     def identification(self, ctrl: ControllerSpec) -> ControllerSpec:
-        """The controller with its white-noise identification road as the rig plays it
-        (:attr:`identification_noise_m`, where below its own); others unchanged."""
-        noise = self.identification_noise_m
-        disturbance = ctrl.id_disturbance or GPC_ID_DISTURBANCE.get(ctrl.name.removeprefix("gpc-"))
-        if noise is None or disturbance != "white" or ctrl.id_amplitude_m <= noise:
+        """The controller with its identification as the rig makes it: a white-noise road
+        as the rig plays it (:attr:`identification_noise_m`, where below its own) and a
+        GPC's fit at the rig data's resolution (:attr:`identification_cutoff`); others
+        unchanged."""
+        if not is_gpc(ctrl.name):  # nothing identified
             return ctrl
-        return dataclasses.replace(ctrl, id_amplitude_m=noise)
+        disturbance = ctrl.id_disturbance or GPC_ID_DISTURBANCE[ctrl.name.removeprefix("gpc-")]
+        noise, cutoff = self.identification_noise_m, self.identification_cutoff
+        if noise is not None and disturbance == "white" and ctrl.id_amplitude_m > noise:
+            ctrl = dataclasses.replace(ctrl, id_amplitude_m=noise)
+        if cutoff is not None:
+            ctrl = dataclasses.replace(ctrl, id_cutoff=cutoff)
+        return ctrl
 
     def specs(self, veh: Vehicle, rig: RigSpec, road: RoadSpec, speed_mps: float) -> list[RunSpec]:
         """The run specs on one road (a drive file) and speed: the vehicle as the rig carries
@@ -1317,6 +1339,27 @@ def validation_markdown(v: RigValidation, figure: str | None = None) -> str:
     if left_out:
         lines += ["", "The report's controllers this plan leaves out for this vehicle, and why:", ""]
         lines += [f"- **{c}**: {why}." for c, why in left_out.items()]
+    gpcs = [c for c in plan.controllers if is_gpc(c)]
+    if gpcs and (plan.identification_noise_m is not None or plan.identification_cutoff is not None):
+        how = []
+        if plan.identification_noise_m is not None:
+            how.append(
+                f"a white-noise identification road of {_fmt(plan.identification_noise_m)} m RMS at most (what "
+                "the shaker plays within its envelope)"
+            )
+        if plan.identification_cutoff is not None:
+            how.append(
+                f"the fit at the data's resolution of {_fmt(plan.identification_cutoff)}: directions of the "
+                "column-scaled identification data below that fraction of the largest are not fitted (the shaker "
+                "servo's platform and the guide friction add such directions, which the vehicle does not have; the "
+                "car's data have none between it and rounding, so the car's fit is the report's)"
+            )
+        lines += [
+            "",
+            f"The GPCs ({', '.join(gpcs)}) identify on the rig, and the car compared with alike: "
+            + "; ".join(how)
+            + ".",
+        ]
     if v.feasibility:
         lines += [
             "",

@@ -215,6 +215,12 @@ class ControllerSpec:
     id_fit : {"pinv", "scaled"}
         Fit of the rank-deficient identification data: the plain pseudo-inverse (the
         report's) or the column-scaled minimum-norm solution. Left out of the key at "pinv".
+    id_cutoff : float
+        Resolution of the identification data (:func:`controllers.sysid.fit_arx`): the
+        directions of the column-scaled data matrix below this fraction of its largest
+        singular value are not fitted. 0 (default, the report's fit): every direction;
+        left out of the key at 0. A test rig's identification sets it
+        (:data:`quartercar_mj.rig_validation.RIG_ID_CUTOFF`).
 
     ``id_disturbance="operating"`` identifies on a sine at the run's own road frequency
     (speed / sine wavelength; the sine road only).
@@ -236,6 +242,7 @@ class ControllerSpec:
     reidentify_at_s: tuple[float, ...] = ()
     params: tuple[tuple[str, float | str], ...] = ()
     id_fit: IdFit = "pinv"
+    id_cutoff: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
@@ -270,6 +277,9 @@ class ControllerSpec:
         if self.id_fit not in ID_FITS:
             raise InputError(f"unknown id_fit {self.id_fit!r}; choose from {', '.join(ID_FITS)}")
         _check_number("id_amplitude_m", self.id_amplitude_m, low=0.0, strict=False)
+        _check_number("id_cutoff", self.id_cutoff, low=0.0, strict=False)
+        if self.id_cutoff >= 1:
+            raise InputError(f"id_cutoff={self.id_cutoff!r} must be below 1 (a fraction of the largest singular value)")
         times = self.reidentify_at_s
         if isinstance(times, (int, float)) and not isinstance(times, bool):
             times = (times,)  # one re-identification time given as a bare number
@@ -437,6 +447,8 @@ class RunSpec:
         # Options added later keep the earlier specs' keys at their defaults.
         if self.controller.id_fit == "pinv":
             del out["controller"]["id_fit"]
+        if self.controller.id_cutoff == 0:
+            del out["controller"]["id_cutoff"]
         if self.road.highpass_m is None:
             del out["road"]["highpass_m"]
         if self.plant == "car":

@@ -20,6 +20,8 @@ def test_literal_changes_no_spec_and_keeps_its_key():
         assert profiles.apply(s, "literal") == s and profiles.apply(s, "literal").key() == s.key()
     # New options left at their defaults do not enter the key (stores made before them still resume).
     assert "id_fit" not in spec(ControllerSpec("gpc-explicit")).to_dict()["controller"]
+    assert "id_cutoff" not in spec(ControllerSpec("gpc-explicit")).to_dict()["controller"]
+    assert spec(ControllerSpec("gpc-explicit", id_cutoff=1e-3)).key() != spec(ControllerSpec("gpc-explicit")).key()
     assert "highpass_m" not in spec(ControllerSpec("lqr")).to_dict()["road"]
 
 

@@ -496,12 +496,11 @@ def test_heavy_gpc_explicit_needs_the_identification_drive_and_air_bearing_guide
     and the sine does not reproduce the car. The default plan's 0.1 mm road is within half
     the envelope, the model within 1 % and the sine within 2 %. On the curb the law's
     lightly damped modes then need the configuration's 0.05 N guides: with 10 N rolling
-    guides the chassis RMS is many times the car's. Part (a) of the report states the
-    controller the heavy plan still leaves out (GPC implicit) and why."""
+    guides the chassis RMS is many times the car's."""
     from quartercar_mj.controllers import IdentificationRequest
     from quartercar_mj.identification import disturbance_road
     from quartercar_mj.rig_spec import configuration
-    from quartercar_mj.rig_validation import LEFT_OUT, RIG_ID_WHITE_NOISE_M, default_controllers
+    from quartercar_mj.rig_validation import RIG_ID_WHITE_NOISE_M
 
     heavy = params.vehicle("heavy")
     rig = configuration("heavy")
@@ -550,17 +549,81 @@ def test_heavy_gpc_explicit_needs_the_identification_drive_and_air_bearing_guide
     assert markov_off["sine", "0.02 m"] > 0.1 and markov_off["sine", "plan"] < 0.01
     assert off["sine", "0.02 m"] > 2 * rig.response_tolerance and off["sine", "plan"] < 0.02
     assert off["curb", "plan"] < rig.response_tolerance and off["curb", "10 N guides"] > 1.0
-    assert "gpc-explicit" in default_controllers("heavy") and "gpc-implicit" not in default_controllers("heavy")
-    v = validate_rig(heavy, rig, ValidationPlan(controllers=("passive",), roads=(RoadSpec("sine"),), duration_s=2.0))
-    part_a = validation_markdown(v).split("## (a)")[1].split("## (b)")[0]
-    assert "leaves out for this vehicle, and why" in part_a
-    assert all(f"- **{c}**: {why}." in part_a for c, why in LEFT_OUT["heavy"].items())
-    assert "leaves out" not in validation_markdown(
-        validate_rig(LIGHT, RigSpec(), dataclasses.replace(PLAN, duration_s=1.0))
-    )
     for bad in (0.0, -1e-4, math.inf, True):
         with pytest.raises(InputError, match="identification_noise_m"):
             ValidationPlan(identification_noise_m=bad)
+
+
+def test_heavy_gpc_implicit_sine_needs_the_identification_at_the_data_resolution(tmp_path):
+    """Why heavy GPC implicit's sine tire load was off the car's on the rig (docs/rig.md),
+    measured against the idealized car on the same drive (the independent reference). Its
+    10 Hz sine identification data are exactly rank deficient on the car (13 of 24
+    directions, the rest at rounding); the rig's shaker servo and guide friction add
+    directions far below those, which the plain exact fit takes as data: the minimum tire
+    load is then more than the 10 % tolerance off. Fitted at the rig data's resolution
+    (RIG_ID_CUTOFF) the car's fit and run are unchanged and the rig's within the tolerance;
+    the rest is the shaker's tracking under the tire load (its load feedforward 0.8): with
+    a perfect one the rig reproduces the car's tire load within 1 %. The default plan then
+    runs all the report's controllers on both vehicles, part (a) saying how they identify."""
+    from quartercar_mj.rig_spec import configuration
+    from quartercar_mj.rig_validation import (
+        REPORT_CONTROLLERS,
+        RIG_ID_CUTOFF,
+        RIG_ID_WHITE_NOISE_M,
+        default_controllers,
+        response_checks,
+    )
+
+    heavy = params.vehicle("heavy")
+    rig = configuration("heavy")
+    plan = ValidationPlan(
+        controllers=("gpc-implicit",),
+        roads=(RoadSpec("sine"),),
+        mechanism_checks=False,
+        modal_test=False,
+        identification_noise_m=RIG_ID_WHITE_NOISE_M,
+        identification_cutoff=RIG_ID_CUTOFF,
+    )
+    (d,) = plan.drives(heavy, rig)
+    road = RoadSpec("csv", csv_path=str(d.write_csv(tmp_path / d.file_name)))
+    (spec,) = plan.specs(heavy, rig, road, d.speed_mps)
+    (plain,) = dataclasses.replace(plan, identification_cutoff=None).specs(heavy, rig, road, d.speed_mps)
+    assert spec.controller.id_cutoff == RIG_ID_CUTOFF and plain.controller.id_cutoff == 0.0
+    static = spec.vehicle.static_tire_load_N
+
+    def tire_off(rig_spec, car_traj) -> float:
+        r = simulate(rig_spec)
+        (check,) = [c for c in response_checks("c", r.trajectory, car_traj, rig, static) if "tire" in c.name]
+        # The check's number recomputed from the trajectories.
+        expected = abs(np.min(r.trajectory["tire_force_N"]) - np.min(car_traj["tire_force_N"])) / static
+        assert check.measured == pytest.approx(expected, rel=1e-12)
+        return check.measured
+
+    car = simulate(dataclasses.replace(spec, plant="car", rig=None))
+    car_plain = simulate(dataclasses.replace(plain, plant="car", rig=None))
+    assert car.controller_info["identifications"][0]["fit_rank"] == 13
+    for column in ("zdd_s_mps2", "tire_force_N"):
+        a, b = np.asarray(car.trajectory[column]), np.asarray(car_plain.trajectory[column])
+        assert np.max(np.abs(a - b)) < 1e-8 * np.max(np.abs(b))
+    # The rig's data: full rank, its smallest directions tens of thousands of times below the car's.
+    r_plain = simulate(plain)
+    (fit,) = r_plain.controller_info["identifications"]
+    assert fit["fit_rank"] == 24 and fit["fit_condition"] > 1e8
+    off_plain = tire_off(plain, car_plain.trajectory)
+    off = tire_off(spec, car.trajectory)
+    perfect = tire_off(dataclasses.replace(spec, rig=rig.replace(shaker_load_compensation=1.0)), car.trajectory)
+    assert off_plain > 1.4 * rig.response_tolerance
+    assert off < 0.9 * rig.response_tolerance and off_plain - off > 0.05
+    assert perfect < 0.01
+    assert default_controllers("heavy") == REPORT_CONTROLLERS == default_controllers("light")
+    v = validate_rig(heavy, rig, dataclasses.replace(plan, duration_s=2.0, roads=(RoadSpec("perryman3"),)))
+    part_a = validation_markdown(v).split("## (a)")[1].split("## (b)")[0]
+    assert "leaves out" not in part_a
+    assert "The GPCs (gpc-implicit) identify on the rig, and the car compared with alike" in part_a
+    assert "resolution of 0.001" in part_a
+    for bad in (-1e-3, 1.0, math.nan, True):
+        with pytest.raises(InputError, match="identification_cutoff"):
+            ValidationPlan(identification_cutoff=bad)
 
 
 def test_logged_runs_name_the_drive_they_played(tmp_path):

@@ -19,6 +19,7 @@ from quartercar_mj.controllers.sysid import (
     HOLDOUT_ERROR_MAX,
     PE_CONDITION_MAX,
     fit_arx,
+    fit_condition,
     identify,
     regressor,
 )
@@ -124,6 +125,40 @@ def test_scaled_fit_is_an_exact_fit_with_the_same_markov_parameters():
     assert not np.allclose(scaled.coefficients(), plain.coefficients())  # a different exact fit
     with pytest.raises(DesignError, match="unknown identification fit"):
         fit_arx(y, u, d, order=6, fit="ridge")
+
+
+def test_cutoff_keeps_the_exact_fit_and_leaves_out_a_parasitic_direction():
+    """A plant with a little more dynamics than the model (the force reaching the car through
+    a fast lag with a share ``eps``, as a rig's servo and friction add to the vehicle) lifts
+    an exact fit's null directions to about ``eps`` of the data. The plain pseudo-inverse
+    fits them as data: its coefficients move by tens of % at any ``eps``, though the Markov
+    parameters move by ``eps`` only. At a resolution (cutoff) above them the fit stays the
+    clean data's to about ``eps``, and on the clean data (no direction between the cutoff
+    and rounding) the cutoff changes nothing."""
+    y, u, _ = simulate(400, np.random.default_rng(0))
+    clean = fit_arx(y, u, None, order=6)
+    assert rel(fit_arx(y, u, None, order=6, cutoff=1e-3).coefficients(), clean.coefficients()) < 1e-9
+    phi_clean, _ = regressor(y, u, None, 6)
+    assert fit_condition(phi_clean, 1e-3) == fit_condition(phi_clean)
+    for eps in (1e-4, 1e-6):
+        lagged = np.zeros_like(u)
+        for k in range(1, len(u)):
+            lagged[k] = 0.3 * lagged[k - 1] + 0.7 * u[k - 1]
+        x, ys = np.zeros(4), []
+        for k in range(len(u)):
+            ys.append(C @ x)
+            x = A @ x + B[:, 0] * (u[k] + eps * (lagged[k] - u[k]))
+        y_p = np.array(ys)
+        plain, cut = fit_arx(y_p, u, None, order=6), fit_arx(y_p, u, None, order=6, cutoff=1e-3)
+        assert rel(plain.coefficients(), clean.coefficients()) > 0.1
+        assert rel(cut.coefficients(), clean.coefficients()) < eps
+        assert rel(plain.markov(30)[1:], TRUE) < 2 * eps and rel(cut.markov(30)[1:], TRUE) < 2 * eps
+        phi, _ = regressor(y_p, u, None, 6)
+        kappa, rank = fit_condition(phi)
+        assert rank == fit_condition(phi_clean)[1] + 1 and kappa > 1e4
+        assert fit_condition(phi, 1e-3) == pytest.approx(fit_condition(phi_clean), rel=1e-5)
+        _, quality = identify(y_p, u, None, order=6, cutoff=1e-3)
+        assert quality.fit_rank == rank - 1 and not quality.unsupported
 
 
 MULTISINE_HZ = (1.0, 5.0, 7.0, 11.0, 17.0)  # the report's composite (section 6.3)

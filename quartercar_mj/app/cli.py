@@ -359,7 +359,14 @@ def _cmd_validate_rig(args: argparse.Namespace) -> int:
     from ..atomic import check_output_dir
     from ..params import vehicle
     from ..rig_spec import configuration
-    from ..rig_validation import RIG_ID_WHITE_NOISE_M, default_controllers, load_rig_toml, plan_from, validate_rig
+    from ..rig_validation import (
+        RIG_ID_CUTOFF,
+        RIG_ID_WHITE_NOISE_M,
+        default_controllers,
+        load_rig_toml,
+        plan_from,
+        validate_rig,
+    )
     from ..spec import RoadSpec
     from ..studies.execute import make_executor
     from .validate_rig import write_validation
@@ -367,8 +374,9 @@ def _cmd_validate_rig(args: argparse.Namespace) -> int:
     veh = vehicle(args.vehicle, **dict(args.overrides))
     rig, fields = load_rig_toml(args.spec) if args.spec else (configuration(args.vehicle), {})
     fields.setdefault("controllers", default_controllers(args.vehicle))
-    if not args.spec:  # the default design's plan: its identification drive
+    if not args.spec:  # the default design's plan: its identification drive and resolution
         fields.setdefault("identification_noise_m", RIG_ID_WHITE_NOISE_M)
+        fields.setdefault("identification_cutoff", RIG_ID_CUTOFF)
     names = [n.strip() for n in args.controllers.split(",") if n.strip()] if args.controllers else None
     roads = [RoadSpec(r.strip()) for r in args.roads.split(",") if r.strip()] if args.roads else None
     plan = plan_from(
@@ -643,7 +651,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--controllers",
         default=None,
         metavar="C1,C2,...",
-        help="controllers (default: the report's five; heavy: passive,lqr,lqr-preview,gpc-explicit)",
+        help="controllers (default: the report's five)",
     )
     val.add_argument(
         "--roads",
