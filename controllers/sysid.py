@@ -150,13 +150,7 @@ def resolved(phi: np.ndarray, cutoff: float) -> np.ndarray:
     cutoff : float
         Relative singular value, in [0, 1); 0 returns ``phi`` itself.
     """
-    if cutoff <= 0:
-        return phi
-    scale = np.sqrt(np.mean(phi**2, axis=0))
-    scale[scale == 0] = 1.0
-    left, s, right = np.linalg.svd(phi / scale, full_matrices=False)
-    keep = s > cutoff * s[0]
-    return ((left[:, keep] * s[keep]) @ right[keep]) * scale
+    return phi if cutoff <= 0 else _ScaledSvd.of(phi, vectors=True).resolved(cutoff)
 
 
 def fit_arx(y, u, d=None, order: int = 6, fit: str = "pinv", cutoff: float = 0.0) -> ArxModel:
@@ -193,21 +187,32 @@ def fit_arx(y, u, d=None, order: int = 6, fit: str = "pinv", cutoff: float = 0.0
         below which a direction is not fitted (0: every direction, the report's fit).
     """
     phi, target = regressor(y, u, d, order)
-    phi = resolved(phi, cutoff)
-    if fit == "scaled":
-        scale = np.sqrt(np.mean(phi**2, axis=0))
-        scale[scale == 0] = 1.0
-        # Scaled, the rounding of noise-free data sits at 1e-15..1e-14 of the largest singular
-        # value, above pinv's default cut-off (1e-15): cut at the rank tolerance instead, or
-        # those directions enter the fit (Markov parameters off by 3e-3..9e-3, measured).
-        coef = ((np.linalg.pinv(phi / scale, rcond=max(phi.shape) * EPS) @ target) / scale[:, None]).T
-    elif fit == "pinv":
-        coef = (np.linalg.pinv(phi) @ target).T
-    else:
+    m, r = _as_2d("u", u).shape[1], 0 if d is None else _as_2d("d", d).shape[1]
+    return _model(phi, target, m, r, order, fit, cutoff)
+
+
+def _model(
+    phi: np.ndarray,
+    target: np.ndarray,
+    m: int,
+    r: int,
+    p: int,
+    fit: str,
+    cutoff: float,
+    factored: _ScaledSvd | None = None,
+) -> ArxModel:
+    """:func:`fit_arx` of regressor ``phi`` (``m`` inputs, ``r`` disturbances, order ``p``);
+    ``factored``: ``phi`` already scaled and factored with its vectors (:func:`identify`)."""
+    if fit not in ("pinv", "scaled"):
         raise DesignError(f"unknown identification fit {fit!r}; choose from pinv, scaled")
-    q, m = target.shape[1], _as_2d("u", u).shape[1]
-    r = 0 if d is None else _as_2d("d", d).shape[1]
-    p = order
+    if cutoff > 0:
+        phi = (factored or _ScaledSvd.of(phi, vectors=True)).resolved(cutoff)
+        factored = None  # the scaled fit factors the resolved matrix, another one
+    if fit == "scaled":
+        coef = (factored or _ScaledSvd.of(phi, vectors=True)).solve(target)
+    else:
+        coef = (np.linalg.pinv(phi) @ target).T
+    q = target.shape[1]
     alpha = np.stack([coef[:, i * q : (i + 1) * q] for i in range(p)])
     off = p * q
     beta = np.stack([coef[:, off + i * m : off + (i + 1) * m] for i in range(p)])
@@ -269,6 +274,87 @@ def _condition(a: np.ndarray) -> float:
     return float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
 
 
+@dataclass(frozen=True)
+class _ScaledSvd:
+    """Singular value decomposition of a data matrix with each column divided by its RMS.
+
+    The column scaling (a zero column stays zero) and the rank tolerance live here alone:
+    :func:`fit_condition`, :func:`resolved` and the ``"scaled"`` fit (:func:`fit_arx`) all
+    use them, and :func:`identify` factors the scaled matrix once for all of them.
+
+    Attributes
+    ----------
+    shape : tuple of int
+        ``(rows, columns)`` of the data matrix.
+    scale : ndarray, shape (columns,)
+        The columns' RMS (1 for a zero column).
+    s : ndarray
+        Singular values of the scaled matrix, largest first.
+    u, vt : ndarray or None
+        Its singular vectors (``full_matrices=False``); ``None`` unless asked for.
+    """
+
+    shape: tuple[int, int]
+    scale: np.ndarray
+    s: np.ndarray
+    u: np.ndarray | None = None
+    vt: np.ndarray | None = None
+
+    @classmethod
+    def of(cls, phi: np.ndarray, vectors: bool = False) -> _ScaledSvd:
+        """Scale and factor ``phi``; ``vectors``: keep the singular vectors (to solve or resolve)."""
+        scale = np.sqrt(np.mean(phi**2, axis=0))
+        scale[scale == 0] = 1.0
+        if not vectors:
+            return cls(phi.shape, scale, np.linalg.svd(phi / scale, compute_uv=False))
+        u, s, vt = np.linalg.svd(phi / scale, full_matrices=False)
+        return cls(phi.shape, scale, s, u, vt)
+
+    @property
+    def tolerance(self) -> float:
+        """``max(rows, columns) * eps``: numpy's rank tolerance relative to the largest
+        singular value, the rounding level of the data."""
+        return max(self.shape) * EPS
+
+    def condition(self, cutoff: float = 0.0) -> tuple[float, int]:
+        """Effective condition number and numerical rank (see :func:`fit_condition`)."""
+        s = self.s
+        if not s.size or s[0] == 0:
+            return float("inf"), 0
+        rank = int(np.sum(s > max(self.tolerance, cutoff) * s[0]))
+        return float(s[0] / s[rank - 1]), rank
+
+    def _vectors(self) -> tuple[np.ndarray, np.ndarray]:
+        if self.u is None or self.vt is None:
+            raise ValueError("the singular vectors were not kept: _ScaledSvd.of(phi, vectors=True)")
+        return self.u, self.vt
+
+    def resolved(self, cutoff: float) -> np.ndarray:
+        """The data matrix without its directions below ``cutoff`` (:func:`resolved`)."""
+        left, right = self._vectors()
+        keep = self.s > cutoff * self.s[0]
+        return ((left[:, keep] * self.s[keep]) @ right[keep]) * self.scale
+
+    def solve(self, target: np.ndarray) -> np.ndarray:
+        """Minimum-norm least-squares coefficients of ``target`` on the unscaled columns,
+        shape (targets, columns), singular values at or below the rank tolerance cut.
+
+        Scaled, the rounding of noise-free data sits at 1e-15..1e-14 of the largest singular
+        value, above pinv's default cut-off (1e-15): cut at the rank tolerance instead, or
+        those directions enter the fit (Markov parameters off by 3e-3..9e-3, measured).
+        """
+        left, right = self._vectors()
+        # np.linalg.pinv(phi / scale, rcond=tolerance) on these factors, operation for
+        # operation, so the fit is bit-identical to it without a second factorization.
+        if not self.s.size:
+            return np.zeros((target.shape[1], self.shape[1]))
+        large = self.s > self.tolerance * np.max(self.s)
+        inv = np.zeros_like(self.s)
+        np.divide(1, self.s, where=large, out=inv)
+        pinv = right.T @ (inv[:, None] * left.T)
+        return ((pinv @ target) / self.scale[:, None]).T
+
+
 def fit_condition(phi: np.ndarray, cutoff: float = 0.0) -> tuple[float, int]:
     """Effective condition number and numerical rank of a data matrix, free of its units.
 
@@ -290,13 +376,7 @@ def fit_condition(phi: np.ndarray, cutoff: float = 0.0) -> tuple[float, int]:
         ``s_1 / s_rank`` (1 for a single nonzero direction; inf for an all-zero matrix).
     rank : int
     """
-    scale = np.sqrt(np.mean(phi**2, axis=0))
-    scale[scale == 0] = 1.0
-    s = np.linalg.svd(phi / scale, compute_uv=False)
-    if not s.size or s[0] == 0:
-        return float("inf"), 0
-    rank = int(np.sum(s > max(max(phi.shape) * EPS, cutoff) * s[0]))
-    return float(s[0] / s[rank - 1]), rank
+    return _ScaledSvd.of(phi).condition(cutoff)
 
 
 def identify(
@@ -361,8 +441,13 @@ def identify(
             f"identification data too poor: one-step prediction error on held-out samples "
             f"{err[worst]:.3g} (output {worst}) exceeds {holdout_error_max:g} of the output RMS"
         )
-    phi, _ = regressor(y, u, d_all, p)
-    kappa, rank = fit_condition(phi, cutoff)
+    phi, target = regressor(y, u, d_all, p)
+    # One factorization of the scaled matrix: its singular values judge the data, and the
+    # fit resolves it or solves on it with its vectors. (Asked for the vectors, LAPACK takes
+    # another path: the singular values, so fit_condition, then agree with those of
+    # fit_condition(phi) to rounding.)
+    factored = _ScaledSvd.of(phi, vectors=fit == "scaled" or cutoff > 0)
+    kappa, rank = factored.condition(cutoff)
     unsupported = ""
     # Only an exact fit (rank-deficient data) must be determined beyond rounding: full-rank
     # data (model mismatch or noise) have one least-squares fit, judged by the hold-out check.
@@ -374,7 +459,7 @@ def identify(
             f"amplitude); a disturbance with more modes than the model's lags resolve does this (the "
             f"1-5-7-11-17 Hz multi-sine at order 6): identify on a sine or white noise, or raise the order"
         )
-    model = fit_arx(y, u, d_all, p, fit, cutoff)
+    model = _model(phi, target, u.shape[1], 0 if d_all is None else d_all.shape[1], p, fit, cutoff, factored)
     return model, IdQuality(
         n_samples=l,
         pe_condition=pe,

@@ -229,3 +229,17 @@ def test_multisine_is_sound_when_the_road_is_a_function_of_its_samples_or_the_or
             fits.append(model.markov(30)[1:])
             assert rel(fits[-1], TRUE) < 1e-6
         assert rel(fits[0], fits[1]) < 1e-6
+
+
+def test_scaled_fit_is_the_scaled_pseudo_inverse_to_the_bit():
+    """The scaled fit solves on its one factorization exactly as ``np.linalg.pinv`` of the
+    column-scaled matrix at the rank tolerance would, and :func:`identify` returns that fit."""
+    y, u, d = simulate(400, np.random.default_rng(1), with_d=True)
+    phi, target = regressor(y, u, d, 6)
+    scale = np.sqrt(np.mean(phi**2, axis=0))
+    pinv = np.linalg.pinv(phi / scale, rcond=max(phi.shape) * np.finfo(float).eps)
+    expected = ((pinv @ target) / scale[:, None]).T
+    assert np.array_equal(fit_arx(y, u, d, order=6, fit="scaled").coefficients(), expected)
+    model, quality = identify(y, u, d, 6, fit="scaled")
+    assert np.array_equal(model.coefficients(), expected)
+    assert quality.fit_rank < phi.shape[1] and quality.fit_condition < FIT_CONDITION_MAX
