@@ -392,7 +392,7 @@ class GPC:
         """
         if self.model is None:
             return float("nan")
-        return float(np.max(np.abs(np.linalg.eigvals(self._loop()[0]))))
+        return _spectral_radius(self._loop()[0])
 
     def loop_modes(self, tol: float = UNCONTROLLABLE_TOL) -> dict[str, Any]:
         """The identified model's closed-loop modes, split by whether the force can affect them.
@@ -418,20 +418,7 @@ class GPC:
                 "uncontrollable_modes_abs": [],
                 "stabilizes_model": False,
             }
-        m, b = self._loop()
-        # Balancing first: the loop mixes metres, m/s^2 and newtons.
-        m_bal, scale = scipy.linalg.matrix_balance(m, permute=False, separate=True)
-        b_bal = b / scale[0]
-        z, w = np.linalg.eig(m_bal.T)  # left eigenvectors of the loop
-        reach = np.abs(w.conj().T @ b_bal) / (np.linalg.norm(w, axis=0) * np.linalg.norm(b_bal))
-        free = reach > tol
-        radius = float(np.max(np.abs(z[free]))) if free.any() else 0.0
-        fixed = sorted((float(a) for a in np.abs(z[~free]) if a > 0.5), reverse=True)
-        return {
-            "spectral_radius_controllable": radius,
-            "uncontrollable_modes_abs": fixed,
-            "stabilizes_model": bool(radius < 1.0 and (not fixed or fixed[0] <= 1.0 + 1e-9)),
-        }
+        return _loop_modes(*self._loop(), tol)
 
     def describe(self) -> dict[str, Any]:
         m = self.model
@@ -450,16 +437,39 @@ class GPC:
             "objective": {"outputs": OUTPUT_COLUMNS, "Q": self.Q.tolist(), "R": self.R.tolist()},
         }
         if m is not None:
+            loop, force_in = self._loop()  # once, for both of the loop's figures below
             info.update(
                 {
                     "K_past": self._k_past.tolist(),
                     "K_preview": self._k_prev.tolist(),
                     # False if any identification's data could not support the model (run.json).
                     "identification_supported": all(h.get("supported", True) for h in self.history),
-                    "nominal_spectral_radius": self.nominal_spectral_radius(),
-                    **self.loop_modes(),
+                    "nominal_spectral_radius": _spectral_radius(loop),
+                    **_loop_modes(loop, force_in, UNCONTROLLABLE_TOL),
                     "arx": {"alpha": m.alpha.tolist(), "beta": m.beta.tolist(), "gamma": m.gamma.tolist()},
                     "markov_u_to_y": m.markov(10)[:, :, 0].tolist(),
                 }
             )
         return info
+
+
+def _spectral_radius(loop: np.ndarray) -> float:
+    """Largest pole magnitude of a closed loop (:meth:`GPC.nominal_spectral_radius`)."""
+    return float(np.max(np.abs(np.linalg.eigvals(loop))))
+
+
+def _loop_modes(loop: np.ndarray, force_in: np.ndarray, tol: float) -> dict[str, Any]:
+    """:meth:`GPC.loop_modes` of the closed loop ``loop`` whose force enters along ``force_in``."""
+    # Balancing first: the loop mixes metres, m/s^2 and newtons.
+    m_bal, scale = scipy.linalg.matrix_balance(loop, permute=False, separate=True)
+    b_bal = force_in / scale[0]
+    z, w = np.linalg.eig(m_bal.T)  # left eigenvectors of the loop
+    reach = np.abs(w.conj().T @ b_bal) / (np.linalg.norm(w, axis=0) * np.linalg.norm(b_bal))
+    free = reach > tol
+    radius = float(np.max(np.abs(z[free]))) if free.any() else 0.0
+    fixed = sorted((float(a) for a in np.abs(z[~free]) if a > 0.5), reverse=True)
+    return {
+        "spectral_radius_controllable": radius,
+        "uncontrollable_modes_abs": fixed,
+        "stabilizes_model": bool(radius < 1.0 and (not fixed or fixed[0] <= 1.0 + 1e-9)),
+    }
