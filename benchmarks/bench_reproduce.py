@@ -12,10 +12,12 @@ Prints, measured in this one process:
 - the serial cost of one 12 s run per controller (best of ``--repeat``), the serial
   CPU time the study would take from those, and the parallel efficiency
   ``serial estimate / (simulation wall x workers)``;
-- the stepping loop's cost per simulated second of a passive run against a bare Python
-  loop of ``mj_step`` on the same compiled model at the same physics step (best of
-  ``--repeat``), on the sine (every physics step gets its road) and on the curb (its level
-  ticks run inside MuJoCo in one call);
+- a whole 12 s LQR run's cost per simulated second (the compiled loop, and the Python
+  loop that calls the controller object every tick) against a bare Python loop of
+  ``mj_step`` on the same compiled model at the same physics step and against MuJoCo taking
+  those steps in one call (best of ``--repeat``), on the 20 m/s sine (2.5 ms, every physics
+  step gets its road), the 10 m/s sine (5 ms) and the curb (5 ms, its level ticks inside
+  MuJoCo in one call);
 - the identification experiments run and replayed from the cache in this process.
 """
 
@@ -74,27 +76,47 @@ def serial_cost(name: str, repeat: int) -> float:
     return best
 
 
-def loop_cost(road: str, repeat: int) -> tuple[float, float, int]:
-    """Wall time per simulated second [s/s] of a passive 12 s light run and of a bare
-    ``mj_step`` loop taking as many physics steps on the same model; the step count."""
+def loop_cost(road: str, speed_mps: float, controller: str, repeat: int) -> dict[str, float]:
+    """Wall time per simulated second [s/s] of a 12 s light run (the compiled loop, and the
+    Python loop calling the controller every tick), of a bare Python loop of ``mj_step``
+    taking as many physics steps on the same model, and of MuJoCo stepping them in one
+    ``mj_step(model, data, nstep)`` call; the physics step [s] and the step count."""
     import mujoco
 
-    spec = RunSpec(vehicle=vehicle("light"), road=RoadSpec(road), speed_mps=10.0)
+    from quartercar_mj import loop as loop_module
+    from quartercar_mj.spec import ControllerSpec
+
+    spec = RunSpec(
+        vehicle=vehicle("light"), road=RoadSpec(road), speed_mps=speed_mps, controller=ControllerSpec(controller)
+    )
     plant = sim.build_plant(spec)
     nstep = spec.n_ticks * spec.substeps
-    sim.simulate(spec, plant=plant)  # warm-up
-    loop, bare = float("inf"), float("inf")
+    best = dict.fromkeys(("compiled", "python", "bare", "bare_c"), float("inf"))
     m, d, step = plant.model, plant.data, mujoco.mj_step
+    compiled_parts = loop_module._compiled_parts
+    sim.simulate(spec, plant=plant)  # warm-up (and the compiled loop's load)
     for _ in range(repeat):
-        t0 = time.perf_counter()
-        sim.simulate(spec, plant=plant)
-        loop = min(loop, time.perf_counter() - t0)
+        for name in ("compiled", "python"):
+            # The benchmark's switch between the two loops (drive(compiled=False) by hand).
+            loop_module._compiled_parts = compiled_parts if name == "compiled" else (lambda *a: None)
+            try:
+                t0 = time.perf_counter()
+                sim.simulate(spec, plant=plant)
+                best[name] = min(best[name], time.perf_counter() - t0)
+            finally:
+                loop_module._compiled_parts = compiled_parts
         plant.reset()
         t0 = time.perf_counter()
         for _ in range(nstep):
             step(m, d)
-        bare = min(bare, time.perf_counter() - t0)
-    return loop / spec.duration_s, bare / spec.duration_s, nstep
+        best["bare"] = min(best["bare"], time.perf_counter() - t0)
+        plant.reset()
+        t0 = time.perf_counter()
+        step(m, d, nstep)
+        best["bare_c"] = min(best["bare_c"], time.perf_counter() - t0)
+    out = {k: v / spec.duration_s for k, v in best.items()}
+    out.update(step_s=spec.physics_dt_s, nstep=nstep)
+    return out
 
 
 def main() -> None:
@@ -133,12 +155,13 @@ def main() -> None:
         f"{serial / (timings['simulate'] * args.workers):.2f}"
     )
     print(f"  share of wall in simulation {timings['simulate'] / wall:.2f}")
-    step_ms = RunSpec(vehicle=vehicle("light")).physics_dt_s * 1e3
-    for road in ("sine", "curb"):
-        loop, bare, nstep = loop_cost(road, args.repeat)
+    for road, speed, controller in (("sine", 20.0, "lqr"), ("sine", 10.0, "lqr"), ("curb", 10.0, "lqr")):
+        c = loop_cost(road, speed, controller, args.repeat)
         print(
-            f"  loop per simulated s ({road}, passive, {nstep} steps of {step_ms:g} ms per 12 s): "
-            f"{loop * 1e3:.2f} ms against bare mj_step {bare * 1e3:.2f} ms, ratio {loop / bare:.2f}"
+            f"  per simulated s ({road} {speed:g} m/s, {controller}, {c['nstep']} steps of {c['step_s'] * 1e3:g} ms "
+            f"per 12 s): run {c['compiled'] * 1e3:.2f} ms (Python loop {c['python'] * 1e3:.2f} ms), bare mj_step "
+            f"loop {c['bare'] * 1e3:.2f} ms, ratio {c['compiled'] / c['bare']:.2f} (Python loop "
+            f"{c['python'] / c['bare']:.2f}); mj_step(nstep) in C {c['bare_c'] * 1e3:.2f} ms"
         )
     print(
         f"  identification experiments in this process: {EXPERIMENTS.misses} run, {EXPERIMENTS.hits} replayed "

@@ -15,6 +15,7 @@ mass as ``sprung_mass_kg`` and keep the table's figure as ``total_sprung_mass_kg
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 from typing import Literal
@@ -113,6 +114,11 @@ class Vehicle:
             raise InputError(f"unknown vehicle parameter {unknown[0]!r}; known: {', '.join(sorted(names))}")
         return dataclasses.replace(self, **overrides)
 
+    def fastest_mode_radps(self) -> float:
+        """Largest eigenvalue magnitude ``|lambda|`` [rad/s] of the passive 2-DOF car: what
+        an explicit integrator's step must resolve (cached per vehicle)."""
+        return _fastest_mode_radps(self)
+
     def modes(self) -> tuple[tuple[float, float], tuple[float, float]]:
         """Damped natural frequencies [Hz] and damping ratios of the passive 2-DOF car.
 
@@ -127,6 +133,11 @@ class Vehicle:
         if len(eig) != 2:
             raise InputError(f"vehicle {self.name!r} has an overdamped mode; modal frequencies are undefined")
         return tuple((float(e.imag / (2 * np.pi)), float(-e.real / abs(e))) for e in eig)  # type: ignore[return-value]
+
+
+@functools.lru_cache(maxsize=256)
+def _fastest_mode_radps(veh: Vehicle) -> float:
+    return float(np.max(np.abs(np.linalg.eigvals(matrices(veh)[0]))))
 
 
 PRESETS: dict[str, Vehicle] = {

@@ -12,6 +12,8 @@ from os import PathLike
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
+import numpy as np
+
 from .choices import PLANT_KINDS, TIRE_KINDS, PlantKind
 from .controllers.base import ID_DISTURBANCES
 from .errors import InputError
@@ -298,10 +300,51 @@ ROAD_TIMING = "step-mean-line"
 # Default MuJoCo step per plant [s]. The idealized car (RK4, its road slide moved along
 # each step's parabola) keeps chassis and hub height and chassis acceleration within 3e-4
 # of their peaks against the continuous-time model at 2.5 ms, on every road up to 40 m/s;
-# at 5 ms the 20-40 m/s sine exceeds 1e-3 (tests/test_continuous_time.py,
-# docs/decisions.md). The contact tires' stiff contacts and the rig's 50 Hz shaker servo
-# (its fastest mode times the step must stay below 0.5) keep 1 ms.
+# where the run allows it (ideal_physics_dt_s) it steps 5 ms. The contact tires' stiff
+# contacts and the rig's 50 Hz shaker servo (its fastest mode times the step must stay
+# below 0.5) keep 1 ms.
 DEFAULT_PHYSICS_DT_S: dict[str, float] = {"ideal": 2.5e-3, "contact": 1e-3, "contact-envelope": 1e-3, "rig": 1e-3}
+
+
+# The idealized car's coarse step [s] and where it keeps the 1e-3 bound, measured against
+# the continuous-time model (tests/test_continuous_time.py, docs/decisions.md#physics-step):
+# the passive car's fastest mode |lambda| times the step (light 0.39, heavy 0.35), a sine's
+# frequency v / wavelength, Perryman 3 up to the speed measured. The curb is level between
+# its jumps, which the loop places at their true times.
+IDEAL_COARSE_DT_S = 5e-3
+COARSE_MODE_LIMIT = 0.4
+COARSE_SINE_HZ = 10.0
+COARSE_PERRYMAN_MPS = 40.0
+
+
+def ideal_physics_dt_s(vehicle: Vehicle, road: RoadSpec, speed_mps: float, control_dt_s: float) -> float:
+    """The idealized car's default physics step [s] for a run: 5 ms where it keeps chassis
+    and hub height and chassis acceleration within 1e-3 of their peaks against the
+    continuous-time model (the curb; Perryman 3 up to 40 m/s; a sine up to 10 Hz; a car
+    whose fastest mode is at most 0.4 rad per step) and divides the control period,
+    otherwise 2.5 ms (a road CSV, whose content is the user's, among them)."""
+    fine = DEFAULT_PHYSICS_DT_S["ideal"]
+    h = IDEAL_COARSE_DT_S
+    try:
+        speed, ratio = float(speed_mps), float(control_dt_s) / h
+        if road.kind == "curb":
+            smooth = True
+        elif road.kind == "perryman3":
+            smooth = speed <= COARSE_PERRYMAN_MPS
+        elif road.kind == "sine":
+            smooth = speed / float(road.sine_wavelength_m) <= COARSE_SINE_HZ
+        else:
+            smooth = False
+        fits = math.isfinite(ratio) and round(ratio) >= 1 and abs(ratio - round(ratio)) <= 1e-9 * ratio
+    except (TypeError, ValueError, ZeroDivisionError):
+        return fine  # RunSpec reports the bad number
+    if not (smooth and fits):
+        return fine
+    try:
+        fast = vehicle.fastest_mode_radps()
+    except (InputError, np.linalg.LinAlgError, ValueError):
+        return fine
+    return h if fast * h <= COARSE_MODE_LIMIT else fine
 
 
 @dataclass(frozen=True)
@@ -327,7 +370,8 @@ class RunSpec:
         Control and measurement period [s] (report: 0.01 s).
     physics_dt_s : float, optional
         MuJoCo step [s]; must divide ``control_dt_s`` into an integer number of substeps.
-        ``None`` (the default) is the plant's :data:`DEFAULT_PHYSICS_DT_S`, filled in here,
+        ``None`` (the default) is the plant's :data:`DEFAULT_PHYSICS_DT_S` (on the idealized
+        car :func:`ideal_physics_dt_s` of the vehicle, road and speed), filled in here,
         so the spec (and its key) always holds the number.
     mjcf_path : str, optional
         Alternative MJCF scene for the model.
@@ -366,12 +410,15 @@ class RunSpec:
                 )
         elif self.rig is not None:
             raise InputError("rig is an option of plant='rig'")
-        if self.physics_dt_s is None:
-            kind = "rig" if self.plant == "rig" else (self.tire if self.tire in TIRE_KINDS else "ideal")
-            object.__setattr__(self, "physics_dt_s", DEFAULT_PHYSICS_DT_S[kind])
         for name, kind in (("vehicle", Vehicle), ("road", RoadSpec), ("controller", ControllerSpec)):
             if not isinstance(getattr(self, name), kind):
                 raise InputError(f"{name}={getattr(self, name)!r} must be a {kind.__name__}")
+        if self.physics_dt_s is None:
+            kind = "rig" if self.plant == "rig" else (self.tire if self.tire in TIRE_KINDS else "ideal")
+            dt = DEFAULT_PHYSICS_DT_S[kind]
+            if kind == "ideal" and self.plant == "car":
+                dt = ideal_physics_dt_s(self.vehicle, self.road, self.speed_mps, self.control_dt_s)
+            object.__setattr__(self, "physics_dt_s", dt)
         if self.mjcf_path is not None and not isinstance(self.mjcf_path, (str, PathLike)):
             raise InputError(f"mjcf_path={self.mjcf_path!r} must be a path")
         for name in ("speed_mps", "duration_s", "control_dt_s", "physics_dt_s"):

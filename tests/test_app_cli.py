@@ -52,7 +52,8 @@ def test_run_writes_json_and_csv(tmp_path, capsys):
     rec = json.loads((out / "run.json").read_text())
     assert rec["spec"]["speed_mps"] == 10.0 and rec["spec"]["vehicle"]["name"] == "light"
     assert rec["versions"]["mujoco"].startswith("4.")
-    assert rec["substeps"] == 4 and rec["n_ticks"] == 200
+    # The curb at 10 m/s: 5 ms physics steps, 2 per 10 ms tick (spec.ideal_physics_dt_s).
+    assert rec["substeps"] == 2 and rec["n_ticks"] == 200 and rec["spec"]["physics_dt_s"] == 5e-3
     assert "rms_zdd_s_mps2" in rec["metrics"]
     header = (out / "trajectory.csv").read_text().splitlines()[0].split(",")
     assert set(REQUIRED_COLUMNS) <= set(header) and header[: len(COLUMNS)] == list(COLUMNS)

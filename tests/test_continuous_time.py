@@ -9,7 +9,8 @@ report's quarter car written here from its equations of motion,
 driven by the road profile itself (``z_r(t) = road(v t)``, linear between a profile's
 points) and, in closed loop, by the same controller sampling the reference's state at the
 control ticks and holding its force over each tick. MuJoCo runs at the default settings
-(``RunSpec`` defaults); chassis and hub height and chassis acceleration must agree within
+(``RunSpec`` defaults: RK4 at 5 ms where :func:`quartercar_mj.spec.ideal_physics_dt_s`
+allows it, else 2.5 ms); chassis and hub height and chassis acceleration must agree within
 1e-3 of their peaks. The curb's rise and drop are true discontinuities: the reference
 integrates up to each one and restarts from the new road level (with ``c_u > 0`` the hub
 takes the damper's impulse ``c_u dz / m_u``); the run places them at their true times.
@@ -167,7 +168,12 @@ def compare(spec: RunSpec, controller_name: str = "passive"):
 
 @pytest.mark.parametrize("controller", ["passive", "lqr"])
 @pytest.mark.parametrize("veh", ["light", "heavy", "user"])
-@pytest.mark.parametrize("road,speed", [("sine", 5.0), ("sine", 20.0), ("csv", 5.0), ("perryman3", 10.0)])
+@pytest.mark.parametrize(
+    "road,speed",
+    # 5 ms by default: the sine up to its 10 Hz edge, Perryman 3 up to 40 m/s; 2.5 ms: the
+    # 20 m/s sine and the road CSV (spec.ideal_physics_dt_s).
+    [("sine", 5.0), ("sine", 10.0), ("sine", 20.0), ("csv", 5.0), ("perryman3", 10.0), ("perryman3", 40.0)],
+)
 def test_matches_continuous_time_reference(veh, road, speed, controller, tmp_path):
     road_spec = RoadSpec(road, csv_path=profile_csv(tmp_path / "profile.csv")) if road == "csv" else RoadSpec(road)
     if road == "sine":
@@ -180,6 +186,7 @@ def test_matches_continuous_time_reference(veh, road, speed, controller, tmp_pat
         # The tables' weights cover the presets; the user's vehicle gets the light car's.
         controller=ControllerSpec(controller, q=1e8 if veh == "user" and controller == "lqr" else None),
     )
+    assert spec.physics_dt_s == (2.5e-3 if road == "csv" or (road == "sine" and speed > 10.0) else 5e-3)
     errors = compare(spec, controller)
     assert max(errors.values()) < TOLERANCE, errors
 

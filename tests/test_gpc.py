@@ -327,8 +327,15 @@ def identification_run(form, disturbance, amplitude_m, order=6, fit="pinv"):
     controller = ControllerSpec(
         name=form, id_disturbance=disturbance, id_amplitude_m=amplitude_m, arx_order=order, id_fit=fit
     )
+    # At 2.5 ms (the default at 5 m/s is 5 ms): RK4's error against the exact ZOH model,
+    # which the Markov parameters are held to, is 3.4e-5 there and 5.6e-4 at 5 ms.
     spec = RunSpec(
-        vehicle=vehicle("light"), road=RoadSpec("sine"), speed_mps=5.0, duration_s=0.2, controller=controller
+        vehicle=vehicle("light"),
+        road=RoadSpec("sine"),
+        speed_mps=5.0,
+        duration_s=0.2,
+        controller=controller,
+        physics_dt_s=2.5e-3,
     )
     return sim.simulate(spec)
 

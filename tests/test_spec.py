@@ -129,9 +129,44 @@ def test_key_of_a_spec_without_input_files_is_the_hash_of_spec_and_road_timing()
 
 
 def test_default_physics_step_per_plant():
-    """The spec holds the number: 2.5 ms on the idealized car, 1 ms on the contact tires and the rig."""
+    """The spec holds the number: on the idealized car 5 ms or 2.5 ms (the next test), 1 ms
+    on the contact tires and the rig."""
     light = vehicle("light")
-    assert RunSpec(vehicle=light).physics_dt_s == 2.5e-3 and RunSpec(vehicle=light).substeps == 4
+    assert RunSpec(vehicle=light).physics_dt_s == 5e-3 and RunSpec(vehicle=light).substeps == 2
+    assert RunSpec(vehicle=light, road=RoadSpec("sine"), speed_mps=20.0).substeps == 4
     assert RunSpec(vehicle=light, tire="contact").physics_dt_s == 1e-3
     assert RunSpec(vehicle=light, plant="rig").physics_dt_s == 1e-3
     assert RunSpec(vehicle=light, physics_dt_s=1e-3).to_dict()["physics_dt_s"] == 1e-3
+
+
+@pytest.mark.parametrize(
+    "road,speed,overrides,control_dt,want",
+    [
+        ("curb", 40.0, {}, 0.01, 5e-3),  # level between jumps placed at their true times
+        ("perryman3", 40.0, {}, 0.01, 5e-3),
+        ("perryman3", 41.0, {}, 0.01, 2.5e-3),  # beyond the speeds measured
+        ("sine", 10.0, {}, 0.01, 5e-3),  # 10 Hz
+        ("sine", 10.5, {}, 0.01, 2.5e-3),
+        ("csv", 1.0, {}, 0.01, 2.5e-3),  # the user's profile: content unknown
+        ("curb", 10.0, {"k_u_Npm": 4e5}, 0.01, 2.5e-3),  # wheel hop 0.61 rad per 5 ms step
+        ("curb", 10.0, {}, 0.0025, 2.5e-3),  # 5 ms does not divide the control period
+        ("curb", 10.0, {}, 0.015, 5e-3),
+    ],
+)
+def test_idealized_car_step_follows_the_measured_bound(road, speed, overrides, control_dt, want, tmp_path):
+    """:func:`ideal_physics_dt_s`: 5 ms only inside what tests/test_continuous_time.py measured."""
+    csv = tmp_path / "road.csv"
+    csv.write_text("0,0\n1000,0\n")
+    spec = RunSpec(
+        vehicle=vehicle("light", **overrides),
+        road=RoadSpec(road, csv_path=str(csv)) if road == "csv" else RoadSpec(road),
+        speed_mps=speed,
+        control_dt_s=control_dt,
+    )
+    assert spec.physics_dt_s == want
+    if overrides:
+        assert (
+            vehicle("light", **overrides).fastest_mode_radps() * 5e-3
+            > 0.4
+            >= vehicle("light").fastest_mode_radps() * 5e-3
+        )

@@ -208,7 +208,10 @@ def add_run_arguments(p: argparse.ArgumentParser, tire: bool = True) -> None:
         type=_finite_float,
         default=None,
         metavar="S",
-        help="MuJoCo step [s] (default 0.0025 on the idealized car, 0.001 on the contact tires and the rig)",
+        help=(
+            "MuJoCo step [s] (default on the idealized car 0.005 where it keeps 1e-3 of the "
+            "continuous-time model, else 0.0025: docs/decisions.md; 0.001 on the contact tires and the rig)"
+        ),
     )
     p.add_argument("--mjcf", default=None, metavar="PATH", help="alternative MJCF scene for the model")
 
