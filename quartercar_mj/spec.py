@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import hashlib
 import json
@@ -347,6 +348,26 @@ def ideal_physics_dt_s(vehicle: Vehicle, road: RoadSpec, speed_mps: float, contr
     return h if fast * h <= COARSE_MODE_LIMIT else fine
 
 
+# Leaves that dataclasses.asdict would deep-copy to themselves.
+_ATOMS = (str, int, float, bool, type(None))
+
+
+def _plain(value: Any) -> Any:
+    """:func:`dataclasses.asdict` of a spec, the same dict, without its generic machinery
+    (a study computes tens of thousands of keys; asdict was most of their cost)."""
+    if isinstance(value, _ATOMS):
+        return value
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, tuple) and not hasattr(value, "_fields"):
+        return tuple(_plain(v) for v in value)
+    if isinstance(value, list):
+        return [_plain(v) for v in value]
+    if isinstance(value, dict):
+        return {_plain(k): _plain(v) for k, v in value.items()}
+    return copy.deepcopy(value)
+
+
 @dataclass(frozen=True)
 class RunSpec:
     """One run: vehicle, road, speed, controller, tire model, timing, seed.
@@ -487,7 +508,7 @@ class RunSpec:
         A quarter-car spec leaves out ``plant`` and ``rig``, so its :meth:`key` is the
         one it had before the rig existed (stores made then still resume).
         """
-        out = dataclasses.asdict(self)
+        out = _plain(self)
         if not self.controller.params:
             # Specs of the built-in controllers keep the key they had before user controllers.
             del out["controller"]["params"]

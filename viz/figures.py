@@ -130,7 +130,10 @@ def normalized_vs_speed(
     axes[-1].set_xlabel("vehicle speed [m/s]  (sine road: excitation frequency [Hz])")
     axes[-1].legend(fontsize=7, ncol=3, loc="best")
     fig.suptitle(textwrap.fill(title, 90), fontsize=9)
-    fig.tight_layout()
+    # Fixed margins for the fixed panel stack: tight_layout measured every tick label of
+    # the log axes once more, about 40 % of the figure's time in a full reproduce.
+    height_in = fig.get_size_inches()[1]
+    fig.subplots_adjust(left=0.12, right=0.98, top=1.0 - 0.45 / height_in, bottom=0.45 / height_in, hspace=0.12)
     return _save(fig, path)
 
 

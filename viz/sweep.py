@@ -132,10 +132,13 @@ def write_sweep_rrd(
             all_speeds = [speed_index(float(r["speed_mps"])) for r in rows]
             rec.save(str(tmp), default_blueprint=sweep_blueprint(groups, metrics, (min(all_speeds), max(all_speeds))))
             rec.send_recording_name(title)
+            # One pass over the rows (a full reproduce has some 16 000 in a few hundred series).
+            series: dict[tuple[str, str], list[Mapping[str, Any]]] = {}
+            for r in rows:
+                series.setdefault((_group(r), str(r[by])), []).append(r)
             for group in groups:
-                sel = [r for r in rows if _group(r) == group]
                 for label in labels:
-                    mine = sorted((r for r in sel if str(r[by]) == label), key=lambda r: float(r["speed_mps"]))
+                    mine = sorted(series.get((group, label), ()), key=lambda r: float(r["speed_mps"]))
                     if not mine:
                         continue
                     speeds = np.array([speed_index(float(r["speed_mps"])) for r in mine], np.int64)

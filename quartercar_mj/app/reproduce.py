@@ -14,6 +14,9 @@ Artifacts in the output directory:
 
 from __future__ import annotations
 
+import concurrent.futures as cf
+import multiprocessing
+import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -35,14 +38,30 @@ from ..viz import figures
 from ..viz.sweep import write_sweep_rrd
 from .study_dir import check_study_inputs, remove_stale
 
-
-def _trajectory(store: Store, rows, label: str):
-    sel = [r for r in rows if r["label"] == label]
-    return store.trajectory(sel[0]["key"]) if sel else None
+# The controllers whose curb time histories the figures draw (figs. 9-11, against passive).
+TIME_HISTORY_LABELS = ("passive", "gpc-implicit", "lqr-preview")
 
 
-def write_figures(rows: Sequence[Mapping[str, Any]], store: Store, fig_dir: Path) -> dict[str, list[str]]:
-    """Write every figure the store supports into ``fig_dir``.
+def figure_trajectories(rows: Sequence[Mapping[str, Any]], store: Store) -> dict[str, Any]:
+    """The stored time-history trajectories :func:`write_figures` draws, by label (absent
+    where the store has none)."""
+    th = pick(rows, "6.1-time-histories")
+    out = {}
+    for label in TIME_HISTORY_LABELS:
+        sel = [r for r in th if r["label"] == label]
+        traj = store.trajectory(sel[0]["key"]) if sel else None
+        if traj is not None:
+            out[label] = traj
+    return out
+
+
+def write_figures(
+    rows: Sequence[Mapping[str, Any]],
+    trajectories: Mapping[str, Any],
+    fig_dir: Path,
+) -> dict[str, list[str]]:
+    """Write every figure the rows and the time-history ``trajectories``
+    (:func:`figure_trajectories`) support into ``fig_dir``.
 
     Returns
     -------
@@ -63,15 +82,14 @@ def write_figures(rows: Sequence[Mapping[str, Any]], store: Store, fig_dir: Path
                 save(fid, f"{fid}-algorithms-{veh}-{road}.png"),
                 f"Comparison of control algorithms: {veh} vehicle, {road} road",
             )
-    th = pick(rows, "6.1-time-histories")
-    passive = _trajectory(store, th, "passive")
+    passive = trajectories.get("passive")
     t_rise = 1.0 / TIME_HISTORY_SPEED_MPS  # the curb rises at 1.0 m
     for fid, label, window in (
         ("fig09", "gpc-implicit", None),
         ("fig10", "lqr-preview", None),
         ("fig11", "lqr-preview", (t_rise - 0.4, t_rise + 0.6)),
     ):
-        traj = _trajectory(store, th, label)
+        traj = trajectories.get(label)
         if traj is not None:
             what = "close-up of the step" if window else "time history"
             figures.time_history(
@@ -131,6 +149,13 @@ def write_figures(rows: Sequence[Mapping[str, Any]], store: Store, fig_dir: Path
             f"LQR state convention on the curb, {veh} vehicle (beyond the report)",
         )
     return out
+
+
+def _artifact_process() -> cf.ProcessPoolExecutor:
+    """A worker process for an artifact written beside this process's (forked where the
+    platform forks safely: no imports to repeat)."""
+    method = "fork" if sys.platform.startswith("linux") else "spawn"
+    return cf.ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context(method))
 
 
 def _series(row: Mapping[str, Any], first: str) -> str:
@@ -202,26 +227,36 @@ def reproduce(
         if on_outcome is not None:
             on_outcome(outcome)
         t_sim = time.perf_counter()
+        first_name = profs[0].name
         rows_of = {
-            p.name: [{"profile": p.name, **row} for s in studies_of[p.name] for row in study_rows(s, store)]
-            for p in profs
+            first_name: [{"profile": first_name, **row} for s in studies_of[first_name] for row in study_rows(s, store)]
         }
-        rows = [r for p in profs for r in rows_of[p.name]]
-        write_results_csv(rows, out / "results.csv")
-        first = rows_of[profs[0].name]
-        modes = vehicle_modes(["light", "heavy"])
-        verdicts = {p.name: evaluate_claims(rows_of[p.name], modes) for p in profs}
+        first = rows_of[first_name]
+        trajectories = figure_trajectories(first, store)
         with atomic_dir(out / "figures") as tmp:
-            fig_files = write_figures(first, store, tmp)
-            write_verdict_matrix(verdicts, tmp / "verdict-matrix.png")
+            # The figures (matplotlib) in a child process from here on, while this one
+            # tabulates the other profiles, scores the claims and writes sweep.rrd (Rerun):
+            # the two cores share the artifacts phase.
+            with _artifact_process() as pool:
+                figures_job = pool.submit(write_figures, first, trajectories, tmp)
+                for p in profs[1:]:
+                    rows_of[p.name] = [
+                        {"profile": p.name, **row} for s in studies_of[p.name] for row in study_rows(s, store)
+                    ]
+                rows = [r for p in profs for r in rows_of[p.name]]
+                write_results_csv(rows, out / "results.csv")
+                modes = vehicle_modes(["light", "heavy"])
+                verdicts = {p.name: evaluate_claims(rows_of[p.name], modes) for p in profs}
+                write_sweep_rrd(
+                    [{**r, "series": _series(r, first_name)} for r in rows],
+                    out / "sweep.rrd",
+                    metrics=SWEEP_RRD_METRICS,
+                    by="series",
+                    title="reproduce",
+                )
+                write_verdict_matrix(verdicts, tmp / "verdict-matrix.png")
+                fig_files = figures_job.result()
             fig_files["verdict-matrix"] = ["verdict-matrix.png"]
-    write_sweep_rrd(
-        [{**r, "series": _series(r, profs[0].name)} for r in rows],
-        out / "sweep.rrd",
-        metrics=SWEEP_RRD_METRICS,
-        by="series",
-        title="reproduce",
-    )
     claims = verdicts[profs[0].name]
     text = reproduction_md(
         claims, fig_files, first, studies_of[profs[0].name], quick, time.perf_counter() - t0, profile=profs[0]
