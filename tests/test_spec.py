@@ -170,3 +170,28 @@ def test_idealized_car_step_follows_the_measured_bound(road, speed, overrides, c
             > 0.4
             >= vehicle("light").fastest_mode_radps() * 5e-3
         )
+
+
+def test_to_dict_is_dataclasses_asdict():
+    """The spec's dict (and so its key) is :func:`dataclasses.asdict`'s, built without its
+    generic machinery: nested dataclasses, tuples of pairs, a rig spec."""
+    import dataclasses
+
+    from quartercar_mj.rig_spec import RigSpec
+    from quartercar_mj.spec import _plain
+
+    specs = [
+        RunSpec(
+            vehicle=vehicle("heavy"),
+            road=RoadSpec("perryman3", highpass_m=18.288),
+            speed_mps=3.0,
+            controller=ControllerSpec("gpc-implicit", reidentify_at_s=(2.0,), q_diag=(1, 0, 1), params=(("a", 1.0),)),
+        ),
+        RunSpec(vehicle=vehicle("light"), plant="rig", rig=RigSpec()),
+        RunSpec(vehicle=vehicle("light")),
+    ]
+    for spec in specs:
+        assert _plain(spec) == dataclasses.asdict(spec)
+        assert json.dumps(_plain(spec), sort_keys=True, default=str) == json.dumps(
+            dataclasses.asdict(spec), sort_keys=True, default=str
+        )
