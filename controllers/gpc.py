@@ -331,6 +331,8 @@ class GPC:
                 "t_switch_s": t_switch_s,
                 **quality.as_dict(),
                 "closed_loop": t_start_s is not None,
+                # What the experiment asked of the actuator (a rig must deliver it too).
+                "peak_force_N": float(np.max(np.abs(data[:, 3]))) if data.size else 0.0,
             }
         )
         self._phase = PHASE_CONTROL

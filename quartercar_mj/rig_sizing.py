@@ -30,9 +30,11 @@ from .choices import MASS_MODES, MassMode
 from .errors import InputError
 from .params import PRESETS, vehicle
 from .plants.rig import rig_modes
-from .rig_spec import RigSpec, represent
+from .rig_spec import CONFIGURATIONS, RigSpec, represent
 from .rig_validation import (
     DEFAULT_ROADS,
+    RIG_ID_CUTOFF,
+    RIG_ID_WHITE_NOISE_M,
     SINE_DRIVE_TOLERANCE,
     CaseTask,
     ValidationPlan,
@@ -84,6 +86,12 @@ class SizingPlan:
     masses : {"scaled", "vehicle"}
     duration_s : float
     seed : int
+    identification_noise_m, identification_cutoff : float, optional
+        How the GPCs identify on the rig and on the car compared with it (see
+        ``ValidationPlan``); default the default validation plan's
+        (:data:`~quartercar_mj.rig_validation.RIG_ID_WHITE_NOISE_M`,
+        :data:`~quartercar_mj.rig_validation.RIG_ID_CUTOFF`), so the sized rig is sized for
+        the runs ``validate-rig`` makes; ``None``: the controllers' own.
     """
 
     vehicles: tuple[str, ...] = ("light", "heavy")
@@ -97,6 +105,8 @@ class SizingPlan:
     masses: MassMode = "scaled"
     duration_s: float = 12.0
     seed: int = 0
+    identification_noise_m: float | None = RIG_ID_WHITE_NOISE_M
+    identification_cutoff: float | None = RIG_ID_CUTOFF
 
     def __post_init__(self) -> None:
         if not self.vehicles:
@@ -127,6 +137,8 @@ class SizingPlan:
             drive_mode="least-demanding",
             mechanism_checks=mechanism,
             modal_test=False,
+            identification_noise_m=self.identification_noise_m,
+            identification_cutoff=self.identification_cutoff,
         )
 
 
@@ -193,6 +205,22 @@ DRIVE_DEMANDS = {
 }
 
 
+# The default configurations' choices that sizing does not compute (the guides, the servo's
+# load feedforward): the fidelity checks depend on them whatever the limits.
+DESIGN_CHOICES = ("guide_friction_N", "shaker_load_compensation")
+
+
+def sizing_base(vehicles: Sequence[str]) -> RigSpec:
+    """The rig a plan is sized from by default: ``RigSpec()`` with the design choices
+    (:data:`DESIGN_CHOICES`) of the vehicles' default configurations
+    (:data:`~quartercar_mj.rig_spec.CONFIGURATIONS`; a later vehicle's where they differ:
+    the heavy vehicle's 0.8 load feedforward over the light's 0.5)."""
+    choices: dict[str, float] = {}
+    for name in vehicles:
+        choices.update({k: v for k, v in CONFIGURATIONS.get(name, {}).items() if k in DESIGN_CHOICES})
+    return RigSpec().replace(**choices)
+
+
 def size_rig(
     plan: SizingPlan, base: RigSpec | None = None, executor: Executor | None = None, progress: bool = False
 ) -> Sizing:
@@ -203,7 +231,7 @@ def size_rig(
     plan : SizingPlan
     base : RigSpec, optional
         The design whose servo, masses, friction and tolerances are kept (default
-        ``RigSpec()``).
+        :func:`sizing_base` of the plan's vehicles).
     executor : concurrent.futures.Executor, optional
         Runs the cases (default: in this process).
     progress : bool
@@ -212,7 +240,7 @@ def size_rig(
     from tqdm import tqdm
 
     t0 = time.perf_counter()
-    base = base if base is not None else RigSpec()
+    base = base if base is not None else sizing_base(plan.vehicles)
     free = base.replace(**UNBOUNDED)
     worst: dict[str, tuple[float, str]] = {}
 
@@ -261,6 +289,10 @@ def size_rig(
             traj = result.trajectory
             for need, column, _unit, _field in PEAKS:
                 take(need, float(np.max(np.abs(traj[column]))), task.case)
+            # A GPC's identification experiment on the rig, before the run, commands its
+            # excitation through the same actuator: a limit below it clips the experiment.
+            for ident in result.controller_info.get("identifications", ()):
+                take("actuator force", float(ident.get("peak_force_N", 0.0)), f"{task.case} (identification)")
             for c in checks:
                 if c.name == "guide friction effect on the objective" and math.isfinite(c.measured):
                     friction.append((c.measured, task.case))
@@ -375,6 +407,10 @@ def rig_toml(s: Sizing) -> str:
     ]
     if s.plan.suspension_travel_m is not None:
         lines.append(f"suspension_travel_m = {_toml_value(float(s.plan.suspension_travel_m))}")
+    for name in ("identification_noise_m", "identification_cutoff"):
+        value = getattr(s.plan, name)
+        if value is not None:
+            lines.append(f"{name} = {_toml_value(float(value))}")
     return "\n".join(lines) + "\n"
 
 
@@ -448,6 +484,7 @@ __all__ = [
     "load_sizing_toml",
     "rig_toml",
     "size_rig",
+    "sizing_base",
     "sizing_markdown",
     "sizing_plan_from",
 ]

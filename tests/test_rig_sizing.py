@@ -100,3 +100,35 @@ def test_a_case_beyond_the_vehicle_is_not_sized_for_unless_asked():
     sized = size_rig(SizingPlan(**{**plan.__dict__, "suspension_travel_m": math.inf}))
     stroke = {n.name: n for n in sized.needs}["suspension stroke"]
     assert stroke.worst > 0.15 and stroke.required == pytest.approx(1.25 * stroke.worst, rel=1e-12)
+
+
+def test_sizing_starts_from_the_default_configurations_design_and_identification():
+    """What sizing does not compute comes from the vehicles' default configurations (the
+    0.05 N air-bearing guides, the heavy servo's 0.8 load feedforward), and the GPCs
+    identify as the default validation plan has them (0.1 mm road, 1e-3 resolution), which
+    the written rig file carries so that ``validate-rig --spec`` runs the same plan."""
+    from quartercar_mj.rig_sizing import rig_toml, sizing_base
+    from quartercar_mj.rig_spec import CONFIGURATIONS, RigSpec
+    from quartercar_mj.rig_validation import RIG_ID_CUTOFF, RIG_ID_WHITE_NOISE_M
+
+    assert sizing_base(["light"]) == RigSpec().replace(guide_friction_N=0.05)
+    both = sizing_base(["light", "heavy"])
+    assert both.guide_friction_N == 0.05
+    assert both.shaker_load_compensation == CONFIGURATIONS["heavy"]["shaker_load_compensation"] == 0.8
+    assert both.shaker_force_limit_N == RigSpec().shaker_force_limit_N  # limits are sized, not taken
+    plan = SizingPlan(vehicles=("light",), controllers=("passive",), roads=(RoadSpec("curb"),), duration_s=2.0)
+    vplan = plan.validation("light")
+    assert (vplan.identification_noise_m, vplan.identification_cutoff) == (RIG_ID_WHITE_NOISE_M, RIG_ID_CUTOFF)
+    text = rig_toml(size_rig(plan))
+    assert f"identification_noise_m = {RIG_ID_WHITE_NOISE_M!r}" in text
+    assert f"identification_cutoff = {RIG_ID_CUTOFF!r}" in text
+
+
+def test_the_identification_experiment_is_sized_for():
+    """A GPC identifies on the rig before its run, its excitation through the same actuator:
+    sized from the run alone, the actuator clipped the experiment (the heavy vehicle's round
+    trip then failed 46 of 244 checks). On a short curb run the experiment is the worst case."""
+    plan = SizingPlan(vehicles=("light",), controllers=("gpc-explicit",), roads=(RoadSpec("curb"),), duration_s=2.0)
+    need = next(n for n in size_rig(plan).needs if n.name == "actuator force")
+    assert need.case.endswith("(identification)")
+    assert need.required == pytest.approx(1.25 * need.worst)

@@ -313,14 +313,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def _cmd_size_rig(args: argparse.Namespace) -> int:
     from ..atomic import check_output_dir
     from ..rig_sizing import load_sizing_toml, size_rig, sizing_plan_from
-    from ..rig_spec import RigSpec
     from ..rig_validation import load_rig_toml
     from ..spec import RoadSpec
     from ..studies.execute import make_executor
     from .size_rig import write_sizing
 
     fields = load_sizing_toml(args.plan) if args.plan else {}
-    base = load_rig_toml(args.spec)[0] if args.spec else RigSpec()
+    base = load_rig_toml(args.spec)[0] if args.spec else None  # None: size_rig's sizing_base
 
     def names(text: str | None) -> tuple[str, ...] | None:
         return tuple(n.strip() for n in text.split(",") if n.strip()) if text else None
