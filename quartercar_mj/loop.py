@@ -262,6 +262,24 @@ def _split_step(m: mujoco.MjModel, d: mujoco.MjData, plant: Plant, split: Split,
         m.opt.timestep = h
 
 
+def _split_tick(
+    m: mujoco.MjModel, d: mujoco.MjData, plant: Plant, road: RoadInput, i0: int, sub: int, h: float
+) -> float:
+    """The physics steps ``i0 .. i0 + sub`` of a tick with a road jump in one of them; the
+    applied force after its first step (record column :data:`FORCE`)."""
+    force = math.nan
+    for i in range(i0, i0 + sub):
+        split = road.splits.get(i)
+        if split is not None:
+            _split_step(m, d, plant, split, h)
+        else:
+            plant.set_road(road.z_step_m[i], road.zd_step_mps[i], road.zdd_step_mps2[i])
+            mujoco.mj_step(m, d)
+        if i == i0:
+            force = float(plant.measure()[FORCE])
+    return force
+
+
 @dataclass(frozen=True)
 class TickRecord:
     """What :func:`drive` recorded.
@@ -362,7 +380,7 @@ def drive(
     program = plant.road_program(z_step, zd_step, zdd_step) if set_road is not None else None
     if program is not None:
         (q_t, q_i), (v_t, v_i), (f_t, f_i) = program.targets
-        q_vals, v_vals, f_vals = program.values
+        q_vals, v_vals, f_vals = (v.tolist() for v in program.values)  # floats: cheaper to index
     # The observation's road as Python floats, read once per tick.
     z_tick_l, zd_tick_l = z_tick[: n + 1].tolist(), zd_tick[:n].tolist()
     internals_of = ctrl.internals if record_internals else None
@@ -400,14 +418,7 @@ def drive(
             if sub > 1:
                 step(m, d, sub - 1)
         elif k in split_ticks:
-            for i in range(i0, i0 + sub):
-                if i in splits:
-                    _split_step(m, d, plant, splits[i], h)
-                else:
-                    set_road(z_step[i], zd_step[i], zdd_step[i])
-                    step(m, d)
-                if i == i0:
-                    rec[k, FORCE] = measure()[FORCE]
+            rec[k, FORCE] = _split_tick(m, d, plant, road, i0, sub, h)
         elif program is not None:
             q_t[q_i] = q_vals[i0]
             v_t[v_i] = v_vals[i0]
@@ -461,10 +472,9 @@ def _drive_compiled(plant, ctrl, io, law, road, n, sub, dt_c, lim, n_preview, re
 
     m, d = plant.model, plant.data
     h = float(m.opt.timestep)
-    program = plant.road_program(road.z_step_m, road.zd_step_mps, road.zdd_step_mps2)
-    q_vals, v_vals, f_vals = (np.asarray(v, float) for v in program.values)
+    q_vals, v_vals, f_vals = plant.road_program(road.z_step_m, road.zd_step_mps, road.zdd_step_mps2).values
     # A straight tick's road as set_road(z, zd, 0.0) writes it (the same expressions).
-    line_q = np.asarray(plant.road_program(road.z_step_m, road.zd_step_mps, np.zeros_like(road.z_step_m)).values[0])
+    line_q = plant.road_program(road.z_step_m, road.zd_step_mps, np.zeros_like(road.z_step_m)).values[0]
     whole = np.ascontiguousarray(road.one_line[:n], bool)
     stop = np.zeros(n, bool)
     for i in road.splits:
@@ -501,15 +511,7 @@ def _drive_compiled(plant, ctrl, io, law, road, n, sub, dt_c, lim, n_preview, re
             if code == compiled.NONFINITE:
                 raise UnstableRunError(f"controller {_name(ctrl)!r} returned a non-finite force at t={k * dt_c:.3f} s")
             # A tick with a road jump: its steps in Python, as drive() steps them.
-            i0 = k * sub
-            for i in range(i0, i0 + sub):
-                if i in road.splits:
-                    _split_step(m, d, plant, road.splits[i], h)
-                else:
-                    plant.set_road(road.z_step_m[i], road.zd_step_mps[i], road.zdd_step_mps2[i])
-                    mujoco.mj_step(m, d)
-                if i == i0:
-                    rec[k, FORCE] = plant.measure()[FORCE]
+            rec[k, FORCE] = _split_tick(m, d, plant, road, k * sub, sub, h)
             k += 1
     finally:
         m.opt.disableflags = saved_flags

@@ -228,9 +228,11 @@ def reproduce(
             on_outcome(outcome)
         t_sim = time.perf_counter()
         first_name = profs[0].name
-        rows_of = {
-            first_name: [{"profile": first_name, **row} for s in studies_of[first_name] for row in study_rows(s, store)]
-        }
+
+        def profile_rows(name: str) -> list[dict[str, Any]]:
+            return [{"profile": name, **row} for s in studies_of[name] for row in study_rows(s, store)]
+
+        rows_of = {first_name: profile_rows(first_name)}
         first = rows_of[first_name]
         trajectories = figure_trajectories(first, store)
         with atomic_dir(out / "figures") as tmp:
@@ -240,9 +242,7 @@ def reproduce(
             with _artifact_process() as pool:
                 figures_job = pool.submit(write_figures, first, trajectories, tmp)
                 for p in profs[1:]:
-                    rows_of[p.name] = [
-                        {"profile": p.name, **row} for s in studies_of[p.name] for row in study_rows(s, store)
-                    ]
+                    rows_of[p.name] = profile_rows(p.name)
                 rows = [r for p in profs for r in rows_of[p.name]]
                 write_results_csv(rows, out / "results.csv")
                 modes = vehicle_modes(["light", "heavy"])

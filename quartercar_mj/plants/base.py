@@ -73,8 +73,8 @@ class RoadProgram:
     targets : tuple of (ndarray, int)
         Three arrays of the plant's ``MjData`` (views that live as long as it) and the
         entry of each.
-    values : tuple of list of float
-        Three lists of per-step values, one per target.
+    values : tuple of ndarray
+        Three arrays of per-step values, shape (n_steps,), one per target.
     """
 
     targets: tuple[tuple[np.ndarray, int], tuple[np.ndarray, int], tuple[np.ndarray, int]]

@@ -137,7 +137,7 @@ class IdealPlant(Plant):
         qfrc = self._road_inertia * zdd
         return RoadProgram(
             ((d.qpos, self._road_qpos), (d.qvel, self._road_dof), (d.qfrc_applied, self._road_dof)),
-            (qpos.tolist(), qvel.tolist(), qfrc.tolist()),
+            (qpos, qvel, qfrc),
         )
 
     def compiled_io(self) -> CompiledIO | None:
