@@ -2,9 +2,9 @@
 
 Layers, lowest first; each may import only the layers below it:
 
-1. ``quartercar_mj.controllers`` (folder ``controllers/``): control laws; nothing of the project.
+1. ``quartercar_mj.controllers``: control laws; nothing of the project.
 2. the simulation core (``quartercar_mj`` outside ``app``, ``viz`` and ``controllers``).
-3. ``quartercar_mj.viz`` (folder ``viz/``): logs and figures; reads the core's records.
+3. ``quartercar_mj.viz``: logs and figures; reads the core's records.
 4. ``quartercar_mj.app``: the command line and the commands, the only code that imports
    both the core and ``viz``.
 
@@ -21,18 +21,15 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-# Folder of the checkout -> the installed package name it becomes (pyproject package-dir).
-FOLDERS = {"quartercar_mj": "quartercar_mj", "controllers": "quartercar_mj.controllers", "viz": "quartercar_mj.viz"}
 
 
 def module_files(root: Path) -> dict[str, Path]:
-    """Installed module name -> source file, for every module of the three folders."""
+    """Module name -> source file, for every module of the package (the checkout is the import layout)."""
     out = {}
-    for folder, package in FOLDERS.items():
-        for path in sorted((root / folder).rglob("*.py")):
-            rel = path.relative_to(root / folder).with_suffix("")
-            parts = [p for p in rel.parts if p != "__init__"]
-            out[".".join([package, *parts])] = path
+    for path in sorted((root / "quartercar_mj").rglob("*.py")):
+        rel = path.relative_to(root).with_suffix("")
+        parts = [p for p in rel.parts if p != "__init__"]
+        out[".".join(parts)] = path
     return out
 
 
@@ -174,8 +171,7 @@ def test_the_graph_sees_real_edges():
 
 @pytest.fixture
 def tree(tmp_path: Path) -> Path:
-    for folder in FOLDERS:
-        shutil.copytree(ROOT / folder, tmp_path / folder, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(ROOT / "quartercar_mj", tmp_path / "quartercar_mj", ignore=shutil.ignore_patterns("__pycache__"))
     return tmp_path
 
 
@@ -187,18 +183,18 @@ def test_a_core_module_importing_viz_fails_naming_both_files(tree: Path):
     _append(tree / "quartercar_mj" / "metrics.py", "from quartercar_mj.viz import figures")
     found = violations(tree)
     assert len(found) == 1
-    assert "quartercar_mj/metrics.py (core) imports viz/figures.py (viz)" in found[0]
+    assert "quartercar_mj/metrics.py (core) imports quartercar_mj/viz/figures.py (viz)" in found[0]
 
 
 def test_a_controller_importing_the_core_fails(tree: Path):
-    _append(tree / "controllers" / "lqr.py", "from ..errors import InputError")
+    _append(tree / "quartercar_mj" / "controllers" / "lqr.py", "from ..errors import InputError")
     found = violations(tree)
-    assert any("controllers/lqr.py (controllers) imports quartercar_mj/errors.py (core)" in f for f in found)
+    assert any("quartercar_mj/controllers/lqr.py (controllers) imports quartercar_mj/errors.py (core)" in f for f in found)
 
 
 def test_viz_importing_the_command_line_fails(tree: Path):
-    _append(tree / "viz" / "figures.py", "import quartercar_mj.app.cli")
-    assert any("viz/figures.py (viz) imports quartercar_mj/app/cli.py (app)" in f for f in violations(tree))
+    _append(tree / "quartercar_mj" / "viz" / "figures.py", "import quartercar_mj.app.cli")
+    assert any("quartercar_mj/viz/figures.py (viz) imports quartercar_mj/app/cli.py (app)" in f for f in violations(tree))
 
 
 def test_a_cycle_fails_naming_both_files(tree: Path):

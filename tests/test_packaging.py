@@ -49,7 +49,7 @@ def test_the_wheel_holds_the_models_and_no_generic_top_level_names(wheel):
     tops = {n.split("/")[0] for n in names if not n.split("/")[0].endswith(".dist-info")}
     assert tops == {"quartercar_mj"}
     models = {Path(n).name for n in names if n.startswith("quartercar_mj/mjcf/") and n.endswith(".xml")}
-    assert models == {p.name for p in (ROOT / "mjcf").glob("*.xml")}
+    assert models == {p.name for p in (ROOT / "quartercar_mj" / "mjcf").glob("*.xml")}
     assert "quartercar_mj/controllers/lqr.py" in names and "quartercar_mj/viz/rrd.py" in names
     entry = next(n for n in names if n.endswith("entry_points.txt"))
     assert "quartercar = quartercar_mj.app.cli:main" in zipfile.ZipFile(wheel).read(entry).decode()

@@ -1,6 +1,6 @@
 """Contact-tire quarter cars: a wheel of real radius rolling over road geometry.
 
-Two tires, built from ``mjcf/quartercar_contact.xml`` by element name through MjSpec:
+Two tires, built from ``quartercar_mj/mjcf/quartercar_contact.xml`` by element name through MjSpec:
 
 ``contact`` (rigid wheel)
     A rigid ring, a sphere of the wheel radius (its x-z section is the wheel's
@@ -586,7 +586,7 @@ def build_contact(
     physics_dt_s : float
         MuJoCo step [s] (RK4).
     mjcf_path : path, optional
-        Alternative to ``mjcf/scene_contact.xml``, naming the idealized model's
+        Alternative to ``quartercar_mj/mjcf/scene_contact.xml``, naming the idealized model's
         elements plus the carriage, ring and contact sensors.
 
     Returns

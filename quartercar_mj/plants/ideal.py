@@ -1,6 +1,6 @@
 """The idealized quarter car (report section 3): a point-follower tire on a road prescribed in time.
 
-The MJCF files in ``mjcf/`` stay human-readable; every vehicle parameter is applied by
+The MJCF files in ``quartercar_mj/mjcf/`` stay human-readable; every vehicle parameter is applied by
 element name through :class:`mujoco.MjSpec`, never by per-vehicle copies of the XML.
 An :class:`IdealPlant` wraps the compiled model with named handles used by the stepping loop.
 """
@@ -206,7 +206,7 @@ def build_ideal(veh: Vehicle, physics_dt_s: float = 1e-3, mjcf_path: str | Path 
     physics_dt_s : float
         MuJoCo time step [s].
     mjcf_path : path, optional
-        Scene or model file to use instead of ``mjcf/scene_ideal.xml``; it must name the
+        Scene or model file to use instead of ``quartercar_mj/mjcf/scene_ideal.xml``; it must name the
         elements in :data:`~quartercar_mj.plants.mjcf.REQUIRED` and :data:`IDEAL_REQUIRED`.
 
     Returns

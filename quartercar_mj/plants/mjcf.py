@@ -1,6 +1,6 @@
 """Finding, parsing and compiling the MJCF models; the elements every plant must name.
 
-The models ship as package data (``quartercar_mj.mjcf``, the ``mjcf/`` folder of the
+The models ship as package data (``quartercar_mj.mjcf``, the ``quartercar_mj/mjcf/`` folder of the
 checkout), so a wheel install finds them as well as a checkout does.
 """
 

@@ -3,7 +3,7 @@
 The report: "A two-degree-of-freedom suspension test rig has been fabricated ... variable
 sprung and unsprung masses of up to 250 kg, representing a 1000 kg vehicle." This module
 holds the rig's specification (:class:`RigSpec`), builds its MuJoCo model from
-``mjcf/rig.xml`` by element name through MjSpec (:func:`build_rig`), a linear model of
+``quartercar_mj/mjcf/rig.xml`` by element name through MjSpec (:func:`build_rig`), a linear model of
 the same rig (:func:`rig_state_space`) for modal and bandwidth checks, and the shaker
 servo design (:func:`shaker_gains`). ``RunSpec(plant="rig")`` runs any controller and
 road on it through the usual stepping loop; :mod:`quartercar_mj.rig_validation` runs the
@@ -609,7 +609,7 @@ def build_rig(
     physics_dt_s : float
         MuJoCo step [s] (RK4).
     mjcf_path : path, optional
-        Alternative to ``mjcf/scene_rig.xml``, naming the same elements.
+        Alternative to ``quartercar_mj/mjcf/scene_rig.xml``, naming the same elements.
 
     Returns
     -------

@@ -2,7 +2,7 @@
 
 A rig run (``RunSpec(plant="rig")``) draws the car's parts as usual (chassis, wheel,
 hub, actuator, see :mod:`viz.scene`), standing still at ``x = 0``, plus what this module
-reads from the run's compiled MJCF (``mjcf/rig.xml`` after the MjSpec edits): the static
+reads from the run's compiled MJCF (``quartercar_mj/mjcf/rig.xml`` after the MjSpec edits): the static
 frame (base, columns, crosshead: the geoms of body ``frame``), the shaker platform
 moving with ``shaker_z_m``, the unsprung carriage's crossbar and mass stack, and the
 sprung carriage's stack. There is no road ribbon: the shaker plays the road.
