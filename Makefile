@@ -1,18 +1,23 @@
 # The two commands of the README: `make run` (the main job) and `make test`.
-# Both create .venv from the machine's python3 and install the project into it.
+# Both create .venv from the machine's python3 and install into it the exact versions of
+# requirements.lock (hash-checked), then the project itself; `make lock` regenerates the lock.
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
+LOCK   := requirements.lock
+# The lock tool (uv, installed into .venv by `make lock` only) and the lock's target: one
+# universal resolution for every platform, Python 3.11 and newer.
+UV_VERSION := 0.13.8
 # Debian packages the headless Rerun viewer test needs: Mesa's software Vulkan driver, and
 # libudev, which the rerun binary links.
 SYSDEPS := mesa-vulkan-drivers libvulkan1 libudev1
 SUDO    := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 APT     := $(SUDO) env DEBIAN_FRONTEND=noninteractive apt-get -y -qq --no-install-recommends
 
-.PHONY: run test lint bench clean sysdeps
+.PHONY: run test lint bench clean sysdeps lock
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml $(LOCK)
 	@# Debian's python3 lacks ensurepip until python3-venv is installed; a failed attempt
 	@# leaves a .venv without pip, so it is removed before the retry.
 	@$(PYTHON) -m venv $(VENV) >/dev/null 2>&1 || { \
@@ -20,9 +25,18 @@ $(STAMP): pyproject.toml
 	  command -v apt-get >/dev/null || { echo "'$(PYTHON) -m venv' failed and there is no apt-get: install your system's venv package (ensurepip)"; exit 1; }; \
 	  echo "'$(PYTHON) -m venv' failed (no ensurepip); installing Debian's python3-venv"; \
 	  $(APT) update && $(APT) install python3-venv && $(PYTHON) -m venv $(VENV); }
-	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e '.[test]'
+	@# Every dependency at the lock's version and hash; the project itself on top, without
+	@# resolving again (its build backend, setuptools, is in the lock).
+	$(BIN)/python -m pip install -q --require-hashes -r $(LOCK)
+	$(BIN)/python -m pip install -q --no-deps --no-build-isolation -e .
 	@touch $(STAMP)
+
+# Regenerates requirements.lock from pyproject.toml's ranges (the newest versions within
+# them), with the hashes of every file PyPI serves for each pinned version.
+lock: $(STAMP)
+	$(BIN)/python -m pip install -q uv==$(UV_VERSION)
+	$(BIN)/uv pip compile pyproject.toml --extra test --universal --python-version 3.11 \
+	  --generate-hashes --custom-compile-command "make lock" -o $(LOCK)
 
 run: $(STAMP)
 	$(BIN)/quartercar run --vehicle light --road curb --speed 10 --controller passive --out logs/passive-curb-light

@@ -48,7 +48,7 @@ OUTPUT_FILES: dict[str, tuple[str, ...]] = {
     + tuple(f"runs/*/{name}" for name in _RUN_FILES),
     "size-rig": (OUTPUT_MARKER, _SUMS, "SIZING.md", "rig.toml", "sizing.json"),
     "sweep": _STUDY_FILES,
-    "reproduce": (*_STUDY_FILES, "REPRODUCTION.md"),
+    "reproduce": (*_STUDY_FILES, "REPRODUCTION.md", "claims.csv"),
 }
 _MARKER_MAX_BYTES = 4096
 

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .environment import lock_line
 from .sim import COLUMNS, RunResult
 
 
@@ -27,11 +28,12 @@ def _software_versions() -> dict[str, str]:
     # Reading installed-package metadata costs ~1.7 ms per package and versions cannot
     # change inside a process: a study writing thousands of records reads them once.
     out = {"python": platform.python_version(), "platform": platform.platform()}
-    for dist in ("quartercar-mj", "mujoco", "numpy", "scipy", "control", "rerun-sdk", "mcap"):
+    for dist in ("quartercar-mj", "mujoco", "numpy", "scipy", "numba", "control", "rerun-sdk", "mcap"):
         try:
             out[dist] = metadata.version(dist)
         except metadata.PackageNotFoundError:
             out[dist] = "not installed"
+    out["lock"] = lock_line()
     return out
 
 

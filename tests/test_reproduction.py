@@ -2,11 +2,15 @@
 
 import csv
 import math
+import os
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from platform_env import narrowed_env
 
 from quartercar_mj.app import cli
 from quartercar_mj.integrity import verify_sums
@@ -14,10 +18,13 @@ from quartercar_mj.profiles import CHOICES, default_profiles
 from quartercar_mj.reproduction.claims import REPRODUCED, evaluate_claims
 from quartercar_mj.reproduction.report import ALGORITHM_FIGURES, vehicle_modes
 from quartercar_mj.reproduction.studies import report_studies
+from quartercar_mj.studies.compare import compare_files, read_table
 
 # The quick study runs every reading profile (about 4 min on an idle 2-core machine); on a
 # loaded one its setup needs more than the suite's 600 s default.
 QUICK_TIMEOUT = pytest.mark.timeout(1800)
+ROOT = Path(__file__).resolve().parent.parent
+DATA = Path(__file__).parent / "data"
 
 
 @pytest.fixture(scope="module")
@@ -69,9 +76,14 @@ def test_quick_reproduce_writes_every_artifact(quick_out):
     # Every figure the report links exists.
     for name in re.findall(r"\(figures/([^)]+)\)", md):
         assert name in figs
+    # claims.csv: every profile's 18 verdicts; the first profile's are REPRODUCTION.md's table.
+    claims = read_rows(quick_out / "claims.csv")
+    assert [(c["profile"], c["claim"]) for c in claims] == [(n, f"C{i}") for n in names for i in range(1, 19)]
+    for c in claims[:18]:
+        assert re.search(rf"^\| {c['claim']} \| {re.escape(c['section'])} \| .*\| \*\*{c['verdict']}\*\* \|", md, re.M)
     # SHA256SUMS, written last, covers every artifact but the resumable store.
     listed = {c.name for c in verify_sums(quick_out) if c.ok}
-    assert listed == {"quartercar-output.json", "results.csv", "sweep.rrd", "REPRODUCTION.md"} | {
+    assert listed == {"quartercar-output.json", "results.csv", "claims.csv", "sweep.rrd", "REPRODUCTION.md"} | {
         f"figures/{f}" for f in figs
     }
 
@@ -89,11 +101,48 @@ def test_normalizations_on_the_report_grid(quick_out):
 
 @QUICK_TIMEOUT
 def test_quick_results_match_the_stored_copy(quick_out):
-    """``tests/data/reproduce-quick-results.csv`` was written by ``reproduce --quick`` on main
-    before the layout change (tip 02cdccc); a change that moves code must not move a digit.
-    A change meant to move numbers replaces the copy and says why in its commit."""
-    stored = (Path(__file__).parent / "data" / "reproduce-quick-results.csv").read_bytes()
-    assert (quick_out / "results.csv").read_bytes() == stored
+    """``tests/data/reproduce-quick-results.csv`` and ``reproduce-quick-claims.csv`` were written
+    by ``reproduce --quick`` on an AVX-512 machine. A change that moves code must not move a
+    verdict nor a number beyond the cross-machine tolerance (``studies/compare.py``); a change
+    meant to move numbers replaces both copies and says why in its commit."""
+    results = compare_files(DATA / "reproduce-quick-results.csv", quick_out / "results.csv")
+    assert results.equal, results.summary()
+    claims = compare_files(DATA / "reproduce-quick-claims.csv", quick_out / "claims.csv")
+    assert claims.equal, claims.summary()
+    # The verdict columns are text: compared exactly, whatever the tolerance.
+    assert [r[:4] for r in read_table(quick_out / "claims.csv")] == [
+        r[:4] for r in read_table(DATA / "reproduce-quick-claims.csv")
+    ]
+
+
+def _reproduce_in_subprocess(out: Path, env: dict[str, str]) -> None:
+    cmd = [sys.executable, "-m", "quartercar_mj", "reproduce", "--quick", "--out", str(out), "--no-progress"]
+    done = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=ROOT)
+    assert done.returncode == 0, done.stderr[-2000:]
+
+
+@QUICK_TIMEOUT
+def test_quick_results_hold_with_the_cpu_dispatch_narrowed(quick_out, tmp_path):
+    """A second ``reproduce --quick`` with OpenBLAS, numpy and Numba on other kernels
+    (``tests/platform_env.py``): the rounding moves as on another machine, the verdicts must
+    not, the numbers only within the tolerance. Catches a platform-fragile change on the
+    developer's own machine."""
+    out = tmp_path / "narrowed"
+    _reproduce_in_subprocess(out, narrowed_env())
+    for name in ("results.csv", "claims.csv"):
+        comparison = compare_files(quick_out / name, out / name)
+        assert comparison.equal, f"{name}: {comparison.summary()}"
+        print(f"{name} with the dispatch narrowed: {comparison.summary()}")
+    assert [r[:4] for r in read_table(out / "claims.csv")] == [r[:4] for r in read_table(quick_out / "claims.csv")]
+
+
+@QUICK_TIMEOUT
+def test_quick_results_are_byte_identical_run_to_run(quick_out, tmp_path):
+    """Same machine, same environment, a fresh store: the same bytes."""
+    out = tmp_path / "again"
+    _reproduce_in_subprocess(out, dict(os.environ))
+    for name in ("results.csv", "claims.csv"):
+        assert (out / name).read_bytes() == (quick_out / name).read_bytes(), name
 
 
 @QUICK_TIMEOUT

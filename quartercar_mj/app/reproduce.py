@@ -6,6 +6,8 @@ Artifacts in the output directory:
 - ``results.csv``: one row per run of every study (spec and metrics), byte-identical
   for the same specs and seeds;
 - ``figures/*.png``: the report's figures 5-21 and the extensions;
+- ``claims.csv``: every profile's verdicts, margins and even/odd-speed verdicts (the
+  machine-readable twin of REPRODUCTION.md's tables);
 - ``sweep.rrd``: the studies' metrics against speed for the Rerun viewer;
 - ``REPRODUCTION.md``: claim-by-claim verdicts with numbers, written after all the above;
 - ``SHA256SUMS``: digests of every artifact but ``store.sqlite``, written last
@@ -28,7 +30,14 @@ from ..atomic import atomic_dir, atomic_file, open_study_dir
 from ..integrity import SUMS_NAME, write_sums
 from ..profiles import Profile, default_profiles, profile
 from ..reproduction.claims import Claim, curve, evaluate_claims, labels, pick
-from ..reproduction.report import ALGORITHM_FIGURES, WEIGHT_FIGURES, profiles_md, reproduction_md, vehicle_modes
+from ..reproduction.report import (
+    ALGORITHM_FIGURES,
+    WEIGHT_FIGURES,
+    profiles_md,
+    reproduction_md,
+    vehicle_modes,
+    write_claims_csv,
+)
 from ..reproduction.studies import TIME_HISTORY_SPEED_MPS, report_studies
 from ..store import Store
 from ..studies.execute import StudyOutcome, make_executor, run_studies
@@ -247,6 +256,7 @@ def reproduce(
                 write_results_csv(rows, out / "results.csv")
                 modes = vehicle_modes(["light", "heavy"])
                 verdicts = {p.name: evaluate_claims(rows_of[p.name], modes) for p in profs}
+                write_claims_csv(verdicts, out / "claims.csv")
                 write_sweep_rrd(
                     [{**r, "series": _series(r, first_name)} for r in rows],
                     out / "sweep.rrd",
@@ -270,6 +280,7 @@ def reproduce(
     return {
         "store": out / "store.sqlite",
         "results": out / "results.csv",
+        "claims": out / "claims.csv",
         "figures": out / "figures",
         "recording": out / "sweep.rrd",
         "reproduction": md_path,

@@ -1,0 +1,160 @@
+"""Every code example of README.md and docs/ runs, so the docs cannot drift from the code.
+
+The fenced blocks are collected from the Markdown itself:
+
+- ``python``: executed, each in a fresh namespace in a temporary working directory;
+- ``sh``: every ``quartercar`` command is parsed by the real command-line parser (an
+  unknown option or a bad value fails), every ``make`` target must exist in the Makefile,
+  and the README's first run is run for real (the main job and the test suite, the other
+  README commands, are what CI runs);
+- ``toml``: loaded by the loader of the command the page documents (a ``[grid]`` fragment
+  together with the study file before it);
+- untagged blocks are diagrams, equations and transcripts: a transcript's ``$ quartercar``
+  line is parsed like a shell example.
+
+A new fenced language fails :func:`test_every_block_is_of_a_known_kind` until it is given a
+way to run here.
+"""
+
+from __future__ import annotations
+
+import re
+import shlex
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+from quartercar_mj.app import cli
+
+ROOT = Path(__file__).resolve().parent.parent
+PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+FENCE = re.compile(r"^```(\w*)\n(.*?)^```", re.M | re.S)
+KINDS = {"python", "sh", "toml", ""}
+
+
+@dataclass(frozen=True)
+class Block:
+    page: Path
+    line: int
+    lang: str
+    text: str
+
+    @property
+    def id(self) -> str:
+        return f"{self.page.relative_to(ROOT)}:{self.line}"
+
+
+def blocks() -> list[Block]:
+    out = []
+    for page in PAGES:
+        text = page.read_text()
+        for m in FENCE.finditer(text):
+            out.append(Block(page, text.count("\n", 0, m.start()) + 1, m.group(1), m.group(2)))
+    return out
+
+
+ALL = blocks()
+
+
+def of(lang: str) -> list[Block]:
+    return [b for b in ALL if b.lang == lang]
+
+
+def _ids(bs: list[Block]) -> list[str]:
+    return [b.id for b in bs]
+
+
+def test_every_block_is_of_a_known_kind():
+    assert {b.lang for b in ALL} <= KINDS, [b.id for b in ALL if b.lang not in KINDS]
+    assert len(of("python")) >= 4 and len(of("sh")) >= 4 and len(of("toml")) >= 2
+
+
+@pytest.mark.parametrize("block", of("python"), ids=_ids(of("python")))
+def test_python_examples_run(block: Block, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    exec(compile(block.text, block.id, "exec"), {"__name__": "__doc_example__"})
+
+
+def shell_commands(text: str) -> list[str]:
+    """Logical lines of a shell block: continuations joined, comments and loops' syntax dropped."""
+    joined = re.sub(r"\\\n\s*", " ", text)
+    out = []
+    for line in joined.splitlines():
+        line = line.split(" #", 1)[0].strip()
+        if line.startswith("#") or not line:
+            continue
+        if line.startswith("for ") or line == "done":
+            continue
+        out.append(line.removeprefix("$ "))
+    return out
+
+
+def quartercar_argv(command: str) -> list[str] | None:
+    words = shlex.split(command.replace("$V", "10"))
+    for i, word in enumerate(words):
+        if Path(word).name == "quartercar":
+            return words[i + 1 :]
+    return None
+
+
+def _makefile_targets() -> set[str]:
+    return set(re.findall(r"^([A-Za-z][\w.-]*):", (ROOT / "Makefile").read_text(), re.M))
+
+
+SHELL = [(b, c) for b in of("sh") for c in shell_commands(b.text)] + [
+    (b, c) for b in of("") for c in shell_commands(b.text) if c.startswith("quartercar ") and "$ " + c in b.text
+]
+
+
+@pytest.mark.parametrize("block,command", SHELL, ids=[f"{b.id}:{c.split()[0]}" for b, c in SHELL])
+def test_shell_examples_parse(block: Block, command: str):
+    if command.startswith("make "):
+        assert set(command.split()[1:]) <= _makefile_targets(), command
+        return
+    argv = quartercar_argv(command)
+    assert argv is not None, f"{block.id}: not a quartercar or make command: {command!r}"
+    try:
+        args = cli.build_parser().parse_args(argv)
+    except SystemExit as exc:  # argparse's one-line error went to stderr
+        pytest.fail(f"{block.id}: {command!r} does not parse (exit {exc.code})")
+    assert callable(args.func)
+
+
+def test_the_readmes_first_run_runs(tmp_path, monkeypatch):
+    (block,) = [b for b in of("sh") if b.page.name == "README.md" and "quartercar run" in b.text]
+    (command,) = shell_commands(block.text)
+    argv = quartercar_argv(command)
+    out = tmp_path / "demo"
+    argv[argv.index("--out") + 1] = str(out)
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(argv) == 0
+    assert {"run.json", "trajectory.csv", "run.rrd", "run.mcap", "SHA256SUMS"} <= {p.name for p in out.iterdir()}
+
+
+def _toml_blocks(page: str) -> list[Block]:
+    return [b for b in of("toml") if b.page.name == page]
+
+
+def test_the_commands_pages_study_files_load(tmp_path):
+    from quartercar_mj.studies.toml import study_from_toml
+
+    study_block, grid_block = _toml_blocks("commands.md")
+    assert grid_block.text.startswith("[grid]")
+    path = tmp_path / "study.toml"
+    path.write_text(study_block.text)
+    study = study_from_toml(path)
+    assert study.name == "soft-springs" and [v.label for v in study.variants] == ["passive", "lqr q=1e7"]
+    path.write_text(study_block.text.replace("seed = 0  ", "# seed = 0") + "\n" + grid_block.text)
+    gridded = study_from_toml(path)
+    assert gridded.n_runs > study.n_runs
+
+
+def test_the_rig_pages_sizing_plan_loads(tmp_path):
+    from quartercar_mj.rig_sizing import load_sizing_toml
+
+    (block,) = _toml_blocks("rig.md")
+    path = tmp_path / "plan.toml"
+    path.write_text(block.text)
+    fields = load_sizing_toml(path)
+    assert fields["vehicles"] == ("light",) and fields["margin"] == 0.25
