@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
+from ..studies.execute import StudyOutcome
 from ..studies.grid import Study
 
 
@@ -29,3 +30,14 @@ def remove_stale(out: Path, names: Iterable[str]) -> None:
     """
     for name in names:
         (out / name).unlink(missing_ok=True)
+
+
+def report_outcome(outcomes: Iterable[StudyOutcome]) -> int:
+    """Print the study's done / failed / skipped counts; exit status 1 if a case failed."""
+    status = 0
+    for outcome in outcomes:
+        print(outcome.summary())
+        for case in outcome.failed:
+            print(f"  FAILED {case}")
+        status = max(status, 1 if outcome.runs_failed else 0)
+    return status

@@ -1,0 +1,275 @@
+"""Argument types and option groups shared by the commands (``quartercar_mj.app.commands``).
+
+Imports only the standard library and the project's light modules (option names, error
+types), so building the parser stays fast: ``quartercar --help`` loads no simulation.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from ..choices import BUILTIN_CONTROLLERS, MASS_MODES, ROAD_KINDS, TIRE_KINDS
+from ..errors import InputError
+
+
+def finite_float(text: str) -> float:
+    """A finite number (argparse type): ``nan`` and ``inf`` are refused."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return value
+
+
+def _override(text: str) -> tuple[str, float]:
+    name, sep, value = text.partition("=")
+    if not sep:
+        raise argparse.ArgumentTypeError(f"{text!r} is not NAME=VALUE")
+    return name.strip(), finite_float(value)
+
+
+def _param(text: str) -> tuple[str, float | str]:
+    """``NAME=VALUE`` of a user controller: a finite number if it reads as one, else the text."""
+    name, sep, value = text.partition("=")
+    if not sep or not name.strip():
+        raise argparse.ArgumentTypeError(f"{text!r} is not NAME=VALUE")
+    try:
+        return name.strip(), finite_float(value)
+    except argparse.ArgumentTypeError:
+        return name.strip(), value
+
+
+def float_list(text: str) -> tuple[float, ...]:
+    """A comma list of finite numbers (argparse type); empty parts are skipped."""
+    return tuple(finite_float(part) for part in text.split(",") if part.strip())
+
+
+def add_controller_arguments(p: argparse.ArgumentParser) -> None:
+    """Controller options (defaults: the report's tables 3-4; see ``ControllerSpec``)."""
+    g = p.add_argument_group("controller options")
+    g.add_argument("--q", type=finite_float, default=None, help="weight scale q (default: table value for the vehicle)")
+    g.add_argument(
+        "--q-diag",
+        type=float_list,
+        default=None,
+        metavar="W1,W2,...",
+        help="diagonal pattern of Q = q*diag(...) (default LQR 1,0,1,1; GPC 1,1,1)",
+    )
+    g.add_argument("--r", type=finite_float, default=1.0, help="force weight R (default 1)")
+    g.add_argument(
+        "--preview", type=int, default=20, metavar="N", help="preview samples for lqr-preview, gpc-preview (default 20)"
+    )
+    g.add_argument("--state-convention", default="absolute", help="LQR state: absolute | relative (default absolute)")
+    g.add_argument("--arx-order", type=int, default=6, metavar="P", help="GPC ARX order (default 6)")
+    g.add_argument(
+        "--horizon", type=int, default=20, metavar="S", help="GPC prediction/control horizon [ticks] (default 20)"
+    )
+    g.add_argument("--id-samples", type=int, default=400, metavar="N", help="GPC identification samples (default 400)")
+    g.add_argument(
+        "--id-excitation",
+        type=finite_float,
+        default=None,
+        metavar="N",
+        help="std of the white-noise actuator excitation [N] (default 10%% of the actuator limit)",
+    )
+    g.add_argument(
+        "--id-disturbance",
+        default=None,
+        help="identification road: sine | white | multisine | none (default: implicit sine, explicit white)",
+    )
+    g.add_argument(
+        "--id-frequency",
+        type=finite_float,
+        default=10.0,
+        metavar="HZ",
+        help="sine identification road [Hz] (default 10)",
+    )
+    g.add_argument(
+        "--id-amplitude",
+        type=finite_float,
+        default=0.02,
+        metavar="M",
+        help="identification road amplitude [m] (default 0.02)",
+    )
+    g.add_argument(
+        "--reidentify-at",
+        type=float_list,
+        default=(),
+        metavar="T1,T2,...",
+        help="times [s] at which gpc-implicit re-identifies in closed loop",
+    )
+    g.add_argument(
+        "--param",
+        dest="params",
+        action="append",
+        type=_param,
+        default=[],
+        metavar="NAME=VALUE",
+        help="parameter of a user controller (module:callable), passed as a keyword (repeatable)",
+    )
+
+
+def controller_spec_from_args(args: argparse.Namespace):
+    """Build a :class:`ControllerSpec` from parsed options."""
+    from ..spec import ControllerSpec
+
+    return ControllerSpec(
+        name=args.controller,
+        q=args.q,
+        q_diag=args.q_diag,
+        r=args.r,
+        preview_samples=args.preview,
+        state_convention=args.state_convention,
+        arx_order=args.arx_order,
+        horizon=args.horizon,
+        id_samples=args.id_samples,
+        id_excitation_N=args.id_excitation,
+        id_disturbance=args.id_disturbance,
+        id_frequency_Hz=args.id_frequency,
+        id_amplitude_m=args.id_amplitude,
+        reidentify_at_s=args.reidentify_at,
+        params=tuple(args.params),
+    )
+
+
+def add_vehicle_arguments(p: argparse.ArgumentParser) -> None:
+    """``--vehicle`` (a preset) and ``--set NAME=VALUE`` (its parameter overrides)."""
+    p.add_argument("--vehicle", default="light", help="vehicle preset: light | heavy (default light)")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        type=_override,
+        default=[],
+        metavar="NAME=VALUE",
+        help="override a vehicle parameter, e.g. --set sprung_mass_kg=300 (repeatable)",
+    )
+
+
+def add_run_arguments(p: argparse.ArgumentParser, tire: bool = True) -> None:
+    """Options shared by every command that runs a simulation (``tire``: offer ``--tire``)."""
+    add_vehicle_arguments(p)
+    p.add_argument("--road", default="curb", help=f"road: {' | '.join(ROAD_KINDS)} (default curb)")
+    p.add_argument("--road-csv", default=None, metavar="PATH", help="profile file (distance_m,height_m) for --road csv")
+    p.add_argument("--iso-class", default="D", help="ISO 8608 class of the perryman3 stand-in (default D)")
+    p.add_argument(
+        "--controller",
+        default="passive",
+        help=f"controller: {' | '.join(BUILTIN_CONTROLLERS)}, an installed one, or module:callable "
+        "(see docs/controllers.md)",
+    )
+    add_controller_arguments(p)
+    p.add_argument(
+        "--sine-wavelength",
+        type=finite_float,
+        default=1.0,
+        metavar="M",
+        help="wavelength of the sine road [m] (default 1, the report's)",
+    )
+    if tire:
+        p.add_argument("--tire", default="ideal", help=f"tire model: {' | '.join(TIRE_KINDS)} (default ideal)")
+    p.add_argument("--duration", type=finite_float, default=12.0, metavar="S", help="run length [s] (default 12)")
+    p.add_argument("--seed", type=int, default=0, help="seed for every random element (default 0)")
+    p.add_argument(
+        "--control-dt", type=finite_float, default=0.01, metavar="S", help="control period [s] (default 0.01)"
+    )
+    p.add_argument(
+        "--physics-dt",
+        type=finite_float,
+        default=None,
+        metavar="S",
+        help=(
+            "MuJoCo step [s] (default on the idealized car 0.005 where it keeps 1e-3 of the "
+            "continuous-time model, else 0.0025: docs/decisions.md; 0.001 on the contact tires and the rig)"
+        ),
+    )
+    p.add_argument("--mjcf", default=None, metavar="PATH", help="alternative MJCF scene for the model")
+
+
+def add_rig_arguments(p: argparse.ArgumentParser) -> None:
+    """Options of the 2-DOF test rig (``quartercar_mj.rig``)."""
+    p.add_argument(
+        "--rig-spec",
+        default=None,
+        metavar="RIG.toml",
+        help="rig specification file (RigSpec fields; default: the built-in rig; its [validation] table "
+        "is only used by validate-rig)",
+    )
+    p.add_argument(
+        "--rig-masses",
+        default=None,
+        metavar="MODE",
+        help=f"how the rig carries the vehicle: {' | '.join(MASS_MODES)} (default scaled: masses, rates "
+        "and forces times one factor so both carriages fit 250 kg)",
+    )
+
+
+def spec_from_args(args: argparse.Namespace, speed_mps: float):
+    """Build a :class:`RunSpec` from parsed options."""
+    from ..params import vehicle
+    from ..spec import RoadSpec, RunSpec
+
+    veh = vehicle(args.vehicle, **dict(args.overrides))
+    road = RoadSpec(
+        kind=args.road, iso_class=args.iso_class, csv_path=args.road_csv, sine_wavelength_m=args.sine_wavelength
+    )
+    plant, rig = getattr(args, "plant", "car"), None
+    if plant == "rig":
+        from ..rig_spec import RigSpec, represent, represent_controller
+        from ..rig_validation import load_rig_toml, plan_from
+
+        rig, plan_fields = load_rig_toml(args.rig_spec) if args.rig_spec else (RigSpec(), {})
+        plan_from(plan_fields)  # a [validation] table is validate-rig's; still, bad values are errors here
+        masses = args.rig_masses or "scaled"
+        ctrl = represent_controller(controller_spec_from_args(args), veh, rig, masses)
+        veh = represent(veh, rig, masses)
+    else:
+        for flag, value in (
+            ("--rig-spec", getattr(args, "rig_spec", None)),
+            ("--rig-masses", getattr(args, "rig_masses", None)),
+        ):
+            if value is not None:
+                raise InputError(f"{flag} is an option of --plant rig")
+        ctrl = controller_spec_from_args(args)
+    return RunSpec(
+        vehicle=veh,
+        road=road,
+        speed_mps=speed_mps,
+        controller=ctrl,
+        tire=getattr(args, "tire", "ideal"),
+        duration_s=args.duration,
+        seed=args.seed,
+        control_dt_s=args.control_dt,
+        physics_dt_s=args.physics_dt,
+        mjcf_path=args.mjcf,
+        plant=plant,
+        rig=rig,
+    )
+
+
+def add_executor_arguments(p: argparse.ArgumentParser) -> None:
+    """``--scheduler``, ``--workers`` and ``--no-progress`` of the commands that run many simulations."""
+    p.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDR",
+        help="Dask distributed scheduler address (default: a local process pool)",
+    )
+    p.add_argument(
+        "--workers", type=positive_int, default=None, metavar="N", help="local worker processes (default: all cores)"
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def positive_int(text: str) -> int:
+    """An integer >= 1 (argparse type)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} must be >= 1")
+    return value

@@ -1,0 +1,76 @@
+"""``quartercar compare-tire``: idealized vs contact tires (``quartercar_mj.app.compare_tire`` writes the folder)."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from pathlib import Path
+
+from ...choices import TIRE_KINDS
+from ...errors import InputError
+from ..args import add_run_arguments, float_list, spec_from_args
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Add ``compare-tire`` and its options to the ``quartercar`` subcommands; return its parser."""
+    p = subparsers.add_parser("compare-tire", help="idealized vs contact tires: figures, table, SUMMARY.md, every run")
+    add_run_arguments(p, tire=False)
+    p.add_argument(
+        "--speeds",
+        type=float_list,
+        default=(2.0, 5.0, 10.0, 20.0),
+        metavar="V1,V2,...",
+        help="speeds [m/s] (default 2,5,10,20); --controller takes a comma list too",
+    )
+    p.add_argument(
+        "--tires",
+        default=",".join(TIRE_KINDS),
+        metavar="T1,T2,...",
+        help=f"tire models, must include ideal (default {','.join(TIRE_KINDS)})",
+    )
+    p.add_argument(
+        "--out", default=None, metavar="DIR", help="output directory (default logs/compare-tire-VEHICLE-ROAD)"
+    )
+    p.add_argument("--no-log", action="store_true", help="skip the Rerun/MCAP logs of the runs")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=handle)
+    return p
+
+
+def handle(args: argparse.Namespace) -> int:
+    """Run ``quartercar compare-tire`` with its parsed options; return the exit status."""
+    from ...atomic import check_output_dir
+    from ...registry import check_controller_name
+    from ...tire_comparison import TireComparison
+    from ..compare_tire import write_comparison
+
+    if args.mjcf is not None:
+        raise InputError("--mjcf is not an option of compare-tire: each tire model is built from its own MJCF")
+    names = [n.strip() for n in args.controller.split(",") if n.strip()]
+    for name in names:
+        check_controller_name(name)
+    tires = tuple(t.strip() for t in args.tires.split(",") if t.strip())
+    if not args.speeds:
+        raise InputError("--speeds needs at least one speed, e.g. --speeds 2,5,10,20")
+    args.controller = names[0] if names else ""
+    base = spec_from_args(args, args.speeds[0])
+    cmp = TireComparison(
+        vehicle=base.vehicle,
+        road=base.road,
+        speeds_mps=tuple(args.speeds),
+        controllers=tuple(dataclasses.replace(base.controller, name=n) for n in names),
+        tires=tires,
+        duration_s=base.duration_s,
+        seed=base.seed,
+        control_dt_s=base.control_dt_s,
+        physics_dt_s=args.physics_dt if args.physics_dt is not None else TireComparison.physics_dt_s,
+    )
+    out = Path(args.out) if args.out else Path("logs") / f"compare-tire-{cmp.vehicle.name}-{cmp.road.kind}"
+    check_output_dir(out, "compare-tire")  # before the runs, not after
+    write_comparison(cmp, out, log=not args.no_log, progress=not args.no_progress)
+    print((out / "SUMMARY.md").read_text())
+    print(
+        f"{out}: comparison.csv, SUMMARY.md, {len(list(out.glob('*.png')))} figures, "
+        f"{len(cmp.controllers) * len(cmp.speeds_mps) * len(cmp.tires)} runs under runs/"
+    )
+    return 0

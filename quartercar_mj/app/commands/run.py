@@ -1,0 +1,58 @@
+"""``quartercar run``: one simulation, written to a run folder (``quartercar_mj.app.output``)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..args import add_rig_arguments, add_run_arguments, finite_float, spec_from_args
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Add ``run`` and its options to the ``quartercar`` subcommands; return its parser."""
+    p = subparsers.add_parser(
+        "run", help="simulate one run and write run.json, trajectory.csv, model.xml, the logs, SHA256SUMS"
+    )
+    add_run_arguments(p)
+    p.add_argument("--plant", default="car", help="car | rig: the quarter car, or the 2-DOF test rig (default car)")
+    add_rig_arguments(p)
+    p.add_argument("--speed", type=finite_float, default=10.0, metavar="MPS", help="forward speed [m/s] (default 10)")
+    p.add_argument("--out", default=None, metavar="DIR", help="output directory (default logs/run-...)")
+    p.add_argument("--no-log", action="store_true", help="skip the logs (run.rrd, run.mcap, layout.foxglove.json)")
+    p.set_defaults(func=handle)
+    return p
+
+
+def handle(args: argparse.Namespace) -> int:
+    """Run ``quartercar run`` with its parsed options; return the exit status."""
+    from ...atomic import check_output_dir
+    from ...identification import unsupported_identifications
+    from ...sim import simulate
+    from ..output import write_run
+
+    spec = spec_from_args(args, args.speed)
+    prefix = "rig" if spec.plant == "rig" else "run"
+    out = (
+        Path(args.out)
+        if args.out
+        else Path("logs") / f"{prefix}-{spec.vehicle.name}-{spec.road.kind}-{spec.controller.name}-{args.speed:g}mps"
+    )
+    check_output_dir(out, "run")  # before the run, not after
+    result = simulate(spec)
+    write_run(result, out, log=not args.no_log)
+    m = result.metrics
+    print(
+        f"{out}: {spec.vehicle.name} {spec.road.kind} {args.speed:g} m/s {spec.controller.name}: "
+        f"rms zdd_s {m['rms_zdd_s_mps2']:.3f} m/s^2, peak susp travel {m['peak_susp_travel_m']:.4f} m, "
+        f"peak tire force {m['peak_tire_force_N']:.1f} N ({result.wall_time_s:.2f} s wall)"
+    )
+    for name in sorted(p.name for p in out.iterdir()):
+        print(f"  {out / name}")
+    for reason in unsupported_identifications(result.controller_info):
+        # The run is written (it is what happened), but its law is not evidence: say so.
+        print(
+            f"quartercar: warning: {spec.controller.name}'s identification is flagged unsupported: {reason}",
+            file=sys.stderr,
+        )
+    return 0

@@ -1,0 +1,106 @@
+"""``quartercar validate-rig``: the 2-DOF test rig against its specification
+(``quartercar_mj.app.validate_rig`` writes the folder)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..args import add_executor_arguments, add_vehicle_arguments, finite_float, float_list
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Add ``validate-rig`` and its options to the ``quartercar`` subcommands; return its parser."""
+    p = subparsers.add_parser(
+        "validate-rig",
+        help="run the report's controllers and roads on the 2-DOF test rig; "
+        "write VALIDATION.md, checks.csv (exit 1 if a check fails)",
+    )
+    add_vehicle_arguments(p)
+    p.add_argument(
+        "--spec",
+        default=None,
+        metavar="RIG.toml",
+        help="rig specification and [validation] plan (default: the built-in rig set up for the vehicle, "
+        "and the default plan)",
+    )
+    p.add_argument("--masses", default=None, metavar="MODE", help="scaled | vehicle (default: the plan's, scaled)")
+    p.add_argument(
+        "--controllers",
+        default=None,
+        metavar="C1,C2,...",
+        help="controllers (default: the report's five)",
+    )
+    p.add_argument(
+        "--roads",
+        default=None,
+        metavar="R1,R2,...",
+        help="roads, as the report's (default: curb, sine, perryman3)",
+    )
+    p.add_argument("--speeds", type=float_list, default=None, metavar="V1,V2,...", help="speeds [m/s] (default 10)")
+    p.add_argument("--duration", type=finite_float, default=None, metavar="S", help="run length [s] (default 12)")
+    p.add_argument("--out", default=None, metavar="DIR", help="output directory (default logs/validate-rig-VEHICLE)")
+    p.add_argument(
+        "--logs", action="store_true", help="also write every run (trajectory, run.rrd, run.mcap) under runs/"
+    )
+    p.add_argument("--show", type=int, default=10, metavar="N", help="failed checks to print (default 10)")
+    add_executor_arguments(p)
+    p.set_defaults(func=handle)
+    return p
+
+
+def handle(args: argparse.Namespace) -> int:
+    """Run ``quartercar validate-rig`` with its parsed options; return the exit status."""
+    from ...atomic import check_output_dir
+    from ...params import vehicle
+    from ...rig_spec import configuration
+    from ...rig_validation import (
+        RIG_ID_CUTOFF,
+        RIG_ID_WHITE_NOISE_M,
+        default_controllers,
+        load_rig_toml,
+        plan_from,
+        validate_rig,
+    )
+    from ...spec import RoadSpec
+    from ...studies.execute import make_executor
+    from ..validate_rig import write_validation
+
+    veh = vehicle(args.vehicle, **dict(args.overrides))
+    rig, fields = load_rig_toml(args.spec) if args.spec else (configuration(args.vehicle), {})
+    fields.setdefault("controllers", default_controllers(args.vehicle))
+    if not args.spec:  # the default design's plan: its identification drive and resolution
+        fields.setdefault("identification_noise_m", RIG_ID_WHITE_NOISE_M)
+        fields.setdefault("identification_cutoff", RIG_ID_CUTOFF)
+    names = [n.strip() for n in args.controllers.split(",") if n.strip()] if args.controllers else None
+    roads = [RoadSpec(r.strip()) for r in args.roads.split(",") if r.strip()] if args.roads else None
+    plan = plan_from(
+        fields,
+        controllers=tuple(names) if names is not None else None,
+        roads=tuple(roads) if roads is not None else None,
+        speeds_mps=tuple(args.speeds) if args.speeds is not None else None,
+        masses=args.masses,
+        duration_s=args.duration,
+    )
+    out = Path(args.out) if args.out else Path("logs") / f"validate-rig-{veh.name}"
+    check_output_dir(out, "validate-rig")  # before the runs, not after
+    with make_executor(args.scheduler, args.workers) as executor:
+        result = validate_rig(veh, rig, plan, progress=not args.no_progress, keep_results=args.logs, executor=executor)
+    paths = write_validation(result, out, logs=args.logs)
+    n_fail = len(result.failed())
+    print(
+        f"{out}: rig validation of the {veh.name} vehicle ({plan.masses} masses): "
+        f"{'PASS' if result.passed else 'FAIL'}, {len(result.checks) - n_fail} of {len(result.checks)} checks pass"
+    )
+    show = max(args.show, 0)
+    for check in result.failed()[:show]:
+        unit = f" {check.unit}" if check.unit not in ("", "1") else ""
+        print(
+            f"  FAIL {check.case}: {check.name}: {check.measured:.4g} vs {check.limit:.4g}{unit} "
+            f"(margin {check.margin:+.4g})"
+        )
+    if n_fail > show:
+        print(f"  ... {n_fail - show} more failures in {paths['report']}")
+    for path in paths.values():
+        print(f"  {path}")
+    return 0 if result.passed else 1

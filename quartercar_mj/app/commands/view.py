@@ -1,0 +1,60 @@
+"""``quartercar view``: open a recording in the Rerun viewer, or save a screenshot of it."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ...errors import InputError
+from ..args import finite_float
+
+
+def _port(text: str) -> int:
+    """A TCP port number, 1..65535 (argparse type)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a port number") from None
+    if not 1 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"port {value} is not in 1..65535")
+    return value
+
+
+def _check_file_target(path: Path, what: str) -> None:
+    """Refuse an output file path that cannot be written, before the work that makes it."""
+    from ...atomic import check_writable
+
+    if path.is_dir():
+        raise InputError(f"{what} {str(path)!r} is a directory; give a file name")
+    check_writable(path, what)
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Add ``view`` and its options to the ``quartercar`` subcommands; return its parser."""
+    p = subparsers.add_parser("view", help="open a run's run.rrd or a study's sweep.rrd in the Rerun viewer")
+    p.add_argument("path", metavar="PATH", help="run or study directory, or a .rrd/.mcap file")
+    p.add_argument("--web", action="store_true", help="serve the web viewer on 127.0.0.1 instead of a window")
+    p.add_argument("--port", type=_port, default=None, help="viewer gRPC port (default: a free one)")
+    p.add_argument("--web-viewer-port", type=_port, default=None, help="web viewer HTTP port (default: a free one)")
+    p.add_argument(
+        "--screenshot", default=None, metavar="PNG", help="instead: open it in a headless viewer and save a screenshot"
+    )
+    p.add_argument(
+        "--time", type=finite_float, default=None, metavar="S", help="sim_time [s] of the --screenshot cursor"
+    )
+    p.set_defaults(func=handle)
+    return p
+
+
+def handle(args: argparse.Namespace) -> int:
+    """Run ``quartercar view`` with its parsed options; return the exit status."""
+    from ...viz.viewer import recordings_in, save_screenshot, view
+
+    if args.screenshot:
+        rrd = [p for p in recordings_in(args.path) if p.suffix == ".rrd"]
+        if not rrd:
+            raise InputError(f"{args.path!r}: --screenshot needs a .rrd recording")
+        _check_file_target(Path(args.screenshot), "--screenshot")
+        print(save_screenshot(rrd[0], args.screenshot, time_s=args.time))
+        return 0
+    return view(args.path, web=args.web, port=args.port, web_port=args.web_viewer_port)
