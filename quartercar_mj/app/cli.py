@@ -5,6 +5,8 @@ handler are in :mod:`quartercar_mj.app.commands` (one module per command), the o
 groups they share in :mod:`quartercar_mj.app.args`.
 
 Bad input prints one line ``quartercar: error: ...`` to stderr and exits with status 2.
+An unexpected exception (a bug) prints one line too, and exits with status 1; with
+``quartercar --debug`` or ``QUARTERCAR_DEBUG=1`` its full traceback goes to stderr first.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ import argparse
 import errno
 import os
 import sys
+import traceback
 from collections.abc import Sequence
 
 from ..controllers.errors import DesignError
@@ -20,6 +23,8 @@ from ..errors import InputError, UnstableRunError
 from .commands import COMMANDS
 
 EXIT_BAD_INPUT = 2
+# Set to anything but empty or 0: print an internal error's traceback, as --debug does.
+DEBUG_ENV = "QUARTERCAR_DEBUG"
 
 
 class _Parser(argparse.ArgumentParser):
@@ -33,10 +38,20 @@ class _Parser(argparse.ArgumentParser):
 def build_parser() -> argparse.ArgumentParser:
     """The ``quartercar`` argument parser with its subcommands (bad arguments exit with status 2)."""
     parser = _Parser(prog="quartercar", description="MuJoCo quarter-car active-suspension studies (ARL-TR-5524)")
+    parser.add_argument(
+        "--debug",
+        action="store_true",
+        help=f"on an internal error, print its full traceback to stderr (also {DEBUG_ENV}=1)",
+    )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for command in COMMANDS:
         command.add_parser(sub)
     return parser
+
+
+def debug_requested(args: argparse.Namespace) -> bool:
+    """Whether an internal error shows its traceback: ``--debug``, or ``QUARTERCAR_DEBUG`` set (not to 0)."""
+    return args.debug or os.environ.get(DEBUG_ENV, "") not in ("", "0")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -79,6 +94,8 @@ def _main(argv: Sequence[str] | None) -> int:
     except MemoryError:
         return _fail("out of memory", EXIT_ENVIRONMENT)
     except Exception as exc:  # a bug: still one line, named as one (the tests assert it never shows)
+        if debug_requested(args):
+            traceback.print_exc(file=sys.stderr)
         return _fail(f"{INTERNAL_ERROR} {type(exc).__name__}: {exc}", EXIT_ENVIRONMENT)
     finally:
         if quiet:
