@@ -39,6 +39,7 @@ lock: $(STAMP)
 	  --generate-hashes --custom-compile-command "make lock" -o $(LOCK)
 
 run: $(STAMP)
+	$(BIN)/quartercar env
 	$(BIN)/quartercar run --vehicle light --road curb --speed 10 --controller passive --out logs/passive-curb-light
 	$(BIN)/quartercar run --vehicle heavy --road curb --speed 10 --controller passive --out logs/passive-curb-heavy
 	$(BIN)/quartercar reproduce --out logs/reproduce

@@ -46,3 +46,22 @@ def test_run_records_name_the_lock_state():
     versions = software_versions()
     assert versions["numba"] == metadata.version("numba")
     assert versions["lock"] == lock_status().line()
+
+
+def test_quartercar_env_says_whether_the_lock_matches(tmp_path, capsys):
+    from quartercar_mj.app import cli
+
+    assert cli.main(["env", "--lock", str(_lock(tmp_path, f"numpy=={NUMPY}\n"))]) == 0
+    out = capsys.readouterr().out
+    assert f"numpy          {NUMPY}" in out and "matches requirements.lock (1 packages)" in out
+    assert cli.main(["env", "--lock", str(_lock(tmp_path, "numpy==0.0.1\n"))]) == 1
+    assert f"numpy: installed {NUMPY}, locked 0.0.1" in capsys.readouterr().out
+
+
+def test_quartercar_env_refuses_a_missing_lock_in_one_line(tmp_path, capsys):
+    from quartercar_mj.app import cli
+
+    assert cli.main(["env", "--lock", str(tmp_path / "nope.lock")]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert captured.err.startswith("quartercar: error: cannot read lock file") and captured.err.count("\n") == 1
