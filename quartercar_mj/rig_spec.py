@@ -1,8 +1,9 @@
 """The test rig's specification and how it carries a vehicle (pure data, no MuJoCo).
 
 :class:`RigSpec` holds the 2-DOF rig's limits and design values (report section 8: carriages
-of up to 250 kg); :func:`represent` maps a vehicle onto the carriages and
-:func:`represent_controller` scales a controller's force weight to match. The MuJoCo model
+of up to 250 kg); :func:`represent` maps a vehicle onto the carriages
+(:func:`quartercar_mj.spec.represent_controller` scales a controller's force weight to
+match, next to the :class:`~quartercar_mj.spec.ControllerSpec` it edits). The MuJoCo model
 of the rig is :mod:`quartercar_mj.plants.rig`.
 """
 
@@ -11,14 +12,11 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from .choices import MASS_MODES
 from .errors import InputError
 from .params import Vehicle
-
-if TYPE_CHECKING:
-    from .spec import ControllerSpec
 
 
 @dataclass(frozen=True)
@@ -217,23 +215,3 @@ def represent(veh: Vehicle, rig: RigSpec, masses: str = "scaled") -> Vehicle:
         c_u_Nspm=s * veh.c_u_Nspm,
         actuator_limit_N=s * veh.actuator_limit_N,
     )
-
-
-def represent_controller(ctrl: ControllerSpec, veh: Vehicle, rig: RigSpec, masses: str = "scaled") -> ControllerSpec:
-    """The controller spec that applies the same law on the rig as on the vehicle.
-
-    Under the ``scaled`` representation the rig's forces are ``s`` times the vehicle's for
-    the same motion, so a weight ``R`` on the force squared becomes ``R / s^2``: LQR and
-    GPC then command ``s`` times the vehicle's force (state and output weights are
-    unchanged); an explicit ``id_excitation_N`` is scaled by ``s``. ``vehicle`` and
-    ``s = 1`` return ``ctrl`` itself.
-    """
-    if masses not in MASS_MODES:
-        raise InputError(f"unknown rig mass representation {masses!r}; choose from {', '.join(MASS_MODES)}")
-    s = mass_scale(veh, rig) if masses == "scaled" else 1.0
-    if s == 1.0:
-        return ctrl
-    # An explicit identification excitation is a force too (the default is a fraction of
-    # the actuator limit, which represent() already scales).
-    excitation = None if ctrl.id_excitation_N is None else s * ctrl.id_excitation_N
-    return dataclasses.replace(ctrl, r=ctrl.r / (s * s), id_excitation_N=excitation)

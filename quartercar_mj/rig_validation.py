@@ -48,9 +48,9 @@ from .plants.ideal import MEASURED
 from .plants.rig import build_rig, overload, rig_modes, shaker_bandwidth_Hz, shaker_gain_deviation, static_shaker_load_N
 from .registry import GPC_ID_DISTURBANCE, check_controller_name
 from .rig_drive import DRIVE_MODES, LIMIT_UNITS, Drive, DriveMode, ShakerEnvelope, build_drive, response_band_Hz
-from .rig_spec import RigSpec, mass_scale, represent, represent_controller
+from .rig_spec import RigSpec, mass_scale, represent
 from .roads import ROAD_KINDS
-from .spec import ControllerSpec, RoadSpec, RunSpec, read_toml
+from .spec import ControllerSpec, RoadSpec, RunSpec, read_toml, represent_controller
 
 # The report's controllers (registry names) and roads; the speed of its time histories.
 REPORT_CONTROLLERS = ("passive", "lqr", "lqr-preview", "gpc-implicit", "gpc-explicit")

@@ -11,21 +11,18 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from os import PathLike
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal
+from typing import Any, Literal
 
 import numpy as np
 
-from .choices import PLANT_KINDS, TIRE_KINDS, PlantKind
+from .choices import MASS_MODES, PLANT_KINDS, TIRE_KINDS, PlantKind
 from .controllers.base import ID_DISTURBANCES
 from .errors import InputError
 from .inputs import MAX_CSV_BYTES, MAX_MJCF_BYTES, MAX_TOML_BYTES, check_input_file, read_text_input
 from .integrity import sha256_of
 from .params import Vehicle
-from .rig_spec import RigSpec
+from .rig_spec import RigSpec, mass_scale
 from .roads import ROAD_KINDS, Road, make_road
-
-if TYPE_CHECKING:  # rig.py imports this module
-    from .rig_spec import RigSpec
 
 
 @dataclass(frozen=True)
@@ -292,6 +289,42 @@ class ControllerSpec:
             raise InputError(f"reidentify_at_s={times!r} must be a sequence of times [s]") from None
         for value in self.reidentify_at_s:
             _check_number("reidentify_at_s entry", value, low=0.0, strict=False)
+
+
+def represent_controller(ctrl: ControllerSpec, veh: Vehicle, rig: RigSpec, masses: str = "scaled") -> ControllerSpec:
+    """The controller spec that applies the same law on the rig as on the vehicle.
+
+    Under the ``scaled`` representation the rig's forces are ``s`` times the vehicle's for
+    the same motion, so a weight ``R`` on the force squared becomes ``R / s^2``: LQR and
+    GPC then command ``s`` times the vehicle's force (state and output weights are
+    unchanged); an explicit ``id_excitation_N`` is scaled by ``s``. ``vehicle`` and
+    ``s = 1`` return ``ctrl`` itself.
+
+    Parameters
+    ----------
+    ctrl : ControllerSpec
+        The controller as specified for the vehicle (``r`` in 1 / N^2 of its objective).
+    veh : Vehicle
+        The vehicle itself, before the rig represents it.
+    rig : RigSpec
+        Its carriage limit [kg] sets the scale ``s`` (:func:`~quartercar_mj.rig_spec.mass_scale`).
+    masses : {"scaled", "vehicle"}
+        How the rig carries the vehicle (:func:`~quartercar_mj.rig_spec.represent`).
+
+    Returns
+    -------
+    ControllerSpec
+        ``r / s^2`` and ``s * id_excitation_N`` [N]; everything else unchanged.
+    """
+    if masses not in MASS_MODES:
+        raise InputError(f"unknown rig mass representation {masses!r}; choose from {', '.join(MASS_MODES)}")
+    s = mass_scale(veh, rig) if masses == "scaled" else 1.0
+    if s == 1.0:
+        return ctrl
+    # An explicit identification excitation is a force too (the default is a fraction of
+    # the actuator limit, which represent() already scales).
+    excitation = None if ctrl.id_excitation_N is None else s * ctrl.id_excitation_N
+    return dataclasses.replace(ctrl, r=ctrl.r / (s * s), id_excitation_N=excitation)
 
 
 # How the stepping loop gives the road to a physics step (quartercar_mj.loop), part of

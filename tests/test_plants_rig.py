@@ -32,9 +32,9 @@ from quartercar_mj.plants.rig import (
     shaker_tracking_response,
 )
 from quartercar_mj.registry import controller_names
-from quartercar_mj.rig_spec import RigSpec, mass_scale, represent, represent_controller
+from quartercar_mj.rig_spec import RigSpec, mass_scale, represent
 from quartercar_mj.sim import simulate
-from quartercar_mj.spec import ControllerSpec, RoadSpec, RunSpec
+from quartercar_mj.spec import ControllerSpec, RoadSpec, RunSpec, represent_controller
 
 LIGHT = params.vehicle("light")
 RIG_LIGHT = represent(LIGHT, RigSpec())

@@ -429,8 +429,9 @@ def test_speed_grid_limits(lo, hi, n, message):
 def test_a_sweep_on_the_test_rig(test_controllers, tmp_path):
     """plant = "rig": every run is the rig carrying the represented vehicle; each row's
     metrics are those of the same RunSpec simulated directly (reference: sim.simulate)."""
-    from quartercar_mj.rig_spec import RigSpec, represent, represent_controller
+    from quartercar_mj.rig_spec import RigSpec, represent
     from quartercar_mj.sim import simulate
+    from quartercar_mj.spec import represent_controller
 
     spec = tmp_path / "rig.toml"
     spec.write_text(RIG_TOML)

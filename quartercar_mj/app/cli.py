@@ -245,8 +245,9 @@ def spec_from_args(args: argparse.Namespace, speed_mps: float):
     )
     plant, rig = getattr(args, "plant", "car"), None
     if plant == "rig":
-        from ..rig_spec import RigSpec, represent, represent_controller
+        from ..rig_spec import RigSpec, represent
         from ..rig_validation import load_rig_toml, plan_from
+        from ..spec import represent_controller
 
         rig, plan_fields = load_rig_toml(args.rig_spec) if args.rig_spec else (RigSpec(), {})
         plan_from(plan_fields)  # a [validation] table is validate-rig's; still, bad values are errors here

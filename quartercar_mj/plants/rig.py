@@ -47,7 +47,7 @@ one factor ``s = min(1, limit / m)`` over both carriages, which keeps every natu
 frequency, damping ratio and displacement response of the vehicle and scales forces by
 ``s`` (the light vehicle becomes the report's 1000 kg vehicle, ``s = 0.865``);
 ``"vehicle"`` keeps the vehicle's masses, and the validation's mass check then fails with
-its margin. :func:`represent_controller` scales the controllers' force weight to match
+its margin. :func:`~quartercar_mj.spec.represent_controller` scales the controllers' force weight to match
 (``R / s^2``), so each law commands ``s`` times the vehicle's force.
 """
 
@@ -65,7 +65,7 @@ import numpy as np
 from ..choices import MASS_MODES
 from ..errors import InputError
 from ..params import GRAVITY_MPS2, Vehicle
-from ..rig_spec import RigSpec, mass_scale, represent, represent_controller
+from ..rig_spec import RigSpec, mass_scale, represent
 from .base import Plant
 from .ideal import MEASURED
 from .mjcf import MJCF_DIR, check_required, compile_spec, load_spec
@@ -663,7 +663,6 @@ __all__ = [
     "mass_scale",
     "overload",
     "represent",
-    "represent_controller",
     "rig_modes",
     "rig_state_space",
     "shaker_bandwidth_Hz",

@@ -25,8 +25,8 @@ from ..errors import InputError
 from ..params import Vehicle
 from ..plants.rig import check_buildable
 from ..registry import check_controller_name
-from ..rig_spec import RigSpec, represent, represent_controller
-from ..spec import MAX_SPEED_MPS, ControllerSpec, PlantKind, RoadSpec, RunSpec
+from ..rig_spec import RigSpec, represent
+from ..spec import MAX_SPEED_MPS, ControllerSpec, PlantKind, RoadSpec, RunSpec, represent_controller
 from ..store import Store
 
 PASSIVE = ControllerSpec(name="passive")
