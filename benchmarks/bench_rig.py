@@ -17,8 +17,8 @@ import mujoco
 
 from quartercar_mj import sim
 from quartercar_mj.params import vehicle
+from quartercar_mj.rig.validate import validate_rig
 from quartercar_mj.rig_spec import RigSpec, represent
-from quartercar_mj.rig_validation import validate_rig
 from quartercar_mj.spec import RoadSpec, RunSpec
 
 

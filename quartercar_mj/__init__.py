@@ -42,8 +42,8 @@ _API = {
     "Store": "store",
     # the tire comparison and the rig validation
     "TireComparison": "tire_comparison",
-    "ValidationPlan": "rig_validation",
-    "validate_rig": "rig_validation",
+    "ValidationPlan": "rig.plan",
+    "validate_rig": "rig.validate",
     # errors
     "InputError": "errors",
     "UnstableRunError": "errors",

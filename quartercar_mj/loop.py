@@ -2,7 +2,7 @@
 
 Every run goes through :func:`drive`: ordinary runs (:func:`quartercar_mj.sim.simulate`),
 the identification experiment (:mod:`quartercar_mj.identification`) and the rig's sine
-dwell (:mod:`quartercar_mj.rig_validation`). Its timing, per control tick ``k`` at
+dwell (:func:`quartercar_mj.rig.checks.dwell_gain`). Its timing, per control tick ``k`` at
 ``t_k = k * control_dt_s``, is documented here once:
 
 1. ``mj_forward`` refreshes the named sensors at ``t_k`` and :meth:`Plant.measure` reads

@@ -220,7 +220,7 @@ class ControllerSpec:
         directions of the column-scaled data matrix below this fraction of its largest
         singular value are not fitted. 0 (default, the report's fit): every direction;
         left out of the key at 0. A test rig's identification sets it
-        (:data:`quartercar_mj.rig_validation.RIG_ID_CUTOFF`).
+        (:data:`quartercar_mj.rig.plan.RIG_ID_CUTOFF`).
 
     ``id_disturbance="operating"`` identifies on a sine at the run's own road frequency
     (speed / sine wavelength; the sine road only).
@@ -430,8 +430,8 @@ class RunSpec:
     mjcf_path : str, optional
         Alternative MJCF scene for the model.
     plant : {"car", "rig"}
-        ``rig``: the 2-DOF test rig (:mod:`quartercar_mj.rig`) carrying ``vehicle`` as
-        given (map a vehicle onto it with :func:`quartercar_mj.rig.represent`); needs
+        ``rig``: the 2-DOF test rig (:mod:`quartercar_mj.plants.rig`) carrying ``vehicle`` as
+        given (map a vehicle onto it with :func:`quartercar_mj.rig_spec.represent`); needs
         ``tire="ideal"``.
     rig : RigSpec, optional
         The rig's specification for ``plant="rig"`` (default ``RigSpec()``).

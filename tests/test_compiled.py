@@ -17,7 +17,7 @@ from quartercar_mj.controllers.base import OBSERVED
 from quartercar_mj.errors import UnstableRunError
 from quartercar_mj.params import vehicle
 from quartercar_mj.registry import make_controller
-from quartercar_mj.rig_validation import OneTickLate
+from quartercar_mj.rig.cases import OneTickLate
 from quartercar_mj.spec import ControllerSpec, RoadSpec, RunSpec
 
 pytestmark = pytest.mark.skipif(not compiled.available(), reason="Numba is not installed")

@@ -227,7 +227,7 @@ RIG_KEYS = ["guide_friction_N", "actuator_peak_force_N", "sprung_tare_kg", "vali
 @fuzz(25)
 @given(fields=st.dictionaries(st.sampled_from(RIG_KEYS), VALUES, max_size=3))
 def test_fuzz_rig_toml(tmp_path_factory, fields):
-    from quartercar_mj.rig_validation import load_rig_toml, plan_from
+    from quartercar_mj.rig.toml import load_rig_toml, plan_from
 
     tmp = tmp_path_factory.mktemp("rig")
     path = tmp / "rig.toml"

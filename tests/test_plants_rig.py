@@ -1,4 +1,4 @@
-"""The 2-DOF test rig (quartercar_mj.rig) against independent references.
+"""The 2-DOF test rig (quartercar_mj.plants.rig) against independent references.
 
 References: the exact zero-order-hold discretization of the quarter car
 (python-control ``c2d``, quartercar_mj.linear); Newton's equations of the rig's three

@@ -93,7 +93,7 @@ def test_compare_tire_runs_a_user_controller(on_path, tmp_path):
 
 
 def test_the_rig_validation_plan_takes_a_user_controller(on_path):
-    from quartercar_mj.rig_validation import ValidationPlan
+    from quartercar_mj.rig.plan import ValidationPlan
 
     assert ValidationPlan(controllers=("passive", NAME)).controllers == ("passive", NAME)
 

@@ -1,4 +1,4 @@
-"""Shaker drives (quartercar_mj.rig_drive): each drive within the envelope it was built for,
+"""Shaker drives (quartercar_mj.rig.drive): each drive within the envelope it was built for,
 the plan's tolerance, the envelope's sine amplitude and force against hand-written physics.
 
 References: demands recomputed here with numpy differences; the envelope's force per metre
@@ -16,7 +16,7 @@ import pytest
 
 from quartercar_mj import params
 from quartercar_mj.linear import discrete
-from quartercar_mj.rig_drive import (
+from quartercar_mj.rig.drive import (
     ShakerEnvelope,
     band_rms_m,
     build_drive,

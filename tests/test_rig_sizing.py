@@ -1,4 +1,4 @@
-"""Sizing the rig from a test plan (quartercar_mj.rig_sizing): the round trip through
+"""Sizing the rig from a test plan (quartercar_mj.rig.sizing): the round trip through
 validate-rig, the margins, the plan file and the command line.
 
 Reference: the sized rig validated on the same plan; its runs are the sizing's (the sized
@@ -16,8 +16,9 @@ from quartercar_mj import params
 from quartercar_mj.app.cli import main
 from quartercar_mj.app.size_rig import write_sizing
 from quartercar_mj.errors import InputError
-from quartercar_mj.rig_sizing import SizingPlan, load_sizing_toml, size_rig
-from quartercar_mj.rig_validation import load_rig_toml, plan_from, validate_rig
+from quartercar_mj.rig.sizing import SizingPlan, size_rig
+from quartercar_mj.rig.toml import load_rig_toml, load_sizing_toml, plan_from
+from quartercar_mj.rig.validate import validate_rig
 from quartercar_mj.spec import RoadSpec
 
 PLAN = SizingPlan(
@@ -107,9 +108,10 @@ def test_sizing_starts_from_the_default_configurations_design_and_identification
     0.05 N air-bearing guides, the heavy servo's 0.8 load feedforward), and the GPCs
     identify as the default validation plan has them (0.1 mm road, 1e-3 resolution), which
     the written rig file carries so that ``validate-rig --spec`` runs the same plan."""
-    from quartercar_mj.rig_sizing import rig_toml, sizing_base
+    from quartercar_mj.rig.plan import RIG_ID_CUTOFF, RIG_ID_WHITE_NOISE_M
+    from quartercar_mj.rig.sizing import sizing_base
+    from quartercar_mj.rig.toml import rig_toml
     from quartercar_mj.rig_spec import CONFIGURATIONS, RigSpec
-    from quartercar_mj.rig_validation import RIG_ID_CUTOFF, RIG_ID_WHITE_NOISE_M
 
     assert sizing_base(["light"]) == RigSpec().replace(guide_friction_N=0.05)
     both = sizing_base(["light", "heavy"])

@@ -1,5 +1,5 @@
-"""Rig validation (quartercar_mj.rig_validation): checks and margins recomputed from the
-trajectories and the specification, the report files and the CLI.
+"""Rig validation (quartercar_mj.rig: plan, checks, cases, validate, report): checks and
+margins recomputed from the trajectories and the specification, the report files and the CLI.
 
 References: each margin is recomputed here from the run's own trajectory columns (numpy
 peaks, RMS) and the RigSpec's limits; the modal check from ``Vehicle.modes`` and
@@ -23,19 +23,12 @@ from quartercar_mj.app.cli import main
 from quartercar_mj.app.validate_rig import write_validation
 from quartercar_mj.errors import InputError
 from quartercar_mj.plants.rig import rig_modes, rig_state_space
+from quartercar_mj.rig.checks import RIG_CASE, Check, measured_resonances, rig_checks, vehicle_resonances
+from quartercar_mj.rig.plan import ValidationPlan
+from quartercar_mj.rig.report import validation_markdown
+from quartercar_mj.rig.toml import load_rig_toml, plan_from
+from quartercar_mj.rig.validate import validate_rig
 from quartercar_mj.rig_spec import RigSpec, represent
-from quartercar_mj.rig_validation import (
-    RIG_CASE,
-    Check,
-    ValidationPlan,
-    load_rig_toml,
-    measured_resonances,
-    plan_from,
-    rig_checks,
-    validate_rig,
-    validation_markdown,
-    vehicle_resonances,
-)
 from quartercar_mj.sim import simulate
 from quartercar_mj.spec import RoadSpec, RunSpec
 
@@ -440,7 +433,7 @@ def test_the_default_sine_is_the_reports_at_the_envelope():
     1 - amplitude / 0.20 within the plan's 0.9; a shaker of 60 m/s^2 plays 0.038 of the
     report's, which the plan does not accept: the drive is held at the tolerance (20 mm,
     79 m/s^2) and fails its acceleration check by a margin."""
-    from quartercar_mj.rig_validation import drive_checks
+    from quartercar_mj.rig.checks import drive_checks
 
     plan = ValidationPlan(roads=(RoadSpec("sine"),), modal_test=False)
     rig = RigSpec()
@@ -499,8 +492,8 @@ def test_heavy_gpc_explicit_needs_the_identification_drive_and_air_bearing_guide
     guides the chassis RMS is many times the car's."""
     from quartercar_mj.controllers import IdentificationRequest
     from quartercar_mj.identification import disturbance_road
+    from quartercar_mj.rig.plan import RIG_ID_WHITE_NOISE_M
     from quartercar_mj.rig_spec import configuration
-    from quartercar_mj.rig_validation import RIG_ID_WHITE_NOISE_M
 
     heavy = params.vehicle("heavy")
     rig = configuration("heavy")
@@ -565,14 +558,9 @@ def test_heavy_gpc_implicit_sine_needs_the_identification_at_the_data_resolution
     the rest is the shaker's tracking under the tire load (its load feedforward 0.8): with
     a perfect one the rig reproduces the car's tire load within 1 %. The default plan then
     runs all the report's controllers on both vehicles, part (a) saying how they identify."""
+    from quartercar_mj.rig.checks import response_checks
+    from quartercar_mj.rig.plan import REPORT_CONTROLLERS, RIG_ID_CUTOFF, RIG_ID_WHITE_NOISE_M, default_controllers
     from quartercar_mj.rig_spec import configuration
-    from quartercar_mj.rig_validation import (
-        REPORT_CONTROLLERS,
-        RIG_ID_CUTOFF,
-        RIG_ID_WHITE_NOISE_M,
-        default_controllers,
-        response_checks,
-    )
 
     heavy = params.vehicle("heavy")
     rig = configuration("heavy")
@@ -646,8 +634,9 @@ def test_a_flagged_identification_is_never_passed_silently(tmp_path):
     """With the guide friction off the rig is linear, so a GPC implicit identified on the report's
     sine has exact, noise-free data at its order-6 model's limit (docs/rig.md): the friction
     effect's check says that variant's identification is flagged unsupported."""
+    from quartercar_mj.rig.cases import CaseTask, run_case
+    from quartercar_mj.rig.plan import ValidationPlan
     from quartercar_mj.rig_spec import configuration
-    from quartercar_mj.rig_validation import CaseTask, ValidationPlan, run_case
 
     veh, rig = params.vehicle("light"), configuration("light")
     plan = ValidationPlan(controllers=("gpc-implicit",), duration_s=2.0)

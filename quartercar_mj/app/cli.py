@@ -217,7 +217,7 @@ def add_run_arguments(p: argparse.ArgumentParser, tire: bool = True) -> None:
 
 
 def add_rig_arguments(p: argparse.ArgumentParser) -> None:
-    """Options of the 2-DOF test rig (``quartercar_mj.rig``)."""
+    """Options of the 2-DOF test rig (``quartercar_mj.plants.rig``)."""
     p.add_argument(
         "--rig-spec",
         default=None,
@@ -245,8 +245,8 @@ def spec_from_args(args: argparse.Namespace, speed_mps: float):
     )
     plant, rig = getattr(args, "plant", "car"), None
     if plant == "rig":
+        from ..rig.toml import load_rig_toml, plan_from
         from ..rig_spec import RigSpec, represent
-        from ..rig_validation import load_rig_toml, plan_from
         from ..spec import represent_controller
 
         rig, plan_fields = load_rig_toml(args.rig_spec) if args.rig_spec else (RigSpec(), {})
@@ -313,8 +313,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 def _cmd_size_rig(args: argparse.Namespace) -> int:
     from ..atomic import check_output_dir
-    from ..rig_sizing import load_sizing_toml, size_rig, sizing_plan_from
-    from ..rig_validation import load_rig_toml
+    from ..rig.sizing import size_rig
+    from ..rig.toml import load_rig_toml, load_sizing_toml, sizing_plan_from
     from ..spec import RoadSpec
     from ..studies.execute import make_executor
     from .size_rig import write_sizing
@@ -361,15 +361,10 @@ def _cmd_size_rig(args: argparse.Namespace) -> int:
 def _cmd_validate_rig(args: argparse.Namespace) -> int:
     from ..atomic import check_output_dir
     from ..params import vehicle
+    from ..rig.plan import RIG_ID_CUTOFF, RIG_ID_WHITE_NOISE_M, default_controllers
+    from ..rig.toml import load_rig_toml, plan_from
+    from ..rig.validate import validate_rig
     from ..rig_spec import configuration
-    from ..rig_validation import (
-        RIG_ID_CUTOFF,
-        RIG_ID_WHITE_NOISE_M,
-        default_controllers,
-        load_rig_toml,
-        plan_from,
-        validate_rig,
-    )
     from ..spec import RoadSpec
     from ..studies.execute import make_executor
     from .validate_rig import write_validation

@@ -9,7 +9,9 @@ from pathlib import Path
 from ..atomic import atomic_dir
 from ..integrity import write_sums
 from ..record import jsonable
-from ..rig_sizing import RIG_TOML, SIZING_MD, Sizing, rig_toml, sizing_markdown
+from ..rig.report import sizing_markdown
+from ..rig.sizing import RIG_TOML, SIZING_MD, Sizing
+from ..rig.toml import rig_toml
 
 
 def write_sizing(s: Sizing, out_dir: str | Path) -> dict[str, Path]:

@@ -13,9 +13,11 @@ import numpy as np
 from ..atomic import atomic_dir
 from ..integrity import write_sums
 from ..record import jsonable
-from ..rig_drive import ShakerEnvelope, band_amplitudes
+from ..rig.drive import ShakerEnvelope, band_amplitudes
+from ..rig.plan import REPORT_ROADS, road_label
+from ..rig.report import CHECKS_CSV, VALIDATION_MD, validation_markdown
+from ..rig.validate import RigValidation
 from ..rig_spec import represent
-from ..rig_validation import CHECKS_CSV, REPORT_ROADS, VALIDATION_MD, RigValidation, road_label, validation_markdown
 from ..spec import RoadSpec
 from ..viz.rig_envelope import envelope_figure
 from .output import write_run

@@ -6,7 +6,7 @@ holds the rig's specification (:class:`RigSpec`), builds its MuJoCo model from
 ``quartercar_mj/mjcf/rig.xml`` by element name through MjSpec (:func:`build_rig`), a linear model of
 the same rig (:func:`rig_state_space`) for modal and bandwidth checks, and the shaker
 servo design (:func:`shaker_gains`). ``RunSpec(plant="rig")`` runs any controller and
-road on it through the usual stepping loop; :mod:`quartercar_mj.rig_validation` runs the
+road on it through the usual stepping loop; :func:`quartercar_mj.rig.validate.validate_rig` runs the
 report's controllers and roads on it and checks every limit of the specification.
 
 The rig model

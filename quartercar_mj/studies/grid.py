@@ -95,7 +95,7 @@ class Group:
         """The run spec of ``controller`` at this group's grid point.
 
         On the test rig the vehicle and the controller are the ones the rig carries
-        (:func:`quartercar_mj.rig.represent`, :func:`~quartercar_mj.rig.represent_controller`).
+        (:func:`quartercar_mj.rig_spec.represent`, :func:`~quartercar_mj.spec.represent_controller`).
         """
         if self.plant == "rig":
             return RunSpec(
@@ -185,11 +185,11 @@ class Study:
     keep : tuple of (vehicle name, road kind, speed_mps)
         Grid points whose full trajectories are stored (for time-history figures).
     plant : {"car", "rig"}
-        ``rig``: every run on the 2-DOF test rig (:mod:`quartercar_mj.rig`).
+        ``rig``: every run on the 2-DOF test rig (:mod:`quartercar_mj.plants.rig`).
     rig : RigSpec, optional
         The rig (default ``RigSpec()``); only with ``plant="rig"``.
     rig_masses : {"scaled", "vehicle"}
-        How the rig carries each vehicle (:func:`quartercar_mj.rig.represent`).
+        How the rig carries each vehicle (:func:`quartercar_mj.rig_spec.represent`).
     """
 
     name: str

@@ -1,8 +1,8 @@
 """The shaker envelope figure: displacement, velocity and acceleration against frequency, as
 shaker makers draw it, with each road's and drive's demand on it.
 
-Reads numbers the core computed (:class:`quartercar_mj.rig_drive.ShakerEnvelope`,
-:func:`quartercar_mj.rig_drive.band_amplitudes`); draws, never simulates.
+Reads numbers the rig wing computed (:class:`quartercar_mj.rig.drive.ShakerEnvelope`,
+:func:`quartercar_mj.rig.drive.band_amplitudes`); draws, never simulates.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Sizing the test rig from a test plan: what the rig needs to meet the plan with a margin.
 
 :func:`size_rig` builds the plan's least demanding drives (the distortion the plan accepts
-spent, :func:`quartercar_mj.rig_drive.build_drive`), runs every vehicle x controller x
+spent, :func:`quartercar_mj.rig.drive.build_drive`), runs every vehicle x controller x
 drive on the rig with its limits out of reach, and takes each limit as the worst peak
 times ``1 + margin``: shaker stroke, velocity, acceleration, force and bandwidth;
 actuator force, velocity and the suspension stroke; carriage travel and mass range; the
@@ -15,34 +15,30 @@ margin, extrapolated linearly from the rig's own friction). The sized
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 from collections.abc import Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
-from .choices import MASS_MODES, MassMode
-from .errors import InputError
-from .params import PRESETS, vehicle
-from .plants.rig import rig_modes
-from .rig_spec import CONFIGURATIONS, RigSpec, represent
-from .rig_validation import (
+from ..choices import MASS_MODES, MassMode
+from ..errors import InputError
+from ..params import PRESETS, vehicle
+from ..plants.rig import rig_modes
+from ..rig_spec import CONFIGURATIONS, RigSpec, represent
+from ..spec import RoadSpec
+from .cases import CaseTask, run_case
+from .plan import (
     DEFAULT_ROADS,
     RIG_ID_CUTOFF,
     RIG_ID_WHITE_NOISE_M,
     SINE_DRIVE_TOLERANCE,
-    CaseTask,
     ValidationPlan,
     default_controllers,
-    road_label,
-    run_case,
 )
-from .spec import RoadSpec
 
 SIZING_MD = "SIZING.md"
 RIG_TOML = "rig.toml"
@@ -72,7 +68,7 @@ class SizingPlan:
         Vehicle presets.
     controllers : tuple of str, optional
         Registry names; default each vehicle's default plan's
-        (:func:`~quartercar_mj.rig_validation.default_controllers`).
+        (:func:`~quartercar_mj.rig.plan.default_controllers`).
     roads : tuple of RoadSpec
     speeds_mps : tuple of float
     margin : float
@@ -89,8 +85,8 @@ class SizingPlan:
     identification_noise_m, identification_cutoff : float, optional
         How the GPCs identify on the rig and on the car compared with it (see
         ``ValidationPlan``); default the default validation plan's
-        (:data:`~quartercar_mj.rig_validation.RIG_ID_WHITE_NOISE_M`,
-        :data:`~quartercar_mj.rig_validation.RIG_ID_CUTOFF`), so the sized rig is sized for
+        (:data:`~quartercar_mj.rig.plan.RIG_ID_WHITE_NOISE_M`,
+        :data:`~quartercar_mj.rig.plan.RIG_ID_CUTOFF`), so the sized rig is sized for
         the runs ``validate-rig`` makes; ``None``: the controllers' own.
     """
 
@@ -359,132 +355,16 @@ def _bound_text(c) -> str:
     return "a limit of" if c.sense == "max" else "a minimum of"
 
 
-def _toml_value(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(value, float):
-        return repr(value)
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, (tuple, list)):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
-    if isinstance(value, dict):
-        return "{ " + ", ".join(f"{k} = {_toml_value(v)}" for k, v in value.items()) + " }"
-    raise TypeError(f"cannot write {value!r} to TOML")
-
-
-def _road_entry(road: RoadSpec) -> dict[str, Any]:
-    default = RoadSpec(road.kind)
-    return {
-        f.name: getattr(road, f.name)
-        for f in dataclasses.fields(RoadSpec)
-        if f.name == "kind" or (getattr(road, f.name) != getattr(default, f.name) and getattr(road, f.name) is not None)
-    }
-
-
-def rig_toml(s: Sizing) -> str:
-    """The sized rig as a ``validate-rig --spec`` file: every :class:`RigSpec` field and a
-    ``[validation]`` table with the plan's runs and its least demanding drives."""
-    lines = [
-        "# Rig specification sized by `quartercar size-rig` for the plan below, margin "
-        f"{s.plan.margin:g} (SIZING.md has the worst case behind every number).",
-    ]
-    lines += [f"{f.name} = {_toml_value(float(getattr(s.rig, f.name)))}" for f in dataclasses.fields(RigSpec)]
-    lines += ["", "[validation]"]
-    if s.plan.controllers:
-        lines.append(f"controllers = {_toml_value(list(s.plan.controllers))}")
-    lines += [
-        f"roads = {_toml_value([_road_entry(r) for r in s.plan.roads])}",
-        f"speeds_mps = {_toml_value([float(v) for v in s.plan.speeds_mps])}",
-        f"masses = {_toml_value(s.plan.masses)}",
-        f"duration_s = {_toml_value(float(s.plan.duration_s))}",
-        f"seed = {s.plan.seed}",
-        f"drive_tolerance = {_toml_value(float(s.plan.drive_tolerance))}",
-        f"sine_drive_tolerance = {_toml_value(float(s.plan.sine_drive_tolerance))}",
-        'drive_mode = "least-demanding"',
-    ]
-    if s.plan.suspension_travel_m is not None:
-        lines.append(f"suspension_travel_m = {_toml_value(float(s.plan.suspension_travel_m))}")
-    for name in ("identification_noise_m", "identification_cutoff"):
-        value = getattr(s.plan, name)
-        if value is not None:
-            lines.append(f"{name} = {_toml_value(float(value))}")
-    return "\n".join(lines) + "\n"
-
-
-def sizing_markdown(s: Sizing) -> str:
-    """The ``SIZING.md`` report: every need with its worst case and the RigSpec field it sets."""
-    p = s.plan
-    lines = [
-        "# Test-rig sizing",
-        "",
-        f"Plan: {', '.join(p.vehicles)} ({p.masses} masses); controllers "
-        f"{', '.join(p.controllers) if p.controllers else 'each vehicle default'}; drives of "
-        f"{', '.join(road_label(r) for r in p.roads)} at {', '.join(f'{v:g}' for v in p.speeds_mps)} m/s, least "
-        f"demanding within a distortion of {p.drive_tolerance:g} (a sine's {p.sine_drive_tolerance:g}); "
-        f"{p.duration_s:g} s runs; design margin "
-        f"{p.margin:g} ({s.wall_time_s:.1f} s wall). Every number is the worst case times {1 + p.margin:g}; "
-        f"`{RIG_TOML}` is the base rig with these limits, and `quartercar validate-rig --spec {RIG_TOML} "
-        "--vehicle NAME` runs the same plan on it.",
-        "",
-        "| need | required | worst case | unit | where | RigSpec field | note |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    lines += [
-        f"| {n.name} | {n.required:.4g} | {n.worst:.4g} | {n.unit} | {n.case} | {n.field or ''} | {n.note} |"
-        for n in s.needs
-    ]
-    if s.notes:
-        lines += ["", "## What the limits do not fix", ""] + [f"- {n}" for n in s.notes]
-    return "\n".join(lines) + "\n"
-
-
-_SIZING_KEYS = {f.name for f in dataclasses.fields(SizingPlan)}
-
-
-def load_sizing_toml(path: str | Path) -> dict[str, Any]:
-    """Read a test plan file: :class:`SizingPlan` fields (roads as names or tables).
-
-    Example::
-
-        vehicles = ["light"]
-        controllers = ["passive", "lqr-preview"]
-        roads = ["curb", { kind = "sine", sine_amplitude_m = 0.01 }]
-        speeds_mps = [10.0]
-        margin = 0.25
-
-    Raises
-    ------
-    InputError
-        Missing or malformed file, unknown keys, bad values.
-    """
-    from .rig_validation import plan_table
-    from .spec import read_toml
-
-    p = Path(path)
-    return plan_table(read_toml(p, "test plan"), _SIZING_KEYS, "test plan", str(p))
-
-
-def sizing_plan_from(fields: dict[str, Any], **overrides: Sequence | str | float | None) -> SizingPlan:
-    """A :class:`SizingPlan` from a plan file's fields and command-line overrides (None: keep)."""
-    merged = dict(fields)
-    merged.update({k: v for k, v in overrides.items() if v is not None})
-    try:
-        return SizingPlan(**merged)
-    except TypeError as exc:
-        raise InputError(f"invalid sizing plan: {exc}") from None
-
-
 __all__ = [
+    "DESIGN_CHOICES",
+    "DRIVE_DEMANDS",
     "Need",
+    "PEAKS",
+    "RIG_TOML",
+    "SIZING_MD",
     "Sizing",
     "SizingPlan",
-    "load_sizing_toml",
-    "rig_toml",
+    "UNBOUNDED",
     "size_rig",
     "sizing_base",
-    "sizing_markdown",
-    "sizing_plan_from",
 ]

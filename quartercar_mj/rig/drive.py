@@ -35,10 +35,10 @@ from typing import Literal
 
 import numpy as np
 
-from .errors import InputError
-from .params import GRAVITY_MPS2, Vehicle
-from .rig_spec import RigSpec
-from .spec import RoadSpec
+from ..errors import InputError
+from ..params import GRAVITY_MPS2, Vehicle
+from ..rig_spec import RigSpec
+from ..spec import RoadSpec
 
 DriveMethod = Literal["as-is", "amplitude", "rise-limited", "band-limited"]
 DriveMode = Literal["envelope", "least-demanding"]
@@ -270,7 +270,7 @@ class Drive:
 def _tire_load_ss(v: Vehicle) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Passive quarter car on the platform: states of :mod:`quartercar_mj.linear`, inputs
     ``(z_p, zd_p)``, output the dynamic tire load on the platform [N]."""
-    from .linear import STATES, matrices
+    from ..linear import STATES, matrices
 
     a, b, _, _ = matrices(v)
     iu, ivu = STATES.index("z_u"), STATES.index("zd_u")

@@ -1,0 +1,280 @@
+"""Running one rig validation case: the idealized car on the drive, the rig run and its
+checks, and the mechanism runs (guide friction off, the real-time target's latency, one
+control period late) with their effect on the controller's objective.
+
+:func:`run_case` is a module-level function of a picklable :class:`CaseTask`, so a
+process pool or a Dask cluster can run the cases of :func:`quartercar_mj.rig.validate.validate_rig`
+and :func:`quartercar_mj.rig.sizing.size_rig`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError, UnstableRunError
+from ..identification import unsupported_identifications
+from ..plants.rig import build_rig
+from ..rig_spec import RigSpec
+from ..spec import RunSpec
+from .checks import Check, response_checks, run_checks
+
+
+def case_label(spec: RunSpec) -> str:
+    """``"controller / road / speed"`` of a run."""
+    return f"{spec.controller.name} / {spec.road.kind} / {spec.speed_mps:g} m/s"
+
+
+class OneTickLate:
+    """A controller whose command reaches the actuator one control period late (the extra
+    sensor-to-actuator latency of a hardware loop); the first tick applies no force.
+
+    Everything else (identification, preview, description) is the wrapped controller's.
+    """
+
+    def __init__(self, inner) -> None:
+        self._inner = inner
+        self._held = 0.0
+
+    def __getattr__(self, name: str):
+        return getattr(self._inner, name)
+
+    def reset(self) -> None:
+        self._inner.reset()
+        self._held = 0.0
+
+    def __call__(self, obs) -> float:
+        out, self._held = self._held, float(self._inner(obs))
+        return out
+
+    def describe(self) -> dict:
+        return {**self._inner.describe(), "extra_latency_ticks": 1}
+
+    def linear_law(self) -> None:
+        """None: the delay is not in the wrapped law's numbers, so the loop calls this object."""
+        return None
+
+
+def objective_of(result) -> tuple[float, str]:
+    """The run's score: the controller's objective ``J`` (its own outputs and weights,
+    :func:`~quartercar_mj.metrics.objective_J`), or for a controller without one (passive)
+    the RMS chassis acceleration."""
+    from ..metrics import objective_J
+
+    traj = result.trajectory
+    objective = result.controller_info.get("objective")
+    if objective:
+        return objective_J(traj, objective, result.spec.control_dt_s), "J"
+    return float(np.sqrt(np.mean(np.square(traj["zdd_s_mps2"])))), "RMS chassis acceleration [m/s^2]"
+
+
+@dataclass(frozen=True)
+class Effect:
+    """How much a change to the rig or loop moves a run's objective.
+
+    Attributes
+    ----------
+    case, name : str
+    objective : str
+        What is scored (:func:`objective_of`).
+    value, changed : float
+        The objective on the rig as specified and with the change.
+    what : str
+        The change, e.g. ``"with the guide friction off"``.
+    """
+
+    case: str
+    name: str
+    objective: str
+    value: float
+    changed: float
+    what: str
+
+    @property
+    def effect(self) -> float:
+        """``|changed - value| / |value|``."""
+        return abs(self.changed - self.value) / abs(self.value) if self.value else math.inf
+
+    def check(self, tolerance: float) -> Check:
+        """The effect as a check against ``tolerance``."""
+        return Check(
+            self.case,
+            self.name,
+            self.effect,
+            tolerance,
+            "1",
+            note=f"{self.objective}: {self.value:.4g} on the rig, {self.changed:.4g} {self.what}",
+        )
+
+
+@dataclass(frozen=True)
+class CarDemand:
+    """What one case asks of the vehicle: the idealized car (no end stops) on the same drive.
+
+    Attributes
+    ----------
+    case : str
+    peak_m, rms_m : float
+        Peak and RMS suspension travel ``|z_s - z_u|`` of the car model [m].
+    travel_m : float
+        The vehicle's suspension travel the plan assumes [m] (inf: no limit).
+    """
+
+    case: str
+    peak_m: float
+    rms_m: float
+    travel_m: float
+
+    @property
+    def played(self) -> bool:
+        """Whether the car model stays within the vehicle's travel (the case is played on the rig)."""
+        return self.peak_m <= self.travel_m
+
+
+@dataclass(frozen=True)
+class CaseTask:
+    """One validation case for :func:`run_case`: a label, the rig run's spec and what else to
+    run (``mechanism``: the friction-off run, with ``latency_s`` above 0 the run with the
+    command that much late (checked), with ``latency`` the one-tick-late run (reported));
+    ``travel_m``: the vehicle's suspension travel, beyond which the case is not played."""
+
+    case: str
+    spec: RunSpec
+    mechanism: bool = True
+    keep_result: bool = False
+    latency: bool = True
+    travel_m: float = math.inf
+    latency_s: float = 0.0
+
+
+def real_time_latency_s(rig: RigSpec) -> float:
+    """Sensor-to-actuator latency of the rig's real-time target: one of its samples,
+    ``1 / sample_rate_Hz`` (it reads the sensors at a sample and writes the command at the
+    next) [s]."""
+    return 1.0 / rig.sample_rate_Hz
+
+
+def run_case(task: CaseTask) -> tuple[list[Check], list[Effect], Any, CarDemand | None]:
+    """Run one case: the idealized car on the drive (what the case asks of the vehicle, and
+    the fidelity reference), and, if the car stays within ``task.travel_m``, the rig run
+    and its checks and, with ``task.mechanism``, the rig with its guide friction off, with
+    the real-time target's latency and with one control period of extra latency (their
+    effect on the objective).
+
+    A module-level function of picklable arguments, so that a process pool or a Dask
+    cluster can run the cases.
+
+    Returns
+    -------
+    (checks, effects, result, demand)
+        ``effects`` the reported (unchecked) one-tick latency effects; ``result`` the rig
+        run's :class:`~quartercar_mj.sim.RunResult` if ``task.keep_result``, else None;
+        ``demand`` the car model's suspension travel (None if the car run diverged). A
+        case beyond the vehicle's travel has no checks and no result.
+    """
+    from ..registry import make_controller
+    from ..sim import simulate
+
+    case, spec = task.case, task.spec
+    effects: list[Effect] = []
+    car_spec = dataclasses.replace(spec, plant="car", rig=None)
+    reference, demand, car_failure = None, None, None
+    try:
+        reference = simulate(car_spec).trajectory
+    except UnstableRunError as exc:
+        car_failure = Check(case, "car model run completes", math.nan, 0.0, "", "min", note=str(exc))
+    else:
+        susp = np.asarray(reference["susp_defl_m"], float)
+        demand = CarDemand(case, float(np.max(np.abs(susp))), float(np.sqrt(np.mean(susp**2))), task.travel_m)
+        if not demand.played:
+            return [], effects, None, demand
+    try:
+        result = simulate(spec)
+    except UnstableRunError as exc:  # a finding about the rig; bad input (InputError) is raised
+        return [Check(case, "run completes", math.nan, 0.0, "", "min", note=str(exc))], effects, None, demand
+    except InputError as exc:
+        # A controller that cannot be identified on the rig is a finding: the same spec got past
+        # the car run above (bad input would have raised there), which ran or diverged.
+        note = f"fails on the rig, {'runs' if car_failure is None else 'diverges'} on the car: {exc}"
+        checks = [Check(case, "run completes", math.nan, 0.0, "", "min", note=note)]
+        return checks + ([car_failure] if car_failure is not None else []), effects, None, demand
+    traj = result.trajectory
+    checks = run_checks(case, traj, spec.rig)
+    for reason in unsupported_identifications(result.controller_info):
+        # A law fitted to rounding is no evidence about the rig: never passed silently.
+        checks.append(Check(case, "identification supported by its data", math.nan, 0.0, "", "min", note=reason))
+    if car_failure is not None:
+        checks.append(car_failure)
+    else:
+        checks += response_checks(case, traj, reference, spec.rig, spec.vehicle.static_tire_load_N)
+    if task.mechanism:
+        rig = spec.rig
+        late = build_rig(spec.vehicle, rig, spec.physics_dt_s) if task.latency_s > 0 else None
+        if late is not None:
+            late.command_delay_s = task.latency_s
+        variants = [
+            (
+                "guide friction effect on the objective",
+                dataclasses.replace(spec, rig=rig.replace(guide_friction_N=0.0)),
+                None,
+                None,
+                "with the guide friction off",
+                True,
+            )
+        ]
+        if late is not None:
+            variants.append(
+                (
+                    "real-time target latency effect on the objective",
+                    spec,
+                    None,
+                    late,
+                    f"with the command {1e3 * task.latency_s:.4g} ms late (one sample of the "
+                    f"{rig.sample_rate_Hz:g} Hz real-time target)",
+                    True,
+                )
+            )
+        if task.latency:
+            variants.append(
+                (
+                    "one tick of extra latency, effect on the objective",
+                    spec,
+                    OneTickLate(make_controller(spec.controller, spec.vehicle, spec.control_dt_s)),
+                    None,
+                    f"with the command {1e3 * spec.control_dt_s:g} ms late",
+                    False,
+                )
+            )
+        for name, other_spec, ctrl, plant, what, checked in variants:
+            try:
+                other = simulate(other_spec, controller=ctrl, plant=plant)
+            except UnstableRunError as exc:
+                effect = Effect(case, name, *objective_of(result)[::-1], math.nan, what + f": {exc}")
+            else:
+                j, label = objective_of(result)
+                if unsupported_identifications(other.controller_info):
+                    # e.g. with the friction off the rig is linear, its noise-free data exact and
+                    # the law's fit rounding (controllers.sysid): the effect is shown, flagged
+                    what += "; its identification is flagged unsupported by its data (docs/rig.md)"
+                effect = Effect(case, name, label, j, objective_of(other)[0], what)
+            if checked:  # the rig's friction and its real-time target's latency: checked
+                checks.append(effect.check(rig.response_tolerance))
+            else:  # a tick of latency is a loop that writes late: reported
+                effects.append(effect)
+    return checks, effects, (result if task.keep_result else None), demand
+
+
+__all__ = [
+    "CarDemand",
+    "CaseTask",
+    "Effect",
+    "OneTickLate",
+    "case_label",
+    "objective_of",
+    "real_time_latency_s",
+    "run_case",
+]

@@ -1,0 +1,192 @@
+"""Validating the test rig's design: the plan's controllers and roads run on the rig model
+and every limit of the :class:`~quartercar_mj.rig_spec.RigSpec` is checked with its margin.
+
+:func:`validate_rig` builds the plan's drives (:mod:`quartercar_mj.rig.drive`), makes the
+rig checks (:mod:`quartercar_mj.rig.checks`), runs every case (:mod:`quartercar_mj.rig.cases`)
+and gathers them into a :class:`RigValidation`; :mod:`quartercar_mj.rig.report` writes it
+up.
+"""
+
+from __future__ import annotations
+
+import math
+from concurrent.futures import Executor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..params import Vehicle
+from ..plants.rig import build_rig, overload
+from ..rig_spec import RigSpec, represent
+from ..spec import RoadSpec
+from .cases import CarDemand, CaseTask, Effect, real_time_latency_s, run_case
+from .checks import Check, Feasibility, drive_checks, feasibility, rig_checks
+from .drive import Drive
+from .plan import REPORT_ROADS, ValidationPlan
+
+
+@dataclass
+class RigValidation:
+    """A finished validation.
+
+    Attributes
+    ----------
+    vehicle : Vehicle
+        The vehicle validated (before any scaling).
+    rig : RigSpec
+    plan : ValidationPlan
+    checks : list of Check
+        Rig checks first, then each drive's, then each run's.
+    model_xml : str
+        The rig model carrying the vehicle (MJCF after the MjSpec edits); empty if the
+        rig cannot hold it.
+    wall_time_s : float
+    results : list of RunResult
+        The runs, when ``validate_rig(..., keep_results=True)``.
+    drives : list of Drive
+        The shaker drive of each road and speed.
+    feasibility : list of Feasibility
+        What the report's literal roads at the plan's speeds ask of the shaker.
+    effects : list of Effect
+        One control period of extra latency: its effect on each run's objective
+        (reported, not checked: a loop that writes a tick late is not the rig's design;
+        the real-time target's own latency is checked).
+    demands : list of CarDemand
+        What each case asks of the vehicle (the car model's suspension travel); a case
+        beyond the vehicle's travel is the plan's and is not played on the rig.
+    """
+
+    vehicle: Vehicle
+    rig: RigSpec
+    plan: ValidationPlan
+    checks: list[Check]
+    model_xml: str
+    wall_time_s: float = 0.0
+    results: list[Any] = field(default_factory=list, repr=False)
+    drives: list[Drive] = field(default_factory=list, repr=False)
+    feasibility: list[Feasibility] = field(default_factory=list)
+    effects: list[Effect] = field(default_factory=list)
+    demands: list[CarDemand] = field(default_factory=list)
+
+    @property
+    def passed(self) -> bool:
+        return all(c.passed for c in self.checks)
+
+    def beyond_vehicle(self) -> list[CarDemand]:
+        """The cases the plan asks beyond the vehicle's travel (not played)."""
+        return [d for d in self.demands if not d.played]
+
+    def failed(self) -> list[Check]:
+        return [c for c in self.checks if not c.passed]
+
+
+def validate_rig(
+    veh: Vehicle,
+    rig: RigSpec | None = None,
+    plan: ValidationPlan | None = None,
+    progress: bool = False,
+    keep_results: bool = False,
+    executor: Executor | None = None,
+) -> RigValidation:
+    """Build the plan's drives, run them on the rig and check every limit.
+
+    Parameters
+    ----------
+    veh : Vehicle
+    rig : RigSpec, optional
+    plan : ValidationPlan, optional
+    progress : bool
+        Show a tqdm progress bar over the cases.
+    keep_results : bool
+        Keep each rig run's :class:`~quartercar_mj.sim.RunResult` (for writing logs).
+    executor : concurrent.futures.Executor, optional
+        Runs the cases (:func:`run_case`), e.g. a process pool or a Dask client's
+        executor; default: one after the other in this process.
+
+    Returns
+    -------
+    RigValidation
+        If the rig cannot hold the vehicle at all (its weight above the shaker's force
+        limit), the runs are not made and each is recorded as a failed check; so is a
+        run that diverges. A drive outside the shaker's envelope is not played (a rig's
+        controller refuses such a file): its drive checks fail with their margins.
+
+    Raises
+    ------
+    InputError
+        A plan the runs reject (e.g. a road shorter than a run).
+    """
+    import tempfile
+    import time
+
+    from tqdm import tqdm
+
+    t0 = time.perf_counter()
+    rig = rig if rig is not None else RigSpec()
+    plan = plan if plan is not None else ValidationPlan()
+    checks = rig_checks(veh, rig, plan)
+    carried = represent(veh, rig, plan.masses)
+    why = overload(carried, rig)  # a finding; any other build error is bad input
+    model_xml = "" if why else build_rig(carried, rig, plan.physics_dt_s).spec.to_xml()
+    literal = tuple(RoadSpec(kind) for kind in REPORT_ROADS)
+    feasible = feasibility(veh, rig, plan, literal, plan.speeds_mps)
+    drives = plan.drives(veh, rig)
+    results = []
+    with tempfile.TemporaryDirectory(prefix="quartercar-drives-") as tmp:
+        tasks, skipped = [], []
+        for shaker_drive in drives:
+            these = drive_checks(shaker_drive, rig, plan, carried)
+            checks += these
+            road = RoadSpec("csv", csv_path=str(shaker_drive.write_csv(Path(tmp) / shaker_drive.file_name)))
+            refused = [c for c in these if c.name != "drive distortion (band RMS)" and not c.passed]
+            for spec in plan.specs(veh, rig, road, shaker_drive.speed_mps):
+                case = f"{spec.controller.name} / {shaker_drive.label}"
+                if why:
+                    skipped.append(Check(case, "run completes", math.nan, 0.0, "", "min", note=why))
+                elif refused:
+                    names = ", ".join(c.name for c in refused)
+                    skipped.append(
+                        Check(case, "run completes", math.nan, 0.0, "", "min", note=f"not played: the {names} exceed")
+                    )
+                else:
+                    tasks.append(
+                        CaseTask(
+                            case,
+                            spec,
+                            plan.mechanism_checks,
+                            keep_results,
+                            travel_m=plan.travel_m(veh),
+                            latency_s=real_time_latency_s(rig),
+                        )
+                    )
+        mapped = executor.map(run_case, tasks) if executor is not None else map(run_case, tasks)
+        effects, demands = [], []
+        for case_checks, case_effects, result, demand in tqdm(
+            mapped, total=len(tasks), desc="rig validation", unit="case", disable=not progress
+        ):
+            checks += case_checks
+            effects += case_effects
+            if demand is not None:
+                demands.append(demand)
+            if result is not None:
+                results.append(result)
+        checks += skipped
+    return RigValidation(
+        vehicle=veh,
+        rig=rig,
+        plan=plan,
+        checks=checks,
+        model_xml=model_xml,
+        wall_time_s=time.perf_counter() - t0,
+        results=results,
+        drives=drives,
+        feasibility=feasible,
+        effects=effects,
+        demands=demands,
+    )
+
+
+__all__ = [
+    "RigValidation",
+    "validate_rig",
+]
