@@ -3,13 +3,20 @@
 Layers, lowest first; each may import only the layers below it:
 
 1. ``quartercar_mj.controllers``: control laws; nothing of the project.
-2. the simulation core (``quartercar_mj`` outside ``app``, ``viz`` and ``controllers``).
-3. ``quartercar_mj.viz``: logs and figures; reads the core's records.
-4. ``quartercar_mj.app``: the command line and the commands, the only code that imports
-   both the core and ``viz``.
+2. the simulation core (``quartercar_mj`` outside ``app``, ``viz``, ``rig`` and
+   ``controllers``), the rig's specification (``rig_spec``) and plant (``plants.rig``)
+   included.
+3. ``quartercar_mj.rig``: the rig wing, the studies made on the rig (drive files,
+   validation, sizing, their reports); uses the core.
+4. ``quartercar_mj.viz``: logs and figures; reads the core's records and the rig's results.
+5. ``quartercar_mj.app``: the command line and the commands, the only code that imports
+   ``viz``.
 
-No module graph may have a cycle. Every ``import`` counts, at module level or inside a
-function, except those under ``if TYPE_CHECKING:`` (never executed).
+Every ``import`` counts, at module level or inside a function. One under
+``if TYPE_CHECKING:`` (never executed) counts for the layers but not for cycles: a module
+may name a type of its own layer or one below for its annotations, never one above (a core
+annotation naming a rig class is the core knowing the rig). No module graph may have a
+cycle.
 """
 
 from __future__ import annotations
@@ -40,25 +47,28 @@ def _is_type_checking(node: ast.If) -> bool:
     )
 
 
-def _imports(tree: ast.AST):
-    stack = [tree]
+def _imports(tree: ast.AST, type_checking: bool = False):
+    """The import statements that run (``type_checking``: those only under ``if TYPE_CHECKING:``)."""
+    stack = [(tree, False)]
     while stack:
-        node = stack.pop()
+        node, typing_only = stack.pop()
         if isinstance(node, ast.If) and _is_type_checking(node):
-            stack.extend(node.orelse)
+            stack.extend((n, True) for n in node.body)
+            stack.extend((n, typing_only) for n in node.orelse)
             continue
-        if isinstance(node, (ast.Import, ast.ImportFrom)):
+        if isinstance(node, (ast.Import, ast.ImportFrom)) and typing_only == type_checking:
             yield node
-        stack.extend(ast.iter_child_nodes(node))
+        stack.extend((n, typing_only) for n in ast.iter_child_nodes(node))
 
 
-def import_graph(root: Path) -> tuple[dict[str, set[str]], dict[str, Path]]:
-    """Project module -> the project modules it imports (external imports dropped)."""
+def import_graph(root: Path, type_checking: bool = False) -> tuple[dict[str, set[str]], dict[str, Path]]:
+    """Project module -> the project modules it imports (external imports dropped); with
+    ``type_checking``, the ones it imports only under ``if TYPE_CHECKING:``."""
     files = module_files(root)
     graph: dict[str, set[str]] = {name: set() for name in files}
     for name, path in files.items():
         package = name if path.name == "__init__.py" else name.rpartition(".")[0]
-        for node in _imports(ast.parse(path.read_text(), str(path))):
+        for node in _imports(ast.parse(path.read_text(), str(path)), type_checking):
             if isinstance(node, ast.Import):
                 targets = [a.name for a in node.names]
             else:
@@ -83,6 +93,7 @@ def layer(module: str) -> str:
         return "app"
     for prefix, name in (
         ("quartercar_mj.controllers", "controllers"),
+        ("quartercar_mj.rig", "rig"),
         ("quartercar_mj.viz", "viz"),
         ("quartercar_mj.app", "app"),
     ):
@@ -95,12 +106,13 @@ def layer(module: str) -> str:
 ALLOWED = {
     "controllers": set(),
     "core": {"controllers"},
-    "viz": {"core", "controllers"},
-    "app": {"core", "viz", "controllers"},
+    "rig": {"core", "controllers"},
+    "viz": {"rig", "core", "controllers"},
+    "app": {"viz", "rig", "core", "controllers"},
 }
 
 
-def forbidden_edges(graph: dict[str, set[str]], files: dict[str, Path], root: Path) -> list[str]:
+def forbidden_edges(graph: dict[str, set[str]], files: dict[str, Path], root: Path, how: str = "") -> list[str]:
     bad = []
     for src, targets in sorted(graph.items()):
         for dst in sorted(targets):
@@ -108,7 +120,7 @@ def forbidden_edges(graph: dict[str, set[str]], files: dict[str, Path], root: Pa
             # The package's own __init__ (the public API) is reached only lazily.
             if a != b and b not in ALLOWED[a]:
                 bad.append(
-                    f"{files[src].relative_to(root)} ({a}) imports {files[dst].relative_to(root)} ({b}): "
+                    f"{files[src].relative_to(root)} ({a}) imports {files[dst].relative_to(root)} ({b}){how}: "
                     f"{a} may import only {', '.join(sorted(ALLOWED[a])) or 'itself'}"
                 )
     return bad
@@ -154,7 +166,12 @@ def cycles(graph: dict[str, set[str]], files: dict[str, Path], root: Path) -> li
 
 def violations(root: Path) -> list[str]:
     graph, files = import_graph(root)
-    return forbidden_edges(graph, files, root) + cycles(graph, files, root)
+    typing_only, _ = import_graph(root, type_checking=True)
+    return (
+        forbidden_edges(graph, files, root)
+        + forbidden_edges(typing_only, files, root, " under TYPE_CHECKING")
+        + cycles(graph, files, root)
+    )
 
 
 def test_the_layers_import_one_way_without_cycles():
@@ -167,6 +184,9 @@ def test_the_graph_sees_real_edges():
         t.startswith("quartercar_mj.controllers") for t in graph["quartercar_mj.registry"]
     )
     assert any(t.startswith("quartercar_mj.viz") for src in graph if layer(src) == "app" for t in graph[src])
+    assert "quartercar_mj.rig.validate" in graph["quartercar_mj.app.validate_rig"]
+    assert layer("quartercar_mj.rig.checks") == "rig" and layer("quartercar_mj.rig_spec") == "core"
+    assert "quartercar_mj.sim" in import_graph(ROOT, type_checking=True)[0]["quartercar_mj.viz"]
 
 
 @pytest.fixture
@@ -207,7 +227,34 @@ def test_a_cycle_fails_naming_both_files(tree: Path):
     assert found == ["import cycle: quartercar_mj/roads.py <-> quartercar_mj/spec.py"]
 
 
-def test_type_checking_imports_are_not_edges(tree: Path):
-    path = tree / "quartercar_mj" / "roads.py"
-    path.write_text("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from . import spec\n" + path.read_text())
+def test_a_core_module_importing_the_rig_wing_fails(tree: Path):
+    _append(tree / "quartercar_mj" / "tire_comparison.py", "from .rig import validate")
+    assert violations(tree) == [
+        "quartercar_mj/tire_comparison.py (core) imports quartercar_mj/rig/validate.py (rig): "
+        "core may import only controllers"
+    ]
+
+
+def test_the_rig_wing_importing_viz_fails(tree: Path):
+    _append(tree / "quartercar_mj" / "rig" / "report.py", "from ..viz import rig_envelope")
+    assert any(
+        "quartercar_mj/rig/report.py (rig) imports quartercar_mj/viz/rig_envelope.py (viz)" in f
+        for f in violations(tree)
+    )
+
+
+def _type_checking_import(path: Path, line: str) -> None:
+    path.write_text(f"from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    {line}\n" + path.read_text())
+
+
+def test_a_type_checking_import_within_a_layer_is_not_a_cycle(tree: Path):
+    _type_checking_import(tree / "quartercar_mj" / "roads.py", "from . import spec")  # spec imports roads
     assert violations(tree) == []
+
+
+def test_a_core_type_checking_import_of_a_higher_layer_fails(tree: Path):
+    _type_checking_import(tree / "quartercar_mj" / "metrics.py", "from .rig.validate import RigValidation")
+    assert violations(tree) == [
+        "quartercar_mj/metrics.py (core) imports quartercar_mj/rig/validate.py (rig) under TYPE_CHECKING: "
+        "core may import only controllers"
+    ]
