@@ -8,17 +8,11 @@ import dataclasses
 import json
 from pathlib import Path
 
-import numpy as np
-
 from ..atomic import atomic_dir
 from ..integrity import write_sums
 from ..record import jsonable
-from ..rig.drive import ShakerEnvelope, band_amplitudes
-from ..rig.plan import REPORT_ROADS, road_label
 from ..rig.report import CHECKS_CSV, VALIDATION_MD, validation_markdown
-from ..rig.validate import RigValidation
-from ..rig_spec import represent
-from ..spec import RoadSpec
+from ..rig.validate import RigValidation, envelope_demands
 from ..viz.rig_envelope import envelope_figure
 from .output import write_run
 
@@ -28,23 +22,7 @@ DRIVES_DIR = "drives"
 
 def write_envelope(v: RigValidation, path: Path) -> Path:
     """The shaker envelope with the payload ``v`` carries, each literal road's and drive's demand."""
-    env = ShakerEnvelope.of(v.rig, represent(v.vehicle, v.rig, v.plan.masses))
-    demands = []
-    for d in v.drives:
-        demands.append((d.label, *band_amplitudes(d.road_z_m, d.dt_s), False))
-        demands.append((d.label, *band_amplitudes(d.z_m, d.dt_s), True))
-    # The report's literal roads the plan's drives do not already show (its 0.20 m sine).
-    shown = {d.label for d in v.drives}
-    dt = v.plan.physics_dt_s
-    n = int(v.plan.duration_s / dt) + 1
-    for kind in REPORT_ROADS:
-        road = RoadSpec(kind)
-        for speed in v.plan.speeds_mps:
-            label = f"{road_label(road)} @ {speed:g} m/s"
-            if label not in shown:
-                z = road.build(v.plan.seed).height_m(speed * dt * np.arange(n))
-                demands.append((f"report's {label}", *band_amplitudes(z, dt), False))
-    return envelope_figure(env, demands, path)
+    return envelope_figure(*envelope_demands(v), path)
 
 
 def write_validation(v: RigValidation, out_dir: str | Path, logs: bool = False) -> dict[str, Path]:

@@ -15,14 +15,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..params import Vehicle
 from ..plants.rig import build_rig, overload
 from ..rig_spec import RigSpec, represent
 from ..spec import RoadSpec
 from .cases import CarDemand, CaseTask, Effect, real_time_latency_s, run_case
 from .checks import Check, Feasibility, drive_checks, feasibility, rig_checks
-from .drive import Drive
-from .plan import REPORT_ROADS, ValidationPlan
+from .drive import Drive, ShakerEnvelope, band_amplitudes
+from .plan import REPORT_ROADS, ValidationPlan, road_label
 
 
 @dataclass
@@ -186,7 +188,44 @@ def validate_rig(
     )
 
 
+def envelope_demands(v: RigValidation) -> tuple[ShakerEnvelope, list[tuple[str, np.ndarray, np.ndarray, bool]]]:
+    """What the envelope figure shows: the shaker's envelope and what each road asks of it.
+
+    Parameters
+    ----------
+    v : RigValidation
+        Its drives, and the plan's speeds, seed, duration [s] and physics step [s] for the
+        report's literal roads.
+
+    Returns
+    -------
+    (ShakerEnvelope, list of (str, ndarray, ndarray, bool))
+        The envelope with the payload ``v`` carries, and ``(label, f_Hz, amplitude_m,
+        is_drive)`` per demand (:func:`~quartercar_mj.rig.drive.band_amplitudes`: band
+        centres [Hz], equivalent sine amplitudes [m]): each drive's road and the drive, then
+        the report's literal roads at the plan's speeds the drives do not already show.
+    """
+    env = ShakerEnvelope.of(v.rig, represent(v.vehicle, v.rig, v.plan.masses))
+    demands = []
+    for d in v.drives:
+        demands.append((d.label, *band_amplitudes(d.road_z_m, d.dt_s), False))
+        demands.append((d.label, *band_amplitudes(d.z_m, d.dt_s), True))
+    # The report's literal roads the plan's drives do not already show (its 0.20 m sine).
+    shown = {d.label for d in v.drives}
+    dt = v.plan.physics_dt_s
+    n = int(v.plan.duration_s / dt) + 1
+    for kind in REPORT_ROADS:
+        road = RoadSpec(kind)
+        for speed in v.plan.speeds_mps:
+            label = f"{road_label(road)} @ {speed:g} m/s"
+            if label not in shown:
+                z = road.build(v.plan.seed).height_m(speed * dt * np.arange(n))
+                demands.append((f"report's {label}", *band_amplitudes(z, dt), False))
+    return env, demands
+
+
 __all__ = [
     "RigValidation",
+    "envelope_demands",
     "validate_rig",
 ]
