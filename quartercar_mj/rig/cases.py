@@ -176,7 +176,6 @@ def run_case(task: CaseTask) -> tuple[list[Check], list[Effect], Any, CarDemand 
         ``demand`` the car model's suspension travel (None if the car run diverged). A
         case beyond the vehicle's travel has no checks and no result.
     """
-    from ..registry import make_controller
     from ..sim import simulate
 
     case, spec = task.case, task.spec
@@ -212,60 +211,81 @@ def run_case(task: CaseTask) -> tuple[list[Check], list[Effect], Any, CarDemand 
     else:
         checks += response_checks(case, traj, reference, spec.rig, spec.vehicle.static_tire_load_N)
     if task.mechanism:
-        rig = spec.rig
-        late = build_rig(spec.vehicle, rig, spec.physics_dt_s) if task.latency_s > 0 else None
-        if late is not None:
-            late.command_delay_s = task.latency_s
-        variants = [
+        more, effects = _mechanism_effects(task, result)
+        checks += more
+    return checks, effects, (result if task.keep_result else None), demand
+
+
+def _mechanism_effects(task: CaseTask, result) -> tuple[list[Check], list[Effect]]:
+    """The mechanism runs of a case whose rig run is ``result``: the guide friction off and,
+    with ``task.latency_s``, the real-time target's latency (their effects on the objective
+    checked), and with ``task.latency`` one control period late (its effect reported).
+
+    Returns
+    -------
+    (checks, effects)
+        The checked effects as checks (against the rig's response tolerance), the reported ones.
+    """
+    from ..registry import make_controller
+    from ..sim import simulate
+
+    case, spec = task.case, task.spec
+    checks: list[Check] = []
+    effects: list[Effect] = []
+    rig = spec.rig
+    late = build_rig(spec.vehicle, rig, spec.physics_dt_s) if task.latency_s > 0 else None
+    if late is not None:
+        late.command_delay_s = task.latency_s
+    variants = [
+        (
+            "guide friction effect on the objective",
+            dataclasses.replace(spec, rig=rig.replace(guide_friction_N=0.0)),
+            None,
+            None,
+            "with the guide friction off",
+            True,
+        )
+    ]
+    if late is not None:
+        variants.append(
             (
-                "guide friction effect on the objective",
-                dataclasses.replace(spec, rig=rig.replace(guide_friction_N=0.0)),
+                "real-time target latency effect on the objective",
+                spec,
                 None,
-                None,
-                "with the guide friction off",
+                late,
+                f"with the command {1e3 * task.latency_s:.4g} ms late (one sample of the "
+                f"{rig.sample_rate_Hz:g} Hz real-time target)",
                 True,
             )
-        ]
-        if late is not None:
-            variants.append(
-                (
-                    "real-time target latency effect on the objective",
-                    spec,
-                    None,
-                    late,
-                    f"with the command {1e3 * task.latency_s:.4g} ms late (one sample of the "
-                    f"{rig.sample_rate_Hz:g} Hz real-time target)",
-                    True,
-                )
+        )
+    if task.latency:
+        variants.append(
+            (
+                "one tick of extra latency, effect on the objective",
+                spec,
+                OneTickLate(make_controller(spec.controller, spec.vehicle, spec.control_dt_s)),
+                None,
+                f"with the command {1e3 * spec.control_dt_s:g} ms late",
+                False,
             )
-        if task.latency:
-            variants.append(
-                (
-                    "one tick of extra latency, effect on the objective",
-                    spec,
-                    OneTickLate(make_controller(spec.controller, spec.vehicle, spec.control_dt_s)),
-                    None,
-                    f"with the command {1e3 * spec.control_dt_s:g} ms late",
-                    False,
-                )
-            )
-        for name, other_spec, ctrl, plant, what, checked in variants:
-            try:
-                other = simulate(other_spec, controller=ctrl, plant=plant)
-            except UnstableRunError as exc:
-                effect = Effect(case, name, *objective_of(result)[::-1], math.nan, what + f": {exc}")
-            else:
-                j, label = objective_of(result)
-                if unsupported_identifications(other.controller_info):
-                    # e.g. with the friction off the rig is linear, its noise-free data exact and
-                    # the law's fit rounding (controllers.sysid): the effect is shown, flagged
-                    what += "; its identification is flagged unsupported by its data (docs/rig.md)"
-                effect = Effect(case, name, label, j, objective_of(other)[0], what)
-            if checked:  # the rig's friction and its real-time target's latency: checked
-                checks.append(effect.check(rig.response_tolerance))
-            else:  # a tick of latency is a loop that writes late: reported
-                effects.append(effect)
-    return checks, effects, (result if task.keep_result else None), demand
+        )
+    for name, other_spec, ctrl, plant, what, checked in variants:
+        try:
+            other = simulate(other_spec, controller=ctrl, plant=plant)
+        except UnstableRunError as exc:
+            effect = Effect(case, name, *objective_of(result)[::-1], math.nan, what + f": {exc}")
+        else:
+            j, label = objective_of(result)
+            if unsupported_identifications(other.controller_info):
+                # e.g. with the friction off the rig is linear, its noise-free data exact and
+                # the law's fit rounding (controllers.sysid): the effect is shown, flagged
+                what += "; its identification is flagged unsupported by its data (docs/rig.md)"
+            effect = Effect(case, name, label, j, objective_of(other)[0], what)
+        if checked:  # the rig's friction and its real-time target's latency: checked
+            checks.append(effect.check(rig.response_tolerance))
+        else:  # a tick of latency is a loop that writes late: reported
+            effects.append(effect)
+    return checks, effects
 
 
 __all__ = [

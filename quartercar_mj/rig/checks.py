@@ -268,9 +268,20 @@ def rig_checks(veh: Vehicle, rig: RigSpec, plan: ValidationPlan) -> list[Check]:
         Its mass representation and control period.
     """
     carried = represent(veh, rig, plan.masses)
+    (rb, _), (rh, _) = rig_modes(carried, rig)[:2]
+    return (
+        _mass_checks(carried, rig, plan.masses)
+        + _frequency_checks(veh, carried, rig, plan, rb, rh)
+        + _shaker_checks(carried, rig, rh)
+        + _rate_checks(rig, plan, rh)
+    )
+
+
+def _mass_checks(carried: Vehicle, rig: RigSpec, masses: str) -> list[Check]:
+    """The carried masses against the carriage limit and the tares [kg]."""
     lim = rig.max_carriage_mass_kg
-    how = f"{plan.masses} masses; report: carriages up to {lim:g} kg"
-    out = [
+    how = f"{masses} masses; report: carriages up to {lim:g} kg"
+    return [
         Check(RIG_CASE, "sprung carriage mass as carried", carried.sprung_mass_kg, lim, "kg", note=how, inclusive=True),
         Check(RIG_CASE, "unsprung carriage mass as carried", carried.unsprung_mass_kg, lim, "kg", inclusive=True),
         Check(
@@ -294,8 +305,15 @@ def rig_checks(veh: Vehicle, rig: RigSpec, plan: ValidationPlan) -> list[Check]:
             inclusive=True,
         ),
     ]
+
+
+def _frequency_checks(
+    veh: Vehicle, carried: Vehicle, rig: RigSpec, plan: ValidationPlan, rb: float, rh: float
+) -> list[Check]:
+    """The rig's body and wheel-hop frequencies (``rb``, ``rh`` [Hz] of the linear rig model,
+    and the sine dwell's resonances) against the vehicle's."""
+    out = []
     (vb, _), (vh, _) = veh.modes()
-    (rb, _), (rh, _) = rig_modes(carried, rig)[:2]
     for label, f_rig, f_veh in (("body", rb, vb), ("wheel-hop", rh, vh)):
         out.append(
             Check(
@@ -339,6 +357,13 @@ def rig_checks(veh: Vehicle, rig: RigSpec, plan: ValidationPlan) -> list[Check]:
                 f"{rig.guide_friction_N:g} N), vehicle {f_veh:.4g} Hz (peak of its road transmissibility)",
             )
         )
+    return out
+
+
+def _shaker_checks(carried: Vehicle, rig: RigSpec, rh: float) -> list[Check]:
+    """The loaded shaker's bandwidth and flatness against the rig's wheel hop ``rh`` [Hz],
+    and its static load [N]."""
+    out = []
     bw = shaker_bandwidth_Hz(carried, rig)
     out.append(
         Check(
@@ -373,12 +398,16 @@ def rig_checks(veh: Vehicle, rig: RigSpec, plan: ValidationPlan) -> list[Check]:
             note="platform and both carriages",
         )
     )
-    rate = 1.0 / plan.control_dt_s
-    out.append(
-        Check(RIG_CASE, "control rate within the rig's sample rate", rate, rig.sample_rate_Hz, "Hz", inclusive=True)
-    )
-    out.append(Check(RIG_CASE, "control rate above twice the wheel hop (Nyquist)", rate, 2.0 * rh, "Hz", "min"))
     return out
+
+
+def _rate_checks(rig: RigSpec, plan: ValidationPlan, rh: float) -> list[Check]:
+    """The plan's control rate [Hz] against the rig's sample rate and the wheel hop ``rh`` [Hz]."""
+    rate = 1.0 / plan.control_dt_s
+    return [
+        Check(RIG_CASE, "control rate within the rig's sample rate", rate, rig.sample_rate_Hz, "Hz", inclusive=True),
+        Check(RIG_CASE, "control rate above twice the wheel hop (Nyquist)", rate, 2.0 * rh, "Hz", "min"),
+    ]
 
 
 def _peak(traj, column: str) -> float:

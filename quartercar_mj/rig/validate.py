@@ -135,32 +135,8 @@ def validate_rig(
     drives = plan.drives(veh, rig)
     results = []
     with tempfile.TemporaryDirectory(prefix="quartercar-drives-") as tmp:
-        tasks, skipped = [], []
-        for shaker_drive in drives:
-            these = drive_checks(shaker_drive, rig, plan, carried)
-            checks += these
-            road = RoadSpec("csv", csv_path=str(shaker_drive.write_csv(Path(tmp) / shaker_drive.file_name)))
-            refused = [c for c in these if c.name != "drive distortion (band RMS)" and not c.passed]
-            for spec in plan.specs(veh, rig, road, shaker_drive.speed_mps):
-                case = f"{spec.controller.name} / {shaker_drive.label}"
-                if why:
-                    skipped.append(Check(case, "run completes", math.nan, 0.0, "", "min", note=why))
-                elif refused:
-                    names = ", ".join(c.name for c in refused)
-                    skipped.append(
-                        Check(case, "run completes", math.nan, 0.0, "", "min", note=f"not played: the {names} exceed")
-                    )
-                else:
-                    tasks.append(
-                        CaseTask(
-                            case,
-                            spec,
-                            plan.mechanism_checks,
-                            keep_results,
-                            travel_m=plan.travel_m(veh),
-                            latency_s=real_time_latency_s(rig),
-                        )
-                    )
+        these, tasks, skipped = _case_tasks(veh, carried, rig, plan, drives, Path(tmp), why, keep_results)
+        checks += these
         mapped = executor.map(run_case, tasks) if executor is not None else map(run_case, tasks)
         effects, demands = [], []
         for case_checks, case_effects, result, demand in tqdm(
@@ -186,6 +162,54 @@ def validate_rig(
         effects=effects,
         demands=demands,
     )
+
+
+def _case_tasks(
+    veh: Vehicle,
+    carried: Vehicle,
+    rig: RigSpec,
+    plan: ValidationPlan,
+    drives: list[Drive],
+    tmp: Path,
+    why: str,
+    keep_results: bool,
+) -> tuple[list[Check], list[CaseTask], list[Check]]:
+    """Each drive's checks, and its cases (``carried``: ``veh`` as the rig carries it):
+    the drive written to a file in ``tmp``, a case to run for each controller, or a failed
+    "run completes" check where the rig cannot hold the vehicle (``why``) or the drive
+    exceeds its limits (not played).
+
+    Returns
+    -------
+    (drive checks, tasks, skipped)
+    """
+    checks, tasks, skipped = [], [], []
+    for shaker_drive in drives:
+        these = drive_checks(shaker_drive, rig, plan, carried)
+        checks += these
+        road = RoadSpec("csv", csv_path=str(shaker_drive.write_csv(tmp / shaker_drive.file_name)))
+        refused = [c for c in these if c.name != "drive distortion (band RMS)" and not c.passed]
+        for spec in plan.specs(veh, rig, road, shaker_drive.speed_mps):
+            case = f"{spec.controller.name} / {shaker_drive.label}"
+            if why:
+                skipped.append(Check(case, "run completes", math.nan, 0.0, "", "min", note=why))
+            elif refused:
+                names = ", ".join(c.name for c in refused)
+                skipped.append(
+                    Check(case, "run completes", math.nan, 0.0, "", "min", note=f"not played: the {names} exceed")
+                )
+            else:
+                tasks.append(
+                    CaseTask(
+                        case,
+                        spec,
+                        plan.mechanism_checks,
+                        keep_results,
+                        travel_m=plan.travel_m(veh),
+                        latency_s=real_time_latency_s(rig),
+                    )
+                )
+    return checks, tasks, skipped
 
 
 def envelope_demands(v: RigValidation) -> tuple[ShakerEnvelope, list[tuple[str, np.ndarray, np.ndarray, bool]]]:
