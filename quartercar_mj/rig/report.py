@@ -65,9 +65,6 @@ def validation_markdown(v: RigValidation, figure: str | None = None) -> str:
     """
     plan, rig = v.plan, v.rig
     n_fail = len(v.failed())
-    rig_rows = [c for c in v.checks if c.case == RIG_CASE]
-    drive_rows = [c for c in v.checks if c.case.startswith(f"{DRIVE_CASE}: ")]
-    runs = [c for c in v.checks if c.case != RIG_CASE and not c.case.startswith(f"{DRIVE_CASE}: ")]
     lines = [
         f"# Test-rig validation: {v.vehicle.name} vehicle",
         "",
@@ -84,6 +81,17 @@ def validation_markdown(v: RigValidation, figure: str | None = None) -> str:
         "## (a) What the test plan asks of any shaker",
         "",
     ]
+    lines += _plan_section(v)
+    lines += _roads_section(v, figure)
+    lines += _checks_section(v)
+    return "\n".join(lines) + "\n"
+
+
+def _plan_section(v: RigValidation) -> list[str]:
+    """Part (a), its first paragraphs: the vehicle's own masses, the controllers left out,
+    how the GPCs identify on the rig."""
+    plan, rig = v.plan, v.rig
+    lines: list[str] = []
     own = vehicle_masses(v.vehicle, rig)
     masses = "; ".join(f"{name} {kg:.4g} kg" for name, kg, _ in own)
     scale = mass_scale(v.vehicle, rig)
@@ -121,6 +129,14 @@ def validation_markdown(v: RigValidation, figure: str | None = None) -> str:
             + "; ".join(how)
             + ".",
         ]
+    return lines
+
+
+def _roads_section(v: RigValidation, figure: str | None) -> list[str]:
+    """Part (a), the roads: the literal roads against the envelope, the plan's drives, the
+    envelope figure and what each case asks of the vehicle."""
+    plan = v.plan
+    lines: list[str] = []
     if v.feasibility:
         lines += [
             "",
@@ -191,6 +207,16 @@ def validation_markdown(v: RigValidation, figure: str | None = None) -> str:
                 for d in v.demands
             ],
         )
+    return lines
+
+
+def _checks_section(v: RigValidation) -> list[str]:
+    """Part (b): the rig, drive and run checks, the latency effects, the worst case per
+    check and the runs not made."""
+    rig_rows = [c for c in v.checks if c.case == RIG_CASE]
+    drive_rows = [c for c in v.checks if c.case.startswith(f"{DRIVE_CASE}: ")]
+    runs = [c for c in v.checks if c.case != RIG_CASE and not c.case.startswith(f"{DRIVE_CASE}: ")]
+    lines: list[str] = []
     lines += ["", "## (b) The rig's own checks", "", "### Rig checks", ""]
     lines += _table(["case", "check", "measured", "limit", "unit", "margin", "verdict", "note"], _check_rows(rig_rows))
     if drive_rows:
@@ -237,7 +263,7 @@ def validation_markdown(v: RigValidation, figure: str | None = None) -> str:
     notes = [c for c in runs if c.note and not math.isfinite(c.measured)]
     if notes:
         lines += ["", "### Runs not made", ""] + [f"- {c.case}: {c.note}" for c in notes]
-    return "\n".join(lines) + "\n"
+    return lines
 
 
 def sizing_markdown(s: Sizing) -> str:
