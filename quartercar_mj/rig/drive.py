@@ -478,114 +478,164 @@ def build_drive(
     # A faded-in drive's distortion is measured after the fade; a curb's rise is at its start.
     skip = 0.0 if road.kind == "curb" else FADE_S
     road_rms = band_rms_m(z_road, dt_s, band_Hz, skip)
-
-    def distortion(z: np.ndarray) -> float:
-        return abs(band_rms_m(z, dt_s, band_Hz, skip) / road_rms - 1.0) if road_rms > 0 else 0.0
-
-    def finish(z: np.ndarray, method: DriveMethod, detail: str) -> Drive:
-        z = z - z[0]  # from the static equilibrium (a zero-phase filter rings a little before a rise)
-        return Drive(
-            road=label,
-            speed_mps=speed_mps,
-            dt_s=dt_s,
-            z_m=z,
-            method=method,
-            detail=detail,
-            distortion=distortion(z),
-            band_Hz=band_Hz,
-            road_demand=road_demand,
-            demand=Demand.of(z, dt_s, env),
-            road_z_m=z_road,
-            tolerance=tolerance,
-        )
-
     least = mode == "least-demanding"
     if mode not in DRIVE_MODES:
         raise InputError(f"unknown drive mode {mode!r}; choose from {', '.join(DRIVE_MODES)}")
     target = env.scaled(usage, acceleration_usage)
+    shaping = _Shaping(
+        road, label, speed_mps, dt_s, n, env, target, band_Hz, tolerance, least, z_road, road_demand, skip, road_rms
+    )
     if not least and road_demand.fits(target):
-        return finish(z_road, "as-is", "the road itself fits the envelope")
-    held = f"held at the plan's distortion tolerance {tolerance:g}"
+        return shaping.finish(z_road, "as-is", "the road itself fits the envelope")
+    if road.kind == "sine":
+        return _sine_drive(shaping)
+    if road.kind == "curb":
+        return _curb_drive(shaping)
+    return _profile_drive(shaping)
 
-    def amplitude(shape: np.ndarray) -> tuple[float, str]:
+
+@dataclass(frozen=True, eq=False)
+class _Shaping:
+    """What every road's drive is shaped against (see :func:`build_drive`): the road's
+    command ``z_road`` [m] at ``dt_s`` [s] (``n`` samples) and what it asks, the envelope and
+    the ``target`` a drive is built to, the distortion band [Hz] and tolerance; ``skip_s``
+    [s] and ``road_rms`` [m]: where the distortion is measured from and the road's band RMS."""
+
+    road: RoadSpec
+    label: str
+    speed_mps: float
+    dt_s: float
+    n: int
+    env: ShakerEnvelope
+    target: ShakerEnvelope
+    band_Hz: tuple[float, float]
+    tolerance: float
+    least: bool
+    z_road: np.ndarray
+    road_demand: Demand
+    skip_s: float
+    road_rms: float
+
+    @property
+    def held(self) -> str:
+        return f"held at the plan's distortion tolerance {self.tolerance:g}"
+
+    def distortion(self, z: np.ndarray) -> float:
+        """Relative change of the band RMS height of ``z`` against the road's."""
+        if self.road_rms > 0:
+            return abs(band_rms_m(z, self.dt_s, self.band_Hz, self.skip_s) / self.road_rms - 1.0)
+        return 0.0
+
+    def finish(self, z: np.ndarray, method: DriveMethod, detail: str) -> Drive:
+        """The drive of command ``z`` [m]."""
+        z = z - z[0]  # from the static equilibrium (a zero-phase filter rings a little before a rise)
+        return Drive(
+            road=self.label,
+            speed_mps=self.speed_mps,
+            dt_s=self.dt_s,
+            z_m=z,
+            method=method,
+            detail=detail,
+            distortion=self.distortion(z),
+            band_Hz=self.band_Hz,
+            road_demand=self.road_demand,
+            demand=Demand.of(z, self.dt_s, self.env),
+            road_z_m=self.z_road,
+            tolerance=self.tolerance,
+        )
+
+    def amplitude(self, shape: np.ndarray) -> tuple[float, str]:
         """Largest factor on ``shape`` that fits the target, backed off to the tolerance
         (least demanding: the smallest factor within the tolerance)."""
-        if least:
+        distortion, tolerance, held = self.distortion, self.tolerance, self.held
+        if self.least:
             if distortion(shape) > tolerance:
                 return 1.0, "the shaping alone reaches the tolerance"
             return _bisect(lambda k: distortion(k * shape) > tolerance, 0.0, 1.0)[1], held
-        ratio = Demand.of(shape, dt_s, env).worst_ratio(target)
+        ratio = Demand.of(shape, self.dt_s, self.env).worst_ratio(self.target)
         k_env = min(1.0, 1.0 / ratio) if ratio > 0 else 1.0
         if distortion(k_env * shape) <= tolerance:
             return k_env, "within the envelope"
         k = _bisect(lambda k: distortion(k * shape) > tolerance, k_env, 1.0)[1]
         return k, f"{held} (the envelope needs {k_env:.3g})"
 
-    if road.kind == "sine":
-        f = speed_mps / road.sine_wavelength_m
-        shape = z_road * _fade(n, dt_s)
-        k, why = amplitude(shape)
-        detail = (
-            f"sine at {f:.4g} Hz: amplitude {k * road.sine_amplitude_m:.4g} m of {road.sine_amplitude_m:g} m "
-            f"(x {k:.3g}, {why}; the envelope plays {float(env.amplitude_m(f)):.4g} m there), "
-            f"faded in over {FADE_S:g} s"
-        )
-        return finish(k * shape, "amplitude", detail)
 
-    if road.kind == "curb":
-        # The rise's acceleration: the shaker's, or less where the force limit binds first;
-        # least demanding: a rise of a fixed shape (its speed reached in LEAST_RISE_RAMP_S),
-        # so that the drive is the plan's whatever the rig.
-        v0 = 1.0 if least else target.velocity_mps
-        acc_limit = v0 / LEAST_RISE_RAMP_S if least else target.acceleration_mps2
+def _sine_drive(s: _Shaping) -> Drive:
+    """A sine: its amplitude reduced to the envelope at its frequency, faded in."""
+    road, speed_mps, dt_s, n, env, z_road = s.road, s.speed_mps, s.dt_s, s.n, s.env, s.z_road
+    amplitude, finish = s.amplitude, s.finish
+    f = speed_mps / road.sine_wavelength_m
+    shape = z_road * _fade(n, dt_s)
+    k, why = amplitude(shape)
+    detail = (
+        f"sine at {f:.4g} Hz: amplitude {k * road.sine_amplitude_m:.4g} m of {road.sine_amplitude_m:g} m "
+        f"(x {k:.3g}, {why}; the envelope plays {float(env.amplitude_m(f)):.4g} m there), "
+        f"faded in over {FADE_S:g} s"
+    )
+    return finish(k * shape, "amplitude", detail)
 
-        def rise(q: float, k: float = 1.0) -> np.ndarray:
-            # The rise's corners rounded by a zero-phase low-pass at the band's upper edge: a
-            # servo overshoots a step in acceleration (about 2.5 x at the sharp corners).
-            z = _rise_limited(k * z_road, dt_s, q * v0, q * acc_limit)
-            z = _butter(z, dt_s, None, band_Hz[1])
-            return z - z[0]
 
-        def force_fits(a: float) -> bool:
-            shape = _butter(_rise_limited(z_road, dt_s, target.velocity_mps, a), dt_s, None, band_Hz[1])
-            return Demand.of(shape, dt_s, env).force_N <= target.force_N
+def _curb_drive(s: _Shaping) -> Drive:
+    """A curb (any step): each step a rise the envelope allows, its height to the stroke."""
+    dt_s, env, target, band_Hz, tolerance, least = s.dt_s, s.env, s.target, s.band_Hz, s.tolerance, s.least
+    z_road, road_demand, distortion, finish, held = s.z_road, s.road_demand, s.distortion, s.finish, s.held
+    # The rise's acceleration: the shaker's, or less where the force limit binds first;
+    # least demanding: a rise of a fixed shape (its speed reached in LEAST_RISE_RAMP_S),
+    # so that the drive is the plan's whatever the rig.
+    v0 = 1.0 if least else target.velocity_mps
+    acc_limit = v0 / LEAST_RISE_RAMP_S if least else target.acceleration_mps2
 
-        if not least and not force_fits(acc_limit):
-            acc_limit = _bisect(force_fits, 1e-3 * acc_limit, acc_limit, log=True)[0]
-        # Least demanding keeps the height (the stroke a curb needs is its height); else the
-        # height is reduced to the stroke, with the rise at the envelope within the tolerance.
-        k, why_k = 1.0, ""
-        if not least and road_demand.stroke_m > target.stroke_m:
-            k, why_k = target.stroke_m / road_demand.stroke_m, "to the stroke"
-            if distortion(rise(1.0, k)) > tolerance:
-                k_env = k
-                k = _bisect(lambda k: distortion(rise(1.0, k)) > tolerance, k, 1.0)[1]
-                why_k = f"{held} (the stroke needs {k_env:.3g})"
-        q = 1.0
-        if least:  # the slowest rise within the tolerance
-            q = _bisect(lambda q: distortion(rise(q)) > tolerance, 1e-4, 1e4, log=True)[1]
-        elif distortion(rise(1.0, k)) > tolerance:
-            q = _bisect(lambda q: distortion(rise(q, k)) > tolerance, 1.0, 1e4, log=True)[1]
-        else:  # the rounding overshoots the rise's velocity a little: back off to the target
-            for _ in range(3):
-                d = Demand.of(rise(q, k), dt_s, env)
-                over = max(d.velocity_mps / target.velocity_mps, d.acceleration_mps2 / target.acceleration_mps2)
-                if over <= 1.0 or distortion(rise(q / over, k)) > tolerance:
-                    break
-                q /= over
-        acc, vel = q * acc_limit, q * v0
-        height = k * road_demand.stroke_m
-        detail = (
-            f"steps as rises limited to {vel:.4g} m/s and {acc:.4g} m/s^2 "
-            f"({1e3 * rise_duration_s(height, vel, acc):.3g} ms for the {height:.4g} m step, corners rounded by "
-            f"a zero-phase low-pass at {band_Hz[1]:.3g} Hz"
-            + (f"; {held}" if least or q > 1 else "")
-            + ")"
-            + (f"; height x {k:.3g} ({why_k})" if k < 1 else "")
-        )
-        return finish(rise(q, k), "rise-limited", detail)
+    def rise(q: float, k: float = 1.0) -> np.ndarray:
+        # The rise's corners rounded by a zero-phase low-pass at the band's upper edge: a
+        # servo overshoots a step in acceleration (about 2.5 x at the sharp corners).
+        z = _rise_limited(k * z_road, dt_s, q * v0, q * acc_limit)
+        z = _butter(z, dt_s, None, band_Hz[1])
+        return z - z[0]
 
-    # A random or measured profile: filters outside the band first, then the amplitude.
+    def force_fits(a: float) -> bool:
+        shape = _butter(_rise_limited(z_road, dt_s, target.velocity_mps, a), dt_s, None, band_Hz[1])
+        return Demand.of(shape, dt_s, env).force_N <= target.force_N
+
+    if not least and not force_fits(acc_limit):
+        acc_limit = _bisect(force_fits, 1e-3 * acc_limit, acc_limit, log=True)[0]
+    # Least demanding keeps the height (the stroke a curb needs is its height); else the
+    # height is reduced to the stroke, with the rise at the envelope within the tolerance.
+    k, why_k = 1.0, ""
+    if not least and road_demand.stroke_m > target.stroke_m:
+        k, why_k = target.stroke_m / road_demand.stroke_m, "to the stroke"
+        if distortion(rise(1.0, k)) > tolerance:
+            k_env = k
+            k = _bisect(lambda k: distortion(rise(1.0, k)) > tolerance, k, 1.0)[1]
+            why_k = f"{held} (the stroke needs {k_env:.3g})"
+    q = 1.0
+    if least:  # the slowest rise within the tolerance
+        q = _bisect(lambda q: distortion(rise(q)) > tolerance, 1e-4, 1e4, log=True)[1]
+    elif distortion(rise(1.0, k)) > tolerance:
+        q = _bisect(lambda q: distortion(rise(q, k)) > tolerance, 1.0, 1e4, log=True)[1]
+    else:  # the rounding overshoots the rise's velocity a little: back off to the target
+        for _ in range(3):
+            d = Demand.of(rise(q, k), dt_s, env)
+            over = max(d.velocity_mps / target.velocity_mps, d.acceleration_mps2 / target.acceleration_mps2)
+            if over <= 1.0 or distortion(rise(q / over, k)) > tolerance:
+                break
+            q /= over
+    acc, vel = q * acc_limit, q * v0
+    height = k * road_demand.stroke_m
+    detail = (
+        f"steps as rises limited to {vel:.4g} m/s and {acc:.4g} m/s^2 "
+        f"({1e3 * rise_duration_s(height, vel, acc):.3g} ms for the {height:.4g} m step, corners rounded by "
+        f"a zero-phase low-pass at {band_Hz[1]:.3g} Hz"
+        + (f"; {held}" if least or q > 1 else "")
+        + ")"
+        + (f"; height x {k:.3g} ({why_k})" if k < 1 else "")
+    )
+    return finish(rise(q, k), "rise-limited", detail)
+
+
+def _profile_drive(s: _Shaping) -> Drive:
+    """A random or measured profile: band-limited to the stroke and rates, then its amplitude."""
+    dt_s, n, env, target, band_Hz, tolerance, least = s.dt_s, s.n, s.env, s.target, s.band_Hz, s.tolerance, s.least
+    z_road, distortion, amplitude, finish = s.z_road, s.distortion, s.amplitude, s.finish
     fade = _fade(n, dt_s)
 
     def band_limited(f_hp: float | None, f_lp: float | None) -> np.ndarray:

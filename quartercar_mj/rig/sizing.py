@@ -301,8 +301,35 @@ def size_rig(
         if need in worst:
             value, case = worst[need]
             needs.append(Need(need, k * value, value, unit, case, fld))
+    more, more_notes = _design_needs(base, k, hops, masses, friction)
+    needs += more
+    notes += more_notes
+    # A limit the plan does not use (passive: no actuator force) keeps the base rig's value.
+    sized = base.replace(**{n.field: n.required for n in needs if n.field is not None and n.required > 0})
+    notes += [f"{n.name}: the plan asks none; the base rig's value is kept" for n in needs if n.required == 0]
+    return Sizing(plan, base, needs, sized, time.perf_counter() - t0, notes)
+
+
+def _design_needs(
+    base: RigSpec,
+    k: float,
+    hops: list[tuple[str, float]],
+    masses: list[tuple[str, float, float]],
+    friction: list[tuple[float, str]],
+) -> tuple[list[Need], list[str]]:
+    """The needs not read off a run's peaks: the shaker's bandwidth from the largest wheel
+    hop on the rig (``hops``: vehicle, Hz), the carriages' mass ranges (``masses``: vehicle,
+    sprung kg, unsprung kg) and the guide-friction budget from the friction's worst effect
+    (``friction``: effect, case), each with the margin factor ``k``.
+
+    Returns
+    -------
+    (needs, notes)
+    """
+    notes: list[str] = []
     (hop_vehicle, hop) = max(hops, key=lambda h: h[1])
     bw = base.bandwidth_ratio_min * hop
+    needs = []
     needs.append(
         Need(
             "shaker bandwidth (feedback, loaded)",
@@ -345,10 +372,7 @@ def size_rig(
             notes.append(
                 f"the base rig's guide friction {base.guide_friction_N:g} N is above the budget {budget:.3g} N"
             )
-    # A limit the plan does not use (passive: no actuator force) keeps the base rig's value.
-    sized = base.replace(**{n.field: n.required for n in needs if n.field is not None and n.required > 0})
-    notes += [f"{n.name}: the plan asks none; the base rig's value is kept" for n in needs if n.required == 0]
-    return Sizing(plan, base, needs, sized, time.perf_counter() - t0, notes)
+    return needs, notes
 
 
 def _bound_text(c) -> str:
