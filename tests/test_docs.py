@@ -151,7 +151,7 @@ def test_the_commands_pages_study_files_load(tmp_path):
 
 
 def test_the_rig_pages_sizing_plan_loads(tmp_path):
-    from quartercar_mj.rig_sizing import load_sizing_toml
+    from quartercar_mj.rig.toml import load_sizing_toml
 
     (block,) = _toml_blocks("rig.md")
     path = tmp_path / "plan.toml"

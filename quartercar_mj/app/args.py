@@ -190,7 +190,7 @@ def add_run_arguments(p: argparse.ArgumentParser, tire: bool = True) -> None:
 
 
 def add_rig_arguments(p: argparse.ArgumentParser) -> None:
-    """Options of the 2-DOF test rig (``quartercar_mj.rig``)."""
+    """Options of the 2-DOF test rig (``quartercar_mj.plants.rig``)."""
     p.add_argument(
         "--rig-spec",
         default=None,
@@ -218,8 +218,9 @@ def spec_from_args(args: argparse.Namespace, speed_mps: float):
     )
     plant, rig = getattr(args, "plant", "car"), None
     if plant == "rig":
-        from ..rig_spec import RigSpec, represent, represent_controller
-        from ..rig_validation import load_rig_toml, plan_from
+        from ..rig.toml import load_rig_toml, plan_from
+        from ..rig_spec import RigSpec, represent
+        from ..spec import represent_controller
 
         rig, plan_fields = load_rig_toml(args.rig_spec) if args.rig_spec else (RigSpec(), {})
         plan_from(plan_fields)  # a [validation] table is validate-rig's; still, bad values are errors here

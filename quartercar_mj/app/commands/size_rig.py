@@ -74,8 +74,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 def handle(args: argparse.Namespace) -> int:
     """Run ``quartercar size-rig`` with its parsed options; return the exit status."""
     from ...atomic import check_output_dir
-    from ...rig_sizing import load_sizing_toml, size_rig, sizing_plan_from
-    from ...rig_validation import load_rig_toml
+    from ...rig.sizing import size_rig
+    from ...rig.toml import load_rig_toml, load_sizing_toml, sizing_plan_from
     from ...spec import RoadSpec
     from ...studies.execute import make_executor
     from ..size_rig import write_sizing

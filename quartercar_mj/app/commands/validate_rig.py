@@ -53,15 +53,10 @@ def handle(args: argparse.Namespace) -> int:
     """Run ``quartercar validate-rig`` with its parsed options; return the exit status."""
     from ...atomic import check_output_dir
     from ...params import vehicle
+    from ...rig.plan import RIG_ID_CUTOFF, RIG_ID_WHITE_NOISE_M, default_controllers
+    from ...rig.toml import load_rig_toml, plan_from
+    from ...rig.validate import validate_rig
     from ...rig_spec import configuration
-    from ...rig_validation import (
-        RIG_ID_CUTOFF,
-        RIG_ID_WHITE_NOISE_M,
-        default_controllers,
-        load_rig_toml,
-        plan_from,
-        validate_rig,
-    )
     from ...spec import RoadSpec
     from ...studies.execute import make_executor
     from ..validate_rig import write_validation
