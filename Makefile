@@ -15,7 +15,7 @@ SYSDEPS := mesa-vulkan-drivers libvulkan1 libudev1
 SUDO    := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 APT     := $(SUDO) env DEBIAN_FRONTEND=noninteractive apt-get -y -qq --no-install-recommends
 
-.PHONY: run test lint bench clean sysdeps lock
+.PHONY: run test test-fast lint bench clean sysdeps lock
 
 $(STAMP): pyproject.toml $(LOCK)
 	@# Debian's python3 lacks ensurepip until python3-venv is installed; a failed attempt
@@ -66,6 +66,10 @@ lint: $(STAMP)
 
 test: $(STAMP) sysdeps lint
 	$(BIN)/python -m pytest -q -n 2
+
+# The inner loop: every test not marked slow (tests/conftest.py), about 40 s on 2 cores.
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -q -n 2 -m "not slow"
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_cli.py

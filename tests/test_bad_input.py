@@ -215,6 +215,7 @@ def test_check_fails_an_unreadable_folder(run_folder, tmp_path, capsys, monkeypa
     assert status == 1 and f"FAIL  {top / 'runs'}  (read: cannot read this folder: Permission denied)" in out
 
 
+@pytest.mark.slow
 def test_check_fails_an_unreadable_file_in_one_line(run_folder, tmp_path, capsys, monkeypatch):
     import quartercar_mj.integrity as integrity
 
@@ -314,6 +315,7 @@ def _limited_run(tmp_path: Path, limit_bytes: int, *args: str):
     return proc, out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("args", [(), ("--no-log",)])
 def test_a_write_that_fails_mid_run_is_one_line_and_leaves_no_partial_folder(tmp_path, args):
     proc, out = _limited_run(tmp_path, 150_000, *args)
@@ -461,6 +463,7 @@ def finished_sweep(tmp_path, capsys):
         ("garble", "results store"),
     ],
 )
+@pytest.mark.slow
 def test_a_corrupted_store_on_resume_is_one_line(tmp_path, capsys, finished_sweep, damage, needle):
     import sqlite3
 

@@ -172,7 +172,12 @@ def compare(spec: RunSpec, controller_name: str = "passive"):
     "road,speed",
     # 5 ms by default: the sine up to its 10 Hz edge, Perryman 3 up to 40 m/s; 2.5 ms: the
     # 20 m/s sine and the road CSV (spec.ideal_physics_dt_s).
-    [("sine", 5.0), ("sine", 10.0), ("sine", 20.0), ("csv", 5.0), ("perryman3", 10.0), ("perryman3", 40.0)],
+    # The sines are the fast tier; the road CSV and Perryman 3 (up to 2 min each) the full one.
+    [("sine", 5.0), ("sine", 10.0), ("sine", 20.0)]
+    + [
+        pytest.param(road, speed, marks=pytest.mark.slow)
+        for road, speed in (("csv", 5.0), ("perryman3", 10.0), ("perryman3", 40.0))
+    ],
 )
 def test_matches_continuous_time_reference(veh, road, speed, controller, tmp_path):
     road_spec = RoadSpec(road, csv_path=profile_csv(tmp_path / "profile.csv")) if road == "csv" else RoadSpec(road)

@@ -55,6 +55,7 @@ def test_the_wheel_holds_the_models_and_no_generic_top_level_names(wheel):
     assert "quartercar = quartercar_mj.app.cli:main" in zipfile.ZipFile(wheel).read(entry).decode()
 
 
+@pytest.mark.slow
 def test_the_installed_wheel_runs_outside_the_checkout(wheel, tmp_path):
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)

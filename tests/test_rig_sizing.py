@@ -39,6 +39,7 @@ CHECK_OF = {
 }
 
 
+@pytest.mark.slow
 def test_sizing_round_trip_passes_with_the_margin(tmp_path):
     sizing = size_rig(PLAN)
     paths = write_sizing(sizing, tmp_path / "size")

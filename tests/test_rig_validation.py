@@ -156,6 +156,7 @@ def test_rig_checks_report_the_vehicle_mass_honestly(validation):
     assert unscaled["sprung carriage mass as carried"].margin == pytest.approx(250.0 - 1155.6 / 4)
 
 
+@pytest.mark.slow
 def test_sine_dwell_finds_the_linear_rig_model_resonances():
     """Friction 0: the dwell's resonances on the MuJoCo rig are the peaks of the linear rig
     model's |z_s / z_r| and |z_u / z_r| (python-control, 20001-point grid), to the golden
@@ -228,6 +229,7 @@ def test_rig_toml(tmp_path):
         load_rig_toml(path)
 
 
+@pytest.mark.slow
 def test_cli_validate_rig(tmp_path, capsys):
     out = tmp_path / "v"
     status = main(
@@ -375,6 +377,7 @@ def test_a_rig_too_weak_in_one_respect_fails_the_matching_checks(field, value, r
         assert c.row()["margin"] == c.margin and not c.row()["passed"]
 
 
+@pytest.mark.slow
 def test_the_executor_runs_the_same_cases(tmp_path):
     """A process pool gives the same checks, in the same order, as running in-process."""
     from concurrent.futures import ProcessPoolExecutor
@@ -386,6 +389,7 @@ def test_the_executor_runs_the_same_cases(tmp_path):
     assert [c.row() for c in pooled.checks] == [c.row() for c in serial.checks]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["light", "heavy"])
 def test_the_default_design_passes_its_default_plan(tmp_path, capsys, name):
     """The default rig, set up for the vehicle, on the default plan (its controllers, the
@@ -452,6 +456,7 @@ def test_the_default_sine_is_the_reports_at_the_envelope():
     assert not checks["drive acceleration"].passed and checks["drive acceleration"].margin < 0
 
 
+@pytest.mark.slow
 def test_the_real_time_targets_latency_is_checked():
     """A command delayed by the rig's real-time target (one of its samples): the plant
     applies the previous force until then, the blend over the step where the switch falls
@@ -481,6 +486,7 @@ def test_the_real_time_targets_latency_is_checked():
     assert not slow[name].passed and "1 ms late" in slow[name].note
 
 
+@pytest.mark.slow
 def test_heavy_gpc_explicit_needs_the_identification_drive_and_air_bearing_guides(tmp_path):
     """What heavy GPC explicit needs of the rig (docs/rig.md), measured. The controllers'
     0.02 m white-noise identification road asks the shaker for several times its velocity
@@ -547,6 +553,7 @@ def test_heavy_gpc_explicit_needs_the_identification_drive_and_air_bearing_guide
             ValidationPlan(identification_noise_m=bad)
 
 
+@pytest.mark.slow
 def test_heavy_gpc_implicit_sine_needs_the_identification_at_the_data_resolution(tmp_path):
     """Why heavy GPC implicit's sine tire load was off the car's on the rig (docs/rig.md),
     measured against the idealized car on the same drive (the independent reference). Its
@@ -614,6 +621,7 @@ def test_heavy_gpc_implicit_sine_needs_the_identification_at_the_data_resolution
             ValidationPlan(identification_cutoff=bad)
 
 
+@pytest.mark.slow
 def test_logged_runs_name_the_drive_they_played(tmp_path):
     """`validate-rig --logs` writes every run; each run's drive lived in a temporary folder while the
     validation ran, so run.json must name a copy that the output keeps (drives/, same SHA-256). It

@@ -128,6 +128,7 @@ def _wait(pred, timeout_s: float) -> bool:
     return pred()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
 def test_workers_exit_within_5_s_of_the_coordinators_death(on_path, tmp_path, sig):
     proc = _sweep(tmp_path, 60.0, "2.0, 4.0, 6.0")
@@ -152,6 +153,7 @@ def _stored(db: Path, controller: str = "fault_laws:slow") -> int:
     return sum(json.loads(r[0])["controller"]["name"] == controller for r in rows)
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_in_one_line_and_the_study_resumes(on_path, tmp_path, capsys):
     proc = _sweep(tmp_path, 1.0, "1.0, 2.0, 3.0, 4.0, 5.0, 6.0")
     db = tmp_path / "out" / "store.sqlite"
@@ -181,6 +183,7 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+@pytest.mark.slow
 def test_a_real_dask_cluster_survives_a_lost_worker(on_path, tmp_path):
     """``dask scheduler`` and two ``dask worker`` processes on 127.0.0.1; one worker is
     SIGKILLed mid-study; the cluster reschedules its tasks and the study's results equal

@@ -37,6 +37,7 @@ def test_contact_tires_low_pass_the_curb():
         assert {"liftoff", "tire_force_N"} <= set(traj)
 
 
+@pytest.mark.slow
 def test_write_comparison_files(tmp_path):
     cmp = TireComparison(
         vehicle=vehicle("light"),
@@ -69,6 +70,7 @@ def test_write_comparison_files(tmp_path):
     assert "Ranking by Wk RMS" in summary and "## lqr" in summary
 
 
+@pytest.mark.slow
 def test_unsettled_curb_is_a_bound(tmp_path):
     """At 20 m/s the window before the drop (1.5 s) is shorter than the chassis transient:
     the settling time is reported as a bound ``> 1.5``, not as a time, and not ratioed."""

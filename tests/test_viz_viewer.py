@@ -44,6 +44,7 @@ def run(tmp_path_factory):
     return write_run(result, tmp_path_factory.mktemp("view") / "run"), result
 
 
+@pytest.mark.slow
 def test_headless_viewer_draws_the_plots(run, tmp_path):
     out, result = run
     shots = screenshots(out / viz.RUN_RRD, tmp_path / "shots", time_s=0.12)
@@ -63,6 +64,7 @@ def test_headless_viewer_draws_the_plots(run, tmp_path):
             assert _pixels_like(empty[view], COLORS[name]) < MIN_TRACE_PX, (view, name)
 
 
+@pytest.mark.slow
 def test_stuck_headless_session_is_killed(run, tmp_path, monkeypatch):
     """A session that outlasts SESSION_TIMEOUT_S (here: settling longer than it) is killed and
     fails with a clear error instead of waiting on the viewer forever."""
@@ -148,6 +150,7 @@ def test_view_web_serves_on_loopback_only(run):
     assert not _listening(web_port) and not _listening(port)
 
 
+@pytest.mark.slow
 def test_sweep_plots_draw_against_speed(tmp_path):
     """sweep.rrd opens on its speed timeline with every metric plot drawn."""
     from quartercar_mj.viz.rrd import PALETTE
