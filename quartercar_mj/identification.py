@@ -15,7 +15,7 @@ from collections import OrderedDict
 
 import numpy as np
 
-from .controllers import DesignError, IdentificationRequest, Observation
+from .controllers import Controller, DesignError, IdentificationRequest, Observation
 from .errors import InputError
 from .integrity import sha256_of
 from .loop import RoadInput, drive
@@ -111,11 +111,12 @@ def experiment_key(spec: RunSpec, plant: Plant, req: IdentificationRequest, n_pr
     return json.dumps(parts, sort_keys=True, default=str)
 
 
-class _Recorder:
-    """Passes observations to a controller and keeps them with its commands."""
+class _Recorder(Controller):
+    """Passes observations to a controller and keeps them with its commands (it offers no
+    :meth:`~Controller.linear_law`: the loop calls it, and so the controller, every tick)."""
 
-    def __init__(self, ctrl) -> None:
-        self.ctrl, self.name = ctrl, getattr(ctrl, "name", ctrl)
+    def __init__(self, ctrl: Controller) -> None:
+        self.ctrl, self.name = ctrl, ctrl.name
         self.seen: list[tuple[Observation, float]] = []
 
     def __call__(self, obs: Observation):
@@ -124,7 +125,7 @@ class _Recorder:
         return u
 
 
-def _replay(ctrl, seed: int, entry: list[tuple[Observation, float]]) -> bool:
+def _replay(ctrl: Controller, seed: int, entry: list[tuple[Observation, float]]) -> bool:
     """Feed a stored experiment to ``ctrl``; True if it commanded exactly the stored forces."""
     ctrl.begin_identification(seed)
     for obs, u in entry:
@@ -156,7 +157,11 @@ def unsupported_identifications(controller_info: dict) -> list[str]:
 
 
 def run_identification(
-    spec: RunSpec, plant: Plant, ctrl, req: IdentificationRequest, cache: ExperimentCache | None = EXPERIMENTS
+    spec: RunSpec,
+    plant: Plant,
+    ctrl: Controller,
+    req: IdentificationRequest,
+    cache: ExperimentCache | None = EXPERIMENTS,
 ) -> None:
     """Run the experiment on ``plant`` and let ``ctrl`` identify; leaves the plant reset.
 
@@ -180,7 +185,7 @@ def run_identification(
         # The road's own excitation at this speed (RunSpec checked the road is the sine).
         req = dataclasses.replace(req, disturbance="sine", frequency_Hz=spec.speed_mps / spec.road.sine_wavelength_m)
     n, sub, dt_c, dt_p = req.n_samples, spec.substeps, spec.control_dt_s, spec.physics_dt_s
-    n_prev = int(getattr(ctrl, "preview_samples", 0))
+    n_prev = int(ctrl.preview_samples)
     key = experiment_key(spec, plant, req, n_prev) if cache is not None else None
     entry = cache.get(key) if cache is not None else None
     if entry is not None and _replay(ctrl, spec.seed, entry):

@@ -299,10 +299,6 @@ class TickRecord:
     internals: dict[str, np.ndarray]
 
 
-def _name(ctrl) -> str:
-    return str(getattr(ctrl, "name", ctrl))
-
-
 def drive(
     plant: Plant,
     ctrl: Controller,
@@ -401,10 +397,10 @@ def drive(
             u_cmd = float(u_raw)
         except (TypeError, ValueError):
             raise InputError(
-                f"controller {_name(ctrl)!r} returned {u_raw!r} at t={k * dt_c:.3f} s, not a force [N]"
+                f"controller {ctrl.name!r} returned {u_raw!r} at t={k * dt_c:.3f} s, not a force [N]"
             ) from None
         if not isfinite(u_cmd):
-            raise UnstableRunError(f"controller {_name(ctrl)!r} returned a non-finite force at t={k * dt_c:.3f} s")
+            raise UnstableRunError(f"controller {ctrl.name!r} returned a non-finite force at t={k * dt_c:.3f} s")
         cmd[k] = u_cmd
         plant.set_force(min(max(u_cmd, -lim), lim))
         rec[k] = y
@@ -455,10 +451,9 @@ def drive(
 def _compiled_parts(plant: Plant, ctrl: Controller, n_preview: int):
     """``(io, law)`` when the compiled loop can run this plant under this controller."""
     io = plant.compiled_io()
-    linear_law = getattr(ctrl, "linear_law", None)
-    if io is None or linear_law is None:
+    if io is None:
         return None
-    law = linear_law()
+    law = ctrl.linear_law()
     if law is None or law.preview.size != n_preview:
         return None
     from . import compiled
@@ -509,7 +504,7 @@ def _drive_compiled(plant, ctrl, io, law, road, n, sub, dt_c, lim, n_preview, re
                     f"run diverged at t={k * dt_c:.3f} s (z_s={rec[k, 0]:.3g} m, z_u={rec[k, 3]:.3g} m)"
                 )
             if code == compiled.NONFINITE:
-                raise UnstableRunError(f"controller {_name(ctrl)!r} returned a non-finite force at t={k * dt_c:.3f} s")
+                raise UnstableRunError(f"controller {ctrl.name!r} returned a non-finite force at t={k * dt_c:.3f} s")
             # A tick with a road jump: its steps in Python, as drive() steps them.
             rec[k, FORCE] = _split_tick(m, d, plant, road, k * sub, sub, h)
             k += 1

@@ -13,8 +13,10 @@ A user's own controller runs by name wherever a controller name is taken (``run`
 
 The callable is called as ``callable(vehicle=Vehicle, control_dt_s=float, **params)``
 with the spec's :attr:`~quartercar_mj.spec.ControllerSpec.params` (``--param NAME=VALUE``
-on the command line, a ``params`` table in a study TOML) and returns an object of the
-:class:`~quartercar_mj.controllers.Controller` protocol. See docs/controllers.md.
+on the command line, a ``params`` table in a study TOML) and returns a
+:class:`~quartercar_mj.controllers.Controller`, or any object with its required members
+(``name``, ``__call__``), which :func:`as_controller` gives the contract's defaults for
+the rest. See docs/controllers.md.
 """
 
 from __future__ import annotations
@@ -29,7 +31,8 @@ from typing import Any
 import numpy as np
 
 from . import linear
-from .controllers import GPC, LQR, Controller, DesignError, IdentificationRequest, Passive
+from .controllers import GPC, LQR, Controller, DesignError, IdentificationRequest, Passive, conform
+from .controllers import base as controllers_base
 from .controllers.weights import serial_blas
 from .errors import InputError
 from .params import Vehicle
@@ -223,6 +226,31 @@ def _designed(factory, spec: ControllerSpec, veh: Vehicle, control_dt_s: float) 
     return ctrl
 
 
+def as_controller(obj: Any, what: str) -> Controller:
+    """A user's controller object as a :class:`~quartercar_mj.controllers.Controller`
+    (:func:`~quartercar_mj.controllers.conform`: itself if it derives from the base class,
+    else wrapped with its defaults); every object from outside the package comes in here.
+
+    Parameters
+    ----------
+    obj : object
+    what : str
+        The object for the message, e.g. ``"controller 'x' returned float, which"``.
+
+    Raises
+    ------
+    InputError
+        ``obj`` lacks a required member (``name``, ``__call__``).
+    """
+    try:
+        return conform(obj)
+    except TypeError:
+        raise InputError(
+            f"{what} does not implement quartercar_mj.controllers.Controller "
+            f"(missing {', '.join(controllers_base.missing(obj))}; required: {', '.join(controllers_base.REQUIRED)})"
+        ) from None
+
+
 def make_controller(spec: ControllerSpec, veh: Vehicle, control_dt_s: float) -> Controller:
     """Build the controller a spec names.
 
@@ -248,11 +276,6 @@ def make_controller(spec: ControllerSpec, veh: Vehicle, control_dt_s: float) -> 
             ctrl = user(vehicle=veh, control_dt_s=control_dt_s, **dict(spec.params))
         except TypeError as exc:
             raise InputError(f"controller {spec.name!r} rejects its parameters: {exc}") from None
-        if not isinstance(ctrl, Controller):
-            raise InputError(
-                f"controller {spec.name!r} returned {type(ctrl).__name__}, which does not implement "
-                "quartercar_mj.controllers.Controller (name, preview_samples, reset, __call__, internals, describe)"
-            )
-        return ctrl
+        return as_controller(ctrl, f"controller {spec.name!r} returned {type(ctrl).__name__}, which")
     except DesignError as exc:
         raise InputError(str(exc)) from None

@@ -38,7 +38,7 @@ from typing import Any, Literal
 import numpy as np
 
 from .choices import MASS_MODES, MassMode
-from .controllers import Passive
+from .controllers import Controller, Passive
 from .errors import InputError, UnstableRunError
 from .fmt import number
 from .identification import unsupported_identifications
@@ -861,19 +861,23 @@ def case_label(spec: RunSpec) -> str:
     return f"{spec.controller.name} / {spec.road.kind} / {spec.speed_mps:g} m/s"
 
 
-class OneTickLate:
+class OneTickLate(Controller):
     """A controller whose command reaches the actuator one control period late (the extra
     sensor-to-actuator latency of a hardware loop); the first tick applies no force.
 
-    Everything else (identification, preview, description) is the wrapped controller's.
+    Every other member of the contract (identification, preview, internals) is the wrapped
+    controller's; it offers no linear law (the delay is not in the wrapped law's numbers).
     """
 
-    def __init__(self, inner) -> None:
+    def __init__(self, inner: Controller) -> None:
         self._inner = inner
         self._held = 0.0
-
-    def __getattr__(self, name: str):
-        return getattr(self._inner, name)
+        self.name = inner.name
+        self.preview_samples = inner.preview_samples
+        self.identification_request = inner.identification_request
+        self.internals = inner.internals
+        self.begin_identification = inner.begin_identification
+        self.finish_identification = inner.finish_identification
 
     def reset(self) -> None:
         self._inner.reset()
@@ -885,10 +889,6 @@ class OneTickLate:
 
     def describe(self) -> dict:
         return {**self._inner.describe(), "extra_latency_ticks": 1}
-
-    def linear_law(self) -> None:
-        """None: the delay is not in the wrapped law's numbers, so the loop calls this object."""
-        return None
 
 
 def objective_of(result) -> tuple[float, str]:

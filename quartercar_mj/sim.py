@@ -21,7 +21,7 @@ from .metrics import run_metrics
 from .plants.base import Plant
 from .plants.build import build_plant
 from .plants.ideal import build_ideal
-from .registry import make_controller
+from .registry import as_controller, make_controller
 from .spec import RunSpec
 
 # Trajectory columns written by every run (CSV header order).
@@ -156,7 +156,9 @@ def simulate(spec: RunSpec, controller: Controller | None = None, plant: Plant |
     ----------
     spec : RunSpec
     controller : Controller, optional
-        Overrides the spec's controller (e.g. a user's own object).
+        Overrides the spec's controller (e.g. a user's own object: a
+        :class:`~controllers.Controller` subclass, or any object with its required members,
+        given the defaults for the rest by :func:`~quartercar_mj.registry.as_controller`).
     plant : Plant, optional
         A prebuilt plant for ``spec`` (reset here); built from the spec otherwise.
 
@@ -166,7 +168,8 @@ def simulate(spec: RunSpec, controller: Controller | None = None, plant: Plant |
         The state became non-finite or left :data:`DIVERGENCE_LIMIT_M`.
     InputError
         Invalid spec parts (road too short for the run, bad MJCF, ...), or a controller
-        that does not implement :class:`~controllers.Controller` or returns no number.
+        without the required members of :class:`~controllers.Controller` (``name``,
+        ``__call__``) or that returns no number.
     """
     with mujoco_warnings_silenced():
         return _simulate(spec, controller, plant)
@@ -175,19 +178,14 @@ def simulate(spec: RunSpec, controller: Controller | None = None, plant: Plant |
 def _simulate(spec: RunSpec, controller: Controller | None, plant: Plant | None) -> RunResult:
     wall0 = time.perf_counter()
     veh = spec.vehicle
-    if controller is not None and not isinstance(controller, Controller):
-        missing = [
-            a for a in ("name", "preview_samples", "reset", "internals", "describe") if not hasattr(controller, a)
-        ]
-        raise InputError(
-            f"controller {controller!r} does not implement quartercar_mj.controllers.Controller "
-            f"(missing {', '.join(missing) or '__call__'})"
-        )
-    ctrl = controller if controller is not None else make_controller(spec.controller, veh, spec.control_dt_s)
+    if controller is not None:
+        ctrl = as_controller(controller, f"controller {controller!r}")
+    else:
+        ctrl = make_controller(spec.controller, veh, spec.control_dt_s)
     plant = plant if plant is not None else build_plant(spec)
     plant.reset()
     ctrl.reset()
-    id_request = getattr(ctrl, "identification_request", None)
+    id_request = ctrl.identification_request
     if id_request is not None:
         # The controller's identification experiment on this plant, before the main run.
         # A contact plant cannot replay a road prescribed in time (its road is geometry):
@@ -195,7 +193,7 @@ def _simulate(spec: RunSpec, controller: Controller | None, plant: Plant | None)
         id_plant = plant if plant.road_input else build_ideal(veh, spec.physics_dt_s)
         run_identification(spec, id_plant, ctrl, id_request)
     road = spec.road.build(spec.seed)
-    n_prev = int(getattr(ctrl, "preview_samples", 0))
+    n_prev = int(ctrl.preview_samples)
     if n_prev < 0:
         raise InputError(f"preview_samples={n_prev} must be >= 0")
     road_in = road_input(spec, road, n_prev)

@@ -128,9 +128,9 @@ def test_road_shorter_than_run(tmp_path):
 
 
 def test_user_controller_that_breaks_the_contract():
-    """An object without the Controller methods, or a law returning no number, is an InputError."""
+    """An object without the Controller's required members, or a law returning no number, is an InputError."""
     spec = RunSpec(vehicle=vehicle("light"), road=RoadSpec("curb"), speed_mps=5.0, duration_s=0.1)
-    with pytest.raises(InputError, match="missing .*describe"):
+    with pytest.raises(InputError, match=r"missing name; required: name, __call__"):
         sim.simulate(spec, controller=lambda obs: 0.0)
 
     class ReturnsNone(StateFeedback):

@@ -10,7 +10,7 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from .base import Controller, IdentificationRequest, LinearLaw, Observation
+    from .base import Controller, IdentificationRequest, LinearLaw, Observation, conform
     from .errors import DesignError
     from .gpc import GPC
     from .lqr import LQR
@@ -21,13 +21,24 @@ _WHERE = {
     "IdentificationRequest": "base",
     "LinearLaw": "base",
     "Observation": "base",
+    "conform": "base",
     "DesignError": "errors",
     "GPC": "gpc",
     "LQR": "lqr",
     "Passive": "passive",
 }
 
-__all__ = ["Controller", "DesignError", "GPC", "IdentificationRequest", "LQR", "LinearLaw", "Observation", "Passive"]
+__all__ = [
+    "Controller",
+    "DesignError",
+    "GPC",
+    "IdentificationRequest",
+    "LQR",
+    "LinearLaw",
+    "Observation",
+    "Passive",
+    "conform",
+]
 
 
 def __getattr__(name: str) -> Any:

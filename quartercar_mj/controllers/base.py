@@ -7,9 +7,10 @@ the MuJoCo models and later the hardware rig.
 
 from __future__ import annotations
 
+import abc
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Protocol, runtime_checkable
+from typing import Any
 
 import numpy as np
 
@@ -135,7 +136,8 @@ class IdentificationRequest:
     ``n_samples`` control ticks it prescribes this road disturbance in time and applies
     whatever the controller commands (its excitation), then calls the controller's
     ``finish_identification()`` and resets the plant. A controller that asks for one
-    also provides ``begin_identification(seed)`` and ``finish_identification()``.
+    (:attr:`Controller.identification_request`) overrides
+    :meth:`Controller.begin_identification` and :meth:`Controller.finish_identification`.
 
     Attributes
     ----------
@@ -185,34 +187,119 @@ class IdentificationRequest:
         }
 
 
-@runtime_checkable
-class Controller(Protocol):
-    """An active-suspension controller.
+# What a controller must have; every other member of :class:`Controller` has a default.
+REQUIRED: tuple[str, ...] = ("name", "__call__")
+
+
+class Controller(abc.ABC):
+    """An active-suspension controller: every member the simulator uses, with its default.
+
+    The simulator (or a rig) calls only these members and never probes for others. A
+    controller must give :attr:`name` and :meth:`__call__` (:data:`REQUIRED`); each other
+    member has the default documented here, which a subclass overrides where it needs to
+    (as dm_control's ``Task`` states its hooks). An object that does not derive from this
+    class but has the required members is accepted too: :func:`conform` wraps it with these
+    defaults for whatever it lacks.
 
     Attributes
     ----------
     name : str
-        Registry name, e.g. ``"passive"``.
+        Registry name, e.g. ``"passive"`` (required).
     preview_samples : int
         How many future road samples (at the control rate) it wants in
-        :attr:`Observation.preview_m`.
+        :attr:`Observation.preview_m`; default 0.
+    identification_request : IdentificationRequest or None
+        The identification experiment to run on the plant before the main run
+        (:meth:`begin_identification`, :meth:`finish_identification`); default ``None``:
+        none.
     """
 
     name: str
-    preview_samples: int
+    preview_samples: int = 0
+    identification_request: IdentificationRequest | None = None
 
-    def reset(self) -> None:
-        """Clear internal state before a run."""
-        ...
-
+    @abc.abstractmethod
     def __call__(self, obs: Observation) -> float:
-        """Commanded actuator force [N] for this tick (before saturation)."""
-        ...
+        """Commanded actuator force [N] for this tick (before saturation); required."""
+
+    def reset(self) -> None:  # noqa: B027 (optional hook)
+        """Clear internal state before a run; default: nothing to clear."""
 
     def internals(self) -> Mapping[str, float]:
-        """Per-tick internal signals to log (e.g. the preview feedforward term)."""
-        ...
+        """Per-tick internal signals to log (e.g. the preview feedforward term); default none."""
+        return {}
 
     def describe(self) -> dict[str, Any]:
-        """Static design information for the run record (gains, weights, ...)."""
-        ...
+        """Static design information for the run record (gains, weights, an ``"objective"``
+        entry so the run's ``J`` can be scored); default ``{"name": name}``."""
+        return {"name": self.name}
+
+    def linear_law(self) -> LinearLaw | None:
+        """The law over the coming run as numbers (:class:`LinearLaw`), for the compiled
+        loop; default ``None``: the simulator calls the controller every tick."""
+        return None
+
+    def begin_identification(self, seed: int) -> None:  # noqa: B027 (optional hook)
+        """Start the identification experiment (its excitation seeded by ``seed``); default:
+        nothing. Called only when :attr:`identification_request` is set."""
+
+    def finish_identification(self) -> None:  # noqa: B027 (optional hook)
+        """Fit to the experiment's data (after its last tick); default: nothing. May raise
+        :class:`DesignError` when the data cannot support the controller's model."""
+
+
+def missing(obj: object) -> list[str]:
+    """The :data:`REQUIRED` members ``obj`` lacks (empty: it can be a controller)."""
+    return [m for m in REQUIRED if not (callable(obj) if m == "__call__" else hasattr(obj, m))]
+
+
+class _Conformed(Controller):
+    """A duck-typed controller with :class:`Controller`'s defaults for what it lacks.
+
+    Attributes are read from the object on every access (it may change them); its
+    methods are looked up once, here, the one place the contract's defaults are filled.
+    """
+
+    def __init__(self, inner: Any) -> None:
+        self.inner = inner
+        base = Controller
+        # The object's own method where it has one, the base class's default otherwise.
+        for member in ("reset", "internals", "describe", "linear_law", "begin_identification", "finish_identification"):
+            own = getattr(inner, member, None)
+            setattr(self, member, own if own is not None else getattr(base, member).__get__(self))
+        self._call = inner
+
+    @property
+    def name(self) -> str:  # type: ignore[override]
+        return self.inner.name
+
+    @property
+    def preview_samples(self) -> int:  # type: ignore[override]
+        return getattr(self.inner, "preview_samples", 0)
+
+    @property
+    def identification_request(self) -> IdentificationRequest | None:  # type: ignore[override]
+        return getattr(self.inner, "identification_request", None)
+
+    def __call__(self, obs: Observation) -> float:
+        return self._call(obs)
+
+    def __repr__(self) -> str:
+        return repr(self.inner)
+
+
+def conform(obj: Any) -> Controller:
+    """``obj`` as a :class:`Controller`: itself if it derives from it, else wrapped with the
+    defaults for the optional members it lacks.
+
+    Raises
+    ------
+    TypeError
+        ``obj`` lacks a :data:`REQUIRED` member (the message names them).
+    """
+    if isinstance(obj, Controller):
+        return obj
+    lacks = missing(obj)
+    if lacks:
+        raise TypeError(f"{obj!r} lacks {', '.join(lacks)}")
+    return _Conformed(obj)

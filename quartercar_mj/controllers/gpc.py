@@ -31,7 +31,7 @@ from typing import Any, Literal
 import numpy as np
 import scipy.linalg
 
-from .base import OBSERVED, IdentificationRequest, LinearLaw, Observation
+from .base import OBSERVED, Controller, IdentificationRequest, LinearLaw, Observation
 from .errors import DesignError
 from .sysid import ArxModel, identify
 from .weights import check_weight, serial_blas
@@ -98,7 +98,7 @@ def predictor(model: ArxModel, s: int) -> tuple[np.ndarray, np.ndarray, np.ndarr
     return full[:, :n_past], full[:, o_u:o_d], full[:, o_d:]
 
 
-class GPC:
+class GPC(Controller):
     """Generalized predictive controller with an identification phase.
 
     Parameters

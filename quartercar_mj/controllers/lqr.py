@@ -24,7 +24,7 @@ from typing import Any, Literal
 import control as ct
 import numpy as np
 
-from .base import OBSERVED, LinearLaw, Observation
+from .base import OBSERVED, Controller, LinearLaw, Observation
 from .errors import DesignError
 from .weights import check_weight, serial_blas
 
@@ -78,7 +78,7 @@ def design_matrices(design: ct.StateSpace, convention: StateConvention) -> tuple
     return a_r, t @ b, e_r
 
 
-class LQR:
+class LQR(Controller):
     """State feedback ``u = -K x`` with an optional road-preview feedforward.
 
     Parameters
