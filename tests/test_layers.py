@@ -189,12 +189,16 @@ def test_a_core_module_importing_viz_fails_naming_both_files(tree: Path):
 def test_a_controller_importing_the_core_fails(tree: Path):
     _append(tree / "quartercar_mj" / "controllers" / "lqr.py", "from ..errors import InputError")
     found = violations(tree)
-    assert any("quartercar_mj/controllers/lqr.py (controllers) imports quartercar_mj/errors.py (core)" in f for f in found)
+    assert any(
+        "quartercar_mj/controllers/lqr.py (controllers) imports quartercar_mj/errors.py (core)" in f for f in found
+    )
 
 
 def test_viz_importing_the_command_line_fails(tree: Path):
     _append(tree / "quartercar_mj" / "viz" / "figures.py", "import quartercar_mj.app.cli")
-    assert any("quartercar_mj/viz/figures.py (viz) imports quartercar_mj/app/cli.py (app)" in f for f in violations(tree))
+    assert any(
+        "quartercar_mj/viz/figures.py (viz) imports quartercar_mj/app/cli.py (app)" in f for f in violations(tree)
+    )
 
 
 def test_a_cycle_fails_naming_both_files(tree: Path):
