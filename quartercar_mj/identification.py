@@ -18,8 +18,9 @@ import numpy as np
 from .controllers import Controller, DesignError, IdentificationRequest, Observation
 from .errors import InputError
 from .integrity import sha256_of
-from .loop import RoadInput, drive
+from .loop import drive
 from .plants.base import Plant
+from .road_sampling import RoadInput
 from .roads import linear_integral
 from .spec import ROAD_TIMING, RunSpec
 

@@ -1,8 +1,9 @@
 """One run: a spec, its plant and controller through the stepping loop, a trajectory out.
 
-The loop itself, and its timing, is :mod:`quartercar_mj.loop`. Here: the road under the
-tire sampled for the loop, the controller's identification experiment before the run
-(:mod:`quartercar_mj.identification`), the trajectory columns and the run's metrics.
+The loop itself, and its timing, is :mod:`quartercar_mj.loop`; the road under the tire
+is sampled for it by :mod:`quartercar_mj.road_sampling`. Here: the controller's
+identification experiment before the run (:mod:`quartercar_mj.identification`), the
+trajectory columns and the run's metrics.
 """
 
 from __future__ import annotations
@@ -16,12 +17,13 @@ import numpy as np
 from .controllers import Controller
 from .errors import InputError, UnstableRunError
 from .identification import run_identification
-from .loop import FORCE, SPLIT_TOLERANCE, RoadInput, Split, curvatures, drive, mujoco_warnings_silenced
+from .loop import FORCE, drive, mujoco_warnings_silenced
 from .metrics import run_metrics
 from .plants.base import Plant
 from .plants.build import build_plant
 from .plants.ideal import build_ideal
 from .registry import as_controller, make_controller
+from .road_sampling import road_input
 from .spec import RunSpec
 
 # Trajectory columns written by every run (CSV header order).
@@ -85,68 +87,6 @@ class RunResult:
     # How the plant was built, for the run record (the rig's servo gains, a contact
     # tire's construction); empty for the idealized car.
     plant_info: dict[str, Any] = field(default_factory=dict)
-
-
-def road_input(spec: RunSpec, road, n_preview: int) -> RoadInput:
-    """The road under the tire for the loop: exact means over the physics steps, the ticks.
-
-    The tire travels ``x = v t``. Over each physics step the loop gets the road's exact
-    mean height (from :meth:`Road.integral_m2`) and its mean rate; each of the road's jumps
-    (:attr:`Road.jumps`) is timed in the physics step it falls in, at its true time ``x / v``
-    (:class:`~quartercar_mj.loop.Split`). The ticks carry the road height at ``t_k``, past
-    the run's end by the controller's preview.
-
-    Raises
-    ------
-    InputError
-        The road is shorter than the run (with its preview) needs.
-    """
-    n_phys = spec.n_ticks * spec.substeps
-    h, v = spec.physics_dt_s, spec.speed_mps
-    x = v * h * np.arange(n_phys + 1)
-    x_tick = v * spec.control_dt_s * np.arange(spec.n_ticks + n_preview + 1)
-    needed = max(x[-1], x_tick[-1])
-    if needed > road.length_m:
-        raise InputError(
-            f"road {road.name!r} is {road.length_m:g} m long but the run (with a preview of "
-            f"{n_preview} samples) needs {needed:g} m"
-        )
-    z = road.height_m(x)
-    integral = road.integral_m2(x)
-    z_step = np.diff(integral) / np.diff(x)
-    zd_step = np.diff(z) / h  # a jump included
-    jumps: dict[int, list[tuple[float, float]]] = {}
-    for x_jump, size in road.jumps:
-        i = int(np.searchsorted(x, x_jump, side="left")) - 1  # x[i] < x_jump <= x[i + 1]
-        if 0 <= i < n_phys:
-            jumps.setdefault(i, []).append((x_jump, size))
-    splits = {}
-    for i, here in jumps.items():
-        if len(here) > 1:
-            continue  # two jumps inside one step: the step's exact mean and rate stand for both
-        x_jump, size = here[0]
-        fraction = (x_jump - x[i]) / (x[i + 1] - x[i])
-        z_jump, i_jump = float(road.height_m(np.array(x_jump))), float(road.integral_m2(np.array(x_jump)))
-        before = after = None
-        if fraction > SPLIT_TOLERANCE:
-            before = ((i_jump - integral[i]) / (x_jump - x[i]), (z_jump - size - z[i]) / (fraction * h))
-        else:
-            fraction = 0.0
-        if fraction < 1.0 - SPLIT_TOLERANCE:
-            after = ((integral[i + 1] - i_jump) / (x[i + 1] - x_jump), (z[i + 1] - z_jump) / ((1.0 - fraction) * h))
-        else:
-            fraction = 1.0
-        splits[i] = Split(fraction, before, after, size)
-    return RoadInput.from_means(
-        z_step,
-        zd_step,
-        curvatures(z, road.height_m(0.5 * (x[:-1] + x[1:])), h),
-        road.height_m(x_tick),
-        physics_dt_s=h,
-        control_dt_s=spec.control_dt_s,
-        substeps=spec.substeps,
-        splits=splits,
-    )
 
 
 def simulate(spec: RunSpec, controller: Controller | None = None, plant: Plant | None = None) -> RunResult:
