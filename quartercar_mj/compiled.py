@@ -12,10 +12,11 @@ physics steps of about 5 µs; here the tick costs the physics steps.
 
 What the compiled loop does not do, it hands back: a tick with a road jump in one of its
 steps (the curb's edges) returns to Python, which steps it (:func:`loop._split_step`),
-then the compiled loop goes on. MuJoCo's automatic reset on an unstable state is turned
-off for the call (the loop cannot read ``mjData.time`` to see it), so an instability shows
-as a non-finite state at the next tick; its warning is still counted and
-:func:`loop.check_stable` names it.
+then the compiled loop goes on. What it assumes of the plant, the law and the road
+:func:`loop.compiled_preconditions` asserts before it runs. Instability is detected as in
+the Python loop: MuJoCo's automatic reset is off for both (:func:`loop.autoreset_off`), so
+an instability shows as non-finite (or runaway) sensors at the next tick, and
+:func:`loop.diverged` gives the same error (MuJoCo's warning named where it counted one).
 """
 
 from __future__ import annotations

@@ -31,9 +31,14 @@ dwell (:mod:`quartercar_mj.rig_validation`). Its timing, per control tick ``k`` 
    physics step). Scoring the report's objective on these causal samples scores what each
    controller sees and optimizes; sampling the acceleration just after the force step
    instead adds the intersample jump ``(u_k - u_{k-1}) / m_s`` to every sample.
-5. :meth:`Plant.after_tick` runs after the tick's last physics step; then MuJoCo's
-   instability resets are caught (its clock falls behind the tick's; :func:`check_stable`
-   names the warning), and the warnings are checked once more after the last tick.
+5. :meth:`Plant.after_tick` runs after the tick's last physics step.
+
+Instability is detected the same way on both paths (this loop and the compiled one,
+:mod:`quartercar_mj.compiled`): MuJoCo's automatic reset on an unstable state is off for the
+run (:func:`autoreset_off`), so a blown-up state stays blown up; the sensors read at a tick
+that are non-finite, or a height past :data:`DIVERGENCE_LIMIT_M`, stop the run there
+(:func:`diverged`: MuJoCo's warning named if it counted one, else the heights), and the
+warnings are checked once more after the last tick (:func:`check_stable`).
 """
 
 from __future__ import annotations
@@ -46,9 +51,10 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from .controllers import Controller, Observation
+from .controllers import Controller, LinearLaw, Observation
 from .errors import InputError, UnstableRunError
-from .plants.base import Plant
+from .plants.base import CompiledIO, Plant, RoadProgram
+from .plants.ideal import MEASURED
 from .road_sampling import RoadInput, Split
 
 # Index of the actuator force in Plant.measure() (plants.ideal.MEASURED order).
@@ -78,6 +84,33 @@ def check_stable(data: mujoco.MjData, t_s: float) -> None:
     for w in UNSTABLE_WARNINGS:
         if data.warning[w].number:
             raise UnstableRunError(f"MuJoCo reported an unstable state ({mujoco.mjtWarning(w).name}) at t={t_s:.3f} s")
+
+
+def diverged(data: mujoco.MjData, t_s: float, z_s_m: float, z_u_m: float) -> UnstableRunError:
+    """The error of a run whose sensors at tick time ``t_s`` [s] read non-finite or past
+    :data:`DIVERGENCE_LIMIT_M` (chassis and hub heights ``z_s_m``, ``z_u_m`` [m]).
+
+    Raises
+    ------
+    UnstableRunError
+        Naming MuJoCo's instability warning, when it counted one (:func:`check_stable`).
+    """
+    check_stable(data, t_s)
+    return UnstableRunError(f"run diverged at t={t_s:.3f} s (z_s={z_s_m:.3g} m, z_u={z_u_m:.3g} m)")
+
+
+@contextlib.contextmanager
+def autoreset_off(model: mujoco.MjModel):
+    """MuJoCo's automatic reset on an unstable state off for a run: the state stays
+    non-finite (or huge) for the next tick's sensors to show, on both loops alike (the
+    compiled loop cannot see a reset: it cannot read ``mjData.time``). The warning is
+    still counted (:func:`check_stable` names it)."""
+    saved = model.opt.disableflags
+    model.opt.disableflags = saved | int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
+    try:
+        yield
+    finally:
+        model.opt.disableflags = saved
 
 
 @contextlib.contextmanager
@@ -211,9 +244,16 @@ def drive(
     """
     n, sub, dt_c, lim = n_ticks, substeps, control_dt_s, force_limit_N
     if compiled:
-        fast = _compiled_parts(plant, ctrl, n_preview)
+        fast = _compiled_parts(plant, ctrl, road, n, sub, n_preview)
         if fast is not None:
-            return _drive_compiled(plant, ctrl, *fast, road, n, sub, dt_c, lim, n_preview, record_internals)
+            with autoreset_off(plant.model):
+                return _drive_compiled(plant, ctrl, fast, road, n, sub, dt_c, lim, n_preview, record_internals)
+    with autoreset_off(plant.model):
+        return _drive_python(plant, ctrl, road, n, sub, dt_c, speed_mps, lim, n_preview, record_internals)
+
+
+def _drive_python(plant, ctrl, road, n, sub, dt_c, speed_mps, lim, n_preview, record_internals) -> TickRecord:
+    """:func:`drive` calling the controller from Python every tick."""
     m, d = plant.model, plant.data
     rec = np.empty((n, plant.n_record))
     cmd = np.empty(n)
@@ -229,7 +269,6 @@ def drive(
     split_ticks = {i // sub for i in splits}
     whole = road.one_line if plant.integrates_road else np.zeros(n, bool)
     h = float(m.opt.timestep)
-    t0 = float(d.time)
 
     # The per-step road as ready-made writes (no call or arithmetic per step), where the
     # plant offers them; the straight ticks and the split steps still go through set_road.
@@ -247,7 +286,7 @@ def drive(
         y = measure()
         # One sum is finite exactly when every reading is (a cheap test, every tick).
         if not (isfinite(y.sum()) and abs(y[0]) < limit and abs(y[3]) < limit):
-            raise UnstableRunError(f"run diverged at t={k * dt_c:.3f} s (z_s={y[0]:.3g} m, z_u={y[3]:.3g} m)")
+            raise diverged(d, k * dt_c, y[0], y[3])
         y0, y1, y2, y3, y4 = y[:5].tolist()
         obs = Observation(
             k * dt_c, y0, y1, y2, y3, y4, z_tick_l[k], zd_tick_l[k], z_tick[k + 1 : k + 1 + n_preview], speed_mps
@@ -300,36 +339,150 @@ def drive(
                 if col is None:
                     col = internals[key] = np.full(n, np.nan)
                 col[k] = value
-        # MuJoCo resets the data (time included) on an instability: a clock behind the
-        # tick's end is the cheap sign of it; the warnings then name it.
-        if d.time < t0 + (k + 1) * dt_c - 0.5 * h:
-            check_stable(d, k * dt_c)
     check_stable(d, n * dt_c)
     return TickRecord(rec, cmd, internals)
 
 
-def _compiled_parts(plant: Plant, ctrl: Controller, n_preview: int):
-    """``(io, law)`` when the compiled loop can run this plant under this controller."""
+class CompiledPathError(RuntimeError):
+    """A plant or law that offers the compiled loop breaks one of its preconditions: a bug
+    in that plant or controller (the compiled loop would silently compute another run), not
+    bad input."""
+
+
+@dataclass(frozen=True)
+class CompiledPlan:
+    """What the compiled loop runs on, its preconditions checked (:func:`_compiled_parts`).
+
+    Attributes
+    ----------
+    io : CompiledIO
+    law : LinearLaw
+    program, line_program : RoadProgram
+        The road's per-step writes, and those of straight ticks (no curvature).
+    """
+
+    io: CompiledIO
+    law: LinearLaw
+    program: RoadProgram
+    line_program: RoadProgram
+
+
+def _compiled_parts(plant: Plant, ctrl: Controller, road: RoadInput, n: int, sub: int, n_preview: int):
+    """The :class:`CompiledPlan` when the compiled loop runs this plant under this
+    controller, ``None`` for the Python loop.
+
+    The compiled loop is taken where the plant offers :meth:`Plant.compiled_io`, the
+    controller a :meth:`~Controller.linear_law` and Numba is there; otherwise the Python loop
+    runs, as by design. What the compiled loop then relies on is asserted here
+    (:func:`compiled_preconditions`).
+
+    Raises
+    ------
+    CompiledPathError
+        A precondition fails.
+    """
     io = plant.compiled_io()
     if io is None:
         return None
     law = ctrl.linear_law()
-    if law is None or law.preview.size != n_preview:
+    if law is None:
         return None
     from . import compiled
 
-    return (io, law) if compiled.available() else None
+    if not compiled.available():
+        return None
+    return compiled_preconditions(plant, io, law, road, n, sub, n_preview)
 
 
-def _drive_compiled(plant, ctrl, io, law, road, n, sub, dt_c, lim, n_preview, record_internals) -> TickRecord:
+def compiled_preconditions(
+    plant: Plant, io: CompiledIO, law: LinearLaw, road: RoadInput, n: int, sub: int, n_preview: int
+) -> CompiledPlan:
+    """Check what the compiled loop (:mod:`quartercar_mj.compiled`) assumes of a plant,
+    its law and the road, where :func:`drive` decides to take it.
+
+    The compiled tick is: ``mj_forward``, the seven :data:`MEASURED` sensor entries read,
+    one ``data.ctrl`` entry written with the force, the road slide's ``qpos``, ``qvel`` and
+    ``qfrc_applied`` written before each ``mj_step``, and nothing after the tick. So: the
+    plant's :meth:`~Plant.after_tick` is the base no-op; it integrates its road, set every
+    step; :meth:`~Plant.measure` is exactly the seven sensor entries of ``io`` (checked on
+    distinct probe values) and :attr:`~Plant.n_record` is seven; :meth:`~Plant.set_force`
+    writes exactly ``data.ctrl[io.actuator]``; :meth:`~Plant.road_program` writes exactly
+    the slide's three entries, none of force on a straight tick; the law's preview is the
+    run's; the road covers the run (the compiled loop does not check bounds).
+
+    Raises
+    ------
+    CompiledPathError
+        Naming the first precondition that fails.
+    """
+    m, d = plant.model, plant.data
+    who = type(plant).__name__
+
+    def fail(reason: str) -> CompiledPathError:
+        return CompiledPathError(f"plant {who} offers compiled_io() but {reason}")
+
+    if type(plant).after_tick is not Plant.after_tick:
+        raise fail("overrides after_tick() (the compiled loop runs nothing after a tick)")
+    if not (plant.integrates_road and plant.per_step_road):
+        raise fail("does not set and integrate its road every step (per_step_road, integrates_road)")
+    idx = np.asarray(io.sensor_index)
+    if idx.dtype != np.int64 or idx.shape != (len(MEASURED),):
+        raise fail(f"its sensor_index is {idx.dtype} of shape {idx.shape}, not int64 of the seven readings")
+    if idx.min() < 0 or idx.max() >= m.nsensordata:
+        raise fail(f"its sensor_index {idx.tolist()} leaves data.sensordata (size {m.nsensordata})")
+    if plant.n_record != len(MEASURED):
+        raise fail(f"records n_record={plant.n_record} readings, not the seven the compiled loop records")
+    saved = d.sensordata.copy()
+    try:
+        d.sensordata[:] = np.arange(1.0, m.nsensordata + 1.0)  # distinct, so a wrong entry shows
+        same = np.array_equal(plant.measure()[: len(MEASURED)], d.sensordata[idx])
+    finally:
+        d.sensordata[:] = saved
+    if not same:
+        raise fail("measure() is not the sensor entries of its sensor_index")
+    act = io.actuator
+    if isinstance(act, bool) or not isinstance(act, (int, np.integer)) or not 0 <= act < m.nu:
+        raise fail(f"its actuator {act!r} is not an entry of data.ctrl (size {m.nu})")
+    saved_ctrl, saved_frc = d.ctrl.copy(), d.qfrc_applied.copy()
+    probe = float(saved_ctrl[act]) + 1.0
+    try:
+        plant.set_force(probe)
+        want = saved_ctrl.copy()
+        want[act] = probe
+        writes_one = np.array_equal(d.ctrl, want) and np.array_equal(d.qfrc_applied, saved_frc)
+    finally:
+        d.ctrl[:], d.qfrc_applied[:] = saved_ctrl, saved_frc
+    if not writes_one:
+        raise fail(f"set_force() writes more than, or other than, data.ctrl[{act}]")
+    if not (0 <= io.road_qpos < m.nq and 0 <= io.road_dof < m.nv):
+        raise fail(f"its road slide (qpos {io.road_qpos}, dof {io.road_dof}) is not in the model")
+    if road.z_step_m.size < n * sub or road.z_tick_m.size < n + n_preview + 1:
+        raise fail(f"the road covers {road.z_tick_m.size} ticks, less than the run's {n} and {n_preview} of preview")
+    program = plant.road_program(road.z_step_m, road.zd_step_mps, road.zdd_step_mps2)
+    line = plant.road_program(road.z_step_m, road.zd_step_mps, np.zeros_like(road.z_step_m))
+    if program is None or line is None:
+        raise fail("offers no road_program()")
+    slide = ((d.qpos, io.road_qpos), (d.qvel, io.road_dof), (d.qfrc_applied, io.road_dof))
+    for (target, entry), (want_target, want_entry) in zip(program.targets, slide, strict=True):
+        if entry != want_entry or target.shape != want_target.shape or not np.shares_memory(target, want_target):
+            raise fail("its road_program() writes other entries than the road slide's qpos, qvel and qfrc_applied")
+    if np.any(line.values[2]):
+        raise fail("its road_program() applies a force on a straight road (the compiled loop writes 0 there)")
+    if law.preview.size != n_preview:
+        raise CompiledPathError(f"the law's preview has {law.preview.size} gains, the run previews {n_preview} samples")
+    return CompiledPlan(io, law, program, line)
+
+
+def _drive_compiled(plant, ctrl, plan, road, n, sub, dt_c, lim, n_preview, record_internals) -> TickRecord:
     """:func:`drive` in compiled code for a :class:`~controllers.base.LinearLaw`."""
     from . import compiled
 
+    io, law = plan.io, plan.law
     m, d = plant.model, plant.data
     h = float(m.opt.timestep)
-    q_vals, v_vals, f_vals = plant.road_program(road.z_step_m, road.zd_step_mps, road.zdd_step_mps2).values
+    q_vals, v_vals, f_vals = plan.program.values
     # A straight tick's road as set_road(z, zd, 0.0) writes it (the same expressions).
-    line_q = plant.road_program(road.z_step_m, road.zd_step_mps, np.zeros_like(road.z_step_m)).values[0]
+    line_q = plan.line_program.values[0]
     whole = np.ascontiguousarray(road.one_line[:n], bool)
     stop = np.zeros(n, bool)
     for i in road.splits:
@@ -345,31 +498,23 @@ def _drive_compiled(plant, ctrl, io, law, road, n, sub, dt_c, lim, n_preview, re
     z_tick = np.ascontiguousarray(road.z_tick_m, float)
     zd_tick = np.ascontiguousarray(road.zd_tick_mps, float)
     ticks = compiled.kernel()
-    saved_flags = m.opt.disableflags
-    m.opt.disableflags = saved_flags | int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
-    try:
-        k = 0
-        while k < n:
-            code, k = ticks(
-                m._address, d._address, k, n, sub, d.sensordata, io.sensor_index, d.ctrl, io.actuator,
-                d.qpos, d.qvel, d.qfrc_applied, io.road_qpos, io.road_dof, q_whole, v_whole, f_vals,
-                whole, stop, z_tick, zd_tick, n_preview, law.taps, law.force_taps, law.feedforward_taps,
-                law.preview, law.force_limit_N, lim, obs_hist, force_hist, rec, cmd, ff_rec, DIVERGENCE_LIMIT_M,
-            )  # fmt: skip
-            if code == compiled.DONE:
-                break
-            if code == compiled.DIVERGED:
-                check_stable(d, k * dt_c)
-                raise UnstableRunError(
-                    f"run diverged at t={k * dt_c:.3f} s (z_s={rec[k, 0]:.3g} m, z_u={rec[k, 3]:.3g} m)"
-                )
-            if code == compiled.NONFINITE:
-                raise UnstableRunError(f"controller {ctrl.name!r} returned a non-finite force at t={k * dt_c:.3f} s")
-            # A tick with a road jump: its steps in Python, as drive() steps them.
-            rec[k, FORCE] = _split_tick(m, d, plant, road, k * sub, sub, h)
-            k += 1
-    finally:
-        m.opt.disableflags = saved_flags
+    k = 0
+    while k < n:
+        code, k = ticks(
+            m._address, d._address, k, n, sub, d.sensordata, io.sensor_index, d.ctrl, io.actuator,
+            d.qpos, d.qvel, d.qfrc_applied, io.road_qpos, io.road_dof, q_whole, v_whole, f_vals,
+            whole, stop, z_tick, zd_tick, n_preview, law.taps, law.force_taps, law.feedforward_taps,
+            law.preview, law.force_limit_N, lim, obs_hist, force_hist, rec, cmd, ff_rec, DIVERGENCE_LIMIT_M,
+        )  # fmt: skip
+        if code == compiled.DONE:
+            break
+        if code == compiled.DIVERGED:
+            raise diverged(d, k * dt_c, rec[k, 0], rec[k, 3])
+        if code == compiled.NONFINITE:
+            raise UnstableRunError(f"controller {ctrl.name!r} returned a non-finite force at t={k * dt_c:.3f} s")
+        # A tick with a road jump: its steps in Python, as drive() steps them.
+        rec[k, FORCE] = _split_tick(m, d, plant, road, k * sub, sub, h)
+        k += 1
     check_stable(d, n * dt_c)
     internals: dict[str, np.ndarray] = {}
     if record_internals:

@@ -186,3 +186,218 @@ def test_law_shapes_are_checked():
         LinearLaw(np.full((1, n), np.nan), np.zeros(0), np.zeros(n), np.zeros(0))
     with pytest.raises(DesignError, match="at least the current tick"):
         LinearLaw(np.zeros((0, n)), np.zeros(0), np.zeros(n), np.zeros(0))
+
+
+# -- the compiled loop's preconditions, asserted where drive() takes it -------------------
+
+PRE_SPEC = RunSpec(vehicle=vehicle("light"), road=RoadSpec("sine"), speed_mps=3.0, duration_s=0.1)
+
+
+def pre_drive(plant, ctrl=None, n_preview=0, road=None, compiled=True):
+    from quartercar_mj.controllers import Passive
+    from quartercar_mj.road_sampling import road_input
+
+    road = road if road is not None else road_input(PRE_SPEC, PRE_SPEC.road.build(0), n_preview)
+    return loop.drive(
+        plant,
+        ctrl if ctrl is not None else Passive(),
+        road,
+        n_ticks=PRE_SPEC.n_ticks,
+        substeps=PRE_SPEC.substeps,
+        control_dt_s=PRE_SPEC.control_dt_s,
+        speed_mps=PRE_SPEC.speed_mps,
+        force_limit_N=PRE_SPEC.vehicle.actuator_limit_N,
+        n_preview=n_preview,
+        compiled=compiled,
+    )
+
+
+def ideal_as(cls):
+    """The spec's idealized plant, as an instance of the subclass ``cls``."""
+    from quartercar_mj.plants.build import build_plant
+
+    p = build_plant(PRE_SPEC)
+    plant = cls(model=p.model, data=p.data, spec=p.spec, vehicle=p.vehicle)
+    plant.reset()
+    return plant
+
+
+def broken_plants():
+    from quartercar_mj.plants.ideal import IdealPlant
+
+    class AfterTick(IdealPlant):
+        def after_tick(self):
+            pass
+
+    class HeldRoad(IdealPlant):
+        integrates_road = False
+
+    class EightReadings(IdealPlant):
+        n_record = 8
+
+        def measure(self):
+            return np.append(super().measure(), 0.0)
+
+    class SwappedSensors(IdealPlant):
+        def compiled_io(self):
+            io = super().compiled_io()
+            import dataclasses
+
+            return dataclasses.replace(io, sensor_index=io.sensor_index[[1, 0, 2, 3, 4, 5, 6]])
+
+    class SixSensors(IdealPlant):
+        def compiled_io(self):
+            io = super().compiled_io()
+            import dataclasses
+
+            return dataclasses.replace(io, sensor_index=io.sensor_index[:6])
+
+    class FarSensor(IdealPlant):
+        def compiled_io(self):
+            io = super().compiled_io()
+            import dataclasses
+
+            return dataclasses.replace(io, sensor_index=io.sensor_index + self.model.nsensordata)
+
+    class NoActuator(IdealPlant):
+        def compiled_io(self):
+            import dataclasses
+
+            return dataclasses.replace(super().compiled_io(), actuator=self.model.nu)
+
+    class ForceAlsoApplied(IdealPlant):
+        def set_force(self, force_N):
+            super().set_force(force_N)
+            self.data.qfrc_applied[0] += force_N
+
+    class ScaledForce(IdealPlant):
+        def set_force(self, force_N):
+            super().set_force(0.5 * force_N)
+
+    class NoSlide(IdealPlant):
+        def compiled_io(self):
+            import dataclasses
+
+            return dataclasses.replace(super().compiled_io(), road_qpos=self.model.nq)
+
+    class NoProgram(IdealPlant):
+        def road_program(self, *args):
+            return None
+
+    class OtherEntry(IdealPlant):
+        def road_program(self, *args):
+            from quartercar_mj.plants.base import RoadProgram
+
+            prog = super().road_program(*args)
+            (q, _), v, f = prog.targets
+            return RoadProgram(((q, (self._road_qpos + 1) % self.model.nq), v, f), prog.values)
+
+    class ForceOnALine(IdealPlant):
+        def road_program(self, *args):
+            from quartercar_mj.plants.base import RoadProgram
+
+            prog = super().road_program(*args)
+            q, v, f = prog.values
+            return RoadProgram(prog.targets, (q, v, f + 1.0))
+
+    return [
+        (AfterTick, "overrides after_tick"),
+        (HeldRoad, "integrate its road"),
+        (EightReadings, "n_record=8"),
+        (SwappedSensors, "measure\\(\\) is not the sensor entries"),
+        (SixSensors, "shape \\(6,\\)"),
+        (FarSensor, "leaves data.sensordata"),
+        (NoActuator, "actuator .* is not an entry of data.ctrl"),
+        (ForceAlsoApplied, "set_force\\(\\) writes more than"),
+        (ScaledForce, "set_force\\(\\) writes more than"),
+        (NoSlide, "road slide .* is not in the model"),
+        (NoProgram, "offers no road_program"),
+        (OtherEntry, "writes other entries than the road slide"),
+        (ForceOnALine, "applies a force on a straight road"),
+    ]
+
+
+@pytest.mark.parametrize(("cls", "needle"), broken_plants(), ids=lambda v: getattr(v, "__name__", ""))
+def test_each_broken_precondition_is_a_clear_internal_error(cls, needle):
+    plant = ideal_as(cls)
+    with pytest.raises(loop.CompiledPathError, match=f"plant {cls.__name__} offers compiled_io\\(\\) but .*{needle}"):
+        pre_drive(plant)
+
+
+def test_the_preconditions_leave_the_plant_as_it_was():
+    """The probes of measure() and set_force() restore the data: the run is the Python loop's."""
+    from quartercar_mj.plants.ideal import IdealPlant
+
+    fast = pre_drive(ideal_as(IdealPlant))
+    slow = pre_drive(ideal_as(IdealPlant), compiled=False)
+    np.testing.assert_array_equal(fast.measured, slow.measured)
+
+
+def test_a_law_previewing_another_length_than_the_run_is_an_internal_error():
+    from quartercar_mj.plants.ideal import IdealPlant
+
+    n = len(OBSERVED)
+    ctrl = Law(LinearLaw(np.zeros((1, n)), np.zeros(0), np.zeros(n), np.zeros(3)))
+    with pytest.raises(loop.CompiledPathError, match="preview has 3 gains, the run previews 0"):
+        pre_drive(ideal_as(IdealPlant), ctrl)
+
+
+def test_a_road_shorter_than_the_run_is_an_internal_error():
+    import dataclasses
+
+    from quartercar_mj.plants.ideal import IdealPlant
+    from quartercar_mj.road_sampling import road_input
+
+    road = road_input(PRE_SPEC, PRE_SPEC.road.build(0), 0)
+    short = dataclasses.replace(road, z_tick_m=road.z_tick_m[:5])
+    with pytest.raises(loop.CompiledPathError, match="road covers 5 ticks"):
+        pre_drive(ideal_as(IdealPlant), road=short)
+
+
+# -- instability: one condition, one message, on both loops ------------------------------
+
+
+class Pumping(Law):
+    """Positive chassis-velocity feedback, as a law and as a call (both loops run it)."""
+
+    GAIN = 1e6
+
+    def __init__(self) -> None:
+        super().__init__(LinearLaw(taps_on("zd_s_mps", self.GAIN), np.zeros(0), np.zeros(len(OBSERVED)), np.zeros(0)))
+
+    def __call__(self, obs):
+        return self.GAIN * obs.zd_s_mps
+
+
+@pytest.mark.parametrize(
+    ("spec", "ctrl", "needle"),
+    [
+        # Positive velocity feedback with no limit: the heights run past the divergence limit.
+        (
+            RunSpec(
+                vehicle=vehicle("light", actuator_limit_N=1e12), road=RoadSpec("curb"), speed_mps=10.0, duration_s=12.0
+            ),
+            lambda: Pumping(),
+            r"^(run diverged at t=\d+\.\d{3} s \(z_s=.* m, z_u=.* m\)|MuJoCo reported an unstable state)",
+        ),
+        # A 1e-9 kg chassis: MuJoCo's own instability warning, named at the tick it shows.
+        (
+            RunSpec(
+                vehicle=vehicle("light", sprung_mass_kg=1e-9), road=RoadSpec("sine"), speed_mps=2.0, duration_s=0.5
+            ),
+            lambda: None,
+            r"^MuJoCo reported an unstable state \(mjWARN_BAD\w+\) at t=\d+\.\d{3} s$",
+        ),
+    ],
+    ids=["diverged", "mujoco-warning"],
+)
+def test_both_loops_detect_an_instability_alike(spec, ctrl, needle, monkeypatch):
+    """The same condition stops both loops at the same tick with the same message."""
+    with pytest.raises(UnstableRunError) as fast:
+        sim.simulate(spec, controller=ctrl())
+    with monkeypatch.context() as m:
+        python_loop(m)
+        with pytest.raises(UnstableRunError) as slow:
+            sim.simulate(spec, controller=ctrl())
+    assert str(fast.value) == str(slow.value)
+    assert __import__("re").match(needle, str(fast.value)), str(fast.value)
