@@ -270,7 +270,10 @@ def make_controller(spec: ControllerSpec, veh: Vehicle, control_dt_s: float) -> 
                 raise InputError(
                     f"controller {spec.name!r} takes no params (got {', '.join(k for k, _ in spec.params)})"
                 )
-            return copy.deepcopy(_designed(factory, spec, veh, control_dt_s))
+            # A factory added to the table (a test's, a plugin's) may return a duck-typed
+            # object too: it gets the contract's defaults like a user's controller.
+            ctrl = copy.deepcopy(_designed(factory, spec, veh, control_dt_s))
+            return as_controller(ctrl, f"controller {spec.name!r} returned {type(ctrl).__name__}, which")
         user = user_factory(spec.name)
         try:
             ctrl = user(vehicle=veh, control_dt_s=control_dt_s, **dict(spec.params))

@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import re
 import shlex
+import sys
+import types
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -73,7 +75,10 @@ def test_every_block_is_of_a_known_kind():
 @pytest.mark.parametrize("block", of("python"), ids=_ids(of("python")))
 def test_python_examples_run(block: Block, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    exec(compile(block.text, block.id, "exec"), {"__name__": "__doc_example__"})
+    # A module of its own in sys.modules: dataclasses and pickling look classes up there.
+    module = types.ModuleType("doc_example")
+    monkeypatch.setitem(sys.modules, module.__name__, module)
+    exec(compile(block.text, block.id, "exec"), module.__dict__)
 
 
 def shell_commands(text: str) -> list[str]:
