@@ -34,9 +34,17 @@ Command = Literal["run", "compare-tire", "validate-rig", "size-rig", "sweep", "r
 OUTPUT_MARKER = "quartercar-output.json"
 OUTPUT_FORMAT = 1
 _SUMS = "SHA256SUMS"  # integrity.SUMS_NAME (integrity imports this module)
-_RUN_FILES = (OUTPUT_MARKER, _SUMS, "run.json", "trajectory.csv", "model.xml", "run.rrd", "run.mcap")
+_RUN_FILES: tuple[str, ...] = (OUTPUT_MARKER, _SUMS, "run.json", "trajectory.csv", "model.xml", "run.rrd", "run.mcap")
 _RUN_FILES += ("layout.foxglove.json",)
-_STUDY_FILES = (OUTPUT_MARKER, _SUMS, "results.csv", "results.parquet", "sweep.rrd", "figures/*.png", "store.sqlite")
+_STUDY_FILES: tuple[str, ...] = (
+    OUTPUT_MARKER,
+    _SUMS,
+    "results.csv",
+    "results.parquet",
+    "sweep.rrd",
+    "figures/*.png",
+    "store.sqlite",
+)
 _STUDY_FILES += ("store.sqlite-journal", "store.sqlite-wal", "store.sqlite-shm")
 # Relative paths (``/``-separated, ``*`` within one name) that each command writes.
 OUTPUT_FILES: dict[str, tuple[str, ...]] = {

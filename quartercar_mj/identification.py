@@ -186,10 +186,12 @@ def run_identification(
         # The road's own excitation at this speed (RunSpec checked the road is the sine).
         req = dataclasses.replace(req, disturbance="sine", frequency_Hz=spec.speed_mps / spec.road.sine_wavelength_m)
     n, sub, dt_c, dt_p = req.n_samples, spec.substeps, spec.control_dt_s, spec.physics_dt_s
+    assert dt_p is not None  # RunSpec.__post_init__ fills it in
     n_prev = int(ctrl.preview_samples)
     key = experiment_key(spec, plant, req, n_prev) if cache is not None else None
-    entry = cache.get(key) if cache is not None else None
+    entry = cache.get(key) if cache is not None and key is not None else None
     if entry is not None and _replay(ctrl, spec.seed, entry):
+        assert cache is not None  # the entry came from it
         cache.hits += 1
     else:
         if entry is not None:
@@ -221,6 +223,7 @@ def run_identification(
         )
         plant.reset()
         if cache is not None:
+            assert key is not None  # computed whenever there is a cache
             cache.misses += 1
             cache.put(key, recorder.seen)
     try:

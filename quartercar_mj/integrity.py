@@ -124,9 +124,10 @@ def parse_sums_line(line: str) -> tuple[str, str] | None:
     if any(c not in "0123456789abcdefABCDEF" for c in digest):
         return None
     if escaped:
-        name = _unescape(name)
-        if name is None:
+        unescaped = _unescape(name)
+        if unescaped is None:
             return None
+        name = unescaped
     return digest.lower(), name
 
 

@@ -112,7 +112,8 @@ class Vehicle:
         unknown = sorted(set(overrides) - names)
         if unknown:
             raise InputError(f"unknown vehicle parameter {unknown[0]!r}; known: {', '.join(sorted(names))}")
-        return dataclasses.replace(self, **overrides)
+        # Only the float fields are accepted above; the checker matches ** against every field.
+        return dataclasses.replace(self, **overrides)  # type: ignore[arg-type]
 
     def fastest_mode_radps(self) -> float:
         """Largest eigenvalue magnitude ``|lambda|`` [rad/s] of the passive 2-DOF car: what
@@ -129,10 +130,10 @@ class Vehicle:
             eigenvalues of the passive state matrix.
         """
         eig = np.linalg.eigvals(matrices(self)[0])
-        eig = sorted(eig[eig.imag > 0], key=lambda e: e.imag)
-        if len(eig) != 2:
+        upper = sorted(eig[eig.imag > 0], key=lambda e: e.imag)
+        if len(upper) != 2:
             raise InputError(f"vehicle {self.name!r} has an overdamped mode; modal frequencies are undefined")
-        return tuple((float(e.imag / (2 * np.pi)), float(-e.real / abs(e))) for e in eig)  # type: ignore[return-value]
+        return tuple((float(e.imag / (2 * np.pi)), float(-e.real / abs(e))) for e in upper)  # type: ignore[return-value]
 
 
 @functools.lru_cache(maxsize=256)

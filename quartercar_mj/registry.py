@@ -33,6 +33,7 @@ import numpy as np
 from . import linear
 from .controllers import GPC, LQR, Controller, DesignError, IdentificationRequest, Passive, conform
 from .controllers import base as controllers_base
+from .controllers.gpc import GpcForm
 from .controllers.weights import serial_blas
 from .errors import InputError
 from .params import Vehicle
@@ -89,7 +90,7 @@ def _lqr(spec: ControllerSpec, veh: Vehicle, dt: float, preview: bool) -> LQR:
     )
 
 
-def _gpc(spec: ControllerSpec, veh: Vehicle, dt: float, form: str) -> GPC:
+def _gpc(spec: ControllerSpec, veh: Vehicle, dt: float, form: GpcForm) -> GPC:
     q = diagonal_weight(spec, GPC_Q_DIAG, table_weight(GPC_Q_SCALE, spec, veh))
     req = IdentificationRequest(
         n_samples=spec.id_samples,
@@ -212,15 +213,16 @@ def _designed(factory, spec: ControllerSpec, veh: Vehicle, control_dt_s: float) 
     """The pristine built-in controller of ``(spec, veh, control_dt_s)``, designed once
     (BLAS single-threaded: the designs factor small matrices)."""
     key = (spec, veh, float(control_dt_s))
+    cache_key: tuple | None = key
     try:
         ctrl = _DESIGNED.get(key)
     except TypeError:  # an unhashable field: design it every time
-        key, ctrl = None, None
+        cache_key, ctrl = None, None
     if ctrl is None:
         with serial_blas():
             ctrl = factory(spec, veh, control_dt_s)
-        if key is not None:
-            _DESIGNED[key] = ctrl
+        if cache_key is not None:
+            _DESIGNED[cache_key] = ctrl
             while len(_DESIGNED) > MAX_DESIGNED:
                 _DESIGNED.popitem(last=False)
     return ctrl

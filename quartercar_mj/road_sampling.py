@@ -180,6 +180,7 @@ def road_input(spec: RunSpec, road: Road, n_preview: int) -> RoadInput:
     """
     n_phys = spec.n_ticks * spec.substeps
     h, v = spec.physics_dt_s, spec.speed_mps
+    assert h is not None  # RunSpec.__post_init__ fills it in
     x = v * h * np.arange(n_phys + 1)
     x_tick = v * spec.control_dt_s * np.arange(spec.n_ticks + n_preview + 1)
     needed = max(x[-1], x_tick[-1])

@@ -43,7 +43,10 @@ ISO8608_BAND_CPM = (0.011, 2.83)
 class Road(Protocol):
     """A road profile: heights [m] as a function of distance [m]."""
 
-    name: str
+    @property
+    def name(self) -> str:
+        """The road's kind, e.g. ``"sine"`` (read-only: the roads are frozen dataclasses)."""
+        ...
 
     def height_m(self, x_m: np.ndarray) -> np.ndarray:
         """Road height [m] at distances ``x_m`` [m] (same shape)."""

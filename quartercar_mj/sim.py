@@ -130,6 +130,7 @@ def _simulate(spec: RunSpec, controller: Controller | None, plant: Plant | None)
         # The controller's identification experiment on this plant, before the main run.
         # A contact plant cannot replay a road prescribed in time (its road is geometry):
         # the controller then identifies on the idealized plant, as on a test rig.
+        assert spec.physics_dt_s is not None  # RunSpec.__post_init__ fills it in
         id_plant = plant if plant.road_input else build_ideal(veh, spec.physics_dt_s)
         run_identification(spec, id_plant, ctrl, id_request)
     road = spec.road.build(spec.seed)

@@ -468,9 +468,9 @@ class RunSpec:
             if not isinstance(getattr(self, name), kind):
                 raise InputError(f"{name}={getattr(self, name)!r} must be a {kind.__name__}")
         if self.physics_dt_s is None:
-            kind = "rig" if self.plant == "rig" else (self.tire if self.tire in TIRE_KINDS else "ideal")
-            dt = DEFAULT_PHYSICS_DT_S[kind]
-            if kind == "ideal" and self.plant == "car":
+            dt_kind = "rig" if self.plant == "rig" else (self.tire if self.tire in TIRE_KINDS else "ideal")
+            dt = DEFAULT_PHYSICS_DT_S[dt_kind]
+            if dt_kind == "ideal" and self.plant == "car":
                 dt = ideal_physics_dt_s(self.vehicle, self.road, self.speed_mps, self.control_dt_s)
             object.__setattr__(self, "physics_dt_s", dt)
         if self.mjcf_path is not None and not isinstance(self.mjcf_path, (str, PathLike)):
@@ -487,6 +487,7 @@ class RunSpec:
             raise InputError(f"seed={self.seed!r} must be a non-negative integer")
         if self.duration_s < self.control_dt_s:
             raise InputError(f"duration_s={self.duration_s} is shorter than one control tick ({self.control_dt_s} s)")
+        assert self.physics_dt_s is not None  # filled in above
         ratio = self.control_dt_s / self.physics_dt_s
         if not math.isfinite(ratio) or abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
             raise InputError(
@@ -528,6 +529,7 @@ class RunSpec:
     @property
     def substeps(self) -> int:
         """Physics steps per control tick."""
+        assert self.physics_dt_s is not None  # __post_init__ fills it in
         return int(round(self.control_dt_s / self.physics_dt_s))
 
     @property

@@ -158,14 +158,14 @@ class GPC(Controller):
                 raise DesignError(f"{label}={value!r} must be an integer >= {low}")
         if form == "preview" and preview_samples > horizon:
             raise DesignError(f"preview_samples={preview_samples} exceeds the GPC horizon {horizon}")
-        for label, value in (("id_excitation_N", excitation_N), ("force_limit_N", force_limit_N)):
+        for label, amount in (("id_excitation_N", excitation_N), ("force_limit_N", force_limit_N)):
             if (
-                isinstance(value, bool)
-                or not isinstance(value, (int, float, np.floating, np.integer))
-                or not np.isfinite(value)
-                or value <= 0
+                isinstance(amount, bool)
+                or not isinstance(amount, (int, float, np.floating, np.integer))
+                or not np.isfinite(amount)
+                or amount <= 0
             ):
-                raise DesignError(f"{label}={value!r} must be a finite number > 0")
+                raise DesignError(f"{label}={amount!r} must be a finite number > 0")
         if np.ndim(reidentify_at_s) != 1 or isinstance(reidentify_at_s, (str, bytes)):
             raise DesignError(f"reidentify_at_s={reidentify_at_s!r} must be a sequence of times [s]")
         self.name = name
@@ -173,7 +173,8 @@ class GPC(Controller):
         self.Q = check_weight("Q", Q, 3, definite=False)
         self.R = check_weight("R", R, 1, definite=True)
         self.order, self.horizon = int(arx_order), int(horizon)
-        self.identification_request = identification
+        # Always set (the Controller contract allows None: no experiment).
+        self.identification_request: IdentificationRequest = identification
         self.excitation_N = float(excitation_N)
         self.force_limit_N = float(force_limit_N)
         self.preview_samples = int(preview_samples) if form == "preview" else 0
@@ -366,6 +367,7 @@ class GPC(Controller):
         The loop state is the past-data vector ``z_p`` (road held at zero); the input
         vector is where a force added to the law's command enters it.
         """
+        assert self.model is not None  # the callers return early without a model
         p, q = self.order, 3
         n_y, n_u = p * q, p - 1
         k = self._k_past

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import abc
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import mujoco
 import numpy as np
@@ -78,7 +78,7 @@ class RoadProgram:
     """
 
     targets: tuple[tuple[np.ndarray, int], tuple[np.ndarray, int], tuple[np.ndarray, int]]
-    values: tuple[list[float], list[float], list[float]]
+    values: tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
 class Plant(abc.ABC):
@@ -113,7 +113,13 @@ class Plant(abc.ABC):
     road_input: ClassVar[bool] = True
     per_step_road: ClassVar[bool] = True
     integrates_road: ClassVar[bool] = False
-    n_record: int
+
+    if TYPE_CHECKING:
+        # Read-only to the loop: a class attribute on the ideal and rig plants, a property on
+        # the contact plant (declared for the checker only, so a plant without it still fails).
+
+        @property
+        def n_record(self) -> int: ...
 
     @property
     def physics_dt_s(self) -> float:

@@ -31,7 +31,9 @@ def build_plant(spec: RunSpec) -> Plant:
 
 
 def _build(spec: RunSpec) -> Plant:
+    assert spec.physics_dt_s is not None  # RunSpec.__post_init__ fills it in
     if spec.plant == "rig":
+        assert spec.rig is not None  # RunSpec.__post_init__: a RigSpec on plant="rig"
         return build_rig(spec.vehicle, spec.rig, spec.physics_dt_s, spec.mjcf_path)
     if spec.tire == "ideal":
         return build_ideal(spec.vehicle, spec.physics_dt_s, spec.mjcf_path)

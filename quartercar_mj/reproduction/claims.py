@@ -626,7 +626,7 @@ def c10(ctx: Context) -> Outcome:
             continue
         sd = {a: float(np.nanstd(r)) for a, r in resp.items()}
         total += 1
-        ok += int(min(sd, key=sd.get) == "gpc-explicit")
+        ok += int(min(sd, key=sd.__getitem__) == "gpc-explicit")
         m.add(f"{veh} gpc-explicit std", sd["gpc-explicit"], min(v for a, v in sd.items() if a != "gpc-explicit"))
         ev.append(f"{veh}: " + ", ".join(f"{a} {_fmt(v)}" for a, v in sd.items()))
     # a vehicle that cannot be evaluated leaves the claim at most partly, as in C1

@@ -19,6 +19,7 @@ import numpy as np
 from ..controllers import Controller
 from ..errors import InputError, UnstableRunError
 from ..identification import unsupported_identifications
+from ..plants.base import Plant
 from ..plants.rig import build_rig
 from ..rig_spec import RigSpec
 from ..spec import RunSpec
@@ -44,9 +45,10 @@ class OneTickLate(Controller):
         self.name = inner.name
         self.preview_samples = inner.preview_samples
         self.identification_request = inner.identification_request
-        self.internals = inner.internals
-        self.begin_identification = inner.begin_identification
-        self.finish_identification = inner.finish_identification
+        # The wrapped controller's methods as instance attributes (shadowing the base's methods).
+        self.internals = inner.internals  # type: ignore[method-assign]
+        self.begin_identification = inner.begin_identification  # type: ignore[method-assign]
+        self.finish_identification = inner.finish_identification  # type: ignore[method-assign]
 
     def reset(self) -> None:
         self._inner.reset()
@@ -203,6 +205,7 @@ def run_case(task: CaseTask) -> tuple[list[Check], list[Effect], Any, CarDemand 
         checks = [Check(case, "run completes", math.nan, 0.0, "", "min", note=note)]
         return checks + ([car_failure] if car_failure is not None else []), effects, None, demand
     traj = result.trajectory
+    assert spec.rig is not None  # a rig case's spec (plant="rig"): RunSpec fills in its RigSpec
     checks = run_checks(case, traj, spec.rig)
     for reason in unsupported_identifications(result.controller_info):
         # A law fitted to rounding is no evidence about the rig: never passed silently.
@@ -234,10 +237,11 @@ def _mechanism_effects(task: CaseTask, result) -> tuple[list[Check], list[Effect
     checks: list[Check] = []
     effects: list[Effect] = []
     rig = spec.rig
+    assert rig is not None and spec.physics_dt_s is not None  # a rig case's spec, filled in by RunSpec
     late = build_rig(spec.vehicle, rig, spec.physics_dt_s) if task.latency_s > 0 else None
     if late is not None:
         late.command_delay_s = task.latency_s
-    variants = [
+    variants: list[tuple[str, RunSpec, Controller | None, Plant | None, str, bool]] = [
         (
             "guide friction effect on the objective",
             dataclasses.replace(spec, rig=rig.replace(guide_friction_N=0.0)),

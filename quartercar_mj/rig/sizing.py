@@ -21,6 +21,7 @@ from collections.abc import Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
@@ -341,7 +342,8 @@ def _design_needs(
             note=f"the base servo's {base.shaker_bandwidth_Hz:g} Hz is kept if higher",
         )
     )
-    for label, i in (("sprung", 1), ("unsprung", 2)):
+    columns: tuple[tuple[str, Literal[1, 2]], ...] = (("sprung", 1), ("unsprung", 2))  # of masses' rows
+    for label, i in columns:
         lo = min(m[i] for m in masses)
         hi = max(masses, key=lambda m: m[i])
         needs.append(

@@ -125,7 +125,12 @@ def run_groups(groups: Sequence[Group]) -> list[dict[str, Any]]:
         passive, passive_status = run(group.spec(PASSIVE), group.passive_key())
         if passive is None:
             raise UnstableRunError(f"passive run diverged at {group.speed_mps} m/s: {passive_status}")
-        ref = run(group.spec(group.reference), group.reference_key())[0] if group.reference is not None else None
+        ref_key = group.reference_key()  # None exactly when the group has no reference
+        ref = (
+            run(group.spec(group.reference), ref_key)[0]
+            if group.reference is not None and ref_key is not None
+            else None
+        )
         ref_objective = ref.controller_info.get("objective") if ref is not None else None
         ref_metrics = None
         if ref is not None:
@@ -134,8 +139,8 @@ def run_groups(groups: Sequence[Group]) -> list[dict[str, Any]]:
                 objective_J(passive.trajectory, ref_objective, dt, passive=True) if ref_objective else float("nan")
             )
         wanted = [(v.controller, key, False) for v, key in zip(group.variants, group.keys())]
-        if group.reference is not None:
-            wanted.append((group.reference, group.reference_key(), True))
+        if group.reference is not None and ref_key is not None:
+            wanted.append((group.reference, ref_key, True))
         for controller, key, reference_only in wanted:
             spec = group.spec(controller)
             result, status = run(spec, key)

@@ -98,6 +98,7 @@ class Group:
         (:func:`quartercar_mj.rig_spec.represent`, :func:`~quartercar_mj.spec.represent_controller`).
         """
         if self.plant == "rig":
+            assert self.rig is not None  # Study.__post_init__ gives a rig study's groups a RigSpec
             return RunSpec(
                 vehicle=represent(self.vehicle, self.rig, self.rig_masses),
                 road=self.road,
@@ -248,11 +249,11 @@ class Study:
             raise InputError(
                 f"study {self.name!r} has {len(self.speeds_mps)} speeds, above the limit {MAX_GRID_SPEEDS}"
             )
-        for s in self.speeds_mps:
-            if isinstance(s, bool) or not isinstance(s, (int, float)) or not math.isfinite(s) or s <= 0:
-                raise InputError(f"study {self.name!r}: speed {s!r} must be a finite number > 0")
-            if s > MAX_SPEED_MPS:
-                raise InputError(f"study {self.name!r}: speed {s!r} exceeds the limit {MAX_SPEED_MPS:g} m/s")
+        for speed in self.speeds_mps:
+            if isinstance(speed, bool) or not isinstance(speed, (int, float)) or not math.isfinite(speed) or speed <= 0:
+                raise InputError(f"study {self.name!r}: speed {speed!r} must be a finite number > 0")
+            if speed > MAX_SPEED_MPS:
+                raise InputError(f"study {self.name!r}: speed {speed!r} exceeds the limit {MAX_SPEED_MPS:g} m/s")
         for ctrl in [v.controller for v in self.variants] + ([self.reference] if self.reference else []):
             try:
                 check_controller_name(ctrl.name)
@@ -260,6 +261,7 @@ class Study:
                 raise InputError(f"study {self.name!r}: {exc}") from None
         # Timing and seed are checked once here rather than in every worker.
         spec = self.groups()[0].spec(self.variants[0].controller)
+        assert spec.physics_dt_s is not None  # RunSpec.__post_init__ fills it in
         # Every grid point runs the passive car and the reference besides the variants.
         runs = len(self.vehicles) * len(self.roads) * len(self.speeds_mps) * len(self.effective_seeds())
         runs *= len(self.variants) + 2
@@ -270,6 +272,7 @@ class Study:
                 f"are {steps:.3g} steps, above the limit {MAX_STUDY_PHYSICS_STEPS:.0e}"
             )
         if self.plant == "rig":
+            assert self.rig is not None  # filled in above
             for veh in self.vehicles:  # a rig that cannot carry one of them fails before any case runs
                 check_buildable(represent(veh, self.rig, self.rig_masses), self.rig, spec.physics_dt_s)
 

@@ -23,7 +23,9 @@ def controller_spec(options: dict[str, Any]) -> ControllerSpec:
     if "name" not in options:
         raise InputError("a controller entry needs a name")
     try:
-        return ControllerSpec(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in options.items()})
+        # The TOML table's values as they come (ControllerSpec checks them).
+        fields: dict[str, Any] = {k: (tuple(v) if isinstance(v, list) else v) for k, v in options.items()}
+        return ControllerSpec(**fields)
     except TypeError as exc:
         raise InputError(f"bad controller options {options!r}: {exc}") from None
 
