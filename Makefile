@@ -59,10 +59,12 @@ sysdeps:
 	if ! ls /var/lib/apt/lists/*_Packages* >/dev/null 2>&1; then $(APT) update; fi; \
 	$(APT) install $$missing 2>/dev/null || { $(APT) update && $(APT) install $$missing; }
 
-# ruff's linter and formatter (configuration in pyproject.toml), before the tests.
+# ruff's linter and formatter, then mypy on the core, the rig and the controllers
+# (configuration in pyproject.toml), before the tests.
 lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
+	$(BIN)/mypy
 
 test: $(STAMP) sysdeps lint
 	$(BIN)/python -m pytest -q -n 2
