@@ -1,11 +1,10 @@
 """The cross-machine comparison of results tables (``quartercar_mj/studies/compare.py``).
 
-``tests/data/reproduce-quick-results-avx2.csv`` is ``reproduce --quick``'s table of commit
-b62f159 written on another machine (2-core AMD EPYC, AVX2 and FMA, no AVX-512; Python
-3.11.7, mujoco 4.1.0, numpy 2.4.6, scipy 1.17.1, numba 0.68.1); the stored copy
-``reproduce-quick-results.csv`` of the same commit was written on an AVX-512 machine. They
-are a real cross-machine sample: every cell that differs is a number, by at most 4.9e-8
-relative.
+``tests/data/cross-machine/`` holds ``reproduce --quick``'s table of commit b62f159 from two
+machines (an Intel Xeon with AVX-512 and an AMD EPYC with AVX2 and FMA, no AVX-512; both
+Python 3.11.7, mujoco 4.1.0, numpy 2.4.6, scipy 1.17.1, numba 0.68.1): a real
+cross-machine sample, frozen (the live stored copy may be regenerated), in which every cell
+that differs is a number, by at most 4.9e-8 relative.
 """
 
 from __future__ import annotations
@@ -18,8 +17,8 @@ import pytest
 from quartercar_mj.studies.compare import RTOL, compare_files, compare_tables, read_table
 
 DATA = Path(__file__).parent / "data"
-STORED = DATA / "reproduce-quick-results.csv"
-OTHER_MACHINE = DATA / "reproduce-quick-results-avx2.csv"
+STORED = DATA / "cross-machine" / "b62f159-avx512.csv"
+OTHER_MACHINE = DATA / "cross-machine" / "b62f159-avx2.csv"
 
 
 def test_the_other_machines_table_is_accepted():
