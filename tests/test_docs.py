@@ -163,3 +163,16 @@ def test_the_rig_pages_sizing_plan_loads(tmp_path):
     path.write_text(block.text)
     fields = load_sizing_toml(path)
     assert fields["vehicles"] == ("light",) and fields["margin"] == 0.25
+
+
+def test_every_figure_in_docs_is_made_by_docs_figures_py(monkeypatch):
+    """No hand-made picture: each PNG of docs/ is the output of a command in docs/figures.py."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("docs_figures", ROOT / "docs" / "figures.py")
+    module = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, "docs_figures", module)
+    spec.loader.exec_module(module)
+    assert {f.name for f in module.FIGURES} == {p.name for p in (ROOT / "docs").glob("*.png")}
+    linked = {m for page in PAGES for m in re.findall(r"\]\((?:docs/)?([\w.-]+\.png)\)", page.read_text())}
+    assert linked <= {f.name for f in module.FIGURES}
