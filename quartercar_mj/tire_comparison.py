@@ -9,12 +9,14 @@ controller can be read side by side (report section 5.2 admits its curb ignores 
 Outputs (one directory, written atomically):
 
 - ``comparison.csv``: one row per (controller, speed, tire) with peak chassis
-  acceleration, peak tire force, settling time, lift-off time, ``J`` and the ISO
-  2631-1 Wk-weighted RMS acceleration (and a few more);
-- ``SUMMARY.md``: the same as markdown tables, ratios to the idealized tire and, with
-  several controllers, their ranking under each tire;
+  acceleration, peak tire force, peak suspension travel, settling time (and whether it
+  is a lower bound), lift-off time and count, ``J`` and the ISO 2631-1 Wk-weighted RMS
+  acceleration (and a few more), and the :func:`flags` of impossible states;
+- ``SUMMARY.md``: the same as markdown tables, the flags spelled out, ratios to the
+  idealized tire and, with several controllers, their ranking under each tire;
 - ``history-<controller>-<speed>mps.png``: time histories of chassis height and
-  acceleration, hub height, tire force and actuator force, one line per tire;
+  acceleration, suspension travel, hub height, tire force and actuator force, one line
+  per tire, in the :func:`history_windows` around the curb's rise and drop;
 - ``metrics-<controller>.png``: the table's metrics against speed;
 - ``runs/<controller>/<speed>mps-<tire>/``: every run's files (``output.write_run``).
 
@@ -33,6 +35,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from tqdm import tqdm
 
 from .errors import InputError
@@ -41,6 +44,7 @@ from .metrics import objective_J
 from .params import Vehicle
 from .plants.build import build_plant
 from .registry import make_controller
+from .roads import CurbRoad
 from .sim import simulate
 from .spec import TIRE_KINDS, ControllerSpec, RoadSpec, RunSpec
 from .studies.execute import curb_metrics
@@ -50,23 +54,102 @@ from .studies.grid import CURB_PREDROP_MARGIN_S, REFERENCE
 TABLE: tuple[tuple[str, str], ...] = (
     ("peak_zdd_s_mps2", "peak chassis acc. [m/s²]"),
     ("peak_tire_force_N", "peak tire force [N]"),
+    ("peak_susp_travel_m", "peak susp. travel [m]"),
+    ("peak_hub_off_road_m", "peak hub off road [m]"),
     ("curb_settling_s", "settling time [s]"),
-    ("liftoff_time_s", "lift-off time [s]"),
+    ("liftoff_time_s", "lift-off time (ideal: tension) [s]"),
+    ("liftoff_count", "lift-offs [-]"),
     ("J", "J [-]"),
     ("wk_rms_zdd_s_mps2", "Wk RMS acc. [m/s²]"),
 )
 # Further columns of the CSV.
 EXTRA = (
     "curb_settled",
-    "liftoff_count",
-    "peak_susp_travel_m",
+    "peak_z_u_m",
     "dynamic_tire_load_ratio",
     "rms_force_N",
     "peak_z_s_m",
-    "peak_z_u_m",
 )
-# Time-history window around the curb rise [s before, s after].
+# Columns of the ratio table: counts and times that are 0 on one tire make no ratio.
+NO_RATIO = ("liftoff_time_s", "liftoff_count")
+# Time-history windows around the curb's rise and its drop [s before, s after].
 CURB_WINDOW_S = (0.15, 1.5)
+DROP_WINDOW_S = (0.15, 3.0)
+
+
+def suspension_stroke_m(vehicle: Vehicle) -> float:
+    """The vehicle's suspension stroke (+- from static) [m]; ``inf`` if none is stated.
+
+    The presets' strokes are the rig plan's
+    (:data:`~quartercar_mj.rig.plan.VEHICLE_SUSPENSION_TRAVEL_M`: light 0.15 m, heavy
+    0.25 m); the car model has no end stops, so travel beyond it is a state the vehicle
+    cannot reach.
+    """
+    from .rig.plan import VEHICLE_SUSPENSION_TRAVEL_M
+
+    return float(VEHICLE_SUSPENSION_TRAVEL_M.get(vehicle.name, math.inf))
+
+
+def hub_bound_m(vehicle: Vehicle) -> float:
+    """Bound on the hub's distance from its static height over the road under it [m].
+
+    The suspension stroke: a hub that far above (or below) its place over the road is a
+    wheel off the road by more than the suspension can travel, or a tire compressed
+    through its rim; neither is a state the car model describes.
+    """
+    return suspension_stroke_m(vehicle)
+
+
+def flags(row: dict[str, Any], vehicle: Vehicle) -> list[str]:
+    """Impossible or out-of-bounds states of one run (table row), as short phrases.
+
+    - ``travel``: peak suspension travel beyond :func:`suspension_stroke_m`;
+    - ``hub``: the hub off its static place over the road by more than :func:`hub_bound_m`;
+    - ``tension``: the idealized (bilateral) tire's spring pulled on the road, which a real
+      tire cannot do (its ``liftoff_time_s`` is that time).
+    """
+    out = []
+    stroke = suspension_stroke_m(vehicle)
+    if row["peak_susp_travel_m"] > stroke:
+        out.append(f"travel {_fmt(row['peak_susp_travel_m'])} m > stroke {stroke:g} m")
+    bound = hub_bound_m(vehicle)
+    if row.get("peak_hub_off_road_m", math.nan) > bound:
+        out.append(f"hub {_fmt(row['peak_hub_off_road_m'])} m off the road > {bound:g} m")
+    if row["tire"] == "ideal" and row["liftoff_time_s"] > 0:
+        out.append(f"tension {_fmt(row['liftoff_time_s'])} s (idealized tire pulls on the road)")
+    return out
+
+
+def flag_codes(row: dict[str, Any], vehicle: Vehicle) -> str:
+    """:func:`flags` as the CSV's ``flags`` column: ``travel;hub;tension`` (empty: none)."""
+    return ";".join(f.split(" ")[0] for f in flags(row, vehicle))
+
+
+def curb_events(road: Any, speed_mps: float, duration_s: float) -> list[tuple[str, float]]:
+    """The curb's rise and drop under the hub, ``[(name, t_s), ...]``, those inside the run."""
+    if not isinstance(road, CurbRoad):
+        return []
+    events = [("rise", road.rise_at_m / speed_mps), ("drop", road.drop_at_m / speed_mps)]
+    return [(n, t) for n, t in events if t <= duration_s]
+
+
+def history_windows(road: Any, speed_mps: float, duration_s: float) -> list[tuple[float, float]]:
+    """Time windows of the history figures [s]: the whole run off a curb; on a curb, one
+    around the rise (:data:`CURB_WINDOW_S`) and, if the drop is inside the run, one around
+    the drop (:data:`DROP_WINDOW_S`), merged into one span where they overlap."""
+    events = curb_events(road, speed_mps, duration_s)
+    if not events:
+        return [(0.0, duration_s)]
+    margins = {"rise": CURB_WINDOW_S, "drop": DROP_WINDOW_S}
+    windows: list[tuple[float, float]] = []
+    for name, t in events:
+        before, after = margins[name]
+        lo, hi = max(0.0, t - before), min(duration_s, t + after)
+        if windows and lo <= windows[-1][1]:
+            windows[-1] = (windows[-1][0], hi)
+        else:
+            windows.append((lo, hi))
+    return windows
 
 
 @dataclass(frozen=True)
@@ -137,6 +220,8 @@ def score(result, reference_objective: dict | None) -> dict[str, float]:
     m.update(curb_metrics(result))
     objective = result.controller_info.get("objective") or reference_objective
     m["J"] = objective_J(result.trajectory, objective, result.spec.control_dt_s) if objective else math.nan
+    traj = result.trajectory
+    m["peak_hub_off_road_m"] = float(np.max(np.abs(traj["z_u_m"] - traj["road_m"])))
     return {k: float(m.get(k, math.nan)) for k, _ in TABLE + tuple((e, e) for e in EXTRA)}
 
 
@@ -169,14 +254,24 @@ def run_comparison(
     return rows, trajs
 
 
-def write_table(rows: Sequence[dict[str, Any]], path: Path) -> None:
-    """``comparison.csv``."""
+def settling_kind(row: dict[str, Any]) -> str:
+    """``settled``, ``lower bound`` (not settled within the window: ``curb_settling_s``
+    bounds the transient from below) or ``''`` (no curb)."""
+    settled = row.get("curb_settled", math.nan)
+    return "settled" if settled == 1.0 else "lower bound" if settled == 0.0 else ""
+
+
+def write_table(rows: Sequence[dict[str, Any]], path: Path, vehicle: Vehicle) -> None:
+    """``comparison.csv``: the metrics, ``curb_settling_kind`` (:func:`settling_kind`) and
+    ``flags`` (:func:`flag_codes`)."""
     keys = ["controller", "speed_mps", "tire"] + [k for k, _ in TABLE] + list(EXTRA)
+    keys += ["curb_settling_kind", "flags"]
     with path.open("w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=keys)
         w.writeheader()
         for row in rows:
-            w.writerow({k: (f"{row[k]:.6g}" if isinstance(row[k], float) else row[k]) for k in keys})
+            full = {**row, "curb_settling_kind": settling_kind(row), "flags": flag_codes(row, vehicle)}
+            w.writerow({k: (f"{full[k]:.6g}" if isinstance(full[k], float) else full[k]) for k in keys})
 
 
 def _fmt(value: float) -> str:
@@ -213,21 +308,36 @@ def summary_markdown(cmp: TireComparison, rows: Sequence[dict[str, Any]], plants
             f"- `{tire}`: " + ", ".join(f"{k} {_fmt(v) if isinstance(v, float) else v}" for k, v in info.items())
         )
     lines.append("")
-    header = "| speed [m/s] | tire | " + " | ".join(h for _, h in TABLE) + " |"
-    rule = "|" + "---|" * (len(TABLE) + 2)
+    stroke, bound = suspension_stroke_m(v), hub_bound_m(v)
+    lines += [
+        f"Flags (column `flags`, ⚠): `travel` peak suspension travel |z_s - z_u| beyond the {v.name} "
+        f"vehicle's stroke ±{stroke:g} m (the car model has no end stops); `hub` the hub more than "
+        f"{bound:g} m from its static place over the road under it; `tension` the idealized tire's "
+        "spring pulled on the road (its lift-off time is that time; a real tire cannot pull). "
+        "Lift-off on the contact tires is time and number of times airborne. A settling time "
+        "`> T` is a lower bound (not settled within the run's window), not a time.",
+        "",
+    ]
+    ratio_keys = [(k, h) for k, h in TABLE if k not in NO_RATIO]
+    header = "| speed [m/s] | tire | " + " | ".join(h for _, h in TABLE) + " | flags |"
+    rule = "|" + "---|" * (len(TABLE) + 3)
     by = {(r["controller"], r["speed_mps"], r["tire"]): r for r in rows}
+    flagged: list[str] = []
     for ctrl in cmp.controllers:
         lines += [f"## {ctrl.name}", "", header, rule]
         for s in cmp.speeds_mps:
             for t in cmp.tires:
                 r = by[(ctrl.name, float(s), t)]
-                lines.append(f"| {s:g} | {t} | " + " | ".join(_cell(r, k) for k, _ in TABLE) + " |")
+                fl = flags(r, v)
+                flagged += [f"- {ctrl.name}, {s:g} m/s, `{t}`: " + "; ".join(fl)] if fl else []
+                mark = "⚠ " + ", ".join(f.split(" ")[0] for f in fl) if fl else ""
+                lines.append(f"| {s:g} | {t} | " + " | ".join(_cell(r, k) for k, _ in TABLE) + f" | {mark} |")
         lines += [
             "",
             "Ratio to the idealized tire at the same speed:",
             "",
-            "| speed [m/s] | tire | " + " | ".join(h.split(" [")[0] for k, h in TABLE if k != "liftoff_time_s") + " |",
-            "|" + "---|" * (len(TABLE) + 1),
+            "| speed [m/s] | tire | " + " | ".join(h.split(" [")[0] for _, h in ratio_keys) + " |",
+            "|" + "---|" * (len(ratio_keys) + 2),
         ]
         for s in cmp.speeds_mps:
             ideal = by[(ctrl.name, float(s), "ideal")]
@@ -237,17 +347,20 @@ def summary_markdown(cmp: TireComparison, rows: Sequence[dict[str, Any]], plants
                 r = by[(ctrl.name, float(s), t)]
                 cells = [
                     _fmt(r[k] / ideal[k]) if ideal[k] and not (_bound(r, k) or _bound(ideal, k)) else "–"
-                    for k, _ in TABLE
-                    if k != "liftoff_time_s"
+                    for k, _ in ratio_keys
                 ]
                 lines.append(f"| {s:g} | {t} | " + " | ".join(cells) + " |")
         lines.append("")
     if any(r["curb_settled"] == 0.0 for r in rows):
         lines += [
-            "Settling time `> T`: the chassis had not settled when the window closed, "
+            "Settling time `> T` (a lower bound, drawn △ in the metrics figure, not joined to the settled "
+            "times): the chassis had not settled when the window closed, "
             f"{CURB_PREDROP_MARGIN_S:g} s before the drop (or at the run's end).",
             "",
         ]
+    lines += ["## Impossible or out-of-bounds states", ""]
+    lines += flagged or ["None."]
+    lines.append("")
     if len(cmp.controllers) > 1:
         lines += [
             "## Ranking by Wk RMS chassis acceleration (best first)",

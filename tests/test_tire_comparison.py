@@ -18,7 +18,17 @@ from quartercar_mj.integrity import verify_sums
 from quartercar_mj.params import vehicle
 from quartercar_mj.roads import CurbRoad
 from quartercar_mj.spec import TIRE_KINDS, ControllerSpec, RoadSpec
-from quartercar_mj.tire_comparison import TABLE, TireComparison, run_comparison
+from quartercar_mj.tire_comparison import (
+    TABLE,
+    TireComparison,
+    curb_events,
+    flag_codes,
+    history_windows,
+    run_comparison,
+    summary_markdown,
+    suspension_stroke_m,
+    write_table,
+)
 
 
 def test_contact_tires_low_pass_the_curb():
@@ -136,3 +146,103 @@ def test_cli_compare_tire(tmp_path, capsys):
     err = capsys.readouterr().err
     assert status == 2 and err.count("\n") == 1 and "nonesuch" in err
     assert not (tmp_path / "x").exists()
+
+
+def test_history_windows_include_the_drop():
+    """The history figures show the curb's rise and, when it is inside the run, its drop
+    (where the LQR's hops begin), computed from the road geometry and the speed."""
+    road = CurbRoad()
+    t_drop = road.drop_at_m / 10.0
+    windows = history_windows(road, 10.0, 12.0)
+    assert len(windows) == 2
+    assert windows[0][0] <= road.rise_at_m / 10.0 <= windows[0][1]
+    assert windows[1][0] < t_drop < windows[1][1] and t_drop == pytest.approx(5.1)
+    assert curb_events(road, 10.0, 12.0) == [("rise", pytest.approx(0.1)), ("drop", pytest.approx(5.1))]
+    # The drop after the run's end: the rise alone; a short curb: one span through both.
+    assert history_windows(road, 2.0, 12.0) == [(pytest.approx(0.35), pytest.approx(2.0))]
+    short = CurbRoad(level_length_m=5.0)
+    (span,) = history_windows(short, 10.0, 12.0)
+    assert span[0] < 0.1 and span[1] > 0.6
+    assert history_windows(RoadSpec("sine").build(0), 5.0, 3.0) == [(0.0, 3.0)]
+
+
+def test_lqr_curb_is_flagged(tmp_path):
+    """The report's LQR on the curb asks for about 1 m of suspension travel (the light
+    vehicle has ±0.15 m), lifts the contact wheel far off the road, and pulls on the road
+    through the idealized tire: the table and SUMMARY.md flag all three."""
+    v = vehicle("light")
+    cmp = TireComparison(
+        vehicle=v,
+        road=RoadSpec("curb"),
+        speeds_mps=(10.0,),
+        duration_s=1.0,
+        controllers=(ControllerSpec("passive"), ControllerSpec("lqr")),
+        tires=("ideal", "contact"),
+    )
+    rows, _ = run_comparison(cmp, progress=False)
+    by = {(r["controller"], r["tire"]): r for r in rows}
+    assert suspension_stroke_m(v) == 0.15 and suspension_stroke_m(vehicle("heavy")) == 0.25
+    assert by[("lqr", "ideal")]["peak_susp_travel_m"] > 0.5
+    assert flag_codes(by[("lqr", "ideal")], v) == "travel;tension"
+    assert flag_codes(by[("lqr", "contact")], v) == "travel;hub"
+    assert by[("lqr", "contact")]["liftoff_count"] >= 1
+    assert "travel" not in flag_codes(by[("passive", "contact")], v)
+    write_table(rows, tmp_path / "c.csv", v)
+    table = list(csv.DictReader((tmp_path / "c.csv").open()))
+    assert {"peak_susp_travel_m", "liftoff_time_s", "liftoff_count", "peak_hub_off_road_m", "flags"} <= set(table[0])
+    assert {"curb_settling_kind"} <= set(table[0])
+    lqr_contact = next(r for r in table if r["controller"] == "lqr" and r["tire"] == "contact")
+    assert lqr_contact["flags"] == "travel;hub"
+    summary = summary_markdown(cmp, rows, {})
+    assert "peak susp. travel [m]" in summary and "⚠ travel, hub" in summary and "⚠ travel, tension" in summary
+    assert "## Impossible or out-of-bounds states" in summary and "> stroke 0.15 m" in summary
+
+
+def _capture(monkeypatch):
+    import quartercar_mj.viz.tire as tire_viz
+
+    figs = []
+    monkeypatch.setattr(tire_viz, "_save", lambda fig, path: figs.append(fig) or path)
+    return tire_viz, figs
+
+
+def test_settling_bounds_are_not_joined(monkeypatch):
+    """Settled times and lower bounds are different artists; no line runs through a bound."""
+    tire_viz, figs = _capture(monkeypatch)
+    rows = [
+        {"tire": "ideal", "speed_mps": s, "curb_settling_s": y, "curb_settled": ok}
+        for s, y, ok in ((2.0, 3.3, 1.0), (5.0, 3.3, 1.0), (10.0, 4.0, 0.0), (20.0, 1.5, 0.0))
+    ]
+    tire_viz.metrics_figure(rows, (("curb_settling_s", "settling time [s]"),), ("ideal",), "m.png", "t")
+    ax = figs[0].axes[0]
+    lines = {ln.get_gid(): ln for ln in ax.get_lines()}
+    settled, bound = lines["settled-ideal"], lines["bound-ideal"]
+    ys = np.asarray(settled.get_ydata(), float)
+    assert np.isfinite(ys[:2]).all() and np.isnan(ys[2:]).all()
+    assert list(bound.get_xdata()) == [10.0, 20.0] and bound.get_linestyle() == "None"
+    assert bound.get_marker() != settled.get_marker()
+
+
+def test_history_figure_marks_rise_and_drop(monkeypatch):
+    tire_viz, figs = _capture(monkeypatch)
+    t = np.arange(0.0, 12.0, 0.01)
+    cols = ("road_m", "z_s_m", "zdd_s_mps2", "susp_defl_m", "z_u_m", "tire_force_N", "force_N", "liftoff")
+    traj = {"t_s": t, **{c: np.zeros_like(t) for c in cols}}
+    road = CurbRoad()
+    tire_viz.history_figure(
+        {"ideal": traj, "contact": traj},
+        "h.png",
+        "t",
+        history_windows(road, 10.0, 12.0),
+        3000.0,
+        events=curb_events(road, 10.0, 12.0),
+        stroke_m=0.15,
+    )
+    axes = figs[0].axes
+    panels = len(tire_viz.HISTORY_PANELS)
+    assert len(axes) == 2 * panels and "susp. travel" in axes[2 * tire_viz.TRAVEL_PANEL].get_ylabel()
+    rise_col, drop_col = axes[0::2], axes[1::2]
+    assert {ln.get_gid() for ln in rise_col[0].get_lines()} >= {"event-rise"}
+    assert {ln.get_gid() for ln in drop_col[0].get_lines()} >= {"event-drop"}
+    lo, hi = drop_col[0].get_xlim()
+    assert lo < 5.1 < hi

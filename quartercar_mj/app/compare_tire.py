@@ -7,13 +7,15 @@ from pathlib import Path
 from ..atomic import atomic_dir
 from ..integrity import write_sums
 from ..plants.build import build_plant
-from ..roads import CurbRoad
 from ..tire_comparison import (
-    CURB_WINDOW_S,
     TABLE,
     TireComparison,
+    curb_events,
+    history_windows,
+    hub_bound_m,
     run_comparison,
     summary_markdown,
+    suspension_stroke_m,
     write_table,
 )
 from ..viz.tire import history_figure, metrics_figure
@@ -36,7 +38,7 @@ def write_comparison(cmp: TireComparison, out_dir: str | Path, *, log: bool = Tr
             write_run(result, tmp / "runs" / s.controller.name / f"{s.speed_mps:g}mps-{s.tire}", log=log)
 
         rows, trajs = run_comparison(cmp, on_result, progress=progress)
-        write_table(rows, tmp / "comparison.csv")
+        write_table(rows, tmp / "comparison.csv", cmp.vehicle)
         (tmp / "SUMMARY.md").write_text(summary_markdown(cmp, rows, plants_info) + "\n")
         for ctrl in cmp.controllers:
             mine = [r for r in rows if r["controller"] == ctrl.name]
@@ -46,18 +48,20 @@ def write_comparison(cmp: TireComparison, out_dir: str | Path, *, log: bool = Tr
                 cmp.tires,
                 tmp / f"metrics-{ctrl.name}.png",
                 f"{title}, controller {ctrl.name}: metrics by tire model",
+                {
+                    "peak_susp_travel_m": (suspension_stroke_m(cmp.vehicle), "stroke"),
+                    "peak_hub_off_road_m": (hub_bound_m(cmp.vehicle), "hub bound"),
+                },
             )
             for s in cmp.speeds_mps:
-                window = None
-                if isinstance(road, CurbRoad):  # close-up on the rise
-                    t_rise = road.rise_at_m / s
-                    window = (max(0.0, t_rise - CURB_WINDOW_S[0]), min(cmp.duration_s, t_rise + CURB_WINDOW_S[1]))
                 history_figure(
                     {t: trajs[(ctrl.name, float(s), t)] for t in cmp.tires},
                     tmp / f"history-{ctrl.name}-{s:g}mps.png",
                     f"{title}, {s:g} m/s, controller {ctrl.name}: idealized vs contact tires",
-                    window,
+                    history_windows(road, s, cmp.duration_s),
                     cmp.vehicle.static_tire_load_N,
+                    events=curb_events(road, s, cmp.duration_s),
+                    stroke_m=suspension_stroke_m(cmp.vehicle),
                 )
         write_sums(tmp)
     return Path(out_dir)
