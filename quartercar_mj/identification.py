@@ -109,6 +109,8 @@ def experiment_key(spec: RunSpec, plant: Plant, req: IdentificationRequest, n_pr
         "preview": n_preview,
         "road_timing": ROAD_TIMING,
     }
+    if spec.bump_stop and plant.road_input:  # the idealized car with its end stops
+        parts["bump_stop"] = True
     return json.dumps(parts, sort_keys=True, default=str)
 
 

@@ -35,6 +35,13 @@ VehicleName = Literal["light", "heavy"]
 
 GRAVITY_MPS2 = 9.81
 
+# Suspension stroke (+- travel from static) of each preset [m]: the report states none; this
+# project's assumption, which the rig's default configurations and the rig validation's
+# travel check use too (:data:`quartercar_mj.rig.plan.VEHICLE_SUSPENSION_TRAVEL_M`). A
+# vehicle of another name states :data:`DEFAULT_SUSPENSION_STROKE_M` unless given one.
+SUSPENSION_STROKE_M = {"light": 0.15, "heavy": 0.25}
+DEFAULT_SUSPENSION_STROKE_M = SUSPENSION_STROKE_M["light"]
+
 
 @dataclass(frozen=True)
 class Vehicle:
@@ -60,6 +67,11 @@ class Vehicle:
         The table's total chassis mass, kept for reference [kg].
     table_modes_Hz : tuple of float
         The table's modal rows (body, wheel hop) [Hz], for checks.
+    suspension_stroke_m : float
+        Stated suspension stroke: travel ``|z_s - z_u|`` from static the suspension allows
+        [m] (:data:`SUSPENSION_STROKE_M`). The idealized car has no end stop there unless
+        the run asks for its bump stop (``RunSpec.bump_stop``); every run states the travel
+        beyond it (:mod:`quartercar_mj.limits`).
     """
 
     name: str
@@ -73,9 +85,18 @@ class Vehicle:
     wheel_radius_m: float
     total_sprung_mass_kg: float = float("nan")
     table_modes_Hz: tuple[float, float] = (float("nan"), float("nan"))
+    suspension_stroke_m: float = DEFAULT_SUSPENSION_STROKE_M
 
     def __post_init__(self) -> None:
-        positive = ("sprung_mass_kg", "unsprung_mass_kg", "k_s_Npm", "k_u_Npm", "actuator_limit_N", "wheel_radius_m")
+        positive = (
+            "sprung_mass_kg",
+            "unsprung_mass_kg",
+            "k_s_Npm",
+            "k_u_Npm",
+            "actuator_limit_N",
+            "wheel_radius_m",
+            "suspension_stroke_m",
+        )
         nonnegative = ("c_s_Nspm", "c_u_Nspm")
         for field in positive + nonnegative:
             value = getattr(self, field)
@@ -155,6 +176,7 @@ PRESETS: dict[str, Vehicle] = {
         wheel_radius_m=0.30,
         total_sprung_mass_kg=1155.6,
         table_modes_Hz=(1.237, 12.15),
+        suspension_stroke_m=SUSPENSION_STROKE_M["light"],
     ),
     # Table 2 (van der Aa et al.): total chassis 34600 kg.
     "heavy": Vehicle(
@@ -169,8 +191,14 @@ PRESETS: dict[str, Vehicle] = {
         wheel_radius_m=0.55,
         total_sprung_mass_kg=34600.0,
         table_modes_Hz=(1.055, 10.95),
+        suspension_stroke_m=SUSPENSION_STROKE_M["heavy"],
     ),
 }
+
+
+def stated_stroke_default_m(name: str) -> float:
+    """The suspension stroke a vehicle of this name states unless given another [m]."""
+    return SUSPENSION_STROKE_M.get(name, DEFAULT_SUSPENSION_STROKE_M)
 
 
 def vehicle(name: str, /, **overrides: float) -> Vehicle:

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from .environment import lock_line
+from .limits import limits_record
 from .sim import COLUMNS, RunResult
 
 
@@ -55,7 +56,8 @@ def jsonable(obj):
 
 
 def run_record(result: RunResult) -> dict:
-    """The ``run.json`` content: spec, software versions, metrics, controller design."""
+    """The ``run.json`` content: spec, software versions, metrics, the limits checked and
+    crossed (:mod:`quartercar_mj.limits`), controller design."""
     spec = result.spec
     return jsonable(
         {
@@ -67,6 +69,7 @@ def run_record(result: RunResult) -> dict:
             "road": spec.road.build(spec.seed).describe(),
             "versions": software_versions(),
             "metrics": result.metrics,
+            "limits": limits_record(result.limits),
             "controller": result.controller_info,
             **({"plant": result.plant_info} if result.plant_info else {}),
             "wall_time_s": result.wall_time_s,

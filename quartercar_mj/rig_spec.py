@@ -16,7 +16,7 @@ from typing import Any
 
 from .choices import MASS_MODES
 from .errors import InputError
-from .params import Vehicle
+from .params import SUSPENSION_STROKE_M, Vehicle
 
 
 @dataclass(frozen=True)
@@ -161,7 +161,7 @@ class RigSpec:
 CONFIGURATIONS: dict[str, dict[str, float]] = {
     "light": {"guide_friction_N": 0.05},
     "heavy": {
-        "suspension_stroke_m": 0.25,
+        "suspension_stroke_m": SUSPENSION_STROKE_M["heavy"],
         "sprung_travel_m": 0.35,
         "actuator_peak_force_N": 15000.0,
         "actuator_velocity_limit_mps": 8.0,

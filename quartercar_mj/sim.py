@@ -3,7 +3,7 @@
 The loop itself, and its timing, is :mod:`quartercar_mj.loop`; the road under the tire
 is sampled for it by :mod:`quartercar_mj.road_sampling`. Here: the controller's
 identification experiment before the run (:mod:`quartercar_mj.identification`), the
-trajectory columns and the run's metrics.
+trajectory columns, the run's metrics and the limits it crossed (:mod:`quartercar_mj.limits`).
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ import numpy as np
 from .controllers import Controller
 from .errors import InputError, UnstableRunError
 from .identification import run_identification
+from .limits import Crossing, check_limits
 from .loop import FORCE, drive, mujoco_warnings_silenced
 from .metrics import run_metrics
 from .plants.base import Plant
@@ -87,6 +88,8 @@ class RunResult:
     # How the plant was built, for the run record (the rig's servo gains, a contact
     # tire's construction); empty for the idealized car.
     plant_info: dict[str, Any] = field(default_factory=dict)
+    # Every limit the plant states, checked on the trajectory (:mod:`quartercar_mj.limits`).
+    limits: tuple[Crossing, ...] = ()
 
 
 def simulate(spec: RunSpec, controller: Controller | None = None, plant: Plant | None = None) -> RunResult:
@@ -183,4 +186,5 @@ def _simulate(spec: RunSpec, controller: Controller | None, plant: Plant | None)
         wall_time_s=time.perf_counter() - wall0,
         metrics=run_metrics(traj, spec),
         plant_info=plant.describe(),
+        limits=check_limits(traj, spec),
     )

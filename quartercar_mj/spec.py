@@ -20,7 +20,7 @@ from .controllers.base import ID_DISTURBANCES
 from .errors import InputError
 from .inputs import MAX_CSV_BYTES, MAX_MJCF_BYTES, MAX_TOML_BYTES, check_input_file, read_text_input
 from .integrity import sha256_of
-from .params import Vehicle
+from .params import Vehicle, stated_stroke_default_m
 from .rig_spec import RigSpec, mass_scale
 from .roads import ROAD_KINDS, Road, make_road
 
@@ -435,6 +435,11 @@ class RunSpec:
         ``tire="ideal"``.
     rig : RigSpec, optional
         The rig's specification for ``plant="rig"`` (default ``RigSpec()``).
+    bump_stop : bool
+        Give the idealized car (``plant="car"``, ``tire="ideal"``) an end stop at
+        ``vehicle.suspension_stroke_m``: a stiff tendon-range limit on the suspension
+        (:func:`quartercar_mj.plants.ideal.build_ideal`). Off by default, as in the report
+        (whose car has no stated stroke) and its reproduction.
     """
 
     vehicle: Vehicle
@@ -449,8 +454,15 @@ class RunSpec:
     mjcf_path: str | None = None
     plant: PlantKind = "car"
     rig: RigSpec | None = None
+    bump_stop: bool = False
 
     def __post_init__(self) -> None:
+        if not isinstance(self.bump_stop, bool):
+            raise InputError(f"bump_stop={self.bump_stop!r} must be true or false")
+        if self.bump_stop and (self.plant != "car" or self.tire != "ideal"):
+            raise InputError(
+                "bump_stop is an option of the idealized car (plant='car', tire='ideal'); the rig has its own end stops"
+            )
         if self.plant not in PLANT_KINDS:
             raise InputError(f"unknown plant {self.plant!r}; choose from {', '.join(PLANT_KINDS)}")
         if self.plant == "rig":
@@ -556,6 +568,12 @@ class RunSpec:
             del out["road"]["highpass_m"]
         if self.plant == "car":
             del out["plant"], out["rig"]
+        # The stated stroke and the bump stop came later too: at their defaults (a preset's
+        # stroke, no bump stop) the spec, its key and the study tables are the earlier ones.
+        if not self.bump_stop:
+            del out["bump_stop"]
+        if self.vehicle.suspension_stroke_m == stated_stroke_default_m(self.vehicle.name):
+            del out["vehicle"]["suspension_stroke_m"]
         return out
 
     def input_digests(self) -> dict[str, str]:

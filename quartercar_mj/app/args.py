@@ -248,6 +248,7 @@ def spec_from_args(args: argparse.Namespace, speed_mps: float):
         mjcf_path=args.mjcf,
         plant=plant,
         rig=rig,
+        bump_stop=getattr(args, "bump_stop", False),
     )
 
 

@@ -22,20 +22,32 @@ IDEAL_SCENE = MJCF_DIR / "scene_ideal.xml"
 # The idealized tire's elements besides the common ones: the road slide and the tire
 # spring/damper between it and the hub.
 IDEAL_REQUIRED = (("joint", "road_z"), ("tendon", "tire"))
+# The bump stop's constraint reference (time constant [s], damping ratio): a stiff stop,
+# as the rig's end stops (its stiffness about ``m (2 pi / 0.004 s)^2``; critically damped).
+BUMP_STOP_SOLREF = (0.004, 1.0)
 
 
 # Order of :meth:`Plant.measure`.
 MEASURED = ("z_s_m", "zd_s_mps", "zdd_s_mps2", "z_u_m", "zd_u_mps", "zdd_u_mps2", "force_N")
 
 
-def apply_vehicle(spec: mujoco.MjSpec, veh: Vehicle, physics_dt_s: float) -> None:
-    """Write the vehicle's parameters into the named elements of an idealized-model spec."""
+def apply_vehicle(spec: mujoco.MjSpec, veh: Vehicle, physics_dt_s: float, bump_stop: bool = False) -> None:
+    """Write the vehicle's parameters into the named elements of an idealized-model spec.
+
+    ``bump_stop``: limit the suspension tendon (length ``z_s - z_u``) to
+    ``+-veh.suspension_stroke_m`` with a stiff, critically damped constraint
+    (:data:`BUMP_STOP_SOLREF`): the car's end stop beyond its stated stroke.
+    """
     spec.option.timestep = physics_dt_s
     spec.body("chassis").mass = veh.sprung_mass_kg
     spec.body("hub").mass = veh.unsprung_mass_kg
     susp = spec.tendon("suspension")
     susp.stiffness = [veh.k_s_Npm, 0.0, 0.0]
     susp.damping = [veh.c_s_Nspm, 0.0, 0.0]
+    if bump_stop:
+        susp.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+        susp.range = [-veh.suspension_stroke_m, veh.suspension_stroke_m]
+        susp.solref_limit = list(BUMP_STOP_SOLREF)
     # The point-follower tire: a spring and damper between the hub and the road slide.
     tire = spec.tendon("tire")
     tire.stiffness = [veh.k_u_Npm, 0.0, 0.0]
@@ -197,7 +209,9 @@ class IdealPlant(Plant):
         return {"tire_force_N": force, "liftoff": (force <= 0.0).astype(float)}
 
 
-def build_ideal(veh: Vehicle, physics_dt_s: float = 1e-3, mjcf_path: str | Path | None = None) -> IdealPlant:
+def build_ideal(
+    veh: Vehicle, physics_dt_s: float = 1e-3, mjcf_path: str | Path | None = None, bump_stop: bool = False
+) -> IdealPlant:
     """Build the idealized (point-follower tire) quarter car for a vehicle.
 
     Parameters
@@ -208,6 +222,8 @@ def build_ideal(veh: Vehicle, physics_dt_s: float = 1e-3, mjcf_path: str | Path 
     mjcf_path : path, optional
         Scene or model file to use instead of ``quartercar_mj/mjcf/scene_ideal.xml``; it must name the
         elements in :data:`~quartercar_mj.plants.mjcf.REQUIRED` and :data:`IDEAL_REQUIRED`.
+    bump_stop : bool
+        End stops at ``+-veh.suspension_stroke_m`` on the suspension (see :func:`apply_vehicle`).
 
     Returns
     -------
@@ -217,7 +233,7 @@ def build_ideal(veh: Vehicle, physics_dt_s: float = 1e-3, mjcf_path: str | Path 
     path = Path(mjcf_path) if mjcf_path is not None else IDEAL_SCENE
     spec = load_spec(path)
     check_required(spec, str(path), IDEAL_REQUIRED, purpose="idealized tire")
-    apply_vehicle(spec, veh, physics_dt_s)
+    apply_vehicle(spec, veh, physics_dt_s, bump_stop)
     model = compile_spec(spec, path)
     if model.opt.gravity.any():
         raise InputError(f"MJCF file {str(path)!r}: the idealized model must have gravity off (report section 6)")

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from ..choices import MASS_MODES, MassMode
 from ..errors import InputError
-from ..params import Vehicle
+from ..params import SUSPENSION_STROKE_M, Vehicle
 from ..registry import GPC_ID_DISTURBANCE, check_controller_name
 from ..rig_spec import RigSpec, represent
 from ..spec import ControllerSpec, RoadSpec, RunSpec, represent_controller
@@ -57,7 +57,7 @@ LEFT_OUT: dict[str, dict[str, str]] = {}
 # none; this project's assumption for each preset, the default rig configuration's
 # suspension stroke (the rig carries the vehicle's whole travel). A run whose car model
 # (no end stops) needs more has left the vehicle: no rig can reproduce it.
-VEHICLE_SUSPENSION_TRAVEL_M = {"light": 0.15, "heavy": 0.25}
+VEHICLE_SUSPENSION_TRAVEL_M = SUSPENSION_STROKE_M  # the presets' stated strokes (params.py)
 # The default plan's sine: the report's (0.20 m, 1 m wavelength: 10 Hz at 10 m/s), its
 # amplitude reduced to the shaker's envelope at its frequency. A sine's linear responses
 # scale with its amplitude, so the plan accepts it down to a tenth of the report's (a band

@@ -17,6 +17,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     add_run_arguments(p)
     p.add_argument("--plant", default="car", help="car | rig: the quarter car, or the 2-DOF test rig (default car)")
     add_rig_arguments(p)
+    p.add_argument(
+        "--bump-stop",
+        action="store_true",
+        help="end stops at the vehicle's stated suspension stroke on the idealized car (default: none, as the report)",
+    )
     p.add_argument("--speed", type=finite_float, default=10.0, metavar="MPS", help="forward speed [m/s] (default 10)")
     p.add_argument("--out", default=None, metavar="DIR", help="output directory (default logs/run-...)")
     p.add_argument("--no-log", action="store_true", help="skip the logs (run.rrd, run.mcap, layout.foxglove.json)")
@@ -28,6 +33,7 @@ def handle(args: argparse.Namespace) -> int:
     """Run ``quartercar run`` with its parsed options; return the exit status."""
     from ...atomic import check_output_dir
     from ...identification import unsupported_identifications
+    from ...limits import summary
     from ...sim import simulate
     from ..output import write_run
 
@@ -45,7 +51,8 @@ def handle(args: argparse.Namespace) -> int:
     print(
         f"{out}: {spec.vehicle.name} {spec.road.kind} {args.speed:g} m/s {spec.controller.name}: "
         f"rms zdd_s {m['rms_zdd_s_mps2']:.3f} m/s^2, peak susp travel {m['peak_susp_travel_m']:.4f} m, "
-        f"peak tire force {m['peak_tire_force_N']:.1f} N ({result.wall_time_s:.2f} s wall)"
+        f"peak tire force {m['peak_tire_force_N']:.1f} N ({result.wall_time_s:.2f} s wall); "
+        f"{summary(result.limits)}"
     )
     for name in sorted(p.name for p in out.iterdir()):
         print(f"  {out / name}")
