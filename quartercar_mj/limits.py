@@ -81,6 +81,8 @@ class Crossing:
         """One phrase, e.g. ``shaker velocity 7.367 m/s > 2 m/s for 0.08 s (2x)``."""
         if self.name == "end stops":
             return f"end stops hit {self.events}x, peak {_num(self.peak)} N, {self.duration_s:.3g} s in contact"
+        if self.name == "tire lift-off":  # its load is 0 N off the road: no amount to state
+            return f"tire lift-off for {self.duration_s:.3g} s ({self.events}x)"
         if self.name in CLAMPS:
             return (
                 f"{self.name} at its {_num(self.limit)} {self.unit} clamp for {self.duration_s:.3g} s "

@@ -26,6 +26,8 @@ def test_crossing_counts_time_and_spells():
     assert not within.crossed and within.duration_s == 0.0
     assert summary([within]) == "within all stated limits"
     assert summary([c, within]) == "beyond stated limits: x 4 m > 2 m for 0.03 s (2x)"
+    liftoff = crossing("tire lift-off", np.array([100.0, 0.0, 0.0, 50.0]), 0.0, "N", 0.01, lower=True)
+    assert summary([liftoff]) == "beyond stated limits: tire lift-off for 0.02 s (1x)"
     with pytest.raises(AttributeError):
         c.peak = 0.0  # frozen
 
