@@ -78,16 +78,12 @@ DROP_WINDOW_S = (0.15, 3.0)
 
 
 def suspension_stroke_m(vehicle: Vehicle) -> float:
-    """The vehicle's suspension stroke (+- from static) [m]; ``inf`` if none is stated.
-
-    The presets' strokes are the rig plan's
-    (:data:`~quartercar_mj.rig.plan.VEHICLE_SUSPENSION_TRAVEL_M`: light 0.15 m, heavy
-    0.25 m); the car model has no end stops, so travel beyond it is a state the vehicle
+    """The vehicle's stated suspension stroke (+- from static) [m]
+    (:attr:`~quartercar_mj.params.Vehicle.suspension_stroke_m`: light 0.15 m, heavy 0.25 m);
+    the car model has no end stops unless asked, so travel beyond it is a state the vehicle
     cannot reach.
     """
-    from .rig.plan import VEHICLE_SUSPENSION_TRAVEL_M
-
-    return float(VEHICLE_SUSPENSION_TRAVEL_M.get(vehicle.name, math.inf))
+    return float(vehicle.suspension_stroke_m)
 
 
 def hub_bound_m(vehicle: Vehicle) -> float:
