@@ -42,9 +42,23 @@ def _param(text: str) -> tuple[str, float | str]:
         return name.strip(), value
 
 
+def _items(text: str) -> list[str]:
+    """The stripped items of a comma list; an empty item (``2,,5``, a trailing comma, an
+    empty list) is refused rather than skipped: a typo must not shrink a grid silently."""
+    parts = [part.strip() for part in text.split(",")]
+    if not all(parts):
+        raise argparse.ArgumentTypeError(f"{text!r} has an empty item: write a comma list such as 2,5,10")
+    return parts
+
+
 def float_list(text: str) -> tuple[float, ...]:
-    """A comma list of finite numbers (argparse type); empty parts are skipped."""
-    return tuple(finite_float(part) for part in text.split(",") if part.strip())
+    """A comma list of finite numbers (argparse type); an empty item is refused."""
+    return tuple(finite_float(part) for part in _items(text))
+
+
+def name_list(text: str) -> tuple[str, ...]:
+    """A comma list of names (argparse type: controllers, roads, tires); an empty item is refused."""
+    return tuple(_items(text))
 
 
 def add_controller_arguments(p: argparse.ArgumentParser) -> None:

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from ...choices import TIRE_KINDS
 from ...errors import InputError
-from ..args import add_run_arguments, float_list, spec_from_args
+from ..args import add_run_arguments, float_list, name_list, spec_from_args
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -24,6 +24,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     )
     p.add_argument(
         "--tires",
+        type=name_list,
         default=",".join(TIRE_KINDS),
         metavar="T1,T2,...",
         help=f"tire models, must include ideal (default {','.join(TIRE_KINDS)})",
@@ -46,10 +47,13 @@ def handle(args: argparse.Namespace) -> int:
 
     if args.mjcf is not None:
         raise InputError("--mjcf is not an option of compare-tire: each tire model is built from its own MJCF")
-    names = [n.strip() for n in args.controller.split(",") if n.strip()]
+    try:
+        names = name_list(args.controller)
+    except argparse.ArgumentTypeError as exc:
+        raise InputError(f"argument --controller: {exc}") from None
     for name in names:
         check_controller_name(name)
-    tires = tuple(t.strip() for t in args.tires.split(",") if t.strip())
+    tires = args.tires
     if not args.speeds:
         raise InputError("--speeds needs at least one speed, e.g. --speeds 2,5,10,20")
     args.controller = names[0] if names else ""

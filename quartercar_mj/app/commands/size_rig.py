@@ -6,7 +6,7 @@ import argparse
 import math
 from pathlib import Path
 
-from ..args import add_executor_arguments, finite_float, float_list
+from ..args import add_executor_arguments, finite_float, float_list, name_list
 
 
 def _travel(text: str) -> float:
@@ -36,12 +36,22 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument(
         "--spec", default=None, metavar="RIG.toml", help="base rig whose servo, masses and friction are kept"
     )
-    p.add_argument("--vehicles", default=None, metavar="V1,V2", help="vehicle presets (default light,heavy)")
     p.add_argument(
-        "--controllers", default=None, metavar="C1,C2,...", help="controllers (default: each vehicle's default plan's)"
+        "--vehicles", type=name_list, default=None, metavar="V1,V2", help="vehicle presets (default light,heavy)"
     )
     p.add_argument(
-        "--roads", default=None, metavar="R1,R2,...", help="roads (default: the report's curb, sine and perryman3)"
+        "--controllers",
+        type=name_list,
+        default=None,
+        metavar="C1,C2,...",
+        help="controllers (default: each vehicle's default plan's)",
+    )
+    p.add_argument(
+        "--roads",
+        type=name_list,
+        default=None,
+        metavar="R1,R2,...",
+        help="roads (default: the report's curb, sine and perryman3)",
     )
     p.add_argument("--speeds", type=float_list, default=None, metavar="V1,V2,...", help="speeds [m/s] (default 10)")
     p.add_argument("--margin", type=finite_float, default=None, metavar="M", help="design margin (default 0.25)")
@@ -83,15 +93,11 @@ def handle(args: argparse.Namespace) -> int:
     fields = load_sizing_toml(args.plan) if args.plan else {}
     base = load_rig_toml(args.spec)[0] if args.spec else None  # None: size_rig's sizing_base
 
-    def names(text: str | None) -> tuple[str, ...] | None:
-        return tuple(n.strip() for n in text.split(",") if n.strip()) if text else None
-
-    roads = names(args.roads)
     plan = sizing_plan_from(
         fields,
-        vehicles=names(args.vehicles),
-        controllers=names(args.controllers),
-        roads=tuple(RoadSpec(r) for r in roads) if roads else None,
+        vehicles=args.vehicles,
+        controllers=args.controllers,
+        roads=tuple(RoadSpec(r) for r in args.roads) if args.roads is not None else None,
         speeds_mps=tuple(args.speeds) if args.speeds is not None else None,
         margin=args.margin,
         drive_tolerance=args.tolerance,

@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..args import add_executor_arguments, add_vehicle_arguments, finite_float, float_list
+from ..args import add_executor_arguments, add_vehicle_arguments, finite_float, float_list, name_list
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -27,12 +27,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--masses", default=None, metavar="MODE", help="scaled | vehicle (default: the plan's, scaled)")
     p.add_argument(
         "--controllers",
+        type=name_list,
         default=None,
         metavar="C1,C2,...",
         help="controllers (default: the report's five)",
     )
     p.add_argument(
         "--roads",
+        type=name_list,
         default=None,
         metavar="R1,R2,...",
         help="roads, as the report's (default: curb, sine, perryman3)",
@@ -67,8 +69,8 @@ def handle(args: argparse.Namespace) -> int:
     if not args.spec:  # the default design's plan: its identification drive and resolution
         fields.setdefault("identification_noise_m", RIG_ID_WHITE_NOISE_M)
         fields.setdefault("identification_cutoff", RIG_ID_CUTOFF)
-    names = [n.strip() for n in args.controllers.split(",") if n.strip()] if args.controllers else None
-    roads = [RoadSpec(r.strip()) for r in args.roads.split(",") if r.strip()] if args.roads else None
+    names = args.controllers
+    roads = [RoadSpec(r) for r in args.roads] if args.roads is not None else None
     plan = plan_from(
         fields,
         controllers=tuple(names) if names is not None else None,
