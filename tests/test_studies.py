@@ -254,6 +254,8 @@ def test_failed_sweep_leaves_no_stale_results_table(test_controllers, tmp_path):
         (SWEEP_TOML.replace("n = 2", "n = 2, step = 1"), "unknown speeds key(s) step"),
         ("keep = 'yes'\n" + SWEEP_TOML, "keep = 'yes' must be an array"),
         ("keep = [['light', 'sine']]\n" + SWEEP_TOML, "must be [vehicle, road kind, speed_mps]"),
+        ("keep = [['light', 'sine', 10.0]]\n" + SWEEP_TOML, "keep entry ['light', 'sine', 10] is no run of the grid"),
+        ("keep = [['heavy', 'sine', 4.0]]\n" + SWEEP_TOML, "is no run of the grid (vehicles light; roads sine"),
         (SWEEP_TOML.replace('label = "sky"', "label = 3"), "controller label 3 must be a string"),
         (SWEEP_TOML.replace('name = "mini"', "name = 3"), "study name 3 must be a non-empty string"),
         (RIG_TOML.replace('plant = "rig"', 'plant = "bench"'), "unknown plant 'bench'"),

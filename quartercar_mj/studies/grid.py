@@ -254,6 +254,17 @@ class Study:
                 raise InputError(f"study {self.name!r}: speed {speed!r} must be a finite number > 0")
             if speed > MAX_SPEED_MPS:
                 raise InputError(f"study {self.name!r}: speed {speed!r} exceeds the limit {MAX_SPEED_MPS:g} m/s")
+        grid = {(v.name, r.kind, float(s)) for v in self.vehicles for r in self.roads for s in self.speeds_mps}
+        for entry in self.keep:
+            vname, kind, speed = entry
+            if (vname, kind, float(speed)) not in grid:
+                # Matching nothing would keep nothing, silently.
+                raise InputError(
+                    f"study {self.name!r}: keep entry [{vname!r}, {kind!r}, {float(speed):g}] is no run of the grid "
+                    f"(vehicles {', '.join(sorted({v.name for v in self.vehicles}))}; roads "
+                    f"{', '.join(dict.fromkeys(r.kind for r in self.roads))}; speeds "
+                    f"{', '.join(f'{float(s):g}' for s in self.speeds_mps)})"
+                )
         for ctrl in [v.controller for v in self.variants] + ([self.reference] if self.reference else []):
             try:
                 check_controller_name(ctrl.name)
