@@ -6,9 +6,12 @@ ending ``.partial-...``) renamed into place only when the block succeeds;
 :func:`check_output_dir` and :func:`check_writable` refuse an output path before any work.
 
 Every output folder holds a marker, :data:`OUTPUT_MARKER` (``{"command": "run",
-"format": 1}``), written by the command that made it. A non-empty folder is replaced or
-resumed only if its marker names the same command and format and every entry in it is
-one that command writes (:data:`OUTPUT_FILES`); anything else refuses the replacement.
+"format": 1, "key": "..."}``), written by the command that made it. A non-empty folder is
+replaced or resumed only if its marker names the same command and format and every entry
+in it is one that command writes (:data:`OUTPUT_FILES`); anything else refuses the
+replacement. Given the new result's ``key`` (a hash of everything that changes it), a
+folder holding a *different* result (another key, or none recorded) is replaced only
+with ``force``; the same result may be written again.
 """
 
 from __future__ import annotations
@@ -111,22 +114,45 @@ def read_marker(out_dir: str | Path) -> dict | None:
     return data if isinstance(data, dict) else None
 
 
-def write_marker(out_dir: str | Path, command: Command) -> Path:
-    """Write ``out_dir/``:data:`OUTPUT_MARKER` naming ``command`` and :data:`OUTPUT_FORMAT`."""
+def write_marker(out_dir: str | Path, command: Command, key: str | None = None) -> Path:
+    """Write ``out_dir/``:data:`OUTPUT_MARKER` naming ``command``, :data:`OUTPUT_FORMAT`
+    and, if given, the result's ``key``."""
     path = Path(out_dir) / OUTPUT_MARKER
+    data: dict[str, object] = {"command": command, "format": OUTPUT_FORMAT}
+    if key is not None:
+        data["key"] = key
     with atomic_file(path) as tmp:
-        tmp.write_text(json.dumps({"command": command, "format": OUTPUT_FORMAT}) + "\n")
+        tmp.write_text(json.dumps(data) + "\n")
     return path
 
 
-def check_output_dir(out_dir: str | Path, command: Command | None) -> None:
+def _held_key(out: Path, marker: dict) -> str | None:
+    """The key of the result in an output folder: its marker's, else (a run written before
+    markers recorded one) its ``run.json``'s ``spec_key``."""
+    key = marker.get("key")
+    if isinstance(key, str):
+        return key
+    if marker.get("command") == "run":
+        try:
+            record = json.loads((out / "run.json").read_text())
+        except (OSError, ValueError):
+            return None
+        held = record.get("spec_key") if isinstance(record, dict) else None
+        return held if isinstance(held, str) else None
+    return None
+
+
+def check_output_dir(out_dir: str | Path, command: Command | None, key: str | None = None, force: bool = False) -> None:
     """Refuse an output path that is a file, or a non-empty directory that is not an earlier
-    output of ``command``.
+    output of ``command``, or (given ``key``, unless ``force``) one that holds a different
+    result of it.
 
     A non-empty directory qualifies only if its :data:`OUTPUT_MARKER` names ``command``
     and :data:`OUTPUT_FORMAT`, and every entry in it is one ``command`` writes
     (:data:`OUTPUT_FILES`; regular files, no symbolic links). ``command=None`` checks
-    only that the path is a writable directory.
+    only that the path is a writable directory. ``key`` is the new result's key: a folder
+    whose marker records another key, or none, holds a different (or unknown) result and
+    is refused unless ``force``; ``force`` never lifts the other checks.
 
     Raises
     ------
@@ -171,6 +197,15 @@ def check_output_dir(out_dir: str | Path, command: Command | None) -> None:
                 raise InputError(
                     f"output directory {shown} holds {foreign!r}, which `quartercar {command}` does not write: {refuse}"
                 )
+            held = _held_key(out, marker) if key is not None and not force else key
+            if key is not None and held != key:
+                what = (
+                    f"another result (key {held[:8]}, this one {key[:8]})" if held else "a result that records no key"
+                )
+                raise InputError(
+                    f"output directory {shown} holds {what} of `quartercar {command}`: "
+                    "not replacing it; pass --force to replace it, or choose another --out"
+                )
     check_writable(out, "output directory")
 
 
@@ -199,11 +234,13 @@ def check_writable(path: str | Path, what: str) -> None:
         raise InputError(f"{what} {str(path)!r}: cannot write into {str(probe_in)!r}: {exc.strerror or exc}") from None
 
 
-def open_study_dir(out_dir: str | Path, command: Command) -> Path:
+def open_study_dir(out_dir: str | Path, command: Command, key: str | None = None, force: bool = False) -> Path:
     """Create (or reopen for resuming) a study's output directory and mark it as ``command``'s.
 
     Nothing in it is deleted: the caller removes stale artifacts once every input (and
-    the results store) has been validated.
+    the results store) has been validated. ``key`` and ``force``: see
+    :func:`check_output_dir`; a new folder's marker records ``key``, an existing one's is
+    left to the caller to rewrite (:func:`write_marker`) once its inputs are validated.
 
     Raises
     ------
@@ -212,11 +249,11 @@ def open_study_dir(out_dir: str | Path, command: Command) -> Path:
         :func:`check_output_dir`), or a directory that cannot be created.
     """
     out = Path(out_dir)
-    check_output_dir(out, command)
+    check_output_dir(out, command, key, force)
     try:
         out.mkdir(parents=True, exist_ok=True)
         if read_marker(out) is None:
-            write_marker(out, command)
+            write_marker(out, command, key)
     except OSError as exc:
         raise InputError(f"cannot create output directory {str(out)!r}: {exc.strerror or exc}") from None
     return out
@@ -244,7 +281,9 @@ def atomic_file(path: str | Path) -> Iterator[Path]:
 
 
 @contextlib.contextmanager
-def atomic_dir(out_dir: str | Path, command: Command | None = None) -> Iterator[Path]:
+def atomic_dir(
+    out_dir: str | Path, command: Command | None = None, key: str | None = None, force: bool = False
+) -> Iterator[Path]:
     """Yield a temporary directory that replaces ``out_dir`` only if the block succeeds.
 
     Parameters
@@ -256,6 +295,7 @@ def atomic_dir(out_dir: str | Path, command: Command | None = None) -> Iterator[
         it may be a user's folder given as ``--out`` by mistake), and the new folder gets
         its :data:`OUTPUT_MARKER`. ``None`` (a subfolder of an output, such as a study's
         ``figures/``) replaces whatever is there.
+    key, force : see :func:`check_output_dir`; the marker records ``key``.
 
     Raises
     ------
@@ -263,7 +303,7 @@ def atomic_dir(out_dir: str | Path, command: Command | None = None) -> Iterator[
         ``out_dir`` is a file, or a non-empty directory that is not ``command``'s, or its
         parent cannot be created.
     """
-    check_output_dir(out_dir, command)
+    check_output_dir(out_dir, command, key, force)
     out = Path(out_dir).resolve()
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -275,7 +315,7 @@ def atomic_dir(out_dir: str | Path, command: Command | None = None) -> Iterator[
         raise InputError(f"cannot write into {str(out.parent)!r}: {exc.strerror or exc}") from None
     try:
         if command is not None:
-            write_marker(tmp, command)
+            write_marker(tmp, command, key)
         yield tmp
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -283,7 +323,7 @@ def atomic_dir(out_dir: str | Path, command: Command | None = None) -> Iterator[
     os.chmod(tmp, 0o777 & ~_UMASK)
     if command is not None:
         try:  # again: the folder may have changed during the work
-            check_output_dir(out_dir, command)
+            check_output_dir(out_dir, command, key, force)
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise

@@ -401,6 +401,13 @@ def _plain(value: Any) -> Any:
     return copy.deepcopy(value)
 
 
+def digest(*parts: Any) -> str:
+    """Hex SHA-256 of plain values and (nested) dataclasses: the key of a result that is
+    more than one run (a comparison, a validation, a study), as :meth:`RunSpec.key` is a run's."""
+    blob = json.dumps([_plain(p) for p in parts], sort_keys=True, default=str).encode()
+    return hashlib.sha256(blob).hexdigest()
+
+
 @dataclass(frozen=True)
 class RunSpec:
     """One run: vehicle, road, speed, controller, tire model, timing, seed.

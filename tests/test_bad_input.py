@@ -100,7 +100,7 @@ def test_run_replaces_its_own_earlier_output(tmp_path, capsys):
     for _ in range(2):
         assert cli(["run", "--duration", "0.05", "--out", str(out)], capsys)[0] == 0
     marker = json.loads((out / OUTPUT_MARKER).read_text())
-    assert marker == {"command": "run", "format": 1}
+    assert marker == {"command": "run", "format": 1, "key": json.loads((out / "run.json").read_text())["spec_key"]}
     (out / "sub").mkdir()  # a folder the command does not write
     refused(["run", "--duration", "0.05", "--no-log", "--out", str(out)], capsys, "holds 'sub'")
     (out / "sub").rmdir()
@@ -118,9 +118,10 @@ def test_sweep_deletes_nothing_before_its_store_is_validated(tmp_path, capsys):
     refused(["sweep", sweep_file(tmp_path), "--out", str(out), "--no-progress"], capsys, "not replacing it")
     assert tree(out) == before
     (out / "notes.txt").unlink()
-    write_marker(out, "sweep")
+    write_marker(out, "sweep")  # no key: --force to reuse it, and still nothing deleted before the store is read
     before = tree(out)
-    refused(["sweep", sweep_file(tmp_path), "--out", str(out), "--no-progress"], capsys, "results store")
+    refused(["sweep", sweep_file(tmp_path), "--out", str(out), "--no-progress"], capsys, "records no key")
+    refused(["sweep", sweep_file(tmp_path), "--out", str(out), "--no-progress", "--force"], capsys, "results store")
     assert tree(out) == before  # results.csv is still there
 
 

@@ -233,7 +233,9 @@ def test_failed_sweep_leaves_no_stale_results_table(test_controllers, tmp_path):
     out.mkdir()
     write_marker(out, "sweep")  # an earlier study's folder
     (out / "results.csv").write_text("study,label\nold,old\n")
-    assert cli.main(["sweep", str(spec), "--out", str(out), "--scheduler", "not an address", "--no-progress"]) == 2
+    # An earlier version's marker records no study key: --force reuses the folder.
+    argv = ["sweep", str(spec), "--out", str(out), "--scheduler", "not an address", "--no-progress", "--force"]
+    assert cli.main(argv) == 2
     assert not (out / "results.csv").exists()
 
 

@@ -279,6 +279,17 @@ def add_executor_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
+def add_out_arguments(p: argparse.ArgumentParser, default: str) -> None:
+    """``--out DIR`` and ``--force`` (replace a folder that holds a different result)."""
+    p.add_argument("--out", default=None, metavar="DIR", help=f"output directory (default {default})")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="replace the output directory even if it holds a different result of this command "
+        "(never a folder of another command's or with files it does not write)",
+    )
+
+
 def positive_int(text: str) -> int:
     """An integer >= 1 (argparse type)."""
     try:

@@ -20,8 +20,18 @@ from ..viz.tire import history_figure, metrics_figure
 from .output import write_run
 
 
-def write_comparison(cmp: TireComparison, out_dir: str | Path, *, log: bool = True, progress: bool = True) -> Path:
-    """Run the comparison and write every output (see the module docstring) atomically."""
+def comparison_key(cmp: TireComparison) -> str:
+    """The key of a comparison's result: a hash of the keys of its runs, in table order."""
+    from ..spec import digest
+
+    return digest([cmp.spec(c, s, t).key() for c in cmp.controllers for s in cmp.speeds_mps for t in cmp.tires])
+
+
+def write_comparison(
+    cmp: TireComparison, out_dir: str | Path, *, log: bool = True, progress: bool = True, force: bool = False
+) -> Path:
+    """Run the comparison and write every output (see the module docstring) atomically;
+    a folder holding another comparison is replaced only with ``force``."""
     plants_info = {}
     for tire in cmp.tires:
         if tire != "ideal":
@@ -29,7 +39,7 @@ def write_comparison(cmp: TireComparison, out_dir: str | Path, *, log: bool = Tr
             plants_info[tire] = {k: v for k, v in info.items() if k not in ("road", "tire")}
     title = f"{cmp.vehicle.name} vehicle, {cmp.road.kind} road"
     road = cmp.road.build(cmp.seed)
-    with atomic_dir(out_dir, "compare-tire") as tmp:
+    with atomic_dir(out_dir, "compare-tire", comparison_key(cmp), force) as tmp:
 
         def on_result(result) -> None:
             s = result.spec

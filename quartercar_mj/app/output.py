@@ -20,7 +20,7 @@ from ..sim import RunResult
 from ..viz import write_logs
 
 
-def write_run(result: RunResult, out_dir: str | Path, log: bool = True) -> Path:
+def write_run(result: RunResult, out_dir: str | Path, log: bool = True, force: bool = False) -> Path:
     """Write a run's files into ``out_dir`` atomically.
 
     Parameters
@@ -30,6 +30,9 @@ def write_run(result: RunResult, out_dir: str | Path, log: bool = True) -> Path:
     log : bool
         Also write ``run.rrd``, ``run.mcap`` and ``layout.foxglove.json`` (see :mod:`viz`).
         ``SHA256SUMS`` (every file's digest) is written either way.
+    force : bool
+        Replace a folder holding another run (its marker's key is the spec's
+        :meth:`~quartercar_mj.spec.RunSpec.key`); the same run is replaced either way.
 
     Returns
     -------
@@ -37,7 +40,7 @@ def write_run(result: RunResult, out_dir: str | Path, log: bool = True) -> Path:
         The finished output directory.
     """
     record = run_record(result)
-    with atomic_dir(out_dir, "run") as tmp:
+    with atomic_dir(out_dir, "run", record["spec_key"], force) as tmp:
         write_csv(result, tmp / "trajectory.csv")
         (tmp / "model.xml").write_text(result.model_xml)
         (tmp / "run.json").write_text(json.dumps(record, indent=2) + "\n")

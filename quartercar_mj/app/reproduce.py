@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from ..atomic import atomic_dir, atomic_file, open_study_dir
+from ..atomic import atomic_dir, atomic_file, open_study_dir, write_marker
 from ..integrity import SUMS_NAME, write_sums
 from ..profiles import Profile, default_profiles, profile
 from ..reproduction.claims import Claim, curve, evaluate_claims, labels, pick
@@ -45,7 +45,7 @@ from ..studies.grid import SWEEP_RRD_METRICS
 from ..studies.table import study_rows, write_results_csv
 from ..viz import figures
 from ..viz.sweep import write_sweep_rrd
-from .study_dir import check_study_inputs, remove_stale
+from .study_dir import check_study_inputs, remove_stale, studies_key
 
 # The controllers whose curb time histories the figures draw (figs. 9-11, against passive).
 TIME_HISTORY_LABELS = ("passive", "gpc-implicit", "lqr-preview")
@@ -198,6 +198,7 @@ def reproduce(
     on_outcome: Callable[[StudyOutcome], None] | None = None,
     timings: dict[str, float] | None = None,
     profiles: Sequence[str | Profile] | None = None,
+    force: bool = False,
 ) -> dict[str, Path]:
     """Run every report study (resuming from ``out_dir/store.sqlite``) and write the artifacts.
 
@@ -209,6 +210,9 @@ def reproduce(
         Reading profiles to run (:mod:`quartercar_mj.profiles`); default every named profile
         and the ablation's single switches. The first one's rows make the figures and the
         claims in detail; ``results.csv`` has a ``profile`` column.
+    force : bool
+        Reuse a folder whose marker records other studies (other profiles, or quick vs
+        full): its store is kept (shared runs are not rerun), its tables are rewritten.
 
     Raises
     ------
@@ -226,11 +230,13 @@ def reproduce(
     studies_of = {p.name: report_studies(quick, p) for p in profs}
     studies = [s for p in profs for s in studies_of[p.name]]
     check_study_inputs(studies)
-    out = open_study_dir(out_dir, "reproduce")
+    key = studies_key(studies)
+    out = open_study_dir(out_dir, "reproduce", key, force)
     md_path = out / "REPRODUCTION.md"
     with Store(out / "store.sqlite") as store:
         # Only now that the store is validated: a stale report must not look like this run's.
         remove_stale(out, (md_path.name, SUMS_NAME))
+        write_marker(out, "reproduce", key)  # the folder now holds these studies (--force'd ones too)
         with make_executor(scheduler, workers) as executor:
             outcome = run_studies(studies, store, executor, progress)
         if on_outcome is not None:

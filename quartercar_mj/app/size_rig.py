@@ -14,9 +14,10 @@ from ..rig.sizing import RIG_TOML, SIZING_MD, Sizing
 from ..rig.toml import rig_toml
 
 
-def write_sizing(s: Sizing, out_dir: str | Path) -> dict[str, Path]:
-    """Write ``rig.toml`` (a ``validate-rig --spec`` file), ``SIZING.md`` and ``sizing.json`` atomically."""
-    with atomic_dir(out_dir, "size-rig") as tmp:
+def write_sizing(s: Sizing, out_dir: str | Path, key: str | None = None, force: bool = False) -> dict[str, Path]:
+    """Write ``rig.toml`` (a ``validate-rig --spec`` file), ``SIZING.md`` and ``sizing.json`` atomically
+    (``key``, ``force``: see :func:`quartercar_mj.atomic.check_output_dir`)."""
+    with atomic_dir(out_dir, "size-rig", key, force) as tmp:
         (tmp / RIG_TOML).write_text(rig_toml(s))
         record = {
             "plan": dataclasses.asdict(s.plan),

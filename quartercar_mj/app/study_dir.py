@@ -23,6 +23,18 @@ def check_study_inputs(studies: Sequence[Study]) -> None:
                 road.build(study.seed)
 
 
+def studies_key(studies: Sequence[Study]) -> str:
+    """The key of the studies' result (a hash of their definitions and of the road CSVs
+    they name), recorded in the folder's marker: another study is not resumed into it silently."""
+    from ..integrity import sha256_of
+    from ..spec import digest
+
+    inputs = sorted(
+        {str(r.csv_path): sha256_of(r.csv_path) for s in studies for r in s.roads if r.kind == "csv"}.items()
+    )
+    return digest(list(studies), inputs)
+
+
 def remove_stale(out: Path, names: Iterable[str]) -> None:
     """Delete a study folder's artifacts of an earlier run (they are rewritten at the end).
 

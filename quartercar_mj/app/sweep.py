@@ -6,7 +6,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from ..atomic import atomic_dir, open_study_dir
+from ..atomic import atomic_dir, open_study_dir, write_marker
 from ..integrity import SUMS_NAME, write_sums
 from ..store import Store
 from ..studies.execute import StudyOutcome, make_executor, run_studies
@@ -14,7 +14,7 @@ from ..studies.grid import SWEEP_RRD_METRICS, Study
 from ..studies.table import study_rows, write_results_csv, write_results_parquet
 from ..viz import figures
 from ..viz.sweep import write_sweep_rrd
-from .study_dir import check_study_inputs, remove_stale
+from .study_dir import check_study_inputs, remove_stale, studies_key
 
 
 def figure_name(*parts: Any) -> str:
@@ -31,13 +31,15 @@ def write_sweep(
     workers: int | None = None,
     progress: bool = True,
     on_outcome: Callable[[StudyOutcome], None] | None = None,
+    force: bool = False,
 ) -> dict[str, Path]:
     """Run a study into ``out_dir`` (resuming from its store) and write its artifacts.
 
     Writes ``store.sqlite`` (resumable), ``results.csv`` and ``results.parquet`` (the same
     rows), ``sweep.rrd`` and one figure per vehicle (per cell of a vehicle-parameter grid)
     and road under ``figures/``: normalized metrics against speed, over several seeds
-    their median and 10-90 % band.
+    their median and 10-90 % band. A folder of another study (its marker's key) is
+    refused unless ``force`` (then its store is kept and its tables rewritten).
 
     Returns
     -------
@@ -45,11 +47,13 @@ def write_sweep(
         Artifact name to path.
     """
     check_study_inputs([study])
-    out = open_study_dir(out_dir, "sweep")
+    key = studies_key([study])
+    out = open_study_dir(out_dir, "sweep", key, force)
     with Store(out / "store.sqlite") as store:
         # Only now that the inputs and the store are validated: a previous study's table
         # must not pass for this one's if this one fails.
         remove_stale(out, ("results.csv", "results.parquet", "sweep.rrd", SUMS_NAME))
+        write_marker(out, "sweep", key)  # the folder now holds this study (a --force'd one too)
         with make_executor(scheduler, workers) as executor:
             outcome = run_studies([study], store, executor, progress)
         if on_outcome is not None:

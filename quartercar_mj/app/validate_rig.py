@@ -25,7 +25,9 @@ def write_envelope(v: RigValidation, path: Path) -> Path:
     return envelope_figure(*envelope_demands(v), path)
 
 
-def write_validation(v: RigValidation, out_dir: str | Path, logs: bool = False) -> dict[str, Path]:
+def write_validation(
+    v: RigValidation, out_dir: str | Path, logs: bool = False, key: str | None = None, force: bool = False
+) -> dict[str, Path]:
     """Write ``VALIDATION.md``, ``checks.csv``, ``rig.xml``, ``validation.json``, the drive
     files ``drives/ROAD-SPEEDmps.csv`` and ``envelope.png`` atomically.
 
@@ -36,8 +38,11 @@ def write_validation(v: RigValidation, out_dir: str | Path, logs: bool = False) 
     logs : bool
         Also write every run's folder (trajectory, ``run.json``, ``run.rrd``,
         ``run.mcap``) under ``runs/``; needs ``validate_rig(..., keep_results=True)``.
+    key, force : str, bool
+        The validation's key (recorded in the marker) and whether a folder holding
+        another one may be replaced (:func:`quartercar_mj.atomic.check_output_dir`).
     """
-    with atomic_dir(out_dir, "validate-rig") as tmp:
+    with atomic_dir(out_dir, "validate-rig", key, force) as tmp:
         with open(tmp / CHECKS_CSV, "w", newline="") as f:
             rows = [c.row() for c in v.checks]
             writer = csv.DictWriter(f, fieldnames=list(rows[0]))

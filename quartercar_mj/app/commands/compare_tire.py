@@ -8,7 +8,7 @@ from pathlib import Path
 
 from ...choices import TIRE_KINDS
 from ...errors import InputError
-from ..args import add_run_arguments, float_list, name_list, spec_from_args
+from ..args import add_out_arguments, add_run_arguments, float_list, name_list, spec_from_args
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -29,9 +29,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         metavar="T1,T2,...",
         help=f"tire models, must include ideal (default {','.join(TIRE_KINDS)})",
     )
-    p.add_argument(
-        "--out", default=None, metavar="DIR", help="output directory (default logs/compare-tire-VEHICLE-ROAD)"
-    )
+    add_out_arguments(p, "logs/compare-tire-VEHICLE-ROAD-CONTROLLERS-HASH")
     p.add_argument("--no-log", action="store_true", help="skip the Rerun/MCAP logs of the runs")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=handle)
@@ -43,7 +41,8 @@ def handle(args: argparse.Namespace) -> int:
     from ...atomic import check_output_dir
     from ...registry import check_controller_name
     from ...tire_comparison import TireComparison
-    from ..compare_tire import write_comparison
+    from ..compare_tire import comparison_key, write_comparison
+    from ..names import default_out
 
     if args.mjcf is not None:
         raise InputError("--mjcf is not an option of compare-tire: each tire model is built from its own MJCF")
@@ -69,9 +68,11 @@ def handle(args: argparse.Namespace) -> int:
         control_dt_s=base.control_dt_s,
         physics_dt_s=args.physics_dt if args.physics_dt is not None else TireComparison.physics_dt_s,
     )
-    out = Path(args.out) if args.out else Path("logs") / f"compare-tire-{cmp.vehicle.name}-{cmp.road.kind}"
-    check_output_dir(out, "compare-tire")  # before the runs, not after
-    write_comparison(cmp, out, log=not args.no_log, progress=not args.no_progress)
+    key = comparison_key(cmp)
+    ctrls = "_".join(c.name for c in cmp.controllers)
+    out = Path(args.out) if args.out else default_out("compare-tire", cmp.vehicle.name, cmp.road.kind, ctrls, key=key)
+    check_output_dir(out, "compare-tire", key, args.force)  # before the runs, not after
+    write_comparison(cmp, out, log=not args.no_log, progress=not args.no_progress, force=args.force)
     print((out / "SUMMARY.md").read_text())
     print(
         f"{out}: comparison.csv, SUMMARY.md, {len(list(out.glob('*.png')))} figures, "

@@ -5,13 +5,13 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..args import add_executor_arguments
+from ..args import add_executor_arguments, add_out_arguments
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Add ``reproduce`` and its options to the ``quartercar`` subcommands; return its parser."""
     p = subparsers.add_parser("reproduce", help="run the report's studies; write figures, results.csv, REPRODUCTION.md")
-    p.add_argument("--out", default=None, metavar="DIR", help="output directory (default logs/reproduce[-quick])")
+    add_out_arguments(p, "logs/reproduce[-quick]; resumed if it holds the same studies")
     p.add_argument("--quick", action="store_true", help="a reduced grid that runs in under a minute")
     p.add_argument(
         "--profile",
@@ -41,6 +41,7 @@ def handle(args: argparse.Namespace) -> int:
         progress=not args.no_progress,
         on_outcome=outcomes.append,
         profiles=args.profile,
+        force=args.force,
     )
     print(f"{out}: the report's studies{' (quick grid)' if args.quick else ''}")
     for path in paths.values():

@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..args import add_rig_arguments, add_run_arguments, finite_float, spec_from_args
+from ..args import add_out_arguments, add_rig_arguments, add_run_arguments, finite_float, spec_from_args
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -18,7 +18,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--plant", default="car", help="car | rig: the quarter car, or the 2-DOF test rig (default car)")
     add_rig_arguments(p)
     p.add_argument("--speed", type=finite_float, default=10.0, metavar="MPS", help="forward speed [m/s] (default 10)")
-    p.add_argument("--out", default=None, metavar="DIR", help="output directory (default logs/run-...)")
+    add_out_arguments(p, "logs/run-VEHICLE-ROAD-CONTROLLER-SPEEDmps[-TIRE]-HASH")
     p.add_argument("--no-log", action="store_true", help="skip the logs (run.rrd, run.mcap, layout.foxglove.json)")
     p.set_defaults(func=handle)
     return p
@@ -29,18 +29,22 @@ def handle(args: argparse.Namespace) -> int:
     from ...atomic import check_output_dir
     from ...identification import unsupported_identifications
     from ...sim import simulate
+    from ..names import default_out
     from ..output import write_run
 
     spec = spec_from_args(args, args.speed)
-    prefix = "rig" if spec.plant == "rig" else "run"
-    out = (
-        Path(args.out)
-        if args.out
-        else Path("logs") / f"{prefix}-{spec.vehicle.name}-{spec.road.kind}-{spec.controller.name}-{args.speed:g}mps"
-    )
-    check_output_dir(out, "run")  # before the run, not after
+    key = spec.key()
+    if args.out:
+        out = Path(args.out)
+    else:
+        prefix = "rig" if spec.plant == "rig" else "run"
+        tire = spec.tire if spec.tire != "ideal" else ""
+        out = default_out(
+            prefix, spec.vehicle.name, spec.road.kind, spec.controller.name, f"{args.speed:g}mps", tire, key=key
+        )
+    check_output_dir(out, "run", key, args.force)  # before the run, not after
     result = simulate(spec)
-    write_run(result, out, log=not args.no_log)
+    write_run(result, out, log=not args.no_log, force=args.force)
     m = result.metrics
     print(
         f"{out}: {spec.vehicle.name} {spec.road.kind} {args.speed:g} m/s {spec.controller.name}: "

@@ -6,7 +6,7 @@ import argparse
 import math
 from pathlib import Path
 
-from ..args import add_executor_arguments, finite_float, float_list, name_list
+from ..args import add_executor_arguments, add_out_arguments, finite_float, float_list, name_list
 
 
 def _travel(text: str) -> float:
@@ -74,7 +74,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         "(default: light 0.15, heavy 0.25; inf: every case)",
     )
     p.add_argument("--duration", type=finite_float, default=None, metavar="S", help="run length [s] (default 12)")
-    p.add_argument("--out", default=None, metavar="DIR", help="output directory (default logs/size-rig)")
+    add_out_arguments(p, "logs/size-rig-VEHICLES-HASH")
     p.add_argument("--show", type=int, default=10, metavar="N", help="notes to print (default 10)")
     add_executor_arguments(p)
     p.set_defaults(func=handle)
@@ -86,8 +86,9 @@ def handle(args: argparse.Namespace) -> int:
     from ...atomic import check_output_dir
     from ...rig.sizing import size_rig
     from ...rig.toml import load_rig_toml, load_sizing_toml, sizing_plan_from
-    from ...spec import RoadSpec
+    from ...spec import RoadSpec, digest
     from ...studies.execute import make_executor
+    from ..names import default_out
     from ..size_rig import write_sizing
 
     fields = load_sizing_toml(args.plan) if args.plan else {}
@@ -105,11 +106,12 @@ def handle(args: argparse.Namespace) -> int:
         suspension_travel_m=args.travel,
         duration_s=args.duration,
     )
-    out = Path(args.out) if args.out else Path("logs") / "size-rig"
-    check_output_dir(out, "size-rig")  # before the runs, not after
+    key = digest(plan, base)
+    out = Path(args.out) if args.out else default_out("size-rig", "_".join(plan.vehicles), key=key)
+    check_output_dir(out, "size-rig", key, args.force)  # before the runs, not after
     with make_executor(args.scheduler, args.workers) as executor:
         sizing = size_rig(plan, base, executor=executor, progress=not args.no_progress)
-    paths = write_sizing(sizing, out)
+    paths = write_sizing(sizing, out, key, args.force)
     print(
         f"{out}: rig sized for {', '.join(plan.vehicles)} with margin {plan.margin:g} ({sizing.wall_time_s:.1f} s wall)"
     )

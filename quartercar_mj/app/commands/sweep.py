@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..args import add_executor_arguments
+from ..args import add_executor_arguments, add_out_arguments
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -16,7 +16,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         "SHA256SUMS",
     )
     p.add_argument("spec", metavar="SPEC.toml", help="study file (see README)")
-    p.add_argument("--out", default=None, metavar="DIR", help="output directory (default logs/sweep-NAME)")
+    add_out_arguments(p, "logs/sweep-NAME; resumed if it holds the same study")
     add_executor_arguments(p)
     p.set_defaults(func=handle)
     return p
@@ -38,6 +38,7 @@ def handle(args: argparse.Namespace) -> int:
         workers=args.workers,
         progress=not args.no_progress,
         on_outcome=outcomes.append,
+        force=args.force,
     )
     print(f"{out}: study {study.name!r}, {study.n_runs} runs")
     for path in paths.values():

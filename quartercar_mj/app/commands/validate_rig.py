@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..args import add_executor_arguments, add_vehicle_arguments, finite_float, float_list, name_list
+from ..args import add_executor_arguments, add_out_arguments, add_vehicle_arguments, finite_float, float_list, name_list
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -41,7 +41,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     )
     p.add_argument("--speeds", type=float_list, default=None, metavar="V1,V2,...", help="speeds [m/s] (default 10)")
     p.add_argument("--duration", type=finite_float, default=None, metavar="S", help="run length [s] (default 12)")
-    p.add_argument("--out", default=None, metavar="DIR", help="output directory (default logs/validate-rig-VEHICLE)")
+    add_out_arguments(p, "logs/validate-rig-VEHICLE-HASH")
     p.add_argument(
         "--logs", action="store_true", help="also write every run (trajectory, run.rrd, run.mcap) under runs/"
     )
@@ -59,8 +59,9 @@ def handle(args: argparse.Namespace) -> int:
     from ...rig.toml import load_rig_toml, plan_from
     from ...rig.validate import validate_rig
     from ...rig_spec import configuration
-    from ...spec import RoadSpec
+    from ...spec import RoadSpec, digest
     from ...studies.execute import make_executor
+    from ..names import default_out
     from ..validate_rig import write_validation
 
     veh = vehicle(args.vehicle, **dict(args.overrides))
@@ -79,11 +80,12 @@ def handle(args: argparse.Namespace) -> int:
         masses=args.masses,
         duration_s=args.duration,
     )
-    out = Path(args.out) if args.out else Path("logs") / f"validate-rig-{veh.name}"
-    check_output_dir(out, "validate-rig")  # before the runs, not after
+    key = digest(veh, rig, plan)
+    out = Path(args.out) if args.out else default_out("validate-rig", veh.name, key=key)
+    check_output_dir(out, "validate-rig", key, args.force)  # before the runs, not after
     with make_executor(args.scheduler, args.workers) as executor:
         result = validate_rig(veh, rig, plan, progress=not args.no_progress, keep_results=args.logs, executor=executor)
-    paths = write_validation(result, out, logs=args.logs)
+    paths = write_validation(result, out, logs=args.logs, key=key, force=args.force)
     n_fail = len(result.failed())
     print(
         f"{out}: rig validation of the {veh.name} vehicle ({plan.masses} masses): "
