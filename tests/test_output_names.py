@@ -9,7 +9,7 @@ import re
 from pathlib import Path
 
 import pytest
-from test_bad_input import cli, refused
+from test_bad_input import SWEEP_TOML, cli, refused
 
 from quartercar_mj.app.names import safe_name
 from quartercar_mj.atomic import OUTPUT_MARKER
@@ -134,23 +134,11 @@ def test_a_second_compare_tire_keeps_the_first(tmp_path, monkeypatch, capsys):
     assert cli([*COMPARE, "--no-progress", "--seed", "1", "--out", out, "--force"], capsys)[0] == 0
 
 
-SWEEP = """
-name = "tiny"
-vehicles = ["light"]
-roads = ["sine"]
-speeds_mps = [5.0]
-duration_s = 0.1
-reference = false
-[[controllers]]
-name = "passive"
-"""
-
-
 def test_a_different_study_is_not_resumed_into_a_sweep_folder_without_force(tmp_path, capsys):
     study, out = tmp_path / "s.toml", str(tmp_path / "o")
-    study.write_text(SWEEP)
+    study.write_text(SWEEP_TOML)
     assert cli(["sweep", str(study), "--out", out, "--workers", "1", "--no-progress"], capsys)[0] == 0
     assert cli(["sweep", str(study), "--out", out, "--workers", "1", "--no-progress"], capsys)[0] == 0  # resumed
-    study.write_text(SWEEP.replace("[5.0]", "[5.0, 6.0]"))
+    study.write_text(SWEEP_TOML.replace("[5.0]", "[5.0, 6.0]"))
     refused(["sweep", str(study), "--out", out, "--workers", "1", "--no-progress"], capsys, "pass --force")
     assert cli(["sweep", str(study), "--out", out, "--workers", "1", "--no-progress", "--force"], capsys)[0] == 0
