@@ -6,7 +6,7 @@ import argparse
 import math
 from pathlib import Path
 
-from ..args import add_executor_arguments, finite_float, float_list
+from ..args import add_executor_arguments, add_out_arguments, finite_float, float_list, name_list
 
 
 def _travel(text: str) -> float:
@@ -36,12 +36,22 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument(
         "--spec", default=None, metavar="RIG.toml", help="base rig whose servo, masses and friction are kept"
     )
-    p.add_argument("--vehicles", default=None, metavar="V1,V2", help="vehicle presets (default light,heavy)")
     p.add_argument(
-        "--controllers", default=None, metavar="C1,C2,...", help="controllers (default: each vehicle's default plan's)"
+        "--vehicles", type=name_list, default=None, metavar="V1,V2", help="vehicle presets (default light,heavy)"
     )
     p.add_argument(
-        "--roads", default=None, metavar="R1,R2,...", help="roads (default: the report's curb, sine and perryman3)"
+        "--controllers",
+        type=name_list,
+        default=None,
+        metavar="C1,C2,...",
+        help="controllers (default: each vehicle's default plan's)",
+    )
+    p.add_argument(
+        "--roads",
+        type=name_list,
+        default=None,
+        metavar="R1,R2,...",
+        help="roads (default: the report's curb, sine and perryman3)",
     )
     p.add_argument("--speeds", type=float_list, default=None, metavar="V1,V2,...", help="speeds [m/s] (default 10)")
     p.add_argument("--margin", type=finite_float, default=None, metavar="M", help="design margin (default 0.25)")
@@ -64,7 +74,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         "(default: light 0.15, heavy 0.25; inf: every case)",
     )
     p.add_argument("--duration", type=finite_float, default=None, metavar="S", help="run length [s] (default 12)")
-    p.add_argument("--out", default=None, metavar="DIR", help="output directory (default logs/size-rig)")
+    add_out_arguments(p, "logs/size-rig-VEHICLES-HASH")
     p.add_argument("--show", type=int, default=10, metavar="N", help="notes to print (default 10)")
     add_executor_arguments(p)
     p.set_defaults(func=handle)
@@ -76,22 +86,19 @@ def handle(args: argparse.Namespace) -> int:
     from ...atomic import check_output_dir
     from ...rig.sizing import size_rig
     from ...rig.toml import load_rig_toml, load_sizing_toml, sizing_plan_from
-    from ...spec import RoadSpec
+    from ...spec import RoadSpec, digest
     from ...studies.execute import make_executor
+    from ..names import default_out
     from ..size_rig import write_sizing
 
     fields = load_sizing_toml(args.plan) if args.plan else {}
     base = load_rig_toml(args.spec)[0] if args.spec else None  # None: size_rig's sizing_base
 
-    def names(text: str | None) -> tuple[str, ...] | None:
-        return tuple(n.strip() for n in text.split(",") if n.strip()) if text else None
-
-    roads = names(args.roads)
     plan = sizing_plan_from(
         fields,
-        vehicles=names(args.vehicles),
-        controllers=names(args.controllers),
-        roads=tuple(RoadSpec(r) for r in roads) if roads else None,
+        vehicles=args.vehicles,
+        controllers=args.controllers,
+        roads=tuple(RoadSpec(r) for r in args.roads) if args.roads is not None else None,
         speeds_mps=tuple(args.speeds) if args.speeds is not None else None,
         margin=args.margin,
         drive_tolerance=args.tolerance,
@@ -99,11 +106,12 @@ def handle(args: argparse.Namespace) -> int:
         suspension_travel_m=args.travel,
         duration_s=args.duration,
     )
-    out = Path(args.out) if args.out else Path("logs") / "size-rig"
-    check_output_dir(out, "size-rig")  # before the runs, not after
+    key = digest(plan, base)
+    out = Path(args.out) if args.out else default_out("size-rig", "_".join(plan.vehicles), key=key)
+    check_output_dir(out, "size-rig", key, args.force)  # before the runs, not after
     with make_executor(args.scheduler, args.workers) as executor:
         sizing = size_rig(plan, base, executor=executor, progress=not args.no_progress)
-    paths = write_sizing(sizing, out)
+    paths = write_sizing(sizing, out, key, args.force)
     print(
         f"{out}: rig sized for {', '.join(plan.vehicles)} with margin {plan.margin:g} ({sizing.wall_time_s:.1f} s wall)"
     )
