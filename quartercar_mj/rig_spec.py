@@ -74,7 +74,9 @@ class RigSpec:
         Highest control / data-acquisition rate of the rig's real-time target [Hz]; one
         of its samples is the sensor-to-actuator latency the hardware loop adds (read at
         a sample, written at the next). Default 2 kHz: at 1 kHz the 1 ms latency makes
-        GPC explicit unstable on the curb (its objective 67 x), at 0.5 ms it moves 4 %.
+        GPC explicit unstable on the curb (its objective 67 x), at 0.5 ms it moves 4 %
+        (identified with its own 0.02 m road and exact fit, on 10 N guides; with the
+        default plan's identification on the light configuration, 1 ms moves it 0.25 %).
     bandwidth_ratio_min : float
         The shaker's bandwidth must exceed the wheel-hop frequency by this factor.
     mode_tolerance : float
@@ -173,8 +175,35 @@ CONFIGURATIONS: dict[str, dict[str, float]] = {
 
 
 def configuration(vehicle_name: str) -> RigSpec:
-    """The default rig set up for a vehicle preset (:data:`CONFIGURATIONS`; others: the default)."""
+    """The default rig set up for a vehicle preset (:data:`CONFIGURATIONS`; others: ``RigSpec()``).
+
+    The one default rig: ``run --plant rig``, a sweep with ``plant = "rig"``,
+    ``RunSpec(plant="rig")``, ``Study(plant="rig")``, :func:`~quartercar_mj.plants.rig.build_rig`
+    and :func:`~quartercar_mj.rig.validate.validate_rig` all use it when no rig is given
+    (``RigSpec()`` alone is the bare hardware, with rolling guides of 10 N).
+    """
     return RigSpec().replace(**CONFIGURATIONS.get(vehicle_name, {}))
+
+
+def check_carriages(veh: Vehicle, rig: RigSpec, masses: str) -> None:
+    """Refuse (``run --plant rig``, sweeps, ``validate-rig``) a vehicle carried unscaled
+    (``masses="vehicle"``) whose sprung or unsprung mass exceeds the carriages' rating
+    (:attr:`RigSpec.max_carriage_mass_kg`).
+
+    Raises
+    ------
+    InputError
+        One line, naming the mass, the rating and the way out (the scaled representation).
+    """
+    if masses != "vehicle":
+        return
+    limit = rig.max_carriage_mass_kg
+    for what, kg in (("sprung", veh.sprung_mass_kg), ("unsprung", veh.unsprung_mass_kg)):
+        if kg > limit:
+            raise InputError(
+                f"the {veh.name} vehicle's {what} mass {kg:.4g} kg exceeds the rig's {limit:g} kg carriages: "
+                'carry it scaled (--rig-masses scaled, --masses scaled, masses = "scaled")'
+            )
 
 
 def mass_scale(veh: Vehicle, rig: RigSpec) -> float:
@@ -192,7 +221,9 @@ def represent(veh: Vehicle, rig: RigSpec, masses: str = "scaled") -> Vehicle:
     masses : {"scaled", "vehicle"}
         ``scaled``: masses, spring rates, dampings and the actuator limit times
         :func:`mass_scale` (frequencies, damping ratios and displacements unchanged,
-        forces times ``s``); ``vehicle``: unchanged (may exceed the carriage limit).
+        forces times ``s``); ``vehicle``: unchanged (may exceed the carriage limit: the
+        command line and sweeps refuse that, :func:`check_carriages`; the rig validation
+        reports it as a failed check).
 
     Returns
     -------

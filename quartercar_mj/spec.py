@@ -21,7 +21,7 @@ from .errors import InputError
 from .inputs import MAX_CSV_BYTES, MAX_MJCF_BYTES, MAX_TOML_BYTES, check_input_file, read_text_input
 from .integrity import sha256_of
 from .params import Vehicle
-from .rig_spec import RigSpec, mass_scale
+from .rig_spec import RigSpec, configuration, mass_scale
 from .roads import ROAD_KINDS, Road, make_road
 
 
@@ -434,7 +434,9 @@ class RunSpec:
         given (map a vehicle onto it with :func:`quartercar_mj.rig_spec.represent`); needs
         ``tire="ideal"``.
     rig : RigSpec, optional
-        The rig's specification for ``plant="rig"`` (default ``RigSpec()``).
+        The rig's specification for ``plant="rig"`` (default: the vehicle's default
+        configuration, :func:`quartercar_mj.rig_spec.configuration` of its name, the rig
+        ``validate-rig`` validates).
     """
 
     vehicle: Vehicle
@@ -455,7 +457,7 @@ class RunSpec:
             raise InputError(f"unknown plant {self.plant!r}; choose from {', '.join(PLANT_KINDS)}")
         if self.plant == "rig":
             if self.rig is None:
-                object.__setattr__(self, "rig", RigSpec())
+                object.__setattr__(self, "rig", configuration(self.vehicle.name))
             elif not isinstance(self.rig, RigSpec):
                 raise InputError(f"rig={self.rig!r} must be a RigSpec")
             if self.tire != "ideal":

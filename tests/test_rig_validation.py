@@ -461,8 +461,10 @@ def test_the_real_time_targets_latency_is_checked():
     """A command delayed by the rig's real-time target (one of its samples): the plant
     applies the previous force until then, the blend over the step where the switch falls
     (the same impulse); the validation checks its effect on the objective. GPC explicit
-    on the curb goes unstable with a 1 kHz target's 1 ms and stays within the 10 % with the
-    default 2 kHz target's 0.5 ms."""
+    on the curb, identified with its own 0.02 m road and exact fit on 10 N guides
+    (``RigSpec()``), goes unstable with a 1 kHz target's 1 ms and stays within the 10 % with
+    the default 2 kHz target's 0.5 ms (the default plan's identification on the rig and the
+    light configuration's guides: 0.25 % at 1 kHz)."""
     from quartercar_mj.plants.rig import build_rig
 
     plant = build_rig(represent(LIGHT, RigSpec()), RigSpec())
@@ -478,7 +480,14 @@ def test_the_real_time_targets_latency_is_checked():
             mujoco.mj_step(plant.model, plant.data)
     # 0, 0.5 of 0 + 0.5 of 100, then 100; the next command likewise from 100.
     assert applied == pytest.approx([0.0, 50.0, 100.0, 100.0, 100.0, 30.0, -40.0, -40.0])
-    plan = ValidationPlan(controllers=("gpc-explicit",), roads=(RoadSpec("curb"),), duration_s=4.0, modal_test=False)
+    plan = ValidationPlan(
+        controllers=("gpc-explicit",),
+        roads=(RoadSpec("curb"),),
+        duration_s=4.0,
+        modal_test=False,
+        identification_noise_m=None,
+        identification_cutoff=None,
+    )
     name = "real-time target latency effect on the objective"
     fast = {c.name: c for c in validate_rig(LIGHT, RigSpec(), plan).checks if c.name == name}[name]
     slow = {c.name: c for c in validate_rig(LIGHT, RigSpec(sample_rate_Hz=1000.0), plan).checks if c.name == name}
@@ -640,14 +649,17 @@ def test_logged_runs_name_the_drive_they_played(tmp_path):
 
 def test_a_flagged_identification_is_never_passed_silently(tmp_path):
     """With the guide friction off the rig is linear, so a GPC implicit identified on the report's
-    sine has exact, noise-free data at its order-6 model's limit (docs/rig.md): the friction
+    sine has exact, noise-free data at its order-6 model's limit (docs/rig.md): fitted exactly
+    (no identification cutoff: the controllers' own fit, not the default plan's), the friction
     effect's check says that variant's identification is flagged unsupported."""
     from quartercar_mj.rig.cases import CaseTask, run_case
     from quartercar_mj.rig.plan import ValidationPlan
     from quartercar_mj.rig_spec import configuration
 
     veh, rig = params.vehicle("light"), configuration("light")
-    plan = ValidationPlan(controllers=("gpc-implicit",), duration_s=2.0)
+    plan = ValidationPlan(
+        controllers=("gpc-implicit",), duration_s=2.0, identification_noise_m=None, identification_cutoff=None
+    )
     drive = next(d for d in plan.drives(veh, rig) if d.label.startswith("sine"))
     road = RoadSpec("csv", csv_path=str(drive.write_csv(tmp_path / drive.file_name)))
     (spec,) = plan.specs(veh, rig, road, drive.speed_mps)

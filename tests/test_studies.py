@@ -261,11 +261,19 @@ def test_failed_sweep_leaves_no_stale_results_table(test_controllers, tmp_path):
         (RIG_TOML.replace("guide_friction_N = 35.0", "stroke = 1"), "unknown rig parameter 'stroke'"),
         (RIG_TOML.replace('plant = "rig"', 'plant = "rig"\nrig_masses = "half"'), "unknown rig mass representation"),
         (RIG_TOML.replace("rig = { guide_friction_N = 35.0 }", "rig = 3"), "rig must be a table"),
-        # The heavy vehicle unscaled is too heavy for the shaker: refused before any case runs.
+        # Unscaled, the light vehicle's 288.9 kg is above the 250 kg carriages: refused
+        # before any case runs (and the heavy vehicle's weight above the shaker's force).
         (
             RIG_TOML.replace('vehicles = ["light"]', 'vehicles = ["light", "heavy"]').replace(
                 'plant = "rig"', 'plant = "rig"\nrig_masses = "vehicle"'
             ),
+            "exceeds the rig's 250 kg carriages",
+        ),
+        (
+            RIG_TOML.replace('plant = "rig"', 'plant = "rig"\nrig = { max_carriage_mass_kg = 9000.0 }')
+            .replace('vehicles = ["light"]', 'vehicles = ["heavy"]')
+            .replace("rig = { guide_friction_N = 35.0 }\n", "")
+            .replace('plant = "rig"', 'plant = "rig"\nrig_masses = "vehicle"'),
             "exceeds the shaker force limit",
         ),
     ],

@@ -195,8 +195,9 @@ def add_rig_arguments(p: argparse.ArgumentParser) -> None:
         "--rig-spec",
         default=None,
         metavar="RIG.toml",
-        help="rig specification file (RigSpec fields; default: the built-in rig; its [validation] table "
-        "is only used by validate-rig)",
+        help="rig specification file (RigSpec fields over the vehicle's default configuration, e.g. "
+        "validate-rig's rig.toml; default: that configuration, the rig validate-rig validates; its "
+        "[validation] table is only used by validate-rig)",
     )
     p.add_argument(
         "--rig-masses",
@@ -219,13 +220,20 @@ def spec_from_args(args: argparse.Namespace, speed_mps: float):
     plant, rig = getattr(args, "plant", "car"), None
     if plant == "rig":
         from ..rig.toml import load_rig_toml, plan_from
-        from ..rig_spec import RigSpec, represent
+        from ..rig_spec import check_carriages, configuration, represent
         from ..spec import represent_controller
 
-        rig, plan_fields = load_rig_toml(args.rig_spec) if args.rig_spec else (RigSpec(), {})
-        plan_from(plan_fields)  # a [validation] table is validate-rig's; still, bad values are errors here
+        # The vehicle's default configuration, the rig validate-rig validates; a rig file's
+        # fields replace its values.
+        base = configuration(veh.name)
+        rig, plan_fields = load_rig_toml(args.rig_spec, base) if args.rig_spec else (base, {})
+        # A [validation] table is validate-rig's; its bad values are errors here too, and a
+        # GPC identifies as the validation makes it on this rig (its identification road and
+        # resolution: ValidationPlan.identification), so a run replays the validation's case.
+        plan = plan_from(plan_fields)
         masses = args.rig_masses or "scaled"
-        ctrl = represent_controller(controller_spec_from_args(args), veh, rig, masses)
+        check_carriages(veh, rig, masses)
+        ctrl = plan.identification(represent_controller(controller_spec_from_args(args), veh, rig, masses))
         veh = represent(veh, rig, masses)
     else:
         for flag, value in (

@@ -12,6 +12,8 @@ from ..atomic import atomic_dir
 from ..integrity import write_sums
 from ..record import jsonable
 from ..rig.report import CHECKS_CSV, VALIDATION_MD, validation_markdown
+from ..rig.sizing import RIG_TOML
+from ..rig.toml import validation_toml
 from ..rig.validate import RigValidation, envelope_demands
 from ..viz.rig_envelope import envelope_figure
 from .output import write_run
@@ -26,7 +28,8 @@ def write_envelope(v: RigValidation, path: Path) -> Path:
 
 
 def write_validation(v: RigValidation, out_dir: str | Path, logs: bool = False) -> dict[str, Path]:
-    """Write ``VALIDATION.md``, ``checks.csv``, ``rig.xml``, ``validation.json``, the drive
+    """Write ``VALIDATION.md``, ``checks.csv``, ``rig.xml``, ``rig.toml`` (the rig and plan
+    validated, :func:`~quartercar_mj.rig.toml.validation_toml`), ``validation.json``, the drive
     files ``drives/ROAD-SPEEDmps.csv`` and ``envelope.png`` atomically.
 
     Parameters
@@ -45,6 +48,16 @@ def write_validation(v: RigValidation, out_dir: str | Path, logs: bool = False) 
             writer.writerows(rows)
         if v.model_xml:
             (tmp / "rig.xml").write_text(v.model_xml)
+        (tmp / RIG_TOML).write_text(
+            validation_toml(
+                v.rig,
+                v.plan,
+                f"The rig and plan `quartercar validate-rig` validated for the {v.vehicle.name} vehicle "
+                f"({'PASS' if v.passed else 'FAIL'}; VALIDATION.md).\n"
+                "Replay: `quartercar validate-rig --spec rig.toml`; run on it: `quartercar run --plant rig "
+                "--rig-spec rig.toml`.",
+            )
+        )
         record = {
             "vehicle": dataclasses.asdict(v.vehicle),
             "rig": dataclasses.asdict(v.rig),
@@ -89,4 +102,9 @@ def write_validation(v: RigValidation, out_dir: str | Path, logs: bool = False) 
         (tmp / VALIDATION_MD).write_text(validation_markdown(v, figure))
         write_sums(tmp)
     out = Path(out_dir)
-    return {"report": out / VALIDATION_MD, "checks": out / CHECKS_CSV, "record": out / "validation.json"}
+    return {
+        "report": out / VALIDATION_MD,
+        "checks": out / CHECKS_CSV,
+        "record": out / "validation.json",
+        "rig": out / RIG_TOML,
+    }

@@ -65,7 +65,7 @@ import numpy as np
 from ..choices import MASS_MODES
 from ..errors import InputError
 from ..params import GRAVITY_MPS2, Vehicle
-from ..rig_spec import RigSpec, mass_scale, represent
+from ..rig_spec import RigSpec, configuration, mass_scale, represent
 from .base import Plant
 from .ideal import MEASURED
 from .mjcf import MJCF_DIR, check_required, compile_spec, load_spec
@@ -605,7 +605,8 @@ def build_rig(
     veh : Vehicle
         The vehicle as the rig carries it (see :func:`represent`).
     rig : RigSpec, optional
-        Default: ``RigSpec()``.
+        Default: the vehicle's default configuration
+        (:func:`quartercar_mj.rig_spec.configuration` of its name).
     physics_dt_s : float
         MuJoCo step [s] (RK4).
     mjcf_path : path, optional
@@ -616,7 +617,7 @@ def build_rig(
     RigPlant
         At static equilibrium.
     """
-    rig = rig if rig is not None else RigSpec()
+    rig = rig if rig is not None else configuration(veh.name)
     path = Path(mjcf_path) if mjcf_path is not None else RIG_SCENE
     spec = load_spec(path)
     check_required(

@@ -82,6 +82,11 @@ DEFAULT_ROADS = (RoadSpec("curb"), RoadSpec("sine"), RoadSpec("perryman3"))
 class ValidationPlan:
     """Which runs a validation makes on the rig.
 
+    ``ValidationPlan()`` is the plan ``quartercar validate-rig`` makes without ``--spec``
+    and options (the default controllers are every preset's,
+    :func:`default_controllers`); with ``validate_rig(veh)`` and no rig, the rig is the
+    vehicle's default configuration (:func:`quartercar_mj.rig_spec.configuration`).
+
     Attributes
     ----------
     controllers : tuple of str
@@ -131,13 +136,15 @@ class ValidationPlan:
         car it is compared with, where below the controller's own: the identification
         drive the shaker plays (``quartercar validate-rig`` without ``--spec``:
         :data:`RIG_ID_WHITE_NOISE_M`, within half the default shaker's envelope). Default:
-        the controllers' own (0.02 m).
+        :data:`RIG_ID_WHITE_NOISE_M` (the command line's too, with or without ``--spec``);
+        None: the controllers' own (0.02 m).
     identification_cutoff : float, optional
         Resolution of a GPC's identification data on the rig and on the car it is
         compared with (``ControllerSpec.id_cutoff``: directions of the column-scaled data
         matrix below this fraction of the largest are not fitted; ``quartercar
         validate-rig`` without ``--spec``: :data:`RIG_ID_CUTOFF`). Default: the
-        controllers' own (0, the report's fit).
+        :data:`RIG_ID_CUTOFF` (the command line's too); 0: the report's exact fit; None: the
+        controllers' own.
     """
 
     controllers: tuple[str, ...] = DEFAULT_CONTROLLERS
@@ -156,8 +163,8 @@ class ValidationPlan:
     mechanism_checks: bool = True
     drive_mode: DriveMode = "envelope"
     modal_test: bool = True
-    identification_noise_m: float | None = None
-    identification_cutoff: float | None = None
+    identification_noise_m: float | None = RIG_ID_WHITE_NOISE_M
+    identification_cutoff: float | None = RIG_ID_CUTOFF
 
     def __post_init__(self) -> None:
         for name in self.controllers:

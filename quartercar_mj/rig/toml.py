@@ -1,6 +1,7 @@
 """The rig's TOML files: rig files (:class:`~quartercar_mj.rig_spec.RigSpec` fields and a
 ``[validation]`` table, :func:`load_rig_toml`), size-rig test plans
-(:func:`load_sizing_toml`), and the sized rig written as a rig file (:func:`rig_toml`).
+(:func:`load_sizing_toml`), and the sized rig (:func:`rig_toml`) and a validated rig
+(:func:`validation_toml`) written as rig files.
 """
 
 from __future__ import annotations
@@ -31,8 +32,11 @@ def _road(entry: Any, path: str) -> RoadSpec:
     raise InputError(f"road {entry!r} in {path!r} must be a name ({', '.join(ROAD_KINDS)}) or a table")
 
 
-def load_rig_toml(path: str | Path) -> tuple[RigSpec, dict[str, Any]]:
+def load_rig_toml(path: str | Path, base: RigSpec | None = None) -> tuple[RigSpec, dict[str, Any]]:
     """Read a rig file: :class:`RigSpec` fields at the top, a ``[validation]`` table.
+
+    The fields it states replace ``base``'s (default ``RigSpec()``; the command line passes
+    the vehicle's default configuration, :func:`quartercar_mj.rig_spec.configuration`).
 
     Example::
 
@@ -59,7 +63,7 @@ def load_rig_toml(path: str | Path) -> tuple[RigSpec, dict[str, Any]]:
     plan = data.pop("validation", {})
     if not isinstance(plan, dict):
         raise InputError(f"'validation' in {str(p)!r} must be a table")
-    rig = RigSpec().replace(**data)
+    rig = (base if base is not None else RigSpec()).replace(**data)
     return rig, plan_table(plan, _PLAN_KEYS, "validation", str(p))
 
 
@@ -119,6 +123,46 @@ def _road_entry(road: RoadSpec) -> dict[str, Any]:
     }
 
 
+def _rig_lines(rig: RigSpec) -> list[str]:
+    """Every :class:`RigSpec` field as a TOML line."""
+    return [f"{f.name} = {_toml_value(_rig_value(getattr(rig, f.name)))}" for f in dataclasses.fields(RigSpec)]
+
+
+def _rig_value(value: Any) -> Any:
+    return value if isinstance(value, str) else float(value)
+
+
+# What a plan's None means, written as the value that does the same (TOML has no null):
+# the controllers' own identification road (0.02 m, above which the plan never raises it)
+# and fit (cutoff 0).
+_NONE_AS = {"identification_noise_m": 0.02, "identification_cutoff": 0.0}
+
+
+def validation_toml(rig: RigSpec, plan: ValidationPlan, header: str = "") -> str:
+    """A rig and its validation plan as a rig file (``validate-rig --spec``, ``run
+    --rig-spec``): every :class:`RigSpec` field and every :class:`ValidationPlan` field in
+    ``[validation]``; :func:`load_rig_toml` and :func:`plan_from` read back the same rig
+    and plan (a suspension travel left to the preset is omitted, so it stays the preset's)."""
+    lines = [f"# {line}" if line else "#" for line in header.splitlines()]
+    lines += _rig_lines(rig) + ["", "[validation]"]
+    for f in dataclasses.fields(ValidationPlan):
+        value = getattr(plan, f.name)
+        if value is None:
+            if f.name not in _NONE_AS:
+                continue
+            value = _NONE_AS[f.name]
+        if f.name == "roads":
+            value = [_road_entry(r) for r in value]
+        elif f.name == "speeds_mps":
+            value = [float(v) for v in value]
+        elif isinstance(value, tuple):
+            value = list(value)
+        elif isinstance(value, (int, float)) and not isinstance(value, bool) and f.name != "seed":
+            value = float(value)
+        lines.append(f"{f.name} = {_toml_value(value)}")
+    return "\n".join(lines) + "\n"
+
+
 def rig_toml(s: Sizing) -> str:
     """The sized rig as a ``validate-rig --spec`` file: every :class:`RigSpec` field and a
     ``[validation]`` table with the plan's runs and its least demanding drives."""
@@ -126,7 +170,7 @@ def rig_toml(s: Sizing) -> str:
         "# Rig specification sized by `quartercar size-rig` for the plan below, margin "
         f"{s.plan.margin:g} (SIZING.md has the worst case behind every number).",
     ]
-    lines += [f"{f.name} = {_toml_value(float(getattr(s.rig, f.name)))}" for f in dataclasses.fields(RigSpec)]
+    lines += _rig_lines(s.rig)
     lines += ["", "[validation]"]
     if s.plan.controllers:
         lines.append(f"controllers = {_toml_value(list(s.plan.controllers))}")
@@ -189,4 +233,5 @@ __all__ = [
     "plan_table",
     "rig_toml",
     "sizing_plan_from",
+    "validation_toml",
 ]

@@ -19,12 +19,12 @@ import numpy as np
 
 from ..params import Vehicle
 from ..plants.rig import build_rig, overload
-from ..rig_spec import RigSpec, represent
+from ..rig_spec import RigSpec, configuration, represent
 from ..spec import RoadSpec
 from .cases import CarDemand, CaseTask, Effect, real_time_latency_s, run_case
 from .checks import Check, Feasibility, drive_checks, feasibility, rig_checks
 from .drive import Drive, ShakerEnvelope, band_amplitudes
-from .plan import REPORT_ROADS, ValidationPlan, road_label
+from .plan import REPORT_ROADS, ValidationPlan, default_controllers, road_label
 
 
 @dataclass
@@ -96,7 +96,12 @@ def validate_rig(
     ----------
     veh : Vehicle
     rig : RigSpec, optional
+        Default: the vehicle's default configuration
+        (:func:`quartercar_mj.rig_spec.configuration`), what ``quartercar validate-rig``
+        validates without ``--spec``.
     plan : ValidationPlan, optional
+        Default: ``ValidationPlan()`` with the preset's controllers
+        (:func:`~quartercar_mj.rig.plan.default_controllers`), the command line's plan.
     progress : bool
         Show a tqdm progress bar over the cases.
     keep_results : bool
@@ -124,8 +129,8 @@ def validate_rig(
     from tqdm import tqdm
 
     t0 = time.perf_counter()
-    rig = rig if rig is not None else RigSpec()
-    plan = plan if plan is not None else ValidationPlan()
+    rig = rig if rig is not None else configuration(veh.name)
+    plan = plan if plan is not None else ValidationPlan(controllers=default_controllers(veh.name))
     checks = rig_checks(veh, rig, plan)
     carried = represent(veh, rig, plan.masses)
     why = overload(carried, rig)  # a finding; any other build error is bad input

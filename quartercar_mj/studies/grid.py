@@ -25,7 +25,7 @@ from ..errors import InputError
 from ..params import Vehicle
 from ..plants.rig import check_buildable
 from ..registry import check_controller_name
-from ..rig_spec import RigSpec, represent
+from ..rig_spec import RigSpec, check_carriages, configuration, represent
 from ..spec import MAX_SPEED_MPS, ControllerSpec, PlantKind, RoadSpec, RunSpec, represent_controller
 from ..store import Store
 
@@ -98,16 +98,16 @@ class Group:
         (:func:`quartercar_mj.rig_spec.represent`, :func:`~quartercar_mj.spec.represent_controller`).
         """
         if self.plant == "rig":
-            assert self.rig is not None  # Study.__post_init__ gives a rig study's groups a RigSpec
+            rig = self.rig if self.rig is not None else configuration(self.vehicle.name)
             return RunSpec(
-                vehicle=represent(self.vehicle, self.rig, self.rig_masses),
+                vehicle=represent(self.vehicle, rig, self.rig_masses),
                 road=self.road,
                 speed_mps=self.speed_mps,
-                controller=represent_controller(controller, self.vehicle, self.rig, self.rig_masses),
+                controller=represent_controller(controller, self.vehicle, rig, self.rig_masses),
                 duration_s=self.duration_s,
                 seed=self.seed,
                 plant="rig",
-                rig=self.rig,
+                rig=rig,
             )
         return RunSpec(
             vehicle=self.vehicle,
@@ -188,7 +188,9 @@ class Study:
     plant : {"car", "rig"}
         ``rig``: every run on the 2-DOF test rig (:mod:`quartercar_mj.plants.rig`).
     rig : RigSpec, optional
-        The rig (default ``RigSpec()``); only with ``plant="rig"``.
+        The rig; only with ``plant="rig"``. Default (None): each vehicle's default
+        configuration (:func:`quartercar_mj.rig_spec.configuration`), the rig
+        ``validate-rig`` validates.
     rig_masses : {"scaled", "vehicle"}
         How the rig carries each vehicle (:func:`quartercar_mj.rig_spec.represent`).
     """
@@ -216,9 +218,7 @@ class Study:
         if len(set(self.seeds)) != len(self.seeds):
             raise InputError(f"study {self.name!r} lists a seed twice")
         if self.plant == "rig":
-            if self.rig is None:
-                object.__setattr__(self, "rig", RigSpec())
-            elif not isinstance(self.rig, RigSpec):
+            if self.rig is not None and not isinstance(self.rig, RigSpec):
                 raise InputError(f"study {self.name!r}: rig={self.rig!r} must be a RigSpec")
             if self.rig_masses not in MASS_MODES:
                 raise InputError(
@@ -272,9 +272,10 @@ class Study:
                 f"are {steps:.3g} steps, above the limit {MAX_STUDY_PHYSICS_STEPS:.0e}"
             )
         if self.plant == "rig":
-            assert self.rig is not None  # filled in above
             for veh in self.vehicles:  # a rig that cannot carry one of them fails before any case runs
-                check_buildable(represent(veh, self.rig, self.rig_masses), self.rig, spec.physics_dt_s)
+                rig = self.rig if self.rig is not None else configuration(veh.name)
+                check_carriages(veh, rig, self.rig_masses)
+                check_buildable(represent(veh, rig, self.rig_masses), rig, spec.physics_dt_s)
 
     def road_labels(self) -> dict[RoadSpec, str]:
         """A name per road, unique in the study: its kind, plus what tells roads of the

@@ -53,20 +53,20 @@ def handle(args: argparse.Namespace) -> int:
     """Run ``quartercar validate-rig`` with its parsed options; return the exit status."""
     from ...atomic import check_output_dir
     from ...params import vehicle
-    from ...rig.plan import RIG_ID_CUTOFF, RIG_ID_WHITE_NOISE_M, default_controllers
+    from ...rig.plan import default_controllers
     from ...rig.toml import load_rig_toml, plan_from
     from ...rig.validate import validate_rig
-    from ...rig_spec import configuration
+    from ...rig_spec import check_carriages, configuration
     from ...spec import RoadSpec
     from ...studies.execute import make_executor
     from ..validate_rig import write_validation
 
     veh = vehicle(args.vehicle, **dict(args.overrides))
-    rig, fields = load_rig_toml(args.spec) if args.spec else (configuration(args.vehicle), {})
-    fields.setdefault("controllers", default_controllers(args.vehicle))
-    if not args.spec:  # the default design's plan: its identification drive and resolution
-        fields.setdefault("identification_noise_m", RIG_ID_WHITE_NOISE_M)
-        fields.setdefault("identification_cutoff", RIG_ID_CUTOFF)
+    # A rig file's fields are changes to the vehicle's default configuration (the rig a
+    # `run --plant rig` and a sweep use); a plan's, to ValidationPlan()'s.
+    base = configuration(veh.name)
+    rig, fields = load_rig_toml(args.spec, base) if args.spec else (base, {})
+    fields.setdefault("controllers", default_controllers(veh.name))
     names = [n.strip() for n in args.controllers.split(",") if n.strip()] if args.controllers else None
     roads = [RoadSpec(r.strip()) for r in args.roads.split(",") if r.strip()] if args.roads else None
     plan = plan_from(
@@ -77,6 +77,7 @@ def handle(args: argparse.Namespace) -> int:
         masses=args.masses,
         duration_s=args.duration,
     )
+    check_carriages(veh, rig, plan.masses)  # an unscaled vehicle above the carriages: refused
     out = Path(args.out) if args.out else Path("logs") / f"validate-rig-{veh.name}"
     check_output_dir(out, "validate-rig")  # before the runs, not after
     with make_executor(args.scheduler, args.workers) as executor:
