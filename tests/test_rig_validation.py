@@ -407,13 +407,16 @@ def test_a_case_beyond_the_vehicle_is_the_plans_not_the_rigs(tmp_path):
     """The absolute-state LQR on the curb asks the car model itself (no end stops) for more
     suspension travel than the light vehicle's 0.15 m: the case is reported in part (a) with
     the car's own peak (recomputed here from a separate car run on the same drive file) and
-    not played, so the validation passes; with no travel limit it is played and fails the
-    rig's suspension stroke by a margin."""
+    not played, so every check passes, but the verdict fails (0 of its 1 case played, below
+    the plan's min_played_fraction); with no travel limit it is played and fails the rig's
+    suspension stroke by a margin."""
     plan = ValidationPlan(
         controllers=("lqr",), roads=(RoadSpec("curb"),), duration_s=3.0, modal_test=False, mechanism_checks=False
     )
     v = validate_rig(LIGHT, RigSpec(), plan)
-    assert v.passed, [(c.case, c.name) for c in v.failed()]
+    assert v.checks_passed, [(c.case, c.name) for c in v.failed()]
+    assert not v.passed and v.played_fraction == 0.0 and list(v.not_played) == ["lqr / curb @ 10 m/s"]
+    assert validate_rig(LIGHT, RigSpec(), dataclasses.replace(plan, min_played_fraction=0.0)).passed
     (demand,) = v.demands
     assert not demand.played and demand.travel_m == 0.15
     assert not [c for c in v.checks if c.case == demand.case]

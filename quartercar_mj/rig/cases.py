@@ -125,12 +125,20 @@ class CarDemand:
         Peak and RMS suspension travel ``|z_s - z_u|`` of the car model [m].
     travel_m : float
         The vehicle's suspension travel the plan assumes [m] (inf: no limit).
+    car_min_tire_N, rig_min_tire_N : float
+        Minimum tire load of the car model and of the rig run (nan: not run) [N]; below
+        0 the bilateral tire spring is in tension, where a real tire leaves the road.
+    static_tire_N : float
+        The static tire load of the vehicle as carried [N].
     """
 
     case: str
     peak_m: float
     rms_m: float
     travel_m: float
+    car_min_tire_N: float = math.nan
+    rig_min_tire_N: float = math.nan
+    static_tire_N: float = math.nan
 
     @property
     def played(self) -> bool:
@@ -191,7 +199,14 @@ def run_case(task: CaseTask) -> tuple[list[Check], list[Effect], Any, CarDemand 
         car_failure = Check(case, "car model run completes", math.nan, 0.0, "", "min", note=str(exc))
     else:
         susp = np.asarray(reference["susp_defl_m"], float)
-        demand = CarDemand(case, float(np.max(np.abs(susp))), float(np.sqrt(np.mean(susp**2))), task.travel_m)
+        demand = CarDemand(
+            case,
+            float(np.max(np.abs(susp))),
+            float(np.sqrt(np.mean(susp**2))),
+            task.travel_m,
+            car_min_tire_N=float(np.min(reference["tire_force_N"])),
+            static_tire_N=float(spec.vehicle.static_tire_load_N),
+        )
         if not demand.played:
             return [], effects, None, demand
     try:
@@ -205,6 +220,8 @@ def run_case(task: CaseTask) -> tuple[list[Check], list[Effect], Any, CarDemand 
         checks = [Check(case, "run completes", math.nan, 0.0, "", "min", note=note)]
         return checks + ([car_failure] if car_failure is not None else []), effects, None, demand
     traj = result.trajectory
+    if demand is not None:
+        demand = dataclasses.replace(demand, rig_min_tire_N=float(np.min(traj["tire_force_N"])))
     assert spec.rig is not None  # a rig case's spec (plant="rig"): RunSpec fills in its RigSpec
     checks = run_checks(case, traj, spec.rig)
     for reason in unsupported_identifications(result.controller_info):

@@ -223,6 +223,9 @@ class Drive:
         The road under the tire on the same time grid [m].
     tolerance : float
         The distortion the plan accepts for this drive (what it was built to).
+    amplitude_fraction : float
+        The amplitude the road is played at: ``RMS_band(drive) / RMS_band(road)`` over
+        :attr:`band_Hz` after the fade-in (a sine's amplitude factor; 1 for a flat road).
     """
 
     road: str
@@ -237,6 +240,7 @@ class Drive:
     demand: Demand
     road_z_m: np.ndarray = field(repr=False)
     tolerance: float = math.inf
+    amplitude_fraction: float = 1.0
 
     @property
     def label(self) -> str:
@@ -522,9 +526,13 @@ class _Shaping:
 
     def distortion(self, z: np.ndarray) -> float:
         """Relative change of the band RMS height of ``z`` against the road's."""
+        return abs(self.fraction(z) - 1.0)
+
+    def fraction(self, z: np.ndarray) -> float:
+        """The band RMS height of ``z`` as a fraction of the road's (1 for a flat road)."""
         if self.road_rms > 0:
-            return abs(band_rms_m(z, self.dt_s, self.band_Hz, self.skip_s) / self.road_rms - 1.0)
-        return 0.0
+            return band_rms_m(z, self.dt_s, self.band_Hz, self.skip_s) / self.road_rms
+        return 1.0
 
     def finish(self, z: np.ndarray, method: DriveMethod, detail: str) -> Drive:
         """The drive of command ``z`` [m]."""
@@ -542,6 +550,7 @@ class _Shaping:
             demand=Demand.of(z, self.dt_s, self.env),
             road_z_m=self.z_road,
             tolerance=self.tolerance,
+            amplitude_fraction=self.fraction(z),
         )
 
     def amplitude(self, shape: np.ndarray) -> tuple[float, str]:

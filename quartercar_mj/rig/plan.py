@@ -63,6 +63,15 @@ VEHICLE_SUSPENSION_TRAVEL_M = {"light": 0.15, "heavy": 0.25}
 # scale with its amplitude, so the plan accepts it down to a tenth of the report's (a band
 # RMS distortion of up to 0.9); the other roads keep the 10 % of `drive_tolerance`.
 SINE_DRIVE_TOLERANCE = 0.9
+# The share of the plan's cases a validation must play on the rig to pass
+# (:attr:`ValidationPlan.min_played_fraction`): a case not played (beyond the vehicle's own
+# travel, or a drive the shaker refuses) tests nothing of the rig, so it counts against the
+# verdict. Two of every three: with fewer, a third of what the plan names was never on the
+# rig and "PASS" would speak for it. The default plans play 11 of 15 (73 %): LQR and GPC
+# implicit with the table weights take the car model itself beyond the vehicle's travel on
+# the curb and Perryman 3 (no rig could play them); one more unplayed case (10 of 15, 67 %)
+# still passes, two (9 of 15) fail.
+MIN_PLAYED_FRACTION = 2.0 / 3.0
 
 
 def is_gpc(name: str) -> bool:
@@ -145,6 +154,10 @@ class ValidationPlan:
         validate-rig`` without ``--spec``: :data:`RIG_ID_CUTOFF`). Default: the
         :data:`RIG_ID_CUTOFF` (the command line's too); 0: the report's exact fit; None: the
         controllers' own.
+    min_played_fraction : float
+        Share of the plan's cases (controllers x roads x speeds) the validation must play
+        on the rig to pass (default :data:`MIN_PLAYED_FRACTION`, 2/3): a case not played
+        (beyond the vehicle's travel, or its drive refused) counts against it.
     """
 
     controllers: tuple[str, ...] = DEFAULT_CONTROLLERS
@@ -165,6 +178,7 @@ class ValidationPlan:
     modal_test: bool = True
     identification_noise_m: float | None = RIG_ID_WHITE_NOISE_M
     identification_cutoff: float | None = RIG_ID_CUTOFF
+    min_played_fraction: float = MIN_PLAYED_FRACTION
 
     def __post_init__(self) -> None:
         for name in self.controllers:
@@ -189,6 +203,9 @@ class ValidationPlan:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (lo < v <= hi):
                 raise InputError(f"{name}={v!r} must be a number in ({lo:g}, {hi:g}]")
+        m = self.min_played_fraction
+        if isinstance(m, bool) or not isinstance(m, (int, float)) or not (0 <= m <= 1):
+            raise InputError(f"min_played_fraction={m!r} must be a number in [0, 1]")
         n = self.identification_noise_m
         if n is not None and (isinstance(n, bool) or not isinstance(n, (int, float)) or not (0 < n < math.inf)):
             raise InputError(f"identification_noise_m={n!r} must be a finite number > 0 [m]")
@@ -316,6 +333,7 @@ __all__ = [
     "DEFAULT_CONTROLLERS",
     "DEFAULT_ROADS",
     "LEFT_OUT",
+    "MIN_PLAYED_FRACTION",
     "REPORT_CONTROLLERS",
     "REPORT_ROADS",
     "REPORT_SPEEDS_MPS",

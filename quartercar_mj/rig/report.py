@@ -54,6 +54,92 @@ def _check_rows(checks: Sequence[Check]) -> list[list[str]]:
     ]
 
 
+def _pct(x: float) -> str:
+    return f"{100 * x:.0f} %"
+
+
+def _amplitudes(v: RigValidation) -> str:
+    return ", ".join(f"{d.label} {d.amplitude_fraction:.3g}" for d in v.drives)
+
+
+def _verdict_head(v: RigValidation, extra: str = "") -> str:
+    """``PASS, 226 of 226 checks pass; 11 of 15 cases played (73 %, the plan requires 67 %)``."""
+    n_fail, n = len(v.failed()), len(v.checks)
+    played, cases = len(v.played()), len(v.cases)
+    need = v.plan.min_played_fraction
+    head = f"{'PASS' if v.passed else 'FAIL'}, {n - n_fail} of {n} checks pass"
+    head += f"; {played} of {cases} cases played ({_pct(v.played_fraction)}, the plan requires {_pct(need)}"
+    return head + ("" if v.enough_played else ": too few") + extra + ")"
+
+
+def _not_played_groups(v: RigValidation) -> dict[str, list[str]]:
+    """The cases not played, grouped by the kind of reason."""
+    groups: dict[str, list[str]] = {}
+    for case, why in v.not_played.items():
+        kind = why.split(":")[0]
+        groups.setdefault(kind, []).append(case)
+    return groups
+
+
+def summary_line(v: RigValidation) -> str:
+    """The verdict in one line (what ``quartercar validate-rig`` prints): the checks, the
+    cases played and not played (and why), the amplitude each road was played at and the
+    cases whose tire load went negative."""
+    parts = [_verdict_head(v)]
+    if v.not_played:
+        groups = "; ".join(f"{', '.join(cases)} ({kind})" for kind, cases in _not_played_groups(v).items())
+        parts.append(f"not played: {groups}")
+    if v.drives:
+        parts.append(f"roads played at {_amplitudes(v)} of their amplitude")
+    tension = v.tension()
+    parts.append(
+        f"tire load negative (tension: a real tire would leave the platform) in {len(tension)} of "
+        f"{len(v.played())} played cases" + (f": {', '.join(d.case for d in tension)}" if tension else "")
+    )
+    return "; ".join(parts)
+
+
+def verdict_lines(v: RigValidation) -> list[str]:
+    """The first lines of ``VALIDATION.md``: the verdict and what it tested."""
+    plan = v.plan
+    lines = [
+        "**"
+        + _verdict_head(
+            v,
+            f"; `min_played_fraction` {plan.min_played_fraction:.3g}: a case not played tests nothing of the rig "
+            "and counts against the verdict",
+        ).replace(", ", "**: ", 1)
+        + ".",
+        "",
+    ]
+    if v.not_played:
+        lines.append(f"- **Not played** ({len(v.not_played)} of {len(v.cases)} cases):")
+        lines += [f"  - {case}: {why}" for case, why in v.not_played.items()]
+    else:
+        lines.append(f"- **Played**: all {len(v.cases)} cases.")
+    if v.drives:
+        lines.append(
+            "- **Amplitude played** (band RMS of the drive over the road's, the band the vehicle responds to; "
+            f"the plan's roads, the report's by default): {_amplitudes(v)}."
+        )
+    tension = v.tension()
+    played = len(v.played())
+    if tension:
+        lines.append(
+            f"- **Tire load negative in {len(tension)} of {played} played cases**: the tire spring pulls the "
+            "wheel down where a real tire would leave the platform (the road, for the car). The rig and the "
+            "car model agree there only because both tire springs are bilateral; no lift-off is modelled. "
+            "Minimum tire load, rig / car model, against the static load:"
+        )
+        lines += [
+            f"  - {d.case}: {_fmt(d.rig_min_tire_N)} / {_fmt(d.car_min_tire_N)} N of {_fmt(d.static_tire_N)} N"
+            for d in tension
+        ]
+    else:
+        lines.append(f"- **Tire load**: positive throughout in all {played} played cases (the tire stays on).")
+    return lines + [""]
+
+
 def validation_markdown(v: RigValidation, figure: str | None = None) -> str:
     """The ``VALIDATION.md`` report.
 
@@ -65,10 +151,10 @@ def validation_markdown(v: RigValidation, figure: str | None = None) -> str:
     """
     plan, rig = v.plan, v.rig
     n_fail = len(v.failed())
-    lines = [
-        f"# Test-rig validation: {v.vehicle.name} vehicle",
-        "",
-        f"**{'PASS' if v.passed else 'FAIL'}**: {len(v.checks) - n_fail} of {len(v.checks)} checks pass "
+    lines = [f"# Test-rig validation: {v.vehicle.name} vehicle", ""]
+    lines += verdict_lines(v)
+    lines += [
+        f"{len(v.checks) - n_fail} of {len(v.checks)} checks pass "
         f"({n_fail} fail). Rig: carriages up to {rig.max_carriage_mass_kg:g} kg (ARL-TR-5524 section 8); the "
         f"other limits are this rig specification's (`checks.csv` has every number). Vehicle masses: "
         f"`{plan.masses}`. Runs: {', '.join(plan.controllers)} on the drives of "
@@ -297,5 +383,7 @@ __all__ = [
     "CHECKS_CSV",
     "VALIDATION_MD",
     "sizing_markdown",
+    "summary_line",
     "validation_markdown",
+    "verdict_lines",
 ]

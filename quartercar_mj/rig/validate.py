@@ -56,6 +56,10 @@ class RigValidation:
     demands : list of CarDemand
         What each case asks of the vehicle (the car model's suspension travel); a case
         beyond the vehicle's travel is the plan's and is not played on the rig.
+    cases : list of str
+        Every case of the plan (controller / drive), in the plan's order.
+    not_played : dict of str to str
+        The cases not played on the rig, and why.
     """
 
     vehicle: Vehicle
@@ -69,10 +73,37 @@ class RigValidation:
     feasibility: list[Feasibility] = field(default_factory=list)
     effects: list[Effect] = field(default_factory=list)
     demands: list[CarDemand] = field(default_factory=list)
+    cases: list[str] = field(default_factory=list)
+    not_played: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def checks_passed(self) -> bool:
+        """Whether every check passes (whatever share of the plan was played)."""
+        return all(c.passed for c in self.checks)
+
+    @property
+    def played_fraction(self) -> float:
+        """Share of the plan's cases played on the rig (1 for a plan without cases)."""
+        return (len(self.cases) - len(self.not_played)) / len(self.cases) if self.cases else 1.0
+
+    @property
+    def enough_played(self) -> bool:
+        """Whether the plan's :attr:`~ValidationPlan.min_played_fraction` was played."""
+        return self.played_fraction >= self.plan.min_played_fraction - 1e-12
 
     @property
     def passed(self) -> bool:
-        return all(c.passed for c in self.checks)
+        """Every check passes and the plan's share of its cases was played on the rig."""
+        return self.checks_passed and self.enough_played
+
+    def played(self) -> list[str]:
+        """The cases played on the rig."""
+        return [c for c in self.cases if c not in self.not_played]
+
+    def tension(self) -> list[CarDemand]:
+        """The played cases whose tire load went negative on the rig or in the car model
+        (the bilateral tire spring in tension, where a real tire leaves the road)."""
+        return [d for d in self.demands if d.played and (d.rig_min_tire_N < 0 or d.car_min_tire_N < 0)]
 
     def beyond_vehicle(self) -> list[CarDemand]:
         """The cases the plan asks beyond the vehicle's travel (not played)."""
@@ -154,6 +185,16 @@ def validate_rig(
             if result is not None:
                 results.append(result)
         checks += skipped
+    cases = list(dict.fromkeys([t.case for t in tasks] + [c.case for c in skipped]))
+    order = {f"{c} / {d.label}": i for i, (d, c) in enumerate((d, c) for d in drives for c in plan.controllers)}
+    cases.sort(key=lambda c: order.get(c, len(order)))
+    not_played = {c.case: c.note or "not played" for c in skipped}
+    for d in demands:
+        if not d.played:
+            not_played[d.case] = (
+                f"beyond the vehicle: its car model needs {d.peak_m:.3g} m of suspension travel, "
+                f"the vehicle has {d.travel_m:g} m"
+            )
     return RigValidation(
         vehicle=veh,
         rig=rig,
@@ -166,6 +207,8 @@ def validate_rig(
         feasibility=feasible,
         effects=effects,
         demands=demands,
+        cases=cases,
+        not_played=not_played,
     )
 
 

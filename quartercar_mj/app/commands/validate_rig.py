@@ -54,6 +54,7 @@ def handle(args: argparse.Namespace) -> int:
     from ...atomic import check_output_dir
     from ...params import vehicle
     from ...rig.plan import default_controllers
+    from ...rig.report import summary_line
     from ...rig.toml import load_rig_toml, plan_from
     from ...rig.validate import validate_rig
     from ...rig_spec import check_carriages, configuration
@@ -84,10 +85,7 @@ def handle(args: argparse.Namespace) -> int:
         result = validate_rig(veh, rig, plan, progress=not args.no_progress, keep_results=args.logs, executor=executor)
     paths = write_validation(result, out, logs=args.logs)
     n_fail = len(result.failed())
-    print(
-        f"{out}: rig validation of the {veh.name} vehicle ({plan.masses} masses): "
-        f"{'PASS' if result.passed else 'FAIL'}, {len(result.checks) - n_fail} of {len(result.checks)} checks pass"
-    )
+    print(f"{out}: rig validation of the {veh.name} vehicle ({plan.masses} masses): {summary_line(result)}")
     show = max(args.show, 0)
     for check in result.failed()[:show]:
         unit = f" {check.unit}" if check.unit not in ("", "1") else ""
