@@ -74,14 +74,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 def handle(args: argparse.Namespace) -> int:
     """Run ``quartercar size-rig`` with its parsed options; return the exit status."""
     from ...atomic import check_output_dir
-    from ...rig.sizing import size_rig
+    from ...rig.sizing import size_rig, sizing_base
     from ...rig.toml import load_rig_toml, load_sizing_toml, sizing_plan_from
     from ...spec import RoadSpec
     from ...studies.execute import make_executor
     from ..size_rig import write_sizing
 
     fields = load_sizing_toml(args.plan) if args.plan else {}
-    base = load_rig_toml(args.spec)[0] if args.spec else None  # None: size_rig's sizing_base
 
     def names(text: str | None) -> tuple[str, ...] | None:
         return tuple(n.strip() for n in text.split(",") if n.strip()) if text else None
@@ -99,6 +98,9 @@ def handle(args: argparse.Namespace) -> int:
         suspension_travel_m=args.travel,
         duration_s=args.duration,
     )
+    # A base rig file's fields replace those of the plan's default base (sizing_base, what
+    # size_rig(plan) starts from too), not RigSpec()'s.
+    base = load_rig_toml(args.spec, sizing_base(plan.vehicles))[0] if args.spec else None
     out = Path(args.out) if args.out else Path("logs") / "size-rig"
     check_output_dir(out, "size-rig")  # before the runs, not after
     with make_executor(args.scheduler, args.workers) as executor:
