@@ -55,21 +55,22 @@ def handle(args: argparse.Namespace) -> int:
     """Run ``quartercar validate-rig`` with its parsed options; return the exit status."""
     from ...atomic import check_output_dir
     from ...params import vehicle
-    from ...rig.plan import RIG_ID_CUTOFF, RIG_ID_WHITE_NOISE_M, default_controllers
+    from ...rig.plan import default_controllers
+    from ...rig.report import summary_line
     from ...rig.toml import load_rig_toml, plan_from
     from ...rig.validate import validate_rig
-    from ...rig_spec import configuration
+    from ...rig_spec import check_carriages, configuration
     from ...spec import RoadSpec, digest
     from ...studies.execute import make_executor
     from ..names import default_out
     from ..validate_rig import write_validation
 
     veh = vehicle(args.vehicle, **dict(args.overrides))
-    rig, fields = load_rig_toml(args.spec) if args.spec else (configuration(args.vehicle), {})
-    fields.setdefault("controllers", default_controllers(args.vehicle))
-    if not args.spec:  # the default design's plan: its identification drive and resolution
-        fields.setdefault("identification_noise_m", RIG_ID_WHITE_NOISE_M)
-        fields.setdefault("identification_cutoff", RIG_ID_CUTOFF)
+    # A rig file's fields are changes to the vehicle's default configuration (the rig a
+    # `run --plant rig` and a sweep use); a plan's, to ValidationPlan()'s.
+    base = configuration(veh.name)
+    rig, fields = load_rig_toml(args.spec, base) if args.spec else (base, {})
+    fields.setdefault("controllers", default_controllers(veh.name))
     names = args.controllers
     roads = [RoadSpec(r) for r in args.roads] if args.roads is not None else None
     plan = plan_from(
@@ -80,6 +81,7 @@ def handle(args: argparse.Namespace) -> int:
         masses=args.masses,
         duration_s=args.duration,
     )
+    check_carriages(veh, rig, plan.masses)  # an unscaled vehicle above the carriages: refused
     key = digest(veh, rig, plan)
     out = Path(args.out) if args.out else default_out("validate-rig", veh.name, key=key)
     check_output_dir(out, "validate-rig", key, args.force)  # before the runs, not after
@@ -87,10 +89,7 @@ def handle(args: argparse.Namespace) -> int:
         result = validate_rig(veh, rig, plan, progress=not args.no_progress, keep_results=args.logs, executor=executor)
     paths = write_validation(result, out, logs=args.logs, key=key, force=args.force)
     n_fail = len(result.failed())
-    print(
-        f"{out}: rig validation of the {veh.name} vehicle ({plan.masses} masses): "
-        f"{'PASS' if result.passed else 'FAIL'}, {len(result.checks) - n_fail} of {len(result.checks)} checks pass"
-    )
+    print(f"{out}: rig validation of the {veh.name} vehicle ({plan.masses} masses): {summary_line(result)}")
     show = max(args.show, 0)
     for check in result.failed()[:show]:
         unit = f" {check.unit}" if check.unit not in ("", "1") else ""
