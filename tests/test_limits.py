@@ -101,7 +101,7 @@ def test_run_rig_default_curb_reports_its_envelope(tmp_path, capsys):
     assert checked["shaker acceleration"]["peak"] == pytest.approx(635, rel=0.01)
     assert checked["shaker force"]["peak"] == pytest.approx(25000)
     assert "beyond stated limits: " in line and limits["summary"] in line
-    assert "shaker velocity 7.367 m/s > 2 m/s" in line
+    assert "shaker velocity 7.366 m/s > 2 m/s" in line  # the light vehicle's default rig
     assert "shaker force at its 25000 N clamp" in line
 
 
@@ -110,5 +110,7 @@ def test_run_rig_lqr_reports_end_stop_impacts(tmp_path, capsys):
     assert main(["run", "--plant", "rig", "--controller", "lqr", "--no-log", "--out", str(out)]) == 0
     line = capsys.readouterr().out.splitlines()[0]
     stops = next(c for c in json.loads((out / "run.json").read_text())["limits"]["checked"] if c["name"] == "end stops")
-    assert stops["events"] == 15 and stops["peak"] == pytest.approx(12610, rel=0.01)
-    assert "end stops hit 15x" in line
+    # The light vehicle's default rig (rig_spec.configuration: 0.05 N guides); on RigSpec()'s
+    # 10 N guides it was 15 impacts at up to 12.61 kN.
+    assert stops["events"] == 22 and stops["peak"] == pytest.approx(12511, rel=0.01)
+    assert "end stops hit 22x" in line
