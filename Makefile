@@ -9,9 +9,10 @@ LOCK   := requirements.lock
 # The lock tool (uv, installed into .venv by `make lock` only) and the lock's target: one
 # universal resolution for every platform, Python 3.11 and newer.
 UV_VERSION := 0.13.8
-# Debian packages the headless Rerun viewer test needs: Mesa's software Vulkan driver, and
-# libudev, which the rerun binary links.
-SYSDEPS := mesa-vulkan-drivers libvulkan1 libudev1
+# Debian packages the headless Rerun viewer tests need: Mesa's software Vulkan driver,
+# libudev, which the rerun binary links, and Chromium, which loads `quartercar view --web`'s
+# page in the web viewer test.
+SYSDEPS := mesa-vulkan-drivers libvulkan1 libudev1 chromium
 SUDO    := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 APT     := $(SUDO) env DEBIAN_FRONTEND=noninteractive apt-get -y -qq --no-install-recommends
 
@@ -55,7 +56,7 @@ sysdeps:
 	  dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "install ok installed" || missing="$$missing $$p"; \
 	done; \
 	[ -z "$$missing" ] && exit 0; \
-	echo "installing Debian packages for the headless viewer test:$$missing"; \
+	echo "installing Debian packages for the headless viewer tests:$$missing"; \
 	if ! ls /var/lib/apt/lists/*_Packages* >/dev/null 2>&1; then $(APT) update; fi; \
 	$(APT) install $$missing 2>/dev/null || { $(APT) update && $(APT) install $$missing; }
 

@@ -20,7 +20,14 @@ from quartercar_mj.app.output import write_run
 from quartercar_mj.sim import simulate
 from quartercar_mj.spec import RoadSpec, RunSpec
 from quartercar_mj.viz.mcap_file import _message_class, field_name, signals_descriptor, signals_payloads
-from quartercar_mj.viz.readback import mcap_messages, mcap_signals, rrd_component, rrd_signals
+from quartercar_mj.viz.readback import (
+    mcap_messages,
+    mcap_signals,
+    rrd_blueprint_views,
+    rrd_component,
+    rrd_recording_name,
+    rrd_signals,
+)
 from quartercar_mj.viz.scene import car_geometry, road_mesh, road_profile_of, signal_entity
 
 
@@ -112,6 +119,23 @@ def test_rrd_scene_follows_trajectory(run_dir):
         "/run/metrics",
         signal_entity("ctrl.feedforward_N"),
     } <= entities
+
+
+def test_rrd_names_the_run_and_splits_the_accelerations(run_dir):
+    """The stored blueprint, read back: the recording and its scene view carry the run's
+    name; chassis and hub acceleration (a few vs hundreds of m/s²) get a plot each."""
+    path = run_dir[0] / viz.RUN_RRD
+    name = "light vehicle, curb road, probe, 10 m/s"
+    assert rrd_recording_name(path) == name
+    views = rrd_blueprint_views(path)
+    assert views[f"Scene: {name}"]["class"] == "3D" and views[f"Scene: {name}"]["origin"] == "/world"
+    for title, column in (("Chassis acceleration [m/s²]", "zdd_s_mps2"), ("Hub acceleration [m/s²]", "zdd_u_mps2")):
+        assert views[title]["class"] == "TimeSeries"
+        assert views[title]["contents"] == [signal_entity(column)]
+    assert not [v for v in views if v.startswith("Accelerations")]
+    # The rest of the layout as before.
+    assert {"Heights [m]", "Forces [N]", "Metrics", "Run spec", "Controller force [N]", "Deflections [m]"} <= set(views)
+    assert views["Heights [m]"]["contents"] == ["$origin/**"]
 
 
 def test_mcap_round_trip_equals_trajectory(run_dir):

@@ -25,10 +25,16 @@ from quartercar_mj.app.output import write_run
 from quartercar_mj.sim import Trajectory, simulate
 from quartercar_mj.spec import RoadSpec, RunSpec
 from quartercar_mj.viz.rrd import CHASSIS_RGB, COLORS, write_run_rrd
-from quartercar_mj.viz.viewer import free_ports, recordings_in, screenshots
+from quartercar_mj.viz.viewer import free_ports, recordings_in, screenshots, web_viewer_url
 
 # The series each main plot must show, by colour.
-PLOTS = {"Heights [m]": ("z_s_m", "z_u_m"), "Accelerations [m/s²]": ("zdd_u_mps2",), "Forces [N]": ("tire_force_N",)}
+PLOTS = {
+    "Heights [m]": ("z_s_m", "z_u_m"),
+    "Chassis acceleration [m/s²]": ("zdd_s_mps2",),
+    "Hub acceleration [m/s²]": ("zdd_u_mps2",),
+    "Forces [N]": ("tire_force_N",),
+}
+SCENE = "Scene: light vehicle, curb road, passive, 10 m/s"
 # A drawn 12 s trace covers hundreds of pixels; a legend dot about 50.
 MIN_TRACE_PX = 200
 
@@ -52,7 +58,7 @@ def test_headless_viewer_draws_the_plots(run, tmp_path):
     for view, series in PLOTS.items():
         for name in series:
             assert _pixels_like(shots[view], COLORS[name]) > MIN_TRACE_PX, (view, name)
-    assert _pixels_like(shots["Scene"], CHASSIS_RGB, tol=40) > 100  # the chassis box is in view
+    assert _pixels_like(shots[SCENE], CHASSIS_RGB, tol=40) > 100  # the chassis box is in view
 
     # Control: same blueprint, NaN signals: the same check finds no traces.
     nan = {k: (v if k in ("t_s", "x_m") else np.full_like(v, np.nan)) for k, v in result.trajectory.columns.items()}
@@ -72,6 +78,32 @@ def test_stuck_headless_session_is_killed(run, tmp_path, monkeypatch):
     monkeypatch.setattr(viz.viewer, "SESSION_TIMEOUT_S", 0.5)
     with pytest.raises(RuntimeError, match="exceeded 0.5 s; killed"):
         screenshots(run[0] / viz.RUN_RRD, tmp_path / "shots", settle_s=3.0)
+
+
+@pytest.mark.slow
+def test_screenshots_have_no_notification_toasts(run, tmp_path, monkeypatch):
+    """Rerun 0.41 shows the viewer's INFO/WARN log lines as toasts (filled #212121) over the
+    top-right corner; the headless viewer logs errors only, so none cover a screenshot."""
+    corner = (slice(30, 330), slice(1100, 1600))
+
+    def toast_px(png: Path) -> int:
+        img = np.asarray(Image.open(png).convert("RGB")).astype(int)[corner]
+        return int((np.abs(img - 33).max(axis=2) <= 1).sum())
+
+    shots = screenshots(run[0] / viz.RUN_RRD, tmp_path / "shots", settle_s=2.0)
+    assert toast_px(shots["viewer"]) < 2_000  # measured 226-362 (widget edges); toasts 48 800-73 500
+
+    # The toasts' source: the log lines the viewer keeps. None but errors are left...
+    def levels() -> set[str]:
+        with viz.viewer.headless_viewer() as client:
+            client.open(str((run[0] / viz.RUN_RRD).resolve()))
+            time.sleep(1.0)
+            return {e.level for e in client.get_logs()}
+
+    assert levels() <= {"ERROR"}
+    # ...while at the viewer's usual level the "Software rasterizer detected" warning is there.
+    monkeypatch.setattr(viz.viewer, "HEADLESS_RUST_LOG", "info")
+    assert {"INFO", "WARN"} <= levels()
 
 
 def test_view_resolves_paths(run, tmp_path):
@@ -134,6 +166,10 @@ def test_view_web_serves_on_loopback_only(run):
         text=True,
     )
     try:
+        # The printed URL carries the data source (the web page reads it from ?url= only).
+        printed = proc.stdout.readline().split()
+        assert printed[:2] == ["web", "viewer:"]
+        assert printed[2] == web_viewer_url(port, web_port)
         deadline, status = time.monotonic() + 30, None
         while status is None and time.monotonic() < deadline:
             try:

@@ -1,4 +1,5 @@
-"""Reading the logs back: signals out of ``run.rrd`` and ``run.mcap`` as numpy columns.
+"""Reading the logs back: signals out of ``run.rrd`` and ``run.mcap`` as numpy columns,
+and a recording's stored default blueprint (its views) and name.
 
 Used by the round-trip tests and handy for analysis without the CSV. Readers are the
 formats' own: :class:`rerun.chunk.RrdReader` and the ``mcap`` reader with CRC checks.
@@ -85,6 +86,51 @@ def rrd_signals(path: str | Path) -> dict[str, np.ndarray]:
         out.setdefault(TIME_COLUMN, t)
         out[_column_of_entity(entity)] = np.array([v[0] if v else np.nan for v in vals], float)
     return out
+
+
+def _last_values(path: str | Path, entry: rc.StoreEntry | None) -> dict[str, dict[str, list]]:
+    """Per entity, the latest logged value of each component of one store of the file."""
+    out: dict[str, dict[str, list]] = {}
+    for ch in rc.RrdReader(str(path)).stream(store=entry):
+        batch = ch.to_record_batch()
+        comps = out.setdefault(ch.entity_path, {})
+        for name in batch.schema.names:
+            if ":" in name:  # components ("Archetype:field"), not the row id or the timelines
+                value = batch.column(name).to_pylist()[-1]
+                if value is not None:
+                    comps[name] = value
+    return out
+
+
+def rrd_blueprint_views(path: str | Path) -> dict[str, dict[str, object]]:
+    """The views of a recording's stored default blueprint, keyed by their names.
+
+    Returns
+    -------
+    dict of str to dict
+        ``{"class": "TimeSeries" | "3D" | ..., "origin": str, "contents": [query, ...]}``
+        per view name, as the viewer reads them from the file.
+    """
+    blueprints = rc.RrdReader(str(path)).blueprints()
+    if not blueprints:
+        raise KeyError(f"{path}: no blueprint stored")
+    comps = _last_values(path, blueprints[0])
+    views: dict[str, dict[str, object]] = {}
+    for entity, values in comps.items():
+        if entity.startswith("/view/") and entity.count("/") == 2 and "ViewBlueprint:display_name" in values:
+            name = values["ViewBlueprint:display_name"][0]
+            views[name] = {
+                "class": values.get("ViewBlueprint:class_identifier", [None])[0],
+                "origin": values.get("ViewBlueprint:space_origin", [None])[0],
+                "contents": comps.get(f"{entity}/ViewContents", {}).get("ViewContents:query", []),
+            }
+    return views
+
+
+def rrd_recording_name(path: str | Path) -> str | None:
+    """The recording's name (its ``RecordingInfo:name`` property), if it has one."""
+    info = _last_values(path, None).get("/__properties", {}).get("RecordingInfo:name")
+    return info[0] if info else None
 
 
 def mcap_messages(path: str | Path, topic: str) -> list[tuple[int, object]]:

@@ -12,6 +12,9 @@ Entity tree (timeline ``sim_time``, a duration axis in seconds):
   internals ``ctrl.<name>`` under ``/signals/ctrl/<name>``.
 * ``/run/spec`` and ``/run/metrics``: text documents (Markdown).
 
+The recording is named after the run (:func:`run_name`: vehicle, road, controller,
+speed), and so is the scene view.
+
 All time series go in with one ``send_columns`` call per entity after the run; the file
 carries a default blueprint (scene, heights, accelerations, forces, more in tabs).
 """
@@ -93,7 +96,17 @@ def _spec_markdown(record: dict[str, Any]) -> str:
     return f"# Run record (run.json)\n\n```json\n{json.dumps(record, indent=2)}\n```\n"
 
 
-def blueprint(signal_names: list[str], geom: CarGeometry) -> rrb.Blueprint:
+def run_name(result: RunResult) -> str:
+    """The run's name in the viewer: vehicle, road, controller and speed.
+
+    E.g. ``"light vehicle, curb road, passive, 10 m/s"``.
+    """
+    spec = result.spec
+    controller = result.controller_info.get("name") or spec.controller.name
+    return f"{spec.vehicle.name} vehicle, {spec.road.kind} road, {controller}, {spec.speed_mps:g} m/s"
+
+
+def blueprint(signal_names: list[str], geom: CarGeometry, name: str | None = None) -> rrb.Blueprint:
     """Default layout: scene and documents left, the main plots right.
 
     Parameters
@@ -103,12 +116,14 @@ def blueprint(signal_names: list[str], geom: CarGeometry) -> rrb.Blueprint:
         force and internals first when the controller logs ``ctrl.*`` columns).
     geom : CarGeometry
         Places the camera relative to the car.
+    name : str, optional
+        The run's name (:func:`run_name`), shown in the scene view's title.
     """
     groups = {signal_entity(n).rsplit("/", 1)[0] for n in signal_names}
     top = geom.chassis_rest_z_m + geom.chassis_half_size_m[2]
     scene = rrb.Spatial3DView(
         origin="/world",
-        name="Scene",
+        name=f"Scene: {name}" if name else "Scene",
         eye_controls=rrb.EyeControls3D(position=(1.2 * top, -2.6 * top, 1.1 * top), look_target=(0.0, 0.0, 0.45 * top)),
     )
     docs = rrb.Tabs(
@@ -117,7 +132,17 @@ def blueprint(signal_names: list[str], geom: CarGeometry) -> rrb.Blueprint:
     )
     main = [
         rrb.TimeSeriesView(origin="/signals/heights", name="Heights [m]"),
-        rrb.TimeSeriesView(origin="/signals/accelerations", name="Accelerations [m/s²]"),
+        # Chassis (a few m/s²) and hub (hundreds) on separate axes, each readable.
+        rrb.TimeSeriesView(
+            origin="/signals/accelerations",
+            contents=[signal_entity("zdd_s_mps2")],
+            name="Chassis acceleration [m/s²]",
+        ),
+        rrb.TimeSeriesView(
+            origin="/signals/accelerations",
+            contents=[signal_entity("zdd_u_mps2")],
+            name="Hub acceleration [m/s²]",
+        ),
         rrb.TimeSeriesView(origin="/signals/forces", name="Forces [N]"),
     ]
     ctrl_forces, ctrl_others = controller_columns(signal_names)
@@ -246,12 +271,14 @@ def write_run_rrd(result: RunResult, path: str | Path, record: dict[str, Any] | 
     traj = result.trajectory
     time = rr.TimeColumn(TIMELINE, duration=np.asarray(traj["t_s"], float))
     names = signal_columns(traj.names)
+    name = run_name(result)
     out = Path(path)
 
     def write(tmp: Path) -> None:
         rec = rr.RecordingStream(APP_ID)
         try:
-            rec.save(str(tmp), default_blueprint=blueprint(names, geom))
+            rec.save(str(tmp), default_blueprint=blueprint(names, geom, name))
+            rec.send_recording_name(name)
             rec.log("/run/spec", rr.TextDocument(_spec_markdown(record), media_type=rr.MediaType.MARKDOWN), static=True)
             rec.log(
                 "/run/metrics",

@@ -31,6 +31,12 @@ STOP_TIMEOUT_S = 10.0
 # A headless session (start, load, screenshots) longer than this is killed: the viewer's
 # gRPC calls have no deadline of their own, so a stuck renderer would otherwise hang us.
 SESSION_TIMEOUT_S = 180.0
+# The headless viewer's log filter. Rerun 0.41 shows every INFO/WARN log line of the viewer
+# (gRPC address, "Software rasterizer detected", ...) as a toast over the top-right corner
+# for 4 s of *frames*, which in a headless session can outlast the screenshot; there is no
+# command-line or blueprint switch for its `show_notification_toasts` option. With only
+# errors logged, no toast appears unless something really failed.
+HEADLESS_RUST_LOG = "error"
 
 
 def free_ports(n: int) -> list[int]:
@@ -106,6 +112,19 @@ def viewer_command(
     return cmd + [str(Path(f).resolve()) for f in files]
 
 
+def web_viewer_url(port: int, web_port: int) -> str:
+    """The web viewer page that opens the recordings served on gRPC ``port``.
+
+    Rerun's web page takes its data source only from the ``url`` query parameter (the
+    percent-encoded ``rerun+http://…/proxy`` address, as in the binary's own log line);
+    without it the page opens on the welcome screen.
+    """
+    from urllib.parse import quote
+
+    proxy = f"rerun+http://{LOOPBACK}:{port}/proxy"
+    return f"http://{LOOPBACK}:{web_port}/?url={quote(proxy, safe='')}"
+
+
 def _panic_line(log_path: Path | None) -> str:
     """The viewer's panic or error message from its log, if it left one."""
     if log_path is None or not Path(log_path).is_file():
@@ -175,10 +194,13 @@ def view(path: str | Path, web: bool = False, port: int | None = None, web_port:
             check_port_free(value, option)
     if web and port is not None and port == web_port:
         raise InputError(f"--port and --web-viewer-port are both {port}; give two different ports")
-    web_port = web_port or next(p for p in free_ports(2) if p != port)
+    # Both ports are known before the start: the printed URL names the gRPC one too.
+    spare = [p for p in free_ports(3) if p not in (port, web_port)]
+    port = port or spare.pop(0)
+    web_port = web_port or spare.pop(0)
     cmd = viewer_command(files, web=web, port=port, web_port=web_port)
     if web:
-        print(f"web viewer: http://{LOOPBACK}:{web_port}  (Ctrl-C to stop)", flush=True)
+        print(f"web viewer: {web_viewer_url(port, web_port)}  (Ctrl-C to stop)", flush=True)
     # BROWSER=true keeps the binary from launching a browser on a headless machine.
     env = {"BROWSER": "true"} if web else {}
     proc = subprocess.Popen(cmd, env={**os.environ, **env})
@@ -230,6 +252,7 @@ def headless_viewer(window: tuple[int, int] = (1600, 900), log_path: Path | None
         ],
         stdout=log,
         stderr=subprocess.STDOUT,
+        env={**os.environ, "RUST_LOG": HEADLESS_RUST_LOG},
     )
     killed = threading.Event()
 
