@@ -7,6 +7,7 @@ and LQR on the light vehicle) and the file's own reader (``rerun.chunk``).
 from __future__ import annotations
 
 import concurrent.futures as cf
+import math
 
 import numpy as np
 import pytest
@@ -18,7 +19,7 @@ from quartercar_mj.store import Store
 from quartercar_mj.studies.execute import run_studies
 from quartercar_mj.studies.grid import Study, Variant
 from quartercar_mj.studies.table import study_rows
-from quartercar_mj.viz.readback import rrd_component
+from quartercar_mj.viz.readback import rrd_blueprint_views, rrd_component
 from quartercar_mj.viz.sweep import TIMELINE, metric_names, speed_index, write_sweep_rrd
 from quartercar_mj.viz.validate import verify_rrd
 
@@ -61,6 +62,33 @@ def test_sweep_has_its_own_timeline_and_blueprint(rows, tmp_path):
     entities = {ch.entity_path for ch in reader.store().stream() if ch.entity_path.startswith("/sweep/")}
     assert entities == {"/sweep/light/sine/rms_zdd_s_mps2/passive", "/sweep/light/sine/rms_zdd_s_mps2/lqr"}
     assert speed_index(11.25) == 1125
+
+
+def test_sweep_plots_only_metrics_present_with_one_label_per_series(rows, tmp_path):
+    """A metric without any value (a normalized metric of a study without reference) gets no
+    plot, a series without any value no entity; every series is one line, one legend entry."""
+    sparse = [{**r, "norm_x": None, "J": r["J"] if r["label"] == "lqr" else math.nan} for r in rows]
+    path = write_sweep_rrd(sparse, tmp_path / "sweep.rrd", metrics=["rms_zdd_s_mps2", "norm_x", "J"])
+    views = rrd_blueprint_views(path)
+    assert set(views) == {"rms_zdd_s_mps2", "J"}
+    assert views["J"]["origin"] == "/sweep/light/sine/J"
+    components: dict[str, set[str]] = {}
+    names: dict[str, list] = {}
+    for ch in rc.RrdReader(str(path)).store().stream():
+        if ch.entity_path.startswith("/sweep/"):
+            batch = ch.to_record_batch()
+            components.setdefault(ch.entity_path, set()).update(c for c in batch.schema.names if ":" in c)
+            if "SeriesLines:names" in batch.schema.names:
+                names[ch.entity_path] = batch.column("SeriesLines:names").to_pylist()[-1]
+    assert set(components) == {
+        "/sweep/light/sine/rms_zdd_s_mps2/passive",
+        "/sweep/light/sine/rms_zdd_s_mps2/lqr",
+        "/sweep/light/sine/J/lqr",
+    }
+    for entity, comps in components.items():
+        # SeriesPoints next to SeriesLines was a second visualizer: a second legend entry.
+        assert not [c for c in comps if c.startswith("SeriesPoints:")], entity
+        assert names[entity] == [entity.rsplit("/", 1)[1]]
 
 
 def test_sweep_rejects_bad_rows(tmp_path):

@@ -6,7 +6,10 @@ own recording with the integer timeline ``speed_cmps`` (speed in cm/s; 10 m/s sh
 
 Entities: ``/sweep/<group>/<metric>/<label>``, where ``<group>`` is
 ``<vehicle>/<road>`` when rows carry ``vehicle.name`` and ``road`` (the
-:func:`quartercar_mj.studies.table.study_rows` form) and ``all`` otherwise.
+:func:`quartercar_mj.studies.table.study_rows` form) and ``all`` otherwise. A metric
+without a single finite value in a group (e.g. a normalized metric of a study without a
+reference) gets neither entities nor a plot there, and a series without one no entity.
+Each series is one line with one legend entry (its label).
 """
 
 from __future__ import annotations
@@ -72,6 +75,10 @@ def _segment(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", str(text)) or "_"
 
 
+def _finite(value: Any) -> bool:
+    return _is_number(value) and math.isfinite(float(value))
+
+
 def _group(row: Mapping[str, Any]) -> str:
     if all(k in row for k in GROUP_KEYS):
         return "/".join(_segment(row[k]) for k in GROUP_KEYS)
@@ -124,13 +131,17 @@ def write_sweep_rrd(
     labels = list(dict.fromkeys(str(r[by]) for r in rows))
     colors = {lab: PALETTE[i % len(PALETTE)] for i, lab in enumerate(labels)}
     groups = list(dict.fromkeys(_group(r) for r in rows))
+    # Per group, the metrics it has a finite value of (in plot order): no empty plots.
+    present: dict[str, list[str]] = {
+        g: [m for m in metrics if any(_finite(r.get(m)) for r in rows if _group(r) == g)] for g in groups
+    }
     out = Path(path)
 
     def write(tmp: Path) -> None:
         rec = rr.RecordingStream(APP_ID)
         try:
             all_speeds = [speed_index(float(r["speed_mps"])) for r in rows]
-            rec.save(str(tmp), default_blueprint=sweep_blueprint(groups, metrics, (min(all_speeds), max(all_speeds))))
+            rec.save(str(tmp), default_blueprint=sweep_blueprint(present, (min(all_speeds), max(all_speeds))))
             rec.send_recording_name(title)
             # One pass over the rows (a full reproduce has some 16 000 in a few hundred series).
             series: dict[tuple[str, str], list[Mapping[str, Any]]] = {}
@@ -142,15 +153,14 @@ def write_sweep_rrd(
                     if not mine:
                         continue
                     speeds = np.array([speed_index(float(r["speed_mps"])) for r in mine], np.int64)
-                    for metric in metrics:
+                    for metric in present[group]:
                         vals = np.array([float(v) if _is_number(v := r.get(metric)) else math.nan for r in mine])
+                        if not np.isfinite(vals).any():  # e.g. passive's J: no line, no legend entry
+                            continue
                         entity = f"/sweep/{group}/{_segment(metric)}/{_segment(label)}"
-                        rec.log(
-                            entity,
-                            rr.SeriesLines(colors=[colors[label]], names=[label]),
-                            rr.SeriesPoints(colors=[colors[label]], markers=["circle"], marker_sizes=[3.0]),
-                            static=True,
-                        )
+                        # Lines only: a SeriesPoints next to them is a second visualizer
+                        # with a legend entry of its own, so every label showed twice.
+                        rec.log(entity, rr.SeriesLines(colors=[colors[label]], names=[label]), static=True)
                         rec.send_columns(
                             entity,
                             indexes=[rr.TimeColumn(TIMELINE, sequence=speeds)],
@@ -165,8 +175,11 @@ def write_sweep_rrd(
     return out
 
 
-def sweep_blueprint(groups: Sequence[str], metrics: Sequence[str], speed_range: tuple[int, int]) -> rrb.Blueprint:
+def sweep_blueprint(metrics: Mapping[str, Sequence[str]], speed_range: tuple[int, int]) -> rrb.Blueprint:
     """One tab per vehicle/road group, a grid of metric-vs-speed plots in each.
+
+    ``metrics`` maps each group to the metrics plotted in its tab (a group without any
+    gets no tab).
 
     ``speed_range`` ([cm/s], the timeline's values) fixes the x axis to the whole sweep;
     otherwise the plots open scrolled to the time cursor.
@@ -179,10 +192,9 @@ def sweep_blueprint(groups: Sequence[str], metrics: Sequence[str], speed_range: 
         )
     )
     tabs = [
-        rrb.Grid(
-            *(rrb.TimeSeriesView(origin=f"/sweep/{g}/{_segment(m)}", name=m, axis_x=x_axis) for m in metrics), name=g
-        )
-        for g in groups
+        rrb.Grid(*(rrb.TimeSeriesView(origin=f"/sweep/{g}/{_segment(m)}", name=m, axis_x=x_axis) for m in ms), name=g)
+        for g, ms in metrics.items()
+        if ms
     ]
     return rrb.Blueprint(
         rrb.Tabs(*tabs),
