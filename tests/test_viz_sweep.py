@@ -90,6 +90,17 @@ def test_sweep_plots_only_metrics_present_with_one_label_per_series(rows, tmp_pa
         assert not [c for c in comps if c.startswith("SeriesPoints:")], entity
         assert names[entity] == [entity.rsplit("/", 1)[1]]
 
+    # A series of a single speed draws no line: it is one marker, still one entry.
+    one = write_sweep_rrd([r for r in rows if r["speed_mps"] == 2.0], tmp_path / "one.rrd", metrics=["J"])
+    markers = set()
+    for ch in rc.RrdReader(str(one)).store().stream():
+        if ch.entity_path.startswith("/sweep/"):
+            cols = ch.to_record_batch().schema.names
+            assert not [c for c in cols if c.startswith("SeriesLines:")], ch.entity_path
+            if "SeriesPoints:names" in cols:
+                markers.add(ch.entity_path)
+    assert markers == {"/sweep/light/sine/J/passive", "/sweep/light/sine/J/lqr"}
+
 
 def test_sweep_rejects_bad_rows(tmp_path):
     with pytest.raises(ValueError, match="at least one row"):

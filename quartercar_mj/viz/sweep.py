@@ -9,7 +9,7 @@ Entities: ``/sweep/<group>/<metric>/<label>``, where ``<group>`` is
 :func:`quartercar_mj.studies.table.study_rows` form) and ``all`` otherwise. A metric
 without a single finite value in a group (e.g. a normalized metric of a study without a
 reference) gets neither entities nor a plot there, and a series without one no entity.
-Each series is one line with one legend entry (its label).
+Each series is one line (a marker if it has a single value) with one legend entry, its label.
 """
 
 from __future__ import annotations
@@ -158,9 +158,17 @@ def write_sweep_rrd(
                         if not np.isfinite(vals).any():  # e.g. passive's J: no line, no legend entry
                             continue
                         entity = f"/sweep/{group}/{_segment(metric)}/{_segment(label)}"
-                        # Lines only: a SeriesPoints next to them is a second visualizer
-                        # with a legend entry of its own, so every label showed twice.
-                        rec.log(entity, rr.SeriesLines(colors=[colors[label]], names=[label]), static=True)
+                        # One visualizer per series, so one legend entry: a SeriesPoints
+                        # next to the SeriesLines had one of its own. A single value draws
+                        # no line, so it is a marker instead.
+                        style: Any = (
+                            rr.SeriesLines(colors=[colors[label]], names=[label])
+                            if np.isfinite(vals).sum() > 1
+                            else rr.SeriesPoints(
+                                colors=[colors[label]], names=[label], markers=["circle"], marker_sizes=[4.0]
+                            )
+                        )
+                        rec.log(entity, style, static=True)
                         rec.send_columns(
                             entity,
                             indexes=[rr.TimeColumn(TIMELINE, sequence=speeds)],
