@@ -41,7 +41,7 @@ class Figure:
 
 def _screenshot(work: Path) -> Path:
     run = work / "passive-curb-light"
-    quartercar("run", "--vehicle", "light", "--road", "curb", "--speed", "10", "--out", str(run))
+    quartercar("run", "--vehicle", "light", "--road", "curb", "--speed", "10", "--out", str(run), "--force")
     png = work / "screenshot.png"
     quartercar("view", str(run), "--screenshot", str(png), "--time", "5.22")
     return png
@@ -49,10 +49,26 @@ def _screenshot(work: Path) -> Path:
 
 def _rig_screenshot(work: Path) -> Path:
     run = work / "rig-lqr"
-    quartercar("run", "--plant", "rig", "--controller", "lqr", "--road", "curb", "--out", str(run))
+    quartercar("run", "--plant", "rig", "--controller", "lqr", "--road", "curb", "--out", str(run), "--force")
     png = work / "rig-screenshot.png"
     quartercar("view", str(run), "--screenshot", str(png), "--time", "1.1")
     return png
+
+
+def _compare_tire(work: Path) -> Path:
+    out = work / "tour-tires"  # the README's quick tour
+    quartercar(
+        "compare-tire",
+        *("--vehicle", "light", "--road", "curb", "--speeds", "5,10", "--controller", "passive,lqr"),
+        *("--out", str(out), "--force", "--no-progress"),
+    )
+    return out / "history-lqr-10mps.png"
+
+
+def _rig_envelope(work: Path) -> Path:
+    out = work / "tour-rig"  # the README's quick tour
+    quartercar("validate-rig", "--vehicle", "light", "--out", str(out), "--force", "--no-progress")
+    return out / "envelope.png"
 
 
 def _reproduce(work: Path) -> Path:
@@ -63,6 +79,8 @@ def _reproduce(work: Path) -> Path:
 
 
 FIGURES = (
+    Figure("compare-tire-lqr-10mps.png", _compare_tire),
+    Figure("rig-envelope.png", _rig_envelope),
     Figure("screenshot.png", _screenshot),
     Figure("rig-screenshot.png", _rig_screenshot),
     Figure(

@@ -126,15 +126,33 @@ def test_shell_examples_parse(block: Block, command: str):
     assert callable(args.func)
 
 
-def test_the_readmes_first_run_runs(tmp_path, monkeypatch):
-    (block,) = [b for b in of("sh") if b.page.name == "README.md" and "quartercar run" in b.text]
-    (command,) = shell_commands(block.text)
-    argv = quartercar_argv(command)
-    out = tmp_path / "demo"
-    argv[argv.index("--out") + 1] = str(out)
+def _readme_tour() -> list[list[str]]:
+    start = (ROOT / "README.md").read_text().index("## Quick tour")
+    tour = [
+        b
+        for b in of("sh")
+        if b.page.name == "README.md" and b.line > (ROOT / "README.md").read_text().count("\n", 0, start)
+    ]
+    return [quartercar_argv(c) for b in tour for c in shell_commands(b.text)]
+
+
+def test_the_readme_has_a_quick_tour_of_the_three_flows():
+    commands = [argv[0] for argv in _readme_tour()]
+    assert {"compare-tire", "run", "view", "validate-rig", "reproduce"} <= set(commands)
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(1800)
+def test_the_readmes_quick_tour_runs(tmp_path, monkeypatch):
+    """Every command of the README's quick tour, as written, in a scratch folder (logs/...
+    paths land under it); each exits 0 and writes what the README shows."""
     monkeypatch.chdir(tmp_path)
-    assert cli.main(argv) == 0
-    assert {"run.json", "trajectory.csv", "run.rrd", "run.mcap", "SHA256SUMS"} <= {p.name for p in out.iterdir()}
+    for argv in _readme_tour():
+        assert cli.main(argv) == 0, argv
+    assert (tmp_path / "logs" / "tour-tires" / "history-lqr-10mps.png").stat().st_size > 10_000
+    assert (tmp_path / "logs" / "demo.png").stat().st_size > 10_000
+    assert {"VALIDATION.md", "rig.toml", "envelope.png"} <= {p.name for p in (tmp_path / "logs" / "tour-rig").iterdir()}
+    assert (tmp_path / "logs" / "tour-reproduce" / "claims.csv").is_file()
 
 
 def _toml_blocks(page: str) -> list[Block]:

@@ -37,6 +37,8 @@ SESSION_TIMEOUT_S = 180.0
 # command-line or blueprint switch for its `show_notification_toasts` option. With only
 # errors logged, no toast appears unless something really failed.
 HEADLESS_RUST_LOG = "error"
+# Wait after the discarded first screenshot, so its frames expire the start-up toasts [s].
+TOAST_CLEAR_S = 1.0
 
 
 def free_ports(n: int) -> list[int]:
@@ -325,6 +327,11 @@ def screenshots(
         if time_s is not None:
             client.set_time("sim_time", duration=float(time_s), play_state="paused")
         time.sleep(settle_s)
+        # The viewer's start-up notification toasts (e.g. "Listening for gRPC connections")
+        # expire with rendered frames, not wall time: a discarded first shot renders them
+        # away (measured: present in the first shot after 1 s, gone in every shot from 2.5 s).
+        client.take_screenshot()
+        time.sleep(TOAST_CLEAR_S)
         shots = {"viewer": out / "viewer.png"}
         shots["viewer"].write_bytes(client.take_screenshot())
         for v in client.get_state().views:
