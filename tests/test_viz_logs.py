@@ -115,10 +115,26 @@ def test_rrd_scene_follows_trajectory(run_dir):
         "/world/car/chassis/body",
         "/world/car/hub/wheel",
         "/world/car/actuator",
+        "/run/limits",
         "/run/spec",
         "/run/metrics",
         signal_entity("ctrl.feedforward_N"),
     } <= entities
+
+
+def test_the_viewer_states_the_limits_the_run_crossed(run_dir):
+    """The Limits document (first tab) lists what run.json's ``limits`` lists: here the
+    idealized tire in tension after the curb's rise, a state a real tire cannot reach."""
+    from quartercar_mj.viz.rrd import _limits_markdown
+
+    _, result = run_dir
+    record = json.loads((run_dir[0] / "run.json").read_text())["limits"]
+    text = _limits_markdown(result)
+    assert record["crossed"] and not record["within_all"]
+    assert f"Beyond {len(record['crossed'])} stated limit(s)" in text
+    for c in record["checked"]:
+        assert f"| {c['name']} | {'yes' if c['crossed'] else 'no'} |" in text
+    assert "tire tension" in text.split("| limit |")[0]  # listed among the crossings, above the table
 
 
 def test_rrd_names_the_run_and_splits_the_accelerations(run_dir):

@@ -10,7 +10,8 @@ Entity tree (timeline ``sim_time``, a duration axis in seconds):
 * ``/signals/<group>/<column>``: one entity per trajectory column, named as in the CSV
   (units in the names), grouped as in :data:`viz.scene.SIGNAL_GROUPS`; controller
   internals ``ctrl.<name>`` under ``/signals/ctrl/<name>``.
-* ``/run/spec`` and ``/run/metrics``: text documents (Markdown).
+* ``/run/limits``, ``/run/spec`` and ``/run/metrics``: text documents (Markdown); the
+  limits (every limit the run was checked against, those it crossed first) open first.
 
 The recording is named after the run (:func:`run_name`: vehicle, road, controller,
 speed), and so is the scene view.
@@ -92,6 +93,21 @@ def _metrics_markdown(metrics: dict[str, float]) -> str:
     return f"# Metrics\n\n| metric | value |\n|---|---|\n{rows}\n"
 
 
+def _limits_markdown(result: RunResult) -> str:
+    """Every limit the run was checked against (:mod:`quartercar_mj.limits`), crossed first."""
+    crossings = sorted(result.limits, key=lambda c: not c.crossed)
+    beyond = [c for c in crossings if c.crossed]
+    head = "Within all stated limits." if not beyond else f"**Beyond {len(beyond)} stated limit(s):**"
+    lines = [f"- {c.describe()}" for c in beyond]
+    rows = "\n".join(
+        f"| {c.name} | {'yes' if c.crossed else 'no'} | {c.peak:.4g} | {'>=' if c.lower else '<='} {c.limit:.4g} "
+        f"| {c.unit} | {c.duration_s:.3g} | {c.events} |"
+        for c in crossings
+    )
+    table = "| limit | crossed | peak | stated | unit | time beyond [s] | events |\n|---|---|---|---|---|---|---|\n"
+    return "# Limits\n\n" + head + "\n" + "\n".join(lines) + "\n\n" + table + rows + "\n"
+
+
 def _spec_markdown(record: dict[str, Any]) -> str:
     return f"# Run record (run.json)\n\n```json\n{json.dumps(record, indent=2)}\n```\n"
 
@@ -127,6 +143,7 @@ def blueprint(signal_names: list[str], geom: CarGeometry, name: str | None = Non
         eye_controls=rrb.EyeControls3D(position=(1.2 * top, -2.6 * top, 1.1 * top), look_target=(0.0, 0.0, 0.45 * top)),
     )
     docs = rrb.Tabs(
+        rrb.TextDocumentView(origin="/run/limits", name="Limits"),
         rrb.TextDocumentView(origin="/run/metrics", name="Metrics"),
         rrb.TextDocumentView(origin="/run/spec", name="Run spec"),
     )
@@ -280,6 +297,11 @@ def write_run_rrd(result: RunResult, path: str | Path, record: dict[str, Any] | 
             rec.save(str(tmp), default_blueprint=blueprint(names, geom, name))
             rec.send_recording_name(name)
             rec.log("/run/spec", rr.TextDocument(_spec_markdown(record), media_type=rr.MediaType.MARKDOWN), static=True)
+            rec.log(
+                "/run/limits",
+                rr.TextDocument(_limits_markdown(result), media_type=rr.MediaType.MARKDOWN),
+                static=True,
+            )
             rec.log(
                 "/run/metrics",
                 rr.TextDocument(_metrics_markdown(result.metrics), media_type=rr.MediaType.MARKDOWN),
