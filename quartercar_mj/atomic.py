@@ -52,7 +52,8 @@ _STUDY_FILES += ("store.sqlite-journal", "store.sqlite-wal", "store.sqlite-shm")
 # Relative paths (``/``-separated, ``*`` within one name) that each command writes.
 OUTPUT_FILES: dict[str, tuple[str, ...]] = {
     "run": _RUN_FILES,
-    "compare-tire": (OUTPUT_MARKER, _SUMS, "comparison.csv", "SUMMARY.md", "metrics-*.png", "history-*.png")
+    "compare-tire": (OUTPUT_MARKER, _SUMS, "comparison.csv", "comparison.rrd", "SUMMARY.md", "metrics-*.png")
+    + ("history-*.png",)
     + tuple(f"runs/*/*/{name}" for name in _RUN_FILES),
     "validate-rig": (OUTPUT_MARKER, _SUMS, "VALIDATION.md", "checks.csv", "rig.xml", "validation.json")
     + ("envelope.png", "drives/*.csv")

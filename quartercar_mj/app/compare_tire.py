@@ -18,6 +18,7 @@ from ..tire_comparison import (
     suspension_stroke_m,
     write_table,
 )
+from ..viz.comparison import COMPARISON_RRD, write_comparison_rrd
 from ..viz.tire import history_figure, metrics_figure
 from .output import write_run
 
@@ -73,5 +74,8 @@ def write_comparison(
                     events=curb_events(road, s, cmp.duration_s),
                     stroke_m=suspension_stroke_m(cmp.vehicle),
                 )
+        if log:
+            # The tires side by side in one recording (`quartercar view` of the folder opens it).
+            write_comparison_rrd(trajs, tmp / COMPARISON_RRD, f"{title}: idealized vs contact tires", cmp.tires)
         write_sums(tmp)
     return Path(out_dir)

@@ -25,7 +25,7 @@ from .validate import rerun_binary
 
 LOOPBACK = "127.0.0.1"
 # Recordings `view` opens from a directory, in order of preference.
-RECORDING_NAMES = ("run.rrd", "sweep.rrd")
+RECORDING_NAMES = ("run.rrd", "sweep.rrd", "comparison.rrd")
 STARTUP_TIMEOUT_S = 30.0
 STOP_TIMEOUT_S = 10.0
 # A headless session (start, load, screenshots) longer than this is killed: the viewer's
@@ -58,9 +58,10 @@ def free_port() -> int:
 def recordings_in(path: str | Path) -> list[Path]:
     """The files ``quartercar view PATH`` opens.
 
-    A file (``.rrd``, ``.mcap``) is opened as is; a directory opens its ``run.rrd`` or
-    ``sweep.rrd`` (both if both exist); otherwise every ``*/run.rrd`` one level down,
-    except in hidden folders (unfinished, interrupted writes).
+    A file (``.rrd``, ``.mcap``) is opened as is; a directory opens its ``run.rrd``,
+    ``sweep.rrd`` or ``comparison.rrd`` (a tire comparison's tires side by side);
+    otherwise every ``*/run.rrd`` one level down, except in hidden folders (unfinished,
+    interrupted writes).
 
     Raises
     ------
@@ -78,7 +79,7 @@ def recordings_in(path: str | Path) -> list[Path]:
     # Dot folders are unfinished writes (output.atomic_dir's ".<name>.partial-*"): never open them.
     found = found or sorted(f for f in p.glob("*/run.rrd") if not f.parent.name.startswith("."))
     if not found:
-        raise InputError(f"{str(p)!r} holds no run.rrd or sweep.rrd")
+        raise InputError(f"{str(p)!r} holds no run.rrd, sweep.rrd or comparison.rrd")
     return found
 
 
