@@ -70,3 +70,39 @@ def bounded_write(write: Callable[[], object], path: str | Path, timeout_s: floa
     if full:
         raise OSError(errno.ENOSPC, f"cannot write {p.name}: No space left on device", str(p)) from None
     raise OSError(errno.EIO, f"cannot write {p.name}: {' '.join(str(exc).split())}", str(p)) from None
+
+
+def write_recording(
+    path: str | Path, app_id: str, blueprint: object, name: str, fill: Callable[[object], None]
+) -> Path:
+    """Write one ``.rrd`` file atomically and within a bounded time.
+
+    A recording of ``app_id`` is saved under a temporary name with its default
+    ``blueprint`` and recording ``name``, filled by ``fill(recording_stream)``, flushed and
+    disconnected (which writes the RRD footer: without it the file fails verification),
+    then renamed to ``path``.
+
+    Raises
+    ------
+    OSError
+        As :func:`bounded_write`.
+    """
+    import rerun as rr
+
+    from quartercar_mj.atomic import atomic_file
+
+    out = Path(path)
+
+    def write(tmp: Path) -> None:
+        rec = rr.RecordingStream(app_id)
+        try:
+            rec.save(str(tmp), default_blueprint=blueprint)
+            rec.send_recording_name(name)
+            fill(rec)
+            rec.flush(timeout_sec=LOG_WRITE_TIMEOUT_S)
+        finally:
+            rec.disconnect()
+
+    with atomic_file(out) as tmp:
+        bounded_write(lambda: write(tmp), out)
+    return out

@@ -18,9 +18,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from quartercar_mj.atomic import atomic_file
-
-from .bounded import LOG_WRITE_TIMEOUT_S, bounded_write
+from .bounded import write_recording
 from .rrd import PALETTE, TIMELINE
 
 APP_ID = "quartercar_mj_comparison"
@@ -92,25 +90,15 @@ def write_comparison_rrd(
     """
     cases = list(dict.fromkeys((c, float(v)) for c, v, _ in trajectories))
     colors = {t: PALETTE[i % len(PALETTE)] for i, t in enumerate(tires)}
-    out = Path(path)
 
-    def write(tmp: Path) -> None:
-        rec = rr.RecordingStream(APP_ID)
-        try:
-            rec.save(str(tmp), default_blueprint=comparison_blueprint(cases))
-            rec.send_recording_name(title)
-            for (controller, speed, tire), traj in trajectories.items():
-                time = rr.TimeColumn(TIMELINE, duration=np.asarray(traj["t_s"], float))
-                for seg, _, column in SIGNALS:
-                    entity = f"{_case(controller, speed)}/{seg}/{_segment(tire)}"
-                    rec.log(entity, rr.SeriesLines(colors=[colors[tire]], names=[tire]), static=True)
-                    rec.send_columns(
-                        entity, indexes=[time], columns=rr.Scalars.columns(scalars=np.asarray(traj[column], float))
-                    )
-            rec.flush(timeout_sec=LOG_WRITE_TIMEOUT_S)
-        finally:
-            rec.disconnect()
+    def fill(rec: rr.RecordingStream) -> None:
+        for (controller, speed, tire), traj in trajectories.items():
+            time = rr.TimeColumn(TIMELINE, duration=np.asarray(traj["t_s"], float))
+            for seg, _, column in SIGNALS:
+                entity = f"{_case(controller, speed)}/{seg}/{_segment(tire)}"
+                rec.log(entity, rr.SeriesLines(colors=[colors[tire]], names=[tire]), static=True)
+                rec.send_columns(
+                    entity, indexes=[time], columns=rr.Scalars.columns(scalars=np.asarray(traj[column], float))
+                )
 
-    with atomic_file(out) as tmp:
-        bounded_write(lambda: write(tmp), out)
-    return out
+    return write_recording(path, APP_ID, comparison_blueprint(cases), title, fill)

@@ -30,9 +30,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from quartercar_mj.atomic import atomic_file
-
-from .bounded import LOG_WRITE_TIMEOUT_S, bounded_write
+from .bounded import write_recording
 from .rig_scene import log_rig_rrd, rig_geometry_of
 from .scene import (
     CarGeometry,
@@ -289,31 +287,20 @@ def write_run_rrd(result: RunResult, path: str | Path, record: dict[str, Any] | 
     time = rr.TimeColumn(TIMELINE, duration=np.asarray(traj["t_s"], float))
     names = signal_columns(traj.names)
     name = run_name(result)
-    out = Path(path)
 
-    def write(tmp: Path) -> None:
-        rec = rr.RecordingStream(APP_ID)
-        try:
-            rec.save(str(tmp), default_blueprint=blueprint(names, geom, name))
-            rec.send_recording_name(name)
-            rec.log("/run/spec", rr.TextDocument(_spec_markdown(record), media_type=rr.MediaType.MARKDOWN), static=True)
-            rec.log(
-                "/run/limits",
-                rr.TextDocument(_limits_markdown(result), media_type=rr.MediaType.MARKDOWN),
-                static=True,
-            )
-            rec.log(
-                "/run/metrics",
-                rr.TextDocument(_metrics_markdown(result.metrics), media_type=rr.MediaType.MARKDOWN),
-                static=True,
-            )
-            _log_scene(rec, result, geom, time)
-            _log_signals(rec, result, time)
-            rec.flush(timeout_sec=LOG_WRITE_TIMEOUT_S)
-        finally:
-            # Writes the RRD footer; without it the file fails verification.
-            rec.disconnect()
+    def fill(rec: rr.RecordingStream) -> None:
+        rec.log("/run/spec", rr.TextDocument(_spec_markdown(record), media_type=rr.MediaType.MARKDOWN), static=True)
+        rec.log(
+            "/run/limits",
+            rr.TextDocument(_limits_markdown(result), media_type=rr.MediaType.MARKDOWN),
+            static=True,
+        )
+        rec.log(
+            "/run/metrics",
+            rr.TextDocument(_metrics_markdown(result.metrics), media_type=rr.MediaType.MARKDOWN),
+            static=True,
+        )
+        _log_scene(rec, result, geom, time)
+        _log_signals(rec, result, time)
 
-    with atomic_file(out) as tmp:
-        bounded_write(lambda: write(tmp), out)
-    return out
+    return write_recording(path, APP_ID, blueprint(names, geom, name), name, fill)

@@ -24,9 +24,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from quartercar_mj.atomic import atomic_file
-
-from .bounded import LOG_WRITE_TIMEOUT_S, bounded_write
+from .bounded import write_recording
 from .rrd import PALETTE
 
 APP_ID = "quartercar_mj_sweep"
@@ -135,52 +133,42 @@ def write_sweep_rrd(
     present: dict[str, list[str]] = {
         g: [m for m in metrics if any(_finite(r.get(m)) for r in rows if _group(r) == g)] for g in groups
     }
-    out = Path(path)
+    all_speeds = [speed_index(float(r["speed_mps"])) for r in rows]
 
-    def write(tmp: Path) -> None:
-        rec = rr.RecordingStream(APP_ID)
-        try:
-            all_speeds = [speed_index(float(r["speed_mps"])) for r in rows]
-            rec.save(str(tmp), default_blueprint=sweep_blueprint(present, (min(all_speeds), max(all_speeds))))
-            rec.send_recording_name(title)
-            # One pass over the rows (a full reproduce has some 16 000 in a few hundred series).
-            series: dict[tuple[str, str], list[Mapping[str, Any]]] = {}
-            for r in rows:
-                series.setdefault((_group(r), str(r[by])), []).append(r)
-            for group in groups:
-                for label in labels:
-                    mine = sorted(series.get((group, label), ()), key=lambda r: float(r["speed_mps"]))
-                    if not mine:
+    def fill(rec: rr.RecordingStream) -> None:
+        # One pass over the rows (a full reproduce has some 16 000 in a few hundred series).
+        series: dict[tuple[str, str], list[Mapping[str, Any]]] = {}
+        for r in rows:
+            series.setdefault((_group(r), str(r[by])), []).append(r)
+        for group in groups:
+            for label in labels:
+                mine = sorted(series.get((group, label), ()), key=lambda r: float(r["speed_mps"]))
+                if not mine:
+                    continue
+                speeds = np.array([speed_index(float(r["speed_mps"])) for r in mine], np.int64)
+                for metric in present[group]:
+                    vals = np.array([float(v) if _is_number(v := r.get(metric)) else math.nan for r in mine])
+                    if not np.isfinite(vals).any():  # e.g. passive's J: no line, no legend entry
                         continue
-                    speeds = np.array([speed_index(float(r["speed_mps"])) for r in mine], np.int64)
-                    for metric in present[group]:
-                        vals = np.array([float(v) if _is_number(v := r.get(metric)) else math.nan for r in mine])
-                        if not np.isfinite(vals).any():  # e.g. passive's J: no line, no legend entry
-                            continue
-                        entity = f"/sweep/{group}/{_segment(metric)}/{_segment(label)}"
-                        # One visualizer per series, so one legend entry: a SeriesPoints
-                        # next to the SeriesLines had one of its own. A single value draws
-                        # no line, so it is a marker instead.
-                        style: Any = (
-                            rr.SeriesLines(colors=[colors[label]], names=[label])
-                            if np.isfinite(vals).sum() > 1
-                            else rr.SeriesPoints(
-                                colors=[colors[label]], names=[label], markers=["circle"], marker_sizes=[4.0]
-                            )
+                    entity = f"/sweep/{group}/{_segment(metric)}/{_segment(label)}"
+                    # One visualizer per series, so one legend entry: a SeriesPoints
+                    # next to the SeriesLines had one of its own. A single value draws
+                    # no line, so it is a marker instead.
+                    style: Any = (
+                        rr.SeriesLines(colors=[colors[label]], names=[label])
+                        if np.isfinite(vals).sum() > 1
+                        else rr.SeriesPoints(
+                            colors=[colors[label]], names=[label], markers=["circle"], marker_sizes=[4.0]
                         )
-                        rec.log(entity, style, static=True)
-                        rec.send_columns(
-                            entity,
-                            indexes=[rr.TimeColumn(TIMELINE, sequence=speeds)],
-                            columns=rr.Scalars.columns(scalars=vals),
-                        )
-            rec.flush(timeout_sec=LOG_WRITE_TIMEOUT_S)
-        finally:
-            rec.disconnect()
+                    )
+                    rec.log(entity, style, static=True)
+                    rec.send_columns(
+                        entity,
+                        indexes=[rr.TimeColumn(TIMELINE, sequence=speeds)],
+                        columns=rr.Scalars.columns(scalars=vals),
+                    )
 
-    with atomic_file(out) as tmp:
-        bounded_write(lambda: write(tmp), out)
-    return out
+    return write_recording(path, APP_ID, sweep_blueprint(present, (min(all_speeds), max(all_speeds))), title, fill)
 
 
 def sweep_blueprint(metrics: Mapping[str, Sequence[str]], speed_range: tuple[int, int]) -> rrb.Blueprint:
