@@ -310,15 +310,12 @@ def _checks_section(v: RigValidation) -> list[str]:
         lines += _table(
             ["case", "check", "measured", "limit", "unit", "margin", "verdict", "note"], _check_rows(drive_rows)
         )
-    names = list(dict.fromkeys(c.name for c in runs))
-    cases = list(dict.fromkeys(c.case for c in runs))
-    grid = {(c.case, c.name): c for c in runs}
-    if runs:
-        lines += ["", "### Run checks (verdict and margin in % of the limit)", ""]
-        lines += _table(
-            ["run", *names],
-            [[case] + [_cell(grid[(case, n)]) if (case, n) in grid else "" for n in names] for case in cases],
-        )
+    made = [c for c in runs if math.isfinite(c.measured)]
+    if made:
+        # One row per run and check (as the rig's and the drives' tables): a page wide,
+        # the margin in the check's unit, the verdict with the margin in % of the limit.
+        lines += ["", "### Run checks", ""]
+        lines += _table(["case", "check", "measured", "limit", "unit", "margin", "verdict", "note"], _check_rows(made))
     if v.effects:
         lines += [
             "",
