@@ -40,6 +40,21 @@ def rms(x: np.ndarray) -> float:
 # --- ISO 2631-1 frequency weighting Wk (vertical, seated) ----------------------------
 
 
+def wk_sections() -> list[tuple[list[float], list[float]]]:
+    """The four sections of :func:`wk_analog`, each ``(numerator, denominator)`` in ``s``."""
+    w1, w2, w3, w4, w5, w6 = (2 * math.pi * f for f in (0.4, 100.0, 12.5, 12.5, 2.37, 3.35))
+    q_butter, q4, q5, q6 = 1 / math.sqrt(2), 0.63, 0.91, 0.91
+    return [
+        ([1.0, 0.0, 0.0], [1.0, w1 / q_butter, w1**2]),  # high-pass
+        ([w2**2], [1.0, w2 / q_butter, w2**2]),  # low-pass
+        ([1 / w3, 1.0], [1 / w4**2, 1 / (q4 * w4), 1.0]),  # a-v transition
+        (
+            [(w5 / w6) ** 2 / w5**2, (w5 / w6) ** 2 / (q5 * w5), (w5 / w6) ** 2],
+            [1 / w6**2, 1 / (q6 * w6), 1.0],
+        ),  # upward step
+    ]
+
+
 def wk_analog() -> tuple[np.ndarray, np.ndarray]:
     """Numerator and denominator (in ``s`` [rad/s]) of the ISO 2631-1 Wk weighting.
 
@@ -52,17 +67,7 @@ def wk_analog() -> tuple[np.ndarray, np.ndarray]:
     b, a : ndarray
         Polynomial coefficients, highest power first (``scipy.signal.freqs`` form).
     """
-    w1, w2, w3, w4, w5, w6 = (2 * math.pi * f for f in (0.4, 100.0, 12.5, 12.5, 2.37, 3.35))
-    q_butter, q4, q5, q6 = 1 / math.sqrt(2), 0.63, 0.91, 0.91
-    sections = [
-        ([1.0, 0.0, 0.0], [1.0, w1 / q_butter, w1**2]),  # high-pass
-        ([w2**2], [1.0, w2 / q_butter, w2**2]),  # low-pass
-        ([1 / w3, 1.0], [1 / w4**2, 1 / (q4 * w4), 1.0]),  # a-v transition
-        (
-            [(w5 / w6) ** 2 / w5**2, (w5 / w6) ** 2 / (q5 * w5), (w5 / w6) ** 2],
-            [1 / w6**2, 1 / (q6 * w6), 1.0],
-        ),  # upward step
-    ]
+    sections = wk_sections()
     b, a = np.array([1.0]), np.array([1.0])
     for num, den in sections:
         b, a = np.polymul(b, num), np.polymul(a, den)
