@@ -33,7 +33,9 @@ from .errors import InputError
 _UMASK = os.umask(0)
 os.umask(_UMASK)
 
-Command = Literal["run", "compare-tire", "validate-rig", "size-rig", "sweep", "reproduce"]
+Command = Literal[
+    "run", "compare-tire", "validate-rig", "size-rig", "sweep", "reproduce", "frequency-response", "random-road"
+]
 OUTPUT_MARKER = "quartercar-output.json"
 OUTPUT_FORMAT = 1
 _SUMS = "SHA256SUMS"  # integrity.SUMS_NAME (integrity imports this module)
@@ -58,6 +60,8 @@ OUTPUT_FILES: dict[str, tuple[str, ...]] = {
     + ("envelope.png", "drives/*.csv")
     + tuple(f"runs/*/{name}" for name in _RUN_FILES),
     "size-rig": (OUTPUT_MARKER, _SUMS, "SIZING.md", "rig.toml", "sizing.json"),
+    "frequency-response": (OUTPUT_MARKER, _SUMS, "frequency-response.csv", "SUMMARY.md", "bode-*.png"),
+    "random-road": (OUTPUT_MARKER, _SUMS, "random-road.csv", "SUMMARY.md"),
     "sweep": _STUDY_FILES,
     "reproduce": (*_STUDY_FILES, "REPRODUCTION.md", "claims.csv"),
 }

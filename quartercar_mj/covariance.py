@@ -335,3 +335,28 @@ def rms_by_monte_carlo(
         low[q] = math.sqrt(max(mean - half, 0.0))
         high[q] = math.sqrt(mean + half)
     return MonteCarlo(rms, low, high, n_runs, peak, limit)
+
+
+RMS_FIELDS: tuple[str, ...] = ("controller", "iso_class", "quantity", "source", "rms", "low_95", "high_95")
+
+
+def rms_table(spec_base, ctrl, classes, monte_carlo: int = 0, duration_s: float = 30.0) -> list[dict]:
+    """Rows (:data:`RMS_FIELDS`) of RMS by covariance (and Monte Carlo over ``monte_carlo``
+    seeds when > 0) for each ISO 8608 class at the spec's speed."""
+    from .frequency_response import law_of
+
+    law = law_of(ctrl)
+    name = spec_base.controller.name
+    rows: list[dict] = []
+    for c in classes:
+        road = RoadModel(c, spec_base.speed_mps)
+        cov = rms_by_covariance(spec_base.vehicle, law, spec_base.control_dt_s, road)
+        rows += [dict(zip(RMS_FIELDS, (name, c, q, "covariance", cov[q], cov[q], cov[q]), strict=True)) for q in cov]
+        if monte_carlo:
+            mc = rms_by_monte_carlo(spec_base, road, monte_carlo, controller=ctrl, duration_s=duration_s)
+            source = "monte_carlo_saturated" if mc.peak_command_N > mc.force_limit_N else "monte_carlo"
+            rows += [
+                dict(zip(RMS_FIELDS, (name, c, q, source, mc.rms[q], mc.low[q], mc.high[q]), strict=True))
+                for q in QUANTITIES
+            ]
+    return rows

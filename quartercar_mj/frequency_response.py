@@ -227,3 +227,63 @@ def magnitude_phase(h: complex | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Magnitude and phase [deg, in (-180, 180]] of a transmissibility."""
     h = np.asarray(h, complex)
     return np.abs(h), np.degrees(np.angle(h))
+
+
+def controller_for(spec) -> Controller:
+    """The spec's controller, identified first when it asks for an identification run
+    (a GPC's law is linear once identified), on the idealized car as a run would."""
+    from .identification import run_identification
+    from .plants.ideal import build_ideal
+    from .registry import make_controller
+
+    ctrl = make_controller(spec.controller, spec.vehicle, spec.control_dt_s)
+    req = ctrl.identification_request
+    if req is not None:
+        run_identification(spec, build_ideal(spec.vehicle, spec.physics_dt_s), ctrl, req)
+    return ctrl
+
+
+ROW_FIELDS: tuple[str, ...] = ("controller", "output", "frequency_Hz", "magnitude", "phase_deg", "source")
+
+
+def table(
+    spec_base,
+    analytic_Hz,
+    measured_Hz,
+    *,
+    amplitude_m: float = 1e-3,
+    settle_s: float = 8.0,
+) -> tuple[list[dict], list[Measured], Controller]:
+    """Rows (:data:`ROW_FIELDS`) of one controller's transmissibility from both sources.
+
+    ``analytic_Hz`` or ``measured_Hz`` empty: that source left out. Checks every frequency
+    and the law's linearity before any run.
+    """
+    dt = spec_base.control_dt_s
+    fa = check_frequencies(analytic_Hz, dt, measured=False) if len(analytic_Hz) else np.zeros(0)
+    fm = check_frequencies(measured_Hz, dt, measured=True) if len(measured_Hz) else np.zeros(0)
+    ctrl = controller_for(spec_base)
+    name = spec_base.controller.name
+    rows: list[dict] = []
+    if fa.size:
+        resp = analytic(spec_base.vehicle, law_of(ctrl), dt, fa)
+        for out in OUTPUTS:
+            mag, ph = magnitude_phase(resp.values[out])
+            rows += [
+                dict(zip(ROW_FIELDS, (name, out, float(f), float(m), float(p), "analytic"), strict=True))
+                for f, m, p in zip(fa, mag, ph, strict=True)
+            ]
+    points = [measured(spec_base, float(f), controller=ctrl, amplitude_m=amplitude_m, settle_s=settle_s) for f in fm]
+    for pt in points:
+        for out in OUTPUTS:
+            mag, ph = magnitude_phase(pt.values[out])
+            rows.append(dict(zip(ROW_FIELDS, (name, out, pt.freq_Hz, float(mag), float(ph), "measured"), strict=True)))
+    return rows, points, ctrl
+
+
+def agreement(veh: Vehicle, ctrl: Controller, control_dt_s: float, point: Measured) -> tuple[float, float]:
+    """Largest relative magnitude deviation and phase deviation [deg] of a measured point
+    from the analytic response, over :data:`OUTPUTS`."""
+    resp = analytic(veh, law_of(ctrl), control_dt_s, [point.freq_Hz])
+    ratios = [point.values[k] / resp.values[k][0] for k in OUTPUTS]
+    return max(abs(abs(r) - 1) for r in ratios), max(abs(math.degrees(np.angle(r))) for r in ratios)

@@ -144,3 +144,53 @@ def test_covariance_rms_within_monte_carlo_interval(name, wk):
         if q == "chassis_acc_wk" and not wk:
             continue  # continuous-time Wk vs the tick samples' Wk: see docs/bench.md
         assert mc.low[q] <= cov[q] <= mc.high[q], (q, cov[q], mc.rms[q], mc.low[q], mc.high[q])
+
+
+USER_MODULE = """
+class Bang:
+    name = "bang"
+
+    def __call__(self, obs):
+        return 100.0 if obs.zd_s_mps > 0 else -100.0
+
+
+def make(vehicle, dt):
+    return Bang()
+"""
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["frequency-response", "--controller", "usr_bang_ctrl:make", "--source", "analytic"],
+        ["random-road", "--controller", "usr_bang_ctrl:make", "--classes", "C"],
+        ["frequency-response", "--controller", "passive", "--measured", "30"],
+        ["frequency-response", "--controller", "passive", "--f-max", "60", "--source", "analytic"],
+        ["random-road", "--controller", "passive", "--classes", "Z"],
+        ["random-road", "--controller", "passive", "--monte-carlo", "1"],
+    ],
+)
+def test_cli_bad_input_one_line_exit_2(argv, tmp_path, monkeypatch, capsys):
+    from quartercar_mj.app.cli import main
+
+    (tmp_path / "usr_bang_ctrl.py").write_text(USER_MODULE)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    assert main([*argv, "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("quartercar: error:"), err
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.slow
+def test_cli_writes_the_table_and_figures(tmp_path):
+    from quartercar_mj.app.cli import main
+
+    out = tmp_path / "fr"
+    args = ["frequency-response", "--controller", "passive", "--points", "20", "--measured", "3.5", "--out", str(out)]
+    assert main(args) == 0
+    import csv
+
+    rows = list(csv.DictReader((out / "frequency-response.csv").open()))
+    assert set(rows[0]) == {"controller", "output", "frequency_Hz", "magnitude", "phase_deg", "source"}
+    assert {r["source"] for r in rows} == {"analytic", "measured"}
+    assert len(list(out.glob("bode-*.png"))) == 4
