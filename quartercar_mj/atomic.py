@@ -33,7 +33,7 @@ from .errors import InputError
 _UMASK = os.umask(0)
 os.umask(_UMASK)
 
-Command = Literal["run", "compare-tire", "validate-rig", "size-rig", "sweep", "reproduce"]
+Command = Literal["run", "hil", "compare-tire", "validate-rig", "size-rig", "sweep", "reproduce"]
 OUTPUT_MARKER = "quartercar-output.json"
 OUTPUT_FORMAT = 1
 _SUMS = "SHA256SUMS"  # integrity.SUMS_NAME (integrity imports this module)
@@ -52,6 +52,7 @@ _STUDY_FILES += ("store.sqlite-journal", "store.sqlite-wal", "store.sqlite-shm")
 # Relative paths (``/``-separated, ``*`` within one name) that each command writes.
 OUTPUT_FILES: dict[str, tuple[str, ...]] = {
     "run": _RUN_FILES,
+    "hil": (*_RUN_FILES, "timing.csv"),
     "compare-tire": (OUTPUT_MARKER, _SUMS, "comparison.csv", "SUMMARY.md", "metrics-*.png", "history-*.png")
     + tuple(f"runs/*/*/{name}" for name in _RUN_FILES),
     "validate-rig": (OUTPUT_MARKER, _SUMS, "VALIDATION.md", "checks.csv", "rig.xml", "validation.json")

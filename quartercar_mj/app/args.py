@@ -308,3 +308,18 @@ def positive_int(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"{value} must be >= 1")
     return value
+
+
+def port_type(low: int = 1):
+    """An argparse type for a port number in ``low..65535`` (``low`` 0: 0 asks for any free port)."""
+
+    def port(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a port number") from None
+        if not low <= value <= 65535:
+            raise argparse.ArgumentTypeError(f"port {value} is not in {low}..65535")
+        return value
+
+    return port

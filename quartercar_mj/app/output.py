@@ -11,16 +11,27 @@ run never leaves a folder that looks finished.
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
-from ..atomic import atomic_dir
+from ..atomic import Command, atomic_dir
 from ..integrity import write_sums
 from ..record import run_record, write_csv
 from ..sim import RunResult
 from ..viz import write_logs
 
 
-def write_run(result: RunResult, out_dir: str | Path, log: bool = True, force: bool = False) -> Path:
+def write_run(
+    result: RunResult,
+    out_dir: str | Path,
+    log: bool = True,
+    force: bool = False,
+    *,
+    command: Command = "run",
+    record_extra: dict[str, Any] | None = None,
+    extra_files: Callable[[Path], None] | None = None,
+) -> Path:
     """Write a run's files into ``out_dir`` atomically.
 
     Parameters
@@ -33,18 +44,26 @@ def write_run(result: RunResult, out_dir: str | Path, log: bool = True, force: b
     force : bool
         Replace a folder holding another run (its marker's key is the spec's
         :meth:`~quartercar_mj.spec.RunSpec.key`); the same run is replaced either way.
+    command : str
+        The command the folder is of (``"hil"``: ``quartercar hil serve``'s run folder).
+    record_extra : dict, optional
+        More entries of ``run.json``.
+    extra_files : callable, optional
+        Writes more files into the temporary folder (``timing.csv``) before the manifest.
 
     Returns
     -------
     Path
         The finished output directory.
     """
-    record = run_record(result)
-    with atomic_dir(out_dir, "run", record["spec_key"], force) as tmp:
+    record = run_record(result) | (record_extra or {})
+    with atomic_dir(out_dir, command, record["spec_key"], force) as tmp:
         write_csv(result, tmp / "trajectory.csv")
         (tmp / "model.xml").write_text(result.model_xml)
         (tmp / "run.json").write_text(json.dumps(record, indent=2) + "\n")
         if log:
             write_logs(result, tmp, record)
+        if extra_files is not None:
+            extra_files(tmp)
         write_sums(tmp)
     return Path(out_dir)

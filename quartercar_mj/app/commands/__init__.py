@@ -12,6 +12,6 @@ core at their top.
 
 from __future__ import annotations
 
-from . import check, compare_tire, env, reproduce, run, size_rig, sweep, validate_rig, view
+from . import check, compare_tire, env, hil, reproduce, run, size_rig, sweep, validate_rig, view
 
-COMMANDS = (run, sweep, view, compare_tire, validate_rig, size_rig, reproduce, check, env)
+COMMANDS = (run, sweep, view, compare_tire, validate_rig, size_rig, reproduce, check, env, hil)

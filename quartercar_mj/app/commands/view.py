@@ -6,18 +6,9 @@ import argparse
 from pathlib import Path
 
 from ...errors import InputError
-from ..args import finite_float
+from ..args import finite_float, port_type
 
-
-def _port(text: str) -> int:
-    """A TCP port number, 1..65535 (argparse type)."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a port number") from None
-    if not 1 <= value <= 65535:
-        raise argparse.ArgumentTypeError(f"port {value} is not in 1..65535")
-    return value
+_port = port_type(1)  # a TCP port number, 1..65535
 
 
 def _check_file_target(path: Path, what: str) -> None:

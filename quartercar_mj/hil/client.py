@@ -1,0 +1,110 @@
+"""The controller side of HIL: any controller the registry builds, in its own process,
+answering the plant's measurements over UDP (:mod:`.protocol`, docs/hil.md).
+
+The plant's WELCOME names the vehicle, the control period, the speed and the actuator
+limit; the controller is built for them (``make_controller``), reset, and each
+measurement answered with its command clipped to the actuator limit. A measurement seen
+again (the plant retransmits in lockstep) is answered with the same reply, never computed
+twice. The run ends at the plant's END.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import socket
+import time
+from typing import Any
+
+import numpy as np
+
+from ..controllers import Observation
+from ..errors import InputError
+from ..params import Vehicle
+from ..registry import make_controller
+from ..spec import ControllerSpec
+from . import protocol as wire
+
+
+def vehicle_from(payload: dict[str, Any]) -> Vehicle:
+    """The :class:`Vehicle` of a WELCOME's ``vehicle`` object (its lists as tuples)."""
+    names = {f.name for f in dataclasses.fields(Vehicle)}
+    fields: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in payload.items() if k in names}
+    return Vehicle(**fields)
+
+
+def run_controller(spec: ControllerSpec, host: str, port: int, wait_s: float = 30.0, idle_s: float = 30.0) -> str:
+    """Answer the plant at ``host:port`` with the controller ``spec`` names until it ends the run.
+
+    Returns
+    -------
+    str
+        The plant's reason for ending the run.
+
+    Raises
+    ------
+    InputError
+        No plant answered within ``wait_s``, it was silent for ``idle_s`` during the run,
+        or the controller cannot run over the link (it asks for an identification experiment).
+    """
+    plant = (host, port)
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        sock.settimeout(0.2)
+        hello = wire.pack_json(wire.HELLO, {"controller": spec.name, "protocol": wire.VERSION})
+        end = time.monotonic() + wait_s
+        welcome = None
+        while welcome is None:
+            if time.monotonic() > end:
+                raise InputError(f"no plant answered at {host}:{port} within {wait_s:g} s")
+            sock.sendto(hello, plant)
+            try:
+                data, addr = sock.recvfrom(65536)
+                welcome = wire.unpack_json(data, wire.WELCOME)
+            except (TimeoutError, ConnectionRefusedError, wire.Malformed):
+                continue
+        veh = vehicle_from(welcome["vehicle"])
+        dt, speed, limit = float(welcome["control_dt_s"]), float(welcome["speed_mps"]), float(welcome["force_limit_N"])
+        ctrl = make_controller(spec, veh, dt)
+        if ctrl.identification_request is not None:
+            raise InputError(f"controller {spec.name!r} asks for an identification experiment, which HIL v1 cannot run")
+        ctrl.reset()
+        n_prev = int(ctrl.preview_samples)
+        ready = wire.pack_json(wire.READY, {"name": ctrl.name, "describe": ctrl.describe(), "preview_samples": n_prev})
+        sock.sendto(ready, plant)
+        last_seq, last_reply = -1, b""
+        started = False
+        quiet_since = time.monotonic()
+        while True:
+            try:
+                data, addr = sock.recvfrom(65536)
+            except TimeoutError:
+                if not started:
+                    sock.sendto(ready, plant)
+                if time.monotonic() - quiet_since > idle_s:
+                    raise InputError(f"the plant at {host}:{port} was silent for {idle_s:g} s") from None
+                continue
+            if addr != plant:
+                continue
+            quiet_since = time.monotonic()
+            try:
+                kind, seq = wire.header(data)
+                if kind == wire.END:
+                    return str(wire.unpack_json(data, wire.END).get("reason", ""))
+                if kind == wire.WELCOME:
+                    sock.sendto(ready, plant)
+                    continue
+                m = wire.unpack_measurement(data, n_prev)
+            except wire.Malformed:
+                continue
+            started = True
+            if m.seq == last_seq:
+                sock.sendto(last_reply, plant)
+                continue
+            if m.seq < last_seq:
+                continue
+            y = m.measured
+            obs = Observation(m.t_s, y[0], y[1], y[2], y[3], y[4], y[5], y[6], np.array(m.preview), speed)
+            u = float(ctrl(obs))
+            if u == u:  # a NaN goes as it is: the plant counts and refuses it
+                u = min(max(u, -limit), limit)
+            last_seq, last_reply = m.seq, wire.pack_reply(m.seq, u)
+            sock.sendto(last_reply, plant)

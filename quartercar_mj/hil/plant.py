@@ -1,0 +1,312 @@
+"""The plant side of HIL: a controller proxy that the one stepping loop
+(:func:`quartercar_mj.loop.drive`) calls like any controller.
+
+Each call forwards the tick's :class:`~quartercar_mj.controllers.Observation` over UDP
+(:mod:`.protocol`) and returns the force of the reply carrying the tick's sequence
+number. Paced (the default), the tick starts at ``t0 + k * dt`` on the wall clock
+(``time.perf_counter``: sleep to 300 us before, then spin) and a reply counts only if it
+arrives before the tick's deadline; a missing one holds the last force (or zero) and is
+counted, and :attr:`RemoteController.max_misses` consecutive misses raise :class:`SafeStop`.
+In lockstep the plant waits for every reply (retransmitting the measurement), so the run
+is the one ``quartercar run`` computes. The proxy offers no linear law, so ``drive``
+takes its Python loop; physics are never duplicated here.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+import math
+import os
+import select
+import socket
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..controllers import Controller, Observation
+from . import protocol as wire
+
+SPIN_S = 300e-6  # sleep to this long before a tick's start, spin the rest
+RETRANSMIT_S = 0.2  # lockstep: resend a measurement not answered within this
+
+
+class SafeStop(RuntimeError):
+    """The plant stopped the run safely (actuator to zero, road to rest); the message says why."""
+
+    def __init__(self, reason: str, tick: int) -> None:
+        super().__init__(reason)
+        self.tick = tick
+
+
+COUNTERS = (
+    "ok",
+    "missed",
+    "stale",
+    "duplicate",
+    "ahead",
+    "size",
+    "magic",
+    "version",
+    "kind",
+    "json",
+    "nonfinite",
+    "beyond_actuator",
+    "foreign",
+)
+
+
+# The counters of datagrams refused as malformed (never applied).
+MALFORMED = ("ahead", "size", "magic", "version", "kind", "json", "nonfinite", "beyond_actuator", "foreign")
+
+
+@dataclass
+class Timing:
+    """Per-tick timing: scheduled start [s from the run's start], its lateness, the
+    request-to-reply latency (NaN on a miss) [us], whether the reply was missed, the force applied [N]."""
+
+    scheduled_s: list[float] = field(default_factory=list)
+    start_late_us: list[float] = field(default_factory=list)
+    latency_us: list[float] = field(default_factory=list)
+    missed: list[bool] = field(default_factory=list)
+    force_N: list[float] = field(default_factory=list)
+
+    def write_csv(self, path) -> None:
+        data = np.column_stack(
+            [
+                np.arange(len(self.missed)),
+                self.scheduled_s,
+                self.start_late_us,
+                self.latency_us,
+                np.asarray(self.missed, int),
+                self.force_N,
+            ]
+        )
+        np.savetxt(
+            path,
+            data.reshape(-1, 6),
+            delimiter=",",
+            header="tick,scheduled_s,start_late_us,latency_us,missed,force_N",
+            comments="",
+            fmt=["%d", "%.6f", "%.1f", "%.1f", "%d", "%.10g"],
+        )
+
+    def summary(self) -> dict[str, Any]:
+        """Percentiles of the lateness and latency [us] (NaN-free samples)."""
+
+        def pct(values: list[float]) -> dict[str, float]:
+            v = np.asarray(values, float)
+            v = v[np.isfinite(v)]
+            if not v.size:
+                return {}
+            return {k: float(np.percentile(v, q)) for k, q in (("p50", 50), ("p99", 99))} | {"max": float(v.max())}
+
+        return {"start_late_us": pct(self.start_late_us), "latency_us": pct(self.latency_us)}
+
+
+def realtime_grants() -> dict[str, str]:
+    """Try ``SCHED_FIFO`` and ``mlockall``; what was granted (or why not), never an error."""
+    out = {}
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(10))  # type: ignore[attr-defined]
+        out["sched_fifo"] = "granted"
+    except (AttributeError, OSError) as exc:
+        out["sched_fifo"] = f"not granted ({getattr(exc, 'strerror', None) or exc})"
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        if libc.mlockall(3) == 0:  # MCL_CURRENT | MCL_FUTURE
+            out["mlockall"] = "granted"
+        else:
+            out["mlockall"] = f"not granted ({os.strerror(ctypes.get_errno())})"
+    except (AttributeError, OSError) as exc:
+        out["mlockall"] = f"not granted ({exc})"
+    return out
+
+
+def await_controller(sock: socket.socket, welcome: dict[str, Any], wait_s: float) -> tuple[Any, dict, dict]:
+    """The handshake on a bound socket: a HELLO, the WELCOME answered, a READY.
+
+    Returns ``(peer address, hello, ready)``.
+
+    Raises
+    ------
+    SafeStop
+        No controller completed the handshake within ``wait_s``.
+    """
+    end = time.monotonic() + wait_s
+    peer, hello = None, {}
+    while True:
+        left = end - time.monotonic()
+        if left <= 0:
+            raise SafeStop(f"no controller completed the handshake within {wait_s:g} s", 0)
+        sock.settimeout(left)
+        try:
+            data, addr = sock.recvfrom(65536)
+        except TimeoutError:
+            continue
+        try:
+            kind, _ = wire.header(data)
+            if kind == wire.HELLO:
+                hello, peer = wire.unpack_json(data, wire.HELLO), addr
+                sock.sendto(wire.pack_json(wire.WELCOME, welcome), addr)
+            elif kind == wire.READY and addr == peer:
+                return peer, hello, wire.unpack_json(data, wire.READY)
+        except wire.Malformed:
+            continue
+
+
+class RemoteController(Controller):
+    """The controller of the other process, as :func:`~quartercar_mj.loop.drive` calls it.
+
+    Parameters
+    ----------
+    sock : socket.socket
+        Bound, the handshake done (:func:`await_controller`).
+    peer : address
+        The controller's address; datagrams from elsewhere are counted (``foreign``).
+    ready : dict
+        The controller's READY (``name``, ``describe``, ``preview_samples``).
+    control_dt_s, force_limit_N : float
+    lockstep : bool
+        Wait for every reply instead of pacing to the wall clock.
+    deadline_s : float
+        Paced: a reply counts if it arrives this long after the tick's scheduled start.
+    max_misses : int
+        Consecutive misses (paced), or seconds without an answer (lockstep), before :class:`SafeStop`.
+    hold : bool
+        On a miss hold the last applied force (``False``: apply zero).
+    """
+
+    def __init__(
+        self,
+        sock: socket.socket,
+        peer: Any,
+        ready: dict[str, Any],
+        *,
+        control_dt_s: float,
+        force_limit_N: float,
+        lockstep: bool = False,
+        deadline_s: float | None = None,
+        max_misses: int = 10,
+        hold: bool = True,
+        lockstep_timeout_s: float = 5.0,
+    ) -> None:
+        self.sock, self.peer, self.ready = sock, peer, ready
+        self.name = str(ready.get("name", "remote"))
+        self.preview_samples = int(ready.get("preview_samples", 0))
+        self.dt, self.limit, self.lockstep = control_dt_s, force_limit_N, lockstep
+        self.deadline_s = control_dt_s / 2 if deadline_s is None else deadline_s
+        self.max_misses, self.hold, self.lockstep_timeout_s = max_misses, hold, lockstep_timeout_s
+        self.reset()
+
+    def reset(self) -> None:
+        self.k = 0
+        self.t0: float | None = None
+        self.last_force = 0.0
+        self.consecutive = 0
+        self.answered: set[int] = set()
+        self.counts = dict.fromkeys(COUNTERS, 0)
+        self.timing = Timing()
+
+    def describe(self) -> dict[str, Any]:
+        info = self.ready.get("describe")
+        return dict(info) if isinstance(info, dict) else {"name": self.name}
+
+    def _send(self, k: int, obs: Observation) -> None:
+        measured = (
+            obs.z_s_m,
+            obs.zd_s_mps,
+            obs.zdd_s_mps2,
+            obs.z_u_m,
+            obs.zd_u_mps,
+            obs.road_m,
+            obs.road_rate_mps,
+        )
+        self.sock.sendto(wire.pack_measurement(k, obs.t_s, measured, obs.preview_m.tolist()), self.peer)
+
+    def _receive(self, k: int, timeout_s: float) -> float | None:
+        """The force of the reply to tick ``k`` arriving within ``timeout_s``; every
+        other datagram read meanwhile is counted, none applied."""
+        end = time.perf_counter() + timeout_s
+        while True:
+            left = end - time.perf_counter()
+            if left <= 0:
+                return None
+            ready, _, _ = select.select([self.sock], [], [], left)
+            if not ready:
+                return None
+            data, addr = self.sock.recvfrom(65536)
+            if addr != self.peer:
+                self.counts["foreign"] += 1
+                continue
+            try:
+                kind, _ = wire.header(data)
+                if kind in (wire.HELLO, wire.READY):
+                    continue  # a repeated handshake datagram, not a reply
+                seq, force = wire.unpack_reply(data, self.limit)
+            except wire.Malformed as exc:
+                self.counts[exc.reason] += 1
+                continue
+            if seq == k:
+                self.answered.add(seq)
+                return force
+            if seq in self.answered:
+                self.counts["duplicate"] += 1
+            elif seq < k:
+                self.counts["stale"] += 1
+            else:
+                self.counts["ahead"] += 1
+
+    def __call__(self, obs: Observation) -> float:
+        k = self.k
+        self.k += 1
+        now = time.perf_counter()
+        if self.t0 is None:
+            self.t0 = now
+        scheduled = self.t0 + k * self.dt
+        if not self.lockstep:
+            remaining = scheduled - now - SPIN_S
+            if remaining > 0:
+                time.sleep(remaining)
+            while time.perf_counter() < scheduled:
+                pass
+        sent = time.perf_counter()
+        self._send(k, obs)
+        if self.lockstep:
+            force = self._receive(k, RETRANSMIT_S)
+            while force is None:
+                if time.perf_counter() - sent > self.lockstep_timeout_s:
+                    raise SafeStop(f"no reply to tick {k} within {self.lockstep_timeout_s:g} s (lockstep)", k)
+                self._send(k, obs)
+                force = self._receive(k, RETRANSMIT_S)
+        else:
+            force = self._receive(k, scheduled + self.deadline_s - time.perf_counter())
+        got = time.perf_counter()
+        t = self.timing
+        t.scheduled_s.append(scheduled - self.t0)
+        t.start_late_us.append(math.nan if self.lockstep else (sent - scheduled) * 1e6)
+        t.missed.append(force is None)
+        if force is None:
+            self.counts["missed"] += 1
+            self.consecutive += 1
+            t.latency_us.append(math.nan)
+            force = self.last_force if self.hold else 0.0
+            t.force_N.append(force)
+            if self.consecutive >= self.max_misses:
+                raise SafeStop(
+                    f"{self.consecutive} consecutive replies missed (ticks {k - self.consecutive + 1}..{k})", k
+                )
+        else:
+            self.counts["ok"] += 1
+            self.consecutive = 0
+            t.latency_us.append((got - sent) * 1e6)
+            t.force_N.append(force)
+        self.last_force = force
+        return force
+
+    def end(self, reason: str) -> None:
+        """Tell the controller the run is over (three times: UDP may drop one)."""
+        for _ in range(3):
+            self.sock.sendto(wire.pack_json(wire.END, {"reason": reason}, self.k), self.peer)
