@@ -16,12 +16,14 @@ import subprocess
 import sys
 import threading
 import time
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from quartercar_mj.controllers import Controller
+from quartercar_mj.errors import InputError
 from quartercar_mj.hil import protocol as wire
 from quartercar_mj.hil.client import run_controller
 from quartercar_mj.hil.plant import RemoteController, SafeStop, await_controller
@@ -119,8 +121,6 @@ def plant_side(spec: RunSpec, client, **proxy_options):
         "force_limit_N": LIMIT,
         "n_ticks": spec.n_ticks,
     }
-    from dataclasses import asdict
-
     welcome["vehicle"] = asdict(spec.vehicle)
     peer, hello, ready = await_controller(sock, welcome, 10.0)
     proxy = RemoteController(sock, peer, ready, control_dt_s=spec.control_dt_s, force_limit_N=LIMIT, **proxy_options)
@@ -325,3 +325,43 @@ def test_a_killed_controller_makes_the_plant_stop_safely(tmp_path):
     assert len(lines) == 1 and "safe stop" in lines[0] and "5 consecutive replies missed" in lines[0]
     record = json.loads((tmp_path / "hil" / "run.json").read_text())
     assert "consecutive" in record["hil"]["stopped"] and record["hil"]["counts"]["ok"] >= 1
+
+
+def test_another_address_than_loopback_warns_and_no_hello_ends_in_one_line(tmp_path, capsys):
+    from quartercar_mj.app import cli
+
+    code = cli.main(
+        ["hil", "serve", "--host", "127.0.0.2", "--port", "0", "--wait", "0.3", "--out", str(tmp_path / "o")]
+    )
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 1
+    assert "not loopback" in err[0] and "no controller completed the handshake within 0.3 s" in err[1]
+    assert len(err) == 2 and not (tmp_path / "o").exists()
+
+
+def test_a_controller_that_must_identify_is_refused_by_the_controller_side():
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind(("127.0.0.1", 0))
+    port = sock.getsockname()[1]
+    errors = []
+
+    def control():
+        try:
+            run_controller(ControllerSpec(name="gpc-implicit"), "127.0.0.1", port, wait_s=10)
+        except InputError as exc:
+            errors.append(str(exc))
+
+    spec = _spec()
+    welcome = {"vehicle": asdict(spec.vehicle), "control_dt_s": 0.01, "speed_mps": 10.0, "force_limit_N": LIMIT}
+    plant_said = []
+
+    def plant():  # hears the hello, answers, never gets a READY
+        try:
+            await_controller(sock, welcome, 30.0)
+        except (SafeStop, OSError) as exc:
+            plant_said.append(exc)
+
+    threading.Thread(target=plant, daemon=True).start()
+    control()
+    sock.close()
+    assert errors and "identification experiment" in errors[0]

@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from ..controllers import Controller, Observation
+from ..plants.base import Plant
 from . import protocol as wire
 
 SPIN_S = 300e-6  # sleep to this long before a tick's start, spin the rest
@@ -104,6 +105,14 @@ class Timing:
             return {k: float(np.percentile(v, q)) for k, q in (("p50", 50), ("p99", 99))} | {"max": float(v.max())}
 
         return {"start_late_us": pct(self.start_late_us), "latency_us": pct(self.latency_us)}
+
+
+def safe_stop(plant: Plant, road_m: float) -> None:
+    """Actuator to zero and the road to rest at height ``road_m`` [m] (where the road is an
+    input: the rig's shaker held, no rate); the run steps no further."""
+    plant.set_force(0.0)
+    if plant.road_input:
+        plant.set_road(road_m, 0.0, 0.0)
 
 
 def realtime_grants() -> dict[str, str]:
@@ -209,6 +218,7 @@ class RemoteController(Controller):
         self.answered: set[int] = set()
         self.counts = dict.fromkeys(COUNTERS, 0)
         self.timing = Timing()
+        self.road_m = 0.0  # the road height of the last tick, where a safe stop holds it
 
     def describe(self) -> dict[str, Any]:
         info = self.ready.get("describe")
@@ -262,6 +272,7 @@ class RemoteController(Controller):
     def __call__(self, obs: Observation) -> float:
         k = self.k
         self.k += 1
+        self.road_m = obs.road_m
         now = time.perf_counter()
         if self.t0 is None:
             self.t0 = now

@@ -119,7 +119,7 @@ def _serve(args: argparse.Namespace) -> int:
 
     from ...atomic import check_output_dir
     from ...errors import InputError
-    from ...hil.plant import MALFORMED, RemoteController, SafeStop, await_controller, realtime_grants
+    from ...hil.plant import MALFORMED, RemoteController, SafeStop, await_controller, realtime_grants, safe_stop
     from ...loop import FORCE
     from ...plants.build import build_plant
     from ...sim import simulate
@@ -192,8 +192,7 @@ def _serve(args: argparse.Namespace) -> int:
         try:
             result = simulate(spec, controller=proxy, plant=plant)
         except SafeStop as stop:
-            # Actuator to zero, road to rest, the run ended here.
-            plant.set_force(0.0)
+            safe_stop(plant, proxy.road_m)
             proxy.end(f"safe stop: {stop}")
             hil |= {"stopped": str(stop), "counts": proxy.counts, "timing": proxy.timing.summary()}
             _write_stopped(out, spec, hil, proxy, args.force)
