@@ -287,8 +287,9 @@ def _serve(tmp_path: Path, *options: str) -> tuple[subprocess.Popen, int]:
 
 
 @pytest.mark.slow
-def test_hil_serve_lockstep_writes_the_run_quartercar_run_writes(tmp_path):
-    opts = ["--duration", "1", "--road", "curb", "--speed", "10"]
+@pytest.mark.parametrize("plant", ["car", "rig"])
+def test_hil_serve_lockstep_writes_the_run_quartercar_run_writes(tmp_path, plant):
+    opts = ["--duration", "1", "--road", "curb", "--speed", "10", "--plant", plant]
     serve, port = _serve(tmp_path, "--lockstep", "--out", "hil", *opts)
     control = subprocess.run(
         [*QC, "hil", "control", "--port", str(port), "--controller", "lqr"], capture_output=True, text=True, timeout=120
@@ -299,10 +300,14 @@ def test_hil_serve_lockstep_writes_the_run_quartercar_run_writes(tmp_path):
     subprocess.run([*QC, "run", "--controller", "lqr", "--no-log", "--out", "run", *opts], check=True, cwd=tmp_path)
     hil = np.genfromtxt(tmp_path / "hil" / "trajectory.csv", delimiter=",", names=True)
     run = np.genfromtxt(tmp_path / "run" / "trajectory.csv", delimiter=",", names=True)
-    for name in run.dtype.names:
-        want = np.clip(run[name], -LIMIT, LIMIT) if name == "force_cmd_N" else run[name]
-        np.testing.assert_array_equal(hil[name], want, err_msg=name)
     record = json.loads((tmp_path / "hil" / "run.json").read_text())
+    limit = record["spec"]["vehicle"]["actuator_limit_N"]  # the rig's is the represented vehicle's
+    assert hil.dtype.names == run.dtype.names
+    for name in run.dtype.names:
+        want = run[name]
+        if name == "force_cmd_N":  # clipped by the controller side, as trajectory.csv writes it
+            want = np.array([float(f"{v:.10g}") for v in np.clip(want, -limit, limit)])
+        np.testing.assert_array_equal(hil[name], want, err_msg=name)
     assert record["hil"]["handshake"]["ready"]["name"] == "lqr" and record["hil"]["mode"] == "lockstep"
     timing = np.genfromtxt(tmp_path / "hil" / "timing.csv", delimiter=",", names=True)
     assert timing.size == 100 and not timing["missed"].any()

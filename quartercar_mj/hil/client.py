@@ -2,7 +2,8 @@
 answering the plant's measurements over UDP (:mod:`.protocol`, docs/hil.md).
 
 The plant's WELCOME names the vehicle, the control period, the speed and the actuator
-limit; the controller is built for them (``make_controller``), reset, and each
+limit (and on the rig how it carries the vehicle); the controller is built for them
+(``make_controller``, represented on the rig as ``quartercar run`` does it), reset, and each
 measurement answered with its command clipped to the actuator limit. A measurement seen
 again (the plant retransmits in lockstep) is answered with the same reply, never computed
 twice. The run ends at the plant's END.
@@ -21,15 +22,29 @@ from ..controllers import Observation
 from ..errors import InputError
 from ..params import Vehicle
 from ..registry import make_controller
-from ..spec import ControllerSpec
+from ..rig_spec import RigSpec
+from ..spec import ControllerSpec, represent_controller
 from . import protocol as wire
 
 
+def from_json(cls: Any, payload: dict[str, Any]) -> Any:
+    """The dataclass ``cls`` (:class:`Vehicle`, :class:`RigSpec`) of a WELCOME's object (its lists as tuples)."""
+    names = {f.name for f in dataclasses.fields(cls)}
+    return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in payload.items() if k in names})
+
+
 def vehicle_from(payload: dict[str, Any]) -> Vehicle:
-    """The :class:`Vehicle` of a WELCOME's ``vehicle`` object (its lists as tuples)."""
-    names = {f.name for f in dataclasses.fields(Vehicle)}
-    fields: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in payload.items() if k in names}
-    return Vehicle(**fields)
+    """The :class:`Vehicle` of a WELCOME's ``vehicle`` object."""
+    return from_json(Vehicle, payload)
+
+
+def controller_for(spec: ControllerSpec, welcome: dict[str, Any]) -> ControllerSpec:
+    """``spec`` as ``quartercar run`` applies it to the plant the WELCOME describes: on the
+    rig, represented for how the rig carries the vehicle (:func:`represent_controller`)."""
+    rep = welcome.get("represent")
+    if not isinstance(rep, dict):
+        return spec
+    return represent_controller(spec, vehicle_from(rep["vehicle"]), from_json(RigSpec, rep["rig"]), rep["masses"])
 
 
 def run_controller(spec: ControllerSpec, host: str, port: int, wait_s: float = 30.0, idle_s: float = 30.0) -> str:
@@ -63,7 +78,7 @@ def run_controller(spec: ControllerSpec, host: str, port: int, wait_s: float = 3
                 continue
         veh = vehicle_from(welcome["vehicle"])
         dt, speed, limit = float(welcome["control_dt_s"]), float(welcome["speed_mps"]), float(welcome["force_limit_N"])
-        ctrl = make_controller(spec, veh, dt)
+        ctrl = make_controller(controller_for(spec, welcome), veh, dt)
         if ctrl.identification_request is not None:
             raise InputError(f"controller {spec.name!r} asks for an identification experiment, which HIL v1 cannot run")
         ctrl.reset()

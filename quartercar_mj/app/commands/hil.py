@@ -148,6 +148,17 @@ def _serve(args: argparse.Namespace) -> int:
             "n_ticks": spec.n_ticks,
             "lockstep": args.lockstep,
         }
+        if spec.plant == "rig":
+            from ...params import vehicle
+
+            # The controller is represented for the rig as quartercar run represents it.
+            base = vehicle(args.vehicle, **dict(args.overrides))
+            masses = args.rig_masses or "scaled"
+            welcome["represent"] = {
+                "vehicle": dataclasses.asdict(base),
+                "rig": dataclasses.asdict(spec.rig),
+                "masses": masses,
+            }
         try:
             peer, hello, ready = await_controller(sock, welcome, args.wait)
         except SafeStop as stop:
