@@ -51,10 +51,12 @@ def _spec(controller: str = "passive", duration_s: float = 0.5) -> RunSpec:
 HDR = "<4sHHQ"  # magic, version, kind, seq: 16 bytes
 
 
-def doc_client(port: int, law, misbehave: bool = False, answer_ticks: int | None = None, stop=None) -> None:
+def doc_client(
+    port: int, law, misbehave: bool = False, answer_ticks: int | None = None, stop=None, bye_after: int | None = None
+) -> None:
     """Handshake, then answer each measurement with ``law(measurements)``; with
     ``misbehave`` send every malformed kind of reply first, a stale and a duplicate one;
-    answer only the first ``answer_ticks`` ticks."""
+    answer only the first ``answer_ticks`` ticks; say BYE after answering tick ``bye_after``."""
     plant = ("127.0.0.1", port)
     s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     s.settimeout(0.2)
@@ -103,6 +105,9 @@ def doc_client(port: int, law, misbehave: bool = False, answer_ticks: int | None
             s.sendto(reply(seq, force), plant)
             if misbehave:
                 s.sendto(reply(seq, force), plant)  # duplicate
+            if seq == bye_after:
+                s.sendto(struct.pack(HDR, b"QCMJ", 1, 19, 0) + json.dumps({"reason": "testing"}).encode(), plant)
+                return
     finally:
         s.close()
 
@@ -344,7 +349,7 @@ def test_another_address_than_loopback_warns_and_no_hello_ends_in_one_line(tmp_p
     assert len(err) == 2 and not (tmp_path / "o").exists()
 
 
-def test_a_controller_that_must_identify_is_refused_by_the_controller_side():
+def test_a_controller_that_must_identify_is_refused_and_the_plant_told_at_once():
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.bind(("127.0.0.1", 0))
     port = sock.getsockname()[1]
@@ -356,17 +361,19 @@ def test_a_controller_that_must_identify_is_refused_by_the_controller_side():
         except InputError as exc:
             errors.append(str(exc))
 
+    thread = threading.Thread(target=control, daemon=True)
+    thread.start()
     spec = _spec()
     welcome = {"vehicle": asdict(spec.vehicle), "control_dt_s": 0.01, "speed_mps": 10.0, "force_limit_N": LIMIT}
-    plant_said = []
-
-    def plant():  # hears the hello, answers, never gets a READY
-        try:
-            await_controller(sock, welcome, 30.0)
-        except (SafeStop, OSError) as exc:
-            plant_said.append(exc)
-
-    threading.Thread(target=plant, daemon=True).start()
-    control()
+    with pytest.raises(SafeStop, match="the controller stopped .*identification experiment"):
+        await_controller(sock, welcome, 30.0)
+    thread.join(10)
     sock.close()
     assert errors and "identification experiment" in errors[0]
+
+
+def test_a_controller_that_says_bye_stops_the_plant_at_once():
+    spec = _spec(duration_s=2.0)
+    stop, proxy = plant_side(spec, lambda port: doc_client(port, lambda y: 10.0, bye_after=9), lockstep=True)
+    assert isinstance(stop, SafeStop) and "the controller stopped (testing)" in str(stop)
+    assert stop.tick == 10 and proxy.counts["ok"] == 10 and proxy.counts["missed"] == 0

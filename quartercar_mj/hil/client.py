@@ -1,5 +1,6 @@
 """The controller side of HIL: any controller the registry builds, in its own process,
-answering the plant's measurements over UDP (:mod:`.protocol`, docs/hil.md).
+answering the plant's measurements over UDP (:mod:`.protocol`, docs/hil.md). A controller
+side that stops on an error or an interrupt says BYE, so the plant stops at once.
 
 The plant's WELCOME names the vehicle, the control period, the speed and the actuator
 limit (and on the rig how it carries the vehicle); the controller is built for them
@@ -76,50 +77,64 @@ def run_controller(spec: ControllerSpec, host: str, port: int, wait_s: float = 3
                 welcome = wire.unpack_json(data, wire.WELCOME)
             except (TimeoutError, ConnectionRefusedError, wire.Malformed):
                 continue
-        veh = vehicle_from(welcome["vehicle"])
-        dt, speed, limit = float(welcome["control_dt_s"]), float(welcome["speed_mps"]), float(welcome["force_limit_N"])
-        ctrl = make_controller(controller_for(spec, welcome), veh, dt)
-        if ctrl.identification_request is not None:
-            raise InputError(f"controller {spec.name!r} asks for an identification experiment, which HIL v1 cannot run")
-        ctrl.reset()
-        n_prev = int(ctrl.preview_samples)
-        ready = wire.pack_json(wire.READY, {"name": ctrl.name, "describe": ctrl.describe(), "preview_samples": n_prev})
-        sock.sendto(ready, plant)
-        last_seq, last_reply = -1, b""
-        started = False
+        try:
+            return _answer(sock, plant, spec, welcome, idle_s)
+        except BaseException as exc:
+            # The plant stops at once rather than after its missed replies.
+            bye = wire.pack_json(wire.BYE, {"reason": str(exc) or type(exc).__name__})
+            for _ in range(3):
+                sock.sendto(bye, plant)
+            raise
+
+
+def _answer(
+    sock: socket.socket, plant: tuple[str, int], spec: ControllerSpec, welcome: dict[str, Any], idle_s: float
+) -> str:
+    """The run after the WELCOME: build the controller, READY, answer until END."""
+    veh = vehicle_from(welcome["vehicle"])
+    dt, speed, limit = float(welcome["control_dt_s"]), float(welcome["speed_mps"]), float(welcome["force_limit_N"])
+    ctrl = make_controller(controller_for(spec, welcome), veh, dt)
+    if ctrl.identification_request is not None:
+        raise InputError(f"controller {spec.name!r} asks for an identification experiment, which HIL v1 cannot run")
+    ctrl.reset()
+    n_prev = int(ctrl.preview_samples)
+    ready = wire.pack_json(wire.READY, {"name": ctrl.name, "describe": ctrl.describe(), "preview_samples": n_prev})
+    sock.sendto(ready, plant)
+    last_seq, last_reply = -1, b""
+    started = False
+    quiet_since = time.monotonic()
+    while True:
+        try:
+            data, addr = sock.recvfrom(65536)
+        except TimeoutError:
+            if not started:
+                sock.sendto(ready, plant)
+            if time.monotonic() - quiet_since > idle_s:
+                raise InputError(f"the plant at {plant[0]}:{plant[1]} was silent for {idle_s:g} s") from None
+            continue
+        if addr != plant:
+            continue
         quiet_since = time.monotonic()
-        while True:
-            try:
-                data, addr = sock.recvfrom(65536)
-            except TimeoutError:
-                if not started:
-                    sock.sendto(ready, plant)
-                if time.monotonic() - quiet_since > idle_s:
-                    raise InputError(f"the plant at {host}:{port} was silent for {idle_s:g} s") from None
+        try:
+            kind, seq = wire.header(data)
+            if kind == wire.END:
+                return str(wire.unpack_json(data, wire.END).get("reason", ""))
+            if kind == wire.WELCOME:
+                sock.sendto(ready, plant)
                 continue
-            if addr != plant:
-                continue
-            quiet_since = time.monotonic()
-            try:
-                kind, seq = wire.header(data)
-                if kind == wire.END:
-                    return str(wire.unpack_json(data, wire.END).get("reason", ""))
-                if kind == wire.WELCOME:
-                    sock.sendto(ready, plant)
-                    continue
-                m = wire.unpack_measurement(data, n_prev)
-            except wire.Malformed:
-                continue
-            started = True
-            if m.seq == last_seq:
-                sock.sendto(last_reply, plant)
-                continue
-            if m.seq < last_seq:
-                continue
-            y = m.measured
-            obs = Observation(m.t_s, y[0], y[1], y[2], y[3], y[4], y[5], y[6], np.array(m.preview), speed)
-            u = float(ctrl(obs))
-            if u == u:  # a NaN goes as it is: the plant counts and refuses it
-                u = min(max(u, -limit), limit)
-            last_seq, last_reply = m.seq, wire.pack_reply(m.seq, u)
+            m = wire.unpack_measurement(data, n_prev)
+        except wire.Malformed:
+            continue
+        started = True
+        if m.seq == last_seq:
             sock.sendto(last_reply, plant)
+            continue
+        if m.seq < last_seq:
+            continue
+        y = m.measured
+        obs = Observation(m.t_s, y[0], y[1], y[2], y[3], y[4], y[5], y[6], np.array(m.preview), speed)
+        u = float(ctrl(obs))
+        if u == u:  # a NaN goes as it is: the plant counts and refuses it
+            u = min(max(u, -limit), limit)
+        last_seq, last_reply = m.seq, wire.pack_reply(m.seq, u)
+        sock.sendto(last_reply, plant)

@@ -162,8 +162,19 @@ def await_controller(sock: socket.socket, welcome: dict[str, Any], wait_s: float
                 sock.sendto(wire.pack_json(wire.WELCOME, welcome), addr)
             elif kind == wire.READY and addr == peer:
                 return peer, hello, wire.unpack_json(data, wire.READY)
+            elif kind == wire.BYE and addr == peer:
+                raise SafeStop(_left(data), 0)
         except wire.Malformed:
             continue
+
+
+def _left(data: bytes) -> str:
+    """The safe stop's reason for a controller's BYE."""
+    try:
+        reason = wire.unpack_json(data, wire.BYE).get("reason", "")
+    except wire.Malformed:
+        reason = ""
+    return f"the controller stopped ({reason or 'no reason given'})"
 
 
 class RemoteController(Controller):
@@ -255,6 +266,8 @@ class RemoteController(Controller):
                 kind, _ = wire.header(data)
                 if kind in (wire.HELLO, wire.READY):
                     continue  # a repeated handshake datagram, not a reply
+                if kind == wire.BYE:
+                    raise SafeStop(_left(data), k)
                 seq, force = wire.unpack_reply(data, self.limit)
             except wire.Malformed as exc:
                 self.counts[exc.reason] += 1

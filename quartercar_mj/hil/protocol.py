@@ -26,6 +26,7 @@ END = 3  # plant -> controller: the run is over (JSON: {"reason": ...})
 HELLO = 16  # controller -> plant: JSON {"controller": name, "protocol": VERSION}
 WELCOME = 17  # plant -> controller: JSON: vehicle, control period, speed, force limit, ticks
 READY = 18  # controller -> plant: JSON {"name", "describe", "preview_samples"}
+BYE = 19  # controller -> plant: JSON {"reason": ...}; the controller stopped
 
 HEADER = struct.Struct("<4sHHQ")  # 16 bytes
 MEASURE = struct.Struct("<4sHHQd7d")  # 80 bytes, then preview float64s
