@@ -17,6 +17,7 @@ from . import (
     compare_tire,
     env,
     frequency_response,
+    hil,
     random_road,
     reproduce,
     run,
@@ -36,6 +37,7 @@ COMMANDS = (
     reproduce,
     frequency_response,
     random_road,
+    hil,
     check,
     env,
 )
