@@ -14,6 +14,10 @@ ROAD_KINDS: tuple[str, ...] = ("sine", "curb", "perryman3", "csv")
 # Tire models (quartercar_mj.plants): the idealized point follower and the contact tires.
 TireKind = Literal["ideal", "contact", "contact-envelope"]
 TIRE_KINDS: tuple[str, ...] = ("ideal", "contact", "contact-envelope")
+# The tire spring's sides (issue 20): "bilateral" pulls the hub down where its load would go
+# negative (the report's idealized tire); "unilateral" leaves the road / platform there.
+TireSide = Literal["bilateral", "unilateral"]
+TIRE_SIDES: tuple[str, ...] = ("bilateral", "unilateral")
 # What the controller drives: the quarter car (tire per ``tire``) or the 2-DOF test rig.
 PlantKind = Literal["car", "rig"]
 PLANT_KINDS: tuple[str, ...] = ("car", "rig")

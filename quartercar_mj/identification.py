@@ -101,7 +101,7 @@ def experiment_key(spec: RunSpec, plant: Plant, req: IdentificationRequest, n_pr
     parts = {
         "vehicle": dataclasses.asdict(spec.vehicle),
         "plant": type(plant).__name__,
-        "rig": dataclasses.asdict(spec.rig) if spec.rig is not None and plant.road_input else None,
+        "rig": spec.rig.to_dict() if spec.rig is not None and plant.road_input else None,
         "mjcf": [str(model), sha256_of(model)] if model is not None else None,  # not the road CSV's
         "dt": [spec.physics_dt_s, spec.control_dt_s],
         "request": dataclasses.asdict(req),
@@ -111,6 +111,8 @@ def experiment_key(spec: RunSpec, plant: Plant, req: IdentificationRequest, n_pr
     }
     if spec.bump_stop and plant.road_input:  # the idealized car with its end stops
         parts["bump_stop"] = True
+    if spec.tire_spring != "bilateral" and plant.road_input:
+        parts["tire_spring"] = spec.tire_spring
     return json.dumps(parts, sort_keys=True, default=str)
 
 

@@ -9,8 +9,9 @@ Every run checks its trajectory against the limits its plant states and records 
 * ``suspension travel``: ``|z_s - z_u|`` beyond the stated stroke (the vehicle's
   ``suspension_stroke_m`` on the car, the rig's ``suspension_stroke_m`` on the rig);
 * the tire: ``tire tension`` for a bilateral tire spring (the idealized tire, the rig's
-  tire spring), which pulls the hub down where a real tire would have left the road, or
-  ``tire lift-off`` for a contact tire (its load at zero); both a lower limit of 0 N on
+  tire spring, by default), which pulls the hub down where a real tire would have left the
+  road, or ``tire lift-off`` for a tire that leaves it (a contact tire, a unilateral tire
+  spring: ``RunSpec.tire_spring``, ``RigSpec.tire``; its load at zero); both a lower limit of 0 N on
   the tire load, the peak being the lowest load;
 * on the rig (:class:`~quartercar_mj.rig_spec.RigSpec`), from the per-tick peaks the
   rig plant records over its physics steps: ``shaker stroke``, ``shaker velocity``,
@@ -104,7 +105,7 @@ def _num(value: float) -> str:
 CLAMPS = ("actuator clamp", "shaker force")
 
 
-def _spells(mask: np.ndarray) -> int:
+def spells(mask: np.ndarray) -> int:
     """Number of runs of true entries."""
     m = np.asarray(mask, bool)
     return int(m[0]) + int(np.count_nonzero(m[1:] & ~m[:-1])) if len(m) else 0
@@ -127,7 +128,7 @@ def crossing(
         a = np.abs(v)
         beyond = a >= limit * (1 - AT_CLAMP) if clamp else a > limit
         peak = float(a.max()) if len(a) else float("nan")
-    return Crossing(name, peak, float(limit), unit, float(np.count_nonzero(beyond)) * dt_s, _spells(beyond), lower)
+    return Crossing(name, peak, float(limit), unit, float(np.count_nonzero(beyond)) * dt_s, spells(beyond), lower)
 
 
 def check_limits(traj: Trajectory, spec: RunSpec) -> tuple[Crossing, ...]:
@@ -139,7 +140,9 @@ def check_limits(traj: Trajectory, spec: RunSpec) -> tuple[Crossing, ...]:
     out = [crossing("actuator clamp", traj["force_cmd_N"], clamp, "N", dt, clamp=True)]
     stroke = veh.suspension_stroke_m if rig is None else rig.suspension_stroke_m
     out.append(crossing("suspension travel", traj["susp_defl_m"], stroke, "m", dt))
-    tire = "tire tension" if spec.tire == "ideal" else "tire lift-off"
+    # A tire spring that pulls is in tension below 0 N; one that can leave (a contact tire,
+    # a unilateral spring) is off the road / platform at 0 N.
+    tire = "tire tension" if spec.tire == "ideal" and not spec.unilateral_tire else "tire lift-off"
     out.append(crossing(tire, traj["tire_force_N"], 0.0, "N", dt, lower=True))
     if rig is not None:
         for name, column, limit, unit, is_clamp in (
@@ -162,7 +165,7 @@ def check_limits(traj: Trajectory, spec: RunSpec) -> tuple[Crossing, ...]:
                 0.0,
                 "N",
                 float(np.count_nonzero(touching)) * dt,
-                impacts if impacts else _spells(touching),
+                impacts if impacts else spells(touching),
             )
         )
     return tuple(out)

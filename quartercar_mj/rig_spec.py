@@ -14,7 +14,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from .choices import MASS_MODES
+from .choices import MASS_MODES, TIRE_SIDES, TireSide
 from .errors import InputError
 from .params import SUSPENSION_STROKE_M, Vehicle
 
@@ -92,6 +92,12 @@ class RigSpec:
         Allowed deviation of the loaded shaker's tracking gain ``|z_p / z_r|`` from 1 up
         to ``bandwidth_ratio_min`` times the wheel hop: a -3 dB bandwidth alone lets a
         resonant servo through that amplifies the road near the wheel hop.
+    tire : {"bilateral", "unilateral"}
+        The tire spring between platform and unsprung carriage: ``bilateral`` (default,
+        the report's idealized tire) pulls the carriage down where its load would go
+        negative; ``unilateral`` leaves the platform there (no force while airborne; needs
+        a tire without damping, ``c_u_Nspm = 0``, as both presets). The validation's car
+        reference runs with the same tire (``RunSpec.tire_spring``).
     """
 
     max_carriage_mass_kg: float = 250.0
@@ -120,8 +126,11 @@ class RigSpec:
     tracking_error_max: float = 0.05
     response_tolerance: float = 0.10
     flatness_tolerance: float = 0.10
+    tire: TireSide = "bilateral"
 
     def __post_init__(self) -> None:
+        if self.tire not in TIRE_SIDES:
+            raise InputError(f"rig parameter tire={self.tire!r}: choose from {', '.join(TIRE_SIDES)}")
         nonnegative = (
             "sprung_tare_kg",
             "unsprung_tare_kg",
@@ -130,6 +139,8 @@ class RigSpec:
             "shaker_load_compensation",
         )
         for f in dataclasses.fields(self):
+            if f.name in TEXT_FIELDS:
+                continue
             value = getattr(self, f.name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
                 raise InputError(f"rig parameter {f.name}={value!r} must be a finite number")
@@ -142,6 +153,14 @@ class RigSpec:
             if getattr(self, name) > 1:
                 raise InputError(f"rig parameter {name}={getattr(self, name)!r} must be <= 1 (a fraction)")
 
+    def to_dict(self) -> dict[str, Any]:
+        """The fields as a dict, ``tire`` left out at its default (``bilateral``): the keys of
+        runs and validations on a bilateral rig are the ones they had before the option."""
+        out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        if self.tire == "bilateral":
+            del out["tire"]
+        return out
+
     def replace(self, **overrides: Any) -> RigSpec:
         """A copy with some fields overridden (validated; unknown names are an InputError)."""
         names = {f.name for f in dataclasses.fields(self)}
@@ -149,6 +168,10 @@ class RigSpec:
         if unknown:
             raise InputError(f"unknown rig parameter {unknown[0]!r}; known: {', '.join(sorted(names))}")
         return dataclasses.replace(self, **overrides)
+
+
+# RigSpec's fields that are names, not numbers.
+TEXT_FIELDS = ("tire",)
 
 
 # The rig's configuration for each vehicle preset (what changes when the rig is set up for

@@ -15,7 +15,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from .choices import MASS_MODES, PLANT_KINDS, TIRE_KINDS, PlantKind
+from .choices import MASS_MODES, PLANT_KINDS, TIRE_KINDS, TIRE_SIDES, PlantKind, TireSide
 from .controllers.base import ID_DISTURBANCES
 from .errors import InputError
 from .inputs import MAX_CSV_BYTES, MAX_MJCF_BYTES, MAX_TOML_BYTES, check_input_file, read_text_input
@@ -449,6 +449,12 @@ class RunSpec:
         ``vehicle.suspension_stroke_m``: a stiff tendon-range limit on the suspension
         (:func:`quartercar_mj.plants.ideal.build_ideal`). Off by default, as in the report
         (whose car has no stated stroke) and its reproduction.
+    tire_spring : {"bilateral", "unilateral"}
+        The idealized car's tire spring (``plant="car"``, ``tire="ideal"``): ``bilateral``
+        (default, the report's) pulls the hub down where the tire load would go negative;
+        ``unilateral`` leaves the road there (tire load 0 while airborne; needs
+        ``vehicle.c_u_Nspm = 0``, as both presets). The rig's tire is
+        :attr:`RigSpec.tire <quartercar_mj.rig_spec.RigSpec.tire>`.
     """
 
     vehicle: Vehicle
@@ -464,8 +470,16 @@ class RunSpec:
     plant: PlantKind = "car"
     rig: RigSpec | None = None
     bump_stop: bool = False
+    tire_spring: TireSide = "bilateral"
 
     def __post_init__(self) -> None:
+        if self.tire_spring not in TIRE_SIDES:
+            raise InputError(f"unknown tire_spring {self.tire_spring!r}; choose from {', '.join(TIRE_SIDES)}")
+        if self.tire_spring != "bilateral" and (self.plant != "car" or self.tire != "ideal"):
+            raise InputError(
+                "tire_spring is an option of the idealized car (plant='car', tire='ideal'); "
+                "the rig's tire is its rig file's tire = \"unilateral\" (RigSpec.tire)"
+            )
         if not isinstance(self.bump_stop, bool):
             raise InputError(f"bump_stop={self.bump_stop!r} must be true or false")
         if self.bump_stop and (self.plant != "car" or self.tire != "ideal"):
@@ -488,10 +502,16 @@ class RunSpec:
         for name, kind in (("vehicle", Vehicle), ("road", RoadSpec), ("controller", ControllerSpec)):
             if not isinstance(getattr(self, name), kind):
                 raise InputError(f"{name}={getattr(self, name)!r} must be a {kind.__name__}")
+        if self.unilateral_tire and self.vehicle.c_u_Nspm > 0:
+            raise InputError(
+                f"a unilateral tire is modelled as a spring only: the {self.vehicle.name} vehicle's tire damping "
+                f"c_u_Nspm={self.vehicle.c_u_Nspm:g} must be 0"
+            )
         if self.physics_dt_s is None:
             dt_kind = "rig" if self.plant == "rig" else (self.tire if self.tire in TIRE_KINDS else "ideal")
             dt = DEFAULT_PHYSICS_DT_S[dt_kind]
-            if dt_kind == "ideal" and self.plant == "car":
+            if dt_kind == "ideal" and self.plant == "car" and self.tire_spring == "bilateral":
+                # A unilateral tire's kink at lift-off is no smooth road: the fine step.
                 dt = ideal_physics_dt_s(self.vehicle, self.road, self.speed_mps, self.control_dt_s)
             object.__setattr__(self, "physics_dt_s", dt)
         if self.mjcf_path is not None and not isinstance(self.mjcf_path, (str, PathLike)):
@@ -548,6 +568,14 @@ class RunSpec:
             )
 
     @property
+    def unilateral_tire(self) -> bool:
+        """Whether the run's tire spring leaves the road / platform where its load would go
+        negative (:attr:`tire_spring` on the car, :attr:`RigSpec.tire` on the rig)."""
+        if self.plant == "rig":
+            return self.rig is not None and self.rig.tire == "unilateral"
+        return self.tire_spring == "unilateral"
+
+    @property
     def substeps(self) -> int:
         """Physics steps per control tick."""
         assert self.physics_dt_s is not None  # __post_init__ fills it in
@@ -577,10 +605,14 @@ class RunSpec:
             del out["road"]["highpass_m"]
         if self.plant == "car":
             del out["plant"], out["rig"]
+        elif self.rig is not None:
+            out["rig"] = self.rig.to_dict()  # its tire at the default left out
         # The stated stroke and the bump stop came later too: at their defaults (a preset's
         # stroke, no bump stop) the spec, its key and the study tables are the earlier ones.
         if not self.bump_stop:
             del out["bump_stop"]
+        if self.tire_spring == "bilateral":  # the tire's sides came later still
+            del out["tire_spring"]
         if self.vehicle.suspension_stroke_m == stated_stroke_default_m(self.vehicle.name):
             del out["vehicle"]["suspension_stroke_m"]
         return out

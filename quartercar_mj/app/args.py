@@ -271,6 +271,7 @@ def spec_from_args(args: argparse.Namespace, speed_mps: float):
         plant=plant,
         rig=rig,
         bump_stop=getattr(args, "bump_stop", False),
+        tire_spring=getattr(args, "tire_spring", "bilateral"),
     )
 
 

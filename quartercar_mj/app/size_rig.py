@@ -21,8 +21,8 @@ def write_sizing(s: Sizing, out_dir: str | Path, key: str | None = None, force: 
         (tmp / RIG_TOML).write_text(rig_toml(s))
         record = {
             "plan": dataclasses.asdict(s.plan),
-            "base": dataclasses.asdict(s.base),
-            "rig": dataclasses.asdict(s.rig),
+            "base": s.base.to_dict(),
+            "rig": s.rig.to_dict(),
             "needs": [dataclasses.asdict(n) for n in s.needs],
             "notes": s.notes,
             "wall_time_s": s.wall_time_s,

@@ -65,7 +65,7 @@ def write_validation(
         )
         record = {
             "vehicle": dataclasses.asdict(v.vehicle),
-            "rig": dataclasses.asdict(v.rig),
+            "rig": v.rig.to_dict(),
             "plan": dataclasses.asdict(v.plan),
             "passed": v.passed,
             "checks_passed": v.checks_passed,
@@ -73,6 +73,8 @@ def write_validation(
             "not_played": v.not_played,
             "played_fraction": v.played_fraction,
             "tension": [dataclasses.asdict(d) for d in v.tension()],
+            "tire": v.rig.tire,
+            "lifted": [dataclasses.asdict(d) for d in v.lifted()],
             "n_checks": len(v.checks),
             "n_failed": len(v.failed()),
             "wall_time_s": v.wall_time_s,

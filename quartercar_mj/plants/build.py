@@ -36,7 +36,7 @@ def _build(spec: RunSpec) -> Plant:
         assert spec.rig is not None  # RunSpec.__post_init__: a RigSpec on plant="rig"
         return build_rig(spec.vehicle, spec.rig, spec.physics_dt_s, spec.mjcf_path)
     if spec.tire == "ideal":
-        return build_ideal(spec.vehicle, spec.physics_dt_s, spec.mjcf_path, spec.bump_stop)
+        return build_ideal(spec.vehicle, spec.physics_dt_s, spec.mjcf_path, spec.bump_stop, spec.tire_spring)
     if spec.tire in CONTACT_TIRES:
         return build_contact(
             spec.vehicle,

@@ -25,18 +25,36 @@ IDEAL_REQUIRED = (("joint", "road_z"), ("tendon", "tire"))
 # The bump stop's constraint reference (time constant [s], damping ratio): a stiff stop,
 # as the rig's end stops (its stiffness about ``m (2 pi / 0.004 s)^2``; critically damped).
 BUMP_STOP_SOLREF = (0.004, 1.0)
+# Upper end of a unilateral tire spring's dead band [m]: a tendon spring with a two-value
+# springlength ``[L0, L1]`` pulls nothing between them, so ``[static deflection, this]``
+# makes the spring push only (no hub rises 1 km above the road).
+UNILATERAL_DEAD_BAND_M = 1e3
+# The actuator that holds the static tire load of a unilateral tire in a model without
+# gravity (see apply_vehicle).
+STATIC_LOAD_ACTUATOR = "tire_static_load"
 
 
 # Order of :meth:`Plant.measure`.
 MEASURED = ("z_s_m", "zd_s_mps", "zdd_s_mps2", "z_u_m", "zd_u_mps", "zdd_u_mps2", "force_N")
 
 
-def apply_vehicle(spec: mujoco.MjSpec, veh: Vehicle, physics_dt_s: float, bump_stop: bool = False) -> None:
+def apply_vehicle(
+    spec: mujoco.MjSpec, veh: Vehicle, physics_dt_s: float, bump_stop: bool = False, tire_spring: str = "bilateral"
+) -> None:
     """Write the vehicle's parameters into the named elements of an idealized-model spec.
 
     ``bump_stop``: limit the suspension tendon (length ``z_s - z_u``) to
     ``+-veh.suspension_stroke_m`` with a stiff, critically damped constraint
     (:data:`BUMP_STOP_SOLREF`): the car's end stop beyond its stated stroke.
+
+    ``tire_spring="unilateral"``: the tire leaves the road where its load would go
+    negative. Without gravity the model's forces are those about the static equilibrium:
+    the tire's is ``-k_u (z_u - z_r)`` while on the road and ``-F_static`` (the static load
+    it no longer carries) off it, i.e. ``k_u max(d0 - L, 0) - F_static`` with ``L = z_u -
+    z_r`` and ``d0 = F_static / k_u``: the tendon's spring gets the dead band
+    ``springlength = [d0, UNILATERAL_DEAD_BAND_M]`` (pushes only, the total tire load) and an
+    actuator of constant force ``-F_static`` on the tendon (:data:`STATIC_LOAD_ACTUATOR`,
+    a bias without gain). A tire damper would act off the road too: refused (``c_u > 0``).
     """
     spec.option.timestep = physics_dt_s
     spec.body("chassis").mass = veh.sprung_mass_kg
@@ -52,6 +70,20 @@ def apply_vehicle(spec: mujoco.MjSpec, veh: Vehicle, physics_dt_s: float, bump_s
     tire = spec.tendon("tire")
     tire.stiffness = [veh.k_u_Npm, 0.0, 0.0]
     tire.damping = [veh.c_u_Nspm, 0.0, 0.0]
+    if tire_spring == "unilateral":
+        if veh.c_u_Nspm > 0:
+            raise InputError(f"a unilateral tire needs c_u_Nspm = 0 (the {veh.name} vehicle's: {veh.c_u_Nspm:g})")
+        d0 = veh.static_tire_load_N / veh.k_u_Npm
+        tire.springlength = [d0, UNILATERAL_DEAD_BAND_M]
+        hold = spec.add_actuator()
+        hold.name = STATIC_LOAD_ACTUATOR
+        hold.trntype = mujoco.mjtTrn.mjTRN_TENDON
+        hold.target = "tire"
+        hold.gainprm[0] = 0.0
+        hold.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+        hold.biasprm[0] = -veh.static_tire_load_N
+    elif tire_spring != "bilateral":
+        raise InputError(f"unknown tire_spring {tire_spring!r}; choose from bilateral, unilateral")
     act = spec.actuator("actuator")
     act.ctrlrange = [-veh.actuator_limit_N, veh.actuator_limit_N]
     act.forcerange = [-veh.actuator_limit_N, veh.actuator_limit_N]
@@ -74,6 +106,8 @@ class IdealPlant(Plant):
     vehicle : Vehicle
     tire : str
         ``"ideal"``.
+    tire_spring : str
+        ``"bilateral"`` or ``"unilateral"`` (see :func:`apply_vehicle`).
     """
 
     model: mujoco.MjModel
@@ -81,6 +115,7 @@ class IdealPlant(Plant):
     spec: mujoco.MjSpec
     vehicle: Vehicle
     tire: str = "ideal"
+    tire_spring: str = "bilateral"
     # The road is an input (not geometry): a slide the loop moves, so any road prescribed
     # in time can be replayed (identification runs).
     integrates_road = True
@@ -189,28 +224,33 @@ class IdealPlant(Plant):
     ) -> np.ndarray:
         """Total tire load [N], compression positive: static load plus the spring/damper force.
 
-        The idealized tire is bilateral (it can pull); a negative value marks where a real
-        tire would have lost contact.
+        A bilateral tire can pull: a negative value marks where a real tire would have lost
+        contact. A unilateral one's load is never negative (0 off the road).
         """
         v = self.vehicle
-        return (
+        force = (
             v.static_tire_load_N
             + v.k_u_Npm * (np.asarray(z_r_m) - z_u_m)
             + v.c_u_Nspm * (np.asarray(zd_r_mps) - zd_u_mps)
         )
+        return np.maximum(force, 0.0) if self.tire_spring == "unilateral" else force
 
     def tire_columns(self, rec: np.ndarray, road_m: np.ndarray, road_rate_mps: np.ndarray) -> dict[str, np.ndarray]:
         """Trajectory columns of the tire from the recorded measurements ``rec`` (n, 7).
 
-        ``liftoff`` is 1 where the bilateral spring pulls (load <= 0): where a real tire
-        would have left the road.
+        ``liftoff`` is 1 where the load is at or below 0: where the bilateral spring pulls
+        (where a real tire would have left the road), where a unilateral tire is off it.
         """
         force = self.tire_force_N(road_m, road_rate_mps, rec[:, 3], rec[:, 4])
         return {"tire_force_N": force, "liftoff": (force <= 0.0).astype(float)}
 
 
 def build_ideal(
-    veh: Vehicle, physics_dt_s: float = 1e-3, mjcf_path: str | Path | None = None, bump_stop: bool = False
+    veh: Vehicle,
+    physics_dt_s: float = 1e-3,
+    mjcf_path: str | Path | None = None,
+    bump_stop: bool = False,
+    tire_spring: str = "bilateral",
 ) -> IdealPlant:
     """Build the idealized (point-follower tire) quarter car for a vehicle.
 
@@ -224,6 +264,8 @@ def build_ideal(
         elements in :data:`~quartercar_mj.plants.mjcf.REQUIRED` and :data:`IDEAL_REQUIRED`.
     bump_stop : bool
         End stops at ``+-veh.suspension_stroke_m`` on the suspension (see :func:`apply_vehicle`).
+    tire_spring : {"bilateral", "unilateral"}
+        Whether the tire can leave the road (see :func:`apply_vehicle`).
 
     Returns
     -------
@@ -233,7 +275,7 @@ def build_ideal(
     path = Path(mjcf_path) if mjcf_path is not None else IDEAL_SCENE
     spec = load_spec(path)
     check_required(spec, str(path), IDEAL_REQUIRED, purpose="idealized tire")
-    apply_vehicle(spec, veh, physics_dt_s, bump_stop)
+    apply_vehicle(spec, veh, physics_dt_s, bump_stop, tire_spring)
     model = compile_spec(spec, path)
     if model.opt.gravity.any():
         raise InputError(f"MJCF file {str(path)!r}: the idealized model must have gravity off (report section 6)")
@@ -242,7 +284,7 @@ def build_ideal(
         # about a fifth of each step; skipping it leaves every number the same (qacc is
         # qacc_smooth either way). Set on the model only: the recorded XML is the user's.
         model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
-    plant = IdealPlant(model=model, data=mujoco.MjData(model), spec=spec, vehicle=veh)
+    plant = IdealPlant(model=model, data=mujoco.MjData(model), spec=spec, vehicle=veh, tire_spring=tire_spring)
     plant.reset()
     return plant
 

@@ -28,7 +28,10 @@ The rig model
   checked, not modelled.
 * Unsprung and sprung carriages (``hub_z``, ``chassis_z``) on the columns' guides with
   Coulomb friction (``frictionloss``) and end stops (joint ranges).
-* The tire spring/damper between platform and unsprung carriage (tendon ``tire``); the
+* The tire spring/damper between platform and unsprung carriage (tendon ``tire``),
+  bilateral by default; with :attr:`RigSpec.tire` ``"unilateral"`` a spring whose
+  two-value ``springlength`` (a dead band from the static deflection up) makes it push
+  only, so the wheel leaves the platform where its load would go negative; the
   suspension spring/damper, the active actuator (saturating at the rig's peak force) and
   the suspension stroke's end stops (tendon ``suspension``'s range) between the
   carriages.
@@ -54,7 +57,6 @@ its margin. :func:`~quartercar_mj.spec.represent_controller` scales the controll
 from __future__ import annotations
 
 import collections
-import dataclasses
 import math
 from pathlib import Path
 
@@ -67,7 +69,7 @@ from ..errors import InputError
 from ..params import GRAVITY_MPS2, Vehicle
 from ..rig_spec import RigSpec, configuration, mass_scale, represent
 from .base import Plant
-from .ideal import MEASURED
+from .ideal import MEASURED, UNILATERAL_DEAD_BAND_M
 from .mjcf import MJCF_DIR, check_required, compile_spec, load_spec
 
 RIG_SCENE = MJCF_DIR / "scene_rig.xml"
@@ -250,7 +252,15 @@ def apply_rig(spec: mujoco.MjSpec, veh: Vehicle, rig: RigSpec, physics_dt_s: flo
     tire = spec.tendon("tire")
     tire.stiffness = [veh.k_u_Npm, 0.0, 0.0]
     tire.damping = [veh.c_u_Nspm, 0.0, 0.0]
-    tire.springlength = [veh.static_tire_load_N / veh.k_u_Npm] * 2
+    d0 = veh.static_tire_load_N / veh.k_u_Npm
+    if rig.tire == "unilateral":
+        # Gravity is on: a dead band above the static deflection is the one-sided spring
+        # (it pushes the static load at rest and nothing once the wheel leaves the platform).
+        if veh.c_u_Nspm > 0:
+            raise InputError(f"a unilateral tire needs c_u_Nspm = 0 (the {veh.name} vehicle's: {veh.c_u_Nspm:g})")
+        tire.springlength = [d0, UNILATERAL_DEAD_BAND_M]
+    else:
+        tire.springlength = [d0, d0]
     susp = spec.tendon("suspension")
     susp.stiffness = [veh.k_s_Npm, 0.0, 0.0]
     susp.damping = [veh.c_s_Nspm, 0.0, 0.0]
@@ -409,6 +419,8 @@ class RigPlant(Plant):
         self._masses = (rig.shaker_moving_mass_kg, vehicle.unsprung_mass_kg, vehicle.sprung_mass_kg)
         self._acc_ff_kg = rig.shaker_acceleration_feedforward * rig.shaker_moving_mass_kg
         self._load_gain = rig.shaker_load_compensation
+        self._unilateral = rig.tire == "unilateral"
+        self._static_tire_N = vehicle.static_tire_load_N
         self.command_delay_s = 0.0
         self.reset()
 
@@ -466,6 +478,8 @@ class RigPlant(Plant):
         z_p, z_u = d.qpos[self._qpos[0]], d.qpos[self._qpos[1]]
         zd_p, zd_u = d.qvel[self._dof[0]], d.qvel[self._dof[1]]
         tire_load = v.k_u_Npm * (z_p - z_u) + v.c_u_Nspm * (zd_p - zd_u)  # on the platform, downward
+        if self._unilateral and tire_load < -self._static_tire_N:  # the wheel off the platform
+            tire_load = -self._static_tire_N
         ctrl[self._ff] = self._acc_ff_kg * zdd_ref + self._load_gain * tire_load
 
     def after_tick(self) -> None:
@@ -537,11 +551,13 @@ class RigPlant(Plant):
     def tire_force_N(self, tire_defl_m: np.ndarray, tire_defl_rate_mps: np.ndarray) -> np.ndarray:
         """Tire load [N], compression positive: static load plus the spring/damper force.
 
-        The tire spring is bilateral (it can pull); a negative value marks where a real
-        tire would have left the platform.
+        A bilateral tire spring (:attr:`RigSpec.tire`) can pull: a negative value marks
+        where a real tire would have left the platform. A unilateral one's load is never
+        negative (0 off the platform).
         """
         v = self.vehicle
-        return v.static_tire_load_N - v.k_u_Npm * np.asarray(tire_defl_m) - v.c_u_Nspm * np.asarray(tire_defl_rate_mps)
+        force = v.static_tire_load_N - v.k_u_Npm * np.asarray(tire_defl_m) - v.c_u_Nspm * np.asarray(tire_defl_rate_mps)
+        return np.maximum(force, 0.0) if self._unilateral else force
 
     def tire_columns(self, rec: np.ndarray, road_m: np.ndarray, road_rate_mps: np.ndarray) -> dict[str, np.ndarray]:
         """Trajectory columns of the rig from the recorded measurements ``rec`` (n, 21).
@@ -559,7 +575,7 @@ class RigPlant(Plant):
         kp, kv = shaker_gains(self.rig)
         return {
             "plant": "rig",
-            "rig": dataclasses.asdict(self.rig),
+            "rig": self.rig.to_dict(),
             "shaker_kp_Npm": kp,
             "shaker_kv_Nspm": kv,
             "static_shaker_force_N": self.static_shaker_force_N,

@@ -19,6 +19,7 @@ import numpy as np
 from ..controllers import Controller
 from ..errors import InputError, UnstableRunError
 from ..identification import unsupported_identifications
+from ..limits import spells
 from ..plants.base import Plant
 from ..plants.rig import build_rig
 from ..rig_spec import RigSpec
@@ -130,6 +131,13 @@ class CarDemand:
         0 the bilateral tire spring is in tension, where a real tire leaves the road.
     static_tire_N : float
         The static tire load of the vehicle as carried [N].
+    tire : {"bilateral", "unilateral"}
+        The tire spring of both runs (:attr:`RigSpec.tire`).
+    car_airborne_s, rig_airborne_s : float
+        Time the tire spent off the road / platform (load at 0 N or below, control ticks
+        times the period) in the car model and on the rig (nan: not run) [s].
+    car_liftoffs, rig_liftoffs : int
+        How many times it left them (separate spells; -1: not run).
     """
 
     case: str
@@ -139,6 +147,16 @@ class CarDemand:
     car_min_tire_N: float = math.nan
     rig_min_tire_N: float = math.nan
     static_tire_N: float = math.nan
+    tire: str = "bilateral"
+    car_airborne_s: float = math.nan
+    rig_airborne_s: float = math.nan
+    car_liftoffs: int = -1
+    rig_liftoffs: int = -1
+
+    @property
+    def left(self) -> bool:
+        """Whether the tire left the road / platform in either run (a unilateral tire)."""
+        return self.car_liftoffs > 0 or self.rig_liftoffs > 0
 
     @property
     def played(self) -> bool:
@@ -191,7 +209,9 @@ def run_case(task: CaseTask) -> tuple[list[Check], list[Effect], Any, CarDemand 
 
     case, spec = task.case, task.spec
     effects: list[Effect] = []
-    car_spec = dataclasses.replace(spec, plant="car", rig=None)
+    assert spec.rig is not None  # a rig case's spec (plant="rig"): RunSpec fills in its RigSpec
+    # Like with like: the car reference has the rig's tire (bilateral or unilateral).
+    car_spec = dataclasses.replace(spec, plant="car", rig=None, tire_spring=spec.rig.tire)
     reference, demand, car_failure = None, None, None
     try:
         reference = simulate(car_spec).trajectory
@@ -206,6 +226,9 @@ def run_case(task: CaseTask) -> tuple[list[Check], list[Effect], Any, CarDemand 
             task.travel_m,
             car_min_tire_N=float(np.min(reference["tire_force_N"])),
             static_tire_N=float(spec.vehicle.static_tire_load_N),
+            tire=spec.rig.tire,
+            car_airborne_s=_airborne_s(reference, spec.control_dt_s),
+            car_liftoffs=_liftoffs(reference),
         )
         if not demand.played:
             return [], effects, None, demand
@@ -221,8 +244,12 @@ def run_case(task: CaseTask) -> tuple[list[Check], list[Effect], Any, CarDemand 
         return checks + ([car_failure] if car_failure is not None else []), effects, None, demand
     traj = result.trajectory
     if demand is not None:
-        demand = dataclasses.replace(demand, rig_min_tire_N=float(np.min(traj["tire_force_N"])))
-    assert spec.rig is not None  # a rig case's spec (plant="rig"): RunSpec fills in its RigSpec
+        demand = dataclasses.replace(
+            demand,
+            rig_min_tire_N=float(np.min(traj["tire_force_N"])),
+            rig_airborne_s=_airborne_s(traj, spec.control_dt_s),
+            rig_liftoffs=_liftoffs(traj),
+        )
     checks = run_checks(case, traj, spec.rig)
     for reason in unsupported_identifications(result.controller_info):
         # A law fitted to rounding is no evidence about the rig: never passed silently.
@@ -235,6 +262,17 @@ def run_case(task: CaseTask) -> tuple[list[Check], list[Effect], Any, CarDemand 
         more, effects = _mechanism_effects(task, result)
         checks += more
     return checks, effects, (result if task.keep_result else None), demand
+
+
+def _airborne_s(traj, control_dt_s: float) -> float:
+    """Time the tire load was at or below 0 N (off the road / platform for a unilateral
+    tire, in tension for a bilateral one) [s]."""
+    return float(np.count_nonzero(np.asarray(traj["tire_force_N"], float) <= 0.0)) * control_dt_s
+
+
+def _liftoffs(traj) -> int:
+    """Separate spells of a tire load at or below 0 N."""
+    return spells(np.asarray(traj["tire_force_N"], float) <= 0.0)
 
 
 def _mechanism_effects(task: CaseTask, result) -> tuple[list[Check], list[Effect]]:

@@ -580,7 +580,7 @@ def response_checks(case: str, traj, reference, rig: RigSpec, static_tire_load_N
         out.append(
             Check(case, label, deviation, rig.response_tolerance, "1", note=f"rig {rig_rms:.4g}, car {car_rms:.4g}")
         )
-    # Lift-off is the drive's and the vehicle's (the car model's tire is bilateral too):
+    # Lift-off is the drive's and the vehicle's (the car model has the rig's tire):
     # the rig is checked against the car, the car's own minimum reported.
     rig_min, car_min = float(np.min(traj["tire_force_N"])), float(np.min(reference["tire_force_N"]))
     out.append(
@@ -592,9 +592,11 @@ def response_checks(case: str, traj, reference, rig: RigSpec, static_tire_load_N
             "1",
             note=f"rig {rig_min:.4g} N, car {car_min:.4g} N"
             + (
-                "; below 0 the tire would leave the road (the car model's tire is bilateral too)"
-                if car_min <= 0
-                else ""
+                ""
+                if car_min > 0
+                else "; the unilateral tire leaves the road (in the car model too)"
+                if rig.tire == "unilateral"
+                else "; below 0 the tire would leave the road (the car model's tire is bilateral too)"
             ),
         )
     )

@@ -91,12 +91,24 @@ def summary_line(v: RigValidation) -> str:
         parts.append(f"not played: {groups}")
     if v.drives:
         parts.append(f"roads played at {_amplitudes(v)} of their amplitude")
+    if v.rig.tire == "unilateral":
+        lifted = v.lifted()
+        parts.append(
+            f"unilateral tire: left the platform in {len(lifted)} of {len(v.played())} played cases"
+            + (f": {', '.join(d.case for d in lifted)}" if lifted else "")
+        )
+        return "; ".join(parts)
     tension = v.tension()
     parts.append(
-        f"tire load negative (tension: a real tire would leave the platform) in {len(tension)} of "
+        f"bilateral tire: load negative (tension: a real tire would leave the platform) in {len(tension)} of "
         f"{len(v.played())} played cases" + (f": {', '.join(d.case for d in tension)}" if tension else "")
     )
     return "; ".join(parts)
+
+
+def _airborne(seconds: float, count: int) -> str:
+    """``0.42 s (7x)``, or ``not run``."""
+    return "not run" if count < 0 else f"{seconds:.3g} s ({count}x)"
 
 
 def verdict_lines(v: RigValidation) -> list[str]:
@@ -122,11 +134,14 @@ def verdict_lines(v: RigValidation) -> list[str]:
             "- **Amplitude played** (band RMS of the drive over the road's, the band the vehicle responds to; "
             f"the plan's roads, the report's by default): {_amplitudes(v)}."
         )
-    tension = v.tension()
     played = len(v.played())
+    if v.rig.tire == "unilateral":
+        return lines + _lifted_lines(v, played) + [""]
+    tension = v.tension()
     if tension:
         lines.append(
-            f"- **Tire load negative in {len(tension)} of {played} played cases**: the tire spring pulls the "
+            f"- **Tire load negative in {len(tension)} of {played} played cases** (bilateral tire spring, "
+            '`tire = "bilateral"`, on the rig and in the car model): the tire spring pulls the '
             "wheel down where a real tire would leave the platform (the road, for the car). The rig and the "
             "car model agree there only because both tire springs are bilateral; no lift-off is modelled. "
             "Minimum tire load, rig / car model, against the static load:"
@@ -136,8 +151,29 @@ def verdict_lines(v: RigValidation) -> list[str]:
             for d in tension
         ]
     else:
-        lines.append(f"- **Tire load**: positive throughout in all {played} played cases (the tire stays on).")
+        lines.append(
+            f'- **Tire load** (bilateral tire spring, `tire = "bilateral"`): positive throughout in all '
+            f"{played} played cases (the tire stays on)."
+        )
     return lines + [""]
+
+
+def _lifted_lines(v: RigValidation, played: int) -> list[str]:
+    """The tire lines of ``VALIDATION.md`` for a unilateral tire: where it left the platform."""
+    lifted = v.lifted()
+    if not lifted:
+        return [
+            f'- **Tire** (unilateral tire spring, `tire = "unilateral"`, on the rig and in the car model): '
+            f"on the platform throughout in all {played} played cases."
+        ]
+    return [
+        f"- **Tire left the platform in {len(lifted)} of {played} played cases** (unilateral tire spring, "
+        '`tire = "unilateral"`, on the rig and in the car model: no load, and no pull, while airborne). '
+        "Time airborne (lift-offs), rig / car model:"
+    ] + [
+        f"  - {d.case}: {_airborne(d.rig_airborne_s, d.rig_liftoffs)} / {_airborne(d.car_airborne_s, d.car_liftoffs)}"
+        for d in lifted
+    ]
 
 
 def validation_markdown(v: RigValidation, figure: str | None = None) -> str:

@@ -102,8 +102,14 @@ class RigValidation:
 
     def tension(self) -> list[CarDemand]:
         """The played cases whose tire load went negative on the rig or in the car model
-        (the bilateral tire spring in tension, where a real tire leaves the road)."""
+        (the bilateral tire spring in tension, where a real tire leaves the road; none
+        with a unilateral tire, whose load is never negative)."""
         return [d for d in self.demands if d.played and (d.rig_min_tire_N < 0 or d.car_min_tire_N < 0)]
+
+    def lifted(self) -> list[CarDemand]:
+        """The played cases whose unilateral tire (:attr:`RigSpec.tire`) left the platform on
+        the rig or the road in the car model."""
+        return [d for d in self.demands if d.played and d.tire == "unilateral" and d.left]
 
     def beyond_vehicle(self) -> list[CarDemand]:
         """The cases the plan asks beyond the vehicle's travel (not played)."""

@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from ...choices import TIRE_SIDES
 from ..args import add_out_arguments, add_rig_arguments, add_run_arguments, finite_float, spec_from_args
 
 
@@ -21,6 +22,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         "--bump-stop",
         action="store_true",
         help="end stops at the vehicle's stated suspension stroke on the idealized car (default: none, as the report)",
+    )
+    p.add_argument(
+        "--tire-spring",
+        choices=TIRE_SIDES,
+        default="bilateral",
+        help="the idealized car's tire spring: bilateral (default, the report's: it can pull) or unilateral "
+        "(it leaves the road); the rig's is its rig file's tire = \"unilateral\"",
     )
     p.add_argument("--speed", type=finite_float, default=10.0, metavar="MPS", help="forward speed [m/s] (default 10)")
     add_out_arguments(p, "logs/run-VEHICLE-ROAD-CONTROLLER-SPEEDmps[-TIRE]-HASH")

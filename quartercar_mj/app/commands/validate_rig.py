@@ -82,7 +82,7 @@ def handle(args: argparse.Namespace) -> int:
         duration_s=args.duration,
     )
     check_carriages(veh, rig, plan.masses)  # an unscaled vehicle above the carriages: refused
-    key = digest(veh, rig, plan)
+    key = digest(veh, rig.to_dict(), plan)  # a bilateral rig's key as before its tire option
     out = Path(args.out) if args.out else default_out("validate-rig", veh.name, key=key)
     check_output_dir(out, "validate-rig", key, args.force)  # before the runs, not after
     with make_executor(args.scheduler, args.workers) as executor:
