@@ -98,11 +98,14 @@ def test_unilateral_rig_leaves_the_platform_like_the_car():
 
 
 @pytest.mark.slow
-def test_validation_reports_where_the_unilateral_tire_left():
+def test_validation_reports_where_the_unilateral_tire_left(capsys):
     # test_rig_verdict.py's quick plan: the curb and the report's sine, 2 s runs.
     quick = {"duration_s": 2.0, "mechanism_checks": False, "modal_test": False}
     plan = ValidationPlan(controllers=("passive", "lqr"), roads=(RoadSpec("curb"), RoadSpec("sine")), **quick)
-    v = validate_rig(vehicle("light"), rig=configuration("light").replace(tire="unilateral"), plan=plan)
+    v = validate_rig(vehicle("light"), rig=configuration("light").replace(tire="unilateral"), plan=plan, progress=True)
+    # Progress from the first phase on (the modal test, before any case runs), then the cases.
+    err = capsys.readouterr().err
+    assert "the rig's checks and sine-dwell modal test" in err and "the plan's drives" in err and "case" in err
     assert v.passed and v.tension() == []
     sine = {"passive / sine @ 10 m/s", "lqr / sine @ 10 m/s"}
     assert {d.case for d in v.lifted()} == sine

@@ -140,7 +140,9 @@ def validate_rig(
         Default: ``ValidationPlan()`` with the preset's controllers
         (:func:`~quartercar_mj.rig.plan.default_controllers`), the command line's plan.
     progress : bool
-        Show a tqdm progress bar over the cases.
+        Show progress on stderr from the first second: a tqdm bar over the phases before
+        the runs (the rig's own checks with its sine-dwell modal test, the feasibility of
+        the report's roads, the drives), then one over the cases.
     keep_results : bool
         Keep each rig run's :class:`~quartercar_mj.sim.RunResult` (for writing logs).
     executor : concurrent.futures.Executor, optional
@@ -168,13 +170,21 @@ def validate_rig(
     t0 = time.perf_counter()
     rig = rig if rig is not None else configuration(veh.name)
     plan = plan if plan is not None else ValidationPlan(controllers=default_controllers(veh.name))
+    # The phases before the runs take up to a minute together (the modal test, the drives):
+    # their bar shows at once which one is running.
+    phases = tqdm(total=len(PHASES), desc="rig validation", unit="phase", disable=not progress, leave=False)
+    phases.set_postfix_str(PHASES[0], refresh=True)
     checks = rig_checks(veh, rig, plan)
     carried = represent(veh, rig, plan.masses)
     why = overload(carried, rig)  # a finding; any other build error is bad input
     model_xml = "" if why else build_rig(carried, rig, plan.physics_dt_s).spec.to_xml()
+    _next_phase(phases)
     literal = tuple(RoadSpec(kind) for kind in REPORT_ROADS)
     feasible = feasibility(veh, rig, plan, literal, plan.speeds_mps)
+    _next_phase(phases)
     drives = plan.drives(veh, rig)
+    _next_phase(phases)
+    phases.close()
     results = []
     with tempfile.TemporaryDirectory(prefix="quartercar-drives-") as tmp:
         these, tasks, skipped = _case_tasks(veh, carried, rig, plan, drives, Path(tmp), why, keep_results)
@@ -216,6 +226,21 @@ def validate_rig(
         cases=cases,
         not_played=not_played,
     )
+
+
+# What validate_rig does before the runs, in order (its progress bar's phases).
+PHASES = (
+    "the rig's checks and sine-dwell modal test",
+    "feasibility of the report's roads",
+    "the plan's drives",
+)
+
+
+def _next_phase(bar) -> None:
+    """Count a phase done and name the next one (if any)."""
+    bar.update(1)
+    if bar.n < len(PHASES):
+        bar.set_postfix_str(PHASES[bar.n], refresh=True)
 
 
 def _case_tasks(
