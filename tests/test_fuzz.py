@@ -325,6 +325,7 @@ DAMAGE = st.sampled_from(
 )
 
 
+@pytest.mark.slow
 @fuzz(30)
 @given(damage=st.lists(st.tuples(DAMAGE, st.integers(0, 10**6), st.text(max_size=12)), min_size=1, max_size=2))
 def test_fuzz_check_is_not_fooled(tmp_path_factory, finished_run, damage):

@@ -121,6 +121,7 @@ def test_a_run_folder_of_an_earlier_version_is_compared_by_its_run_json(tmp_path
 COMPARE = ["compare-tire", "--speeds", "2", "--tires", "ideal,contact", "--duration", "0.05", "--no-log"]
 
 
+@pytest.mark.slow
 def test_a_second_compare_tire_keeps_the_first(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     assert cli([*COMPARE, "--no-progress"], capsys)[0] == 0

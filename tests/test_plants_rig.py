@@ -221,6 +221,7 @@ def test_guide_friction_breaks_away_at_frictionloss():
     assert force[moving[0]] == pytest.approx(rig.guide_friction_N, abs=0.5)
 
 
+@pytest.mark.slow
 def test_friction_hysteresis_loop_width():
     """Quasi-static shaker sine (0.02 Hz, 2 cm): with both carriages sliding, the tire load
     moving up exceeds that moving down by 2 (F_sprung + F_unsprung) (Coulomb)."""

@@ -54,6 +54,7 @@ def test_a_module_callable_controller_runs_with_its_parameters(on_path):
     assert "ctrl.skyhook_N" in traj
 
 
+@pytest.mark.slow
 def test_the_command_line_takes_the_name_and_params(on_path, tmp_path):
     out = tmp_path / "run"
     argv = ["run", "--controller", NAME, "--param", "c_sky_Nspm=2500", "--road", "sine", "--speed", "2"]

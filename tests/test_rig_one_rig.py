@@ -67,6 +67,7 @@ def test_an_unscaled_vehicle_above_the_carriages_is_refused(tmp_path, capsys, ar
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_run_on_the_rig_replays_the_validation(tmp_path):
     """`run --plant rig` on a validation's drive, with the default rig or its rig.toml, is
     the validation's own run (same rig, same vehicle and law as carried, same numbers)."""

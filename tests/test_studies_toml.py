@@ -44,6 +44,7 @@ def test_the_grid_is_a_cartesian_product(tmp_path):
     assert sorted({g.seed for g in study.groups()}) == [0, 1, 2]
 
 
+@pytest.mark.slow
 def test_a_grid_sweep_writes_csv_and_parquet_with_the_same_rows(tmp_path):
     (tmp_path / "s.toml").write_text(GRID.replace("seed = [0, 1, 2]", "seed = [0, 1]").replace(", 5.0", ""))
     out = tmp_path / "out"

@@ -3,7 +3,8 @@
 Collected for real (``pytest --collect-only``), so the markers and the slow fixtures of
 ``tests/conftest.py`` are applied as in a run. Two rules: every test module keeps at least
 one fast test, and the fast test modules' imports reach every module of the package
-(through the project's own import graph, ``tests/test_layers.py``).
+(through the project's own import graph, ``tests/test_layers.py``). Both collect the suite
+in a subprocess (about 10 s each), so they belong to the full tier themselves.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 from test_layers import import_graph
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -25,6 +27,7 @@ def collected(marker: str) -> list[str]:
     return [line for line in done.stdout.splitlines() if "::" in line]
 
 
+@pytest.mark.slow
 def test_every_test_module_has_fast_tests_and_the_full_tier_is_larger():
     fast = collected("not slow")
     slow = collected("slow")
@@ -58,6 +61,7 @@ def _named_by_string(module: str, path: Path, files: dict[str, Path]) -> set[str
     return out
 
 
+@pytest.mark.slow
 def test_the_fast_tier_reaches_every_module():
     graph, files = import_graph(ROOT)
     fast_files = {n.split("::")[0] for n in collected("not slow")}
@@ -82,3 +86,14 @@ def test_the_fast_tier_reaches_every_module():
             stack.append(parent)
     unreached = sorted(set(files) - seen - {"quartercar_mj.__main__"})
     assert unreached == []
+
+
+def test_modules_named_by_string_count_as_reached():
+    """The lazy loaders name their modules in strings: the controllers package's table
+    (``"passive"``) and the MJCF package data (``resources.files("quartercar_mj.mjcf")``)."""
+    graph, files = import_graph(ROOT)
+    controllers = _named_by_string("quartercar_mj.controllers", files["quartercar_mj.controllers"], files)
+    assert "quartercar_mj.controllers.passive" in controllers
+    mjcf = _named_by_string("quartercar_mj.plants.mjcf", files["quartercar_mj.plants.mjcf"], files)
+    assert "quartercar_mj.mjcf" in mjcf
+    assert "quartercar_mj.controllers.passive" not in graph["quartercar_mj.controllers"]  # only by string
