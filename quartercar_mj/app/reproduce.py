@@ -225,6 +225,12 @@ def reproduce(
         Artifact name to path.
     """
     t0 = time.perf_counter()
+
+    def say(message: str) -> None:
+        # The phases around the progress bar, so no stretch of a long run is silent.
+        if progress:
+            print(f"reproduce: {message} ({time.perf_counter() - t0:.0f} s)", file=sys.stderr, flush=True)
+
     profs = [p if isinstance(p, Profile) else profile(p) for p in (profiles or default_profiles())]
     profs = list({p.name: p for p in profs}.values())
     studies_of = {p.name: report_studies(quick, p) for p in profs}
@@ -237,8 +243,11 @@ def reproduce(
         # Only now that the store is validated: a stale report must not look like this run's.
         remove_stale(out, (md_path.name, SUMS_NAME))
         write_marker(out, "reproduce", key)  # the folder now holds these studies (--force'd ones too)
+        # After the input checks (a bad input stays one line on stderr).
+        say(f"{sum(st.n_runs for st in studies)} runs in {len(studies)} studies; checking the store for the ones done")
         with make_executor(scheduler, workers) as executor:
             outcome = run_studies(studies, store, executor, progress)
+        say("the runs are stored; tabulating, scoring the claims and drawing the figures")
         if on_outcome is not None:
             on_outcome(outcome)
         t_sim = time.perf_counter()
@@ -278,6 +287,7 @@ def reproduce(
         claims, fig_files, first, studies_of[profs[0].name], quick, time.perf_counter() - t0, profile=profs[0]
     )
     text += profiles_md(profs, verdicts)
+    say("writing REPRODUCTION.md and SHA256SUMS")
     with atomic_file(md_path) as tmp_md:
         tmp_md.write_text(text)
     write_sums(out, exclude=("store.sqlite",))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from ...errors import InputError
@@ -46,6 +47,8 @@ def handle(args: argparse.Namespace) -> int:
         if not rrd:
             raise InputError(f"{args.path!r}: --screenshot needs a .rrd recording")
         _check_file_target(Path(args.screenshot), "--screenshot")
+        # A headless viewer takes seconds to start and draw: say so before it does.
+        print(f"view: rendering {rrd[0]} in a headless viewer", file=sys.stderr, flush=True)
         print(save_screenshot(rrd[0], args.screenshot, time_s=args.time))
         return 0
     return view(args.path, web=args.web, port=args.port, web_port=args.web_viewer_port)
