@@ -88,3 +88,21 @@ def test_run_on_the_rig_replays_the_validation(tmp_path):
             rec = json.loads((out / "run.json").read_text())
             assert rec["spec"] == ref["spec"] | {"road": rec["spec"]["road"]}  # the drive's path differs
             assert rec["metrics"] == pytest.approx(ref["metrics"], rel=1e-12, abs=1e-12)
+
+
+def test_a_sweeps_rig_table_changes_each_vehicles_own_rig(tmp_path):
+    """A sweep file's ``rig = {...}`` changes each vehicle's default configuration, so a
+    light and a heavy vehicle in one study keep their own rigs but for the changed field."""
+    from quartercar_mj.rig_spec import configuration
+    from quartercar_mj.studies.toml import study_from_toml
+
+    path = tmp_path / "rig.toml"
+    path.write_text(
+        'name = "r"\nvehicles = ["light", "heavy"]\nroads = ["curb"]\nspeeds_mps = [10.0]\nreference = false\n'
+        'plant = "rig"\nrig = { guide_friction_N = 35.0 }\n[[controllers]]\nname = "passive"\n'
+    )
+    study = study_from_toml(path)
+    rigs = {g.vehicle.name: g.spec(g.variants[0].controller).rig for g in study.groups()}
+    for name in ("light", "heavy"):
+        assert rigs[name] == configuration(name).replace(guide_friction_N=35.0)
+    assert rigs["light"] != rigs["heavy"]

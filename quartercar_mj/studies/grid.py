@@ -17,6 +17,7 @@ import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -56,6 +57,12 @@ CURB_PREDROP_MARGIN_S = 1.0
 COMMAND_ONSET_FRACTION = 0.01
 
 
+def rig_for(veh: Vehicle, rig: RigSpec | None, changes: tuple[tuple[str, Any], ...] = ()) -> RigSpec:
+    """The rig a study runs ``veh`` on: the given one, else the vehicle's default
+    configuration with ``changes`` (:func:`quartercar_mj.rig_spec.configuration`)."""
+    return rig if rig is not None else configuration(veh.name).replace(**dict(changes))
+
+
 @dataclass(frozen=True)
 class Variant:
     """One controller configuration of a study, with the label its figures use.
@@ -90,6 +97,7 @@ class Group:
     plant: PlantKind = "car"
     rig: RigSpec | None = None
     rig_masses: MassMode = "scaled"
+    rig_changes: tuple[tuple[str, Any], ...] = ()
 
     def spec(self, controller: ControllerSpec) -> RunSpec:
         """The run spec of ``controller`` at this group's grid point.
@@ -98,7 +106,7 @@ class Group:
         (:func:`quartercar_mj.rig_spec.represent`, :func:`~quartercar_mj.spec.represent_controller`).
         """
         if self.plant == "rig":
-            rig = self.rig if self.rig is not None else configuration(self.vehicle.name)
+            rig = rig_for(self.vehicle, self.rig, self.rig_changes)
             return RunSpec(
                 vehicle=represent(self.vehicle, rig, self.rig_masses),
                 road=self.road,
@@ -191,6 +199,9 @@ class Study:
         The rig; only with ``plant="rig"``. Default (None): each vehicle's default
         configuration (:func:`quartercar_mj.rig_spec.configuration`), the rig
         ``validate-rig`` validates.
+    rig_changes : tuple of (name, value)
+        With ``rig`` None: RigSpec fields changed on each vehicle's default configuration
+        (a sweep file's ``rig = {...}`` table), so every vehicle keeps its own rig.
     rig_masses : {"scaled", "vehicle"}
         How the rig carries each vehicle (:func:`quartercar_mj.rig_spec.represent`).
     """
@@ -209,6 +220,7 @@ class Study:
     rig: RigSpec | None = None
     rig_masses: MassMode = "scaled"
     seeds: tuple[int, ...] = ()
+    rig_changes: tuple[tuple[str, Any], ...] = ()
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "seeds", tuple(self.seeds))
@@ -220,6 +232,10 @@ class Study:
         if self.plant == "rig":
             if self.rig is not None and not isinstance(self.rig, RigSpec):
                 raise InputError(f"study {self.name!r}: rig={self.rig!r} must be a RigSpec")
+            object.__setattr__(self, "rig_changes", tuple((str(k), v) for k, v in self.rig_changes))
+            if self.rig is not None and self.rig_changes:
+                raise InputError(f"study {self.name!r}: give rig or rig_changes, not both")
+            RigSpec().replace(**dict(self.rig_changes))  # unknown names: one line
             if self.rig_masses not in MASS_MODES:
                 raise InputError(
                     f"study {self.name!r}: unknown rig mass representation {self.rig_masses!r}; "
@@ -227,7 +243,7 @@ class Study:
                 )
         elif self.plant != "car":
             raise InputError(f"study {self.name!r}: unknown plant {self.plant!r}; choose from car, rig")
-        elif self.rig is not None or self.rig_masses != "scaled":
+        elif self.rig is not None or self.rig_masses != "scaled" or self.rig_changes:
             raise InputError(f'study {self.name!r}: rig and rig_masses are options of plant = "rig"')
         if not isinstance(self.name, str) or not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", self.name):
             # The name becomes a folder (logs/sweep-NAME) and file names.
@@ -284,7 +300,7 @@ class Study:
             )
         if self.plant == "rig":
             for veh in self.vehicles:  # a rig that cannot carry one of them fails before any case runs
-                rig = self.rig if self.rig is not None else configuration(veh.name)
+                rig = rig_for(veh, self.rig, self.rig_changes)
                 check_carriages(veh, rig, self.rig_masses)
                 check_buildable(represent(veh, rig, self.rig_masses), rig, spec.physics_dt_s)
 
@@ -345,6 +361,7 @@ class Study:
                 self.plant,
                 self.rig,
                 self.rig_masses,
+                self.rig_changes,
             )
             for veh in self.vehicles
             for road in self.roads

@@ -9,7 +9,6 @@ from typing import Any
 from ..errors import InputError
 from ..params import vehicle
 from ..profiles import apply_controller, apply_road, profile
-from ..rig_spec import RigSpec
 from ..spec import ControllerSpec, RoadSpec, read_toml
 from .grid import REFERENCE, Study, Variant, log_speeds
 
@@ -250,11 +249,12 @@ def study_from_toml(path: str | Path) -> Study:
     for name in ("duration_s", "seed"):
         if name in data and (isinstance(data[name], bool) or not isinstance(data[name], (int, float))):
             raise InputError(f"{name}={data[name]!r} must be a number")
-    rig = None
+    rig_changes: tuple[tuple[str, Any], ...] = ()
     if "rig" in data:
         if not isinstance(data["rig"], dict):
             raise InputError("rig must be a table of RigSpec fields, e.g. rig = { guide_friction_N = 35.0 }")
-        rig = RigSpec().replace(**data["rig"])
+        # Changes to each vehicle's default rig (rig_spec.configuration), not to RigSpec().
+        rig_changes = tuple(sorted(data["rig"].items()))
     return Study(
         name=str(data["name"]),
         title=str(data.get("title", data["name"])),
@@ -270,7 +270,7 @@ def study_from_toml(path: str | Path) -> Study:
         seed=data.get("seed", 0),
         keep=keep,
         plant=data.get("plant", "car"),
-        rig=rig,
+        rig_changes=rig_changes,
         rig_masses=data.get("rig_masses", "scaled"),
         seeds=seeds,
     )
