@@ -15,6 +15,10 @@ import shutil
 import threading
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import rerun.blueprint as rrb
 
 # Longest a log file's writer may take [s]: a 12 s run's run.rrd takes about 0.1 s.
 LOG_WRITE_TIMEOUT_S = 60.0
@@ -70,6 +74,20 @@ def bounded_write(write: Callable[[], object], path: str | Path, timeout_s: floa
     if full:
         raise OSError(errno.ENOSPC, f"cannot write {p.name}: No space left on device", str(p)) from None
     raise OSError(errno.EIO, f"cannot write {p.name}: {' '.join(str(exc).split())}", str(p)) from None
+
+
+def layout(root: rrb.Container, timeline: str) -> rrb.Blueprint:
+    """A recording's default blueprint: ``root`` with the time panel on ``timeline``, paused,
+    and the time, blueprint and selection panels collapsed (the views get the window)."""
+    import rerun.blueprint as rrb
+
+    return rrb.Blueprint(
+        root,
+        rrb.TimePanel(timeline=timeline, state="collapsed", play_state="paused"),
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        collapse_panels=False,
+    )
 
 
 def write_recording(

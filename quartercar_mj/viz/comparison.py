@@ -18,7 +18,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from .bounded import write_recording
+from .bounded import layout, write_recording
 from .rrd import PALETTE, TIMELINE
 
 APP_ID = "quartercar_mj_comparison"
@@ -54,13 +54,7 @@ def comparison_blueprint(cases: Sequence[tuple[str, float]]) -> rrb.Blueprint:
         )
         for c, v in cases
     ]
-    return rrb.Blueprint(
-        rrb.Tabs(*tabs),
-        rrb.TimePanel(timeline=TIMELINE, state="collapsed", play_state="paused"),
-        rrb.BlueprintPanel(state="collapsed"),
-        rrb.SelectionPanel(state="collapsed"),
-        collapse_panels=False,
-    )
+    return layout(rrb.Tabs(*tabs), TIMELINE)
 
 
 def write_comparison_rrd(

@@ -30,7 +30,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from .bounded import write_recording
+from .bounded import layout, write_recording
 from .rig_scene import log_rig_rrd, rig_geometry_of
 from .scene import (
     CarGeometry,
@@ -178,12 +178,9 @@ def blueprint(signal_names: list[str], geom: CarGeometry, name: str | None = Non
         if g in groups
     ]
     right = main + ([rrb.Tabs(*tabs)] if tabs else [])
-    return rrb.Blueprint(
+    return layout(
         rrb.Horizontal(rrb.Vertical(scene, docs, row_shares=[3, 1]), rrb.Vertical(*right), column_shares=[2, 3]),
-        rrb.TimePanel(timeline=TIMELINE, state="collapsed", play_state="paused"),
-        rrb.BlueprintPanel(state="collapsed"),
-        rrb.SelectionPanel(state="collapsed"),
-        collapse_panels=False,
+        TIMELINE,
     )
 
 

@@ -24,7 +24,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from .bounded import write_recording
+from .bounded import layout, write_recording
 from .rrd import PALETTE
 
 APP_ID = "quartercar_mj_sweep"
@@ -192,10 +192,4 @@ def sweep_blueprint(metrics: Mapping[str, Sequence[str]], speed_range: tuple[int
         for g, ms in metrics.items()
         if ms
     ]
-    return rrb.Blueprint(
-        rrb.Tabs(*tabs),
-        rrb.TimePanel(timeline=TIMELINE, state="collapsed", play_state="paused"),
-        rrb.BlueprintPanel(state="collapsed"),
-        rrb.SelectionPanel(state="collapsed"),
-        collapse_panels=False,
-    )
+    return layout(rrb.Tabs(*tabs), TIMELINE)
