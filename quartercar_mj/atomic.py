@@ -34,7 +34,16 @@ _UMASK = os.umask(0)
 os.umask(_UMASK)
 
 Command = Literal[
-    "run", "hil", "compare-tire", "validate-rig", "size-rig", "sweep", "reproduce", "frequency-response", "random-road"
+    "run",
+    "hil",
+    "hil-map",
+    "compare-tire",
+    "validate-rig",
+    "size-rig",
+    "sweep",
+    "reproduce",
+    "frequency-response",
+    "random-road",
 ]
 OUTPUT_MARKER = "quartercar-output.json"
 OUTPUT_FORMAT = 1
@@ -55,6 +64,7 @@ _STUDY_FILES += ("store.sqlite-journal", "store.sqlite-wal", "store.sqlite-shm")
 OUTPUT_FILES: dict[str, tuple[str, ...]] = {
     "run": _RUN_FILES,
     "hil": (*_RUN_FILES, "timing.csv"),
+    "hil-map": (OUTPUT_MARKER, _SUMS, "link-map.csv", "link-map.json", "link-map.png"),
     "compare-tire": (OUTPUT_MARKER, _SUMS, "comparison.csv", "comparison.rrd", "SUMMARY.md", "metrics-*.png")
     + ("history-*.png",)
     + tuple(f"runs/*/*/{name}" for name in _RUN_FILES),

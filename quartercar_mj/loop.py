@@ -47,6 +47,7 @@ import contextlib
 import math
 import sys
 from dataclasses import dataclass
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -192,6 +193,18 @@ class TickRecord:
     internals: dict[str, np.ndarray]
 
 
+class Halt(RuntimeError):
+    """Raised by a controller to end a run before its last tick (``hil serve``'s safe stop).
+
+    :func:`drive` attaches the ticks before the one that raised as :attr:`partial` and
+    re-raises; :func:`quartercar_mj.sim.simulate` attaches the run up to there as
+    :attr:`result` (``None`` if it stopped at the first tick).
+    """
+
+    partial: TickRecord | None = None
+    result: Any = None
+
+
 def drive(
     plant: Plant,
     ctrl: Controller,
@@ -241,6 +254,8 @@ def drive(
         Non-finite or diverged state, a non-finite command, or a MuJoCo instability.
     InputError
         The controller returned something that is not a number.
+    Halt
+        The controller ended the run; its ``partial`` holds the ticks before.
     """
     n, sub, dt_c, lim = n_ticks, substeps, control_dt_s, force_limit_N
     if compiled:
@@ -291,7 +306,13 @@ def _drive_python(plant, ctrl, road, n, sub, dt_c, speed_mps, lim, n_preview, re
         obs = Observation(
             k * dt_c, y0, y1, y2, y3, y4, z_tick_l[k], zd_tick_l[k], z_tick[k + 1 : k + 1 + n_preview], speed_mps
         )
-        u_raw = ctrl(obs)
+        try:
+            u_raw = ctrl(obs)
+        except Halt as stop:
+            stop.partial = TickRecord(
+                rec[:k].copy(), cmd[:k].copy(), {key: col[:k].copy() for key, col in internals.items()}
+            )
+            raise
         try:
             u_cmd = float(u_raw)
         except (TypeError, ValueError):

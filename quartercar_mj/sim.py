@@ -18,7 +18,8 @@ from .controllers import Controller
 from .errors import InputError, UnstableRunError
 from .identification import run_identification
 from .limits import Crossing, check_limits
-from .loop import FORCE, drive, mujoco_warnings_silenced
+from .link import LinkedController
+from .loop import FORCE, Halt, drive, mujoco_warnings_silenced
 from .metrics import run_metrics
 from .plants.base import Plant
 from .plants.build import build_plant
@@ -125,6 +126,9 @@ def _simulate(spec: RunSpec, controller: Controller | None, plant: Plant | None)
         ctrl = as_controller(controller, f"controller {controller!r}")
     else:
         ctrl = make_controller(spec.controller, veh, spec.control_dt_s)
+    if spec.latency_ticks or spec.loss_rate:
+        # The link is the run's, whatever the controller (a given one, hil serve's remote one).
+        ctrl = LinkedController(ctrl, spec.latency_ticks, spec.loss_rate, spec.seed)
     plant = plant if plant is not None else build_plant(spec)
     plant.reset()
     ctrl.reset()
@@ -141,22 +145,33 @@ def _simulate(spec: RunSpec, controller: Controller | None, plant: Plant | None)
     if n_prev < 0:
         raise InputError(f"preview_samples={n_prev} must be >= 0")
     road_in = road_input(spec, road, n_prev)
-    z_tick = road_in.z_tick_m
     n, sub, dt_c = spec.n_ticks, spec.substeps, spec.control_dt_s
-    out = drive(
-        plant,
-        ctrl,
-        road_in,
-        n_ticks=n,
-        substeps=sub,
-        control_dt_s=dt_c,
-        speed_mps=spec.speed_mps,
-        force_limit_N=veh.actuator_limit_N,
-        n_preview=n_prev,
-    )
+    try:
+        out = drive(
+            plant,
+            ctrl,
+            road_in,
+            n_ticks=n,
+            substeps=sub,
+            control_dt_s=dt_c,
+            speed_mps=spec.speed_mps,
+            force_limit_N=veh.actuator_limit_N,
+            n_preview=n_prev,
+        )
+    except Halt as stop:
+        # The run up to the stop (hil serve writes it); none if it stopped at the first tick.
+        if stop.partial is not None and len(stop.partial.command_N):
+            stop.result = _result(spec, ctrl, plant, road_in, stop.partial, wall0)
+        raise
+    return _result(spec, ctrl, plant, road_in, out, wall0)
+
+
+def _result(spec: RunSpec, ctrl: Controller, plant: Plant, road_in, out, wall0: float) -> RunResult:
+    """The :class:`RunResult` of the ticks ``out`` recorded (all of the run's, or those before a :class:`Halt`)."""
     rec = out.measured
-    t = dt_c * np.arange(n)
-    road_m = z_tick[:n]
+    n, sub = len(rec), spec.substeps
+    t = spec.control_dt_s * np.arange(n)
+    road_m = road_in.z_tick_m[:n]
     cols = {
         "t_s": t,
         "x_m": spec.speed_mps * t,

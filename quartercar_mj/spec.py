@@ -20,6 +20,7 @@ from .controllers.base import ID_DISTURBANCES
 from .errors import InputError
 from .inputs import MAX_CSV_BYTES, MAX_MJCF_BYTES, MAX_TOML_BYTES, check_input_file, read_text_input
 from .integrity import sha256_of
+from .link import check_link
 from .params import Vehicle, stated_stroke_default_m
 from .rig_spec import RigSpec, configuration, mass_scale
 from .roads import ROAD_KINDS, Road, make_road
@@ -455,6 +456,12 @@ class RunSpec:
         ``unilateral`` leaves the road there (tire load 0 while airborne; needs
         ``vehicle.c_u_Nspm = 0``, as both presets). The rig's tire is
         :attr:`RigSpec.tire <quartercar_mj.rig_spec.RigSpec.tire>`.
+    latency_ticks : int
+        Injected latency between the controller and the actuator [control ticks]
+        (:mod:`quartercar_mj.link`; 0, the default: none).
+    loss_rate : float
+        Probability in [0, 1) that a tick's command is lost and the last force held,
+        drawn from ``seed`` (:mod:`quartercar_mj.link`; 0, the default: none).
     """
 
     vehicle: Vehicle
@@ -471,8 +478,12 @@ class RunSpec:
     rig: RigSpec | None = None
     bump_stop: bool = False
     tire_spring: TireSide = "bilateral"
+    latency_ticks: int = 0
+    loss_rate: float = 0.0
 
     def __post_init__(self) -> None:
+        check_link(self.latency_ticks, self.loss_rate)
+        object.__setattr__(self, "loss_rate", float(self.loss_rate))
         if self.tire_spring not in TIRE_SIDES:
             raise InputError(f"unknown tire_spring {self.tire_spring!r}; choose from {', '.join(TIRE_SIDES)}")
         if self.tire_spring != "bilateral" and (self.plant != "car" or self.tire != "ideal"):
@@ -613,6 +624,8 @@ class RunSpec:
             del out["bump_stop"]
         if self.tire_spring == "bilateral":  # the tire's sides came later still
             del out["tire_spring"]
+        if self.latency_ticks == 0 and self.loss_rate == 0:  # and the link later still
+            del out["latency_ticks"], out["loss_rate"]
         if self.vehicle.suspension_stroke_m == stated_stroke_default_m(self.vehicle.name):
             del out["vehicle"]["suspension_stroke_m"]
         return out

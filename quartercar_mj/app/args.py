@@ -222,6 +222,25 @@ def add_rig_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
+def add_link_arguments(p: argparse.ArgumentParser) -> None:
+    """``--latency-ticks`` and ``--loss-rate``: the injected link of :mod:`quartercar_mj.link`."""
+    p.add_argument(
+        "--latency-ticks",
+        type=int,
+        default=0,
+        metavar="N",
+        help="injected latency: each command reaches the actuator N control ticks late (default 0)",
+    )
+    p.add_argument(
+        "--loss-rate",
+        type=finite_float,
+        default=0.0,
+        metavar="P",
+        help="injected loss: each tick's command lost with probability P in [0, 1), the last force held, "
+        "drawn from --seed (default 0)",
+    )
+
+
 def spec_from_args(args: argparse.Namespace, speed_mps: float):
     """Build a :class:`RunSpec` from parsed options."""
     from ..params import vehicle
@@ -272,6 +291,8 @@ def spec_from_args(args: argparse.Namespace, speed_mps: float):
         rig=rig,
         bump_stop=getattr(args, "bump_stop", False),
         tire_spring=getattr(args, "tire_spring", "bilateral"),
+        latency_ticks=getattr(args, "latency_ticks", 0),
+        loss_rate=getattr(args, "loss_rate", 0.0),
     )
 
 

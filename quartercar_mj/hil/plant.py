@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from ..controllers import Controller, Observation
+from ..loop import Halt
 from ..plants.base import Plant
 from . import protocol as wire
 
@@ -34,7 +35,7 @@ SPIN_S = 300e-6  # sleep to this long before a tick's start, spin the rest
 RETRANSMIT_S = 0.2  # lockstep: resend a measurement not answered within this
 
 
-class SafeStop(RuntimeError):
+class SafeStop(Halt):
     """The plant stopped the run safely (actuator to zero, road to rest); the message says why."""
 
     def __init__(self, reason: str, tick: int) -> None:

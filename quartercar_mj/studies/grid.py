@@ -23,6 +23,7 @@ import numpy as np
 
 from ..choices import MASS_MODES, MassMode
 from ..errors import InputError
+from ..link import check_link
 from ..params import Vehicle
 from ..plants.rig import check_buildable
 from ..registry import check_controller_name
@@ -98,6 +99,8 @@ class Group:
     rig: RigSpec | None = None
     rig_masses: MassMode = "scaled"
     rig_changes: tuple[tuple[str, Any], ...] = ()
+    latency_ticks: int = 0
+    loss_rate: float = 0.0
 
     def spec(self, controller: ControllerSpec) -> RunSpec:
         """The run spec of ``controller`` at this group's grid point.
@@ -116,6 +119,8 @@ class Group:
                 seed=self.seed,
                 plant="rig",
                 rig=rig,
+                latency_ticks=self.latency_ticks,
+                loss_rate=self.loss_rate,
             )
         return RunSpec(
             vehicle=self.vehicle,
@@ -124,6 +129,8 @@ class Group:
             controller=controller,
             duration_s=self.duration_s,
             seed=self.seed,
+            latency_ticks=self.latency_ticks,
+            loss_rate=self.loss_rate,
         )
 
     # The keys are hashed once per group and kept with it (a run spec's key serializes and
@@ -204,6 +211,10 @@ class Study:
         (a sweep file's ``rig = {...}`` table), so every vehicle keeps its own rig.
     rig_masses : {"scaled", "vehicle"}
         How the rig carries each vehicle (:func:`quartercar_mj.rig_spec.represent`).
+    latency_ticks : int
+        Injected latency of every run [control ticks] (:mod:`quartercar_mj.link`).
+    loss_rate : float
+        Injected command loss rate of every run, in [0, 1) (:mod:`quartercar_mj.link`).
     """
 
     name: str
@@ -221,8 +232,14 @@ class Study:
     rig_masses: MassMode = "scaled"
     seeds: tuple[int, ...] = ()
     rig_changes: tuple[tuple[str, Any], ...] = ()
+    latency_ticks: int = 0
+    loss_rate: float = 0.0
 
     def __post_init__(self) -> None:
+        try:
+            check_link(self.latency_ticks, self.loss_rate)
+        except InputError as exc:
+            raise InputError(f"study {self.name!r}: {exc}") from None
         object.__setattr__(self, "seeds", tuple(self.seeds))
         for s in self.seeds:
             if isinstance(s, bool) or not isinstance(s, int) or s < 0:
@@ -362,6 +379,8 @@ class Study:
                 self.rig,
                 self.rig_masses,
                 self.rig_changes,
+                self.latency_ticks,
+                float(self.loss_rate),
             )
             for veh in self.vehicles
             for road in self.roads

@@ -47,6 +47,8 @@ _TOML_KEYS = {
     "rig_masses",
     "grid",
     "profile",
+    "latency_ticks",
+    "loss_rate",
 }
 
 # Most runs a study file may ask for (its grid's product, checked before anything runs).
@@ -273,6 +275,8 @@ def study_from_toml(path: str | Path) -> Study:
         rig_changes=rig_changes,
         rig_masses=data.get("rig_masses", "scaled"),
         seeds=seeds,
+        latency_ticks=data.get("latency_ticks", 0),
+        loss_rate=data.get("loss_rate", 0.0),
     )
 
 

@@ -10,11 +10,14 @@ from pathlib import Path
 from ...choices import ROAD_KINDS
 from ..args import (
     add_controller_arguments,
+    add_link_arguments,
     add_out_arguments,
     add_rig_arguments,
     add_vehicle_arguments,
     controller_spec_from_args,
     finite_float,
+    float_list,
+    name_list,
     port_type,
     positive_int,
     spec_from_args,
@@ -22,17 +25,15 @@ from ..args import (
 
 LOOPBACK = "127.0.0.1"
 DEFAULT_PORT = 47230
+# The report's controllers, the link map's default.
+MAP_CONTROLLERS = ("passive", "lqr", "lqr-preview", "gpc-implicit", "gpc-explicit")
 
 
 _port = port_type(0)  # a UDP port number; 0: any free one
 
 
-def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
-    """Add ``hil`` (``serve``, ``control``) to the ``quartercar`` subcommands; return its parser."""
-    p = subparsers.add_parser("hil", help="hardware in the loop: plant and controller in two processes over UDP")
-    sub = p.add_subparsers(dest="hil_command", required=True, metavar="serve|control")
-
-    s = sub.add_parser("serve", help="the plant: step the model paced to the wall clock, the controller over UDP")
+def _add_plant_arguments(s: argparse.ArgumentParser, plant: str = "car") -> None:
+    """The run options of the plant side (``hil serve``, ``hil map``)."""
     add_vehicle_arguments(s)
     s.add_argument("--road", default="curb", help=f"road: {' | '.join(ROAD_KINDS)} (default curb)")
     s.add_argument("--road-csv", default=None, metavar="PATH", help="profile file for --road csv")
@@ -45,9 +46,19 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     )
     s.add_argument("--physics-dt", type=finite_float, default=None, metavar="S", help="MuJoCo step [s]")
     s.add_argument("--mjcf", default=None, metavar="PATH", help="alternative MJCF scene for the model")
-    s.add_argument("--plant", default="car", help="car | rig (default car)")
+    s.add_argument("--plant", default=plant, help=f"car | rig (default {plant})")
     add_rig_arguments(s)
     s.add_argument("--speed", type=finite_float, default=10.0, metavar="MPS", help="forward speed [m/s] (default 10)")
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Add ``hil`` (``serve``, ``control``) to the ``quartercar`` subcommands; return its parser."""
+    p = subparsers.add_parser("hil", help="hardware in the loop: plant and controller in two processes over UDP")
+    sub = p.add_subparsers(dest="hil_command", required=True, metavar="serve|control|map")
+
+    s = sub.add_parser("serve", help="the plant: step the model paced to the wall clock, the controller over UDP")
+    _add_plant_arguments(s)
+    add_link_arguments(s)
     add_out_arguments(s, "logs/hil-VEHICLE-ROAD-CONTROLLER-SPEEDmps-HASH")
     s.add_argument("--no-log", action="store_true", help="skip the logs (run.rrd, run.mcap, layout.foxglove.json)")
     s.add_argument("--host", default=LOOPBACK, help=f"address to listen on (default {LOOPBACK}; another warns)")
@@ -90,6 +101,30 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     add_controller_arguments(c)
     c.add_argument("--wait", type=finite_float, default=30.0, metavar="S", help="wait for the plant (default 30)")
     c.set_defaults(func=handle)
+
+    m = sub.add_parser(
+        "map", help="each controller's objective against an injected latency and loss rate (no real time)"
+    )
+    _add_plant_arguments(m, plant="rig")
+    m.add_argument(
+        "--controllers",
+        type=name_list,
+        default=MAP_CONTROLLERS,
+        metavar="A,B",
+        help=f"controllers (default the report's: {','.join(MAP_CONTROLLERS)})",
+    )
+    m.add_argument(
+        "--max-latency-ticks", type=int, default=5, metavar="N", help="latencies 0..N control ticks (default 5)"
+    )
+    m.add_argument(
+        "--loss-rates",
+        type=float_list,
+        default=(0.05, 0.1, 0.2, 0.3, 0.5),
+        metavar="P,Q",
+        help="loss rates in [0, 1) (default 0.05,0.1,0.2,0.3,0.5)",
+    )
+    add_out_arguments(m, "logs/hil-map-VEHICLE-ROAD-SPEEDmps-HASH")
+    m.set_defaults(func=handle)
     return p
 
 
@@ -97,6 +132,8 @@ def handle(args: argparse.Namespace) -> int:
     """Run ``quartercar hil serve`` or ``hil control``; return the exit status."""
     if args.hil_command == "control":
         return _control(args)
+    if args.hil_command == "map":
+        return _map(args)
     return _serve(args)
 
 
@@ -107,6 +144,96 @@ def _control(args: argparse.Namespace) -> int:
         print(f"quartercar: warning: talking to {args.host}, not loopback", file=sys.stderr)
     reason = run_controller(controller_spec_from_args(args), args.host, args.port, wait_s=args.wait)
     print(f"hil control: {args.controller}: the plant ended the run ({reason})")
+    return 0
+
+
+def _map(args: argparse.Namespace) -> int:
+    import csv
+    import json
+
+    from ...atomic import atomic_dir
+    from ...errors import InputError
+    from ...hil.study import link_map
+    from ...integrity import write_sums
+    from ...link import check_link
+    from ...record import jsonable, software_versions
+    from ...spec import digest
+    from ...viz.link_map import link_map_figure
+    from ..names import default_out
+
+    if not 0 <= args.max_latency_ticks <= 100:
+        raise InputError(f"--max-latency-ticks {args.max_latency_ticks} must be in 0..100")
+    if len(args.loss_rates) > 20:
+        raise InputError(f"--loss-rates gives {len(args.loss_rates)} rates, more than 20")
+    for rate in args.loss_rates:
+        check_link(0, rate)
+    if not args.controllers or len(args.controllers) > 10:
+        raise InputError("--controllers must name 1 to 10 controllers")
+    base = _controller_defaults(args)
+    specs = [
+        spec_from_args(argparse.Namespace(**{**vars(base), "controller": name}), args.speed)
+        for name in args.controllers
+    ]
+    latencies = list(range(args.max_latency_ticks + 1))
+    key = digest("hil-map", [sp.key() for sp in specs], latencies, list(args.loss_rates))
+    first = specs[0]
+    out = (
+        Path(args.out)
+        if args.out
+        else default_out("hil-map", first.vehicle.name, first.road.kind, f"{args.speed:g}mps", key=key)
+    )
+    from ...atomic import check_output_dir
+
+    check_output_dir(out, "hil-map", key, args.force)
+    points = link_map(specs, latencies, args.loss_rates)
+    title = (
+        f"{'rig' if first.plant == 'rig' else 'car'} {first.vehicle.name}, {first.road.kind}, {args.speed:g} m/s, "
+        f"{first.duration_s:g} s, seed {first.seed}: J / J_open against the link"
+    )
+    with atomic_dir(out, "hil-map", key, args.force) as tmp:
+        with open(tmp / "link-map.csv", "w", newline="") as fh:
+            w = csv.writer(fh, lineterminator="\n")
+            w.writerow(
+                ["controller", "latency_ticks", "latency_s", "loss_rate", "J", "J_open", "J_over_J_open", "status"]
+            )
+            for pt in points:
+                w.writerow(
+                    [
+                        pt.controller,
+                        pt.latency_ticks,
+                        f"{pt.latency_ticks * first.control_dt_s:.6g}",
+                        f"{pt.loss_rate:g}",
+                        f"{pt.J:.10g}",
+                        f"{pt.J_open:.10g}",
+                        f"{pt.ratio:.10g}",
+                        pt.status,
+                    ]
+                )
+        record = {
+            "specs": [sp.to_dict() for sp in specs],
+            "spec_keys": [sp.key() for sp in specs],
+            "latencies_ticks": latencies,
+            "loss_rates": list(args.loss_rates),
+            "failed": [
+                f"{p.controller} latency {p.latency_ticks} loss {p.loss_rate:g}: {p.status}: {p.detail}"
+                for p in points
+                if p.status != "ok"
+            ],
+            "versions": software_versions(),
+        }
+        (tmp / "link-map.json").write_text(json.dumps(jsonable(record), indent=2) + "\n")
+        link_map_figure(points, first.control_dt_s, title, tmp / "link-map.png")
+        write_sums(tmp)
+    for name in args.controllers:
+        mine = [p for p in points if p.controller == name]
+        cells = ", ".join(
+            f"{'L' + str(p.latency_ticks) if not p.loss_rate else f'p{p.loss_rate:g}'} {p.ratio:.3g}"
+            if p.status == "ok"
+            else f"{'L' + str(p.latency_ticks) if not p.loss_rate else f'p{p.loss_rate:g}'} {p.status}"
+            for p in mine
+        )
+        print(f"{name}: J/J_open {cells}")
+    print(f"{out}: link-map.csv, link-map.png")
     return 0
 
 
