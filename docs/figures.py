@@ -71,6 +71,12 @@ def _rig_envelope(work: Path) -> Path:
     return out / "envelope.png"
 
 
+def _hil_link_map(work: Path) -> Path:
+    out = work / "hil-map"  # docs/hil.md: the report's controllers on the default rig
+    quartercar("hil", "map", "--out", str(out), "--force")
+    return out / "link-map.png"
+
+
 def _reproduce(work: Path) -> Path:
     out = work / "reproduce"
     if not (out / "REPRODUCTION.md").is_file():
@@ -83,6 +89,7 @@ FIGURES = (
     Figure("rig-envelope.png", _rig_envelope),
     Figure("screenshot.png", _screenshot),
     Figure("rig-screenshot.png", _rig_screenshot),
+    Figure("hil-link-map.png", _hil_link_map),
     Figure(
         "fig07-algorithms-light-curb.png",
         lambda work: _reproduce(work) / "fig07-algorithms-light-curb.png",

@@ -27,6 +27,15 @@ from ..rig_spec import RigSpec
 from ..spec import ControllerSpec, represent_controller
 from . import protocol as wire
 
+# Once the ticks run, a plant silent this long is gone (killed, or its machine): the
+# controller exits rather than wait (a paced plant sends every tick, a lockstep one
+# retransmits every 0.2 s).
+RUN_SILENCE_S = 0.5
+
+
+class PlantLost(RuntimeError):
+    """The plant went silent mid-run or refused the link (its port closed): it is gone."""
+
 
 def from_json(cls: Any, payload: dict[str, Any]) -> Any:
     """The dataclass ``cls`` (:class:`Vehicle`, :class:`RigSpec`) of a WELCOME's object (its lists as tuples)."""
@@ -59,8 +68,11 @@ def run_controller(spec: ControllerSpec, host: str, port: int, wait_s: float = 3
     Raises
     ------
     InputError
-        No plant answered within ``wait_s``, it was silent for ``idle_s`` during the run,
-        or the controller cannot run over the link (it asks for an identification experiment).
+        No plant answered within ``wait_s``, or the controller cannot run over the link
+        (it asks for an identification experiment).
+    PlantLost
+        The plant went away: silent for :data:`RUN_SILENCE_S` once the ticks run (for
+        ``idle_s`` before the first), or its port closed.
     """
     plant = (host, port)
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
@@ -77,13 +89,21 @@ def run_controller(spec: ControllerSpec, host: str, port: int, wait_s: float = 3
                 welcome = wire.unpack_json(data, wire.WELCOME)
             except (TimeoutError, ConnectionRefusedError, wire.Malformed):
                 continue
+        # From here on only the plant's address: a closed port (the plant killed) then
+        # comes back as ECONNREFUSED on loopback, at once.
+        sock.connect(plant)
         try:
             return _answer(sock, plant, spec, welcome, idle_s)
+        except PlantLost:
+            raise  # no one to say BYE to
         except BaseException as exc:
             # The plant stops at once rather than after its missed replies.
             bye = wire.pack_json(wire.BYE, {"reason": str(exc) or type(exc).__name__})
             for _ in range(3):
-                sock.sendto(bye, plant)
+                try:
+                    sock.sendto(bye, plant)
+                except OSError:
+                    break  # the plant is gone too
             raise
 
 
@@ -100,6 +120,8 @@ def _answer(
     n_prev = int(ctrl.preview_samples)
     ready = wire.pack_json(wire.READY, {"name": ctrl.name, "describe": ctrl.describe(), "preview_samples": n_prev})
     sock.sendto(ready, plant)
+    # Short polls once the ticks run, so a silent plant is noticed within RUN_SILENCE_S.
+    sock.settimeout(0.1)
     last_seq, last_reply = -1, b""
     started = False
     quiet_since = time.monotonic()
@@ -107,11 +129,19 @@ def _answer(
         try:
             data, addr = sock.recvfrom(65536)
         except TimeoutError:
+            quiet = time.monotonic() - quiet_since
+            if started and quiet > RUN_SILENCE_S:
+                raise PlantLost(f"the plant at {plant[0]}:{plant[1]} went silent mid-run ({quiet:.2f} s)") from None
             if not started:
-                sock.sendto(ready, plant)
-            if time.monotonic() - quiet_since > idle_s:
-                raise InputError(f"the plant at {plant[0]}:{plant[1]} was silent for {idle_s:g} s") from None
+                try:
+                    sock.sendto(ready, plant)
+                except ConnectionRefusedError:
+                    raise PlantLost(f"the plant at {plant[0]}:{plant[1]} is gone (its port is closed)") from None
+            if quiet > idle_s:
+                raise PlantLost(f"the plant at {plant[0]}:{plant[1]} was silent for {idle_s:g} s") from None
             continue
+        except ConnectionRefusedError:
+            raise PlantLost(f"the plant at {plant[0]}:{plant[1]} is gone (its port is closed)") from None
         if addr != plant:
             continue
         quiet_since = time.monotonic()
@@ -127,7 +157,10 @@ def _answer(
             continue
         started = True
         if m.seq == last_seq:
-            sock.sendto(last_reply, plant)
+            try:
+                sock.sendto(last_reply, plant)
+            except ConnectionRefusedError:
+                raise PlantLost(f"the plant at {plant[0]}:{plant[1]} is gone (its port is closed)") from None
             continue
         if m.seq < last_seq:
             continue
@@ -137,4 +170,7 @@ def _answer(
         if u == u:  # a NaN goes as it is: the plant counts and refuses it
             u = min(max(u, -limit), limit)
         last_seq, last_reply = m.seq, wire.pack_reply(m.seq, u)
-        sock.sendto(last_reply, plant)
+        try:
+            sock.sendto(last_reply, plant)
+        except ConnectionRefusedError:
+            raise PlantLost(f"the plant at {plant[0]}:{plant[1]} is gone (its port is closed)") from None

@@ -223,6 +223,7 @@ class RemoteController(Controller):
         self.reset()
 
     def reset(self) -> None:
+        self.interrupted = ""  # the signal's name once hil serve is interrupted: a safe stop at the next tick
         self.k = 0
         self.t0: float | None = None
         self.last_force = 0.0
@@ -285,6 +286,8 @@ class RemoteController(Controller):
 
     def __call__(self, obs: Observation) -> float:
         k = self.k
+        if self.interrupted:
+            raise SafeStop(f"interrupted ({self.interrupted})", k)
         self.k += 1
         self.road_m = obs.road_m
         now = time.perf_counter()
@@ -302,6 +305,8 @@ class RemoteController(Controller):
         if self.lockstep:
             force = self._receive(k, RETRANSMIT_S)
             while force is None:
+                if self.interrupted:
+                    raise SafeStop(f"interrupted ({self.interrupted})", k)
                 if time.perf_counter() - sent > self.lockstep_timeout_s:
                     raise SafeStop(f"no reply to tick {k} within {self.lockstep_timeout_s:g} s (lockstep)", k)
                 self._send(k, obs)

@@ -25,6 +25,8 @@ from ..args import (
 
 LOOPBACK = "127.0.0.1"
 DEFAULT_PORT = 47230
+# hil serve's exit status after a safe stop on Ctrl-C or TERM (a shell's 128 + SIGINT).
+EXIT_INTERRUPTED = 130
 # The report's controllers, the link map's default.
 MAP_CONTROLLERS = ("passive", "lqr", "lqr-preview", "gpc-implicit", "gpc-explicit")
 
@@ -138,11 +140,18 @@ def handle(args: argparse.Namespace) -> int:
 
 
 def _control(args: argparse.Namespace) -> int:
-    from ...hil.client import run_controller
+    from ...hil.client import PlantLost, run_controller
 
     if args.host != LOOPBACK:
         print(f"quartercar: warning: talking to {args.host}, not loopback", file=sys.stderr)
-    reason = run_controller(controller_spec_from_args(args), args.host, args.port, wait_s=args.wait)
+    try:
+        reason = run_controller(controller_spec_from_args(args), args.host, args.port, wait_s=args.wait)
+    except PlantLost as exc:
+        print(f"quartercar: hil control: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("quartercar: hil control: interrupted; the plant was told (BYE) and stops safely", file=sys.stderr)
+        return 130
     print(f"hil control: {args.controller}: the plant ended the run ({reason})")
     return 0
 
@@ -248,6 +257,7 @@ def _controller_defaults(args: argparse.Namespace) -> argparse.Namespace:
 
 def _serve(args: argparse.Namespace) -> int:
     import dataclasses
+    import signal
     import socket
 
     from ...atomic import check_output_dir
@@ -333,18 +343,38 @@ def _serve(args: argparse.Namespace) -> int:
             "on_miss": args.on_miss,
             "realtime": grants,
         }
+        # Ctrl-C (or a TERM) mid-run is a safe stop at the next tick, not an exception
+        # somewhere in the physics: the folder is then complete up to the stop.
+        def interrupt(signum, frame) -> None:
+            proxy.interrupted = signal.Signals(signum).name
+
+        previous = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
         try:
             result = simulate(spec, controller=proxy, plant=plant)
         except SafeStop as stop:
             safe_stop(plant, proxy.road_m)
             proxy.end(f"safe stop: {stop}")
             hil |= {"stopped": str(stop), "counts": proxy.counts, "timing": proxy.timing.summary()}
-            _write_stopped(out, spec, hil, proxy, args.force)
+            if stop.result is not None:  # the trajectory up to the stop
+                write_run(
+                    stop.result,
+                    out,
+                    log=not args.no_log,
+                    force=args.force,
+                    command="hil",
+                    record_extra={"hil": hil},
+                    extra_files=lambda tmp: proxy.timing.write_csv(tmp / "timing.csv"),
+                )
+            else:
+                _write_stopped(out, spec, hil, proxy, args.force)
             print(
                 f"quartercar: hil serve: safe stop at t={stop.tick * spec.control_dt_s:.3f} s: {stop} ({out})",
                 file=sys.stderr,
             )
-            return 1
+            return EXIT_INTERRUPTED if proxy.interrupted else 1
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
         proxy.end("done")
     hil |= {"counts": proxy.counts, "timing": proxy.timing.summary()}
     applied = result.trajectory["force_N"]
