@@ -223,3 +223,15 @@ def test_a_killed_plant_ends_the_controller_in_one_line(tmp_path):
     lines = c_err.strip().splitlines()
     assert control.returncode == 1 and len(lines) == 1, c_err
     assert "went silent mid-run" in lines[0] or "port is closed" in lines[0]
+
+
+def test_replies_past_the_deadline_are_counted_late_and_never_applied():
+    # A deadline no reply can meet stands for a plant behind its schedule: every reply is
+    # read and counted late (stale), none applied, every tick a miss with the zero held.
+    spec = _spec(duration_s=0.3)
+    result, proxy = plant_side(spec, lambda port: doc_client(port, lambda y: 500.0), deadline_s=1e-9, max_misses=1000)
+    c = proxy.counts
+    n = spec.n_ticks
+    assert c["ok"] == 0 and c["missed"] == n
+    assert c["stale"] >= n - 2  # the last replies may come after the run
+    assert not result.trajectory["force_N"].any()

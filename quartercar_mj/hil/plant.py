@@ -255,9 +255,11 @@ class RemoteController(Controller):
         end = time.perf_counter() + timeout_s
         while True:
             left = end - time.perf_counter()
-            if left <= 0:
+            if left <= 0 and self.lockstep:
                 return None
-            ready, _, _ = select.select([self.sock], [], [], left)
+            # Paced, past the deadline (a plant behind its schedule) the datagrams already
+            # in are still read and counted (a reply then is late), never applied.
+            ready, _, _ = select.select([self.sock], [], [], max(left, 0.0))
             if not ready:
                 return None
             data, addr = self.sock.recvfrom(65536)
@@ -274,9 +276,13 @@ class RemoteController(Controller):
             except wire.Malformed as exc:
                 self.counts[exc.reason] += 1
                 continue
-            if seq == k:
+            if seq == k and left > 0:
                 self.answered.add(seq)
                 return force
+            if seq == k:
+                self.answered.add(seq)  # in, but after its deadline: late
+                self.counts["stale"] += 1
+                continue
             if seq in self.answered:
                 self.counts["duplicate"] += 1
             elif seq < k:
