@@ -335,6 +335,11 @@ def test_a_killed_controller_makes_the_plant_stop_safely(tmp_path):
     assert len(lines) == 1 and "safe stop" in lines[0] and "5 consecutive replies missed" in lines[0]
     record = json.loads((tmp_path / "hil" / "run.json").read_text())
     assert "consecutive" in record["hil"]["stopped"] and record["hil"]["counts"]["ok"] >= 1
+    # The trajectory up to the stop: the ticks before the one that stopped (timing.csv has it too).
+    rows = np.genfromtxt(tmp_path / "hil" / "trajectory.csv", delimiter=",", names=True)
+    timing = np.genfromtxt(tmp_path / "hil" / "timing.csv", delimiter=",", names=True)
+    assert rows.size == timing.size - 1 and rows.size >= record["hil"]["counts"]["ok"]
+    assert subprocess.run([*QC, "check", str(tmp_path / "hil")], capture_output=True).returncode == 0
 
 
 def test_another_address_than_loopback_warns_and_no_hello_ends_in_one_line(tmp_path, capsys):

@@ -132,6 +132,11 @@ def test_the_command_line_refuses_a_bad_link_in_one_line(tmp_path, capsys):
         err = capsys.readouterr().err.strip().splitlines()
         assert code == 2 and len(err) == 1, err
         assert not (tmp_path / "o").exists()
+    for argv in (["--max-latency-ticks", "101"], ["--loss-rates", "0.1,1.5"], ["--controllers", "nope"]):
+        code = cli.main(["hil", "map", "--duration", "0.1", "--out", str(tmp_path / "m"), *argv])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert code == 2 and len(err) == 1, (argv, err)
+        assert not (tmp_path / "m").exists()
 
 
 def test_a_sweep_file_gives_every_run_the_link(tmp_path):
