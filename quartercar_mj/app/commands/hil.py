@@ -343,6 +343,7 @@ def _serve(args: argparse.Namespace) -> int:
             "on_miss": args.on_miss,
             "realtime": grants,
         }
+
         # Ctrl-C (or a TERM) mid-run is a safe stop at the next tick, not an exception
         # somewhere in the physics: the folder is then complete up to the stop.
         def interrupt(signum, frame) -> None:
