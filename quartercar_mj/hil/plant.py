@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from ..controllers import Controller, Observation
+from ..loop import Halt
 from ..plants.base import Plant
 from . import protocol as wire
 
@@ -34,7 +35,7 @@ SPIN_S = 300e-6  # sleep to this long before a tick's start, spin the rest
 RETRANSMIT_S = 0.2  # lockstep: resend a measurement not answered within this
 
 
-class SafeStop(RuntimeError):
+class SafeStop(Halt):
     """The plant stopped the run safely (actuator to zero, road to rest); the message says why."""
 
     def __init__(self, reason: str, tick: int) -> None:
@@ -222,6 +223,7 @@ class RemoteController(Controller):
         self.reset()
 
     def reset(self) -> None:
+        self.interrupted = ""  # the signal's name once hil serve is interrupted: a safe stop at the next tick
         self.k = 0
         self.t0: float | None = None
         self.last_force = 0.0
@@ -253,9 +255,11 @@ class RemoteController(Controller):
         end = time.perf_counter() + timeout_s
         while True:
             left = end - time.perf_counter()
-            if left <= 0:
+            if left <= 0 and self.lockstep:
                 return None
-            ready, _, _ = select.select([self.sock], [], [], left)
+            # Paced, past the deadline (a plant behind its schedule) the datagrams already
+            # in are still read and counted (a reply then is late), never applied.
+            ready, _, _ = select.select([self.sock], [], [], max(left, 0.0))
             if not ready:
                 return None
             data, addr = self.sock.recvfrom(65536)
@@ -272,9 +276,13 @@ class RemoteController(Controller):
             except wire.Malformed as exc:
                 self.counts[exc.reason] += 1
                 continue
-            if seq == k:
+            if seq == k and left > 0:
                 self.answered.add(seq)
                 return force
+            if seq == k:
+                self.answered.add(seq)  # in, but after its deadline: late
+                self.counts["stale"] += 1
+                continue
             if seq in self.answered:
                 self.counts["duplicate"] += 1
             elif seq < k:
@@ -284,6 +292,8 @@ class RemoteController(Controller):
 
     def __call__(self, obs: Observation) -> float:
         k = self.k
+        if self.interrupted:
+            raise SafeStop(f"interrupted ({self.interrupted})", k)
         self.k += 1
         self.road_m = obs.road_m
         now = time.perf_counter()
@@ -301,6 +311,8 @@ class RemoteController(Controller):
         if self.lockstep:
             force = self._receive(k, RETRANSMIT_S)
             while force is None:
+                if self.interrupted:
+                    raise SafeStop(f"interrupted ({self.interrupted})", k)
                 if time.perf_counter() - sent > self.lockstep_timeout_s:
                     raise SafeStop(f"no reply to tick {k} within {self.lockstep_timeout_s:g} s (lockstep)", k)
                 self._send(k, obs)
