@@ -34,7 +34,16 @@ _UMASK = os.umask(0)
 os.umask(_UMASK)
 
 Command = Literal[
-    "run", "hil", "compare-tire", "validate-rig", "size-rig", "sweep", "reproduce", "frequency-response", "random-road"
+    "run",
+    "hil",
+    "compare-tire",
+    "validate-rig",
+    "size-rig",
+    "sweep",
+    "reproduce",
+    "frequency-response",
+    "random-road",
+    "trade-off",
 ]
 OUTPUT_MARKER = "quartercar-output.json"
 OUTPUT_FORMAT = 1
@@ -64,6 +73,8 @@ OUTPUT_FILES: dict[str, tuple[str, ...]] = {
     "size-rig": (OUTPUT_MARKER, _SUMS, "SIZING.md", "rig.toml", "sizing.json"),
     "frequency-response": (OUTPUT_MARKER, _SUMS, "frequency-response.csv", "SUMMARY.md", "bode-*.png"),
     "random-road": (OUTPUT_MARKER, _SUMS, "random-road.csv", "SUMMARY.md"),
+    "trade-off": (OUTPUT_MARKER, _SUMS, "trade-off.csv", "trade-off.png", "SUMMARY.md", "roads/*.csv")
+    + ("store.sqlite", "store.sqlite-journal", "store.sqlite-wal", "store.sqlite-shm"),
     "sweep": _STUDY_FILES,
     "reproduce": (*_STUDY_FILES, "REPRODUCTION.md", "claims.csv"),
 }

@@ -263,6 +263,14 @@ def road_profile(road: RoadModel, seed: int, length_m: float, dx_m: float = 0.01
     return np.arange(n) * dx_m, z
 
 
+def write_road_csv(road: RoadModel, seed: int, length_m: float, path: str | Path) -> Path:
+    """:func:`road_profile` of ``seed`` over ``length_m`` [m] as a CSV road (``distance_m,height_m``),
+    the same bytes for the same arguments."""
+    x, z = road_profile(road, seed, length_m)
+    np.savetxt(path, np.column_stack([x, z]), delimiter=",", fmt="%.9g", header="distance_m,height_m")
+    return Path(path)
+
+
 @dataclass(frozen=True)
 class MonteCarlo:
     """RMS estimates of :data:`QUANTITIES` with their 95 % intervals over ``n_runs`` seeds."""
@@ -288,7 +296,6 @@ def rms_by_monte_carlo(
     """MuJoCo runs on ``n_runs`` seeds of ``road`` (module docstring)."""
     import dataclasses
 
-    from .metrics import wk_weighted
     from .sim import simulate
     from .spec import RoadSpec
 
@@ -303,9 +310,7 @@ def rms_by_monte_carlo(
     with tempfile.TemporaryDirectory(prefix="quartercar-mc-") as tmp:
         for i in range(n_runs):
             seed = first_seed + i
-            x, z = road_profile(road, seed, v * (duration_s + 1.0))
-            path = Path(tmp) / f"road-{seed}.csv"
-            np.savetxt(path, np.column_stack([x, z]), delimiter=",", fmt="%.9g", header="distance_m,height_m")
+            path = write_road_csv(road, seed, v * (duration_s + 1.0), Path(tmp) / f"road-{seed}.csv")
             spec = dataclasses.replace(
                 spec_base,
                 road=RoadSpec(kind="csv", csv_path=str(path)),
@@ -316,25 +321,70 @@ def rms_by_monte_carlo(
             )
             res = simulate(spec, controller=controller)
             tr = res.trajectory
-            keep = tr["t_s"] >= settle_s
-            acc = tr["zdd_s_mps2"]
-            a_w, dt_w = wk_weighted(acc, spec.control_dt_s)
-            t_w = np.arange(a_w.size) * dt_w
-            static = spec.vehicle.static_tire_load_N
-            ms_runs["chassis_acc"].append(float(np.mean(acc[keep] ** 2)))
-            ms_runs["chassis_acc_wk"].append(float(np.mean(a_w[t_w >= settle_s] ** 2)))
-            ms_runs["susp_travel"].append(float(np.mean(tr["susp_defl_m"][keep] ** 2)))
-            ms_runs["tire_load"].append(float(np.mean((tr["tire_force_N"][keep] - static) ** 2)))
+            for q, value in mean_squares(tr, spec.control_dt_s, spec.vehicle.static_tire_load_N, settle_s).items():
+                ms_runs[q].append(value)
             peak = max(peak, float(np.max(np.abs(tr["force_cmd_N"]))))
-    t = float(stats.t.ppf(0.975, n_runs - 1))
+    rms, low, high = interval(ms_runs)
+    return MonteCarlo(rms, low, high, n_runs, peak, limit)
+
+
+def mean_squares(trajectory, control_dt_s: float, static_load_N: float, settle_s: float) -> dict[str, float]:
+    """Mean squares of one run's :data:`QUANTITIES` after ``settle_s`` [s].
+
+    Parameters
+    ----------
+    trajectory : Trajectory or mapping of column name to ndarray, shape (n_ticks,)
+        Needs ``t_s``, ``zdd_s_mps2``, ``susp_defl_m`` and ``tire_force_N``.
+    control_dt_s : float
+        Tick period [s] (the Wk filter's sampling).
+    static_load_N : float
+        Subtracted from the tire force: the dynamic tire load [N].
+    settle_s : float
+        Samples before this time [s] are left out (the start from rest).
+
+    Returns
+    -------
+    dict
+        Quantity to mean square ([m^2/s^4], [m^2], [N^2]); the Wk value is
+        :func:`~quartercar_mj.metrics.wk_weighted` of the tick samples.
+    """
+    from .metrics import wk_weighted
+
+    keep = trajectory["t_s"] >= settle_s
+    acc = trajectory["zdd_s_mps2"]
+    a_w, dt_w = wk_weighted(acc, control_dt_s)
+    t_w = np.arange(a_w.size) * dt_w
+    return {
+        "chassis_acc": float(np.mean(acc[keep] ** 2)),
+        "chassis_acc_wk": float(np.mean(a_w[t_w >= settle_s] ** 2)),
+        "susp_travel": float(np.mean(trajectory["susp_defl_m"][keep] ** 2)),
+        "tire_load": float(np.mean((trajectory["tire_force_N"][keep] - static_load_N) ** 2)),
+    }
+
+
+def interval(samples: dict[str, list[float]]) -> tuple[dict[str, float], dict[str, float], dict[str, float]]:
+    """RMS and its 95 % interval from runs' mean squares (Student t on their spread).
+
+    Parameters
+    ----------
+    samples : dict
+        Quantity to the mean squares of at least two runs.
+
+    Returns
+    -------
+    rms, low, high : dict
+        Quantity to ``sqrt(mean)`` and to the square roots of the interval's ends.
+    """
     rms, low, high = {}, {}, {}
-    for q, vals in ms_runs.items():
+    for q, vals in samples.items():
         arr = np.array(vals)
-        mean, half = float(arr.mean()), t * float(arr.std(ddof=1)) / math.sqrt(n_runs)
+        n = arr.size
+        t = float(stats.t.ppf(0.975, n - 1))
+        mean, half = float(arr.mean()), t * float(arr.std(ddof=1)) / math.sqrt(n)
         rms[q] = math.sqrt(mean)
         low[q] = math.sqrt(max(mean - half, 0.0))
         high[q] = math.sqrt(mean + half)
-    return MonteCarlo(rms, low, high, n_runs, peak, limit)
+    return rms, low, high
 
 
 RMS_FIELDS: tuple[str, ...] = ("controller", "iso_class", "quantity", "source", "rms", "low_95", "high_95")

@@ -23,6 +23,7 @@ from . import (
     run,
     size_rig,
     sweep,
+    trade_off,
     validate_rig,
     view,
 )
@@ -37,6 +38,7 @@ COMMANDS = (
     reproduce,
     frequency_response,
     random_road,
+    trade_off,
     hil,
     check,
     env,
