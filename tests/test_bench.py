@@ -166,6 +166,11 @@ def make(vehicle, dt):
         ["random-road", "--controller", "usr_bang_ctrl:make", "--classes", "C"],
         ["frequency-response", "--controller", "passive", "--measured", "30"],
         ["frequency-response", "--controller", "passive", "--f-max", "60", "--source", "analytic"],
+        # The default range's top (50 Hz) beyond a coarser step's Nyquist frequency.
+        ["frequency-response", "--controller", "passive", "--control-dt", "0.1", "--id-frequency", "2"],
+        ["frequency-response", "--controller", "passive", "--f-min", "20", "--f-max", "10"],
+        # A GPC that re-identifies mid-run has no one linear law.
+        ["frequency-response", "--controller", "passive,gpc-implicit", "--reidentify-at", "5"],
         ["random-road", "--controller", "passive", "--classes", "Z"],
         ["random-road", "--controller", "passive", "--monte-carlo", "1"],
     ],
