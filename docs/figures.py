@@ -71,6 +71,18 @@ def _rig_envelope(work: Path) -> Path:
     return out / "envelope.png"
 
 
+def _trade_off(work: Path) -> Path:
+    out = work / "trade-off-light-C-20mps"  # docs/bench.md's carpet
+    quartercar(
+        "trade-off",
+        *("--vehicle", "light", "--road-class", "C", "--speed", "20"),
+        *("--controller", "passive,lqr,lqr-preview,gpc-explicit,gpc-implicit"),
+        *("--points", "7", "--seeds", "4", "--duration", "20"),
+        *("--out", str(out), "--force", "--no-progress"),
+    )
+    return out / "trade-off.png"
+
+
 def _reproduce(work: Path) -> Path:
     out = work / "reproduce"
     if not (out / "REPRODUCTION.md").is_file():
@@ -83,6 +95,7 @@ FIGURES = (
     Figure("rig-envelope.png", _rig_envelope),
     Figure("screenshot.png", _screenshot),
     Figure("rig-screenshot.png", _rig_screenshot),
+    Figure("trade-off-light-C-20mps.png", _trade_off),
     Figure(
         "fig07-algorithms-light-curb.png",
         lambda work: _reproduce(work) / "fig07-algorithms-light-curb.png",

@@ -28,6 +28,7 @@ after a settling time; the 95 % interval from the spread of the runs' mean squar
 
 from __future__ import annotations
 
+import functools
 import math
 import tempfile
 from dataclasses import dataclass
@@ -37,6 +38,7 @@ import numpy as np
 from scipy import linalg, signal, stats
 
 from .controllers import LinearLaw
+from .controllers.weights import serial_blas
 from .errors import InputError
 from .linear import matrices
 from .metrics import wk_sections
@@ -78,10 +80,13 @@ class RoadModel:
         return math.sqrt(self.intensity / (2 * self.alpha_per_s))
 
 
+@functools.cache
 def _wk_ss() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Wk as ``(A, b, c)`` (strictly proper): its four second-order sections in series,
     each section's companion form scaled to unit steady gain, which keeps the states of
-    comparable size (one companion form of the whole filter spans 12 decades)."""
+    comparable size (one companion form of the whole filter spans 12 decades).
+
+    Built once (a constant; read-only arrays)."""
     sos = wk_sections()
     a = np.zeros((0, 0))
     b = np.zeros(0)
@@ -104,6 +109,8 @@ def _wk_ss() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         a = na
     if abs(d) > 0:
         raise AssertionError("Wk is strictly proper")
+    for arr in (a, b, c):
+        arr.flags.writeable = False
     return a, b, c
 
 
@@ -128,6 +135,11 @@ def rms_by_covariance(veh: Vehicle, law: LinearLaw, control_dt_s: float, road: R
     The dynamic tire load with tire damping ``c_u > 0`` has unbounded variance under a white
     road velocity: its RMS is then ``nan``.
     """
+    with serial_blas():  # small dense matrices: a BLAS thread pool only contends (controllers.weights)
+        return _rms_by_covariance(veh, law, control_dt_s, road)
+
+
+def _rms_by_covariance(veh: Vehicle, law: LinearLaw, control_dt_s: float, road: RoadModel) -> dict[str, float]:
     a, b, _c, _d = matrices(veh)
     ms, ku, cu, dt = veh.sprung_mass_kg, veh.k_u_Npm, veh.c_u_Nspm, control_dt_s
     aw, bw, cw = _wk_ss()
@@ -152,17 +164,18 @@ def rms_by_covariance(veh: Vehicle, law: LinearLaw, control_dt_s: float, road: R
     lag = law.taps.shape[0]
     n_prev = law.preview.size
     mu = max(law.force_taps.size, lag)
-    # Discrete state S = [y_k (x, wk), r_{k-lag}..r_{k+N}, u_{k-1}..u_{k-mu}, y_{k-1}..y_{k-lag+1}].
+    # Discrete state S = [y_k (x, wk), r_{k-lag}..r_{k+N}, u_{k-1}..u_{k-mu}, x_{k-1}..x_{k-lag+1}]:
+    # the law's lags read the plant's past states only, so the Wk filter's are not carried.
     ny = 4 + nw
     r_off = -lag
     n_r = lag + n_prev + 1
     i_r0 = ny
     i_u = i_r0 + n_r
     i_yl = i_u + mu
-    ns = i_yl + ny * (lag - 1)
+    ns = i_yl + 4 * (lag - 1)
 
-    def y_idx(j: int) -> np.ndarray:  # y_{k-j}
-        return np.arange(ny) if j == 0 else i_yl + ny * (j - 1) + np.arange(ny)
+    def y_idx(j: int) -> np.ndarray:  # y_{k-j}; x_{k-j} only for j >= 1
+        return np.arange(ny) if j == 0 else i_yl + 4 * (j - 1) + np.arange(4)
 
     def r_idx(offset: int) -> int:  # r_{k+offset}
         return i_r0 + offset - r_off
@@ -216,7 +229,7 @@ def rms_by_covariance(veh: Vehicle, law: LinearLaw, control_dt_s: float, road: R
     for j in range(2, mu + 1):
         phi[u_idx(j), u_idx(j - 1)] = 1.0
     for j in range(1, lag):
-        phi[np.ix_(y_idx(j), y_idx(j - 1))] = np.eye(ny)
+        phi[np.ix_(y_idx(j), y_idx(j - 1)[:4])] = np.eye(4)
     # Noise: [eps (ny), nu].
     gam_n = np.zeros((ns, ny + 1))
     gam_n[yk, :ny] = np.eye(ny)
@@ -229,7 +242,7 @@ def rms_by_covariance(veh: Vehicle, law: LinearLaw, control_dt_s: float, road: R
     rho = float(np.max(np.abs(np.linalg.eigvals(phi))))
     if rho >= 1.0:
         raise InputError(f"the closed loop is not stable (spectral radius {rho:.6f}); no stationary covariance")
-    p = linalg.solve_discrete_lyapunov(phi, gam_n @ qn @ gam_n.T)
+    p = stationary_covariance(phi, gam_n @ qn @ gam_n.T)
 
     def rms(row: np.ndarray) -> float:
         return math.sqrt(max(float(row @ p @ row), 0.0))
@@ -247,6 +260,41 @@ def rms_by_covariance(veh: Vehicle, law: LinearLaw, control_dt_s: float, road: R
         "susp_travel": rms(travel),
         "tire_load": rms(tire) if cu == 0 else float("nan"),
     }
+
+
+def stationary_covariance(phi: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """``P = Phi P Phi' + Q`` for a stable ``Phi`` by doubling (Smith 1968):
+    ``P_{2k} = P_k + Phi^k P_k Phi^k'``, ``Phi^{2k} = (Phi^k)^2``.
+
+    Every term added is positive semidefinite, so nothing cancels.
+    ``scipy.linalg.solve_discrete_lyapunov`` (its bilinear method beyond 10 states) maps
+    the loop to continuous time through ``(Phi + I)^-1``, and loses the answer when the
+    closed loop has a pole near ``z = -1``, as the GPC laws do (force taps of alternating
+    sign). Measured on the light vehicle's implicit GPC, class A at 15 m/s: relative
+    residual ``|P - Phi P Phi' - Q| / |Q|`` 4.9 by the bilinear method, 4.7e-7 here; passive,
+    LQR and LQR with preview agree with it within 1e-10 in every RMS. Stops when an
+    increment is below 1e-16 of ``P`` (at most 64 doublings: ``2^64`` ticks).
+
+    Parameters
+    ----------
+    phi : ndarray, shape (n, n)
+        Spectral radius below 1.
+    q : ndarray, shape (n, n)
+        Symmetric positive semidefinite.
+
+    Returns
+    -------
+    ndarray, shape (n, n)
+    """
+    p = np.array(q, float)
+    ak = np.array(phi, float)
+    for _ in range(64):
+        inc = ak @ p @ ak.T
+        p = p + inc
+        if np.max(np.abs(inc)) <= 1e-16 * np.max(np.abs(p)):
+            break
+        ak = ak @ ak
+    return 0.5 * (p + p.T)
 
 
 def road_profile(road: RoadModel, seed: int, length_m: float, dx_m: float = 0.01) -> tuple[np.ndarray, np.ndarray]:

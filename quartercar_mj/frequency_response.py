@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .controllers import Controller, LinearLaw
+from .controllers.weights import serial_blas
 from .errors import InputError
 from .linear import discrete, matrices
 from .metrics import wk_analog
@@ -106,50 +107,64 @@ class Response:
 def analytic(veh: Vehicle, law: LinearLaw, control_dt_s: float, freq_Hz) -> Response:
     """Closed-loop transmissibility of ``law`` on ``veh`` (module docstring)."""
     f = check_frequencies(freq_Hz, control_dt_s, measured=False)
+    with serial_blas():  # small dense solves: a BLAS thread pool only contends (controllers.weights)
+        return _analytic(veh, law, control_dt_s, f)
+
+
+def _analytic(veh: Vehicle, law: LinearLaw, control_dt_s: float, f: np.ndarray) -> Response:
+    # Every frequency at once: stacked (n_freq, ., .) solves, each the 5 x 5 and 4 x 4 of the
+    # module docstring.
     a, b, _c, _d = matrices(veh)
     dsys = discrete(veh, control_dt_s)
     ad, bd = np.asarray(dsys.A), np.asarray(dsys.B)[:, 0]
     bf, br = b[:, 0], b[:, 1:]
     ms, ku, cu, dt = veh.sprung_mass_kg, veh.k_u_Npm, veh.c_u_Nspm, control_dt_s
     eye = np.eye(4)
-    out = {k: np.empty(f.size, complex) for k in OUTPUTS}
-    force = np.empty(f.size, complex)
-    wk = wk_response(f)
-    for i, fi in enumerate(f):
-        w = 2 * np.pi * fi
-        z = np.exp(1j * w * dt)
-        road = np.array([1.0, 1j * w])
-        g_r = np.linalg.solve(1j * w * eye - a, (z * eye - ad) @ (br @ road))
-        # Observation phasor o = Mx X + mu U + o_r (OBSERVED order).
-        mx = np.zeros((7, 4), complex)
-        mx[0, 0] = mx[1, 1] = mx[3, 2] = mx[4, 3] = 1.0
-        mx[2] = a[1]
-        mu = np.zeros(7, complex)
-        mu[2] = 1.0 / (ms * z)
-        o_r = np.zeros(7, complex)
-        o_r[5] = 1.0
-        o_r[6] = (1.0 - 1.0 / z) / dt
-        tz = law.feedforward_taps.astype(complex) + sum(law.taps[j] * z ** (-j) for j in range(law.taps.shape[0]))
-        fz = sum(law.force_taps[j] * z ** (-1 - j) for j in range(law.force_taps.size))
-        pz = sum(law.preview[j] * z ** (j + 1) for j in range(law.preview.size))
-        m = np.zeros((5, 5), complex)
-        rhs = np.zeros(5, complex)
-        m[:4, :4] = z * eye - ad
-        m[:4, 4] = -bd
-        rhs[:4] = g_r
-        m[4, :4] = -(tz @ mx)
-        m[4, 4] = 1.0 - fz - tz @ mu
-        rhs[4] = tz @ o_r + pz
-        sol = np.linalg.solve(m, rhs)
-        u = sol[4]
-        u_f = u * (1.0 - 1.0 / z) / (1j * w * dt)
-        xc = np.linalg.solve(1j * w * eye - a, bf * u_f + br @ road)
-        acc = a[1] @ xc + u_f / ms
-        out["chassis_acc"][i] = acc
-        out["chassis_acc_wk"][i] = acc * wk[i]
-        out["susp_travel"][i] = xc[0] - xc[2]
-        out["tire_load"][i] = ku * (1.0 - xc[2]) + cu * (1j * w - xc[3])
-        force[i] = u
+    w = 2 * np.pi * f
+    z = np.exp(1j * w * dt)
+    n = f.size
+    road = np.stack([np.ones(n), 1j * w], axis=1)  # (n, 2): height and rate phasors
+    s_minus_a = 1j * w[:, None, None] * eye - a
+    g_r = np.linalg.solve(s_minus_a, ((z[:, None, None] * eye - ad) @ (road @ br.T)[:, :, None]))[:, :, 0]
+    # Observation phasor o = Mx X + mu U + o_r (OBSERVED order).
+    mx = np.zeros((7, 4), complex)
+    mx[0, 0] = mx[1, 1] = mx[3, 2] = mx[4, 3] = 1.0
+    mx[2] = a[1]
+    mu = np.zeros((n, 7), complex)
+    mu[:, 2] = 1.0 / (ms * z)
+    o_r = np.zeros((n, 7), complex)
+    o_r[:, 5] = 1.0
+    o_r[:, 6] = (1.0 - 1.0 / z) / dt
+    zc = z[:, None]
+    taps = 0
+    for j in range(law.taps.shape[0]):
+        taps = taps + law.taps[j] * zc ** (-j)
+    tz = law.feedforward_taps.astype(complex) + taps
+    fz = 0
+    for j in range(law.force_taps.size):
+        fz = fz + law.force_taps[j] * z ** (-1 - j)
+    pz = 0
+    for j in range(law.preview.size):
+        pz = pz + law.preview[j] * z ** (j + 1)
+    m = np.zeros((n, 5, 5), complex)
+    rhs = np.zeros((n, 5), complex)
+    m[:, :4, :4] = z[:, None, None] * eye - ad
+    m[:, :4, 4] = -bd
+    rhs[:, :4] = g_r
+    m[:, 4, :4] = -(tz @ mx)
+    m[:, 4, 4] = 1.0 - fz - np.sum(tz * mu, axis=1)
+    rhs[:, 4] = np.sum(tz * o_r, axis=1) + pz
+    u = np.linalg.solve(m, rhs[:, :, None])[:, 4, 0]
+    u_f = u * (1.0 - 1.0 / z) / (1j * w * dt)
+    xc = np.linalg.solve(s_minus_a, (u_f[:, None] * bf + road @ br.T)[:, :, None])[:, :, 0]
+    acc = xc @ a[1] + u_f / ms
+    out = {
+        "chassis_acc": acc,
+        "chassis_acc_wk": acc * wk_response(f),
+        "susp_travel": xc[:, 0] - xc[:, 2],
+        "tire_load": ku * (1.0 - xc[:, 2]) + cu * (1j * w - xc[:, 3]),
+    }
+    force = u
     return Response(f, out, force)
 
 

@@ -199,3 +199,38 @@ def test_cli_writes_the_table_and_figures(tmp_path):
     assert set(rows[0]) == {"controller", "output", "frequency_Hz", "magnitude", "phase_deg", "source"}
     assert {r["source"] for r in rows} == {"analytic", "measured"}
     assert len(list(out.glob("bode-*.png"))) == 4
+
+
+def test_stationary_covariance_with_a_pole_near_minus_one():
+    """Doubling against scipy's Kronecker-product solve (``method="direct"``) on a stable
+    system with a pole at z = -0.999, where the bilinear method divides by ``Phi + I``."""
+    from scipy import linalg
+
+    rng = np.random.default_rng(3)
+    n = 12
+    v = rng.standard_normal((n, n))
+    poles = np.r_[-0.999, 0.998, rng.uniform(-0.9, 0.9, n - 2)]
+    phi = v @ np.diag(poles) @ np.linalg.inv(v)
+    g = rng.standard_normal((n, 2))
+    q = g @ g.T
+    ref = linalg.solve_discrete_lyapunov(phi, q, method="direct")
+    got = cv.stationary_covariance(phi, q)
+    np.testing.assert_allclose(got, ref, rtol=1e-7, atol=1e-9 * np.abs(ref).max())
+
+
+def test_gpc_covariance_solves_its_lyapunov_equation():
+    _, ctrl = _ctrl("gpc-implicit")
+    captured = {}
+    real = cv.stationary_covariance
+
+    def spy(phi, q):
+        captured["args"] = (phi, q)
+        return real(phi, q)
+
+    import unittest.mock
+
+    with unittest.mock.patch.object(cv, "stationary_covariance", spy):
+        cv.rms_by_covariance(LIGHT, fr.law_of(ctrl), DT, cv.RoadModel("A", 15.0))
+    phi, q = captured["args"]
+    p = real(phi, q)
+    assert np.linalg.norm(p - phi @ p @ phi.T - q) / np.linalg.norm(q) < 1e-5

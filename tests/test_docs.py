@@ -194,3 +194,27 @@ def test_every_figure_in_docs_is_made_by_docs_figures_py(monkeypatch):
     assert {f.name for f in module.FIGURES} == {p.name for p in (ROOT / "docs").glob("*.png")}
     linked = {m for page in PAGES for m in re.findall(r"\]\((?:docs/)?([\w.-]+\.png)\)", page.read_text())}
     assert linked <= {f.name for f in module.FIGURES}
+
+
+BENCH_EXAMPLES = sorted((ROOT / "docs" / "examples").glob("bench_*.py"))
+# What each example of the bench prints when it works (docs/bench.md links them).
+BENCH_SIGNS = {
+    "bench_frequency_response.py": "of the analytic response",
+    "bench_random_road.py": "over 3 seeds",
+    "bench_trade_off.py": "0 runs done, 0 failed, 12 skipped",
+}
+
+
+def test_every_bench_capability_has_an_example():
+    assert {p.name for p in BENCH_EXAMPLES} == set(BENCH_SIGNS)
+    page = (ROOT / "docs" / "bench.md").read_text()
+    assert all(f"examples/{name}" in page for name in BENCH_SIGNS)
+
+
+@pytest.mark.parametrize("path", BENCH_EXAMPLES, ids=[p.name for p in BENCH_EXAMPLES])
+def test_bench_examples_run(path: Path, tmp_path, monkeypatch, capsys):
+    import runpy
+
+    monkeypatch.chdir(tmp_path)
+    runpy.run_path(str(path), run_name="__main__")
+    assert BENCH_SIGNS[path.name] in capsys.readouterr().out
