@@ -29,6 +29,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -85,7 +86,7 @@ class WeightSweep:
             return
         fields = {f.name: f for f in dataclasses.fields(ControllerSpec)}
         f = fields.get(self.parameter)
-        if f is None or not any(t in str(f.type) for t in ("float", "int")) or "tuple" in str(f.type):
+        if f is None or "float" not in str(f.type) or "tuple" in str(f.type):
             numeric = sorted(n for n, g in fields.items() if "float" in str(g.type) and "tuple" not in str(g.type))
             raise InputError(
                 f"weight parameter {self.parameter!r} of {self.controller!r} is no numeric controller option "
@@ -108,7 +109,8 @@ class WeightSweep:
             params = dict(cs.params)
             params[name] = value
             return dataclasses.replace(cs, params=tuple(params.items())), veh
-        return dataclasses.replace(cs, **{self.parameter: value}), veh
+        changes: dict[str, Any] = {self.parameter: value}
+        return dataclasses.replace(cs, **changes), veh
 
 
 def default_sweep(controller: str, veh: Vehicle) -> WeightSweep:
@@ -167,7 +169,7 @@ class TradeOff:
     base: ControllerSpec = ControllerSpec()
 
     def __post_init__(self) -> None:
-        self.road_model  # class and speed checked
+        RoadModel(self.iso_class, self.speed_mps)  # class and speed checked  # noqa: B018
         if not self.sweeps:
             raise InputError("a trade-off needs at least one controller")
         names = [s.controller for s in self.sweeps]
@@ -177,7 +179,9 @@ class TradeOff:
             raise InputError(f"--points {self.points!r} must be an integer from 1 to {MAX_POINTS}")
         seeds = tuple(self.seeds)
         if len(seeds) < 2 or len(seeds) > MAX_SEEDS or len(set(seeds)) != len(seeds):
-            raise InputError(f"--seeds {len(seeds)} must be 2 to {MAX_SEEDS} distinct seeds (the interval needs a spread)")
+            raise InputError(
+                f"--seeds {len(seeds)} must be 2 to {MAX_SEEDS} distinct seeds (the interval needs a spread)"
+            )
         if not (math.isfinite(self.settle_s) and math.isfinite(self.duration_s) and 0 <= self.settle_s):
             raise InputError("--duration and --settle must be finite, --settle >= 0")
         if self.duration_s <= self.settle_s + 1.0:
@@ -188,7 +192,9 @@ class TradeOff:
     @property
     def control_dt_s(self) -> float:
         """The control period [s] of every run (the study runs' default)."""
-        return float(RunSpec.__dataclass_fields__["control_dt_s"].default)
+        default = RunSpec.__dataclass_fields__["control_dt_s"].default
+        assert isinstance(default, float)
+        return default
 
     @property
     def road_model(self) -> RoadModel:
@@ -315,7 +321,11 @@ def table(trade: TradeOff, roads: Sequence[str | Path], store: Store, covariance
             ok = status == "ok" and all(math.isfinite(v) for vs in samples.values() for v in vs)
             rms, low, high = interval(samples) if ok else ({}, {}, {})
             for q in QUANTITIES:
-                row[f"{q}_rms"], row[f"{q}_low_95"], row[f"{q}_high_95"] = rms.get(q, nan), low.get(q, nan), high.get(q, nan)
+                row[f"{q}_rms"], row[f"{q}_low_95"], row[f"{q}_high_95"] = (
+                    rms.get(q, nan),
+                    low.get(q, nan),
+                    high.get(q, nan),
+                )
             row["peak_command_N"] = peak if ok else nan
             row["saturated"] = ("yes" if peak > veh.actuator_limit_N else "no") if ok else ""
             rows.append(row)

@@ -39,7 +39,9 @@ def main(points: int = 3, duration_s: float = 8.0) -> None:
             # Again: every run is found in the store, none runs twice.
             print(run_studies(trade.studies(roads), store, executor, progress=False).summary())
         rows = table(trade, roads, store)
-    print(f"{'controller':12s} {'parameter':17s} {'value':>8s} {'source':10s} {'Wk acc.':>8s} {'travel':>8s} {'tire':>6s}")
+    print(
+        f"{'controller':12s} {'parameter':17s} {'value':>8s} {'source':10s} {'Wk acc.':>8s} {'travel':>8s} {'tire':>6s}"
+    )
     for r in rows:
         print(
             f"{r['controller']:12s} {r['parameter']:17s} {r['value']:8.4g} {r['source']:10s} "

@@ -55,7 +55,8 @@ def summary(trade: TradeOff, rows: Sequence[Mapping], outcome: StudyOutcome | No
             cells += [_fmt(r, q, True), _fmt(c, q, False) if c else "-"]
         status = r["status"] if c is None or c["status"] == "ok" else f"{r['status']}; covariance: {c['status']}"
         lines.append(
-            f"| {r['controller']} | {r['parameter']} | {r['value']:g} | {' | '.join(cells)} | {r['saturated']} | {status} |"
+            f"| {r['controller']} | {r['parameter']} | {r['value']:g} | {' | '.join(cells)} | "
+            f"{r['saturated']} | {status} |"
         )
     lines += [
         "",
