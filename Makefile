@@ -83,6 +83,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_rig.py
 	$(BIN)/python benchmarks/bench_reproduce.py
 	$(BIN)/python benchmarks/bench_sweep_memory.py
+	$(BIN)/python benchmarks/bench_bench.py
 
 clean:
 	rm -rf $(VENV) logs/*/ .pytest_cache
