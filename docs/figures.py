@@ -77,6 +77,18 @@ def _hil_link_map(work: Path) -> Path:
     return out / "link-map.png"
 
 
+def _trade_off(work: Path) -> Path:
+    out = work / "trade-off-light-C-20mps"  # docs/bench.md's carpet
+    quartercar(
+        "trade-off",
+        *("--vehicle", "light", "--road-class", "C", "--speed", "20"),
+        *("--controller", "passive,lqr,lqr-preview,gpc-explicit,gpc-implicit"),
+        *("--points", "7", "--seeds", "4", "--duration", "20"),
+        *("--out", str(out), "--force", "--no-progress"),
+    )
+    return out / "trade-off.png"
+
+
 def _reproduce(work: Path) -> Path:
     out = work / "reproduce"
     if not (out / "REPRODUCTION.md").is_file():
@@ -90,6 +102,7 @@ FIGURES = (
     Figure("screenshot.png", _screenshot),
     Figure("rig-screenshot.png", _rig_screenshot),
     Figure("hil-link-map.png", _hil_link_map),
+    Figure("trade-off-light-C-20mps.png", _trade_off),
     Figure(
         "fig07-algorithms-light-curb.png",
         lambda work: _reproduce(work) / "fig07-algorithms-light-curb.png",
