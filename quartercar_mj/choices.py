@@ -32,6 +32,10 @@ BUILTIN_CONTROLLERS: tuple[str, ...] = (
     "gpc-implicit",
     "gpc-explicit",
     "gpc-preview",
+    "skyhook",
+    "groundhook",
+    "hybrid",
+    "lqg",
 )
 # Vehicle presets (quartercar_mj.params, report table 1).
 VEHICLE_PRESETS: tuple[str, ...] = ("light", "heavy")

@@ -31,9 +31,10 @@ from typing import Any
 import numpy as np
 
 from . import linear
-from .controllers import GPC, LQR, Controller, DesignError, IdentificationRequest, Passive, conform
+from .controllers import GPC, LQG, LQR, Controller, DesignError, IdentificationRequest, Passive, conform
 from .controllers import base as controllers_base
 from .controllers.gpc import GpcForm
+from .controllers.reference import groundhook, hybrid, skyhook
 from .controllers.weights import serial_blas
 from .errors import InputError
 from .params import Vehicle
@@ -120,6 +121,51 @@ def _gpc(spec: ControllerSpec, veh: Vehicle, dt: float, form: GpcForm) -> GPC:
     )
 
 
+def reference_defaults(veh: Vehicle) -> dict[str, dict[str, float]]:
+    """The reference laws' parameters where ``--param`` leaves them out [N s/m]: skyhook
+    critical damping of the body on its spring, ``2 sqrt(k_s m_s)``; groundhook that of the
+    wheel on its tire, ``2 sqrt(k_u m_u)``; hybrid the skyhook's as ``G`` with
+    ``alpha = 0.5``; LQG's noise levels (:class:`~.controllers.LQG`)."""
+    c_sky = 2.0 * float(np.sqrt(veh.k_s_Npm * veh.sprung_mass_kg))
+    c_gnd = 2.0 * float(np.sqrt(veh.k_u_Npm * veh.unsprung_mass_kg))
+    return {
+        "skyhook": {"c_sky_Nspm": c_sky},
+        "groundhook": {"c_gnd_Nspm": c_gnd},
+        "hybrid": {"gain_Nspm": c_sky, "alpha": 0.5},
+        "lqg": dict(LQG_NOISE),
+    }
+
+
+# LQG's stated noise (standard deviations): chassis accelerometer [m/s^2], suspension
+# travel sensor [m], road rate over a tick [m/s] (its process noise).
+LQG_NOISE = {"acc_noise_std_mps2": 0.05, "travel_noise_std_m": 1e-3, "road_rate_std_mps": 0.2}
+
+
+def reference_params(spec: ControllerSpec, veh: Vehicle) -> dict[str, float]:
+    """``spec.params`` over the defaults of a reference law (:func:`reference_defaults`).
+
+    Raises
+    ------
+    InputError
+        A parameter the law does not take, or one that is not a number.
+    """
+    out = reference_defaults(veh)[spec.name]
+    for key, value in spec.params:
+        if key not in out:
+            raise InputError(f"controller {spec.name!r} takes no parameter {key!r} (it takes {', '.join(out)})")
+        if not isinstance(value, float):
+            raise InputError(f"controller {spec.name!r} parameter {key}={value!r} must be a number")
+        out[key] = value
+    return out
+
+
+def _lqg(spec: ControllerSpec, veh: Vehicle, dt: float) -> LQG:
+    # The relative state has the LQR's relative weights (tables 3-4's pattern and scale).
+    q = diagonal_weight(spec, LQR_Q_DIAG, table_weight(LQR_Q_SCALE, spec, veh))
+    noise = reference_params(spec, veh)
+    return LQG(linear.continuous(veh), dt, q, spec.r, name=spec.name, **noise)
+
+
 FACTORIES: dict[str, Factory] = {
     "passive": lambda spec, veh, dt: Passive(),
     "lqr": lambda spec, veh, dt: _lqr(spec, veh, dt, preview=False),
@@ -127,7 +173,13 @@ FACTORIES: dict[str, Factory] = {
     "gpc-implicit": lambda spec, veh, dt: _gpc(spec, veh, dt, "implicit"),
     "gpc-explicit": lambda spec, veh, dt: _gpc(spec, veh, dt, "explicit"),
     "gpc-preview": lambda spec, veh, dt: _gpc(spec, veh, dt, "preview"),
+    "skyhook": lambda spec, veh, dt: skyhook(**reference_params(spec, veh)),
+    "groundhook": lambda spec, veh, dt: groundhook(**reference_params(spec, veh)),
+    "hybrid": lambda spec, veh, dt: hybrid(**reference_params(spec, veh)),
+    "lqg": _lqg,
 }
+# Built-in controllers whose parameters come as ``--param`` (ControllerSpec.params).
+PARAMETRIC: frozenset[str] = frozenset({"skyhook", "groundhook", "hybrid", "lqg"})
 
 
 # Entry-point group of user controllers in installed packages.
@@ -268,7 +320,7 @@ def make_controller(spec: ControllerSpec, veh: Vehicle, control_dt_s: float) -> 
     factory = FACTORIES.get(spec.name)
     try:
         if factory is not None:
-            if spec.params:
+            if spec.params and spec.name not in PARAMETRIC:
                 raise InputError(
                     f"controller {spec.name!r} takes no params (got {', '.join(k for k, _ in spec.params)})"
                 )

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from quartercar_mj import sim
-from quartercar_mj.controllers import GPC, LQR, Controller, Passive, conform
+from quartercar_mj.controllers import GPC, LQG, LQR, Controller, Passive, VelocityFeedback, conform
 from quartercar_mj.controllers.base import REQUIRED
 from quartercar_mj.errors import InputError
 from quartercar_mj.params import vehicle
@@ -54,7 +54,7 @@ def test_defaults_are_the_documented_ones():
 @pytest.mark.parametrize("name", list(FACTORIES))
 def test_builtin_controllers_derive_from_the_base(name):
     ctrl = make_controller(ControllerSpec(name), vehicle("light"), 0.01)
-    assert isinstance(ctrl, (Passive, LQR, GPC)) and isinstance(ctrl, Controller)
+    assert isinstance(ctrl, (Passive, LQR, GPC, LQG, VelocityFeedback)) and isinstance(ctrl, Controller)
     assert conform(ctrl) is ctrl
 
 

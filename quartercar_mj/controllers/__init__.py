@@ -15,6 +15,7 @@ if TYPE_CHECKING:
     from .gpc import GPC
     from .lqr import LQR
     from .passive import Passive
+    from .reference import LQG, VelocityFeedback
 
 _WHERE = {
     "Controller": "base",
@@ -26,6 +27,8 @@ _WHERE = {
     "GPC": "gpc",
     "LQR": "lqr",
     "Passive": "passive",
+    "LQG": "reference",
+    "VelocityFeedback": "reference",
 }
 
 __all__ = [
@@ -33,10 +36,12 @@ __all__ = [
     "DesignError",
     "GPC",
     "IdentificationRequest",
+    "LQG",
     "LQR",
     "LinearLaw",
     "Observation",
     "Passive",
+    "VelocityFeedback",
     "conform",
 ]
 
