@@ -52,6 +52,7 @@ import mujoco
 import numpy as np
 
 from .controllers import Controller, LinearLaw, Observation
+from .controllers.base import OBSERVED
 from .errors import InputError, UnstableRunError
 from .plants.base import CompiledIO, Plant, RoadProgram
 from .plants.ideal import MEASURED
@@ -205,6 +206,7 @@ def drive(
     n_preview: int = 0,
     record_internals: bool = True,
     compiled: bool = True,
+    sensors: SensorModel | None = None,
 ) -> TickRecord:
     """Step ``plant`` under ``ctrl`` for ``n_ticks`` control ticks (timing: module docstring).
 
@@ -234,6 +236,9 @@ def drive(
         Record :meth:`Controller.internals` every tick.
     compiled : bool
         Allow the compiled loop (``False``: always call the controller from Python).
+    sensors : SensorModel, optional
+        Noise and bias added to the controller's observation (never to the record); the
+        Python loop runs then.
 
     Raises
     ------
@@ -243,16 +248,18 @@ def drive(
         The controller returned something that is not a number.
     """
     n, sub, dt_c, lim = n_ticks, substeps, control_dt_s, force_limit_N
-    if compiled:
+    if compiled and sensors is None:
         fast = _compiled_parts(plant, ctrl, road, n, sub, n_preview)
         if fast is not None:
             with autoreset_off(plant.model):
                 return _drive_compiled(plant, ctrl, fast, road, n, sub, dt_c, lim, n_preview, record_internals)
     with autoreset_off(plant.model):
-        return _drive_python(plant, ctrl, road, n, sub, dt_c, speed_mps, lim, n_preview, record_internals)
+        return _drive_python(plant, ctrl, road, n, sub, dt_c, speed_mps, lim, n_preview, record_internals, sensors)
 
 
-def _drive_python(plant, ctrl, road, n, sub, dt_c, speed_mps, lim, n_preview, record_internals) -> TickRecord:
+def _drive_python(
+    plant, ctrl, road, n, sub, dt_c, speed_mps, lim, n_preview, record_internals, sensors=None
+) -> TickRecord:
     """:func:`drive` calling the controller from Python every tick."""
     m, d = plant.model, plant.data
     rec = np.empty((n, plant.n_record))
@@ -287,10 +294,12 @@ def _drive_python(plant, ctrl, road, n, sub, dt_c, speed_mps, lim, n_preview, re
         # One sum is finite exactly when every reading is (a cheap test, every tick).
         if not (isfinite(y.sum()) and abs(y[0]) < limit and abs(y[3]) < limit):
             raise diverged(d, k * dt_c, y[0], y[3])
-        y0, y1, y2, y3, y4 = y[:5].tolist()
-        obs = Observation(
-            k * dt_c, y0, y1, y2, y3, y4, z_tick_l[k], zd_tick_l[k], z_tick[k + 1 : k + 1 + n_preview], speed_mps
-        )
+        if sensors is None:
+            y0, y1, y2, y3, y4 = y[:5].tolist()
+            r0, r1 = z_tick_l[k], zd_tick_l[k]
+        else:
+            y0, y1, y2, y3, y4, r0, r1 = sensors.view(y[:5], z_tick_l[k], zd_tick_l[k]).tolist()
+        obs = Observation(k * dt_c, y0, y1, y2, y3, y4, r0, r1, z_tick[k + 1 : k + 1 + n_preview], speed_mps)
         u_raw = ctrl(obs)
         try:
             u_cmd = float(u_raw)
@@ -341,6 +350,54 @@ def _drive_python(plant, ctrl, road, n, sub, dt_c, speed_mps, lim, n_preview, re
                 col[k] = value
     check_stable(d, n * dt_c)
     return TickRecord(rec, cmd, internals)
+
+
+class SensorModel:
+    """What the controller's sensors add to the truth: a bias and seeded white noise per
+    observation field (:data:`~quartercar_mj.controllers.base.OBSERVED` order).
+
+    Parameters
+    ----------
+    std, bias : array_like, shape (7,)
+        Noise standard deviation and constant offset per field, in its unit.
+    seed : int
+        The run's seed; the noise is its own stream of it (:data:`SENSOR_STREAM`), so it
+        draws the same numbers run to run and leaves every other random element alone.
+    """
+
+    def __init__(self, std, bias, seed: int) -> None:
+        self.std = np.asarray(std, float).reshape(len(OBSERVED))
+        self.bias = np.asarray(bias, float).reshape(len(OBSERVED))
+        self.rng = np.random.default_rng(np.random.SeedSequence([int(seed), SENSOR_STREAM]))
+        self._noisy = bool(self.std.any())
+
+    @classmethod
+    def of(cls, options, seed: int) -> SensorModel | None:
+        """The model of a :class:`~quartercar_mj.spec.PlantOptions`, ``None`` when the
+        controller sees the truth."""
+        if options.observes_truth:
+            return None
+        col = {name: i for i, name in enumerate(OBSERVED)}
+        std, bias = np.zeros(len(OBSERVED)), np.zeros(len(OBSERVED))
+        for name, value in options.sensor_noise:
+            std[col[name]] = value
+        for name, value in options.sensor_bias:
+            bias[col[name]] = value
+        return cls(std, bias, seed)
+
+    def view(self, sensed: np.ndarray, road_m: float, road_rate_mps: float) -> np.ndarray:
+        """The seven observed values as the controller reads them this tick, shape (7,)."""
+        out = np.empty(len(OBSERVED))
+        out[:5] = sensed
+        out[5], out[6] = road_m, road_rate_mps
+        out += self.bias
+        if self._noisy:
+            out += self.std * self.rng.standard_normal(len(OBSERVED))
+        return out
+
+
+# Stream of the run's seed that the sensor noise draws from (SeedSequence entropy).
+SENSOR_STREAM = 0x5E4501
 
 
 class CompiledPathError(RuntimeError):

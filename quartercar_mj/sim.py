@@ -8,6 +8,7 @@ trajectory columns, the run's metrics and the limits it crossed (:mod:`quarterca
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -18,7 +19,7 @@ from .controllers import Controller
 from .errors import InputError, UnstableRunError
 from .identification import run_identification
 from .limits import Crossing, check_limits
-from .loop import FORCE, drive, mujoco_warnings_silenced
+from .loop import FORCE, SensorModel, drive, mujoco_warnings_silenced
 from .metrics import run_metrics
 from .plants.base import Plant
 from .plants.build import build_plant
@@ -134,7 +135,13 @@ def _simulate(spec: RunSpec, controller: Controller | None, plant: Plant | None)
         # A contact plant cannot replay a road prescribed in time (its road is geometry):
         # the controller then identifies on the idealized plant, as on a test rig.
         assert spec.physics_dt_s is not None  # RunSpec.__post_init__ fills it in
-        id_plant = plant if plant.road_input else build_ideal(veh, spec.physics_dt_s)
+        # A semi-active damper is no force actuator: the controller identifies the car with
+        # its active actuator, and its force is clipped to the damper's reach (clipped-optimal).
+        if spec.plant_options.damper is not None:
+            id_spec = dataclasses.replace(spec, plant_options=dataclasses.replace(spec.plant_options, damper=None))
+            id_plant = build_plant(id_spec)
+        else:
+            id_plant = plant if plant.road_input else build_ideal(veh, spec.physics_dt_s)
         run_identification(spec, id_plant, ctrl, id_request)
     road = spec.road.build(spec.seed)
     n_prev = int(ctrl.preview_samples)
@@ -153,6 +160,7 @@ def _simulate(spec: RunSpec, controller: Controller | None, plant: Plant | None)
         speed_mps=spec.speed_mps,
         force_limit_N=veh.actuator_limit_N,
         n_preview=n_prev,
+        sensors=SensorModel.of(spec.plant_options, spec.seed),
     )
     rec = out.measured
     t = dt_c * np.arange(n)

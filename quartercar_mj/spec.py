@@ -16,7 +16,7 @@ from typing import Any, Literal
 import numpy as np
 
 from .choices import MASS_MODES, PLANT_KINDS, TIRE_KINDS, TIRE_SIDES, PlantKind, TireSide
-from .controllers.base import ID_DISTURBANCES
+from .controllers.base import ID_DISTURBANCES, OBSERVED
 from .errors import InputError
 from .inputs import MAX_CSV_BYTES, MAX_MJCF_BYTES, MAX_TOML_BYTES, check_input_file, read_text_input
 from .integrity import sha256_of
@@ -291,6 +291,132 @@ class ControllerSpec:
             _check_number("reidentify_at_s entry", value, low=0.0, strict=False)
 
 
+# Observation fields a sensor model may perturb (controllers.base.OBSERVED).
+SENSOR_FIELDS: tuple[str, ...] = OBSERVED
+
+
+def _check_sensor_table(what: str, table: Any, *, low: float) -> tuple[tuple[str, float], ...]:
+    """Normalize ``{field: value}`` of the sensor model to sorted pairs (fields of the observation)."""
+    items = table.items() if isinstance(table, Mapping) else table
+    out: dict[str, float] = {}
+    try:
+        pairs = [tuple(p) for p in items]
+    except TypeError:
+        raise InputError(f"{what}={table!r} must be a table of FIELD = VALUE") from None
+    for pair in pairs:
+        if len(pair) != 2:
+            raise InputError(f"{what} entry {pair!r} must be a (field, value) pair")
+        name, value = pair
+        if name not in SENSOR_FIELDS:
+            raise InputError(f"{what}: unknown observation field {name!r}; choose from {', '.join(SENSOR_FIELDS)}")
+        if name in out:
+            raise InputError(f"{what}: {name!r} is given twice")
+        _check_number(f"{what} {name}", value, low=low, strict=False)
+        out[name] = float(value)
+    return tuple(sorted(out.items()))
+
+
+@dataclass(frozen=True)
+class SemiActiveDamper:
+    """A continuously variable damper in place of the force actuator (issue 22 part 5).
+
+    It acts on the suspension, in parallel with the vehicle's spring and damper
+    ``c_s_Nspm``, and delivers ``F = -c v`` at the suspension velocity ``v = zd_s - zd_u``
+    with ``c`` between the two bounds: never a positive power ``F v``. Each tick the
+    controller's force ``u`` asks for ``c* = -u / v`` clipped to ``[c_min, c_max]`` (the
+    clipped-optimal rule: the desired force clipped to what the damper can deliver at the
+    current relative velocity); ``c`` follows ``c*`` as a first-order lag of
+    ``response_time_s`` (the valve's).
+
+    Attributes
+    ----------
+    c_min_Nspm, c_max_Nspm : float
+        Damping range [N s/m], ``0 <= c_min <= c_max``, ``c_max > 0``.
+    response_time_s : float
+        Time constant of the damping's lag [s] (0: immediate).
+    """
+
+    c_min_Nspm: float
+    c_max_Nspm: float
+    response_time_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        _check_number("damper c_min_Nspm", self.c_min_Nspm, low=0.0, strict=False)
+        _check_number("damper c_max_Nspm", self.c_max_Nspm, low=0.0, strict=True)
+        if self.c_max_Nspm < self.c_min_Nspm:
+            raise InputError(
+                f"damper range inverted: c_max_Nspm={self.c_max_Nspm:g} is below c_min_Nspm={self.c_min_Nspm:g}"
+            )
+        _check_number("damper response_time_s", self.response_time_s, low=0.0, strict=False)
+
+
+@dataclass(frozen=True)
+class PlantOptions:
+    """What a real car adds to the model between the controller and the physics.
+
+    Attributes
+    ----------
+    sensor_noise : tuple of (str, float)
+        Standard deviation of white Gaussian noise per observation field (in its unit, e.g.
+        ``zdd_s_mps2`` [m/s^2]), drawn every tick from the run's seed. It enters only the
+        :class:`~quartercar_mj.controllers.Observation` the controller sees; the trajectory
+        keeps the true values. A mapping is accepted.
+    sensor_bias : tuple of (str, float)
+        A constant offset per observation field, likewise only in the controller's view.
+    actuator_bandwidth_Hz : float, optional
+        The force actuator as a first-order lag of this corner frequency [Hz]
+        (time constant ``1 / (2 pi f)``): MuJoCo's exact filter dynamics on the actuator.
+    damper : SemiActiveDamper, optional
+        The semi-active damper instead of the force actuator.
+    """
+
+    sensor_noise: tuple[tuple[str, float], ...] = ()
+    sensor_bias: tuple[tuple[str, float], ...] = ()
+    actuator_bandwidth_Hz: float | None = None
+    damper: SemiActiveDamper | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "sensor_noise", _check_sensor_table("sensor_noise", self.sensor_noise, low=0.0))
+        object.__setattr__(self, "sensor_bias", _check_sensor_table("sensor_bias", self.sensor_bias, low=-math.inf))
+        if self.actuator_bandwidth_Hz is not None:
+            _check_number("actuator_bandwidth_Hz", self.actuator_bandwidth_Hz, low=0.0, strict=True)
+        if isinstance(self.damper, Mapping):
+            known = [f.name for f in dataclasses.fields(SemiActiveDamper)]
+            if set(self.damper) - set(known) or not {"c_min_Nspm", "c_max_Nspm"} <= set(self.damper):
+                raise InputError(
+                    f"damper {dict(self.damper)!r} must give c_min_Nspm, c_max_Nspm and optionally response_time_s"
+                )
+            object.__setattr__(self, "damper", SemiActiveDamper(**self.damper))
+        elif self.damper is not None and not isinstance(self.damper, SemiActiveDamper):
+            raise InputError(f"damper={self.damper!r} must be a SemiActiveDamper")
+        if self.damper is not None and self.actuator_bandwidth_Hz is not None:
+            raise InputError("actuator_bandwidth_Hz is the force actuator's; the damper has its response_time_s")
+
+    @property
+    def observes_truth(self) -> bool:
+        """Whether the controller sees the sensors as they are (no noise, no bias)."""
+        return not (any(v for _, v in self.sensor_noise) or any(v for _, v in self.sensor_bias))
+
+    @property
+    def is_default(self) -> bool:
+        return self == PlantOptions()
+
+
+def plant_options_of(table: Mapping[str, Any]) -> PlantOptions:
+    """:class:`PlantOptions` of a table of its fields (a study file's, a mapping in Python).
+
+    Raises
+    ------
+    InputError
+        An unknown field or a bad value.
+    """
+    fields = [f.name for f in dataclasses.fields(PlantOptions)]
+    unknown = sorted(str(k) for k in set(table) - set(fields))
+    if unknown:
+        raise InputError(f"unknown plant_options key(s) {', '.join(unknown)}; valid: {', '.join(fields)}")
+    return PlantOptions(**table)
+
+
 def represent_controller(ctrl: ControllerSpec, veh: Vehicle, rig: RigSpec, masses: str = "scaled") -> ControllerSpec:
     """The controller spec that applies the same law on the rig as on the vehicle.
 
@@ -455,6 +581,9 @@ class RunSpec:
         ``unilateral`` leaves the road there (tire load 0 while airborne; needs
         ``vehicle.c_u_Nspm = 0``, as both presets). The rig's tire is
         :attr:`RigSpec.tire <quartercar_mj.rig_spec.RigSpec.tire>`.
+    plant_options : PlantOptions
+        Sensor noise and bias, actuator bandwidth, the semi-active damper (the idealized car
+        and the rig; a mapping of its fields is accepted). Left out of the key at its default.
     """
 
     vehicle: Vehicle
@@ -471,8 +600,18 @@ class RunSpec:
     rig: RigSpec | None = None
     bump_stop: bool = False
     tire_spring: TireSide = "bilateral"
+    plant_options: PlantOptions = field(default_factory=PlantOptions)
 
     def __post_init__(self) -> None:
+        if isinstance(self.plant_options, Mapping):
+            object.__setattr__(self, "plant_options", plant_options_of(self.plant_options))
+        if not isinstance(self.plant_options, PlantOptions):
+            raise InputError(f"plant_options={self.plant_options!r} must be a PlantOptions")
+        if not self.plant_options.is_default and self.tire != "ideal":
+            raise InputError(
+                "sensor noise, actuator bandwidth and the semi-active damper are options of the idealized car "
+                "and the rig (tire='ideal')"
+            )
         if self.tire_spring not in TIRE_SIDES:
             raise InputError(f"unknown tire_spring {self.tire_spring!r}; choose from {', '.join(TIRE_SIDES)}")
         if self.tire_spring != "bilateral" and (self.plant != "car" or self.tire != "ideal"):
@@ -613,6 +752,8 @@ class RunSpec:
             del out["bump_stop"]
         if self.tire_spring == "bilateral":  # the tire's sides came later still
             del out["tire_spring"]
+        if self.plant_options.is_default:  # and the plant options later again
+            del out["plant_options"]
         if self.vehicle.suspension_stroke_m == stated_stroke_default_m(self.vehicle.name):
             del out["vehicle"]["suspension_stroke_m"]
         return out

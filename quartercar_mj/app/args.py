@@ -122,7 +122,8 @@ def add_controller_arguments(p: argparse.ArgumentParser) -> None:
         type=_param,
         default=[],
         metavar="NAME=VALUE",
-        help="parameter of a user controller (module:callable), passed as a keyword (repeatable)",
+        help="parameter of skyhook, groundhook, hybrid, lqg (docs/controllers.md) or of a user controller "
+        "(module:callable), passed as a keyword (repeatable)",
     )
 
 
@@ -203,6 +204,60 @@ def add_run_arguments(p: argparse.ArgumentParser, tire: bool = True) -> None:
     p.add_argument("--mjcf", default=None, metavar="PATH", help="alternative MJCF scene for the model")
 
 
+def add_plant_option_arguments(p: argparse.ArgumentParser) -> None:
+    """Sensor noise and bias, actuator bandwidth, the semi-active damper (``PlantOptions``)."""
+    g = p.add_argument_group("plant options (the idealized car and the rig)")
+    g.add_argument(
+        "--sensor-noise",
+        action="append",
+        type=_override,
+        default=[],
+        metavar="FIELD=STD",
+        help="white noise of this standard deviation on an observation field the controller reads, "
+        "e.g. zdd_s_mps2=0.05 (seeded by --seed; repeatable)",
+    )
+    g.add_argument(
+        "--sensor-bias",
+        action="append",
+        type=_override,
+        default=[],
+        metavar="FIELD=VALUE",
+        help="constant offset on an observation field the controller reads (repeatable)",
+    )
+    g.add_argument(
+        "--actuator-bandwidth-hz",
+        type=finite_float,
+        default=None,
+        metavar="HZ",
+        help="the force actuator as a first-order lag of this corner frequency [Hz] (default: none)",
+    )
+    g.add_argument(
+        "--damper",
+        type=float_list,
+        default=None,
+        metavar="C_MIN,C_MAX[,TAU]",
+        help="a semi-active damper instead of the force actuator: damping range [N s/m] and response "
+        "time [s] (default 0); the controller's force is clipped to what it can deliver",
+    )
+
+
+def plant_options_from_args(args: argparse.Namespace):
+    """The :class:`~quartercar_mj.spec.PlantOptions` of parsed options (defaults where absent)."""
+    from ..spec import PlantOptions, SemiActiveDamper
+
+    damper = getattr(args, "damper", None)
+    if damper is not None:
+        if len(damper) not in (2, 3):
+            raise InputError(f"--damper takes C_MIN,C_MAX[,TAU], got {len(damper)} numbers")
+        damper = SemiActiveDamper(*damper)
+    return PlantOptions(
+        sensor_noise=tuple(getattr(args, "sensor_noise", ())),
+        sensor_bias=tuple(getattr(args, "sensor_bias", ())),
+        actuator_bandwidth_Hz=getattr(args, "actuator_bandwidth_hz", None),
+        damper=damper,
+    )
+
+
 def add_rig_arguments(p: argparse.ArgumentParser) -> None:
     """Options of the 2-DOF test rig (``quartercar_mj.plants.rig``)."""
     p.add_argument(
@@ -272,6 +327,7 @@ def spec_from_args(args: argparse.Namespace, speed_mps: float):
         rig=rig,
         bump_stop=getattr(args, "bump_stop", False),
         tire_spring=getattr(args, "tire_spring", "bilateral"),
+        plant_options=plant_options_from_args(args),
     )
 
 

@@ -34,9 +34,11 @@ def _build(spec: RunSpec) -> Plant:
     assert spec.physics_dt_s is not None  # RunSpec.__post_init__ fills it in
     if spec.plant == "rig":
         assert spec.rig is not None  # RunSpec.__post_init__: a RigSpec on plant="rig"
-        return build_rig(spec.vehicle, spec.rig, spec.physics_dt_s, spec.mjcf_path)
+        return build_rig(spec.vehicle, spec.rig, spec.physics_dt_s, spec.mjcf_path, spec.plant_options)
     if spec.tire == "ideal":
-        return build_ideal(spec.vehicle, spec.physics_dt_s, spec.mjcf_path, spec.bump_stop, spec.tire_spring)
+        return build_ideal(
+            spec.vehicle, spec.physics_dt_s, spec.mjcf_path, spec.bump_stop, spec.tire_spring, spec.plant_options
+        )
     if spec.tire in CONTACT_TIRES:
         return build_contact(
             spec.vehicle,

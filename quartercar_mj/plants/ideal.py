@@ -15,6 +15,8 @@ import numpy as np
 
 from ..errors import InputError
 from ..params import Vehicle
+from ..spec import PlantOptions, SemiActiveDamper
+from .actuation import apply_actuation, damping_command
 from .base import CompiledIO, Plant, RoadProgram
 from .mjcf import MJCF_DIR, check_required, compile_spec, has_sensor, load_spec
 
@@ -108,6 +110,9 @@ class IdealPlant(Plant):
         ``"ideal"``.
     tire_spring : str
         ``"bilateral"`` or ``"unilateral"`` (see :func:`apply_vehicle`).
+    damper : SemiActiveDamper, optional
+        The semi-active damper in place of the force actuator: :meth:`set_force` then sets
+        its clipped-optimal damping (:func:`~quartercar_mj.plants.actuation.damping_command`).
     """
 
     model: mujoco.MjModel
@@ -116,6 +121,7 @@ class IdealPlant(Plant):
     vehicle: Vehicle
     tire: str = "ideal"
     tire_spring: str = "bilateral"
+    damper: SemiActiveDamper | None = None
     # The road is an input (not geometry): a slide the loop moves, so any road prescribed
     # in time can be replayed (identification runs).
     integrates_road = True
@@ -190,7 +196,7 @@ class IdealPlant(Plant):
     def compiled_io(self) -> CompiledIO | None:
         """The sensors, actuator and road slide for the compiled loop; ``None`` without a
         hub accelerometer (:meth:`measure` fills that reading with NaN)."""
-        if not self._has_hub_acc:
+        if not self._has_hub_acc or self.damper is not None:
             return None
         return CompiledIO(self._sensor_idx.astype(np.int64), self._act, self._road_qpos, self._road_dof)
 
@@ -206,7 +212,11 @@ class IdealPlant(Plant):
         d.qvel[:] += dv[0]
 
     def set_force(self, force_N: float) -> None:
-        self._ctrl[self._act] = force_N
+        if self.damper is not None:
+            v = float(self.data.actuator_velocity[self._act])
+            self._ctrl[self._act] = damping_command(self.damper, force_N, v)
+        else:
+            self._ctrl[self._act] = force_N
 
     def measure(self) -> np.ndarray:
         """Sensor readings in :data:`MEASURED` order, shape (7,)."""
@@ -251,6 +261,7 @@ def build_ideal(
     mjcf_path: str | Path | None = None,
     bump_stop: bool = False,
     tire_spring: str = "bilateral",
+    options: PlantOptions | None = None,
 ) -> IdealPlant:
     """Build the idealized (point-follower tire) quarter car for a vehicle.
 
@@ -266,6 +277,8 @@ def build_ideal(
         End stops at ``+-veh.suspension_stroke_m`` on the suspension (see :func:`apply_vehicle`).
     tire_spring : {"bilateral", "unilateral"}
         Whether the tire can leave the road (see :func:`apply_vehicle`).
+    options : PlantOptions, optional
+        Actuator bandwidth or the semi-active damper (:mod:`~quartercar_mj.plants.actuation`).
 
     Returns
     -------
@@ -276,6 +289,8 @@ def build_ideal(
     spec = load_spec(path)
     check_required(spec, str(path), IDEAL_REQUIRED, purpose="idealized tire")
     apply_vehicle(spec, veh, physics_dt_s, bump_stop, tire_spring)
+    options = options if options is not None else PlantOptions()
+    apply_actuation(spec, options)
     model = compile_spec(spec, path)
     if model.opt.gravity.any():
         raise InputError(f"MJCF file {str(path)!r}: the idealized model must have gravity off (report section 6)")
@@ -284,7 +299,9 @@ def build_ideal(
         # about a fifth of each step; skipping it leaves every number the same (qacc is
         # qacc_smooth either way). Set on the model only: the recorded XML is the user's.
         model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
-    plant = IdealPlant(model=model, data=mujoco.MjData(model), spec=spec, vehicle=veh, tire_spring=tire_spring)
+    plant = IdealPlant(
+        model=model, data=mujoco.MjData(model), spec=spec, vehicle=veh, tire_spring=tire_spring, damper=options.damper
+    )
     plant.reset()
     return plant
 

@@ -68,6 +68,8 @@ from ..choices import MASS_MODES
 from ..errors import InputError
 from ..params import GRAVITY_MPS2, Vehicle
 from ..rig_spec import RigSpec, configuration, mass_scale, represent
+from ..spec import PlantOptions, SemiActiveDamper
+from .actuation import apply_actuation, damping_command
 from .base import Plant
 from .ideal import MEASURED, UNILATERAL_DEAD_BAND_M
 from .mjcf import MJCF_DIR, check_required, compile_spec, load_spec
@@ -347,6 +349,8 @@ class RigPlant(Plant):
         ``(m + f)`` physics steps (``0 <= f < 1``) holds the previous force for ``m``
         steps, applies ``f`` of it and ``1 - f`` of the new one over the next (the same
         impulse as the switch within that step), then the new one.
+    damper : SemiActiveDamper or None
+        The semi-active damper in place of the force actuator (:func:`build_rig`).
     """
 
     tire = "ideal"
@@ -422,6 +426,7 @@ class RigPlant(Plant):
         self._unilateral = rig.tire == "unilateral"
         self._static_tire_N = vehicle.static_tire_load_N
         self.command_delay_s = 0.0
+        self.damper: SemiActiveDamper | None = None
         self.reset()
 
     @property
@@ -525,7 +530,12 @@ class RigPlant(Plant):
     def set_force(self, force_N: float) -> None:
         """Command the active actuator; with :attr:`command_delay_s` above 0 (a hardware
         loop's sensor-to-actuator latency) the force takes effect that much later
-        (the previous command acts until then; before the first, none)."""
+        (the previous command acts until then; before the first, none). With the
+        semi-active :attr:`damper` the command becomes its clipped-optimal damping at the
+        suspension velocity now."""
+        if self.damper is not None:
+            v = float(self.data.actuator_velocity[self._act])
+            force_N = damping_command(self.damper, force_N, v)
         if self.command_delay_s > 0.0:
             steps = self.command_delay_s / self._dt
             whole = math.floor(steps + 1e-9)
@@ -612,7 +622,11 @@ def check_buildable(veh: Vehicle, rig: RigSpec, physics_dt_s: float) -> None:
 
 
 def build_rig(
-    veh: Vehicle, rig: RigSpec | None = None, physics_dt_s: float = 1e-3, mjcf_path: str | Path | None = None
+    veh: Vehicle,
+    rig: RigSpec | None = None,
+    physics_dt_s: float = 1e-3,
+    mjcf_path: str | Path | None = None,
+    options: PlantOptions | None = None,
 ) -> RigPlant:
     """Build the test rig carrying a vehicle.
 
@@ -627,6 +641,9 @@ def build_rig(
         MuJoCo step [s] (RK4).
     mjcf_path : path, optional
         Alternative to ``quartercar_mj/mjcf/scene_rig.xml``, naming the same elements.
+    options : PlantOptions, optional
+        Actuator bandwidth or the semi-active damper on the rig's suspension actuator
+        (:mod:`~quartercar_mj.plants.actuation`; the damping range in the rig's own N s/m).
 
     Returns
     -------
@@ -663,8 +680,12 @@ def build_rig(
     )
     check_buildable(veh, rig, physics_dt_s)
     apply_rig(spec, veh, rig, physics_dt_s)
+    options = options if options is not None else PlantOptions()
+    apply_actuation(spec, options)
     model = compile_spec(spec, path)
-    return RigPlant(model, spec, veh, rig)
+    plant = RigPlant(model, spec, veh, rig)
+    plant.damper = options.damper
+    return plant
 
 
 __all__ = [

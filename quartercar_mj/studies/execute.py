@@ -111,12 +111,16 @@ def run_groups(groups: Sequence[Group]) -> list[dict[str, Any]]:
     ``"reference_only": True`` if no group has it as a variant.
     """
     base = groups[0].spec(PASSIVE)
-    plant = build_plant(base)
+    # One plant per plant options (a variant's semi-active damper is another model).
+    plants = {base.plant_options: build_plant(base)}
     results: dict[str, tuple[Any, str]] = {}
     dt = base.control_dt_s
 
     def run(spec: RunSpec, key: str):
         if key not in results:
+            plant = plants.get(spec.plant_options)
+            if plant is None:
+                plant = plants[spec.plant_options] = build_plant(spec)
             results[key] = _simulate(spec, plant)
         return results[key]
 
@@ -138,11 +142,10 @@ def run_groups(groups: Sequence[Group]) -> list[dict[str, Any]]:
             ref_metrics["J_open"] = (
                 objective_J(passive.trajectory, ref_objective, dt, passive=True) if ref_objective else float("nan")
             )
-        wanted = [(v.controller, key, False) for v, key in zip(group.variants, group.keys())]
+        wanted = [(group.variant_spec(v), key, False) for v, key in zip(group.variants, group.keys())]
         if group.reference is not None and ref_key is not None:
-            wanted.append((group.reference, ref_key, True))
-        for controller, key, reference_only in wanted:
-            spec = group.spec(controller)
+            wanted.append((group.spec(group.reference), ref_key, True))
+        for spec, key, reference_only in wanted:
             result, status = run(spec, key)
             rec = records.get(key)
             if rec is None:
@@ -345,7 +348,7 @@ def _describe(bundle: Sequence[Group]) -> str:
 
 
 def _failed_records(bundle: Sequence[Group], reason: str) -> list[dict[str, Any]]:
-    specs = {k: g.spec(v.controller) for g in bundle for k, v in zip(g.keys(), g.variants)}
+    specs = {k: g.variant_spec(v) for g in bundle for k, v in zip(g.keys(), g.variants)}
     return [
         {"key": key, "spec": spec.to_dict(), "status": reason, "controller": {}, "metrics": {}}
         for key, spec in specs.items()

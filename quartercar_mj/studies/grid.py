@@ -15,7 +15,8 @@ import dataclasses
 import functools
 import math
 import re
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -27,7 +28,16 @@ from ..params import Vehicle
 from ..plants.rig import check_buildable
 from ..registry import check_controller_name
 from ..rig_spec import RigSpec, check_carriages, configuration, represent
-from ..spec import MAX_SPEED_MPS, ControllerSpec, PlantKind, RoadSpec, RunSpec, represent_controller
+from ..spec import (
+    MAX_SPEED_MPS,
+    ControllerSpec,
+    PlantKind,
+    PlantOptions,
+    RoadSpec,
+    RunSpec,
+    plant_options_of,
+    represent_controller,
+)
 from ..store import Store
 
 PASSIVE = ControllerSpec(name="passive")
@@ -74,11 +84,14 @@ class Variant:
     controller : ControllerSpec
     beyond_report : bool
         Marks configurations the report did not study (e.g. GPC with preview).
+    plant_options : PlantOptions, optional
+        This variant's plant options (e.g. the semi-active damper) instead of the study's.
     """
 
     label: str
     controller: ControllerSpec
     beyond_report: bool = False
+    plant_options: PlantOptions | None = None
 
 
 @dataclass(frozen=True)
@@ -98,13 +111,20 @@ class Group:
     rig: RigSpec | None = None
     rig_masses: MassMode = "scaled"
     rig_changes: tuple[tuple[str, Any], ...] = ()
+    plant_options: PlantOptions = field(default_factory=PlantOptions)
 
-    def spec(self, controller: ControllerSpec) -> RunSpec:
-        """The run spec of ``controller`` at this group's grid point.
+    def variant_spec(self, variant: Variant) -> RunSpec:
+        """The run spec of one of the group's variants (its own plant options, if any)."""
+        return self.spec(variant.controller, variant.plant_options)
+
+    def spec(self, controller: ControllerSpec, plant_options: PlantOptions | None = None) -> RunSpec:
+        """The run spec of ``controller`` at this group's grid point (``plant_options``:
+        instead of the group's).
 
         On the test rig the vehicle and the controller are the ones the rig carries
         (:func:`quartercar_mj.rig_spec.represent`, :func:`~quartercar_mj.spec.represent_controller`).
         """
+        options = plant_options if plant_options is not None else self.plant_options
         if self.plant == "rig":
             rig = rig_for(self.vehicle, self.rig, self.rig_changes)
             return RunSpec(
@@ -116,6 +136,7 @@ class Group:
                 seed=self.seed,
                 plant="rig",
                 rig=rig,
+                plant_options=options,
             )
         return RunSpec(
             vehicle=self.vehicle,
@@ -124,6 +145,7 @@ class Group:
             controller=controller,
             duration_s=self.duration_s,
             seed=self.seed,
+            plant_options=options,
         )
 
     # The keys are hashed once per group and kept with it (a run spec's key serializes and
@@ -132,7 +154,7 @@ class Group:
     # the cached keys travel with the group to the workers, so both sides use the same keys.
     @functools.cached_property
     def _variant_keys(self) -> tuple[str, ...]:
-        return tuple(self.spec(v.controller).key() for v in self.variants)
+        return tuple(self.variant_spec(v).key() for v in self.variants)
 
     @functools.cached_property
     def _reference_key(self) -> str | None:
@@ -204,6 +226,9 @@ class Study:
         (a sweep file's ``rig = {...}`` table), so every vehicle keeps its own rig.
     rig_masses : {"scaled", "vehicle"}
         How the rig carries each vehicle (:func:`quartercar_mj.rig_spec.represent`).
+    plant_options : PlantOptions
+        Sensor noise and bias, actuator bandwidth or the semi-active damper of every run
+        (the passive and reference runs too); a mapping of its fields is accepted.
     """
 
     name: str
@@ -221,8 +246,13 @@ class Study:
     rig_masses: MassMode = "scaled"
     seeds: tuple[int, ...] = ()
     rig_changes: tuple[tuple[str, Any], ...] = ()
+    plant_options: PlantOptions = field(default_factory=PlantOptions)
 
     def __post_init__(self) -> None:
+        if isinstance(self.plant_options, Mapping):
+            object.__setattr__(self, "plant_options", plant_options_of(self.plant_options))
+        if not isinstance(self.plant_options, PlantOptions):
+            raise InputError(f"study {self.name!r}: plant_options={self.plant_options!r} must be a table")
         object.__setattr__(self, "seeds", tuple(self.seeds))
         for s in self.seeds:
             if isinstance(s, bool) or not isinstance(s, int) or s < 0:
@@ -362,6 +392,7 @@ class Study:
                 self.rig,
                 self.rig_masses,
                 self.rig_changes,
+                self.plant_options,
             )
             for veh in self.vehicles
             for road in self.roads

@@ -9,7 +9,7 @@ from typing import Any
 from ..errors import InputError
 from ..params import vehicle
 from ..profiles import apply_controller, apply_road, profile
-from ..spec import ControllerSpec, RoadSpec, read_toml
+from ..spec import ControllerSpec, PlantOptions, RoadSpec, plant_options_of, read_toml
 from .grid import REFERENCE, Study, Variant, log_speeds
 
 
@@ -47,6 +47,7 @@ _TOML_KEYS = {
     "rig_masses",
     "grid",
     "profile",
+    "plant_options",
 }
 
 # Most runs a study file may ask for (its grid's product, checked before anything runs).
@@ -139,6 +140,7 @@ def study_from_toml(path: str | Path) -> Study:
         plant = "rig"                             # optional: every run on the test rig
         rig = { guide_friction_N = 35.0 }         # optional: RigSpec fields
         rig_masses = "scaled"                     # optional: scaled | vehicle
+        plant_options = { damper = { c_min_Nspm = 300, c_max_Nspm = 4000 } }  # optional
         [grid]                                    # optional: a Cartesian product of
         seed = [0, 1, 2, 3]                       #   road realizations,
         vehicle = { k_s_Npm = [15000, 20000] }    #   vehicle parameters (per vehicle)
@@ -149,6 +151,8 @@ def study_from_toml(path: str | Path) -> Study:
         name = "passive"
         [[controllers]]
         label = "lqr q=1e7"                       # defaults to the name
+        plant_options = { damper = { c_min_Nspm = 300, c_max_Nspm = 4000 } }  # optional: this
+                                                  #   variant's (over the study's)
         name = "lqr"                              # further keys: ControllerSpec fields
 
     Raises
@@ -225,16 +229,23 @@ def study_from_toml(path: str | Path) -> Study:
         beyond = entry.pop("beyond_report", False)
         if not isinstance(beyond, bool):
             raise InputError(f"beyond_report={beyond!r} must be true or false")
+        own = entry.pop("plant_options", None)
+        options = None if own is None else _plant_options(own)
         for cell in controller_cells:
             if cell and entry.get("name") == "passive":  # the open-loop car has no fields to vary
                 if cell is controller_cells[0]:
                     variants.append(
-                        Variant(label, apply_controller(controller_spec(entry), prof, tuple(entry)), beyond)
+                        Variant(label, apply_controller(controller_spec(entry), prof, tuple(entry)), beyond, options)
                     )
                 continue
             cell_label = f"{label} {_cell_label(cell)}" if cell else label
             variants.append(
-                Variant(cell_label, apply_controller(controller_spec({**entry, **cell}), prof, (*entry, *cell)), beyond)
+                Variant(
+                    cell_label,
+                    apply_controller(controller_spec({**entry, **cell}), prof, (*entry, *cell)),
+                    beyond,
+                    options,
+                )
             )
     ref_entry = data.get("reference", REFERENCE.name)
     if ref_entry is False:
@@ -273,7 +284,16 @@ def study_from_toml(path: str | Path) -> Study:
         rig_changes=rig_changes,
         rig_masses=data.get("rig_masses", "scaled"),
         seeds=seeds,
+        plant_options=_plant_options(data.get("plant_options", {})),
     )
+
+
+def _plant_options(table: Any) -> PlantOptions:
+    """``plant_options = { sensor_noise = { zdd_s_mps2 = 0.05 }, actuator_bandwidth_Hz = 20,
+    damper = { c_min_Nspm = 300, c_max_Nspm = 4000, response_time_s = 0.01 } }``."""
+    if not isinstance(table, dict):
+        raise InputError("plant_options must be a table of PlantOptions fields")
+    return plant_options_of(table)
 
 
 __all__ = ["MAX_STUDY_RUNS", "controller_spec", "study_from_toml"]

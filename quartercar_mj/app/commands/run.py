@@ -7,7 +7,14 @@ import sys
 from pathlib import Path
 
 from ...choices import TIRE_SIDES
-from ..args import add_out_arguments, add_rig_arguments, add_run_arguments, finite_float, spec_from_args
+from ..args import (
+    add_out_arguments,
+    add_plant_option_arguments,
+    add_rig_arguments,
+    add_run_arguments,
+    finite_float,
+    spec_from_args,
+)
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -30,6 +37,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         help="the idealized car's tire spring: bilateral (default, the report's: it can pull) or unilateral "
         "(it leaves the road); the rig's is its rig file's tire = \"unilateral\"",
     )
+    add_plant_option_arguments(p)
     p.add_argument("--speed", type=finite_float, default=10.0, metavar="MPS", help="forward speed [m/s] (default 10)")
     add_out_arguments(p, "logs/run-VEHICLE-ROAD-CONTROLLER-SPEEDmps[-TIRE]-HASH")
     p.add_argument("--no-log", action="store_true", help="skip the logs (run.rrd, run.mcap, layout.foxglove.json)")
