@@ -71,6 +71,12 @@ def _rig_envelope(work: Path) -> Path:
     return out / "envelope.png"
 
 
+def _semi_active(work: Path) -> Path:
+    out = work / "semi-active"
+    quartercar("sweep", "docs/examples/semi_active.toml", "--out", str(out), "--no-progress")
+    return out / "figures" / "semi-active-light-perryman3.png"
+
+
 def _reproduce(work: Path) -> Path:
     out = work / "reproduce"
     if not (out / "REPRODUCTION.md").is_file():
@@ -83,6 +89,7 @@ FIGURES = (
     Figure("rig-envelope.png", _rig_envelope),
     Figure("screenshot.png", _screenshot),
     Figure("rig-screenshot.png", _rig_screenshot),
+    Figure("semi-active-light-perryman3.png", _semi_active),
     Figure(
         "fig07-algorithms-light-curb.png",
         lambda work: _reproduce(work) / "fig07-algorithms-light-curb.png",

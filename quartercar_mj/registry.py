@@ -159,6 +159,11 @@ def reference_params(spec: ControllerSpec, veh: Vehicle) -> dict[str, float]:
     return out
 
 
+def _hybrid_params(spec: ControllerSpec, veh: Vehicle) -> tuple[float, float]:
+    p = reference_params(spec, veh)
+    return p["gain_Nspm"], p["alpha"]
+
+
 def _lqg(spec: ControllerSpec, veh: Vehicle, dt: float) -> LQG:
     # The relative state has the LQR's relative weights (tables 3-4's pattern and scale).
     q = diagonal_weight(spec, LQR_Q_DIAG, table_weight(LQR_Q_SCALE, spec, veh))
@@ -173,9 +178,9 @@ FACTORIES: dict[str, Factory] = {
     "gpc-implicit": lambda spec, veh, dt: _gpc(spec, veh, dt, "implicit"),
     "gpc-explicit": lambda spec, veh, dt: _gpc(spec, veh, dt, "explicit"),
     "gpc-preview": lambda spec, veh, dt: _gpc(spec, veh, dt, "preview"),
-    "skyhook": lambda spec, veh, dt: skyhook(**reference_params(spec, veh)),
-    "groundhook": lambda spec, veh, dt: groundhook(**reference_params(spec, veh)),
-    "hybrid": lambda spec, veh, dt: hybrid(**reference_params(spec, veh)),
+    "skyhook": lambda spec, veh, dt: skyhook(reference_params(spec, veh)["c_sky_Nspm"], name=spec.name),
+    "groundhook": lambda spec, veh, dt: groundhook(reference_params(spec, veh)["c_gnd_Nspm"], name=spec.name),
+    "hybrid": lambda spec, veh, dt: hybrid(*_hybrid_params(spec, veh), name=spec.name),
     "lqg": _lqg,
 }
 # Built-in controllers whose parameters come as ``--param`` (ControllerSpec.params).

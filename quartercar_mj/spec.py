@@ -320,8 +320,8 @@ def _check_sensor_table(what: str, table: Any, *, low: float) -> tuple[tuple[str
 class SemiActiveDamper:
     """A continuously variable damper in place of the force actuator (issue 22 part 5).
 
-    It acts on the suspension, in parallel with the vehicle's spring and damper
-    ``c_s_Nspm``, and delivers ``F = -c v`` at the suspension velocity ``v = zd_s - zd_u``
+    It is the car's damper: it replaces the vehicle's passive damper ``c_s_Nspm`` on the
+    suspension (the spring stays), and delivers ``F = -c v`` at the suspension velocity ``v = zd_s - zd_u``
     with ``c`` between the two bounds: never a positive power ``F v``. Each tick the
     controller's force ``u`` asks for ``c* = -u / v`` clipped to ``[c_min, c_max]`` (the
     clipped-optimal rule: the desired force clipped to what the damper can deliver at the

@@ -158,3 +158,27 @@ def test_plant_options_are_recorded_and_keyed():
     assert plain.key() != lagged.key()
     with pytest.raises(InputError, match="observation field"):
         _spec(sensor_noise={"zd_x": 0.1})
+
+
+def test_a_study_variant_runs_on_its_own_plant_options():
+    from quartercar_mj.studies.execute import run_groups
+    from quartercar_mj.studies.grid import Study, Variant
+
+    sky = ControllerSpec("skyhook")
+    study = Study(
+        name="semi",
+        title="semi",
+        vehicles=(LIGHT,),
+        roads=(RoadSpec("sine"),),
+        speeds_mps=(2.0,),
+        variants=(Variant("active", sky), Variant("semi", sky, plant_options=PlantOptions(damper=DAMPER))),
+        reference=None,
+        duration_s=1.0,
+    )
+    (group,) = study.groups()
+    records = {r["key"]: r for r in run_groups([group])}
+    active, semi = (records[k] for k in group.keys())
+    assert "plant_options" not in active["spec"] and semi["spec"]["plant_options"]["damper"]["c_max_Nspm"] == 4000.0
+    direct = simulate(_spec("skyhook", duration=1.0, damper=DAMPER))
+    assert semi["metrics"]["rms_zdd_s_mps2"] == direct.metrics["rms_zdd_s_mps2"]
+    assert active["metrics"]["rms_zdd_s_mps2"] != semi["metrics"]["rms_zdd_s_mps2"]

@@ -10,7 +10,8 @@ the rest of the model:
   model's RK4 with the rest of the state (MuJoCo 3.3's RK4 does not integrate
   ``filterexact`` exactly: a step response 7 % off at 5 Hz and 5 ms steps, measured;
   ``filter`` under RK4 is within 1e-5 of ``1 - exp(-t / tau)``);
-* the damper: its control is the damping coefficient ``c`` [N s/m] (``ctrlrange`` the
+* the damper, in place of the car's passive damper (the suspension tendon's damping set
+  to 0; the spring stays): its control is the damping coefficient ``c`` [N s/m] (``ctrlrange`` the
   damper's range), its gain ``-v`` (``gaintype="affine"``, ``gainprm = [0, 0, -1]`` on the
   tendon's velocity ``v = zd_s - zd_u``), so its force is ``-c v`` in every evaluation of
   every physics step: never a positive power. A response time is the same filter on
@@ -33,6 +34,8 @@ def apply_actuation(spec: mujoco.MjSpec, options: PlantOptions) -> None:
     act = spec.actuator(ACTUATOR)
     damper = options.damper
     if damper is not None:
+        # The damper is the car's: it replaces the passive damper c_s on the suspension.
+        spec.tendon("suspension").damping = [0.0, 0.0, 0.0]
         act.gaintype = mujoco.mjtGain.mjGAIN_AFFINE
         act.gainprm[:3] = [0.0, 0.0, -1.0]
         act.biastype = mujoco.mjtBias.mjBIAS_NONE
