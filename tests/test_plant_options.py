@@ -182,3 +182,19 @@ def test_a_study_variant_runs_on_its_own_plant_options():
     direct = simulate(_spec("skyhook", duration=1.0, damper=DAMPER))
     assert semi["metrics"]["rms_zdd_s_mps2"] == direct.metrics["rms_zdd_s_mps2"]
     assert active["metrics"]["rms_zdd_s_mps2"] != semi["metrics"]["rms_zdd_s_mps2"]
+
+
+def test_study_toml_plant_options(tmp_path):
+    from quartercar_mj.studies.toml import study_from_toml
+
+    study = study_from_toml("docs/examples/semi_active.toml")
+    damped = {v.label for v in study.variants if v.plant_options is not None}
+    assert damped == {"skyhook semi-active", "lqr semi-active", "gpc-explicit semi-active"}
+    assert all(v.plant_options.damper.c_min_Nspm == 200.0 for v in study.variants if v.plant_options)
+    bad = tmp_path / "bad.toml"
+    bad.write_text(
+        'name = "x"\nvehicles = ["light"]\nroads = ["curb"]\nspeeds_mps = [10.0]\n'
+        'plant_options = { damper = { c_min_Nspm = 10.0 } }\n[[controllers]]\nname = "passive"\n'
+    )
+    with pytest.raises(InputError, match="damper"):
+        study_from_toml(bad)

@@ -150,3 +150,40 @@ def test_lqg_linear_law_is_its_call_and_analyses():
 def test_bad_parameters_are_input_errors(name, params, words):
     with pytest.raises(InputError, match=words):
         make_controller(ControllerSpec(name, params=params), LIGHT, DT)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["skyhook", "hybrid", "lqg"])
+def test_analytic_equals_measured_for_the_reference_laws(name):
+    """The laws' LinearLaw read under the loop's conventions (the accelerometer under the
+    previous force, the law's lags) is what MuJoCo's stepped sines measure."""
+    base = RunSpec(vehicle=LIGHT, speed_mps=10.0, controller=ControllerSpec(name))
+    ctrl = make_controller(base.controller, LIGHT, DT)
+    freqs = [1.0, 3.5, 11.75]
+    an = fr.analytic(LIGHT, fr.law_of(ctrl), DT, freqs)
+    for i, f in enumerate(freqs):
+        m = fr.measured(base, f, controller=ctrl, settle_s=8.0)
+        assert not m.saturated
+        for k in fr.OUTPUTS:
+            ratio = m.values[k] / an.values[k][i]
+            assert abs(abs(ratio) - 1) < 0.01, (name, f, k, ratio)
+            assert abs(np.degrees(np.angle(ratio))) < 2.0, (name, f, k, ratio)
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["run", "--damper", "400,100"],
+        ["run", "--damper=-1,100"],
+        ["run", "--controller", "lqg", "--param", "bogus=1"],
+        ["run", "--sensor-noise", "zd_x=0.1"],
+        ["run", "--tire", "contact", "--actuator-bandwidth-hz", "10"],
+    ],
+)
+def test_cli_bad_plant_options_and_params_one_line_exit_2(argv, tmp_path, capsys):
+    from quartercar_mj.app.cli import main
+
+    assert main([*argv, "--duration", "0.1", "--no-log", "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("quartercar: error:"), err
+    assert not (tmp_path / "out").exists()
