@@ -7,7 +7,7 @@ the rest of the model:
 
 * the lag: ``dyntype="filter"`` with time constant ``tau = 1 / (2 pi f)``, so the
   force ``a`` obeys ``da/dt = (u - a) / tau`` for the held command ``u``, integrated by the
-  model's RK4 with the rest of the state (MuJoCo 3.3's RK4 does not integrate
+  model's RK4 with the rest of the state (MuJoCo 4.1's RK4 does not integrate
   ``filterexact`` exactly: a step response 7 % off at 5 Hz and 5 ms steps, measured;
   ``filter`` under RK4 is within 1e-5 of ``1 - exp(-t / tau)``);
 * the damper, in place of the car's passive damper (the suspension tendon's damping set
