@@ -89,6 +89,12 @@ def _trade_off(work: Path) -> Path:
     return out / "trade-off.png"
 
 
+def _semi_active(work: Path) -> Path:
+    out = work / "semi-active"
+    quartercar("sweep", "docs/examples/semi_active.toml", "--out", str(out), "--no-progress")
+    return out / "figures" / "semi-active-light-perryman3.png"
+
+
 def _reproduce(work: Path) -> Path:
     out = work / "reproduce"
     if not (out / "REPRODUCTION.md").is_file():
@@ -103,6 +109,7 @@ FIGURES = (
     Figure("rig-screenshot.png", _rig_screenshot),
     Figure("hil-link-map.png", _hil_link_map),
     Figure("trade-off-light-C-20mps.png", _trade_off),
+    Figure("semi-active-light-perryman3.png", _semi_active),
     Figure(
         "fig07-algorithms-light-curb.png",
         lambda work: _reproduce(work) / "fig07-algorithms-light-curb.png",

@@ -8,6 +8,7 @@ trajectory columns, the run's metrics and the limits it crossed (:mod:`quarterca
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -19,7 +20,7 @@ from .errors import InputError, UnstableRunError
 from .identification import run_identification
 from .limits import Crossing, check_limits
 from .link import LinkedController
-from .loop import FORCE, Halt, drive, mujoco_warnings_silenced
+from .loop import FORCE, Halt, SensorModel, drive, mujoco_warnings_silenced
 from .metrics import run_metrics
 from .plants.base import Plant
 from .plants.build import build_plant
@@ -138,7 +139,13 @@ def _simulate(spec: RunSpec, controller: Controller | None, plant: Plant | None)
         # A contact plant cannot replay a road prescribed in time (its road is geometry):
         # the controller then identifies on the idealized plant, as on a test rig.
         assert spec.physics_dt_s is not None  # RunSpec.__post_init__ fills it in
-        id_plant = plant if plant.road_input else build_ideal(veh, spec.physics_dt_s)
+        # A semi-active damper is no force actuator: the controller identifies the car with
+        # its active actuator, and its force is clipped to the damper's reach (clipped-optimal).
+        if spec.plant_options.damper is not None:
+            id_spec = dataclasses.replace(spec, plant_options=dataclasses.replace(spec.plant_options, damper=None))
+            id_plant = build_plant(id_spec)
+        else:
+            id_plant = plant if plant.road_input else build_ideal(veh, spec.physics_dt_s)
         run_identification(spec, id_plant, ctrl, id_request)
     road = spec.road.build(spec.seed)
     n_prev = int(ctrl.preview_samples)
@@ -157,6 +164,7 @@ def _simulate(spec: RunSpec, controller: Controller | None, plant: Plant | None)
             speed_mps=spec.speed_mps,
             force_limit_N=veh.actuator_limit_N,
             n_preview=n_prev,
+            sensors=SensorModel.of(spec.plant_options, spec.seed),
         )
     except Halt as stop:
         # The run up to the stop (hil serve writes it); none if it stopped at the first tick.

@@ -15,7 +15,8 @@ import dataclasses
 import functools
 import math
 import re
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -28,7 +29,16 @@ from ..params import Vehicle
 from ..plants.rig import check_buildable
 from ..registry import check_controller_name
 from ..rig_spec import RigSpec, check_carriages, configuration, represent
-from ..spec import MAX_SPEED_MPS, ControllerSpec, PlantKind, RoadSpec, RunSpec, represent_controller
+from ..spec import (
+    MAX_SPEED_MPS,
+    ControllerSpec,
+    PlantKind,
+    PlantOptions,
+    RoadSpec,
+    RunSpec,
+    plant_options_of,
+    represent_controller,
+)
 from ..store import Store
 
 PASSIVE = ControllerSpec(name="passive")
@@ -75,11 +85,14 @@ class Variant:
     controller : ControllerSpec
     beyond_report : bool
         Marks configurations the report did not study (e.g. GPC with preview).
+    plant_options : PlantOptions, optional
+        This variant's plant options (e.g. the semi-active damper) instead of the study's.
     """
 
     label: str
     controller: ControllerSpec
     beyond_report: bool = False
+    plant_options: PlantOptions | None = None
 
 
 @dataclass(frozen=True)
@@ -101,13 +114,20 @@ class Group:
     rig_changes: tuple[tuple[str, Any], ...] = ()
     latency_ticks: int = 0
     loss_rate: float = 0.0
+    plant_options: PlantOptions = field(default_factory=PlantOptions)
 
-    def spec(self, controller: ControllerSpec) -> RunSpec:
-        """The run spec of ``controller`` at this group's grid point.
+    def variant_spec(self, variant: Variant) -> RunSpec:
+        """The run spec of one of the group's variants (its own plant options, if any)."""
+        return self.spec(variant.controller, variant.plant_options)
+
+    def spec(self, controller: ControllerSpec, plant_options: PlantOptions | None = None) -> RunSpec:
+        """The run spec of ``controller`` at this group's grid point (``plant_options``:
+        instead of the group's).
 
         On the test rig the vehicle and the controller are the ones the rig carries
         (:func:`quartercar_mj.rig_spec.represent`, :func:`~quartercar_mj.spec.represent_controller`).
         """
+        options = plant_options if plant_options is not None else self.plant_options
         if self.plant == "rig":
             rig = rig_for(self.vehicle, self.rig, self.rig_changes)
             return RunSpec(
@@ -121,6 +141,7 @@ class Group:
                 rig=rig,
                 latency_ticks=self.latency_ticks,
                 loss_rate=self.loss_rate,
+                plant_options=options,
             )
         return RunSpec(
             vehicle=self.vehicle,
@@ -131,6 +152,7 @@ class Group:
             seed=self.seed,
             latency_ticks=self.latency_ticks,
             loss_rate=self.loss_rate,
+            plant_options=options,
         )
 
     # The keys are hashed once per group and kept with it (a run spec's key serializes and
@@ -139,7 +161,7 @@ class Group:
     # the cached keys travel with the group to the workers, so both sides use the same keys.
     @functools.cached_property
     def _variant_keys(self) -> tuple[str, ...]:
-        return tuple(self.spec(v.controller).key() for v in self.variants)
+        return tuple(self.variant_spec(v).key() for v in self.variants)
 
     @functools.cached_property
     def _reference_key(self) -> str | None:
@@ -215,6 +237,9 @@ class Study:
         Injected latency of every run [control ticks] (:mod:`quartercar_mj.link`).
     loss_rate : float
         Injected command loss rate of every run, in [0, 1) (:mod:`quartercar_mj.link`).
+    plant_options : PlantOptions
+        Sensor noise and bias, actuator bandwidth or the semi-active damper of every run
+        (the passive and reference runs too); a mapping of its fields is accepted.
     """
 
     name: str
@@ -234,12 +259,17 @@ class Study:
     rig_changes: tuple[tuple[str, Any], ...] = ()
     latency_ticks: int = 0
     loss_rate: float = 0.0
+    plant_options: PlantOptions = field(default_factory=PlantOptions)
 
     def __post_init__(self) -> None:
         try:
             check_link(self.latency_ticks, self.loss_rate)
         except InputError as exc:
             raise InputError(f"study {self.name!r}: {exc}") from None
+        if isinstance(self.plant_options, Mapping):
+            object.__setattr__(self, "plant_options", plant_options_of(self.plant_options))
+        if not isinstance(self.plant_options, PlantOptions):
+            raise InputError(f"study {self.name!r}: plant_options={self.plant_options!r} must be a table")
         object.__setattr__(self, "seeds", tuple(self.seeds))
         for s in self.seeds:
             if isinstance(s, bool) or not isinstance(s, int) or s < 0:
@@ -381,6 +411,7 @@ class Study:
                 self.rig_changes,
                 self.latency_ticks,
                 float(self.loss_rate),
+                self.plant_options,
             )
             for veh in self.vehicles
             for road in self.roads

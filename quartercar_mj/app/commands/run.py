@@ -10,6 +10,7 @@ from ...choices import TIRE_SIDES
 from ..args import (
     add_link_arguments,
     add_out_arguments,
+    add_plant_option_arguments,
     add_rig_arguments,
     add_run_arguments,
     finite_float,
@@ -38,6 +39,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         "(it leaves the road); the rig's is its rig file's tire = \"unilateral\"",
     )
     add_link_arguments(p)
+    add_plant_option_arguments(p)
     p.add_argument("--speed", type=finite_float, default=10.0, metavar="MPS", help="forward speed [m/s] (default 10)")
     add_out_arguments(p, "logs/run-VEHICLE-ROAD-CONTROLLER-SPEEDmps[-TIRE]-HASH")
     p.add_argument("--no-log", action="store_true", help="skip the logs (run.rrd, run.mcap, layout.foxglove.json)")
