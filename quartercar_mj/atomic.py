@@ -17,17 +17,20 @@ with ``force``; the same result may be written again.
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import fnmatch
 import json
 import os
+import re
 import shutil
 import stat
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Literal
 
 from .errors import InputError
+from .sumsfile import SUMS_NAME, manifest_lines, parse_sums_line
 
 # mkstemp/mkdtemp create entries readable by the owner only; finished ones get the usual mode.
 _UMASK = os.umask(0)
@@ -38,7 +41,7 @@ Command = Literal[
 ]
 OUTPUT_MARKER = "quartercar-output.json"
 OUTPUT_FORMAT = 1
-_SUMS = "SHA256SUMS"  # integrity.SUMS_NAME (integrity imports this module)
+_SUMS = SUMS_NAME
 _RUN_FILES: tuple[str, ...] = (OUTPUT_MARKER, _SUMS, "run.json", "trajectory.csv", "model.xml", "run.rrd", "run.mcap")
 _RUN_FILES += ("layout.foxglove.json",)
 _STUDY_FILES: tuple[str, ...] = (
@@ -67,45 +70,144 @@ OUTPUT_FILES: dict[str, tuple[str, ...]] = {
     "sweep": _STUDY_FILES,
     "reproduce": (*_STUDY_FILES, "REPRODUCTION.md", "claims.csv"),
 }
-_MARKER_MAX_BYTES = 4096
+_MARKER_MAX_BYTES = 1 << 20
+_MANIFEST_MAX_BYTES = 16 << 20  # integrity.MAX_MANIFEST_BYTES
 
 
-def _temporary(name: str) -> bool:
-    """A name of this module's (or the manifest writer's) temporary entries."""
-    return name.startswith(".") and (".partial" in name or ".old-" in name)
+# tempfile's random part of mkstemp/mkdtemp names: 8 characters of this alphabet.
+_RANDOM = "[a-z0-9_]{8}"
+_TEMP_FILE = re.compile(rf"\.(?P<name>.+)\.partial-{_RANDOM}(?P<suffix>.*)", re.DOTALL)
+_TEMP_DIR = re.compile(rf"\.(?P<name>.+)\.(?:partial|old)-{_RANDOM}", re.DOTALL)
+
+
+def _temp_file_of(name: str) -> str | None:
+    """The output name whose :func:`atomic_file` temporary ``name`` is (``.NAME.partial-XXXXXXXX``
+    plus NAME's suffix), or None."""
+    m = _TEMP_FILE.fullmatch(name)
+    return m["name"] if m and m["suffix"] == Path(m["name"]).suffix else None
+
+
+def _temp_dir_of(name: str) -> str | None:
+    """The folder whose :func:`atomic_dir` temporary or trash ``name`` is, or None."""
+    m = _TEMP_DIR.fullmatch(name)
+    return m["name"] if m else None
 
 
 def _matches(rel: tuple[str, ...], pattern: str, prefix: bool) -> bool:
+    """Whether ``rel`` is a file ``pattern`` names, or (``prefix``) a folder on its way."""
     parts = pattern.split("/")
-    if len(rel) > len(parts) or (not prefix and len(rel) != len(parts)):
+    if (prefix and len(rel) >= len(parts)) or (not prefix and len(rel) != len(parts)):
         return False
     return all(fnmatch.fnmatchcase(name, pat) for name, pat in zip(rel, parts))
 
 
+def listed_outputs(out: str | Path) -> set[str]:
+    """Relative paths an output folder's own records say its command wrote: every
+    ``SHA256SUMS`` below it (each for its own folder; entries are not digest-checked
+    here) and the marker's ``files``."""
+    names: set[str] = set()
+    marker = read_marker(out)
+    files = marker.get("files") if marker else None
+    if isinstance(files, list):
+        names.update(f for f in files if isinstance(f, str))
+    for top, _dirs, found in os.walk(out):
+        if SUMS_NAME not in found:
+            continue
+        path = os.path.join(top, SUMS_NAME)
+        try:
+            if not stat.S_ISREG(os.lstat(path).st_mode) or os.lstat(path).st_size > _MANIFEST_MAX_BYTES:
+                continue
+            text = Path(path).read_bytes().decode("utf-8")
+        except (OSError, UnicodeDecodeError):
+            continue
+        rel_top = Path(top).relative_to(out).as_posix()
+        for line in manifest_lines(text):
+            parsed = parse_sums_line(line)
+            if parsed is not None:
+                names.add(parsed[1] if rel_top == "." else f"{rel_top}/{parsed[1]}")
+    return names
+
+
 def _foreign_entry(out: Path, command: str) -> str | None:
-    """The first entry below ``out`` that ``command`` does not write (relative path), or None."""
+    """The first entry below ``out`` that ``command`` does not write (relative path), or None.
+
+    A name of a fixed pattern (``run.json``) is the command's; one that only a wildcard
+    pattern names (``figures/*.png``) is the command's only if the folder's records
+    (:func:`listed_outputs`) list it, so a user's file of that shape is never taken for an
+    output. Temporaries count only in the exact form the writers make, for a name the
+    command writes there.
+    """
     patterns = OUTPUT_FILES[command]
+    fixed = [p for p in patterns if "*" not in p]
+    wild = [p for p in patterns if "*" in p]
+    listed: set[str] | None = None
     errors: list[OSError] = []
     for top, dirs, files in os.walk(out, onerror=errors.append):
         rel_top = Path(top).relative_to(out).parts
         for name in sorted(dirs):
             rel = (*rel_top, name)
-            if _temporary(name):
+            if os.path.islink(os.path.join(top, name)):
+                return "/".join(rel)
+            of = _temp_dir_of(name)
+            if of is not None and any(_matches((*rel_top, of), p, True) for p in patterns):
                 dirs.remove(name)  # an interrupted write of this command's: its content is its own
-            elif os.path.islink(os.path.join(top, name)) or not any(_matches(rel, p, True) for p in patterns):
+            elif not any(_matches(rel, p, True) for p in patterns):
                 return "/".join(rel)
         for name in sorted(files):
             rel = (*rel_top, name)
             path = os.path.join(top, name)
-            if _temporary(name) and not os.path.islink(path):
+            try:
+                mode = os.lstat(path).st_mode
+            except FileNotFoundError:  # gone since the listing (another writer's journal)
                 continue
-            regular = stat.S_ISREG(os.lstat(path).st_mode)
-            if not regular or not any(_matches(rel, p, False) for p in patterns):
+            if not stat.S_ISREG(mode):
                 return "/".join(rel)
+            of = _temp_file_of(name)
+            if of is not None and any(_matches((*rel_top, of), p, False) for p in patterns):
+                continue
+            if any(_matches(rel, p, False) for p in fixed):
+                continue
+            if name == _SUMS and any(_matches(rel, p, False) for p in wild):
+                continue  # a nested run's manifest: it lists its own folder (listed_outputs)
+            if any(_matches(rel, p, False) for p in wild):
+                listed = listed_outputs(out) if listed is None else listed
+                if "/".join(rel) in listed:
+                    continue
+            return "/".join(rel)
     if errors:
         exc = errors[0]
         raise InputError(f"cannot read {str(exc.filename)!r}: {exc.strerror or exc}: not replacing it")
     return None
+
+
+def remove_temporaries(out: str | Path, command: Command) -> list[str]:
+    """Delete the temporaries an interrupted ``command`` left below its folder ``out``
+    (exact writer names only, see :func:`_foreign_entry`); return their relative paths.
+
+    Only call it while holding the folder's lock (:func:`open_study_dir`): another
+    writer's temporaries are live.
+    """
+    root = Path(out)
+    patterns = OUTPUT_FILES[command]
+    removed: list[str] = []
+    for top, dirs, files in os.walk(root):
+        rel_top = Path(top).relative_to(root).parts
+        for name in sorted(dirs):
+            of = _temp_dir_of(name)
+            path = os.path.join(top, name)
+            if of is not None and not os.path.islink(path) and any(_matches((*rel_top, of), p, True) for p in patterns):
+                dirs.remove(name)
+                shutil.rmtree(path, ignore_errors=True)
+                removed.append("/".join((*rel_top, name)))
+        for name in sorted(files):
+            of = _temp_file_of(name)
+            path = os.path.join(top, name)
+            if of is not None and any(_matches((*rel_top, of), p, False) for p in patterns):
+                with contextlib.suppress(FileNotFoundError):
+                    if stat.S_ISREG(os.lstat(path).st_mode):
+                        os.unlink(path)
+                        removed.append("/".join((*rel_top, name)))
+    return removed
 
 
 def read_marker(out_dir: str | Path) -> dict | None:
@@ -120,13 +222,20 @@ def read_marker(out_dir: str | Path) -> dict | None:
     return data if isinstance(data, dict) else None
 
 
-def write_marker(out_dir: str | Path, command: Command, key: str | None = None) -> Path:
+def write_marker(
+    out_dir: str | Path, command: Command, key: str | None = None, files: Iterable[str] | None = None
+) -> Path:
     """Write ``out_dir/``:data:`OUTPUT_MARKER` naming ``command``, :data:`OUTPUT_FORMAT`
-    and, if given, the result's ``key``."""
+    and, if given, the result's ``key`` and ``files``: relative paths of outputs that only
+    a wildcard of :data:`OUTPUT_FILES` names (a study's ``figures/*.png``), recorded before
+    they appear so that an interrupted study's folder still counts them as its own while
+    no manifest lists them."""
     path = Path(out_dir) / OUTPUT_MARKER
     data: dict[str, object] = {"command": command, "format": OUTPUT_FORMAT}
     if key is not None:
         data["key"] = key
+    if files is not None:
+        data["files"] = sorted(set(files))
     with atomic_file(path) as tmp:
         tmp.write_text(json.dumps(data) + "\n")
     return path
@@ -234,35 +343,120 @@ def check_writable(path: str | Path, what: str) -> None:
         raise InputError(f"{what} {str(path)!r}: {getattr(exc, 'strerror', None) or exc}") from None
     if not probe_in.is_dir():
         raise InputError(f"{what} {str(path)!r}: {str(probe_in)!r} is not a directory")
+    name_max = _name_max(probe_in)
+    parts = Path(path).parts
+    for i, part in enumerate(parts):
+        # The last name is written first as its temporary sibling (atomic_file, atomic_dir).
+        extra = _TEMP_OVERHEAD + len(os.fsencode(Path(part).suffix)) if i == len(parts) - 1 else 0
+        if len(os.fsencode(part)) + extra > name_max:
+            raise InputError(
+                f"{what} {str(path)!r}: the name {part[:40]!r}... is too long ({len(os.fsencode(part))} bytes, "
+                f"at most {name_max - extra} here)"
+            )
     try:
         os.rmdir(tempfile.mkdtemp(prefix=".write-probe-", dir=probe_in))
     except OSError as exc:
         raise InputError(f"{what} {str(path)!r}: cannot write into {str(probe_in)!r}: {exc.strerror or exc}") from None
 
 
-def open_study_dir(out_dir: str | Path, command: Command, key: str | None = None, force: bool = False) -> Path:
-    """Create (or reopen for resuming) a study's output directory and mark it as ``command``'s.
+def _name_max(folder: Path) -> int:
+    try:
+        return int(os.pathconf(folder, "PC_NAME_MAX"))
+    except (OSError, ValueError):
+        return 255
 
-    Nothing in it is deleted: the caller removes stale artifacts once every input (and
-    the results store) has been validated. ``key`` and ``force``: see
-    :func:`check_output_dir`; a new folder's marker records ``key``, an existing one's is
-    left to the caller to rewrite (:func:`write_marker`) once its inputs are validated.
+
+# What a temporary adds to a name: the leading dot and ``.partial-XXXXXXXX`` (plus the suffix again).
+_TEMP_OVERHEAD = len(".") + len(".partial-") + 8
+
+
+def check_name_fits(folder: str | Path, name: str, what: str) -> None:
+    """Refuse an output file ``name`` to be written into ``folder`` (which need not exist)
+    whose name, or its temporary's (:func:`atomic_file`), is longer than the file system
+    allows, before any work.
+
+    Raises
+    ------
+    InputError
+        Naming ``what`` and the allowed length.
+    """
+    probe = Path(folder).resolve()
+    while not probe.exists():
+        probe = probe.parent
+    allowed = _name_max(probe) - _TEMP_OVERHEAD - len(os.fsencode(Path(name).suffix))
+    if len(os.fsencode(name)) > allowed:
+        raise InputError(
+            f"{what} {name[:40]!r}... is too long for a file name ({len(os.fsencode(name))} bytes, "
+            f"at most {allowed} here); shorten it"
+        )
+
+
+def _lock(out: Path) -> int:
+    """An exclusive ``flock`` on the folder itself (its open descriptor), or an InputError
+    if another process holds it."""
+    try:
+        fd = os.open(out, os.O_RDONLY | os.O_DIRECTORY)
+    except OSError as exc:
+        raise InputError(f"cannot open output directory {str(out)!r}: {exc.strerror or exc}") from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        os.close(fd)
+        raise InputError(
+            f"output directory {str(out)!r} is in use by another quartercar command (it holds the folder's lock); "
+            "wait for it to finish or choose another --out"
+        ) from None
+    except OSError as exc:  # a file system without locks: refuse rather than race
+        os.close(fd)
+        raise InputError(f"cannot lock output directory {str(out)!r}: {exc.strerror or exc}") from None
+    return fd
+
+
+@contextlib.contextmanager
+def open_study_dir(
+    out_dir: str | Path, command: Command, key: str | None = None, force: bool = False
+) -> Iterator[Path]:
+    """Create (or reopen for resuming) a study's output directory, lock it for the block
+    and mark it as ``command``'s.
+
+    The lock is an exclusive ``fcntl.flock`` on the directory itself, held until the block
+    ends (the kernel drops it when the process dies, however it dies): a second command
+    on the same folder is refused at once. Under the lock the folder is checked again
+    (:func:`check_output_dir`) and the temporaries an interrupted run left in it are
+    deleted (:func:`remove_temporaries`); nothing else in it is: the caller removes stale
+    artifacts once every input (and the results store) has been validated. ``key`` and
+    ``force``: see :func:`check_output_dir`; a new folder's marker records ``key``, an
+    existing one's is left to the caller to rewrite (:func:`write_marker`) once its
+    inputs are validated.
 
     Raises
     ------
     InputError
         A file or a directory that is not an earlier output of ``command`` (see
-        :func:`check_output_dir`), or a directory that cannot be created.
+        :func:`check_output_dir`), a directory that cannot be created, or one locked by
+        another process.
     """
     out = Path(out_dir)
-    check_output_dir(out, command, key, force)
+    if not out.is_dir() or out.is_symlink():
+        check_output_dir(out, command, key, force)  # before creating anything
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise InputError(f"cannot create output directory {str(out)!r}: {exc.strerror or exc}") from None
+    # The lock first: a folder another command is writing is reported as such, and it
+    # does not change while it is checked.
+    fd = _lock(out)
     try:
-        out.mkdir(parents=True, exist_ok=True)
-        if read_marker(out) is None:
-            write_marker(out, command, key)
-    except OSError as exc:
-        raise InputError(f"cannot create output directory {str(out)!r}: {exc.strerror or exc}") from None
-    return out
+        check_output_dir(out, command, key, force)
+        remove_temporaries(out, command)
+        try:
+            if read_marker(out) is None:
+                write_marker(out, command, key)
+        except OSError as exc:
+            raise InputError(f"cannot create output directory {str(out)!r}: {exc.strerror or exc}") from None
+        yield out
+    finally:
+        os.close(fd)
 
 
 @contextlib.contextmanager
@@ -273,6 +467,7 @@ def atomic_file(path: str | Path) -> Iterator[Path]:
     so tools that sniff extensions still work on it. On any exception it is removed.
     """
     out = Path(path)
+    _refuse_special(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp_name = tempfile.mkstemp(prefix=f".{out.name}.partial-", suffix=out.suffix, dir=out.parent)
     os.close(fd)
@@ -283,7 +478,27 @@ def atomic_file(path: str | Path) -> Iterator[Path]:
         tmp.unlink(missing_ok=True)
         raise
     os.chmod(tmp, 0o666 & ~_UMASK)
+    try:
+        _refuse_special(out)  # again: it may have appeared during the work
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
     os.replace(tmp, out)
+
+
+def _refuse_special(path: Path) -> None:
+    """Refuse an existing ``path`` that is not a regular file: renaming onto it would
+    replace a device node, a FIFO, a socket or a symbolic link."""
+    try:
+        mode = os.lstat(path).st_mode
+    except FileNotFoundError:
+        return
+    except OSError as exc:
+        raise InputError(f"output file {str(path)!r}: {exc.strerror or exc}") from None
+    if not stat.S_ISREG(mode):
+        kinds = {stat.S_IFDIR: "a directory", stat.S_IFLNK: "a symbolic link"}
+        kind = kinds.get(stat.S_IFMT(mode), "not a regular file")
+        raise InputError(f"output file {str(path)!r} exists and is {kind}: not replacing it")
 
 
 @contextlib.contextmanager

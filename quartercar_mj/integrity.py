@@ -16,8 +16,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .atomic import atomic_file
+from .sumsfile import SUMS_NAME, manifest_lines, parse_sums_line, sums_line
 
-SUMS_NAME = "SHA256SUMS"
 # Files that mark a folder as one of this project's outputs (run, tire comparison,
 # study, rig validation): such a folder must carry a manifest.
 OUTPUT_MARKERS = ("quartercar-output.json", "run.json", "comparison.csv", "store.sqlite", "VALIDATION.md")
@@ -66,7 +66,7 @@ def write_sums(folder: str | Path, names: Iterable[str] | None = None, exclude: 
             and not any(part.startswith(".") for part in rel.parts)
             and not any(d == rel.parent or d in rel.parents for d in own)
         )
-    lines = "".join(f"{sha256_of(root / name)}  {name}\n" for name in names)
+    lines = "".join(sums_line(sha256_of(root / name), name) for name in names)
     out = root / SUMS_NAME
     with atomic_file(out) as tmp:
         tmp.write_text(lines)
@@ -95,40 +95,6 @@ class SumCheck:
 # SQLite's journals beside it), which changes when the study is resumed.
 UNLISTED = (SUMS_NAME, "store.sqlite", "store.sqlite-journal", "store.sqlite-wal", "store.sqlite-shm")
 MAX_MANIFEST_BYTES = 16 << 20
-
-
-def _unescape(name: str) -> str | None:
-    """A GNU-escaped name (the line started with a backslash): ``\\``, ``\n``, ``\r``."""
-    out, i = [], 0
-    while i < len(name):
-        if name[i] == "\\":
-            nxt = name[i + 1 : i + 2]
-            if nxt not in ("\\", "n", "r"):
-                return None
-            out.append({"\\": "\\", "n": "\n", "r": "\r"}[nxt])
-            i += 2
-        else:
-            out.append(name[i])
-            i += 1
-    return "".join(out)
-
-
-def parse_sums_line(line: str) -> tuple[str, str] | None:
-    """``(digest, name)`` of a GNU ``sha256sum`` line (text ``"  "`` or binary ``" *"`` mode,
-    a leading backslash for an escaped name), or None if it is not one."""
-    escaped = line.startswith("\\")
-    body = line[1:] if escaped else line
-    digest, sep, name = body[:64], body[64:66], body[66:]
-    if len(digest) != 64 or sep not in ("  ", " *") or not name:
-        return None
-    if any(c not in "0123456789abcdefABCDEF" for c in digest):
-        return None
-    if escaped:
-        unescaped = _unescape(name)
-        if unescaped is None:
-            return None
-        name = unescaped
-    return digest.lower(), name
 
 
 def safe_relative(name: str) -> bool:
@@ -204,7 +170,7 @@ def verify_sums(folder: str | Path) -> list[SumCheck]:
     if not text.strip():
         return [SumCheck(SUMS_NAME, False, "the manifest lists no files (damaged or emptied)")]
     out, seen = [], set()
-    for line in text.splitlines():
+    for line in manifest_lines(text):
         parsed = parse_sums_line(line)
         if parsed is None:
             out.append(SumCheck(line[:60], False, "malformed SHA256SUMS line"))

@@ -92,6 +92,15 @@ class Store:
         self.path = str(path)
         try:
             self._db = sqlite3.connect(self.path)
+            # Before the schema script adds our tables to it: a database of something else
+            # that happens to be called store.sqlite is never adopted and written into.
+            foreign = self._foreign()
+            if foreign is not None:
+                self._db.close()
+                raise InputError(
+                    f"{self.path!r} is an SQLite database but not a quartercar results store ({foreign}): "
+                    "not writing into it; move it away or choose another output directory"
+                )
             self._db.executescript(_SCHEMA)
             with self._db:
                 self._db.execute("INSERT OR IGNORE INTO meta VALUES ('record_version', ?)", (RECORD_VERSION,))
@@ -118,6 +127,20 @@ class Store:
                 f"results store {self.path!r} holds records of version {found}, this build writes "
                 f"{RECORD_VERSION}; delete it or choose another output directory"
             )
+
+    def _foreign(self) -> str | None:
+        """Why the open database is not a results store (None: it is one, or it is empty)."""
+        tables = {row[0] for row in self._db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+        if not tables:
+            return None
+        if not tables <= set(_COLUMNS) or "meta" not in tables:
+            return f"its tables: {', '.join(sorted(tables))[:120]}"
+        columns = [r[1] for r in self._db.execute("PRAGMA table_info(meta)")]
+        if columns != _COLUMNS["meta"]:
+            return "its meta table has other columns"
+        if self._db.execute("SELECT 1 FROM meta WHERE name = 'record_version'").fetchone() is None:
+            return "it records no record_version"
+        return None
 
     def _damaged(self, detail: object) -> InputError:
         return InputError(

@@ -15,6 +15,7 @@ import pytest
 from quartercar_mj import params, viz
 from quartercar_mj.app.cli import main
 from quartercar_mj.app.output import write_run
+from quartercar_mj.atomic import write_marker
 from quartercar_mj.integrity import SUMS_NAME, sha256_of, verify_sums, write_sums
 from quartercar_mj.sim import simulate
 from quartercar_mj.spec import RoadSpec, RunSpec
@@ -92,8 +93,22 @@ def test_default_listing_skips_hidden_own_manifests_and_excluded(tmp_path):
     assert [c.name for c in verify_sums(tmp_path)] == ["a.txt", "figures/f.png"]
     assert sha256_of(tmp_path / "a.txt") == hashlib.sha256(b"a").hexdigest()
     reports = {r.path.relative_to(tmp_path).as_posix(): r.ok for r in check_path(tmp_path)}
-    # a temporary file left inside a finished folder is not covered by its manifest: it fails
-    assert reports == {"a.txt": True, "figures/f.png": True, "runs/r1/run.json": True, ".a.txt.partial-x": False}
+    # a temporary file left inside a finished folder is not covered by its manifest: it fails;
+    # and in a folder whose marker names no study or comparison, neither a store nor a
+    # nested manifest is exempt from the folder's listing
+    assert reports == {
+        "a.txt": True,
+        "figures/f.png": True,
+        "runs/r1/run.json": False,
+        "runs/r1/SHA256SUMS": False,
+        "store.sqlite": False,
+        ".a.txt.partial-x": False,
+    }
+    write_marker(tmp_path, "sweep")  # a study's folder: its store is exempt (written after the manifest)
+    write_sums(tmp_path, exclude=("store.sqlite",))
+    reports = {r.path.relative_to(tmp_path).as_posix(): r.ok for r in check_path(tmp_path)}
+    assert "store.sqlite" not in reports and reports["quartercar-output.json"]
+    assert not reports["runs/r1/SHA256SUMS"]  # a study holds no runs with their own manifests
 
 
 def test_check_cli(run_dir, tmp_path, capsys):

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import multiprocessing
+import os
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -45,7 +46,7 @@ from ..studies.grid import SWEEP_RRD_METRICS
 from ..studies.table import study_rows, write_results_csv
 from ..viz import figures
 from ..viz.sweep import write_sweep_rrd
-from .study_dir import check_study_inputs, remove_stale, studies_key
+from .study_dir import check_study_inputs, remove_stale, stale_figures, studies_key
 
 # The controllers whose curb time histories the figures draw (figs. 9-11, against passive).
 TIME_HISTORY_LABELS = ("passive", "gpc-implicit", "lqr-preview")
@@ -237,68 +238,73 @@ def reproduce(
     studies = [s for p in profs for s in studies_of[p.name]]
     check_study_inputs(studies)
     key = studies_key(studies)
-    out = open_study_dir(out_dir, "reproduce", key, force)
-    md_path = out / "REPRODUCTION.md"
-    with Store(out / "store.sqlite") as store:
-        # Only now that the store is validated: a stale report must not look like this run's.
-        remove_stale(out, (md_path.name, SUMS_NAME))
-        write_marker(out, "reproduce", key)  # the folder now holds these studies (--force'd ones too)
-        # After the input checks (a bad input stays one line on stderr).
-        say(f"{sum(st.n_runs for st in studies)} runs in {len(studies)} studies; checking the store for the ones done")
-        with make_executor(scheduler, workers) as executor:
-            outcome = run_studies(studies, store, executor, progress)
-        say("the runs are stored; tabulating, scoring the claims and drawing the figures")
-        if on_outcome is not None:
-            on_outcome(outcome)
-        t_sim = time.perf_counter()
-        first_name = profs[0].name
+    with open_study_dir(out_dir, "reproduce", key, force) as out:
+        md_path = out / "REPRODUCTION.md"
+        with Store(out / "store.sqlite") as store:
+            # Only now that the store is validated: a stale report must not look like this run's.
+            own = stale_figures(out)
+            remove_stale(out, (md_path.name, SUMS_NAME))
+            # The folder now holds these studies (--force'd ones too); the earlier figures stay its own.
+            write_marker(out, "reproduce", key, files=own)
+            # After the input checks (a bad input stays one line on stderr).
+            n_runs = sum(st.n_runs for st in studies)
+            say(f"{n_runs} runs in {len(studies)} studies; checking the store for the ones done")
+            with make_executor(scheduler, workers) as executor:
+                outcome = run_studies(studies, store, executor, progress)
+            say("the runs are stored; tabulating, scoring the claims and drawing the figures")
+            if on_outcome is not None:
+                on_outcome(outcome)
+            t_sim = time.perf_counter()
+            first_name = profs[0].name
 
-        def profile_rows(name: str) -> list[dict[str, Any]]:
-            return [{"profile": name, **row} for s in studies_of[name] for row in study_rows(s, store)]
+            def profile_rows(name: str) -> list[dict[str, Any]]:
+                return [{"profile": name, **row} for s in studies_of[name] for row in study_rows(s, store)]
 
-        rows_of = {first_name: profile_rows(first_name)}
-        first = rows_of[first_name]
-        trajectories = figure_trajectories(first, store)
-        with atomic_dir(out / "figures") as tmp:
-            # The figures (matplotlib) in a child process from here on, while this one
-            # tabulates the other profiles, scores the claims and writes sweep.rrd (Rerun):
-            # the two cores share the artifacts phase.
-            with _artifact_process() as pool:
-                figures_job = pool.submit(write_figures, first, trajectories, tmp)
-                for p in profs[1:]:
-                    rows_of[p.name] = profile_rows(p.name)
-                rows = [r for p in profs for r in rows_of[p.name]]
-                write_results_csv(rows, out / "results.csv")
-                modes = vehicle_modes(["light", "heavy"])
-                verdicts = {p.name: evaluate_claims(rows_of[p.name], modes) for p in profs}
-                write_claims_csv(verdicts, out / "claims.csv")
-                write_sweep_rrd(
-                    [{**r, "series": _series(r, first_name)} for r in rows],
-                    out / "sweep.rrd",
-                    metrics=SWEEP_RRD_METRICS,
-                    by="series",
-                    title="reproduce",
-                )
-                write_verdict_matrix(verdicts, tmp / "verdict-matrix.png")
-                fig_files = figures_job.result()
-            fig_files["verdict-matrix"] = ["verdict-matrix.png"]
-    claims = verdicts[profs[0].name]
-    text = reproduction_md(
-        claims, fig_files, first, studies_of[profs[0].name], quick, time.perf_counter() - t0, profile=profs[0]
-    )
-    text += profiles_md(profs, verdicts)
-    say("writing REPRODUCTION.md and SHA256SUMS")
-    with atomic_file(md_path) as tmp_md:
-        tmp_md.write_text(text)
-    write_sums(out, exclude=("store.sqlite",))
-    if timings is not None:
-        timings.update(simulate=t_sim - t0, artifacts=time.perf_counter() - t_sim)
-    return {
-        "store": out / "store.sqlite",
-        "results": out / "results.csv",
-        "claims": out / "claims.csv",
-        "figures": out / "figures",
-        "recording": out / "sweep.rrd",
-        "reproduction": md_path,
-        "checksums": out / SUMS_NAME,
-    }
+            rows_of = {first_name: profile_rows(first_name)}
+            first = rows_of[first_name]
+            trajectories = figure_trajectories(first, store)
+            with atomic_dir(out / "figures") as tmp:
+                # The figures (matplotlib) in a child process from here on, while this one
+                # tabulates the other profiles, scores the claims and writes sweep.rrd (Rerun):
+                # the two cores share the artifacts phase.
+                with _artifact_process() as pool:
+                    figures_job = pool.submit(write_figures, first, trajectories, tmp)
+                    for p in profs[1:]:
+                        rows_of[p.name] = profile_rows(p.name)
+                    rows = [r for p in profs for r in rows_of[p.name]]
+                    write_results_csv(rows, out / "results.csv")
+                    modes = vehicle_modes(["light", "heavy"])
+                    verdicts = {p.name: evaluate_claims(rows_of[p.name], modes) for p in profs}
+                    write_claims_csv(verdicts, out / "claims.csv")
+                    write_sweep_rrd(
+                        [{**r, "series": _series(r, first_name)} for r in rows],
+                        out / "sweep.rrd",
+                        metrics=SWEEP_RRD_METRICS,
+                        by="series",
+                        title="reproduce",
+                    )
+                    write_verdict_matrix(verdicts, tmp / "verdict-matrix.png")
+                    fig_files = figures_job.result()
+                fig_files["verdict-matrix"] = ["verdict-matrix.png"]
+                # Recorded before the new figures/ replaces the old one: a kill in between leaves both listed.
+                write_marker(out, "reproduce", key, files=[*own, *(f"figures/{n}" for n in sorted(os.listdir(tmp)))])
+        claims = verdicts[profs[0].name]
+        text = reproduction_md(
+            claims, fig_files, first, studies_of[profs[0].name], quick, time.perf_counter() - t0, profile=profs[0]
+        )
+        text += profiles_md(profs, verdicts)
+        say("writing REPRODUCTION.md and SHA256SUMS")
+        with atomic_file(md_path) as tmp_md:
+            tmp_md.write_text(text)
+        write_sums(out, exclude=("store.sqlite",))
+        if timings is not None:
+            timings.update(simulate=t_sim - t0, artifacts=time.perf_counter() - t_sim)
+        return {
+            "store": out / "store.sqlite",
+            "results": out / "results.csv",
+            "claims": out / "claims.csv",
+            "figures": out / "figures",
+            "recording": out / "sweep.rrd",
+            "reproduction": md_path,
+            "checksums": out / SUMS_NAME,
+        }

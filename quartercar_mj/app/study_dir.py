@@ -44,6 +44,15 @@ def remove_stale(out: Path, names: Iterable[str]) -> None:
         (out / name).unlink(missing_ok=True)
 
 
+def stale_figures(out: Path) -> list[str]:
+    """The earlier figures (``figures/NAME.png``) a study folder's manifest or marker lists
+    and that are still there: they stay the folder's own (:func:`~quartercar_mj.atomic.write_marker`'s
+    ``files``) once the manifest is deleted, until the new figures replace them."""
+    from ..atomic import listed_outputs
+
+    return sorted(f for f in listed_outputs(out) if f.startswith("figures/") and (out / f).is_file())
+
+
 def report_outcome(outcomes: Iterable[StudyOutcome]) -> int:
     """Print the study's done / failed / skipped counts; exit status 1 if a case failed."""
     status = 0

@@ -6,6 +6,7 @@ checkout), so a wheel install finds them as well as a checkout does.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterable
 from importlib import resources
 from pathlib import Path
@@ -38,11 +39,84 @@ def load_spec(path: str | Path) -> mujoco.MjSpec:
     p = check_input_file(path, "MJCF file", MAX_MJCF_BYTES)
     if p.suffix.lower() != ".xml":
         raise InputError(f"MJCF file {str(p)!r} must be an .xml file")
+    check_referenced_files(p)
     try:
         return mujoco.MjSpec.from_file(str(p))
     except Exception as exc:  # MuJoCo raises ValueError with a multi-line parser message
         first = " ".join(line.strip() for line in str(exc).splitlines() if line.strip()) or type(exc).__name__
         raise InputError(f"MJCF file {str(p)!r} is malformed: {first}") from None
+
+
+# Attributes naming a file MuJoCo reads, by element (``<include>``, and the assets).
+_FILE_ATTRIBUTES = {
+    "include": ("file",),
+    "mesh": ("file",),
+    "hfield": ("file",),
+    "skin": ("file",),
+    "model": ("file",),
+    "texture": ("file", "fileright", "fileleft", "fileup", "filedown", "filefront", "fileback"),
+}
+# The compiler's folder for each asset kind (``<compiler meshdir= texturedir=>``; ``assetdir`` for all).
+_ASSET_DIR = {"mesh": "meshdir", "hfield": "meshdir", "skin": "meshdir", "texture": "texturedir"}
+# Included files followed at most this deep (MuJoCo refuses a recursive include itself).
+MAX_INCLUDE_DEPTH = 32
+
+
+def check_referenced_files(path: Path) -> None:
+    """Check every file an MJCF file makes MuJoCo open as the top file is checked
+    (:func:`~quartercar_mj.inputs.check_input_file`: a regular file, at most
+    :data:`~quartercar_mj.inputs.MAX_MJCF_BYTES`), before MuJoCo opens any of them.
+
+    MuJoCo's parser opens an ``<include>``'d file, a mesh, height field, skin, texture or
+    attached model with a blocking read of the whole file: a FIFO there would hang the
+    command and a huge file fill its memory. Included files are read (as the top file is)
+    and their references followed. A name is looked up beside the file naming it and
+    beside the top file (MuJoCo 3 resolves an include from either), an asset's also in
+    the compiler's ``assetdir``/``meshdir``/``texturedir``; every candidate that exists is
+    checked, and one found nowhere is left to MuJoCo's own message.
+
+    Raises
+    ------
+    InputError
+        Naming the referring file, the reference and the reason.
+    """
+    from xml.etree import ElementTree
+
+    from ..inputs import read_input
+
+    top = path.parent
+    seen: set[Path] = set()
+    pending: list[tuple[Path, int]] = [(path, 0)]
+    dirs: dict[str, str] = {}
+    while pending:
+        current, depth = pending.pop()
+        try:
+            root = ElementTree.fromstring(read_input(current, "MJCF file", MAX_MJCF_BYTES))
+        except ElementTree.ParseError:
+            continue  # MuJoCo's parser reports it
+        for compiler in root.iter("compiler"):
+            dirs.update({k: v for k, v in compiler.attrib.items() if k in ("assetdir", "meshdir", "texturedir")})
+        for element in root.iter():
+            tag = element.tag if isinstance(element.tag, str) else ""
+            for attribute in _FILE_ATTRIBUTES.get(tag, ()):
+                name = element.get(attribute)
+                if not name:
+                    continue
+                bases = [current.parent, top]
+                if tag in _ASSET_DIR:
+                    for key in (_ASSET_DIR[tag], "assetdir"):
+                        if key in dirs:
+                            bases = [top / dirs[key], *bases]
+                for candidate in dict.fromkeys(base / name for base in bases):
+                    if not os.path.lexists(candidate):  # False for a name with a NUL, too
+                        continue
+                    what = f"MJCF file {str(current)!r}: the <{tag} {attribute}=...> file"
+                    checked = check_input_file(candidate, what, MAX_MJCF_BYTES).resolve()
+                    if tag == "include" and checked not in seen:
+                        seen.add(checked)
+                        if depth + 1 > MAX_INCLUDE_DEPTH:
+                            raise InputError(f"MJCF file {str(path)!r} nests includes deeper than {MAX_INCLUDE_DEPTH}")
+                        pending.append((candidate, depth + 1))
 
 
 def check_required(

@@ -150,6 +150,29 @@ def _walk(root: Path) -> tuple[list[Path], list[tuple[Path, str]]]:
     return entries, errors
 
 
+# The commands whose folders keep an unlisted, resumable results store (integrity.UNLISTED).
+STORE_COMMANDS = ("sweep", "reproduce")
+# Where a command's folder holds runs with their own manifests (``runs/TIRE/SPEED`` of a
+# tire comparison, ``runs/CASE`` of a rig validation): how many folders down they are.
+NESTED_RUN_DEPTH = {"compare-tire": 3, "validate-rig": 2}
+
+
+def _command_of(folder: Path) -> str | None:
+    from quartercar_mj.atomic import read_marker
+
+    marker = read_marker(folder)
+    command = marker.get("command") if marker else None
+    return command if isinstance(command, str) else None
+
+
+def _own_run(command: str | None, folder: Path, nested: Path) -> bool:
+    """Whether ``nested`` (a folder with a manifest below ``folder``) is one of the runs
+    ``command`` writes with their own manifests; any other nested manifest vouches for
+    nothing, so its files must be listed in ``folder``'s."""
+    rel = nested.relative_to(folder).parts
+    return command in NESTED_RUN_DEPTH and len(rel) == NESTED_RUN_DEPTH[command] and rel[0] == "runs"
+
+
 def _hidden(p: Path, root: Path) -> bool:
     return any(part.startswith(".") for part in p.relative_to(root).parts)
 
@@ -215,11 +238,13 @@ def check_path(path: str | Path) -> list[FileReport]:
         for entry in verify_sums(folder):
             listed.add(folder / entry.name)
             checks.setdefault(folder / entry.name, []).append(("sha256", Check(entry.ok, entry.detail)))
-        nested = [m for m in manifests if m != folder and folder in m.parents]
+        command = _command_of(folder)
+        nested = [m for m in manifests if m != folder and folder in m.parents and _own_run(command, folder, m)]
+        unlisted = UNLISTED if command in STORE_COMMANDS else (SUMS_NAME,)
         for p in entries:
             if folder not in p.parents or p in listed or any(m in p.parents for m in nested):
                 continue
-            if p.parent == folder and p.name in UNLISTED:
+            if p.parent == folder and p.name in unlisted:
                 continue
             fail(p, "sha256", f"not listed in {SUMS_NAME}: this file cannot be verified")
     # An output folder without its manifest cannot be verified (deleted, or cut before

@@ -8,6 +8,7 @@ wrapper), so terminating the process we started ends the viewer itself. Servers 
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import os
 import re
 import signal
@@ -16,7 +17,7 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
 from quartercar_mj.errors import InputError
@@ -128,6 +129,34 @@ def web_viewer_url(port: int, web_port: int) -> str:
     return f"http://{LOOPBACK}:{web_port}/?url={quote(proxy, safe='')}"
 
 
+# Linux prctl option: a signal the kernel sends a process when its parent dies.
+_PR_SET_PDEATHSIG = 1
+
+
+def die_with_parent() -> Callable[[], None] | None:
+    """A ``preexec_fn`` for :class:`subprocess.Popen` after which the kernel kills the child
+    (SIGKILL) when this process dies, however it dies (SIGKILL included): a viewer never
+    outlives the command that started it and keeps its port. None where ``prctl`` is missing.
+
+    libc is loaded here, in the parent: the function runs in the child between fork and
+    exec, where loading a library is not safe.
+    """
+    if not sys.platform.startswith("linux"):
+        return None
+    try:
+        prctl = ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):
+        return None
+    parent = os.getpid()
+
+    def arm() -> None:
+        prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        if os.getppid() != parent:  # the parent died before the signal was armed
+            os._exit(1)
+
+    return arm
+
+
 def _panic_line(log_path: Path | None) -> str:
     """The viewer's panic or error message from its log, if it left one."""
     if log_path is None or not Path(log_path).is_file():
@@ -206,7 +235,7 @@ def view(path: str | Path, web: bool = False, port: int | None = None, web_port:
         print(f"web viewer: {web_viewer_url(port, web_port)}  (Ctrl-C to stop)", flush=True)
     # BROWSER=true keeps the binary from launching a browser on a headless machine.
     env = {"BROWSER": "true"} if web else {}
-    proc = subprocess.Popen(cmd, env={**os.environ, **env})
+    proc = subprocess.Popen(cmd, env={**os.environ, **env}, preexec_fn=die_with_parent())
 
     def _terminate(signum, frame):  # a SIGTERM to us must also end the viewer
         raise KeyboardInterrupt
@@ -256,6 +285,7 @@ def headless_viewer(window: tuple[int, int] = (1600, 900), log_path: Path | None
         stdout=log,
         stderr=subprocess.STDOUT,
         env={**os.environ, "RUST_LOG": HEADLESS_RUST_LOG},
+        preexec_fn=die_with_parent(),
     )
     killed = threading.Event()
 

@@ -13,11 +13,24 @@ _port = port_type(1)  # a TCP port number, 1..65535
 
 
 def _check_file_target(path: Path, what: str) -> None:
-    """Refuse an output file path that cannot be written, before the work that makes it."""
+    """Refuse an output file path that cannot be written, or that names anything but a
+    regular file (a device node, a FIFO, a socket, a symbolic link: the PNG would replace
+    it), before the work that makes it. Nothing is opened for the check."""
+    import os
+    import stat
+
     from ...atomic import check_writable
 
-    if path.is_dir():
+    try:
+        mode = os.lstat(path).st_mode
+    except FileNotFoundError:
+        mode = None
+    except (OSError, ValueError) as exc:  # a name too long, an embedded NUL
+        raise InputError(f"{what} {str(path)!r}: {getattr(exc, 'strerror', None) or exc}") from None
+    if mode is not None and stat.S_ISDIR(mode):
         raise InputError(f"{what} {str(path)!r} is a directory; give a file name")
+    if mode is not None and not stat.S_ISREG(mode):
+        raise InputError(f"{what} {str(path)!r} exists and is not a regular file: not replacing it; give a file name")
     check_writable(path, what)
 
 
@@ -47,6 +60,12 @@ def handle(args: argparse.Namespace) -> int:
         if not rrd:
             raise InputError(f"{args.path!r}: --screenshot needs a .rrd recording")
         _check_file_target(Path(args.screenshot), "--screenshot")
+        from ...viz.validate import verify_rrd
+
+        # The headless viewer shows an empty window for a recording it cannot read, and says nothing.
+        verdict = verify_rrd(rrd[0])
+        if not verdict.ok:
+            raise InputError(f"{str(rrd[0])!r} is not a readable recording: {verdict.detail}")
         # A headless viewer takes seconds to start and draw: say so before it does.
         print(f"view: rendering {rrd[0]} in a headless viewer", file=sys.stderr, flush=True)
         print(save_screenshot(rrd[0], args.screenshot, time_s=args.time))
