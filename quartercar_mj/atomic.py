@@ -391,6 +391,22 @@ def check_name_fits(folder: str | Path, name: str, what: str) -> None:
         )
 
 
+# Descriptors holding a folder's lock in this process. A forked child (a study's pool
+# worker) closes its copies at once: the lock then ends with the process that took it,
+# not with the last of its workers (which die with it, but some milliseconds later).
+_HELD_LOCKS: set[int] = set()
+
+
+def _drop_inherited_locks() -> None:
+    for fd in _HELD_LOCKS:
+        with contextlib.suppress(OSError):
+            os.close(fd)
+    _HELD_LOCKS.clear()
+
+
+os.register_at_fork(after_in_child=_drop_inherited_locks)
+
+
 def _lock(out: Path) -> int:
     """An exclusive ``flock`` on the folder itself (its open descriptor), or an InputError
     if another process holds it."""
@@ -446,6 +462,7 @@ def open_study_dir(
     # The lock first: a folder another command is writing is reported as such, and it
     # does not change while it is checked.
     fd = _lock(out)
+    _HELD_LOCKS.add(fd)
     try:
         check_output_dir(out, command, key, force)
         remove_temporaries(out, command)
@@ -456,6 +473,7 @@ def open_study_dir(
             raise InputError(f"cannot create output directory {str(out)!r}: {exc.strerror or exc}") from None
         yield out
     finally:
+        _HELD_LOCKS.discard(fd)
         os.close(fd)
 
 

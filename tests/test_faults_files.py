@@ -253,26 +253,37 @@ def test_a_second_study_on_a_locked_folder_is_refused_at_once(study_file, tmp_pa
         pass
 
 
-def test_the_lock_is_held_by_another_process_too(tmp_path, capsys, study_file):
+def test_the_lock_is_held_by_another_process_and_ends_with_it_not_its_children(tmp_path, capsys, study_file):
     out = tmp_path / "s"
+    # A holder that forks a child (as a study forks its pool workers) and outlives nothing.
     code = (
-        "import sys, time\n"
+        "import os, sys, time\n"
         "from quartercar_mj.atomic import open_study_dir\n"
         "with open_study_dir(sys.argv[1], 'sweep'):\n"
-        "    print('locked', flush=True)\n"
+        "    child = os.fork()\n"
+        "    if child == 0:\n"
+        "        time.sleep(60)\n"
+        "        os._exit(0)\n"
+        "    print(child, flush=True)\n"
         "    time.sleep(60)\n"
     )
     proc = subprocess.Popen([sys.executable, "-c", code, str(out)], stdout=subprocess.PIPE, text=True)
+    child = 0
     try:
-        assert proc.stdout is not None and proc.stdout.readline().strip() == "locked"
+        assert proc.stdout is not None
+        child = int(proc.stdout.readline())
         refused(sweep(study_file, out), capsys, "in use by another quartercar command")
         proc.kill()  # SIGKILL: the kernel drops the lock with the process
         proc.wait(10)
+        assert Path(f"/proc/{child}").exists() or sys.platform != "linux"  # its child lives on
         with open_study_dir(out, "sweep"):
             pass
     finally:
         proc.kill()
         proc.wait(10)
+        if child:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(child, 9)
 
 
 # --- F9: a resumed study removes the temporaries of the run that was killed -------------
