@@ -286,6 +286,22 @@ def test_the_lock_is_held_by_another_process_and_ends_with_it_not_its_children(t
                 os.kill(child, 9)
 
 
+def test_a_journal_that_vanishes_during_the_folder_check_is_not_an_error(tmp_path, monkeypatch):
+    out = tmp_path / "s"
+    out.mkdir()
+    write_marker(out, "sweep")
+    (out / "store.sqlite-journal").write_bytes(b"")
+    real = os.lstat
+
+    def vanished(path, *args, **kwargs):  # listed by os.walk, gone by the lstat (another writer's)
+        if str(path).endswith("-journal"):
+            raise FileNotFoundError(2, "No such file or directory", str(path))
+        return real(path, *args, **kwargs)
+
+    monkeypatch.setattr(os, "lstat", vanished)
+    check_output_dir(out, "sweep")
+
+
 # --- F9: a resumed study removes the temporaries of the run that was killed -------------
 
 
