@@ -134,13 +134,15 @@ def _foreign_entry(out: Path, command: str) -> str | None:
     A name of a fixed pattern (``run.json``) is the command's; one that only a wildcard
     pattern names (``figures/*.png``) is the command's only if the folder's records
     (:func:`listed_outputs`) list it, so a user's file of that shape is never taken for an
-    output. Temporaries count only in the exact form the writers make, for a name the
-    command writes there.
+    output (a folder with neither a manifest nor a marker ``files`` list, a study
+    interrupted before it wrote either, falls back to the pattern). Temporaries count
+    only in the exact form the writers make, for a name the command writes there.
     """
     patterns = OUTPUT_FILES[command]
     fixed = [p for p in patterns if "*" not in p]
     wild = [p for p in patterns if "*" in p]
     listed: set[str] | None = None
+    recorded: bool | None = None
     errors: list[OSError] = []
     for top, dirs, files in os.walk(out, onerror=errors.append):
         rel_top = Path(top).relative_to(out).parts
@@ -170,6 +172,11 @@ def _foreign_entry(out: Path, command: str) -> str | None:
             if name == _SUMS and any(_matches(rel, p, False) for p in wild):
                 continue  # a nested run's manifest: it lists its own folder (listed_outputs)
             if any(_matches(rel, p, False) for p in wild):
+                if recorded is None:
+                    marker = read_marker(out)
+                    recorded = os.path.lexists(out / _SUMS) or bool(marker and "files" in marker)
+                if not recorded:
+                    continue  # an interrupted study of a writer that records no files: the pattern's
                 listed = listed_outputs(out) if listed is None else listed
                 if "/".join(rel) in listed:
                     continue
@@ -391,10 +398,12 @@ def check_name_fits(folder: str | Path, name: str, what: str) -> None:
         )
 
 
-# Descriptors holding a folder's lock in this process. A forked child (a study's pool
-# worker) closes its copies at once: the lock then ends with the process that took it,
-# not with the last of its workers (which die with it, but some milliseconds later).
-_HELD_LOCKS: set[int] = set()
+# Descriptors holding a folder's lock in this process, with the folder's (device, inode):
+# a second open of a folder this process holds is its own, not another command's. A
+# forked child (a study's pool worker) closes its copies at once: the lock then ends with
+# the process that took it, not with the last of its workers (which die with it, but some
+# milliseconds later).
+_HELD_LOCKS: dict[int, tuple[int, int]] = {}
 
 
 def _drop_inherited_locks() -> None:
@@ -407,13 +416,17 @@ def _drop_inherited_locks() -> None:
 os.register_at_fork(after_in_child=_drop_inherited_locks)
 
 
-def _lock(out: Path) -> int:
-    """An exclusive ``flock`` on the folder itself (its open descriptor), or an InputError
-    if another process holds it."""
+def _lock(out: Path) -> tuple[int, bool]:
+    """An open descriptor of the folder holding an exclusive ``flock`` on it (and True), or
+    one of a folder this process holds already (and False); an InputError if another
+    process holds it."""
     try:
         fd = os.open(out, os.O_RDONLY | os.O_DIRECTORY)
     except OSError as exc:
         raise InputError(f"cannot open output directory {str(out)!r}: {exc.strerror or exc}") from None
+    st = os.fstat(fd)
+    if (st.st_dev, st.st_ino) in _HELD_LOCKS.values():
+        return fd, False  # this process holds it already (an earlier open of the same folder)
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:
@@ -425,11 +438,25 @@ def _lock(out: Path) -> int:
     except OSError as exc:  # a file system without locks: refuse rather than race
         os.close(fd)
         raise InputError(f"cannot lock output directory {str(out)!r}: {exc.strerror or exc}") from None
-    return fd
+    _HELD_LOCKS[fd] = (st.st_dev, st.st_ino)
+    return fd, True
+
+
+def open_study_dir(out_dir: str | Path, command: Command, key: str | None = None, force: bool = False) -> Path:
+    """:func:`locked_study_dir` with the lock held until this process exits (a command's
+    life); a later call on the same folder from this process is not refused."""
+    held = locked_study_dir(out_dir, command, key, force)
+    out = held.__enter__()
+    _PROCESS_HELD.append(held)
+    return out
+
+
+# The folders open_study_dir locked for the rest of the process.
+_PROCESS_HELD: list[contextlib.AbstractContextManager[Path]] = []
 
 
 @contextlib.contextmanager
-def open_study_dir(
+def locked_study_dir(
     out_dir: str | Path, command: Command, key: str | None = None, force: bool = False
 ) -> Iterator[Path]:
     """Create (or reopen for resuming) a study's output directory, lock it for the block
@@ -437,13 +464,13 @@ def open_study_dir(
 
     The lock is an exclusive ``fcntl.flock`` on the directory itself, held until the block
     ends (the kernel drops it when the process dies, however it dies): a second command
-    on the same folder is refused at once. Under the lock the folder is checked again
-    (:func:`check_output_dir`) and the temporaries an interrupted run left in it are
-    deleted (:func:`remove_temporaries`); nothing else in it is: the caller removes stale
-    artifacts once every input (and the results store) has been validated. ``key`` and
-    ``force``: see :func:`check_output_dir`; a new folder's marker records ``key``, an
-    existing one's is left to the caller to rewrite (:func:`write_marker`) once its
-    inputs are validated.
+    on the same folder is refused at once (this process's own second block on it is not).
+    Under the lock the folder is checked again (:func:`check_output_dir`) and the
+    temporaries an interrupted run left in it are deleted (:func:`remove_temporaries`);
+    nothing else in it is: the caller removes stale artifacts once every input (and the
+    results store) has been validated. ``key`` and ``force``: see :func:`check_output_dir`;
+    a new folder's marker records ``key``, an existing one's is left to the caller to
+    rewrite (:func:`write_marker`) once its inputs are validated.
 
     Raises
     ------
@@ -461,8 +488,7 @@ def open_study_dir(
             raise InputError(f"cannot create output directory {str(out)!r}: {exc.strerror or exc}") from None
     # The lock first: a folder another command is writing is reported as such, and it
     # does not change while it is checked.
-    fd = _lock(out)
-    _HELD_LOCKS.add(fd)
+    fd, _owner = _lock(out)
     try:
         check_output_dir(out, command, key, force)
         remove_temporaries(out, command)
@@ -473,7 +499,7 @@ def open_study_dir(
             raise InputError(f"cannot create output directory {str(out)!r}: {exc.strerror or exc}") from None
         yield out
     finally:
-        _HELD_LOCKS.discard(fd)
+        _HELD_LOCKS.pop(fd, None)
         os.close(fd)
 
 

@@ -30,6 +30,7 @@ from quartercar_mj.atomic import (
     OUTPUT_MARKER,
     atomic_file,
     check_output_dir,
+    locked_study_dir,
     open_study_dir,
     write_marker,
 )
@@ -206,6 +207,7 @@ def test_a_wildcard_output_name_is_the_commands_only_if_its_folder_listed_it(tmp
     out = tmp_path / "o"
     out.mkdir()
     write_marker(out, command)
+    write_sums(out, [OUTPUT_MARKER])  # a finished earlier output: its manifest lists what it wrote
     (out / user_file).parent.mkdir(parents=True, exist_ok=True)
     (out / user_file).write_text("mine")
     with pytest.raises(InputError, match="does not write"):
@@ -242,15 +244,21 @@ def test_a_directory_named_like_an_output_file_refuses_the_folder_before_deletin
 # --- F8: one command at a time per study folder -----------------------------------------
 
 
-def test_a_second_study_on_a_locked_folder_is_refused_at_once(study_file, tmp_path, capsys, monkeypatch):
+def test_one_process_may_reopen_the_folder_it_holds(tmp_path):
     out = tmp_path / "s"
-    with open_study_dir(out, "sweep") as held:  # the first study, holding the folder's lock
-        (held / "results.csv").write_text("the first study's\n")
-        refused(sweep(study_file, out), capsys, "in use by another quartercar command")
-        assert (held / "results.csv").read_text() == "the first study's\n"
-    # The lock ends with its holder (here its block; a killed process's with the process).
-    with open_study_dir(out, "sweep"):
-        pass
+    with locked_study_dir(out, "sweep") as held:
+        assert open_study_dir(out, "sweep") == held  # its own lock: not another command's
+
+
+def test_an_interrupted_folder_recording_no_files_falls_back_to_the_patterns(tmp_path):
+    out = tmp_path / "o"
+    (out / "drives").mkdir(parents=True)
+    write_marker(out, "validate-rig")  # a writer that records no files, interrupted before its manifest
+    (out / "drives" / "d.csv").write_text("x")
+    check_output_dir(out, "validate-rig")
+    write_sums(out, ["quartercar-output.json"])  # a manifest that does not list it: not the command's
+    with pytest.raises(InputError, match="drives/d.csv"):
+        check_output_dir(out, "validate-rig")
 
 
 def test_the_lock_is_held_by_another_process_and_ends_with_it_not_its_children(tmp_path, capsys, study_file):
@@ -258,8 +266,8 @@ def test_the_lock_is_held_by_another_process_and_ends_with_it_not_its_children(t
     # A holder that forks a child (as a study forks its pool workers) and outlives nothing.
     code = (
         "import os, sys, time\n"
-        "from quartercar_mj.atomic import open_study_dir\n"
-        "with open_study_dir(sys.argv[1], 'sweep'):\n"
+        "from quartercar_mj.atomic import locked_study_dir\n"
+        "with locked_study_dir(sys.argv[1], 'sweep'):\n"
         "    child = os.fork()\n"
         "    if child == 0:\n"
         "        time.sleep(60)\n"
@@ -276,7 +284,7 @@ def test_the_lock_is_held_by_another_process_and_ends_with_it_not_its_children(t
         proc.kill()  # SIGKILL: the kernel drops the lock with the process
         proc.wait(10)
         assert Path(f"/proc/{child}").exists() or sys.platform != "linux"  # its child lives on
-        with open_study_dir(out, "sweep"):
+        with locked_study_dir(out, "sweep"):
             pass
     finally:
         proc.kill()

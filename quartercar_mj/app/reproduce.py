@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from ..atomic import atomic_dir, atomic_file, open_study_dir, write_marker
+from ..atomic import atomic_dir, atomic_file, locked_study_dir, write_marker
 from ..integrity import SUMS_NAME, write_sums
 from ..profiles import Profile, default_profiles, profile
 from ..reproduction.claims import Claim, curve, evaluate_claims, labels, pick
@@ -238,7 +238,7 @@ def reproduce(
     studies = [s for p in profs for s in studies_of[p.name]]
     check_study_inputs(studies)
     key = studies_key(studies)
-    with open_study_dir(out_dir, "reproduce", key, force) as out:
+    with locked_study_dir(out_dir, "reproduce", key, force) as out:
         md_path = out / "REPRODUCTION.md"
         with Store(out / "store.sqlite") as store:
             # Only now that the store is validated: a stale report must not look like this run's.

@@ -6,7 +6,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from ..atomic import atomic_dir, check_name_fits, open_study_dir, write_marker
+from ..atomic import atomic_dir, check_name_fits, locked_study_dir, write_marker
 from ..integrity import SUMS_NAME, write_sums
 from ..store import Store
 from ..studies.execute import StudyOutcome, make_executor, run_studies
@@ -55,7 +55,7 @@ def write_sweep(
     for name in names:  # before any run: a name the file system refuses would fail only at the end
         check_name_fits(Path(out_dir) / "figures", name, "figure name")
     key = studies_key([study])
-    with open_study_dir(out_dir, "sweep", key, force) as out:
+    with locked_study_dir(out_dir, "sweep", key, force) as out:
         return _write_sweep_into(out, study, key, names, scheduler, workers, progress, on_outcome)
 
 

@@ -150,11 +150,27 @@ def _walk(root: Path) -> tuple[list[Path], list[tuple[Path, str]]]:
     return entries, errors
 
 
-# The commands whose folders keep an unlisted, resumable results store (integrity.UNLISTED).
-STORE_COMMANDS = ("sweep", "reproduce")
-# Where a command's folder holds runs with their own manifests (``runs/TIRE/SPEED`` of a
-# tire comparison, ``runs/CASE`` of a rig validation): how many folders down they are.
-NESTED_RUN_DEPTH = {"compare-tire": 3, "validate-rig": 2}
+def _store_commands() -> tuple[str, ...]:
+    """The commands whose folders keep an unlisted, resumable results store
+    (integrity.UNLISTED): those whose outputs (atomic.OUTPUT_FILES) include one."""
+    from quartercar_mj.atomic import OUTPUT_FILES
+
+    return tuple(c for c, files in OUTPUT_FILES.items() if "store.sqlite" in files)
+
+
+def _nested_run_depths() -> dict[str, int]:
+    """Where a command's folder holds runs with their own manifests (``runs/TIRE/SPEED``
+    of a tire comparison, ``runs/CASE`` of a rig validation): how many folders down."""
+    from quartercar_mj.atomic import OUTPUT_FILES
+    from quartercar_mj.sumsfile import SUMS_NAME
+
+    depths = {}
+    for command, files in OUTPUT_FILES.items():
+        for pattern in files:
+            parts = pattern.split("/")
+            if parts[0] == "runs" and parts[-1] == SUMS_NAME:
+                depths[command] = len(parts) - 1
+    return depths
 
 
 def _command_of(folder: Path) -> str | None:
@@ -170,7 +186,8 @@ def _own_run(command: str | None, folder: Path, nested: Path) -> bool:
     ``command`` writes with their own manifests; any other nested manifest vouches for
     nothing, so its files must be listed in ``folder``'s."""
     rel = nested.relative_to(folder).parts
-    return command in NESTED_RUN_DEPTH and len(rel) == NESTED_RUN_DEPTH[command] and rel[0] == "runs"
+    depths = _nested_run_depths()
+    return command in depths and len(rel) == depths[command] and rel[0] == "runs"
 
 
 def _hidden(p: Path, root: Path) -> bool:
@@ -240,7 +257,7 @@ def check_path(path: str | Path) -> list[FileReport]:
             checks.setdefault(folder / entry.name, []).append(("sha256", Check(entry.ok, entry.detail)))
         command = _command_of(folder)
         nested = [m for m in manifests if m != folder and folder in m.parents and _own_run(command, folder, m)]
-        unlisted = UNLISTED if command in STORE_COMMANDS else (SUMS_NAME,)
+        unlisted = UNLISTED if command in _store_commands() else (SUMS_NAME,)
         for p in entries:
             if folder not in p.parents or p in listed or any(m in p.parents for m in nested):
                 continue
