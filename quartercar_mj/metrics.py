@@ -210,22 +210,35 @@ def objective_series(traj, objective: Mapping[str, Any], *, passive: bool = Fals
 
 
 def objective_J(
-    traj, objective: Mapping[str, Any], dt_s: float, *, passive: bool = False, cutoff_hz: float = J_CUTOFF_HZ
+    traj,
+    objective: Mapping[str, Any],
+    dt_s: float,
+    *,
+    passive: bool = False,
+    cutoff_hz: float = J_CUTOFF_HZ,
+    from_s: float = 0.0,
 ) -> float:
     """The report's ``J``: per-tick objective, first-order low-passed, averaged over the run.
 
     Parameters
     ----------
     traj, objective, passive
-        See :func:`objective_series`.
+        See :func:`objective_series`; ``traj`` needs ``t_s`` when ``from_s`` is above 0.
     dt_s : float
         Tick period [s].
     cutoff_hz : float
         Low-pass cut-off [Hz] (:data:`J_CUTOFF_HZ`); zero initial filter state, as the
         report starts from rest.
+    from_s : float
+        Average only the ticks at or after this time [s] (a scoring window that ends with
+        the run). The filter still runs from the start, so the window's first ticks carry
+        what came before it for about its time constant (0.16 s at 1 Hz).
     """
     b, a = _j_lowpass(cutoff_hz, 1.0 / dt_s)
-    return float(np.mean(signal.lfilter(b, a, objective_series(traj, objective, passive=passive))))
+    filtered = signal.lfilter(b, a, objective_series(traj, objective, passive=passive))
+    if from_s > 0:
+        filtered = filtered[np.asarray(traj["t_s"], float) >= from_s - 1e-9]
+    return float(np.mean(filtered)) if filtered.size else float("nan")
 
 
 @lru_cache(maxsize=8)

@@ -17,6 +17,7 @@ Artifacts in the output directory:
 from __future__ import annotations
 
 import concurrent.futures as cf
+import math
 import multiprocessing
 import sys
 import time
@@ -38,7 +39,12 @@ from ..reproduction.report import (
     vehicle_modes,
     write_claims_csv,
 )
-from ..reproduction.studies import TIME_HISTORY_SPEED_MPS, report_studies
+from ..reproduction.studies import (
+    REIDENTIFY_HISTORY_SPEED_MPS,
+    REIDENTIFY_SETTLE_S,
+    TIME_HISTORY_SPEED_MPS,
+    report_studies,
+)
 from ..store import Store
 from ..studies.execute import StudyOutcome, make_executor, run_studies
 from ..studies.grid import SWEEP_RRD_METRICS
@@ -51,16 +57,31 @@ from .study_dir import check_study_inputs, remove_stale, studies_key
 TIME_HISTORY_LABELS = ("passive", "gpc-implicit", "lqr-preview")
 
 
+# Figure 17's time history: the re-identified GPC implicit against the passive car.
+REIDENTIFIED = "gpc-implicit re-identified"
+
+
+def _history_speed(rows: Sequence[Mapping[str, Any]]) -> float:
+    """The speed [m/s] of the rows nearest figure 17's time history (the one the study keeps)."""
+    return min({float(r["speed_mps"]) for r in rows}, key=lambda v: abs(math.log(v / REIDENTIFY_HISTORY_SPEED_MPS)))
+
+
 def figure_trajectories(rows: Sequence[Mapping[str, Any]], store: Store) -> dict[str, Any]:
     """The stored time-history trajectories :func:`write_figures` draws, by label (absent
-    where the store has none)."""
-    th = pick(rows, "6.1-time-histories")
+    where the store has none); figure 17's under ``"6.3-reidentification: LABEL"``."""
     out = {}
-    for label in TIME_HISTORY_LABELS:
-        sel = [r for r in th if r["label"] == label]
-        traj = store.trajectory(sel[0]["key"]) if sel else None
-        if traj is not None:
-            out[label] = traj
+    for study, wanted, prefix in (
+        ("6.1-time-histories", TIME_HISTORY_LABELS, ""),
+        ("6.3-reidentification", ("passive", REIDENTIFIED), "6.3-reidentification: "),
+    ):
+        th = pick(rows, study)
+        if prefix and th:  # the one speed whose trajectories the study keeps
+            th = [r for r in th if float(r["speed_mps"]) == _history_speed(th)]
+        for label in wanted:
+            sel = [r for r in th if r["label"] == label]
+            traj = store.trajectory(sel[0]["key"]) if sel else None
+            if traj is not None:
+                out[prefix + label] = traj
     return out
 
 
@@ -136,11 +157,38 @@ def write_figures(
     for fid, study, title in (
         ("fig15", "6.3-identification-gpc-implicit", "GPC implicit: identification disturbance"),
         ("fig16", "6.3-identification-gpc-explicit", "GPC explicit: identification disturbance"),
-        ("fig17", "6.3-reidentification", "Closed-loop re-identification of GPC implicit"),
     ):
         sel = pick(rows, study)
         if sel:
             figures.normalized_vs_speed(sel, save(fid, f"{fid}-{study}.png"), f"{title} (light vehicle, sine road)")
+    reid = pick(rows, "6.3-reidentification")
+    start = next((float(r["window_from_s"]) for r in reid if "window_from_s" in r), float("nan"))
+    if reid:
+        figures.normalized_vs_speed(
+            reid,
+            save("fig17", "fig17-6.3-reidentification.png"),
+            f"Closed-loop re-identification of GPC implicit (light vehicle, sine road): scored from t = {start:g} s "
+            f"({REIDENTIFY_SETTLE_S:g} s after the last identification's switch) and over the whole run",
+            panels=(
+                ("norm_response_window", f"normalized response\nt >= {start:g} s [-]"),
+                ("norm_response", "normalized response\nwhole run [-]"),
+            ),
+        )
+    traj = trajectories.get(f"6.3-reidentification: {REIDENTIFIED}")
+    if traj is not None:
+        spans = figures.phase_spans(traj)
+        figures.time_history(
+            traj,
+            save("fig17", "fig17-reidentification-time-history.png"),
+            f"GPC implicit re-identified in closed loop in real time, light vehicle, sine road at "
+            f"{_history_speed(reid):g} m/s: shaded, each closed-loop identification "
+            f"({', '.join(f'{a:g}-{b:g} s' for a, b in spans) or 'none'}), its law taking over at the end of the "
+            f"shading (the identification before the run is a separate experiment); vertical line: the scoring "
+            f"window starts; dashed: passive",
+            passive=trajectories.get("6.3-reidentification: passive"),
+            spans_s=spans,
+            marks_s=(start,) if math.isfinite(start) else (),
+        )
     weights = pick(rows, "6.4-control-weights")
     for alg, fid in WEIGHT_FIGURES.items():
         sel = [r for r in weights if r["label"].startswith(f"{alg} R=") or r["label"] == "passive"]

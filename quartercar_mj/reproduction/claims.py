@@ -25,7 +25,15 @@ import numpy as np
 
 from ..fmt import number
 from ..studies.grid import COMMAND_ONSET_FRACTION, CURB_PREDROP_MARGIN_S, CURB_SETTLING_BAND
-from .studies import ALGORITHMS, REIDENTIFY_AT_S, TIME_HISTORY_SPEED_MPS, WEIGHTS_R
+from .studies import (
+    ALGORITHMS,
+    MULTISINE_LABEL,
+    REIDENTIFY_AT_S,
+    REIDENTIFY_SCORE_FROM_S,
+    REIDENTIFY_SETTLE_S,
+    TIME_HISTORY_SPEED_MPS,
+    WEIGHTS_R,
+)
 
 Rows = Sequence[Mapping[str, Any]]
 
@@ -675,6 +683,39 @@ def _sine_id_hz(label: str) -> float:
     return float(label.split()[2])
 
 
+def _variant_of(label: str, base: str) -> bool:
+    """``label`` is a labelled variant of identification ``base`` (``"BASE (cutoff 0.0001)"``)."""
+    return label.startswith(base + " (") and label.endswith(")")
+
+
+def _broadband(rows: Rows, out: Sequence[str]) -> tuple[list[str], list[str]]:
+    """The broadband (not sine) identifications of an identification study's ``rows``.
+
+    Returns
+    -------
+    tested : list of str
+        Labels with a law: the exact fits that were not refused and every labelled variant
+        (:func:`_variant_of`) that was not.
+    untested : list of str
+        Refused labels none of whose variants has a law: no evidence for that disturbance,
+        which caps a verdict at partly.
+    """
+    broad = [lab for lab in labels(rows) if lab != "passive" and not lab.startswith("ID sine")]
+    tested = [lab for lab in broad if lab not in out]
+    untested = [lab for lab in out if lab in broad and not any(_variant_of(t, lab) for t in tested)]
+    return tested, untested
+
+
+def _fit_note(rows: Rows, label: str) -> str:
+    """`` (rank R, condition C)`` of a labelled variant's identification, from its first row."""
+    if not label.startswith(MULTISINE_LABEL):
+        return ""
+    sel = [r for r in rows if r["label"] == label and math.isfinite(float(r.get("id_fit_rank", math.nan)))]
+    if not sel:
+        return ""
+    return f" (fit rank {int(float(sel[0]['id_fit_rank']))}, condition {_fmt(float(sel[0]['id_fit_condition']))})"
+
+
 @claim(
     "C12",
     section="6.3",
@@ -685,8 +726,10 @@ def _sine_id_hz(label: str) -> float:
     criterion="(a) every sine ID has a valid speed, and in order of ID frequency their sets of valid speeds "
     "differ and their geometric centres (sine road: Hz) rise strictly from each to the next (identical sets "
     "are no shift; an ID valid nowhere shows no band, and leaving it out would raise the verdict) and (b) "
-    "white-noise and multi-sine IDs are invalid (response <= 0) at some speed; both = "
-    "reproduced, one = partly; a refused ID is left out and caps the verdict at partly",
+    "white-noise and multi-sine IDs are invalid (response <= 0) at some speed, each labelled multi-sine "
+    "variant (truncated fit at a stated data resolution, higher ARX order) entering as such; both = "
+    "reproduced, one = partly; a refused ID is left out and, unless a variant of it has a law, caps the "
+    "verdict at partly",
     study=ID_IMPLICIT,
     needs=("ID white noise",),
 )
@@ -723,16 +766,20 @@ def c12(ctx: Context) -> Outcome:
     )
     if out:
         ev.append(f"identification refused (data cannot support the model), left out: {', '.join(out)}")
-    multi = [lab for lab in labels(sel) if not lab.startswith("ID sine") and lab not in ("passive", *out)]
+    multi, untested = _broadband(sel, out)
     not_all = True
+    lowest = []
     for lab in multi:
         worst = float(np.nanmin(curve(sel, lab, "norm_response")[1]))
         not_all = not_all and worst <= 0
         m.add(f"{lab} lowest response", worst, 0.0)
+        lowest.append(f"{lab}{_fit_note(sel, lab)} {_fmt(worst)}")
+    ev.append("(b) lowest response: " + ", ".join(lowest))
     parts = int(shifts) + int(not_all)
     verdict = REPRODUCED if parts == 2 else PARTLY if parts == 1 else NOT
-    # A refused identification is no evidence for (b): leaving it out must not raise the verdict.
-    return Outcome(PARTLY if out and verdict == REPRODUCED else verdict, "; ".join(ev), m)
+    # A refused identification without a tested variant is no evidence for (b): leaving it
+    # out must not raise the verdict.
+    return Outcome(PARTLY if untested and verdict == REPRODUCED else verdict, "; ".join(ev), m)
 
 
 @claim(
@@ -740,8 +787,11 @@ def c12(ctx: Context) -> Outcome:
     section="6.3",
     text="GPC explicit improves with white-noise or composite identification disturbances.",
     figures=("fig16",),
-    criterion="mean normalized response over speeds of both broadband IDs above every sine ID = reproduced; "
-    "above the sine IDs' average = partly; a refused broadband ID caps the verdict at partly",
+    criterion="mean normalized response over speeds of the broadband IDs (white noise and the multi-sine) above "
+    "every sine ID = reproduced, above the sine IDs' average = partly, else not; each labelled multi-sine variant "
+    "(truncated fit at a stated data resolution, higher ARX order) is one reading of the multi-sine, judged "
+    "with the white noise: every reading reproduced = reproduced, every one not = not reproduced, else partly; a "
+    "refused broadband ID none of whose variants has a law caps the verdict at partly",
     study=ID_EXPLICIT,
     needs=("ID white noise", "ID sine 10 Hz"),
 )
@@ -754,17 +804,32 @@ def c13(ctx: Context) -> Outcome:
         for lab in labels(sel)
         if lab not in ("passive", *out)
     }
+    tested, untested = _broadband(sel, out)
     sines = [v for k, v in mean.items() if k.startswith("ID sine")]
-    broad = [v for k, v in mean.items() if not k.startswith("ID sine")]
-    verdict = REPRODUCED if min(broad) > max(sines) else PARTLY if min(broad) > float(np.mean(sines)) else NOT
-    m.add("lowest broadband - best sine mean response", min(broad) - max(sines), 0.0)
-    if verdict != REPRODUCED:
-        m.add("lowest broadband - sine average", min(broad) - float(np.mean(sines)), 0.0)
-    text = "mean normalized response: " + ", ".join(f"{k} {_fmt(v)}" for k, v in mean.items())
+    best_sine, sine_mean = max(sines), float(np.mean(sines))
+    multi = [k for k in tested if k.startswith(MULTISINE_LABEL)]
+    others = [k for k in tested if k not in multi]
+    readings = {k: others + [k] for k in multi} if multi else {"": others}
+    per: dict[str, str] = {}
+    for name, labs in readings.items():
+        low = min(mean[k] for k in labs)
+        per[name] = REPRODUCED if low > best_sine else PARTLY if low > sine_mean else NOT
+        m.add(f"{name or 'broadband'}: lowest broadband - best sine mean response", low - best_sine, 0.0)
+        if per[name] != REPRODUCED:
+            m.add(f"{name or 'broadband'}: lowest broadband - sine average", low - sine_mean, 0.0)
+    found = set(per.values())
+    verdict = found.pop() if len(found) == 1 else PARTLY
+    text = "mean normalized response: " + ", ".join(f"{k}{_fit_note(sel, k)} {_fmt(v)}" for k, v in mean.items())
+    if len(readings) > 1:
+        text += "; with the white noise, per reading of the multi-sine: " + ", ".join(
+            f"{k[len(MULTISINE_LABEL) :].strip() or 'exact fit'} {v}" for k, v in per.items()
+        )
     if out:
+        text += f"; identification refused (data cannot support the model), left out: {', '.join(out)}"
+    if untested:
         # No evidence about the refused disturbance: leaving it out must not raise the verdict.
         verdict = PARTLY if verdict == REPRODUCED else verdict
-        text += f"; identification refused (data cannot support the model), left out: {', '.join(out)}"
+        text += f" (no tested variant of {', '.join(untested)}: capped at partly)"
     return Outcome(verdict, text, m)
 
 
@@ -774,22 +839,54 @@ def c13(ctx: Context) -> Outcome:
     text="Closed-loop re-identification at the operating speed makes GPC implicit outperform GPC "
     "explicit on a periodic disturbance.",
     figures=("fig17",),
-    criterion=f"re-identification starts at t = {REIDENTIFY_AT_S} s "
-    "of each run (light vehicle, sine road, J over the whole run); normalized response above GPC explicit at "
-    ">= 70 % of speeds = reproduced, >= 40 % = partly",
+    criterion="light vehicle, sine road: GPC implicit re-identified in closed loop, in real time, at t = "
+    + ", ".join(f"{t:g}" for t in REIDENTIFY_AT_S)
+    + " s (each identification's law taking over when it ends); each algorithm scored over the window from "
+    f"{REIDENTIFY_SETTLE_S:g} s after the last switch to the end of the run (t >= {REIDENTIFY_SCORE_FROM_S:g} s: "
+    "norm_response_window, the whole-run score beside it); normalized response above GPC explicit at >= 70 % "
+    "of speeds = reproduced, >= 40 % = partly; a run whose last switch leaves less than that before the window "
+    "is not evaluable",
     study=REID,
     needs=("gpc-implicit re-identified", "gpc-explicit"),
 )
 def c14(ctx: Context) -> Outcome:
     sel = pick(ctx.rows, REID)
     m = Margins()
-    s, re = curve(sel, "gpc-implicit re-identified", "norm_response")
-    _, ex = curve(sel, "gpc-explicit", "norm_response")
+    s, re = curve(sel, "gpc-implicit re-identified", "norm_response_window")
+    _, ex = curve(sel, "gpc-explicit", "norm_response_window")
+    if not (np.isfinite(re).any() and np.isfinite(ex).any()):
+        return Outcome(
+            UNTESTED,
+            "no windowed score (norm_response_window) in the rows: the study was run without its scoring window",
+            m,
+        )
+    starts = {float(r["window_from_s"]) for r in sel if math.isfinite(float(r.get("window_from_s", math.nan)))}
+    reid = [r for r in sel if r["label"] == "gpc-implicit re-identified"]
+    switches = [float(r.get("last_switch_s", math.nan)) for r in reid]
+    last = max((t for t in switches if math.isfinite(t)), default=math.nan)
+    start = min(starts) if starts else math.nan
+    if math.isfinite(last) and not last + REIDENTIFY_SETTLE_S <= start + 1e-9:
+        return Outcome(
+            UNTESTED,
+            f"the last law switch at t = {_fmt(last)} s leaves less than {REIDENTIFY_SETTLE_S:g} s before the scoring "
+            f"window (from {_fmt(start)} s)",
+            m,
+        )
+    _, re_all = curve(sel, "gpc-implicit re-identified", "norm_response")
+    _, ex_all = curve(sel, "gpc-explicit", "norm_response")
     frac = float(np.mean(re > ex))
+    n_ids = sorted({int(float(r.get("reidentifications", 0) or 0)) for r in reid})
+    when = (
+        f"{'/'.join(map(str, n_ids))} closed-loop identifications, last switch at t = {_fmt(last)} s"
+        if math.isfinite(last)
+        else "no closed-loop switch (identified before the run)"
+    )
     return Outcome(
         _fraction_verdict([frac], m),
-        f"re-identified GPC implicit above GPC explicit at {int(np.sum(re > ex))}/"
-        f"{len(s)} speeds; median responses {_fmt(med(re))} vs {_fmt(med(ex))}",
+        f"{when}; scored from t = {_fmt(start)} s: re-identified GPC implicit above GPC explicit at "
+        f"{int(np.sum(re > ex))}/{len(s)} speeds, median responses {_fmt(med(re))} vs {_fmt(med(ex))} "
+        f"(per speed {', '.join(f'{v:g} m/s {_fmt(a)}/{_fmt(b)}' for v, a, b in zip(s, re, ex))}); whole run: "
+        f"above at {int(np.sum(re_all > ex_all))}/{len(s)}, medians {_fmt(med(re_all))} vs {_fmt(med(ex_all))}",
         m,
     )
 

@@ -24,9 +24,14 @@ from .claims import NOT, PARTLY, REPRODUCED, THIN, UNTESTED, Claim, curve, label
 from .studies import (
     FULL,
     ID_SINE_HZ,
+    MULTISINE_CUTOFFS,
+    MULTISINE_HIGH_ORDER,
     PREVIEW_HORIZONS,
     QUICK,
     REIDENTIFY_AT_S,
+    REIDENTIFY_DURATION_S,
+    REIDENTIFY_SCORE_FROM_S,
+    REIDENTIFY_SETTLE_S,
     TIME_HISTORY_SPEED_MPS,
     UNSATURATED,
     UNSATURATED_LIMIT_N,
@@ -112,7 +117,13 @@ def decisions(quick: bool) -> list[str]:
         "(the report does not name the road).",
         f"Section 6.3: light vehicle, sine road; identification roads: sine at {ID_SINE_HZ} Hz, white noise, "
         f"and the 1-5-7-11-17 Hz multi-sine; the other identification settings are the tables' (400 samples, ARX "
-        f"order 6). Figure 17: closed-loop re-identification starting at t = {REIDENTIFY_AT_S} s of every run.",
+        f"order 6), and labelled variants of the multi-sine: the data's directions below id_cutoff = "
+        f"{' and '.join(f'{c:g}' for c in MULTISINE_CUTOFFS)} x the largest singular value of the column-scaled "
+        f"data matrix dropped (truncated SVD), and ARX order {MULTISINE_HIGH_ORDER}. Figure 17: GPC implicit "
+        f"re-identified in closed loop, in real time, by identifications starting at t = "
+        f"{', '.join(f'{t:g}' for t in REIDENTIFY_AT_S)} s ({REIDENTIFY_DURATION_S:g} s runs), each law taking over "
+        f"when its identification ends; scored from t = {REIDENTIFY_SCORE_FROM_S:g} s ({REIDENTIFY_SETTLE_S:g} s "
+        f"after the last switch) to the end, the whole-run score beside it.",
         f"Section 6.4: force weight R in {WEIGHTS_R} with the table's state weights, light vehicle on the Perryman 3 "
         "stand-in (the report does not name the road or the values).",
         "Extensions (beyond the report): GPC with preview in the 6.1 grid; the LQR `relative` state convention "

@@ -8,11 +8,12 @@ figures, ``results.csv`` and ``REPRODUCTION.md``.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, replace
 
 from ..params import vehicle
 from ..profiles import LITERAL, Profile, apply_controller, apply_road
-from ..spec import ControllerSpec, RoadSpec
+from ..spec import ControllerSpec, RoadSpec, RunSpec
 from ..studies.grid import PASSIVE, Study, Variant, log_speeds
 
 ALGORITHMS = ("lqr", "lqr-preview", "gpc-implicit", "gpc-explicit")
@@ -24,8 +25,28 @@ PREVIEW_HORIZONS = (0, 1, 2, 5, 10, 20, 50, 100)
 # Section 6.3: sine identification roads [Hz] besides the table's 10 Hz, white noise and
 # the 1-5-7-11-17 Hz multi-sine.
 ID_SINE_HZ = (2.0, 5.0, 10.0, 20.0)
-# Figure 17: closed-loop re-identification starts this far into each run [s].
-REIDENTIFY_AT_S = (1.0,)
+# Figure 17 ("multiple system identifications ... of closed loop system in real-time"):
+# GPC implicit re-identifies in closed loop twice, each identification starting at these
+# times [s] and switching laws when its id_samples ticks end (1-5 s, 6-10 s; the second
+# identifies under the first's law).
+REIDENTIFY_AT_S = (1.0, 6.0)
+# The re-identification study's runs are this long [s], so that the scoring window after
+# the last switch holds several periods at every speed.
+REIDENTIFY_DURATION_S = 20.0
+# The window figure 17 makes its point on starts this long after the last switch [s]: the
+# 1 Hz first-order filter of J has then forgotten the previous law and the excitation
+# (time constant 0.16 s; e^-6 after 1 s).
+REIDENTIFY_SETTLE_S = 1.0
+REIDENTIFY_SCORE_FROM_S = REIDENTIFY_AT_S[-1] + ControllerSpec().id_samples * RunSpec.control_dt_s + REIDENTIFY_SETTLE_S
+# Figure 17's time history is drawn at the grid speed nearest this one [m/s].
+REIDENTIFY_HISTORY_SPEED_MPS = 5.0
+# Section 6.3 multi-sine identification: the exact fit (refused: the data do not determine
+# it) and variants that can be tested: the data matrix's directions below id_cutoff x the
+# largest singular value dropped (truncated SVD, a stated data resolution), and a higher
+# ARX order whose lags resolve the five-tone road (docs/decisions.md#identification-quality).
+MULTISINE_LABEL = "ID multi-sine 1-5-7-11-17 Hz"
+MULTISINE_CUTOFFS = (1e-4, 1e-3)
+MULTISINE_HIGH_ORDER = 16
 # Section 6.4: force weights R around the tables' R = 1 (state weights at table values).
 WEIGHTS_R = (0.1, 1.0, 10.0, 100.0)
 # Diagnostics: an actuator limit no run reaches [N] (the LQR forms without saturation).
@@ -121,10 +142,21 @@ def report_studies(quick: bool = False, profile: Profile = LITERAL) -> list[Stud
                     passive,
                     *(_v(f"ID sine {f:g} Hz", form, id_disturbance="sine", id_frequency_Hz=f) for f in id_sines),
                     _v("ID white noise", form, id_disturbance="white"),
-                    _v("ID multi-sine 1-5-7-11-17 Hz", form, id_disturbance="multisine"),
+                    _v(MULTISINE_LABEL, form, id_disturbance="multisine"),
+                    *(
+                        _v(f"{MULTISINE_LABEL} (cutoff {c:g})", form, id_disturbance="multisine", id_cutoff=c)
+                        for c in MULTISINE_CUTOFFS
+                    ),
+                    _v(
+                        f"{MULTISINE_LABEL} (order {MULTISINE_HIGH_ORDER})",
+                        form,
+                        id_disturbance="multisine",
+                        arx_order=MULTISINE_HIGH_ORDER,
+                    ),
                 ),
             )
         )
+    history_speed = min(grid.others, key=lambda v: abs(math.log(v / REIDENTIFY_HISTORY_SPEED_MPS)))
     studies += [
         _study(
             "6.3-reidentification",
@@ -140,6 +172,9 @@ def report_studies(quick: bool = False, profile: Profile = LITERAL) -> list[Stud
                 _v("lqr", "lqr"),
                 _v("lqr-preview", "lqr-preview"),
             ),
+            duration_s=REIDENTIFY_DURATION_S,
+            score_from_s=REIDENTIFY_SCORE_FROM_S,
+            keep=(("light", "sine", history_speed),),
         ),
         _study(
             "6.4-control-weights",

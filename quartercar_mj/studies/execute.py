@@ -146,7 +146,7 @@ def run_groups(groups: Sequence[Group]) -> list[dict[str, Any]]:
             result, status = run(spec, key)
             rec = records.get(key)
             if rec is None:
-                rec = records[key] = _record(spec, key, result, status, passive, ref_metrics, dt)
+                rec = records[key] = _record(spec, key, result, status, passive, ref_metrics, dt, group.score_from_s)
                 if reference_only:
                     rec["reference_only"] = True
             elif not reference_only:
@@ -156,8 +156,13 @@ def run_groups(groups: Sequence[Group]) -> list[dict[str, Any]]:
     return list(records.values())
 
 
-def _record(spec: RunSpec, key: str, result, status: str, passive, ref_metrics, dt: float) -> dict[str, Any]:
-    """The store record of one run (no trajectory); ``passive`` is the group's passive result."""
+def _record(
+    spec: RunSpec, key: str, result, status: str, passive, ref_metrics, dt: float, score_from_s: float | None = None
+) -> dict[str, Any]:
+    """The store record of one run (no trajectory); ``passive`` is the group's passive result.
+
+    With ``score_from_s`` the run is also scored from that time to its end
+    (:attr:`~quartercar_mj.studies.grid.Study.score_from_s`)."""
     rec: dict[str, Any] = {"key": key, "spec": spec.to_dict(), "status": status, "trajectory": None}
     if result is None:
         rec.update(controller={}, metrics={})
@@ -172,10 +177,46 @@ def _record(spec: RunSpec, key: str, result, status: str, passive, ref_metrics, 
         metrics["J_open"] = objective_J(passive.trajectory, objective, dt, passive=True)
         # The sensor objective: the same outputs and Q without the force term (section 6.4).
         metrics["J_sensor"] = objective_J(result.trajectory, objective, dt, passive=True)
+        if score_from_s is not None:
+            jw = objective_J(result.trajectory, objective, dt, from_s=score_from_s)
+            jw_open = objective_J(passive.trajectory, objective, dt, passive=True, from_s=score_from_s)
+            metrics.update(
+                window_from_s=float(score_from_s),
+                J_window=jw,
+                J_open_window=jw_open,
+                norm_response_window=1.0 - jw / jw_open if jw_open > 0 else nan,
+            )
     else:
         metrics.update(J=nan, J_open=nan, J_sensor=nan)
+    metrics.update(identification_metrics(result.controller_info))
     rec.update(controller=result.controller_info, metrics=against_reference(metrics, ref_metrics, passive=is_passive))
     return rec
+
+
+def identification_metrics(info: dict[str, Any]) -> dict[str, float]:
+    """What a run's identifications were, as numbers (empty for a controller that identifies nothing).
+
+    Returns
+    -------
+    dict
+        ``id_fit_rank`` and ``id_fit_condition`` of the identification before the run (the
+        numerical rank and effective condition number of its column-scaled data matrix at
+        the fit's resolution, :func:`~quartercar_mj.controllers.sysid.fit_condition`), and for
+        closed-loop re-identifications their count ``reidentifications`` and the time
+        ``last_switch_s`` [s] at which the last one's law took over (NaN if none switched).
+    """
+    ids = info.get("identifications") or []
+    if not ids:
+        return {}
+    closed = [h for h in ids if h.get("closed_loop")]
+    switches = [float(h["t_switch_s"]) for h in closed if h.get("t_switch_s") is not None]
+    finite = [t for t in switches if math.isfinite(t)]
+    return {
+        "id_fit_rank": float(ids[0].get("fit_rank", math.nan)),
+        "id_fit_condition": float(ids[0].get("fit_condition", math.nan)),
+        "reidentifications": float(len(closed)),
+        "last_switch_s": max(finite) if finite else math.nan,
+    }
 
 
 # Reason stored for a case whose worker process died on both of its attempts.

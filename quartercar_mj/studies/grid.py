@@ -98,6 +98,7 @@ class Group:
     rig: RigSpec | None = None
     rig_masses: MassMode = "scaled"
     rig_changes: tuple[tuple[str, Any], ...] = ()
+    score_from_s: float | None = None
 
     def spec(self, controller: ControllerSpec) -> RunSpec:
         """The run spec of ``controller`` at this group's grid point.
@@ -204,6 +205,11 @@ class Study:
         (a sweep file's ``rig = {...}`` table), so every vehicle keeps its own rig.
     rig_masses : {"scaled", "vehicle"}
         How the rig carries each vehicle (:func:`quartercar_mj.rig_spec.represent`).
+    score_from_s : float, optional
+        Besides the whole-run objective, score every run from this time [s] to its end too
+        (``J_window``, ``J_open_window``, ``norm_response_window``; e.g. after a closed-loop
+        re-identification has switched laws). A run shared with another study is scored
+        with the window of the study that first stores it (``window_from_s`` records it).
     """
 
     name: str
@@ -221,9 +227,15 @@ class Study:
     rig_masses: MassMode = "scaled"
     seeds: tuple[int, ...] = ()
     rig_changes: tuple[tuple[str, Any], ...] = ()
+    score_from_s: float | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "seeds", tuple(self.seeds))
+        w = self.score_from_s
+        if w is not None and (isinstance(w, bool) or not isinstance(w, (int, float)) or not 0 <= w < self.duration_s):
+            raise InputError(
+                f"study {self.name!r}: score_from_s={w!r} must be a time [s] in [0, duration_s={self.duration_s:g})"
+            )
         for s in self.seeds:
             if isinstance(s, bool) or not isinstance(s, int) or s < 0:
                 raise InputError(f"study {self.name!r}: seed {s!r} must be an integer >= 0")
@@ -362,6 +374,7 @@ class Study:
                 self.rig,
                 self.rig_masses,
                 self.rig_changes,
+                self.score_from_s,
             )
             for veh in self.vehicles
             for road in self.roads

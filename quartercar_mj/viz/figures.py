@@ -144,6 +144,7 @@ def time_history(
     window_s: tuple[float, float] | None = None,
     marks_s: Sequence[float] = (),
     passive: Mapping[str, np.ndarray] | None = None,
+    spans_s: Sequence[tuple[float, float]] = (),
 ) -> Path:
     """Road and body heights, chassis acceleration and actuator force against time.
 
@@ -158,6 +159,8 @@ def time_history(
         Times drawn as vertical lines (e.g. the tire reaching the curb).
     passive : mapping, optional
         The open-loop run at the same speed, drawn dashed for comparison.
+    spans_s : sequence of (float, float)
+        Time ranges [s] shaded on every panel (e.g. identifications, :func:`phase_spans`).
     """
     plt = _pyplot()
     fig, axes = plt.subplots(3, 1, figsize=(7.5, 7.0), sharex=True)
@@ -187,9 +190,25 @@ def time_history(
         a.grid(True, alpha=0.3)
         for m in marks_s:
             a.axvline(m, color="k", lw=0.6, ls="--")
+        for lo, hi in spans_s:
+            a.axvspan(lo, hi, color="0.5", alpha=0.2, lw=0)
     fig.suptitle(textwrap.fill(title, 90), fontsize=9)
     fig.tight_layout()
     return _save(fig, path)
+
+
+def phase_spans(
+    traj: Mapping[str, np.ndarray], column: str = "ctrl.phase", value: float = 0.0
+) -> list[tuple[float, float]]:
+    """The time ranges [s] over which a trajectory's ``column`` equals ``value``
+    (default: a GPC's identifications, ``ctrl.phase`` 0), each from its first tick to the
+    tick after its last (or the last tick); empty without the column."""
+    if column not in traj:
+        return []
+    t = np.asarray(traj["t_s"], float)
+    on = np.asarray(traj[column], float) == value
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], on.astype(int), [0]])))
+    return [(float(t[a]), float(t[min(b, len(t) - 1)])) for a, b in zip(edges[::2], edges[1::2])]
 
 
 def metric_vs_parameter(
