@@ -72,7 +72,7 @@ CHOICES: tuple[Choice, ...] = (
         "reidentify",
         "operating-point",
         "re-identified GPC implicit identifies on a sine at the operating frequency (speed / wavelength) "
-        "instead of re-fitting in closed loop from t = 1 s",
+        "instead of re-fitting in closed loop in real time (identifications from t = 1 s and 6 s)",
         'report section 6.3: "performing real-time system identification at new operating speed ... This '
         'allows the algorithm to use a control law optimized over the current operating range"',
     ),
