@@ -444,9 +444,10 @@ def test_grid_halves_flag_a_claim_that_flips():
     """C14 at four speeds: the re-identified law wins at the two even speeds only, so the verdict (0.5: partly)
     is 'reproduced' on the even and 'not reproduced' on the odd half: grid-sensitive."""
     speeds = (1.0, 2.0, 4.0, 8.0)
-    rows = [row("6.3-reidentification", "gpc-explicit", s, norm_response=0.0) for s in speeds]
+    # C14 reads the score after the last law switch (norm_response_window).
+    rows = [row("6.3-reidentification", "gpc-explicit", s, norm_response_window=0.0) for s in speeds]
     rows += [
-        row("6.3-reidentification", "gpc-implicit re-identified", s, norm_response=0.1 if i % 2 == 0 else -0.1)
+        row("6.3-reidentification", "gpc-implicit re-identified", s, norm_response_window=0.1 if i % 2 == 0 else -0.1)
         for i, s in enumerate(speeds)
     ]
     c14 = by_id(rows, check_grid=True)["C14"]
