@@ -226,6 +226,7 @@ def test_study_window_must_lie_inside_the_run():
     assert Study("w", "w", variants=variants, score_from_s=11.0, **kw).groups()[0].score_from_s == 11.0
 
 
+@pytest.mark.slow  # builds a plant and runs three 4 s runs (~10 s on 2 loaded cores)
 def test_study_records_the_window_and_the_switches():
     """A re-identified run's record holds the window score of the study (the same J over the
     window, the passive run's over the same window) and when its law switched."""
