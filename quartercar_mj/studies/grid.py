@@ -115,6 +115,7 @@ class Group:
     latency_ticks: int = 0
     loss_rate: float = 0.0
     plant_options: PlantOptions = field(default_factory=PlantOptions)
+    score_from_s: float | None = None
 
     def variant_spec(self, variant: Variant) -> RunSpec:
         """The run spec of one of the group's variants (its own plant options, if any)."""
@@ -240,6 +241,11 @@ class Study:
     plant_options : PlantOptions
         Sensor noise and bias, actuator bandwidth or the semi-active damper of every run
         (the passive and reference runs too); a mapping of its fields is accepted.
+    score_from_s : float, optional
+        Besides the whole-run objective, score every run from this time [s] to its end too
+        (``J_window``, ``J_open_window``, ``norm_response_window``; e.g. after a closed-loop
+        re-identification has switched laws). A run shared with another study is scored
+        with the window of the study that first stores it (``window_from_s`` records it).
     """
 
     name: str
@@ -260,6 +266,7 @@ class Study:
     latency_ticks: int = 0
     loss_rate: float = 0.0
     plant_options: PlantOptions = field(default_factory=PlantOptions)
+    score_from_s: float | None = None
 
     def __post_init__(self) -> None:
         try:
@@ -271,6 +278,11 @@ class Study:
         if not isinstance(self.plant_options, PlantOptions):
             raise InputError(f"study {self.name!r}: plant_options={self.plant_options!r} must be a table")
         object.__setattr__(self, "seeds", tuple(self.seeds))
+        w = self.score_from_s
+        if w is not None and (isinstance(w, bool) or not isinstance(w, (int, float)) or not 0 <= w < self.duration_s):
+            raise InputError(
+                f"study {self.name!r}: score_from_s={w!r} must be a time [s] in [0, duration_s={self.duration_s:g})"
+            )
         for s in self.seeds:
             if isinstance(s, bool) or not isinstance(s, int) or s < 0:
                 raise InputError(f"study {self.name!r}: seed {s!r} must be an integer >= 0")
@@ -412,6 +424,7 @@ class Study:
                 self.latency_ticks,
                 float(self.loss_rate),
                 self.plant_options,
+                self.score_from_s,
             )
             for veh in self.vehicles
             for road in self.roads
