@@ -473,20 +473,31 @@ def test_a_sweep_on_the_test_rig(test_controllers, tmp_path):
 
 
 def test_toml_profile_supplies_choices_that_the_file_can_override(tmp_path):
-    """``profile = "reader"``: the relative LQR state and the detrended Perryman 3 stand-in, except
-    where the file sets the option itself."""
+    """``profile = "corrected"``: the relative LQR state, except where the file sets the option itself;
+    ``literal+perryman3_highpass_m``: the detrended Perryman 3 stand-in but where the file sets it; no
+    profile: the controllers' own defaults (GPC horizon 20 ticks), a profile: the ARX order."""
     path = tmp_path / "p.toml"
-    path.write_text(
-        'name = "p"\nvehicles = ["light"]\nspeeds_mps = [5.0]\nprofile = "reader"\n'
+    body = (
+        'name = "p"\nvehicles = ["light"]\nspeeds_mps = [5.0]\nPROFILE'
         'roads = ["perryman3", "sine", { kind = "perryman3", highpass_m = 10.0, iso_class = "C" }]\n'
         '[[controllers]]\nname = "lqr"\n'
         '[[controllers]]\nlabel = "lqr abs"\nname = "lqr"\nstate_convention = "absolute"\n'
+        '[[controllers]]\nname = "gpc-explicit"\n'
+        '[[controllers]]\nlabel = "gpc h=9"\nname = "gpc-explicit"\nhorizon = 9\n'
     )
+    path.write_text(body.replace("PROFILE", 'profile = "corrected"\n'))
     study = study_from_toml(path)
-    assert [v.controller.state_convention for v in study.variants] == ["relative", "absolute"]
-    assert [r.highpass_m for r in study.roads] == [pytest.approx(18.288), None, 10.0]
+    assert [v.controller.state_convention for v in study.variants[:2]] == ["relative", "absolute"]
+    assert [v.controller.horizon for v in study.variants[2:]] == [6, 9]
+    assert [r.highpass_m for r in study.roads] == [None, None, 10.0]
     assert study.reference.state_convention == "relative"
-    path.write_text(path.read_text().replace('"reader"', '"nope"'))
+    path.write_text(body.replace("PROFILE", 'profile = "literal+perryman3_highpass_m"\n'))
+    study = study_from_toml(path)
+    assert [r.highpass_m for r in study.roads] == [pytest.approx(18.288), None, 10.0]
+    assert [v.controller.state_convention for v in study.variants[:2]] == ["absolute", "absolute"]
+    path.write_text(body.replace("PROFILE", ""))
+    assert [v.controller.horizon for v in study_from_toml(path).variants[2:]] == [20, 9]
+    path.write_text(body.replace("PROFILE", 'profile = "nope"\n'))
     with pytest.raises(InputError, match="unknown profile"):
         study_from_toml(path)
 

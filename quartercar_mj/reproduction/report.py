@@ -12,7 +12,7 @@ import numpy as np
 from ..atomic import atomic_file
 from ..metrics import J_CUTOFF_HZ, WK_MIN_RATE_HZ
 from ..params import vehicle
-from ..profiles import LITERAL, Profile, ablation
+from ..profiles import CHOICES, LITERAL, Profile, ablation
 from ..record import software_versions
 from ..studies.grid import (
     COMMAND_ONSET_FRACTION,
@@ -351,16 +351,28 @@ def profiles_md(profiles: Sequence[Profile], verdicts: Mapping[str, Sequence[Cla
     """
     names = [p.name for p in profiles]
     steps = ablation()
-    lines = ["", "## Reading profiles", ""]
+    lines = [
+        "",
+        "## Reading profiles",
+        "",
+        "Every choice a profile makes, marked by what supports it: *stated* (the report's words, quoted whole), "
+        "*critique* (the report's own critique or remedy) or *convention* (the text is silent; the source named).",
+        "",
+    ]
+    for c in CHOICES:
+        lines.append(f"- `{c.field}`:")
+        for r in (c.literal, c.other):
+            lines.append(f"  - `{r.value!r}` ({r.basis}): {_md_escape(r.summary)}; support: {_md_escape(r.support)}.")
+    lines.append("")
     for p in profiles:
         switched = p.switched()
         if p in steps:
             (c,) = switched
-            lines.append(f"- `{p.name}`: `literal` with `{c.field} = {getattr(p, c.field)!r}` alone.")
+            r = c.reading(getattr(p, c.field))
+            lines.append(f"- `{p.name}`: `literal` with `{c.field} = {getattr(p, c.field)!r}` ({r.basis}) alone.")
             continue
-        lines.append(f"- `{p.name}`: {p.description}." + ("" if switched else " Every choice as in `literal`."))
-        for c in switched:
-            lines.append(f"  - {c.summary} (`{c.field} = {getattr(p, c.field)!r}`); support: {c.support}.")
+        taken = ", ".join(f"`{c.field} = {getattr(p, c.field)!r}` ({r.basis})" for c, r in p.readings())
+        lines.append(f"- `{p.name}`: {p.description}: {taken}.")
     lines += [
         "",
         "## Verdicts by profile",

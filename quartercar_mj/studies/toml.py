@@ -143,8 +143,9 @@ def study_from_toml(path: str | Path) -> Study:
         seed = [0, 1, 2, 3]                       #   road realizations,
         vehicle = { k_s_Npm = [15000, 20000] }    #   vehicle parameters (per vehicle)
         controller = { r = [0.1, 1.0, 10.0] }     #   and controller fields (per controller but passive)
-        profile = "reader"                        # optional: a reading profile's choices
-                                                  # (options given here win over it)
+        profile = "corrected"                     # optional: a reading profile's choices
+                                                  # (options given here win over it; none:
+                                                  # the controllers' own defaults)
         [[controllers]]
         name = "passive"
         [[controllers]]
@@ -213,7 +214,8 @@ def study_from_toml(path: str | Path) -> Study:
         raise InputError(f"study file {str(p)!r} lacks speeds_mps or speeds")
     if "profile" in data and not isinstance(data["profile"], str):
         raise InputError(f"profile={data['profile']!r} must be a profile name")
-    prof = profile(data.get("profile", "literal"))
+    # Without a profile a file takes the controllers' own defaults (ControllerSpec), not a reading's.
+    prof = profile(data["profile"]) if "profile" in data else None
     variants = []
     for entry in _toml_list("controllers", data["controllers"]):
         if not isinstance(entry, dict):

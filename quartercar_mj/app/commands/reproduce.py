@@ -18,7 +18,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         action="append",
         default=None,
         metavar="NAME",
-        help="reading profile to run (repeatable; default: literal, reader and literal's single switches "
+        help="reading profile to run (repeatable; default: literal, corrected and literal's single switches "
         "literal+FIELD); the first one's rows make the figures",
     )
     add_executor_arguments(p)
