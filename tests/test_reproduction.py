@@ -60,7 +60,7 @@ def test_quick_reproduce_writes_every_artifact(quick_out):
     md = (quick_out / "REPRODUCTION.md").read_text()
     for i in range(1, 19):
         assert re.search(
-            rf"^\| C{i} \| .* \| \*\*(reproduced|partly|not reproduced|not evaluated)\*\* \| [^|]+ \| [^|]+ \|$",
+            rf"^\| C{i} \| .* \| \*\*(reproduced|partly|not reproduced|not evaluated)\*\*( \| [^|]+){{3}} \|$",
             md,
             re.M,
         )
@@ -297,9 +297,8 @@ def row(study, label, speed, **metrics):
     return {"study": study, "label": label, "vehicle.name": "light", "road.kind": "sine", "speed_mps": speed, **metrics}
 
 
-def id_rows(valid_speeds_of):
+def id_rows(valid_speeds_of, speeds=(1.0, 2.0, 4.0, 8.0, 16.0)):
     """6.3 implicit rows: each sine ID valid (response 0.2) at its speeds, else -0.2; broadband IDs invalid at some."""
-    speeds = (1.0, 2.0, 4.0, 8.0, 16.0)
     out = []
     for hz, valid in valid_speeds_of.items():
         out += [
@@ -347,13 +346,15 @@ def test_a_refused_needed_variant_leaves_the_claim_not_evaluated():
 
 
 def test_c12_identical_valid_sets_are_no_shift():
-    """Three IDs valid at the same speeds and a fourth higher used to pass as a shift (rising centres)."""
-    same = id_rows({2.0: {2.0, 4.0}, 5.0: {2.0, 4.0}, 10.0: {2.0, 4.0}, 20.0: {4.0, 8.0}})
+    """Three IDs valid at the same speeds and a fourth higher used to pass as a shift (rising centres).
+    Every band here spans 15-30 Hz, about the report's 20 Hz."""
+    grid = (1.0, 5.0, 10.0, 20.0, 40.0, 80.0)
+    same = id_rows({2.0: {5.0, 20.0}, 5.0: {5.0, 20.0}, 10.0: {5.0, 20.0}, 20.0: {20.0, 40.0}}, grid)
     c12 = by_id(same)["C12"]
     assert c12.verdict == "partly" and "do not shift" in c12.evidence  # (b) holds, (a) does not
-    rising = id_rows({2.0: {1.0, 2.0}, 5.0: {2.0, 4.0}, 10.0: {4.0, 8.0}, 20.0: {8.0, 16.0}})
+    rising = id_rows({2.0: {1.0, 20.0}, 5.0: {5.0, 20.0}, 10.0: {10.0, 20.0, 40.0}, 20.0: {20.0, 40.0}}, grid)
     assert by_id(rising)["C12"].verdict == REPRODUCED
-    falling = id_rows({2.0: {8.0, 16.0}, 5.0: {4.0, 8.0}, 10.0: {2.0, 4.0}, 20.0: {1.0, 2.0}})
+    falling = id_rows({2.0: {20.0, 40.0}, 5.0: {10.0, 20.0, 40.0}, 10.0: {5.0, 20.0}, 20.0: {1.0, 20.0}}, grid)
     assert by_id(falling)["C12"].verdict == "partly"
 
 
@@ -382,13 +383,17 @@ def test_c15_scores_every_weight_with_fixed_weights():
     assert c15.verdict == REPRODUCED and "sensor" in c15.evidence and "actuator" in c15.evidence
 
 
-def test_c15_an_excluded_algorithm_does_not_raise_the_verdict():
-    """GPC implicit never lowers the sensor objective under every weight: it counts against the claim."""
+def test_c15_leaves_out_a_law_that_cannot_control_the_system():
+    """Section 6.4: the statement "is not valid when the control laws are unable to control the system".
+    GPC implicit never lowers the sensor objective under every weight: it is left out, neither for nor
+    against; the others decide, and with every law left out there is nothing to evaluate."""
     rows = weight_rows(lambda a, r: -0.1 if a == "gpc-implicit" else 0.4 / r, lambda a, r: 2.0 / r)
     c15 = by_id(rows)["C15"]
-    assert c15.verdict == "partly" and "gpc-implicit: no speed" in c15.evidence
+    assert c15.verdict == REPRODUCED and "gpc-implicit: no speed" in c15.evidence and "left out" in c15.evidence
     worse = weight_rows(lambda a, r: -0.1 if a == "gpc-implicit" else (0.4 if r == 1 else 0.01), lambda a, r: 2.0 / r)
     assert by_id(worse)["C15"].verdict == "not reproduced"
+    none = weight_rows(lambda a, r: -0.1, lambda a, r: 2.0 / r)
+    assert by_id(none)["C15"].verdict == "not evaluated"
 
 
 def sine_rows(vehicle_responses):
@@ -416,18 +421,22 @@ def test_c1_vehicle_without_valid_speed_is_not_evaluable():
 
 
 def test_c10_vehicle_without_a_perryman3_response_is_not_evaluable():
-    """C10 compares the spread over speeds of the four algorithms on Perryman 3; a vehicle where one
-    algorithm has no finite response cannot be compared (not evaluable, at most partly), not scored."""
-    flat = {"gpc-explicit": (0.3, 0.3, 0.3), "gpc-implicit": (-1.0, 0.5, -2.0), "lqr": (0.1, 0.4, 0.2)}
-    flat["lqr-preview"] = (0.0, 0.5, 0.9)
+    """C10 compares the flatness over speeds (max/min) of the four algorithms' objective J on Perryman 3;
+    a vehicle where one algorithm has no finite J cannot be compared (not evaluable, at most partly)."""
+    flat = {"gpc-explicit": (3.0, 3.3, 3.6), "gpc-implicit": (1.0, 5.0, 20.0), "lqr": (1.0, 4.0, 2.0)}
+    flat["lqr-preview"] = (1.0, 5.0, 9.0)
     missing = {**flat, "lqr": (math.nan,) * 3}
 
     def rows(by_vehicle):
-        return [{**r, "road.kind": "perryman3"} for r in sine_rows(by_vehicle)]
+        return [
+            {**r, "road.kind": "perryman3", "J": r["norm_response"], "norm_response": 0.1}
+            for r in sine_rows(by_vehicle)
+        ]
 
-    assert by_id(rows({"light": flat, "heavy": flat}))["C10"].verdict == REPRODUCED
+    c10 = by_id(rows({"light": flat, "heavy": flat}))["C10"]
+    assert c10.verdict == REPRODUCED and c10.flips_at == "relatively-flat = 0.3"  # 1.2 against lqr's 4
     c10 = by_id(rows({"light": flat, "heavy": missing}))["C10"]
-    assert c10.verdict == "partly" and "heavy: an algorithm has no finite response" in c10.evidence
+    assert c10.verdict == "partly" and "heavy: an algorithm has no finite objective" in c10.evidence
     assert by_id(rows({"light": missing, "heavy": missing}))["C10"].verdict == "not evaluated"
 
 

@@ -26,6 +26,7 @@ import numpy as np
 from ..fmt import number
 from ..studies.grid import COMMAND_ONSET_FRACTION, CURB_PREDROP_MARGIN_S, CURB_SETTLING_BAND
 from .studies import ALGORITHMS, REIDENTIFY_AT_S, TIME_HISTORY_SPEED_MPS, WEIGHTS_R
+from .wording import fill, value
 
 Rows = Sequence[Mapping[str, Any]]
 
@@ -49,6 +50,11 @@ class Claim:
     halves : tuple of (verdict, evidence)
         The claim evaluated on the even and on the odd speeds of every study (empty
         when not checked).
+    flips_at : str
+        The threshold at which the closest comparison, and so the verdict, would flip:
+        the word of :data:`~quartercar_mj.reproduction.wording.WORDS` and the reading
+        that puts the comparison on its edge, or ``threshold X`` for a comparison with a
+        fixed threshold (a normalized response against 0); empty when not evaluated.
     """
 
     id: str
@@ -61,6 +67,7 @@ class Claim:
     margin: float = math.nan
     margin_of: str = ""
     halves: tuple[tuple[str, str], ...] = ()
+    flips_at: str = ""
 
     @property
     def thin(self) -> bool:
@@ -83,18 +90,24 @@ class Margins:
 
     closest: float = math.inf
     what: str = ""
+    flips: str = ""
 
-    def add(self, name: str, value: float, threshold: float) -> None:
+    def add(self, name: str, value: float, threshold: float, word: str = "", flip: float | None = None) -> None:
         """Record ``value`` compared with ``threshold``.
 
         The distance is ``|value - threshold| / |threshold|``, or ``|value|`` for a threshold
         of 0 (a normalized response, in units of ``J_open``). NaN values are skipped.
+        ``word`` names the entry of :data:`~quartercar_mj.reproduction.wording.WORDS` the
+        threshold comes from and ``flip`` the word's reading at which ``value`` would meet
+        its threshold (default ``value``: the threshold is the word's reading itself).
         """
         if not math.isfinite(value):
             return
         d = abs(value - threshold) / abs(threshold) if threshold != 0 else abs(value)
         if d < self.closest:
+            at = value if flip is None else flip
             self.closest, self.what = d, f"{name} {_fmt(value)} vs {_fmt(threshold)}"
+            self.flips = f"{word} = {_fmt(at)}" if word else f"threshold {_fmt(at)}"
 
 
 @dataclass(frozen=True)
@@ -149,16 +162,18 @@ def _fmt(x: float) -> str:
     return number(x, digits=3, missing="nan")
 
 
-def _fraction_verdict(fracs: Sequence[float], m: Margins, full: float = 0.7, part: float = 0.4) -> str:
-    """Reproduced if every fraction reaches ``full``, partly if their mean reaches ``part`` or one reaches ``full``."""
+def _fraction_verdict(fracs: Sequence[float], m: Margins, full: str = "holds", part: str = "partly-holds") -> str:
+    """Reproduced if every fraction reaches word ``full``'s reading, partly if their mean reaches ``part``'s or
+    one reaches ``full``'s."""
     if not fracs or any(not math.isfinite(f) for f in fracs):
         return UNTESTED
+    full_at, part_at = value(full), value(part)
     for f in fracs:
-        m.add("fraction", f, full)
-    if all(f >= full for f in fracs):
+        m.add("fraction", f, full_at, full)
+    if all(f >= full_at for f in fracs):
         return REPRODUCED
-    m.add("mean fraction", float(np.mean(fracs)), part)
-    if np.mean(fracs) >= part or any(f >= full for f in fracs):
+    m.add("mean fraction", float(np.mean(fracs)), part_at, part)
+    if np.mean(fracs) >= part_at or any(f >= full_at for f in fracs):
         return PARTLY
     return NOT
 
@@ -324,12 +339,13 @@ def evaluate_claims(
                 c.section,
                 c.text,
                 c.figures,
-                c.criterion,
+                fill(c.criterion),
                 out.verdict,
                 out.evidence,
                 m.closest if out.verdict != UNTESTED and math.isfinite(m.closest) else math.nan,
                 m.what,
                 tuple((o.verdict, o.evidence) for o in (_evaluate(c, h) for h in halves)),
+                m.flips if out.verdict != UNTESTED and math.isfinite(m.closest) else "",
             )
         )
     return claims
@@ -344,7 +360,8 @@ def evaluate_claims(
     text="Sine road: where the control laws are valid, both GPC algorithms show higher performance.",
     figures=("fig05", "fig06"),
     criterion="at speeds where both GPC forms have normalized response > 0, both exceed LQR and LQR "
-    "with preview; reproduced if at >= 70 % of those speeds for both vehicles, partly if >= 40 % on average "
+    "with preview; reproduced if at >= {holds} of those speeds ('holds') for both vehicles, partly if >= "
+    "{partly_holds} on average "
     "or one vehicle; a vehicle with no such speed is not evaluable (the claim says nothing there) and leaves "
     "at most partly",
     study=ALG,
@@ -383,7 +400,7 @@ def c1(ctx: Context) -> Outcome:
     section="6.1",
     text="Sine road: the LQR-based algorithms perform worse than open loop near vehicle resonance.",
     figures=("fig05", "fig06"),
-    criterion="normalized response < 0 at some speed within a factor 1.5 of the body mode (sine: "
+    criterion="normalized response < 0 at some speed within a factor {near} ('near') of the body mode (sine: "
     "1 m/s = 1 Hz) for LQR and LQR with preview on both vehicles (all 4 = reproduced, some = partly)",
     study=ALG,
     needs=("lqr", "lqr-preview"),
@@ -395,15 +412,16 @@ def c2(ctx: Context) -> Outcome:
         body = ctx.modes[veh][0]
         for alg in ("lqr", "lqr-preview"):
             s, resp = curve(sel, alg, "norm_response")
-            near = np.abs(np.log(s / body)) <= math.log(1.5)  # within a factor 1.5 of the body mode (1 m/s = 1 Hz)
+            factor = value("near")
+            near = np.abs(np.log(s / body)) <= math.log(factor)  # sine road: 1 m/s = 1 Hz
             if not near.any():
-                ev.append(f"{veh} {alg}: no speed within {body:.2f} Hz x/÷ 1.5 (not evaluable)")
+                ev.append(f"{veh} {alg}: no speed within {body:.2f} Hz x/÷ {factor:g} (not evaluable)")
                 continue
             worst = float(np.min(resp[near]))
             total += 1
             ok += int(worst < 0)
             m.add(f"{veh} {alg} lowest response", worst, 0.0)
-            ev.append(f"{veh} {alg}: lowest response {_fmt(worst)} at {body:.2f} Hz x/÷ 1.5")
+            ev.append(f"{veh} {alg}: lowest response {_fmt(worst)} at {body:.2f} Hz x/÷ {factor:g}")
     verdict = _count_verdict(ok, total)
     if verdict == REPRODUCED and total < 2 * len(ctx.vehicles):
         verdict = PARTLY  # the claim is about both forms on both vehicles
@@ -441,19 +459,20 @@ def c3(ctx: Context) -> Outcome:
     section="6.1",
     text="Curb: GPC with implicit disturbance performs much worse than open loop (tire-height offset).",
     figures=("fig07", "fig08", "fig09"),
-    criterion="median normalized response over speeds < -0.5 (J at least 1.5 x open loop) on "
-    "both vehicles; worse than open loop (< 0) but not by that much = partly",
+    criterion="median normalized response over speeds < 1 - {much} (J at least {much} x open loop: 'much') "
+    "on both vehicles; worse than open loop (< 0) but not by that much = partly",
     study=ALG,
     needs=("gpc-implicit",),
 )
 def c4(ctx: Context) -> Outcome:
     strong, weak, ev, m = 0, 0, [], Margins()
+    much = 1.0 - value("much")  # J >= much x J_open
     for veh in ctx.vehicles:
         md = med(curve(pick(ctx.rows, ALG, vehicle=veh, road="curb"), "gpc-implicit", "norm_response")[1])
-        strong += int(md < -0.5)
+        strong += int(md < much)
         weak += int(md < 0)
-        m.add(f"{veh} median response", md, -0.5)
-        if md >= -0.5:
+        m.add(f"{veh} median response", md, much, "much", 1.0 - md)
+        if md >= much:
             m.add(f"{veh} median response", md, 0.0)
         ev.append(f"{veh}: median normalized response {_fmt(md)}")
     n = len(ctx.vehicles)
@@ -467,7 +486,7 @@ def c4(ctx: Context) -> Outcome:
     text="Curb: LQR with preview appears worse than open loop but has a much lower settling time.",
     figures=("fig07", "fig08", "fig10"),
     criterion=f"(a) median normalized response < 0 on both vehicles and (b) chassis settling "
-    f"time (band {CURB_SETTLING_BAND:.0%} of the curb height) below half the passive car's at "
+    f"time (band {CURB_SETTLING_BAND:.0%} of the curb height) at most the passive car's / {{much}} ('much') at "
     f"{TIME_HISTORY_SPEED_MPS:g} m/s, in a window ending {CURB_PREDROP_MARGIN_S:g} s before the drop; both = "
     "reproduced, one = partly",
     study=TIME_HISTORIES,
@@ -488,9 +507,9 @@ def c5(ctx: Context) -> Outcome:
     # A law that never settled in the window has only a lower bound (the window).
     unsettled = {r["label"] for r in th if r.get("curb_settled") == 0.0}
     ratio = sp.get("lqr-preview", math.nan) / sp.get("passive", math.nan)
-    faster = "lqr-preview" not in unsettled and ratio < 0.5
+    faster = "lqr-preview" not in unsettled and ratio <= 1.0 / value("much")
     if not unsettled:
-        m.add("settling ratio lqr-preview / passive", ratio, 0.5)
+        m.add("settling ratio lqr-preview / passive", ratio, 1.0 / value("much"), "much", 1.0 / ratio)
 
     def shown(label):
         return f"{'> ' if label in unsettled else ''}{_fmt(sp.get(label, math.nan))} s"
@@ -508,15 +527,16 @@ def c5(ctx: Context) -> Outcome:
     section="6.1",
     text="Curb: with preview the actuator command begins well ahead of the step.",
     figures=("fig11",),
-    criterion="lead of the command onset before the step >= 0.05 s (5 ticks) = reproduced, > 0 = partly",
+    criterion="lead of the command onset before the step >= {well_ahead} s ('well ahead') = reproduced, > 0 = partly",
     study=TIME_HISTORIES,
     needs=("lqr-preview",),
 )
 def c6(ctx: Context) -> Outcome:
     m = Margins()
     lead = {r["label"]: r["curb_command_lead_s"] for r in pick(ctx.rows, TIME_HISTORIES)}.get("lqr-preview", math.nan)
-    verdict = REPRODUCED if lead >= 0.05 else PARTLY if lead > 0 else NOT
-    m.add("command lead [s]", lead, 0.05)
+    ahead = value("well-ahead")
+    verdict = REPRODUCED if lead >= ahead else PARTLY if lead > 0 else NOT
+    m.add("command lead [s]", lead, ahead, "well-ahead")
     return Outcome(
         verdict,
         f"command exceeds {COMMAND_ONSET_FRACTION:.0%} of its peak {_fmt(lead)} s before the tire "
@@ -532,7 +552,7 @@ def c6(ctx: Context) -> Outcome:
     "ignores the curb geometry).",
     figures=("fig07", "fig08"),
     criterion="P10-P90 range of the normalized response across speeds "
-    "<= 0.25 for every algorithm and vehicle (all = reproduced, some = partly)",
+    "<= {not_major} ('not a major factor') for every algorithm and vehicle (all = reproduced, some = partly)",
     study=ALG,
     needs=ALGORITHMS,
 )
@@ -545,9 +565,9 @@ def c7(ctx: Context) -> Outcome:
             resp = resp[np.isfinite(resp)]
             spread = float(np.percentile(resp, 90) - np.percentile(resp, 10)) if resp.size else math.nan
             spreads.append(spread)
-            m.add(f"{veh} {alg} P10-P90", spread, 0.25)
+            m.add(f"{veh} {alg} P10-P90", spread, value("not-major"), "not-major")
             ev.append(f"{veh} {alg} {_fmt(spread)}")
-    ok = sum(s <= 0.25 for s in spreads)
+    ok = sum(s <= value("not-major") for s in spreads)
     return Outcome(
         _count_verdict(ok, len(spreads)), "P10-P90 range of normalized response over speeds: " + ", ".join(ev), m
     )
@@ -585,7 +605,7 @@ def c8(ctx: Context) -> Outcome:
     section="6.1",
     text="Perryman 3: the normalized effectiveness appears similar for LQR, LQR with preview and GPC explicit.",
     figures=("fig12", "fig13"),
-    criterion="max/min of their median effectiveness <= 1.5, per vehicle",
+    criterion="max/min of their median effectiveness <= {similar} ('similar'), per vehicle",
     study=ALG,
     needs=("lqr", "lqr-preview", "gpc-explicit"),
 )
@@ -596,8 +616,8 @@ def c9(ctx: Context) -> Outcome:
         e = {a: med(curve(sel, a, "norm_effectiveness")[1]) for a in ("lqr", "lqr-preview", "gpc-explicit")}
         vals = np.array(list(e.values()))
         ratio = float(vals.max() / vals.min()) if np.all(vals > 0) else math.inf
-        ok += int(ratio <= 1.5)
-        m.add(f"{veh} max/min effectiveness", ratio, 1.5)
+        ok += int(ratio <= value("similar"))
+        m.add(f"{veh} max/min effectiveness", ratio, value("similar"), "similar")
         ev.append(
             f"{veh}: "
             + ", ".join(f"{a} {_fmt(v)}" for a, v in e.items())
@@ -609,10 +629,11 @@ def c9(ctx: Context) -> Outcome:
 @claim(
     "C10",
     section="6.1",
-    text="Perryman 3: the objective of GPC explicit is relatively flat over the whole speed range.",
+    text="Perryman 3: the objective function of GPC explicit is relatively flat over the whole speed range.",
     figures=("fig12", "fig13"),
-    criterion="GPC-explicit has the smallest spread (std over speeds) of normalized response of the "
-    "four algorithms, per vehicle",
+    criterion="the objective J itself, as the sentence says: GPC explicit's max/min of J over speeds at most "
+    "{relatively_flat} x the flattest of the other three algorithms' ('relatively flat'), per vehicle (both = "
+    "reproduced, one = partly); second line, not scored: the spread (std over speeds) of the normalized response",
     study=ALG,
     needs=ALGORITHMS,
 )
@@ -620,18 +641,33 @@ def c10(ctx: Context) -> Outcome:
     ok, total, ev, m = 0, 0, [], Margins()
     for veh in ctx.vehicles:
         sel = pick(ctx.rows, ALG, vehicle=veh, road="perryman3")
+        js = {a: curve(sel, a, "J")[1] for a in ALGORITHMS}
         resp = {a: curve(sel, a, "norm_response")[1] for a in ALGORITHMS}
-        if not all(np.isfinite(r).any() for r in resp.values()):
-            ev.append(f"{veh}: an algorithm has no finite response on Perryman 3 (not evaluable)")
+        if not all((np.isfinite(j) & (j > 0)).any() for j in js.values()):
+            ev.append(f"{veh}: an algorithm has no finite objective on Perryman 3 (not evaluable)")
             continue
-        sd = {a: float(np.nanstd(r)) for a, r in resp.items()}
+        spread = {a: float(np.nanmax(j) / np.nanmin(j)) for a, j in js.items()}
+        flattest = min(v for a, v in spread.items() if a != "gpc-explicit")
+        limit = value("relatively-flat") * flattest
         total += 1
-        ok += int(min(sd, key=sd.__getitem__) == "gpc-explicit")
-        m.add(f"{veh} gpc-explicit std", sd["gpc-explicit"], min(v for a, v in sd.items() if a != "gpc-explicit"))
-        ev.append(f"{veh}: " + ", ".join(f"{a} {_fmt(v)}" for a, v in sd.items()))
+        ok += int(spread["gpc-explicit"] <= limit)
+        m.add(
+            f"{veh} gpc-explicit max/min J",
+            spread["gpc-explicit"],
+            limit,
+            "relatively-flat",
+            spread["gpc-explicit"] / flattest,
+        )
+        sd = {a: float(np.nanstd(r)) for a, r in resp.items()}
+        ev.append(
+            f"{veh}: max/min of J over speeds "
+            + ", ".join(f"{a} {_fmt(v)}" for a, v in spread.items())
+            + "; std of normalized response "
+            + ", ".join(f"{a} {_fmt(v)}" for a, v in sd.items())
+        )
     # a vehicle that cannot be evaluated leaves the claim at most partly, as in C1
     verdict = _count_verdict(ok, len(ctx.vehicles)) if total else UNTESTED
-    return Outcome(verdict, "std of normalized response over speeds: " + "; ".join(ev), m)
+    return Outcome(verdict, "; ".join(ev), m)
 
 
 @claim(
@@ -639,8 +675,9 @@ def c10(ctx: Context) -> Outcome:
     section="6.2",
     text="Very few preview points give large reductions of the objective; many more do not improve performance.",
     figures=("fig14",),
-    criterion="with R(N) the mean normalized response over speeds: R(Nmax) - R(0) > 0.05, "
-    "R(10) - R(0) >= 80 % of it, and R(Nmax) - R(20) <= 10 % of it + 0.02, per road",
+    criterion="with R(N) the mean normalized response over speeds: R(Nmax) - R(0) > {large_reduction} ('large "
+    "reductions'), R({very_few}) - R(0) >= {most} of it ('very few' points give 'most'), and R(Nmax) - R(20) <= "
+    "{no_improvement} of it + 0.02 ('do not improve'), per road",
     study=PREVIEW,
     needs=("N=0",),
 )
@@ -656,15 +693,17 @@ def c11(ctx: Context) -> Outcome:
         }
         ns = sorted(mean)
         g = {n: mean[n] - mean[ns[0]] for n in ns}
-        gmax, few = g[ns[-1]], max((n for n in ns if n <= 10), default=ns[0])
-        big = gmax > 0.05
-        early = g[few] >= 0.8 * gmax if big else False
+        gmax, few = g[ns[-1]], max((n for n in ns if n <= value("very-few")), default=ns[0])
+        big = gmax > value("large-reduction")
+        early = g[few] >= value("most") * gmax if big else False
         mid = max((n for n in ns if n <= 20), default=ns[0])
-        flat = (gmax - g[mid]) <= 0.1 * abs(gmax) + 0.02
-        m.add(f"{road} gain R(Nmax) - R(0)", gmax, 0.05)
+        rest = value("no-improvement") * abs(gmax) + 0.02
+        flat = (gmax - g[mid]) <= rest
+        m.add(f"{road} gain R(Nmax) - R(0)", gmax, value("large-reduction"), "large-reduction")
         if big:
-            m.add(f"{road} gain by N={few}", g[few], 0.8 * gmax)
-        m.add(f"{road} gain beyond N={mid}", gmax - g[mid], 0.1 * abs(gmax) + 0.02)
+            m.add(f"{road} gain by N={few}", g[few], value("most") * gmax, "most", g[few] / gmax)
+        flip = (gmax - g[mid] - 0.02) / abs(gmax) if gmax else math.nan
+        m.add(f"{road} gain beyond N={mid}", gmax - g[mid], rest, "no-improvement", flip)
         ok += int(big and early and flat)
         ev.append(f"{road}: mean response " + ", ".join(f"N={n} {_fmt(mean[n])}" for n in ns))
     return Outcome(_count_verdict(ok, len(roads)), "; ".join(ev), m)
@@ -682,7 +721,9 @@ def _sine_id_hz(label: str) -> float:
     "shifts with the identification frequency; multi-frequency identifications are not valid over the whole "
     "range.",
     figures=("fig15",),
-    criterion="(a) every sine ID has a valid speed, and in order of ID frequency their sets of valid speeds "
+    criterion="(a) every sine ID has a valid speed, the span of each one's valid speeds (sine road: Hz) is "
+    "within a factor {about} ('about') of {range_20Hz} Hz ('a range of 20 Hz'), and in order of ID frequency "
+    "their sets of valid speeds "
     "differ and their geometric centres (sine road: Hz) rise strictly from each to the next (identical sets "
     "are no shift; an ID valid nowhere shows no band, and leaving it out would raise the verdict) and (b) "
     "white-noise and multi-sine IDs are invalid (response <= 0) at some speed; both = "
@@ -692,7 +733,7 @@ def _sine_id_hz(label: str) -> float:
 )
 def c12(ctx: Context) -> Outcome:
     sel = pick(ctx.rows, ID_IMPLICIT)
-    bands, ev, m, nowhere = [], [], Margins(), []
+    bands, ev, m, nowhere, widths = [], [], Margins(), [], []
     out = refused(sel)
     for lab in labels(sel):
         if lab == "passive" or lab in out:
@@ -704,10 +745,18 @@ def c12(ctx: Context) -> Outcome:
         if lab.startswith("ID sine"):
             if valid.size:
                 bands.append((_sine_id_hz(lab), frozenset(valid.tolist()), centre))
+                widths.append(width)
             else:
                 nowhere.append(lab)
         ev.append(f"{lab}: valid {valid.size}/{len(s)} speeds, centre {_fmt(centre)} Hz, span {_fmt(width)} Hz")
     bands.sort(key=lambda b: b[0])
+    band, about = value("range-20Hz"), value("about")
+    # The span as a factor of the report's 20 Hz (a single valid speed spans 0 Hz: no band).
+    off = [max(w / band, band / w) if w > 0 else math.inf for w in widths]
+    wide = bool(off) and all(f <= about for f in off)
+    if off:  # (a) asks it of every band: the farthest decides
+        worst = int(np.argmax(off))
+        m.add(f"span {_fmt(widths[worst])} Hz vs {band:g} Hz (factor)", off[worst], about, "about")
     shifts = len(bands) >= 2 and not nowhere
     for (fa, va, ca), (fb, vb, cb) in zip(bands, bands[1:]):
         moved = va != vb and cb > ca
@@ -715,7 +764,7 @@ def c12(ctx: Context) -> Outcome:
         if va != vb:  # identical sets are no shift, however close to one
             m.add(f"centre rise {fa:g} -> {fb:g} Hz ID", cb / ca - 1.0, 0.0)
     ev.append(
-        "valid bands "
+        f"sine ID spans {'within' if wide else 'not all within'} x/÷ {about:g} of {band:g} Hz; valid bands "
         + ("shift" if shifts else "do not shift")
         + f" with the ID frequency ({len(bands)} sine IDs with a valid speed"
         + (f"; valid nowhere: {', '.join(nowhere)}" if nowhere else "")
@@ -729,7 +778,7 @@ def c12(ctx: Context) -> Outcome:
         worst = float(np.nanmin(curve(sel, lab, "norm_response")[1]))
         not_all = not_all and worst <= 0
         m.add(f"{lab} lowest response", worst, 0.0)
-    parts = int(shifts) + int(not_all)
+    parts = int(shifts and wide) + int(not_all)
     verdict = REPRODUCED if parts == 2 else PARTLY if parts == 1 else NOT
     # A refused identification is no evidence for (b): leaving it out must not raise the verdict.
     return Outcome(PARTLY if out and verdict == REPRODUCED else verdict, "; ".join(ev), m)
@@ -774,9 +823,9 @@ def c13(ctx: Context) -> Outcome:
     text="Closed-loop re-identification at the operating speed makes GPC implicit outperform GPC "
     "explicit on a periodic disturbance.",
     figures=("fig17",),
-    criterion=f"re-identification starts at t = {REIDENTIFY_AT_S} s "
+    criterion=f"re-identification starts at t = {', '.join(f'{t:g}' for t in REIDENTIFY_AT_S)} s "
     "of each run (light vehicle, sine road, J over the whole run); normalized response above GPC explicit at "
-    ">= 70 % of speeds = reproduced, >= 40 % = partly",
+    ">= {holds} of speeds = reproduced, >= {partly_holds} = partly",
     study=REID,
     needs=("gpc-implicit re-identified", "gpc-explicit"),
 )
@@ -801,12 +850,14 @@ def c14(ctx: Context) -> Outcome:
     "algorithm's performance: the weights lower the sensor objective at the rate they raise the actuator "
     "objective (where the laws control the system).",
     figures=("fig18", "fig19", "fig20", "fig21"),
-    criterion=f"light vehicle, Perryman 3 stand-in, R in {WEIGHTS_R}; every weight variant scored with the same "
+    criterion=f"light vehicle, Perryman 3 stand-in, R in {', '.join(f'{r:g}' for r in WEIGHTS_R)}; every weight "
+    "variant scored with the same "
     "fixed weights: the sensor objective (the algorithm's outputs and Q, no force term: response "
     "1 - J_sensor/J_open) and the actuator objective (force RMS over LQR R = 1); over speeds where every weight "
     "lowers the sensor objective, max/min across weights of the median sensor response per unit actuator "
-    "<= 1.5, per algorithm; an algorithm with no such speed counts as not reproducing it (all = reproduced, "
-    "some = partly)",
+    "<= {greatly} ('does not greatly affect'), per algorithm; an algorithm with no such speed cannot control the "
+    "system and is left out, as the report says the statement 'is not valid when the control laws are unable to "
+    "control the system' (all of the rest = reproduced, some = partly; none left: not evaluated)",
     study=WEIGHTS,
     needs=("lqr R=1",),
 )
@@ -817,7 +868,6 @@ def c15(ctx: Context) -> Outcome:
         labs = [lab for lab in labels(sel) if lab.startswith(f"{alg} R=")]
         if not labs:
             continue
-        total += 1
         sensor = np.array([curve(sel, lab, "norm_sensor_response")[1] for lab in labs])
         actuator = np.array([curve(sel, lab, "norm_actuator")[1] for lab in labs])
         valid = np.all(sensor > 0, axis=0)
@@ -827,14 +877,15 @@ def c15(ctx: Context) -> Outcome:
         )
         if not valid.any():
             ev.append(
-                f"{alg}: no speed where every weight lowers the sensor objective (counts as not reproduced); "
-                f"medians {objectives}"
+                f"{alg}: no speed where every weight lowers the sensor objective (cannot control the system: left "
+                f"out); medians {objectives}"
             )
             continue
+        total += 1
         meds = [med(sr[valid] / ac[valid]) for sr, ac in zip(sensor, actuator)]
         ratio = (max(meds) / min(meds)) if min(meds) > 0 else math.inf
-        ok += int(ratio <= 1.5)
-        m.add(f"{alg} max/min sensor response per actuator", ratio, 1.5)
+        ok += int(ratio <= value("greatly"))
+        m.add(f"{alg} max/min sensor response per actuator", ratio, value("greatly"), "greatly")
         ev.append(
             f"{alg}: every weight valid at {int(valid.sum())} speeds; median sensor response per actuator "
             + ", ".join(f"{lab.split()[-1]} {_fmt(x)}" for lab, x in zip(labs, meds))
@@ -849,8 +900,8 @@ def c15(ctx: Context) -> Outcome:
     text="Knowledge of the disturbance clearly improves performance: LQR with preview and GPC explicit "
     "outperform the versions without disturbance knowledge.",
     figures=("fig05", "fig06", "fig07", "fig08", "fig12", "fig13"),
-    criterion="median normalized response of the informed form above the uninformed one in every (vehicle, road, pair) "
-    "= reproduced, >= 60 % of them = partly",
+    criterion="median normalized response of the informed form above the uninformed one in >= {clearly} of the "
+    "(vehicle, road, pair) cases ('clearly') = reproduced, >= {partly_holds} of them = partly",
     study=ALG,
     needs=ALGORITHMS,
 )
@@ -866,9 +917,7 @@ def c16(ctx: Context) -> Outcome:
                 m.add(f"{veh} {road} {informed} - {base} median response", mi - mb, 0.0)
                 ev.append(f"{veh} {road} {informed} {_fmt(mi)} vs {base} {_fmt(mb)}")
     frac = ok / total if total else math.nan
-    return Outcome(
-        _fraction_verdict([frac], Margins(), full=0.99, part=0.6), f"{ok}/{total} pairs: " + "; ".join(ev), m
-    )
+    return Outcome(_fraction_verdict([frac], Margins(), full="clearly"), f"{ok}/{total} pairs: " + "; ".join(ev), m)
 
 
 @claim(
@@ -876,8 +925,8 @@ def c16(ctx: Context) -> Outcome:
     section="7",
     text="Re-identified periodically, GPC implicit achieves the best performance of all the algorithms.",
     figures=("fig17",),
-    criterion="normalized response of re-identified GPC implicit >= every other algorithm at >= 70 % of "
-    "speeds = reproduced, >= 40 % = partly",
+    criterion="normalized response of re-identified GPC implicit >= every other algorithm at >= {holds} of "
+    "speeds = reproduced, >= {partly_holds} = partly",
     study=REID,
     needs=("gpc-implicit re-identified", "lqr", "lqr-preview", "gpc-explicit"),
 )
@@ -906,19 +955,32 @@ def c17(ctx: Context) -> Outcome:
     text="Tire height above the starting reference skews the objective for a step input (some states "
     "are poor choices for control).",
     figures=("fig-state-convention",),
-    criterion="LQR designed on the relative state "
-    "[z_s - z_u, zd_s, z_u - z_r, zd_u] gives lower ISO Wk RMS chassis acceleration on the curb than the "
-    "absolute state at >= 70 % of (vehicle, algorithm, speed) points = reproduced, >= 40 % = partly",
+    criterion="the skew itself: on the curb, the share of the open-loop objective that the tire-height offset "
+    "makes, 1 - J_open(relative state) / J_open(absolute state) (the same passive run scored with the LQR "
+    "objective on [z_s - z_u, zd_s, z_u - z_r, zd_u] and on [z_s, zd_s, z_u, zd_u]), median over speeds >= "
+    "{skews} ('skews') on every vehicle = reproduced, on some = partly; second line, not scored: the ISO Wk RMS "
+    "chassis acceleration of LQR designed on each state",
     study=STATE_CONV,
     needs=("lqr absolute", "lqr relative"),
 )
 def c18(ctx: Context) -> Outcome:
-    fracs, ev, m = [], [], Margins()
-    for veh in list(dict.fromkeys(r["vehicle.name"] for r in pick(ctx.rows, STATE_CONV))):
+    ok, ev, m = 0, [], Margins()
+    vehicles = list(dict.fromkeys(r["vehicle.name"] for r in pick(ctx.rows, STATE_CONV)))
+    for veh in vehicles:
         sel = pick(ctx.rows, STATE_CONV, vehicle=veh)
+        _, j_abs = curve(sel, "lqr absolute", "J_open")
+        _, j_rel = curve(sel, "lqr relative", "J_open")
+        share = med(1.0 - j_rel / j_abs)
+        ok += int(share >= value("skews"))
+        m.add(f"{veh} offset share of J_open", share, value("skews"), "skews")
+        comfort = []
         for alg in ("lqr", "lqr-preview"):
             _, ab = curve(sel, f"{alg} absolute", "wk_rms_zdd_s_mps2")
             _, rl = curve(sel, f"{alg} relative", "wk_rms_zdd_s_mps2")
-            fracs.append(float(np.mean(rl < ab)))
-            ev.append(f"{veh} {alg}: median Wk RMS relative {_fmt(med(rl))} vs absolute {_fmt(med(ab))} m/s²")
-    return Outcome(_fraction_verdict([float(np.mean(fracs))], m), "; ".join(ev), m)
+            if ab.size and rl.size:
+                comfort.append(f"{alg} relative {_fmt(med(rl))} vs absolute {_fmt(med(ab))}")
+        ev.append(
+            f"{veh}: the tire-height offset makes {_fmt(share)} of J_open (median over speeds; J_open "
+            f"absolute {_fmt(med(j_abs))}, relative {_fmt(med(j_rel))}); median Wk RMS " + ", ".join(comfort) + " m/s²"
+        )
+    return Outcome(_count_verdict(ok, len(vehicles)), "; ".join(ev), m)

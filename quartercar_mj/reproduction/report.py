@@ -49,6 +49,7 @@ CLAIMS_COLUMNS = (
     "verdict",
     "margin",
     "margin_of",
+    "flips_at",
     "thin",
     "grid_sensitive",
     "even_speeds",
@@ -60,10 +61,11 @@ def write_claims_csv(verdicts: Mapping[str, Sequence[Claim]], path: str | Path) 
     """Every profile's verdicts as CSV (``claims.csv``): one row per profile and claim.
 
     Columns :data:`CLAIMS_COLUMNS`; ``margin`` is written with ``repr`` (``nan`` when not
-    evaluated), ``thin`` and ``grid_sensitive`` as 0/1, the even- and odd-speed verdicts
-    empty where the halves were not checked. The machine-readable twin of REPRODUCTION.md's
-    verdict tables, compared exactly (verdicts) and within tolerance (margins) across
-    machines.
+    evaluated), ``flips_at`` the threshold at which the verdict would flip (the vague word of
+    :mod:`~quartercar_mj.reproduction.wording` and its reading), ``thin`` and
+    ``grid_sensitive`` as 0/1, the even- and odd-speed verdicts empty where the halves were
+    not checked. The machine-readable twin of REPRODUCTION.md's verdict tables, compared
+    exactly (verdicts) and within tolerance (margins) across machines.
     """
     with atomic_file(path) as tmp, open(tmp, "w", newline="") as fh:
         writer = csv.writer(fh, lineterminator="\n")
@@ -73,7 +75,7 @@ def write_claims_csv(verdicts: Mapping[str, Sequence[Claim]], path: str | Path) 
                 halves = [v for v, _ in c.halves] or ["", ""]
                 margin = repr(float(c.margin)) if math.isfinite(c.margin) else "nan"
                 flags = [int(c.thin), int(c.grid_sensitive)]
-                writer.writerow([profile, c.id, c.section, c.verdict, margin, c.margin_of, *flags, *halves])
+                writer.writerow([profile, c.id, c.section, c.verdict, margin, c.margin_of, c.flips_at, *flags, *halves])
 
 
 WEIGHT_FIGURES = {"lqr": "fig18", "lqr-preview": "fig19", "gpc-implicit": "fig20", "gpc-explicit": "fig21"}
@@ -182,14 +184,14 @@ def reproduction_md(
         "changes on the even or the odd speeds alone). Each verdict follows from the stated criterion and the "
         "numbers; no parameter was tuned towards the report.",
         "",
-        "| claim | section | the report says | figure | verdict | margin | even / odd speeds |",
-        "|---|---|---|---|---|---|---|",
+        "| claim | section | the report says | figure | verdict | margin | flips at | even / odd speeds |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for c in claims:
         figs = ", ".join(f"[{f}](figures/{fig_files[f][0]})" if f in fig_files else f for f in c.figures)
         lines.append(
             f"| {c.id} | {c.section} | {_md_escape(c.text)} | {figs} | **{c.verdict}** | {_margin_cell(c)} | "
-            f"{_grid_cell(c)} |"
+            f"{_md_escape(c.flips_at) or '-'} | {_grid_cell(c)} |"
         )
     lines += ["", "## Claims in detail", ""]
     for c in claims:
@@ -202,6 +204,7 @@ def reproduction_md(
             f"- Criterion: {c.criterion}.",
             f"- Numbers: {c.evidence}.",
             f"- Margin: {_margin_cell(c)}" + (f" ({_md_escape(c.margin_of)})." if c.margin_of else "."),
+            f"- Flips at: {_md_escape(c.flips_at) or '-'}.",
         ]
         for half, (verdict, evidence) in zip(("even", "odd"), c.halves):
             if verdict != c.verdict:
