@@ -65,6 +65,14 @@ def test_quick_reproduce_writes_every_artifact(quick_out):
             re.M,
         )
     assert "## Reconstruction decisions used" in md and "synthetic stand-in" in md
+    # Figures 2-4 (the roads as used) and tables 1-4 with the runs' values; the steps the runs took.
+    assert {"fig02-road-sine.png", "fig03-road-curb.png", "fig04-road-perryman3.png"} <= figs
+    assert (
+        "## Tables 1-4 as the runs used them" in md
+        and "| light | gpc-explicit | 100000 | [1 1 1] | 1 | - | 6 | 6 |" in md
+    )
+    assert "RK4 at 1 ms" not in md and re.search(r"this study: 5 ms \(\d+ runs\)", md)
+    assert "(1.0,)" not in md
     # Every profile's verdicts side by side, the ablation and the verdict matrix.
     table = md[md.index("## Verdicts by profile") :]
     assert "| claim | " + " | ".join(f"`{n}`" for n in names) + " |" in table

@@ -32,6 +32,7 @@ from ..profiles import Profile, default_profiles, profile
 from ..reproduction.claims import Claim, curve, evaluate_claims, labels, pick
 from ..reproduction.report import (
     ALGORITHM_FIGURES,
+    ROAD_FIGURES,
     WEIGHT_FIGURES,
     profiles_md,
     reproduction_md,
@@ -41,7 +42,7 @@ from ..reproduction.report import (
 from ..reproduction.studies import TIME_HISTORY_SPEED_MPS, report_studies
 from ..store import Store
 from ..studies.execute import StudyOutcome, make_executor, run_studies
-from ..studies.grid import SWEEP_RRD_METRICS
+from ..studies.grid import SWEEP_RRD_METRICS, Study
 from ..studies.table import study_rows, write_results_csv
 from ..viz import figures
 from ..viz.sweep import write_sweep_rrd
@@ -64,13 +65,41 @@ def figure_trajectories(rows: Sequence[Mapping[str, Any]], store: Store) -> dict
     return out
 
 
+# Distance each road figure (figures 2-4) shows [m]: a few sine periods, the curb's rise and drop,
+# and the stand-in over the longest run (12 s at 40 m/s).
+ROAD_FIGURE_LENGTH_M = {"sine": 5.0, "curb": 60.0, "perryman3": 480.0}
+
+
+def road_figure_profiles(studies: Sequence[Study]) -> dict[str, tuple[str, np.ndarray, np.ndarray]]:
+    """The roads of the section 6.1 study as its runs use them (the profile's options, the study's seed):
+    road kind to (label, distance [m], height [m]) for figures 2-4."""
+    out: dict[str, tuple[str, np.ndarray, np.ndarray]] = {}
+    for st in studies:
+        if st.name != "6.1-algorithms":
+            continue
+        for spec in st.roads:
+            length = ROAD_FIGURE_LENGTH_M.get(spec.kind, 100.0)
+            x = np.linspace(0.0, length, 4001)
+            road = spec.build(st.seed)
+            label = {
+                "sine": f"Sine: half-amplitude {spec.sine_amplitude_m:g} m, wavelength {spec.sine_wavelength_m:g} m",
+                "curb": "Curb: 0.10 m rise at 1.0 m, drop at 51 m",
+                "perryman3": f"Perryman 3 STAND-IN (synthetic ISO 8608 class {spec.iso_class}, seed {st.seed}"
+                + (f", {spec.highpass_m:g} m high-pass" if spec.highpass_m else "")
+                + "): not the APG course, whose data are not public",
+            }.get(spec.kind, spec.kind)
+            out[spec.kind] = (label, x, np.asarray(road.height_m(x), float))
+    return out
+
+
 def write_figures(
     rows: Sequence[Mapping[str, Any]],
     trajectories: Mapping[str, Any],
     fig_dir: Path,
+    roads: Mapping[str, tuple[str, np.ndarray, np.ndarray]] | None = None,
 ) -> dict[str, list[str]]:
-    """Write every figure the rows and the time-history ``trajectories``
-    (:func:`figure_trajectories`) support into ``fig_dir``.
+    """Write every figure the rows, the time-history ``trajectories``
+    (:func:`figure_trajectories`) and the ``roads`` (:func:`road_figure_profiles`) support into ``fig_dir``.
 
     Returns
     -------
@@ -83,6 +112,10 @@ def write_figures(
         out.setdefault(fid, []).append(name)
         return fig_dir / name
 
+    for kind, (label, x, z) in (roads or {}).items():
+        fid = ROAD_FIGURES.get(kind)
+        if fid is not None:
+            figures.road_profiles([(label, x, z)], save(fid, f"{fid}-road-{kind}.png"), f"Road profile as used: {kind}")
     for (veh, road), fid in ALGORITHM_FIGURES.items():
         sel = pick(rows, "6.1-algorithms", vehicle=veh, road=road)
         if sel:
@@ -264,7 +297,8 @@ def reproduce(
             # tabulates the other profiles, scores the claims and writes sweep.rrd (Rerun):
             # the two cores share the artifacts phase.
             with _artifact_process() as pool:
-                figures_job = pool.submit(write_figures, first, trajectories, tmp)
+                roads = road_figure_profiles(studies_of[first_name])
+                figures_job = pool.submit(write_figures, first, trajectories, tmp, roads)
                 for p in profs[1:]:
                     rows_of[p.name] = profile_rows(p.name)
                 rows = [r for p in profs for r in rows_of[p.name]]

@@ -6,6 +6,7 @@ import csv
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -14,6 +15,7 @@ from ..metrics import J_CUTOFF_HZ, WK_MIN_RATE_HZ
 from ..params import vehicle
 from ..profiles import CHOICES, LITERAL, Profile, ablation
 from ..record import software_versions
+from ..registry import GPC_Q_DIAG, GPC_Q_SCALE, LQR_Q_DIAG, LQR_Q_SCALE
 from ..studies.grid import (
     COMMAND_ONSET_FRACTION,
     CURB_PREDROP_MARGIN_S,
@@ -22,6 +24,7 @@ from ..studies.grid import (
 )
 from .claims import NOT, PARTLY, REPRODUCED, THIN, UNTESTED, Claim, curve, labels, med, pick
 from .studies import (
+    ALGORITHMS,
     FULL,
     ID_SINE_HZ,
     PREVIEW_HORIZONS,
@@ -81,14 +84,29 @@ def write_claims_csv(verdicts: Mapping[str, Sequence[Claim]], path: str | Path) 
 WEIGHT_FIGURES = {"lqr": "fig18", "lqr-preview": "fig19", "gpc-implicit": "fig20", "gpc-explicit": "fig21"}
 
 
-def decisions(quick: bool) -> list[str]:
-    """Every reconstruction decision the reproduction uses (the report is silent on them)."""
+def _steps(rows: Sequence[Mapping[str, Any]]) -> str:
+    """The physics steps the rows' runs took, with their counts (``"5 ms (410 runs), 2.5 ms (12 runs)"``)."""
+    count: dict[float, int] = {}
+    for r in rows:
+        dt = float(r.get("physics_dt_s", math.nan))
+        if math.isfinite(dt):
+            count[dt] = count.get(dt, 0) + 1
+    return ", ".join(f"{dt * 1e3:g} ms ({n} runs)" for dt, n in sorted(count.items(), reverse=True)) or "none stored"
+
+
+def decisions(quick: bool, rows: Sequence[Mapping[str, Any]] = ()) -> list[str]:
+    """Every reconstruction decision the reproduction uses (the report is silent on them).
+
+    ``rows`` (the profile's results rows) give the physics steps the runs took.
+    """
     grid = QUICK if quick else FULL
     return [
         "Quarter car: a quarter of the tables' total chassis mass as sprung mass (reproduces the tables' modes to "
         "0.5 %); modes read as damped natural frequencies; gravity off; zero initial conditions.",
-        "Simulation: MuJoCo RK4 at 1 ms, control and measurement at 10 ms with zero-order hold on the force; "
-        "12 s runs at constant speed; sensors read before the new force is applied.",
+        f"Simulation: MuJoCo RK4 at the idealized car's default step, 5 ms where it keeps the car within 1e-3 of "
+        f"the continuous-time model, else 2.5 ms (this study: {_steps(rows)}; the report: Simulink ODE5 at 0.01 s); "
+        "control and measurement at 10 ms with zero-order hold on the force; 12 s runs at constant speed; sensors "
+        "read before the new force is applied.",
         "Roads: sine half-amplitude 0.20 m, wavelength 1 m (1 m/s = 1 Hz); curb 0.10 m rise at 1.0 m, 50 m level, "
         "drop at 51 m (runs below 4.25 m/s never reach the drop); **Perryman 3 is a synthetic stand-in** (seeded "
         "ISO 8608 class D profile, seed 0): the APG course data are not public, so its numbers cannot match the "
@@ -110,12 +128,16 @@ def decisions(quick: bool) -> list[str]:
         f"chassis height stays within {CURB_SETTLING_BAND:.0%} of the curb height of its final value (mean of the "
         f"last 10 % of a window ending {CURB_PREDROP_MARGIN_S:g} s before the drop, which a preview controller "
         f"already acts on). Command onset: |command| first above {COMMAND_ONSET_FRACTION:.0%} of its peak.",
-        f"Section 6.2: light vehicle on the sine and the Perryman 3 stand-in, horizons {PREVIEW_HORIZONS} ticks "
+        f"Section 6.2: light vehicle on the sine and the Perryman 3 stand-in, horizons "
+        f"{', '.join(str(n) for n in PREVIEW_HORIZONS)} ticks "
         "(the report does not name the road).",
-        f"Section 6.3: light vehicle, sine road; identification roads: sine at {ID_SINE_HZ} Hz, white noise, "
+        f"Section 6.3: light vehicle, sine road; identification roads: sine at "
+        f"{', '.join(f'{f:g}' for f in ID_SINE_HZ)} Hz, white noise, "
         f"and the 1-5-7-11-17 Hz multi-sine; the other identification settings are the tables' (400 samples, ARX "
-        f"order 6). Figure 17: closed-loop re-identification starting at t = {REIDENTIFY_AT_S} s of every run.",
-        f"Section 6.4: force weight R in {WEIGHTS_R} with the table's state weights, light vehicle on the Perryman 3 "
+        f"order 6). Figure 17: closed-loop re-identification starting at t = "
+        f"{', '.join(f'{t:g}' for t in REIDENTIFY_AT_S)} s of every run.",
+        f"Section 6.4: force weight R in {', '.join(f'{r:g}' for r in WEIGHTS_R)} with the table's state "
+        "weights, light vehicle on the Perryman 3 "
         "stand-in (the report does not name the road or the values).",
         "Extensions (beyond the report): GPC with preview in the 6.1 grid; the LQR `relative` state convention "
         "[z_s - z_u, zd_s, z_u - z_r, zd_u] beside the report's `absolute` one on the curb.",
@@ -238,7 +260,17 @@ def reproduction_md(
             "Each convention's J uses its own state, so compare the Wk RMS across conventions."
         )
     lines += diagnostics_md(rows)
-    lines += ["", "## Reconstruction decisions used", ""] + [f"- {d}" for d in decisions(quick)]
+    roads = [f"[{fid}](figures/{fig_files[fid][0]})" for fid in ROAD_FIGURES.values() if fid in fig_files]
+    if roads:
+        lines += [
+            "",
+            "## Figures 2-4: the roads as used",
+            "",
+            "The three road profiles as the section 6.1 runs of this profile drive them (the Perryman 3 panel is "
+            "the synthetic stand-in, labelled as such): " + ", ".join(roads) + ".",
+        ]
+    lines += tables_md(rows)
+    lines += ["", "## Reconstruction decisions used", ""] + [f"- {d}" for d in decisions(quick, rows)]
     lines += ["", "## Studies", ""]
     for s in studies:
         lines.append(
@@ -249,6 +281,92 @@ def reproduction_md(
     for fid, names in fig_files.items():
         lines += [f"- {fid}: " + ", ".join(f"`figures/{n}`" for n in names)]
     return "\n".join(lines) + "\n"
+
+
+# The report's road figures (figures 2-4) by road kind.
+ROAD_FIGURES = {"sine": "fig02", "curb": "fig03", "perryman3": "fig04"}
+
+
+def _first(rows: Sequence[Mapping[str, Any]], veh: str, label: str) -> Mapping[str, Any] | None:
+    sel = [r for r in pick(rows, "6.1-algorithms", vehicle=veh) if r["label"] == label]
+    return sel[0] if sel else None
+
+
+def _cell_value(r: Mapping[str, Any] | None, key: str) -> str:
+    if r is None:
+        return "-"
+    v = r.get(key, "")
+    if isinstance(v, float) and not math.isfinite(v):
+        return "-"
+    return f"{v:g}" if isinstance(v, float) else (str(v) if v not in ("", None) else "-")
+
+
+# The tables' identification roads where a spec leaves id_disturbance unset.
+TABLE_ID = {"gpc-implicit": "sine", "gpc-explicit": "white"}
+
+
+def _id_cell(r: Mapping[str, Any], alg: str) -> str:
+    if alg not in TABLE_ID:
+        return "-"
+    given = _cell_value(r, "controller.id_disturbance")
+    kind = TABLE_ID[alg] if given == "-" else given
+    return f"{kind} {_cell_value(r, 'controller.id_frequency_Hz')} Hz" if kind == "sine" else kind
+
+
+def tables_md(rows: Sequence[Mapping[str, Any]]) -> list[str]:
+    """The report's tables 1-4 with the values the section 6.1 runs used (read from their rows)."""
+    sel = pick(rows, "6.1-algorithms")
+    if not sel:
+        return []
+    out = [
+        "",
+        "## Tables 1-4 as the runs used them",
+        "",
+        "Tables 1-2 (vehicles; the quarter car carries a quarter of the table's chassis mass) and the model's "
+        "damped modes beside the tables' modal rows:",
+        "",
+        "| vehicle | m_s [kg] (table total) | m_u [kg] | k_s [N/m] | c_s [N s/m] | k_u [N/m] | c_u [N s/m] | modes "
+        "[Hz], model | modes [Hz], table |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for veh in dict.fromkeys(r["vehicle.name"] for r in sel):
+        v = vehicle(veh)
+        (fb, _), (fw, _) = v.modes()
+        out.append(
+            f"| {veh} | {v.sprung_mass_kg:g} ({v.total_sprung_mass_kg:g}) | {v.unsprung_mass_kg:g} | {v.k_s_Npm:g} | "
+            f"{v.c_s_Nspm:g} | {v.k_u_Npm:g} | {v.c_u_Nspm:g} | {fb:.3f}, {fw:.2f} | "
+            f"{v.table_modes_Hz[0]:g}, {v.table_modes_Hz[1]:g} |"
+        )
+    out += [
+        "",
+        "Tables 3-4 (tuning, as the 6.1 runs of this profile used it; Q = q diag(pattern)):",
+        "",
+        "| vehicle | algorithm | q | q pattern | R | preview [ticks] | GPC horizon [ticks] | ARX order | ID samples | "
+        "ID disturbance | LQR state | actuator limit [N] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for veh in dict.fromkeys(r["vehicle.name"] for r in sel):
+        for alg in ALGORITHMS:
+            r = _first(rows, veh, alg)
+            if r is None:
+                continue
+            lqr, gpc = alg in ("lqr", "lqr-preview"), alg.startswith("gpc")
+            q, pattern = _cell_value(r, "controller.q"), _cell_value(r, "controller.q_diag")
+            if q == "-":  # the table's value for the vehicle
+                q = f"{(LQR_Q_SCALE if lqr else GPC_Q_SCALE)[veh]:g}"
+            if pattern == "-":
+                pattern = " ".join(f"{w:g}" for w in (LQR_Q_DIAG if lqr else GPC_Q_DIAG))
+            out.append(
+                f"| {veh} | {alg} | {q} | [{pattern}] | "
+                f"{_cell_value(r, 'controller.r')} | "
+                f"{_cell_value(r, 'controller.preview_samples') if alg == 'lqr-preview' else '-'} | "
+                f"{_cell_value(r, 'controller.horizon') if gpc else '-'} | "
+                f"{_cell_value(r, 'controller.arx_order') if gpc else '-'} | "
+                f"{_cell_value(r, 'controller.id_samples') if gpc else '-'} | "
+                f"{_id_cell(r, alg)} | {_cell_value(r, 'controller.state_convention') if lqr else '-'} | "
+                f"{_cell_value(r, 'vehicle.actuator_limit_N')} |"
+            )
+    return out
 
 
 def diagnostics_md(rows) -> list[str]:
@@ -426,4 +544,4 @@ def vehicle_modes(names: Sequence[str]) -> dict[str, tuple[float, float]]:
     return out
 
 
-__all__ = ["reproduction_md", "profiles_md", "decisions", "diagnostics_md", "vehicle_modes"]
+__all__ = ["reproduction_md", "profiles_md", "decisions", "diagnostics_md", "tables_md", "vehicle_modes"]

@@ -269,3 +269,32 @@ def verdict_matrix(
     ax.set_title(title, fontsize=10)
     fig.tight_layout()
     return _save(fig, path)
+
+
+def road_profiles(
+    profiles: Sequence[tuple[str, np.ndarray, np.ndarray]],
+    path: str | Path,
+    title: str,
+) -> Path:
+    """Road height against distance, one panel per road.
+
+    Parameters
+    ----------
+    profiles : sequence of (label, distance [m], height [m])
+        The panels, top to bottom; the arrays of one panel have the same shape.
+    path : path
+        PNG written.
+    title : str
+        Figure title.
+    """
+    plt = _pyplot()
+    fig, axes = plt.subplots(len(profiles), 1, figsize=(7.0, 2.2 * len(profiles) + 0.6), squeeze=False)
+    for ax, (label, x, z) in zip(axes[:, 0], profiles):
+        ax.plot(x, z * 1e3, lw=0.8)
+        ax.set_ylabel("height [mm]")
+        ax.set_title(label, fontsize=9)
+        ax.grid(True, alpha=0.3)
+    axes[-1, 0].set_xlabel("distance [m]")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)
