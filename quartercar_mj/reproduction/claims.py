@@ -755,8 +755,8 @@ def c12(ctx: Context) -> Outcome:
     off = [max(w / band, band / w) if w > 0 else math.inf for w in widths]
     wide = bool(off) and all(f <= about for f in off)
     if off:  # (a) asks it of every band: the farthest decides
-        worst = int(np.argmax(off))
-        m.add(f"span {_fmt(widths[worst])} Hz vs {band:g} Hz (factor)", off[worst], about, "about")
+        far = int(np.argmax(off))
+        m.add(f"span {_fmt(widths[far])} Hz vs {band:g} Hz (factor)", off[far], about, "about")
     shifts = len(bands) >= 2 and not nowhere
     for (fa, va, ca), (fb, vb, cb) in zip(bands, bands[1:]):
         moved = va != vb and cb > ca

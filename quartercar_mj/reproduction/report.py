@@ -35,6 +35,7 @@ from .studies import (
     UNSATURATED_LIMIT_N,
     WEIGHTS_R,
 )
+from .wording import WORDS
 
 # Figure numbers of the report for the algorithm comparisons (vehicle, road).
 ALGORITHM_FIGURES = {
@@ -215,6 +216,7 @@ def reproduction_md(
             f"| {c.id} | {c.section} | {_md_escape(c.text)} | {figs} | **{c.verdict}** | {_margin_cell(c)} | "
             f"{_md_escape(c.flips_at) or '-'} | {_grid_cell(c)} |"
         )
+    lines += words_md()
     lines += ["", "## Claims in detail", ""]
     for c in claims:
         lines += [
@@ -366,6 +368,26 @@ def tables_md(rows: Sequence[Mapping[str, Any]]) -> list[str]:
                 f"{_id_cell(r, alg)} | {_cell_value(r, 'controller.state_convention') if lqr else '-'} | "
                 f"{_cell_value(r, 'vehicle.actuator_limit_N')} |"
             )
+    return out
+
+
+def words_md() -> list[str]:
+    """The vague-word table (:data:`~quartercar_mj.reproduction.wording.WORDS`) the criteria read."""
+    out = [
+        "",
+        "## The report's words as read",
+        "",
+        "Every threshold of the criteria comes from this table; a word means the same in every claim that uses "
+        "it, and `flips at` gives the reading at which a claim's verdict would flip.",
+        "",
+        "| key | the report's words | reading | unit | meaning | rationale |",
+        "|---|---|---|---|---|---|",
+    ]
+    for w in WORDS.values():
+        out.append(
+            f"| `{w.key}` | {_md_escape(w.words)} | {w.value:g} | {w.unit} | {_md_escape(w.reading)} | "
+            f"{_md_escape(w.rationale)} |"
+        )
     return out
 
 

@@ -50,7 +50,7 @@ WORDS: dict[str, Word] = {
     for w in (
         Word(
             "much",
-            '"much worse" (6.1, curb), "much lower settling time" (6.1), "do not improve performance much" (7)',
+            '"much worse than the open loop case" (6.1, curb), "a much lower settling time" (6.1)',
             1.5,
             "factor",
             "one quantity at least this factor from the other: J >= 1.5 J_open, settling time <= passive / 1.5",
