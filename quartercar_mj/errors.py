@@ -7,3 +7,10 @@ class InputError(ValueError):
 
 class UnstableRunError(RuntimeError):
     """A run diverged (non-finite or runaway state); no results are written."""
+
+
+class ControllerError(InputError):
+    """A user's controller (or its factory, or its module) failed: raised, called
+    ``sys.exit()``, or returned what the contract does not allow. The message names the
+    controller, the member and the tick (:mod:`quartercar_mj.guard`); a study stores the
+    case as failed with it and goes on."""

@@ -52,13 +52,17 @@ import mujoco
 import numpy as np
 
 from .controllers import Controller, LinearLaw, Observation
-from .errors import InputError, UnstableRunError
+from .errors import ControllerError, UnstableRunError
 from .plants.base import CompiledIO, Plant, RoadProgram
 from .plants.ideal import MEASURED
 from .road_sampling import RoadInput, Split
 
 # Index of the actuator force in Plant.measure() (plants.ideal.MEASURED order).
 FORCE = 6
+
+# Ticks the compiled loop runs per call (about 0.2 s of stepping at 4 physics steps a
+# tick): between calls Python handles signals, so Ctrl-C stops a long run within that.
+COMPILED_CHUNK_TICKS = 10_000
 
 # A state this far from equilibrium means the run diverged [m].
 DIVERGENCE_LIMIT_M = 100.0
@@ -239,8 +243,9 @@ def drive(
     ------
     UnstableRunError
         Non-finite or diverged state, a non-finite command, or a MuJoCo instability.
-    InputError
-        The controller returned something that is not a number.
+    ControllerError
+        The controller returned something that is not a number (or a user's controller
+        failed: :mod:`quartercar_mj.guard`).
     """
     n, sub, dt_c, lim = n_ticks, substeps, control_dt_s, force_limit_N
     if compiled:
@@ -295,8 +300,8 @@ def _drive_python(plant, ctrl, road, n, sub, dt_c, speed_mps, lim, n_preview, re
         try:
             u_cmd = float(u_raw)
         except (TypeError, ValueError):
-            raise InputError(
-                f"controller {ctrl.name!r} returned {u_raw!r} at t={k * dt_c:.3f} s, not a force [N]"
+            raise ControllerError(
+                f"controller {ctrl.name!r} returned {u_raw!r} at t={k * dt_c:.3f} s (tick {k}), not a force [N]"
             ) from None
         if not isfinite(u_cmd):
             raise UnstableRunError(f"controller {ctrl.name!r} returned a non-finite force at t={k * dt_c:.3f} s")
@@ -500,14 +505,16 @@ def _drive_compiled(plant, ctrl, plan, road, n, sub, dt_c, lim, n_preview, recor
     ticks = compiled.kernel()
     k = 0
     while k < n:
+        # In chunks: Python sees a Ctrl-C (and any signal) only between the kernel's calls.
+        end = min(n, k + COMPILED_CHUNK_TICKS)
         code, k = ticks(
-            m._address, d._address, k, n, sub, d.sensordata, io.sensor_index, d.ctrl, io.actuator,
+            m._address, d._address, k, end, sub, d.sensordata, io.sensor_index, d.ctrl, io.actuator,
             d.qpos, d.qvel, d.qfrc_applied, io.road_qpos, io.road_dof, q_whole, v_whole, f_vals,
             whole, stop, z_tick, zd_tick, n_preview, law.taps, law.force_taps, law.feedforward_taps,
             law.preview, law.force_limit_N, lim, obs_hist, force_hist, rec, cmd, ff_rec, DIVERGENCE_LIMIT_M,
         )  # fmt: skip
         if code == compiled.DONE:
-            break
+            continue
         if code == compiled.DIVERGED:
             raise diverged(d, k * dt_c, rec[k, 0], rec[k, 3])
         if code == compiled.NONFINITE:

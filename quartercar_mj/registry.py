@@ -11,6 +11,12 @@ A user's own controller runs by name wherever a controller name is taken (``run`
   (``[project.entry-points."quartercar_mj.controllers"] skyhook = "mylaws:skyhook"``);
 * :func:`register` from Python.
 
+A ``module:callable`` is called only if it declares itself a factory
+(:func:`~quartercar_mj.controllers.controller_factory`), and a study or rig *file* may name
+one only if its module is allowed (:func:`check_file_controllers`; ``--allow-module NAME``
+on the command line): a file that names a module runs that module's code, so it is to be
+trusted like a script (docs/commands.md#trust).
+
 The callable is called as ``callable(vehicle=Vehicle, control_dt_s=float, **params)``
 with the spec's :attr:`~quartercar_mj.spec.ControllerSpec.params` (``--param NAME=VALUE``
 on the command line, a ``params`` table in a study TOML) and returns a
@@ -24,7 +30,7 @@ from __future__ import annotations
 import copy
 import importlib
 from collections import OrderedDict
-from collections.abc import Callable
+from collections.abc import Callable, Collection, Iterable
 from importlib import metadata
 from typing import Any
 
@@ -33,9 +39,11 @@ import numpy as np
 from . import linear
 from .controllers import GPC, LQR, Controller, DesignError, IdentificationRequest, Passive, conform
 from .controllers import base as controllers_base
+from .controllers.base import FACTORY_MARK, is_controller_factory
 from .controllers.gpc import GpcForm
 from .controllers.weights import serial_blas
-from .errors import InputError
+from .errors import ControllerError, InputError
+from .guard import Guarded, failure, is_builtin
 from .params import Vehicle
 from .spec import ControllerSpec
 
@@ -175,10 +183,19 @@ def user_factory(name: str) -> Callable[..., Controller]:
             raise InputError(f"controller {name!r}: cannot import module {module!r} ({exc})") from None
         except AttributeError:
             raise InputError(f"controller {name!r}: module {module!r} has no {attr!r}") from None
-        except Exception as exc:  # the user's module failed while importing
-            raise InputError(f"controller {name!r}: importing {module!r} failed: {type(exc).__name__}: {exc}") from None
+        except (Exception, SystemExit) as exc:  # the user's module failed (or exited) while importing
+            what = f"SystemExit({exc.code!r})" if isinstance(exc, SystemExit) else f"{type(exc).__name__}: {exc}"
+            raise ControllerError(f"controller {name!r}: importing {module!r} failed: {what}") from None
         if not callable(obj):
             raise InputError(f"controller {name!r} is not callable")
+        if not is_controller_factory(obj):
+            # Any installed callable that takes **kwargs would otherwise run with the
+            # file's params (logging:basicConfig truncates a file).
+            raise InputError(
+                f"controller {name!r}: {module}.{attr} is not declared a controller factory; decorate it with "
+                f"@quartercar_mj.controllers.controller_factory (or set its {FACTORY_MARK} = True; "
+                "docs/controllers.md)"
+            )
         return obj
     ep = _entry_points().get(name)
     if ep is None:
@@ -188,8 +205,47 @@ def user_factory(name: str) -> Callable[..., Controller]:
         )
     try:
         return ep.load()
-    except Exception as exc:
-        raise InputError(f"controller {name!r} (entry point {ep.value}) cannot be loaded: {exc}") from None
+    except (Exception, SystemExit) as exc:
+        raise ControllerError(f"controller {name!r} (entry point {ep.value}) cannot be loaded: {exc!r}") from None
+
+
+def module_allowed(module: str, allowed: Collection[str]) -> bool:
+    """Whether ``module`` is one of ``allowed`` or inside one of those packages."""
+    return any(module == a or module.startswith(f"{a}.") for a in allowed)
+
+
+def check_file_controllers(names: Iterable[object], allowed: Collection[str], where: str) -> None:
+    """Refuse a ``module:callable`` that a file names unless its module is allowed, before
+    anything is imported.
+
+    A study or rig file may name the built-in controllers, registered ones and installed
+    entry points freely; a ``module:callable`` imports (runs) that module, so the user must
+    allow it (``--allow-module NAME``, or a package that holds it).
+
+    Parameters
+    ----------
+    names : iterable
+        The controller names the file gives (non-strings are left to the spec's checks).
+    allowed : collection of str
+        Modules (or packages) the user allowed.
+    where : str
+        The file, for the message.
+
+    Raises
+    ------
+    InputError
+        A ``module:callable`` whose module is not allowed.
+    """
+    for name in names:
+        if not isinstance(name, str) or name in FACTORIES or name in USER or ":" not in name:
+            continue
+        module = name.partition(":")[0]
+        if not module_allowed(module, allowed):
+            raise InputError(
+                f"{where} names controller {name!r}, which would import and run the module {module!r}: a file may "
+                f"name only built-in, registered or installed controllers; if you trust it like a script, run with "
+                f"--allow-module {module} (docs/commands.md#trust)"
+            )
 
 
 def check_controller_name(name: str) -> None:
@@ -228,16 +284,21 @@ def _designed(factory, spec: ControllerSpec, veh: Vehicle, control_dt_s: float) 
     return ctrl
 
 
-def as_controller(obj: Any, what: str) -> Controller:
+def as_controller(obj: Any, what: str, control_dt_s: float | None = None, source: str | None = None) -> Controller:
     """A user's controller object as a :class:`~quartercar_mj.controllers.Controller`
     (:func:`~quartercar_mj.controllers.conform`: itself if it derives from the base class,
-    else wrapped with its defaults); every object from outside the package comes in here.
+    else wrapped with its defaults); every object from outside the package comes in here,
+    and one that is not the package's own is put behind :class:`~quartercar_mj.guard.Guarded`.
 
     Parameters
     ----------
     obj : object
     what : str
         The object for the message, e.g. ``"controller 'x' returned float, which"``.
+    control_dt_s : float, optional
+        Control period [s], for the tick named by a failure.
+    source : str, optional
+        The name it was asked by, for the messages.
 
     Raises
     ------
@@ -245,12 +306,15 @@ def as_controller(obj: Any, what: str) -> Controller:
         ``obj`` lacks a required member (``name``, ``__call__``).
     """
     try:
-        return conform(obj)
+        ctrl = conform(obj)
     except TypeError:
-        raise InputError(
+        raise ControllerError(
             f"{what} does not implement quartercar_mj.controllers.Controller "
             f"(missing {', '.join(controllers_base.missing(obj))}; required: {', '.join(controllers_base.REQUIRED)})"
         ) from None
+    if is_builtin(ctrl) or isinstance(ctrl, Guarded):
+        return ctrl
+    return Guarded(ctrl, control_dt_s, source)
 
 
 def make_controller(spec: ControllerSpec, veh: Vehicle, control_dt_s: float) -> Controller:
@@ -275,12 +339,18 @@ def make_controller(spec: ControllerSpec, veh: Vehicle, control_dt_s: float) -> 
             # A factory added to the table (a test's, a plugin's) may return a duck-typed
             # object too: it gets the contract's defaults like a user's controller.
             ctrl = copy.deepcopy(_designed(factory, spec, veh, control_dt_s))
-            return as_controller(ctrl, f"controller {spec.name!r} returned {type(ctrl).__name__}, which")
+            return as_controller(ctrl, f"controller {spec.name!r} returned {type(ctrl).__name__}, which", control_dt_s)
         user = user_factory(spec.name)
         try:
             ctrl = user(vehicle=veh, control_dt_s=control_dt_s, **dict(spec.params))
-        except TypeError as exc:
-            raise InputError(f"controller {spec.name!r} rejects its parameters: {exc}") from None
-        return as_controller(ctrl, f"controller {spec.name!r} returned {type(ctrl).__name__}, which")
+        except TypeError as exc:  # most often the params: say so
+            raise ControllerError(f"controller {spec.name!r} rejects its parameters: {exc}") from None
+        except (KeyboardInterrupt, MemoryError):
+            raise
+        except (Exception, SystemExit) as exc:
+            raise failure(spec.name, "factory", exc) from None
+        return as_controller(
+            ctrl, f"controller {spec.name!r} returned {type(ctrl).__name__}, which", control_dt_s, spec.name
+        )
     except DesignError as exc:
         raise InputError(str(exc)) from None

@@ -122,7 +122,7 @@ def _simulate(spec: RunSpec, controller: Controller | None, plant: Plant | None)
     wall0 = time.perf_counter()
     veh = spec.vehicle
     if controller is not None:
-        ctrl = as_controller(controller, f"controller {controller!r}")
+        ctrl = as_controller(controller, f"controller {controller!r}", spec.control_dt_s)
     else:
         ctrl = make_controller(spec.controller, veh, spec.control_dt_s)
     plant = plant if plant is not None else build_plant(spec)

@@ -156,6 +156,9 @@ class Bang:
 
 def make(vehicle, dt):
     return Bang()
+
+
+make.quartercar_controller_factory = True
 """
 
 

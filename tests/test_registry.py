@@ -78,7 +78,8 @@ def test_a_sweep_runs_a_user_controller_from_the_toml(on_path, tmp_path):
         'controllers = [{ label = "skyhook", name = "skyhook_law:skyhook", params = { c_sky_Nspm = 1500 } }]\n'
     )
     out = tmp_path / "sweep"
-    assert main(["sweep", str(toml), "--out", str(out), "--workers", "1", "--no-progress"]) == 0
+    argv = ["sweep", str(toml), "--out", str(out), "--workers", "1", "--no-progress"]
+    assert main([*argv, "--allow-module", "skyhook_law"]) == 0
     with open(out / "results.csv") as f:
         rows = [r for r in csv.DictReader(f) if r["label"] == "skyhook"]
     assert len(rows) == 1 and rows[0]["controller.name"] == NAME
@@ -124,9 +125,10 @@ def test_register_from_python(on_path, monkeypatch):
     [
         ({"name": "no_such_module_xyz:f"}, "cannot import module 'no_such_module_xyz'"),
         ({"name": "skyhook_law:nope"}, "has no 'nope'"),
-        ({"name": "skyhook_law:Skyhook", "params": {"c_sky_Nspm": 1.0}}, "rejects its parameters"),
+        ({"name": "skyhook_law:Skyhook", "params": {"c_sky_Nspm": 1.0}}, "not declared a controller factory"),
         ({"name": NAME, "params": {"zeta": 1.0}}, "rejects its parameters"),
-        ({"name": "json:dumps"}, "rejects its parameters"),
+        ({"name": "json:dumps"}, "not declared a controller factory"),
+        ({"name": "logging:basicConfig", "params": {"filename": "x"}}, "not declared a controller factory"),
         ({"name": "lqr", "params": {"c": 1.0}}, "takes no params"),
         ({"name": "nope"}, "unknown controller 'nope'"),
     ],

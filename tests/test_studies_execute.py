@@ -81,7 +81,8 @@ def test_the_command_line_exits_1_and_lists_failed_cases(on_path, tmp_path, caps
         'name = "bad"\nvehicles = ["light"]\nroads = ["sine"]\nspeeds_mps = [2.0, 4.0]\nduration_s = 0.5\n'
         'controllers = [{ label = "k", name = "fault_laws:kill_always" }]\n'
     )
-    assert main(["sweep", str(toml), "--out", str(tmp_path / "out"), "--workers", "2", "--no-progress"]) == 1
+    argv = ["sweep", str(toml), "--out", str(tmp_path / "out"), "--workers", "2", "--no-progress"]
+    assert main([*argv, "--allow-module", "fault_laws"]) == 1
     out = capsys.readouterr().out
     assert "0 runs done, 2 failed, 0 skipped" in out
     assert out.count("FAILED light sine") == 2
@@ -114,6 +115,7 @@ def _sweep(tmp_path: Path, seconds: float, speeds: str) -> subprocess.Popen:
         f'controllers = [{{ label = "slow", name = "fault_laws:slow", params = {{ seconds = {seconds} }} }}]\n'
     )
     cmd = [sys.executable, "-m", "quartercar_mj", "sweep", str(toml), "--out", str(tmp_path / "out"), "--workers", "2"]
+    cmd += ["--allow-module", "fault_laws"]
     return subprocess.Popen(
         [*cmd, "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
     )
@@ -169,7 +171,8 @@ def test_ctrl_c_stops_in_one_line_and_the_study_resumes(on_path, tmp_path, capsy
     before = _stored(db)
     assert 2 <= before < 6  # six runs: one variant at six speeds
     toml = tmp_path / "slow.toml"
-    assert main(["sweep", str(toml), "--out", str(tmp_path / "out"), "--workers", "2", "--no-progress"]) == 0
+    argv = ["sweep", str(toml), "--out", str(tmp_path / "out"), "--workers", "2", "--no-progress"]
+    assert main([*argv, "--allow-module", "fault_laws"]) == 0
     out = capsys.readouterr().out
     assert f"{6 - before} runs done, 0 failed, {before} skipped (already stored)" in out
     assert _stored(db) == 6 and _stored(db, "lqr") == 6  # every case exactly once, and its reference

@@ -4,7 +4,8 @@ Run it by name, with its parameters, wherever a controller is taken::
 
     PYTHONPATH=docs/examples quartercar run --controller skyhook_law:skyhook --param c_sky_Nspm=3000
 
-and in a study TOML::
+and in a study TOML, run with ``--allow-module skyhook_law`` (a file that names a module
+runs its code)::
 
     controllers = [{ label = "skyhook", name = "skyhook_law:skyhook", params = { c_sky_Nspm = 3000 } }]
 
@@ -14,6 +15,8 @@ measurements in each ``Observation``, so the same object can drive the physical 
 """
 
 from __future__ import annotations
+
+from quartercar_mj.controllers import controller_factory
 
 
 class Skyhook:
@@ -40,6 +43,7 @@ class Skyhook:
         return {"name": self.name, "c_sky_Nspm": self.c_sky_Nspm}
 
 
+@controller_factory  # says "a controller factory": a name module:callable may call only such
 def skyhook(*, vehicle, control_dt_s: float, c_sky_Nspm: float = 2000.0) -> Skyhook:
     """The factory quartercar-mj calls: ``skyhook(vehicle=..., control_dt_s=..., **params)``."""
     return Skyhook(c_sky_Nspm)

@@ -203,8 +203,24 @@ def add_run_arguments(p: argparse.ArgumentParser, tire: bool = True) -> None:
     p.add_argument("--mjcf", default=None, metavar="PATH", help="alternative MJCF scene for the model")
 
 
+def add_trust_arguments(p: argparse.ArgumentParser) -> None:
+    """``--allow-module NAME`` (repeatable): a module whose ``module:callable`` controllers
+    the command's input files may name (a file that names a module runs its code)."""
+    p.add_argument(
+        "--allow-module",
+        dest="allow_modules",
+        action="append",
+        default=[],
+        metavar="MODULE",
+        help="let the study, rig or plan file name controllers MODULE:callable from this module or package: it "
+        "is imported and run, so allow only code you trust (repeatable; docs/commands.md#trust)",
+    )
+
+
 def add_rig_arguments(p: argparse.ArgumentParser) -> None:
-    """Options of the 2-DOF test rig (``quartercar_mj.plants.rig``)."""
+    """Options of the 2-DOF test rig (``quartercar_mj.plants.rig``), and :func:`add_trust_arguments`
+    for the rig file."""
+    add_trust_arguments(p)
     p.add_argument(
         "--rig-spec",
         default=None,
@@ -240,7 +256,8 @@ def spec_from_args(args: argparse.Namespace, speed_mps: float):
         # The vehicle's default configuration, the rig validate-rig validates; a rig file's
         # fields replace its values.
         base = configuration(veh.name)
-        rig, plan_fields = load_rig_toml(args.rig_spec, base) if args.rig_spec else (base, {})
+        allowed = getattr(args, "allow_modules", ())
+        rig, plan_fields = load_rig_toml(args.rig_spec, base, allowed) if args.rig_spec else (base, {})
         # A [validation] table is validate-rig's; its bad values are errors here too, and a
         # GPC identifies as the validation makes it on this rig (its identification road and
         # resolution: ValidationPlan.identification), so a run replays the validation's case.

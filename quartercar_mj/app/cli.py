@@ -84,13 +84,13 @@ def _main(argv: Sequence[str] | None) -> int:
     except (InputError, DesignError, UnstableRunError) as exc:
         return _fail(str(exc), EXIT_BAD_INPUT)
     except KeyboardInterrupt as exc:
-        # A study says how many runs it stored and how to resume.
-        sys.stderr.write(f"quartercar: {exc or 'interrupted'}\n")
+        # A study says how many runs it stored and how to resume; a bare Ctrl-C has no text.
+        sys.stderr.write(f"quartercar: {str(exc) or _interrupted(args.command)}\n")
         return 130
     except OSError as exc:
         return _fail(_os_message(exc), EXIT_BAD_INPUT if exc.errno in _BAD_PATH_ERRNOS else EXIT_ENVIRONMENT)
-    except RecursionError:
-        return _fail("input nested too deeply", EXIT_BAD_INPUT)
+    except RecursionError:  # a user's controller recursing is its own error (quartercar_mj.guard)
+        return _fail("input nested too deeply to process (RecursionError)", EXIT_BAD_INPUT)
     except MemoryError:
         return _fail("out of memory", EXIT_ENVIRONMENT)
     except Exception as exc:  # a bug: still one line, named as one (the tests assert it never shows)
@@ -109,6 +109,17 @@ INTERNAL_ERROR = "internal error (please report it):"
 _BAD_PATH_ERRNOS = frozenset(
     {errno.ENOENT, errno.ENOTDIR, errno.EISDIR, errno.ENAMETOOLONG, errno.ELOOP, errno.EEXIST, errno.EINVAL}
 )
+
+
+# Commands whose output folder resumes: an interrupted one is finished by running it again.
+_RESUMABLE = frozenset({"sweep", "reproduce"})
+
+
+def _interrupted(command: str) -> str:
+    """The line of a Ctrl-C that carries no text of its own."""
+    if command in _RESUMABLE:
+        return "interrupted; what was stored is kept: run the same command again to resume"
+    return "interrupted"
 
 
 def _os_message(exc: OSError) -> str:

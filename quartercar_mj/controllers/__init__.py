@@ -10,7 +10,7 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from .base import Controller, IdentificationRequest, LinearLaw, Observation, conform
+    from .base import Controller, IdentificationRequest, LinearLaw, Observation, conform, controller_factory
     from .errors import DesignError
     from .gpc import GPC
     from .lqr import LQR
@@ -22,6 +22,7 @@ _WHERE = {
     "LinearLaw": "base",
     "Observation": "base",
     "conform": "base",
+    "controller_factory": "base",
     "DesignError": "errors",
     "GPC": "gpc",
     "LQR": "lqr",
@@ -38,6 +39,7 @@ __all__ = [
     "Observation",
     "Passive",
     "conform",
+    "controller_factory",
 ]
 
 

@@ -187,6 +187,40 @@ class IdentificationRequest:
         }
 
 
+# The attribute by which a callable declares itself a controller factory, so that a name
+# ``module:callable`` may call it (:func:`controller_factory` sets it).
+FACTORY_MARK = "quartercar_controller_factory"
+
+
+def controller_factory(factory):
+    """Declare ``factory`` a controller factory (a decorator): the registry calls a
+    ``module:callable`` named in a run, a study or a rig file only if the callable says it
+    is one, so that naming an arbitrary installed function (``logging:basicConfig``) runs
+    nothing. Sets the attribute :data:`FACTORY_MARK` to ``True``, which a module that does
+    not import this package can also set by hand.
+
+    Parameters
+    ----------
+    factory : callable
+        Called as ``factory(vehicle=Vehicle, control_dt_s=float, **params)``.
+
+    Returns
+    -------
+    callable
+        ``factory`` itself, marked.
+    """
+    setattr(factory, FACTORY_MARK, True)
+    return factory
+
+
+def is_controller_factory(obj: object) -> bool:
+    """Whether ``obj`` declares itself a controller factory (:func:`controller_factory`)."""
+    try:
+        return getattr(obj, FACTORY_MARK, False) is True
+    except Exception:  # an object whose attribute lookup itself fails is no factory
+        return False
+
+
 # What a controller must have; every other member of :class:`Controller` has a default.
 REQUIRED: tuple[str, ...] = ("name", "__call__")
 

@@ -7,11 +7,12 @@
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
+from ..registry import check_file_controllers
 from ..rig_spec import RigSpec
 from ..roads import ROAD_KINDS
 from ..spec import RoadSpec, read_toml
@@ -32,11 +33,15 @@ def _road(entry: Any, path: str) -> RoadSpec:
     raise InputError(f"road {entry!r} in {path!r} must be a name ({', '.join(ROAD_KINDS)}) or a table")
 
 
-def load_rig_toml(path: str | Path, base: RigSpec | None = None) -> tuple[RigSpec, dict[str, Any]]:
+def load_rig_toml(
+    path: str | Path, base: RigSpec | None = None, allow_modules: Collection[str] = ()
+) -> tuple[RigSpec, dict[str, Any]]:
     """Read a rig file: :class:`RigSpec` fields at the top, a ``[validation]`` table.
 
     The fields it states replace ``base``'s (default ``RigSpec()``; the command line passes
-    the vehicle's default configuration, :func:`quartercar_mj.rig_spec.configuration`).
+    the vehicle's default configuration, :func:`quartercar_mj.rig_spec.configuration`). Its
+    ``controllers`` may name a ``module:callable`` only of ``allow_modules``
+    (:func:`quartercar_mj.registry.check_file_controllers`: the file would run that code).
 
     Example::
 
@@ -64,16 +69,19 @@ def load_rig_toml(path: str | Path, base: RigSpec | None = None) -> tuple[RigSpe
     if not isinstance(plan, dict):
         raise InputError(f"'validation' in {str(p)!r} must be a table")
     rig = (base if base is not None else RigSpec()).replace(**data)
-    return rig, plan_table(plan, _PLAN_KEYS, "validation", str(p))
+    return rig, plan_table(plan, _PLAN_KEYS, "validation", str(p), allow_modules)
 
 
-def plan_table(table: dict[str, Any], keys: set[str], what: str, path: str) -> dict[str, Any]:
+def plan_table(
+    table: dict[str, Any], keys: set[str], what: str, path: str, allow_modules: Collection[str] = ()
+) -> dict[str, Any]:
     """A plan table's fields: unknown keys refused, lists as tuples, roads as RoadSpec.
 
     Raises
     ------
     InputError
-        An unknown key, or a list key whose value is not a list.
+        An unknown key, a list key whose value is not a list, or a controller
+        ``module:callable`` whose module is not in ``allow_modules``.
     """
     unknown = sorted(set(table) - keys)
     if unknown:
@@ -84,6 +92,8 @@ def plan_table(table: dict[str, Any], keys: set[str], what: str, path: str) -> d
             if not isinstance(value, list):
                 raise InputError(f"{what} {key} in {path!r} must be a list")
             value = tuple(_road(r, path) for r in value) if key == "roads" else tuple(value)
+            if key == "controllers":  # before anything imports them
+                check_file_controllers(value, allow_modules, f"{what} file {path!r}")
         out[key] = value
     return out
 
@@ -196,7 +206,7 @@ def rig_toml(s: Sizing) -> str:
 _SIZING_KEYS = {f.name for f in dataclasses.fields(SizingPlan)}
 
 
-def load_sizing_toml(path: str | Path) -> dict[str, Any]:
+def load_sizing_toml(path: str | Path, allow_modules: Collection[str] = ()) -> dict[str, Any]:
     """Read a test plan file: :class:`SizingPlan` fields (roads as names or tables).
 
     Example::
@@ -213,7 +223,7 @@ def load_sizing_toml(path: str | Path) -> dict[str, Any]:
         Missing or malformed file, unknown keys, bad values.
     """
     p = Path(path)
-    return plan_table(read_toml(p, "test plan"), _SIZING_KEYS, "test plan", str(p))
+    return plan_table(read_toml(p, "test plan"), _SIZING_KEYS, "test plan", str(p), allow_modules)
 
 
 def sizing_plan_from(fields: dict[str, Any], **overrides: Sequence | str | float | None) -> SizingPlan:

@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError, UnstableRunError
+from ..errors import ControllerError, InputError, UnstableRunError
 from ..identification import unsupported_identifications
 from ..metrics import against_reference, objective_J, settling_time_s
 from ..plants.build import build_plant
@@ -81,6 +81,8 @@ def _simulate(spec: RunSpec, plant):
         result = simulate(spec, plant=plant)
     except UnstableRunError as exc:
         return None, f"unstable: {exc}"
+    except ControllerError as exc:  # the user's law failed: this case fails, the study goes on
+        return None, f"{CONTROLLER_FAILED} {exc}"
     # An identification whose data cannot support the model is flagged by the controller;
     # a study does not score that law (controllers.sysid.IdQuality.unsupported).
     flagged = unsupported_identifications(result.controller_info)
@@ -178,6 +180,9 @@ def _record(spec: RunSpec, key: str, result, status: str, passive, ref_metrics, 
     return rec
 
 
+# Status prefix of a run whose user controller failed (quartercar_mj.guard); like every
+# status starting "failed" it is retried on resume.
+CONTROLLER_FAILED = "failed:"
 # Reason stored for a case whose worker process died on both of its attempts.
 WORKER_DIED = "failed: its worker process died while running it, twice (killed, or out of memory)"
 # Linux prctl option: a signal the kernel sends a process when its parent dies.
@@ -293,8 +298,8 @@ class StudyOutcome:
     groups_run : int
         Groups (grid points) computed now.
     runs_done, runs_failed, runs_skipped : int
-        Runs computed and stored now; stored as failed (their worker died twice); already
-        in the store before this call.
+        Runs computed and stored now (the failed ones among them); stored as failed (their
+        worker died twice, or their controller failed); already in the store before this call.
     failed : tuple of str
         One line per failed case.
     """
@@ -385,13 +390,14 @@ def run_studies(studies: Sequence[Study], store: Store, executor: cf.Executor, p
     queue = bundles(groups)
     bar = tqdm(total=sum(_n_runs(b) for b in queue), unit="run", disable=not progress, desc="runs", dynamic_ncols=True)
     failed: list[str] = []
+    failed_runs: list[str] = []  # one line per run stored as failed by its controller
     n_failed = n_done = ran = 0
     pool = executor
     owned: list[cf.Executor] = []
     try:
         with tempfile.TemporaryDirectory(prefix="quartercar-marks-") as marks:
             while queue:
-                unfinished, broken, stored = _run_round(queue, pool, store, marks, bar)
+                unfinished, broken, stored = _run_round(queue, pool, store, marks, bar, failed_runs)
                 ran += sum(len(b) for b in queue) - sum(len(queue[i]) for i in unfinished)
                 n_done += stored
                 if not unfinished:
@@ -414,7 +420,7 @@ def run_studies(studies: Sequence[Study], store: Store, executor: cf.Executor, p
                 for b in suspects:  # one retry each, alone
                     iso = pool.fresh(1)
                     owned.append(iso)
-                    left, _, stored = _run_round([b], iso, store, marks, bar)
+                    left, _, stored = _run_round([b], iso, store, marks, bar, failed_runs)
                     n_done += stored
                     iso.shutdown(wait=True, cancel_futures=True)
                     for p in Path(marks).iterdir():  # a worker that died here left its marker
@@ -444,7 +450,8 @@ def run_studies(studies: Sequence[Study], store: Store, executor: cf.Executor, p
         bar.close()
         for ex in owned:
             ex.shutdown(wait=False, cancel_futures=True)
-    return StudyOutcome(ran, n_done, n_failed, skipped, tuple(failed))
+    # The runs whose controller failed were stored (as failed): they count as failed, not done.
+    return StudyOutcome(ran, n_done - len(failed_runs), n_failed + len(failed_runs), skipped, (*failed_runs, *failed))
 
 
 # Cases in flight per worker: the coordinator holds this many futures, never the whole grid.
@@ -454,10 +461,10 @@ COMMIT_EVERY_S = 1.0
 
 
 def _run_round(
-    queue: Sequence[tuple[Group, ...]], pool: cf.Executor, store: Store, marks: str, bar
+    queue: Sequence[tuple[Group, ...]], pool: cf.Executor, store: Store, marks: str, bar, failed: list[str]
 ) -> tuple[list[int], bool, int]:
     """Stream ``queue`` (:func:`bundles`) through ``pool`` (a bounded window in flight) and
-    store what finishes.
+    store what finishes; a line per run stored as failed is appended to ``failed``.
 
     Returns (the positions in ``queue`` of the unfinished bundles, ascending; whether the
     pool broke; runs stored).
@@ -504,6 +511,13 @@ def _run_round(
                     records = fut.result()
                     batch.extend(records)
                     stored += sum(not r.get("reference_only") for r in records)
+                    g = queue[i][0]
+                    where = f"{g.vehicle.name} {g.road.kind} {g.speed_mps:g} m/s"
+                    failed.extend(
+                        f"{where}: {r['status'].removeprefix(CONTROLLER_FAILED).strip()}"
+                        for r in records
+                        if str(r["status"]).startswith(CONTROLLER_FAILED) and not r.get("reference_only")
+                    )
                     bar.update(_n_runs(queue[i]))
                 elif isinstance(exc, cf.process.BrokenProcessPool):
                     broken = True

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Collection
 from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
 from ..params import vehicle
 from ..profiles import apply_controller, apply_road, profile
+from ..registry import check_file_controllers
 from ..spec import ControllerSpec, RoadSpec, read_toml
 from .grid import REFERENCE, Study, Variant, log_speeds
 
@@ -125,8 +127,12 @@ def _keep_entry(entry: Any) -> tuple[str, str, float]:
     return entry[0], entry[1], float(entry[2])
 
 
-def study_from_toml(path: str | Path) -> Study:
+def study_from_toml(path: str | Path, allow_modules: Collection[str] = ()) -> Study:
     """Load a user study.
+
+    A study file is code where it names a ``module:callable`` controller: it may name one
+    only of a module in ``allow_modules`` (``--allow-module``), checked before anything is
+    imported (:func:`quartercar_mj.registry.check_file_controllers`).
 
     Example::
 
@@ -245,6 +251,8 @@ def study_from_toml(path: str | Path) -> Study:
         reference = apply_controller(controller_spec(ref_entry), prof, tuple(ref_entry))
     else:
         raise InputError(f"reference {ref_entry!r} must be a controller name, a table or false")
+    ctrl_names = [v.controller.name for v in variants] + ([reference.name] if reference is not None else [])
+    check_file_controllers(ctrl_names, allow_modules, f"study file {str(p)!r}")
     keep = tuple(_keep_entry(k) for k in _toml_list("keep", data.get("keep", [])))
     for name in ("duration_s", "seed"):
         if name in data and (isinstance(data[name], bool) or not isinstance(data[name], (int, float))):

@@ -11,9 +11,10 @@ import signal
 import time
 from pathlib import Path
 
-from quartercar_mj.controllers import Passive
+from quartercar_mj.controllers import Passive, controller_factory
 
 
+@controller_factory
 def kill_once(*, vehicle, control_dt_s: float, flag: str) -> Passive:
     """SIGKILL the calling process the first time (``flag`` does not exist yet), then be passive."""
     path = Path(flag)
@@ -23,12 +24,14 @@ def kill_once(*, vehicle, control_dt_s: float, flag: str) -> Passive:
     return Passive()
 
 
+@controller_factory
 def kill_always(*, vehicle, control_dt_s: float) -> Passive:
     """SIGKILL the calling process every time."""
     os.kill(os.getpid(), signal.SIGKILL)
     return Passive()
 
 
+@controller_factory
 def slow(*, vehicle, control_dt_s: float, seconds: float) -> Passive:
     """Passive after ``seconds`` of sleep: a study that is still running when it is signalled."""
     time.sleep(seconds)

@@ -6,7 +6,7 @@ import argparse
 import math
 from pathlib import Path
 
-from ..args import add_executor_arguments, add_out_arguments, finite_float, float_list, name_list
+from ..args import add_executor_arguments, add_out_arguments, add_trust_arguments, finite_float, float_list, name_list
 
 
 def _travel(text: str) -> float:
@@ -77,6 +77,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     add_out_arguments(p, "logs/size-rig-VEHICLES-HASH")
     p.add_argument("--show", type=int, default=10, metavar="N", help="notes to print (default 10)")
     add_executor_arguments(p)
+    add_trust_arguments(p)
     p.set_defaults(func=handle)
     return p
 
@@ -91,7 +92,7 @@ def handle(args: argparse.Namespace) -> int:
     from ..names import default_out
     from ..size_rig import write_sizing
 
-    fields = load_sizing_toml(args.plan) if args.plan else {}
+    fields = load_sizing_toml(args.plan, args.allow_modules) if args.plan else {}
 
     plan = sizing_plan_from(
         fields,
@@ -107,7 +108,7 @@ def handle(args: argparse.Namespace) -> int:
     )
     # A base rig file's fields replace those of the plan's default base (sizing_base, what
     # size_rig(plan) starts from too), not RigSpec()'s.
-    base = load_rig_toml(args.spec, sizing_base(plan.vehicles))[0] if args.spec else None
+    base = load_rig_toml(args.spec, sizing_base(plan.vehicles), args.allow_modules)[0] if args.spec else None
     key = digest(plan, base)
     out = Path(args.out) if args.out else default_out("size-rig", "_".join(plan.vehicles), key=key)
     check_output_dir(out, "size-rig", key, args.force)  # before the runs, not after

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..args import add_executor_arguments, add_out_arguments
+from ..args import add_executor_arguments, add_out_arguments, add_trust_arguments
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -18,6 +18,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("spec", metavar="SPEC.toml", help="study file (see README)")
     add_out_arguments(p, "logs/sweep-NAME; resumed if it holds the same study")
     add_executor_arguments(p)
+    add_trust_arguments(p)
     p.set_defaults(func=handle)
     return p
 
@@ -28,7 +29,7 @@ def handle(args: argparse.Namespace) -> int:
     from ..study_dir import report_outcome
     from ..sweep import write_sweep
 
-    study = study_from_toml(args.spec)
+    study = study_from_toml(args.spec, args.allow_modules)
     out = Path(args.out) if args.out else Path("logs") / f"sweep-{study.name}"
     outcomes = []
     paths = write_sweep(

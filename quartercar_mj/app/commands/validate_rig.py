@@ -6,7 +6,15 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..args import add_executor_arguments, add_out_arguments, add_vehicle_arguments, finite_float, float_list, name_list
+from ..args import (
+    add_executor_arguments,
+    add_out_arguments,
+    add_trust_arguments,
+    add_vehicle_arguments,
+    finite_float,
+    float_list,
+    name_list,
+)
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -47,6 +55,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     )
     p.add_argument("--show", type=int, default=10, metavar="N", help="failed checks to print (default 10)")
     add_executor_arguments(p)
+    add_trust_arguments(p)
     p.set_defaults(func=handle)
     return p
 
@@ -69,7 +78,7 @@ def handle(args: argparse.Namespace) -> int:
     # A rig file's fields are changes to the vehicle's default configuration (the rig a
     # `run --plant rig` and a sweep use); a plan's, to ValidationPlan()'s.
     base = configuration(veh.name)
-    rig, fields = load_rig_toml(args.spec, base) if args.spec else (base, {})
+    rig, fields = load_rig_toml(args.spec, base, args.allow_modules) if args.spec else (base, {})
     fields.setdefault("controllers", default_controllers(veh.name))
     names = args.controllers
     roads = [RoadSpec(r) for r in args.roads] if args.roads is not None else None
