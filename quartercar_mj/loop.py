@@ -45,7 +45,6 @@ from __future__ import annotations
 
 import contextlib
 import math
-import sys
 from dataclasses import dataclass
 
 import mujoco
@@ -115,31 +114,6 @@ def autoreset_off(model: mujoco.MjModel):
         yield
     finally:
         model.opt.disableflags = saved
-
-
-@contextlib.contextmanager
-def mujoco_warnings_silenced():
-    """Keep MuJoCo's instability warnings off stderr and out of ``MUJOCO_LOG.TXT``.
-
-    They still count in ``data.warning``, and :func:`check_stable` turns them into one
-    :class:`UnstableRunError`; MuJoCo's default handler would also print each one and
-    write a log file into the working directory. Other warnings go to stderr.
-    """
-    previous = mujoco.get_mju_user_warning()
-
-    def handler(message: str) -> None:
-        if "unstable" in message:
-            return
-        if previous is not None:
-            previous(message)
-        else:
-            sys.stderr.write(f"MuJoCo warning: {message}\n")
-
-    mujoco.set_mju_user_warning(handler)
-    try:
-        yield
-    finally:
-        mujoco.set_mju_user_warning(previous)
 
 
 def _split_step(m: mujoco.MjModel, d: mujoco.MjData, plant: Plant, split: Split, h: float) -> None:

@@ -18,9 +18,9 @@ from .controllers import Controller
 from .errors import InputError, UnstableRunError
 from .identification import run_identification
 from .limits import Crossing, check_limits
-from .loop import FORCE, drive, mujoco_warnings_silenced
+from .loop import FORCE, drive
 from .metrics import run_metrics
-from .plants.base import Plant
+from .plants.base import Plant, mujoco_warnings_silenced
 from .plants.build import build_plant
 from .plants.ideal import build_ideal
 from .registry import as_controller, make_controller

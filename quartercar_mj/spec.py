@@ -126,6 +126,45 @@ def _check_number(name: str, value: Any, *, low: float, strict: bool) -> None:
 MAX_CONTROLLER_SIZE = {"preview_samples": 10_000, "arx_order": 100, "horizon": 1_000, "id_samples": 1_000_000}
 MAX_PHYSICS_STEPS = 100_000_000  # 28 h simulated at 1 kHz, about 15 min of stepping
 MAX_SPEED_MPS = 1000.0  # about Mach 3: a road's distance and a recording's speed axis stay finite
+# Speeds of one grid (a study, a validation, a sizing plan, a tire comparison).
+MAX_GRID_SPEEDS = 10_000
+# Total physics steps of one command's runs (a study with each grid point's passive and
+# reference runs, a validation's car and rig runs, a comparison's): about a day of
+# stepping on one core.
+MAX_TOTAL_PHYSICS_STEPS = 10_000_000_000
+# Seeds seed NumPy's generators and are stored as int64 (results.parquet).
+MAX_SEED = 2**63 - 1
+
+
+def check_work(what: str, runs: int, duration_s: float, physics_dt_s: float, n_speeds: int) -> None:
+    """Refuse a grid of more than :data:`MAX_GRID_SPEEDS` speeds or more than
+    :data:`MAX_TOTAL_PHYSICS_STEPS` physics steps in all, before any run.
+
+    Parameters
+    ----------
+    what : str
+        The grid, for the message (``"study 'x'"``, ``"the validation plan"``).
+    runs : int
+        Runs the grid makes (at least).
+    duration_s, physics_dt_s : float
+        Each run's length and MuJoCo step [s].
+    n_speeds : int
+        Speeds of the grid.
+
+    Raises
+    ------
+    InputError
+        Too many speeds or steps.
+    """
+    if n_speeds > MAX_GRID_SPEEDS:
+        raise InputError(f"{what} has {n_speeds} speeds, above the limit {MAX_GRID_SPEEDS}")
+    per_run = duration_s / physics_dt_s
+    steps = runs * per_run
+    if steps > MAX_TOTAL_PHYSICS_STEPS:
+        raise InputError(
+            f"{what}: {runs} runs of {per_run:.3g} physics steps are {steps:.3g} steps, "
+            f"above the limit {MAX_TOTAL_PHYSICS_STEPS:.0e}; shorten the runs or split the grid"
+        )
 
 
 def _check_int(name: str, value: Any, low: int, high: int | None = None) -> None:
@@ -524,8 +563,8 @@ class RunSpec:
             raise InputError(f"speed_mps={self.speed_mps!r} exceeds the limit {MAX_SPEED_MPS:g} m/s")
         if self.tire not in TIRE_KINDS:
             raise InputError(f"unknown tire {self.tire!r}; choose from {', '.join(TIRE_KINDS)}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise InputError(f"seed={self.seed!r} must be a non-negative integer")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed <= MAX_SEED:
+            raise InputError(f"seed={self.seed!r} must be an integer from 0 to 2**63 - 1")
         if self.duration_s < self.control_dt_s:
             raise InputError(f"duration_s={self.duration_s} is shorter than one control tick ({self.control_dt_s} s)")
         assert self.physics_dt_s is not None  # filled in above

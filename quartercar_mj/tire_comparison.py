@@ -46,7 +46,7 @@ from .plants.build import build_plant
 from .registry import make_controller
 from .roads import CurbRoad
 from .sim import simulate
-from .spec import TIRE_KINDS, ControllerSpec, RoadSpec, RunSpec
+from .spec import TIRE_KINDS, ControllerSpec, RoadSpec, RunSpec, check_work
 from .studies.execute import curb_metrics
 from .studies.grid import CURB_PREDROP_MARGIN_S, REFERENCE
 
@@ -193,6 +193,8 @@ class TireComparison:
             raise InputError(f"speed list {','.join(labels)} names a speed twice")
         if "ideal" not in self.tires:
             raise InputError("compare-tire compares against the idealized tire: include 'ideal' in the tires")
+        runs = len(self.controllers) * len(self.speeds_mps) * len(self.tires)
+        check_work("the tire comparison", runs, self.duration_s, self.physics_dt_s, len(self.speeds_mps))
         for s in self.speeds_mps:
             RunSpec(vehicle=self.vehicle, speed_mps=s)  # validates the speed
 

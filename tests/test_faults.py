@@ -10,6 +10,7 @@ it was not allowed to.
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 
@@ -202,6 +203,7 @@ def test_a_rig_file_may_not_name_a_module_unless_allowed(evil):
     assert load_rig_toml(evil / "rig.toml", allow_modules=("evil_law",))[1]["controllers"][1] == "evil_law:make"
 
 
+@pytest.mark.slow
 def test_python_m_does_not_import_from_the_current_folder(tmp_path):
     """F3: ``python -m quartercar_mj`` put the cwd on sys.path; a helper beside a study ran."""
     (tmp_path / "helper_law.py").write_text("open('CODE_RAN', 'w').close()\n")
@@ -256,3 +258,124 @@ def test_the_compiled_loop_runs_in_chunks_with_the_same_result(monkeypatch):
     assert len(calls) == -(-spec.n_ticks // 30) and all(end - start <= 30 for start, end in calls)
     for name in whole.names:
         assert np.array_equal(whole[name], chunked[name], equal_nan=True), name
+
+
+# --- bounds (F4, F5, F6, F14, F18, F24): every number checked where it enters ---
+
+
+def test_validate_rig_size_rig_and_compare_tire_have_the_total_step_limit():
+    """F6: 100 speeds at 99 999 s was ~1.5e11 physics steps of work, not refused (and
+    compare-tire's 1000 speeds x 3 tires at 9999 s, 3e10)."""
+    from quartercar_mj.rig.plan import ValidationPlan
+    from quartercar_mj.rig.sizing import SizingPlan
+    from quartercar_mj.spec import MAX_TOTAL_PHYSICS_STEPS
+    from quartercar_mj.tire_comparison import TireComparison
+
+    speeds = tuple(5.0 + 0.01 * i for i in range(100))
+    for build in (
+        lambda: ValidationPlan(duration_s=99999.0, speeds_mps=speeds),
+        lambda: SizingPlan(vehicles=("light",), controllers=("passive",), duration_s=99999.0, speeds_mps=speeds),
+        lambda: TireComparison(
+            vehicle("light"), speeds_mps=tuple(1.0 + 0.01 * i for i in range(1000)), duration_s=9999.0
+        ),
+    ):
+        with pytest.raises(InputError, match=re.escape(f"above the limit {MAX_TOTAL_PHYSICS_STEPS:.0e}")):
+            build()
+    with pytest.raises(InputError, match="20000 speeds, above the limit 10000"):
+        ValidationPlan(duration_s=0.1, speeds_mps=tuple(1.0 + 1e-3 * i for i in range(20000)))
+
+
+def test_a_csv_road_without_its_file_is_refused_before_the_validation_runs():
+    """F24: the message came after 12 s of work and advised --road-csv, an option validate-rig lacks."""
+    from quartercar_mj.rig.plan import ValidationPlan
+
+    with pytest.raises(InputError, match=r"in the rig file's \[validation\] roads") as info:
+        ValidationPlan(roads=(RoadSpec("csv"),))
+    assert "--road-csv" not in str(info.value)
+
+
+def test_workers_are_bounded_by_the_cores():
+    """F5: --workers 100000 forked until the machine stalled."""
+    from quartercar_mj.studies.execute import MAX_WORKERS_PER_CORE, make_executor
+
+    cap = MAX_WORKERS_PER_CORE * (os.cpu_count() or 1)
+    with pytest.raises(InputError, match=f"from 1 to {cap}"), make_executor(workers=100_000):
+        pass
+    with pytest.raises(InputError, match=f"from 1 to {cap}"), make_executor(workers=cap + 1):
+        pass
+
+
+def _write_study(path, extra: str = "", speeds: str = "[10]") -> None:
+    path.write_text(
+        f'name = "s"\nvehicles = ["light"]\nroads = ["curb"]\nspeeds_mps = {speeds}\nduration_s = 0.5\n'
+        f'reference = false\ncontrollers = [{{ name = "passive" }}]\n{extra}'
+    )
+
+
+def test_a_grid_too_large_is_refused_from_its_axes_before_any_cell_is_built(tmp_path, monkeypatch):
+    """F4: a 5 KB study of 3 axes x 300 values built 2.7e7 cells before the size check."""
+    from quartercar_mj.studies import toml
+
+    def no_cells(axes):
+        raise AssertionError("the grid's cells were built before its size was checked")
+
+    monkeypatch.setattr(toml, "_product", no_cells)
+    axis = "[" + ", ".join(str(15000 + i) for i in range(300)) + "]"
+    grid = f"[grid]\nvehicle = {{ k_s_Npm = {axis}, c_s_Nspm = {axis}, m_s_kg = {axis} }}\n"
+    _write_study(tmp_path / "s.toml", grid)
+    with pytest.raises(InputError, match="asks for 27,000,000 runs"):
+        toml.study_from_toml(tmp_path / "s.toml")
+
+
+@pytest.mark.parametrize("where", ["top", "grid"])
+def test_a_seed_numpy_cannot_take_is_bad_input(tmp_path, where):
+    """F14: seed = 2**64 passed the check (>= 0) and ended in an internal OverflowError."""
+    from quartercar_mj.studies.toml import study_from_toml
+
+    extra = "seed = 18446744073709551616\n" if where == "top" else "[grid]\nseed = [18446744073709551616]\n"
+    _write_study(tmp_path / "s.toml", extra)
+    with pytest.raises(InputError, match=r"from 0 to 2\*\*63 - 1"):
+        study_from_toml(tmp_path / "s.toml")
+
+
+def test_a_speed_listed_twice_is_refused(tmp_path):
+    """F18: speeds_mps = [10, 10.0] stored the same run twice in results.csv."""
+    from quartercar_mj.studies.toml import study_from_toml
+
+    _write_study(tmp_path / "s.toml", speeds="[10, 10.0]")
+    with pytest.raises(InputError, match="lists the same speed twice"):
+        study_from_toml(tmp_path / "s.toml")
+
+
+def test_vehicles_that_format_alike_get_distinct_labels(tmp_path):
+    """F18: k_s_Npm = [15000, 15000.000001] were both 'light k_s_Npm=15000' (one figure)."""
+    from quartercar_mj.studies.toml import study_from_toml
+
+    _write_study(tmp_path / "s.toml", "[grid]\nvehicle = { k_s_Npm = [15000, 15000.000001, 20000] }\n")
+    labels = study_from_toml(tmp_path / "s.toml").vehicle_labels()
+    assert sorted(labels.values()) == [
+        "light k_s_Npm=15000.0",
+        "light k_s_Npm=15000.000001",
+        "light k_s_Npm=20000",
+    ]
+
+
+@pytest.mark.slow
+def test_numpy_warnings_do_not_lengthen_a_failure(tmp_path):
+    """F15: --q-diag 1e308,... printed numpy's RuntimeWarning and its source line first."""
+    argv = ["run", "--duration", "0.1", "--no-log", "--controller", "lqr", "--q-diag", "1e308,0,0,0"]
+    proc = subprocess.run(
+        [sys.executable, "-m", "quartercar_mj", *argv, "--out", str(tmp_path / "r")], capture_output=True, text=True
+    )
+    assert proc.returncode == 2
+    assert proc.stderr == "quartercar: error: weight Q has non-finite entries\n"
+
+
+@pytest.mark.slow
+def test_mujocos_warning_does_not_lengthen_a_failure(tmp_path):
+    """F15: compare-tire --physics-dt 0.01 printed MuJoCo's QACC warning and a blank line first."""
+    argv = ["compare-tire", "--duration", "1", "--speeds", "10", "--no-progress", "--no-log", "--physics-dt", "0.01"]
+    argv += ["--tires", "ideal,contact", "--out", str(tmp_path / "c")]
+    proc = subprocess.run([sys.executable, "-m", "quartercar_mj", *argv], capture_output=True, text=True, cwd=tmp_path)
+    assert proc.returncode == 2
+    assert proc.stderr.count("\n") == 1 and proc.stderr.startswith("quartercar: error: contact model"), proc.stderr

@@ -85,7 +85,7 @@ def test_a_grid_too_large_is_refused_before_running(tmp_path, capsys):
     ("grid", "needle"),
     [
         ("[grid]\nseeds = [1]\n", "unknown grid key(s) seeds"),
-        ("[grid]\nseed = [1, -1]\n", "grid seed -1 must be an integer >= 0"),
+        ("[grid]\nseed = [1, -1]\n", "grid seed -1 must be an integer from 0 to 2\\*\\*63 - 1"),
         ("[grid]\nseed = [1.5]\n", "grid seed 1.5"),
         ("[grid]\nvehicle = { k_s_Npm = [] }\n", "grid.vehicle.k_s_Npm is empty"),
         ("[grid]\nvehicle = { k_s_Npm = 3 }\n", "must be an array"),

@@ -16,6 +16,7 @@ import errno
 import os
 import sys
 import traceback
+import warnings
 from collections.abc import Sequence
 
 from ..controllers.errors import DesignError
@@ -80,7 +81,12 @@ def _main(argv: Sequence[str] | None) -> int:
     if quiet:
         os.environ["RUST_LOG"] = "off"
     try:
-        return int(args.func(args))
+        with warnings.catch_warnings():
+            # NumPy's overflow / invalid-value warnings name a source line before the
+            # error that follows them (a non-finite weight, a diverged run is refused in
+            # one line): the one line is the report.
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return int(args.func(args))
     except (InputError, DesignError, UnstableRunError) as exc:
         return _fail(str(exc), EXIT_BAD_INPUT)
     except KeyboardInterrupt as exc:

@@ -26,6 +26,8 @@ every identification experiment from the plant's static equilibrium.
 from __future__ import annotations
 
 import abc
+import contextlib
+import sys
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
 
@@ -208,3 +210,28 @@ class Plant(abc.ABC):
     def describe(self) -> dict[str, Any]:
         """How the plant was built, for the run record (empty for the idealized car)."""
         return {}
+
+
+@contextlib.contextmanager
+def mujoco_warnings_silenced():
+    """Keep MuJoCo's instability warnings off stderr and out of ``MUJOCO_LOG.TXT``.
+
+    They still count in ``data.warning``, and :func:`check_stable` turns them into one
+    :class:`UnstableRunError`; MuJoCo's default handler would also print each one and
+    write a log file into the working directory. Other warnings go to stderr.
+    """
+    previous = mujoco.get_mju_user_warning()
+
+    def handler(message: str) -> None:
+        if "unstable" in message:
+            return
+        if previous is not None:
+            previous(message)
+        else:
+            sys.stderr.write(f"MuJoCo warning: {message}\n")
+
+    mujoco.set_mju_user_warning(handler)
+    try:
+        yield
+    finally:
+        mujoco.set_mju_user_warning(previous)

@@ -55,7 +55,7 @@ import numpy as np
 from ..errors import InputError
 from ..params import GRAVITY_MPS2, Vehicle
 from ..roads import CurbRoad, Road
-from .base import Plant
+from .base import Plant, mujoco_warnings_silenced
 from .mjcf import MJCF_DIR, check_required, compile_spec, load_spec
 
 CONTACT_SCENE = MJCF_DIR / "scene_contact.xml"
@@ -381,9 +381,10 @@ class ContactPlant(Plant):
         for name, k in (("chassis_z", self.vehicle.k_s_Npm), ("hub_z", self.vehicle.k_s_Npm + self.vehicle.k_u_Npm)):
             dof = m.joint(name).dofadr[0]
             m.dof_damping[dof] += 2 * RELAX_ZETA * math.sqrt(k * float(m.body_subtreemass[m.dof_bodyid[dof]]))
-        for _ in range(int(RELAX_TIME_S / m.opt.timestep)):
-            d.qvel[self._x_dof] = 0.0
-            mujoco.mj_step(m, d)
+        with mujoco_warnings_silenced():  # a failure to settle is the one line below
+            for _ in range(int(RELAX_TIME_S / m.opt.timestep)):
+                d.qvel[self._x_dof] = 0.0
+                mujoco.mj_step(m, d)
         residual = float(np.max(np.abs(d.qvel)))
         m.opt.integrator, m.dof_damping[:] = saved
         if not np.isfinite(d.qpos).all() or residual > 1e-3:

@@ -18,7 +18,7 @@ from ..errors import InputError
 from ..params import SUSPENSION_STROKE_M, Vehicle
 from ..registry import GPC_ID_DISTURBANCE, check_controller_name
 from ..rig_spec import RigSpec, represent
-from ..spec import ControllerSpec, RoadSpec, RunSpec, represent_controller
+from ..spec import ControllerSpec, RoadSpec, RunSpec, check_work, represent_controller
 from .drive import DRIVE_MODES, Drive, DriveMode, ShakerEnvelope, build_drive, response_band_Hz
 
 # The report's controllers (registry names) and roads; the speed of its time histories.
@@ -233,6 +233,15 @@ class ValidationPlan:
             physics_dt_s=self.physics_dt_s,
             seed=self.seed,
         )
+        # Every case runs on the car and on the rig (the mechanism checks add more).
+        runs = 2 * len(self.controllers) * len(self.roads) * len(self.speeds_mps)
+        check_work("the validation plan", runs, self.duration_s, self.physics_dt_s, len(self.speeds_mps))
+        for road in self.roads:  # before the modal test, not after it
+            if road.kind == "csv" and road.csv_path is None:
+                raise InputError(
+                    "road 'csv' needs its profile file: give it in the rig file's [validation] roads, "
+                    'e.g. roads = [{ kind = "csv", csv_path = "profile.csv" }] (--spec RIG.toml)'
+                )
 
     def tolerance(self, road: RoadSpec) -> float:
         """The distortion the plan accepts for a road's drive."""

@@ -30,7 +30,7 @@ from ..errors import InputError
 from ..params import PRESETS, vehicle
 from ..plants.rig import rig_modes
 from ..rig_spec import CONFIGURATIONS, RigSpec, represent
-from ..spec import RoadSpec
+from ..spec import RoadSpec, check_work
 from .cases import CaseTask, run_case
 from .plan import (
     DEFAULT_ROADS,
@@ -117,7 +117,10 @@ class SizingPlan:
         if self.masses not in MASS_MODES:
             raise InputError(f"unknown rig mass representation {self.masses!r}; choose from {', '.join(MASS_MODES)}")
         for name in self.vehicles:  # every field checked as the validation checks it
-            self.validation(name)
+            plan = self.validation(name)
+        runs = sum(2 * len(self.validation(v).controllers) for v in self.vehicles) * len(self.roads)
+        check_work("the sizing plan", runs * len(self.speeds_mps), self.duration_s, plan.physics_dt_s,
+                   len(self.speeds_mps))  # fmt: skip
 
     def validation(self, vehicle_name: str, mechanism: bool = True) -> ValidationPlan:
         """The validation plan of one vehicle: the same runs, least demanding drives."""

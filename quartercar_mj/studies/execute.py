@@ -236,6 +236,10 @@ class StudyPool(cf.ProcessPoolExecutor):
         return StudyPool(workers or self.workers)
 
 
+# Most local worker processes per core (--workers); more only contend for the cores.
+MAX_WORKERS_PER_CORE = 4
+
+
 @contextlib.contextmanager
 def make_executor(scheduler: str | None = None, workers: int | None = None) -> Iterator[cf.Executor]:
     """The executor a study runs on.
@@ -246,7 +250,12 @@ def make_executor(scheduler: str | None = None, workers: int | None = None) -> I
         Address of a Dask distributed scheduler (``tcp://host:8786``); its workers must
         be able to import this package. Default: a local :class:`StudyPool`.
     workers : int, optional
-        Local processes (default: all cores).
+        Local processes (default: all cores; at most :data:`MAX_WORKERS_PER_CORE` per core).
+
+    Raises
+    ------
+    InputError
+        ``workers`` out of range, or the scheduler cannot be reached.
     """
     if scheduler:
         from dask.distributed import Client
@@ -260,9 +269,14 @@ def make_executor(scheduler: str | None = None, workers: int | None = None) -> I
         finally:
             client.close()
         return
-    n = workers if workers is not None else (os.cpu_count() or 1)
-    if n < 1:
-        raise InputError(f"workers={n} must be >= 1")
+    cores = os.cpu_count() or 1
+    n = workers if workers is not None else cores
+    if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_WORKERS_PER_CORE * cores:
+        # A fork pool starts every worker at once: 100 000 of them stall the machine.
+        raise InputError(
+            f"workers={n!r} must be an integer from 1 to {MAX_WORKERS_PER_CORE * cores} "
+            f"({MAX_WORKERS_PER_CORE} x the {cores} cores here)"
+        )
     pool = StudyPool(n)
     try:
         yield pool

@@ -27,7 +27,17 @@ from ..params import Vehicle
 from ..plants.rig import check_buildable
 from ..registry import check_controller_name
 from ..rig_spec import RigSpec, check_carriages, configuration, represent
-from ..spec import MAX_SPEED_MPS, ControllerSpec, PlantKind, RoadSpec, RunSpec, represent_controller
+from ..spec import (
+    MAX_GRID_SPEEDS,
+    MAX_SEED,
+    MAX_SPEED_MPS,
+    ControllerSpec,
+    PlantKind,
+    RoadSpec,
+    RunSpec,
+    check_work,
+    represent_controller,
+)
 from ..store import Store
 
 PASSIVE = ControllerSpec(name="passive")
@@ -225,8 +235,8 @@ class Study:
     def __post_init__(self) -> None:
         object.__setattr__(self, "seeds", tuple(self.seeds))
         for s in self.seeds:
-            if isinstance(s, bool) or not isinstance(s, int) or s < 0:
-                raise InputError(f"study {self.name!r}: seed {s!r} must be an integer >= 0")
+            if isinstance(s, bool) or not isinstance(s, int) or not 0 <= s <= MAX_SEED:
+                raise InputError(f"study {self.name!r}: seed {s!r} must be an integer from 0 to 2**63 - 1")
         if len(set(self.seeds)) != len(self.seeds):
             raise InputError(f"study {self.name!r} lists a seed twice")
         if self.plant == "rig":
@@ -265,6 +275,8 @@ class Study:
             raise InputError(
                 f"study {self.name!r} has {len(self.speeds_mps)} speeds, above the limit {MAX_GRID_SPEEDS}"
             )
+        if len({float(s) for s in self.speeds_mps if isinstance(s, (int, float))}) != len(self.speeds_mps):
+            raise InputError(f"study {self.name!r} lists the same speed twice")
         for speed in self.speeds_mps:
             if isinstance(speed, bool) or not isinstance(speed, (int, float)) or not math.isfinite(speed) or speed <= 0:
                 raise InputError(f"study {self.name!r}: speed {speed!r} must be a finite number > 0")
@@ -292,12 +304,7 @@ class Study:
         # Every grid point runs the passive car and the reference besides the variants.
         runs = len(self.vehicles) * len(self.roads) * len(self.speeds_mps) * len(self.effective_seeds())
         runs *= len(self.variants) + 2
-        steps = runs * spec.duration_s / spec.physics_dt_s
-        if steps > MAX_STUDY_PHYSICS_STEPS:
-            raise InputError(
-                f"study {self.name!r}: {runs} runs of {spec.duration_s / spec.physics_dt_s:.3g} physics steps "
-                f"are {steps:.3g} steps, above the limit {MAX_STUDY_PHYSICS_STEPS:.0e}"
-            )
+        check_work(f"study {self.name!r}", runs, spec.duration_s, spec.physics_dt_s, len(self.speeds_mps))
         if self.plant == "rig":
             for veh in self.vehicles:  # a rig that cannot carry one of them fails before any case runs
                 rig = rig_for(veh, self.rig, self.rig_changes)
@@ -338,6 +345,12 @@ class Study:
                 if f.name != "name" and len({repr(getattr(v, f.name)) for v in same}) > 1
             ]
             labels[veh] = " ".join([veh.name, *(f"{n}={getattr(veh, n):g}" for n in differ)])
+        values = list(labels.values())
+        alike = {label for label in values if values.count(label) > 1}
+        for veh, label in labels.items():  # parameters alike to 6 digits: every digit
+            if label in alike:
+                names = [part.partition("=")[0] for part in label.split(" ")[1:]]
+                labels[veh] = " ".join([veh.name, *(f"{n}={getattr(veh, n)!r}" for n in names)])
         return labels
 
     def effective_seeds(self) -> tuple[int, ...]:
@@ -379,12 +392,6 @@ class Study:
             * len(self.effective_seeds())
             * len(self.variants)
         )
-
-
-MAX_GRID_SPEEDS = 10_000
-# Total physics steps of a study (its runs, with each grid point's passive and reference
-# runs, times the steps per run): about a day of stepping on one core.
-MAX_STUDY_PHYSICS_STEPS = 10_000_000_000
 
 
 def log_speeds(lo_mps: float, hi_mps: float, n: int) -> tuple[float, ...]:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Collection
 from pathlib import Path
 from typing import Any
@@ -11,7 +12,7 @@ from ..errors import InputError
 from ..params import vehicle
 from ..profiles import apply_controller, apply_road, profile
 from ..registry import check_file_controllers
-from ..spec import ControllerSpec, RoadSpec, read_toml
+from ..spec import MAX_SEED, ControllerSpec, RoadSpec, read_toml
 from .grid import REFERENCE, Study, Variant, log_speeds
 
 
@@ -65,8 +66,8 @@ def _grid_axes(grid: Any) -> tuple[tuple[int, ...], list[tuple[str, list]], list
         raise InputError(f"unknown grid key(s) {', '.join(extra)}; valid: {', '.join(sorted(_GRID_KEYS))}")
     seeds = tuple(_toml_list("grid.seed", grid.get("seed", [])))
     for s in seeds:
-        if isinstance(s, bool) or not isinstance(s, int) or s < 0:
-            raise InputError(f"grid seed {s!r} must be an integer >= 0")
+        if isinstance(s, bool) or not isinstance(s, int) or not 0 <= s <= MAX_SEED:
+            raise InputError(f"grid seed {s!r} must be an integer from 0 to 2**63 - 1")
     axes = []
     for part in ("vehicle", "controller"):
         table = grid.get(part, {})
@@ -182,19 +183,21 @@ def study_from_toml(path: str | Path, allow_modules: Collection[str] = ()) -> St
     if seeds and "seed" in data:
         raise InputError("give either seed or grid.seed, not both")
     names = _toml_list("vehicles", data["vehicles"])
-    vehicle_cells, controller_cells = _product(vehicle_axes), _product(controller_axes)
-    # The grid's size, before any vehicle or controller is built.
+    # The grid's size from its axes' lengths, before any cell, vehicle or controller is built.
     n_speeds = len(data["speeds_mps"]) if isinstance(data.get("speeds_mps"), list) else 1
     if isinstance(data.get("speeds"), dict) and isinstance(data["speeds"].get("n"), int):
         n_speeds = data["speeds"]["n"]
     n_ctrl = len(data["controllers"]) if isinstance(data["controllers"], list) else 1
     n_roads = len(data["roads"]) if isinstance(data["roads"], list) else 1
-    size = len(names) * len(vehicle_cells) * n_roads * n_speeds * max(len(seeds), 1) * n_ctrl * len(controller_cells)
+    n_vehicle_cells = math.prod(len(values) for _, values in vehicle_axes)
+    n_controller_cells = math.prod(len(values) for _, values in controller_axes)
+    size = len(names) * n_vehicle_cells * n_roads * n_speeds * max(len(seeds), 1) * n_ctrl * n_controller_cells
     if size > MAX_STUDY_RUNS:
         raise InputError(
             f"study file {str(p)!r} asks for {size:,} runs (vehicles x vehicle grid x roads x speeds x seeds x "
             f"controllers x controller grid), more than {MAX_STUDY_RUNS:,}; split it"
         )
+    vehicle_cells, controller_cells = _product(vehicle_axes), _product(controller_axes)
     # Vehicle parameters are floats: 15000 and 15000.0 are one vehicle (and one spec key).
     vehicle_cells = [
         {k: float(v) if isinstance(v, int) and not isinstance(v, bool) else v for k, v in cell.items()}

@@ -38,10 +38,17 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     return p
 
 
+# Latest --time [s]: Rerun's time axis is int64 nanoseconds (9.2e9 s), far past any run.
+MAX_TIME_S = 1e9
+
+
 def handle(args: argparse.Namespace) -> int:
     """Run ``quartercar view`` with its parsed options; return the exit status."""
     from ...viz.viewer import recordings_in, save_screenshot, view
 
+    if args.time is not None and not 0.0 <= args.time <= MAX_TIME_S:
+        # Rerun's time axis counts int64 nanoseconds: 1e300 s overflowed there.
+        raise InputError(f"--time {args.time:g} must be from 0 to {MAX_TIME_S:g} s")
     if args.screenshot:
         rrd = [p for p in recordings_in(args.path) if p.suffix == ".rrd"]
         if not rrd:
