@@ -18,6 +18,7 @@ which a run takes the road's exact mean over each physics step, and its disconti
 
 from __future__ import annotations
 
+import array
 import csv
 import functools
 import io
@@ -298,9 +299,12 @@ def load_csv(path: str | Path) -> TabulatedRoad:
     """
     p = Path(path)
     text = read_text_input(p, "road CSV", MAX_CSV_BYTES)
-    rows: list[tuple[float, float]] = []
+    # Two packed columns (8 bytes a value, not a tuple of floats a row: a 64 MiB file took
+    # 3.3 GB as a list), and the first row out of order refused where it is read.
+    xs_col, zs_col = array.array("d"), array.array("d")
     reader = csv.reader(io.StringIO(text, newline=""))
     lineno = 0
+    last = -math.inf
     try:
         header_allowed = True
         for lineno, row in enumerate(reader, start=1):
@@ -320,14 +324,19 @@ def load_csv(path: str | Path) -> TabulatedRoad:
             header_allowed = False
             if not (math.isfinite(xs) and math.isfinite(zs)):
                 raise InputError(f"road CSV {str(p)!r} line {lineno}: non-finite value {row!r:.80}")
-            rows.append((xs, zs))
+            if xs <= last or xs < 0:
+                raise InputError(
+                    f"road CSV {str(p)!r} line {lineno}: distance_m must start at >= 0 and increase strictly "
+                    f"({xs!r} after {last!r})"
+                )
+            last = xs
+            xs_col.append(xs)
+            zs_col.append(zs)
     except csv.Error as exc:  # a field longer than csv.field_size_limit(), a NUL, a stray quote
         raise InputError(f"road CSV {str(p)!r} line {lineno + 1}: {exc}") from None
-    if len(rows) < 2:
-        raise InputError(f"road CSV {str(p)!r} has {len(rows)} data rows; need at least 2")
-    arr = np.array(rows)
-    if arr[0, 0] < 0 or np.any(np.diff(arr[:, 0]) <= 0):
-        raise InputError(f"road CSV {str(p)!r}: distance_m must start at >= 0 and increase strictly")
+    if len(xs_col) < 2:
+        raise InputError(f"road CSV {str(p)!r} has {len(xs_col)} data rows; need at least 2")
+    arr = np.column_stack([np.frombuffer(xs_col, float), np.frombuffer(zs_col, float)])
     if arr[0, 0] > 0:
         raise InputError(f"road CSV {str(p)!r}: profile starts at {arr[0, 0]} m; it must start at 0 m")
     return TabulatedRoad(distance_m=arr[:, 0], raw_height_m=arr[:, 1], source=str(p))

@@ -379,3 +379,26 @@ def test_mujocos_warning_does_not_lengthen_a_failure(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "quartercar_mj", *argv], capture_output=True, text=True, cwd=tmp_path)
     assert proc.returncode == 2
     assert proc.stderr.count("\n") == 1 and proc.stderr.startswith("quartercar: error: contact model"), proc.stderr
+
+
+def test_a_shaker_bandwidth_beyond_computation_is_bad_input(tmp_path):
+    """F14: shaker_bandwidth_Hz = 1e300 ended in an internal LinAlgError (the servo design overflowed)."""
+    from quartercar_mj.plants.rig import shaker_gains
+    from quartercar_mj.rig_spec import RigSpec
+
+    with pytest.raises(InputError, match=r"servo gain kp=inf N/m, above 1e\+15 N/m"):
+        shaker_gains(RigSpec(shaker_bandwidth_Hz=1e300))
+    assert all(np.isfinite(shaker_gains(RigSpec())))
+
+
+def test_a_road_csv_out_of_order_is_refused_at_its_first_bad_row(tmp_path):
+    """F23: a 64 MiB file of '0,0' rows was parsed whole into tuples (3.3 GB) before the
+    order check; the first row out of order is now refused where it is read."""
+    from quartercar_mj.roads import load_csv
+
+    (tmp_path / "zeros.csv").write_text("0,0\n" * 100_000)
+    with pytest.raises(InputError, match=r"line 2: distance_m must start at >= 0 and increase strictly"):
+        load_csv(tmp_path / "zeros.csv")
+    (tmp_path / "ok.csv").write_text("distance_m,height_m\n0,0\n0.5,0.01\n1.5,-0.02\n")
+    road = load_csv(tmp_path / "ok.csv")
+    assert road.distance_m.tolist() == [0.0, 0.5, 1.5] and road.raw_height_m.tolist() == [0.0, 0.01, -0.02]

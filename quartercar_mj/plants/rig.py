@@ -95,11 +95,23 @@ def bandwidth_factor(zeta: float) -> float:
     return math.sqrt(a + math.sqrt(a * a + 1.0))
 
 
+# Largest servo position gain [N/m]: the vehicle parameters' upper bound (spec), far past
+# any shaker (the default rig's is about 1e8).
+MAX_SERVO_GAIN = 1e15
+
+
 def shaker_gains(rig: RigSpec) -> tuple[float, float]:
     """Servo gains ``(kp [N/m], kv [N s/m])`` giving the unloaded platform the design bandwidth."""
     wn = 2.0 * math.pi * rig.shaker_bandwidth_Hz / bandwidth_factor(rig.shaker_damping_ratio)
     m = rig.shaker_moving_mass_kg
-    return m * wn * wn, 2.0 * rig.shaker_damping_ratio * m * wn
+    kp, kv = m * wn * wn, 2.0 * rig.shaker_damping_ratio * m * wn
+    if not (math.isfinite(kp) and math.isfinite(kv) and kp <= MAX_SERVO_GAIN):
+        # The servo's design (and the rig's modes) cannot be computed from such a gain.
+        raise InputError(
+            f"shaker_bandwidth_Hz={rig.shaker_bandwidth_Hz:g} with shaker_moving_mass_kg={m:g} gives a servo "
+            f"gain kp={kp:.3g} N/m, above {MAX_SERVO_GAIN:.0e} N/m: no physics step could integrate it"
+        )
+    return kp, kv
 
 
 def static_shaker_load_N(veh: Vehicle, rig: RigSpec) -> float:
