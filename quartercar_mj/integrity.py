@@ -69,7 +69,7 @@ def write_sums(folder: str | Path, names: Iterable[str] | None = None, exclude: 
     lines = "".join(f"{sha256_of(root / name)}  {name}\n" for name in names)
     out = root / SUMS_NAME
     with atomic_file(out) as tmp:
-        tmp.write_text(lines)
+        tmp.write_text(lines, encoding="utf-8")
     return out
 
 

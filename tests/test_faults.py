@@ -402,3 +402,19 @@ def test_a_road_csv_out_of_order_is_refused_at_its_first_bad_row(tmp_path):
     (tmp_path / "ok.csv").write_text("distance_m,height_m\n0,0\n0.5,0.01\n1.5,-0.02\n")
     road = load_csv(tmp_path / "ok.csv")
     assert road.distance_m.tolist() == [0.0, 0.5, 1.5] and road.raw_height_m.tolist() == [0.0, 0.01, -0.02]
+
+
+@pytest.mark.slow
+def test_a_study_writes_utf_8_whatever_the_locale(tmp_path):
+    """F20: under LC_ALL=C (no UTF-8 coercion) a label 'passiv ü' ended in an internal
+    UnicodeEncodeError writing results.csv in the locale's encoding."""
+    (tmp_path / "s.toml").write_text(
+        'name = "uni"\nvehicles = ["light"]\nroads = ["curb"]\nspeeds_mps = [10]\nduration_s = 0.5\n'
+        'reference = false\n[[controllers]]\nlabel = "passiv \\u00fc"\nname = "passive"\n',
+        encoding="utf-8",
+    )
+    env = {**os.environ, "LC_ALL": "C", "PYTHONCOERCECLOCALE": "0", "PYTHONUTF8": "0"}
+    argv = ["sweep", str(tmp_path / "s.toml"), "--out", str(tmp_path / "o"), "--workers", "1", "--no-progress"]
+    proc = subprocess.run([sys.executable, "-m", "quartercar_mj", *argv], env=env, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert "passiv \u00fc" in (tmp_path / "o" / "results.csv").read_text(encoding="utf-8")

@@ -15,7 +15,7 @@ from ..viz.bode import bode
 
 
 def _write_csv(path: Path, fields: Sequence[str], rows: Sequence[Mapping]) -> None:
-    with path.open("w", newline="") as fh:
+    with path.open("w", newline="", encoding="utf-8") as fh:
         w = csv.DictWriter(fh, fieldnames=list(fields))
         w.writeheader()
         for r in rows:
@@ -36,7 +36,7 @@ def write_frequency_response(
         _write_csv(tmp / "frequency-response.csv", ROW_FIELDS, rows)
         for out in OUTPUTS:
             bode(rows, out, tmp / f"bode-{out}.png", marks.get(out, ()))
-        (tmp / "SUMMARY.md").write_text(summary)
+        (tmp / "SUMMARY.md").write_text(summary, encoding="utf-8")
         write_sums(tmp)
     return Path(out_dir)
 
@@ -45,6 +45,6 @@ def write_random_road(out_dir: str | Path, rows: Sequence[Mapping], summary: str
     """``random-road.csv`` and ``SUMMARY.md``, atomically."""
     with atomic_dir(out_dir, "random-road", None, force) as tmp:
         _write_csv(tmp / "random-road.csv", RMS_FIELDS, rows)
-        (tmp / "SUMMARY.md").write_text(summary)
+        (tmp / "SUMMARY.md").write_text(summary, encoding="utf-8")
         write_sums(tmp)
     return Path(out_dir)

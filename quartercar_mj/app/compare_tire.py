@@ -50,7 +50,7 @@ def write_comparison(
 
         rows, trajs = run_comparison(cmp, on_result, progress=progress)
         write_table(rows, tmp / "comparison.csv", cmp.vehicle)
-        (tmp / "SUMMARY.md").write_text(summary_markdown(cmp, rows, plants_info) + "\n")
+        (tmp / "SUMMARY.md").write_text(summary_markdown(cmp, rows, plants_info) + "\n", encoding="utf-8")
         for ctrl in cmp.controllers:
             mine = [r for r in rows if r["controller"] == ctrl.name]
             metrics_figure(

@@ -289,7 +289,7 @@ def reproduce(
     text += profiles_md(profs, verdicts)
     say("writing REPRODUCTION.md and SHA256SUMS")
     with atomic_file(md_path) as tmp_md:
-        tmp_md.write_text(text)
+        tmp_md.write_text(text, encoding="utf-8")
     write_sums(out, exclude=("store.sqlite",))
     if timings is not None:
         timings.update(simulate=t_sim - t0, artifacts=time.perf_counter() - t_sim)

@@ -18,7 +18,7 @@ def write_sizing(s: Sizing, out_dir: str | Path, key: str | None = None, force: 
     """Write ``rig.toml`` (a ``validate-rig --spec`` file), ``SIZING.md`` and ``sizing.json`` atomically
     (``key``, ``force``: see :func:`quartercar_mj.atomic.check_output_dir`)."""
     with atomic_dir(out_dir, "size-rig", key, force) as tmp:
-        (tmp / RIG_TOML).write_text(rig_toml(s))
+        (tmp / RIG_TOML).write_text(rig_toml(s), encoding="utf-8")
         record = {
             "plan": dataclasses.asdict(s.plan),
             "base": s.base.to_dict(),
@@ -27,8 +27,8 @@ def write_sizing(s: Sizing, out_dir: str | Path, key: str | None = None, force: 
             "notes": s.notes,
             "wall_time_s": s.wall_time_s,
         }
-        (tmp / "sizing.json").write_text(json.dumps(jsonable(record), indent=2) + "\n")
-        (tmp / SIZING_MD).write_text(sizing_markdown(s))
+        (tmp / "sizing.json").write_text(json.dumps(jsonable(record), indent=2) + "\n", encoding="utf-8")
+        (tmp / SIZING_MD).write_text(sizing_markdown(s), encoding="utf-8")
         write_sums(tmp)
     out = Path(out_dir)
     return {"spec": out / RIG_TOML, "report": out / SIZING_MD, "record": out / "sizing.json"}

@@ -46,13 +46,13 @@ def write_validation(
         another one may be replaced (:func:`quartercar_mj.atomic.check_output_dir`).
     """
     with atomic_dir(out_dir, "validate-rig", key, force) as tmp:
-        with open(tmp / CHECKS_CSV, "w", newline="") as f:
+        with open(tmp / CHECKS_CSV, "w", newline="", encoding="utf-8") as f:
             rows = [c.row() for c in v.checks]
             writer = csv.DictWriter(f, fieldnames=list(rows[0]))
             writer.writeheader()
             writer.writerows(rows)
         if v.model_xml:
-            (tmp / "rig.xml").write_text(v.model_xml)
+            (tmp / "rig.xml").write_text(v.model_xml, encoding="utf-8")
         (tmp / RIG_TOML).write_text(
             validation_toml(
                 v.rig,
@@ -61,7 +61,8 @@ def write_validation(
                 f"({'PASS' if v.passed else 'FAIL'}; VALIDATION.md).\n"
                 "Replay: `quartercar validate-rig --spec rig.toml`; run on it: `quartercar run --plant rig "
                 "--rig-spec rig.toml`.",
-            )
+            ),
+            encoding="utf-8",
         )
         record = {
             "vehicle": dataclasses.asdict(v.vehicle),
@@ -99,7 +100,7 @@ def write_validation(
             ],
             "latency_effects": [dataclasses.asdict(e) | {"effect": e.effect} for e in v.effects],
         }
-        (tmp / "validation.json").write_text(json.dumps(jsonable(record), indent=2) + "\n")
+        (tmp / "validation.json").write_text(json.dumps(jsonable(record), indent=2) + "\n", encoding="utf-8")
         for d in v.drives:
             (tmp / DRIVES_DIR).mkdir(exist_ok=True)
             d.write_csv(tmp / DRIVES_DIR / d.file_name)
@@ -112,7 +113,7 @@ def write_validation(
                 drive = tmp / DRIVES_DIR / Path(str(s.road.csv_path)).name
                 s = dataclasses.replace(s, road=dataclasses.replace(s.road, csv_path=str(drive)))
                 write_run(dataclasses.replace(result, spec=s), tmp / "runs" / f"{s.controller.name}-{drive.stem}")
-        (tmp / VALIDATION_MD).write_text(validation_markdown(v, figure))
+        (tmp / VALIDATION_MD).write_text(validation_markdown(v, figure), encoding="utf-8")
         write_sums(tmp)
     out = Path(out_dir)
     return {

@@ -267,7 +267,7 @@ class Drive:
             "distance_m,height_m",
         ]
         lines += [f"{xi!r},{zi!r}" for xi, zi in zip(x.tolist(), self.z_m.tolist())]
-        p.write_text("\n".join(lines) + "\n")
+        p.write_text("\n".join(lines) + "\n", encoding="utf-8")
         return p
 
 

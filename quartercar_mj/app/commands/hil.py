@@ -252,6 +252,6 @@ def _write_stopped(out, spec, hil, proxy, force: bool) -> None:
 
     record = jsonable({"spec": spec.to_dict(), "spec_key": spec.key(), "versions": software_versions(), "hil": hil})
     with atomic_dir(out, "hil", spec.key(), force) as tmp:
-        (tmp / "run.json").write_text(json.dumps(record, indent=2) + "\n")
+        (tmp / "run.json").write_text(json.dumps(record, indent=2) + "\n", encoding="utf-8")
         proxy.timing.write_csv(tmp / "timing.csv")
         write_sums(tmp)
