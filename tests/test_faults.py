@@ -418,3 +418,21 @@ def test_a_study_writes_utf_8_whatever_the_locale(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "quartercar_mj", *argv], env=env, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     assert "passiv \u00fc" in (tmp_path / "o" / "results.csv").read_text(encoding="utf-8")
+
+
+@pytest.mark.slow
+def test_a_full_standard_output_is_not_called_a_full_disk(tmp_path):
+    """F20: `run > /dev/full` said 'the disk is full: nothing was left behind that looks
+    complete' although the run's folder was complete (only its summary was lost)."""
+    from quartercar_mj.viz.validate import check_path
+
+    if not os.path.exists("/dev/full"):
+        pytest.skip("no /dev/full here")
+    argv = ["run", "--duration", "0.2", "--no-log", "--out", str(tmp_path / "r")]
+    with open("/dev/full", "w") as full:
+        proc = subprocess.run(
+            [sys.executable, "-m", "quartercar_mj", *argv], stdout=full, stderr=subprocess.PIPE, text=True
+        )
+    assert proc.returncode == 1
+    assert proc.stderr == "quartercar: error: cannot write to standard output: No space left on device\n"
+    assert all(r.ok for r in check_path(tmp_path / "r"))

@@ -62,7 +62,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     process ends here at once (``os._exit``) rather than in exit handlers that would wait
     for it forever.
     """
-    status = _main(argv)
+    stdout = sys.stdout
+    sys.stdout = _Stdout(stdout)
+    try:
+        status = _main(argv)
+        try:
+            sys.stdout.flush()
+        except StdoutError as exc:
+            status = _stdout_failed(exc)
+    finally:
+        sys.stdout = stdout
     bounded = sys.modules.get("quartercar_mj.viz.bounded")
     if bounded is not None and bounded.STUCK:
         sys.stdout.flush()
@@ -93,6 +102,8 @@ def _main(argv: Sequence[str] | None) -> int:
         # A study says how many runs it stored and how to resume; a bare Ctrl-C has no text.
         sys.stderr.write(f"quartercar: {str(exc) or _interrupted(args.command)}\n")
         return 130
+    except StdoutError as exc:
+        return _stdout_failed(exc)
     except OSError as exc:
         return _fail(_os_message(exc), EXIT_BAD_INPUT if exc.errno in _BAD_PATH_ERRNOS else EXIT_ENVIRONMENT)
     except RecursionError:  # a user's controller recursing is its own error (quartercar_mj.guard)
@@ -115,6 +126,44 @@ INTERNAL_ERROR = "internal error (please report it):"
 _BAD_PATH_ERRNOS = frozenset(
     {errno.ENOENT, errno.ENOTDIR, errno.EISDIR, errno.ENAMETOOLONG, errno.ELOOP, errno.EEXIST, errno.EINVAL}
 )
+
+
+class StdoutError(OSError):
+    """Standard output could not be written (``> /dev/full``, a closed pipe): the command's
+    files are what they are; only its printed summary was lost."""
+
+
+class _Stdout:
+    """``sys.stdout`` whose write failures are :class:`StdoutError`, told apart from a
+    failure to write the command's files (whose message says what was left behind)."""
+
+    def __init__(self, inner) -> None:
+        self._inner = inner
+
+    def write(self, text: str) -> int:
+        try:
+            return self._inner.write(text)
+        except OSError as exc:
+            raise StdoutError(exc.errno, exc.strerror) from None
+
+    def flush(self) -> None:
+        try:
+            self._inner.flush()
+        except OSError as exc:
+            raise StdoutError(exc.errno, exc.strerror) from None
+
+    def __getattr__(self, name: str):
+        return getattr(self._inner, name)
+
+
+def _stdout_failed(exc: OSError) -> int:
+    """One line for a standard output that cannot be written; what is unwritten is dropped
+    (the interpreter's own flush at exit would fail again)."""
+    try:
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 (kept for the interpreter's exit)
+    except OSError:
+        pass
+    return _fail(f"cannot write to standard output: {exc.strerror or exc}", EXIT_ENVIRONMENT)
 
 
 # Commands whose output folder resumes: an interrupted one is finished by running it again.
