@@ -502,6 +502,9 @@ def locked_study_dir(
     # The lock first: a folder another command is writing is reported as such, and it
     # does not change while it is checked.
     fd, _owner = _lock(out)
+    # Held here: a generator left open until interpreter shutdown may run its finally after
+    # the module's globals are gone.
+    held, close = _HELD_LOCKS, os.close
     try:
         check_output_dir(out, command, key, force)
         remove_temporaries(out, command)
@@ -512,8 +515,8 @@ def locked_study_dir(
             raise InputError(f"cannot create output directory {str(out)!r}: {exc.strerror or exc}") from None
         yield out
     finally:
-        _HELD_LOCKS.pop(fd, None)
-        os.close(fd)
+        held.pop(fd, None)
+        close(fd)
 
 
 @contextlib.contextmanager

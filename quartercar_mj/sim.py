@@ -20,9 +20,9 @@ from .errors import InputError, UnstableRunError
 from .identification import run_identification
 from .limits import Crossing, check_limits
 from .link import LinkedController
-from .loop import FORCE, Halt, SensorModel, drive, mujoco_warnings_silenced
+from .loop import FORCE, Halt, SensorModel, drive
 from .metrics import run_metrics
-from .plants.base import Plant
+from .plants.base import Plant, mujoco_warnings_silenced
 from .plants.build import build_plant
 from .plants.ideal import build_ideal
 from .registry import as_controller, make_controller
@@ -124,7 +124,7 @@ def _simulate(spec: RunSpec, controller: Controller | None, plant: Plant | None)
     wall0 = time.perf_counter()
     veh = spec.vehicle
     if controller is not None:
-        ctrl = as_controller(controller, f"controller {controller!r}")
+        ctrl = as_controller(controller, f"controller {controller!r}", spec.control_dt_s)
     else:
         ctrl = make_controller(spec.controller, veh, spec.control_dt_s)
     if spec.latency_ticks or spec.loss_rate:

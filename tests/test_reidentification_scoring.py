@@ -156,18 +156,20 @@ def implicit_rows(variant_response):
     """6.3 implicit rows: sine IDs whose valid bands rise (part (a) holds), white noise invalid at
     16 m/s, the exact multi-sine refused and a truncated variant with ``variant_response(speed)``."""
     out = []
-    for hz, valid in {2.0: {1.0, 2.0}, 5.0: {2.0, 5.0}, 10.0: {5.0, 10.0}, 20.0: {10.0, 20.0}}.items():
+    # Valid bands spanning 15-30 Hz (within C12's 'about' 20 Hz) whose centres rise with the ID frequency.
+    grid = (1.0, 5.0, 10.0, 20.0, 40.0, 80.0)
+    sets = {2.0: {1.0, 5.0, 10.0, 20.0}, 5.0: {5.0, 10.0, 20.0}, 10.0: {10.0, 20.0, 40.0}, 20.0: {20.0, 40.0}}
+    for hz, valid in sets.items():
         out += [
             row("6.3-identification-gpc-implicit", f"ID sine {hz:g} Hz", s, norm_response=0.2 if s in valid else -0.2)
-            for s in SPEEDS
+            for s in grid
         ]
     out += [
-        row("6.3-identification-gpc-implicit", "ID white noise", s, norm_response=0.1 if s < 20 else -0.1)
-        for s in SPEEDS
+        row("6.3-identification-gpc-implicit", "ID white noise", s, norm_response=0.1 if s < 20 else -0.1) for s in grid
     ]
     out += [
         {**row("6.3-identification-gpc-implicit", MULTISINE_LABEL, s), "status": "refused: condition 3e11"}
-        for s in SPEEDS
+        for s in grid
     ]
     out += [
         row(
@@ -176,7 +178,7 @@ def implicit_rows(variant_response):
             s,
             norm_response=variant_response(s),
         )
-        for s in SPEEDS
+        for s in grid
     ]
     return out
 

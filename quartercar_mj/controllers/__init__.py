@@ -10,7 +10,7 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from .base import Controller, IdentificationRequest, LinearLaw, Observation, conform
+    from .base import Controller, IdentificationRequest, LinearLaw, Observation, conform, controller_factory
     from .errors import DesignError
     from .gpc import GPC
     from .lqr import LQR
@@ -23,6 +23,7 @@ _WHERE = {
     "LinearLaw": "base",
     "Observation": "base",
     "conform": "base",
+    "controller_factory": "base",
     "DesignError": "errors",
     "GPC": "gpc",
     "LQR": "lqr",
@@ -43,6 +44,7 @@ __all__ = [
     "Passive",
     "VelocityFeedback",
     "conform",
+    "controller_factory",
 ]
 
 

@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError, UnstableRunError
+from ..errors import ControllerError, InputError, UnstableRunError
 from ..identification import unsupported_identifications
 from ..metrics import against_reference, objective_J, settling_time_s
 from ..plants.build import build_plant
@@ -81,6 +81,8 @@ def _simulate(spec: RunSpec, plant):
         result = simulate(spec, plant=plant)
     except UnstableRunError as exc:
         return None, f"unstable: {exc}"
+    except ControllerError as exc:  # the user's law failed: this case fails, the study goes on
+        return None, f"{CONTROLLER_FAILED} {exc}"
     # An identification whose data cannot support the model is flagged by the controller;
     # a study does not score that law (controllers.sysid.IdQuality.unsupported).
     flagged = unsupported_identifications(result.controller_info)
@@ -222,6 +224,9 @@ def identification_metrics(info: dict[str, Any]) -> dict[str, float]:
     }
 
 
+# Status prefix of a run whose user controller failed (quartercar_mj.guard); like every
+# status starting "failed" it is retried on resume.
+CONTROLLER_FAILED = "failed:"
 # Reason stored for a case whose worker process died on both of its attempts.
 WORKER_DIED = "failed: its worker process died while running it, twice (killed, or out of memory)"
 # Linux prctl option: a signal the kernel sends a process when its parent dies.
@@ -275,6 +280,10 @@ class StudyPool(cf.ProcessPoolExecutor):
         return StudyPool(workers or self.workers)
 
 
+# Most local worker processes per core (--workers); more only contend for the cores.
+MAX_WORKERS_PER_CORE = 4
+
+
 @contextlib.contextmanager
 def make_executor(scheduler: str | None = None, workers: int | None = None) -> Iterator[cf.Executor]:
     """The executor a study runs on.
@@ -285,7 +294,12 @@ def make_executor(scheduler: str | None = None, workers: int | None = None) -> I
         Address of a Dask distributed scheduler (``tcp://host:8786``); its workers must
         be able to import this package. Default: a local :class:`StudyPool`.
     workers : int, optional
-        Local processes (default: all cores).
+        Local processes (default: all cores; at most :data:`MAX_WORKERS_PER_CORE` per core).
+
+    Raises
+    ------
+    InputError
+        ``workers`` out of range, or the scheduler cannot be reached.
     """
     if scheduler:
         from dask.distributed import Client
@@ -299,9 +313,14 @@ def make_executor(scheduler: str | None = None, workers: int | None = None) -> I
         finally:
             client.close()
         return
-    n = workers if workers is not None else (os.cpu_count() or 1)
-    if n < 1:
-        raise InputError(f"workers={n} must be >= 1")
+    cores = os.cpu_count() or 1
+    n = workers if workers is not None else cores
+    if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_WORKERS_PER_CORE * cores:
+        # A fork pool starts every worker at once: 100 000 of them stall the machine.
+        raise InputError(
+            f"workers={n!r} must be an integer from 1 to {MAX_WORKERS_PER_CORE * cores} "
+            f"({MAX_WORKERS_PER_CORE} x the {cores} cores here)"
+        )
     pool = StudyPool(n)
     try:
         yield pool
@@ -337,8 +356,8 @@ class StudyOutcome:
     groups_run : int
         Groups (grid points) computed now.
     runs_done, runs_failed, runs_skipped : int
-        Runs computed and stored now; stored as failed (their worker died twice); already
-        in the store before this call.
+        Runs computed and stored now (the failed ones among them); stored as failed (their
+        worker died twice, or their controller failed); already in the store before this call.
     failed : tuple of str
         One line per failed case.
     """
@@ -429,13 +448,14 @@ def run_studies(studies: Sequence[Study], store: Store, executor: cf.Executor, p
     queue = bundles(groups)
     bar = tqdm(total=sum(_n_runs(b) for b in queue), unit="run", disable=not progress, desc="runs", dynamic_ncols=True)
     failed: list[str] = []
+    failed_runs: list[str] = []  # one line per run stored as failed by its controller
     n_failed = n_done = ran = 0
     pool = executor
     owned: list[cf.Executor] = []
     try:
         with tempfile.TemporaryDirectory(prefix="quartercar-marks-") as marks:
             while queue:
-                unfinished, broken, stored = _run_round(queue, pool, store, marks, bar)
+                unfinished, broken, stored = _run_round(queue, pool, store, marks, bar, failed_runs)
                 ran += sum(len(b) for b in queue) - sum(len(queue[i]) for i in unfinished)
                 n_done += stored
                 if not unfinished:
@@ -458,7 +478,7 @@ def run_studies(studies: Sequence[Study], store: Store, executor: cf.Executor, p
                 for b in suspects:  # one retry each, alone
                     iso = pool.fresh(1)
                     owned.append(iso)
-                    left, _, stored = _run_round([b], iso, store, marks, bar)
+                    left, _, stored = _run_round([b], iso, store, marks, bar, failed_runs)
                     n_done += stored
                     iso.shutdown(wait=True, cancel_futures=True)
                     for p in Path(marks).iterdir():  # a worker that died here left its marker
@@ -488,7 +508,8 @@ def run_studies(studies: Sequence[Study], store: Store, executor: cf.Executor, p
         bar.close()
         for ex in owned:
             ex.shutdown(wait=False, cancel_futures=True)
-    return StudyOutcome(ran, n_done, n_failed, skipped, tuple(failed))
+    # The runs whose controller failed were stored (as failed): they count as failed, not done.
+    return StudyOutcome(ran, n_done - len(failed_runs), n_failed + len(failed_runs), skipped, (*failed_runs, *failed))
 
 
 # Cases in flight per worker: the coordinator holds this many futures, never the whole grid.
@@ -498,10 +519,10 @@ COMMIT_EVERY_S = 1.0
 
 
 def _run_round(
-    queue: Sequence[tuple[Group, ...]], pool: cf.Executor, store: Store, marks: str, bar
+    queue: Sequence[tuple[Group, ...]], pool: cf.Executor, store: Store, marks: str, bar, failed: list[str]
 ) -> tuple[list[int], bool, int]:
     """Stream ``queue`` (:func:`bundles`) through ``pool`` (a bounded window in flight) and
-    store what finishes.
+    store what finishes; a line per run stored as failed is appended to ``failed``.
 
     Returns (the positions in ``queue`` of the unfinished bundles, ascending; whether the
     pool broke; runs stored).
@@ -548,6 +569,13 @@ def _run_round(
                     records = fut.result()
                     batch.extend(records)
                     stored += sum(not r.get("reference_only") for r in records)
+                    g = queue[i][0]
+                    where = f"{g.vehicle.name} {g.road.kind} {g.speed_mps:g} m/s"
+                    failed.extend(
+                        f"{where}: {r['status'].removeprefix(CONTROLLER_FAILED).strip()}"
+                        for r in records
+                        if str(r["status"]).startswith(CONTROLLER_FAILED) and not r.get("reference_only")
+                    )
                     bar.update(_n_runs(queue[i]))
                 elif isinstance(exc, cf.process.BrokenProcessPool):
                     broken = True

@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 import dataclasses
+import math
+from collections.abc import Collection
 from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
 from ..params import vehicle
 from ..profiles import apply_controller, apply_road, profile
-from ..spec import ControllerSpec, PlantOptions, RoadSpec, plant_options_of, read_toml
+from ..registry import check_file_controllers
+from ..spec import MAX_SEED, ControllerSpec, PlantOptions, RoadSpec, plant_options_of, read_toml
 from .grid import REFERENCE, Study, Variant, log_speeds
 
 
@@ -66,8 +69,8 @@ def _grid_axes(grid: Any) -> tuple[tuple[int, ...], list[tuple[str, list]], list
         raise InputError(f"unknown grid key(s) {', '.join(extra)}; valid: {', '.join(sorted(_GRID_KEYS))}")
     seeds = tuple(_toml_list("grid.seed", grid.get("seed", [])))
     for s in seeds:
-        if isinstance(s, bool) or not isinstance(s, int) or s < 0:
-            raise InputError(f"grid seed {s!r} must be an integer >= 0")
+        if isinstance(s, bool) or not isinstance(s, int) or not 0 <= s <= MAX_SEED:
+            raise InputError(f"grid seed {s!r} must be an integer from 0 to 2**63 - 1")
     axes = []
     for part in ("vehicle", "controller"):
         table = grid.get(part, {})
@@ -128,8 +131,12 @@ def _keep_entry(entry: Any) -> tuple[str, str, float]:
     return entry[0], entry[1], float(entry[2])
 
 
-def study_from_toml(path: str | Path) -> Study:
+def study_from_toml(path: str | Path, allow_modules: Collection[str] = ()) -> Study:
     """Load a user study.
+
+    A study file is code where it names a ``module:callable`` controller: it may name one
+    only of a module in ``allow_modules`` (``--allow-module``), checked before anything is
+    imported (:func:`quartercar_mj.registry.check_file_controllers`).
 
     Example::
 
@@ -183,19 +190,21 @@ def study_from_toml(path: str | Path) -> Study:
     if seeds and "seed" in data:
         raise InputError("give either seed or grid.seed, not both")
     names = _toml_list("vehicles", data["vehicles"])
-    vehicle_cells, controller_cells = _product(vehicle_axes), _product(controller_axes)
-    # The grid's size, before any vehicle or controller is built.
+    # The grid's size from its axes' lengths, before any cell, vehicle or controller is built.
     n_speeds = len(data["speeds_mps"]) if isinstance(data.get("speeds_mps"), list) else 1
     if isinstance(data.get("speeds"), dict) and isinstance(data["speeds"].get("n"), int):
         n_speeds = data["speeds"]["n"]
     n_ctrl = len(data["controllers"]) if isinstance(data["controllers"], list) else 1
     n_roads = len(data["roads"]) if isinstance(data["roads"], list) else 1
-    size = len(names) * len(vehicle_cells) * n_roads * n_speeds * max(len(seeds), 1) * n_ctrl * len(controller_cells)
+    n_vehicle_cells = math.prod(len(values) for _, values in vehicle_axes)
+    n_controller_cells = math.prod(len(values) for _, values in controller_axes)
+    size = len(names) * n_vehicle_cells * n_roads * n_speeds * max(len(seeds), 1) * n_ctrl * n_controller_cells
     if size > MAX_STUDY_RUNS:
         raise InputError(
             f"study file {str(p)!r} asks for {size:,} runs (vehicles x vehicle grid x roads x speeds x seeds x "
             f"controllers x controller grid), more than {MAX_STUDY_RUNS:,}; split it"
         )
+    vehicle_cells, controller_cells = _product(vehicle_axes), _product(controller_axes)
     # Vehicle parameters are floats: 15000 and 15000.0 are one vehicle (and one spec key).
     vehicle_cells = [
         {k: float(v) if isinstance(v, int) and not isinstance(v, bool) else v for k, v in cell.items()}
@@ -260,6 +269,8 @@ def study_from_toml(path: str | Path) -> Study:
         reference = apply_controller(controller_spec(ref_entry), prof, tuple(ref_entry))
     else:
         raise InputError(f"reference {ref_entry!r} must be a controller name, a table or false")
+    ctrl_names = [v.controller.name for v in variants] + ([reference.name] if reference is not None else [])
+    check_file_controllers(ctrl_names, allow_modules, f"study file {str(p)!r}")
     keep = tuple(_keep_entry(k) for k in _toml_list("keep", data.get("keep", [])))
     for name in ("duration_s", "seed"):
         if name in data and (isinstance(data[name], bool) or not isinstance(data[name], (int, float))):
