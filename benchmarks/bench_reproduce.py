@@ -2,6 +2,12 @@
 
 Prints, measured in this one process:
 
+- for the study with the Perryman 3 road realizations and for the same study without them
+  (seed 0 alone, the study before the realizations): its wall time, the workers' summed
+  CPU time inside the runs (plant set-up, identification, simulation, metrics), and the
+  bare-step floor: ``mj_step`` alone taking the same physics steps on the same models (one
+  plant per grid point, stepped in C for the steps of every distinct run there) on the same
+  number of workers, and the ratios wall / floor;
 - the wall time of the whole study (fresh store), split into the simulation phase
   (all cases on a local process pool over every core) and the artifacts phase
   (results table, figures, REPRODUCTION.md), and its CPU time (this process and the pool
@@ -62,6 +68,83 @@ def simulations(studies) -> Counter:
                 seen.add(key)
                 count[ctrl.name] += 1
     return count
+
+
+def grid_steps(studies) -> list[tuple[RunSpec, int]]:
+    """(the passive spec, physics steps of its distinct runs) per grid point of the studies
+    on a fresh store: the steps the study takes, by model."""
+    with Store(":memory:") as empty:
+        groups = pending_groups(studies, empty)
+    seen: set[str] = set()
+    steps: dict[str, list] = {}
+    for g in groups:
+        base = g.spec(PASSIVE)
+        entry = steps.setdefault(base.key(), [base, 0])
+        for ctrl in {PASSIVE, *([g.reference] if g.reference else []), *(v.controller for v in g.variants)}:
+            spec = g.spec(ctrl)
+            key = spec.key()
+            if key not in seen:
+                seen.add(key)
+                entry[1] += spec.n_ticks * spec.substeps
+    return [(spec, n) for spec, n in steps.values()]
+
+
+def _bare(job: tuple[RunSpec, int]) -> float:
+    """Step ``job``'s model ``n`` times in one ``mj_step`` call; the CPU time [s] of the steps."""
+    import mujoco
+
+    spec, n = job
+    plant = sim.build_plant(spec)
+    c0 = time.process_time()
+    mujoco.mj_step(plant.model, plant.data, n)
+    return time.process_time() - c0
+
+
+def bare_floor(studies, workers: int) -> tuple[float, float, int]:
+    """(wall [s], summed CPU of the steps [s], physics steps) of :func:`grid_steps` taken by
+    bare ``mj_step`` on ``workers`` processes (plant builds included in the wall time)."""
+    import concurrent.futures as cf
+    import multiprocessing
+
+    jobs = grid_steps(studies)
+    ctx = multiprocessing.get_context("fork")
+    t0 = time.perf_counter()
+    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        cpu = sum(pool.map(_bare, jobs, chunksize=16))
+    return time.perf_counter() - t0, cpu, sum(n for _, n in jobs)
+
+
+def study_cost(quick: bool, workers: int, profs, realize: bool) -> dict[str, float]:
+    """Wall [s], CPU [s] of this process and its children, summed per-run CPU [s] of the
+    workers, the phases' wall times, and the floor of a fresh-store ``reproduce``."""
+    timings: dict[str, float] = {}
+    outcomes = []
+    with tempfile.TemporaryDirectory() as tmp:
+        t0, c0 = time.perf_counter(), cpu_s()
+        reproduce(
+            tmp,
+            quick=quick,
+            workers=workers,
+            progress=False,
+            timings=timings,
+            profiles=profs,
+            realize=realize,
+            on_outcome=outcomes.append,
+        )
+        wall, cpu = time.perf_counter() - t0, cpu_s() - c0
+    studies = [s for i, p in enumerate(profs) for s in report_studies(quick, p, realize=realize and i == 0)]
+    floor_wall, floor_cpu, nstep = bare_floor(studies, workers)
+    return dict(
+        wall=wall,
+        cpu=cpu,
+        run_cpu=outcomes[0].run_cpu_s,
+        runs=outcomes[0].runs_done,
+        simulate=timings["simulate"],
+        artifacts=timings["artifacts"],
+        floor_wall=floor_wall,
+        floor_cpu=floor_cpu,
+        nstep=nstep,
+    )
 
 
 def serial_cost(name: str, repeat: int) -> float:
@@ -125,23 +208,44 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=os.cpu_count())
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--profile", action="append", help="reading profile (repeatable; default: all of reproduce's)")
+    ap.add_argument(
+        "--realizations",
+        choices=("both", "on", "off"),
+        default="both",
+        help="the study with the road realizations, without them, or both (default)",
+    )
     args = ap.parse_args()
     profs = [profile(p) if isinstance(p, str) else p for p in (args.profile or default_profiles())]
-    studies = [s for p in profs for s in report_studies(args.quick, p)]
+    studies = [s for i, p in enumerate(profs) for s in report_studies(args.quick, p, realize=i == 0)]
     need = simulations(studies)
-    timings: dict[str, float] = {}
-    with tempfile.TemporaryDirectory() as tmp:
-        t0, c0 = time.perf_counter(), cpu_s()
-        reproduce(tmp, quick=args.quick, workers=args.workers, progress=False, timings=timings, profiles=profs)
-        wall, cpu = time.perf_counter() - t0, cpu_s() - c0
+    cost_of = {
+        realize: study_cost(args.quick, args.workers, profs, realize)
+        for realize in ((False, True) if args.realizations == "both" else (args.realizations == "on",))
+    }
+    print(
+        f"reproduce{' --quick' if args.quick else ''} --profile {' '.join(p.name for p in profs)} "
+        f"on {args.workers} worker(s), {os.cpu_count()} core(s), fresh store each"
+    )
+    for realize, c in cost_of.items():
+        print(
+            f"  {'with' if realize else 'without'} the road realizations: {c['runs']} runs, {c['nstep'] / 1e6:.2f} M "
+            f"physics steps; wall {c['wall']:.1f} s (simulation {c['simulate']:.1f} s, artifacts "
+            f"{c['artifacts']:.1f} s), CPU {c['cpu']:.1f} s, summed per-run CPU {c['run_cpu']:.1f} s; bare-step "
+            f"floor {c['floor_wall']:.1f} s wall ({c['floor_cpu']:.1f} CPU-s of mj_step); wall / floor "
+            f"{c['wall'] / c['floor_wall']:.2f} (simulation phase {c['simulate'] / c['floor_wall']:.2f}), per-run "
+            f"CPU / floor CPU {c['run_cpu'] / c['floor_cpu']:.2f}"
+        )
+    if len(cost_of) == 2:
+        print(f"  with / without the realizations: wall {cost_of[True]['wall'] / cost_of[False]['wall']:.2f}x")
+    last = cost_of[max(cost_of)]
+    wall, cpu = last["wall"], last["cpu"]
+    timings = {"simulate": last["simulate"], "artifacts": last["artifacts"]}
+    if not max(cost_of):
+        need = simulations([s for p in profs for s in report_studies(args.quick, p)])
     # Measured after the study: forked pool workers would inherit this process's caches.
     cost = {name: serial_cost(name, args.repeat) for name in need}
     serial = sum(need[n] * cost[n] for n in need)
     n = sum(need.values())
-    print(
-        f"reproduce{' --quick' if args.quick else ''} --profile {' '.join(p.name for p in profs)} "
-        f"on {args.workers} worker(s), {os.cpu_count()} core(s)"
-    )
     print(
         f"  wall time            {wall:8.1f} s   (simulation {timings['simulate']:.1f} s, "
         f"artifacts {timings['artifacts']:.1f} s)"

@@ -15,9 +15,9 @@ from platform_env import narrowed_env
 from quartercar_mj.app import cli
 from quartercar_mj.integrity import verify_sums
 from quartercar_mj.profiles import CHOICES, default_profiles
-from quartercar_mj.reproduction.claims import REPRODUCED, evaluate_claims
+from quartercar_mj.reproduction.claims import REPRODUCED, evaluate_claims, realization_rows
 from quartercar_mj.reproduction.report import ALGORITHM_FIGURES, vehicle_modes
-from quartercar_mj.reproduction.studies import report_studies
+from quartercar_mj.reproduction.studies import REALIZED_STUDIES, realizations, realized_name, report_studies
 from quartercar_mj.studies.compare import compare_files, read_table
 
 # The quick study runs every reading profile (about 4 min on an idle 2-core machine); on a
@@ -502,3 +502,73 @@ def test_verdicts_on_half_grids_of_the_full_study(profile):
             if half[cid].verdict not in (c.verdict, "not evaluated"):
                 assert c.grid_sensitive
     assert full["C12"].verdict == full["C12"].halves[0][0] == full["C12"].halves[1][0]
+
+
+def realized_p3_rows(flat_by_seed):
+    """6.1 Perryman 3 rows of both vehicles: seed 0 in the study, seeds 1 .. in its realization
+    study (as ``report_studies(realize=True)`` names them); ``flat_by_seed[s]``: whether GPC
+    explicit is the flattest of the four at seed ``s`` (C10)."""
+    flat = {"gpc-explicit": (0.3, 0.3, 0.3), "gpc-implicit": (-1.0, 0.5, -2.0), "lqr": (0.1, 0.4, 0.2)}
+    flat["lqr-preview"] = (0.0, 0.5, 0.9)
+    rough = {**flat, "gpc-explicit": (-3.0, 0.3, 3.0)}
+    out = []
+    for seed, is_flat in enumerate(flat_by_seed):
+        study = "6.1-algorithms" if seed == 0 else realized_name("6.1-algorithms")
+        by = flat if is_flat else rough
+        out += [
+            {**r, "study": study, "road.kind": "perryman3", "seed": seed} for r in sine_rows({"light": by, "heavy": by})
+        ]
+    return out
+
+
+def wilson(k, n, z=1.959963984540054):
+    """The Wilson score interval (Wilson 1927, JASA 22(158)), written out."""
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return centre - half, centre + half
+
+
+def test_realization_rows_give_each_seed_of_the_stand_in_alone():
+    """Every realization keeps the rows that do not read the stand-in and only its own seed's
+    Perryman 3 rows, under the study's own name."""
+    rows = realized_p3_rows([True, True, False]) + [{**r, "seed": 0} for r in sine_rows({"light": {"lqr": (1, 2, 3)}})]
+    by_seed = realization_rows(rows)
+    assert list(by_seed) == [0, 1, 2]
+    for seed, sel in by_seed.items():
+        assert {r["study"] for r in sel} == {"6.1-algorithms"}
+        assert {r["seed"] for r in sel if r["road.kind"] == "perryman3"} == {seed}
+        assert sum(r["road.kind"] == "sine" for r in sel) == 3
+    assert realization_rows(sine_rows({"light": {"lqr": (1, 2, 3)}})) == {}
+
+
+def test_a_claim_reading_the_stand_in_is_scored_over_its_realizations():
+    """C10 holds on seeds 0, 1, 3 and fails on seed 2: the verdict most realizations give, with the
+    fraction 3/4 and its Wilson interval; a claim whose outcome is the same on every realization
+    (C1: no sine rows) carries no realizations."""
+    claims = by_id(realized_p3_rows([True, True, False, True]))
+    c10 = claims["C10"]
+    assert c10.verdict == REPRODUCED and c10.seed == 0
+    assert [v for _, v in c10.realizations] == [REPRODUCED, REPRODUCED, "not reproduced", REPRODUCED]
+    assert c10.holds == (3, 4)
+    assert np.allclose(c10.holds_ci95, wilson(3, 4))
+    assert claims["C1"].realizations == () and claims["C1"].seed is None
+    assert math.isnan(claims["C1"].holds_ci95[0])
+    # Most realizations failing: the verdict is theirs, its numbers those of the first that fails.
+    c10 = by_id(realized_p3_rows([True, False, False]))["C10"]
+    assert c10.verdict == "not reproduced" and c10.seed == 1 and c10.holds == (2, 3)
+
+
+def test_realization_studies_repeat_only_the_stand_in():
+    """``realize=True`` adds, for each Perryman 3 study the claims read, its Perryman 3 grid at
+    seeds 1 .. N-1 without the variants beyond the report; the other studies are unchanged."""
+    plain = report_studies(quick=True)
+    real = report_studies(quick=True, realize=True)
+    assert real[: len(plain)] == plain
+    extra = real[len(plain) :]
+    assert [s.name for s in extra] == [realized_name(n) for n in REALIZED_STUDIES]
+    for s in extra:
+        assert [r.kind for r in s.roads] == ["perryman3"]
+        assert s.seeds == tuple(range(1, realizations(quick=True)))
+        assert not any(v.beyond_report for v in s.variants)
+    assert realizations(quick=False) >= 20 and realizations(quick=True) == 3

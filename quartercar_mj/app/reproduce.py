@@ -29,7 +29,7 @@ import numpy as np
 from ..atomic import atomic_dir, atomic_file, open_study_dir, write_marker
 from ..integrity import SUMS_NAME, write_sums
 from ..profiles import Profile, default_profiles, profile
-from ..reproduction.claims import Claim, curve, evaluate_claims, labels, pick
+from ..reproduction.claims import Claim, curve, evaluate_claims, join_realizations, labels, pick
 from ..reproduction.report import (
     ALGORITHM_FIGURES,
     WEIGHT_FIGURES,
@@ -38,7 +38,7 @@ from ..reproduction.report import (
     vehicle_modes,
     write_claims_csv,
 )
-from ..reproduction.studies import TIME_HISTORY_SPEED_MPS, report_studies
+from ..reproduction.studies import TIME_HISTORY_SPEED_MPS, base_name, report_studies
 from ..store import Store
 from ..studies.execute import StudyOutcome, make_executor, run_studies
 from ..studies.grid import SWEEP_RRD_METRICS
@@ -199,6 +199,7 @@ def reproduce(
     timings: dict[str, float] | None = None,
     profiles: Sequence[str | Profile] | None = None,
     force: bool = False,
+    realize: bool = True,
 ) -> dict[str, Path]:
     """Run every report study (resuming from ``out_dir/store.sqlite``) and write the artifacts.
 
@@ -210,6 +211,10 @@ def reproduce(
         Reading profiles to run (:mod:`quartercar_mj.profiles`); default every named profile
         and the ablation's single switches. The first one's rows make the figures and the
         claims in detail; ``results.csv`` has a ``profile`` column.
+    realize : bool
+        Run the first profile's Perryman 3 studies over the road realizations
+        (:func:`~quartercar_mj.reproduction.studies.realizations`); False: seed 0 alone,
+        as every other profile (the benchmark's study without them).
     force : bool
         Reuse a folder whose marker records other studies (other profiles, or quick vs
         full): its store is kept (shared runs are not rerun), its tables are rewritten.
@@ -233,7 +238,9 @@ def reproduce(
 
     profs = [p if isinstance(p, Profile) else profile(p) for p in (profiles or default_profiles())]
     profs = list({p.name: p for p in profs}.values())
-    studies_of = {p.name: report_studies(quick, p) for p in profs}
+    # The road realizations under the first profile only (the figures' and the detailed
+    # claims'): twenty realizations of every profile would multiply the study's cost by five.
+    studies_of = {p.name: report_studies(quick, p, realize=realize and i == 0) for i, p in enumerate(profs)}
     studies = [s for p in profs for s in studies_of[p.name]]
     check_study_inputs(studies)
     key = studies_key(studies)
@@ -258,13 +265,14 @@ def reproduce(
 
         rows_of = {first_name: profile_rows(first_name)}
         first = rows_of[first_name]
+        joined = join_realizations(first)
         trajectories = figure_trajectories(first, store)
         with atomic_dir(out / "figures") as tmp:
             # The figures (matplotlib) in a child process from here on, while this one
             # tabulates the other profiles, scores the claims and writes sweep.rrd (Rerun):
             # the two cores share the artifacts phase.
             with _artifact_process() as pool:
-                figures_job = pool.submit(write_figures, first, trajectories, tmp)
+                figures_job = pool.submit(write_figures, joined, trajectories, tmp)
                 for p in profs[1:]:
                     rows_of[p.name] = profile_rows(p.name)
                 rows = [r for p in profs for r in rows_of[p.name]]
@@ -273,7 +281,8 @@ def reproduce(
                 verdicts = {p.name: evaluate_claims(rows_of[p.name], modes) for p in profs}
                 write_claims_csv(verdicts, out / "claims.csv")
                 write_sweep_rrd(
-                    [{**r, "series": _series(r, first_name)} for r in rows],
+                    # Seed 0 only: a series is one curve over speed.
+                    [{**r, "series": _series(r, first_name)} for r in rows if base_name(r["study"]) == r["study"]],
                     out / "sweep.rrd",
                     metrics=SWEEP_RRD_METRICS,
                     by="series",

@@ -12,6 +12,14 @@ units of ``J_open`` where the threshold is a normalized response of 0). A verdic
 a margin below :data:`THIN` is shown as thin. :func:`evaluate_claims` also evaluates
 every claim on the even and on the odd speeds of each study: a claim whose verdict
 changes is reported as grid-sensitive, with the numbers of both.
+
+Road realizations: where the rows hold the Perryman 3 stand-in at several seeds (the
+companion studies of :func:`~quartercar_mj.reproduction.studies.realized_name`), every claim
+is evaluated once per realization, on the rows with that one seed of the stand-in
+(:func:`realization_rows`); a claim whose outcome differs between realizations reads the
+stand-in, and shows the verdict most realizations give, the fraction of realizations that
+give it with a 95 % Wilson interval, and the evidence of the first realization that gives it.
+The claims themselves know nothing of realizations.
 """
 
 from __future__ import annotations
@@ -25,7 +33,7 @@ import numpy as np
 
 from ..fmt import number
 from ..studies.grid import COMMAND_ONSET_FRACTION, CURB_PREDROP_MARGIN_S, CURB_SETTLING_BAND
-from .studies import ALGORITHMS, REIDENTIFY_AT_S, TIME_HISTORY_SPEED_MPS, WEIGHTS_R
+from .studies import ALGORITHMS, REIDENTIFY_AT_S, TIME_HISTORY_SPEED_MPS, WEIGHTS_R, base_name
 
 Rows = Sequence[Mapping[str, Any]]
 
@@ -49,6 +57,12 @@ class Claim:
     halves : tuple of (verdict, evidence)
         The claim evaluated on the even and on the odd speeds of every study (empty
         when not checked).
+    realizations : tuple of (seed, verdict)
+        The verdict on each road realization of the Perryman 3 stand-in (empty when the
+        claim does not read it or the rows hold one realization).
+    seed : int or None
+        The realization whose evidence, margin and halves are shown (None: the claim does
+        not depend on the realization).
     """
 
     id: str
@@ -61,6 +75,26 @@ class Claim:
     margin: float = math.nan
     margin_of: str = ""
     halves: tuple[tuple[str, str], ...] = ()
+    realizations: tuple[tuple[int, str], ...] = ()
+    seed: int | None = None
+
+    @property
+    def holds(self) -> tuple[int, int]:
+        """(realizations whose verdict is :attr:`verdict`, realizations); (0, 0) when the claim
+        does not read the road realizations."""
+        return sum(v == self.verdict for _, v in self.realizations), len(self.realizations)
+
+    @property
+    def holds_ci95(self) -> tuple[float, float]:
+        """95 % Wilson interval of the fraction of realizations whose verdict is :attr:`verdict`
+        (NaN without realizations)."""
+        k, n = self.holds
+        if n == 0:
+            return math.nan, math.nan
+        from scipy.stats import binomtest
+
+        ci = binomtest(k, n).proportion_ci(0.95, method="wilson")
+        return float(ci.low), float(ci.high)
 
     @property
     def thin(self) -> bool:
@@ -293,6 +327,40 @@ def _context(rows: Rows, modes: Mapping[str, tuple[float, float]]) -> Context:
     return Context(rows, modes, tuple(dict.fromkeys(r["vehicle.name"] for r in pick(rows, ALG))))
 
 
+def join_realizations(rows: Rows) -> list[Mapping[str, Any]]:
+    """``rows`` with the rows of each realization study (``"6.1-algorithms.realizations"``)
+    under the study they repeat: every seed of a grid point in one study (the figures draw
+    their median and 10-90 % band)."""
+    return [r if base_name(r["study"]) == r["study"] else {**r, "study": base_name(r["study"])} for r in rows]
+
+
+def realization_rows(rows: Rows) -> dict[int, list[Mapping[str, Any]]]:
+    """Road realization seed -> the rows as one realization of the Perryman 3 stand-in.
+
+    Rows of a realization study (``"6.1-algorithms.realizations"``) join the study they
+    repeat; in each realization's rows, that study's Perryman 3 runs are the ones of that
+    seed only, every other row is kept. Empty when ``rows`` hold no realization study (one
+    realization: the rows as they are).
+    """
+    realized = {base_name(r["study"]) for r in rows if base_name(r["study"]) != r["study"]}
+    if not realized:
+        return {}
+    merged = join_realizations(rows)
+
+    def seeded(r: Mapping[str, Any]) -> bool:
+        return r["study"] in realized and r["road.kind"] == "perryman3"
+
+    seeds = sorted({int(r["seed"]) for r in merged if seeded(r)})
+    return {s: [r for r in merged if not seeded(r) or int(r["seed"]) == s] for s in seeds}
+
+
+def _modal(verdicts: Sequence[str], first: str) -> str:
+    """The verdict most realizations give (a tie: the first realization's if tied, else the
+    better one in :data:`VERDICTS` order)."""
+    counts = {v: verdicts.count(v) for v in VERDICTS}
+    return max(VERDICTS, key=lambda v: (counts[v], v == first, -VERDICTS.index(v)))
+
+
 def evaluate_claims(
     rows: Rows, vehicles_modes: Mapping[str, tuple[float, float]], check_grid: bool = True
 ) -> list[Claim]:
@@ -301,7 +369,8 @@ def evaluate_claims(
     Parameters
     ----------
     rows : sequence of dict
-        Results rows of :func:`~quartercar_mj.reproduction.studies.report_studies`.
+        Results rows of :func:`~quartercar_mj.reproduction.studies.report_studies`, with
+        or without its road realizations (:func:`realization_rows`).
     vehicles_modes : mapping
         Vehicle name to (body, wheel-hop) natural frequency [Hz] of the model.
     check_grid : bool
@@ -312,11 +381,25 @@ def evaluate_claims(
     list of Claim
         One per registered claim, in registration order.
     """
-    ctx = _context(rows, vehicles_modes)
-    halves = [_context(half_grid(rows, h), vehicles_modes) for h in ("even", "odd")] if check_grid else []
+    by_seed = realization_rows(rows) or {0: list(rows)}
+    seeds = list(by_seed)
+    ctxs = {s: _context(by_seed[s], vehicles_modes) for s in seeds}
+    halves_of: dict[int, list[Context]] = {}
+
+    def halves(seed: int) -> list[Context]:
+        if check_grid and seed not in halves_of:
+            halves_of[seed] = [_context(half_grid(by_seed[seed], h), vehicles_modes) for h in ("even", "odd")]
+        return halves_of.get(seed, [])
+
     claims = []
     for c in REGISTRY:
-        out = _evaluate(c, ctx)
+        outs = {s: _evaluate(c, ctxs[s]) for s in seeds}
+        first = outs[seeds[0]]
+        # An outcome the same on every realization: the claim does not read the stand-in.
+        varies = any((o.verdict, o.evidence) != (first.verdict, first.evidence) for o in outs.values())
+        verdict = _modal([o.verdict for o in outs.values()], first.verdict) if varies else first.verdict
+        seed = next(s for s in seeds if outs[s].verdict == verdict)
+        out = outs[seed]
         m = out.margins
         claims.append(
             Claim(
@@ -329,7 +412,9 @@ def evaluate_claims(
                 out.evidence,
                 m.closest if out.verdict != UNTESTED and math.isfinite(m.closest) else math.nan,
                 m.what,
-                tuple((o.verdict, o.evidence) for o in (_evaluate(c, h) for h in halves)),
+                tuple((o.verdict, o.evidence) for o in (_evaluate(c, h) for h in halves(seed))),
+                tuple((s, o.verdict) for s, o in outs.items()) if varies else (),
+                seed if varies else None,
             )
         )
     return claims

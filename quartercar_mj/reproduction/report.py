@@ -31,6 +31,7 @@ from .studies import (
     UNSATURATED,
     UNSATURATED_LIMIT_N,
     WEIGHTS_R,
+    realizations,
 )
 
 # Figure numbers of the report for the algorithm comparisons (vehicle, road).
@@ -53,6 +54,11 @@ CLAIMS_COLUMNS = (
     "grid_sensitive",
     "even_speeds",
     "odd_speeds",
+    "realizations",
+    "holds_in",
+    "holds_ci95_low",
+    "holds_ci95_high",
+    "evidence_seed",
 )
 
 
@@ -61,7 +67,10 @@ def write_claims_csv(verdicts: Mapping[str, Sequence[Claim]], path: str | Path) 
 
     Columns :data:`CLAIMS_COLUMNS`; ``margin`` is written with ``repr`` (``nan`` when not
     evaluated), ``thin`` and ``grid_sensitive`` as 0/1, the even- and odd-speed verdicts
-    empty where the halves were not checked. The machine-readable twin of REPRODUCTION.md's
+    empty where the halves were not checked. ``realizations``: the Perryman 3 road
+    realizations the claim was evaluated over, ``holds_in`` how many give its verdict, with
+    the 95 % Wilson interval of that fraction and the seed whose numbers are shown (all
+    empty for a claim that does not read the stand-in). The machine-readable twin of REPRODUCTION.md's
     verdict tables, compared exactly (verdicts) and within tolerance (margins) across
     machines.
     """
@@ -73,7 +82,9 @@ def write_claims_csv(verdicts: Mapping[str, Sequence[Claim]], path: str | Path) 
                 halves = [v for v, _ in c.halves] or ["", ""]
                 margin = repr(float(c.margin)) if math.isfinite(c.margin) else "nan"
                 flags = [int(c.thin), int(c.grid_sensitive)]
-                writer.writerow([profile, c.id, c.section, c.verdict, margin, c.margin_of, *flags, *halves])
+                k, n = c.holds
+                real = [n, k, *(repr(x) for x in c.holds_ci95), c.seed] if n else [""] * 5
+                writer.writerow([profile, c.id, c.section, c.verdict, margin, c.margin_of, *flags, *halves, *real])
 
 
 WEIGHT_FIGURES = {"lqr": "fig18", "lqr-preview": "fig19", "gpc-implicit": "fig20", "gpc-explicit": "fig21"}
@@ -89,8 +100,11 @@ def decisions(quick: bool) -> list[str]:
         "12 s runs at constant speed; sensors read before the new force is applied.",
         "Roads: sine half-amplitude 0.20 m, wavelength 1 m (1 m/s = 1 Hz); curb 0.10 m rise at 1.0 m, 50 m level, "
         "drop at 51 m (runs below 4.25 m/s never reach the drop); **Perryman 3 is a synthetic stand-in** (seeded "
-        "ISO 8608 class D profile, seed 0): the APG course data are not public, so its numbers cannot match the "
-        "report's figures 12-13 in detail.",
+        "ISO 8608 class D profile): the APG course data are not public, so its numbers cannot match the "
+        f"report's figures 12-13 in detail. The claims that read it are evaluated over {realizations(quick)} "
+        "road realizations (the runs' seeds 0, 1, ...; the seed also draws a GPC's identification excitation) "
+        "of the first profile; its figures show the median and the 10-90 % band over them; the other "
+        "profiles run seed 0.",
         f"Objective J: per tick sqrt(y'Qy + u'Ru) with each algorithm's own outputs and weights (its "
         f"describe()['objective']: LQR the state with Q = q diag(1,0,1,1), GPC [z_s, z_u, zdd_s] with Q = q I), "
         f"u the applied (saturated) force, first-order low-pass at {J_CUTOFF_HZ:g} Hz from rest, averaged over the "
@@ -140,6 +154,29 @@ def _grid_cell(c: Claim) -> str:
     return " / ".join(v for v, _ in c.halves) + (" **grid-sensitive**" if c.grid_sensitive else "")
 
 
+def _realizations_cell(c: Claim) -> str:
+    k, n = c.holds
+    if not n:
+        return "-"
+    lo, hi = c.holds_ci95
+    return f"{k}/{n} ({lo:.2f}-{hi:.2f})"
+
+
+def realizations_line(c: Claim) -> str | None:
+    """The details line of a claim evaluated over road realizations (None if it was not)."""
+    k, n = c.holds
+    if not n:
+        return None
+    lo, hi = c.holds_ci95
+    counts = {v: sum(x == v for _, x in c.realizations) for v in (REPRODUCED, PARTLY, NOT, UNTESTED)}
+    return (
+        f"- Road realizations: the verdict holds in {k} of {n} realizations of the Perryman 3 stand-in "
+        f"(fraction {k / n:.2f}, 95 % Wilson interval {lo:.2f}-{hi:.2f}); verdicts "
+        + ", ".join(f"{v} {x}" for v, x in counts.items() if x)
+        + f"; the numbers above are those of seed {c.seed}."
+    )
+
+
 def reproduction_md(
     claims: Sequence[Claim],
     fig_files: Mapping[str, list[str]],
@@ -182,14 +219,18 @@ def reproduction_md(
         "changes on the even or the odd speeds alone). Each verdict follows from the stated criterion and the "
         "numbers; no parameter was tuned towards the report.",
         "",
-        "| claim | section | the report says | figure | verdict | margin | even / odd speeds |",
-        "|---|---|---|---|---|---|---|",
+        "`realizations`: for the claims that read the Perryman 3 stand-in, the number of its road "
+        "realizations (seeds) whose verdict is the one shown (the verdict most of them give), with the 95 % "
+        "Wilson interval of that fraction.",
+        "",
+        "| claim | section | the report says | figure | verdict | margin | even / odd speeds | realizations |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for c in claims:
         figs = ", ".join(f"[{f}](figures/{fig_files[f][0]})" if f in fig_files else f for f in c.figures)
         lines.append(
             f"| {c.id} | {c.section} | {_md_escape(c.text)} | {figs} | **{c.verdict}** | {_margin_cell(c)} | "
-            f"{_grid_cell(c)} |"
+            f"{_grid_cell(c)} | {_realizations_cell(c)} |"
         )
     lines += ["", "## Claims in detail", ""]
     for c in claims:
@@ -206,6 +247,9 @@ def reproduction_md(
         for half, (verdict, evidence) in zip(("even", "odd"), c.halves):
             if verdict != c.verdict:
                 lines.append(f"- On the {half} speeds alone: **{verdict}**; numbers: {evidence}.")
+        real = realizations_line(c)
+        if real is not None:
+            lines.append(real)
         lines += [
             "- Figures: "
             + (

@@ -31,6 +31,15 @@ WEIGHTS_R = (0.1, 1.0, 10.0, 100.0)
 # Diagnostics: an actuator limit no run reaches [N] (the LQR forms without saturation).
 UNSATURATED_LIMIT_N = 1e9
 UNSATURATED = "diag-unsaturated"
+# Road realizations of the Perryman 3 stand-in (the runs' seeds 0 .. N-1) that the claims
+# reading it are evaluated over (:func:`quartercar_mj.reproduction.claims.evaluate_claims`).
+REALIZATIONS_FULL = 20
+REALIZATIONS_QUICK = 3
+# The studies whose Perryman 3 runs are repeated over the realizations (the claims C8-C11,
+# C15 and C16 read them); seed 0 stays in the study itself, seeds 1 .. N-1 run in a
+# companion study of this suffix, so the seed-0 rows keep their place in results.csv.
+REALIZED_STUDIES = ("6.1-algorithms", "6.2-preview-horizon", "6.4-control-weights")
+REALIZATIONS_SUFFIX = ".realizations"
 
 
 @dataclass(frozen=True)
@@ -64,7 +73,34 @@ def _study(name: str, title: str, vehicles, roads, speeds, variants, **kw) -> St
     return Study(name, title, tuple(vehicles), tuple(roads), tuple(speeds), tuple(variants), **kw)
 
 
-def report_studies(quick: bool = False, profile: Profile = LITERAL) -> list[Study]:
+def realizations(quick: bool = False) -> int:
+    """Road realizations N of the Perryman 3 stand-in (full or quick grid)."""
+    return REALIZATIONS_QUICK if quick else REALIZATIONS_FULL
+
+
+def realized_name(study: str) -> str:
+    """The study name of ``study``'s seeds 1 .. N-1 (``"6.1-algorithms.realizations"``)."""
+    return study + REALIZATIONS_SUFFIX
+
+
+def base_name(study: str) -> str:
+    """The study a realization study repeats (``study`` itself if it is none)."""
+    return study.removesuffix(REALIZATIONS_SUFFIX)
+
+
+def _realized(study: Study, n: int) -> Study | None:
+    """``study``'s Perryman 3 grid points at seeds 1 .. ``n - 1`` (variants beyond the report
+    left out: no claim reads them), or None if it has no Perryman 3 road or ``n < 2``."""
+    roads = tuple(r for r in study.roads if r.kind == "perryman3")
+    if n < 2 or not roads:
+        return None
+    variants = tuple(v for v in study.variants if not v.beyond_report)
+    return dataclasses.replace(
+        study, name=realized_name(study.name), roads=roads, variants=variants, seeds=tuple(range(1, n)), keep=()
+    )
+
+
+def report_studies(quick: bool = False, profile: Profile = LITERAL, realize: bool = False) -> list[Study]:
     """The studies of the report's sections 6.1-6.4, plus the extensions.
 
     Parameters
@@ -74,6 +110,9 @@ def report_studies(quick: bool = False, profile: Profile = LITERAL) -> list[Stud
     profile : Profile
         The reading of the report (:mod:`quartercar_mj.profiles`); the state-convention
         extension keeps its two conventions under every profile.
+    realize : bool
+        Add the Perryman 3 road realizations (:func:`realizations`) of the studies in
+        :data:`REALIZED_STUDIES`, as companion studies (:func:`realized_name`).
     """
     grid = QUICK if quick else FULL
     light, heavy = vehicle("light"), vehicle("heavy")
@@ -176,4 +215,8 @@ def report_studies(quick: bool = False, profile: Profile = LITERAL) -> list[Stud
             (passive, *(_v(a, a, beyond=True) for a in ("lqr", "lqr-preview"))),
         ),
     ]
-    return [_under(s, profile, ("state_convention",) if s.name == "ext-state-convention" else ()) for s in studies]
+    out = [_under(s, profile, ("state_convention",) if s.name == "ext-state-convention" else ()) for s in studies]
+    if realize:
+        extra = [_realized(s, realizations(quick)) for s in out if s.name in REALIZED_STUDIES]
+        out += [s for s in extra if s is not None]
+    return out

@@ -297,6 +297,9 @@ class StudyOutcome:
         in the store before this call.
     failed : tuple of str
         One line per failed case.
+    run_cpu_s : float
+        CPU time [s] the workers spent inside the groups computed now (plant set-up,
+        identification, simulation, metrics; not pickling, scheduling or the store).
     """
 
     groups_run: int
@@ -304,6 +307,7 @@ class StudyOutcome:
     runs_failed: int
     runs_skipped: int
     failed: tuple[str, ...] = ()
+    run_cpu_s: float = 0.0
 
     def summary(self) -> str:
         """``"N runs done, M failed, K skipped (already stored)"``."""
@@ -314,13 +318,20 @@ class StudyInterrupted(KeyboardInterrupt):
     """Ctrl-C during a study: the runs finished so far are stored; the message says how to resume."""
 
 
-def _run_marked(bundle: tuple[Group, ...], marks: str, ident: int) -> list[dict[str, Any]]:
+def _run_timed(bundle: tuple[Group, ...]) -> tuple[list[dict[str, Any]], float]:
+    """:func:`run_groups` and the CPU time [s] it took in this process."""
+    c0 = time.process_time()
+    records = run_groups(bundle)
+    return records, time.process_time() - c0
+
+
+def _run_marked(bundle: tuple[Group, ...], marks: str, ident: int) -> tuple[list[dict[str, Any]], float]:
     # The marker file says "a worker is running this group": after a worker died, the
     # groups whose markers remain were in flight, and only they are suspects.
     mark = Path(marks) / str(ident)
     mark.write_text(str(os.getpid()))
     try:
-        return run_groups(bundle)
+        return _run_timed(bundle)
     finally:
         mark.unlink(missing_ok=True)
 
@@ -386,12 +397,14 @@ def run_studies(studies: Sequence[Study], store: Store, executor: cf.Executor, p
     bar = tqdm(total=sum(_n_runs(b) for b in queue), unit="run", disable=not progress, desc="runs", dynamic_ncols=True)
     failed: list[str] = []
     n_failed = n_done = ran = 0
+    cpu = 0.0
     pool = executor
     owned: list[cf.Executor] = []
     try:
         with tempfile.TemporaryDirectory(prefix="quartercar-marks-") as marks:
             while queue:
-                unfinished, broken, stored = _run_round(queue, pool, store, marks, bar)
+                unfinished, broken, stored, took = _run_round(queue, pool, store, marks, bar)
+                cpu += took
                 ran += sum(len(b) for b in queue) - sum(len(queue[i]) for i in unfinished)
                 n_done += stored
                 if not unfinished:
@@ -414,7 +427,8 @@ def run_studies(studies: Sequence[Study], store: Store, executor: cf.Executor, p
                 for b in suspects:  # one retry each, alone
                     iso = pool.fresh(1)
                     owned.append(iso)
-                    left, _, stored = _run_round([b], iso, store, marks, bar)
+                    left, _, stored, took = _run_round([b], iso, store, marks, bar)
+                    cpu += took
                     n_done += stored
                     iso.shutdown(wait=True, cancel_futures=True)
                     for p in Path(marks).iterdir():  # a worker that died here left its marker
@@ -444,7 +458,7 @@ def run_studies(studies: Sequence[Study], store: Store, executor: cf.Executor, p
         bar.close()
         for ex in owned:
             ex.shutdown(wait=False, cancel_futures=True)
-    return StudyOutcome(ran, n_done, n_failed, skipped, tuple(failed))
+    return StudyOutcome(ran, n_done, n_failed, skipped, tuple(failed), cpu)
 
 
 # Cases in flight per worker: the coordinator holds this many futures, never the whole grid.
@@ -455,26 +469,26 @@ COMMIT_EVERY_S = 1.0
 
 def _run_round(
     queue: Sequence[tuple[Group, ...]], pool: cf.Executor, store: Store, marks: str, bar
-) -> tuple[list[int], bool, int]:
+) -> tuple[list[int], bool, int, float]:
     """Stream ``queue`` (:func:`bundles`) through ``pool`` (a bounded window in flight) and
     store what finishes.
 
     Returns (the positions in ``queue`` of the unfinished bundles, ascending; whether the
-    pool broke; runs stored).
+    pool broke; runs stored; the workers' CPU time [s] inside the finished bundles).
     """
     workers = pool.workers if isinstance(pool, StudyPool) else 16
     window = IN_FLIGHT_PER_WORKER * workers
     todo = iter(enumerate(queue))
     in_flight: dict[cf.Future, int] = {}
     unfinished: list[int] = []
-    broken, stored = False, 0
+    broken, stored, cpu = False, 0, 0.0
 
     def submit() -> bool:
         nxt = next(todo, None)
         if nxt is None:
             return False
         i, g = nxt
-        fut = pool.submit(_run_marked, g, marks, i) if isinstance(pool, StudyPool) else pool.submit(run_groups, g)
+        fut = pool.submit(_run_marked, g, marks, i) if isinstance(pool, StudyPool) else pool.submit(_run_timed, g)
         in_flight[fut] = i
         return True
 
@@ -501,7 +515,8 @@ def _run_round(
                 i = in_flight.pop(fut)
                 exc = fut.exception()
                 if exc is None:
-                    records = fut.result()
+                    records, took = fut.result()
+                    cpu += took
                     batch.extend(records)
                     stored += sum(not r.get("reference_only") for r in records)
                     bar.update(_n_runs(queue[i]))
@@ -523,7 +538,7 @@ def _run_round(
     finally:
         commit()
     unfinished.extend(i for i, _ in todo)  # never submitted: the pool broke first
-    return sorted(unfinished), broken, stored
+    return sorted(unfinished), broken, stored, cpu
 
 
 __all__ = [
