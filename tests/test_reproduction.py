@@ -42,10 +42,13 @@ def read_rows(path):
 @QUICK_TIMEOUT
 def test_quick_reproduce_writes_every_artifact(quick_out):
     studies = report_studies(quick=True)
+    # The first profile's Perryman 3 studies also run over the road realizations.
+    realized = report_studies(quick=True, realize=True)
     rows = read_rows(quick_out / "results.csv")
     names = [p.name for p in default_profiles()]
-    assert [r["profile"] for r in rows] == [n for n in names for _ in range(sum(s.n_runs for s in studies))]
-    assert {r["study"] for r in rows} == {s.name for s in studies}
+    n_runs = [sum(s.n_runs for s in (realized if i == 0 else studies)) for i in range(len(names))]
+    assert [r["profile"] for r in rows] == [n for n, k in zip(names, n_runs) for _ in range(k)]
+    assert {r["study"] for r in rows} == {s.name for s in realized}
     figs = {p.name for p in (quick_out / "figures").iterdir()}
     for (veh, road), fid in ALGORITHM_FIGURES.items():
         assert f"{fid}-algorithms-{veh}-{road}.png" in figs
@@ -60,7 +63,8 @@ def test_quick_reproduce_writes_every_artifact(quick_out):
     md = (quick_out / "REPRODUCTION.md").read_text()
     for i in range(1, 19):
         assert re.search(
-            rf"^\| C{i} \| .* \| \*\*(reproduced|partly|not reproduced|not evaluated)\*\* \| [^|]+ \| [^|]+ \|$",
+            rf"^\| C{i} \| .* \| \*\*(reproduced|partly|not reproduced|not evaluated)\*\* \| [^|]+ \| [^|]+ \| "
+            r"(-|\d+/\d+ \(\d\.\d\d-\d\.\d\d\)) \|$",
             md,
             re.M,
         )
@@ -81,6 +85,11 @@ def test_quick_reproduce_writes_every_artifact(quick_out):
     assert [(c["profile"], c["claim"]) for c in claims] == [(n, f"C{i}") for n in names for i in range(1, 19)]
     for c in claims[:18]:
         assert re.search(rf"^\| {c['claim']} \| {re.escape(c['section'])} \| .*\| \*\*{c['verdict']}\*\* \|", md, re.M)
+    # The claims on the stand-in over its 3 quick realizations (the first profile's), no other.
+    over = {c["claim"] for c in claims[:18] if c["realizations"]}
+    assert {"C8", "C9", "C10", "C11", "C15"} <= over and not over & {"C1", "C5", "C12", "C14", "C18"}
+    assert all(c["realizations"] == "3" for c in claims[:18] if c["claim"] in over)
+    assert not any(c["realizations"] for c in claims[18:])
     # SHA256SUMS, written last, covers every artifact but the resumable store.
     listed = {c.name for c in verify_sums(quick_out) if c.ok}
     assert listed == {"quartercar-output.json", "results.csv", "claims.csv", "sweep.rrd", "REPRODUCTION.md"} | {
@@ -102,7 +111,7 @@ def test_normalizations_on_the_report_grid(quick_out):
 @QUICK_TIMEOUT
 def test_quick_results_match_the_stored_copy(quick_out):
     """``tests/data/reproduce-quick-results.csv`` and ``reproduce-quick-claims.csv`` were written
-    by ``reproduce --quick`` on an AVX-512 machine. A change that moves code must not move a
+    by ``reproduce --quick`` on a 2-core AMD EPYC machine (AVX2, no AVX-512). A change that moves code must not move a
     verdict nor a number beyond the cross-machine tolerance (``studies/compare.py``); a change
     meant to move numbers replaces both copies and says why in its commit."""
     results = compare_files(DATA / "reproduce-quick-results.csv", quick_out / "results.csv")

@@ -64,6 +64,12 @@ def figure_trajectories(rows: Sequence[Mapping[str, Any]], store: Store) -> dict
     return out
 
 
+def _band_note(rows: Sequence[Mapping[str, Any]]) -> str:
+    """A title's note on the road realizations drawn (the figure's median and 10-90 % band)."""
+    n = len({r.get("seed") for r in rows if r["road.kind"] == "perryman3"})
+    return f" (median and 10-90 % band over {n} road realizations)" if n > 1 else ""
+
+
 def write_figures(
     rows: Sequence[Mapping[str, Any]],
     trajectories: Mapping[str, Any],
@@ -89,7 +95,7 @@ def write_figures(
             figures.normalized_vs_speed(
                 sel,
                 save(fid, f"{fid}-algorithms-{veh}-{road}.png"),
-                f"Comparison of control algorithms: {veh} vehicle, {road} road",
+                f"Comparison of control algorithms: {veh} vehicle, {road} road{_band_note(sel)}",
             )
     passive = trajectories.get("passive")
     t_rise = 1.0 / TIME_HISTORY_SPEED_MPS  # the curb rises at 1.0 m
@@ -117,7 +123,7 @@ def write_figures(
         figures.normalized_vs_speed(
             sel,
             save("fig14", f"fig14-preview-horizon-light-{road}.png"),
-            f"Effect of the preview horizon on LQR: light vehicle, {road} road",
+            f"Effect of the preview horizon on LQR: light vehicle, {road} road{_band_note(sel)}",
         )
         ns = [lab for lab in labels(sel) if lab.startswith("N=")]
         summary[f"{road} road"] = (
@@ -128,7 +134,7 @@ def write_figures(
         figures.metric_vs_parameter(
             summary,
             save("fig14", "fig14-preview-horizon-summary.png"),
-            "LQR with preview: normalized response averaged over speeds",
+            "LQR with preview: normalized response averaged over speeds (and the Perryman 3 road realizations)",
             "preview horizon [control ticks of 0.01 s]",
             "mean normalized response [-]",
             xlog=True,
@@ -148,7 +154,7 @@ def write_figures(
             figures.normalized_vs_speed(
                 sel,
                 save(fid, f"{fid}-weights-{alg}.png"),
-                f"{alg} at various control weights (light vehicle, Perryman 3 stand-in)",
+                f"{alg} at various control weights (light vehicle, Perryman 3 stand-in){_band_note(sel)}",
             )
     conv = pick(rows, "ext-state-convention")
     for veh in dict.fromkeys(r["vehicle.name"] for r in conv):
@@ -239,7 +245,7 @@ def reproduce(
     profs = [p if isinstance(p, Profile) else profile(p) for p in (profiles or default_profiles())]
     profs = list({p.name: p for p in profs}.values())
     # The road realizations under the first profile only (the figures' and the detailed
-    # claims'): twenty realizations of every profile would multiply the study's cost by five.
+    # claims'): twenty realizations of every profile would take 7.8 times the physics steps.
     studies_of = {p.name: report_studies(quick, p, realize=realize and i == 0) for i, p in enumerate(profs)}
     studies = [s for p in profs for s in studies_of[p.name]]
     check_study_inputs(studies)
