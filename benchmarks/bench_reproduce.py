@@ -218,22 +218,23 @@ def main() -> None:
     profs = [profile(p) if isinstance(p, str) else p for p in (args.profile or default_profiles())]
     studies = [s for i, p in enumerate(profs) for s in report_studies(args.quick, p, realize=i == 0)]
     need = simulations(studies)
-    cost_of = {
-        realize: study_cost(args.quick, args.workers, profs, realize)
-        for realize in ((False, True) if args.realizations == "both" else (args.realizations == "on",))
-    }
     print(
         f"reproduce{' --quick' if args.quick else ''} --profile {' '.join(p.name for p in profs)} "
-        f"on {args.workers} worker(s), {os.cpu_count()} core(s), fresh store each"
+        f"on {args.workers} worker(s), {os.cpu_count()} core(s), fresh store each",
+        flush=True,
     )
-    for realize, c in cost_of.items():
+    cost_of = {}
+    # Printed as each is measured: the full study takes minutes on a shared machine.
+    for realize in (False, True) if args.realizations == "both" else (args.realizations == "on",):
+        c = cost_of[realize] = study_cost(args.quick, args.workers, profs, realize)
         print(
             f"  {'with' if realize else 'without'} the road realizations: {c['runs']} runs, {c['nstep'] / 1e6:.2f} M "
             f"physics steps; wall {c['wall']:.1f} s (simulation {c['simulate']:.1f} s, artifacts "
             f"{c['artifacts']:.1f} s), CPU {c['cpu']:.1f} s, summed per-run CPU {c['run_cpu']:.1f} s; bare-step "
             f"floor {c['floor_wall']:.1f} s wall ({c['floor_cpu']:.1f} CPU-s of mj_step); wall / floor "
             f"{c['wall'] / c['floor_wall']:.2f} (simulation phase {c['simulate'] / c['floor_wall']:.2f}), per-run "
-            f"CPU / floor CPU {c['run_cpu'] / c['floor_cpu']:.2f}"
+            f"CPU / floor CPU {c['run_cpu'] / c['floor_cpu']:.2f}; load average {os.getloadavg()[0]:.1f}",
+            flush=True,
         )
     if len(cost_of) == 2:
         print(f"  with / without the realizations: wall {cost_of[True]['wall'] / cost_of[False]['wall']:.2f}x")

@@ -284,7 +284,9 @@ def reproduction_md(
     for s in studies:
         lines.append(
             f"- `{s.name}`: {s.title}; {len(s.vehicles)} vehicle(s) x {len(s.roads)} road(s) x "
-            f"{len(s.speeds_mps)} speeds x {len(s.variants)} variants = {s.n_runs} runs."
+            f"{len(s.speeds_mps)} speeds x "
+            + (f"{len(s.seeds)} road realizations (seeds {s.seeds[0]}-{s.seeds[-1]}) x " if s.seeds else "")
+            + f"{len(s.variants)} variants = {s.n_runs} runs."
         )
     lines += ["", "## Figures", ""]
     for fid, names in fig_files.items():
