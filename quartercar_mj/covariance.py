@@ -1,4 +1,4 @@
-"""RMS responses to ISO 8608 random roads by covariance, and by Monte Carlo (issue 22, part 2).
+"""RMS responses to ISO 8608 random roads by covariance, and by Monte Carlo.
 
 Road model (velocity-input white noise with a low-frequency cut; ISO 8608 above it): in
 distance ``dz_r/dx = -2 pi n1 z_r + white``, so in time at speed ``v``

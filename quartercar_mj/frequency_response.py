@@ -1,4 +1,4 @@
-"""Closed-loop transmissibility from road height, analytic and measured (issue 22, part 1).
+"""Closed-loop transmissibility from road height, analytic and measured.
 
 Outputs (:data:`OUTPUTS`), each per metre of road height: ``chassis_acc`` [s^-2], the
 same ISO 2631-1 Wk-weighted ``chassis_acc_wk`` [s^-2], ``susp_travel`` ``z_s - z_u``

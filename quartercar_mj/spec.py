@@ -358,7 +358,7 @@ def _check_sensor_table(what: str, table: Any, *, low: float) -> tuple[tuple[str
 
 @dataclass(frozen=True)
 class SemiActiveDamper:
-    """A continuously variable damper in place of the force actuator (issue 22 part 5).
+    """A continuously variable damper in place of the force actuator.
 
     It is the car's damper: it replaces the vehicle's passive damper ``c_s_Nspm`` on the
     suspension (the spring stays), and delivers ``F = -c v`` at the suspension velocity ``v = zd_s - zd_u``

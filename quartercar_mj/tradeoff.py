@@ -1,4 +1,4 @@
-"""Trade-off carpets: comfort against working space and road holding over a weight sweep (issue 22, part 3).
+"""Trade-off carpets: comfort against working space and road holding over a weight sweep.
 
 For each controller, one parameter (its *weight*, :class:`WeightSweep`) is swept over a
 log-spaced grid on one ISO 8608 road class at one speed (the white-noise road model of

@@ -15,9 +15,9 @@ from platform_env import narrowed_env
 from quartercar_mj.app import cli
 from quartercar_mj.integrity import verify_sums
 from quartercar_mj.profiles import CHOICES, default_profiles
-from quartercar_mj.reproduction.claims import REPRODUCED, evaluate_claims
+from quartercar_mj.reproduction.claims import REPRODUCED, evaluate_claims, realization_rows
 from quartercar_mj.reproduction.report import ALGORITHM_FIGURES, vehicle_modes
-from quartercar_mj.reproduction.studies import report_studies
+from quartercar_mj.reproduction.studies import REALIZED_STUDIES, realizations, realized_name, report_studies
 from quartercar_mj.studies.compare import compare_files, read_table
 
 # The quick study runs every reading profile (about 4 min on an idle 2-core machine); on a
@@ -42,10 +42,13 @@ def read_rows(path):
 @QUICK_TIMEOUT
 def test_quick_reproduce_writes_every_artifact(quick_out):
     studies = report_studies(quick=True)
+    # The first profile's Perryman 3 studies also run over the road realizations.
+    realized = report_studies(quick=True, realize=True)
     rows = read_rows(quick_out / "results.csv")
     names = [p.name for p in default_profiles()]
-    assert [r["profile"] for r in rows] == [n for n in names for _ in range(sum(s.n_runs for s in studies))]
-    assert {r["study"] for r in rows} == {s.name for s in studies}
+    n_runs = [sum(s.n_runs for s in (realized if i == 0 else studies)) for i in range(len(names))]
+    assert [r["profile"] for r in rows] == [n for n, k in zip(names, n_runs) for _ in range(k)]
+    assert {r["study"] for r in rows} == {s.name for s in realized}
     figs = {p.name for p in (quick_out / "figures").iterdir()}
     for (veh, road), fid in ALGORITHM_FIGURES.items():
         assert f"{fid}-algorithms-{veh}-{road}.png" in figs
@@ -60,7 +63,8 @@ def test_quick_reproduce_writes_every_artifact(quick_out):
     md = (quick_out / "REPRODUCTION.md").read_text()
     for i in range(1, 19):
         assert re.search(
-            rf"^\| C{i} \| .* \| \*\*(reproduced|partly|not reproduced|not evaluated)\*\*( \| [^|]+){{3}} \|$",
+            rf"^\| C{i} \| .* \| \*\*(reproduced|partly|not reproduced|not evaluated)\*\*( \| [^|]+){{3}} \| "
+            r"(-|\d+/\d+ \(\d\.\d\d-\d\.\d\d\)) \|$",
             md,
             re.M,
         )
@@ -89,6 +93,11 @@ def test_quick_reproduce_writes_every_artifact(quick_out):
     assert [(c["profile"], c["claim"]) for c in claims] == [(n, f"C{i}") for n in names for i in range(1, 19)]
     for c in claims[:18]:
         assert re.search(rf"^\| {c['claim']} \| {re.escape(c['section'])} \| .*\| \*\*{c['verdict']}\*\* \|", md, re.M)
+    # The claims on the stand-in over its 3 quick realizations (the first profile's), no other.
+    over = {c["claim"] for c in claims[:18] if c["realizations"]}
+    assert {"C8", "C9", "C10", "C11", "C15"} <= over and not over & {"C1", "C5", "C12", "C14", "C18"}
+    assert all(c["realizations"] == "3" for c in claims[:18] if c["claim"] in over)
+    assert not any(c["realizations"] for c in claims[18:])
     # SHA256SUMS, written last, covers every artifact but the resumable store.
     listed = {c.name for c in verify_sums(quick_out) if c.ok}
     assert listed == {"quartercar-output.json", "results.csv", "claims.csv", "sweep.rrd", "REPRODUCTION.md"} | {
@@ -110,7 +119,7 @@ def test_normalizations_on_the_report_grid(quick_out):
 @QUICK_TIMEOUT
 def test_quick_results_match_the_stored_copy(quick_out):
     """``tests/data/reproduce-quick-results.csv`` and ``reproduce-quick-claims.csv`` were written
-    by ``reproduce --quick`` on an AVX-512 machine. A change that moves code must not move a
+    by ``reproduce --quick`` on a 2-core AMD EPYC machine (AVX2, no AVX-512). A change that moves code must not move a
     verdict nor a number beyond the cross-machine tolerance (``studies/compare.py``); a change
     meant to move numbers replaces both copies and says why in its commit."""
     results = compare_files(DATA / "reproduce-quick-results.csv", quick_out / "results.csv")
@@ -520,3 +529,73 @@ def test_verdicts_on_half_grids_of_the_full_study(profile):
             if half[cid].verdict not in (c.verdict, "not evaluated"):
                 assert c.grid_sensitive
     assert full["C12"].verdict == full["C12"].halves[0][0] == full["C12"].halves[1][0]
+
+
+def realized_p3_rows(flat_by_seed):
+    """6.1 Perryman 3 rows of both vehicles: seed 0 in the study, seeds 1 .. in its realization
+    study (as ``report_studies(realize=True)`` names them); ``flat_by_seed[s]``: whether GPC
+    explicit is the flattest of the four at seed ``s`` (C10)."""
+    flat = {"gpc-explicit": (0.3, 0.3, 0.3), "gpc-implicit": (-1.0, 0.5, -2.0), "lqr": (0.1, 0.4, 0.2)}
+    flat["lqr-preview"] = (0.0, 0.5, 0.9)
+    rough = {**flat, "gpc-explicit": (-3.0, 0.3, 3.0)}
+    out = []
+    for seed, is_flat in enumerate(flat_by_seed):
+        study = "6.1-algorithms" if seed == 0 else realized_name("6.1-algorithms")
+        by = flat if is_flat else rough
+        out += [
+            {**r, "study": study, "road.kind": "perryman3", "seed": seed} for r in sine_rows({"light": by, "heavy": by})
+        ]
+    return out
+
+
+def wilson(k, n, z=1.959963984540054):
+    """The Wilson score interval (Wilson 1927, JASA 22(158)), written out."""
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return centre - half, centre + half
+
+
+def test_realization_rows_give_each_seed_of_the_stand_in_alone():
+    """Every realization keeps the rows that do not read the stand-in and only its own seed's
+    Perryman 3 rows, under the study's own name."""
+    rows = realized_p3_rows([True, True, False]) + [{**r, "seed": 0} for r in sine_rows({"light": {"lqr": (1, 2, 3)}})]
+    by_seed = realization_rows(rows)
+    assert list(by_seed) == [0, 1, 2]
+    for seed, sel in by_seed.items():
+        assert {r["study"] for r in sel} == {"6.1-algorithms"}
+        assert {r["seed"] for r in sel if r["road.kind"] == "perryman3"} == {seed}
+        assert sum(r["road.kind"] == "sine" for r in sel) == 3
+    assert realization_rows(sine_rows({"light": {"lqr": (1, 2, 3)}})) == {}
+
+
+def test_a_claim_reading_the_stand_in_is_scored_over_its_realizations():
+    """C10 holds on seeds 0, 1, 3 and fails on seed 2: the verdict most realizations give, with the
+    fraction 3/4 and its Wilson interval; a claim whose outcome is the same on every realization
+    (C1: no sine rows) carries no realizations."""
+    claims = by_id(realized_p3_rows([True, True, False, True]))
+    c10 = claims["C10"]
+    assert c10.verdict == REPRODUCED and c10.seed == 0
+    assert [v for _, v in c10.realizations] == [REPRODUCED, REPRODUCED, "not reproduced", REPRODUCED]
+    assert c10.holds == (3, 4)
+    assert np.allclose(c10.holds_ci95, wilson(3, 4))
+    assert claims["C1"].realizations == () and claims["C1"].seed is None
+    assert math.isnan(claims["C1"].holds_ci95[0])
+    # Most realizations failing: the verdict is theirs, its numbers those of the first that fails.
+    c10 = by_id(realized_p3_rows([True, False, False]))["C10"]
+    assert c10.verdict == "not reproduced" and c10.seed == 1 and c10.holds == (2, 3)
+
+
+def test_realization_studies_repeat_only_the_stand_in():
+    """``realize=True`` adds, for each Perryman 3 study the claims read, its Perryman 3 grid at
+    seeds 1 .. N-1 without the variants beyond the report; the other studies are unchanged."""
+    plain = report_studies(quick=True)
+    real = report_studies(quick=True, realize=True)
+    assert real[: len(plain)] == plain
+    extra = real[len(plain) :]
+    assert [s.name for s in extra] == [realized_name(n) for n in REALIZED_STUDIES]
+    for s in extra:
+        assert [r.kind for r in s.roads] == ["perryman3"]
+        assert s.seeds == tuple(range(1, realizations(quick=True)))
+        assert not any(v.beyond_report for v in s.variants)
+    assert realizations(quick=False) >= 20 and realizations(quick=True) == 3

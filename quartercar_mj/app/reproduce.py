@@ -31,7 +31,7 @@ import numpy as np
 from ..atomic import atomic_dir, atomic_file, locked_study_dir, write_marker
 from ..integrity import SUMS_NAME, write_sums
 from ..profiles import Profile, default_profiles, profile
-from ..reproduction.claims import Claim, curve, evaluate_claims, labels, pick
+from ..reproduction.claims import Claim, curve, evaluate_claims, join_realizations, labels, pick
 from ..reproduction.report import (
     ALGORITHM_FIGURES,
     ROAD_FIGURES,
@@ -45,6 +45,7 @@ from ..reproduction.studies import (
     REIDENTIFY_HISTORY_SPEED_MPS,
     REIDENTIFY_SETTLE_S,
     TIME_HISTORY_SPEED_MPS,
+    base_name,
     report_studies,
 )
 from ..store import Store
@@ -114,6 +115,12 @@ def road_figure_profiles(studies: Sequence[Study]) -> dict[str, tuple[str, np.nd
     return out
 
 
+def _band_note(rows: Sequence[Mapping[str, Any]]) -> str:
+    """A title's note on the road realizations drawn (the figure's median and 10-90 % band)."""
+    n = len({r.get("seed") for r in rows if r["road.kind"] == "perryman3"})
+    return f" (median and 10-90 % band over {n} road realizations)" if n > 1 else ""
+
+
 def write_figures(
     rows: Sequence[Mapping[str, Any]],
     trajectories: Mapping[str, Any],
@@ -144,7 +151,7 @@ def write_figures(
             figures.normalized_vs_speed(
                 sel,
                 save(fid, f"{fid}-algorithms-{veh}-{road}.png"),
-                f"Comparison of control algorithms: {veh} vehicle, {road} road",
+                f"Comparison of control algorithms: {veh} vehicle, {road} road{_band_note(sel)}",
             )
     passive = trajectories.get("passive")
     t_rise = 1.0 / TIME_HISTORY_SPEED_MPS  # the curb rises at 1.0 m
@@ -172,7 +179,7 @@ def write_figures(
         figures.normalized_vs_speed(
             sel,
             save("fig14", f"fig14-preview-horizon-light-{road}.png"),
-            f"Effect of the preview horizon on LQR: light vehicle, {road} road",
+            f"Effect of the preview horizon on LQR: light vehicle, {road} road{_band_note(sel)}",
         )
         ns = [lab for lab in labels(sel) if lab.startswith("N=")]
         summary[f"{road} road"] = (
@@ -183,7 +190,7 @@ def write_figures(
         figures.metric_vs_parameter(
             summary,
             save("fig14", "fig14-preview-horizon-summary.png"),
-            "LQR with preview: normalized response averaged over speeds",
+            "LQR with preview: normalized response averaged over speeds (and the Perryman 3 road realizations)",
             "preview horizon [control ticks of 0.01 s]",
             "mean normalized response [-]",
             xlog=True,
@@ -230,7 +237,7 @@ def write_figures(
             figures.normalized_vs_speed(
                 sel,
                 save(fid, f"{fid}-weights-{alg}.png"),
-                f"{alg} at various control weights (light vehicle, Perryman 3 stand-in)",
+                f"{alg} at various control weights (light vehicle, Perryman 3 stand-in){_band_note(sel)}",
             )
     conv = pick(rows, "ext-state-convention")
     for veh in dict.fromkeys(r["vehicle.name"] for r in conv):
@@ -281,6 +288,7 @@ def reproduce(
     timings: dict[str, float] | None = None,
     profiles: Sequence[str | Profile] | None = None,
     force: bool = False,
+    realize: bool = True,
 ) -> dict[str, Path]:
     """Run every report study (resuming from ``out_dir/store.sqlite``) and write the artifacts.
 
@@ -292,6 +300,10 @@ def reproduce(
         Reading profiles to run (:mod:`quartercar_mj.profiles`); default every named profile
         and the ablation's single switches. The first one's rows make the figures and the
         claims in detail; ``results.csv`` has a ``profile`` column.
+    realize : bool
+        Run the first profile's Perryman 3 studies over the road realizations
+        (:func:`~quartercar_mj.reproduction.studies.realizations`); False: seed 0 alone,
+        as every other profile (the benchmark's study without them).
     force : bool
         Reuse a folder whose marker records other studies (other profiles, or quick vs
         full): its store is kept (shared runs are not rerun), its tables are rewritten.
@@ -315,7 +327,9 @@ def reproduce(
 
     profs = [p if isinstance(p, Profile) else profile(p) for p in (profiles or default_profiles())]
     profs = list({p.name: p for p in profs}.values())
-    studies_of = {p.name: report_studies(quick, p) for p in profs}
+    # The road realizations under the first profile only (the figures' and the detailed
+    # claims'): twenty realizations of every profile would take 7.8 times the physics steps.
+    studies_of = {p.name: report_studies(quick, p, realize=realize and i == 0) for i, p in enumerate(profs)}
     studies = [s for p in profs for s in studies_of[p.name]]
     check_study_inputs(studies)
     key = studies_key(studies)
@@ -343,6 +357,7 @@ def reproduce(
 
             rows_of = {first_name: profile_rows(first_name)}
             first = rows_of[first_name]
+            joined = join_realizations(first)
             trajectories = figure_trajectories(first, store)
             with atomic_dir(out / "figures") as tmp:
                 # The figures (matplotlib) in a child process from here on, while this one
@@ -350,7 +365,7 @@ def reproduce(
                 # the two cores share the artifacts phase.
                 with _artifact_process() as pool:
                     roads = road_figure_profiles(studies_of[first_name])
-                    figures_job = pool.submit(write_figures, first, trajectories, tmp, roads)
+                    figures_job = pool.submit(write_figures, joined, trajectories, tmp, roads)
                     for p in profs[1:]:
                         rows_of[p.name] = profile_rows(p.name)
                     rows = [r for p in profs for r in rows_of[p.name]]
@@ -359,7 +374,8 @@ def reproduce(
                     verdicts = {p.name: evaluate_claims(rows_of[p.name], modes) for p in profs}
                     write_claims_csv(verdicts, out / "claims.csv")
                     write_sweep_rrd(
-                        [{**r, "series": _series(r, first_name)} for r in rows],
+                        # Seed 0 only: a series is one curve over speed.
+                        [{**r, "series": _series(r, first_name)} for r in rows if base_name(r["study"]) == r["study"]],
                         out / "sweep.rrd",
                         metrics=SWEEP_RRD_METRICS,
                         by="series",
