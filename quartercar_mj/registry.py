@@ -28,6 +28,7 @@ the rest. See docs/controllers.md.
 from __future__ import annotations
 
 import copy
+import functools
 import importlib
 from collections import OrderedDict
 from collections.abc import Callable, Collection, Iterable
@@ -41,7 +42,7 @@ from .controllers import GPC, LQG, LQR, Controller, DesignError, IdentificationR
 from .controllers import base as controllers_base
 from .controllers.base import FACTORY_MARK, is_controller_factory
 from .controllers.gpc import GpcForm
-from .controllers.reference import groundhook, hybrid, skyhook
+from .controllers.reference import groundhook, groundhook_tire_optimum_Nspm, hybrid, skyhook
 from .controllers.weights import serial_blas
 from .errors import ControllerError, InputError
 from .guard import Guarded, failure, is_builtin
@@ -131,17 +132,27 @@ def _gpc(spec: ControllerSpec, veh: Vehicle, dt: float, form: GpcForm) -> GPC:
 
 def reference_defaults(veh: Vehicle) -> dict[str, dict[str, float]]:
     """The reference laws' parameters where ``--param`` leaves them out [N s/m]: skyhook
-    critical damping of the body on its spring, ``2 sqrt(k_s m_s)``; groundhook that of the
-    wheel on its tire, ``2 sqrt(k_u m_u)``; hybrid the skyhook's as ``G`` with
-    ``alpha = 0.5``; LQG's noise levels (:class:`~.controllers.LQG`)."""
+    critical damping of the body on its spring, ``2 sqrt(k_s m_s)``; groundhook the gain of
+    least dynamic tire load RMS on the velocity-input random road
+    (:func:`~.controllers.reference.groundhook_tire_optimum_Nspm`; the wheel's critical
+    damping on its tire, ``2 sqrt(k_u m_u)``, was four to six times that and worse than
+    passive); hybrid the skyhook's as ``G`` with ``alpha = 0.5``; LQG's noise levels
+    (:class:`~.controllers.LQG`)."""
     c_sky = 2.0 * float(np.sqrt(veh.k_s_Npm * veh.sprung_mass_kg))
-    c_gnd = 2.0 * float(np.sqrt(veh.k_u_Npm * veh.unsprung_mass_kg))
+    c_gnd = _groundhook_default(veh)
     return {
         "skyhook": {"c_sky_Nspm": c_sky},
         "groundhook": {"c_gnd_Nspm": c_gnd},
         "hybrid": {"gain_Nspm": c_sky, "alpha": 0.5},
         "lqg": dict(LQG_NOISE),
     }
+
+
+@functools.lru_cache(maxsize=64)
+def _groundhook_default(veh: Vehicle) -> float:
+    return groundhook_tire_optimum_Nspm(
+        veh.sprung_mass_kg, veh.unsprung_mass_kg, veh.k_s_Npm, veh.c_s_Nspm, veh.k_u_Npm
+    )
 
 
 # LQG's stated noise (standard deviations): chassis accelerometer [m/s^2], suspension

@@ -187,3 +187,50 @@ def test_cli_bad_plant_options_and_params_one_line_exit_2(argv, tmp_path, capsys
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("quartercar: error:"), err
     assert not (tmp_path / "out").exists()
+
+
+def _tire_load_variance_by_quadrature(c_gnd, veh):
+    """H2 of road velocity -> dynamic tire load from the transfer function written by hand,
+    integrated over frequency (Parseval: var = (1/pi) int_0^inf |H(j w)|^2 dw for unit
+    two-sided intensity)."""
+    from scipy import integrate
+
+    ms, mu, ks, cs, ku = veh.sprung_mass_kg, veh.unsprung_mass_kg, veh.k_s_Npm, veh.c_s_Nspm, veh.k_u_Npm
+
+    def h(w):
+        s = 1j * w
+        # (ms s^2 + cs s + ks) Zs = (cs s + ks + c s) Zu;  mu s^2 Zu = (cs s + ks)(Zs - Zu) - c s Zu + ku (Zr - Zu)
+        a = ms * s**2 + cs * s + ks
+        b = cs * s + ks + c_gnd * s
+        zu_per_zr = ku / (mu * s**2 + cs * s + ks + c_gnd * s + ku - (cs * s + ks) * b / a)
+        return ku * (1.0 - zu_per_zr) / s  # per unit road velocity
+
+    f = lambda w: abs(h(w)) ** 2  # noqa: E731
+    bands = ((0, 10), (10, 200), (200, 1e4), (1e4, np.inf))
+    return sum(integrate.quad(f, lo, hi, limit=400)[0] for lo, hi in bands) / np.pi
+
+
+def test_groundhook_default_is_the_least_tire_load_gain():
+    """The default c_gnd (registry.reference_defaults) is the minimum of the tire load
+    variance, checked by a frequency-domain integral, and on the loop's own sampling (the
+    bench's discrete covariance) it lowers the tire load below passive."""
+    from quartercar_mj import covariance as cv
+    from quartercar_mj import frequency_response as fr
+    from quartercar_mj.controllers.reference import tire_load_variance
+    from quartercar_mj.registry import reference_defaults
+
+    for veh in (LIGHT, vehicle("heavy")):
+        c = reference_defaults(veh)["groundhook"]["c_gnd_Nspm"]
+        args = (veh.sprung_mass_kg, veh.unsprung_mass_kg, veh.k_s_Npm, veh.c_s_Nspm, veh.k_u_Npm)
+        for gain in (0.0, c, 3 * c):
+            want = _tire_load_variance_by_quadrature(gain, veh)
+            np.testing.assert_allclose(tire_load_variance(gain, *args), want, rtol=1e-6)
+        best = _tire_load_variance_by_quadrature(c, veh)
+        assert best < _tire_load_variance_by_quadrature(0.97 * c, veh)
+        assert best < _tire_load_variance_by_quadrature(1.03 * c, veh)
+    road = cv.RoadModel("C", 10.0)
+    rms = {}
+    for name, params in (("passive", {}), ("groundhook", {})):
+        ctrl = make_controller(ControllerSpec(name, params=params), LIGHT, DT)
+        rms[name] = cv.rms_by_covariance(LIGHT, fr.law_of(ctrl), DT, road)["tire_load"]
+    assert rms["groundhook"] < 0.95 * rms["passive"]

@@ -28,6 +28,7 @@ from typing import Any
 
 import control as ct
 import numpy as np
+from scipy import linalg, optimize
 
 from .base import OBSERVED, Controller, LinearLaw, Observation
 from .errors import DesignError
@@ -94,6 +95,67 @@ def groundhook(c_gnd_Nspm: float, name: str = "groundhook") -> VelocityFeedback:
     """``F = c_gnd zd_u`` (``c_gnd_Nspm`` [N s/m], >= 0): the hub's force ``-c_gnd zd_u``."""
     c = _positive("c_gnd_Nspm", c_gnd_Nspm)
     return VelocityFeedback(0.0, c, name, {"c_gnd_Nspm": c})
+
+
+def tire_load_variance(
+    c_gnd_Nspm: float, m_s_kg: float, m_u_kg: float, k_s_Npm: float, c_s_Nspm: float, k_u_Npm: float
+) -> float:
+    """Dynamic tire load variance per unit road-velocity intensity under groundhook.
+
+    The continuous quarter car (no tire damping) with its passive suspension and the
+    groundhook force ``F = c_gnd zd_u``, driven by a white road velocity of unit intensity
+    (``E[zd_r(t) zd_r(s)] = delta(t - s)``, the velocity-input road of ISO 8608), from the
+    continuous Lyapunov equation on the state ``[z_s - z_u, zd_s, z_u - z_r, zd_u]``. Tire
+    damping is left out: with it the load's variance under a white road velocity is unbounded.
+
+    Parameters
+    ----------
+    c_gnd_Nspm : float
+        Groundhook gain [N s/m].
+    m_s_kg, m_u_kg : float
+        Sprung and unsprung mass [kg].
+    k_s_Npm, c_s_Nspm : float
+        Suspension spring [N/m] and damper [N s/m].
+    k_u_Npm : float
+        Tire stiffness [N/m].
+
+    Returns
+    -------
+    float
+        ``var(k_u (z_r - z_u))`` [N^2 s/m^2]; ``inf`` where the loop is unstable.
+    """
+    c_hub = c_s_Nspm + c_gnd_Nspm  # the gain acts on the hub's velocity only
+    a = np.array(
+        [
+            [0.0, 1.0, 0.0, -1.0],
+            [-k_s_Npm / m_s_kg, -c_s_Nspm / m_s_kg, 0.0, c_hub / m_s_kg],
+            [0.0, 0.0, 0.0, 1.0],
+            [k_s_Npm / m_u_kg, c_s_Nspm / m_u_kg, -k_u_Npm / m_u_kg, -c_hub / m_u_kg],
+        ]
+    )
+    if np.linalg.eigvals(a).real.max() >= 0:
+        return float("inf")
+    g = np.array([0.0, 0.0, -1.0, 0.0])
+    p = linalg.solve_continuous_lyapunov(a, -np.outer(g, g))
+    return float(k_u_Npm**2 * p[2, 2])
+
+
+def groundhook_tire_optimum_Nspm(
+    m_s_kg: float, m_u_kg: float, k_s_Npm: float, c_s_Nspm: float, k_u_Npm: float
+) -> float:
+    """The groundhook gain of least dynamic tire load RMS on a random road [N s/m].
+
+    The minimum over ``c_gnd`` in ``[0, 2 sqrt(k_u m_u)]`` (the wheel's critical damping on
+    its tire) of :func:`tire_load_variance`. Under the velocity-input road the variance is
+    the road's intensity times that function, so the optimum is the same for every ISO 8608
+    class and speed. Parameters as :func:`tire_load_variance`.
+    """
+    args = (m_s_kg, m_u_kg, k_s_Npm, c_s_Nspm, k_u_Npm)
+    crit = 2.0 * float(np.sqrt(k_u_Npm * m_u_kg))
+    res = optimize.minimize_scalar(
+        lambda c: tire_load_variance(c, *args), bounds=(0.0, crit), method="bounded", options={"xatol": 1e-6 * crit}
+    )
+    return float(res.x)
 
 
 def hybrid(gain_Nspm: float, alpha: float, name: str = "hybrid") -> VelocityFeedback:
