@@ -202,6 +202,10 @@ BENCH_SIGNS = {
     "bench_frequency_response.py": "of the analytic response",
     "bench_random_road.py": "over 3 seeds",
     "bench_trade_off.py": "0 runs done, 0 failed, 12 skipped",
+    "bench_reference_laws.py": "hybrid force - its formula",
+    "bench_lqg_noise.py": "lqr (true state)",
+    "bench_actuator_bandwidth.py": "2 Hz: chassis acc RMS",
+    "bench_semi_active.py": "damper power F v",
 }
 
 
@@ -211,10 +215,86 @@ def test_every_bench_capability_has_an_example():
     assert all(f"examples/{name}" in page for name in BENCH_SIGNS)
 
 
-@pytest.mark.parametrize("path", BENCH_EXAMPLES, ids=[p.name for p in BENCH_EXAMPLES])
+# These four are run by a test of their own that checks their numbers (below).
+CHECKED = {"bench_reference_laws.py", "bench_lqg_noise.py", "bench_actuator_bandwidth.py", "bench_semi_active.py"}
+UNCHECKED = [p for p in BENCH_EXAMPLES if p.name not in CHECKED]
+
+
+@pytest.mark.parametrize("path", UNCHECKED, ids=[p.name for p in UNCHECKED])
 def test_bench_examples_run(path: Path, tmp_path, monkeypatch, capsys):
     import runpy
 
     monkeypatch.chdir(tmp_path)
     runpy.run_path(str(path), run_name="__main__")
     assert BENCH_SIGNS[path.name] in capsys.readouterr().out
+
+
+def _rk4_lag_bound(bandwidth_Hz: float, physics_dt_s: float) -> float:
+    """RK4 on ``da/dt = (u - a) / tau`` with ``u`` held: each step multiplies ``a - u`` by the
+    Taylor polynomial ``g(x)`` of ``exp(-x)``, ``x = h / tau``, instead of ``exp(-x)``; the
+    error so made each step (at most ``|exp(-x) - g(x)|`` of ``|u - a|``) decays by ``g``
+    after, so the accumulated error is at most ``|exp(-x) - g(x)| / (1 - g(x))`` of
+    ``max |u - a| <= max |u| + max |a|``."""
+    import math
+
+    x = physics_dt_s * 2 * math.pi * bandwidth_Hz
+    g = 1 - x + x**2 / 2 - x**3 / 6 + x**4 / 24
+    return abs(math.exp(-x) - g) / (1 - g)
+
+
+def _run_example(name: str, tmp_path, monkeypatch, capsys) -> str:
+    import runpy
+
+    monkeypatch.chdir(tmp_path)
+    runpy.run_path(str(ROOT / "docs" / "examples" / name), run_name="__main__")
+    return capsys.readouterr().out
+
+
+def test_reference_laws_example_forces_are_their_formulas(tmp_path, monkeypatch, capsys):
+    out = _run_example("bench_reference_laws.py", tmp_path, monkeypatch, capsys)
+    assert BENCH_SIGNS["bench_reference_laws.py"] in out
+    gaps = dict(re.findall(r"(\w+) force - its formula: max \|difference\| (\S+) N", out))
+    assert set(gaps) == {"skyhook", "groundhook", "hybrid"}
+    assert all(float(g) < 1e-9 for g in gaps.values()), gaps  # the law, tick by tick
+    rows = {m[0]: [float(v) for v in m[1:]] for m in re.findall(r"^(\w+) +" + r" +([\d.]+) / +([\d.]+)" * 3, out, re.M)}
+    assert set(rows) == {"passive", "skyhook", "groundhook", "hybrid", "lqg"}
+    # Karnopp's skyhook damps the body below passive; groundhook's default gain (the
+    # least tire load) brings the tire load under passive's, by covariance and in MuJoCo.
+    assert rows["skyhook"][0] < rows["passive"][0] and rows["skyhook"][1] < rows["passive"][1]
+    assert rows["groundhook"][4] < rows["passive"][4] and rows["groundhook"][5] < rows["passive"][5]
+
+
+def test_lqg_noise_example_estimate_error_is_bounded_by_the_filter(tmp_path, monkeypatch, capsys):
+    out = _run_example("bench_lqg_noise.py", tmp_path, monkeypatch, capsys)
+    assert BENCH_SIGNS["bench_lqg_noise.py"] in out
+    rows = re.findall(r"^(susp_defl_m|zd_s_mps|tire_defl_m|zd_u_mps) +(\S+) +(\S+) +(\S+) +(\S+)$", out, re.M)
+    assert len(rows) == 4
+    for name, state_rms, err_rms, filter_std, err_max in rows:
+        state_rms, err_rms, filter_std, err_max = map(float, (state_rms, err_rms, filter_std, err_max))
+        # The Kalman filter's posterior standard deviation predicts the error; the road is
+        # not the filter's white road rate, so within a factor 2, and well below the state.
+        assert 0.5 * filter_std < err_rms < 2.0 * filter_std, (name, err_rms, filter_std)
+        assert err_rms < 0.5 * state_rms and err_max < 6 * err_rms, name
+
+
+def test_actuator_bandwidth_example_force_is_the_first_order_lag(tmp_path, monkeypatch, capsys):
+    out = _run_example("bench_actuator_bandwidth.py", tmp_path, monkeypatch, capsys)
+    assert BENCH_SIGNS["bench_actuator_bandwidth.py"] in out
+    lags = re.findall(
+        r"([\d.]+) Hz: chassis acc RMS ([\d.]+) .* max (\S+) of the peaks' sum \(physics step (\S+) s\)", out
+    )
+    assert [float(f) for f, *_ in lags] == [20.0, 5.0, 2.0]
+    for f, _acc, gap, h in lags:
+        assert float(gap) <= _rk4_lag_bound(float(f), float(h)), (f, gap)
+    ideal = float(re.search(r"ideal: chassis acc RMS ([\d.]+)", out).group(1))
+    # A slower actuator is a worse skyhook: the body's acceleration grows as the lag does.
+    assert ideal < float(lags[0][1]) < float(lags[1][1]) < float(lags[2][1])
+
+
+def test_semi_active_example_damper_never_puts_power_in(tmp_path, monkeypatch, capsys):
+    out = _run_example("bench_semi_active.py", tmp_path, monkeypatch, capsys)
+    assert BENCH_SIGNS["bench_semi_active.py"] in out
+    m = re.search(r"damper power F v: max (\S+) W, min (\S+) W over (\d+) ticks; request delivered in (\d+) %", out)
+    assert m is not None
+    assert float(m.group(1)) <= 0.0 < -float(m.group(2))  # dissipates, and did work
+    assert 0 < int(m.group(4)) < 100  # the clip acted: skyhook asks for power at times
