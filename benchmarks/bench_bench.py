@@ -24,7 +24,7 @@ from quartercar_mj import frequency_response as fr
 from quartercar_mj.params import vehicle
 from quartercar_mj.spec import ControllerSpec, RunSpec
 
-LAWS = ("passive", "lqr", "lqr-preview", "gpc-explicit", "gpc-implicit")
+LAWS = ("passive", "lqr", "lqr-preview", "gpc-explicit", "gpc-implicit", "skyhook", "groundhook", "hybrid", "lqg")
 
 
 def best(fn, repeat: int) -> float:

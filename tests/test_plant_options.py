@@ -198,3 +198,18 @@ def test_study_toml_plant_options(tmp_path):
     )
     with pytest.raises(InputError, match="damper"):
         study_from_toml(bad)
+
+
+@pytest.mark.parametrize(("c_min", "c_max"), [(4000.0, 200.0), (-1.0, 200.0)])
+def test_sweep_with_a_bad_damper_range_is_one_line_exit_2(c_min, c_max, tmp_path, capsys):
+    from quartercar_mj.app.cli import main
+
+    study = tmp_path / "bad.toml"
+    study.write_text(
+        'name = "x"\nvehicles = ["light"]\nroads = ["curb"]\nspeeds_mps = [10.0]\n[[controllers]]\nname = "skyhook"\n'
+        f"plant_options = {{ damper = {{ c_min_Nspm = {c_min}, c_max_Nspm = {c_max} }} }}\n"
+    )
+    assert main(["sweep", str(study), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("quartercar: error:") and "damper" in err[0], err
+    assert not (tmp_path / "out").exists()

@@ -118,6 +118,9 @@ def make(vehicle, dt):
         ["--controller", "passive", "--road-class", "Q"],
         ["--controller", "passive", "--weight", "lqr=r:1:10"],  # not in --controller
         ["--controller", "lqr", "--weight", "lqr=r:-1:10"],
+        # A passive damping range that is negative or inverted.
+        ["--controller", "passive", "--weight", "passive=vehicle.c_s_Nspm:-100:800"],
+        ["--controller", "passive", "--weight", "passive=vehicle.c_s_Nspm:800:100"],
         ["--controller", "lqr", "--weight", "lqr=nope:1:10"],
         ["--controller", "lqr", "--weight", "lqr=r"],
         ["--controller", "nosuchcontroller"],
