@@ -1,5 +1,6 @@
-"""Regression tests of the red-team findings about code a file names, errors and bounds
-(issue 23 part 7; the report ``redteam-b62f159``: F3, F4, F5, F11-F13, F17, F18, F25).
+"""Regression tests of faults found by trying commit b62f159 as an adversarial user would
+(issue 23 part 7): code a file names, errors and bounds. The labels F3, F4, ... number the
+faults in that issue; each test's docstring says what the fault was, so the test stands alone.
 
 Each test reproduces the finding's minimal case and checks the fixed behaviour: one line on
 stderr with the documented exit status, a user controller's failure named as its own, a
@@ -23,7 +24,7 @@ from quartercar_mj.params import vehicle
 from quartercar_mj.sim import simulate
 from quartercar_mj.spec import ControllerSpec, RoadSpec, RunSpec
 
-# A user's controller module whose mode selects one misbehaviour (the report's ctl/evil.py).
+# A user's controller module whose mode selects one misbehaviour.
 EVIL = """
 import sys
 

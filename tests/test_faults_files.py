@@ -1,5 +1,6 @@
-"""Faults with files, folders, stores and child processes (issue 23 part 7; the red-team
-report on b62f159, findings F1, F2, F7-F10, F16, F19, F21, F22, F26 and the MJCF include).
+"""Faults with files, folders, stores and child processes, found by trying commit b62f159 as
+an adversarial user would (issue 23 part 7; labels F1, F2, F7-F10, F16, F19, F21, F22, F26
+and the MJCF include number them there, and each section says what the fault was).
 
 Each test builds the finding's reproduction and asserts the fixed behaviour: a bad target
 or folder is one line ``quartercar: error: ...`` with exit status 2 and costs no file of
