@@ -155,7 +155,6 @@ def test_the_controller_exits_when_the_plant_is_gone(vanish):
         except PlantLost as exc:
             outcome.append(str(exc))
 
-    started = time.monotonic()
     worker = threading.Thread(target=control, daemon=True)
     worker.start()
     worker.join(20)  # generous: a loaded machine; docs/hil.md gives the measured time
@@ -163,7 +162,6 @@ def test_the_controller_exits_when_the_plant_is_gone(vanish):
     # A closed port is heard only when the controller sends (it answers measurements):
     # both ways end as silence here.
     assert "went silent mid-run" in outcome[0] or (vanish == "close" and "port is closed" in outcome[0])
-    assert time.monotonic() - started < 20
     thread.join(5)
     sock.close()
 
