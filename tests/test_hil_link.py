@@ -195,3 +195,18 @@ def test_hil_map_writes_a_checkable_table_and_figure(tmp_path):
     ratio = objective_J(late.trajectory, obj, 0.01) / objective_J(passive.trajectory, obj, 0.01, passive=True)
     assert rows["J_over_J_open"][4] == pytest.approx(ratio, rel=1e-9)
     assert cli.main(["check", str(out)]) == 0
+
+
+def test_hil_map_refuses_its_whole_work_before_any_run(tmp_path, capsys):
+    """Each run within the one-run limit, the map of them not: 5 controllers x (101 latencies +
+    5 loss rates + the passive run) x 9e7 physics steps (90 000 s at the rig's 1 ms) is 4.8e10
+    steps, above the 1e10 a study may make; it was hours of stepping, not a refusal."""
+    from quartercar_mj.app import cli
+    from quartercar_mj.spec import MAX_TOTAL_PHYSICS_STEPS
+
+    out = tmp_path / "m"
+    code = cli.main(["hil", "map", "--duration", "90000", "--max-latency-ticks", "100", "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1, err
+    assert "the link map" in err[0] and f"{MAX_TOTAL_PHYSICS_STEPS:.0e}" in err[0], err
+    assert not out.exists()

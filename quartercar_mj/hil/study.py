@@ -21,7 +21,7 @@ from ..errors import InputError, UnstableRunError
 from ..metrics import objective_J
 from ..registry import make_controller
 from ..sim import RunResult, simulate
-from ..spec import ControllerSpec, RunSpec
+from ..spec import ControllerSpec, RunSpec, check_work
 
 REFERENCE = ControllerSpec(name="lqr")  # the passive car's scoring (a study's reference)
 
@@ -76,7 +76,24 @@ def link_map(specs: Sequence[RunSpec], latencies_ticks: Sequence[int], loss_rate
     list of LinkPoint
         Per spec, the latencies then the loss rates (a rate of 0 is the latency-0 run,
         not repeated).
+
+    Raises
+    ------
+    InputError
+        The map's runs together exceed :data:`quartercar_mj.spec.MAX_TOTAL_PHYSICS_STEPS`
+        physics steps (checked before any run).
     """
+    n_cells = len({int(lat) for lat in latencies_ticks}) + len({float(p) for p in loss_rates if p > 0})
+    if specs:
+        # Every run at most as long as the longest spec's: the whole map's work is refused
+        # before its first run, as a study's grid is (each controller's cells and its passive run).
+        check_work(
+            "the link map",
+            len(specs) * (n_cells + 1),
+            max(sp.duration_s for sp in specs),
+            min(sp.physics_dt_s for sp in specs),
+            1,
+        )
     points: list[LinkPoint] = []
     passive_cache: dict[str, RunResult] = {}
     for spec in specs:
