@@ -204,6 +204,20 @@ def test_a_rig_file_may_not_name_a_module_unless_allowed(evil):
     assert load_rig_toml(evil / "rig.toml", allow_modules=("evil_law",))[1]["controllers"][1] == "evil_law:make"
 
 
+@pytest.mark.parametrize("name", ["", "a b", "evil_law:make", ".evil_law", "evil_law."])
+def test_an_allowed_module_must_be_a_module_name(evil, capsys, name):
+    """``--allow-module ''`` or ``'a b'`` was kept silently: a name no module has allows
+    nothing, so a user who meant to allow a module got a refusal of the file instead."""
+    (evil / "s.toml").write_text(STUDY)
+    try:
+        code = main(["sweep", str(evil / "s.toml"), "--out", str(evil / "o"), "--allow-module", name])
+    except SystemExit as exc:  # argparse's refusal of a value its type refuses
+        code = exc.code
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "is not a module name" in err[0], err
+    assert "evil_law" not in sys.modules and not (evil / "o").exists()
+
+
 @pytest.mark.slow
 def test_python_m_does_not_import_from_the_current_folder(tmp_path):
     """F3: ``python -m quartercar_mj`` put the cwd on sys.path; a helper beside a study ran."""

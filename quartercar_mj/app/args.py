@@ -258,6 +258,16 @@ def plant_options_from_args(args: argparse.Namespace):
     )
 
 
+def module_name(text: str) -> str:
+    """A dotted Python module name (``pkg.mod``), the argument of ``--allow-module``.
+
+    A name no module can have would allow nothing: refused, not silently kept.
+    """
+    if not text or not all(part.isidentifier() for part in text.split(".")):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a module name (dotted identifiers, e.g. mylaws or lab.laws)")
+    return text
+
+
 def add_trust_arguments(p: argparse.ArgumentParser) -> None:
     """``--allow-module NAME`` (repeatable): a module whose ``module:callable`` controllers
     the command's input files may name (a file that names a module runs its code)."""
@@ -265,6 +275,7 @@ def add_trust_arguments(p: argparse.ArgumentParser) -> None:
         "--allow-module",
         dest="allow_modules",
         action="append",
+        type=module_name,
         default=[],
         metavar="MODULE",
         help="let the study, rig or plan file name controllers MODULE:callable from this module or package: it "
