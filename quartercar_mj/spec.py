@@ -133,6 +133,8 @@ MAX_GRID_SPEEDS = 10_000
 # reference runs, a validation's car and rig runs, a comparison's): about a day of
 # stepping on one core.
 MAX_TOTAL_PHYSICS_STEPS = 10_000_000_000
+# h / tau below which RK4's step factor of a first-order lag lies in (0, 1) (RunSpec._check_actuation_step).
+RK4_FILTER_STEP_LIMIT = 2.78
 # Seeds seed NumPy's generators and are stored as int64 (results.parquet).
 MAX_SEED = 2**63 - 1
 
@@ -724,6 +726,7 @@ class RunSpec:
                 f"physics_dt_s={self.physics_dt_s} does not divide control_dt_s={self.control_dt_s} "
                 f"into an integer number of substeps (ratio {ratio:.6g})"
             )
+        self._check_actuation_step()
         steps = self.duration_s / self.physics_dt_s
         if steps > MAX_PHYSICS_STEPS:
             raise InputError(
@@ -754,6 +757,36 @@ class RunSpec:
             raise InputError(
                 f"id_frequency_Hz={ctrl.id_frequency_Hz:g} is not below the control rate's Nyquist "
                 f"frequency {nyquist_Hz:g} Hz"
+            )
+
+    def _check_actuation_step(self) -> None:
+        """Refuse an actuator lag or damper response time the physics step cannot integrate.
+
+        Both are a first-order filter ``da/dt = (u - a) / tau`` that MuJoCo steps with the
+        model's RK4 (:mod:`quartercar_mj.plants.actuation`): a step of ``h`` multiplies
+        ``a - u`` by ``1 - x + x^2/2 - x^3/6 + x^4/24`` (``x = h / tau``), which lies in
+        (0, 1) only while ``x < 2.785``. Beyond it the filter's state grows each step (the
+        run ended in MuJoCo's instability warning) and a damper's coefficient leaves its range.
+        """
+        opts, h = self.plant_options, self.physics_dt_s
+        assert h is not None
+        if opts.actuator_bandwidth_Hz is not None:
+            tau, what = 1.0 / (2.0 * math.pi * opts.actuator_bandwidth_Hz), "actuator_bandwidth_Hz"
+            value = opts.actuator_bandwidth_Hz
+        elif opts.damper is not None and opts.damper.response_time_s > 0.0:
+            tau, what, value = opts.damper.response_time_s, "damper response_time_s", opts.damper.response_time_s
+        else:
+            return
+        if h >= RK4_FILTER_STEP_LIMIT * tau:
+            bound = (
+                f"at most {RK4_FILTER_STEP_LIMIT / (2.0 * math.pi * h):.3g} Hz"
+                if what == "actuator_bandwidth_Hz"
+                else f"at least {h / RK4_FILTER_STEP_LIMIT:.3g} s"
+            )
+            raise InputError(
+                f"{what}={value:g} is a time constant of {tau:.3g} s, too short for physics_dt_s={h:g}: "
+                f"RK4 integrates the lag only while the step is below {RK4_FILTER_STEP_LIMIT} time constants "
+                f"({bound} at this step; a smaller physics step allows more)"
             )
 
     @property

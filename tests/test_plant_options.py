@@ -127,6 +127,49 @@ def test_bad_damper_is_an_input_error(damper):
         PlantOptions(damper=SemiActiveDamper(**damper))
 
 
+def _rk4_lag_factor(x: float) -> float:
+    """RK4's step factor of ``da/dt = (u - a) / tau`` at ``x = h / tau`` (its Taylor polynomial of exp(-x))."""
+    return 1 - x + x**2 / 2 - x**3 / 6 + x**4 / 24
+
+
+def test_a_lag_the_physics_step_cannot_integrate_is_refused():
+    """At the 5 ms step the lag is stable below h / tau = 2.785 (the factor's root of |g| = 1):
+    80 Hz (h / tau = 2.51) runs, its force between 0 and the command every tick; 100 Hz (3.14),
+    where RK4 multiplies the error by more than 1 a step, and a 0.1 ms damper response time
+    (50 steps' worth) are input errors, not MuJoCo's instability warning mid-run."""
+    h = 0.005
+    assert 0 < _rk4_lag_factor(2 * math.pi * 80.0 * h) < 1 < abs(_rk4_lag_factor(2 * math.pi * 100.0 * h))
+    spec = _spec(duration=0.5, actuator_bandwidth_Hz=80.0)
+    assert spec.physics_dt_s == h
+    force = simulate(spec, controller=Constant(1000.0)).trajectory["force_N"]
+    assert np.all((force >= 0.0) & (force <= 1000.0 + 1e-9)) and force[-1] == pytest.approx(1000.0)
+    with pytest.raises(InputError, match="actuator_bandwidth_Hz=100 .*at most 88.5 Hz"):
+        _spec(actuator_bandwidth_Hz=100.0)
+    with pytest.raises(InputError, match="response_time_s=0.0001 .*at least 0.0018 s"):
+        _spec(damper={**DAMPER, "response_time_s": 1e-4})
+    # A finer step integrates the same lag.
+    fine = RunSpec(
+        LIGHT,
+        RoadSpec("sine"),
+        2.0,
+        ControllerSpec("passive"),
+        duration_s=0.5,
+        physics_dt_s=0.001,
+        plant_options=PlantOptions(actuator_bandwidth_Hz=100.0),
+    )
+    assert fine.physics_dt_s == 0.001
+
+
+def test_the_command_line_refuses_a_lag_too_fast_for_the_step(tmp_path, capsys):
+    from quartercar_mj.app.cli import main
+
+    argv = ["run", "--controller", "lqr", "--actuator-bandwidth-hz", "1000", "--duration", "0.1", "--no-log"]
+    assert main([*argv, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "too short for physics_dt_s" in err[0], err
+    assert not (tmp_path / "o").exists()
+
+
 def test_sensor_noise_changes_only_the_controllers_view():
     c_sky, std = 3000.0, 0.02
     noisy = simulate(_spec("skyhook", params={"c_sky_Nspm": c_sky}, sensor_noise={"zd_s_mps": std}))
