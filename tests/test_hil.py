@@ -354,6 +354,19 @@ def test_another_address_than_loopback_warns_and_no_hello_ends_in_one_line(tmp_p
     assert len(err) == 2 and not (tmp_path / "o").exists()
 
 
+def test_the_controller_side_refuses_port_zero_in_one_line(capsys):
+    """``hil control --port 0`` ended in the socket's bare 'Invalid argument': 0 means "any
+    free port" to a server, and names no plant to send to."""
+    from quartercar_mj.app import cli
+
+    try:
+        code = cli.main(["hil", "control", "--port", "0", "--controller", "passive"])
+    except SystemExit as exc:  # argparse's refusal of a value its type refuses
+        code = exc.code
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "port 0 is not in 1..65535" in err[0], err
+
+
 def test_a_controller_that_must_identify_is_refused_and_the_plant_told_at_once():
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.bind(("127.0.0.1", 0))

@@ -144,6 +144,10 @@ def test_lqg_linear_law_is_its_call_and_analyses():
         ("skyhook", {"c_gnd_Nspm": 1.0}, "takes no parameter"),
         ("hybrid", {"alpha": 1.5}, "alpha"),
         ("lqg", {"acc_noise_std_mps2": 0.0}, "acc_noise_std_mps2"),
+        # Its square overflowed: an internal OverflowError, not bad input.
+        ("lqg", {"travel_noise_std_m": 1e300}, "travel_noise_std_m=1e.300: its variance inf"),
+        # Its square underflowed to 0: a noise-free design, not the one asked for.
+        ("lqg", {"road_rate_std_mps": 1e-300}, "road_rate_std_mps=1e-300: its variance 0.0"),
         ("lqr", {"c_sky_Nspm": 1.0}, "takes no params"),
     ],
 )
@@ -176,6 +180,7 @@ def test_analytic_equals_measured_for_the_reference_laws(name):
         ["run", "--damper", "400,100"],
         ["run", "--damper=-1,100"],
         ["run", "--controller", "lqg", "--param", "bogus=1"],
+        ["run", "--controller", "lqg", "--param", "travel_noise_std_m=1e300"],
         ["run", "--sensor-noise", "zd_x=0.1"],
         ["run", "--tire", "contact", "--actuator-bandwidth-hz", "10"],
     ],

@@ -22,6 +22,7 @@ Each law is linear and time-invariant, so each offers its :class:`~.base.LinearL
 
 from __future__ import annotations
 
+import sys
 import warnings
 from collections.abc import Mapping
 from typing import Any
@@ -241,6 +242,15 @@ class LQG(Controller):
             "travel_noise_std_m": _positive("travel_noise_std_m", travel_noise_std_m, strict=True),
             "road_rate_std_mps": _positive("road_rate_std_mps", road_rate_std_mps, strict=True),
         }
+        for key, std in self.noise.items():
+            # The design works with the variances: a standard deviation whose square is no
+            # positive normal float (past ~1.3e154, below ~1.5e-154) is not the noise stated.
+            var = std * std
+            if not (np.isfinite(var) and var >= sys.float_info.min):
+                raise DesignError(
+                    f"{key}={std!r}: its variance {var!r} is not a positive normal float "
+                    "(the Kalman design needs one: about 1.5e-154 to 1.3e154)"
+                )
         self.dt_s = _positive("dt_s", dt_s, strict=True)
         a, b, g, self.C, self.D = relative_model(model, self.dt_s)
         self._a, self._b, self._g = a, b[:, None], g

@@ -96,7 +96,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 
     c = sub.add_parser("control", help="the controller: answer a hil serve plant's measurements")
     c.add_argument("--host", default=LOOPBACK, help=f"the plant's address (default {LOOPBACK})")
-    c.add_argument("--port", type=_port, default=DEFAULT_PORT, help=f"the plant's UDP port (default {DEFAULT_PORT})")
+    # The plant's port is a real one: 0 ("any free") names no plant to send to.
+    c.add_argument(
+        "--port", type=port_type(1), default=DEFAULT_PORT, help=f"the plant's UDP port (default {DEFAULT_PORT})"
+    )
     c.add_argument(
         "--controller", default="passive", help="a built-in controller, an installed one, or module:callable"
     )
