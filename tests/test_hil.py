@@ -367,6 +367,15 @@ def test_the_controller_side_refuses_port_zero_in_one_line(capsys):
     assert code == 2 and len(err) == 1 and "port 0 is not in 1..65535" in err[0], err
 
 
+def test_the_controller_side_refuses_an_unknown_controller_before_waiting(capsys):
+    """``hil control --controller nosuch`` waited 30 s for a plant, then said none answered."""
+    from quartercar_mj.app import cli
+
+    code = cli.main(["hil", "control", "--port", "9", "--controller", "nosuch", "--wait", "600"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "unknown controller 'nosuch'" in err[0], err
+
+
 def test_a_controller_that_must_identify_is_refused_and_the_plant_told_at_once():
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.bind(("127.0.0.1", 0))

@@ -144,11 +144,16 @@ def handle(args: argparse.Namespace) -> int:
 
 def _control(args: argparse.Namespace) -> int:
     from ...hil.client import PlantLost, run_controller
+    from ...registry import check_controller_name
 
+    spec = controller_spec_from_args(args)
+    # A name that is no controller is refused at once, not after waiting for a plant (the
+    # design itself needs the plant's vehicle and rate, so it waits for the handshake).
+    check_controller_name(spec.name)
     if args.host != LOOPBACK:
         print(f"quartercar: warning: talking to {args.host}, not loopback", file=sys.stderr)
     try:
-        reason = run_controller(controller_spec_from_args(args), args.host, args.port, wait_s=args.wait)
+        reason = run_controller(spec, args.host, args.port, wait_s=args.wait)
     except PlantLost as exc:
         print(f"quartercar: hil control: {exc}", file=sys.stderr)
         return 1
