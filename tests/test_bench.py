@@ -176,6 +176,9 @@ make.quartercar_controller_factory = True
         ["frequency-response", "--controller", "passive,gpc-implicit", "--reidentify-at", "5"],
         ["random-road", "--controller", "passive", "--classes", "Z"],
         ["random-road", "--controller", "passive", "--monte-carlo", "1"],
+        # Listed twice: the same rows twice in the table.
+        ["random-road", "--controller", "passive", "--classes", "A,C,A"],
+        ["frequency-response", "--controller", "passive,lqr,passive", "--source", "analytic"],
     ],
 )
 def test_cli_bad_input_one_line_exit_2(argv, tmp_path, monkeypatch, capsys):

@@ -70,6 +70,9 @@ def specs_from_args(args: argparse.Namespace) -> list:
         raise InputError(f"argument --controller: {exc}") from None
     if not names:
         raise InputError("--controller needs at least one controller")
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:  # the same rows twice in the table, as a study's speed listed twice would be
+        raise InputError(f"--controller lists {', '.join(twice)} more than once")
     for n in names:
         check_controller_name(n)
     veh = vehicle(args.vehicle, **dict(args.overrides))

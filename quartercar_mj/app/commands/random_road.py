@@ -39,6 +39,9 @@ def handle(args: argparse.Namespace) -> int:
 
     if args.monte_carlo != 0 and args.monte_carlo < 2:
         raise InputError(f"--monte-carlo {args.monte_carlo} must be 0 or >= 2 (the interval needs a spread)")
+    twice = sorted({c for c in args.classes if args.classes.count(c) > 1})
+    if twice:  # each class's rows would stand twice in random-road.csv
+        raise InputError(f"--classes lists {', '.join(twice)} more than once")
     specs = specs_from_args(args)
     ctrls = [controller_for(s) for s in specs]
     for c in ctrls:
