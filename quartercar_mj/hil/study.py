@@ -91,7 +91,7 @@ def link_map(specs: Sequence[RunSpec], latencies_ticks: Sequence[int], loss_rate
             "the link map",
             len(specs) * (n_cells + 1),
             max(sp.duration_s for sp in specs),
-            min(sp.physics_dt_s for sp in specs),
+            min(float(sp.physics_dt_s or math.inf) for sp in specs),  # RunSpec fills it in
             1,
         )
     points: list[LinkPoint] = []
