@@ -354,6 +354,16 @@ def test_another_address_than_loopback_warns_and_no_hello_ends_in_one_line(tmp_p
     assert len(err) == 2 and not (tmp_path / "o").exists()
 
 
+def test_an_address_it_cannot_listen_on_is_one_line(tmp_path, capsys):
+    """``--host 999.1.1.1`` printed the not-loopback warning and then the error: two lines."""
+    from quartercar_mj.app import cli
+
+    code = cli.main(["hil", "serve", "--host", "999.1.1.1", "--port", "0", "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "cannot listen on 999.1.1.1:0" in err[0], err
+    assert not (tmp_path / "o").exists()
+
+
 def test_the_controller_side_refuses_port_zero_in_one_line(capsys):
     """``hil control --port 0`` ended in the socket's bare 'Invalid argument': 0 means "any
     free port" to a server, and names no plant to send to."""

@@ -281,14 +281,15 @@ def _serve(args: argparse.Namespace) -> int:
     spec = spec_from_args(_controller_defaults(args), args.speed)
     if args.deadline is not None and not 0 < args.deadline <= spec.control_dt_s:
         raise InputError(f"--deadline {args.deadline:g} s must be in (0, the control period {spec.control_dt_s:g} s]")
-    if args.host != LOOPBACK:
-        print(f"quartercar: warning: the plant listens on {args.host}, not loopback", file=sys.stderr)
     grants = realtime_grants() if args.realtime and not args.lockstep else {}
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
         try:
             sock.bind((args.host, args.port))
         except OSError as exc:
             raise InputError(f"cannot listen on {args.host}:{args.port}: {exc.strerror or exc}") from None
+        # Warned once the address is one it listens on: a bad address is one line, the error.
+        if args.host != LOOPBACK:
+            print(f"quartercar: warning: the plant listens on {args.host}, not loopback", file=sys.stderr)
         port = sock.getsockname()[1]
         print(f"hil serve: listening on {args.host}:{port}", flush=True)
         welcome = {
