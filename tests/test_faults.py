@@ -1,5 +1,6 @@
-"""Regression tests of the red-team findings about code a file names, errors and bounds
-(issue 23 part 7; the report ``redteam-b62f159``: F3, F4, F5, F11-F13, F17, F18, F25).
+"""Regression tests of faults found by trying commit b62f159 as an adversarial user would
+(issue 23 part 7): code a file names, errors and bounds. The labels F3, F4, ... number the
+faults in that issue; each test's docstring says what the fault was, so the test stands alone.
 
 Each test reproduces the finding's minimal case and checks the fixed behaviour: one line on
 stderr with the documented exit status, a user controller's failure named as its own, a
@@ -23,7 +24,7 @@ from quartercar_mj.params import vehicle
 from quartercar_mj.sim import simulate
 from quartercar_mj.spec import ControllerSpec, RoadSpec, RunSpec
 
-# A user's controller module whose mode selects one misbehaviour (the report's ctl/evil.py).
+# A user's controller module whose mode selects one misbehaviour.
 EVIL = """
 import sys
 
@@ -201,6 +202,20 @@ def test_a_rig_file_may_not_name_a_module_unless_allowed(evil):
         load_sizing_toml(evil / "plan.toml")
     assert "evil_law" not in sys.modules
     assert load_rig_toml(evil / "rig.toml", allow_modules=("evil_law",))[1]["controllers"][1] == "evil_law:make"
+
+
+@pytest.mark.parametrize("name", ["", "a b", "evil_law:make", ".evil_law", "evil_law."])
+def test_an_allowed_module_must_be_a_module_name(evil, capsys, name):
+    """``--allow-module ''`` or ``'a b'`` was kept silently: a name no module has allows
+    nothing, so a user who meant to allow a module got a refusal of the file instead."""
+    (evil / "s.toml").write_text(STUDY)
+    try:
+        code = main(["sweep", str(evil / "s.toml"), "--out", str(evil / "o"), "--allow-module", name])
+    except SystemExit as exc:  # argparse's refusal of a value its type refuses
+        code = exc.code
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "is not a module name" in err[0], err
+    assert "evil_law" not in sys.modules and not (evil / "o").exists()
 
 
 @pytest.mark.slow

@@ -354,6 +354,38 @@ def test_another_address_than_loopback_warns_and_no_hello_ends_in_one_line(tmp_p
     assert len(err) == 2 and not (tmp_path / "o").exists()
 
 
+def test_an_address_it_cannot_listen_on_is_one_line(tmp_path, capsys):
+    """``--host 999.1.1.1`` printed the not-loopback warning and then the error: two lines."""
+    from quartercar_mj.app import cli
+
+    code = cli.main(["hil", "serve", "--host", "999.1.1.1", "--port", "0", "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "cannot listen on 999.1.1.1:0" in err[0], err
+    assert not (tmp_path / "o").exists()
+
+
+def test_the_controller_side_refuses_port_zero_in_one_line(capsys):
+    """``hil control --port 0`` ended in the socket's bare 'Invalid argument': 0 means "any
+    free port" to a server, and names no plant to send to."""
+    from quartercar_mj.app import cli
+
+    try:
+        code = cli.main(["hil", "control", "--port", "0", "--controller", "passive"])
+    except SystemExit as exc:  # argparse's refusal of a value its type refuses
+        code = exc.code
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "port 0 is not in 1..65535" in err[0], err
+
+
+def test_the_controller_side_refuses_an_unknown_controller_before_waiting(capsys):
+    """``hil control --controller nosuch`` waited 30 s for a plant, then said none answered."""
+    from quartercar_mj.app import cli
+
+    code = cli.main(["hil", "control", "--port", "9", "--controller", "nosuch", "--wait", "600"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "unknown controller 'nosuch'" in err[0], err
+
+
 def test_a_controller_that_must_identify_is_refused_and_the_plant_told_at_once():
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.bind(("127.0.0.1", 0))

@@ -96,7 +96,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 
     c = sub.add_parser("control", help="the controller: answer a hil serve plant's measurements")
     c.add_argument("--host", default=LOOPBACK, help=f"the plant's address (default {LOOPBACK})")
-    c.add_argument("--port", type=_port, default=DEFAULT_PORT, help=f"the plant's UDP port (default {DEFAULT_PORT})")
+    # The plant's port is a real one: 0 ("any free") names no plant to send to.
+    c.add_argument(
+        "--port", type=port_type(1), default=DEFAULT_PORT, help=f"the plant's UDP port (default {DEFAULT_PORT})"
+    )
     c.add_argument(
         "--controller", default="passive", help="a built-in controller, an installed one, or module:callable"
     )
@@ -141,11 +144,16 @@ def handle(args: argparse.Namespace) -> int:
 
 def _control(args: argparse.Namespace) -> int:
     from ...hil.client import PlantLost, run_controller
+    from ...registry import check_controller_name
 
+    spec = controller_spec_from_args(args)
+    # A name that is no controller is refused at once, not after waiting for a plant (the
+    # design itself needs the plant's vehicle and rate, so it waits for the handshake).
+    check_controller_name(spec.name)
     if args.host != LOOPBACK:
         print(f"quartercar: warning: talking to {args.host}, not loopback", file=sys.stderr)
     try:
-        reason = run_controller(controller_spec_from_args(args), args.host, args.port, wait_s=args.wait)
+        reason = run_controller(spec, args.host, args.port, wait_s=args.wait)
     except PlantLost as exc:
         print(f"quartercar: hil control: {exc}", file=sys.stderr)
         return 1
@@ -273,14 +281,15 @@ def _serve(args: argparse.Namespace) -> int:
     spec = spec_from_args(_controller_defaults(args), args.speed)
     if args.deadline is not None and not 0 < args.deadline <= spec.control_dt_s:
         raise InputError(f"--deadline {args.deadline:g} s must be in (0, the control period {spec.control_dt_s:g} s]")
-    if args.host != LOOPBACK:
-        print(f"quartercar: warning: the plant listens on {args.host}, not loopback", file=sys.stderr)
     grants = realtime_grants() if args.realtime and not args.lockstep else {}
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
         try:
             sock.bind((args.host, args.port))
         except OSError as exc:
             raise InputError(f"cannot listen on {args.host}:{args.port}: {exc.strerror or exc}") from None
+        # Warned once the address is one it listens on: a bad address is one line, the error.
+        if args.host != LOOPBACK:
+            print(f"quartercar: warning: the plant listens on {args.host}, not loopback", file=sys.stderr)
         port = sock.getsockname()[1]
         print(f"hil serve: listening on {args.host}:{port}", flush=True)
         welcome = {
