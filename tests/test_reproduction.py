@@ -535,15 +535,18 @@ def realized_p3_rows(flat_by_seed):
     """6.1 Perryman 3 rows of both vehicles: seed 0 in the study, seeds 1 .. in its realization
     study (as ``report_studies(realize=True)`` names them); ``flat_by_seed[s]``: whether GPC
     explicit is the flattest of the four at seed ``s`` (C10)."""
-    flat = {"gpc-explicit": (0.3, 0.3, 0.3), "gpc-implicit": (-1.0, 0.5, -2.0), "lqr": (0.1, 0.4, 0.2)}
-    flat["lqr-preview"] = (0.0, 0.5, 0.9)
-    rough = {**flat, "gpc-explicit": (-3.0, 0.3, 3.0)}
+    # Objectives J over the speeds 1, 5, 20 m/s (C10 compares their max/min): GPC explicit's is
+    # flat (max/min 1) against the others' 3-4, or 100 on a rough seed.
+    flat = {"gpc-explicit": (2.0, 2.0, 2.0), "gpc-implicit": (1.0, 4.0, 2.0), "lqr": (1.0, 2.0, 3.0)}
+    flat["lqr-preview"] = (2.0, 1.0, 3.0)
+    rough = {**flat, "gpc-explicit": (1.0, 10.0, 100.0)}
     out = []
     for seed, is_flat in enumerate(flat_by_seed):
         study = "6.1-algorithms" if seed == 0 else realized_name("6.1-algorithms")
         by = flat if is_flat else rough
         out += [
-            {**r, "study": study, "road.kind": "perryman3", "seed": seed} for r in sine_rows({"light": by, "heavy": by})
+            {**r, "J": r["norm_response"], "study": study, "road.kind": "perryman3", "seed": seed}
+            for r in sine_rows({"light": by, "heavy": by})
         ]
     return out
 
