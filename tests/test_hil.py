@@ -52,11 +52,18 @@ HDR = "<4sHHQ"  # magic, version, kind, seq: 16 bytes
 
 
 def doc_client(
-    port: int, law, misbehave: bool = False, answer_ticks: int | None = None, stop=None, bye_after: int | None = None
+    port: int,
+    law,
+    misbehave: bool = False,
+    answer_ticks: int | None = None,
+    stop=None,
+    bye_after: int | None = None,
+    close_after: int | None = None,
 ) -> None:
     """Handshake, then answer each measurement with ``law(measurements)``; with
     ``misbehave`` send every malformed kind of reply first, a stale and a duplicate one;
-    answer only the first ``answer_ticks`` ticks; say BYE after answering tick ``bye_after``."""
+    answer only the first ``answer_ticks`` ticks; say BYE after answering tick ``bye_after``;
+    close the socket after answering tick ``close_after``."""
     plant = ("127.0.0.1", port)
     s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     s.settimeout(0.2)
@@ -107,6 +114,8 @@ def doc_client(
                 s.sendto(reply(seq, force), plant)  # duplicate
             if seq == bye_after:
                 s.sendto(struct.pack(HDR, b"QCMJ", 1, 19, 0) + json.dumps({"reason": "testing"}).encode(), plant)
+                return
+            if seq == close_after:
                 return
     finally:
         s.close()
@@ -320,8 +329,12 @@ def test_hil_serve_lockstep_writes_the_run_quartercar_run_writes(tmp_path, plant
 
 
 @pytest.mark.slow
-def test_a_killed_controller_makes_the_plant_stop_safely(tmp_path):
-    serve, port = _serve(tmp_path, "--duration", "30", "--out", "hil", "--max-misses", "5")
+def test_a_killed_controller_makes_the_plant_stop_safely_within_3_ticks(tmp_path):
+    # issue 23: "the controller process killed mid-run gives a safe stop within 3 ticks".
+    # --max-misses far above 3: the stop comes from the closed port (ECONNREFUSED), not
+    # from counting misses. The port closes when the kernel has torn the killed process
+    # down, before it can be reaped: the stop is within 3 ticks of that (docs/hil.md).
+    serve, port = _serve(tmp_path, "--duration", "30", "--out", "hil", "--max-misses", "1000")
     control = subprocess.Popen([*QC, "hil", "control", "--port", str(port)], stdout=subprocess.DEVNULL)
     assert serve.stdout is not None
     line = serve.stdout.readline()  # the handshake done: the ticks are running
@@ -329,17 +342,48 @@ def test_a_killed_controller_makes_the_plant_stop_safely(tmp_path):
     time.sleep(1.0)
     os.kill(control.pid, signal.SIGKILL)
     control.wait(10)
+    reaped_s = time.perf_counter()  # CLOCK_MONOTONIC, the plant's clock too
     out, err = serve.communicate(timeout=60)
     assert serve.returncode == 1
     lines = err.strip().splitlines()
-    assert len(lines) == 1 and "safe stop" in lines[0] and "5 consecutive replies missed" in lines[0]
+    assert len(lines) == 1 and "safe stop" in lines[0] and "port is closed" in lines[0], err
     record = json.loads((tmp_path / "hil" / "run.json").read_text())
-    assert "consecutive" in record["hil"]["stopped"] and record["hil"]["counts"]["ok"] >= 1
+    hil, dt = record["hil"], record["spec"]["control_dt_s"]
+    assert "the controller is gone" in hil["stopped"] and hil["counts"]["ok"] >= 1
+    assert 0 <= hil["last_reply_tick"] <= hil["last_heard_tick"] < hil["stopped_tick"]
+    # The stopping tick was scheduled at most 3 ticks after the dead process was reaped.
+    assert hil["t0_monotonic_s"] + dt * hil["stopped_tick"] <= reaped_s + 3 * dt, (hil, reaped_s)
     # The trajectory up to the stop: the ticks before the one that stopped (timing.csv has it too).
     rows = np.genfromtxt(tmp_path / "hil" / "trajectory.csv", delimiter=",", names=True)
     timing = np.genfromtxt(tmp_path / "hil" / "timing.csv", delimiter=",", names=True)
-    assert rows.size == timing.size - 1 and rows.size >= record["hil"]["counts"]["ok"]
-    assert subprocess.run([*QC, "check", str(tmp_path / "hil")], capture_output=True).returncode == 0
+    assert rows.size == timing.size - 1 == hil["stopped_tick"]
+    assert timing["missed"][hil["last_reply_tick"] + 1 :].all() and not timing["missed"][hil["last_reply_tick"]]
+    check = subprocess.run([*QC, "check", str(tmp_path / "hil")], capture_output=True, text=True)
+    assert check.returncode == 0, check.stdout + check.stderr
+
+
+@pytest.mark.parametrize("lockstep", [False, True])
+def test_a_closed_controller_port_stops_the_plant_at_the_next_tick(lockstep):
+    # What a killed controller's death looks like to the plant: its socket closed (here
+    # right after replying to tick 6). The next measurement is refused (ECONNREFUSED):
+    # the stop is at tick 7, with --max-misses far away.
+    spec = _spec(duration_s=2.0)
+    stop, proxy = plant_side(
+        spec, lambda port: doc_client(port, lambda y: 10.0, close_after=6), max_misses=1000, lockstep=lockstep
+    )
+    assert isinstance(stop, SafeStop) and "port is closed" in str(stop) and stop.tick == 7
+    assert proxy.last_heard_tick == 6 and proxy.counts["missed"] <= 7
+    assert proxy.timing.missed[-1]  # the stopping tick's row: a miss
+
+
+def test_a_silent_controller_still_stops_after_max_misses():
+    # A hang (the port open, no replies) is not a closed port: --max-misses decides.
+    spec = _spec(duration_s=2.0)
+    stop, proxy = plant_side(spec, lambda port: doc_client(port, lambda y: 10.0, answer_ticks=5), max_misses=4)
+    assert isinstance(stop, SafeStop) and "4 consecutive replies missed" in str(stop)
+    # Paced on a loaded machine a reply may miss its deadline: the stop is 4 misses after
+    # the last reply applied, whichever that was.
+    assert 0 <= proxy.last_reply_tick <= 4 and stop.tick == proxy.last_reply_tick + 4
 
 
 def test_another_address_than_loopback_warns_and_no_hello_ends_in_one_line(tmp_path, capsys):

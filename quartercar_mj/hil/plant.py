@@ -6,7 +6,11 @@ Each call forwards the tick's :class:`~quartercar_mj.controllers.Observation` ov
 number. Paced (the default), the tick starts at ``t0 + k * dt`` on the wall clock
 (``time.perf_counter``: sleep to 300 us before, then spin) and a reply counts only if it
 arrives before the tick's deadline; a missing one holds the last force (or zero) and is
-counted, and :attr:`RemoteController.max_misses` consecutive misses raise :class:`SafeStop`.
+counted, and :attr:`RemoteController.max_misses` consecutive misses (a controller hung
+silent) raise :class:`SafeStop`. The socket is connected to the controller, so a
+controller whose port closed (killed: on loopback the kernel answers the next measurement
+with ICMP port unreachable, ECONNREFUSED on the connected socket) stops the run at that
+tick.
 In lockstep the plant waits for every reply (retransmitting the measurement), so the run
 is the one ``quartercar run`` computes. The proxy offers no linear law, so ``drive``
 takes its Python loop; physics are never duplicated here.
@@ -198,6 +202,10 @@ class RemoteController(Controller):
         Consecutive misses (paced), or seconds without an answer (lockstep), before :class:`SafeStop`.
     hold : bool
         On a miss hold the last applied force (``False``: apply zero).
+
+    The socket is connected to ``peer`` here: the kernel then drops another address's
+    datagrams, and reports the controller's closed port (ECONNREFUSED), on which the run
+    stops safely at the tick it is heard.
     """
 
     def __init__(
@@ -220,6 +228,7 @@ class RemoteController(Controller):
         self.dt, self.limit, self.lockstep = control_dt_s, force_limit_N, lockstep
         self.deadline_s = control_dt_s / 2 if deadline_s is None else deadline_s
         self.max_misses, self.hold, self.lockstep_timeout_s = max_misses, hold, lockstep_timeout_s
+        sock.connect(peer)
         self.reset()
 
     def reset(self) -> None:
@@ -232,6 +241,8 @@ class RemoteController(Controller):
         self.counts = dict.fromkeys(COUNTERS, 0)
         self.timing = Timing()
         self.road_m = 0.0  # the road height of the last tick, where a safe stop holds it
+        self.last_reply_tick = -1  # the last tick whose reply was applied
+        self.last_heard_tick = -1  # the last tick a reply arrived for, in time or late
 
     def describe(self) -> dict[str, Any]:
         info = self.ready.get("describe")
@@ -276,6 +287,8 @@ class RemoteController(Controller):
             except wire.Malformed as exc:
                 self.counts[exc.reason] += 1
                 continue
+            if seq <= k:
+                self.last_heard_tick = max(self.last_heard_tick, seq)
             if seq == k and left > 0:
                 self.answered.add(seq)
                 return force
@@ -289,6 +302,50 @@ class RemoteController(Controller):
                 self.counts["stale"] += 1
             else:
                 self.counts["ahead"] += 1
+
+    def _exchange(self, k: int, obs: Observation, scheduled: float, sent: float) -> float | None:
+        """Send tick ``k``'s measurement and wait for its reply (lockstep: retransmitting);
+        the force, or ``None`` on a miss.
+
+        Raises
+        ------
+        ConnectionRefusedError
+            The controller's port is closed.
+        SafeStop
+            Interrupted, a BYE, or no reply in lockstep within its timeout.
+        """
+        self._send(k, obs)
+        if not self.lockstep:
+            return self._receive(k, scheduled + self.deadline_s - time.perf_counter())
+        force = self._receive(k, RETRANSMIT_S)
+        while force is None:
+            if self.interrupted:
+                raise SafeStop(f"interrupted ({self.interrupted})", k)
+            if time.perf_counter() - sent > self.lockstep_timeout_s:
+                raise SafeStop(f"no reply to tick {k} within {self.lockstep_timeout_s:g} s (lockstep)", k)
+            self._send(k, obs)
+            force = self._receive(k, RETRANSMIT_S)
+        return force
+
+    def _bye_before_close(self, k: int) -> None:
+        """After the closed port is reported: a BYE the controller sent before it closed
+        (still queued behind the error) gives the stop its reason.
+
+        Raises
+        ------
+        SafeStop
+            A BYE was queued.
+        """
+        while True:
+            try:
+                data = self.sock.recv(65536, socket.MSG_DONTWAIT)
+            except OSError:  # the queue empty (BlockingIOError) or another error: no BYE
+                return
+            try:
+                if wire.header(data)[0] == wire.BYE:
+                    raise SafeStop(_left(data), k)
+            except wire.Malformed:
+                continue
 
     def __call__(self, obs: Observation) -> float:
         k = self.k
@@ -307,18 +364,12 @@ class RemoteController(Controller):
             while time.perf_counter() < scheduled:
                 pass
         sent = time.perf_counter()
-        self._send(k, obs)
-        if self.lockstep:
-            force = self._receive(k, RETRANSMIT_S)
-            while force is None:
-                if self.interrupted:
-                    raise SafeStop(f"interrupted ({self.interrupted})", k)
-                if time.perf_counter() - sent > self.lockstep_timeout_s:
-                    raise SafeStop(f"no reply to tick {k} within {self.lockstep_timeout_s:g} s (lockstep)", k)
-                self._send(k, obs)
-                force = self._receive(k, RETRANSMIT_S)
-        else:
-            force = self._receive(k, scheduled + self.deadline_s - time.perf_counter())
+        gone = False
+        try:
+            force = self._exchange(k, obs, scheduled, sent)
+        except ConnectionRefusedError:
+            force, gone = None, True
+            self._bye_before_close(k)
         got = time.perf_counter()
         t = self.timing
         t.scheduled_s.append(scheduled - self.t0)
@@ -330,6 +381,12 @@ class RemoteController(Controller):
             t.latency_us.append(math.nan)
             force = self.last_force if self.hold else 0.0
             t.force_N.append(force)
+            if gone:
+                raise SafeStop(
+                    f"the controller's port is closed (ECONNREFUSED at tick {k}; last reply "
+                    f"heard at tick {self.last_heard_tick}): the controller is gone",
+                    k,
+                )
             if self.consecutive >= self.max_misses:
                 raise SafeStop(
                     f"{self.consecutive} consecutive replies missed (ticks {k - self.consecutive + 1}..{k})", k
@@ -337,12 +394,17 @@ class RemoteController(Controller):
         else:
             self.counts["ok"] += 1
             self.consecutive = 0
+            self.last_reply_tick = k
             t.latency_us.append((got - sent) * 1e6)
             t.force_N.append(force)
         self.last_force = force
         return force
 
     def end(self, reason: str) -> None:
-        """Tell the controller the run is over (three times: UDP may drop one)."""
+        """Tell the controller the run is over (three times: UDP may drop one); a controller
+        already gone (its port closed) is not an error."""
         for _ in range(3):
-            self.sock.sendto(wire.pack_json(wire.END, {"reason": reason}, self.k), self.peer)
+            try:
+                self.sock.sendto(wire.pack_json(wire.END, {"reason": reason}, self.k), self.peer)
+            except OSError:
+                return

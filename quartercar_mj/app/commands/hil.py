@@ -355,7 +355,17 @@ def _serve(args: argparse.Namespace) -> int:
         except SafeStop as stop:
             safe_stop(plant, proxy.road_m)
             proxy.end(f"safe stop: {stop}")
-            hil |= {"stopped": str(stop), "counts": proxy.counts, "timing": proxy.timing.summary()}
+            hil |= {
+                "stopped": str(stop),
+                "stopped_tick": stop.tick,
+                "last_reply_tick": proxy.last_reply_tick,
+                "last_heard_tick": proxy.last_heard_tick,
+                # Tick 0's start on CLOCK_MONOTONIC (time.perf_counter on Linux): lines the
+                # stop up with other logs of the machine (a controller's death).
+                "t0_monotonic_s": proxy.t0,
+                "counts": proxy.counts,
+                "timing": proxy.timing.summary(),
+            }
             if stop.result is not None:  # the trajectory up to the stop
                 write_run(
                     stop.result,
