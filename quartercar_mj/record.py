@@ -83,4 +83,4 @@ def write_csv(result: RunResult, path: Path) -> None:
     traj = result.trajectory
     names = list(COLUMNS) + [n for n in traj.names if n not in COLUMNS]
     data = np.column_stack([traj[n] for n in names])
-    np.savetxt(path, data, delimiter=",", header=",".join(names), comments="", fmt="%.10g")
+    np.savetxt(path, data, delimiter=",", header=",".join(names), comments="", fmt="%.10g", encoding="utf-8")

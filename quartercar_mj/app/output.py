@@ -59,8 +59,9 @@ def write_run(
     record = run_record(result) | (record_extra or {})
     with atomic_dir(out_dir, command, record["spec_key"], force) as tmp:
         write_csv(result, tmp / "trajectory.csv")
-        (tmp / "model.xml").write_text(result.model_xml)
-        (tmp / "run.json").write_text(json.dumps(record, indent=2) + "\n")
+        # UTF-8 whatever the locale (a user's MJCF may name a geom "gelände").
+        (tmp / "model.xml").write_text(result.model_xml, encoding="utf-8")
+        (tmp / "run.json").write_text(json.dumps(record, indent=2) + "\n", encoding="utf-8")
         if log:
             write_logs(result, tmp, record)
         if extra_files is not None:

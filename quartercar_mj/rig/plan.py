@@ -25,6 +25,9 @@ from .drive import DRIVE_MODES, Drive, DriveMode, ShakerEnvelope, build_drive, r
 REPORT_CONTROLLERS = ("passive", "lqr", "lqr-preview", "gpc-implicit", "gpc-explicit")
 REPORT_ROADS = ("curb", "sine", "perryman3")
 REPORT_SPEEDS_MPS = (10.0,)
+# Rig runs a case's mechanism checks add (rig.cases._mechanism_effects): the guide friction
+# off, the command one sample of the real-time target late, one control tick late.
+MECHANISM_RUNS = 3
 # The default plan's controllers: the report's. Where one asks the car model itself for more
 # suspension travel than the vehicle has (the table weights' absolute-state LQR and GPC
 # implicit on the curb and Perryman 3), that case is the plan's, reported in part (a) and
@@ -233,8 +236,11 @@ class ValidationPlan:
             physics_dt_s=self.physics_dt_s,
             seed=self.seed,
         )
-        # Every case runs on the car and on the rig (the mechanism checks add more).
-        runs = 2 * len(self.controllers) * len(self.roads) * len(self.speeds_mps)
+        # Every case runs on the car and on the rig, and with the mechanism checks three
+        # more rig runs (rig.cases: the guide friction off, the real-time target's latency,
+        # one tick of extra latency).
+        per_case = 2 + (MECHANISM_RUNS if self.mechanism_checks else 0)
+        runs = per_case * len(self.controllers) * len(self.roads) * len(self.speeds_mps)
         check_work("the validation plan", runs, self.duration_s, self.physics_dt_s, len(self.speeds_mps))
         for road in self.roads:  # before the modal test, not after it
             if road.kind == "csv" and road.csv_path is None:
@@ -342,6 +348,7 @@ __all__ = [
     "DEFAULT_CONTROLLERS",
     "DEFAULT_ROADS",
     "LEFT_OUT",
+    "MECHANISM_RUNS",
     "MIN_PLAYED_FRACTION",
     "REPORT_CONTROLLERS",
     "REPORT_ROADS",

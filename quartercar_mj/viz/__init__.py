@@ -49,5 +49,5 @@ def write_logs(result: RunResult, out_dir: str | Path, record: dict[str, Any] | 
     files = [write_run_rrd(result, out / RUN_RRD, record)]
     bounded_write(lambda: files.append(write_run_mcap(result, out / RUN_MCAP, record)), out / RUN_MCAP)
     with atomic_file(out / FOXGLOVE_LAYOUT) as tmp:
-        tmp.write_text(foxglove_layout(result.trajectory.names) + "\n")
+        tmp.write_text(foxglove_layout(result.trajectory.names) + "\n", encoding="utf-8")
     return files + [out / FOXGLOVE_LAYOUT]

@@ -60,7 +60,14 @@ def rerun_binary() -> Path:
 
 def _run(args: list[str]) -> tuple[int, str]:
     try:
-        proc = subprocess.run([str(rerun_binary()), *args], capture_output=True, text=True, timeout=RERUN_TIMEOUT_S)
+        # The tool prints UTF-8 (check marks) whatever the locale: decoded as such, not as the locale's.
+        proc = subprocess.run(
+            [str(rerun_binary()), *args],
+            capture_output=True,
+            encoding="utf-8",
+            errors="replace",
+            timeout=RERUN_TIMEOUT_S,
+        )
     except subprocess.TimeoutExpired:
         return 124, f"rerun {' '.join(args[:2])} timed out after {RERUN_TIMEOUT_S:g} s"
     return proc.returncode, (proc.stdout + proc.stderr).strip()

@@ -231,6 +231,7 @@ def view(path: str | Path, web: bool = False, port: int | None = None, web_port:
     port = port or spare.pop(0)
     web_port = web_port or spare.pop(0)
     cmd = viewer_command(files, web=web, port=port, web_port=web_port)
+    check_viewer_tmpdir()
     if web:
         print(f"web viewer: {web_viewer_url(port, web_port)}  (Ctrl-C to stop)", flush=True)
     # BROWSER=true keeps the binary from launching a browser on a headless machine.
@@ -250,6 +251,37 @@ def view(path: str | Path, web: bool = False, port: int | None = None, web_port:
         signal.signal(signal.SIGTERM, previous)
 
 
+class ViewerEnvironmentError(OSError):
+    """The machine cannot run the viewer as configured (a ``TMPDIR`` that is no writable
+    folder): an environment failure (the command line's exit status 1), not a bug."""
+
+
+def check_viewer_tmpdir() -> None:
+    """Refuse a ``TMPDIR`` the viewer cannot use, before it starts.
+
+    The viewer keeps its data in ``$TMPDIR`` (``/tmp`` when unset) and panics on one that
+    is not a writable folder (exit status 102, "failed to build internal catalog: Not a
+    directory"); Python's ``tempfile`` quietly falls back to ``/tmp`` instead.
+
+    Raises
+    ------
+    ViewerEnvironmentError
+        ``TMPDIR`` is set, non-empty and not a writable, searchable directory.
+    """
+    tmpdir = os.environ.get("TMPDIR", "")
+    if not tmpdir:
+        return
+    if not os.path.isdir(tmpdir):
+        why = "does not exist" if not os.path.lexists(tmpdir) else "is not a directory"
+    elif not os.access(tmpdir, os.W_OK | os.X_OK):
+        why = "is not writable"
+    else:
+        return
+    raise ViewerEnvironmentError(
+        f"TMPDIR={tmpdir!r} {why}: the Rerun viewer keeps its data there; unset TMPDIR or point it at a writable folder"
+    )
+
+
 @contextlib.contextmanager
 def headless_viewer(window: tuple[int, int] = (1600, 900), log_path: Path | None = None) -> Iterator[object]:
     """A native headless viewer on 127.0.0.1 with a connected ``ViewerClient``.
@@ -259,12 +291,15 @@ def headless_viewer(window: tuple[int, int] = (1600, 900), log_path: Path | None
 
     Raises
     ------
+    ViewerEnvironmentError
+        ``TMPDIR`` is no writable folder (:func:`check_viewer_tmpdir`).
     RuntimeError
         The viewer exited, did not answer within :data:`STARTUP_TIMEOUT_S`, or the
         session outlasted :data:`SESSION_TIMEOUT_S` (the viewer is then killed).
     """
     from rerun.experimental import ViewerClient
 
+    check_viewer_tmpdir()
     port = free_port()
     log = open(log_path, "w") if log_path else subprocess.DEVNULL
     # --renderer vulkan: wgpu then never probes GL/EGL, so the Vulkan packages suffice.

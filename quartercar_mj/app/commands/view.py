@@ -57,7 +57,7 @@ MAX_TIME_S = 1e9
 
 def handle(args: argparse.Namespace) -> int:
     """Run ``quartercar view`` with its parsed options; return the exit status."""
-    from ...viz.viewer import recordings_in, save_screenshot, view
+    from ...viz.viewer import check_viewer_tmpdir, recordings_in, save_screenshot, view
 
     if args.time is not None and not 0.0 <= args.time <= MAX_TIME_S:
         # Rerun's time axis counts int64 nanoseconds: 1e300 s overflowed there.
@@ -73,6 +73,7 @@ def handle(args: argparse.Namespace) -> int:
         verdict = verify_rrd(rrd[0])
         if not verdict.ok:
             raise InputError(f"{str(rrd[0])!r} is not a readable recording: {verdict.detail}")
+        check_viewer_tmpdir()  # before the line saying it starts
         # A headless viewer takes seconds to start and draw: say so before it does.
         print(f"view: rendering {rrd[0]} in a headless viewer", file=sys.stderr, flush=True)
         print(save_screenshot(rrd[0], args.screenshot, time_s=args.time))

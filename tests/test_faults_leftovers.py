@@ -1,0 +1,70 @@
+"""Red-team leftovers of issue 23 (F6, F20, F23; the trade-off folder's road files): each
+finding's reproduction from docs/../redteam as a regression test, run as the user ran it."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from quartercar_mj.app.cli import main
+from quartercar_mj.errors import InputError
+
+QC = [sys.executable, "-m", "quartercar_mj"]
+MJCF = Path(__file__).resolve().parents[1] / "quartercar_mj" / "mjcf"
+
+
+def test_the_validation_plan_counts_the_mechanism_runs_in_its_step_limit():
+    """F6: the total-step limit counted 2 runs a case (car, rig); the mechanism checks
+    run 3 more (friction off, the real-time target's latency, one tick late)."""
+    from quartercar_mj.rig.plan import MECHANISM_RUNS, ValidationPlan
+    from quartercar_mj.spec import MAX_TOTAL_PHYSICS_STEPS
+
+    # 30 cases of 1e8 steps (1e5 s at the 1 ms step): 60 car and rig runs are 6e9 steps,
+    # within the limit; with the mechanism runs 150 runs are 1.5e10, above it.
+    speeds = tuple(5.0 + 0.5 * i for i in range(30))
+    common = dict(controllers=("passive",), roads=(ValidationPlan().roads[0],), speeds_mps=speeds)
+    per_run = 1e5 / 1e-3
+    assert 2 * 30 * per_run <= MAX_TOTAL_PHYSICS_STEPS < (2 + MECHANISM_RUNS) * 30 * per_run
+    ValidationPlan(duration_s=1e5, physics_dt_s=1e-3, mechanism_checks=False, **common)
+    with pytest.raises(InputError, match=r"150 runs of 1e\+08 physics steps"):
+        ValidationPlan(duration_s=1e5, physics_dt_s=1e-3, **common)
+
+
+def _c_locale() -> dict[str, str]:
+    return {**os.environ, "LC_ALL": "C", "LANG": "C", "PYTHONCOERCECLOCALE": "0", "PYTHONUTF8": "0"}
+
+
+@pytest.mark.slow
+def test_a_run_folder_is_written_as_utf_8_whatever_the_locale(tmp_path):
+    """F20: under LC_ALL=C (no UTF-8 coercion) a model naming a geom 'gelände' ended in an
+    internal UnicodeEncodeError writing model.xml in the locale's encoding."""
+    (tmp_path / "quartercar_ideal.xml").write_bytes((MJCF / "quartercar_ideal.xml").read_bytes())
+    scene = (MJCF / "scene_ideal.xml").read_text(encoding="utf-8").replace('name="ground"', 'name="gel\u00e4nde"')
+    (tmp_path / "scene.xml").write_text(scene, encoding="utf-8")
+    argv = ["run", "--mjcf", str(tmp_path / "scene.xml"), "--duration", "0.2", "--out", str(tmp_path / "r")]
+    proc = subprocess.run([*QC, *argv], env=_c_locale(), capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert 'name="gel\u00e4nde"' in (tmp_path / "r" / "model.xml").read_text(encoding="utf-8")
+    check = subprocess.run([*QC, "check", str(tmp_path / "r")], env=_c_locale(), capture_output=True, text=True)
+    assert check.returncode == 0, check.stdout + check.stderr
+
+
+@pytest.mark.parametrize("tmpdir", ["file", "missing"])
+def test_a_tmpdir_the_viewer_cannot_use_is_one_line_exit_1(tmp_path, capsys, monkeypatch, tmpdir):
+    """F20: TMPDIR naming a file made the viewer panic (status 102), reported as an
+    internal error with a wrong hint (no Vulkan driver)."""
+    assert main(["run", "--duration", "0.2", "--out", str(tmp_path / "r")]) == 0
+    (tmp_path / "h.py").write_text("x = 1\n")
+    bad = tmp_path / ("h.py" if tmpdir == "file" else "nowhere")
+    monkeypatch.setenv("TMPDIR", str(bad))
+    capsys.readouterr()
+    code = main(["view", str(tmp_path / "r"), "--screenshot", str(tmp_path / "s.png")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 1 and len(err) == 1, err
+    assert f"TMPDIR={str(bad)!r}" in err[0] and "internal error" not in err[0] and "Vulkan" not in err[0]
+    assert ("is not a directory" if tmpdir == "file" else "does not exist") in err[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["h.py", "r"]  # no screenshot, no temporary
