@@ -8,8 +8,11 @@ Every input file (a road CSV, a study or rig TOML, an MJCF model) is checked wit
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 import stat
+from collections.abc import Iterator
 from pathlib import Path
 
 from .errors import InputError
@@ -91,3 +94,59 @@ def read_text_input(path: str | os.PathLike, what: str, max_bytes: int) -> str:
         return read_input(path, what, max_bytes).decode("utf-8")
     except UnicodeDecodeError:
         raise InputError(f"{what} {str(path)!r} is not a text file (UTF-8)") from None
+
+
+class _Bounded(io.RawIOBase):
+    """A file descriptor read as a raw stream that refuses to deliver more than ``limit`` bytes."""
+
+    def __init__(self, fd: int, limit: int, refuse: str) -> None:
+        self._file = os.fdopen(fd, "rb", buffering=0)
+        self._left, self._refuse = limit, refuse
+
+    def readable(self) -> bool:
+        return True
+
+    def readinto(self, buf) -> int:  # type: ignore[override]
+        n = self._file.readinto(buf)
+        if n:
+            self._left -= n
+            if self._left < 0:  # the file grew past the limit after its size was checked
+                raise InputError(self._refuse)
+        return n or 0
+
+    def close(self) -> None:
+        self._file.close()
+        super().close()
+
+
+@contextlib.contextmanager
+def open_text_input(path: str | os.PathLike, what: str, max_bytes: int) -> Iterator[io.TextIOBase]:
+    """An input file checked by :func:`check_input_file`, streamed as UTF-8 text (newlines
+    untranslated, as ``open(..., newline="")``: what :mod:`csv` reads), never more than
+    ``max_bytes`` of it.
+
+    Opened without blocking and checked again on the open descriptor, as :func:`read_input`.
+    A decoding or read error inside the block is an :class:`InputError` naming the file.
+
+    Raises
+    ------
+    InputError
+        See :func:`check_input_file`; not UTF-8; unreadable; larger than ``max_bytes``.
+    """
+    p = check_input_file(path, what, max_bytes)
+    try:
+        fd = os.open(p, os.O_RDONLY | os.O_NONBLOCK)
+    except OSError as exc:
+        raise InputError(f"{what} {str(p)!r} cannot be read: {os_reason(exc)}") from None
+    raw = _Bounded(fd, max_bytes, f"{what} {str(p)!r} is larger than the limit of {max_bytes} bytes")
+    text = io.TextIOWrapper(io.BufferedReader(raw, 1 << 16), encoding="utf-8", newline="")
+    try:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise InputError(f"{what} {str(p)!r} is not a regular file")
+        yield text
+    except UnicodeDecodeError:
+        raise InputError(f"{what} {str(p)!r} is not a text file (UTF-8)") from None
+    except OSError as exc:
+        raise InputError(f"{what} {str(p)!r} cannot be read: {os_reason(exc)}") from None
+    finally:
+        text.close()

@@ -21,8 +21,8 @@ from __future__ import annotations
 import array
 import csv
 import functools
-import io
 import math
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import ClassVar, Literal, Protocol
@@ -31,7 +31,7 @@ import numpy as np
 
 from .choices import ROAD_KINDS
 from .errors import InputError
-from .inputs import MAX_CSV_BYTES, read_text_input
+from .inputs import MAX_CSV_BYTES, open_text_input
 
 RoadKind = Literal["sine", "curb", "perryman3", "csv"]
 
@@ -288,8 +288,18 @@ class TabulatedRoad:
         return {"kind": "csv", "path": self.source, "rows": int(self.distance_m.size), "length_m": self.length_m}
 
 
+# Characters of text the fast reader parses at once (about 45 000 rows of a typical profile).
+CSV_CHUNK_CHARS = 1 << 20
+
+
 def load_csv(path: str | Path) -> TabulatedRoad:
     """Read a ``distance_m,height_m`` profile (a header row is optional).
+
+    The file is streamed, never held whole: NumPy's C parser (:func:`numpy.loadtxt`) reads
+    it in chunks of :data:`CSV_CHUNK_CHARS` characters, each checked (finite, distances increasing)
+    as it comes. A file it does not take as it is (a comment or blank line among the rows,
+    a quoted field, a bad value) is read again by the row-by-row :mod:`csv` reader, which
+    accepts the same files and names the first bad line.
 
     Raises
     ------
@@ -298,17 +308,94 @@ def load_csv(path: str | Path) -> TabulatedRoad:
         not strictly increasing or not starting at 0 or above.
     """
     p = Path(path)
-    text = read_text_input(p, "road CSV", MAX_CSV_BYTES)
+    with open_text_input(p, "road CSV", MAX_CSV_BYTES) as fh:
+        arr = _fast_rows(fh)
+    if arr is None:
+        with open_text_input(p, "road CSV", MAX_CSV_BYTES) as fh:
+            arr = _checked_rows(p, fh)
+    if arr.shape[0] < 2:
+        raise InputError(f"road CSV {str(p)!r} has {arr.shape[0]} data rows; need at least 2")
+    if arr[0, 0] > 0:
+        raise InputError(f"road CSV {str(p)!r}: profile starts at {arr[0, 0]} m; it must start at 0 m")
+    return TabulatedRoad(distance_m=arr[:, 0], raw_height_m=arr[:, 1], source=str(p))
+
+
+def _blank_or_comment(cells: list[str]) -> bool:
+    return not cells or all(not c.strip() for c in cells) or cells[0].lstrip().startswith("#")
+
+
+def _fast_rows(fh) -> np.ndarray | None:
+    """The ``(n, 2)`` rows of a plain profile (an optional header after blank and comment
+    lines, then numeric rows), or ``None`` where :func:`_checked_rows` must decide."""
+    first = None
+    header_allowed = True
+    for line in fh:
+        # What csv would read otherwise (a quote), or refuse (a NUL, an overlong field).
+        if '"' in line or "\0" in line or len(line) > csv.field_size_limit():
+            return None
+        cells = line.rstrip("\r\n").split(",")
+        if _blank_or_comment(cells):
+            continue
+        if len(cells) != 2:
+            return None
+        try:
+            float(cells[0]), float(cells[1])
+        except ValueError:
+            if header_allowed:
+                header_allowed = False
+                continue
+            return None
+        first = line
+        break
+    if first is None:
+        return np.empty((0, 2))
+    parts, last = [], -math.inf
+    carry = first
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # a chunk of blank lines: "no data"
+        while True:
+            block = fh.read(CSV_CHUNK_CHARS)
+            text = carry + block
+            if block:  # whole lines only; the rest waits for the next chunk
+                cut = text.rfind("\n") + 1
+                text, carry = text[:cut], text[cut:]
+            if "\r" in text:
+                text = text.replace("\r\n", "\n")
+                if "\r" in text:  # a line ended by a lone CR: csv's business
+                    return None
+            if text:
+                try:
+                    a = np.loadtxt(
+                        text.split("\n"), delimiter=",", comments=None, quotechar=None, dtype=float, ndmin=2
+                    )
+                except ValueError:
+                    return None
+                if a.size:
+                    x = a[:, 0]
+                    if a.shape[1] != 2 or not np.isfinite(a).all() or x[0] <= last or x[0] < 0:
+                        return None
+                    if (np.diff(x) <= 0).any():
+                        return None
+                    last = x[-1]
+                    parts.append(a)
+            if not block:
+                break
+    return np.concatenate(parts) if parts else np.empty((0, 2))
+
+
+def _checked_rows(p: Path, fh) -> np.ndarray:
+    """The rows of ``fh`` read one by one with :mod:`csv`: the reference the fast reader
+    agrees with, and the one that names a bad line."""
     # Two packed columns (8 bytes a value, not a tuple of floats a row: a 64 MiB file took
     # 3.3 GB as a list), and the first row out of order refused where it is read.
     xs_col, zs_col = array.array("d"), array.array("d")
-    reader = csv.reader(io.StringIO(text, newline=""))
+    reader = csv.reader(fh)
     lineno = 0
     last = -math.inf
     try:
         header_allowed = True
         for lineno, row in enumerate(reader, start=1):
-            if not row or all(not c.strip() for c in row) or row[0].lstrip().startswith("#"):
+            if _blank_or_comment(row):
                 continue
             if len(row) != 2:
                 raise InputError(
@@ -334,12 +421,7 @@ def load_csv(path: str | Path) -> TabulatedRoad:
             zs_col.append(zs)
     except csv.Error as exc:  # a field longer than csv.field_size_limit(), a NUL, a stray quote
         raise InputError(f"road CSV {str(p)!r} line {lineno + 1}: {exc}") from None
-    if len(xs_col) < 2:
-        raise InputError(f"road CSV {str(p)!r} has {len(xs_col)} data rows; need at least 2")
-    arr = np.column_stack([np.frombuffer(xs_col, float), np.frombuffer(zs_col, float)])
-    if arr[0, 0] > 0:
-        raise InputError(f"road CSV {str(p)!r}: profile starts at {arr[0, 0]} m; it must start at 0 m")
-    return TabulatedRoad(distance_m=arr[:, 0], raw_height_m=arr[:, 1], source=str(p))
+    return np.column_stack([np.frombuffer(xs_col, float), np.frombuffer(zs_col, float)])
 
 
 def make_road(

@@ -68,3 +68,79 @@ def test_a_tmpdir_the_viewer_cannot_use_is_one_line_exit_1(tmp_path, capsys, mon
     assert f"TMPDIR={str(bad)!r}" in err[0] and "internal error" not in err[0] and "Vulkan" not in err[0]
     assert ("is not a directory" if tmpdir == "file" else "does not exist") in err[0]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["h.py", "r"]  # no screenshot, no temporary
+
+
+# --- F23: the road CSV streamed, NumPy's parser with the csv reader's verdicts ------------
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from quartercar_mj import roads  # noqa: E402
+
+_CELL = st.one_of(
+    st.sampled_from(["0", "1", "0.5", "-0.1", " 2 ", "1_0", "nan", "inf", "1e308", "1e999", "x", "", "#", '"1"']),
+    st.floats(allow_nan=True, allow_infinity=True).map(repr),
+    st.text(alphabet="0123456789.,e-+ #\"\t\r\x00\x0c\u2028", max_size=6),
+)
+_ROW = st.lists(_CELL, min_size=0, max_size=3).map(",".join)
+_END = st.sampled_from(["\n", "\r\n", "\r"])
+_TEXT = st.one_of(
+    # mostly valid profiles: increasing distances, maybe a header and comments
+    st.builds(
+        lambda head, steps, end: head + "".join(f"{sum(steps[:i])!r},{0.01 * i!r}{end}" for i in range(len(steps))),
+        st.sampled_from(["", "distance_m,height_m\n", "# road\n\ndistance_m,height_m\n"]),
+        st.lists(st.floats(0.001, 10.0), min_size=1, max_size=8),
+        _END,
+    ),
+    st.lists(st.tuples(_ROW, _END), max_size=10).map(lambda rows: "".join(r + e for r, e in rows)),
+)
+
+
+def _reference(text: str):
+    import io
+
+    try:
+        return roads._checked_rows(Path("r.csv"), io.StringIO(text, newline=""))
+    except InputError as exc:
+        return str(exc)
+
+
+@settings(max_examples=300, deadline=None)
+@given(text=_TEXT)
+def test_the_fast_reader_takes_only_what_the_csv_reader_takes_with_the_same_numbers(text):
+    import io
+
+    import numpy as np
+
+    fast = roads._fast_rows(io.StringIO(text, newline=""))
+    if fast is None:
+        return  # the csv reader decides (and names the line)
+    want = _reference(text)
+    assert not isinstance(want, str), (text, want)
+    np.testing.assert_array_equal(fast, want.reshape(-1, 2))
+    assert fast.dtype == want.dtype
+
+
+def test_a_plain_profile_never_needs_the_row_by_row_reader(tmp_path, monkeypatch):
+    def slow(*args):
+        raise AssertionError("the csv reader was used")
+
+    monkeypatch.setattr(roads, "_checked_rows", slow)
+    n = 3 * roads.CSV_CHUNK_CHARS // 20  # several chunks
+    body = "".join(f"{0.01 * i!r},{0.001 * (i % 7)!r}\r\n" for i in range(n))
+    (tmp_path / "r.csv").write_text("# measured\n\ndistance_m,height_m\r\n" + body, encoding="utf-8", newline="")
+    road = roads.load_csv(tmp_path / "r.csv")
+    assert road.distance_m.size == n and road.distance_m[-1] == 0.01 * (n - 1)
+    assert road.raw_height_m[:8].tolist() == [0.001 * (i % 7) for i in range(8)]
+
+
+def test_a_bad_row_past_the_first_chunk_is_named_by_its_line(tmp_path):
+    n = 2 * roads.CSV_CHUNK_CHARS // 10
+    rows = [f"{i},0\n" for i in range(n)]
+    rows[n - 3] = "5,0\n"  # out of order, far into the file
+    (tmp_path / "r.csv").write_text("distance_m,height_m\n" + "".join(rows))
+    with pytest.raises(InputError, match=rf"line {n - 1}: distance_m must start at >= 0 and increase strictly"):
+        roads.load_csv(tmp_path / "r.csv")
+    (tmp_path / "r.csv").write_bytes(b"0,0\n1,0\n2,\xff\n")
+    with pytest.raises(InputError, match="is not a text file"):
+        roads.load_csv(tmp_path / "r.csv")
