@@ -144,3 +144,61 @@ def test_a_bad_row_past_the_first_chunk_is_named_by_its_line(tmp_path):
     (tmp_path / "r.csv").write_bytes(b"0,0\n1,0\n2,\xff\n")
     with pytest.raises(InputError, match="is not a text file"):
         roads.load_csv(tmp_path / "r.csv")
+
+
+# --- trade-off: its road files recorded in the marker before they appear -----------------
+
+
+def _small_trade():
+    from quartercar_mj.params import vehicle
+    from quartercar_mj.tradeoff import TradeOff, default_sweep
+
+    light = vehicle("light")
+    return TradeOff(light, "C", 20.0, (default_sweep("passive", light),), points=2, seeds=(0, 1), duration_s=2.0, settle_s=0.5)
+
+
+def test_a_killed_carpet_lists_its_road_files_and_a_users_file_there_is_never_taken(tmp_path, monkeypatch):
+    """trade-off wrote roads/*.csv without recording them: a folder killed before its
+    manifest fell back to the pattern roads/*.csv, and a user's own roads/mine.csv was then
+    taken for the command's (and listed in the next manifest)."""
+    import json
+
+    from quartercar_mj.app import tradeoff as app_tradeoff
+
+    trade = _small_trade()
+
+    def killed(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(app_tradeoff, "run_studies", killed)
+    out = tmp_path / "c"
+    with pytest.raises(KeyboardInterrupt):
+        app_tradeoff.write_trade_off(trade, out, workers=1, progress=False)
+    marker = json.loads((out / "quartercar-output.json").read_text(encoding="utf-8"))
+    own = [f"roads/{n}" for n in trade.road_names()]
+    assert marker["files"] == sorted(own) and all((out / f).is_file() for f in own)
+    assert not (out / "SHA256SUMS").exists()
+    (out / "roads" / "mine.csv").write_text("0,0\n1,0\n")
+    with pytest.raises(InputError, match="roads/mine.csv"):
+        app_tradeoff.write_trade_off(trade, out, workers=1, progress=False)
+    assert (out / "roads" / "mine.csv").read_text() == "0,0\n1,0\n"
+    # Without the user's file the killed carpet resumes in its folder.
+    (out / "roads" / "mine.csv").unlink()
+    calls = []
+    monkeypatch.setattr(app_tradeoff, "run_studies", lambda *a, **k: calls.append(a) or killed())
+    with pytest.raises(KeyboardInterrupt):
+        app_tradeoff.write_trade_off(trade, out, workers=1, progress=False)
+    assert calls
+
+
+@pytest.mark.slow
+def test_a_finished_carpet_lists_only_its_own_files(tmp_path):
+    from quartercar_mj.app.tradeoff import write_trade_off
+
+    trade = _small_trade()
+    out, _ = write_trade_off(trade, tmp_path / "c", workers=1, progress=False)
+    listed = sorted(line.split("  ", 1)[1] for line in (out / "SHA256SUMS").read_text().splitlines())
+    want = ["SUMMARY.md", "quartercar-output.json", "trade-off.csv", "trade-off.png"]
+    assert listed == sorted([*want, *(f"roads/{n}" for n in trade.road_names())])
+    check = subprocess.run([*QC, "check", str(out)], capture_output=True, text=True)
+    assert check.returncode == 0, check.stdout + check.stderr

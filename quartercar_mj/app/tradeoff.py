@@ -6,7 +6,7 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
-from ..atomic import atomic_file, open_study_dir, write_marker
+from ..atomic import OUTPUT_MARKER, atomic_file, listed_outputs, locked_study_dir, write_marker
 from ..integrity import SUMS_NAME, write_sums
 from ..spec import digest
 from ..store import Store
@@ -90,17 +90,38 @@ def write_trade_off(
         The folder and the table's rows.
     """
     key = digest(trade)
-    out = open_study_dir(out_dir, "trade-off", key, force)
-    roads = []
-    for seed, name in zip(trade.seeds, trade.road_names(), strict=True):
-        # The same bytes for the same carpet: a resumed store finds its runs' keys.
-        with atomic_file(out / "roads" / name) as tmp:
-            trade.write_road(seed, tmp)
-        roads.append(out / "roads" / name)
-    studies = trade.studies(roads)
+    with locked_study_dir(out_dir, "trade-off", key, force) as out:
+        return _write_trade_off_into(out, trade, key, scheduler, workers, progress, on_outcome)
+
+
+def _write_trade_off_into(
+    out: Path,
+    trade: TradeOff,
+    key: str,
+    scheduler: str | None,
+    workers: int | None,
+    progress: bool,
+    on_outcome: Callable[[StudyOutcome], None] | None,
+) -> tuple[Path, list[dict]]:
+    """:func:`write_trade_off`'s work in its locked folder ``out``."""
+    own = [f"roads/{name}" for name in trade.road_names()]
+    # The road files an earlier carpet's records list (another one's, replaced with --force).
+    earlier = sorted(f for f in listed_outputs(out) if f.startswith("roads/") and f not in own)
+    roads = [out / f for f in own]
     with Store(out / "store.sqlite") as store:
+        # Only now that the store is validated: the earlier tables go, and the road files
+        # are recorded as this carpet's before they appear, so a kill while writing them
+        # leaves them listed (and a user's own file in roads/ never taken for one).
         remove_stale(out, STALE)
-        write_marker(out, "trade-off", key)
+        write_marker(out, "trade-off", key, files=[*own, *earlier])
+        for f in earlier:
+            (out / f).unlink(missing_ok=True)
+        write_marker(out, "trade-off", key, files=own)
+        for seed, path in zip(trade.seeds, roads, strict=True):
+            # The same bytes for the same carpet: a resumed store finds its runs' keys.
+            with atomic_file(path) as tmp:
+                trade.write_road(seed, tmp)
+        studies = trade.studies(roads)
         with make_executor(scheduler, workers) as executor:
             outcome = run_studies(studies, store, executor, progress)
         if on_outcome is not None:
@@ -116,8 +137,9 @@ def write_trade_off(
             f"{len(trade.seeds)} seeds of {trade.duration_s:g} s a point",
         )
     with atomic_file(out / "SUMMARY.md") as tmp:
-        tmp.write_text(summary(trade, rows, outcome))
-    write_sums(out, exclude=("store.sqlite",))
+        tmp.write_text(summary(trade, rows, outcome), encoding="utf-8")
+    # The manifest lists this carpet's files only (never a file it did not write).
+    write_sums(out, names=[OUTPUT_MARKER, "trade-off.csv", "trade-off.png", "SUMMARY.md", *own])
     return out, rows
 
 
