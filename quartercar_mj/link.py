@@ -105,7 +105,8 @@ class LinkedController(Controller):
         return self._applied
 
     def describe(self) -> dict[str, Any]:
-        return {**self._inner.describe(), "link": {"latency_ticks": self.latency_ticks, "loss_rate": self.loss_rate}}
+        link = {"latency_ticks": self.latency_ticks, "loss_rate": self.loss_rate, "lost_commands": self.lost}
+        return {**self._inner.describe(), "link": link}
 
 
 __all__ = ["LOSS_STREAM", "MAX_LATENCY_TICKS", "LinkedController", "check_link"]

@@ -365,9 +365,7 @@ def _fast_rows(fh) -> np.ndarray | None:
                     return None
             if text:
                 try:
-                    a = np.loadtxt(
-                        text.split("\n"), delimiter=",", comments=None, quotechar=None, dtype=float, ndmin=2
-                    )
+                    a = np.loadtxt(text.split("\n"), delimiter=",", comments=None, quotechar=None, dtype=float, ndmin=2)
                 except ValueError:
                     return None
                 if a.size:

@@ -80,7 +80,7 @@ from quartercar_mj import roads  # noqa: E402
 _CELL = st.one_of(
     st.sampled_from(["0", "1", "0.5", "-0.1", " 2 ", "1_0", "nan", "inf", "1e308", "1e999", "x", "", "#", '"1"']),
     st.floats(allow_nan=True, allow_infinity=True).map(repr),
-    st.text(alphabet="0123456789.,e-+ #\"\t\r\x00\x0c\u2028", max_size=6),
+    st.text(alphabet='0123456789.,e-+ #"\t\r\x00\x0c\u2028', max_size=6),
 )
 _ROW = st.lists(_CELL, min_size=0, max_size=3).map(",".join)
 _END = st.sampled_from(["\n", "\r\n", "\r"])
@@ -154,7 +154,9 @@ def _small_trade():
     from quartercar_mj.tradeoff import TradeOff, default_sweep
 
     light = vehicle("light")
-    return TradeOff(light, "C", 20.0, (default_sweep("passive", light),), points=2, seeds=(0, 1), duration_s=2.0, settle_s=0.5)
+    return TradeOff(
+        light, "C", 20.0, (default_sweep("passive", light),), points=2, seeds=(0, 1), duration_s=2.0, settle_s=0.5
+    )
 
 
 def test_a_killed_carpet_lists_its_road_files_and_a_users_file_there_is_never_taken(tmp_path, monkeypatch):

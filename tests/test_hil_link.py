@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 
 import numpy as np
 import pytest
@@ -93,6 +94,7 @@ def test_loss_holds_the_last_force_is_seeded_and_near_its_rate():
     prev = np.concatenate([[0.0], applied[:-1]])
     np.testing.assert_array_equal(applied[held], prev[held])
     lost = int(held.sum())
+    assert simulate(spec, controller=Script()).controller_info["link"]["lost_commands"] == lost
     sd = math.sqrt(n * rate * (1 - rate))
     assert abs(lost - n * rate) < 5 * sd  # binomial, 5 sigma
     # The same seed loses the same ticks; another seed others.
@@ -108,7 +110,9 @@ def test_the_link_is_left_out_of_the_key_at_its_defaults_and_recorded_otherwise(
     linked = dataclasses.replace(plain, latency_ticks=2, loss_rate=0.1)
     assert linked.to_dict()["latency_ticks"] == 2 and linked.key() != plain.key()
     result = simulate(dataclasses.replace(linked, duration_s=0.1))
-    assert result.controller_info["link"] == {"latency_ticks": 2, "loss_rate": 0.1}
+    link = dict(result.controller_info["link"])
+    lost = link.pop("lost_commands")  # counted against the trajectory in the loss test
+    assert link == {"latency_ticks": 2, "loss_rate": 0.1} and 0 <= lost <= result.spec.n_ticks
 
 
 @pytest.mark.parametrize(
@@ -195,3 +199,68 @@ def test_hil_map_writes_a_checkable_table_and_figure(tmp_path):
     ratio = objective_J(late.trajectory, obj, 0.01) / objective_J(passive.trajectory, obj, 0.01, passive=True)
     assert rows["J_over_J_open"][4] == pytest.approx(ratio, rel=1e-9)
     assert cli.main(["check", str(out)]) == 0
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_hil_serve_records_the_commands_its_injected_loss_dropped(tmp_path):
+    import json
+    import threading
+
+    from test_hil import doc_client
+
+    from quartercar_mj.app import cli
+
+    port = _free_port()
+    thread = threading.Thread(target=doc_client, args=(port, lambda y: -800.0 * y[1]), daemon=True)
+    thread.start()
+    out = tmp_path / "hil"
+    argv = ["hil", "serve", "--lockstep", "--port", str(port), "--duration", "1", "--no-log", "--out", str(out)]
+    assert cli.main([*argv, "--loss-rate", "0.3", "--latency-ms", "20", "--seed", "3"]) == 0
+    thread.join(10)
+    hil = json.loads((out / "run.json").read_text())["hil"]
+    link = hil["link"]
+    assert (link["latency_ticks"], link["loss_rate"], link["latency_ms_given"]) == (2, 0.3, 20.0)
+    # By hand from the two files: the reply to tick j (timing.csv) reaches the actuator at
+    # tick j + 2 (trajectory.csv) unless lost, when the force before is held. A lost reply
+    # equal to the force held (the zeros before the curb) is unseen, and so are the last
+    # two, still in flight when the run ends.
+    reply = np.genfromtxt(out / "timing.csv", delimiter=",", names=True)["force_N"]
+    applied = np.genfromtxt(out / "trajectory.csv", delimiter=",", names=True)["force_N"]
+    assert reply.size == applied.size == 100 and len(set(reply.tolist())) > 80
+    seen_lost = int((applied[2:] != reply[:-2]).sum())
+    unseen = int((reply[:-2] == applied[1:-1]).sum()) + 2
+    assert seen_lost <= link["lost_commands"] <= seen_lost + unseen and unseen < 25
+    assert abs(link["lost_commands"] - 30) < 5 * math.sqrt(100 * 0.3 * 0.7)
+
+
+@pytest.mark.parametrize(
+    "options, match",
+    [
+        (["--latency-ms", "15"], r"--latency-ms 15 is 1.5 control periods of 10 ms"),
+        (["--latency-ms", "2", "--control-dt", "0.001", "--physics-dt", "0.0005", "--latency-ticks", "1"], "not both"),
+        (["--latency-ms", "-10"], "must be >= 0"),
+    ],
+)
+def test_a_latency_in_ms_that_is_no_whole_number_of_ticks_is_refused(tmp_path, capsys, options, match):
+    from quartercar_mj.app import cli
+
+    assert cli.main(["run", *options, "--duration", "0.1", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and re.search(match, err[0]), err
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("ms, dt, ticks", [("20", "0.01", 2), ("30", "0.01", 3), ("3", "0.001", 3), ("0", "0.01", 0)])
+def test_a_latency_in_ms_is_that_many_control_periods(ms, dt, ticks):
+    from quartercar_mj.app.args import spec_from_args
+    from quartercar_mj.app.cli import build_parser
+
+    args = build_parser().parse_args(["run", "--latency-ms", ms, "--control-dt", dt, "--physics-dt", "0.0005"])
+    assert spec_from_args(args, 10.0).latency_ticks == ticks

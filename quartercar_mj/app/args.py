@@ -303,6 +303,14 @@ def add_link_arguments(p: argparse.ArgumentParser) -> None:
         help="injected latency: each command reaches the actuator N control ticks late (default 0)",
     )
     p.add_argument(
+        "--latency-ms",
+        type=finite_float,
+        default=None,
+        metavar="MS",
+        help="the injected latency in milliseconds instead: a whole number of control periods, "
+        "else refused (not rounded)",
+    )
+    p.add_argument(
         "--loss-rate",
         type=finite_float,
         default=0.0,
@@ -310,6 +318,36 @@ def add_link_arguments(p: argparse.ArgumentParser) -> None:
         help="injected loss: each tick's command lost with probability P in [0, 1), the last force held, "
         "drawn from --seed (default 0)",
     )
+
+
+def latency_ticks_from_args(args: argparse.Namespace) -> int:
+    """The injected latency [control ticks] of ``--latency-ticks`` or ``--latency-ms``.
+
+    A latency in ms must be a whole number of control periods (within 1e-9 relative):
+    the link delays whole ticks, and a rounded latency would be another experiment than
+    the one asked for.
+
+    Raises
+    ------
+    InputError
+        Both options given, a negative latency, or one that is not a whole number of ticks.
+    """
+    ticks = getattr(args, "latency_ticks", 0)
+    ms = getattr(args, "latency_ms", None)
+    if ms is None:
+        return ticks
+    if ticks:
+        raise InputError("give --latency-ticks or --latency-ms, not both")
+    if ms < 0:
+        raise InputError(f"--latency-ms {ms:g} must be >= 0")
+    dt_ms = 1e3 * args.control_dt
+    n = round(ms / dt_ms)
+    if not math.isclose(n * dt_ms, ms, rel_tol=1e-9, abs_tol=1e-9):
+        raise InputError(
+            f"--latency-ms {ms:g} is {ms / dt_ms:.4g} control periods of {dt_ms:g} ms; the link delays whole "
+            f"periods: give a multiple of {dt_ms:g} ms (or --latency-ticks)"
+        )
+    return n
 
 
 def spec_from_args(args: argparse.Namespace, speed_mps: float):
@@ -363,7 +401,7 @@ def spec_from_args(args: argparse.Namespace, speed_mps: float):
         rig=rig,
         bump_stop=getattr(args, "bump_stop", False),
         tire_spring=getattr(args, "tire_spring", "bilateral"),
-        latency_ticks=getattr(args, "latency_ticks", 0),
+        latency_ticks=latency_ticks_from_args(args),
         loss_rate=getattr(args, "loss_rate", 0.0),
         plant_options=plant_options_from_args(args),
     )

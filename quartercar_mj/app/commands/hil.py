@@ -365,6 +365,7 @@ def _serve(args: argparse.Namespace) -> int:
                 "t0_monotonic_s": proxy.t0,
                 "counts": proxy.counts,
                 "timing": proxy.timing.summary(),
+                "link": _link_record(spec, args, stop.result),
             }
             if stop.result is not None:  # the trajectory up to the stop
                 write_run(
@@ -387,7 +388,7 @@ def _serve(args: argparse.Namespace) -> int:
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
         proxy.end("done")
-    hil |= {"counts": proxy.counts, "timing": proxy.timing.summary()}
+    hil |= {"counts": proxy.counts, "timing": proxy.timing.summary(), "link": _link_record(spec, args, result)}
     applied = result.trajectory["force_N"]
     assert applied.shape[0] == len(proxy.timing.force_N) and FORCE >= 0
     write_run(
@@ -408,6 +409,22 @@ def _serve(args: argparse.Namespace) -> int:
         f"latency p50 {lat.get('p50', float('nan')):.0f} us, p99 {lat.get('p99', float('nan')):.0f} us"
     )
     return 0
+
+
+def _link_record(spec, args: argparse.Namespace, result) -> dict:
+    """``hil.link`` of run.json: the injected link as the spec has it, the latency as
+    given, and the commands the injected loss dropped (``lost_commands``; 0 before the
+    first tick)."""
+    link = result.controller_info.get("link", {}) if result is not None else {}
+    record = {
+        "latency_ticks": spec.latency_ticks,
+        "latency_s": spec.latency_ticks * spec.control_dt_s,
+        "loss_rate": spec.loss_rate,
+        "lost_commands": int(link.get("lost_commands", 0)),
+    }
+    if args.latency_ms is not None:
+        record["latency_ms_given"] = args.latency_ms
+    return record
 
 
 def _write_stopped(out, spec, hil, proxy, force: bool) -> None:
