@@ -264,7 +264,7 @@ def write_table(rows: Sequence[dict[str, Any]], path: Path, vehicle: Vehicle) ->
     ``flags`` (:func:`flag_codes`)."""
     keys = ["controller", "speed_mps", "tire"] + [k for k, _ in TABLE] + list(EXTRA)
     keys += ["curb_settling_kind", "flags"]
-    with path.open("w", newline="") as fh:
+    with path.open("w", newline="", encoding="utf-8") as fh:
         w = csv.DictWriter(fh, fieldnames=keys)
         w.writeheader()
         for row in rows:

@@ -76,7 +76,7 @@ def write_claims_csv(verdicts: Mapping[str, Sequence[Claim]], path: str | Path) 
     not checked. The machine-readable twin of REPRODUCTION.md's verdict tables, compared
     exactly (verdicts) and within tolerance (margins) across machines.
     """
-    with atomic_file(path) as tmp, open(tmp, "w", newline="") as fh:
+    with atomic_file(path) as tmp, open(tmp, "w", newline="", encoding="utf-8") as fh:
         writer = csv.writer(fh, lineterminator="\n")
         writer.writerow(CLAIMS_COLUMNS)
         for profile, claims in verdicts.items():

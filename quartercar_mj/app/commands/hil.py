@@ -200,7 +200,7 @@ def _map(args: argparse.Namespace) -> int:
         f"{first.duration_s:g} s, seed {first.seed}: J / J_open against the link"
     )
     with atomic_dir(out, "hil-map", key, args.force) as tmp:
-        with open(tmp / "link-map.csv", "w", newline="") as fh:
+        with open(tmp / "link-map.csv", "w", newline="", encoding="utf-8") as fh:
             w = csv.writer(fh, lineterminator="\n")
             w.writerow(
                 ["controller", "latency_ticks", "latency_s", "loss_rate", "J", "J_open", "J_over_J_open", "status"]
@@ -230,7 +230,7 @@ def _map(args: argparse.Namespace) -> int:
             ],
             "versions": software_versions(),
         }
-        (tmp / "link-map.json").write_text(json.dumps(jsonable(record), indent=2) + "\n")
+        (tmp / "link-map.json").write_text(json.dumps(jsonable(record), indent=2) + "\n", encoding="utf-8")
         link_map_figure(points, first.control_dt_s, title, tmp / "link-map.png")
         write_sums(tmp)
     for name in args.controllers:
