@@ -208,7 +208,7 @@ def _map(args: argparse.Namespace) -> int:
         f"{first.duration_s:g} s, seed {first.seed}: J / J_open against the link"
     )
     with atomic_dir(out, "hil-map", key, args.force) as tmp:
-        with open(tmp / "link-map.csv", "w", newline="") as fh:
+        with open(tmp / "link-map.csv", "w", newline="", encoding="utf-8") as fh:
             w = csv.writer(fh, lineterminator="\n")
             w.writerow(
                 ["controller", "latency_ticks", "latency_s", "loss_rate", "J", "J_open", "J_over_J_open", "status"]
@@ -238,7 +238,7 @@ def _map(args: argparse.Namespace) -> int:
             ],
             "versions": software_versions(),
         }
-        (tmp / "link-map.json").write_text(json.dumps(jsonable(record), indent=2) + "\n")
+        (tmp / "link-map.json").write_text(json.dumps(jsonable(record), indent=2) + "\n", encoding="utf-8")
         link_map_figure(points, first.control_dt_s, title, tmp / "link-map.png")
         write_sums(tmp)
     for name in args.controllers:
@@ -364,7 +364,18 @@ def _serve(args: argparse.Namespace) -> int:
         except SafeStop as stop:
             safe_stop(plant, proxy.road_m)
             proxy.end(f"safe stop: {stop}")
-            hil |= {"stopped": str(stop), "counts": proxy.counts, "timing": proxy.timing.summary()}
+            hil |= {
+                "stopped": str(stop),
+                "stopped_tick": stop.tick,
+                "last_reply_tick": proxy.last_reply_tick,
+                "last_heard_tick": proxy.last_heard_tick,
+                # Tick 0's start on CLOCK_MONOTONIC (time.perf_counter on Linux): lines the
+                # stop up with other logs of the machine (a controller's death).
+                "t0_monotonic_s": proxy.t0,
+                "counts": proxy.counts,
+                "timing": proxy.timing.summary(),
+                "link": _link_record(spec, args, stop.result),
+            }
             if stop.result is not None:  # the trajectory up to the stop
                 write_run(
                     stop.result,
@@ -386,7 +397,7 @@ def _serve(args: argparse.Namespace) -> int:
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
         proxy.end("done")
-    hil |= {"counts": proxy.counts, "timing": proxy.timing.summary()}
+    hil |= {"counts": proxy.counts, "timing": proxy.timing.summary(), "link": _link_record(spec, args, result)}
     applied = result.trajectory["force_N"]
     assert applied.shape[0] == len(proxy.timing.force_N) and FORCE >= 0
     write_run(
@@ -407,6 +418,22 @@ def _serve(args: argparse.Namespace) -> int:
         f"latency p50 {lat.get('p50', float('nan')):.0f} us, p99 {lat.get('p99', float('nan')):.0f} us"
     )
     return 0
+
+
+def _link_record(spec, args: argparse.Namespace, result) -> dict:
+    """``hil.link`` of run.json: the injected link as the spec has it, the latency as
+    given, and the commands the injected loss dropped (``lost_commands``; 0 before the
+    first tick)."""
+    link = result.controller_info.get("link", {}) if result is not None else {}
+    record = {
+        "latency_ticks": spec.latency_ticks,
+        "latency_s": spec.latency_ticks * spec.control_dt_s,
+        "loss_rate": spec.loss_rate,
+        "lost_commands": int(link.get("lost_commands", 0)),
+    }
+    if args.latency_ms is not None:
+        record["latency_ms_given"] = args.latency_ms
+    return record
 
 
 def _write_stopped(out, spec, hil, proxy, force: bool) -> None:
