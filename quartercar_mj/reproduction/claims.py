@@ -1081,3 +1081,213 @@ def c18(ctx: Context) -> Outcome:
             f"absolute {_fmt(med(j_abs))}, relative {_fmt(med(j_rel))}); median Wk RMS " + ", ".join(comfort) + " m/s²"
         )
     return Outcome(_count_verdict(ok, len(vehicles)), "; ".join(ev), m)
+
+
+# --- statements no claim above tests (issue 21, part 3) -----------------------------------
+
+
+@claim(
+    "C19",
+    section="6.1",
+    text='"Also, in the case of LQR with Preview Control, special note must be given to the fact that the '
+    "actuator commands begin well ahead of the disturbance, thus reducing accelerations on the vehicle when "
+    'encountering the step input, as shown in figure 11."',
+    figures=("fig11", "fig07", "fig08"),
+    criterion="curb, every vehicle: median over speeds of the peak chassis acceleration of LQR with preview at most "
+    "1/{reducing} ('reducing') of the passive car's and of plain LQR's (the law without the early commands); "
+    "below both on every vehicle = reproduced, below plain LQR on every vehicle or below the passive car on some = "
+    "partly, else not",
+    study=ALG,
+    needs=("passive", "lqr", "lqr-preview"),
+)
+def c19(ctx: Context) -> Outcome:
+    ev, m = [], Margins()
+    below_passive, below_lqr = 0, 0
+    at = 1.0 / value("reducing")
+    for veh in ctx.vehicles:
+        sel = pick(ctx.rows, ALG, vehicle=veh, road="curb")
+        peak = {lab: med(curve(sel, lab, "peak_zdd_s_mps2")[1]) for lab in ("passive", "lqr", "lqr-preview")}
+        for ref in ("passive", "lqr"):
+            ratio = peak["lqr-preview"] / peak[ref]
+            ok = ratio <= at
+            below_passive += int(ok and ref == "passive")
+            below_lqr += int(ok and ref == "lqr")
+            m.add(f"{veh} peak acceleration lqr-preview / {ref}", ratio, at, "reducing", 1.0 / ratio)
+        ev.append(
+            f"{veh}: median peak chassis acceleration lqr-preview {_fmt(peak['lqr-preview'])} vs passive "
+            f"{_fmt(peak['passive'])} and lqr {_fmt(peak['lqr'])} m/s²"
+        )
+    n = len(ctx.vehicles)
+    if n == 0:
+        return Outcome(UNTESTED, "no vehicle on the curb", m)
+    verdict = (
+        REPRODUCED if below_passive == n and below_lqr == n else PARTLY if below_lqr == n or below_passive > 0 else NOT
+    )
+    return Outcome(verdict, "; ".join(ev), m)
+
+
+def _valid_band(s: np.ndarray, resp: np.ndarray) -> tuple[np.ndarray, float]:
+    """Valid speeds and their geometric centre [m/s] (NaN when valid nowhere)."""
+    valid = s[resp > 0]
+    if not valid.size:
+        return valid, math.nan
+    # A single valid speed is its own centre (exactly: no log/exp round trip).
+    return valid, float(valid[0]) if valid.size == 1 else float(np.exp(np.mean(np.log(valid))))
+
+
+@claim(
+    "C20",
+    section="6.3",
+    text='"Typically, a given system identification is valid over a small frequency range about the primary '
+    'excitation frequency of the disturbance."',
+    figures=("fig15", "fig16"),
+    criterion="sine road, light vehicle, every sine identification of both GPC forms (sine road: 1 m/s = 1 Hz): the "
+    "law is valid (normalized response > 0) at no more than {narrow} of the grid's speeds ('small frequency "
+    "range': the reading of 'narrow') and the geometric centre of its valid speeds lies within a factor {about} "
+    "('about') of the identification frequency; a law valid nowhere has no range and fails; the fraction of sine "
+    "identifications that pass, per form: >= {holds} for both = reproduced, >= {partly_holds} on average or one "
+    "form = partly",
+    study=ID_IMPLICIT,
+    needs=("ID sine 10 Hz",),
+)
+def c20(ctx: Context) -> Outcome:
+    fracs, ev, m = [], [], Margins()
+    narrow, about = value("narrow"), value("about")
+    for study in (ID_IMPLICIT, ID_EXPLICIT):
+        sel = pick(ctx.rows, study)
+        sines = [lab for lab in labels(sel) if lab.startswith("ID sine") and lab not in refused(sel)]
+        if not sines:
+            continue
+        passed, parts = 0, []
+        for lab in sines:
+            f_id = float(lab.removeprefix("ID sine").removesuffix("Hz"))  # the label names it: "ID sine 10 Hz"
+            s, resp = curve(sel, lab, "norm_response")
+            valid, centre = _valid_band(s, resp)
+            share = valid.size / max(len(s), 1)
+            off = max(centre / f_id, f_id / centre) if valid.size else math.inf
+            ok = 0 < valid.size and share <= narrow and off <= about
+            passed += int(ok)
+            if valid.size:
+                m.add(f"{study[-12:]} {lab} valid share", share, narrow, "narrow")
+                m.add(f"{study[-12:]} {lab} centre / ID frequency (factor)", off, about, "about")
+            parts.append(
+                f"{lab} valid at {valid.size}/{len(s)} speeds"
+                + (
+                    f" ({_fmt(float(valid.min()))}-{_fmt(float(valid.max()))} m/s, centre {_fmt(centre)} Hz)"
+                    if valid.size
+                    else ""
+                )
+                + (" passes" if ok else " fails")
+            )
+        fracs.append(passed / len(sines))
+        ev.append(f"{study.removeprefix('6.3-identification-')}: " + ", ".join(parts))
+    if not fracs:
+        return Outcome(UNTESTED, "no sine identification with a law", m)
+    return Outcome(_fraction_verdict(fracs, m), "; ".join(ev), m)
+
+
+@claim(
+    "C21",
+    section="7",
+    text='"Though control laws based on GPC with Implicit Disturbance were valid over a very narrow speed range; '
+    'the system can be re-identified periodically to achieve the best performance of all of the algorithms."',
+    figures=("fig05", "fig06", "fig07", "fig08", "fig12", "fig13"),
+    criterion="GPC implicit of the section 6.1 study (the tables' 10 Hz sine identification), every (vehicle, road): "
+    "valid (normalized response > 0) at no more than {very_narrow} of the grid's speeds ('very narrow'); "
+    "reproduced if that holds in >= {holds} of the cases and the law is valid at some speed somewhere (a range, "
+    "not none), partly if in >= {partly_holds} of them, else not (the re-identification half is C17's)",
+    study=ALG,
+    needs=("gpc-implicit",),
+)
+def c21(ctx: Context) -> Outcome:
+    ev, m = [], Margins()
+    narrow = value("very-narrow")
+    ok, total, anywhere = 0, 0, 0
+    for veh in ctx.vehicles:
+        for road in ("sine", "curb", "perryman3"):
+            s, resp = curve(pick(ctx.rows, ALG, vehicle=veh, road=road), "gpc-implicit", "norm_response")
+            if not s.size:
+                continue
+            n_valid = int(np.sum(resp > 0))
+            share = n_valid / len(s)
+            total += 1
+            ok += int(share <= narrow)
+            anywhere += int(n_valid > 0)
+            m.add(f"{veh} {road} valid share", share, narrow, "very-narrow")
+            ev.append(f"{veh} {road} valid at {n_valid}/{len(s)}")
+    if total == 0:
+        return Outcome(UNTESTED, "no GPC implicit runs", m)
+    frac = ok / total
+    verdict = _fraction_verdict([frac], Margins())
+    if verdict == REPRODUCED and not anywhere:
+        verdict = PARTLY  # valid nowhere is no range at all
+    return Outcome(
+        verdict,
+        f"{ok}/{total} cases within {narrow:g} of the grid"
+        + ("" if anywhere else " (valid at no speed anywhere)")
+        + ": "
+        + ", ".join(ev),
+        m,
+    )
+
+
+def _printed(x: str) -> tuple[float, float]:
+    """A number as the report prints it and one unit of its last digit."""
+    decimals = len(x.split(".")[1]) if "." in x else 0
+    return float(x), 10.0 ** (-decimals)
+
+
+# Tables 1-2's rows this claim reads, as printed: the modes and the light car's damping note.
+TABLE_MODES_TEXT = {"light": ("1.237", "12.15"), "heavy": ("1.055", "10.95")}
+TABLE_DAMPING_TEXT = {"light": "0.17"}
+
+
+@claim(
+    "C22",
+    section="3 (tables 1-2)",
+    text='Table 1: "1 st mode 1.237 Hz chassis natural frequency", "2 nd mode 12.15 Hz tire natural frequency", '
+    '"*stiffness and damping chosen to provide damping ratio of 0.17"; table 2: "1 st mode 1.055 Hz chassis '
+    'natural frequency", "2 nd mode 10.95 Hz tire natural frequency"',
+    figures=("table01", "table02"),
+    criterion="each model's damped natural frequencies (|Im lambda| / 2 pi of the passive 2-DOF state matrix) and, "
+    "for the light car, the suspension's damping ratio c_s / (2 sqrt(k_s m_s)) (m_s the quarter car's sprung "
+    "mass: the footnote's construction) against the tables: within "
+    "{as_given} of a unit of the printed last digit ('as given') for every number = reproduced, within {close} "
+    "relative ('close') for every number = partly, else not",
+    study=ALG,
+    needs=("passive",),
+)
+def c22(ctx: Context) -> Outcome:
+    ev, m = [], Margins()
+    as_given, close = value("as-given"), value("close")
+    exact, near, total = 0, 0, 0
+    for veh in ctx.vehicles:
+        row = next((r for r in pick(ctx.rows, ALG, vehicle=veh) if r["label"] == "passive"), None)
+        if row is None or veh not in ctx.modes or veh not in TABLE_MODES_TEXT:
+            ev.append(f"{veh}: no table row (not evaluated)")
+            continue
+        pairs = [
+            (f"{veh} {name} [Hz]", model, text)
+            for name, model, text in zip(("body mode", "wheel-hop mode"), ctx.modes[veh], TABLE_MODES_TEXT[veh])
+        ]
+        params = [
+            float(row.get(k, math.nan)) for k in ("vehicle.c_s_Nspm", "vehicle.k_s_Npm", "vehicle.sprung_mass_kg")
+        ]
+        if veh in TABLE_DAMPING_TEXT and all(math.isfinite(x) for x in params):
+            c_s, k_s, m_s = params
+            pairs.append((f"{veh} damping ratio", c_s / (2.0 * math.sqrt(k_s * m_s)), TABLE_DAMPING_TEXT[veh]))
+        for name, model, text in pairs:
+            table, unit = _printed(text)
+            digits = abs(model - table) / unit
+            rel = abs(model - table) / abs(table)
+            total += 1
+            exact += int(digits <= as_given)
+            near += int(rel <= close)
+            m.add(f"{name} off by (last-digit units)", digits, as_given, "as-given")
+            if digits > as_given:
+                m.add(f"{name} relative distance", rel, close, "close")
+            ev.append(f"{name}: model {model:.4g} vs table {text} ({digits:.2g} units of the last digit)")
+    if total == 0:
+        return Outcome(UNTESTED, "no vehicle with a table row", m)
+    verdict = REPRODUCED if exact == total else PARTLY if near == total else NOT
+    return Outcome(verdict, "; ".join(ev), m)

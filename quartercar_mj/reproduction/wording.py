@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
-Unit = Literal["factor", "fraction", "J_open", "s", "Hz", "ticks"]
+Unit = Literal["factor", "fraction", "J_open", "s", "Hz", "ticks", "digits"]
 
 
 @dataclass(frozen=True)
@@ -27,10 +27,10 @@ class Word:
         The report's words.
     value : float
         The reading, in ``unit``.
-    unit : {"factor", "fraction", "J_open", "s", "Hz", "ticks"}
+    unit : {"factor", "fraction", "J_open", "s", "Hz", "ticks", "digits"}
         ``factor``: a ratio of two positive quantities; ``fraction``: of the claim's cases
         (speeds, pairs); ``J_open``: in units of the open-loop objective (normalized
-        response); ``s``, ``Hz``, ``ticks``: as named.
+        response); ``s``, ``Hz``, ``ticks``: as named; ``digits``: units of a printed number's last digit.
     reading : str
         What the value means, in words.
     rationale : str
@@ -167,6 +167,53 @@ WORDS: dict[str, Word] = {
             "the tire-height offset accounts for at least this share of the open-loop objective on the curb "
             "(the absolute state's J_open less the relative state's, over the absolute state's)",
             "a term that makes up most of the objective decides what its optimum does",
+        ),
+        Word(
+            "reducing",
+            '"the actuator commands begin well ahead of the disturbance, thus reducing accelerations on the '
+            'vehicle when encountering the step input" (6.1)',
+            1.0,
+            "factor",
+            "the peak chassis acceleration at the step at most 1/this of the car it is compared with (1: any "
+            "reduction)",
+            "the report names no size: any reduction is a reduction; the peak is the acceleration 'when "
+            "encountering the step'",
+        ),
+        Word(
+            "narrow",
+            '"a given system identification is valid over a small frequency range about the primary excitation '
+            'frequency of the disturbance" (6.3)',
+            0.5,
+            "fraction",
+            "a law is valid at no more than this fraction of the speeds of its grid (log-spaced over 0.25-40 m/s; "
+            "sine road: Hz)",
+            "half the tested range: a law valid over most of it is valid broadly, not over a small range",
+        ),
+        Word(
+            "very-narrow",
+            '"control laws based on GPC with Implicit Disturbance were valid over a very narrow speed range" (7)',
+            0.25,
+            "fraction",
+            "valid at no more than this fraction of the grid's speeds (a quarter of 0.25-40 m/s in log: a factor "
+            "of about 3.6 in speed)",
+            "half of 'narrow': 'very' narrows it by the step the report's own words take",
+        ),
+        Word(
+            "as-given",
+            "a number the report prints to a stated number of digits (tables 1-2: 1.237 Hz, 12.15 Hz, 0.17)",
+            0.5,
+            "digits",
+            "the model's value within this many units of the table value's last printed digit (0.5: the same "
+            "number when rounded as the table rounds it)",
+            "a printed number stands for every value that rounds to it",
+        ),
+        Word(
+            "close",
+            "a number of the report that the model does not give to its printed digits",
+            0.01,
+            "fraction",
+            "the model's value within this relative distance of the table's: partly",
+            "1 %: below what any figure of the report resolves, above a rounding of the table's parameters",
         ),
         Word(
             "holds",
