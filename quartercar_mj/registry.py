@@ -126,6 +126,7 @@ def _gpc(spec: ControllerSpec, veh: Vehicle, dt: float, form: GpcForm) -> GPC:
         name=spec.name,
         id_fit=spec.id_fit,
         id_cutoff=spec.id_cutoff,
+        tire_sensor=spec.gpc_tire_sensor,
     )
 
 

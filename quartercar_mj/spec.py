@@ -88,6 +88,9 @@ STATE_CONVENTIONS: tuple[str, ...] = ("absolute", "relative")
 IdFit = Literal["pinv", "scaled"]
 ID_FITS: tuple[str, ...] = ("pinv", "scaled")
 IdDisturbance = Literal["sine", "white", "multisine", "none", "operating"]
+# What GPC senses of the wheel: its height z_u (the report) or the tire deflection z_u - z_r.
+GpcTireSensor = Literal["height", "deflection"]
+GPC_TIRE_SENSORS: tuple[GpcTireSensor, ...] = ("height", "deflection")
 
 
 def read_toml(path: str | PathLike, what: str) -> dict[str, Any]:
@@ -261,6 +264,11 @@ class ControllerSpec:
         singular value are not fitted. 0 (default, the report's fit): every direction;
         left out of the key at 0. A test rig's identification sets it
         (:data:`quartercar_mj.rig.plan.RIG_ID_CUTOFF`).
+    gpc_tire_sensor : {"height", "deflection"}
+        GPC's second sensor (and objective output): the wheel height ``z_u`` (default, the
+        report's three sensors) or the tire deflection ``z_u - z_r``, which carries no offset
+        from the start height on a curb (the cause section 6.1 gives for GPC implicit's curb
+        result). Left out of the key at "height".
 
     ``id_disturbance="operating"`` identifies on a sine at the run's own road frequency
     (speed / sine wavelength; the sine road only).
@@ -283,6 +291,7 @@ class ControllerSpec:
     params: tuple[tuple[str, float | str], ...] = ()
     id_fit: IdFit = "pinv"
     id_cutoff: float = 0.0
+    gpc_tire_sensor: GpcTireSensor = "height"
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
@@ -300,6 +309,10 @@ class ControllerSpec:
                 raise InputError(f"q_diag={self.q_diag!r} must have a positive entry")
         _check_number("r", self.r, low=0.0, strict=True)
         _check_int("preview_samples", self.preview_samples, 0, MAX_CONTROLLER_SIZE["preview_samples"])
+        if self.gpc_tire_sensor not in GPC_TIRE_SENSORS:
+            raise InputError(
+                f"unknown gpc_tire_sensor {self.gpc_tire_sensor!r}; choose from {', '.join(GPC_TIRE_SENSORS)}"
+            )
         if self.state_convention not in STATE_CONVENTIONS:
             raise InputError(
                 f"unknown state_convention {self.state_convention!r}; choose from {', '.join(STATE_CONVENTIONS)}"
@@ -790,6 +803,8 @@ class RunSpec:
             del out["controller"]["id_fit"]
         if self.controller.id_cutoff == 0:
             del out["controller"]["id_cutoff"]
+        if self.controller.gpc_tire_sensor == "height":
+            del out["controller"]["gpc_tire_sensor"]
         if self.road.highpass_m is None:
             del out["road"]["highpass_m"]
         if self.plant == "car":

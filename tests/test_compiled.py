@@ -48,8 +48,10 @@ def both(spec: RunSpec, monkeypatch):
         ControllerSpec("gpc-implicit"),
         ControllerSpec("gpc-explicit"),
         ControllerSpec("gpc-preview"),
+        ControllerSpec("gpc-implicit", gpc_tire_sensor="deflection"),
+        ControllerSpec("gpc-explicit", gpc_tire_sensor="deflection"),
     ],
-    ids=lambda c: f"{c.name}-{c.state_convention}",
+    ids=lambda c: f"{c.name}-{c.state_convention}" + ("-deflection" if c.gpc_tire_sensor == "deflection" else ""),
 )
 @pytest.mark.parametrize("veh", ["light", "heavy"])
 @pytest.mark.parametrize("road", ["sine", "curb"])

@@ -13,6 +13,7 @@ from exact_reference import augmented_step
 
 from quartercar_mj import linear, metrics, sim
 from quartercar_mj.controllers import GPC, DesignError, IdentificationRequest, Observation
+from quartercar_mj.controllers.base import OBSERVED
 from quartercar_mj.controllers.gpc import predictor
 from quartercar_mj.controllers.sysid import ArxModel
 from quartercar_mj.errors import InputError
@@ -409,3 +410,29 @@ def test_multisine_identification_at_the_report_order_is_flagged_unsupported(for
     ident = info["identifications"][0]
     assert not info["identification_supported"] and not ident["supported"] and ident["fit_condition"] > 1e8
     assert "effective condition number" in ident["unsupported_reason"]
+
+
+def test_deflection_sensor_sees_only_the_tire_deflection():
+    """``gpc_tire_sensor="deflection"``: the law's taps on the wheel height and on the road cancel
+    (a common offset of both, the curb's tire-height offset, moves no force), where the height
+    sensor's do not; the objective scores the deflection; the default keeps the spec's key."""
+    v = vehicle("light")
+    taps = {}
+    for sensor in ("height", "deflection"):
+        cs = ControllerSpec(name="gpc-implicit", gpc_tire_sensor=sensor)
+        ctrl = make_controller(cs, v, 0.01)
+        # 0.05 s at 10 m/s ends before the curb (x = 1 m): the car at rest, the lags still zero.
+        sim.simulate(RunSpec(vehicle=v, road=RoadSpec("curb"), speed_mps=10.0, duration_s=0.05), controller=ctrl)
+        law = ctrl.linear_law()
+        assert law is not None
+        col = {name: i for i, name in enumerate(OBSERVED)}
+        taps[sensor] = law.taps[:, col["z_u_m"]] + law.taps[:, col["road_m"]]
+        wheel = "tire_defl_m" if sensor == "deflection" else "z_u_m"
+        assert ctrl.describe()["objective"]["outputs"] == ["z_s_m", wheel, "zdd_s_mps2"]
+    scale = np.abs(taps["height"]).max()
+    assert scale > 0
+    assert np.abs(taps["deflection"]).max() <= 1e-12 * scale
+    spec = RunSpec(vehicle=v, controller=ControllerSpec(name="gpc-implicit"))
+    assert "gpc_tire_sensor" not in spec.to_dict()["controller"]
+    with pytest.raises(InputError, match="gpc_tire_sensor"):
+        ControllerSpec(name="gpc-implicit", gpc_tire_sensor="pressure")  # type: ignore[arg-type]

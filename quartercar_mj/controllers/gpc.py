@@ -40,6 +40,9 @@ GpcForm = Literal["implicit", "explicit", "preview"]
 
 # Trajectory columns of the three GPC sensors (report: 3 sensors; docs/decisions.md#gpc-sensors).
 OUTPUT_COLUMNS = ["z_s_m", "z_u_m", "zdd_s_mps2"]
+# With ``tire_sensor="deflection"`` the wheel height is replaced by the tire deflection z_u - z_r.
+DEFLECTION_OUTPUT_COLUMNS = ["z_s_m", "tire_defl_m", "zdd_s_mps2"]
+TireSensor = Literal["height", "deflection"]
 # PBH test of :meth:`GPC.loop_modes`: a mode whose left eigenvector's projection on the force
 # direction is below this fraction of the two norms is one the force cannot affect.
 UNCONTROLLABLE_TOL = 1e-7
@@ -146,6 +149,7 @@ class GPC(Controller):
         name: str = "gpc",
         id_fit: str = "pinv",
         id_cutoff: float = 0.0,
+        tire_sensor: TireSensor = "height",
     ) -> None:
         if form not in ("implicit", "explicit", "preview"):
             raise DesignError(f"unknown GPC form {form!r}; choose from implicit, explicit, preview")
@@ -185,6 +189,10 @@ class GPC(Controller):
         if isinstance(id_cutoff, bool) or not isinstance(id_cutoff, (int, float)) or not 0 <= id_cutoff < 1:
             raise DesignError(f"id_cutoff={id_cutoff!r} must be a number in [0, 1)")
         self.id_cutoff = float(id_cutoff)
+        if tire_sensor not in ("height", "deflection"):
+            raise DesignError(f"unknown tire sensor {tire_sensor!r}; choose from height, deflection")
+        self.tire_sensor = tire_sensor
+        self.outputs = DEFLECTION_OUTPUT_COLUMNS if tire_sensor == "deflection" else OUTPUT_COLUMNS
         self._explicit = form != "implicit"
         self._rng = np.random.default_rng(0)
         self.reset()
@@ -235,7 +243,8 @@ class GPC(Controller):
 
     # -- per tick ----------------------------------------------------------------
     def __call__(self, obs: Observation) -> float:
-        y = np.array([obs.z_s_m, obs.z_u_m, obs.zdd_s_mps2])
+        wheel = obs.z_u_m - obs.road_m if self.tire_sensor == "deflection" else obs.z_u_m
+        y = np.array([obs.z_s_m, wheel, obs.zdd_s_mps2])
         self._y[1:] = self._y[:-1]
         self._y[0] = y
         self._d[1:] = self._d[:-1]
@@ -298,8 +307,10 @@ class GPC(Controller):
         taps = np.zeros((p, len(OBSERVED)))
         for j, name in enumerate(OUTPUT_COLUMNS):  # y = [z_s, z_u, zdd_s], lags j = 0..p-1
             taps[:, col[name]] = k[j:n_y:3]
+        if self.tire_sensor == "deflection":  # y[1] = z_u - z_r: the same taps on z_r, negated
+            taps[:, col["road_m"]] -= k[1:n_y:3]
         if self._explicit:
-            taps[:, col["road_m"]] = k[n_y + n_u :]
+            taps[:, col["road_m"]] += k[n_y + n_u :]
         return LinearLaw(
             taps,
             k[n_y : n_y + n_u].copy(),
@@ -429,7 +440,7 @@ class GPC(Controller):
         info: dict[str, Any] = {
             "name": self.name,
             "form": self.form,
-            "sensors": OUTPUT_COLUMNS,
+            "sensors": self.outputs,
             "arx_order": self.order,
             "horizon": self.horizon,
             "preview_samples": self.preview_samples,
@@ -438,7 +449,7 @@ class GPC(Controller):
             **({"id_fit": self.id_fit} if self.id_fit != "pinv" else {}),
             **({"id_cutoff": self.id_cutoff} if self.id_cutoff else {}),
             "identifications": self.history,
-            "objective": {"outputs": OUTPUT_COLUMNS, "Q": self.Q.tolist(), "R": self.R.tolist()},
+            "objective": {"outputs": self.outputs, "Q": self.Q.tolist(), "R": self.R.tolist()},
         }
         if m is not None:
             loop, force_in = self._loop()  # once, for both of the loop's figures below
