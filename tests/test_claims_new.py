@@ -149,3 +149,27 @@ def test_c22_modes_against_tables_1_2(modes, c_s, verdict):
     c = by_id(modes_rows(c_s), modes)["C22"]
     assert c.verdict == verdict, c.evidence
     assert "vs table 12.15" in c.evidence and "vs table 0.17" in c.evidence
+
+
+def sensor_rows(height, deflection):
+    """The tire-sensor study on the curb, both vehicles: median responses of the two GPC implicit laws."""
+    return [
+        row("ext-gpc-tire-sensor", lab, s, vehicle=veh, norm_response=resp)
+        for veh in ("light", "heavy")
+        for lab, resp in (("passive", 0.0), ("gpc-implicit", height), ("gpc-implicit tire deflection", deflection))
+        for s in SPEEDS
+    ]
+
+
+@pytest.mark.parametrize(
+    ("height", "deflection", "verdict"),
+    [
+        (-2.0, 0.1, REPRODUCED),  # the offset gone, the law no longer much worse: the cause holds
+        (-2.0, -1.0, PARTLY),  # better but still 'much' worse (J = 2 J_open >= 1.5 J_open)
+        (-2.0, -3.0, NOT),  # sensing the deflection is worse still: not the cause
+    ],
+)
+def test_c23_the_tire_height_offset_as_the_cause(height, deflection, verdict):
+    c = by_id(sensor_rows(height, deflection))["C23"]
+    assert c.verdict == verdict, c.evidence
+    assert f"sensing deflection {deflection:.3g} vs tire height {height:.3g}" in c.evidence

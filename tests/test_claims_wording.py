@@ -62,7 +62,7 @@ def test_changing_one_word_moves_every_claim_that_uses_it(monkeypatch):
     assert after["C4"].verdict == REPRODUCED and after["C5"].verdict == REPRODUCED
     assert "1 - 1.3" in after["C4"].criterion and "/ 1.3" in after["C5"].criterion
     moved = {cid for cid in before if before[cid].criterion != after[cid].criterion}
-    assert moved == {"C4", "C5"}
+    assert moved == {"C4", "C5", "C23"}  # C23 reads "much" too (no longer much worse)
 
 
 def test_every_word_has_a_reading_and_a_rationale_and_a_claim():

@@ -58,7 +58,7 @@ def test_quick_reproduce_writes_every_artifact(quick_out):
     assert all((quick_out / "figures" / f).stat().st_size > 10_000 for f in figs)
     assert (quick_out / "sweep.rrd").stat().st_size > 0 and (quick_out / "store.sqlite").exists()
     md = (quick_out / "REPRODUCTION.md").read_text()
-    for i in range(1, 23):
+    for i in range(1, 24):
         assert re.search(
             rf"^\| C{i} \| .* \| \*\*(reproduced|partly|not reproduced|not evaluated)\*\*( \| [^|]+){{3}} \|$",
             md,
@@ -76,7 +76,7 @@ def test_quick_reproduce_writes_every_artifact(quick_out):
     # Every profile's verdicts side by side, the ablation and the verdict matrix.
     table = md[md.index("## Verdicts by profile") :]
     assert "| claim | " + " | ".join(f"`{n}`" for n in names) + " |" in table
-    for i in range(1, 23):
+    for i in range(1, 24):
         assert re.search(rf"^\| C{i} \|( (reproduced|partly|not|n/e)( \([a-z, ]+\))? \|){{{len(names)}}}$", table, re.M)
     ablation = md[md.index("## Ablation") :]
     assert all(f"`{c.field} = {c.value!r}`" in ablation for c in CHOICES)
@@ -84,10 +84,10 @@ def test_quick_reproduce_writes_every_artifact(quick_out):
     # Every figure the report links exists.
     for name in re.findall(r"\(figures/([^)]+)\)", md):
         assert name in figs
-    # claims.csv: every profile's 22 verdicts; the first profile's are REPRODUCTION.md's table.
+    # claims.csv: every profile's 23 verdicts; the first profile's are REPRODUCTION.md's table.
     claims = read_rows(quick_out / "claims.csv")
-    assert [(c["profile"], c["claim"]) for c in claims] == [(n, f"C{i}") for n in names for i in range(1, 23)]
-    for c in claims[:22]:
+    assert [(c["profile"], c["claim"]) for c in claims] == [(n, f"C{i}") for n in names for i in range(1, 24)]
+    for c in claims[:23]:
         assert re.search(rf"^\| {c['claim']} \| {re.escape(c['section'])} \| .*\| \*\*{c['verdict']}\*\* \|", md, re.M)
     # SHA256SUMS, written last, covers every artifact but the resumable store.
     listed = {c.name for c in verify_sums(quick_out) if c.ok}
@@ -287,7 +287,7 @@ def test_claims_are_registered_once_in_order():
     """Each claim is one registered criterion; ``evaluate_claims`` returns them in the registry's order."""
     from quartercar_mj.reproduction.claims import REGISTRY, claim
 
-    assert [c.id for c in REGISTRY] == [f"C{i}" for i in range(1, 23)]
+    assert [c.id for c in REGISTRY] == [f"C{i}" for i in range(1, 24)]
     modes = {"light": (1.24, 12.2), "heavy": (1.06, 10.95)}
     assert [c.id for c in evaluate_claims([], modes)] == [c.id for c in REGISTRY]
     with pytest.raises(ValueError, match="C1 registered twice"):

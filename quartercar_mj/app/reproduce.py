@@ -239,6 +239,13 @@ def write_figures(
             save("fig-state-convention", f"ext-state-convention-{veh}-curb.png"),
             f"LQR state convention on the curb, {veh} vehicle (beyond the report)",
         )
+    sensed = pick(rows, "ext-gpc-tire-sensor")
+    for veh in dict.fromkeys(r["vehicle.name"] for r in sensed):
+        figures.normalized_vs_speed(
+            pick(rows, "ext-gpc-tire-sensor", vehicle=veh),
+            save("fig-gpc-tire-sensor", f"ext-gpc-tire-sensor-{veh}-curb.png"),
+            f"GPC implicit sensing tire height or tire deflection on the curb, {veh} vehicle (beyond the report)",
+        )
     return out
 
 

@@ -32,6 +32,7 @@ from .studies import (
     REIDENTIFY_SCORE_FROM_S,
     REIDENTIFY_SETTLE_S,
     TIME_HISTORY_SPEED_MPS,
+    TIRE_SENSOR,
     WEIGHTS_R,
 )
 from .wording import fill, value
@@ -1290,4 +1291,40 @@ def c22(ctx: Context) -> Outcome:
     if total == 0:
         return Outcome(UNTESTED, "no vehicle with a table row", m)
     verdict = REPRODUCED if exact == total else PARTLY if near == total else NOT
+    return Outcome(verdict, "; ".join(ev), m)
+
+
+@claim(
+    "C23",
+    section="6.1",
+    text='"GPC with Implicit Disturbance performs much worse than the open loop case as shown in figure 9. This is '
+    "caused by the fact that the measured value for tire height has a non-zero offset relative to the starting "
+    'reference height."',
+    figures=("fig-gpc-tire-sensor",),
+    criterion="the cause, tested: on the curb, GPC implicit sensing the tire deflection z_u - z_r (no offset from "
+    "the start height) instead of the tire height z_u, identified and scored alike (its objective's second output "
+    "is the deflection); median normalized response over speeds no longer 'much' worse than open loop "
+    "(>= 1 - {much}) and above the tire-height law's on every vehicle = reproduced (the offset was the cause); "
+    "above the tire-height law's on every vehicle but still much worse, or on some vehicle = partly; else not",
+    study=TIRE_SENSOR,
+    needs=("gpc-implicit", "gpc-implicit tire deflection"),
+)
+def c23(ctx: Context) -> Outcome:
+    ev, m = [], Margins()
+    much = 1.0 - value("much")
+    vehicles = list(dict.fromkeys(r["vehicle.name"] for r in pick(ctx.rows, TIRE_SENSOR)))
+    gone, better = 0, 0
+    for veh in vehicles:
+        sel = pick(ctx.rows, TIRE_SENSOR, vehicle=veh)
+        height = med(curve(sel, "gpc-implicit", "norm_response")[1])
+        defl = med(curve(sel, "gpc-implicit tire deflection", "norm_response")[1])
+        gone += int(defl >= much)
+        better += int(defl > height)
+        m.add(f"{veh} deflection-sensing median response", defl, much, "much", 1.0 - defl)
+        m.add(f"{veh} deflection - height median response", defl - height, 0.0)
+        ev.append(f"{veh}: median normalized response sensing deflection {_fmt(defl)} vs tire height {_fmt(height)}")
+    n = len(vehicles)
+    if n == 0:
+        return Outcome(UNTESTED, "no vehicle in the tire-sensor study", m)
+    verdict = REPRODUCED if gone == n and better == n else PARTLY if better > 0 else NOT
     return Outcome(verdict, "; ".join(ev), m)

@@ -52,6 +52,9 @@ WEIGHTS_R = (0.1, 1.0, 10.0, 100.0)
 # Diagnostics: an actuator limit no run reaches [N] (the LQR forms without saturation).
 UNSATURATED_LIMIT_N = 1e9
 UNSATURATED = "diag-unsaturated"
+# Section 6.1's cause of GPC implicit's curb result (the tire-height offset), tested by
+# sensing the tire deflection instead.
+TIRE_SENSOR = "ext-gpc-tire-sensor"
 
 
 @dataclass(frozen=True)
@@ -197,6 +200,18 @@ def report_studies(quick: bool = False, profile: Profile = LITERAL) -> list[Stud
                     for a in ("lqr", "lqr-preview")
                     for c in ("absolute", "relative")
                 ),
+            ),
+        ),
+        _study(
+            TIRE_SENSOR,
+            "GPC implicit sensing tire deflection instead of tire height on the curb (beyond the report)",
+            (light, heavy),
+            (RoadSpec("curb"),),
+            grid.others,
+            (
+                passive,
+                _v("gpc-implicit", "gpc-implicit"),
+                _v("gpc-implicit tire deflection", "gpc-implicit", beyond=True, gpc_tire_sensor="deflection"),
             ),
         ),
         _study(
