@@ -61,6 +61,9 @@ REALIZATIONS_QUICK = 3
 # companion study of this suffix, so the seed-0 rows keep their place in results.csv.
 REALIZED_STUDIES = ("6.1-algorithms", "6.2-preview-horizon", "6.4-control-weights")
 REALIZATIONS_SUFFIX = ".realizations"
+# Section 6.1's cause of GPC implicit's curb result (the tire-height offset), tested by
+# sensing the tire deflection instead.
+TIRE_SENSOR = "ext-gpc-tire-sensor"
 
 
 @dataclass(frozen=True)
@@ -236,6 +239,18 @@ def report_studies(quick: bool = False, profile: Profile = LITERAL, realize: boo
                     for a in ("lqr", "lqr-preview")
                     for c in ("absolute", "relative")
                 ),
+            ),
+        ),
+        _study(
+            TIRE_SENSOR,
+            "GPC implicit sensing tire deflection instead of tire height on the curb (beyond the report)",
+            (light, heavy),
+            (RoadSpec("curb"),),
+            grid.others,
+            (
+                passive,
+                _v("gpc-implicit", "gpc-implicit"),
+                _v("gpc-implicit tire deflection", "gpc-implicit", beyond=True, gpc_tire_sensor="deflection"),
             ),
         ),
         _study(
