@@ -1,5 +1,6 @@
-"""Red-team leftovers of issue 23 (F6, F20, F23; the trade-off folder's road files): each
-finding's reproduction from docs/../redteam as a regression test, run as the user ran it."""
+"""Regression tests of the last faults found by trying commit b62f159 as an adversarial user
+would (issue 23 part 7: F6, F20, F23; the trade-off folder's road files), each run as the user
+ran it; each test's docstring says what the fault was, so the test stands alone."""
 
 from __future__ import annotations
 
