@@ -95,6 +95,16 @@ def _semi_active(work: Path) -> Path:
     return out / "figures" / "semi-active-light-perryman3.png"
 
 
+def _bode(work: Path) -> Path:
+    out = work / "fr-light"  # docs/bench.md's Bode figure: chassis acceleration per metre of road
+    quartercar(
+        "frequency-response",
+        *("--controller", "passive,lqr-preview,skyhook,lqg"),
+        *("--out", str(out), "--force"),
+    )
+    return out / "bode-chassis_acc.png"
+
+
 def _reproduce(work: Path) -> Path:
     out = work / "reproduce"
     if not (out / "REPRODUCTION.md").is_file():
@@ -110,6 +120,7 @@ FIGURES = (
     Figure("hil-link-map.png", _hil_link_map),
     Figure("trade-off-light-C-20mps.png", _trade_off),
     Figure("semi-active-light-perryman3.png", _semi_active),
+    Figure("bode-chassis-acc-light.png", _bode),
     Figure(
         "fig07-algorithms-light-curb.png",
         lambda work: _reproduce(work) / "fig07-algorithms-light-curb.png",
