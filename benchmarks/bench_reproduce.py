@@ -38,7 +38,7 @@ from collections import Counter
 
 from quartercar_mj import sim
 from quartercar_mj.app.reproduce import reproduce
-from quartercar_mj.identification import EXPERIMENTS
+from quartercar_mj.identification import EXPERIMENTS, IDENTIFIED
 from quartercar_mj.params import vehicle
 from quartercar_mj.profiles import default_profiles, profile
 from quartercar_mj.reproduction.studies import report_studies
@@ -269,8 +269,9 @@ def main() -> None:
             f"{c['python'] / c['bare']:.2f}); mj_step(nstep) in C {c['bare_c'] * 1e3:.2f} ms"
         )
     print(
-        f"  identification experiments in this process: {EXPERIMENTS.misses} run, {EXPERIMENTS.hits} replayed "
-        "(each pool worker keeps its own cache)"
+        f"  identification experiments in this process: {EXPERIMENTS.misses} run, {EXPERIMENTS.hits} replayed; "
+        f"identified controllers {IDENTIFIED.misses} designed, {IDENTIFIED.hits} copied "
+        "(each pool worker keeps its own caches)"
     )
     print(
         f"  load average (1, 5, 15 min) at the end: {', '.join(f'{x:.1f}' for x in os.getloadavg())} "

@@ -9,9 +9,12 @@ replays it to the next controller that asks for it (:class:`ExperimentCache`).
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import json
 from collections import OrderedDict
+from collections.abc import Hashable
+from typing import Any
 
 import numpy as np
 
@@ -93,12 +96,53 @@ class ExperimentCache:
 EXPERIMENTS = ExperimentCache()
 
 
+class IdentifiedCache:
+    """Controllers as their identification left them, for copies.
+
+    A built-in controller's state after :meth:`~Controller.finish_identification` is a
+    function of its pristine design (its spec, vehicle and control period:
+    :func:`~quartercar_mj.registry.make_controller` hands out copies of one design) and of
+    the experiment's data (:func:`experiment_key`): a study's GPC runs on every road and
+    speed of a vehicle fit and design the same law from the same experiment. Each entry is a
+    controller right after its identification, never run; :func:`identify` hands out deep
+    copies of it, so a hit skips the replay, the ARX fit and the law's design, and the copy
+    is the controller a fresh identification would give, to the bit. Identifications the
+    data cannot support are not kept (they raise each time). Least recently used entries go
+    beyond :attr:`max_entries`.
+    """
+
+    def __init__(self, max_entries: int = 64) -> None:
+        self.max_entries = max_entries
+        self._entries: OrderedDict[tuple[Hashable, str], Controller] = OrderedDict()
+        self.hits = self.misses = 0
+
+    def get(self, key: tuple[Hashable, str]) -> Controller | None:
+        entry = self._entries.get(key)
+        if entry is not None:
+            self._entries.move_to_end(key)
+        return entry
+
+    def put(self, key: tuple[Hashable, str], ctrl: Controller) -> None:
+        self._entries[key] = ctrl
+        self._entries.move_to_end(key)
+        while len(self._entries) > self.max_entries:
+            self._entries.popitem(last=False)
+
+    def clear(self) -> None:
+        self._entries.clear()
+        self.hits = self.misses = 0
+
+
+#: The process's identified controllers (each worker of a study has its own).
+IDENTIFIED = IdentifiedCache()
+
+
 def experiment_key(spec: RunSpec, plant: Plant, req: IdentificationRequest, n_preview: int) -> str:
     """What an identification experiment's readings depend on, as a string: the plant it
-    runs on (vehicle, kind, rig, model file and its contents, steps), the request, the
-    seed and the preview length of the observations."""
+    runs on (vehicle, kind, rig, model file and its contents, steps, actuator lag, a rig's command delay),
+    the request, the seed and the preview length of the observations."""
     model = spec.mjcf_path if plant.road_input else None
-    parts = {
+    parts: dict[str, Any] = {
         "vehicle": dataclasses.asdict(spec.vehicle),
         "plant": type(plant).__name__,
         "rig": spec.rig.to_dict() if spec.rig is not None and plant.road_input else None,
@@ -113,6 +157,12 @@ def experiment_key(spec: RunSpec, plant: Plant, req: IdentificationRequest, n_pr
         parts["bump_stop"] = True
     if spec.tire_spring != "bilateral" and plant.road_input:
         parts["tire_spring"] = spec.tire_spring
+    delay_s = float(getattr(plant, "command_delay_s", 0.0))  # a rig's late real-time target
+    if delay_s and plant.road_input:
+        parts["command_delay_s"] = delay_s
+    if spec.plant_options.actuator_bandwidth_Hz is not None and plant.road_input:
+        # The lag is the plant's (the experiment's plant keeps it; a damper it drops).
+        parts["actuator_bandwidth_Hz"] = spec.plant_options.actuator_bandwidth_Hz
     return json.dumps(parts, sort_keys=True, default=str)
 
 
@@ -161,6 +211,60 @@ def unsupported_identifications(controller_info: dict) -> list[str]:
     ]
 
 
+def resolved_request(spec: RunSpec, req: IdentificationRequest) -> IdentificationRequest:
+    """``req`` with an operating-point disturbance made the road's own sine at the run's speed."""
+    if req.disturbance == "operating":
+        # The road's own excitation at this speed (RunSpec checked the road is the sine).
+        return dataclasses.replace(req, disturbance="sine", frequency_Hz=spec.speed_mps / spec.road.sine_wavelength_m)
+    return req
+
+
+def identify(
+    spec: RunSpec,
+    plant: Plant,
+    ctrl: Controller,
+    req: IdentificationRequest,
+    design_key: Hashable | None,
+    cache: ExperimentCache | None = EXPERIMENTS,
+    identified: IdentifiedCache | None = IDENTIFIED,
+) -> Controller:
+    """The controller ``ctrl`` becomes once identified on ``plant``: ``ctrl`` itself after
+    :func:`run_identification`, or a copy of the one an identical identification left.
+
+    Parameters
+    ----------
+    spec, plant, ctrl, req
+        As for :func:`run_identification`.
+    design_key : hashable or None
+        What ``ctrl``'s pristine state is a function of (for a built-in controller from
+        :func:`~quartercar_mj.registry.make_controller`: its spec, vehicle and control
+        period), or ``None`` for a controller whose state nothing names (a user's object,
+        one behind a link): it always identifies itself.
+    cache : ExperimentCache or None
+        The experiments (see :func:`run_identification`).
+    identified : IdentifiedCache or None
+        The identified controllers; ``None`` always identifies.
+
+    Returns
+    -------
+    Controller
+        The identified controller (``ctrl``, or a deep copy of a cached one).
+    """
+    key = None
+    if design_key is not None and identified is not None:
+        key = (design_key, experiment_key(spec, plant, resolved_request(spec, req), int(ctrl.preview_samples)))
+        hit = identified.get(key)
+        if hit is not None:
+            identified.hits += 1
+            return copy.deepcopy(hit)
+    run_identification(spec, plant, ctrl, req, cache)
+    if key is not None:
+        assert identified is not None  # a key is made only with the cache
+        identified.misses += 1
+        identified.put(key, copy.deepcopy(ctrl))
+    return ctrl
+
+
 def run_identification(
     spec: RunSpec,
     plant: Plant,
@@ -186,9 +290,7 @@ def run_identification(
             f"the identification experiment prescribes the road in time, which needs tire='ideal'; "
             f"tire {plant.tire!r} rolls over road geometry"
         )
-    if req.disturbance == "operating":
-        # The road's own excitation at this speed (RunSpec checked the road is the sine).
-        req = dataclasses.replace(req, disturbance="sine", frequency_Hz=spec.speed_mps / spec.road.sine_wavelength_m)
+    req = resolved_request(spec, req)
     n, sub, dt_c, dt_p = req.n_samples, spec.substeps, spec.control_dt_s, spec.physics_dt_s
     assert dt_p is not None  # RunSpec.__post_init__ fills it in
     n_prev = int(ctrl.preview_samples)

@@ -17,7 +17,7 @@ import numpy as np
 
 from .controllers import Controller
 from .errors import InputError, UnstableRunError
-from .identification import run_identification
+from .identification import identify
 from .limits import Crossing, check_limits
 from .link import LinkedController
 from .loop import FORCE, Halt, SensorModel, drive
@@ -123,13 +123,18 @@ def simulate(spec: RunSpec, controller: Controller | None = None, plant: Plant |
 def _simulate(spec: RunSpec, controller: Controller | None, plant: Plant | None) -> RunResult:
     wall0 = time.perf_counter()
     veh = spec.vehicle
+    # A built-in controller's state is named by its spec (make_controller copies one design),
+    # so its identification can be copied from an identical one; a given object's cannot.
+    design_key: tuple | None = None
     if controller is not None:
         ctrl = as_controller(controller, f"controller {controller!r}", spec.control_dt_s)
     else:
         ctrl = make_controller(spec.controller, veh, spec.control_dt_s)
+        design_key = (spec.controller, veh, float(spec.control_dt_s))
     if spec.latency_ticks or spec.loss_rate:
         # The link is the run's, whatever the controller (a given one, hil serve's remote one).
         ctrl = LinkedController(ctrl, spec.latency_ticks, spec.loss_rate, spec.seed)
+        design_key = None  # it identifies through the link: its state is the link's too
     plant = plant if plant is not None else build_plant(spec)
     plant.reset()
     ctrl.reset()
@@ -146,7 +151,7 @@ def _simulate(spec: RunSpec, controller: Controller | None, plant: Plant | None)
             id_plant = build_plant(id_spec)
         else:
             id_plant = plant if plant.road_input else build_ideal(veh, spec.physics_dt_s)
-        run_identification(spec, id_plant, ctrl, id_request)
+        ctrl = identify(spec, id_plant, ctrl, id_request, design_key)
     road = spec.road.build(spec.seed)
     n_prev = int(ctrl.preview_samples)
     if n_prev < 0:

@@ -436,3 +436,36 @@ def test_deflection_sensor_sees_only_the_tire_deflection():
     assert "gpc_tire_sensor" not in spec.to_dict()["controller"]
     with pytest.raises(InputError, match="gpc_tire_sensor"):
         ControllerSpec(name="gpc-implicit", gpc_tire_sensor="pressure")  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("name", ["gpc-implicit", "gpc-explicit"])
+def test_copied_identified_gpc_commands_what_the_original_does(name):
+    """A deep (or pickled) copy of an identified GPC is the same controller tick by tick:
+    its lag buffers are views into the law's regressor, and a copy must keep them so (a
+    copy whose views were copied apart commanded 0 N from a zero regressor)."""
+    import copy
+    import pickle
+
+    from quartercar_mj.identification import run_identification
+
+    spec = RunSpec(
+        vehicle=vehicle("light"),
+        road=RoadSpec("sine"),
+        speed_mps=10.0,
+        duration_s=1.0,
+        controller=ControllerSpec(name=name),
+    )
+    from quartercar_mj.plants.build import build_plant
+
+    ctrl = make_controller(spec.controller, spec.vehicle, spec.control_dt_s)
+    ctrl.reset()
+    run_identification(spec, build_plant(spec), ctrl, ctrl.identification_request, cache=None)
+    copies = [copy.deepcopy(ctrl), pickle.loads(pickle.dumps(ctrl))]
+    rng = np.random.default_rng(3)
+    for k in range(50):
+        z = rng.standard_normal(7) * [0.01, 0.1, 1.0, 0.01, 0.1, 0.01, 0.1]
+        obs = Observation(0.01 * k, *z, preview_m=np.zeros(ctrl.preview_samples), speed_mps=10.0)
+        u = ctrl(obs)
+        assert u != 0.0 or k == 0
+        for c in copies:
+            assert c(obs) == u, k

@@ -1,5 +1,7 @@
 """The identification experiment's road disturbance (quartercar_mj.identification)."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -154,19 +156,96 @@ def test_integral_of_each_disturbance_is_its_running_integral():
 def test_experiment_is_replayed_bit_for_bit():
     """A second run with the same identification settings on another road and speed replays
     the stored experiment; its result equals a run that identifies afresh, to the bit."""
-    from quartercar_mj.identification import EXPERIMENTS
+    from quartercar_mj.identification import EXPERIMENTS, IDENTIFIED
 
     EXPERIMENTS.clear()
+    IDENTIFIED.clear()
     _gpc_run("curb", 10.0)
     assert (EXPERIMENTS.misses, EXPERIMENTS.hits) == (1, 0)
+    IDENTIFIED.clear()  # else the identified controller is copied and nothing is replayed
     replayed = _gpc_run("sine", 3.0)
     assert (EXPERIMENTS.misses, EXPERIMENTS.hits) == (1, 1)
     EXPERIMENTS.clear()
+    IDENTIFIED.clear()
     fresh = _gpc_run("sine", 3.0)
     assert EXPERIMENTS.misses == 1
     for name in fresh.trajectory.names:
         assert np.array_equal(fresh.trajectory[name], replayed.trajectory[name], equal_nan=True), name
     assert fresh.controller_info == replayed.controller_info
+
+
+def test_identified_controller_is_copied_bit_for_bit():
+    """The same built-in controller identified on the same experiment is copied, not fitted
+    again (no replay either); the copy runs exactly as a fresh identification would."""
+    from quartercar_mj.identification import EXPERIMENTS, IDENTIFIED
+
+    EXPERIMENTS.clear()
+    IDENTIFIED.clear()
+    _gpc_run("curb", 10.0)
+    copied = _gpc_run("sine", 3.0)
+    assert (IDENTIFIED.misses, IDENTIFIED.hits) == (1, 1)
+    assert (EXPERIMENTS.misses, EXPERIMENTS.hits) == (1, 0)
+    EXPERIMENTS.clear()
+    IDENTIFIED.clear()
+    fresh = _gpc_run("sine", 3.0)
+    for name in fresh.trajectory.names:
+        assert np.array_equal(fresh.trajectory[name], copied.trajectory[name], equal_nan=True), name
+    assert fresh.controller_info == copied.controller_info
+    # Another design (its excitation) is not this one: it identifies, replaying nothing.
+    _gpc_run("sine", 3.0, id_excitation_N=2000.0)
+    assert (IDENTIFIED.misses, IDENTIFIED.hits) == (2, 0)
+    EXPERIMENTS.clear()
+    IDENTIFIED.clear()
+
+
+def test_controller_behind_a_link_or_given_as_an_object_is_never_copied():
+    """Only a controller named by its spec is copied: a given object's state, or a link's
+    (it identifies through the link's delays and losses), is no spec's."""
+    from quartercar_mj.identification import IDENTIFIED
+    from quartercar_mj.registry import make_controller
+
+    IDENTIFIED.clear()
+    spec = RunSpec(
+        vehicle=vehicle("light"),
+        road=RoadSpec("curb"),
+        speed_mps=10.0,
+        duration_s=1.0,
+        controller=ControllerSpec(name="gpc-explicit"),
+    )
+    sim.simulate(spec, controller=make_controller(spec.controller, spec.vehicle, spec.control_dt_s))
+    sim.simulate(spec, controller=make_controller(spec.controller, spec.vehicle, spec.control_dt_s))
+    sim.simulate(dataclasses.replace(spec, latency_ticks=1))
+    assert (IDENTIFIED.misses, IDENTIFIED.hits) == (0, 0)
+    sim.simulate(spec)
+    assert (IDENTIFIED.misses, IDENTIFIED.hits) == (1, 0)
+    IDENTIFIED.clear()
+
+
+def test_experiment_of_a_lagged_actuator_is_its_own():
+    """The actuator's lag changes what the experiment measures: a GPC on a lagged actuator
+    never takes the data (nor the law) of the unlagged car's experiment."""
+    from quartercar_mj.identification import EXPERIMENTS, IDENTIFIED
+    from quartercar_mj.spec import PlantOptions
+
+    EXPERIMENTS.clear()
+    IDENTIFIED.clear()
+    spec = RunSpec(
+        vehicle=vehicle("light"),
+        road=RoadSpec("curb"),
+        speed_mps=10.0,
+        duration_s=1.0,
+        controller=ControllerSpec(name="gpc-explicit"),
+    )
+    lagged = dataclasses.replace(spec, plant_options=PlantOptions(actuator_bandwidth_Hz=5.0))
+    sim.simulate(spec)
+    after = sim.simulate(lagged)
+    assert (EXPERIMENTS.misses, IDENTIFIED.misses, IDENTIFIED.hits) == (2, 2, 0)
+    EXPERIMENTS.clear()
+    IDENTIFIED.clear()
+    alone = sim.simulate(lagged)
+    assert after.controller_info == alone.controller_info
+    EXPERIMENTS.clear()
+    IDENTIFIED.clear()
 
 
 def test_replay_that_commands_other_forces_runs_the_experiment():
@@ -181,3 +260,37 @@ def test_replay_that_commands_other_forces_runs_the_experiment():
     EXPERIMENTS.clear()
     fresh = _gpc_run("curb", 10.0, id_excitation_N=2000.0)
     assert np.array_equal(fresh.trajectory["force_N"], stronger.trajectory["force_N"])
+
+
+def test_late_rig_identifies_on_its_own_late_plant():
+    """A rig whose real-time target applies the command late (validate-rig's latency run)
+    measures other data in its experiment: it never takes the on-time rig's experiment or
+    law, so a run's result does not depend on which ran first in the process."""
+    from quartercar_mj.identification import EXPERIMENTS, IDENTIFIED
+    from quartercar_mj.plants.build import build_plant
+
+    spec = RunSpec(
+        vehicle=vehicle("light"),
+        road=RoadSpec("curb"),
+        speed_mps=10.0,
+        duration_s=0.5,
+        controller=ControllerSpec(name="gpc-explicit"),
+        plant="rig",
+    )
+
+    def late_run():
+        plant = build_plant(spec)
+        plant.command_delay_s = 0.0005
+        return sim.simulate(spec, plant=plant)
+
+    EXPERIMENTS.clear()
+    IDENTIFIED.clear()
+    alone = late_run()
+    EXPERIMENTS.clear()
+    IDENTIFIED.clear()
+    sim.simulate(spec)
+    after = late_run()
+    assert (EXPERIMENTS.hits, IDENTIFIED.hits) == (0, 0)
+    assert after.controller_info == alone.controller_info
+    EXPERIMENTS.clear()
+    IDENTIFIED.clear()

@@ -216,12 +216,32 @@ class GPC(Controller):
         # One buffer holds the law's regressor [y lags, u lags, d lags] in the order of
         # k_past; _y, _u and _d are views into it, so the law reads it without assembling it.
         self._regressor = np.zeros(n_y + n_u + n_d)
-        self._y = self._regressor[:n_y].reshape(p, 3)  # y(k), y(k-1), ...
-        self._u = self._regressor[n_y : n_y + n_u]  # u(k-1), ..., u(k-p+1)
-        self._d = self._regressor[n_y + n_u :] if self._explicit else np.zeros(p)  # d(k), ..., d(k-p+1)
+        self._bind_lags(np.zeros(p))
         self._data: list[tuple[float, float, float, float, float]] = []
         self._collect_start_s: float | None = None
         self._excitation = 0.0
+
+    def _bind_lags(self, implicit_d: np.ndarray) -> None:
+        """Make ``_y``, ``_u`` (and, explicit, ``_d``) the views into ``_regressor``."""
+        p = self.order
+        n_y, n_u = 3 * p, max(p - 1, 0)
+        self._y = self._regressor[:n_y].reshape(p, 3)  # y(k), y(k-1), ...
+        self._u = self._regressor[n_y : n_y + n_u]  # u(k-1), ..., u(k-p+1)
+        self._d = self._regressor[n_y + n_u :] if self._explicit else implicit_d  # d(k), ..., d(k-p+1)
+
+    # A copy (deepcopy, pickle: a study's identified controllers are copies) copies each
+    # array apart, views included: the views are rebuilt into the copied regressor, or the
+    # law would read a regressor nothing writes.
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        for view in ("_y", "_u") + (("_d",) if self._explicit else ()):
+            state.pop(view, None)
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        if "_regressor" in state:
+            self._bind_lags(state.get("_d", np.zeros(self.order)))
 
     def begin_identification(self, seed: int) -> None:
         """Start the open-loop identification experiment (excitation seeded by ``seed``)."""
