@@ -173,3 +173,73 @@ def test_c23_the_tire_height_offset_as_the_cause(height, deflection, verdict):
     c = by_id(sensor_rows(height, deflection))["C23"]
     assert c.verdict == verdict, c.evidence
     assert f"sensing deflection {deflection:.3g} vs tire height {height:.3g}" in c.evidence
+
+
+def tire_curb_rows(contact, envelope=None, speeds=(2.0, 20.0)):
+    """The tire-curb study, both vehicles: the idealized step (gain 1, no corner) and each contact
+    tire's curb-input filter, ``(G(0), largest gain below the corner, corner [Hz], largest gain an
+    octave above it)``; rise peaks at half the idealized tire's."""
+    envelope = envelope or contact
+    out = []
+    for veh in ("light", "heavy"):
+        for lab, (g0, below, fc, above) in (
+            ("passive ideal", (1.0, 1.0, float("nan"), float("nan"))),
+            ("passive contact", contact),
+            ("passive contact-envelope", envelope),
+        ):
+            for s in speeds:
+                out.append(
+                    row(
+                        "ext-tire-curb",
+                        lab,
+                        s,
+                        vehicle=veh,
+                        curb_input_gain0=g0,
+                        curb_input_max_below_corner=below,
+                        curb_input_corner_Hz=fc,
+                        curb_input_max_above_octave=above,
+                        curb_input_nyquist_Hz=50.0,
+                        curb_rise_length_m=0.2236,
+                        curb_rise_peak_zdd_s_mps2=10.0 if lab == "passive ideal" else 5.0,
+                        curb_rise_peak_tire_force_N=1e4 if lab == "passive ideal" else 4e3,
+                    )
+                )
+    return out
+
+
+@pytest.mark.parametrize(
+    ("contact", "envelope", "verdict"),
+    [
+        ((1.0, 1.0, 5.0, 0.3), None, REPRODUCED),  # a clean low-pass on every run
+        ((1.0, 1.0, 5.0, 0.3), (1.0, 1.3, 14.0, 1.1), PARTLY),  # the enveloping tire amplifies, rings above
+        ((1.0, 1.0, float("nan"), float("nan")), None, NOT),  # no corner below the Nyquist frequency: the step
+        ((1.0, 1.0, 30.0, float("nan")), None, NOT),  # a corner whose octave lies past the band: roll-off unseen
+        ((1.0, 1.0, 5.0, 0.79), None, NOT),  # back above -3 dB by more than 'effectively' (0.778)
+        ((0.85, 1.0, 5.0, 0.3), None, NOT),  # the tire does not pass the curb's level
+    ],
+)
+def test_c24_the_tire_low_pass_filters_the_curb(contact, envelope, verdict):
+    c = by_id(tire_curb_rows(contact, envelope))["C24"]
+    assert c.verdict == verdict, c.evidence
+    assert "light passive contact: 2 m/s corner" in c.evidence
+    # f_c L / v, the corner against the rigid wheel's rise time (L = 0.2236 m), printed for every run.
+    if contact[2] == 5.0:
+        assert f"(f_c L/v {5.0 * 0.2236 / 2.0:.3g})" in c.evidence
+    # The consequence: the rise peaks against the idealized tire's (5 / 10, 4e3 / 1e4).
+    assert "2 m/s 0.5 / 0.4" in c.evidence
+
+
+def test_c24_flips_where_the_ripple_meets_effectively():
+    """The closest comparison is the gain an octave above the corner, 0.75 against 0.707 (1 + 0.1):
+    it flips at effectively = 0.75 sqrt(2) - 1."""
+    c = by_id(tire_curb_rows((1.0, 1.0, 5.0, 0.75)))["C24"]
+    assert c.verdict == REPRODUCED
+    assert c.flips_at == f"effectively = {0.75 * 2**0.5 - 1:.3g}"
+
+
+def test_c24_reads_its_threshold_from_the_wording_table(monkeypatch):
+    rows = tire_curb_rows((1.0, 1.0, 5.0, 0.75))
+    assert by_id(rows)["C24"].verdict == REPRODUCED
+    monkeypatch.setitem(wording.WORDS, "effectively", dataclasses.replace(wording.WORDS["effectively"], value=0.05))
+    c = by_id(rows)["C24"]
+    assert c.verdict == NOT and "1 + 0.05" in c.criterion

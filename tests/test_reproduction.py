@@ -61,7 +61,7 @@ def test_quick_reproduce_writes_every_artifact(quick_out):
     assert all((quick_out / "figures" / f).stat().st_size > 10_000 for f in figs)
     assert (quick_out / "sweep.rrd").stat().st_size > 0 and (quick_out / "store.sqlite").exists()
     md = (quick_out / "REPRODUCTION.md").read_text()
-    for i in range(1, 24):
+    for i in range(1, 25):
         assert re.search(
             rf"^\| C{i} \| .* \| \*\*(reproduced|partly|not reproduced|not evaluated)\*\*( \| [^|]+){{3}} \| "
             r"(-|\d+/\d+ \(\d\.\d\d-\d\.\d\d\)) \|$",
@@ -80,7 +80,7 @@ def test_quick_reproduce_writes_every_artifact(quick_out):
     # Every profile's verdicts side by side, the ablation and the verdict matrix.
     table = md[md.index("## Verdicts by profile") :]
     assert "| claim | " + " | ".join(f"`{n}`" for n in names) + " |" in table
-    for i in range(1, 24):
+    for i in range(1, 25):
         assert re.search(rf"^\| C{i} \|( (reproduced|partly|not|n/e)( \([a-z, ]+\))? \|){{{len(names)}}}$", table, re.M)
     ablation = md[md.index("## Ablation") :]
     assert all(f"`{c.field} = {c.value!r}`" in ablation for c in CHOICES)
@@ -88,10 +88,10 @@ def test_quick_reproduce_writes_every_artifact(quick_out):
     # Every figure the report links exists.
     for name in re.findall(r"\(figures/([^)]+)\)", md):
         assert name in figs
-    # claims.csv: every profile's 23 verdicts; the first profile's are REPRODUCTION.md's table.
+    # claims.csv: every profile's 24 verdicts; the first profile's are REPRODUCTION.md's table.
     claims = read_rows(quick_out / "claims.csv")
-    assert [(c["profile"], c["claim"]) for c in claims] == [(n, f"C{i}") for n in names for i in range(1, 24)]
-    for c in claims[:23]:
+    assert [(c["profile"], c["claim"]) for c in claims] == [(n, f"C{i}") for n in names for i in range(1, 25)]
+    for c in claims[:24]:
         assert re.search(rf"^\| {c['claim']} \| {re.escape(c['section'])} \| .*\| \*\*{c['verdict']}\*\* \|", md, re.M)
     # The claims on the stand-in over its 3 quick realizations (the first profile's), no other.
     over = {c["claim"] for c in claims[:18] if c["realizations"]}
@@ -296,7 +296,7 @@ def test_claims_are_registered_once_in_order():
     """Each claim is one registered criterion; ``evaluate_claims`` returns them in the registry's order."""
     from quartercar_mj.reproduction.claims import REGISTRY, claim
 
-    assert [c.id for c in REGISTRY] == [f"C{i}" for i in range(1, 24)]
+    assert [c.id for c in REGISTRY] == [f"C{i}" for i in range(1, 25)]
     modes = {"light": (1.24, 12.2), "heavy": (1.06, 10.95)}
     assert [c.id for c in evaluate_claims([], modes)] == [c.id for c in REGISTRY]
     with pytest.raises(ValueError, match="C1 registered twice"):

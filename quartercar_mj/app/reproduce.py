@@ -30,6 +30,7 @@ import numpy as np
 
 from ..atomic import atomic_dir, atomic_file, locked_study_dir, write_marker
 from ..integrity import SUMS_NAME, write_sums
+from ..params import vehicle
 from ..profiles import Profile, default_profiles, profile
 from ..reproduction.claims import Claim, curve, evaluate_claims, join_realizations, labels, pick
 from ..reproduction.report import (
@@ -45,13 +46,18 @@ from ..reproduction.studies import (
     REIDENTIFY_HISTORY_SPEED_MPS,
     REIDENTIFY_SETTLE_S,
     TIME_HISTORY_SPEED_MPS,
+    TIRE_CURB,
+    TIRE_CURB_HISTORY_MPS,
     base_name,
     report_studies,
 )
+from ..roads import CurbRoad
+from ..spec import RoadSpec
 from ..store import Store
 from ..studies.execute import StudyOutcome, make_executor, run_studies
 from ..studies.grid import SWEEP_RRD_METRICS, Study
 from ..studies.table import study_rows, write_results_csv
+from ..tire_input import CORNER_GAIN, input_history
 from ..viz import figures
 from ..viz.sweep import write_sweep_rrd
 from .study_dir import check_study_inputs, remove_stale, stale_figures, studies_key
@@ -85,7 +91,33 @@ def figure_trajectories(rows: Sequence[Mapping[str, Any]], store: Store) -> dict
             traj = store.trajectory(sel[0]["key"]) if sel else None
             if traj is not None:
                 out[prefix + label] = traj
+    # The tire-curb study's kept runs, under "ext-tire-curb: VEHICLE SPEED LABEL".
+    for r in pick(rows, TIRE_CURB):
+        if float(r["speed_mps"]) in TIRE_CURB_HISTORY_MPS:
+            traj = store.trajectory(r["key"])
+            if traj is not None:
+                out[f"{TIRE_CURB}: {r['vehicle.name']} {float(r['speed_mps']):g} {r['label']}"] = traj
     return out
+
+
+def tire_curb_panels(
+    rows: Sequence[Mapping[str, Any]], trajectories: Mapping[str, Any], veh: str
+) -> list[tuple[str, dict[str, dict[str, np.ndarray]]]]:
+    """The curb-input figure's rows for vehicle ``veh``: one per kept speed, each tire's
+    :func:`~quartercar_mj.tire_input.input_history`."""
+    road = RoadSpec("curb").build(0)
+    assert isinstance(road, CurbRoad)
+    car = vehicle(veh)
+    panels = []
+    for speed in TIRE_CURB_HISTORY_MPS:
+        tires = {}
+        for r in pick(rows, TIRE_CURB, vehicle=veh):
+            traj = trajectories.get(f"{TIRE_CURB}: {veh} {speed:g} {r['label']}")
+            if float(r["speed_mps"]) == speed and traj is not None:
+                tires[str(r["tire"])] = input_history(traj, car, road, speed)
+        if tires:
+            panels.append((f"{veh} vehicle, {speed:g} m/s", tires))
+    return panels
 
 
 # Distance each road figure (figures 2-4) shows [m]: a few sine periods, the curb's rise and drop,
@@ -253,6 +285,17 @@ def write_figures(
             save("fig-gpc-tire-sensor", f"ext-gpc-tire-sensor-{veh}-curb.png"),
             f"GPC implicit sensing tire height or tire deflection on the curb, {veh} vehicle (beyond the report)",
         )
+    for veh in dict.fromkeys(r["vehicle.name"] for r in pick(rows, TIRE_CURB)):
+        panels = tire_curb_panels(rows, trajectories, veh)
+        if panels:
+            figures.tire_input(
+                panels,
+                save("fig-tire-curb", f"ext-tire-curb-{veh}.png"),
+                f"Report section 5.2: the curb input each tire passes on to the car, passive {veh} vehicle: the "
+                "equivalent road z_eff = z_u + (F_t - F_static)/k_u against the step, and its gain over the step "
+                "(beyond the report)",
+                CORNER_GAIN,
+            )
     return out
 
 

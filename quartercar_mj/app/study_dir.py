@@ -26,13 +26,19 @@ def check_study_inputs(studies: Sequence[Study]) -> None:
 def studies_key(studies: Sequence[Study]) -> str:
     """The key of the studies' result (a hash of their definitions and of the road CSVs
     they name), recorded in the folder's marker: another study is not resumed into it silently."""
+    import dataclasses
+
     from ..integrity import sha256_of
     from ..spec import digest
 
     inputs = sorted(
         {str(r.csv_path): sha256_of(r.csv_path) for s in studies for r in s.roads if r.kind == "csv"}.items()
     )
-    return digest(list(studies), inputs)
+    plain = [dataclasses.asdict(s) for s in studies]
+    for p in plain:
+        if p["tires"] == ("ideal",):  # the tires came later: a study on the idealized tire keeps its key
+            del p["tires"]
+    return digest(plain, inputs)
 
 
 def remove_stale(out: Path, names: Iterable[str]) -> None:

@@ -33,6 +33,7 @@ import numpy as np
 
 from ..fmt import number
 from ..studies.grid import COMMAND_ONSET_FRACTION, CURB_PREDROP_MARGIN_S, CURB_SETTLING_BAND
+from ..tire_input import CORNER_GAIN
 from .studies import (
     ALGORITHMS,
     MULTISINE_LABEL,
@@ -40,6 +41,8 @@ from .studies import (
     REIDENTIFY_SCORE_FROM_S,
     REIDENTIFY_SETTLE_S,
     TIME_HISTORY_SPEED_MPS,
+    TIRE_CURB,
+    TIRE_CURB_TIRES,
     TIRE_SENSOR,
     WEIGHTS_R,
     base_name,
@@ -389,7 +392,7 @@ def _modal(verdicts: Sequence[str], first: str) -> str:
 def evaluate_claims(
     rows: Rows, vehicles_modes: Mapping[str, tuple[float, float]], check_grid: bool = True
 ) -> list[Claim]:
-    """All claims of report sections 6 and 7, each with a verdict from ``rows``.
+    """All claims of the report (sections 5.2, 6 and 7), each with a verdict from ``rows``.
 
     Parameters
     ----------
@@ -1414,3 +1417,85 @@ def c23(ctx: Context) -> Outcome:
         return Outcome(UNTESTED, "no vehicle in the tire-sensor study", m)
     verdict = REPRODUCED if gone == n and better == n else PARTLY if better > 0 else NOT
     return Outcome(verdict, "; ".join(ev), m)
+
+
+# The contact tires of the tire-curb study, as its rows label them ("passive contact").
+CONTACT_LABELS = tuple(f"passive {t}" for t in TIRE_CURB_TIRES if t != "ideal")
+
+
+@claim(
+    "C24",
+    section="5.2",
+    text='"Note that the input was modeled as a step input to the tire. It does not accurately take the geometry '
+    'of a physical tire rolling over curb into account, which would effectively low-pass filter the curb input."',
+    figures=("fig-tire-curb",),
+    criterion="the curb input the car receives, the equivalent road z_eff = z_u + (F_t - F_static) / k_u (the road "
+    "that gives the same tire load through the idealized tire spring), against the step, passive car, over the "
+    "rise window: gain G(f) = |DFT(diff z_eff)| / |DFT(diff z_step)|; a run 'effectively' low-pass filters the curb "
+    "if |G(0) - 1| <= {effectively}, G falls below -3 dB at a corner f_c below the control rate's Nyquist "
+    "frequency, G never exceeds 1 + {effectively} below f_c, and from 2 f_c (an octave above) to the Nyquist "
+    "frequency G never exceeds -3 dB by more than a factor 1 + {effectively} (an empty octave band: not shown to "
+    "roll off); reproduced if every "
+    "(vehicle, speed, contact tire) run does, partly if some do, else not; the corner is compared with the rigid "
+    "wheel's geometry (its rise L = sqrt(2 R h - h^2) takes L / v) as f_c L / v",
+    study=TIRE_CURB,
+    needs=("passive ideal", *CONTACT_LABELS),
+)
+def c24(ctx: Context) -> Outcome:
+    ev, m = [], Margins()
+    tol = value("effectively")
+    ripple = CORNER_GAIN * (1.0 + tol)
+    rows = pick(ctx.rows, TIRE_CURB)
+    vehicles = list(dict.fromkeys(r["vehicle.name"] for r in rows))
+    ok = total = 0
+    for veh in vehicles:
+        sel = pick(rows, TIRE_CURB, vehicle=veh)
+        ideal = {float(r["speed_mps"]): r for r in sel if r["label"] == "passive ideal"}
+        for lab in CONTACT_LABELS:
+            cases = []
+            for r in sorted((r for r in sel if r["label"] == lab), key=lambda r: float(r["speed_mps"])):
+                v = float(r["speed_mps"])
+                g0 = float(r.get("curb_input_gain0", math.nan))
+                fc = float(r.get("curb_input_corner_Hz", math.nan))
+                top = float(r.get("curb_input_max_above_octave", math.nan))
+                bottom = float(r.get("curb_input_max_below_corner", math.nan))
+                nyq = float(r.get("curb_input_nyquist_Hz", math.nan))
+                length = float(r.get("curb_rise_length_m", math.nan))
+                if not math.isfinite(g0):
+                    continue  # a run that diverged or failed: no input to judge
+                total += 1
+                passes = (
+                    abs(g0 - 1.0) <= tol and bottom <= 1.0 + tol and math.isfinite(fc) and fc < nyq and top <= ripple
+                )
+                ok += int(passes)
+                m.add(f"{veh} {lab} {v:g} m/s |G(0) - 1|", abs(g0 - 1.0), tol, "effectively")
+                m.add(
+                    f"{veh} {lab} {v:g} m/s largest gain below the corner", bottom, 1.0 + tol, "effectively", bottom - 1
+                )
+                if math.isfinite(top):
+                    m.add(
+                        f"{veh} {lab} {v:g} m/s gain an octave above the corner",
+                        top,
+                        ripple,
+                        "effectively",
+                        top / CORNER_GAIN - 1,
+                    )
+                cases.append(
+                    f"{v:g} m/s corner {_fmt(fc)} Hz (f_c L/v {_fmt(fc * length / v)}), max gain below it "
+                    f"{_fmt(bottom)}, an octave above it {_fmt(top)}{'' if passes else ' (not low-pass)'}"
+                )
+            peaks = []
+            for r in sel:
+                base = ideal.get(float(r["speed_mps"]))
+                if r["label"] == lab and base is not None:
+                    acc = float(r.get("curb_rise_peak_zdd_s_mps2", math.nan))
+                    force = float(r.get("curb_rise_peak_tire_force_N", math.nan))
+                    acc0 = float(base.get("curb_rise_peak_zdd_s_mps2", math.nan))
+                    force0 = float(base.get("curb_rise_peak_tire_force_N", math.nan))
+                    peaks.append(f"{float(r['speed_mps']):g} m/s {_fmt(acc / acc0)} / {_fmt(force / force0)}")
+            ev.append(f"{veh} {lab}: " + "; ".join(cases))
+            ev.append(f"{veh} {lab} / ideal, peak chassis acceleration / tire load at the rise: " + "; ".join(peaks))
+    if total == 0:
+        return Outcome(UNTESTED, "no contact-tire run on the curb", m)
+    ev.insert(0, f"low-pass in {ok} of {total} (vehicle, speed, contact tire) runs")
+    return Outcome(_count_verdict(ok, total), "; ".join(ev), m)

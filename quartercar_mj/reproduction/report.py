@@ -22,6 +22,7 @@ from ..studies.grid import (
     CURB_SETTLING_BAND,
     Study,
 )
+from ..tire_input import RISE_WINDOW_AFTER_S
 from .claims import NOT, PARTLY, REPRODUCED, THIN, UNTESTED, Claim, curve, labels, med, pick
 from .studies import (
     ALGORITHMS,
@@ -36,6 +37,7 @@ from .studies import (
     REIDENTIFY_SCORE_FROM_S,
     REIDENTIFY_SETTLE_S,
     TIME_HISTORY_SPEED_MPS,
+    TIRE_CURB_DURATION_S,
     UNSATURATED,
     UNSATURATED_LIMIT_N,
     WEIGHTS_R,
@@ -167,7 +169,11 @@ def decisions(quick: bool, rows: Sequence[Mapping[str, Any]] = ()) -> list[str]:
         "weights, light vehicle on the Perryman 3 "
         "stand-in (the report does not name the road or the values).",
         "Extensions (beyond the report): GPC with preview in the 6.1 grid; the LQR `relative` state convention "
-        "[z_s - z_u, zd_s, z_u - z_r, zd_u] beside the report's `absolute` one on the curb.",
+        "[z_s - z_u, zd_s, z_u - z_r, zd_u] beside the report's `absolute` one on the curb; the passive car on "
+        f"the curb on the idealized, the rigid contact and the enveloping tire (section 5.2, claim C24; "
+        f"{TIRE_CURB_DURATION_S:g} s runs, the contact tires at MuJoCo's 1 ms step), its curb input read as the "
+        f"equivalent road z_u + (F_t - F_static) / k_u from the run's start to {RISE_WINDOW_AFTER_S:g} s after the "
+        "edge.",
         f"ISO 2631-1 Wk: analogue filter sections of the standard, bilinear transform at >= {WK_MIN_RATE_HZ:g} Hz "
         "after polyphase upsampling of the 100 Hz signal (within 0.3 % of the ISO table up to 31.5 Hz).",
         "Controller details (LQR from python-control dlqr on the ZOH model; preview gains from the Riccati "

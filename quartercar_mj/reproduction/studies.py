@@ -64,6 +64,17 @@ REALIZATIONS_SUFFIX = ".realizations"
 # Section 6.1's cause of GPC implicit's curb result (the tire-height offset), tested by
 # sensing the tire deflection instead.
 TIRE_SENSOR = "ext-gpc-tire-sensor"
+# Section 5.2: the curb as each tire passes it on (claim C24): the passive car on the three
+# tires, at speeds from where the rigid wheel's rise (0.22 m light, 0.32 m heavy) takes a
+# quarter of a second to where it takes about a control tick; 4 s runs hold the rise
+# window (tire_input.RISE_WINDOW_AFTER_S after the edge) at 1 m/s.
+TIRE_CURB = "ext-tire-curb"
+TIRE_CURB_TIRES = ("ideal", "contact", "contact-envelope")
+TIRE_CURB_SPEEDS_MPS = (1.0, 2.0, 5.0, 10.0, 20.0)
+TIRE_CURB_SPEEDS_QUICK_MPS = (2.0, 20.0)
+TIRE_CURB_DURATION_S = 4.0
+# Its time histories are kept at these speeds (the figure's left panels).
+TIRE_CURB_HISTORY_MPS = (2.0, 20.0)
 
 
 @dataclass(frozen=True)
@@ -252,6 +263,19 @@ def report_studies(quick: bool = False, profile: Profile = LITERAL, realize: boo
                 _v("gpc-implicit", "gpc-implicit"),
                 _v("gpc-implicit tire deflection", "gpc-implicit", beyond=True, gpc_tire_sensor="deflection"),
             ),
+        ),
+        _study(
+            TIRE_CURB,
+            "the curb as each tire passes it on: passive, idealized, rigid-wheel and enveloping tire "
+            "(report section 5.2; beyond the report)",
+            (light, heavy),
+            (RoadSpec("curb"),),
+            TIRE_CURB_SPEEDS_QUICK_MPS if quick else TIRE_CURB_SPEEDS_MPS,
+            (passive,),
+            reference=None,
+            duration_s=TIRE_CURB_DURATION_S,
+            tires=TIRE_CURB_TIRES,
+            keep=tuple((v.name, "curb", s) for v in (light, heavy) for s in TIRE_CURB_HISTORY_MPS),
         ),
         _study(
             UNSATURATED,

@@ -216,6 +216,18 @@ WORDS: dict[str, Word] = {
             "1 %: below what any figure of the report resolves, above a rounding of the table's parameters",
         ),
         Word(
+            "effectively",
+            '"which would effectively low-pass filter the curb input" (5.2)',
+            0.1,
+            "fraction",
+            "the tire's input acts as a low-pass filter of the step: its gain over the step at zero frequency "
+            "within this fraction of 1 and below its -3 dB corner never above 1 by more than it, and from an "
+            "octave above the corner on never back above -3 dB by more than this fraction (0.8 dB)",
+            "a filter that passes the step's level and whose gain an octave above the corner stays under its "
+            "-3 dB line (a first-order filter is at -7 dB there) to within 0.8 dB, what a Bode plot read by eye "
+            "does not tell apart, is a low-pass",
+        ),
+        Word(
             "holds",
             "a claim over many cases (speeds, pairs): it holds",
             0.7,

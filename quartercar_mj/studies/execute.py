@@ -34,6 +34,7 @@ from ..roads import CurbRoad
 from ..sim import simulate
 from ..spec import RunSpec
 from ..store import Store
+from ..tire_input import curb_input_metrics
 from .grid import (
     COMMAND_ONSET_FRACTION,
     CURB_PREDROP_MARGIN_S,
@@ -177,6 +178,7 @@ def _record(
     is_passive = objective is None and spec.controller.name == PASSIVE.name
     metrics = dict(result.metrics)
     metrics.update(curb_metrics(result))
+    metrics.update(curb_input_metrics(result))
     if objective is not None:
         metrics["J"] = objective_J(result.trajectory, objective, dt)
         metrics["J_open"] = objective_J(passive.trajectory, objective, dt, passive=True)

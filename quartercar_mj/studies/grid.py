@@ -33,6 +33,7 @@ from ..spec import (
     MAX_GRID_SPEEDS,
     MAX_SEED,
     MAX_SPEED_MPS,
+    TIRE_KINDS,
     ControllerSpec,
     PlantKind,
     PlantOptions,
@@ -119,6 +120,7 @@ class Group:
     loss_rate: float = 0.0
     plant_options: PlantOptions = field(default_factory=PlantOptions)
     score_from_s: float | None = None
+    tire: str = "ideal"
 
     def variant_spec(self, variant: Variant) -> RunSpec:
         """The run spec of one of the group's variants (its own plant options, if any)."""
@@ -152,6 +154,7 @@ class Group:
             road=self.road,
             speed_mps=self.speed_mps,
             controller=controller,
+            tire=self.tire,
             duration_s=self.duration_s,
             seed=self.seed,
             latency_ticks=self.latency_ticks,
@@ -249,6 +252,11 @@ class Study:
         (``J_window``, ``J_open_window``, ``norm_response_window``; e.g. after a closed-loop
         re-identification has switched laws). A run shared with another study is scored
         with the window of the study that first stores it (``window_from_s`` records it).
+    tires : tuple of str
+        Tire models (:data:`~quartercar_mj.spec.TIRE_KINDS`) every grid point runs on, each
+        its own group (its passive run and reference on the same tire); default the
+        idealized tire alone. With several, a row's label is the variant's and the tire's
+        (``"passive contact"``).
     """
 
     name: str
@@ -270,8 +278,17 @@ class Study:
     loss_rate: float = 0.0
     plant_options: PlantOptions = field(default_factory=PlantOptions)
     score_from_s: float | None = None
+    tires: tuple[str, ...] = ("ideal",)
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "tires", tuple(self.tires))
+        for tire in self.tires:
+            if tire not in TIRE_KINDS:
+                raise InputError(f"study {self.name!r}: unknown tire {tire!r}; choose from {', '.join(TIRE_KINDS)}")
+        if not self.tires or len(set(self.tires)) != len(self.tires):
+            raise InputError(f"study {self.name!r} needs its tires listed once each")
+        if self.plant == "rig" and self.tires != ("ideal",):
+            raise InputError(f'study {self.name!r}: the test rig carries the idealized tire (tires = ["ideal"])')
         try:
             check_link(self.latency_ticks, self.loss_rate)
         except InputError as exc:
@@ -350,18 +367,19 @@ class Study:
                 check_controller_name(ctrl.name)
             except InputError as exc:
                 raise InputError(f"study {self.name!r}: {exc}") from None
-        # Timing and seed are checked once here rather than in every worker.
-        spec = self.groups()[0].spec(self.variants[0].controller)
-        assert spec.physics_dt_s is not None  # RunSpec.__post_init__ fills it in
+        # Timing and seed are checked once here rather than in every worker (on each tire:
+        # the contact tires step finer).
+        groups = self.groups()
+        steps = [g.spec(self.variants[0].controller) for g in groups[:: len(groups) // len(self.tires)]]
+        dt = min(s.physics_dt_s for s in steps if s.physics_dt_s is not None)
         # Every grid point runs the passive car and the reference besides the variants.
-        runs = len(self.vehicles) * len(self.roads) * len(self.speeds_mps) * len(self.effective_seeds())
-        runs *= len(self.variants) + 2
-        check_work(f"study {self.name!r}", runs, spec.duration_s, spec.physics_dt_s, len(self.speeds_mps))
+        runs = len(groups) * (len(self.variants) + 2)
+        check_work(f"study {self.name!r}", runs, steps[0].duration_s, dt, len(self.speeds_mps))
         if self.plant == "rig":
             for veh in self.vehicles:  # a rig that cannot carry one of them fails before any case runs
                 rig = rig_for(veh, self.rig, self.rig_changes)
                 check_carriages(veh, rig, self.rig_masses)
-                check_buildable(represent(veh, rig, self.rig_masses), rig, spec.physics_dt_s)
+                check_buildable(represent(veh, rig, self.rig_masses), rig, dt)
 
     def road_labels(self) -> dict[RoadSpec, str]:
         """A name per road, unique in the study: its kind, plus what tells roads of the
@@ -410,7 +428,7 @@ class Study:
         return self.seeds or (self.seed,)
 
     def groups(self) -> list[Group]:
-        """One group per (vehicle, road, speed, seed), in definition order."""
+        """One group per (tire, vehicle, road, speed, seed), in definition order."""
         keep = {(v, r, float(s)) for v, r, s in self.keep}
         return [
             Group(
@@ -431,7 +449,9 @@ class Study:
                 float(self.loss_rate),
                 self.plant_options,
                 self.score_from_s,
+                tire,
             )
+            for tire in self.tires
             for veh in self.vehicles
             for road in self.roads
             for speed in self.speeds_mps
@@ -440,9 +460,10 @@ class Study:
 
     @property
     def n_runs(self) -> int:
-        """Variant runs in the grid: vehicles x roads x speeds x seeds x variants."""
+        """Variant runs in the grid: tires x vehicles x roads x speeds x seeds x variants."""
         return (
-            len(self.vehicles)
+            len(self.tires)
+            * len(self.vehicles)
             * len(self.roads)
             * len(self.speeds_mps)
             * len(self.effective_seeds())

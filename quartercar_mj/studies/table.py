@@ -49,7 +49,7 @@ def study_rows(study: Study, store: Store) -> list[dict[str, Any]]:
                 raise InputError(f"run {key[:12]} of study {study.name!r} is not in the store {store.path!r}")
             row: dict[str, Any] = {
                 "study": study.name,
-                "label": variant.label,
+                "label": variant.label if len(study.tires) == 1 else f"{variant.label} {group.tire}",
                 "road": road_labels[group.road],
                 **({"vehicle": vehicle_labels[group.vehicle]} if label_vehicles else {}),
                 "beyond_report": int(variant.beyond_report),

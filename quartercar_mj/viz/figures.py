@@ -290,6 +290,57 @@ def verdict_matrix(
     return _save(fig, path)
 
 
+def tire_input(
+    panels: Sequence[tuple[str, Mapping[str, Mapping[str, np.ndarray]]]],
+    path: str | Path,
+    title: str,
+    corner_gain: float,
+) -> Path:
+    """The curb input each tire passes on: its equivalent road against the step in time
+    (left) and its gain over the step against frequency (right), one row per speed.
+
+    Parameters
+    ----------
+    panels : sequence of (row title, {tire: history})
+        Each history as :func:`quartercar_mj.tire_input.input_history` returns it.
+    path : str or Path
+        PNG to write.
+    title : str
+    corner_gain : float
+        The -3 dB line drawn on the gain panels.
+    """
+    plt = _pyplot()
+    fig, axes = plt.subplots(len(panels), 2, figsize=(11, 3.4 * len(panels)), squeeze=False)
+    for (name, tires), (ax_t, ax_f) in zip(panels, axes):
+        first = next(iter(tires.values()))
+        ax_t.plot(first["t_rel_s"], 1000 * first["z_step_m"], color="0.6", lw=3, label="step (road under the hub)")
+        for i, (tire, h) in enumerate(tires.items()):
+            color = f"C{i % 10}"
+            ax_t.plot(h["t_rel_s"], 1000 * h["z_eff_m"], color=color, lw=1.4, marker=".", ms=3, label=tire)
+            ax_f.plot(h["f_Hz"], h["gain"], color=color, lw=1.4, label=tire)
+        touch = float(first["touch_s"])
+        if np.isfinite(touch):
+            ax_t.axvline(touch, color="k", ls=":", lw=1, label="rigid wheel touches the edge (-L/v)")
+        span = max(0.25, 4 * abs(touch) if np.isfinite(touch) else 0.25)
+        ax_t.set_xlim(-span, span)
+        ax_t.set_xlabel("time from the hub passing the edge [s]")
+        ax_t.set_ylabel("equivalent road z_eff [mm]")
+        ax_t.set_title(f"{name}: input in time", fontsize=9)
+        ax_t.legend(fontsize=7)
+        ax_f.axhline(corner_gain, color="k", ls="--", lw=1, label="-3 dB")
+        ax_f.set_ylim(0.0, max(1.2, float(np.nanmax([np.nanmax(h["gain"]) for h in tires.values()])) * 1.05))
+        ax_f.set_xlim(0.0, float(first["f_Hz"][-1]))
+        ax_f.set_xlabel("frequency [Hz] (to the control rate's Nyquist frequency)")
+        ax_f.set_ylabel("gain |Z_eff| / |Z_step| [-]")
+        ax_f.set_title(f"{name}: gain over the step", fontsize=9)
+        ax_f.legend(fontsize=7)
+        for ax in (ax_t, ax_f):
+            ax.grid(True, alpha=0.3)
+    fig.suptitle("\n".join(textwrap.wrap(title, 110)), fontsize=10)
+    fig.tight_layout()
+    return _save(fig, Path(path))
+
+
 def road_profiles(
     profiles: Sequence[tuple[str, np.ndarray, np.ndarray]],
     path: str | Path,
