@@ -97,3 +97,23 @@ def test_bad_grids_are_input_errors(tmp_path, grid, needle):
     base = GRID.split("[grid]")[0]
     with pytest.raises(InputError, match=needle.replace("(", r"\(").replace(")", r"\)").replace("[", r"\[")):
         _load(tmp_path, base + grid)
+
+
+def test_tires_are_a_study_dimension(tmp_path):
+    """``tires = [...]`` runs every (vehicle, road, speed) on each tire model, each with
+    its own passive and reference runs, the rows labelled by tire; bad tires are refused."""
+    base = GRID.split("[grid]")[0].replace('roads = ["perryman3"]', 'roads = ["curb"]')
+    study = _load(tmp_path, base + 'tires = ["ideal", "contact"]\n')
+    assert study.tires == ("ideal", "contact")
+    # 2 speeds x 2 tires x (passive + lqr), the lqr also the reference
+    assert study.n_runs == 2 * 2 * 2 == len({k for g in study.groups() for k in g.keys()})
+    assert {g.tire for g in study.groups()} == {"ideal", "contact"}
+    for text, needle in [
+        ('tires = ["ideal", "slick"]\n', "unknown tire 'slick'"),
+        ('tires = "contact"\n', "must be an array"),
+        ("tires = [1]\n", "must be a tire model's name"),
+        ('tires = ["contact", "contact"]\n', "listed once each"),
+        ('tires = ["contact"]\nplant = "rig"\n', "the test rig carries the idealized tire"),
+    ]:
+        with pytest.raises(InputError, match=needle.replace("(", r"\(").replace(")", r"\)").replace("[", r"\[")):
+            _load(tmp_path, base + text)

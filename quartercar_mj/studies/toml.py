@@ -53,6 +53,7 @@ _TOML_KEYS = {
     "latency_ticks",
     "loss_rate",
     "plant_options",
+    "tires",
 }
 
 # Most runs a study file may ask for (its grid's product, checked before anything runs).
@@ -198,11 +199,14 @@ def study_from_toml(path: str | Path, allow_modules: Collection[str] = ()) -> St
     n_roads = len(data["roads"]) if isinstance(data["roads"], list) else 1
     n_vehicle_cells = math.prod(len(values) for _, values in vehicle_axes)
     n_controller_cells = math.prod(len(values) for _, values in controller_axes)
-    size = len(names) * n_vehicle_cells * n_roads * n_speeds * max(len(seeds), 1) * n_ctrl * n_controller_cells
+    n_tires = len(data["tires"]) if isinstance(data.get("tires"), list) else 1
+    size = (
+        len(names) * n_vehicle_cells * n_roads * n_speeds * max(len(seeds), 1) * n_tires * n_ctrl * n_controller_cells
+    )
     if size > MAX_STUDY_RUNS:
         raise InputError(
             f"study file {str(p)!r} asks for {size:,} runs (vehicles x vehicle grid x roads x speeds x seeds x "
-            f"controllers x controller grid), more than {MAX_STUDY_RUNS:,}; split it"
+            f"tires x controllers x controller grid), more than {MAX_STUDY_RUNS:,}; split it"
         )
     vehicle_cells, controller_cells = _product(vehicle_axes), _product(controller_axes)
     # Vehicle parameters are floats: 15000 and 15000.0 are one vehicle (and one spec key).
@@ -302,7 +306,17 @@ def study_from_toml(path: str | Path, allow_modules: Collection[str] = ()) -> St
         latency_ticks=data.get("latency_ticks", 0),
         loss_rate=data.get("loss_rate", 0.0),
         plant_options=_plant_options(data.get("plant_options", {})),
+        tires=tuple(_tires(data.get("tires", ["ideal"]))),
     )
+
+
+def _tires(value: Any) -> list[str]:
+    """``tires = ["ideal", "contact"]``: the tire models every (vehicle, road, speed) runs on."""
+    tires = _toml_list("tires", value)
+    for tire in tires:
+        if not isinstance(tire, str):
+            raise InputError(f"tire {tire!r} must be a tire model's name")
+    return tires
 
 
 def _plant_options(table: Any) -> PlantOptions:
