@@ -165,17 +165,11 @@ def _control(args: argparse.Namespace) -> int:
 
 
 def _map(args: argparse.Namespace) -> int:
-    import csv
-    import json
-
-    from ...atomic import atomic_dir
     from ...errors import InputError
     from ...hil.study import link_map
-    from ...integrity import write_sums
     from ...link import check_link
-    from ...record import jsonable, software_versions
     from ...spec import digest
-    from ...viz.link_map import link_map_figure
+    from ..hil_map import write_link_map
     from ..names import default_out
 
     if not 0 <= args.max_latency_ticks <= 100:
@@ -207,40 +201,7 @@ def _map(args: argparse.Namespace) -> int:
         f"{'rig' if first.plant == 'rig' else 'car'} {first.vehicle.name}, {first.road.kind}, {args.speed:g} m/s, "
         f"{first.duration_s:g} s, seed {first.seed}: J / J_open against the link"
     )
-    with atomic_dir(out, "hil-map", key, args.force) as tmp:
-        with open(tmp / "link-map.csv", "w", newline="", encoding="utf-8") as fh:
-            w = csv.writer(fh, lineterminator="\n")
-            w.writerow(
-                ["controller", "latency_ticks", "latency_s", "loss_rate", "J", "J_open", "J_over_J_open", "status"]
-            )
-            for pt in points:
-                w.writerow(
-                    [
-                        pt.controller,
-                        pt.latency_ticks,
-                        f"{pt.latency_ticks * first.control_dt_s:.6g}",
-                        f"{pt.loss_rate:g}",
-                        f"{pt.J:.10g}",
-                        f"{pt.J_open:.10g}",
-                        f"{pt.ratio:.10g}",
-                        pt.status,
-                    ]
-                )
-        record = {
-            "specs": [sp.to_dict() for sp in specs],
-            "spec_keys": [sp.key() for sp in specs],
-            "latencies_ticks": latencies,
-            "loss_rates": list(args.loss_rates),
-            "failed": [
-                f"{p.controller} latency {p.latency_ticks} loss {p.loss_rate:g}: {p.status}: {p.detail}"
-                for p in points
-                if p.status != "ok"
-            ],
-            "versions": software_versions(),
-        }
-        (tmp / "link-map.json").write_text(json.dumps(jsonable(record), indent=2) + "\n", encoding="utf-8")
-        link_map_figure(points, first.control_dt_s, title, tmp / "link-map.png")
-        write_sums(tmp)
+    write_link_map(out, key, args.force, specs, latencies, args.loss_rates, points, title)
     for name in args.controllers:
         mine = [p for p in points if p.controller == name]
         cells = ", ".join(
