@@ -465,9 +465,11 @@ def test_the_real_time_targets_latency_is_checked():
     applies the previous force until then, the blend over the step where the switch falls
     (the same impulse); the validation checks its effect on the objective. GPC explicit
     on the curb, identified with its own 0.02 m road and exact fit on 10 N guides
-    (``RigSpec()``), goes unstable with a 1 kHz target's 1 ms and stays within the 10 % with
-    the default 2 kHz target's 0.5 ms (the default plan's identification on the rig and the
-    light configuration's guides: 0.25 % at 1 kHz)."""
+    (``RigSpec()``), identifies on the late rig itself, as a physical rig identifies through
+    its target: its law takes the delay in, and the effect stays within the 10 % with the
+    default 2 kHz target's 0.5 ms and with a 1 kHz target's 1 ms (measured 0.91 % and
+    0.47 %). (It once read 67 x at 1 kHz: the late run had replayed the on-time rig's
+    experiment, which the experiment key now tells apart.)"""
     from quartercar_mj.plants.rig import build_rig
 
     plant = build_rig(represent(LIGHT, RigSpec()), RigSpec())
@@ -495,7 +497,8 @@ def test_the_real_time_targets_latency_is_checked():
     fast = {c.name: c for c in validate_rig(LIGHT, RigSpec(), plan).checks if c.name == name}[name]
     slow = {c.name: c for c in validate_rig(LIGHT, RigSpec(sample_rate_Hz=1000.0), plan).checks if c.name == name}
     assert fast.passed and "0.5 ms late" in fast.note
-    assert not slow[name].passed and "1 ms late" in slow[name].note
+    assert slow[name].passed and "1 ms late" in slow[name].note
+    assert 0.0 < fast.measured and 0.0 < slow[name].measured  # the delay acts: never the same run
 
 
 @pytest.mark.slow
