@@ -72,8 +72,17 @@ def piecewise_linear(xs: np.ndarray, zs: np.ndarray):
     return height, slope
 
 
+def linear_piece(xs: np.ndarray, zs: np.ndarray, x_m: float):
+    """The interpolant's straight piece through ``x_m``: ``(x0, z0, slope)``, so that
+    ``z_r(x) = z0 + slope (x - x0)`` on the whole piece (beyond the ends: the end piece)."""
+    i = int(np.clip(np.searchsorted(xs, x_m, side="right") - 1, 0, xs.size - 2))
+    return float(xs[i]), float(zs[i]), float((zs[i + 1] - zs[i]) / (xs[i + 1] - xs[i]))
+
+
 def road_functions(spec: RunSpec):
-    """``z_r(x)``, ``dz_r/dx (x)``, the profile's kinks [m] and its jumps ``(x, dz)``."""
+    """``z_r(x)``, ``dz_r/dx (x)``, the profile's kinks [m] and its jumps ``(x, dz)``.
+
+    With kinks the road is a linear interpolant through them and ``xs`` are its points."""
     road = spec.road
     if road.kind == "sine":
         k, a = 2 * np.pi / road.sine_wavelength_m, road.sine_amplitude_m
@@ -104,6 +113,8 @@ def ode_reference(spec: RunSpec, controller=None):
         veh.c_u_Nspm,
     )
     z_r, slope, kinks_m, jumps_m = road_functions(spec)
+    kinks_m = np.asarray(kinks_m, float)
+    kinks_z = z_r(kinks_m)
     n = spec.n_ticks
     t_tick = dt * np.arange(n + 1)
     jump_times = {x / v: dz for x, dz in jumps_m if x / v < t_tick[-1]}
@@ -116,18 +127,34 @@ def ode_reference(spec: RunSpec, controller=None):
         tire = ku * (zu - z_r(v * t)) + cu * (vu - v * slope(v * t))
         return [vs, (u - susp) / ms, vu, (susp - tire - u) / mu]
 
+    def rhs_on_piece(t, x, u, x0, z0, s):
+        """``rhs`` between two kinks, where the road is the straight piece ``z0 + s (x - x0)``:
+        the same equations, without a table look-up per evaluation (Perryman 3 has a kink
+        every centimetre, so most of the reference's time was those look-ups)."""
+        zs, vs, zu, vu = x
+        susp = ks * (zs - zu) + cs * (vs - vu)
+        tire = ku * (zu - (z0 + s * (v * t - x0))) + cu * (vu - v * s)
+        return [vs, (u - susp) / ms, vu, (susp - tire - u) / mu]
+
     def accel(x, u):
         return (u - ks * (x[0] - x[2]) - cs * (x[1] - x[3])) / ms
 
     def integrate(x, t0, t1, u):
         """From t0 to t1 with the force u, restarting at every kink and jump in between."""
-        kinks_t = np.asarray(kinks_m, float) / v
+        kinks_t = kinks_m / v
         cuts = sorted({t0, t1, *(t for t in jump_times if t0 < t < t1)} | set(kinks_t[(kinks_t > t0) & (kinks_t < t1)]))
         for a, b in zip(cuts[:-1], cuts[1:]):
             if a in jump_times:
                 x = x.copy()
                 x[3] += cu * jump_times[a] / mu  # the tire damper's impulse on the hub
-            x = solve_ivp(rhs, (a, b), x, method="DOP853", rtol=RTOL, atol=ATOL, args=(u,)).y[:, -1]
+            if kinks_m.size:
+                # The piece is the one holding the interval's middle: a and b are its ends
+                # (or inside it), whatever the rounding of v * a against the kink.
+                piece = linear_piece(kinks_m, kinks_z, v * (a + b) / 2)
+                fun, args = rhs_on_piece, (u, *piece)
+            else:
+                fun, args = rhs, (u,)
+            x = solve_ivp(fun, (a, b), x, method="DOP853", rtol=RTOL, atol=ATOL, args=args).y[:, -1]
         return x
 
     x, u = np.zeros(4), 0.0
@@ -172,7 +199,8 @@ def compare(spec: RunSpec, controller_name: str = "passive"):
     "road,speed",
     # 5 ms by default: the sine up to its 10 Hz edge, Perryman 3 up to 40 m/s; 2.5 ms: the
     # 20 m/s sine and the road CSV (spec.ideal_physics_dt_s).
-    # The sines are the fast tier; the road CSV and Perryman 3 (up to 2 min each) the full one.
+    # The sines are the fast tier; the road CSV and Perryman 3 (about 3 s each on 2 cores, one
+    # solve_ivp call per centimetre of Perryman 3) the full one.
     [("sine", 5.0), ("sine", 10.0), ("sine", 20.0)]
     + [
         pytest.param(road, speed, marks=pytest.mark.slow)
