@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import re
 import shlex
+import shutil
 import sys
 import types
 from dataclasses import dataclass
@@ -143,12 +144,23 @@ def test_the_readme_has_a_quick_tour_of_the_three_flows():
 
 @pytest.mark.slow
 @pytest.mark.timeout(1800)
-def test_the_readmes_quick_tour_runs(tmp_path, monkeypatch):
+def test_the_readmes_quick_tour_runs(tmp_path, monkeypatch, quick_out):
     """Every command of the README's quick tour, as written, in a scratch folder (logs/...
-    paths land under it); each exits 0 and writes what the README shows."""
+    paths land under it); each exits 0 and writes what the README shows.
+
+    The tour's ``reproduce --quick`` is the session's :func:`quick_out` run (tests/conftest.py:
+    the same study, into a fresh folder, checked by tests/test_reproduction.py); here its
+    folder starts as a copy of that one, so the command resumes it and must rewrite the same
+    results instead of running the quick study a second time."""
     monkeypatch.chdir(tmp_path)
-    for argv in _readme_tour():
+    tour = _readme_tour()
+    (reproduce,) = [argv for argv in tour if argv[0] == "reproduce"]
+    assert "--quick" in reproduce
+    reproduce_out = tmp_path / reproduce[reproduce.index("--out") + 1]
+    shutil.copytree(quick_out, reproduce_out)
+    for argv in tour:
         assert cli.main(argv) == 0, argv
+    assert (reproduce_out / "results.csv").read_bytes() == (quick_out / "results.csv").read_bytes()
     assert (tmp_path / "logs" / "tour-tires" / "history-lqr-10mps.png").stat().st_size > 10_000
     assert (tmp_path / "logs" / "demo.png").stat().st_size > 10_000
     assert {"VALIDATION.md", "rig.toml", "envelope.png"} <= {p.name for p in (tmp_path / "logs" / "tour-rig").iterdir()}

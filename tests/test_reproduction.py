@@ -4,6 +4,7 @@ import csv
 import math
 import os
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -25,13 +26,6 @@ from quartercar_mj.studies.compare import compare_files, read_table
 QUICK_TIMEOUT = pytest.mark.timeout(1800)
 ROOT = Path(__file__).resolve().parent.parent
 DATA = Path(__file__).parent / "data"
-
-
-@pytest.fixture(scope="module")
-def quick_out(tmp_path_factory):
-    out = tmp_path_factory.mktemp("reproduce") / "quick"
-    assert cli.main(["reproduce", "--quick", "--out", str(out), "--no-progress"]) == 0
-    return out
 
 
 def read_rows(path):
@@ -164,10 +158,13 @@ def test_quick_results_are_byte_identical_run_to_run(quick_out, tmp_path):
 
 @QUICK_TIMEOUT
 def test_reproduce_resumes_and_is_deterministic(quick_out, tmp_path):
-    """A second run finds every case in the store and rewrites an identical results table."""
+    """A second run finds every case in the store and rewrites an identical results table
+    (in a copy of the folder: ``quick_out`` is shared, read only)."""
     before = (quick_out / "results.csv").read_bytes()
-    assert cli.main(["reproduce", "--quick", "--out", str(quick_out), "--no-progress"]) == 0
-    assert (quick_out / "results.csv").read_bytes() == before
+    again = tmp_path / "quick"
+    shutil.copytree(quick_out, again)
+    assert cli.main(["reproduce", "--quick", "--out", str(again), "--no-progress"]) == 0
+    assert (again / "results.csv").read_bytes() == before
 
 
 def test_claims_follow_the_numbers():
