@@ -336,10 +336,13 @@ class RemoteController(Controller):
         SafeStop
             A BYE was queued.
         """
-        while True:
+        # select, not MSG_DONTWAIT: the handshake left the socket a timeout, and Python waits
+        # that long for a socket with a timeout to be readable before the call, whatever the
+        # flags (a killed controller's stop came up to --wait seconds late).
+        while select.select([self.sock], [], [], 0.0)[0]:
             try:
-                data = self.sock.recv(65536, socket.MSG_DONTWAIT)
-            except OSError:  # the queue empty (BlockingIOError) or another error: no BYE
+                data = self.sock.recv(65536)
+            except OSError:  # the error that made the socket readable: no BYE
                 return
             try:
                 if wire.header(data)[0] == wire.BYE:
