@@ -4,12 +4,14 @@ Collected for real (``pytest --collect-only``), so the markers and the slow fixt
 ``tests/conftest.py`` are applied as in a run. Two rules: every test module keeps at least
 one fast test, and the fast test modules' imports reach every module of the package
 (through the project's own import graph, ``tests/test_layers.py``). Both collect the suite
-in a subprocess (about 10 s each), so they belong to the full tier themselves.
+in a subprocess (about 10 s each), so they belong to the full tier themselves; each tier is
+collected once per process, and both tests are one xdist group so that one process serves both.
 """
 
 from __future__ import annotations
 
 import ast
+import functools
 import subprocess
 import sys
 from pathlib import Path
@@ -20,6 +22,7 @@ from test_layers import import_graph
 ROOT = Path(__file__).resolve().parent.parent
 
 
+@functools.cache
 def collected(marker: str) -> list[str]:
     cmd = [sys.executable, "-m", "pytest", "--collect-only", "-q", "-p", "no:cacheprovider", "-m", marker, "tests"]
     done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, check=False)
@@ -28,6 +31,7 @@ def collected(marker: str) -> list[str]:
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("tiers")
 def test_every_test_module_has_fast_tests_and_the_full_tier_is_larger():
     fast = collected("not slow")
     slow = collected("slow")
@@ -62,6 +66,7 @@ def _named_by_string(module: str, path: Path, files: dict[str, Path]) -> set[str
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("tiers")
 def test_the_fast_tier_reaches_every_module():
     graph, files = import_graph(ROOT)
     fast_files = {n.split("::")[0] for n in collected("not slow")}
