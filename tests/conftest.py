@@ -3,7 +3,8 @@
 ``make test`` runs every test; ``make test-fast`` (``pytest -m "not slow"``) the fast tier,
 under a minute on a 2-core machine. A test is in the full tier only when it is marked
 ``@pytest.mark.slow`` or uses a fixture of :data:`SLOW_FIXTURES` (a whole study run once
-per module). ``tests/test_tiers.py`` holds that the fast tier still reaches every module.
+per session or module). ``tests/test_tiers.py`` holds that the fast tier still reaches every
+module. docs/performance.md (Command wall times) has what the suite takes and why.
 """
 
 import os
