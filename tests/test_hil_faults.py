@@ -170,10 +170,21 @@ def test_the_controller_exits_when_the_plant_is_gone(vanish):
 # The two commands as processes: Ctrl-C and SIGKILL.
 
 
+def _sigint_default() -> None:
+    """In the child: SIGINT at its default, whatever this test runner was started with (a
+    job started with ``&`` by a shell without job control ignores SIGINT, and its children
+    inherit that: their Ctrl-C would never arrive)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start(tmp_path, *serve_options):
     serve, port = _serve(tmp_path, "--duration", "30", "--out", "hil", *serve_options)
     control = subprocess.Popen(
-        [*QC, "hil", "control", "--port", str(port)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        [*QC, "hil", "control", "--port", str(port)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=_sigint_default,
     )
     assert serve.stdout is not None
     line = serve.stdout.readline()

@@ -116,8 +116,15 @@ def _sweep(tmp_path: Path, seconds: float, speeds: str) -> subprocess.Popen:
     )
     cmd = [sys.executable, "-m", "quartercar_mj", "sweep", str(toml), "--out", str(tmp_path / "out"), "--workers", "2"]
     cmd += ["--allow-module", "fault_laws"]
+    # SIGINT at its default in the child, whatever this runner was started with (a job
+    # started with "&" by a shell without job control ignores SIGINT, and children inherit it).
     return subprocess.Popen(
-        [*cmd, "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+        [*cmd, "--no-progress"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
 
 
