@@ -130,6 +130,19 @@ def test_identification_observes_the_road_rate_as_the_main_run_does():
         assert np.allclose(zd[1:], np.diff(z) / 0.01, rtol=1e-12, atol=1e-12)
 
 
+@pytest.fixture(autouse=True)
+def _fresh_caches():
+    """Every test starts with the process's caches empty: what an earlier test in the
+    same worker identified must not be copied or replayed into this one's counts."""
+    from quartercar_mj.identification import EXPERIMENTS, IDENTIFIED
+
+    EXPERIMENTS.clear()
+    IDENTIFIED.clear()
+    yield
+    EXPERIMENTS.clear()
+    IDENTIFIED.clear()
+
+
 def _gpc_run(road, speed, **options):
     spec = RunSpec(
         vehicle=vehicle("light"),
