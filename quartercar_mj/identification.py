@@ -14,7 +14,7 @@ import dataclasses
 import json
 from collections import OrderedDict
 from collections.abc import Hashable
-from typing import Any
+from typing import Any, Generic, TypeVar
 
 import numpy as np
 
@@ -58,7 +58,37 @@ def disturbance_road(
     raise InputError(f"unknown identification disturbance {req.disturbance!r}")
 
 
-class ExperimentCache:
+K = TypeVar("K", bound=Hashable)
+V = TypeVar("V")
+
+
+class LruCache(Generic[K, V]):
+    """Entries by key, the least recently used dropped beyond :attr:`max_entries`, with the
+    counts of hits and misses its user keeps."""
+
+    def __init__(self, max_entries: int = 64) -> None:
+        self.max_entries = max_entries
+        self._entries: OrderedDict[K, V] = OrderedDict()
+        self.hits = self.misses = 0
+
+    def get(self, key: K) -> V | None:
+        entry = self._entries.get(key)
+        if entry is not None:
+            self._entries.move_to_end(key)
+        return entry
+
+    def put(self, key: K, entry: V) -> None:
+        self._entries[key] = entry
+        self._entries.move_to_end(key)
+        while len(self._entries) > self.max_entries:
+            self._entries.popitem(last=False)
+
+    def clear(self) -> None:
+        self._entries.clear()
+        self.hits = self.misses = 0
+
+
+class ExperimentCache(LruCache[str, list[tuple[Observation, float]]]):
     """Identification experiments already run in this process, for replay.
 
     An experiment's sensor readings depend on the plant, the road disturbance, the seed
@@ -70,33 +100,12 @@ class ExperimentCache:
     entries go beyond :attr:`max_entries`.
     """
 
-    def __init__(self, max_entries: int = 64) -> None:
-        self.max_entries = max_entries
-        self._entries: OrderedDict[str, list[tuple[Observation, float]]] = OrderedDict()
-        self.hits = self.misses = 0
-
-    def get(self, key: str) -> list[tuple[Observation, float]] | None:
-        entry = self._entries.get(key)
-        if entry is not None:
-            self._entries.move_to_end(key)
-        return entry
-
-    def put(self, key: str, entry: list[tuple[Observation, float]]) -> None:
-        self._entries[key] = entry
-        self._entries.move_to_end(key)
-        while len(self._entries) > self.max_entries:
-            self._entries.popitem(last=False)
-
-    def clear(self) -> None:
-        self._entries.clear()
-        self.hits = self.misses = 0
-
 
 #: The process's cache (each worker of a study has its own).
 EXPERIMENTS = ExperimentCache()
 
 
-class IdentifiedCache:
+class IdentifiedCache(LruCache[tuple[Hashable, str], Controller]):
     """Controllers as their identification left them, for copies.
 
     A built-in controller's state after :meth:`~Controller.finish_identification` is a
@@ -110,27 +119,6 @@ class IdentifiedCache:
     data cannot support are not kept (they raise each time). Least recently used entries go
     beyond :attr:`max_entries`.
     """
-
-    def __init__(self, max_entries: int = 64) -> None:
-        self.max_entries = max_entries
-        self._entries: OrderedDict[tuple[Hashable, str], Controller] = OrderedDict()
-        self.hits = self.misses = 0
-
-    def get(self, key: tuple[Hashable, str]) -> Controller | None:
-        entry = self._entries.get(key)
-        if entry is not None:
-            self._entries.move_to_end(key)
-        return entry
-
-    def put(self, key: tuple[Hashable, str], ctrl: Controller) -> None:
-        self._entries[key] = ctrl
-        self._entries.move_to_end(key)
-        while len(self._entries) > self.max_entries:
-            self._entries.popitem(last=False)
-
-    def clear(self) -> None:
-        self._entries.clear()
-        self.hits = self.misses = 0
 
 
 #: The process's identified controllers (each worker of a study has its own).

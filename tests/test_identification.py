@@ -143,15 +143,21 @@ def _fresh_caches():
     IDENTIFIED.clear()
 
 
-def _gpc_run(road, speed, **options):
-    spec = RunSpec(
+def _gpc_spec(road="curb", speed=10.0, **fields):
+    """A 1 s GPC explicit run of the light car (``fields``: RunSpec's, e.g. the plant)."""
+    return RunSpec(
         vehicle=vehicle("light"),
         road=RoadSpec(road),
         speed_mps=speed,
         duration_s=1.0,
-        controller=ControllerSpec(name="gpc-explicit", **options),
+        controller=ControllerSpec(name="gpc-explicit"),
+        **fields,
     )
-    return sim.simulate(spec)
+
+
+def _gpc_run(road, speed, **options):
+    spec = _gpc_spec(road, speed)
+    return sim.simulate(dataclasses.replace(spec, controller=ControllerSpec(name="gpc-explicit", **options)))
 
 
 def test_integral_of_each_disturbance_is_its_running_integral():
@@ -218,13 +224,7 @@ def test_controller_behind_a_link_or_given_as_an_object_is_never_copied():
     from quartercar_mj.registry import make_controller
 
     IDENTIFIED.clear()
-    spec = RunSpec(
-        vehicle=vehicle("light"),
-        road=RoadSpec("curb"),
-        speed_mps=10.0,
-        duration_s=1.0,
-        controller=ControllerSpec(name="gpc-explicit"),
-    )
+    spec = _gpc_spec()
     sim.simulate(spec, controller=make_controller(spec.controller, spec.vehicle, spec.control_dt_s))
     sim.simulate(spec, controller=make_controller(spec.controller, spec.vehicle, spec.control_dt_s))
     sim.simulate(dataclasses.replace(spec, latency_ticks=1))
@@ -242,13 +242,7 @@ def test_experiment_of_a_lagged_actuator_is_its_own():
 
     EXPERIMENTS.clear()
     IDENTIFIED.clear()
-    spec = RunSpec(
-        vehicle=vehicle("light"),
-        road=RoadSpec("curb"),
-        speed_mps=10.0,
-        duration_s=1.0,
-        controller=ControllerSpec(name="gpc-explicit"),
-    )
+    spec = _gpc_spec()
     lagged = dataclasses.replace(spec, plant_options=PlantOptions(actuator_bandwidth_Hz=5.0))
     sim.simulate(spec)
     after = sim.simulate(lagged)
@@ -282,14 +276,7 @@ def test_late_rig_identifies_on_its_own_late_plant():
     from quartercar_mj.identification import EXPERIMENTS, IDENTIFIED
     from quartercar_mj.plants.build import build_plant
 
-    spec = RunSpec(
-        vehicle=vehicle("light"),
-        road=RoadSpec("curb"),
-        speed_mps=10.0,
-        duration_s=0.5,
-        controller=ControllerSpec(name="gpc-explicit"),
-        plant="rig",
-    )
+    spec = dataclasses.replace(_gpc_spec(plant="rig"), duration_s=0.5)
 
     def late_run():
         plant = build_plant(spec)
