@@ -81,6 +81,7 @@ def _kernel():
         cmd,
         ff_rec,
         divergence_limit,
+        forces,
     ):
         n_taps, n_force, n_obs = taps.shape[0], force_taps.shape[0], taps.shape[1]
         for k in range(k0, n):
@@ -114,6 +115,8 @@ def _kernel():
             for j in range(n_preview):
                 ff += preview[j] * z_tick[k + 1 + j]
             u += ff
+            if forces.shape[0]:
+                u += forces[k]  # a prescribed force (the law is then zero)
             if not np.isfinite(u):
                 return NONFINITE, k
             cmd[k] = u

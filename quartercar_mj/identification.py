@@ -4,7 +4,11 @@ Measured, not computed: the controller's excitation drives the same plant as the
 run, over a road disturbance prescribed in time, and the controller fits its model to
 what the sensors read (report section 4.3; docs/decisions.md#id-run). The experiment does
 not depend on the main run's road or speed, so a process runs each distinct one once and
-replays it to the next controller that asks for it (:class:`ExperimentCache`).
+replays it to the next controller that asks for it (:class:`ExperimentCache`). A controller
+whose excitation is open loop (:meth:`~Controller.identification_forces`: GPC's seeded
+white force) has its experiment run in the compiled loop with those forces prescribed
+(:func:`~quartercar_mj.loop.drive_prescribed`) and fed to it afterwards: the same data
+to the bit, without a Python call per tick.
 """
 
 from __future__ import annotations
@@ -21,7 +25,7 @@ import numpy as np
 from .controllers import Controller, DesignError, IdentificationRequest, Observation
 from .errors import InputError
 from .integrity import sha256_of
-from .loop import drive
+from .loop import drive, drive_prescribed
 from .plants.base import Plant
 from .road_sampling import RoadInput
 from .roads import linear_integral
@@ -300,6 +304,16 @@ def run_identification(
             substeps=sub,
         )
         plant.reset()
+        ran = _compiled_experiment(plant, ctrl, road, spec.seed, n, sub, dt_c, n_prev, spec.vehicle.actuator_limit_N)
+        if ran is not None:
+            plant.reset()
+            if cache is not None:
+                assert key is not None  # computed whenever there is a cache
+                cache.misses += 1
+                cache.put(key, ran)
+            _finish(ctrl)
+            return
+        plant.reset()
         ctrl.begin_identification(spec.seed)
         recorder = _Recorder(ctrl)
         # The experiment stands still: the disturbance is prescribed in time (speed 0).
@@ -320,7 +334,50 @@ def run_identification(
             assert key is not None  # computed whenever there is a cache
             cache.misses += 1
             cache.put(key, recorder.seen)
+    _finish(ctrl)
+
+
+def _finish(ctrl: Controller) -> None:
+    """The controller's fit to its experiment, a refusal as an :class:`InputError`."""
     try:
         ctrl.finish_identification()
     except DesignError as exc:  # the data cannot support the controller's model
         raise InputError(str(exc)) from None
+
+
+def _compiled_experiment(
+    plant: Plant,
+    ctrl: Controller,
+    road: RoadInput,
+    seed: int,
+    n: int,
+    sub: int,
+    dt_c: float,
+    n_prev: int,
+    limit_N: float,
+) -> list[tuple[Observation, float]] | None:
+    """The experiment with the controller's open-loop excitation prescribed, in compiled
+    code, then fed to the controller (:func:`_replay`): what it observed and commanded at
+    each tick, the controller left as the Python experiment leaves it. ``None`` (the
+    controller reset, the plant as it was) where the controller declares no open-loop
+    excitation (:meth:`~Controller.identification_forces`), the compiled loop does not
+    run this plant, or the controller commands other forces than it declared."""
+    forces = ctrl.identification_forces(seed, n)
+    if forces is None:
+        return None
+    out = drive_prescribed(plant, road, forces, n_ticks=n, substeps=sub, control_dt_s=dt_c, force_limit_N=limit_N)
+    if out is None:
+        return None
+    # The observations as the Python loop builds them (loop._drive_python), to the bit.
+    rows = out.measured[:, :5].tolist()
+    z_tick = road.z_tick_m
+    z_l, zd_l = z_tick[: n + 1].tolist(), road.zd_tick_mps[:n].tolist()
+    entry = []
+    for k, u in enumerate(out.command_N.tolist()):
+        z_s, zd_s, zdd_s, z_u, zd_u = rows[k]
+        obs = Observation(k * dt_c, z_s, zd_s, zdd_s, z_u, zd_u, z_l[k], zd_l[k], z_tick[k + 1 : k + 1 + n_prev], 0.0)
+        entry.append((obs, u))
+    if _replay(ctrl, seed, entry):
+        return entry
+    ctrl.reset()  # it did not command what it declared: the experiment runs in Python
+    return None

@@ -246,7 +246,7 @@ def drive(
         fast = _compiled_parts(plant, ctrl, road, n, sub, n_preview)
         if fast is not None:
             with autoreset_off(plant.model):
-                return _drive_compiled(plant, ctrl, fast, road, n, sub, dt_c, lim, n_preview, record_internals)
+                return _drive_compiled(plant, ctrl.name, fast, road, n, sub, dt_c, lim, n_preview, record_internals)
     with autoreset_off(plant.model):
         return _drive_python(plant, ctrl, road, n, sub, dt_c, speed_mps, lim, n_preview, record_internals, sensors)
 
@@ -530,8 +530,60 @@ def compiled_preconditions(
     return CompiledPlan(io, law, program, line)
 
 
-def _drive_compiled(plant, ctrl, plan, road, n, sub, dt_c, lim, n_preview, record_internals) -> TickRecord:
-    """:func:`drive` in compiled code for a :class:`~controllers.base.LinearLaw`."""
+def drive_prescribed(
+    plant: Plant,
+    road: RoadInput,
+    forces_N: np.ndarray,
+    *,
+    n_ticks: int,
+    substeps: int,
+    control_dt_s: float,
+    force_limit_N: float,
+) -> TickRecord | None:
+    """Step ``plant`` with a force prescribed for each tick, in compiled code.
+
+    The same loop as :func:`drive` with a controller that commands ``forces_N[k]`` at tick
+    ``k`` whatever it observes (its ``cmd`` is ``forces_N``; the plant gets them clipped
+    to ``+-force_limit_N``), tick for tick and to the bit, without a Python call per tick.
+
+    Parameters
+    ----------
+    plant, road, n_ticks, substeps, control_dt_s, force_limit_N
+        As for :func:`drive` (no preview).
+    forces_N : ndarray, shape (n_ticks,)
+        The command [N] at each tick.
+
+    Returns
+    -------
+    TickRecord or None
+        The record (no internals), or ``None`` where the compiled loop does not run this
+        plant (it offers no :meth:`Plant.compiled_io`, or Numba is missing): the caller then
+        drives it from Python.
+
+    Raises
+    ------
+    UnstableRunError
+        As :func:`drive`, or a non-finite prescribed force.
+    """
+    from . import compiled
+
+    forces = np.ascontiguousarray(forces_N, float)
+    if forces.shape != (n_ticks,):
+        raise ValueError(f"forces_N has shape {forces.shape}, expected ({n_ticks},)")
+    io = plant.compiled_io()
+    if io is None or not compiled.available():
+        return None
+    zero = LinearLaw(np.zeros((1, len(OBSERVED))), np.zeros(0), np.zeros(len(OBSERVED)), np.zeros(0))
+    plan = compiled_preconditions(plant, io, zero, road, n_ticks, substeps, 0)
+    with autoreset_off(plant.model):
+        return _drive_compiled(
+            plant, "prescribed force", plan, road, n_ticks, substeps, control_dt_s, force_limit_N, 0, False, forces
+        )
+
+
+def _drive_compiled(plant, name, plan, road, n, sub, dt_c, lim, n_preview, record_internals, forces=None) -> TickRecord:
+    """:func:`drive` in compiled code for a :class:`~controllers.base.LinearLaw` (plus,
+    with ``forces``, that force at each tick; ``name`` is the controller's, for errors)."""
     from . import compiled
 
     io, law = plan.io, plan.law
@@ -555,6 +607,7 @@ def _drive_compiled(plant, ctrl, plan, road, n, sub, dt_c, lim, n_preview, recor
     z_tick = np.ascontiguousarray(road.z_tick_m, float)
     zd_tick = np.ascontiguousarray(road.zd_tick_mps, float)
     ticks = compiled.kernel()
+    no_forces = np.zeros(0)
     k = 0
     while k < n:
         # In chunks: Python sees a Ctrl-C (and any signal) only between the kernel's calls.
@@ -564,13 +617,14 @@ def _drive_compiled(plant, ctrl, plan, road, n, sub, dt_c, lim, n_preview, recor
             d.qpos, d.qvel, d.qfrc_applied, io.road_qpos, io.road_dof, q_whole, v_whole, f_vals,
             whole, stop, z_tick, zd_tick, n_preview, law.taps, law.force_taps, law.feedforward_taps,
             law.preview, law.force_limit_N, lim, obs_hist, force_hist, rec, cmd, ff_rec, DIVERGENCE_LIMIT_M,
+            no_forces if forces is None else forces,
         )  # fmt: skip
         if code == compiled.DONE:
             continue
         if code == compiled.DIVERGED:
             raise diverged(d, k * dt_c, rec[k, 0], rec[k, 3])
         if code == compiled.NONFINITE:
-            raise UnstableRunError(f"controller {ctrl.name!r} returned a non-finite force at t={k * dt_c:.3f} s")
+            raise UnstableRunError(f"controller {name!r} returned a non-finite force at t={k * dt_c:.3f} s")
         # A tick with a road jump: its steps in Python, as drive() steps them.
         rec[k, FORCE] = _split_tick(m, d, plant, road, k * sub, sub, h)
         k += 1

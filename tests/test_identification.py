@@ -294,3 +294,83 @@ def test_late_rig_identifies_on_its_own_late_plant():
     assert after.controller_info == alone.controller_info
     EXPERIMENTS.clear()
     IDENTIFIED.clear()
+
+
+def _experiment(spec, declare=None):
+    """(the experiment's entry, the controller's describe()) of one identification of
+    ``spec``'s controller; ``declare`` overrides the forces it declares (None: its own)."""
+    from quartercar_mj.identification import ExperimentCache, run_identification
+    from quartercar_mj.registry import make_controller
+
+    ctrl = make_controller(spec.controller, spec.vehicle, spec.control_dt_s)
+    ctrl.reset()
+    if declare is not None:
+        ctrl.identification_forces = declare
+    cache = ExperimentCache()
+    run_identification(spec, sim.build_plant(spec), ctrl, ctrl.identification_request, cache)
+    ((entry,),) = [list(cache._entries.values())]
+    return entry, ctrl.describe()
+
+
+def _same_entries(a, b):
+    fields = [f.name for f in dataclasses.fields(a[0][0])]
+    return len(a) == len(b) and all(
+        u == v and all(np.array_equal(getattr(oa, f), getattr(ob, f)) for f in fields)
+        for (oa, u), (ob, v) in zip(a, b, strict=True)
+    )
+
+
+@pytest.mark.parametrize("name", ["gpc-explicit", "gpc-preview"])
+def test_compiled_experiment_is_the_python_experiment_to_the_bit(name):
+    """A GPC's excitation is open loop, so its experiment runs with the forces prescribed in
+    compiled code and is fed to the controller afterwards: every observation and command,
+    and the identified law, equal those of the experiment that calls the controller every
+    tick (the Python loop, forced here by declaring no forces)."""
+    from quartercar_mj.registry import make_controller
+
+    spec = dataclasses.replace(_gpc_spec(), controller=ControllerSpec(name=name))
+    compiled, law = _experiment(spec)
+    python, python_law = _experiment(spec, declare=lambda seed, n: None)
+    ctrl = make_controller(spec.controller, spec.vehicle, spec.control_dt_s)
+    assert len(compiled) == ctrl.identification_request.n_samples
+    assert compiled[0][0].preview_m.size == ctrl.preview_samples
+    assert _same_entries(compiled, python)
+    assert law == python_law
+
+
+def test_declared_forces_the_controller_does_not_command_are_not_taken():
+    """A controller that declares other forces than it commands gets the experiment run
+    calling it (the replay of the compiled one fails): the Python experiment's data."""
+    spec = _gpc_spec()
+    python, python_law = _experiment(spec, declare=lambda seed, n: None)
+    wrong, wrong_law = _experiment(spec, declare=lambda seed, n: np.full(n, 100.0))
+    assert _same_entries(wrong, python)
+    assert wrong_law == python_law
+
+
+def test_prescribed_forces_drive_the_plant_as_commanded():
+    """drive_prescribed: the command is the prescribed force and the actuator gives it
+    clipped to the limit (a constant 500 N on the car at rest moves the suspension the
+    static deflection F/k_s within the run, and a 1e6 N one is held at the limit)."""
+    from quartercar_mj.loop import FORCE, drive_prescribed
+    from quartercar_mj.road_sampling import RoadInput
+
+    spec = _gpc_spec()
+    plant = sim.build_plant(spec)
+    n, sub = 1000, spec.substeps
+    zero = lambda t: np.zeros_like(t)  # noqa: E731 (a flat road)
+    road = RoadInput.from_function(
+        zero, zero, np.zeros(n + 1), n_ticks=n, physics_dt_s=spec.physics_dt_s, control_dt_s=0.01, substeps=sub
+    )
+    lim = spec.vehicle.actuator_limit_N
+    forces = np.r_[np.full(n - 1, 500.0), 1e6]
+    plant.reset()
+    out = drive_prescribed(plant, road, forces, n_ticks=n, substeps=sub, control_dt_s=0.01, force_limit_N=lim)
+    assert np.array_equal(out.command_N, forces)
+    assert np.allclose(out.measured[1:-1, FORCE], 500.0) and out.measured[-1, FORCE] == lim
+    # At rest under 500 N the suspension spring takes it all (no gravity): 10 s is 14 decay
+    # times of the light car's body mode (zeta 0.17 at 1.3 Hz), so the rest is 1e-6 of it.
+    defl = out.measured[-2, 0] - out.measured[-2, 3]
+    assert defl == pytest.approx(500.0 / spec.vehicle.k_s_Npm, rel=1e-4)
+    with pytest.raises(ValueError, match="shape"):
+        drive_prescribed(plant, road, forces[:-1], n_ticks=n, substeps=sub, control_dt_s=0.01, force_limit_N=lim)

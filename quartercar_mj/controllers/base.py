@@ -281,6 +281,18 @@ class Controller(abc.ABC):
         """Fit to the experiment's data (after its last tick); default: nothing. May raise
         :class:`DesignError` when the data cannot support the controller's model."""
 
+    def identification_forces(self, seed: int, n_samples: int) -> np.ndarray | None:
+        """The forces [N] the identification experiment seeded by ``seed`` will command,
+        shape (n_samples,), when they do not depend on what the controller observes (an
+        open-loop excitation); default ``None``: they may.
+
+        A simulator may then run the experiment with these forces prescribed (in compiled
+        code) and feed the controller the observations afterwards; it still checks that
+        the controller commands exactly these forces, tick by tick, and runs the experiment
+        calling the controller if not.
+        """
+        return None
+
 
 def missing(obj: object) -> list[str]:
     """The :data:`REQUIRED` members ``obj`` lacks (empty: it can be a controller)."""
@@ -298,7 +310,15 @@ class _Conformed(Controller):
         self.inner = inner
         base = Controller
         # The object's own method where it has one, the base class's default otherwise.
-        for member in ("reset", "internals", "describe", "linear_law", "begin_identification", "finish_identification"):
+        for member in (
+            "reset",
+            "internals",
+            "describe",
+            "linear_law",
+            "begin_identification",
+            "finish_identification",
+            "identification_forces",
+        ):
             own = getattr(inner, member, None)
             setattr(self, member, own if own is not None else getattr(base, member).__get__(self))
         self._call = inner

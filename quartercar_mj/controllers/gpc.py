@@ -49,6 +49,9 @@ UNCONTROLLABLE_TOL = 1e-7
 
 PHASE_IDENTIFYING, PHASE_CONTROL = 0, 1
 
+# The excitation's stream of the seed (with the seed, the generator's entropy).
+EXCITATION_STREAM = 0xC0
+
 
 def predictor(model: ArxModel, s: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The ARX model stacked over ``s`` steps: ``y_f = P z_p + T u_f + T_w d_f``.
@@ -245,10 +248,19 @@ class GPC(Controller):
 
     def begin_identification(self, seed: int) -> None:
         """Start the open-loop identification experiment (excitation seeded by ``seed``)."""
-        self._rng = np.random.default_rng([seed, 0xC0])
+        self._rng = np.random.default_rng([seed, EXCITATION_STREAM])
         self._phase = PHASE_IDENTIFYING
         self._clear_buffers()
         self._collect_start_s = None
+
+    def identification_forces(self, seed: int, n_samples: int) -> np.ndarray | None:
+        """The experiment's excitation [N], shape (n_samples,): seeded white noise, whatever
+        the controller observes (``None`` once a model is identified: its excitation then
+        rides on the law)."""
+        if self.model is not None:
+            return None
+        # The stream begin_identification() draws from, one number a tick as __call__ does.
+        return self.excitation_N * np.random.default_rng([seed, EXCITATION_STREAM]).standard_normal(int(n_samples))
 
     def finish_identification(self) -> None:
         """Fit the ARX model to the experiment's data and switch to control.
