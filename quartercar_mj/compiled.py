@@ -41,9 +41,18 @@ def _kernel():
     # The symbols of the library the bindings loaded, by name: calls to them compile (and
     # cache) as plain C calls.
     binding.load_library_permanently(_library_path())
-    signature = numba.types.void(numba.types.intp, numba.types.intp)
+    ptrs = (numba.types.intp, numba.types.intp)
+    signature = numba.types.void(*ptrs)
     step = numba.types.ExternalFunction("mj_step", signature)
     forward = numba.types.ExternalFunction("mj_forward", signature)
+    check_pos = numba.types.ExternalFunction("mj_checkPos", signature)
+    check_vel = numba.types.ExternalFunction("mj_checkVel", signature)
+    check_acc = numba.types.ExternalFunction("mj_checkAcc", signature)
+    forward_skip = numba.types.ExternalFunction(
+        "mj_forwardSkip", numba.types.void(*ptrs, numba.types.intc, numba.types.intc)
+    )
+    runge_kutta = numba.types.ExternalFunction("mj_RungeKutta", numba.types.void(*ptrs, numba.types.intc))
+    stage_vel = int(mujoco.mjtStage.mjSTAGE_VEL)
 
     @numba.njit(cache=True, nogil=True)
     def ticks(
@@ -82,9 +91,18 @@ def _kernel():
         ff_rec,
         divergence_limit,
         forces,
+        rk4,
     ):
         n_taps, n_force, n_obs = taps.shape[0], force_taps.shape[0], taps.shape[1]
         for k in range(k0, n):
+            i0 = k * sub
+            if not stop[k]:
+                # The tick's first road write comes before its observation (loop module
+                # docstring): nothing moves in between, so the observation's mj_forward is
+                # the first step's own, but for the force.
+                qpos[road_qpos] = q_vals[i0]
+                qvel[road_dof] = v_vals[i0]
+                qfrc[road_dof] = 0.0 if whole[k] else f_vals[i0]
             forward(m, d)
             total = 0.0
             for j in range(7):
@@ -128,24 +146,27 @@ def _kernel():
             ctrl[actuator] = min(max(u, -force_limit), force_limit)
             if stop[k]:
                 return SPLIT, k
-            i0 = k * sub
+            if rk4:
+                # mj_step's own sequence for RK4, its forward's position and velocity stages
+                # taken from the observation's (the same numbers: tests/test_compiled.py).
+                check_pos(m, d)
+                check_vel(m, d)
+                forward_skip(m, d, stage_vel, 0)
+                check_acc(m, d)
+                runge_kutta(m, d, 4)
+            else:
+                step(m, d)
+            rec[k, 6] = sensordata[sensor_index[6]]
             if whole[k]:
                 # One road line over the tick: set once, MuJoCo integrates it.
-                qpos[road_qpos] = q_vals[i0]
-                qvel[road_dof] = v_vals[i0]
-                qfrc[road_dof] = 0.0
-                step(m, d)
-                rec[k, 6] = sensordata[sensor_index[6]]
                 for _ in range(sub - 1):
                     step(m, d)
             else:
-                for i in range(i0, i0 + sub):
+                for i in range(i0 + 1, i0 + sub):
                     qpos[road_qpos] = q_vals[i]
                     qvel[road_dof] = v_vals[i]
                     qfrc[road_dof] = f_vals[i]
                     step(m, d)
-                    if i == i0:
-                        rec[k, 6] = sensordata[sensor_index[6]]
         return DONE, n
 
     return ticks

@@ -7,7 +7,15 @@ dwell (:func:`quartercar_mj.rig.checks.dwell_gain`). Its timing, per control tic
 
 1. ``mj_forward`` refreshes the named sensors at ``t_k`` and :meth:`Plant.measure` reads
    them; the controller gets an :class:`~quartercar_mj.controllers.Observation` (the
-   chassis acceleration is still under ``u_{k-1}``) and the road preview it asked for.
+   chassis acceleration is still under ``u_{k-1}``) and the road preview it asked for. A
+   plant that integrates its road (:attr:`Plant.integrates_road`: the idealized car's
+   road slide) has the road of the tick's first physics step written before this
+   ``mj_forward`` (but on a tick with a road jump), so the sensors read the slide as that
+   step starts it: the prescribed input at ``t_k``, not what the previous step's
+   integration left (the two differ where the road's line changes between steps; of the
+   readings only the hub's acceleration feels it). Nothing moves between this
+   ``mj_forward`` and the first step, so the compiled loop takes that step's position and
+   velocity stages from it (``mj_step``'s own sequence, with ``mj_forwardSkip``).
 2. The command is saturated at the vehicle's actuator limit and held (zero-order hold) for
    the tick's ``substeps`` physics steps.
 3. The road over each physics step ``[t_i, t_i + h)`` is given by its exact mean height
@@ -281,8 +289,22 @@ def _drive_python(
     z_tick_l, zd_tick_l = z_tick[: n + 1].tolist(), zd_tick[:n].tolist()
     internals_of = ctrl.internals if record_internals else None
     isfinite, limit = math.isfinite, DIVERGENCE_LIMIT_M
+    # A plant that integrates its road has the tick's first road write before the tick's
+    # observation, but on a tick with a jump (module docstring, step 1).
+    early = plant.integrates_road and set_road is not None
 
     for k in range(n):
+        i0 = k * sub
+        pre = early and k not in split_ticks
+        if pre:
+            if whole[k]:
+                set_road(z_step[i0], zd_step[i0], 0.0)
+            elif program is not None:
+                q_t[q_i] = q_vals[i0]
+                v_t[v_i] = v_vals[i0]
+                f_t[f_i] = f_vals[i0]
+            else:
+                set_road(z_step[i0], zd_step[i0], zdd_step[i0])
         forward(m, d)
         y = measure()
         # One sum is finite exactly when every reading is (a cheap test, every tick).
@@ -312,10 +334,9 @@ def _drive_python(
         cmd[k] = u_cmd
         plant.set_force(min(max(u_cmd, -lim), lim))
         rec[k] = y
-        i0 = k * sub
         if set_road is None or whole[k]:
             # The road is geometry, or one line over the tick that the plant integrates.
-            if set_road is not None:
+            if set_road is not None and not pre:
                 set_road(z_step[i0], zd_step[i0], 0.0)
             step(m, d)
             rec[k, FORCE] = measure()[FORCE]
@@ -324,9 +345,10 @@ def _drive_python(
         elif k in split_ticks:
             rec[k, FORCE] = _split_tick(m, d, plant, road, i0, sub, h)
         elif program is not None:
-            q_t[q_i] = q_vals[i0]
-            v_t[v_i] = v_vals[i0]
-            f_t[f_i] = f_vals[i0]
+            if not pre:
+                q_t[q_i] = q_vals[i0]
+                v_t[v_i] = v_vals[i0]
+                f_t[f_i] = f_vals[i0]
             step(m, d)
             rec[k, FORCE] = measure()[FORCE]
             for i in range(i0 + 1, i0 + sub):
@@ -335,7 +357,8 @@ def _drive_python(
                 f_t[f_i] = f_vals[i]
                 step(m, d)
         else:
-            set_road(z_step[i0], zd_step[i0], zdd_step[i0])
+            if not pre:
+                set_road(z_step[i0], zd_step[i0], zdd_step[i0])
             step(m, d)
             rec[k, FORCE] = measure()[FORCE]
             for i in range(i0 + 1, i0 + sub):
@@ -608,6 +631,7 @@ def _drive_compiled(plant, name, plan, road, n, sub, dt_c, lim, n_preview, recor
     zd_tick = np.ascontiguousarray(road.zd_tick_mps, float)
     ticks = compiled.kernel()
     no_forces = np.zeros(0)
+    rk4 = bool(m.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4)
     k = 0
     while k < n:
         # In chunks: Python sees a Ctrl-C (and any signal) only between the kernel's calls.
@@ -617,7 +641,7 @@ def _drive_compiled(plant, name, plan, road, n, sub, dt_c, lim, n_preview, recor
             d.qpos, d.qvel, d.qfrc_applied, io.road_qpos, io.road_dof, q_whole, v_whole, f_vals,
             whole, stop, z_tick, zd_tick, n_preview, law.taps, law.force_taps, law.feedforward_taps,
             law.preview, law.force_limit_N, lim, obs_hist, force_hist, rec, cmd, ff_rec, DIVERGENCE_LIMIT_M,
-            no_forces if forces is None else forces,
+            no_forces if forces is None else forces, rk4,
         )  # fmt: skip
         if code == compiled.DONE:
             continue

@@ -12,13 +12,13 @@ import numpy as np
 import pytest
 
 from quartercar_mj import compiled, loop, sim
-from quartercar_mj.controllers import LinearLaw
+from quartercar_mj.controllers import LinearLaw, conform
 from quartercar_mj.controllers.base import OBSERVED
 from quartercar_mj.errors import UnstableRunError
 from quartercar_mj.params import vehicle
 from quartercar_mj.registry import make_controller
 from quartercar_mj.rig.cases import OneTickLate
-from quartercar_mj.spec import ControllerSpec, RoadSpec, RunSpec
+from quartercar_mj.spec import ControllerSpec, PlantOptions, RoadSpec, RunSpec
 
 pytestmark = pytest.mark.skipif(not compiled.available(), reason="Numba is not installed")
 
@@ -403,3 +403,47 @@ def test_both_loops_detect_an_instability_alike(spec, ctrl, needle, monkeypatch)
             sim.simulate(spec, controller=ctrl())
     assert str(fast.value) == str(slow.value)
     assert __import__("re").match(needle, str(fast.value)), str(fast.value)
+
+
+class _Commands:
+    """Commands given forces, one a tick, whatever it observes."""
+
+    name, preview_samples = "commands", 0
+
+    def __init__(self, forces):
+        self.forces, self.k = forces, 0
+
+    def __call__(self, obs):
+        self.k += 1
+        return float(self.forces[self.k - 1])
+
+
+@pytest.mark.parametrize(
+    "fields",
+    [{}, {"bump_stop": True}, {"plant_options": PlantOptions(actuator_bandwidth_Hz=5.0)}],
+    ids=["plain", "bump-stop", "actuator-lag"],
+)
+@pytest.mark.parametrize("road", ["perryman3", "curb"])
+def test_first_step_from_the_observation_is_mj_step(fields, road):
+    """The compiled tick takes its first physics step as mj_step's own sequence with the
+    observation's position and velocity stages (mj_forwardSkip, mj_RungeKutta): with the
+    same prescribed forces (no law arithmetic to round), it is the Python loop's mj_step to
+    the bit, with the bump stop's constraint and the actuator's activation state too."""
+    from quartercar_mj.road_sampling import road_input
+
+    spec = RunSpec(vehicle=vehicle("light"), road=RoadSpec(road), speed_mps=11.0, duration_s=2.0, **fields)
+    plant = sim.build_plant(spec)
+    n, sub = spec.n_ticks, spec.substeps
+    road_in = road_input(spec, spec.road.build(spec.seed), 0)
+    forces = 3000.0 * np.random.default_rng(7).standard_normal(n)
+    kw = dict(n_ticks=n, substeps=sub, control_dt_s=spec.control_dt_s, force_limit_N=spec.vehicle.actuator_limit_N)
+    plant.reset()
+    fast = loop.drive_prescribed(plant, road_in, forces, **kw)
+    state_fast = np.r_[plant.data.qpos, plant.data.qvel, plant.data.act, plant.data.time]
+    plant.reset()
+    slow = loop.drive(plant, conform(_Commands(forces)), road_in, speed_mps=spec.speed_mps, compiled=False, **kw)
+    state_slow = np.r_[plant.data.qpos, plant.data.qvel, plant.data.act, plant.data.time]
+    assert np.abs(slow.measured[:, loop.FORCE]).max() > 1000.0
+    np.testing.assert_array_equal(fast.measured, slow.measured)
+    np.testing.assert_array_equal(fast.command_N, slow.command_N)
+    np.testing.assert_array_equal(state_fast, state_slow)

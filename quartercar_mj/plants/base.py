@@ -8,6 +8,8 @@ here. Per control tick ``k`` (time ``t_k``) the loop calls, in this order:
    the sensors at ``t_k``; the controller's observation is built from its first five
    entries (heights, rates, chassis acceleration in :data:`~quartercar_mj.plants.ideal.MEASURED`
    order);
+   a plant that integrates its road (:attr:`Plant.integrates_road`) gets the tick's first
+   :meth:`Plant.set_road` before this, but on a tick with a road jump;
 2. :meth:`Plant.set_force` with the saturated command, held over the tick;
 3. for each of the tick's physics steps: :meth:`Plant.set_road` (only where
    :attr:`Plant.per_step_road` is true) and ``mujoco.mj_step``; after the tick's first step
