@@ -296,7 +296,7 @@ def _drive_python(
     for k in range(n):
         i0 = k * sub
         pre = early and k not in split_ticks
-        if pre:
+        if pre and set_road is not None:  # (set_road is there when early is true)
             if whole[k]:
                 set_road(z_step[i0], zd_step[i0], 0.0)
             elif program is not None:
