@@ -56,6 +56,12 @@ def cpu_s() -> float:
     )
 
 
+def own_cpu_s() -> float:
+    """CPU time [s] of this process alone (the coordinator: scheduling, the store, the tables)."""
+    u = resource.getrusage(resource.RUSAGE_SELF)
+    return u.ru_utime + u.ru_stime
+
+
 def simulations(studies) -> Counter:
     """Controller name -> simulations the studies need on a fresh store (each distinct run once)."""
     with Store(":memory:") as empty:
@@ -120,7 +126,7 @@ def study_cost(quick: bool, workers: int, profs, realize: bool) -> dict[str, flo
     timings: dict[str, float] = {}
     outcomes = []
     with tempfile.TemporaryDirectory() as tmp:
-        t0, c0 = time.perf_counter(), cpu_s()
+        t0, c0, o0 = time.perf_counter(), cpu_s(), own_cpu_s()
         reproduce(
             tmp,
             quick=quick,
@@ -131,12 +137,13 @@ def study_cost(quick: bool, workers: int, profs, realize: bool) -> dict[str, flo
             realize=realize,
             on_outcome=outcomes.append,
         )
-        wall, cpu = time.perf_counter() - t0, cpu_s() - c0
+        wall, cpu, own = time.perf_counter() - t0, cpu_s() - c0, own_cpu_s() - o0
     studies = [s for i, p in enumerate(profs) for s in report_studies(quick, p, realize=realize and i == 0)]
     floor_wall, floor_cpu, nstep = bare_floor(studies, workers)
     return dict(
         wall=wall,
         cpu=cpu,
+        own_cpu=own,
         run_cpu=outcomes[0].run_cpu_s,
         runs=outcomes[0].runs_done,
         simulate=timings["simulate"],
@@ -230,7 +237,8 @@ def main() -> None:
         print(
             f"  {'with' if realize else 'without'} the road realizations: {c['runs']} runs, {c['nstep'] / 1e6:.2f} M "
             f"physics steps; wall {c['wall']:.1f} s (simulation {c['simulate']:.1f} s, artifacts "
-            f"{c['artifacts']:.1f} s), CPU {c['cpu']:.1f} s, summed per-run CPU {c['run_cpu']:.1f} s; bare-step "
+            f"{c['artifacts']:.1f} s), CPU {c['cpu']:.1f} s (coordinator {c['own_cpu']:.1f} s), "
+            f"summed per-run CPU {c['run_cpu']:.1f} s; bare-step "
             f"floor {c['floor_wall']:.1f} s wall ({c['floor_cpu']:.1f} CPU-s of mj_step); wall / floor "
             f"{c['wall'] / c['floor_wall']:.2f} (simulation phase {c['simulate'] / c['floor_wall']:.2f}), per-run "
             f"CPU / floor CPU {c['run_cpu'] / c['floor_cpu']:.2f}; load average {os.getloadavg()[0]:.1f}",
