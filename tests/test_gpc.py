@@ -469,3 +469,43 @@ def test_copied_identified_gpc_commands_what_the_original_does(name):
         assert u != 0.0 or k == 0
         for c in copies:
             assert c(obs) == u, k
+
+
+def test_described_loop_figures_follow_each_identification():
+    """describe() computes the identified law's loop figures once per law: the same object
+    reset and identified again (another seed: other data, another law) describes the new
+    law, as a controller identified only on that data does."""
+    import copy
+
+    from quartercar_mj import sim
+    from quartercar_mj.identification import run_identification
+    from quartercar_mj.params import vehicle
+    from quartercar_mj.registry import make_controller
+    from quartercar_mj.spec import ControllerSpec, RoadSpec, RunSpec
+
+    def spec(seed):
+        return RunSpec(
+            vehicle=vehicle("light"),
+            road=RoadSpec("sine"),
+            speed_mps=10.0,
+            duration_s=1.0,
+            seed=seed,
+            controller=ControllerSpec(name="gpc-explicit"),
+        )
+
+    def identified(ctrl, seed):
+        s = spec(seed)
+        run_identification(s, sim.build_plant(s), ctrl, ctrl.identification_request, None)
+        return ctrl
+
+    s = spec(1)
+    ctrl = make_controller(s.controller, s.vehicle, s.control_dt_s)
+    ctrl.reset()
+    first = identified(ctrl, 1).describe()
+    assert copy.deepcopy(ctrl).describe() == first
+    ctrl.reset()  # as every run starts (simulate)
+    again = identified(ctrl, 2).describe()
+    fresh = make_controller(s.controller, s.vehicle, s.control_dt_s)
+    fresh.reset()
+    assert again == identified(fresh, 2).describe()
+    assert again["nominal_spectral_radius"] != first["nominal_spectral_radius"]

@@ -25,6 +25,7 @@ the running law, refits at the current operating point and switches laws.
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Mapping
 from typing import Any, Literal
 
@@ -484,20 +485,37 @@ class GPC(Controller):
             "objective": {"outputs": self.outputs, "Q": self.Q.tolist(), "R": self.R.tolist()},
         }
         if m is not None:
-            loop, force_in = self._loop()  # once, for both of the loop's figures below
             info.update(
                 {
                     "K_past": self._k_past.tolist(),
                     "K_preview": self._k_prev.tolist(),
                     # False if any identification's data could not support the model (run.json).
                     "identification_supported": all(h.get("supported", True) for h in self.history),
-                    "nominal_spectral_radius": _spectral_radius(loop),
-                    **_loop_modes(loop, force_in, UNCONTROLLABLE_TOL),
-                    "arx": {"alpha": m.alpha.tolist(), "beta": m.beta.tolist(), "gamma": m.gamma.tolist()},
-                    "markov_u_to_y": m.markov(10)[:, :, 0].tolist(),
+                    **copy.deepcopy(self._analysis()),
                 }
             )
         return info
+
+    def _analysis(self) -> dict[str, Any]:
+        """The identified model's and its law's figures in :meth:`describe` (the loop's
+        eigenvalues, the ARX coefficients, the Markov parameters), computed once per law:
+        a study describes every run, and its identified controllers are copies of one."""
+        assert self.model is not None  # describe() asks only with a model
+        cached = getattr(self, "_analysed", None)
+        if cached is not None and cached[0] is self.model and cached[1] is self._k_past:
+            return cached[2]
+        m = self.model
+        loop, force_in = self._loop()  # once, for both of the loop's figures below
+        figures = {
+            "nominal_spectral_radius": _spectral_radius(loop),
+            **_loop_modes(loop, force_in, UNCONTROLLABLE_TOL),
+            "arx": {"alpha": m.alpha.tolist(), "beta": m.beta.tolist(), "gamma": m.gamma.tolist()},
+            "markov_u_to_y": m.markov(10)[:, :, 0].tolist(),
+        }
+        # Keyed by the objects themselves: _design() makes new ones, and a deep copy keeps
+        # the key's identity with the copied model and gains.
+        self._analysed = (m, self._k_past, figures)
+        return figures
 
 
 def _spectral_radius(loop: np.ndarray) -> float:
