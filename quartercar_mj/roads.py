@@ -185,6 +185,11 @@ class IsoRandomRoad:
     _grid: np.ndarray = field(init=False, repr=False, compare=False)
     _integral: np.ndarray = field(init=False, repr=False, compare=False)
     _grid_x: np.ndarray = field(init=False, repr=False, compare=False)
+    # The writeable arrays behind the read-only _grid_x and _grid, read by np.interp only:
+    # NumPy's interp asks for C-contiguous *writeable* inputs and copies a read-only array
+    # at every call (3.3 MB for the 2 km grid, some 20 times the interpolation of a run's
+    # few thousand points). Nothing writes them.
+    _interp_xz: tuple[np.ndarray, np.ndarray] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not isinstance(self.iso_class, str) or self.iso_class not in ISO8608_CLASS_GD_M3:
@@ -193,11 +198,12 @@ class IsoRandomRoad:
         _require_positive("random road dx_m", self.dx_m)
         if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
             raise InputError(f"road seed={self.seed!r} must be a non-negative integer")
-        object.__setattr__(self, "_grid", self._synthesize())
-        object.__setattr__(self, "_integral", _segment_integrals(np.full(self._grid.size - 1, self.dx_m), self._grid))
-        object.__setattr__(self, "_grid_x", np.arange(self._grid.size) * self.dx_m)
-        for a in (self._grid, self._integral, self._grid_x):
-            a.flags.writeable = False  # shared between runs (make_road's cache)
+        grid = self._synthesize()
+        grid_x = np.arange(grid.size) * self.dx_m
+        object.__setattr__(self, "_interp_xz", (grid_x, grid))
+        object.__setattr__(self, "_grid", _read_only(grid))
+        object.__setattr__(self, "_integral", _read_only(_segment_integrals(np.full(grid.size - 1, self.dx_m), grid)))
+        object.__setattr__(self, "_grid_x", _read_only(grid_x))
 
     @property
     def gd_n0_m3(self) -> float:
@@ -231,7 +237,7 @@ class IsoRandomRoad:
         return z - z[0]
 
     def height_m(self, x_m: np.ndarray) -> np.ndarray:
-        return np.interp(np.asarray(x_m, float), self._grid_x, self._grid)
+        return np.interp(np.asarray(x_m, float), *self._interp_xz)
 
     def integral_m2(self, x_m: np.ndarray) -> np.ndarray:
         return linear_integral(x_m, self._grid_x, self._grid, self._integral)
@@ -464,11 +470,26 @@ def make_road(
     raise InputError(f"unknown road {kind!r}; choose from {', '.join(ROAD_KINDS)}")
 
 
-@functools.lru_cache(maxsize=4)
+# Perryman 3 stand-ins a process keeps (make_road): more than a study's distinct (class, seed,
+# high-pass), which its bundles cycle through (the full reproduction's 21: seeds 0-19 of the
+# realizations and seed 0 high-passed; with 4 kept, each realization's road was synthesized
+# again at every grid point). A road holds 4.9 MB of arrays, so at most 118 MB a process.
+ISO_ROADS_KEPT = 24
+
+
+@functools.lru_cache(maxsize=ISO_ROADS_KEPT)
 def _iso_road(iso_class: str, seed: int, highpass_m: float | None) -> IsoRandomRoad:
     # Synthesizing the 2 km profile (an FFT of 10^5 lines) costs about 10 ms and every run
     # on it, and its metrics, build it again: a study's few (class, seed) are built once.
+    # The key is every argument of the road that make_road can vary; the rest are defaults.
     return IsoRandomRoad(iso_class=iso_class, seed=seed, highpass_m=highpass_m)
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    """A read-only view of ``a``: a road's arrays are shared between runs (make_road's cache)."""
+    view = a.view()
+    view.flags.writeable = False
+    return view
 
 
 def _segment_integrals(dx_m: np.ndarray, z_m: np.ndarray) -> np.ndarray:

@@ -48,6 +48,43 @@ def test_perryman3_is_seeded():
     assert a[0] == 0.0
 
 
+def test_perryman3_heights_interpolate_its_read_only_grid():
+    """The stand-in's heights are np.interp of its grid, bit for bit; the grid its runs share
+    stays read-only, and the arrays interp reads are that grid's own memory (no copy)."""
+    r = roads.IsoRandomRoad(seed=5, profile_length_m=64.0)
+    x = np.concatenate([np.linspace(0.0, r.length_m, 1001), r.dx_m * np.arange(0, 6400, 7), [-1.0, 1e6]])
+    want = np.interp(x, r.dx_m * np.arange(r._grid.size), r._grid.copy())
+    assert np.array_equal(r.height_m(x), want)
+    for a in (r._grid, r._grid_x, r._integral):
+        assert not a.flags.writeable
+        with pytest.raises(ValueError, match="read-only"):
+            a[0] = 1.0
+    assert np.shares_memory(r._interp_xz[0], r._grid_x) and np.shares_memory(r._interp_xz[1], r._grid)
+
+
+def test_a_study_synthesizes_each_perryman3_road_once_per_process():
+    """make_road keeps the stand-ins a study cycles through at every grid point (the full
+    reproduction's 20 realization seeds and seed 0 high-passed): three passes over them
+    synthesize each once. A kept road is the road a fresh synthesis gives, bit for bit, and
+    each (class, seed, high-pass) is its own."""
+    roads._iso_road.cache_clear()
+    keys = [("D", seed, None) for seed in range(20)] + [("D", 0, 18.288)]
+    assert len(keys) <= roads.ISO_ROADS_KEPT
+    for _ in range(3):
+        for iso_class, seed, hp in keys:
+            roads.make_road("perryman3", iso_class=iso_class, seed=seed, highpass_m=hp)
+    info = roads._iso_road.cache_info()
+    assert (info.misses, info.hits) == (len(keys), 2 * len(keys))
+    x = np.linspace(0.0, 400.0, 4001)
+    kept = roads.make_road("perryman3", seed=7).height_m(x)
+    assert np.array_equal(kept, roads.IsoRandomRoad(seed=7).height_m(x))
+    assert not np.array_equal(kept, roads.make_road("perryman3", seed=8).height_m(x))
+    raw, hp = (roads.make_road("perryman3", seed=0, highpass_m=h).height_m(x) for h in (None, 18.288))
+    assert not np.array_equal(raw, hp)
+    assert not np.array_equal(kept, roads.make_road("perryman3", seed=7, iso_class="C").height_m(x))
+    roads._iso_road.cache_clear()  # leave no 120 MB of roads to the next test
+
+
 def test_csv_profile(tmp_path):
     p = tmp_path / "road.csv"
     p.write_text("distance_m,height_m\n0,0.05\n1,0.15\n2,0.05\n")
