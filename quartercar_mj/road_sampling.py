@@ -11,12 +11,15 @@ experiment, the rig's sine dwell).
 
 from __future__ import annotations
 
+import dataclasses
+from collections import OrderedDict
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .errors import InputError
+from .roads import CurbRoad, IsoRandomRoad, SineRoad
 
 if TYPE_CHECKING:
     from .roads import Road
@@ -164,6 +167,16 @@ def curvatures(z_edges_m: np.ndarray, z_mid_m: np.ndarray, h_s: float) -> np.nda
     return 4.0 * (z_edges_m[:-1] - 2.0 * z_mid_m + z_edges_m[1:]) / (h_s * h_s)
 
 
+# The package's roads, frozen dataclasses whose fields (their hash) name the whole profile:
+# road_input keeps what it sampled on them. A CSV profile (its arrays are no key) and a
+# user's road object (it may change between runs) are sampled every time.
+KEYED_ROADS = (SineRoad, CurbRoad, IsoRandomRoad)
+# Sampled roads a process keeps: a grid point's runs (the passive car, every controller of
+# the same preview) sample one road at the same steps; a bundle has two or three of them.
+ROAD_INPUTS_KEPT = 8
+_SAMPLED: OrderedDict[tuple, RoadInput] = OrderedDict()
+
+
 def road_input(spec: RunSpec, road: Road, n_preview: int) -> RoadInput:
     """The road under the tire for the loop: exact means over the physics steps, the ticks.
 
@@ -173,11 +186,37 @@ def road_input(spec: RunSpec, road: Road, n_preview: int) -> RoadInput:
     (:class:`Split`). The ticks carry the road height at ``t_k``, past
     the run's end by the controller's preview.
 
+    On the package's own roads (:data:`KEYED_ROADS`) a process samples each road, timing
+    and preview once and gives each run a copy of its arrays (:data:`ROAD_INPUTS_KEPT`).
+
     Raises
     ------
     InputError
         The road is shorter than the run (with its preview) needs.
     """
+    if type(road) not in KEYED_ROADS:
+        return _sampled(spec, road, n_preview)
+    # Everything _sampled reads: the road, the run's steps and ticks, its speed, the preview.
+    key = (road, spec.n_ticks, spec.substeps, spec.physics_dt_s, spec.control_dt_s, spec.speed_mps, int(n_preview))
+    kept = _SAMPLED.get(key)
+    if kept is None:
+        kept = _SAMPLED[key] = _sampled(spec, road, n_preview)
+        while len(_SAMPLED) > ROAD_INPUTS_KEPT:
+            _SAMPLED.popitem(last=False)
+    else:
+        _SAMPLED.move_to_end(key)
+    return _copy(kept)
+
+
+def _copy(road: RoadInput) -> RoadInput:
+    # The kept one is never handed out: a run's arrays are its own (a trajectory's road_m
+    # column is a view of z_tick_m) and may be written without touching the next run's.
+    arrays = {f.name: getattr(road, f.name).copy() for f in dataclasses.fields(road) if f.name != "splits"}
+    return RoadInput(**arrays, splits=dict(road.splits))
+
+
+def _sampled(spec: RunSpec, road: Road, n_preview: int) -> RoadInput:
+    """:func:`road_input`, computed."""
     n_phys = spec.n_ticks * spec.substeps
     h, v = spec.physics_dt_s, spec.speed_mps
     assert h is not None  # RunSpec.__post_init__ fills it in
