@@ -105,8 +105,15 @@ class ExperimentCache(LruCache[str, list[tuple[Observation, float]]]):
     """
 
 
+# Entries each process keeps. The full reproduce's queue interleaves 362 distinct GPC
+# identifications (the road realizations each seed their own), dealt alternately to the
+# workers: with 64 entries the two workers identified 3110 times, with 512 724 times
+# (counted on the queue). An entry pair (experiment, identified controller) holds about
+# 0.2 MB, so at most about 100 MB a process.
+KEPT_IDENTIFICATIONS = 512
+
 #: The process's cache (each worker of a study has its own).
-EXPERIMENTS = ExperimentCache()
+EXPERIMENTS = ExperimentCache(KEPT_IDENTIFICATIONS)
 
 
 class IdentifiedCache(LruCache[tuple[Hashable, str], Controller]):
@@ -126,7 +133,7 @@ class IdentifiedCache(LruCache[tuple[Hashable, str], Controller]):
 
 
 #: The process's identified controllers (each worker of a study has its own).
-IDENTIFIED = IdentifiedCache()
+IDENTIFIED = IdentifiedCache(KEPT_IDENTIFICATIONS)
 
 
 def experiment_key(spec: RunSpec, plant: Plant, req: IdentificationRequest, n_preview: int) -> str:

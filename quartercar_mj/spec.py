@@ -566,13 +566,33 @@ def ideal_physics_dt_s(vehicle: Vehicle, road: RoadSpec, speed_mps: float, contr
 _ATOMS = (str, int, float, bool, type(None))
 
 
+# Field names of each dataclass _plain has met (None: the type is no dataclass instance's).
+_FIELD_NAMES: dict[type, tuple[str, ...] | None] = {}
+
+
+def _field_names(value: Any) -> tuple[str, ...] | None:
+    cls = type(value)
+    try:
+        return _FIELD_NAMES[cls]
+    except KeyError:
+        names = (
+            tuple(f.name for f in dataclasses.fields(value))
+            if dataclasses.is_dataclass(value) and not isinstance(value, type)
+            else None
+        )
+        _FIELD_NAMES[cls] = names
+        return names
+
+
 def _plain(value: Any) -> Any:
     """:func:`dataclasses.asdict` of a spec, the same dict, without its generic machinery
-    (a study computes tens of thousands of keys; asdict was most of their cost)."""
+    (a study computes tens of thousands of keys; asdict was most of their cost, and
+    ``dataclasses.fields`` is looked up once per class)."""
     if isinstance(value, _ATOMS):
         return value
-    if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    names = _field_names(value)
+    if names is not None:
+        return {name: _plain(getattr(value, name)) for name in names}
     if isinstance(value, tuple) and not hasattr(value, "_fields"):
         return tuple(_plain(v) for v in value)
     if isinstance(value, list):

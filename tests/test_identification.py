@@ -374,3 +374,17 @@ def test_prescribed_forces_drive_the_plant_as_commanded():
     assert defl == pytest.approx(500.0 / spec.vehicle.k_s_Npm, rel=1e-4)
     with pytest.raises(ValueError, match="shape"):
         drive_prescribed(plant, road, forces[:-1], n_ticks=n, substeps=sub, control_dt_s=0.01, force_limit_N=lim)
+
+
+def test_the_caches_keep_the_most_recently_used_entries():
+    """Beyond max_entries the least recently used entry goes (a lookup counts as a use);
+    the process's caches keep KEPT_IDENTIFICATIONS entries each."""
+    from quartercar_mj.identification import EXPERIMENTS, IDENTIFIED, KEPT_IDENTIFICATIONS, LruCache
+
+    cache = LruCache(2)
+    cache.put("a", 1)
+    cache.put("b", 2)
+    assert cache.get("a") == 1  # "b" is now the least recently used
+    cache.put("c", 3)
+    assert (cache.get("a"), cache.get("b"), cache.get("c")) == (1, None, 3)
+    assert EXPERIMENTS.max_entries == IDENTIFIED.max_entries == KEPT_IDENTIFICATIONS

@@ -589,3 +589,24 @@ def test_a_bundle_filters_each_objective_once_and_scores_as_objective_J(test_con
     assert {k: m[k] for k in want} == want
     assert want["J_window"] != want["J"]  # the window is scored on its own ticks
     assert passive["metrics"]["J"] == want["J_open"]  # the passive car, by the reference's weights
+
+
+def test_a_study_without_files_keeps_its_groups_and_a_csv_study_makes_new_ones(tmp_path):
+    """A study that reads no file hands out the same groups (their keys computed once for
+    the store check, the run and the tables); one over a road CSV makes new groups at every
+    call, so an edited profile gives new keys."""
+    variants = (Variant("passive", ControllerSpec("passive")),)
+    plain = Study("s", "t", (vehicle("light"),), (RoadSpec("curb"),), (5.0, 10.0), variants, duration_s=0.5)
+    first, again = plain.groups(), plain.groups()
+    assert first is not again and all(a is b for a, b in zip(first, again, strict=True))
+    assert [g.keys() for g in first] == [g.keys() for g in plain._make_groups()]
+    csv = tmp_path / "road.csv"
+    csv.write_text("x_m,z_m\n0,0\n100,0\n")
+    tabled = Study(
+        "c", "t", (vehicle("light"),), (RoadSpec("csv", csv_path=str(csv)),), (5.0,), variants, duration_s=0.5
+    )
+    before = tabled.groups()[0]
+    assert tabled.groups()[0] is not before
+    old_keys = before.keys()
+    csv.write_text("x_m,z_m\n0,0\n100,0.01\n")
+    assert tabled.groups()[0].keys() != old_keys

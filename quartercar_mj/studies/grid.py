@@ -428,7 +428,23 @@ class Study:
         return self.seeds or (self.seed,)
 
     def groups(self) -> list[Group]:
-        """One group per (tire, vehicle, road, speed, seed), in definition order."""
+        """One group per (tire, vehicle, road, speed, seed), in definition order.
+
+        A study that reads no file (no CSV road) makes its groups once and hands out the
+        same ones (new lists of them): their keys are functions of their fields alone, so
+        the store check, the run and the tables of one study share the keys the groups
+        computed once (:meth:`Group.keys`). A study over a road CSV makes new groups at
+        every call, so an edited file gives new keys.
+        """
+        kept = self.__dict__.get("_groups")
+        if kept is not None:
+            return list(kept)
+        groups = self._make_groups()
+        if all(road.kind != "csv" for road in self.roads):
+            object.__setattr__(self, "_groups", tuple(groups))  # frozen: not a field, not compared
+        return groups
+
+    def _make_groups(self) -> list[Group]:
         keep = {(v, r, float(s)) for v, r, s in self.keep}
         return [
             Group(
