@@ -234,23 +234,8 @@ def objective_J(
         the run). The filter still runs from the start, so the window's first ticks carry
         what came before it for about its time constant (0.16 s at 1 Hz).
     """
-    return objective_mean(objective_filtered(traj, objective, dt_s, passive=passive, cutoff_hz=cutoff_hz), traj, from_s)
-
-
-def objective_filtered(
-    traj, objective: Mapping[str, Any], dt_s: float, *, passive: bool = False, cutoff_hz: float = J_CUTOFF_HZ
-) -> np.ndarray:
-    """The per-tick objective low-passed, which :func:`objective_J` averages.
-
-    Parameters are :func:`objective_J`'s. Returns an ndarray of shape (n_ticks,).
-    """
     b, a = _j_lowpass(cutoff_hz, 1.0 / dt_s)
-    return signal.lfilter(b, a, objective_series(traj, objective, passive=passive))
-
-
-def objective_mean(filtered: np.ndarray, traj, from_s: float = 0.0) -> float:
-    """:func:`objective_J` of its :func:`objective_filtered` series (shape (n_ticks,)):
-    the mean over the ticks at or after ``from_s`` [s] (``traj`` gives their ``t_s``)."""
+    filtered = signal.lfilter(b, a, objective_series(traj, objective, passive=passive))
     if from_s > 0:
         filtered = filtered[np.asarray(traj["t_s"], float) >= from_s - 1e-9]
     return float(np.mean(filtered)) if filtered.size else float("nan")

@@ -542,55 +542,6 @@ def test_a_run_shared_by_groups_of_other_references_runs_once_and_is_normalized_
         assert rows["other"][("passive", speed)]["norm_response"] == 0.0
 
 
-def test_a_bundle_filters_each_objective_once_and_scores_as_objective_J(test_controllers, monkeypatch):
-    """Two groups of one grid point with the same reference (two studies, as two reading
-    profiles): the passive run's J_open under the reference's weights is filtered once for
-    both groups and the reference's record, a run's J and its window's share one series; every
-    score is objective_J's on the stored trajectories, to the bit."""
-    from quartercar_mj.metrics import objective_J
-    from quartercar_mj.studies import execute
-
-    def study(name):
-        return Study(
-            name,
-            "t",
-            (vehicle("light"),),
-            (RoadSpec("sine"),),
-            (4.0,),
-            (Variant("passive", ControllerSpec("passive")), Variant("sky", ControllerSpec("skyhook-test"))),
-            ControllerSpec("skyhook-test"),
-            1.0,
-            keep=(("light", "sine", 4.0),),
-            score_from_s=0.5,
-        )
-
-    (bundle,) = execute.bundles([*study("a").groups(), *study("b").groups()])
-    assert len(bundle) == 2
-    filtered = []
-
-    def counted(traj, objective, dt_s, **kw):
-        filtered.append(kw.get("passive", False))
-        return objective_filtered(traj, objective, dt_s, **kw)
-
-    objective_filtered = execute.objective_filtered
-    monkeypatch.setattr(execute, "objective_filtered", counted)
-    recs = {r["spec"]["controller"]["name"]: r for r in execute.run_groups(bundle)}
-    # The passive run under the skyhook's weights, u = 0; the skyhook run with its force and without.
-    assert sorted(filtered) == [False, True, True]
-    sky, passive = recs["skyhook-test"], recs["passive"]
-    objective, m = sky["controller"]["objective"], sky["metrics"]
-    want = {
-        "J": objective_J(sky["trajectory"], objective, 0.01),
-        "J_open": objective_J(passive["trajectory"], objective, 0.01, passive=True),
-        "J_sensor": objective_J(sky["trajectory"], objective, 0.01, passive=True),
-        "J_window": objective_J(sky["trajectory"], objective, 0.01, from_s=0.5),
-        "J_open_window": objective_J(passive["trajectory"], objective, 0.01, passive=True, from_s=0.5),
-    }
-    assert {k: m[k] for k in want} == want
-    assert want["J_window"] != want["J"]  # the window is scored on its own ticks
-    assert passive["metrics"]["J"] == want["J_open"]  # the passive car, by the reference's weights
-
-
 def test_a_study_without_files_keeps_its_groups_and_a_csv_study_makes_new_ones(tmp_path):
     """A study that reads no file hands out the same groups (their keys computed once for
     the store check, the run and the tables); one over a road CSV makes new groups at every

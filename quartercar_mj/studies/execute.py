@@ -28,7 +28,7 @@ import numpy as np
 
 from ..errors import ControllerError, InputError, UnstableRunError
 from ..identification import unsupported_identifications
-from ..metrics import against_reference, objective_filtered, objective_mean, settling_time_s
+from ..metrics import against_reference, objective_J, settling_time_s
 from ..plants.build import build_plant
 from ..roads import CurbRoad
 from ..sim import simulate
@@ -118,7 +118,6 @@ def run_groups(groups: Sequence[Group]) -> list[dict[str, Any]]:
     plants = {base.plant_options: build_plant(base)}
     results: dict[str, tuple[Any, str]] = {}
     dt = base.control_dt_s
-    scores = Objectives(dt)
 
     def run(spec: RunSpec, key: str):
         if key not in results:
@@ -144,9 +143,7 @@ def run_groups(groups: Sequence[Group]) -> list[dict[str, Any]]:
         if ref is not None:
             ref_metrics = dict(ref.metrics)
             ref_metrics["J_open"] = (
-                scores.J(group.passive_key(), passive.trajectory, ref_objective, passive=True)
-                if ref_objective
-                else float("nan")
+                objective_J(passive.trajectory, ref_objective, dt, passive=True) if ref_objective else float("nan")
             )
         wanted = [(group.variant_spec(v), key, False) for v, key in zip(group.variants, group.keys())]
         if group.reference is not None and ref_key is not None:
@@ -155,9 +152,7 @@ def run_groups(groups: Sequence[Group]) -> list[dict[str, Any]]:
             result, status = run(spec, key)
             rec = records.get(key)
             if rec is None:
-                rec = records[key] = _record(
-                    spec, key, result, status, (group.passive_key(), passive), ref_metrics, scores, group.score_from_s
-                )
+                rec = records[key] = _record(spec, key, result, status, passive, ref_metrics, dt, group.score_from_s)
                 if reference_only:
                     rec["reference_only"] = True
             elif not reference_only:
@@ -167,48 +162,10 @@ def run_groups(groups: Sequence[Group]) -> list[dict[str, Any]]:
     return list(records.values())
 
 
-class Objectives:
-    """The report's ``J`` (:func:`~quartercar_mj.metrics.objective_J`) of one bundle's runs,
-    each run's filtered objective computed once per objective and ``u = 0`` or not.
-
-    A bundle scores its passive run with the same weights several times: a group's
-    reference ``J_open``, the reference run's own record, every group of the bundle with
-    that reference; and a run's ``J`` and its window's ``J_window`` average one series.
-    Only for one :func:`run_groups` call: the runs are named by their store keys there.
-
-    Parameters
-    ----------
-    dt_s : float
-        The bundle's control period [s].
-    """
-
-    def __init__(self, dt_s: float) -> None:
-        self.dt_s = dt_s
-        self._filtered: dict[tuple, np.ndarray] = {}
-
-    def J(self, key: str, traj, objective, *, passive: bool = False, from_s: float = 0.0) -> float:
-        """``objective_J(traj, objective, dt_s, passive=passive, from_s=from_s)`` of the run
-        stored as ``key`` (whose trajectory ``traj`` is), to the bit."""
-        weights = (np.atleast_2d(np.asarray(objective[w], float)) for w in ("Q", "R"))
-        ident = (key, tuple(objective["outputs"]), *((w.shape, w.tobytes()) for w in weights), passive)
-        filtered = self._filtered.get(ident)
-        if filtered is None:
-            filtered = self._filtered[ident] = objective_filtered(traj, objective, self.dt_s, passive=passive)
-        return objective_mean(filtered, traj, from_s)
-
-
 def _record(
-    spec: RunSpec,
-    key: str,
-    result,
-    status: str,
-    passive: tuple[str, Any],
-    ref_metrics,
-    scores: Objectives,
-    score_from_s: float | None = None,
+    spec: RunSpec, key: str, result, status: str, passive, ref_metrics, dt: float, score_from_s: float | None = None
 ) -> dict[str, Any]:
-    """The store record of one run (no trajectory); ``passive`` is the group's passive run,
-    its key and result; ``scores`` the bundle's :class:`Objectives`.
+    """The store record of one run (no trajectory); ``passive`` is the group's passive result.
 
     With ``score_from_s`` the run is also scored from that time to its end
     (:attr:`~quartercar_mj.studies.grid.Study.score_from_s`)."""
@@ -223,15 +180,13 @@ def _record(
     metrics.update(curb_metrics(result))
     metrics.update(curb_input_metrics(result))
     if objective is not None:
-        traj, (passive_key, passive_result) = result.trajectory, passive
-        open_traj = passive_result.trajectory
-        metrics["J"] = scores.J(key, traj, objective)
-        metrics["J_open"] = scores.J(passive_key, open_traj, objective, passive=True)
+        metrics["J"] = objective_J(result.trajectory, objective, dt)
+        metrics["J_open"] = objective_J(passive.trajectory, objective, dt, passive=True)
         # The sensor objective: the same outputs and Q without the force term (section 6.4).
-        metrics["J_sensor"] = scores.J(key, traj, objective, passive=True)
+        metrics["J_sensor"] = objective_J(result.trajectory, objective, dt, passive=True)
         if score_from_s is not None:
-            jw = scores.J(key, traj, objective, from_s=score_from_s)
-            jw_open = scores.J(passive_key, open_traj, objective, passive=True, from_s=score_from_s)
+            jw = objective_J(result.trajectory, objective, dt, from_s=score_from_s)
+            jw_open = objective_J(passive.trajectory, objective, dt, passive=True, from_s=score_from_s)
             metrics.update(
                 window_from_s=float(score_from_s),
                 J_window=jw,
