@@ -312,44 +312,48 @@ def run_identification(
         )
         plant.reset()
         ran = _compiled_experiment(plant, ctrl, road, spec.seed, n, sub, dt_c, n_prev, spec.vehicle.actuator_limit_N)
-        if ran is not None:
+        if ran is None:
             plant.reset()
-            if cache is not None:
-                assert key is not None  # computed whenever there is a cache
-                cache.misses += 1
-                cache.put(key, ran)
-            _finish(ctrl)
-            return
-        plant.reset()
-        ctrl.begin_identification(spec.seed)
-        recorder = _Recorder(ctrl)
-        # The experiment stands still: the disturbance is prescribed in time (speed 0).
-        drive(
-            plant,
-            recorder,
-            road,
-            n_ticks=n,
-            substeps=sub,
-            control_dt_s=dt_c,
-            speed_mps=0.0,
-            force_limit_N=spec.vehicle.actuator_limit_N,
-            n_preview=n_prev,
-            record_internals=False,
-        )
+            ran = _python_experiment(plant, ctrl, road, spec.seed, n, sub, dt_c, n_prev, spec.vehicle.actuator_limit_N)
         plant.reset()
         if cache is not None:
             assert key is not None  # computed whenever there is a cache
             cache.misses += 1
-            cache.put(key, recorder.seen)
-    _finish(ctrl)
-
-
-def _finish(ctrl: Controller) -> None:
-    """The controller's fit to its experiment, a refusal as an :class:`InputError`."""
+            cache.put(key, ran)
     try:
         ctrl.finish_identification()
     except DesignError as exc:  # the data cannot support the controller's model
         raise InputError(str(exc)) from None
+
+
+def _python_experiment(
+    plant: Plant,
+    ctrl: Controller,
+    road: RoadInput,
+    seed: int,
+    n: int,
+    sub: int,
+    dt_c: float,
+    n_prev: int,
+    limit_N: float,
+) -> list[tuple[Observation, float]]:
+    """The experiment calling the controller every tick: what it observed and commanded."""
+    ctrl.begin_identification(seed)
+    recorder = _Recorder(ctrl)
+    # The experiment stands still: the disturbance is prescribed in time (speed 0).
+    drive(
+        plant,
+        recorder,
+        road,
+        n_ticks=n,
+        substeps=sub,
+        control_dt_s=dt_c,
+        speed_mps=0.0,
+        force_limit_N=limit_N,
+        n_preview=n_prev,
+        record_internals=False,
+    )
+    return recorder.seen
 
 
 def _compiled_experiment(

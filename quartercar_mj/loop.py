@@ -631,7 +631,11 @@ def _drive_compiled(plant, name, plan, road, n, sub, dt_c, lim, n_preview, recor
     zd_tick = np.ascontiguousarray(road.zd_tick_mps, float)
     ticks = compiled.kernel()
     no_forces = np.zeros(0)
-    rk4 = bool(m.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4)
+    # mj_step's RK4 sequence, but for its forward/inverse comparison where that is enabled.
+    rk4 = bool(
+        m.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
+        and not m.opt.enableflags & int(mujoco.mjtEnableBit.mjENBL_FWDINV)
+    )
     k = 0
     while k < n:
         # In chunks: Python sees a Ctrl-C (and any signal) only between the kernel's calls.
